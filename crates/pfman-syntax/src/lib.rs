@@ -1,0 +1,1 @@
+//! pfman-syntax (placeholder)

@@ -1,0 +1,1 @@
+//! pfman-tests: end-to-end tests of the real binaries (see `tests/`).
