@@ -1,1 +1,171 @@
-//! pfman-syntax (placeholder)
+//! `pfman-syntax` owns the syntax of the PixelFlow shading language: the lexer,
+//! an error-tolerant event-based recursive-descent parser, the lossless rowan
+//! syntax tree (CST) and a typed AST layer over it. It knows nothing of names,
+//! types, salsa or editors.
+//!
+//! Entry points:
+//! - [`parse`]: text → [`Parse`] (a green tree plus its [`SyntaxError`]s). Never
+//!   panics; the tree's text is always the input, byte for byte.
+//! - [`ast`]: typed views ([`ast::SourceFile`], [`ast::Function`], [`ast::IfStmt`],
+//!   [`ast::BinExpr`], …) whose accessors return `Option`, as the tree may be broken.
+//! - [`lexer::tokenize`]: the token stream alone.
+//! - [`debug_tree`]: a readable dump of a tree (`KIND@start..end`, token text).
+//!
+//! Invariants: the tree is built without semantic knowledge, except that an
+//! identifier typedef'd anywhere in the file is a type name (so casts parse);
+//! nesting depth is bounded by [`DEPTH_LIMIT`] (deeper input gets an error, not
+//! a stack overflow); error codes are stable ([`DIAGNOSTIC_CODES`]).
+
+pub mod ast;
+mod builder;
+mod error;
+mod grammar;
+pub mod lexer;
+mod parser;
+mod syntax_kind;
+
+use rowan::GreenNode;
+
+pub use error::{DIAGNOSTIC_CODES, SyntaxError, codes};
+pub use parser::DEPTH_LIMIT;
+pub use rowan::{TextRange, TextSize};
+pub use syntax_kind::{PfLanguage, SyntaxElement, SyntaxKind, SyntaxNode, SyntaxToken};
+
+/// The result of parsing one file: an immutable green tree and the syntax
+/// errors found, sorted by position. Cheap to clone; `Send + Sync + Eq`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Parse {
+    green: GreenNode,
+    errors: Vec<SyntaxError>,
+}
+
+impl Parse {
+    pub fn green(&self) -> &GreenNode {
+        &self.green
+    }
+
+    /// The root of a fresh red tree over the green one.
+    pub fn syntax(&self) -> SyntaxNode {
+        SyntaxNode::new_root(self.green.clone())
+    }
+
+    pub fn tree(&self) -> ast::SourceFile {
+        ast::SourceFile::new_unchecked(self.syntax())
+    }
+
+    pub fn errors(&self) -> &[SyntaxError] {
+        &self.errors
+    }
+
+    /// A readable dump of the tree and, after it, the errors.
+    pub fn debug_dump(&self) -> String {
+        let mut out = debug_tree(&self.syntax());
+        for e in &self.errors {
+            out.push_str(&format!("error[{}]@{:?}: {}\n", e.code, e.range, e.message));
+        }
+        out
+    }
+}
+
+/// Parses a whole file.
+pub fn parse(text: &str) -> Parse {
+    let (tokens, mut errors) = lexer::tokenize(text);
+    let mut p = parser::Parser::new(parser::Input::new(text, &tokens));
+    grammar::source_file(&mut p);
+    let (green, parse_errors) = builder::build(text, &tokens, p.finish());
+    errors.extend(parse_errors);
+    let root = SyntaxNode::new_root(green.clone());
+    check_extern_langs(&root, &mut errors);
+    errors.sort_by_key(|e| (e.range.start(), e.range.end()));
+    Parse { green, errors }
+}
+
+/// `extern` must name `"C"` or `"C++"`.
+fn check_extern_langs(root: &SyntaxNode, errors: &mut Vec<SyntaxError>) {
+    for node in root.descendants() {
+        if node.kind() != SyntaxKind::EXTERN_SPEC {
+            continue;
+        }
+        let Some(lang) = node
+            .children_with_tokens()
+            .filter_map(|e| e.into_token())
+            .find(|t| t.kind() == SyntaxKind::STRING)
+        else {
+            continue;
+        };
+        if !matches!(lang.text(), "\"C\"" | "\"C++\"") {
+            errors.push(
+                SyntaxError::new(
+                    codes::BAD_EXTERN_LANG,
+                    format!(
+                        "unknown linkage {}: 'extern' takes \"C\" or \"C++\"",
+                        lang.text()
+                    ),
+                    lang.text_range(),
+                )
+                .with_help("write 'extern \"C\"' or 'extern \"C++\"'"),
+            );
+        }
+    }
+}
+
+/// A readable, indented dump: one line per node (`KIND@start..end`) and per
+/// token (`KIND@start..end "text"`). Iterative, so any depth is fine.
+pub fn debug_tree(node: &SyntaxNode) -> String {
+    use rowan::WalkEvent;
+    let mut out = String::new();
+    let mut indent = 0usize;
+    for event in node.preorder_with_tokens() {
+        match event {
+            WalkEvent::Enter(element) => {
+                for _ in 0..indent {
+                    out.push_str("  ");
+                }
+                match element {
+                    rowan::NodeOrToken::Node(n) => {
+                        out.push_str(&format!("{:?}@{:?}\n", n.kind(), n.text_range()));
+                        indent += 1;
+                    }
+                    rowan::NodeOrToken::Token(t) => {
+                        out.push_str(&format!(
+                            "{:?}@{:?} {:?}\n",
+                            t.kind(),
+                            t.text_range(),
+                            t.text()
+                        ));
+                    }
+                }
+            }
+            WalkEvent::Leave(rowan::NodeOrToken::Node(_)) => indent = indent.saturating_sub(1),
+            WalkEvent::Leave(rowan::NodeOrToken::Token(_)) => {}
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn assert_send_sync<T: Send + Sync + Clone + Eq>() {}
+
+    #[test]
+    fn parse_is_send_sync_eq() {
+        assert_send_sync::<Parse>();
+    }
+
+    #[test]
+    fn lossless_on_simple_input() {
+        let text = "float f(float x) { return x * 2; } // done\n";
+        let parse = parse(text);
+        assert_eq!(parse.syntax().text().to_string(), text);
+        assert!(parse.errors().is_empty(), "{:?}", parse.errors());
+    }
+
+    #[test]
+    fn bad_extern_language() {
+        let parse = parse("extern \"Fortran\" float f(float);");
+        let codes: Vec<_> = parse.errors().iter().map(|e| e.code).collect();
+        assert_eq!(codes, [codes::BAD_EXTERN_LANG]);
+    }
+}

@@ -1,0 +1,290 @@
+//! The parser machinery: a cursor over the non-trivia tokens that records
+//! events (`Start`, `Token`, `Finish`, `Error`), rust-analyzer style. The grammar
+//! lives in [`crate::grammar`]; [`crate::builder`] turns the events into a tree.
+
+use std::collections::HashSet;
+
+use rowan::{TextRange, TextSize};
+
+use crate::SyntaxKind::{self, *};
+use crate::error::SyntaxError;
+use crate::lexer::Token;
+
+/// How deep statements, blocks and expressions may nest (operator chains
+/// included) before the parser reports an error and stops nesting.
+pub const DEPTH_LIMIT: usize = 256;
+
+#[derive(Debug)]
+pub(crate) enum Event {
+    /// Starts a node. `forward_parent` points (as an offset forward) to a
+    /// `Start` that must become this node's parent (see `CompletedMarker::precede`).
+    Start {
+        kind: SyntaxKind,
+        forward_parent: Option<u32>,
+    },
+    Finish,
+    Token {
+        kind: SyntaxKind,
+    },
+    Error(SyntaxError),
+    Tombstone,
+}
+
+/// The parser's view of the input: the non-trivia tokens with their ranges,
+/// and which identifiers name typedef'd types anywhere in the file.
+pub(crate) struct Input {
+    kinds: Vec<SyntaxKind>,
+    ranges: Vec<TextRange>,
+    type_name: Vec<bool>,
+    eof: TextSize,
+}
+
+impl Input {
+    pub(crate) fn new(text: &str, tokens: &[Token]) -> Input {
+        let mut kinds = Vec::with_capacity(tokens.len());
+        let mut ranges = Vec::with_capacity(tokens.len());
+        let mut pos = TextSize::new(0);
+        for t in tokens {
+            let r = TextRange::at(pos, t.len);
+            pos += t.len;
+            if !t.kind.is_trivia() {
+                kinds.push(t.kind);
+                ranges.push(r);
+            }
+        }
+        let text_of = |i: usize| -> &str {
+            ranges
+                .get(i)
+                .and_then(|r| text.get(std::ops::Range::<usize>::from(*r)))
+                .unwrap_or_default()
+        };
+        let names = typedef_names(&kinds, &text_of);
+        let type_name = (0..kinds.len())
+            .map(|i| kinds.get(i) == Some(&IDENT) && names.contains(text_of(i)))
+            .collect();
+        Input {
+            kinds,
+            ranges,
+            type_name,
+            eof: pos,
+        }
+    }
+}
+
+/// Pre-scan: every name declared by a `typedef` anywhere in the file.
+/// `typedef` qualifiers* base (`<…>`)? (`[…]`)* name (`[…]`)* (, name (`[…]`)*)* ;
+fn typedef_names<'t>(kinds: &[SyntaxKind], text_of: &dyn Fn(usize) -> &'t str) -> HashSet<&'t str> {
+    let mut names = HashSet::new();
+    let at = |i: usize| kinds.get(i).copied().unwrap_or(EOF);
+    let skip_group = |mut i: usize, open: SyntaxKind, close: &[SyntaxKind]| -> usize {
+        // `i` is at `open`; returns the index after the matching closer.
+        let mut depth = 0usize;
+        while i < kinds.len() {
+            let k = at(i);
+            if k == open {
+                depth += 1;
+            } else if close.contains(&k) {
+                depth = depth.saturating_sub(1);
+                if depth == 0 {
+                    return i + 1;
+                }
+            } else if matches!(k, SEMICOLON | L_CURLY | R_CURLY) {
+                return i;
+            }
+            i += 1;
+        }
+        i
+    };
+    let mut i = 0;
+    while i < kinds.len() {
+        if at(i) != TYPEDEF_KW {
+            i += 1;
+            continue;
+        }
+        i += 1;
+        while at(i).is_type_qualifier() {
+            i += 1;
+        }
+        match at(i) {
+            FIXED_KW => {
+                i += 1;
+                if at(i) == LT {
+                    i = skip_group(i, LT, &[GT, SHR, GTEQ]);
+                }
+            }
+            k if k.is_base_type_keyword() || k == IDENT => i += 1,
+            _ => continue,
+        }
+        while at(i) == L_BRACK {
+            i = skip_group(i, L_BRACK, &[R_BRACK]);
+        }
+        while at(i) == IDENT {
+            names.insert(text_of(i));
+            i += 1;
+            while at(i) == L_BRACK {
+                i = skip_group(i, L_BRACK, &[R_BRACK]);
+            }
+            if at(i) != COMMA {
+                break;
+            }
+            i += 1;
+        }
+    }
+    names
+}
+
+pub(crate) struct Parser {
+    input: Input,
+    pos: usize,
+    events: Vec<Event>,
+    /// Current nesting of statements, blocks and expressions.
+    pub(crate) depth: usize,
+    /// How many `if` then-branches enclose the current point (an `else` inside a
+    /// block then means a `}` is missing).
+    pub(crate) then_depth: usize,
+    /// How many `do` bodies enclose the current point (likewise for `until`).
+    pub(crate) do_depth: usize,
+}
+
+impl Parser {
+    pub(crate) fn new(input: Input) -> Parser {
+        Parser {
+            events: Vec::with_capacity(input.kinds.len() * 2 + 2),
+            input,
+            pos: 0,
+            depth: 0,
+            then_depth: 0,
+            do_depth: 0,
+        }
+    }
+
+    pub(crate) fn finish(self) -> Vec<Event> {
+        self.events
+    }
+
+    pub(crate) fn nth(&self, n: usize) -> SyntaxKind {
+        self.input.kinds.get(self.pos + n).copied().unwrap_or(EOF)
+    }
+
+    pub(crate) fn current(&self) -> SyntaxKind {
+        self.nth(0)
+    }
+
+    pub(crate) fn at(&self, kind: SyntaxKind) -> bool {
+        self.current() == kind
+    }
+
+    /// Whether the `n`th token ahead is an identifier typedef'd in this file.
+    pub(crate) fn nth_is_type_name(&self, n: usize) -> bool {
+        self.input
+            .type_name
+            .get(self.pos + n)
+            .copied()
+            .unwrap_or(false)
+    }
+
+    /// Position among the non-trivia tokens (for progress checks).
+    pub(crate) fn token_pos(&self) -> usize {
+        self.pos
+    }
+
+    pub(crate) fn bump(&mut self) {
+        if self.pos < self.input.kinds.len() {
+            let kind = self.current();
+            self.events.push(Event::Token { kind });
+            self.pos += 1;
+        }
+    }
+
+    pub(crate) fn eat(&mut self, kind: SyntaxKind) -> bool {
+        if self.at(kind) {
+            self.bump();
+            true
+        } else {
+            false
+        }
+    }
+
+    pub(crate) fn start(&mut self) -> Marker {
+        let pos = self.events.len() as u32;
+        self.events.push(Event::Start {
+            kind: TOMBSTONE_KIND,
+            forward_parent: None,
+        });
+        Marker { pos }
+    }
+
+    /// The range of the current token (empty at the end of the file).
+    pub(crate) fn current_range(&self) -> TextRange {
+        self.input
+            .ranges
+            .get(self.pos)
+            .copied()
+            .unwrap_or_else(|| TextRange::empty(self.input.eof))
+    }
+
+    /// An empty range just after the previous non-trivia token: where a missing
+    /// token would go.
+    pub(crate) fn after_prev(&self) -> TextRange {
+        let end = self
+            .pos
+            .checked_sub(1)
+            .and_then(|i| self.input.ranges.get(i))
+            .map_or(TextSize::new(0), |r| r.end());
+        TextRange::empty(end)
+    }
+
+    pub(crate) fn push_error(&mut self, error: SyntaxError) {
+        self.events.push(Event::Error(error));
+    }
+
+    /// Reports `message` at the current token.
+    pub(crate) fn error_here(&mut self, code: &'static str, message: String, help: &str) {
+        let range = self.current_range();
+        self.push_error(SyntaxError::new(code, message, range).with_help(help));
+    }
+
+    /// Reports `message` just after the previous token.
+    pub(crate) fn error_after(&mut self, code: &'static str, message: String, help: &str) {
+        let range = self.after_prev();
+        self.push_error(SyntaxError::new(code, message, range).with_help(help));
+    }
+
+    /// Text of the current token's kind for messages: "found ';'".
+    pub(crate) fn found(&self) -> String {
+        self.current().describe()
+    }
+}
+
+/// Placeholder kind of a started node that is not completed yet.
+const TOMBSTONE_KIND: SyntaxKind = ERROR;
+
+pub(crate) struct Marker {
+    pos: u32,
+}
+
+impl Marker {
+    pub(crate) fn complete(self, p: &mut Parser, kind: SyntaxKind) -> CompletedMarker {
+        if let Some(Event::Start { kind: slot, .. }) = p.events.get_mut(self.pos as usize) {
+            *slot = kind;
+        }
+        p.events.push(Event::Finish);
+        CompletedMarker { pos: self.pos }
+    }
+}
+
+#[derive(Clone, Copy)]
+pub(crate) struct CompletedMarker {
+    pos: u32,
+}
+
+impl CompletedMarker {
+    /// Starts a node that will become the parent of this completed one.
+    pub(crate) fn precede(self, p: &mut Parser) -> Marker {
+        let new = p.start();
+        if let Some(Event::Start { forward_parent, .. }) = p.events.get_mut(self.pos as usize) {
+            *forward_parent = Some(new.pos - self.pos);
+        }
+        new
+    }
+}
