@@ -177,6 +177,14 @@ fn param_list(p: &mut Parser) {
             e.complete(p, ERROR);
         }
         if !p.eat(COMMA) {
+            if at_type_start(p, 0) {
+                p.error_after(
+                    codes::EXPECTED_TOKEN,
+                    format!("expected ',' between parameters, found {}", p.found()),
+                    "separate the parameters with ','",
+                );
+                continue;
+            }
             break;
         }
     }
@@ -992,7 +1000,7 @@ fn expr_bp_inner(p: &mut Parser, min_prec: u8) -> Option<CompletedMarker> {
 
 fn operand(p: &mut Parser, prec: u8, right: bool) {
     let next = if right { prec } else { prec + 1 };
-    if at_expr_start(p) && !at_block_brace(p) {
+    if at_expr_start(p) {
         expr_bp(p, next);
     } else {
         p.error_here(
@@ -1024,7 +1032,7 @@ fn flat_rest(p: &mut Parser, lhs: CompletedMarker, min_prec: u8) {
             break;
         }
         p.bump();
-        if at_expr_start(p) && !at_block_brace(p) {
+        if at_expr_start(p) {
             let before = p.token_pos();
             // Operands at prefix level: bounded by the depth limit themselves.
             unary(p);
@@ -1076,7 +1084,7 @@ fn unary(p: &mut Parser) -> Option<CompletedMarker> {
 }
 
 fn prefix_operand(p: &mut Parser) {
-    if at_expr_start(p) && !at_block_brace(p) {
+    if at_expr_start(p) {
         unary(p);
     } else {
         p.error_here(
@@ -1121,7 +1129,7 @@ fn postfix(p: &mut Parser) -> Option<CompletedMarker> {
             }
             L_BRACK => {
                 p.bump();
-                if at_expr_start(p) && !at_block_brace(p) {
+                if at_expr_start(p) {
                     expr(p);
                 } else {
                     p.error_here(
@@ -1180,6 +1188,14 @@ fn arg_list(p: &mut Parser) -> usize {
         expr_no_comma(p);
         n += 1;
         if !p.eat(COMMA) {
+            if at_expr_start(p) && !at_block_brace(p) && !p.at(L_PAREN) {
+                p.error_after(
+                    codes::EXPECTED_TOKEN,
+                    format!("expected ',' between arguments, found {}", p.found()),
+                    "separate the arguments with ','",
+                );
+                continue;
+            }
             break;
         }
     }
@@ -1205,7 +1221,7 @@ fn primary(p: &mut Parser) -> Option<CompletedMarker> {
         L_PAREN => {
             let m = p.start();
             p.bump();
-            if at_expr_start(p) && !at_block_brace(p) {
+            if at_expr_start(p) {
                 expr(p);
             } else {
                 p.error_here(
@@ -1223,7 +1239,7 @@ fn primary(p: &mut Parser) -> Option<CompletedMarker> {
             }
             return Some(m.complete(p, PAREN_EXPR));
         }
-        L_CURLY if !at_block_brace(p) => return Some(inline_array(p)),
+        L_CURLY => return Some(inline_array(p)),
         _ => {
             p.error_here(
                 codes::EXPECTED_EXPR,
@@ -1242,7 +1258,7 @@ fn inline_array(p: &mut Parser) -> CompletedMarker {
     let m = p.start();
     p.bump(); // {
     loop {
-        if p.at(R_CURLY) || !at_expr_start(p) || at_block_brace(p) {
+        if p.at(R_CURLY) || !at_expr_start(p) {
             break;
         }
         expr_no_comma(p);

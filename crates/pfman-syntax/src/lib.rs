@@ -77,6 +77,8 @@ pub fn parse(text: &str) -> Parse {
     let root = SyntaxNode::new_root(green.clone());
     check_extern_langs(&root, &mut errors);
     errors.sort_by_key(|e| (e.range.start(), e.range.end()));
+    // Several enclosing blocks closed at one spot give one error, not many.
+    errors.dedup_by(|a, b| a.code == b.code && a.range == b.range && a.message == b.message);
     Parse { green, errors }
 }
 

@@ -235,6 +235,11 @@ impl Parser {
     }
 
     pub(crate) fn push_error(&mut self, error: SyntaxError) {
+        // At an unknown character the lexer has already reported the problem;
+        // a second error about the same spot would only be noise.
+        if self.at(ERROR_TOKEN) {
+            return;
+        }
         self.events.push(Event::Error(error));
     }
 
