@@ -349,7 +349,11 @@ fn fixed_type(p: &mut Parser) {
 
 fn fixed_arg(p: &mut Parser, what: &str) {
     if at_expr_start(p) {
+        // A ',' inside parentheses here most likely separates the arguments
+        // (with the ')' missing), not a comma operator.
+        let saved = std::mem::replace(&mut p.parens_without_comma, true);
         expr_bp(p, PREC_BITOR);
+        p.parens_without_comma = saved;
     } else {
         p.error_here(
             codes::EXPECTED_EXPR,
@@ -458,21 +462,30 @@ fn leave(p: &mut Parser) {
 }
 
 /// Consumes, flat, everything up to the end of the enclosing construct: the next
-/// `;` or unmatched closing bracket outside brackets.
+/// unmatched closing bracket, or a `;` outside braces (a `;` inside parentheses
+/// is taken as the end of a statement whose `)` is missing).
 fn skip_nested(p: &mut Parser) {
     let m = p.start();
-    let mut balance = 0usize;
+    let mut parens = 0usize;
+    let mut braces = 0usize;
     loop {
         match p.current() {
             EOF => break,
-            L_PAREN | L_BRACK | L_CURLY => balance += 1,
-            R_PAREN | R_BRACK | R_CURLY => {
-                if balance == 0 {
+            L_PAREN | L_BRACK => parens += 1,
+            L_CURLY => braces += 1,
+            R_PAREN | R_BRACK => {
+                if parens == 0 {
                     break;
                 }
-                balance -= 1;
+                parens -= 1;
             }
-            SEMICOLON if balance == 0 => break,
+            R_CURLY => {
+                if braces == 0 {
+                    break;
+                }
+                braces -= 1;
+            }
+            SEMICOLON if braces == 0 => break,
             _ => {}
         }
         p.bump();
@@ -826,8 +839,9 @@ fn shading_stmt(p: &mut Parser, kind: SyntaxKind) {
     };
     if p.at(L_PAREN) {
         let start = p.current_range().start();
-        let n = arg_list(p);
-        if !allowed.contains(&n) {
+        let (n, closed) = arg_list(p);
+        // Without its `)` the count is unknown: one error about the `)` is enough.
+        if closed && !allowed.contains(&n) {
             let end = p.after_prev().end();
             let range = rowan::TextRange::new(start, end.max(start));
             p.push_error(
@@ -909,12 +923,14 @@ pub(crate) fn at_expr_start(p: &Parser) -> bool {
 }
 
 /// A `{` that opens a block rather than an inline array: its braces hold a `;`
-/// (or a statement keyword) before they close. Inline arrays never do.
+/// (or a statement keyword) before they close, and no unmatched `)`. Inline
+/// arrays never hold a `;`.
 fn at_block_brace(p: &Parser) -> bool {
     if !p.at(L_CURLY) {
         return false;
     }
     let mut depth = 0usize;
+    let mut parens = 0usize;
     let mut i = 0;
     loop {
         match p.nth(i) {
@@ -925,6 +941,10 @@ fn at_block_brace(p: &Parser) -> bool {
                     return false;
                 }
             }
+            L_PAREN => parens += 1,
+            // An unmatched ')' inside: an inline array argument missing its '}'.
+            R_PAREN if parens == 0 => return false,
+            R_PAREN => parens -= 1,
             SEMICOLON | IF_KW | WHILE_KW | DO_KW | FOR_KW | RETURN_KW | BREAK_KW | CONTINUE_KW
             | ILLUMINANCE_KW | ILLUMINATE_KW | SOLAR_KW | TYPEDEF_KW => return true,
             EOF => return false,
@@ -1176,8 +1196,8 @@ fn skip_group_flat(p: &mut Parser) {
     }
 }
 
-/// `( expr, … )`: returns the number of arguments.
-fn arg_list(p: &mut Parser) -> usize {
+/// `( expr, … )`: returns the number of arguments and whether the `)` was there.
+fn arg_list(p: &mut Parser) -> (usize, bool) {
     let m = p.start();
     p.bump(); // (
     let mut n = 0;
@@ -1188,18 +1208,11 @@ fn arg_list(p: &mut Parser) -> usize {
         expr_no_comma(p);
         n += 1;
         if !p.eat(COMMA) {
-            if at_expr_start(p) && !at_block_brace(p) && !p.at(L_PAREN) {
-                p.error_after(
-                    codes::EXPECTED_TOKEN,
-                    format!("expected ',' between arguments, found {}", p.found()),
-                    "separate the arguments with ','",
-                );
-                continue;
-            }
             break;
         }
     }
-    if !p.eat(R_PAREN) {
+    let closed = p.eat(R_PAREN);
+    if !closed {
         p.error_after(
             codes::EXPECTED_R_PAREN,
             format!(
@@ -1210,7 +1223,7 @@ fn arg_list(p: &mut Parser) -> usize {
         );
     }
     m.complete(p, ARG_LIST);
-    n
+    (n, closed)
 }
 
 fn primary(p: &mut Parser) -> Option<CompletedMarker> {
@@ -1222,7 +1235,11 @@ fn primary(p: &mut Parser) -> Option<CompletedMarker> {
             let m = p.start();
             p.bump();
             if at_expr_start(p) {
-                expr(p);
+                if p.parens_without_comma {
+                    expr_no_comma(p);
+                } else {
+                    expr(p);
+                }
             } else {
                 p.error_here(
                     codes::EXPECTED_EXPR,

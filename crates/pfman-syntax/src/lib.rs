@@ -73,7 +73,18 @@ pub fn parse(text: &str) -> Parse {
     let mut p = parser::Parser::new(parser::Input::new(text, &tokens));
     grammar::source_file(&mut p);
     let (green, parse_errors) = builder::build(text, &tokens, p.finish());
-    errors.extend(parse_errors);
+    // An unterminated string swallows its line, so the parser's complaints right
+    // where it stops (a missing ')' or ';') are consequences, not news.
+    let string_ends: Vec<TextSize> = errors
+        .iter()
+        .filter(|e| e.code == codes::UNTERMINATED_STRING)
+        .map(|e| e.range.end())
+        .collect();
+    errors.extend(
+        parse_errors
+            .into_iter()
+            .filter(|e| !string_ends.contains(&e.range.start())),
+    );
     let root = SyntaxNode::new_root(green.clone());
     check_extern_langs(&root, &mut errors);
     errors.sort_by_key(|e| (e.range.start(), e.range.end()));

@@ -144,6 +144,8 @@ pub(crate) struct Parser {
     pub(crate) then_depth: usize,
     /// How many `do` bodies enclose the current point (likewise for `until`).
     pub(crate) do_depth: usize,
+    /// Inside `fixed<…>` arguments: parenthesized expressions take no comma operator.
+    pub(crate) parens_without_comma: bool,
 }
 
 impl Parser {
@@ -155,6 +157,7 @@ impl Parser {
             depth: 0,
             then_depth: 0,
             do_depth: 0,
+            parens_without_comma: false,
         }
     }
 
