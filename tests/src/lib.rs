@@ -1,1 +1,104 @@
-//! pfman-tests: end-to-end tests of the real binaries (see `tests/`).
+//! `pfman-tests`: the end-to-end test harness and the tests that drive the project
+//! as a user does.
+//!
+//! Entry points (for the tests here and in the binaries' own packages):
+//! - [`workspace_root`], [`scratch_dir`]: where the repository is, and a fresh empty
+//!   folder for a test's files.
+//! - [`run`] / [`Run`]: runs a binary, captures its exit status and output as text.
+//! - [`diagnostics_doc`]: parses `docs/diagnostics.md` into its entries (code, title,
+//!   example and the command that runs it).
+//!
+//! Where the tests live: tests that need a binary live in that binary's package
+//! (`crates/pfman-cli/tests/`), because only there does Cargo build the binary
+//! before the tests and name it in `CARGO_BIN_EXE_<name>`, for the profile and
+//! target folder in use; locating `target/<profile>/pfman` from here could run a
+//! stale binary. Those tests use this crate as a dev-dependency. Tests that need no
+//! binary (the fixture corpus, the documents' consistency) live in `tests/tests/`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+pub mod diagnostics_doc;
+
+/// The repository's top folder.
+pub fn workspace_root() -> PathBuf {
+    // This crate lives in `<root>/tests`.
+    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+    here.parent().unwrap_or(here).to_path_buf()
+}
+
+/// A fresh, empty folder for one test, under `base` (pass `env!("CARGO_TARGET_TMPDIR")`
+/// from an integration test, or any folder). `label` names it for whoever looks.
+pub fn scratch_dir(base: &Path, label: &str) -> PathBuf {
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let safe: String = label
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    let dir = base.join(format!(
+        "{safe}-{}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    if let Err(e) = std::fs::create_dir_all(&dir) {
+        panic!("cannot create scratch folder {}: {e}", dir.display());
+    }
+    dir
+}
+
+/// What a finished process did.
+#[derive(Debug)]
+pub struct Run {
+    /// The exit status; `None` if a signal ended it.
+    pub status: Option<i32>,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+impl Run {
+    /// stdout then stderr.
+    pub fn output(&self) -> String {
+        format!("{}{}", self.stdout, self.stderr)
+    }
+}
+
+/// Runs `program` with `args` in `cwd`, with no stdin and no color-forcing
+/// environment, and waits for it.
+pub fn run(program: &Path, args: &[&str], cwd: &Path) -> Run {
+    let mut cmd = Command::new(program);
+    cmd.args(args);
+    finish(&mut cmd, cwd)
+}
+
+/// Runs `line` with `sh -c` in `cwd`, with `path_dir` first on `PATH` (so a
+/// documented `$ pfman …` line runs the binary under test).
+pub fn run_shell(line: &str, cwd: &Path, path_dir: &Path) -> Run {
+    let path = match std::env::var_os("PATH") {
+        Some(old) => {
+            let mut dirs = vec![path_dir.to_path_buf()];
+            dirs.extend(std::env::split_paths(&old));
+            std::env::join_paths(dirs).unwrap_or(old)
+        }
+        None => path_dir.as_os_str().to_owned(),
+    };
+    let mut cmd = Command::new("sh");
+    cmd.arg("-c").arg(line).env("PATH", path);
+    finish(&mut cmd, cwd)
+}
+
+fn finish(cmd: &mut Command, cwd: &Path) -> Run {
+    cmd.current_dir(cwd)
+        .env_remove("CLICOLOR_FORCE")
+        .env_remove("FORCE_COLOR")
+        .stdin(Stdio::null());
+    match cmd.output() {
+        Ok(out) => Run {
+            status: out.status.code(),
+            stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+            stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+        },
+        Err(e) => panic!("cannot run {cmd:?}: {e}"),
+    }
+}
