@@ -1,13 +1,172 @@
-//! `pfman check`: placeholder until the parser lands.
+//! `pfman check PATH…`: reads shaders (`.pf` files, or folders searched recursively)
+//! and reports their diagnostics.
+//!
+//! Files are read in sorted path order and diagnostics are printed sorted by file
+//! and position (problems with the paths themselves first), then a summary line
+//! (human output only). Exit status: 0 when no errors were found (warnings allowed),
+//! 1 when the shaders have errors, 2 when the command could not do its job (bad
+//! usage, a missing, unreadable or non-UTF-8 file, a folder with no `.pf` files).
+//!
+//! For now the diagnostics are the parser's (E00xx); the semantic model's join them
+//! in [`diagnose`].
 
-use std::{path::PathBuf, process::ExitCode};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use pfman_cli::files::{self, SHADERS};
+use pfman_cli::report::{ColorChoice, MessageFormat, Reporter};
+use pfman_diag::{Diagnostic, FileId, Files, Span};
 
 #[derive(clap::Args)]
 pub struct CheckArgs {
-    /// Files or folders of `.pf` shaders.
+    /// Files or folders of `.pf` shaders (folders are searched recursively).
+    #[arg(required = true, value_name = "PATH")]
     pub paths: Vec<PathBuf>,
+    /// How to print diagnostics: `human` (on stderr) or `json` (one object per line
+    /// on stdout).
+    #[arg(long, value_enum, default_value_t, value_name = "FORMAT")]
+    pub message_format: MessageFormat,
+    /// When to color human output.
+    #[arg(long, value_enum, default_value_t, value_name = "WHEN")]
+    pub color: ColorChoice,
 }
 
-pub fn main(_args: CheckArgs) -> ExitCode {
-    ExitCode::SUCCESS
+pub fn main(args: CheckArgs) -> ExitCode {
+    let outcome = check_paths(&args.paths);
+    let mut reporter = Reporter::new(args.message_format, args.color);
+    for d in &outcome.diagnostics {
+        reporter.emit(&outcome.files, d);
+    }
+    reporter.print_summary(outcome.checked);
+    ExitCode::from(reporter.exit_status())
+}
+
+/// What checking a set of paths found.
+pub struct Outcome {
+    /// The texts the diagnostics point into.
+    pub files: Files,
+    /// Every diagnostic, sorted: those about no place first, then by file (in path
+    /// order) and position.
+    pub diagnostics: Vec<Diagnostic>,
+    /// How many files were read and checked.
+    pub checked: usize,
+}
+
+/// Collects the `.pf` files under `paths`, reads and checks each one.
+pub fn check_paths(paths: &[PathBuf]) -> Outcome {
+    let collected = files::collect(paths, SHADERS);
+    let mut store = Files::new();
+    let mut diagnostics = collected.diagnostics;
+    let mut checked = 0;
+    for path in &collected.files {
+        match files::read_source(&mut store, path) {
+            Ok(id) => {
+                checked += 1;
+                diagnostics.extend(diagnose(&store, id));
+            }
+            Err(d) => diagnostics.push(*d),
+        }
+    }
+    // File ids follow the sorted path order, so this sorts by file, then position;
+    // the sort is stable, so diagnostics at one place keep the order they were
+    // found in (a lexer error before the parser error it causes).
+    diagnostics.sort_by_key(|d| d.primary.as_ref().map(|s| (s.file, s.range.start)));
+    Outcome {
+        files: store,
+        diagnostics,
+        checked,
+    }
+}
+
+/// The diagnostics of one file.
+pub fn diagnose(files: &Files, file: FileId) -> Vec<Diagnostic> {
+    let text = files.text(file).unwrap_or_default();
+    let parse = pfman_syntax::parse(text);
+    parse
+        .errors()
+        .iter()
+        .map(|e| syntax_diagnostic(file, e))
+        .collect()
+}
+
+/// A parser error as a diagnostic in `file`.
+pub fn syntax_diagnostic(file: FileId, e: &pfman_syntax::SyntaxError) -> Diagnostic {
+    let range = usize::from(e.range.start())..usize::from(e.range.end());
+    let d = Diagnostic::error(e.code, e.message.clone()).at(Span::new(file, range));
+    match &e.help {
+        Some(help) => d.with_help(help.clone()),
+        None => d,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::fs;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    fn scratch() -> PathBuf {
+        static N: AtomicUsize = AtomicUsize::new(0);
+        let dir = std::env::temp_dir().join(format!(
+            "pfman-check-{}-{}",
+            std::process::id(),
+            N.fetch_add(1, Ordering::Relaxed)
+        ));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn shaders() -> PathBuf {
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/shaders")
+    }
+
+    #[test]
+    fn the_standard_shaders_check_clean() {
+        let out = check_paths(&[shaders()]);
+        assert_eq!(out.checked, 8);
+        assert!(out.diagnostics.is_empty(), "{:#?}", out.diagnostics);
+    }
+
+    #[test]
+    fn diagnostics_are_sorted_by_file_then_position() {
+        let dir = scratch();
+        fs::write(
+            dir.join("b.pf"),
+            "float f() { x = 1 }\nfloat g() { y = 2 }\n",
+        )
+        .unwrap();
+        fs::write(dir.join("a.pf"), "float f() { z = 3 }\n").unwrap();
+        let out = check_paths(&[dir.join("b.pf"), dir.clone(), dir.join("missing.pf")]);
+        assert_eq!(out.checked, 2);
+        let places: Vec<(Option<String>, usize)> = out
+            .diagnostics
+            .iter()
+            .map(|d| match &d.primary {
+                Some(s) => (out.files.name(s.file).map(str::to_owned), s.range.start),
+                None => (None, 0),
+            })
+            .collect();
+        assert_eq!(out.diagnostics[0].code, "E0902");
+        let mut sorted = places.clone();
+        sorted.sort();
+        assert_eq!(places, sorted);
+        let in_a = places
+            .iter()
+            .filter(|p| p.0.as_deref().is_some_and(|n| n.ends_with("a.pf")));
+        let in_b = places
+            .iter()
+            .filter(|p| p.0.as_deref().is_some_and(|n| n.ends_with("b.pf")));
+        assert!(in_a.count() >= 1);
+        assert!(
+            in_b.count() >= 2,
+            "one error per broken function in b.pf: {places:?}"
+        );
+        assert!(
+            out.diagnostics
+                .iter()
+                .skip(1)
+                .all(|d| d.code.starts_with("E00"))
+        );
+    }
 }

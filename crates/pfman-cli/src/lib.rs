@@ -1,0 +1,39 @@
+//! `pfman-cli` (library part): what the `pfman` subcommands share.
+//!
+//! The binary `pfman` (`src/main.rs`) parses the command line and dispatches to one
+//! module per subcommand (`check`, `run`, …). This library holds what more than one
+//! subcommand, and the tests, need:
+//!
+//! - [`codes`]: the command line's own diagnostic codes (E09xx: usage, files, folders)
+//!   and [`DIAGNOSTIC_CODES`], every code this crate can emit;
+//!   [`all_diagnostic_codes`]: every code `pfman` can print, from every crate it runs
+//!   (the diagnostics index test checks `docs/diagnostics.md` against it).
+//! - [`files`]: turning the paths a user typed into source files
+//!   ([`files::collect`]) and reading them ([`files::read_source`]), with a coded
+//!   diagnostic for every way that can fail.
+//! - [`report`]: printing diagnostics as a user asked (`--message-format`,
+//!   `--color`), counting them, the summary line and the exit status.
+//!
+//! Invariants: nothing here panics on user input (paths, file contents, arguments);
+//! every failure is a [`pfman_diag::Diagnostic`] with a code from [`codes`];
+//! output is deterministic (paths are sorted).
+
+pub mod codes;
+pub mod files;
+pub mod report;
+
+pub use codes::DIAGNOSTIC_CODES;
+
+/// Every diagnostic code `pfman` can print: the syntax codes, the command line's
+/// own codes, and those of every other crate the subcommands run.
+///
+/// When a subcommand starts running a new crate that owns codes, add its
+/// `DIAGNOSTIC_CODES` here: `docs/diagnostics.md` is checked against this list.
+pub fn all_diagnostic_codes() -> Vec<&'static str> {
+    let mut all: Vec<&'static str> = Vec::new();
+    all.extend_from_slice(pfman_syntax::DIAGNOSTIC_CODES);
+    all.extend_from_slice(DIAGNOSTIC_CODES);
+    all.sort_unstable();
+    all.dedup();
+    all
+}

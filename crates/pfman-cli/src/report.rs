@@ -1,0 +1,228 @@
+//! Printing diagnostics the way the user asked, counting them, and the exit status.
+//!
+//! Human output (codespan-reporting's rendering) goes to stderr, like a compiler's;
+//! `--message-format json` prints one JSON object per line per diagnostic on stdout,
+//! and nothing else there. Write errors (a closed pipe) are ignored rather than
+//! turned into a panic.
+
+use std::io::{self, IsTerminal, Write};
+
+use pfman_diag::{Diagnostic, Files, Severity};
+
+use crate::codes;
+
+/// `--message-format`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum MessageFormat {
+    /// Rendered for people, with the source line and a caret (on stderr).
+    #[default]
+    Human,
+    /// One JSON object per line per diagnostic (on stdout).
+    Json,
+}
+
+/// `--color`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum ColorChoice {
+    /// Colors when stderr is a terminal and `NO_COLOR` is not set.
+    #[default]
+    Auto,
+    Always,
+    Never,
+}
+
+impl ColorChoice {
+    /// Whether human output written to stderr gets ANSI colors.
+    pub fn resolve(self) -> bool {
+        match self {
+            ColorChoice::Always => true,
+            ColorChoice::Never => false,
+            ColorChoice::Auto => {
+                io::stderr().is_terminal()
+                    && std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty())
+            }
+        }
+    }
+}
+
+/// The process exit statuses of every `pfman` command.
+pub mod exit {
+    /// Nothing wrong (warnings allowed).
+    pub const CLEAN: u8 = 0;
+    /// The inputs have errors.
+    pub const ERRORS: u8 = 1;
+    /// The command could not do its job: bad usage, missing or unreadable files.
+    pub const FAILURE: u8 = 2;
+}
+
+/// Prints diagnostics and keeps count.
+pub struct Reporter {
+    format: MessageFormat,
+    color: bool,
+    errors: usize,
+    warnings: usize,
+    failed: bool,
+}
+
+impl Reporter {
+    pub fn new(format: MessageFormat, color: ColorChoice) -> Reporter {
+        Reporter {
+            format,
+            color: format == MessageFormat::Human && color.resolve(),
+            errors: 0,
+            warnings: 0,
+            failed: false,
+        }
+    }
+
+    /// One diagnostic exactly as [`Reporter::emit`] prints it.
+    pub fn render(&self, files: &Files, d: &Diagnostic) -> String {
+        match self.format {
+            MessageFormat::Human => pfman_diag::render_human(files, d, self.color),
+            MessageFormat::Json => format!("{}\n", pfman_diag::to_json(files, d)),
+        }
+    }
+
+    /// Prints one diagnostic and counts it.
+    pub fn emit(&mut self, files: &Files, d: &Diagnostic) {
+        match d.severity {
+            Severity::Error => self.errors += 1,
+            Severity::Warning => self.warnings += 1,
+            Severity::Note => {}
+        }
+        if d.is_error() && codes::DIAGNOSTIC_CODES.contains(&d.code.as_str()) {
+            self.failed = true;
+        }
+        let text = self.render(files, d);
+        let _ = match self.format {
+            MessageFormat::Human => io::stderr().lock().write_all(text.as_bytes()),
+            MessageFormat::Json => io::stdout().lock().write_all(text.as_bytes()),
+        };
+    }
+
+    pub fn errors(&self) -> usize {
+        self.errors
+    }
+
+    pub fn warnings(&self) -> usize {
+        self.warnings
+    }
+
+    /// The summary line for human output, after `checked` files were checked:
+    /// `error: found 2 errors and 1 warning; 8 files checked`, or
+    /// `checked 8 files: no problems found`. `None` for JSON output, whose stdout
+    /// holds diagnostics only.
+    pub fn summary(&self, checked: usize) -> Option<String> {
+        if self.format == MessageFormat::Json {
+            return None;
+        }
+        let files = plural(checked, "file");
+        Some(match (self.errors, self.warnings) {
+            (0, 0) => format!("checked {files}: no problems found"),
+            (0, w) => format!("warning: found {}; {files} checked", plural(w, "warning")),
+            (e, 0) => format!("error: found {}; {files} checked", plural(e, "error")),
+            (e, w) => format!(
+                "error: found {} and {}; {files} checked",
+                plural(e, "error"),
+                plural(w, "warning")
+            ),
+        })
+    }
+
+    /// Prints [`Reporter::summary`] to stderr (human output only).
+    pub fn print_summary(&self, checked: usize) {
+        if let Some(line) = self.summary(checked) {
+            let _ = writeln!(io::stderr().lock(), "{line}");
+        }
+    }
+
+    /// 2 if the command could not do its job (a command-line code was reported as an
+    /// error), else 1 if any error was reported, else 0.
+    pub fn exit_status(&self) -> u8 {
+        if self.failed {
+            exit::FAILURE
+        } else if self.errors > 0 {
+            exit::ERRORS
+        } else {
+            exit::CLEAN
+        }
+    }
+}
+
+/// `1 file`, `2 files`.
+pub fn plural(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pfman_diag::Span;
+
+    fn setup() -> (Files, Diagnostic) {
+        let mut files = Files::new();
+        let id = files.add("a.pf", "float x = 1\n");
+        let d = Diagnostic::error("E0001", "expected ';'")
+            .at_with(Span::new(id, 11..11), "here")
+            .with_help("add ';'");
+        (files, d)
+    }
+
+    #[test]
+    fn exit_status_follows_what_was_reported() {
+        let (files, d) = setup();
+        let mut r = Reporter::new(MessageFormat::Json, ColorChoice::Never);
+        assert_eq!(r.exit_status(), 0);
+        r.emit(&files, &Diagnostic::warning("W0001", "meh"));
+        assert_eq!(r.exit_status(), 0);
+        r.emit(&files, &d);
+        assert_eq!(r.exit_status(), 1);
+        r.emit(&files, &Diagnostic::error(codes::NOT_FOUND, "no such file"));
+        assert_eq!(r.exit_status(), 2);
+        assert_eq!((r.errors(), r.warnings()), (2, 1));
+    }
+
+    #[test]
+    fn summaries_count_and_pluralize() {
+        let (files, d) = setup();
+        let mut r = Reporter::new(MessageFormat::Human, ColorChoice::Never);
+        assert_eq!(
+            r.summary(1).as_deref(),
+            Some("checked 1 file: no problems found")
+        );
+        r.errors = 2;
+        r.warnings = 1;
+        assert_eq!(
+            r.summary(8).as_deref(),
+            Some("error: found 2 errors and 1 warning; 8 files checked")
+        );
+        r.errors = 0;
+        assert_eq!(
+            r.summary(0).as_deref(),
+            Some("warning: found 1 warning; 0 files checked")
+        );
+        let text = r.render(&files, &d);
+        assert!(text.starts_with("error[E0001]: expected ';'"), "{text}");
+        assert!(!text.contains('\u{1b}'));
+        let json = Reporter::new(MessageFormat::Json, ColorChoice::Always);
+        assert_eq!(json.summary(3), None);
+        let line = json.render(&files, &d);
+        assert!(
+            line.ends_with("}\n") && line.matches('\n').count() == 1,
+            "{line}"
+        );
+        assert!(!line.contains('\u{1b}'));
+    }
+
+    #[test]
+    fn color_choice_is_honoured() {
+        let (files, d) = setup();
+        let r = Reporter::new(MessageFormat::Human, ColorChoice::Always);
+        assert!(r.render(&files, &d).contains('\u{1b}'));
+        assert!(!ColorChoice::Never.resolve());
+    }
+}

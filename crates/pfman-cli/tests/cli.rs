@@ -1,0 +1,256 @@
+//! End-to-end tests of `pfman check`: the real binary, run as a user runs it.
+//!
+//! They live in this package (not in `tests/`) so that Cargo builds the binary first
+//! and names it in `CARGO_BIN_EXE_pfman`; see `pfman_tests`'s crate doc.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use pfman_tests::{Run, run, scratch_dir, workspace_root};
+use serde_json::Value;
+
+fn pfman() -> &'static Path {
+    Path::new(env!("CARGO_BIN_EXE_pfman"))
+}
+
+fn scratch(label: &str) -> PathBuf {
+    scratch_dir(Path::new(env!("CARGO_TARGET_TMPDIR")), label)
+}
+
+fn check(args: &[&str], cwd: &Path) -> Run {
+    let mut all = vec!["check"];
+    all.extend_from_slice(args);
+    run(pfman(), &all, cwd)
+}
+
+/// A shader with one missing `;`, after a comment with non-ASCII characters on the
+/// same line as the error, so columns (characters) and offsets (bytes) differ.
+const BROKEN: &str = "surface s(float px_rc_ci[3])\n{\n    px_rc_ci = {1, 0, 0} /* é → 🙂 */ }\n";
+
+fn no_panic(r: &Run) {
+    assert!(
+        !r.stderr.contains("panicked") && !r.stderr.contains("RUST_BACKTRACE"),
+        "{r:?}"
+    );
+}
+
+fn json_lines(r: &Run) -> Vec<Value> {
+    r.stdout
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("not JSON ({e}): {l:?}\n{r:?}")))
+        .collect()
+}
+
+#[test]
+fn the_standard_shaders_check_clean() {
+    let r = check(&["fixtures/shaders/"], &workspace_root());
+    assert_eq!(r.status, Some(0), "{r:?}");
+    assert_eq!(r.stdout, "");
+    assert_eq!(r.stderr, "checked 8 files: no problems found\n");
+}
+
+#[test]
+fn the_readme_main_command_checks_the_fixtures_clean() {
+    let readme = fs::read_to_string(workspace_root().join("README.md")).unwrap();
+    let prefix = "cargo run --release -p pfman-cli -- ";
+    let line = readme
+        .lines()
+        .find_map(|l| l.trim().trim_matches('`').strip_prefix(prefix))
+        .unwrap_or_else(|| panic!("README.md has no `{prefix}…` command"));
+    let args: Vec<&str> = line.split_whitespace().collect();
+    assert_eq!(args.first(), Some(&"check"), "{line}");
+    let r = run(pfman(), &args, &workspace_root());
+    assert_eq!(r.status, Some(0), "README's main command failed: {r:?}");
+}
+
+#[test]
+fn a_syntax_error_is_shown_with_code_place_caret_and_help() {
+    let dir = scratch("human");
+    fs::write(dir.join("broken.pf"), BROKEN).unwrap();
+    let r = check(&["broken.pf", "--color", "never"], &dir);
+    no_panic(&r);
+    assert_eq!(r.status, Some(1), "{r:?}");
+    assert_eq!(r.stdout, "");
+    let err = &r.stderr;
+    assert!(err.starts_with("error[E00"), "{err}");
+    assert!(err.contains("┌─ broken.pf:3:"), "{err}");
+    assert!(
+        err.lines()
+            .any(|l| l.trim_start().starts_with('│') && l.contains('^')),
+        "{err}"
+    );
+    assert!(
+        err.contains("px_rc_ci = {1, 0, 0}"),
+        "the source line is shown: {err}"
+    );
+    assert!(!err.contains('\u{1b}'), "--color never: {err}");
+    assert!(err.trim_end().ends_with("; 1 file checked"), "{err}");
+    assert!(err.contains("error: found 1 error;"), "{err}");
+}
+
+#[test]
+fn json_lines_have_the_documented_shape_and_true_positions() {
+    let dir = scratch("json");
+    fs::write(dir.join("broken.pf"), BROKEN).unwrap();
+    let r = check(&["--message-format", "json", "broken.pf"], &dir);
+    no_panic(&r);
+    assert_eq!(r.status, Some(1), "{r:?}");
+    assert_eq!(r.stderr, "", "no summary in JSON mode");
+    let lines = json_lines(&r);
+    assert_eq!(lines.len(), 1, "{r:?}");
+    let d = &lines[0];
+    for field in [
+        "file", "severity", "code", "message", "start", "end", "labels", "help",
+    ] {
+        assert!(d.get(field).is_some(), "missing {field}: {d}");
+    }
+    assert_eq!(d["file"], "broken.pf");
+    assert_eq!(d["severity"], "error");
+    assert!(
+        d["code"].as_str().is_some_and(|c| c.starts_with("E00")),
+        "{d}"
+    );
+    assert!(d["message"].as_str().is_some_and(|m| !m.is_empty()), "{d}");
+    assert!(d["labels"].is_array(), "{d}");
+    // line and column (characters, 1-based) agree with the byte offset.
+    for end in ["start", "end"] {
+        let p = &d[end];
+        let offset = p["offset"].as_u64().unwrap() as usize;
+        let before = &BROKEN[..offset];
+        let line = before.matches('\n').count() + 1;
+        let column = before.rsplit('\n').next().unwrap().chars().count() + 1;
+        assert_eq!(p["line"].as_u64(), Some(line as u64), "{d}");
+        assert_eq!(p["column"].as_u64(), Some(column as u64), "{d}");
+    }
+    assert_eq!(d["start"]["line"], 3, "{d}");
+}
+
+#[test]
+fn diagnostics_are_sorted_across_files() {
+    let dir = scratch("sorted");
+    fs::create_dir_all(dir.join("sub")).unwrap();
+    fs::write(dir.join("sub/b.pf"), BROKEN).unwrap();
+    fs::write(dir.join("a.pf"), format!("{BROKEN}{BROKEN}")).unwrap();
+    fs::write(dir.join("ok.pf"), "surface ok() {}\n").unwrap();
+    let r = check(&["--message-format=json", "sub", "."], &dir);
+    assert_eq!(r.status, Some(1), "{r:?}");
+    let places: Vec<(String, u64)> = json_lines(&r)
+        .iter()
+        .map(|d| {
+            (
+                d["file"].as_str().unwrap().to_owned(),
+                d["start"]["offset"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    assert!(places.len() >= 3, "{places:?}");
+    assert!(places.iter().any(|p| p.0.ends_with("a.pf")), "{places:?}");
+    assert!(places.iter().any(|p| p.0.ends_with("b.pf")), "{places:?}");
+    let mut sorted = places.clone();
+    sorted.sort();
+    assert_eq!(places, sorted);
+    // `sub/b.pf` is named twice (directly and through `.`) but reported once.
+    let b = places.iter().filter(|p| p.0.ends_with("b.pf")).count();
+    let a = places.iter().filter(|p| p.0.ends_with("a.pf")).count();
+    assert_eq!(a, 2 * b, "{places:?}");
+}
+
+#[test]
+fn file_problems_are_coded_and_exit_2() {
+    let dir = scratch("files");
+    fs::create_dir_all(dir.join("empty")).unwrap();
+    fs::write(dir.join("notes.txt"), "").unwrap();
+    fs::write(dir.join("latin1.pf"), b"// caf\xe9\nsurface s() {}\n").unwrap();
+    let cases: &[(&str, &str)] = &[
+        ("missing.pf", "E0902"),
+        ("empty", "E0905"),
+        ("notes.txt", "E0906"),
+        ("latin1.pf", "E0904"),
+    ];
+    for (path, code) in cases {
+        let r = check(&[path], &dir);
+        no_panic(&r);
+        assert_eq!(r.status, Some(2), "{path}: {r:?}");
+        assert!(
+            r.stderr.starts_with(&format!("error[{code}]")),
+            "{path}: {r:?}"
+        );
+        assert!(r.stderr.contains(path), "the message names the path: {r:?}");
+        let r = check(&["--message-format", "json", path], &dir);
+        assert_eq!(r.status, Some(2), "{path}: {r:?}");
+        let lines = json_lines(&r);
+        assert_eq!(lines.len(), 1, "{r:?}");
+        assert_eq!(lines[0]["code"], *code);
+    }
+    // The non-UTF-8 file's diagnostic points at the bad byte.
+    let r = check(&["latin1.pf"], &dir);
+    assert!(r.stderr.contains("latin1.pf:1:7"), "{r:?}");
+    // An I/O problem does not stop the other files from being checked.
+    fs::write(dir.join("broken.pf"), BROKEN).unwrap();
+    let r = check(&["--message-format=json", "missing.pf", "broken.pf"], &dir);
+    assert_eq!(r.status, Some(2), "{r:?}");
+    let codes: Vec<String> = json_lines(&r)
+        .iter()
+        .map(|d| d["code"].as_str().unwrap().to_owned())
+        .collect();
+    assert_eq!(codes[0], "E0902");
+    assert!(
+        codes[1..].iter().all(|c| c.starts_with("E00")) && codes.len() >= 2,
+        "{codes:?}"
+    );
+}
+
+#[test]
+fn usage_errors_are_e0901_and_exit_2() {
+    let root = workspace_root();
+    for args in [
+        &["check", "--frobnicate", "x.pf"][..],
+        &["check"][..],
+        &[][..],
+        &["frobnicate"][..],
+        &["check", "--message-format", "yaml", "x.pf"][..],
+    ] {
+        let r = run(pfman(), args, &root);
+        no_panic(&r);
+        assert_eq!(r.status, Some(2), "{args:?}: {r:?}");
+        assert!(r.stderr.starts_with("error[E0901]: "), "{args:?}: {r:?}");
+        assert_eq!(r.stdout, "", "{args:?}");
+    }
+    let r = run(
+        pfman(),
+        &["check", "--bogus", "--message-format", "json"],
+        &root,
+    );
+    assert_eq!(r.status, Some(2), "{r:?}");
+    assert_eq!(json_lines(&r)[0]["code"], "E0901");
+}
+
+#[test]
+fn help_and_version_exit_0_on_stdout() {
+    let root = workspace_root();
+    for (args, expect) in [
+        (&["--help"][..], "Usage: pfman"),
+        (&["check", "--help"][..], "--message-format"),
+        (&["--version"][..], env!("CARGO_PKG_VERSION")),
+    ] {
+        let r = run(pfman(), args, &root);
+        assert_eq!(r.status, Some(0), "{args:?}: {r:?}");
+        assert!(r.stdout.contains(expect), "{args:?}: {r:?}");
+    }
+}
+
+#[test]
+fn colors_only_when_asked_or_on_a_terminal() {
+    let dir = scratch("color");
+    fs::write(dir.join("broken.pf"), BROKEN).unwrap();
+    let r = check(&["--color", "always", "broken.pf"], &dir);
+    assert!(r.stderr.contains('\u{1b}'), "{r:?}");
+    // Captured stderr is a pipe, not a terminal: auto means no color.
+    let r = check(&["broken.pf"], &dir);
+    assert!(!r.stderr.contains('\u{1b}'), "{r:?}");
+    let r = check(
+        &["--color", "always", "--message-format", "json", "broken.pf"],
+        &dir,
+    );
+    assert!(!r.stdout.contains('\u{1b}'), "JSON never has colors: {r:?}");
+}
