@@ -75,7 +75,12 @@ impl Step {
     }
 
     fn command_line(&self) -> String {
-        let mut s = self.program.clone();
+        // Show `cargo`, not the full path of the toolchain's cargo.
+        let mut s = if self.program == cargo() {
+            "cargo".to_owned()
+        } else {
+            self.program.clone()
+        };
         for a in &self.args {
             s.push(' ');
             s.push_str(a);

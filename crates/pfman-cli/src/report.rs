@@ -62,16 +62,39 @@ pub struct Reporter {
     errors: usize,
     warnings: usize,
     failed: bool,
+    /// Where JSON lines go (stdout).
+    out: Box<dyn Write>,
+    /// Where human output and the summary go (stderr).
+    err: Box<dyn Write>,
 }
 
 impl Reporter {
+    /// A reporter that prints to this process's stdout and stderr.
     pub fn new(format: MessageFormat, color: ColorChoice) -> Reporter {
+        let color = format == MessageFormat::Human && color.resolve();
+        Reporter::with_writers(
+            format,
+            color,
+            Box::new(io::stdout()),
+            Box::new(io::stderr()),
+        )
+    }
+
+    /// A reporter that prints JSON lines to `out` and human output to `err`.
+    pub fn with_writers(
+        format: MessageFormat,
+        color: bool,
+        out: Box<dyn Write>,
+        err: Box<dyn Write>,
+    ) -> Reporter {
         Reporter {
             format,
-            color: format == MessageFormat::Human && color.resolve(),
+            color: format == MessageFormat::Human && color,
             errors: 0,
             warnings: 0,
             failed: false,
+            out,
+            err,
         }
     }
 
@@ -94,10 +117,11 @@ impl Reporter {
             self.failed = true;
         }
         let text = self.render(files, d);
-        let _ = match self.format {
-            MessageFormat::Human => io::stderr().lock().write_all(text.as_bytes()),
-            MessageFormat::Json => io::stdout().lock().write_all(text.as_bytes()),
+        let sink = match self.format {
+            MessageFormat::Human => &mut self.err,
+            MessageFormat::Json => &mut self.out,
         };
+        let _ = sink.write_all(text.as_bytes()).and_then(|()| sink.flush());
     }
 
     pub fn errors(&self) -> usize {
@@ -130,9 +154,9 @@ impl Reporter {
     }
 
     /// Prints [`Reporter::summary`] to stderr (human output only).
-    pub fn print_summary(&self, checked: usize) {
+    pub fn print_summary(&mut self, checked: usize) {
         if let Some(line) = self.summary(checked) {
-            let _ = writeln!(io::stderr().lock(), "{line}");
+            let _ = writeln!(self.err, "{line}").and_then(|()| self.err.flush());
         }
     }
 
@@ -172,10 +196,56 @@ mod tests {
         (files, d)
     }
 
+    /// A writer whose bytes the test can read afterwards.
+    #[derive(Clone, Default)]
+    struct Shared(std::rc::Rc<std::cell::RefCell<Vec<u8>>>);
+
+    impl Write for Shared {
+        fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+            self.0.borrow_mut().extend_from_slice(buf);
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+
+    impl Shared {
+        fn text(&self) -> String {
+            String::from_utf8(self.0.borrow().clone()).unwrap()
+        }
+    }
+
+    fn reporter(format: MessageFormat) -> (Reporter, Shared, Shared) {
+        let (out, err) = (Shared::default(), Shared::default());
+        let r = Reporter::with_writers(format, false, Box::new(out.clone()), Box::new(err.clone()));
+        (r, out, err)
+    }
+
+    #[test]
+    fn json_goes_to_stdout_and_human_output_to_stderr() {
+        let (files, d) = setup();
+        let (mut r, out, err) = reporter(MessageFormat::Json);
+        r.emit(&files, &d);
+        r.print_summary(1);
+        assert_eq!(err.text(), "");
+        assert_eq!(out.text(), r.render(&files, &d));
+        let (mut r, out, err) = reporter(MessageFormat::Human);
+        r.emit(&files, &d);
+        r.print_summary(1);
+        assert_eq!(out.text(), "");
+        let shown = err.text();
+        assert!(shown.starts_with("error[E0001]"), "{shown}");
+        assert!(
+            shown.ends_with("\nerror: found 1 error; 1 file checked\n"),
+            "{shown}"
+        );
+    }
+
     #[test]
     fn exit_status_follows_what_was_reported() {
         let (files, d) = setup();
-        let mut r = Reporter::new(MessageFormat::Json, ColorChoice::Never);
+        let (mut r, _, _) = reporter(MessageFormat::Json);
         assert_eq!(r.exit_status(), 0);
         r.emit(&files, &Diagnostic::warning("W0001", "meh"));
         assert_eq!(r.exit_status(), 0);
@@ -208,7 +278,12 @@ mod tests {
         let text = r.render(&files, &d);
         assert!(text.starts_with("error[E0001]: expected ';'"), "{text}");
         assert!(!text.contains('\u{1b}'));
-        let json = Reporter::new(MessageFormat::Json, ColorChoice::Always);
+        let json = Reporter::with_writers(
+            MessageFormat::Json,
+            true,
+            Box::new(io::sink()),
+            Box::new(io::sink()),
+        );
         assert_eq!(json.summary(3), None);
         let line = json.render(&files, &d);
         assert!(
@@ -221,7 +296,12 @@ mod tests {
     #[test]
     fn color_choice_is_honoured() {
         let (files, d) = setup();
-        let r = Reporter::new(MessageFormat::Human, ColorChoice::Always);
+        let r = Reporter::with_writers(
+            MessageFormat::Human,
+            ColorChoice::Always.resolve(),
+            Box::new(io::sink()),
+            Box::new(io::sink()),
+        );
         assert!(r.render(&files, &d).contains('\u{1b}'));
         assert!(!ColorChoice::Never.resolve());
     }
