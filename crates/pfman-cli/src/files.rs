@@ -117,11 +117,13 @@ fn search_folder(root: &Path, kind: Kind, found: &mut Vec<PathBuf>, diags: &mut 
             if file_type.is_dir() {
                 stack.push(path);
             } else if kind.matches(&path) {
-                // A regular file, or a link: a link to a folder named `x.pf` is
-                // skipped; a dangling link is reported when it is read.
-                let is_dir =
-                    file_type.is_symlink() && fs::metadata(&path).is_ok_and(|m| m.is_dir());
-                if !is_dir {
+                // Regular files, and links to them; a dangling link is taken too, so
+                // that reading it reports it. Links to anything else and special
+                // files (reading a FIFO would block) are skipped.
+                let take = file_type.is_file()
+                    || (file_type.is_symlink()
+                        && fs::metadata(&path).map_or(true, |m| m.is_file()));
+                if take {
                     found.push(path);
                 }
             }
@@ -282,6 +284,25 @@ mod tests {
         assert_eq!(got.files, vec![dir.join("d/a.pf")]);
         let got = collect(&[dir.join("loop.pf")], SHADERS);
         assert_eq!(codes_of(&got.diagnostics), ["E0903"]);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn dangling_links_are_reported_and_special_files_skipped() {
+        let dir = scratch();
+        fs::write(dir.join("a.pf"), "").unwrap();
+        std::os::unix::fs::symlink(dir.join("gone.pf"), dir.join("dangling.pf")).unwrap();
+        let status = std::process::Command::new("mkfifo")
+            .arg(dir.join("pipe.pf"))
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let got = collect(std::slice::from_ref(&dir), SHADERS);
+        assert!(got.diagnostics.is_empty(), "{:?}", got.diagnostics);
+        assert_eq!(got.files, vec![dir.join("a.pf"), dir.join("dangling.pf")]);
+        let mut files = Files::new();
+        let d = read_source(&mut files, &dir.join("dangling.pf")).unwrap_err();
+        assert_eq!(d.code, "E0902");
     }
 
     #[test]
