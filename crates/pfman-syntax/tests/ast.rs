@@ -14,18 +14,24 @@ fn show(e: &Expr) -> String {
         Expr::ParenExpr(p) => opt(p.expr()),
         Expr::PrefixExpr(p) => format!(
             "({}{})",
-            p.op_token().map(|t| t.text().to_string()).unwrap_or_default(),
+            p.op_token()
+                .map(|t| t.text().to_string())
+                .unwrap_or_default(),
             opt(p.operand())
         ),
         Expr::PostfixExpr(p) => format!(
             "({}{})",
             opt(p.operand()),
-            p.op_token().map(|t| t.text().to_string()).unwrap_or_default()
+            p.op_token()
+                .map(|t| t.text().to_string())
+                .unwrap_or_default()
         ),
         Expr::BinExpr(b) => format!(
             "({} {} {})",
             opt(b.lhs()),
-            b.op_token().map(|t| t.text().to_string()).unwrap_or_default(),
+            b.op_token()
+                .map(|t| t.text().to_string())
+                .unwrap_or_default(),
             opt(b.rhs())
         ),
         Expr::ConditionalExpr(c) => format!(
@@ -36,7 +42,9 @@ fn show(e: &Expr) -> String {
         ),
         Expr::CastExpr(c) => format!(
             "(cast<{}> {})",
-            c.ty().map(|t| t.syntax().text().to_string()).unwrap_or_default(),
+            c.ty()
+                .map(|t| t.syntax().text().to_string())
+                .unwrap_or_default(),
             opt(c.expr())
         ),
         Expr::CallExpr(c) => format!(
@@ -47,7 +55,10 @@ fn show(e: &Expr) -> String {
         Expr::IndexExpr(i) => format!("{}[{}]", opt(i.base()), opt(i.index())),
         Expr::InlineArray(a) => format!(
             "{{{}}}",
-            a.elements().map(|a| show(&a)).collect::<Vec<_>>().join(", ")
+            a.elements()
+                .map(|a| show(&a))
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
         Expr::ErrorNode(_) => "<error>".to_string(),
     }
@@ -158,7 +169,10 @@ fn items_and_declarations() {
     };
     assert!(pi.ty().is_some_and(|t| t.has_qualifier(Qualifier::Uniform)));
     let init = pi.declarators().next().and_then(|d| d.initializer());
-    assert_eq!(init.map(|e| e.syntax().text().to_string()), Some("3.14".into()));
+    assert_eq!(
+        init.map(|e| e.syntax().text().to_string()),
+        Some("3.14".into())
+    );
 
     let Item::Function(sin) = &items[2] else {
         panic!("function expected")
@@ -182,7 +196,11 @@ fn items_and_declarations() {
     assert_eq!(fixed.exponent().map(|e| show(&e)), Some("15".into()));
     assert_eq!(k.dims().count(), 1);
     assert_eq!(k.default_value().map(|e| show(&e)), Some("{1, 0}".into()));
-    let point = s.params().nth(1).and_then(|p| p.ty()).and_then(|t| t.type_name());
+    let point = s
+        .params()
+        .nth(1)
+        .and_then(|p| p.ty())
+        .and_then(|t| t.type_name());
     assert_eq!(point.map(|n| n.text()), Some("Point".into()));
     let body = s.body().expect("body");
     let Some(Stmt::VarDecl(decl)) = body.stmts().next() else {
@@ -191,7 +209,10 @@ fn items_and_declarations() {
     let ds: Vec<_> = decl.declarators().collect();
     assert_eq!(ds.len(), 3);
     assert_eq!(ds[0].dims().count(), 1);
-    assert_eq!(ds[1].initializer().map(|e| show(&e)), Some("(2 * PI)".into()));
+    assert_eq!(
+        ds[1].initializer().map(|e| show(&e)),
+        Some("(2 * PI)".into())
+    );
     assert!(ds[2].initializer().is_none());
 
     assert!(matches!(items[4], Item::ErrorNode(_)));
@@ -231,24 +252,36 @@ fn statements_accessors() {
     assert!(i.else_branch().is_some());
     let Stmt::IfStmt(i) = &stmts[1] else { panic!() };
     assert!(i.else_branch().is_none() && i.else_token().is_none());
-    let Stmt::WhileStmt(w) = &stmts[2] else { panic!() };
+    let Stmt::WhileStmt(w) = &stmts[2] else {
+        panic!()
+    };
     assert!(w.condition().is_some() && w.body().is_some());
     let Stmt::DoStmt(d) = &stmts[3] else { panic!() };
     assert_eq!(d.condition().map(|e| show(&e)), Some("a".into()));
     assert!(matches!(d.body(), Some(Stmt::ExprStmt(_))));
-    let Stmt::ForStmt(f) = &stmts[4] else { panic!() };
+    let Stmt::ForStmt(f) = &stmts[4] else {
+        panic!()
+    };
     assert_eq!(f.init().map(|e| show(&e)), Some("(i = 0)".into()));
     assert_eq!(f.condition().map(|e| show(&e)), Some("(i < 3)".into()));
     assert_eq!(f.step().map(|e| show(&e)), Some("(i++)".into()));
-    let Stmt::ForStmt(f) = &stmts[5] else { panic!() };
+    let Stmt::ForStmt(f) = &stmts[5] else {
+        panic!()
+    };
     assert!(f.init().is_none() && f.condition().is_none() && f.step().is_none());
     assert!(matches!(f.body(), Some(Stmt::BreakStmt(_))));
-    let Stmt::ForStmt(f) = &stmts[6] else { panic!() };
+    let Stmt::ForStmt(f) = &stmts[6] else {
+        panic!()
+    };
     assert!(f.init().is_none() && f.step().is_none());
     assert_eq!(f.condition().map(|e| show(&e)), Some("c".into()));
-    let Stmt::ReturnStmt(r) = &stmts[7] else { panic!() };
+    let Stmt::ReturnStmt(r) = &stmts[7] else {
+        panic!()
+    };
     assert!(r.expr().is_some());
-    let Stmt::ReturnStmt(r) = &stmts[8] else { panic!() };
+    let Stmt::ReturnStmt(r) = &stmts[8] else {
+        panic!()
+    };
     assert!(r.expr().is_none());
     assert!(matches!(stmts[9], Stmt::EmptyStmt(_)));
 }
@@ -267,18 +300,28 @@ fn shading_statement_accessors() {
          }",
     );
     assert_eq!(stmts.len(), 7);
-    let Stmt::IlluminanceStmt(s) = &stmts[0] else { panic!() };
+    let Stmt::IlluminanceStmt(s) = &stmts[0] else {
+        panic!()
+    };
     assert_eq!(s.args().count(), 0);
     assert!(s.position().is_none() && s.body().is_some());
-    let Stmt::IlluminanceStmt(s) = &stmts[2] else { panic!() };
+    let Stmt::IlluminanceStmt(s) = &stmts[2] else {
+        panic!()
+    };
     assert_eq!(s.position().map(|e| show(&e)), Some("P".into()));
     assert_eq!(s.axis().map(|e| show(&e)), Some("N".into()));
     assert_eq!(s.angle().map(|e| show(&e)), Some("a".into()));
-    let Stmt::IlluminateStmt(s) = &stmts[4] else { panic!() };
+    let Stmt::IlluminateStmt(s) = &stmts[4] else {
+        panic!()
+    };
     assert_eq!(s.args().count(), 3);
-    let Stmt::SolarStmt(s) = &stmts[5] else { panic!() };
+    let Stmt::SolarStmt(s) = &stmts[5] else {
+        panic!()
+    };
     assert!(s.axis().is_none());
-    let Stmt::SolarStmt(s) = &stmts[6] else { panic!() };
+    let Stmt::SolarStmt(s) = &stmts[6] else {
+        panic!()
+    };
     assert_eq!(s.axis().map(|e| show(&e)), Some("A".into()));
     assert_eq!(s.angle().map(|e| show(&e)), Some("a".into()));
     assert!(matches!(s.body(), Some(Stmt::Block(_))));
@@ -287,7 +330,11 @@ fn shading_statement_accessors() {
 #[test]
 fn literal_values() {
     let p = parse("void f() { x = 1 + .5 + 1. + 1e-3 + $2; printf(\"a\\tb\"); }");
-    let lits: Vec<ast::Literal> = p.syntax().descendants().filter_map(ast::Literal::cast).collect();
+    let lits: Vec<ast::Literal> = p
+        .syntax()
+        .descendants()
+        .filter_map(ast::Literal::cast)
+        .collect();
     let values: Vec<Option<f64>> = lits.iter().map(|l| l.number_value()).collect();
     assert_eq!(values, [Some(1.0), Some(0.5), Some(1.0), Some(0.001), None]);
     assert_eq!(lits[0].int_value(), Some(1));

@@ -22,7 +22,11 @@ fn fixture_files() -> Vec<PathBuf> {
 #[test]
 fn every_fixture_snapshot() {
     let files = fixture_files();
-    assert!(files.len() >= 20, "expected the fixture corpus, found {}", files.len());
+    assert!(
+        files.len() >= 20,
+        "expected the fixture corpus, found {}",
+        files.len()
+    );
     for path in files {
         let name = path
             .file_stem()
@@ -31,9 +35,16 @@ fn every_fixture_snapshot() {
             .to_string();
         let text = std::fs::read_to_string(&path).expect("readable fixture");
         let parse = pfman_syntax::parse(&text);
-        assert_eq!(parse.syntax().text().to_string(), text, "{name}: not lossless");
+        assert_eq!(
+            parse.syntax().text().to_string(),
+            text,
+            "{name}: not lossless"
+        );
         if name.starts_with("err-") {
-            assert!(!parse.errors().is_empty(), "{name}: expected errors, got none");
+            assert!(
+                !parse.errors().is_empty(),
+                "{name}: expected errors, got none"
+            );
         } else {
             assert!(
                 parse.errors().is_empty(),
