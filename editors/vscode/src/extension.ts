@@ -1,0 +1,162 @@
+// The pfman extension: starts `pfman-lsp` over stdio for `.pf` files and restarts it on demand.
+// Highlighting (syntaxes/) and editing rules (language-configuration.json) are declarative
+// and work without a server.
+
+import * as vscode from 'vscode';
+import {
+  LanguageClient,
+  LanguageClientOptions,
+  RevealOutputChannelOn,
+  ServerOptions,
+  State,
+  TransportKind,
+} from 'vscode-languageclient/node';
+import { describeFailure, findServer } from './discovery';
+
+/**
+ * The client id. vscode-languageclient reads the trace level from `<id>.trace.server`, so
+ * this must stay `pfman` to match the `pfman.trace.server` setting in package.json.
+ */
+const CLIENT_ID = 'pfman';
+const CLIENT_NAME = 'pfman Language Server';
+
+let client: LanguageClient | undefined;
+let output: vscode.OutputChannel | undefined;
+let traceOutput: vscode.OutputChannel | undefined;
+/** Serializes start/stop/restart so that overlapping restarts never run two servers. */
+let pending: Promise<void> = Promise.resolve();
+
+export function activate(context: vscode.ExtensionContext): void {
+  output = vscode.window.createOutputChannel(CLIENT_NAME);
+  traceOutput = vscode.window.createOutputChannel(`${CLIENT_NAME} Trace`);
+  context.subscriptions.push(output, traceOutput);
+
+  context.subscriptions.push(
+    vscode.commands.registerCommand('pfman.restartServer', () => enqueue(() => restart(context))),
+    vscode.workspace.onDidChangeConfiguration((e) => {
+      if (e.affectsConfiguration('pfman.server')) {
+        log('pfman.server settings changed: restarting the server');
+        void enqueue(() => restart(context));
+      }
+    }),
+  );
+
+  void enqueue(() => start(context));
+}
+
+export function deactivate(): Thenable<void> | undefined {
+  return enqueue(stop);
+}
+
+function enqueue(step: () => Promise<void>): Promise<void> {
+  pending = pending.then(step, step).catch((err: unknown) => {
+    log(`unexpected error: ${errorText(err)}`);
+  });
+  return pending;
+}
+
+function log(line: string): void {
+  output?.appendLine(`[${new Date().toISOString()}] ${line}`);
+}
+
+function errorText(err: unknown): string {
+  return err instanceof Error ? err.message : String(err);
+}
+
+async function restart(context: vscode.ExtensionContext): Promise<void> {
+  await stop();
+  await start(context);
+}
+
+async function stop(): Promise<void> {
+  const running = client;
+  client = undefined;
+  if (running === undefined) {
+    return;
+  }
+  try {
+    if (running.state !== State.Stopped) {
+      await running.stop(5000);
+    }
+  } catch (err) {
+    log(`stopping the server failed: ${errorText(err)}`);
+  }
+  try {
+    await running.dispose();
+  } catch {
+    // Already disposed by a failed start.
+  }
+}
+
+async function start(context: vscode.ExtensionContext): Promise<void> {
+  const config = vscode.workspace.getConfiguration('pfman');
+  const settingPath = config.get<string>('server.path');
+  const extraArgs = (config.get<unknown[]>('server.extraArgs') ?? []).filter(
+    (a): a is string => typeof a === 'string',
+  );
+
+  const found = findServer({
+    settingPath,
+    workspaceFolder: vscode.workspace.workspaceFolders?.[0]?.uri.fsPath,
+    extensionPath: context.extensionPath,
+    envPath: process.env.PATH,
+    envPathExt: process.env.PATHEXT,
+    platform: process.platform,
+  });
+
+  if (found.kind !== 'found') {
+    const message = describeFailure(found);
+    log(message);
+    void showStartError(message);
+    return;
+  }
+
+  log(`starting ${found.path} (found via ${found.source}) with args ${JSON.stringify(extraArgs)} + --stdio`);
+
+  // TransportKind.stdio makes vscode-languageclient append `--stdio` to the arguments.
+  const executable = { command: found.path, args: extraArgs, transport: TransportKind.stdio };
+  const serverOptions: ServerOptions = { run: executable, debug: executable };
+
+  const clientOptions: LanguageClientOptions = {
+    documentSelector: [
+      { scheme: 'file', language: 'pfman' },
+      { scheme: 'untitled', language: 'pfman' },
+    ],
+    synchronize: {
+      // Sent as workspace/didChangeWatchedFiles so cross-file prototypes stay current.
+      fileEvents: vscode.workspace.createFileSystemWatcher('**/*.pf'),
+    },
+    outputChannel: output,
+    traceOutputChannel: traceOutput,
+    revealOutputChannelOn: RevealOutputChannelOn.Never,
+  };
+
+  const next = new LanguageClient(CLIENT_ID, CLIENT_NAME, serverOptions, clientOptions);
+  client = next;
+  try {
+    await next.start();
+    log('server started');
+  } catch (err) {
+    // vscode-languageclient has already shown its own notification for this failure.
+    log(`${found.path} did not start: ${errorText(err)} (its stderr, if any, is above)`);
+    if (client === next) {
+      client = undefined;
+    }
+    try {
+      await next.dispose();
+    } catch {
+      // A client whose start failed may refuse to stop; nothing is left running.
+    }
+  }
+}
+
+async function showStartError(message: string): Promise<void> {
+  const openSettings = 'Open Settings';
+  const showOutput = 'Show Output';
+  const choice = await vscode.window.showErrorMessage(message, openSettings, showOutput);
+  if (choice === openSettings) {
+    await vscode.commands.executeCommand('workbench.action.openSettings', 'pfman.server');
+  } else if (choice === showOutput) {
+    output?.show(true);
+  }
+}
