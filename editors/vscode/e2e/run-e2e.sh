@@ -1,0 +1,103 @@
+#!/bin/sh
+# Packages the extension (optionally with a pfman-lsp binary inside), serves a copy of
+# e2e/workspace in code-server with the .vsix installed, drives it with drive.js, then stops
+# code-server. Exits with drive.js's status: non-zero unless every expectation held.
+#
+# Usage: e2e/run-e2e.sh [--server PATH_TO_PFMAN_LSP] [--port N] [--keep] -- DRIVE_ARGS...
+#   --keep leaves the temporary .vsix, workspace copy and code-server profile (with its logs).
+#   DRIVE_ARGS go to drive.js after --url/--workspace (e.g. --file errors.pf
+#   --screenshot /tmp/p.png --expect-code E0001). See ../README.md.
+# Environment: CODE_SERVER_DIR (default /opt/code-server, made by setup.sh),
+#   VSCODE_E2E_TOOLS (default: shared/tools/vscode-e2e beside the repository or its parent).
+set -eu
+
+HERE=$(cd "$(dirname "$0")" && pwd)
+EXT=$(cd "$HERE/.." && pwd)
+REPO=$(cd "$EXT/../.." && pwd)
+# shared/ sits beside the repository (beside its parent for a worktree under a folder).
+TOOLS=${VSCODE_E2E_TOOLS:-}
+if [ -z "$TOOLS" ]; then
+  for t in "$REPO/../shared/tools/vscode-e2e" "$REPO/../../shared/tools/vscode-e2e"; do
+    if [ -x "$t/run.sh" ]; then TOOLS=$(cd "$t" && pwd); break; fi
+  done
+fi
+CS=${CODE_SERVER_DIR:-/opt/code-server}
+SERVER=
+PORT=18080
+KEEP=
+while [ $# -gt 0 ]; do
+  case $1 in
+    --server) SERVER=${2:?--server needs a path}; shift 2 ;;
+    --port) PORT=${2:?--port needs a number}; shift 2 ;;
+    --keep) KEEP=1; shift ;;
+    --) shift; break ;;
+    *) echo "run-e2e.sh: unknown argument $1 (drive.js arguments go after --)" >&2; exit 2 ;;
+  esac
+done
+
+[ -n "$TOOLS" ] && [ -x "$TOOLS/run.sh" ] || {
+  echo "run-e2e.sh: no shared/tools/vscode-e2e/run.sh beside $REPO; set VSCODE_E2E_TOOLS" >&2; exit 2; }
+[ -f "$CS/package/out/node/entry.js" ] || {
+  echo "run-e2e.sh: no code-server in $CS; run $TOOLS/setup.sh $CS first" >&2; exit 2; }
+if [ -n "$SERVER" ] && [ ! -x "$SERVER" ]; then
+  echo "run-e2e.sh: --server $SERVER is not an executable file" >&2; exit 2
+fi
+
+TMP=$(mktemp -d)
+PGID=
+PLACED=
+PROFILE=
+cleanup() {
+  if [ -n "$PGID" ]; then
+    kill -TERM "-$PGID" 2>/dev/null || true
+    i=0
+    while [ $i -lt 20 ] && kill -0 "-$PGID" 2>/dev/null; do sleep 0.5; i=$((i + 1)); done
+    kill -KILL "-$PGID" 2>/dev/null || true
+  fi
+  if [ -n "$PLACED" ]; then rm -rf "$EXT/server"; fi
+  if [ -z "$KEEP" ]; then
+    rm -rf "$TMP"
+    case $PROFILE in /tmp/tmp.*) rm -rf "${PROFILE%/user}" ;; esac
+  fi
+}
+trap cleanup EXIT INT TERM
+
+# 1. The .vsix, with the server bundled when one is given.
+cd "$EXT"
+[ -d node_modules ] || npm ci
+if [ -n "$SERVER" ]; then
+  if [ -e server ]; then echo "run-e2e.sh: $EXT/server exists; move it away first" >&2; exit 2; fi
+  mkdir server && PLACED=1
+  cp "$SERVER" server/pfman-lsp && chmod 755 server/pfman-lsp
+fi
+npx vsce package --out "$TMP/pfman.vsix" >"$TMP/vsce.log" 2>&1 || { cat "$TMP/vsce.log"; exit 1; }
+echo "packaged $TMP/pfman.vsix$([ -n "$SERVER" ] && echo " with $SERVER as server/pfman-lsp")"
+
+# 2. code-server on a copy of the workspace, in its own process group so it stops whole.
+cp -r "$HERE/workspace" "$TMP/ws"
+setsid --wait sh -c 'echo $$ >"$1/pgid"; exec "$2/run.sh" "$3" "$1/pfman.vsix" "$1/ws" "$4" >"$1/run.out"' \
+  sh "$TMP" "$TOOLS" "$CS" "$PORT"
+PGID=$(cat "$TMP/pgid")
+i=0
+until curl -fsS "http://127.0.0.1:$PORT/healthz" >/dev/null 2>&1; do
+  i=$((i + 1))
+  [ $i -le 120 ] || { echo "run-e2e.sh: code-server did not answer on port $PORT within 60 s" >&2; exit 1; }
+  sleep 0.5
+done
+echo "code-server up on 127.0.0.1:$PORT (process group $PGID)"
+
+# 3. Drive it.
+cd "$HERE"
+[ -d node_modules ] || npm ci
+status=0
+node drive.js --url "http://127.0.0.1:$PORT" --workspace "$TMP/ws" "$@" || status=$?
+
+# The extension's output channels (its log, the server's stderr, the LSP trace), for the record.
+PROFILE=$(ps -eo pgid=,args= | awk -v g="$PGID" '$1 == g' |
+  sed -n 's/.*--user-data-dir \([^ ]*\).*/\1/p' | head -n 1)
+if [ -n "$PROFILE" ]; then
+  for log in "$PROFILE"/logs/*/exthost*/output_logging_*/*"pfman Language Server"*.log; do
+    if [ -s "$log" ]; then echo "--- $(basename "$log")"; tail -n 40 "$log"; fi
+  done
+fi
+exit $status
