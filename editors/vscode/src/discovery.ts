@@ -23,8 +23,6 @@ export interface DiscoveryInput {
   extensionPath: string;
   /** The PATH environment variable. */
   envPath: string | undefined;
-  /** The PATHEXT environment variable (Windows only). */
-  envPathExt?: string | undefined;
   platform: NodeJS.Platform;
 }
 
@@ -87,8 +85,7 @@ export function resolveSettingPath(setting: string, base: string | undefined): s
 }
 
 export function bundledServerPath(extensionPath: string, platform: NodeJS.Platform): string {
-  const exe = platform === 'win32' ? `${SERVER_NAME}.exe` : SERVER_NAME;
-  return path.join(extensionPath, 'server', exe);
+  return path.join(extensionPath, 'server', serverFileName(platform));
 }
 
 /**
@@ -117,15 +114,13 @@ function pathDirectories(envPath: string | undefined, platform: NodeJS.Platform)
     .filter((d) => d.length > 0);
 }
 
-function candidateNames(platform: NodeJS.Platform, envPathExt: string | undefined): string[] {
-  if (platform !== 'win32') {
-    return [SERVER_NAME];
-  }
-  const exts = (envPathExt ?? '.EXE;.CMD;.BAT;.COM')
-    .split(';')
-    .map((e) => e.trim())
-    .filter((e) => e.length > 0);
-  return [SERVER_NAME, ...exts.map((e) => SERVER_NAME + e.toLowerCase())];
+/**
+ * The file name looked for in each PATH directory. On Windows only the `.exe` that cargo
+ * builds: Node refuses to spawn a `.cmd`/`.bat` without a shell, so a wrapper script found
+ * through PATHEXT could not be started anyway.
+ */
+function serverFileName(platform: NodeJS.Platform): string {
+  return platform === 'win32' ? `${SERVER_NAME}.exe` : SERVER_NAME;
 }
 
 /** Looks for the server in the three places, in order. */
@@ -151,13 +146,10 @@ export function findServer(input: DiscoveryInput): DiscoveryResult {
   }
 
   const dirs = pathDirectories(input.envPath, input.platform);
-  const names = candidateNames(input.platform, input.envPathExt);
   for (const dir of dirs) {
-    for (const name of names) {
-      const candidate = path.join(dir, name);
-      if (whyNotExecutable(candidate, input.platform) === undefined) {
-        return { kind: 'found', path: candidate, source: 'path' };
-      }
+    const candidate = path.join(dir, serverFileName(input.platform));
+    if (whyNotExecutable(candidate, input.platform) === undefined) {
+      return { kind: 'found', path: candidate, source: 'path' };
     }
   }
   return { kind: 'not-found', bundledPath: bundled, pathDirs: dirs };

@@ -100,7 +100,6 @@ async function start(context: vscode.ExtensionContext): Promise<void> {
     workspaceFolder: vscode.workspace.workspaceFolders?.[0]?.uri.fsPath,
     extensionPath: context.extensionPath,
     envPath: process.env.PATH,
-    envPathExt: process.env.PATHEXT,
     platform: process.platform,
   });
 

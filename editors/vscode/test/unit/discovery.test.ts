@@ -147,11 +147,15 @@ test('an empty PATH is described as empty', () => {
   if (r.kind === 'not-found') assert.match(describeFailure(r), /PATH is empty/);
 });
 
-test('on Windows the bundled binary is pfman-lsp.exe and PATHEXT names are tried', () => {
+test('on Windows the binary is pfman-lsp.exe, bundled and on PATH', () => {
   assert.equal(bundledServerPath('/ext', 'win32'), path.join('/ext', 'server', 'pfman-lsp.exe'));
   assert.equal(bundledServerPath('/ext', 'linux'), path.join('/ext', 'server', 'pfman-lsp'));
   const root = tempDir();
-  const exe = writeFile(path.join(root, 'pfman-lsp.exe'), 0o644); // Windows has no x bit
-  const r = findServer(input({ platform: 'win32', envPath: `"${root}"`, envPathExt: '.COM;.EXE' }));
+  const first = path.join(root, 'first');
+  writeFile(path.join(first, 'pfman-lsp.cmd'), 0o644); // a wrapper script: not spawnable
+  writeFile(path.join(first, 'pfman-lsp'), 0o755); // no .exe: not a Windows program
+  const exe = writeFile(path.join(root, 'second', 'pfman-lsp.exe'), 0o644); // Windows has no x bit
+  const envPath = `${first};"${path.join(root, 'second')}"`; // ';' separates, quotes are allowed
+  const r = findServer(input({ platform: 'win32', envPath }));
   assert.deepEqual(r, { kind: 'found', path: exe, source: 'path' });
 });
