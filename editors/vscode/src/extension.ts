@@ -23,13 +23,16 @@ const CLIENT_NAME = 'pfman Language Server';
 let client: LanguageClient | undefined;
 let output: vscode.OutputChannel | undefined;
 let traceOutput: vscode.OutputChannel | undefined;
+/** One watcher for the extension's lifetime, shared by every client a restart creates. */
+let pfWatcher: vscode.FileSystemWatcher | undefined;
 /** Serializes start/stop/restart so that overlapping restarts never run two servers. */
 let pending: Promise<void> = Promise.resolve();
 
 export function activate(context: vscode.ExtensionContext): void {
   output = vscode.window.createOutputChannel(CLIENT_NAME);
   traceOutput = vscode.window.createOutputChannel(`${CLIENT_NAME} Trace`);
-  context.subscriptions.push(output, traceOutput);
+  pfWatcher = vscode.workspace.createFileSystemWatcher('**/*.pf');
+  context.subscriptions.push(output, traceOutput, pfWatcher);
 
   context.subscriptions.push(
     vscode.commands.registerCommand('pfman.restartServer', () => enqueue(() => restart(context))),
@@ -123,7 +126,7 @@ async function start(context: vscode.ExtensionContext): Promise<void> {
     ],
     synchronize: {
       // Sent as workspace/didChangeWatchedFiles so cross-file prototypes stay current.
-      fileEvents: vscode.workspace.createFileSystemWatcher('**/*.pf'),
+      fileEvents: pfWatcher,
     },
     outputChannel: output,
     traceOutputChannel: traceOutput,
