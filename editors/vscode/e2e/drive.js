@@ -2,14 +2,16 @@
 // Drives the pfman extension in a running code-server workbench with headless Debian chromium.
 //
 // It opens FILE from WORKSPACE, reports whether the editor is in the pfman language and how
-// many distinct token colours the grammar produced, optionally hovers a word (and saves
+// many distinct token colours the grammar produced, optionally runs commands from the
+// Command Palette (e.g. "pfman: Restart Language Server"), optionally hovers a word (and saves
 // SCREENSHOT-hover.png), opens the Problems panel, waits for it to list the expected
 // diagnostic codes, and saves SCREENSHOT.
 //
 // Usage:
 //   node drive.js --url http://127.0.0.1:18080 --workspace /abs/ws --file shader.pf \
 //     --screenshot shot.png [--expect-code E0001]... [--expect-language pfman] \
-//     [--min-colours 5] [--hover WORD --expect-hover TEXT]... [--timeout 90] [--chromium PATH]
+//     [--min-colours 5] [--run-command TITLE]... [--hover WORD --expect-hover TEXT]... \
+//     [--timeout 90] [--chromium PATH]
 //
 // Exit status: 0 when every expectation held, 1 when one failed (the reason is printed),
 // 2 on bad arguments. Needs `npm ci` in this folder (puppeteer-core; no browser download).
@@ -22,15 +24,15 @@ function usage(message) {
   console.error(`drive.js: ${message}`);
   console.error(
     'usage: node drive.js --url URL --workspace DIR --file NAME --screenshot PNG ' +
-      '[--expect-code CODE]... [--expect-language ID] [--min-colours N] ' +
+      '[--expect-code CODE]... [--expect-language ID] [--min-colours N] [--run-command TITLE]... ' +
       '[--hover WORD] [--expect-hover TEXT]... [--timeout SECONDS] [--chromium PATH]',
   );
   process.exit(2);
 }
 
 function parseArgs(argv) {
-  const opts = { expectCode: [], expectHover: [], timeout: 90, chromium: '/usr/bin/chromium', minColours: 0 };
-  const repeatable = { '--expect-code': 'expectCode', '--expect-hover': 'expectHover' };
+  const opts = { expectCode: [], expectHover: [], runCommand: [], timeout: 90, chromium: '/usr/bin/chromium', minColours: 0 };
+  const repeatable = { '--expect-code': 'expectCode', '--expect-hover': 'expectHover', '--run-command': 'runCommand' };
   const single = {
     '--url': 'url',
     '--workspace': 'workspace',
@@ -171,6 +173,25 @@ async function hoverWord(page, word, seconds) {
  * The Problems panel's rows. The accessible label has the message and position but not the
  * code; the visible text has the code (`pfman(E0001)`): keep both.
  */
+/** Runs a command by its title from the Command Palette; false when the palette lacks it. */
+async function runCommand(page, title) {
+  await page.keyboard.press('F1');
+  await page.waitForSelector('.quick-input-widget input', { visible: true, timeout: 10000 });
+  await page.keyboard.type(title, { delay: 10 });
+  const listed = await waitFor(10, () =>
+    page
+      .$$eval('.quick-input-list .monaco-list-row', (els) => els.map((e) => e.getAttribute('aria-label') || ''))
+      .then((labels) => labels.some((l) => l.startsWith(title)))
+      .catch(() => false),
+  );
+  if (!listed) {
+    await page.keyboard.press('Escape');
+    return false;
+  }
+  await page.keyboard.press('Enter');
+  return true;
+}
+
 async function problems(page) {
   return page.$$eval('.markers-panel .monaco-list-row', (els) =>
     els.map((e) => {
@@ -232,6 +253,13 @@ async function main() {
       }
       if (f.colours < opts.minColours) {
         failures.push(`only ${f.colours} distinct token colours, expected at least ${opts.minColours}`);
+      }
+
+      for (const title of opts.runCommand) {
+        const ran = await runCommand(page, title);
+        console.log(`COMMAND ${JSON.stringify(title)} ${ran ? 'ran' : 'not in the Command Palette'}`);
+        if (!ran) failures.push(`the Command Palette has no command ${JSON.stringify(title)}`);
+        await sleep(3000);
       }
 
       if (opts.hover) {
