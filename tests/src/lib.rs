@@ -15,9 +15,11 @@
 //! stale binary. Those tests use this crate as a dev-dependency. Tests that need no
 //! binary (the fixture corpus, the documents' consistency) live in `tests/tests/`.
 
+use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
 
 pub mod diagnostics_doc;
 
@@ -65,7 +67,7 @@ impl Run {
 }
 
 /// Runs `program` with `args` in `cwd`, with no stdin and no color-forcing
-/// environment, and waits for it.
+/// environment, and waits for it (at most [`TIMEOUT`]).
 pub fn run(program: &Path, args: &[&str], cwd: &Path) -> Run {
     let mut cmd = Command::new(program);
     cmd.args(args);
@@ -88,17 +90,78 @@ pub fn run_shell(line: &str, cwd: &Path, path_dir: &Path) -> Run {
     finish(&mut cmd, cwd)
 }
 
+/// How long a process under test may run before it is killed and the test fails:
+/// a hang is a bug to report, not a reason to stall CI.
+pub const TIMEOUT: Duration = Duration::from_secs(120);
+
 fn finish(cmd: &mut Command, cwd: &Path) -> Run {
     cmd.current_dir(cwd)
         .env_remove("CLICOLOR_FORCE")
         .env_remove("FORCE_COLOR")
-        .stdin(Stdio::null());
-    match cmd.output() {
-        Ok(out) => Run {
-            status: out.status.code(),
-            stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-            stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-        },
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    let mut child = match cmd.spawn() {
+        Ok(child) => child,
         Err(e) => panic!("cannot run {cmd:?}: {e}"),
+    };
+    // Drain both pipes while waiting, so a chatty child cannot block on a full pipe.
+    let stdout = drain(child.stdout.take());
+    let stderr = drain(child.stderr.take());
+    let start = Instant::now();
+    let status = loop {
+        match child.try_wait() {
+            Ok(Some(status)) => break status,
+            Ok(None) if start.elapsed() > TIMEOUT => {
+                let _ = child.kill();
+                let _ = child.wait();
+                panic!("{cmd:?} did not finish within {TIMEOUT:?}");
+            }
+            Ok(None) => std::thread::sleep(Duration::from_millis(5)),
+            Err(e) => panic!("cannot wait for {cmd:?}: {e}"),
+        }
+    };
+    Run {
+        status: status.code(),
+        stdout: stdout.join().unwrap_or_default(),
+        stderr: stderr.join().unwrap_or_default(),
+    }
+}
+
+fn drain<R: Read + Send + 'static>(pipe: Option<R>) -> std::thread::JoinHandle<String> {
+    std::thread::spawn(move || {
+        let mut bytes = Vec::new();
+        if let Some(mut pipe) = pipe {
+            let _ = pipe.read_to_end(&mut bytes);
+        }
+        String::from_utf8_lossy(&bytes).into_owned()
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_captures_status_and_both_streams() {
+        let dir = std::env::temp_dir();
+        let r = run_shell("echo out; echo err >&2; exit 3", &dir, &dir);
+        assert_eq!(r.status, Some(3));
+        assert_eq!(r.stdout, "out\n");
+        assert_eq!(r.stderr, "err\n");
+        assert_eq!(r.output(), "out\nerr\n");
+        // More output than a pipe buffer holds does not deadlock.
+        let r = run_shell("head -c 1000000 /dev/zero | tr '\\0' x", &dir, &dir);
+        assert_eq!((r.status, r.stdout.len()), (Some(0), 1_000_000));
+    }
+
+    #[test]
+    fn the_workspace_root_is_found() {
+        let root = workspace_root();
+        assert!(root.join("Cargo.toml").is_file() && root.join("crates").is_dir());
+        let a = scratch_dir(&std::env::temp_dir(), "x/y");
+        let b = scratch_dir(&std::env::temp_dir(), "x/y");
+        assert_ne!(a, b);
+        assert!(a.is_dir() && a.file_name().unwrap().to_string_lossy().starts_with("x_y-"));
     }
 }
