@@ -254,3 +254,43 @@ fn colors_only_when_asked_or_on_a_terminal() {
     );
     assert!(!r.stdout.contains('\u{1b}'), "JSON never has colors: {r:?}");
 }
+
+#[test]
+fn the_syntax_corpus_checks_as_its_names_say() {
+    // fixtures/syntax: `err-*.pf` hold syntax errors, every other file (the language
+    // text's repaired examples `spec-*.pf` included) is valid syntax.
+    let root = workspace_root();
+    let dir = root.join("fixtures/syntax");
+    let mut names: Vec<String> = fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".pf"))
+        .collect();
+    names.sort();
+    assert!(names.iter().any(|n| n.starts_with("spec-")), "{names:?}");
+    assert!(names.iter().any(|n| n.starts_with("err-")), "{names:?}");
+    for name in &names {
+        let path = format!("fixtures/syntax/{name}");
+        let r = check(&["--message-format", "json", &path], &root);
+        no_panic(&r);
+        let lines = json_lines(&r);
+        if name.starts_with("err-") {
+            assert_eq!(r.status, Some(1), "{name}: {r:?}");
+            assert!(!lines.is_empty(), "{name}");
+            for d in &lines {
+                assert!(
+                    d["code"].as_str().is_some_and(|c| c.starts_with("E00")),
+                    "{name}: {d}"
+                );
+                assert_eq!(d["file"], path.as_str());
+            }
+            // The human rendering shows the same diagnostics.
+            let human = check(&[&path], &root);
+            let shown = human.stderr.matches("error[E00").count();
+            assert_eq!(shown, lines.len(), "{name}: {human:?}");
+        } else {
+            assert_eq!(r.status, Some(0), "{name}: {r:?}");
+            assert!(lines.is_empty(), "{name}: {r:?}");
+        }
+    }
+}
