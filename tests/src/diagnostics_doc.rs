@@ -60,6 +60,19 @@ impl Example {
     }
 }
 
+impl Example {
+    /// The output a console example shows (its non-empty lines that are not `$ `
+    /// commands), trailing spaces trimmed.
+    pub fn shown_output(&self) -> Vec<&str> {
+        self.body
+            .lines()
+            .filter(|l| !l.starts_with("$ "))
+            .map(str::trim_end)
+            .filter(|l| !l.is_empty())
+            .collect()
+    }
+}
+
 /// Whether `s` is a diagnostic code: `E` or `W` and four digits.
 pub fn is_code(s: &str) -> bool {
     s.len() == 5
@@ -200,6 +213,10 @@ ignored
         let ex = entries[1].example.as_ref().unwrap();
         assert_eq!(ex.runner, Runner::Console);
         assert_eq!(ex.commands(), ["mkdir x", "pfman check missing.pf"]);
+        assert_eq!(
+            ex.shown_output(),
+            ["error[E0902]: no such file or folder: `missing.pf`"]
+        );
         assert_eq!(entries[2].example, None);
     }
 

@@ -5,7 +5,8 @@
 //! Examples are dispatched by their fenced block's info string: `pf` runs
 //! `pfman check example.pf`, `pfs` runs `pfman run example.pfs`, `console` runs each
 //! `$ ` line with `sh -c` in an empty folder, with this build's `pfman` first on
-//! `PATH`.
+//! `PATH`; the output lines a console example shows must be among the lines it
+//! prints.
 
 use std::collections::BTreeSet;
 use std::fs;
@@ -110,6 +111,17 @@ fn run_example(e: &Entry) -> Result<(), String> {
     let tag = format!("[{}]", e.code);
     if !output.contains(&tag) {
         return Err(format!("the output does not show {tag}:\n{output}"));
+    }
+    if ex.runner == Runner::Console {
+        // What the document shows a reader is what the command prints.
+        let actual: Vec<&str> = output.lines().map(str::trim_end).collect();
+        for line in ex.shown_output() {
+            if !actual.contains(&line) {
+                return Err(format!(
+                    "the example shows `{line}`, which the command does not print:\n{output}"
+                ));
+            }
+        }
     }
     if e.code.starts_with('E') && last.status == Some(0) {
         return Err(format!("an error example exited 0:\n{output}"));
