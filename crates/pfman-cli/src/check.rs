@@ -8,7 +8,7 @@
 //! usage, a missing, unreadable or non-UTF-8 file, a folder with no `.pf` files).
 //!
 //! For now the diagnostics are the parser's (E00xx); the semantic model's join them
-//! in [`diagnose`].
+//! in [`diagnose`], which sees all the files at once.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -57,16 +57,14 @@ pub fn check_paths(paths: &[PathBuf]) -> Outcome {
     let collected = files::collect(paths, SHADERS);
     let mut store = Files::new();
     let mut diagnostics = collected.diagnostics;
-    let mut checked = 0;
+    let mut read = Vec::new();
     for path in &collected.files {
         match files::read_source(&mut store, path) {
-            Ok(id) => {
-                checked += 1;
-                diagnostics.extend(diagnose(&store, id));
-            }
+            Ok(id) => read.push(id),
             Err(d) => diagnostics.push(*d),
         }
     }
+    diagnostics.extend(diagnose(&store, &read));
     // File ids follow the sorted path order, so this sorts by file, then position;
     // the sort is stable, so diagnostics at one place keep the order they were
     // found in (a lexer error before the parser error it causes).
@@ -74,19 +72,21 @@ pub fn check_paths(paths: &[PathBuf]) -> Outcome {
     Outcome {
         files: store,
         diagnostics,
-        checked,
+        checked: read.len(),
     }
 }
 
-/// The diagnostics of one file.
-pub fn diagnose(files: &Files, file: FileId) -> Vec<Diagnostic> {
-    let text = files.text(file).unwrap_or_default();
-    let parse = pfman_syntax::parse(text);
-    parse
-        .errors()
-        .iter()
-        .map(|e| syntax_diagnostic(file, e))
-        .collect()
+/// The diagnostics of a set of files checked together (one program: the semantic
+/// model, when it joins, resolves prototypes across them). For now, each file's
+/// syntax errors.
+pub fn diagnose(files: &Files, ids: &[FileId]) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    for &id in ids {
+        let text = files.text(id).unwrap_or_default();
+        let parse = pfman_syntax::parse(text);
+        out.extend(parse.errors().iter().map(|e| syntax_diagnostic(id, e)));
+    }
+    out
 }
 
 /// A parser error as a diagnostic in `file`.
