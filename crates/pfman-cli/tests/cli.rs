@@ -294,3 +294,38 @@ fn the_syntax_corpus_checks_as_its_names_say() {
         }
     }
 }
+
+#[test]
+fn a_reader_that_stops_early_does_not_make_pfman_panic() {
+    use std::io::{BufRead, BufReader, Read};
+    use std::process::{Command, Stdio};
+    let dir = scratch("pipe");
+    let many: String = (0..5000)
+        .map(|i| format!("float f{i}() {{ x = 1 }}\n"))
+        .collect();
+    fs::write(dir.join("many.pf"), many).unwrap();
+    let mut child = Command::new(pfman())
+        .args(["check", "--message-format", "json", "many.pf"])
+        .current_dir(&dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    {
+        let mut out = BufReader::new(child.stdout.take().unwrap());
+        out.read_line(&mut first).unwrap();
+        // `out` is dropped here: the pipe closes with most of the output unread.
+    }
+    let mut stderr = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut stderr)
+        .unwrap();
+    let status = child.wait().unwrap();
+    assert!(first.starts_with('{'), "{first}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(status.code(), Some(1), "{stderr}");
+}
