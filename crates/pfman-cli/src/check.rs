@@ -162,11 +162,10 @@ mod tests {
             in_b.count() >= 2,
             "one error per broken function in b.pf: {places:?}"
         );
-        assert!(
-            out.diagnostics
-                .iter()
-                .skip(1)
-                .all(|d| d.code.starts_with("E00"))
-        );
+        // Everything after the missing file points into a file; the syntax errors
+        // are among them (semantic ones may join them).
+        assert!(out.diagnostics.iter().skip(1).all(|d| d.primary.is_some()));
+        let syntax = out.diagnostics.iter().filter(|d| d.code == "E0001").count();
+        assert!(syntax >= 3, "{:#?}", out.diagnostics);
     }
 }

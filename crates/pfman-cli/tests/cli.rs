@@ -125,16 +125,27 @@ fn json_lines_have_the_documented_shape_and_true_positions() {
     assert_eq!(d["start"]["line"], 3, "{d}");
 }
 
+/// [`BROKEN`] with its shader named `name` (shaders cannot share a name, even in
+/// different files).
+fn broken(name: &str) -> String {
+    BROKEN.replacen("surface s(", &format!("surface {name}("), 1)
+}
+
 #[test]
 fn diagnostics_are_sorted_across_files() {
     let dir = scratch("sorted");
     fs::create_dir_all(dir.join("sub")).unwrap();
-    fs::write(dir.join("sub/b.pf"), BROKEN).unwrap();
-    fs::write(dir.join("a.pf"), format!("{BROKEN}{BROKEN}")).unwrap();
+    fs::write(dir.join("sub/b.pf"), broken("b")).unwrap();
+    fs::write(
+        dir.join("a.pf"),
+        format!("{}{}", broken("a1"), broken("a2")),
+    )
+    .unwrap();
     fs::write(dir.join("ok.pf"), "surface ok() {}\n").unwrap();
     let r = check(&["--message-format=json", "sub", "."], &dir);
     assert_eq!(r.status, Some(1), "{r:?}");
-    let places: Vec<(String, u64)> = json_lines(&r)
+    let diags = json_lines(&r);
+    let places: Vec<(String, u64)> = diags
         .iter()
         .map(|d| {
             (
@@ -143,16 +154,20 @@ fn diagnostics_are_sorted_across_files() {
             )
         })
         .collect();
-    assert!(places.len() >= 3, "{places:?}");
-    assert!(places.iter().any(|p| p.0.ends_with("a.pf")), "{places:?}");
-    assert!(places.iter().any(|p| p.0.ends_with("b.pf")), "{places:?}");
     let mut sorted = places.clone();
     sorted.sort();
     assert_eq!(places, sorted);
-    // `sub/b.pf` is named twice (directly and through `.`) but reported once.
-    let b = places.iter().filter(|p| p.0.ends_with("b.pf")).count();
-    let a = places.iter().filter(|p| p.0.ends_with("a.pf")).count();
-    assert_eq!(a, 2 * b, "{places:?}");
+    // One syntax error per broken shader; `sub/b.pf` is named twice (directly and
+    // through `.`) but read and reported once.
+    let syntax_in = |file: &str| {
+        diags
+            .iter()
+            .filter(|d| d["file"].as_str().is_some_and(|f| f.ends_with(file)))
+            .filter(|d| d["code"].as_str().is_some_and(|c| c.starts_with("E00")))
+            .count()
+    };
+    assert_eq!((syntax_in("a.pf"), syntax_in("b.pf")), (2, 1), "{places:?}");
+    assert_eq!(syntax_in("ok.pf"), 0);
 }
 
 #[test]
@@ -274,23 +289,26 @@ fn the_syntax_corpus_checks_as_its_names_say() {
         let r = check(&["--message-format", "json", &path], &root);
         no_panic(&r);
         let lines = json_lines(&r);
+        assert!(
+            lines.iter().all(|d| d["file"] == path.as_str()),
+            "{name}: {r:?}"
+        );
+        // Syntax codes only: these files exercise the parser, and semantic
+        // diagnostics may join them.
+        let syntax: Vec<&Value> = lines
+            .iter()
+            .filter(|d| d["code"].as_str().is_some_and(|c| c.starts_with("E00")))
+            .collect();
         if name.starts_with("err-") {
             assert_eq!(r.status, Some(1), "{name}: {r:?}");
-            assert!(!lines.is_empty(), "{name}");
-            for d in &lines {
-                assert!(
-                    d["code"].as_str().is_some_and(|c| c.starts_with("E00")),
-                    "{name}: {d}"
-                );
-                assert_eq!(d["file"], path.as_str());
-            }
+            assert!(!syntax.is_empty(), "{name}: {r:?}");
             // The human rendering shows the same diagnostics.
             let human = check(&[&path], &root);
             let shown = human.stderr.matches("error[E00").count();
-            assert_eq!(shown, lines.len(), "{name}: {human:?}");
+            assert_eq!(shown, syntax.len(), "{name}: {human:?}");
         } else {
-            assert_eq!(r.status, Some(0), "{name}: {r:?}");
-            assert!(lines.is_empty(), "{name}: {r:?}");
+            assert!(syntax.is_empty(), "{name}: {r:?}");
+            assert_ne!(r.status, Some(2), "{name}: {r:?}");
         }
     }
 }
