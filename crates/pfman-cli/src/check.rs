@@ -15,7 +15,7 @@ use std::process::ExitCode;
 
 use pfman_cli::files::{self, SHADERS};
 use pfman_cli::report::{ColorChoice, MessageFormat, Reporter};
-use pfman_diag::{Diagnostic, FileId, Files, Span};
+use pfman_diag::{Diagnostic, FileId, Files};
 
 #[derive(clap::Args)]
 pub struct CheckArgs {
@@ -84,19 +84,14 @@ pub fn diagnose(files: &Files, ids: &[FileId]) -> Vec<Diagnostic> {
     for &id in ids {
         let text = files.text(id).unwrap_or_default();
         let parse = pfman_syntax::parse(text);
-        out.extend(parse.errors().iter().map(|e| syntax_diagnostic(id, e)));
+        out.extend(
+            parse
+                .errors()
+                .iter()
+                .map(|e| pfman_cli::syntax_diagnostic(id, e)),
+        );
     }
     out
-}
-
-/// A parser error as a diagnostic in `file`.
-pub fn syntax_diagnostic(file: FileId, e: &pfman_syntax::SyntaxError) -> Diagnostic {
-    let range = usize::from(e.range.start())..usize::from(e.range.end());
-    let d = Diagnostic::error(e.code, e.message.clone()).at(Span::new(file, range));
-    match &e.help {
-        Some(help) => d.with_help(help.clone()),
-        None => d,
-    }
 }
 
 #[cfg(test)]
