@@ -14,7 +14,7 @@ use crate::parser::Event;
 pub(crate) fn build(
     text: &str,
     tokens: &[Token],
-    mut events: Vec<Event>,
+    (mut events, mut all_errors): (Vec<Event>, Vec<SyntaxError>),
 ) -> (GreenNode, Vec<SyntaxError>) {
     let mut sink = Sink {
         text,
@@ -59,7 +59,12 @@ pub(crate) fn build(
             }
             Event::Finish => sink.finish_node(),
             Event::Token { kind } => sink.token(kind),
-            Event::Error(e) => sink.errors.push(e),
+            Event::Error { index } => {
+                if let Some(e) = all_errors.get_mut(index as usize) {
+                    sink.errors
+                        .push(std::mem::replace(e, SyntaxError::placeholder()));
+                }
+            }
             Event::Tombstone => {}
         }
     }

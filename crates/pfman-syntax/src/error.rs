@@ -22,6 +22,11 @@ impl SyntaxError {
         }
     }
 
+    /// An empty value to move real errors out of a list with.
+    pub(crate) fn placeholder() -> Self {
+        SyntaxError::new("", String::new(), TextRange::default())
+    }
+
     pub(crate) fn with_help(mut self, help: impl Into<String>) -> Self {
         self.help = Some(help.into());
         self

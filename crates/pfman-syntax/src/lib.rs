@@ -95,7 +95,9 @@ pub fn parse(text: &str) -> Parse {
 
 /// `extern` must name `"C"` or `"C++"`.
 fn check_extern_langs(root: &SyntaxNode, errors: &mut Vec<SyntaxError>) {
-    for node in root.descendants() {
+    // `extern` only starts items (inside a block it ends the block), so the
+    // specs are children of top-level items.
+    for node in root.children().flat_map(|item| item.children()) {
         if node.kind() != SyntaxKind::EXTERN_SPEC {
             continue;
         }

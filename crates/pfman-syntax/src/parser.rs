@@ -26,7 +26,10 @@ pub(crate) enum Event {
     Token {
         kind: SyntaxKind,
     },
-    Error(SyntaxError),
+    /// An error, by index into the parser's error list (keeps events small).
+    Error {
+        index: u32,
+    },
     Tombstone,
 }
 
@@ -137,6 +140,7 @@ pub(crate) struct Parser {
     input: Input,
     pos: usize,
     events: Vec<Event>,
+    errors: Vec<SyntaxError>,
     /// Current nesting of statements, blocks and expressions.
     pub(crate) depth: usize,
     /// How many `if` then-branches enclose the current point (an `else` inside a
@@ -153,6 +157,7 @@ impl Parser {
         Parser {
             events: Vec::with_capacity(input.kinds.len() * 2 + 2),
             input,
+            errors: Vec::new(),
             pos: 0,
             depth: 0,
             then_depth: 0,
@@ -161,8 +166,8 @@ impl Parser {
         }
     }
 
-    pub(crate) fn finish(self) -> Vec<Event> {
-        self.events
+    pub(crate) fn finish(self) -> (Vec<Event>, Vec<SyntaxError>) {
+        (self.events, self.errors)
     }
 
     pub(crate) fn nth(&self, n: usize) -> SyntaxKind {
@@ -243,7 +248,9 @@ impl Parser {
         if self.at(ERROR_TOKEN) {
             return;
         }
-        self.events.push(Event::Error(error));
+        let index = u32::try_from(self.errors.len()).unwrap_or(u32::MAX);
+        self.errors.push(error);
+        self.events.push(Event::Error { index });
     }
 
     /// Reports `message` at the current token.
