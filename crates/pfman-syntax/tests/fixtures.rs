@@ -57,3 +57,27 @@ fn every_fixture_snapshot() {
         });
     }
 }
+
+#[test]
+fn error_fixtures_cover_every_code() {
+    let mut seen = std::collections::BTreeSet::new();
+    for path in fixture_files() {
+        let text = std::fs::read_to_string(&path).expect("readable fixture");
+        for e in pfman_syntax::parse(&text).errors() {
+            seen.insert(e.code);
+        }
+    }
+    let missing: Vec<_> = pfman_syntax::DIAGNOSTIC_CODES
+        .iter()
+        .filter(|c| !seen.contains(*c))
+        .collect();
+    assert!(missing.is_empty(), "codes no fixture produces: {missing:?}");
+    let unknown: Vec<_> = seen
+        .iter()
+        .filter(|c| !pfman_syntax::DIAGNOSTIC_CODES.contains(c))
+        .collect();
+    assert!(
+        unknown.is_empty(),
+        "codes missing from DIAGNOSTIC_CODES: {unknown:?}"
+    );
+}
