@@ -178,6 +178,29 @@ mod tests {
     }
 
     #[test]
+    fn unfinished_input_gets_one_error_at_the_end() {
+        for text in [
+            "surface s() { if (",
+            "typedef",
+            "surface s() { diffuse(",
+            "float f() { x = 1;",
+        ] {
+            let parse = parse(text);
+            assert_eq!(parse.errors().len(), 1, "{text}: {:?}", parse.errors());
+            assert_eq!(parse.syntax().text().to_string(), text);
+        }
+        let parse = parse("float f() { x = 1;");
+        assert_eq!(parse.errors()[0].code, codes::EXPECTED_R_CURLY);
+    }
+
+    #[test]
+    fn unterminated_string_does_not_cascade() {
+        let parse = parse("void f() { printf(\"open);\n x = 1; }");
+        let codes: Vec<_> = parse.errors().iter().map(|e| e.code).collect();
+        assert_eq!(codes, [codes::UNTERMINATED_STRING]);
+    }
+
+    #[test]
     fn bad_extern_language() {
         let parse = parse("extern \"Fortran\" float f(float);");
         let codes: Vec<_> = parse.errors().iter().map(|e| e.code).collect();

@@ -150,6 +150,8 @@ pub(crate) struct Parser {
     pub(crate) do_depth: usize,
     /// Inside `fixed<…>` arguments: parenthesized expressions take no comma operator.
     pub(crate) parens_without_comma: bool,
+    /// An error has been reported at the end of the file.
+    eof_error_reported: bool,
 }
 
 impl Parser {
@@ -163,6 +165,7 @@ impl Parser {
             then_depth: 0,
             do_depth: 0,
             parens_without_comma: false,
+            eof_error_reported: false,
         }
     }
 
@@ -247,6 +250,14 @@ impl Parser {
         // a second error about the same spot would only be noise.
         if self.at(ERROR_TOKEN) {
             return;
+        }
+        // At the end of the file everything still open is missing; the first
+        // complaint says it, the rest (usually `;`, `)`, `}` in a row) are noise.
+        if self.at(EOF) {
+            if self.eof_error_reported {
+                return;
+            }
+            self.eof_error_reported = true;
         }
         let index = u32::try_from(self.errors.len()).unwrap_or(u32::MAX);
         self.errors.push(error);
