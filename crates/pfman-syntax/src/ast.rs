@@ -373,11 +373,19 @@ impl FixedType {
     pub fn has_args(&self) -> bool {
         token(&self.0, LT).is_some()
     }
+    /// The size argument (before the `,`; the first argument if the `,` is missing).
     pub fn size(&self) -> Option<Expr> {
-        child_before(&self.0, COMMA)
+        match token(&self.0, COMMA) {
+            Some(_) => child_before(&self.0, COMMA),
+            None => child(&self.0),
+        }
     }
+    /// The exponent argument (after the `,`; the second argument if it is missing).
     pub fn exponent(&self) -> Option<Expr> {
-        child_after(&self.0, COMMA)
+        match token(&self.0, COMMA) {
+            Some(_) => child_after(&self.0, COMMA),
+            None => children(&self.0).nth(1),
+        }
     }
 }
 
@@ -388,8 +396,10 @@ impl ArrayDim {
 }
 
 impl Name {
+    /// The name's token: an identifier (or, in a broken declaration that used
+    /// a keyword as a name, that keyword).
     pub fn ident_token(&self) -> Option<SyntaxToken> {
-        token(&self.0, IDENT)
+        tokens(&self.0).next()
     }
     pub fn text(&self) -> String {
         self.ident_token()
@@ -399,8 +409,9 @@ impl Name {
 }
 
 impl NameRef {
+    /// The name's token: an identifier (or a keyword misused as a name).
     pub fn ident_token(&self) -> Option<SyntaxToken> {
-        token(&self.0, IDENT)
+        tokens(&self.0).next()
     }
     pub fn text(&self) -> String {
         self.ident_token()
@@ -1077,6 +1088,25 @@ impl ErrorNode {
 mod tests {
     use super::*;
     use crate::parse;
+
+    #[test]
+    fn fixed_arguments_survive_a_missing_comma() {
+        let p = parse("fixed<16 8> a; fixed<4, 2> b;");
+        let fixed: Vec<FixedType> = p
+            .syntax()
+            .descendants()
+            .filter_map(FixedType::cast)
+            .collect();
+        let args = |f: &FixedType| {
+            (
+                f.size().map(|e| e.syntax().text().to_string()),
+                f.exponent().map(|e| e.syntax().text().to_string()),
+            )
+        };
+        assert_eq!(args(&fixed[0]), (Some("16".into()), Some("8".into())));
+        assert_eq!(args(&fixed[1]), (Some("4".into()), Some("2".into())));
+        assert_eq!(p.errors().len(), 1);
+    }
 
     #[test]
     fn unescape_decodes() {

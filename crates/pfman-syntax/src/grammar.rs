@@ -108,7 +108,7 @@ fn function_or_decl(p: &mut Parser) {
             "a declaration starts with its type, as in 'float f(float x);'",
         );
     }
-    if p.at(IDENT) && p.nth(1) == L_PAREN {
+    if (p.at(IDENT) || at_keyword_as_name(p)) && p.nth(1) == L_PAREN {
         name(p);
         function_rest(p);
         m.complete(p, FUNCTION);
@@ -204,7 +204,7 @@ fn param_list(p: &mut Parser) {
 fn param(p: &mut Parser) {
     let m = p.start();
     type_ref(p);
-    if p.at(IDENT) {
+    if p.at(IDENT) || at_keyword_as_name(p) {
         name(p);
     }
     while p.at(L_BRACK) {
@@ -224,16 +224,74 @@ fn param(p: &mut Parser) {
     m.complete(p, PARAM);
 }
 
+/// The declared name (an identifier; a keyword standing where the name belongs
+/// is kept as the name, with an error, so the rest of the declaration parses).
 fn name(p: &mut Parser) {
+    if p.current().is_keyword() {
+        keyword_as_name_error(p);
+    }
     let m = p.start();
     p.bump();
     m.complete(p, NAME);
 }
 
+fn keyword_as_name_error(p: &mut Parser) {
+    let kw = p.current().text().unwrap_or_default();
+    p.error_here(
+        codes::EXPECTED_NAME,
+        format!("expected a name, found keyword '{kw}'"),
+        &format!("'{kw}' is a keyword and cannot be used as a name: rename it (e.g. '{kw}_')"),
+    );
+}
+
+/// A keyword where a declared name belongs: followed by what follows a name.
+fn at_keyword_as_name(p: &Parser) -> bool {
+    p.current().is_keyword()
+        && matches!(
+            p.nth(1),
+            EQ | SEMICOLON | COMMA | L_BRACK | L_PAREN | R_PAREN
+        )
+}
+
+/// Keywords that read like ordinary words (`light`, `image`, `unit`, …), used
+/// as a name in an expression: followed by an operator or a closer rather than
+/// by a declared name.
+fn at_soft_keyword_name(p: &Parser, n: usize) -> bool {
+    let k = p.nth(n);
+    let soft = k.is_shading_keyword()
+        || matches!(
+            k,
+            UNIT_KW
+                | TRANSFORM_AS_VECTOR_KW
+                | TRANSFORM_AS_NORMAL_KW
+                | TRANSFORM_AS_POINT_KW
+                | TRANSFORM_AS_PLANE_KW
+                | TRANSFORM_AS_TEXTURE_KW
+        );
+    if !soft {
+        return false;
+    }
+    let mut next = p.nth(n + 1);
+    if next == L_BRACK {
+        // `image[0] = …` indexes a name; `image[3] x` would be a type.
+        let mut i = n + 1;
+        while p.nth(i) == L_BRACK {
+            i = skip_ahead(p, i, L_BRACK, &[R_BRACK]);
+        }
+        next = p.nth(i);
+        return !matches!(next, IDENT) && !next.is_keyword();
+    }
+    infix(next).is_some()
+        || matches!(
+            next,
+            SEMICOLON | R_PAREN | R_BRACK | R_CURLY | PLUS2 | MINUS2 | COLON
+        )
+}
+
 /// `name dims* (= init)?` separated by commas. `inits`: initializers allowed.
 fn declarators(p: &mut Parser, inits: bool, what: &str) {
     loop {
-        if !p.at(IDENT) {
+        if !p.at(IDENT) && !at_keyword_as_name(p) {
             p.error_here(
                 codes::EXPECTED_NAME,
                 format!("expected a name in this {what}, found {}", p.found()),
@@ -277,6 +335,9 @@ fn declarators(p: &mut Parser, inits: bool, what: &str) {
 /// Whether the `n`th token ahead can begin a type.
 fn at_type_start(p: &Parser, n: usize) -> bool {
     let k = p.nth(n);
+    if at_soft_keyword_name(p, n) {
+        return false;
+    }
     k.is_type_qualifier()
         || k.is_base_type_keyword()
         || k == FIXED_KW
@@ -906,20 +967,21 @@ fn infix(kind: SyntaxKind) -> Option<(u8, bool)> {
 }
 
 pub(crate) fn at_expr_start(p: &Parser) -> bool {
-    matches!(
-        p.current(),
-        INT_NUMBER
-            | FLOAT_NUMBER
-            | STRING
-            | EINSTEIN
-            | IDENT
-            | L_PAREN
-            | L_CURLY
-            | PLUS2
-            | MINUS2
-            | MINUS
-            | BANG
-    )
+    at_soft_keyword_name(p, 0)
+        || matches!(
+            p.current(),
+            INT_NUMBER
+                | FLOAT_NUMBER
+                | STRING
+                | EINSTEIN
+                | IDENT
+                | L_PAREN
+                | L_CURLY
+                | PLUS2
+                | MINUS2
+                | MINUS
+                | BANG
+        )
 }
 
 /// A `{` that opens a block rather than an inline array: its braces hold a `;`
@@ -1231,6 +1293,10 @@ fn primary(p: &mut Parser) -> Option<CompletedMarker> {
         INT_NUMBER | FLOAT_NUMBER | STRING => LITERAL,
         EINSTEIN => EINSTEIN_INDEX,
         IDENT => NAME_REF,
+        _ if at_soft_keyword_name(p, 0) => {
+            keyword_as_name_error(p);
+            NAME_REF
+        }
         L_PAREN => {
             let m = p.start();
             p.bump();
