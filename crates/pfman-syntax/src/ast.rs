@@ -588,6 +588,11 @@ impl ForStmt {
     pub fn init(&self) -> Option<Expr> {
         self.part(0)
     }
+    /// A declaration written as the initialization (`for (float i = 0; …)`):
+    /// not pfman, reported as an error, kept so that the names resolve.
+    pub fn init_decl(&self) -> Option<VarDecl> {
+        child(&self.0)
+    }
     pub fn condition(&self) -> Option<Expr> {
         self.part(1)
     }

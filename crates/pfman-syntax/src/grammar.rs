@@ -833,7 +833,9 @@ fn for_stmt(p: &mut Parser) {
         );
     }
     for (i, part) in ["initialization", "condition"].iter().enumerate() {
-        if !p.at(SEMICOLON) && at_expr_start(p) && !at_block_brace(p) {
+        if i == 0 && at_type_start(p, 0) {
+            for_init_decl(p);
+        } else if !p.at(SEMICOLON) && at_expr_start(p) && !at_block_brace(p) {
             expr(p);
         }
         if !p.eat(SEMICOLON) {
@@ -862,6 +864,26 @@ fn for_stmt(p: &mut Parser) {
     }
     body_stmt(p, "after 'for (…)'");
     m.complete(p, FOR_STMT);
+}
+
+/// `for (float i = 0; …)`: C99 style, not pfman (the initialization is an
+/// expression). Parsed as a declaration (without its `;`) with one error, so the
+/// rest of the loop parses.
+fn for_init_decl(p: &mut Parser) {
+    let start = p.current_range().start();
+    let m = p.start();
+    type_ref(p);
+    declarators(p, true, "declaration");
+    m.complete(p, VAR_DECL);
+    let end = p.after_prev().end().max(start);
+    p.push_error(
+        crate::SyntaxError::new(
+            codes::EXPECTED_EXPR,
+            "expected an expression as the initialization of 'for', found a declaration",
+            rowan::TextRange::new(start, end),
+        )
+        .with_help("declare the variable before the loop: 'float i; for (i = 0; …)'"),
+    );
 }
 
 fn jump_stmt(p: &mut Parser, kind: SyntaxKind, what: &str) {

@@ -314,9 +314,16 @@ impl Lexer<'_> {
                 } else {
                     format!("unknown characters {what:?}")
                 };
+                let help = if what.starts_with('#') {
+                    "pfman has no preprocessor: remove '#include' and '#define' lines"
+                } else if what.starts_with('.') {
+                    "pfman has no '.' operator: index arrays with '[ ]'"
+                } else {
+                    "remove it; pfman has no token that starts with it"
+                };
                 self.errors.push(
                     SyntaxError::new(codes::UNKNOWN_CHAR, msg, range(start, self.pos))
-                        .with_help("remove it; pfman has no token that starts with it"),
+                        .with_help(help),
                 );
                 return ERROR_TOKEN;
             }
