@@ -314,3 +314,36 @@ impl CompletedMarker {
         new
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn events_stay_small() {
+        // Parsing a large file records millions of events: keep them compact.
+        assert!(
+            std::mem::size_of::<Event>() <= 12,
+            "{}",
+            std::mem::size_of::<Event>()
+        );
+    }
+
+    #[test]
+    fn typedef_prescan_finds_every_declarator() {
+        let text = "void f() { (A) x; } typedef fixed<8, 4> A, B[2]; typedef A C[3][2], D;";
+        let (tokens, _) = crate::lexer::tokenize(text);
+        let input = Input::new(text, &tokens);
+        let mut names: Vec<&str> = input
+            .kinds
+            .iter()
+            .zip(&input.ranges)
+            .zip(&input.type_name)
+            .filter(|(_, is)| **is)
+            .filter_map(|((_, r), _)| text.get(std::ops::Range::<usize>::from(*r)))
+            .collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names, ["A", "B", "C", "D"]);
+    }
+}
