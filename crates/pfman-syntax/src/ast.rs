@@ -235,15 +235,14 @@ impl Function {
     }
     /// `surface`, `light`, … when the return type is one of them.
     pub fn shading_kind(&self) -> Option<ShadingKind> {
-        let kw = self.ret_type()?.base_keyword()?;
-        Some(match kw.kind() {
-            SURFACE_KW => ShadingKind::Surface,
-            LIGHT_KW => ShadingKind::Light,
-            PRIMITIVE_KW => ShadingKind::Primitive,
-            INTERPOLATOR_KW => ShadingKind::Interpolator,
-            IMAGE_KW => ShadingKind::Image,
-            _ => return None,
-        })
+        match self.ret_type()?.base()? {
+            BaseType::Shading(k) => Some(k),
+            _ => None,
+        }
+    }
+    /// The language of an `extern "C"` / `extern "C++"` prefix.
+    pub fn linkage(&self) -> Option<Linkage> {
+        self.extern_spec()?.linkage()
     }
 }
 
@@ -336,7 +335,40 @@ impl Qualifier {
     }
 }
 
+/// The base of a type, without qualifiers or dimensions.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum BaseType {
+    Void,
+    Float,
+    /// `fixed` or `fixed<size, exponent>`.
+    Fixed(FixedType),
+    /// `surface`, `light`, … (return types of shading functions).
+    Shading(ShadingKind),
+    /// A typedef'd name.
+    Named(NameRef),
+}
+
 impl TypeRef {
+    /// The base type (`None` when the tree is broken there, as in `uniform x`).
+    pub fn base(&self) -> Option<BaseType> {
+        if let Some(f) = self.fixed_type() {
+            return Some(BaseType::Fixed(f));
+        }
+        if let Some(n) = self.type_name() {
+            return Some(BaseType::Named(n));
+        }
+        Some(match self.base_keyword()?.kind() {
+            VOID_KW => BaseType::Void,
+            FLOAT_KW => BaseType::Float,
+            SURFACE_KW => BaseType::Shading(ShadingKind::Surface),
+            LIGHT_KW => BaseType::Shading(ShadingKind::Light),
+            PRIMITIVE_KW => BaseType::Shading(ShadingKind::Primitive),
+            INTERPOLATOR_KW => BaseType::Shading(ShadingKind::Interpolator),
+            IMAGE_KW => BaseType::Shading(ShadingKind::Image),
+            _ => return None,
+        })
+    }
+
     /// Qualifier and attribute tokens, in order.
     pub fn qualifier_tokens(&self) -> impl Iterator<Item = SyntaxToken> + use<> {
         tokens(&self.0).filter(|t| t.kind().is_type_qualifier())

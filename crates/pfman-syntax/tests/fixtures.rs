@@ -81,3 +81,28 @@ fn error_fixtures_cover_every_code() {
         "codes missing from DIAGNOSTIC_CODES: {unknown:?}"
     );
 }
+
+#[test]
+fn fixtures_use_every_node_kind() {
+    use pfman_syntax::SyntaxKind;
+    let mut seen = std::collections::BTreeSet::new();
+    for path in fixture_files() {
+        let text = std::fs::read_to_string(&path).expect("readable fixture");
+        for node in pfman_syntax::parse(&text)
+            .syntax()
+            .descendants_with_tokens()
+        {
+            seen.insert(node.kind());
+        }
+    }
+    // Every node kind and every token kind except the parser-only EOF.
+    let mut missing = Vec::new();
+    for raw in 0..(SyntaxKind::ERROR as u16 + 1) {
+        let kind =
+            <pfman_syntax::PfLanguage as rowan::Language>::kind_from_raw(rowan::SyntaxKind(raw));
+        if kind != SyntaxKind::EOF && !seen.contains(&kind) {
+            missing.push(kind);
+        }
+    }
+    assert!(missing.is_empty(), "no fixture has {missing:?}");
+}
