@@ -70,7 +70,7 @@ impl Parse {
 /// Parses a whole file.
 ///
 /// Offsets are rowan's `u32` [`TextSize`]: `text` must be shorter than 4 GiB
-/// (callers reading files enforce that; the CLI reports larger files itself).
+/// (callers reading files must reject larger ones before parsing).
 pub fn parse(text: &str) -> Parse {
     let (tokens, mut errors) = lexer::tokenize(text);
     let mut p = parser::Parser::new(parser::Input::new(text, &tokens));
