@@ -182,8 +182,55 @@ fn check(text: &str) -> Result<(), TestCaseError> {
     Ok(())
 }
 
+/// The valid fixtures, to cut and splice.
+fn corpus() -> Vec<String> {
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/syntax");
+    let mut texts: Vec<String> = std::fs::read_dir(dir)
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "pf"))
+                .filter_map(|p| std::fs::read_to_string(p).ok())
+                .collect()
+        })
+        .unwrap_or_default();
+    texts.sort();
+    texts
+}
+
+/// A fixture with a random byte range deleted and a random vocabulary token inserted.
+fn edited_fixture() -> impl Strategy<Value = String> {
+    let texts = corpus();
+    let n = texts.len().max(1);
+    (
+        0..n,
+        any::<usize>(),
+        0usize..40,
+        proptest::sample::select(VOCABULARY),
+    )
+        .prop_map(move |(i, at, len, insert)| {
+            let text = texts.get(i).cloned().unwrap_or_default();
+            let mut start = if text.is_empty() { 0 } else { at % text.len() };
+            while !text.is_char_boundary(start) {
+                start -= 1;
+            }
+            let mut end = (start + len).min(text.len());
+            while !text.is_char_boundary(end) {
+                end -= 1;
+            }
+            let mut out = text;
+            out.replace_range(start..end, insert);
+            out
+        })
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
+
+    #[test]
+    fn edited_fixtures(text in edited_fixture()) {
+        check(&text)?;
+    }
 
     #[test]
     fn token_soups(text in soup()) {
