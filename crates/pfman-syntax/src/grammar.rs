@@ -90,8 +90,8 @@ fn typedef(p: &mut Parser) {
             "write the aliased type and then the new names, as in 'typedef float Point[3];'",
         );
     }
-    declarators(p, false, "typedef");
-    expect_semi(p, "after the typedef");
+    let named = declarators(p, false, "typedef");
+    expect_semi_or_recover(p, "after the typedef", named);
     m.complete(p, TYPEDEF);
 }
 
@@ -114,8 +114,8 @@ fn function_or_decl(p: &mut Parser) {
         m.complete(p, FUNCTION);
         return;
     }
-    declarators(p, true, "declaration");
-    expect_semi(p, "after the declaration");
+    let named = declarators(p, true, "declaration");
+    expect_semi_or_recover(p, "after the declaration", named);
     m.complete(p, VAR_DECL);
 }
 
@@ -289,15 +289,23 @@ fn at_soft_keyword_name(p: &Parser, n: usize) -> bool {
 }
 
 /// `name dims* (= init)?` separated by commas. `inits`: initializers allowed.
-fn declarators(p: &mut Parser, inits: bool, what: &str) {
+/// Returns false if a name was missing (that error has been reported).
+fn declarators(p: &mut Parser, inits: bool, what: &str) -> bool {
     loop {
         if !p.at(IDENT) && !at_keyword_as_name(p) {
+            let help = match p.prev_type_name() {
+                Some(name) => format!(
+                    "'{name}' is typedef'd in this file, so it names a type everywhere: \
+                     it cannot also be a variable; rename one of them"
+                ),
+                None => "write the name being declared after its type".to_string(),
+            };
             p.error_here(
                 codes::EXPECTED_NAME,
                 format!("expected a name in this {what}, found {}", p.found()),
-                "write the name being declared after its type",
+                &help,
             );
-            return;
+            return false;
         }
         let d = p.start();
         name(p);
@@ -325,7 +333,7 @@ fn declarators(p: &mut Parser, inits: bool, what: &str) {
         }
         d.complete(p, DECLARATOR);
         if !p.eat(COMMA) {
-            return;
+            return true;
         }
     }
 }
@@ -665,8 +673,8 @@ fn stmt(p: &mut Parser) {
         _ if at_type_start(p, 0) => {
             let m = p.start();
             type_ref(p);
-            declarators(p, true, "declaration");
-            expect_semi(p, "after the declaration");
+            let named = declarators(p, true, "declaration");
+            expect_semi_or_recover(p, "after the declaration", named);
             m.complete(p, VAR_DECL);
         }
         _ if at_expr_start(p) => {
@@ -692,14 +700,22 @@ fn stmt(p: &mut Parser) {
 /// `;` ends the statement. If it is missing: one error; then, if what follows
 /// cannot go on parsing (a stray `)` or `]`), it is skipped up to the next `;`.
 fn expect_semi(p: &mut Parser, after: &str) {
+    expect_semi_or_recover(p, after, true);
+}
+
+/// As [`expect_semi`]; with `report` false (an error was just reported in this
+/// statement) a missing `;` only recovers, silently.
+fn expect_semi_or_recover(p: &mut Parser, after: &str, report: bool) {
     if p.eat(SEMICOLON) {
         return;
     }
-    p.error_after(
-        codes::EXPECTED_SEMICOLON,
-        format!("expected ';' {after}, found {}", p.found()),
-        "add ';' here to end the statement",
-    );
+    if report {
+        p.error_after(
+            codes::EXPECTED_SEMICOLON,
+            format!("expected ';' {after}, found {}", p.found()),
+            "add ';' here to end the statement",
+        );
+    }
     if !at_stmt_start(p) && !at_stmt_keyword(p) && !matches!(p.current(), R_CURLY | EOF) {
         let m = p.start();
         while !matches!(p.current(), SEMICOLON | R_CURLY | L_CURLY | EOF) && !at_stmt_keyword(p) {
@@ -873,7 +889,7 @@ fn for_init_decl(p: &mut Parser) {
     let start = p.current_range().start();
     let m = p.start();
     type_ref(p);
-    declarators(p, true, "declaration");
+    let _named = declarators(p, true, "declaration");
     m.complete(p, VAR_DECL);
     let end = p.after_prev().end().max(start);
     p.push_error(

@@ -39,6 +39,8 @@ pub(crate) struct Input {
     kinds: Vec<SyntaxKind>,
     ranges: Vec<TextRange>,
     type_name: Vec<bool>,
+    /// Text of the typedef'd-name tokens, by token index (for messages).
+    names: std::collections::HashMap<usize, String>,
     eof: TextSize,
 }
 
@@ -62,13 +64,20 @@ impl Input {
                 .unwrap_or_default()
         };
         let names = typedef_names(&kinds, &text_of);
-        let type_name = (0..kinds.len())
+        let type_name: Vec<bool> = (0..kinds.len())
             .map(|i| kinds.get(i) == Some(&IDENT) && names.contains(text_of(i)))
+            .collect();
+        let names = type_name
+            .iter()
+            .enumerate()
+            .filter(|(_, is)| **is)
+            .map(|(i, _)| (i, text_of(i).to_string()))
             .collect();
         Input {
             kinds,
             ranges,
             type_name,
+            names,
             eof: pos,
         }
     }
@@ -192,6 +201,15 @@ impl Parser {
             .get(self.pos + n)
             .copied()
             .unwrap_or(false)
+    }
+
+    /// The previous token's text when it is a typedef'd name (for messages).
+    pub(crate) fn prev_type_name(&self) -> Option<String> {
+        let i = self.pos.checked_sub(1)?;
+        if !self.input.type_name.get(i).copied().unwrap_or(false) {
+            return None;
+        }
+        self.input.names.get(&i).cloned()
     }
 
     /// Position among the non-trivia tokens (for progress checks).
