@@ -46,7 +46,7 @@ fn item(p: &mut Parser) {
     match p.current() {
         TYPEDEF_KW => typedef(p),
         EXTERN_KW => function_or_decl(p),
-        _ if at_type_start(p, 0) => function_or_decl(p),
+        _ if at_type_start(p, 0) || at_unknown_type(p, 0) => function_or_decl(p),
         _ => garbage_items(p),
     }
 }
@@ -162,7 +162,7 @@ fn param_list(p: &mut Parser) {
         if matches!(p.current(), R_PAREN | L_CURLY | SEMICOLON | EOF) {
             break;
         }
-        if at_type_start(p, 0) {
+        if at_type_start(p, 0) || at_unknown_type(p, 0) {
             param(p);
         } else {
             p.error_here(
@@ -354,7 +354,7 @@ fn at_type_start(p: &Parser, n: usize) -> bool {
 
 /// qualifiers* base dims*. Returns false (consuming nothing) if no type starts here.
 fn type_ref(p: &mut Parser) -> bool {
-    if !at_type_start(p, 0) {
+    if !at_type_start(p, 0) && !at_unknown_type(p, 0) {
         return false;
     }
     let m = p.start();
@@ -369,6 +369,7 @@ fn type_ref(p: &mut Parser) -> bool {
             p.bump();
             n.complete(p, NAME_REF);
         }
+        IDENT if at_unknown_type(p, 0) => unknown_type(p),
         _ => p.error_here(
             codes::EXPECTED_TYPE,
             format!("expected a type after the qualifiers, found {}", p.found()),
@@ -380,6 +381,36 @@ fn type_ref(p: &mut Parser) -> bool {
     }
     m.complete(p, TYPE_REF);
     true
+}
+
+/// An identifier that no typedef declares, where a type belongs: followed by the
+/// declared name (`color c`).
+fn at_unknown_type(p: &Parser, n: usize) -> bool {
+    p.nth(n) == IDENT && !p.nth_is_type_name(n) && p.nth(n + 1) == IDENT
+}
+
+/// Keeps the unknown name as the type (a `NAME_REF`) with one error.
+fn unknown_type(p: &mut Parser) {
+    let name = p.nth_text(0);
+    let help = match name {
+        "color" | "point" | "vector" | "normal" => format!(
+            "pfman has no '{name}' type (RenderMan's): write 'float[3]' instead, or declare 'typedef float {name}[3];'"
+        ),
+        "matrix" => "pfman has no 'matrix' type: write 'float[4][4]' instead, or declare 'typedef float matrix[4][4];'".to_string(),
+        "string" => "pfman has no string variables: string literals appear only as printf's first argument".to_string(),
+        "int" | "double" | "bool" | "char" | "long" | "short" => format!(
+            "pfman has no '{name}': use float, or fixed<size, exponent> (fixed<31, 0> for integers)"
+        ),
+        _ => format!("declare it with 'typedef … {name};' or use float or fixed<size, exponent>"),
+    };
+    p.error_here(
+        codes::EXPECTED_TYPE,
+        format!("unknown type '{name}': no typedef in this file declares it"),
+        &help,
+    );
+    let n = p.start();
+    p.bump();
+    n.complete(p, NAME_REF);
 }
 
 /// `fixed` or `fixed<size, exponent>`; the arguments parse above the shifts and
@@ -670,7 +701,7 @@ fn stmt(p: &mut Parser) {
             p.bump();
             m.complete(p, ERROR);
         }
-        _ if at_type_start(p, 0) => {
+        _ if at_type_start(p, 0) || at_unknown_type(p, 0) => {
             let m = p.start();
             type_ref(p);
             let named = declarators(p, true, "declaration");

@@ -35,17 +35,16 @@ pub(crate) enum Event {
 
 /// The parser's view of the input: the non-trivia tokens with their ranges,
 /// and which identifiers name typedef'd types anywhere in the file.
-pub(crate) struct Input {
+pub(crate) struct Input<'t> {
+    text: &'t str,
     kinds: Vec<SyntaxKind>,
     ranges: Vec<TextRange>,
     type_name: Vec<bool>,
-    /// Text of the typedef'd-name tokens, by token index (for messages).
-    names: std::collections::HashMap<usize, String>,
     eof: TextSize,
 }
 
-impl Input {
-    pub(crate) fn new(text: &str, tokens: &[Token]) -> Input {
+impl<'t> Input<'t> {
+    pub(crate) fn new(text: &'t str, tokens: &[Token]) -> Input<'t> {
         let mut kinds = Vec::with_capacity(tokens.len());
         let mut ranges = Vec::with_capacity(tokens.len());
         let mut pos = TextSize::new(0);
@@ -67,17 +66,11 @@ impl Input {
         let type_name: Vec<bool> = (0..kinds.len())
             .map(|i| kinds.get(i) == Some(&IDENT) && names.contains(text_of(i)))
             .collect();
-        let names = type_name
-            .iter()
-            .enumerate()
-            .filter(|(_, is)| **is)
-            .map(|(i, _)| (i, text_of(i).to_string()))
-            .collect();
         Input {
+            text,
             kinds,
             ranges,
             type_name,
-            names,
             eof: pos,
         }
     }
@@ -145,8 +138,8 @@ fn typedef_names<'t>(kinds: &[SyntaxKind], text_of: &dyn Fn(usize) -> &'t str) -
     names
 }
 
-pub(crate) struct Parser {
-    input: Input,
+pub(crate) struct Parser<'t> {
+    input: Input<'t>,
     pos: usize,
     events: Vec<Event>,
     errors: Vec<SyntaxError>,
@@ -163,8 +156,8 @@ pub(crate) struct Parser {
     eof_error_reported: bool,
 }
 
-impl Parser {
-    pub(crate) fn new(input: Input) -> Parser {
+impl<'t> Parser<'t> {
+    pub(crate) fn new(input: Input<'t>) -> Parser<'t> {
         Parser {
             events: Vec::with_capacity(input.kinds.len() * 2 + 2),
             input,
@@ -204,12 +197,22 @@ impl Parser {
     }
 
     /// The previous token's text when it is a typedef'd name (for messages).
-    pub(crate) fn prev_type_name(&self) -> Option<String> {
+    pub(crate) fn prev_type_name(&self) -> Option<&'t str> {
         let i = self.pos.checked_sub(1)?;
         if !self.input.type_name.get(i).copied().unwrap_or(false) {
             return None;
         }
-        self.input.names.get(&i).cloned()
+        self.token_text(i)
+    }
+
+    /// The text of the `n`th token ahead (for messages).
+    pub(crate) fn nth_text(&self, n: usize) -> &'t str {
+        self.token_text(self.pos + n).unwrap_or_default()
+    }
+
+    fn token_text(&self, i: usize) -> Option<&'t str> {
+        let r = self.input.ranges.get(i)?;
+        self.input.text.get(std::ops::Range::<usize>::from(*r))
     }
 
     /// Position among the non-trivia tokens (for progress checks).
