@@ -33,6 +33,19 @@ impl SyntaxError {
     }
 }
 
+impl std::fmt::Display for SyntaxError {
+    /// `error[E0001] at 10..10: expected ';' after the expression, found '}'`
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "error[{}] at {:?}: {}",
+            self.code, self.range, self.message
+        )
+    }
+}
+
+impl std::error::Error for SyntaxError {}
+
 /// The codes, named. Each is listed in `docs/diagnostics.md`.
 pub mod codes {
     /// A `;` is missing (after an expression, declaration, `return`, prototype…).

@@ -204,6 +204,16 @@ mod tests {
     }
 
     #[test]
+    fn errors_display_code_range_and_message() {
+        let parse = parse("void f() { x = 1 }");
+        let shown: Vec<String> = parse.errors().iter().map(ToString::to_string).collect();
+        assert_eq!(
+            shown,
+            ["error[E0001] at 16..16: expected ';' after the expression, found '}'"]
+        );
+    }
+
+    #[test]
     fn bad_extern_language() {
         let parse = parse("extern \"Fortran\" float f(float);");
         let codes: Vec<_> = parse.errors().iter().map(|e| e.code).collect();
