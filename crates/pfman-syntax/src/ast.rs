@@ -235,15 +235,14 @@ impl Function {
     }
     /// `surface`, `light`, … when the return type is one of them.
     pub fn shading_kind(&self) -> Option<ShadingKind> {
-        let kw = self.ret_type()?.base_keyword()?;
-        Some(match kw.kind() {
-            SURFACE_KW => ShadingKind::Surface,
-            LIGHT_KW => ShadingKind::Light,
-            PRIMITIVE_KW => ShadingKind::Primitive,
-            INTERPOLATOR_KW => ShadingKind::Interpolator,
-            IMAGE_KW => ShadingKind::Image,
-            _ => return None,
-        })
+        match self.ret_type()?.base()? {
+            BaseType::Shading(k) => Some(k),
+            _ => None,
+        }
+    }
+    /// The language of an `extern "C"` / `extern "C++"` prefix.
+    pub fn linkage(&self) -> Option<Linkage> {
+        self.extern_spec()?.linkage()
     }
 }
 
@@ -336,7 +335,40 @@ impl Qualifier {
     }
 }
 
+/// The base of a type, without qualifiers or dimensions.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum BaseType {
+    Void,
+    Float,
+    /// `fixed` or `fixed<size, exponent>`.
+    Fixed(FixedType),
+    /// `surface`, `light`, … (return types of shading functions).
+    Shading(ShadingKind),
+    /// A typedef'd name.
+    Named(NameRef),
+}
+
 impl TypeRef {
+    /// The base type (`None` when the tree is broken there, as in `uniform x`).
+    pub fn base(&self) -> Option<BaseType> {
+        if let Some(f) = self.fixed_type() {
+            return Some(BaseType::Fixed(f));
+        }
+        if let Some(n) = self.type_name() {
+            return Some(BaseType::Named(n));
+        }
+        Some(match self.base_keyword()?.kind() {
+            VOID_KW => BaseType::Void,
+            FLOAT_KW => BaseType::Float,
+            SURFACE_KW => BaseType::Shading(ShadingKind::Surface),
+            LIGHT_KW => BaseType::Shading(ShadingKind::Light),
+            PRIMITIVE_KW => BaseType::Shading(ShadingKind::Primitive),
+            INTERPOLATOR_KW => BaseType::Shading(ShadingKind::Interpolator),
+            IMAGE_KW => BaseType::Shading(ShadingKind::Image),
+            _ => return None,
+        })
+    }
+
     /// Qualifier and attribute tokens, in order.
     pub fn qualifier_tokens(&self) -> impl Iterator<Item = SyntaxToken> + use<> {
         tokens(&self.0).filter(|t| t.kind().is_type_qualifier())
@@ -373,11 +405,19 @@ impl FixedType {
     pub fn has_args(&self) -> bool {
         token(&self.0, LT).is_some()
     }
+    /// The size argument (before the `,`; the first argument if the `,` is missing).
     pub fn size(&self) -> Option<Expr> {
-        child_before(&self.0, COMMA)
+        match token(&self.0, COMMA) {
+            Some(_) => child_before(&self.0, COMMA),
+            None => child(&self.0),
+        }
     }
+    /// The exponent argument (after the `,`; the second argument if it is missing).
     pub fn exponent(&self) -> Option<Expr> {
-        child_after(&self.0, COMMA)
+        match token(&self.0, COMMA) {
+            Some(_) => child_after(&self.0, COMMA),
+            None => children(&self.0).nth(1),
+        }
     }
 }
 
@@ -388,8 +428,10 @@ impl ArrayDim {
 }
 
 impl Name {
+    /// The name's token: an identifier (or, in a broken declaration that used
+    /// a keyword as a name, that keyword).
     pub fn ident_token(&self) -> Option<SyntaxToken> {
-        token(&self.0, IDENT)
+        tokens(&self.0).next()
     }
     pub fn text(&self) -> String {
         self.ident_token()
@@ -399,8 +441,9 @@ impl Name {
 }
 
 impl NameRef {
+    /// The name's token: an identifier (or a keyword misused as a name).
     pub fn ident_token(&self) -> Option<SyntaxToken> {
-        token(&self.0, IDENT)
+        tokens(&self.0).next()
     }
     pub fn text(&self) -> String {
         self.ident_token()
@@ -576,6 +619,11 @@ impl ForStmt {
     }
     pub fn init(&self) -> Option<Expr> {
         self.part(0)
+    }
+    /// A declaration written as the initialization (`for (float i = 0; …)`):
+    /// not pfman, reported as an error, kept so that the names resolve.
+    pub fn init_decl(&self) -> Option<VarDecl> {
+        child(&self.0)
     }
     pub fn condition(&self) -> Option<Expr> {
         self.part(1)
@@ -1077,6 +1125,25 @@ impl ErrorNode {
 mod tests {
     use super::*;
     use crate::parse;
+
+    #[test]
+    fn fixed_arguments_survive_a_missing_comma() {
+        let p = parse("fixed<16 8> a; fixed<4, 2> b;");
+        let fixed: Vec<FixedType> = p
+            .syntax()
+            .descendants()
+            .filter_map(FixedType::cast)
+            .collect();
+        let args = |f: &FixedType| {
+            (
+                f.size().map(|e| e.syntax().text().to_string()),
+                f.exponent().map(|e| e.syntax().text().to_string()),
+            )
+        };
+        assert_eq!(args(&fixed[0]), (Some("16".into()), Some("8".into())));
+        assert_eq!(args(&fixed[1]), (Some("4".into()), Some("2".into())));
+        assert_eq!(p.errors().len(), 1);
+    }
 
     #[test]
     fn unescape_decodes() {
