@@ -8,14 +8,14 @@
 //! usage, a missing, unreadable or non-UTF-8 file, a folder with no `.pf` files).
 //!
 //! For now the diagnostics are the parser's (E00xx); the semantic model's join them
-//! in [`diagnose`].
+//! in [`diagnose`], which sees all the files at once.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use pfman_cli::files::{self, SHADERS};
 use pfman_cli::report::{ColorChoice, MessageFormat, Reporter};
-use pfman_diag::{Diagnostic, FileId, Files, Span};
+use pfman_diag::{Diagnostic, FileId, Files};
 
 #[derive(clap::Args)]
 pub struct CheckArgs {
@@ -57,16 +57,14 @@ pub fn check_paths(paths: &[PathBuf]) -> Outcome {
     let collected = files::collect(paths, SHADERS);
     let mut store = Files::new();
     let mut diagnostics = collected.diagnostics;
-    let mut checked = 0;
+    let mut read = Vec::new();
     for path in &collected.files {
         match files::read_source(&mut store, path) {
-            Ok(id) => {
-                checked += 1;
-                diagnostics.extend(diagnose(&store, id));
-            }
+            Ok(id) => read.push(id),
             Err(d) => diagnostics.push(*d),
         }
     }
+    diagnostics.extend(diagnose(&store, &read));
     // File ids follow the sorted path order, so this sorts by file, then position;
     // the sort is stable, so diagnostics at one place keep the order they were
     // found in (a lexer error before the parser error it causes).
@@ -74,29 +72,26 @@ pub fn check_paths(paths: &[PathBuf]) -> Outcome {
     Outcome {
         files: store,
         diagnostics,
-        checked,
+        checked: read.len(),
     }
 }
 
-/// The diagnostics of one file.
-pub fn diagnose(files: &Files, file: FileId) -> Vec<Diagnostic> {
-    let text = files.text(file).unwrap_or_default();
-    let parse = pfman_syntax::parse(text);
-    parse
-        .errors()
-        .iter()
-        .map(|e| syntax_diagnostic(file, e))
-        .collect()
-}
-
-/// A parser error as a diagnostic in `file`.
-pub fn syntax_diagnostic(file: FileId, e: &pfman_syntax::SyntaxError) -> Diagnostic {
-    let range = usize::from(e.range.start())..usize::from(e.range.end());
-    let d = Diagnostic::error(e.code, e.message.clone()).at(Span::new(file, range));
-    match &e.help {
-        Some(help) => d.with_help(help.clone()),
-        None => d,
+/// The diagnostics of a set of files checked together (one program: the semantic
+/// model, when it joins, resolves prototypes across them). For now, each file's
+/// syntax errors.
+pub fn diagnose(files: &Files, ids: &[FileId]) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    for &id in ids {
+        let text = files.text(id).unwrap_or_default();
+        let parse = pfman_syntax::parse(text);
+        out.extend(
+            parse
+                .errors()
+                .iter()
+                .map(|e| pfman_cli::syntax_diagnostic(id, e)),
+        );
     }
+    out
 }
 
 #[cfg(test)]
@@ -162,11 +157,10 @@ mod tests {
             in_b.count() >= 2,
             "one error per broken function in b.pf: {places:?}"
         );
-        assert!(
-            out.diagnostics
-                .iter()
-                .skip(1)
-                .all(|d| d.code.starts_with("E00"))
-        );
+        // Everything after the missing file points into a file; the syntax errors
+        // are among them (semantic ones may join them).
+        assert!(out.diagnostics.iter().skip(1).all(|d| d.primary.is_some()));
+        let syntax = out.diagnostics.iter().filter(|d| d.code == "E0001").count();
+        assert!(syntax >= 3, "{:#?}", out.diagnostics);
     }
 }

@@ -26,21 +26,25 @@ pub(crate) enum Event {
     Token {
         kind: SyntaxKind,
     },
-    Error(SyntaxError),
+    /// An error, by index into the parser's error list (keeps events small).
+    Error {
+        index: u32,
+    },
     Tombstone,
 }
 
 /// The parser's view of the input: the non-trivia tokens with their ranges,
 /// and which identifiers name typedef'd types anywhere in the file.
-pub(crate) struct Input {
+pub(crate) struct Input<'t> {
+    text: &'t str,
     kinds: Vec<SyntaxKind>,
     ranges: Vec<TextRange>,
     type_name: Vec<bool>,
     eof: TextSize,
 }
 
-impl Input {
-    pub(crate) fn new(text: &str, tokens: &[Token]) -> Input {
+impl<'t> Input<'t> {
+    pub(crate) fn new(text: &'t str, tokens: &[Token]) -> Input<'t> {
         let mut kinds = Vec::with_capacity(tokens.len());
         let mut ranges = Vec::with_capacity(tokens.len());
         let mut pos = TextSize::new(0);
@@ -59,10 +63,11 @@ impl Input {
                 .unwrap_or_default()
         };
         let names = typedef_names(&kinds, &text_of);
-        let type_name = (0..kinds.len())
+        let type_name: Vec<bool> = (0..kinds.len())
             .map(|i| kinds.get(i) == Some(&IDENT) && names.contains(text_of(i)))
             .collect();
         Input {
+            text,
             kinds,
             ranges,
             type_name,
@@ -133,10 +138,11 @@ fn typedef_names<'t>(kinds: &[SyntaxKind], text_of: &dyn Fn(usize) -> &'t str) -
     names
 }
 
-pub(crate) struct Parser {
-    input: Input,
+pub(crate) struct Parser<'t> {
+    input: Input<'t>,
     pos: usize,
     events: Vec<Event>,
+    errors: Vec<SyntaxError>,
     /// Current nesting of statements, blocks and expressions.
     pub(crate) depth: usize,
     /// How many `if` then-branches enclose the current point (an `else` inside a
@@ -146,23 +152,27 @@ pub(crate) struct Parser {
     pub(crate) do_depth: usize,
     /// Inside `fixed<…>` arguments: parenthesized expressions take no comma operator.
     pub(crate) parens_without_comma: bool,
+    /// An error has been reported at the end of the file.
+    eof_error_reported: bool,
 }
 
-impl Parser {
-    pub(crate) fn new(input: Input) -> Parser {
+impl<'t> Parser<'t> {
+    pub(crate) fn new(input: Input<'t>) -> Parser<'t> {
         Parser {
             events: Vec::with_capacity(input.kinds.len() * 2 + 2),
             input,
+            errors: Vec::new(),
             pos: 0,
             depth: 0,
             then_depth: 0,
             do_depth: 0,
             parens_without_comma: false,
+            eof_error_reported: false,
         }
     }
 
-    pub(crate) fn finish(self) -> Vec<Event> {
-        self.events
+    pub(crate) fn finish(self) -> (Vec<Event>, Vec<SyntaxError>) {
+        (self.events, self.errors)
     }
 
     pub(crate) fn nth(&self, n: usize) -> SyntaxKind {
@@ -184,6 +194,25 @@ impl Parser {
             .get(self.pos + n)
             .copied()
             .unwrap_or(false)
+    }
+
+    /// The previous token's text when it is a typedef'd name (for messages).
+    pub(crate) fn prev_type_name(&self) -> Option<&'t str> {
+        let i = self.pos.checked_sub(1)?;
+        if !self.input.type_name.get(i).copied().unwrap_or(false) {
+            return None;
+        }
+        self.token_text(i)
+    }
+
+    /// The text of the `n`th token ahead (for messages).
+    pub(crate) fn nth_text(&self, n: usize) -> &'t str {
+        self.token_text(self.pos + n).unwrap_or_default()
+    }
+
+    fn token_text(&self, i: usize) -> Option<&'t str> {
+        let r = self.input.ranges.get(i)?;
+        self.input.text.get(std::ops::Range::<usize>::from(*r))
     }
 
     /// Position among the non-trivia tokens (for progress checks).
@@ -243,7 +272,17 @@ impl Parser {
         if self.at(ERROR_TOKEN) {
             return;
         }
-        self.events.push(Event::Error(error));
+        // At the end of the file everything still open is missing; the first
+        // complaint says it, the rest (usually `;`, `)`, `}` in a row) are noise.
+        if self.at(EOF) {
+            if self.eof_error_reported {
+                return;
+            }
+            self.eof_error_reported = true;
+        }
+        let index = u32::try_from(self.errors.len()).unwrap_or(u32::MAX);
+        self.errors.push(error);
+        self.events.push(Event::Error { index });
     }
 
     /// Reports `message` at the current token.
@@ -294,5 +333,38 @@ impl CompletedMarker {
             *forward_parent = Some(new.pos - self.pos);
         }
         new
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn events_stay_small() {
+        // Parsing a large file records millions of events: keep them compact.
+        assert!(
+            std::mem::size_of::<Event>() <= 12,
+            "{}",
+            std::mem::size_of::<Event>()
+        );
+    }
+
+    #[test]
+    fn typedef_prescan_finds_every_declarator() {
+        let text = "void f() { (A) x; } typedef fixed<8, 4> A, B[2]; typedef A C[3][2], D;";
+        let (tokens, _) = crate::lexer::tokenize(text);
+        let input = Input::new(text, &tokens);
+        let mut names: Vec<&str> = input
+            .kinds
+            .iter()
+            .zip(&input.ranges)
+            .zip(&input.type_name)
+            .filter(|(_, is)| **is)
+            .filter_map(|((_, r), _)| text.get(std::ops::Range::<usize>::from(*r)))
+            .collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names, ["A", "B", "C", "D"]);
     }
 }
