@@ -8,21 +8,24 @@
 //! - [`isa`]: formats, fields, immediates, [`Instr`] (with exact semantics) and
 //!   [`Stream`].
 //! - [`Preset`]: `pixelflow`, `pxpl5`, overrides.
-//! - [`Region`]: one region's state; `Region::read(pe, field)` exposes memory.
+//! - [`Region`]: one region's state; [`Region::read`] exposes memory bit for bit.
+//! - [`validate`]: rejects unsafe or malformed streams with `E08xx` [`StreamError`]s.
+//! - [`run`] / [`run_fresh`]: the fast executor; returns a [`RunReport`].
+//! - [`cost`]: the cost table.
 
+pub mod cost;
+pub mod exec;
 pub mod isa;
+pub mod num;
 pub mod preset;
 pub mod region;
+pub mod report;
+pub mod validate;
 
+pub use cost::{class_of, cost};
+pub use exec::{RunOptions, run, run_fresh};
 pub use isa::*;
 pub use preset::Preset;
 pub use region::Region;
-
-// Executor shape (landing in the next commits, for the reference interpreter to mirror):
-// - `validate(&Stream, &Preset) -> Result<(), Vec<StreamError>>`, where a
-//   `StreamError` has the instruction index, an `E08xx` code and a message;
-// - `run(&Stream, &mut Region, &RunOptions) -> Result<RunReport, Vec<StreamError>>`
-//   validates and runs a stream on a region's state (several streams per session);
-// - `run_fresh(&Stream, &Preset, origin, &RunOptions)` runs on a fresh region and
-//   returns `(Region, RunReport)`;
-// - `cost(&Instr, &Preset) -> u64` the cycles of one instruction (formats only).
+pub use report::RunReport;
+pub use validate::{StreamError, validate};

@@ -40,8 +40,11 @@ pub fn low_mask(width: u32) -> u64 {
 
 impl Region {
     /// A fresh region: memory and backing store zeroed, every PE enabled, no outputs.
-    /// `origin` is the screen position of PE (0, 0).
+    /// `origin` is the screen position of PE (0, 0); each coordinate is clamped to
+    /// ±2^31 so that the expression evaluators' products stay exact.
     pub fn new(preset: &Preset, origin: (i64, i64)) -> Region {
+        const LIM: i64 = 1 << 31;
+        let origin = (origin.0.clamp(-LIM, LIM), origin.1.clamp(-LIM, LIM));
         let pes = preset.pes();
         let mem_words = (preset.mem_bits as usize).div_ceil(64);
         let backing_words = (preset.backing_bits as usize).div_ceil(64);

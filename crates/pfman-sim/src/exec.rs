@@ -1,0 +1,1105 @@
+//! The fast executor.
+//!
+//! A validated stream is compiled (immediates encoded into their context formats),
+//! then run **chunk-major**: the PEs are split into chunks of [`CHUNK`] lanes and the
+//! whole stream runs on one chunk before the next, so the chunk's pixel memory stays
+//! in cache. Every instruction on a chunk is a few tight loops over contiguous `u64`
+//! lanes: read the source fields out of their word columns, compute, and merge the
+//! result into the destination's word column under the enable mask. This is valid
+//! because every instruction is independent per PE; the only cross-PE instruction,
+//! `any`, is an OR accumulated over chunks (its value goes to the host and cannot
+//! change the stream). Common formats (fixed values of up to 62 bits, IEEE single)
+//! have dedicated loops; everything else goes through the exact per-lane routines
+//! of [`crate::num`].
+
+use std::collections::BTreeMap;
+
+use crate::cost::{class_of, cost};
+use crate::isa::*;
+use crate::num;
+use crate::preset::Preset;
+use crate::region::{Region, low_mask};
+use crate::report::RunReport;
+use crate::validate::{StreamError, validate};
+
+/// PEs per chunk.
+pub const CHUNK: usize = 256;
+
+/// Host-side options of a run.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// The PE whose fields `print` traces (`--debug-pixel`); `None`: print is silent.
+    pub debug_pe: Option<usize>,
+}
+
+/// A source operand after compilation: a field, or constant raw bits.
+#[derive(Clone, Copy, Debug)]
+enum Src {
+    F(Field),
+    K(u64),
+}
+
+#[derive(Clone, Debug)]
+struct Op {
+    instr: Instr,
+    /// Compiled sources in written order after the destination, with their formats.
+    srcs: Vec<(Src, Format)>,
+    /// Linear/quadratic coefficients as stored integers.
+    coef: Vec<i64>,
+}
+
+fn compile_operand(o: &Operand, ctx: Format) -> (Src, Format) {
+    match o {
+        Operand::Field(f) => (Src::F(*f), f.fmt),
+        Operand::Imm(i) => {
+            let f = i.fmt.unwrap_or(ctx);
+            (Src::K(num::encode_imm(i, f)), f)
+        }
+    }
+}
+
+fn ctx_of(d: &Field, srcs: &[&Operand]) -> Format {
+    srcs.iter()
+        .find_map(|o| o.field().map(|f| f.fmt))
+        .unwrap_or(d.fmt)
+}
+
+fn compile(instr: &Instr) -> Op {
+    let mut srcs = Vec::new();
+    let mut coef = Vec::new();
+    match instr {
+        Instr::Mov { d, a } | Instr::Cvt { d, a, .. } | Instr::Un { d, a, .. } => {
+            srcs.push(compile_operand(a, d.fmt))
+        }
+        Instr::Bin { d, a, b, .. } | Instr::Cmp { d, a, b, .. } => {
+            let ctx = ctx_of(d, &[a, b]);
+            srcs.push(compile_operand(a, ctx));
+            srcs.push(compile_operand(b, ctx));
+        }
+        Instr::Shift { d, a, .. } => srcs.push(compile_operand(a, d.fmt)),
+        Instr::Sel { d, c, a, b } => {
+            srcs.push(compile_operand(c, Format::Fixed(FixedFmt::BOOL)));
+            let ctx = ctx_of(d, &[a, b]);
+            srcs.push(compile_operand(a, ctx));
+            srcs.push(compile_operand(b, ctx));
+        }
+        Instr::Lin { d, coef: c } => coef = c.iter().map(|i| num::encode_coef(i, exp(d))).collect(),
+        Instr::Quad { d, coef: c } => {
+            coef = c.iter().map(|i| num::encode_coef(i, exp(d))).collect()
+        }
+        _ => {}
+    }
+    Op {
+        instr: instr.clone(),
+        srcs,
+        coef,
+    }
+}
+
+fn exp(f: &Field) -> i32 {
+    f.fmt.fixed().map_or(0, |x| x.exp)
+}
+
+/// Validates `stream` for the region's preset and runs it on the region's state
+/// (memory, enable flags and outputs persist across streams of one session).
+pub fn run(
+    stream: &Stream,
+    region: &mut Region,
+    opts: &RunOptions,
+) -> Result<RunReport, Vec<StreamError>> {
+    validate(stream, &region.preset)?;
+    let ops: Vec<Op> = stream.instrs.iter().map(compile).collect();
+    let mut any_acc: Vec<(usize, bool)> = ops
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| matches!(o.instr, Instr::Any))
+        .map(|(i, _)| (i, false))
+        .collect();
+    let mut trace = Vec::new();
+    let pes = region.pes;
+    let mut start = 0;
+    while start < pes {
+        let n = CHUNK.min(pes - start);
+        let mut any_i = 0;
+        for (idx, op) in ops.iter().enumerate() {
+            match &op.instr {
+                Instr::Any => {
+                    let e = &region.enable[start..start + n];
+                    if let Some(slot) = any_acc.get_mut(any_i) {
+                        slot.1 |= e.iter().any(|&x| x != 0);
+                    }
+                    any_i += 1;
+                }
+                Instr::Print { text, fields } => {
+                    if let Some(pe) = opts.debug_pe
+                        && (start..start + n).contains(&pe)
+                        && region.enabled(pe)
+                    {
+                        trace.push(format_trace(region, idx, pe, text, fields));
+                    }
+                }
+                Instr::Out { .. } => {}
+                _ => exec_chunk(region, op, start, n),
+            }
+        }
+        start += n;
+    }
+    // region-level effects, in stream order
+    let mut by_class: BTreeMap<&'static str, (u64, u64)> = BTreeMap::new();
+    let mut cycles = 0u64;
+    for instr in &stream.instrs {
+        if let Instr::Out { name, fields } = instr {
+            match region.outputs.iter_mut().find(|(n, _)| n == name) {
+                Some(slot) => slot.1 = fields.clone(),
+                None => region.outputs.push((name.clone(), fields.clone())),
+            }
+        }
+        if let Some(d) = instr.dest() {
+            region.mark_used(d.addr, d.width);
+        }
+        for f in instr.reads() {
+            region.mark_used(f.addr, f.width);
+        }
+        let c = cost(instr, &region.preset);
+        cycles += c;
+        let e = by_class.entry(class_of(instr)).or_default();
+        e.0 += 1;
+        e.1 += c;
+    }
+    Ok(RunReport {
+        preset: region.preset.clone(),
+        origin: region.origin,
+        instructions: stream.instrs.len() as u64,
+        cycles,
+        by_class,
+        bits_in_use: region.bits_in_use(),
+        any: any_acc.into_iter().map(|(_, v)| v).collect(),
+        trace,
+    })
+}
+
+/// Runs a stream on a fresh region (zeroed memory, all PEs enabled) at `origin`
+/// and returns the final state with the report.
+pub fn run_fresh(
+    stream: &Stream,
+    preset: &Preset,
+    origin: (i64, i64),
+    opts: &RunOptions,
+) -> Result<(Region, RunReport), Vec<StreamError>> {
+    let mut region = Region::new(preset, origin);
+    let report = run(stream, &mut region, opts)?;
+    Ok((region, report))
+}
+
+fn format_trace(region: &Region, idx: usize, pe: usize, text: &str, fields: &[Field]) -> String {
+    let (x, y) = region.screen_pos(pe);
+    let mut s = format!("[{idx}] pe({x},{y}) {text}");
+    for f in fields {
+        let bits = region.read(pe, *f);
+        s.push_str(&format!(
+            " m[{}:{}]={} ({bits:#x})",
+            f.addr,
+            f.width,
+            num::to_f64(bits, f.fmt)
+        ));
+    }
+    s
+}
+
+type Buf = [u64; CHUNK];
+
+/// Reads the raw bits of a source into `out[..n]`.
+#[inline]
+fn read_src(mem: &[u64], pes: usize, src: Src, start: usize, n: usize, out: &mut Buf) {
+    match src {
+        Src::K(k) => out[..n].fill(k),
+        Src::F(f) => read_field(mem, pes, f.addr, f.width, start, n, out),
+    }
+}
+
+#[inline]
+fn read_field(
+    mem: &[u64],
+    pes: usize,
+    addr: u32,
+    width: u32,
+    start: usize,
+    n: usize,
+    out: &mut Buf,
+) {
+    let k = (addr / 64) as usize;
+    let off = addr % 64;
+    let mask = low_mask(width);
+    let w0 = &mem[k * pes + start..k * pes + start + n];
+    if off + width <= 64 {
+        for (o, &w) in out[..n].iter_mut().zip(w0) {
+            *o = (w >> off) & mask;
+        }
+    } else {
+        let w1 = &mem[(k + 1) * pes + start..(k + 1) * pes + start + n];
+        for ((o, &a), &b) in out[..n].iter_mut().zip(w0).zip(w1) {
+            *o = ((a >> off) | (b << (64 - off))) & mask;
+        }
+    }
+}
+
+/// Merges `vals[..n]` into a field under the enable mask `en`.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn write_field(
+    mem: &mut [u64],
+    pes: usize,
+    addr: u32,
+    width: u32,
+    start: usize,
+    n: usize,
+    vals: &Buf,
+    en: &[u64],
+) {
+    let k = (addr / 64) as usize;
+    let off = addr % 64;
+    let mask = low_mask(width);
+    {
+        let m0 = mask << off;
+        let w0 = &mut mem[k * pes + start..k * pes + start + n];
+        for ((w, &v), &e) in w0.iter_mut().zip(&vals[..n]).zip(en) {
+            let mm = m0 & e;
+            *w = (*w & !mm) | ((v << off) & mm);
+        }
+    }
+    if off + width > 64 {
+        let sh = 64 - off;
+        let m1 = mask >> sh;
+        let w1 = &mut mem[(k + 1) * pes + start..(k + 1) * pes + start + n];
+        for ((w, &v), &e) in w1.iter_mut().zip(&vals[..n]).zip(en) {
+            let mm = m1 & e;
+            *w = (*w & !mm) | ((v >> sh) & mm);
+        }
+    }
+}
+
+/// Sign-extends raw bits in place when the format is signed (fixed).
+#[inline]
+fn to_stored_i64(buf: &mut Buf, n: usize, f: FixedFmt) {
+    if f.signed {
+        let sh = 64 - f.width();
+        for x in &mut buf[..n] {
+            *x = (((*x << sh) as i64) >> sh) as u64;
+        }
+    }
+}
+
+/// Rounds stored values `r` (i64, at exponent `d.exp - s`) into `d`: raw bits.
+/// Requires `d.width() <= 63`.
+#[inline]
+fn i64_to_fixed(r: &mut Buf, n: usize, s: i32, d: FixedFmt) {
+    let lo = d.min_stored() as i64;
+    let hi = d.max_stored() as i64;
+    let mask = low_mask(d.width());
+    if s == 0 {
+        for x in &mut r[..n] {
+            *x = ((*x as i64).clamp(lo, hi) as u64) & mask;
+        }
+    } else if s < 0 {
+        let k = s.unsigned_abs();
+        if k >= 64 {
+            r[..n].fill(0);
+            return;
+        }
+        let half = 1i64 << (k - 1);
+        let rm = (1i64 << k).wrapping_sub(1);
+        for x in &mut r[..n] {
+            let v = *x as i64;
+            let q = v >> k;
+            let rem = v & rm;
+            let up = (rem > half) | ((rem == half) & (q & 1 == 1));
+            *x = (((q + up as i64).clamp(lo, hi)) as u64) & mask;
+        }
+    } else {
+        let s = s as u32;
+        for x in &mut r[..n] {
+            let v = *x as i64;
+            let w = if s >= 64 {
+                v.signum() as i128 * i128::MAX
+            } else {
+                (v as i128) << s
+            };
+            *x = (w.clamp(lo as i128, hi as i128) as u64) & mask;
+        }
+    }
+}
+
+#[inline]
+fn fits62(f: Format) -> bool {
+    f.width() <= 62
+}
+
+#[inline]
+fn canon32(x: f32) -> u64 {
+    if x.is_nan() {
+        0x7fc0_0000
+    } else {
+        x.to_bits() as u64
+    }
+}
+
+fn fmin64(a: f64, b: f64) -> f64 {
+    if a.is_nan() {
+        b
+    } else if b.is_nan() || a < b {
+        a
+    } else if b < a {
+        b
+    } else if a.is_sign_negative() {
+        a
+    } else {
+        b
+    }
+}
+
+fn fmax64(a: f64, b: f64) -> f64 {
+    if a.is_nan() {
+        b
+    } else if b.is_nan() || a > b {
+        a
+    } else if b > a {
+        b
+    } else if a.is_sign_positive() {
+        a
+    } else {
+        b
+    }
+}
+
+#[inline]
+fn fmin32(a: f32, b: f32) -> f32 {
+    if a.is_nan() {
+        b
+    } else if b.is_nan() || a < b {
+        a
+    } else if b < a {
+        b
+    } else if a.is_sign_negative() {
+        a
+    } else {
+        b
+    }
+}
+
+#[inline]
+fn fmax32(a: f32, b: f32) -> f32 {
+    if a.is_nan() {
+        b
+    } else if b.is_nan() || a > b {
+        a
+    } else if b > a {
+        b
+    } else if a.is_sign_positive() {
+        a
+    } else {
+        b
+    }
+}
+
+/// Exact stored value of a fixed operand as sign-magnitude.
+#[inline]
+fn sm(bits: u64, f: FixedFmt) -> (bool, u128) {
+    let s = num::fixed_stored(bits, f);
+    (s < 0, s.unsigned_abs())
+}
+
+fn isqrt_round(x: u128) -> u128 {
+    if x == 0 {
+        return 0;
+    }
+    // Newton from an over-estimate.
+    let bits = 128 - x.leading_zeros();
+    let mut r: u128 = 1u128 << bits.div_ceil(2);
+    loop {
+        let nr = (r + x / r) >> 1;
+        if nr >= r {
+            break;
+        }
+        r = nr;
+    }
+    while r * r > x {
+        r -= 1;
+    }
+    while (r + 1).checked_mul(r + 1).is_some_and(|v| v <= x) {
+        r += 1;
+    }
+    // round: x > r² + r  ⇔  √x > r + ½ (no ties for integers)
+    if x - r * r > r { r + 1 } else { r }
+}
+
+fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize) {
+    let pes = region.pes;
+    let mut a: Buf = [0; CHUNK];
+    let mut b: Buf = [0; CHUNK];
+    let mut c: Buf = [0; CHUNK];
+    let mem = &mut region.mem;
+    macro_rules! src {
+        ($i:expr, $buf:expr) => {
+            read_src(mem, pes, op.srcs[$i].0, start, n, &mut $buf)
+        };
+    }
+    macro_rules! put {
+        ($d:expr, $buf:expr) => {
+            write_field(
+                mem,
+                pes,
+                $d.addr,
+                $d.width,
+                start,
+                n,
+                &$buf,
+                &region.enable[start..start + n],
+            )
+        };
+    }
+    match &op.instr {
+        Instr::Mov { d, .. } => {
+            src!(0, a);
+            put!(d, a);
+        }
+        Instr::Cvt { d, mode, .. } => {
+            src!(0, a);
+            let from = op.srcs[0].1;
+            cvt_lanes(&mut a, n, from, d.fmt, *mode);
+            put!(d, a);
+        }
+        Instr::Un { op: u, d, .. } => {
+            src!(0, a);
+            let fa = op.srcs[0].1;
+            un_lanes(*u, &mut a, n, fa, d.fmt);
+            put!(d, a);
+        }
+        Instr::Bin { op: o, d, .. } => {
+            src!(0, a);
+            src!(1, b);
+            bin_lanes(*o, &mut a, &b, n, op.srcs[0].1, op.srcs[1].1, d.fmt);
+            put!(d, a);
+        }
+        Instr::Shift {
+            op: s, d, amount, ..
+        } => {
+            src!(0, a);
+            match amount {
+                ShiftAmount::Imm(k) => b[..n].fill(*k as u64),
+                ShiftAmount::Field(f) => read_field(mem, pes, f.addr, f.width, start, n, &mut b),
+            }
+            shift_lanes(*s, &mut a, &b, n, d.fmt);
+            put!(d, a);
+        }
+        Instr::Cmp { op: o, d, .. } => {
+            src!(0, a);
+            src!(1, b);
+            cmp_lanes(*o, &mut a, &b, n, op.srcs[0].1, op.srcs[1].1);
+            put!(d, a);
+        }
+        Instr::Sel { d, .. } => {
+            src!(0, c);
+            src!(1, a);
+            src!(2, b);
+            let (fa, fb) = (op.srcs[1].1, op.srcs[2].1);
+            match (fa, fb, d.fmt) {
+                (Format::Fixed(xa), Format::Fixed(xb), Format::Fixed(xd))
+                    if fits62(fa) && fits62(fb) && xd.width() <= 63 =>
+                {
+                    to_stored_i64(&mut a, n, xa);
+                    to_stored_i64(&mut b, n, xb);
+                    for i in 0..n {
+                        a[i] = if c[i] & 1 == 1 { a[i] } else { b[i] };
+                    }
+                    i64_to_fixed(&mut a, n, xd.exp - xa.exp, xd);
+                }
+                (Format::Fixed(_), Format::Fixed(_), Format::Fixed(_)) => {
+                    for i in 0..n {
+                        a[i] = if c[i] & 1 == 1 {
+                            num::convert(a[i], fa, d.fmt)
+                        } else {
+                            num::convert(b[i], fb, d.fmt)
+                        };
+                    }
+                }
+                _ => {
+                    for i in 0..n {
+                        a[i] = if c[i] & 1 == 1 { a[i] } else { b[i] };
+                    }
+                }
+            }
+            put!(d, a);
+        }
+        Instr::Lin { d, .. } | Instr::Quad { d, .. } => {
+            let Some(xd) = d.fmt.fixed() else { return };
+            let cols = region.preset.cols as usize;
+            let (ox, oy) = region.origin;
+            let lo = xd.min_stored();
+            let hi = xd.max_stored();
+            let mask = low_mask(xd.width());
+            let k: Vec<i128> = op.coef.iter().map(|&v| v as i128).collect();
+            let quad = k.len() == 6;
+            for (i, out) in a[..n].iter_mut().enumerate() {
+                let pe = start + i;
+                let x = (ox + (pe % cols) as i64) as i128;
+                let y = (oy + (pe / cols) as i64) as i128;
+                let v = if quad {
+                    k[0].saturating_mul(x * x)
+                        .saturating_add(k[1].saturating_mul(x * y))
+                        .saturating_add(k[2].saturating_mul(y * y))
+                        .saturating_add(k[3].saturating_mul(x))
+                        .saturating_add(k[4].saturating_mul(y))
+                        .saturating_add(k[5])
+                } else {
+                    k[0].saturating_mul(x)
+                        .saturating_add(k[1].saturating_mul(y))
+                        .saturating_add(k[2])
+                };
+                *out = (v.clamp(lo, hi) as u64) & mask;
+            }
+            put!(d, a);
+        }
+        Instr::EnAnd { f } => {
+            read_field(mem, pes, f.addr, 1, start, n, &mut a);
+            for (e, &x) in region.enable[start..start + n].iter_mut().zip(&a[..n]) {
+                *e &= x.wrapping_neg();
+            }
+        }
+        Instr::EnSave { f } => {
+            a[..n].copy_from_slice(&region.enable[start..start + n]);
+            let all = [u64::MAX; CHUNK];
+            write_field(mem, pes, f.addr, 1, start, n, &a, &all[..n]);
+        }
+        Instr::EnRestore { f } => {
+            read_field(mem, pes, f.addr, 1, start, n, &mut a);
+            for (e, &x) in region.enable[start..start + n].iter_mut().zip(&a[..n]) {
+                *e = x.wrapping_neg();
+            }
+        }
+        Instr::EnElse { f } => {
+            read_field(mem, pes, f.addr, 1, start, n, &mut a);
+            for (e, &x) in region.enable[start..start + n].iter_mut().zip(&a[..n]) {
+                *e = x.wrapping_neg() & !*e;
+            }
+        }
+        Instr::EnAll => region.enable[start..start + n].fill(u64::MAX),
+        Instr::Load { d, src } => {
+            read_field(&region.backing, pes, src.addr, src.width, start, n, &mut a);
+            put!(d, a);
+        }
+        Instr::Store { dst, a: f } => {
+            read_field(mem, pes, f.addr, f.width, start, n, &mut a);
+            write_field(
+                &mut region.backing,
+                pes,
+                dst.addr,
+                dst.width,
+                start,
+                n,
+                &a,
+                &region.enable[start..start + n],
+            );
+        }
+        Instr::Any | Instr::Out { .. } | Instr::Print { .. } => {}
+    }
+}
+
+fn cvt_lanes(a: &mut Buf, n: usize, from: Format, to: Format, mode: CvtMode) {
+    if from == to {
+        return;
+    }
+    match (from, to, mode) {
+        (Format::Fixed(x), Format::Fixed(d), CvtMode::Wrap) => {
+            for v in &mut a[..n] {
+                *v = num::convert_wrap(*v, x, d);
+            }
+        }
+        (Format::Fixed(x), Format::Fixed(d), _) if fits62(from) && d.width() <= 63 => {
+            to_stored_i64(a, n, x);
+            i64_to_fixed(a, n, d.exp - x.exp, d);
+        }
+        (Format::Float(FloatFmt::SINGLE), Format::Fixed(d), _) if d.width() <= 53 => {
+            let scale = pow2f(d.exp);
+            let lo = d.min_stored() as f64;
+            let hi = d.max_stored() as f64;
+            let mask = low_mask(d.width());
+            for v in &mut a[..n] {
+                let x = f32::from_bits(*v as u32) as f64 * scale;
+                *v = ((x.round_ties_even().clamp(lo, hi) as i64) as u64) & mask;
+            }
+        }
+        (Format::Fixed(x), Format::Float(FloatFmt::SINGLE), _) if x.width() <= 53 => {
+            let scale = pow2f(-x.exp);
+            to_stored_i64(a, n, x);
+            for v in &mut a[..n] {
+                let y = (*v as i64) as f64 * scale;
+                *v = (y as f32).to_bits() as u64;
+            }
+        }
+        _ => {
+            for v in &mut a[..n] {
+                *v = num::convert(*v, from, to);
+            }
+        }
+    }
+}
+
+/// `2^e` for `e` in −256..=256 (exact).
+fn pow2f(e: i32) -> f64 {
+    f64::from_bits(((e + 1023) as u64) << 52)
+}
+
+fn float_un(u: UnOp, x: f64) -> f64 {
+    match u {
+        UnOp::Neg => -x,
+        UnOp::Abs => x.abs(),
+        UnOp::Sqrt => x.sqrt(),
+        UnOp::Floor => x.floor(),
+        UnOp::Not => x,
+    }
+}
+
+fn un_lanes(u: UnOp, a: &mut Buf, n: usize, fa: Format, fd: Format) {
+    match (fa, fd) {
+        (Format::Float(f), _) => {
+            if f == FloatFmt::SINGLE {
+                for v in &mut a[..n] {
+                    let x = f32::from_bits(*v as u32);
+                    let r = match u {
+                        UnOp::Neg => -x,
+                        UnOp::Abs => x.abs(),
+                        UnOp::Sqrt => x.sqrt(),
+                        UnOp::Floor => x.floor(),
+                        UnOp::Not => x,
+                    };
+                    *v = canon32(r);
+                }
+            } else {
+                for v in &mut a[..n] {
+                    let x = num::float_to_f64(*v, f);
+                    *v = num::f64_to_float(float_un(u, x), f);
+                }
+            }
+        }
+        (Format::Fixed(x), Format::Fixed(d)) => match u {
+            UnOp::Not => {
+                let m = low_mask(x.width());
+                for v in &mut a[..n] {
+                    *v = !*v & m;
+                }
+            }
+            UnOp::Neg | UnOp::Abs if fits62(fa) && d.width() <= 63 => {
+                to_stored_i64(a, n, x);
+                if u == UnOp::Neg {
+                    for v in &mut a[..n] {
+                        *v = (*v as i64).wrapping_neg() as u64;
+                    }
+                } else {
+                    for v in &mut a[..n] {
+                        *v = (*v as i64).wrapping_abs() as u64;
+                    }
+                }
+                i64_to_fixed(a, n, d.exp - x.exp, d);
+            }
+            UnOp::Neg | UnOp::Abs => {
+                for v in &mut a[..n] {
+                    let (neg, m) = sm(*v, x);
+                    let neg = if u == UnOp::Neg { !neg } else { false };
+                    *v = num::fixed_round(neg, m, d.exp - x.exp, d);
+                }
+            }
+            UnOp::Sqrt => {
+                let k = (2 * d.exp - x.exp) as u32; // validated 0..=64
+                for v in &mut a[..n] {
+                    let (neg, m) = sm(*v, x);
+                    *v = if neg || m == 0 {
+                        0
+                    } else {
+                        // m < 2^64 and k ≤ 64: m·2^k < 2^128
+                        let r = isqrt_round(m << k);
+                        num::fixed_round(false, r, 0, d)
+                    };
+                }
+            }
+            UnOp::Floor => {}
+        },
+        (Format::Fixed(_), Format::Float(_)) => {}
+    }
+}
+
+fn float_bin(o: BinOp, x: f64, y: f64) -> f64 {
+    match o {
+        BinOp::Add => x + y,
+        BinOp::Sub => x - y,
+        BinOp::Mul => x * y,
+        BinOp::Div => x / y,
+        BinOp::Min => fmin64(x, y),
+        BinOp::Max => fmax64(x, y),
+        _ => f64::NAN,
+    }
+}
+
+fn bin_lanes(o: BinOp, a: &mut Buf, b: &Buf, n: usize, fa: Format, fb: Format, fd: Format) {
+    match (fa, fb, fd) {
+        (Format::Float(f), _, _) => {
+            if f == FloatFmt::SINGLE {
+                macro_rules! lanes {
+                    ($e:expr) => {
+                        for (v, &w) in a[..n].iter_mut().zip(&b[..n]) {
+                            let x = f32::from_bits(*v as u32);
+                            let y = f32::from_bits(w as u32);
+                            let f: fn(f32, f32) -> f32 = $e;
+                            *v = canon32(f(x, y));
+                        }
+                    };
+                }
+                match o {
+                    BinOp::Add => lanes!(|x, y| x + y),
+                    BinOp::Sub => lanes!(|x, y| x - y),
+                    BinOp::Mul => lanes!(|x, y| x * y),
+                    BinOp::Div => lanes!(|x, y| x / y),
+                    BinOp::Min => lanes!(fmin32),
+                    BinOp::Max => lanes!(fmax32),
+                    _ => {}
+                }
+            } else {
+                for (v, &w) in a[..n].iter_mut().zip(&b[..n]) {
+                    let x = num::float_to_f64(*v, f);
+                    let y = num::float_to_f64(w, f);
+                    *v = num::f64_to_float(float_bin(o, x, y), f);
+                }
+            }
+        }
+        (Format::Fixed(x), Format::Fixed(y), Format::Fixed(d)) => match o {
+            BinOp::And => {
+                for (v, &w) in a[..n].iter_mut().zip(&b[..n]) {
+                    *v &= w;
+                }
+            }
+            BinOp::Or => {
+                for (v, &w) in a[..n].iter_mut().zip(&b[..n]) {
+                    *v |= w;
+                }
+            }
+            BinOp::Xor => {
+                for (v, &w) in a[..n].iter_mut().zip(&b[..n]) {
+                    *v ^= w;
+                }
+            }
+            BinOp::Add | BinOp::Sub | BinOp::Min | BinOp::Max
+                if fits62(fa) && fits62(fb) && d.width() <= 63 =>
+            {
+                let mut bb = *b;
+                to_stored_i64(a, n, x);
+                to_stored_i64(&mut bb, n, y);
+                let f: fn(i64, i64) -> i64 = match o {
+                    BinOp::Add => |p, q| p + q,
+                    BinOp::Sub => |p, q| p - q,
+                    BinOp::Min => |p, q| p.min(q),
+                    _ => |p, q| p.max(q),
+                };
+                for (v, &w) in a[..n].iter_mut().zip(&bb[..n]) {
+                    *v = f(*v as i64, w as i64) as u64;
+                }
+                i64_to_fixed(a, n, d.exp - x.exp, d);
+            }
+            BinOp::Mul if x.width() + y.width() <= 63 && d.width() <= 63 => {
+                let mut bb = *b;
+                to_stored_i64(a, n, x);
+                to_stored_i64(&mut bb, n, y);
+                for (v, &w) in a[..n].iter_mut().zip(&bb[..n]) {
+                    *v = (*v as i64).wrapping_mul(w as i64) as u64;
+                }
+                i64_to_fixed(a, n, d.exp - x.exp - y.exp, d);
+            }
+            _ => {
+                for (v, &w) in a[..n].iter_mut().zip(&b[..n]) {
+                    *v = fixed_bin_exact(o, *v, w, x, y, d);
+                }
+            }
+        },
+        _ => {}
+    }
+}
+
+/// The general fixed two-source path (any widths), exact.
+fn fixed_bin_exact(o: BinOp, va: u64, vb: u64, x: FixedFmt, y: FixedFmt, d: FixedFmt) -> u64 {
+    let sa = num::fixed_stored(va, x);
+    let sb = num::fixed_stored(vb, y);
+    let to_d = |s: i128, e: i32| num::fixed_round(s < 0, s.unsigned_abs(), d.exp - e, d);
+    match o {
+        BinOp::Add => to_d(sa + sb, x.exp),
+        BinOp::Sub => to_d(sa - sb, x.exp),
+        BinOp::Min => to_d(sa.min(sb), x.exp),
+        BinOp::Max => to_d(sa.max(sb), x.exp),
+        BinOp::Mul => {
+            let neg = (sa < 0) != (sb < 0);
+            let m = sa.unsigned_abs() * sb.unsigned_abs();
+            num::fixed_round(neg && m != 0, m, d.exp - x.exp - y.exp, d)
+        }
+        BinOp::Div => {
+            if sb == 0 {
+                return match sa.signum() {
+                    1 => num::fixed_round(false, u128::MAX, 0, d),
+                    -1 => num::fixed_round(true, u128::MAX, 0, d),
+                    _ => 0,
+                };
+            }
+            let k = d.exp + y.exp - x.exp; // validated −64..=64
+            let neg = (sa < 0) != (sb < 0);
+            let (mut nn, mut dd) = (sa.unsigned_abs(), sb.unsigned_abs());
+            if k >= 0 {
+                nn <<= k as u32;
+            } else {
+                dd <<= k.unsigned_abs();
+            }
+            let q = nn / dd;
+            let r = nn % dd;
+            let up = r > dd - r || (r == dd - r && q & 1 == 1);
+            let q = q + up as u128;
+            num::fixed_round(neg && q != 0, q, 0, d)
+        }
+        BinOp::Rem => {
+            if sb == 0 {
+                to_d(sa, x.exp)
+            } else {
+                to_d(sa % sb, x.exp)
+            }
+        }
+        BinOp::And | BinOp::Or | BinOp::Xor => 0,
+    }
+}
+
+fn shift_lanes(s: ShiftOp, a: &mut Buf, k: &Buf, n: usize, fd: Format) {
+    let Format::Fixed(f) = fd else { return };
+    let w = f.width() as u64;
+    let mask = low_mask(f.width());
+    match (s, f.signed) {
+        (ShiftOp::Shl, _) => {
+            for (v, &k) in a[..n].iter_mut().zip(&k[..n]) {
+                *v = if k >= w { 0 } else { (*v << k) & mask };
+            }
+        }
+        (ShiftOp::Shr, false) => {
+            for (v, &k) in a[..n].iter_mut().zip(&k[..n]) {
+                *v = if k >= w { 0 } else { *v >> k };
+            }
+        }
+        (ShiftOp::Shr, true) => {
+            let sh = 64 - f.width();
+            for (v, &k) in a[..n].iter_mut().zip(&k[..n]) {
+                let x = ((*v << sh) as i64) >> sh;
+                *v = ((x >> k.min(63)) as u64) & mask;
+            }
+        }
+    }
+}
+
+fn cmp_lanes(o: CmpOp, a: &mut Buf, b: &Buf, n: usize, fa: Format, fb: Format) {
+    fn rel<T: PartialOrd>(o: CmpOp, x: T, y: T) -> bool {
+        match o {
+            CmpOp::Eq => x == y,
+            CmpOp::Ne => x != y,
+            CmpOp::Lt => x < y,
+            CmpOp::Le => x <= y,
+            CmpOp::Gt => x > y,
+            CmpOp::Ge => x >= y,
+        }
+    }
+    match (fa, fb) {
+        (Format::Float(FloatFmt::SINGLE), _) => {
+            for (v, &w) in a[..n].iter_mut().zip(&b[..n]) {
+                *v = rel(o, f32::from_bits(*v as u32), f32::from_bits(w as u32)) as u64;
+            }
+        }
+        (Format::Float(f), _) => {
+            for (v, &w) in a[..n].iter_mut().zip(&b[..n]) {
+                *v = rel(o, num::float_to_f64(*v, f), num::float_to_f64(w, f)) as u64;
+            }
+        }
+        (Format::Fixed(x), Format::Fixed(y)) if x.width() <= 63 && y.width() <= 63 => {
+            let mut bb = *b;
+            to_stored_i64(a, n, x);
+            to_stored_i64(&mut bb, n, y);
+            for (v, &w) in a[..n].iter_mut().zip(&bb[..n]) {
+                *v = rel(o, *v as i64, w as i64) as u64;
+            }
+        }
+        (Format::Fixed(x), Format::Fixed(y)) => {
+            for (v, &w) in a[..n].iter_mut().zip(&b[..n]) {
+                *v = rel(o, num::fixed_stored(*v, x), num::fixed_stored(w, y)) as u64;
+            }
+        }
+        _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn one(instrs: Vec<Instr>) -> Region {
+        let s = Stream::new(instrs);
+        run_fresh(&s, &Preset::pixelflow(), (0, 0), &RunOptions::default())
+            .unwrap()
+            .0
+    }
+
+    #[test]
+    fn fixed_add_saturates_and_enable_masks() {
+        let a = Field::fixed(0, FixedFmt::s(7, 0));
+        let x = Field::fixed(100, FixedFmt::s(15, 0));
+        let flag = Field::flag(200);
+        let r = one(vec![
+            Instr::Mov {
+                d: a,
+                a: Imm::int(100).into(),
+            },
+            Instr::Bin {
+                op: BinOp::Add,
+                d: a,
+                a: a.into(),
+                b: Imm::int(100).into(),
+            },
+            // x = screen x; enable only x < 10
+            Instr::Lin {
+                d: x,
+                coef: [Imm::int(1), Imm::int(0), Imm::int(0)],
+            },
+            Instr::Cmp {
+                op: CmpOp::Lt,
+                d: flag,
+                a: x.into(),
+                b: Imm::int(10).into(),
+            },
+            Instr::EnAnd { f: flag },
+            Instr::Mov {
+                d: a,
+                a: Imm::int(-5).into(),
+            },
+            Instr::EnAll,
+        ]);
+        assert_eq!(r.read(20, a), 127);
+        assert_eq!(r.read(3, a), 0xfb);
+        assert_eq!(r.read(129, x), 1);
+        assert!(r.enabled(20));
+    }
+
+    #[test]
+    fn float_single_and_narrow() {
+        let f = Field::float(0, FloatFmt::SINGLE);
+        let h = Field::float(64, FloatFmt::new(5, 10));
+        let r = one(vec![
+            Instr::Mov {
+                d: f,
+                a: Imm::real(0.1).into(),
+            },
+            Instr::Bin {
+                op: BinOp::Mul,
+                d: f,
+                a: f.into(),
+                b: Imm::real(3.0).into(),
+            },
+            Instr::Cvt {
+                d: h,
+                a: f.into(),
+                mode: CvtMode::Round,
+            },
+            Instr::Un {
+                op: UnOp::Sqrt,
+                d: h,
+                a: h.into(),
+            },
+        ]);
+        assert_eq!(r.read(7, f), (0.1f32 * 3.0).to_bits() as u64);
+        let expect = num::f64_to_float(
+            num::float_to_f64(
+                num::f64_to_float((0.1f32 * 3.0) as f64, FloatFmt::new(5, 10)),
+                FloatFmt::new(5, 10),
+            )
+            .sqrt(),
+            FloatFmt::new(5, 10),
+        );
+        assert_eq!(r.read(7, h), expect);
+    }
+
+    #[test]
+    fn division_by_zero_and_sqrt() {
+        let a = Field::fixed(0, FixedFmt::s(15, 8));
+        let q = Field::fixed(16, FixedFmt::s(15, 8));
+        let s = Field::fixed(32, FixedFmt::u(16, 4));
+        let r = one(vec![
+            Instr::Mov {
+                d: a,
+                a: Imm::real(-2.0).into(),
+            },
+            Instr::Bin {
+                op: BinOp::Div,
+                d: q,
+                a: a.into(),
+                b: Imm::int(0).into(),
+            },
+            Instr::Un {
+                op: UnOp::Sqrt,
+                d: s,
+                a: Imm::real(2.0)
+                    .with_fmt(Format::Fixed(FixedFmt::u(16, 8)))
+                    .into(),
+            },
+        ]);
+        assert_eq!(r.read(0, q), 0x8000);
+        // √2 = 1.414… → round(1.414·16) = 23
+        assert_eq!(r.read(0, s), 23);
+    }
+
+    #[test]
+    fn save_restore_else() {
+        let x = Field::fixed(0, FixedFmt::s(15, 0));
+        let c = Field::flag(16);
+        let saved = Field::flag(17);
+        let out = Field::fixed(20, FixedFmt::u(8, 0));
+        let r = one(vec![
+            Instr::Lin {
+                d: x,
+                coef: [Imm::int(1), Imm::int(0), Imm::int(0)],
+            },
+            Instr::Cmp {
+                op: CmpOp::Lt,
+                d: c,
+                a: x.into(),
+                b: Imm::int(64).into(),
+            },
+            Instr::EnSave { f: saved },
+            Instr::EnAnd { f: c },
+            Instr::Mov {
+                d: out,
+                a: Imm::int(1).into(),
+            },
+            Instr::EnElse { f: saved },
+            Instr::Mov {
+                d: out,
+                a: Imm::int(2).into(),
+            },
+            Instr::EnRestore { f: saved },
+            Instr::Any,
+        ]);
+        assert_eq!(r.read(10, out), 1);
+        assert_eq!(r.read(100, out), 2);
+        assert!(r.enabled(100) && r.enabled(10));
+    }
+
+    #[test]
+    fn unbalanced_is_rejected() {
+        let s = Stream::new(vec![Instr::EnSave { f: Field::flag(0) }]);
+        let e = validate(&s, &Preset::pixelflow()).unwrap_err();
+        assert_eq!(e[0].code, "E0813");
+        let s = Stream::new(vec![Instr::Mov {
+            d: Field::fixed(2040, FixedFmt::u(16, 0)),
+            a: Imm::int(0).into(),
+        }]);
+        assert_eq!(
+            validate(&s, &Preset::pixelflow()).unwrap_err()[0].code,
+            "E0809"
+        );
+    }
+}

@@ -1,0 +1,71 @@
+//! Run reports: cycles (total and by instruction class), memory in use, simulated
+//! time at the preset's clock, `any` results and `print` traces.
+
+use std::collections::BTreeMap;
+use std::fmt;
+
+use crate::preset::Preset;
+
+/// What one run of a stream cost and returned to the host.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunReport {
+    pub preset: Preset,
+    pub origin: (i64, i64),
+    pub instructions: u64,
+    /// Total cycles (every instruction, whatever the enable flags).
+    pub cycles: u64,
+    /// Class → (instructions, cycles).
+    pub by_class: BTreeMap<&'static str, (u64, u64)>,
+    /// Pixel-memory bits touched in this region's session so far (its peak use: the
+    /// machine never frees a bit within a session).
+    pub bits_in_use: u64,
+    /// The values of the stream's `any` instructions, in order.
+    pub any: Vec<bool>,
+    /// `print` lines at the debug PE.
+    pub trace: Vec<String>,
+}
+
+impl RunReport {
+    /// Simulated time at the preset clock, in seconds.
+    pub fn simulated_seconds(&self) -> f64 {
+        self.cycles as f64 / self.preset.clock_hz as f64
+    }
+}
+
+impl fmt::Display for RunReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "{}", self.preset)?;
+        writeln!(f, "region origin ({}, {})", self.origin.0, self.origin.1)?;
+        writeln!(
+            f,
+            "{} instructions, {} cycles, {:.3} us at {} MHz",
+            self.instructions,
+            self.cycles,
+            self.simulated_seconds() * 1e6,
+            self.preset.clock_hz as f64 / 1e6
+        )?;
+        writeln!(
+            f,
+            "pixel memory in use: {} of {} bits per PE",
+            self.bits_in_use, self.preset.mem_bits
+        )?;
+        let mut classes: Vec<_> = self.by_class.iter().collect();
+        classes.sort_by(|a, b| b.1.1.cmp(&a.1.1).then(a.0.cmp(b.0)));
+        writeln!(f, "cycles by class:")?;
+        for (name, (n, c)) in classes {
+            writeln!(f, "  {name:<22} {n:>6} instr {c:>10} cycles")?;
+        }
+        if !self.any.is_empty() {
+            let v: Vec<_> = self
+                .any
+                .iter()
+                .map(|b| if *b { "1" } else { "0" })
+                .collect();
+            writeln!(f, "any: {}", v.join(" "))?;
+        }
+        for t in &self.trace {
+            writeln!(f, "print: {t}")?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,671 @@
+//! Stream validation: everything that would make a stream unsafe or meaningless is
+//! rejected before it runs, with an `E08xx` code, the instruction and the operand.
+
+use std::fmt;
+
+use crate::isa::*;
+use crate::preset::Preset;
+
+/// Why a stream cannot run.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct StreamError {
+    /// Index of the offending instruction in the stream (`instrs.len()` for an
+    /// error about the end of the stream, e.g. an unclosed save scope).
+    pub index: usize,
+    /// Position of the operand as written (0 = first after the mnemonic), if one.
+    pub operand: Option<usize>,
+    /// `E08xx`.
+    pub code: &'static str,
+    pub message: String,
+    pub help: Option<String>,
+}
+
+impl fmt::Display for StreamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "error[{}]: instruction {}: {}",
+            self.code, self.index, self.message
+        )
+    }
+}
+
+/// Format not accepted by the machine (exponent/fraction widths, sizes, exponents).
+pub const E_BAD_FORMAT: &str = "E0807";
+/// Width outside 1–64.
+pub const E_WIDTH: &str = "E0808";
+/// Field beyond pixel memory.
+pub const E_BEYOND: &str = "E0809";
+/// Field width differs from its format's.
+pub const E_WIDTH_FMT: &str = "E0810";
+/// Operand formats break the instruction's rule.
+pub const E_FMT_MISMATCH: &str = "E0811";
+/// Immediate does not fit its format.
+pub const E_IMM: &str = "E0812";
+/// Unbalanced enable save/restore.
+pub const E_ENABLE: &str = "E0813";
+/// A write into an open saved enable flag.
+pub const E_CLOBBER: &str = "E0814";
+/// Backing-store field outside the backing store.
+pub const E_BACKING: &str = "E0815";
+
+struct V<'a> {
+    preset: &'a Preset,
+    index: usize,
+    errs: Vec<StreamError>,
+}
+
+impl V<'_> {
+    fn err(&mut self, operand: Option<usize>, code: &'static str, msg: String, help: &str) {
+        self.errs.push(StreamError {
+            index: self.index,
+            operand,
+            code,
+            message: msg,
+            help: (!help.is_empty()).then(|| help.to_string()),
+        });
+    }
+
+    fn format(&mut self, pos: usize, f: Format) -> bool {
+        match f {
+            Format::Fixed(x) if !x.is_valid() => {
+                let w = x.width();
+                if !(1..=64).contains(&w) {
+                    self.err(
+                        Some(pos),
+                        E_BAD_FORMAT,
+                        format!("format {x} takes {w} bits; fixed formats take 1 to 64"),
+                        "signed sizes are 0-63 (the sign bit is extra), unsigned sizes 1-64",
+                    );
+                } else {
+                    self.err(
+                        Some(pos),
+                        E_BAD_FORMAT,
+                        format!(
+                            "format {x} has exponent {}; exponents are {MIN_FIXED_EXP} to {MAX_FIXED_EXP}",
+                            x.exp
+                        ),
+                        "",
+                    );
+                }
+                false
+            }
+            Format::Float(x) if !x.is_valid() => {
+                self.err(
+                    Some(pos),
+                    E_BAD_FORMAT,
+                    format!(
+                        "format {x} is not supported: exponent bits must be 2-8 and fraction bits 1-23"
+                    ),
+                    "IEEE single is float<8,23>; narrower floats trade accuracy for memory",
+                );
+                false
+            }
+            _ => true,
+        }
+    }
+
+    fn field(&mut self, pos: usize, f: &Field) -> bool {
+        if !(1..=64).contains(&f.width) {
+            self.err(
+                Some(pos),
+                E_WIDTH,
+                format!(
+                    "field m[{}:{}] has width {}; widths are 1 to 64",
+                    f.addr, f.width, f.width
+                ),
+                "split wider values into several fields",
+            );
+            return false;
+        }
+        if !self.format(pos, f.fmt) {
+            return false;
+        }
+        if f.width != f.fmt.width() {
+            self.err(
+                Some(pos),
+                E_WIDTH_FMT,
+                format!(
+                    "field m[{}:{}] is {} bits wide but its format {} takes {} bits",
+                    f.addr,
+                    f.width,
+                    f.width,
+                    f.fmt,
+                    f.fmt.width()
+                ),
+                "make the width match the format (a signed fixed<s,e> takes s+1 bits)",
+            );
+            return false;
+        }
+        if f.end() > self.preset.mem_bits as u64 {
+            self.err(
+                Some(pos),
+                E_BEYOND,
+                format!(
+                    "field m[{}:{}] ends at bit {}, beyond the {} bits of pixel memory of preset {}",
+                    f.addr,
+                    f.width,
+                    f.end(),
+                    self.preset.mem_bits,
+                    self.preset.name
+                ),
+                "move the field below the end of memory or choose a preset with more memory",
+            );
+            return false;
+        }
+        true
+    }
+
+    fn backing(&mut self, pos: usize, b: &BackingField) -> bool {
+        if !(1..=64).contains(&b.width) {
+            self.err(
+                Some(pos),
+                E_WIDTH,
+                format!(
+                    "field b[{}:{}] has width {}; widths are 1 to 64",
+                    b.addr, b.width, b.width
+                ),
+                "",
+            );
+            return false;
+        }
+        let end = b.addr as u64 + b.width as u64;
+        if end > self.preset.backing_bits as u64 {
+            let msg = if self.preset.backing_bits == 0 {
+                format!("preset {} has no backing store", self.preset.name)
+            } else {
+                format!(
+                    "field b[{}:{}] ends at bit {end}, beyond the {} bits of backing store",
+                    b.addr, b.width, self.preset.backing_bits
+                )
+            };
+            self.err(
+                Some(pos),
+                E_BACKING,
+                msg,
+                "backing-store loads and stores need a preset with a backing store (pxpl5)",
+            );
+            return false;
+        }
+        true
+    }
+
+    /// Checks an operand and returns its format (an immediate's context format).
+    fn operand(&mut self, pos: usize, o: &Operand, ctx: Format) -> Option<Format> {
+        match o {
+            Operand::Field(f) => self.field(pos, f).then_some(f.fmt),
+            Operand::Imm(i) => self.imm(pos, i, ctx),
+        }
+    }
+
+    fn imm(&mut self, pos: usize, i: &Imm, ctx: Format) -> Option<Format> {
+        let f = i.fmt.unwrap_or(ctx);
+        if !self.format(pos, f) {
+            return None;
+        }
+        match i.value {
+            ImmValue::Bits(b) if f.width() < 64 && b >> f.width() != 0 => {
+                self.err(
+                    Some(pos),
+                    E_IMM,
+                    format!("immediate {b:#x} does not fit the {} bits of {f}", f.width()),
+                    "raw-bit immediates must fit their format; write a number instead to have it rounded",
+                );
+                None
+            }
+            ImmValue::Real(x) if !x.is_finite() => {
+                self.err(
+                    Some(pos),
+                    E_IMM,
+                    "immediate is not a finite number".into(),
+                    "write infinities and NaNs as raw bits (#0x7f800000)",
+                );
+                None
+            }
+            _ => Some(f),
+        }
+    }
+
+    fn mismatch(&mut self, pos: usize, msg: String, help: &str) {
+        self.err(Some(pos), E_FMT_MISMATCH, msg, help);
+    }
+}
+
+/// The context format of immediates in an instruction: the first field source's
+/// format, else the destination's.
+fn ctx_of(d: &Field, srcs: &[&Operand]) -> Format {
+    srcs.iter()
+        .find_map(|o| o.field().map(|f| f.fmt))
+        .unwrap_or(d.fmt)
+}
+
+fn kind(f: Format) -> &'static str {
+    if f.is_float() { "float" } else { "fixed" }
+}
+
+fn exp(f: Format) -> i32 {
+    f.fixed().map_or(0, |x| x.exp)
+}
+
+/// Validates a stream against a preset. Collects every error (each instruction is
+/// checked independently; the enable save scopes are tracked across the stream).
+pub fn validate(stream: &Stream, preset: &Preset) -> Result<(), Vec<StreamError>> {
+    let mut v = V {
+        preset,
+        index: 0,
+        errs: Vec::new(),
+    };
+    let mut scopes: Vec<Field> = Vec::new();
+    for (index, instr) in stream.instrs.iter().enumerate() {
+        v.index = index;
+        check_instr(&mut v, instr);
+        // writes into an open saved flag
+        if let Some(d) = instr.dest()
+            && let Some(s) = scopes.iter().find(|s| s.overlaps(d))
+        {
+            let s = *s;
+            v.err(
+                Some(0),
+                E_CLOBBER,
+                format!(
+                    "this writes m[{}:{}], which overlaps the saved enable flag m[{}:{}] of an open en.save",
+                    d.addr, d.width, s.addr, s.width
+                ),
+                "saved enable flags must survive until their en.restore: use another field",
+            );
+        }
+        match instr {
+            Instr::EnSave { f } => scopes.push(*f),
+            Instr::EnRestore { f } => match scopes.last() {
+                Some(top) if top.addr == f.addr && top.width == f.width => {
+                    scopes.pop();
+                }
+                Some(top) => {
+                    let top = *top;
+                    v.err(
+                        Some(0),
+                        E_ENABLE,
+                        format!(
+                            "en.restore m[{}:{}] does not match the innermost en.save m[{}:{}]",
+                            f.addr, f.width, top.addr, top.width
+                        ),
+                        "restore save scopes innermost first",
+                    );
+                    scopes.pop();
+                }
+                None => v.err(
+                    Some(0),
+                    E_ENABLE,
+                    "en.restore without an open en.save".into(),
+                    "every en.restore needs an earlier en.save of the same field",
+                ),
+            },
+            Instr::EnElse { f } => match scopes.last() {
+                Some(top) if top.addr == f.addr && top.width == f.width => {}
+                Some(top) => {
+                    let top = *top;
+                    v.err(
+                        Some(0),
+                        E_ENABLE,
+                        format!(
+                            "en.else m[{}:{}] is not the innermost saved flag m[{}:{}]",
+                            f.addr, f.width, top.addr, top.width
+                        ),
+                        "en.else inverts within the innermost en.save; name its field",
+                    );
+                }
+                None => v.err(
+                    Some(0),
+                    E_ENABLE,
+                    "en.else outside any en.save scope".into(),
+                    "save the parent flag with en.save first",
+                ),
+            },
+            _ => {}
+        }
+    }
+    if let Some(top) = scopes.last() {
+        v.index = stream.instrs.len();
+        v.err(
+            None,
+            E_ENABLE,
+            format!(
+                "the stream ends with {} open en.save scope(s); the innermost saved m[{}:{}]",
+                scopes.len(),
+                top.addr,
+                top.width
+            ),
+            "close every en.save with an en.restore of the same field",
+        );
+    }
+    if v.errs.is_empty() {
+        Ok(())
+    } else {
+        Err(v.errs)
+    }
+}
+
+fn check_flag(v: &mut V, pos: usize, f: &Field) {
+    if v.field(pos, f) && f.width != 1 {
+        v.mismatch(
+            pos,
+            format!(
+                "enable flags are 1-bit fields, but m[{}:{}] has {} bits",
+                f.addr, f.width, f.width
+            ),
+            "use a u.fixed<1,0> field",
+        );
+    }
+}
+
+fn check_instr(v: &mut V, instr: &Instr) {
+    match instr {
+        Instr::Mov { d, a } => {
+            if !v.field(0, d) {
+                return;
+            }
+            if let Some(fa) = v.operand(1, a, d.fmt)
+                && fa != d.fmt
+            {
+                v.mismatch(
+                    1,
+                    format!(
+                        "mov copies bits: the source is {fa} but the destination is {}",
+                        d.fmt
+                    ),
+                    "use cvt to change format",
+                );
+            }
+        }
+        Instr::Cvt { d, a, mode } => {
+            if !v.field(0, d) {
+                return;
+            }
+            if let Some(fa) = v.operand(1, a, d.fmt)
+                && *mode == CvtMode::Wrap
+                && (fa.is_float() || d.fmt.is_float())
+            {
+                v.mismatch(
+                    1,
+                    format!("cvt.wrap converts fixed to fixed, not {fa} to {}", d.fmt),
+                    "use cvt (round and saturate) for conversions with floats",
+                );
+            }
+        }
+        Instr::Un { op, d, a } => {
+            if !v.field(0, d) {
+                return;
+            }
+            let Some(fa) = v.operand(1, a, d.fmt) else {
+                return;
+            };
+            let name = op.mnemonic();
+            if fa.is_float() != d.fmt.is_float() {
+                v.mismatch(
+                    1,
+                    format!(
+                        "{name} mixes {} and {}: {fa} into {}",
+                        kind(fa),
+                        kind(d.fmt),
+                        d.fmt
+                    ),
+                    "convert with cvt first",
+                );
+                return;
+            }
+            match (op, fa) {
+                (UnOp::Not, Format::Float(_)) | (UnOp::Floor, Format::Fixed(_)) => v.mismatch(
+                    1,
+                    format!("{name} is not defined on {} values ({fa})", kind(fa)),
+                    if *op == UnOp::Not {
+                        "not works on fixed bits"
+                    } else {
+                        "floor works on floats; for fixed use cvt to an integer format"
+                    },
+                ),
+                (UnOp::Not, _) if fa != d.fmt => v.mismatch(
+                    1,
+                    format!(
+                        "not needs the same format on both sides: {fa} into {}",
+                        d.fmt
+                    ),
+                    "",
+                ),
+                (UnOp::Sqrt, Format::Fixed(x)) => {
+                    let k = 2 * exp(d.fmt) as i64 - x.exp as i64;
+                    if !(0..=64).contains(&k) {
+                        v.mismatch(
+                            1,
+                            format!(
+                                "sqrt from {fa} into {} needs 2*e_d - e_a in 0..=64, but it is {k}",
+                                d.fmt
+                            ),
+                            "choose a destination exponent of about half the source's",
+                        );
+                    }
+                }
+                (_, Format::Float(_)) if fa != d.fmt => v.mismatch(
+                    1,
+                    format!(
+                        "float {name} needs the same format on both sides: {fa} into {}",
+                        d.fmt
+                    ),
+                    "convert with cvt first",
+                ),
+                _ => {}
+            }
+        }
+        Instr::Bin { op, d, a, b } => {
+            if !v.field(0, d) {
+                return;
+            }
+            let ctx = ctx_of(d, &[a, b]);
+            let (Some(fa), Some(fb)) = (v.operand(1, a, ctx), v.operand(2, b, ctx)) else {
+                return;
+            };
+            let name = op.mnemonic();
+            let any_float = fa.is_float() || fb.is_float() || d.fmt.is_float();
+            if any_float {
+                if matches!(op, BinOp::Rem | BinOp::And | BinOp::Or | BinOp::Xor) {
+                    v.mismatch(1, format!("{name} is defined on fixed values only"), "");
+                } else if fa != d.fmt || fb != d.fmt {
+                    v.mismatch(
+                        if fa != d.fmt { 1 } else { 2 },
+                        format!(
+                            "float {name} needs one format for all operands: {} = {fa} {name} {fb}",
+                            d.fmt
+                        ),
+                        "convert with cvt first",
+                    );
+                }
+                return;
+            }
+            let (ea, eb, ed) = (exp(fa), exp(fb), exp(d.fmt));
+            match op {
+                BinOp::Add | BinOp::Sub | BinOp::Min | BinOp::Max | BinOp::Rem if ea != eb => {
+                    v.mismatch(
+                        2,
+                        format!("{name} needs sources with one exponent, but they are {fa} and {fb}"),
+                        "align the binary points with cvt first",
+                    )
+                }
+                BinOp::Div => {
+                    let k = ed as i64 + eb as i64 - ea as i64;
+                    if !(-64..=64).contains(&k) {
+                        v.mismatch(
+                            0,
+                            format!("div {} = {fa} / {fb} needs e_d + e_b - e_a in -64..=64, but it is {k}", d.fmt),
+                            "choose formats whose exponents are closer",
+                        );
+                    }
+                }
+                BinOp::And | BinOp::Or | BinOp::Xor if fa != d.fmt || fb != d.fmt => v.mismatch(
+                    if fa != d.fmt { 1 } else { 2 },
+                    format!("{name} works on bits: all operands need one format, but {} = {fa} {name} {fb}", d.fmt),
+                    "",
+                ),
+                _ => {}
+            }
+        }
+        Instr::Shift { op, d, a, amount } => {
+            if !v.field(0, d) {
+                return;
+            }
+            let Some(fa) = v.operand(1, a, d.fmt) else {
+                return;
+            };
+            if fa.is_float() || fa != d.fmt {
+                v.mismatch(
+                    1,
+                    format!(
+                        "{} shifts fixed bits within one format, but it is {fa} into {}",
+                        op.mnemonic(),
+                        d.fmt
+                    ),
+                    "",
+                );
+            }
+            if let ShiftAmount::Field(k) = amount
+                && v.field(2, k)
+                && !matches!(
+                    k.fmt,
+                    Format::Fixed(FixedFmt {
+                        signed: false,
+                        exp: 0,
+                        ..
+                    })
+                )
+            {
+                v.mismatch(
+                    2,
+                    format!("a shift amount is an unsigned integer field, not {}", k.fmt),
+                    "use u.fixed<k,0>",
+                );
+            }
+        }
+        Instr::Cmp { op, d, a, b } => {
+            if !v.field(0, d) {
+                return;
+            }
+            if d.fmt != Format::Fixed(FixedFmt::BOOL) {
+                v.mismatch(
+                    0,
+                    format!("{} writes u.fixed<1,0>, not {}", op.mnemonic(), d.fmt),
+                    "",
+                );
+            }
+            let ctx = ctx_of(d, &[a, b]);
+            let (Some(fa), Some(fb)) = (v.operand(1, a, ctx), v.operand(2, b, ctx)) else {
+                return;
+            };
+            let bad = match (fa, fb) {
+                (Format::Float(_), _) | (_, Format::Float(_)) => fa != fb,
+                (Format::Fixed(x), Format::Fixed(y)) => x.exp != y.exp,
+            };
+            if bad {
+                v.mismatch(
+                    2,
+                    format!(
+                        "{} compares one kind at one exponent, but the sources are {fa} and {fb}",
+                        op.mnemonic()
+                    ),
+                    "convert one side with cvt first",
+                );
+            }
+        }
+        Instr::Sel { d, c, a, b } => {
+            if !v.field(0, d) {
+                return;
+            }
+            match c {
+                Operand::Field(f) => check_flag(v, 1, f),
+                Operand::Imm(i) => {
+                    v.imm(1, i, Format::Fixed(FixedFmt::BOOL));
+                }
+            }
+            let ctx = ctx_of(d, &[a, b]);
+            let (Some(fa), Some(fb)) = (v.operand(2, a, ctx), v.operand(3, b, ctx)) else {
+                return;
+            };
+            let bad = if fa.is_float() || fb.is_float() || d.fmt.is_float() {
+                fa != d.fmt || fb != d.fmt
+            } else {
+                exp(fa) != exp(fb)
+            };
+            if bad {
+                v.mismatch(
+                    3,
+                    format!("sel needs fixed sources at one exponent or one float format for all: {} = c ? {fa} : {fb}", d.fmt),
+                    "",
+                );
+            }
+        }
+        Instr::Lin { d, coef } => check_eval(v, d, coef),
+        Instr::Quad { d, coef } => check_eval(v, d, coef),
+        Instr::EnAnd { f } | Instr::EnSave { f } | Instr::EnRestore { f } | Instr::EnElse { f } => {
+            check_flag(v, 0, f)
+        }
+        Instr::EnAll | Instr::Any => {}
+        Instr::Out { fields, .. } | Instr::Print { fields, .. } => {
+            for (i, f) in fields.iter().enumerate() {
+                v.field(i + 1, f);
+            }
+        }
+        Instr::Load { d, src } => {
+            if v.field(0, d) && v.backing(1, src) && d.width != src.width {
+                v.mismatch(
+                    1,
+                    format!(
+                        "load copies {} bits into a {}-bit field",
+                        src.width, d.width
+                    ),
+                    "",
+                );
+            }
+        }
+        Instr::Store { dst, a } => {
+            if v.backing(0, dst) && v.field(1, a) && a.width != dst.width {
+                v.mismatch(
+                    1,
+                    format!(
+                        "store copies {} bits into {} backing bits",
+                        a.width, dst.width
+                    ),
+                    "",
+                );
+            }
+        }
+    }
+}
+
+fn check_eval(v: &mut V, d: &Field, coef: &[Imm]) {
+    if !v.field(0, d) {
+        return;
+    }
+    if d.fmt.is_float() {
+        v.mismatch(
+            0,
+            format!(
+                "the expression evaluators write fixed fields, not {}",
+                d.fmt
+            ),
+            "evaluate into fixed and convert with cvt",
+        );
+        return;
+    }
+    for (i, c) in coef.iter().enumerate() {
+        if let ImmValue::Real(x) = c.value
+            && !x.is_finite()
+        {
+            v.err(
+                Some(i + 1),
+                E_IMM,
+                "coefficient is not a finite number".into(),
+                "",
+            );
+        }
+        if let Some(f) = c.fmt {
+            v.format(i + 1, f);
+        }
+    }
+}
