@@ -13,6 +13,7 @@
 //! - [`run`] / [`run_fresh`]: the fast executor; returns a [`RunReport`].
 //! - [`cost`]: the cost table.
 
+pub mod asm;
 pub mod cost;
 pub mod exec;
 pub mod isa;
