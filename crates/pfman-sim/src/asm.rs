@@ -129,7 +129,8 @@ impl Cur<'_> {
         matches!(self.peek(), None | Some(b';'))
     }
     fn span(&self, a: usize, b: usize) -> Span {
-        Span::new(self.file, self.base + a..self.base + b)
+        let n = self.s.len();
+        Span::new(self.file, self.base + a.min(n)..self.base + b.min(n).max(a.min(n)))
     }
     fn abs(&self, a: usize, b: usize) -> Range<usize> {
         self.base + a..self.base + b
