@@ -38,7 +38,7 @@ pub const E_MNEMONIC: &str = "E0802";
 pub const E_SYNTAX: &str = "E0803";
 /// Undefined label.
 pub const E_UNDEFINED: &str = "E0804";
-/// Duplicate or reserved label.
+/// Duplicate label.
 pub const E_LABEL: &str = "E0805";
 /// Number literal out of range or malformed.
 pub const E_NUMBER: &str = "E0806";
@@ -130,7 +130,10 @@ impl Cur<'_> {
     }
     fn span(&self, a: usize, b: usize) -> Span {
         let n = self.s.len();
-        Span::new(self.file, self.base + a.min(n)..self.base + b.min(n).max(a.min(n)))
+        Span::new(
+            self.file,
+            self.base + a.min(n)..self.base + b.min(n).max(a.min(n)),
+        )
     }
     fn abs(&self, a: usize, b: usize) -> Range<usize> {
         self.base + a..self.base + b
@@ -686,16 +689,7 @@ pub fn lower(program: &Program, file: FileId) -> Result<Assembled, Vec<Diagnosti
                 name_range,
                 field,
             }) => {
-                if name == "m" || name == "b" || name == "let" {
-                    diags.push(
-                        Diagnostic::error(
-                            E_LABEL,
-                            format!("`{name}` is reserved and cannot be a label"),
-                        )
-                        .at_with(Span::new(file, name_range.clone()), "reserved")
-                        .with_help("choose another name"),
-                    );
-                } else if let Some(prev) = label_at.get(name) {
+                if let Some(prev) = label_at.get(name) {
                     diags.push(
                         Diagnostic::error(E_LABEL, format!("label `{name}` is defined twice"))
                             .at_with(Span::new(file, name_range.clone()), "defined again here")
@@ -1254,6 +1248,24 @@ pub fn parse_field(text: &str) -> Option<Field> {
             cur.peek().is_none().then_some(f)
         }
         _ => None,
+    }
+}
+
+/// Assembles `.pfs` text and runs it on a fresh region at `origin`: the state and
+/// report, or the diagnostics (file id 0).
+pub fn run_text(
+    text: &str,
+    preset: &Preset,
+    origin: (i64, i64),
+    opts: &crate::exec::RunOptions,
+) -> Result<(Assembled, crate::Region, crate::RunReport), Vec<Diagnostic>> {
+    let asm = assemble(text, FileId(0), preset)?;
+    match crate::exec::run_fresh(&asm.stream, preset, origin, opts) {
+        Ok((region, report)) => Ok((asm, region, report)),
+        Err(errs) => Err(errs
+            .iter()
+            .map(|e| stream_error_diagnostic(e, &asm, FileId(0), text.len()))
+            .collect()),
     }
 }
 

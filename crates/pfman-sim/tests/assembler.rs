@@ -30,25 +30,41 @@ fn imm() -> impl Strategy<Value = Imm> {
 }
 
 fn operand() -> impl Strategy<Value = Operand> {
-    prop_oneof![field().prop_map(Operand::Field), imm().prop_map(Operand::Imm)]
+    prop_oneof![
+        field().prop_map(Operand::Field),
+        imm().prop_map(Operand::Imm)
+    ]
 }
 
 fn name() -> impl Strategy<Value = String> {
-    "[a-z_][a-z0-9_]{0,6}".prop_filter("not reserved", |s| s != "m" && s != "b" && s != "let")
+    "[a-z_][a-z0-9_]{0,6}"
 }
 
 fn instr() -> impl Strategy<Value = Instr> {
     let un = (prop::sample::select(UnOp::ALL.to_vec()), field(), operand())
         .prop_map(|(op, d, a)| Instr::Un { op, d, a });
-    let bin = (prop::sample::select(BinOp::ALL.to_vec()), field(), operand(), operand())
+    let bin = (
+        prop::sample::select(BinOp::ALL.to_vec()),
+        field(),
+        operand(),
+        operand(),
+    )
         .prop_map(|(op, d, a, b)| Instr::Bin { op, d, a, b });
-    let cmp = (prop::sample::select(CmpOp::ALL.to_vec()), field(), operand(), operand())
+    let cmp = (
+        prop::sample::select(CmpOp::ALL.to_vec()),
+        field(),
+        operand(),
+        operand(),
+    )
         .prop_map(|(op, d, a, b)| Instr::Cmp { op, d, a, b });
     let shift = (
         any::<bool>(),
         field(),
         operand(),
-        prop_oneof![any::<u32>().prop_map(ShiftAmount::Imm), field().prop_map(ShiftAmount::Field)],
+        prop_oneof![
+            any::<u32>().prop_map(ShiftAmount::Imm),
+            field().prop_map(ShiftAmount::Field)
+        ],
     )
         .prop_map(|(l, d, a, amount)| Instr::Shift {
             op: if l { ShiftOp::Shl } else { ShiftOp::Shr },
@@ -63,17 +79,25 @@ fn instr() -> impl Strategy<Value = Instr> {
             a,
             mode: if w { CvtMode::Wrap } else { CvtMode::Round }
         }),
-        (field(), operand(), operand(), operand()).prop_map(|(d, c, a, b)| Instr::Sel { d, c, a, b }),
+        (field(), operand(), operand(), operand()).prop_map(|(d, c, a, b)| Instr::Sel {
+            d,
+            c,
+            a,
+            b
+        }),
         (field(), [imm(), imm(), imm()]).prop_map(|(d, coef)| Instr::Lin { d, coef }),
-        (field(), [imm(), imm(), imm(), imm(), imm(), imm()]).prop_map(|(d, coef)| Instr::Quad { d, coef }),
+        (field(), [imm(), imm(), imm(), imm(), imm(), imm()])
+            .prop_map(|(d, coef)| Instr::Quad { d, coef }),
         field().prop_map(|f| Instr::EnAnd { f }),
         field().prop_map(|f| Instr::EnSave { f }),
         field().prop_map(|f| Instr::EnRestore { f }),
         field().prop_map(|f| Instr::EnElse { f }),
         Just(Instr::EnAll),
         Just(Instr::Any),
-        (name(), prop::collection::vec(field(), 1..4)).prop_map(|(name, fields)| Instr::Out { name, fields }),
-        (".{0,12}", prop::collection::vec(field(), 0..3)).prop_map(|(text, fields)| Instr::Print { text, fields }),
+        (name(), prop::collection::vec(field(), 1..4))
+            .prop_map(|(name, fields)| Instr::Out { name, fields }),
+        (".{0,12}", prop::collection::vec(field(), 0..3))
+            .prop_map(|(text, fields)| Instr::Print { text, fields }),
         (field(), 0u32..5000, 0u32..70).prop_map(|(d, addr, width)| Instr::Load {
             d,
             src: BackingField { addr, width }
