@@ -12,8 +12,12 @@
 //! - [`validate`]: rejects unsafe or malformed streams with `E08xx` [`StreamError`]s.
 //! - [`run`] / [`run_fresh`]: the fast executor; returns a [`RunReport`].
 //! - [`cost`]: the cost table.
+//! - [`asm`]: the `.pfs` text form (parse, print, assemble, [`asm::run_text`]).
+//! - [`Region::color_image`]: the `color` output channel as 8-bit pixels.
+//! - [`DIAGNOSTIC_CODES`]: every `E08xx` code.
 
 pub mod asm;
+pub mod codes;
 pub mod cost;
 pub mod exec;
 pub mod isa;
@@ -23,10 +27,11 @@ pub mod region;
 pub mod report;
 pub mod validate;
 
+pub use codes::DIAGNOSTIC_CODES;
 pub use cost::{class_of, cost};
 pub use exec::{RunOptions, run, run_fresh};
 pub use isa::*;
 pub use preset::Preset;
-pub use region::Region;
+pub use region::{ColorImage, Region};
 pub use report::RunReport;
 pub use validate::{StreamError, validate};

@@ -257,3 +257,49 @@ mod tests {
         assert_eq!(r.pe_index(128, 0), None);
     }
 }
+
+/// An 8-bit image of a region's `color` channel.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ColorImage {
+    pub width: u32,
+    pub height: u32,
+    /// 1 (gray), 3 (RGB) or 4 (RGBA).
+    pub channels: u32,
+    /// Row-major, row 0 at the top (PE row 0), `channels` bytes per pixel.
+    pub data: Vec<u8>,
+}
+
+impl Region {
+    /// The `color` output channel as 8-bit pixels: each field's value `v` (fixed or
+    /// float) becomes `clamp(⌊v·256⌋, 0, 255)` (so `u.fixed<8,8>` maps bit for bit
+    /// and 1.0 maps to 255); NaN becomes 0. Errors say why there is no image.
+    pub fn color_image(&self) -> Result<ColorImage, String> {
+        let Some(fields) = self.output("color") else {
+            return Err("the stream marks no `color` channel (out color, r, g, b)".into());
+        };
+        let channels = fields.len() as u32;
+        if !matches!(channels, 1 | 3 | 4) {
+            return Err(format!(
+                "the `color` channel has {channels} fields; an image needs 1 (gray), 3 (RGB) or 4 (RGBA)"
+            ));
+        }
+        let mut data = Vec::with_capacity(self.pes * channels as usize);
+        for pe in 0..self.pes {
+            for f in fields {
+                let v = crate::num::to_f64(self.read(pe, *f), f.fmt);
+                let b = if v.is_nan() {
+                    0.0
+                } else {
+                    (v * 256.0).floor().clamp(0.0, 255.0)
+                };
+                data.push(b as u8);
+            }
+        }
+        Ok(ColorImage {
+            width: self.preset.cols,
+            height: self.preset.rows,
+            channels,
+            data,
+        })
+    }
+}
