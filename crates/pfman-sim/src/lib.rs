@@ -1,1 +1,2 @@
 //! pfman-sim (placeholder)
+pub mod reference;
