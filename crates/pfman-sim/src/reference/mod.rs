@@ -1,10 +1,15 @@
 //! The reference machine: arithmetic and an interpreter written to be obviously
-//! correct rather than fast, sharing no arithmetic code with the fast executor.
+//! correct rather than fast, sharing no arithmetic code with the fast executor. It is
+//! the oracle of the differential tests and the baseline of the simulator benchmark.
 //!
 //! - [`big`]: a small exact integer type.
 //! - [`fixed`]: fixed-point formats, exact values, one rounding into a format.
 //! - [`float`]: narrow IEEE-style floats as bit patterns, correctly rounded.
+//! - [`interp`]: the per-PE interpreter, [`run`] / [`run_on`] over a [`RefState`].
 
 pub mod big;
 pub mod fixed;
 pub mod float;
+pub mod interp;
+
+pub use interp::{RefError, RefState, run, run_on};
