@@ -832,3 +832,229 @@ impl RefState {
         None
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::isa::{FixedFmt as Fx, FloatFmt as Fl};
+
+    fn preset() -> Preset {
+        Preset {
+            name: "t".into(),
+            cols: 4,
+            rows: 2,
+            mem_bits: 256,
+            backing_bits: 64,
+            alu_width: 8,
+            clock_hz: 1,
+        }
+    }
+    fn go(instrs: Vec<Instr>, origin: (i64, i64)) -> RefState {
+        run(&Stream::new(instrs), &preset(), origin).expect("runs")
+    }
+    fn signed(v: u64, bits: u32) -> i64 {
+        ((v << (64 - bits)) as i64) >> (64 - bits)
+    }
+
+    #[test]
+    fn linear_and_quadratic_evaluators_use_screen_positions() {
+        let d = Field::fixed(0, Fx::s(15, 0));
+        let q = Field::fixed(16, Fx::s(31, 1));
+        let st = go(
+            vec![
+                Instr::Lin {
+                    d,
+                    coef: [Imm::int(2), Imm::int(3), Imm::int(1)],
+                },
+                // x² − x·y + 0.5 (at exponent 1: halves are exact)
+                Instr::Quad {
+                    d: q,
+                    coef: [
+                        Imm::int(1),
+                        Imm::int(-1),
+                        Imm::int(0),
+                        Imm::int(0),
+                        Imm::int(0),
+                        Imm::real(0.5),
+                    ],
+                },
+            ],
+            (10, 20),
+        );
+        for pe in 0..st.pes() {
+            let (x, y) = st.position(pe);
+            assert_eq!(signed(st.read(pe, &d), 16), 2 * x + 3 * y + 1);
+            assert_eq!(signed(st.read(pe, &q), 32), 2 * (x * x - x * y) + 1);
+        }
+        assert_eq!(st.position(5), (11, 21));
+    }
+
+    #[test]
+    fn nested_enable_scopes_mask_writes() {
+        // c0 = x is odd (PE columns 1, 3), c1 = row 1
+        let c0 = Field::flag(0);
+        let c1 = Field::flag(1);
+        let s0 = Field::flag(200);
+        let s1 = Field::flag(201);
+        let v = Field::fixed(8, Fx::u(8, 0));
+        let mut p = preset();
+        p.cols = 4;
+        let mut st = RefState::new(&p, (0, 0));
+        for pe in 0..st.pes() {
+            let (x, y) = st.position(pe);
+            st.write_bits(pe, 0, 1, (x % 2) as u64);
+            st.write_bits(pe, 1, 1, y as u64);
+        }
+        let mov = |n: i64| Instr::Mov {
+            d: v,
+            a: Operand::Imm(Imm::int(n)),
+        };
+        let prog = Stream::new(vec![
+            mov(1),
+            Instr::EnSave { f: s0 },
+            Instr::EnAnd { f: c0 },
+            mov(2),
+            Instr::EnSave { f: s1 },
+            Instr::EnAnd { f: c1 },
+            mov(3),
+            Instr::EnElse { f: s1 },
+            mov(4),
+            Instr::EnRestore { f: s1 },
+            Instr::EnElse { f: s0 },
+            mov(5),
+            Instr::Any,
+            Instr::EnRestore { f: s0 },
+        ]);
+        run_on(&prog, &mut st).expect("runs");
+        for pe in 0..st.pes() {
+            let (x, y) = st.position(pe);
+            let want = match (x % 2 == 1, y == 1) {
+                (true, true) => 3,
+                (true, false) => 4,
+                (false, _) => 5,
+            };
+            assert_eq!(st.read(pe, &v), want, "PE {pe}");
+            assert!(st.enable[pe]);
+        }
+        assert_eq!(st.any, vec![true]);
+    }
+
+    #[test]
+    fn shifts_divisions_and_wrapping_conversions() {
+        let s8 = Fx::s(7, 0);
+        let a = Field::fixed(0, s8);
+        let d = Field::fixed(8, s8);
+        let e = Field::fixed(16, s8);
+        let z = Field::fixed(24, s8);
+        let w = Field::fixed(32, Fx::s(7, 0));
+        let h = Field::fixed(40, Fx::s(7, 1)); // halves
+        let st = go(
+            vec![
+                Instr::Mov {
+                    d: a,
+                    a: Operand::Imm(Imm::int(-100)),
+                },
+                Instr::Shift {
+                    op: ShiftOp::Shr,
+                    d,
+                    a: a.into(),
+                    amount: ShiftAmount::Imm(8),
+                },
+                Instr::Shift {
+                    op: ShiftOp::Shl,
+                    d: e,
+                    a: a.into(),
+                    amount: ShiftAmount::Imm(1),
+                },
+                Instr::Bin {
+                    op: BinOp::Div,
+                    d: z,
+                    a: a.into(),
+                    b: Operand::Imm(Imm::int(0)),
+                },
+                Instr::Mov {
+                    d: h,
+                    a: Operand::Imm(Imm::real(-2.5)),
+                },
+                Instr::Cvt {
+                    d: w,
+                    a: h.into(),
+                    mode: CvtMode::Wrap,
+                },
+            ],
+            (0, 0),
+        );
+        assert_eq!(st.read(0, &d), 0xFF); // −100 >> 8 = −1
+        assert_eq!(st.read(0, &e), (-200i64 as u64) & 0xFF); // wraps, no saturation
+        assert_eq!(st.read(0, &z), 0x80); // −100 / 0 → minimum
+        assert_eq!(st.read(0, &h), (-5i64 as u64) & 0xFF);
+        assert_eq!(st.read(0, &w), (-3i64 as u64) & 0xFF); // floor(−2.5)
+    }
+
+    #[test]
+    fn float_min_max_signed_zeros_and_nan() {
+        let f = Format::Float(Fl::SINGLE);
+        let pz = Field::new(0, f);
+        let nz = Field::new(32, f);
+        let mn = Field::new(64, f);
+        let mx = Field::new(96, f);
+        let nan = Field::new(128, f);
+        let m2 = Field::new(160, f);
+        let bits = |v: u64| Operand::Imm(Imm::bits(v));
+        let st = go(
+            vec![
+                Instr::Mov { d: pz, a: bits(0) },
+                Instr::Mov {
+                    d: nz,
+                    a: Operand::Imm(Imm::real(-0.0)),
+                },
+                Instr::Bin {
+                    op: BinOp::Min,
+                    d: mn,
+                    a: pz.into(),
+                    b: nz.into(),
+                },
+                Instr::Bin {
+                    op: BinOp::Max,
+                    d: mx,
+                    a: nz.into(),
+                    b: pz.into(),
+                },
+                Instr::Mov {
+                    d: nan,
+                    a: bits(0x7FC0_0001),
+                },
+                Instr::Bin {
+                    op: BinOp::Min,
+                    d: m2,
+                    a: nan.into(),
+                    b: Operand::Imm(Imm::real(2.0)),
+                },
+            ],
+            (0, 0),
+        );
+        assert_eq!(st.read(0, &nz), 0x8000_0000);
+        assert_eq!(st.read(0, &mn), 0x8000_0000);
+        assert_eq!(st.read(0, &mx), 0);
+        assert_eq!(st.read(0, &m2), 2f32.to_bits() as u64);
+    }
+
+    #[test]
+    fn fields_beyond_memory_are_errors_not_panics() {
+        let bad = Field::fixed(250, Fx::u(16, 0));
+        let err = run(
+            &Stream::new(vec![
+                Instr::EnAll,
+                Instr::Mov {
+                    d: bad,
+                    a: Operand::Imm(Imm::int(1)),
+                },
+            ]),
+            &preset(),
+            (0, 0),
+        )
+        .unwrap_err();
+        assert_eq!(err.index, 1);
+        assert!(err.message.contains("beyond pixel memory"), "{err}");
+    }
+}

@@ -5,11 +5,13 @@
 //! - [`big`]: a small exact integer type.
 //! - [`fixed`]: fixed-point formats, exact values, one rounding into a format.
 //! - [`float`]: narrow IEEE-style floats as bit patterns, correctly rounded.
+//! - [`streams`]: random well-formed streams and memory for differential tests.
 //! - [`interp`]: the per-PE interpreter, [`run`] / [`run_on`] over a [`RefState`].
 
 pub mod big;
 pub mod fixed;
 pub mod float;
 pub mod interp;
+pub mod streams;
 
 pub use interp::{RefError, RefState, run, run_on};
