@@ -23,6 +23,7 @@ pub mod exec;
 pub mod isa;
 pub mod num;
 pub mod preset;
+pub mod reference;
 pub mod region;
 pub mod report;
 pub mod validate;
