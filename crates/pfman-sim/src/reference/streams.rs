@@ -151,7 +151,12 @@ impl<'a> Gen<'a> {
     // ---- formats -----------------------------------------------------------------
 
     fn exp(&mut self) -> i32 {
-        if self.rng.chance(1, 8) {
+        if self.rng.chance(1, 40) {
+            self.rng.range(
+                i64::from(crate::isa::MIN_FIXED_EXP),
+                i64::from(crate::isa::MAX_FIXED_EXP),
+            ) as i32
+        } else if self.rng.chance(1, 8) {
             self.rng.range(-40, 60) as i32
         } else {
             self.rng.range(-4, 12) as i32
@@ -410,11 +415,16 @@ impl<'a> Gen<'a> {
                     Format::Fixed(self.fixed()),
                 ),
                 BinOp::Div => {
-                    let (ea, eb) = (self.exp(), self.exp());
-                    // k = e_D + e_B − e_A in −64..=64
-                    let k = self.rng.range(-24, 40) as i32;
-                    let ed =
-                        (ea - eb + k).clamp(crate::isa::MIN_FIXED_EXP, crate::isa::MAX_FIXED_EXP);
+                    // k = e_D + e_B − e_A must be in −64..=64
+                    let (mut ea, mut eb, mut ed) = (0, 0, 0);
+                    for _ in 0..8 {
+                        let (a, b) = (self.exp(), self.exp());
+                        let d = a - b + self.rng.range(-24, 40) as i32;
+                        if (crate::isa::MIN_FIXED_EXP..=crate::isa::MAX_FIXED_EXP).contains(&d) {
+                            (ea, eb, ed) = (a, b, d);
+                            break;
+                        }
+                    }
                     (
                         Format::Fixed(self.fixed_with(ea)),
                         Format::Fixed(self.fixed_with(eb)),
