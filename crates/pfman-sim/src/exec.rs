@@ -605,7 +605,9 @@ fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize) {
 }
 
 fn cvt_lanes(a: &mut Buf, n: usize, from: Format, to: Format, mode: CvtMode) {
-    if from == to {
+    // fixed → the same fixed format is the identity; a float → the same float
+    // format still canonicalizes NaNs (below).
+    if from == to && !from.is_float() {
         return;
     }
     match (from, to, mode) {
@@ -1021,6 +1023,35 @@ mod tests {
             FloatFmt::new(5, 10),
         );
         assert_eq!(r.read(7, h), expect);
+    }
+
+    #[test]
+    fn cvt_to_the_same_float_format_canonicalizes_nan() {
+        let a = Field::float(0, FloatFmt::SINGLE);
+        let b = Field::float(32, FloatFmt::SINGLE);
+        let h = Field::float(64, FloatFmt::new(5, 10));
+        let r = one(vec![
+            Instr::Mov {
+                d: a,
+                a: Imm::bits(0xffff_0000).into(),
+            },
+            Instr::Cvt {
+                d: b,
+                a: a.into(),
+                mode: CvtMode::Round,
+            },
+            Instr::Mov {
+                d: h,
+                a: Imm::bits(0xfc29).into(),
+            },
+            Instr::Cvt {
+                d: h,
+                a: h.into(),
+                mode: CvtMode::Round,
+            },
+        ]);
+        assert_eq!(r.read(0, b), 0x7fc0_0000);
+        assert_eq!(r.read(0, h), 0x7e00);
     }
 
     #[test]
