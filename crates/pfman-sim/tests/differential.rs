@@ -56,3 +56,124 @@ fn reference_runs_every_generated_stream() {
         }
     }
 }
+
+#[test]
+fn generated_streams_pass_validation() {
+    let preset = small_preset();
+    for seed in 0..CASES {
+        let mut rng = Rng::new(seed);
+        let stream = gen_stream(&mut rng, &preset, LEN);
+        if let Err(errs) = pfman_sim::validate(&stream, &preset) {
+            let e = &errs[0];
+            panic!("seed {seed}: {e}\n{:?}", stream.instrs.get(e.index));
+        }
+    }
+}
+
+/// Runs one seed on both machines; on a difference, finds the first instruction
+/// after which the states differ and reports it.
+fn differential(seed: u64, preset: &pfman_sim::Preset, len: usize) -> Result<(), String> {
+    let mut rng = Rng::new(seed);
+    let stream = gen_stream(&mut rng, preset, len);
+    let origin = (rng.below(300) as i64 - 100, rng.below(200) as i64);
+    let mut region = Region::new(preset, origin);
+    random_memory(&mut rng, &mut region);
+    let start = region.clone();
+    let mut st = RefState::from_region(&region);
+    run_on(&stream, &mut st).map_err(|e| format!("seed {seed}: reference: {e}"))?;
+    let report = pfman_sim::run(&stream, &mut region, &pfman_sim::RunOptions::default())
+        .map_err(|e| format!("seed {seed}: fast path rejected: {}", e[0]))?;
+    let first = st.diff(&region);
+    if first.is_none() && report.any == st.any {
+        return Ok(());
+    }
+    // bisect by prefixes (each closed with restores of its open scopes, so that it
+    // validates): the first instruction whose effect differs, with its inputs
+    let mut open: Vec<pfman_sim::Field> = Vec::new();
+    for k in 1..=stream.instrs.len() {
+        match &stream.instrs[k - 1] {
+            pfman_sim::Instr::EnSave { f } => open.push(*f),
+            pfman_sim::Instr::EnRestore { .. } => {
+                open.pop();
+            }
+            _ => {}
+        }
+        let mut instrs = stream.instrs[..k].to_vec();
+        instrs.extend(
+            open.iter()
+                .rev()
+                .map(|&f| pfman_sim::Instr::EnRestore { f }),
+        );
+        let prefix = pfman_sim::Stream::new(instrs);
+        let mut r = start.clone();
+        let mut s = RefState::from_region(&r);
+        let _ = run_on(&prefix, &mut s);
+        if pfman_sim::run(&prefix, &mut r, &pfman_sim::RunOptions::default()).is_ok()
+            && let Some(d) = s.diff(&r)
+        {
+            // the failing PE's inputs just before the instruction (reference state)
+            let pe = s.first_diff_pe(&r).unwrap_or(0);
+            let mut s0 = RefState::from_region(&start);
+            let _ = run_on(
+                &pfman_sim::Stream::new(stream.instrs[..k - 1].to_vec()),
+                &mut s0,
+            );
+            let inputs: Vec<String> = stream.instrs[k - 1]
+                .reads()
+                .iter()
+                .map(|f| format!("m[{}:{}]={:#x}", f.addr, f.width, s0.read(pe, f)))
+                .collect();
+            return Err(format!(
+                "seed {seed}: states differ after instruction {} {:?}: {d}\n(inputs at PE {pe} before it: {}; enabled: {})",
+                k - 1,
+                stream.instrs[k - 1],
+                inputs.join(", "),
+                s0.enable.get(pe).copied().unwrap_or(false)
+            ));
+        }
+    }
+    Err(format!(
+        "seed {seed}: final states differ: {:?}; any fast={:?} ref={:?}",
+        first, report.any, st.any
+    ))
+}
+
+/// Runs seeds and fails listing every disagreement (not just the first).
+fn all_agree(seeds: std::ops::Range<u64>, preset: &pfman_sim::Preset) {
+    let failures: Vec<String> = seeds
+        .filter_map(|seed| differential(seed, preset, LEN).err())
+        .collect();
+    assert!(
+        failures.is_empty(),
+        "{} seeds disagree:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+}
+
+#[test]
+fn fast_path_matches_reference_bit_for_bit() {
+    let preset = small_preset();
+    all_agree(0..CASES, &preset);
+}
+
+#[test]
+fn fast_path_matches_reference_on_an_odd_sized_region() {
+    // more PEs than one executor chunk is not needed for bit-exactness, but an odd
+    // PE count and memory size that is not a multiple of 64 are
+    let mut preset = small_preset();
+    preset.cols = 7;
+    preset.rows = 3;
+    preset.mem_bits = 333;
+    preset.backing_bits = 100;
+    all_agree(1000..1000 + CASES / 3, &preset);
+}
+
+#[test]
+fn fast_path_matches_reference_across_executor_chunks() {
+    // 20 × 15 = 300 PEs: more than one 256-PE chunk of the fast executor
+    let mut preset = small_preset();
+    preset.cols = 20;
+    preset.rows = 15;
+    all_agree(5000..5000 + CASES / 15, &preset);
+}

@@ -29,7 +29,10 @@ fn every_fixture_renders_the_same_on_both_machines() {
         .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
         .collect();
     for demo in ["triangle", "sphere"] {
-        assert!(names.iter().any(|n| n == demo), "fixtures/sim/{demo}.pfs is missing");
+        assert!(
+            names.iter().any(|n| n == demo),
+            "fixtures/sim/{demo}.pfs is missing"
+        );
     }
     let preset = Preset::pixelflow();
     for path in files {

@@ -580,3 +580,109 @@ proptest! {
         prop_assert_eq!(got, want, "{} ({:#x} in {}) → {}", x, a, fm, fd);
     }
 }
+
+// ---- moves, enables, any, backing store -------------------------------------------
+
+use common::exec_per_pe;
+use pfman_sim::reference::RefState;
+
+/// A field value for every PE of the tiny region.
+fn per_pe() -> impl Strategy<Value = [u64; 8]> {
+    prop::array::uniform8(any::<u64>())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, .. ProptestConfig::default() })]
+
+    #[test]
+    fn mov_copies_bits_and_encodes_immediates(f in fixed_fmt(1, 64, -20, 20), fl in float_fmt(),
+                                              a in raw(), v in any::<i32>(), r in -1e6f64..1e6) {
+        let (fa_, fd_) = (fixed_field(A, f), fixed_field(D, f));
+        let m = if f.width() == 64 { u64::MAX } else { (1u64 << f.width()) - 1 };
+        prop_assert_eq!(exec(Instr::Mov { d: fd_, a: fa_.into() }, &[(fa_, a)], fd_), a & m);
+        // an integer immediate in a fixed destination: v · 2^e rounded, saturated
+        let want = store_scaled(f, i128::from(v), f.exp);
+        prop_assert_eq!(exec(Instr::Mov { d: fd_, a: Operand::Imm(Imm::int(i64::from(v))) }, &[], fd_), want);
+        // a real immediate in a float destination: rounded once
+        let ff = float_field(D, fl);
+        let want = round_narrow(r, fl.exp_bits, fl.frac_bits);
+        prop_assert_eq!(exec(Instr::Mov { d: ff, a: Operand::Imm(Imm::real(r)) }, &[], ff), want);
+        prop_assert_eq!(exec(Instr::Mov { d: ff, a: Operand::Imm(Imm::real(-0.0)) }, &[], ff),
+                        1u64 << (fl.exp_bits + fl.frac_bits));
+    }
+
+    /// if (c1) { v = 1; if (c2) v = 2; else v = 3; } else { v = 4; } — with random
+    /// conditions and random starting enables, checked against plain booleans.
+    #[test]
+    fn nested_enable_scopes(c1 in any::<u8>(), c2 in any::<u8>(), en in any::<u8>(), old in per_pe()) {
+        let (f1, f2) = (Field::flag(A), Field::flag(A + 1));
+        let (s1, s2) = (Field::flag(B), Field::flag(B + 1));
+        let v = fixed_field(D, FixedFmt::u(8, 0));
+        let mov = |n: i64| Instr::Mov { d: v, a: Operand::Imm(Imm::int(n)) };
+        let stream = Stream::new(vec![
+            Instr::Any,
+            Instr::EnSave { f: s1 },
+            Instr::EnAnd { f: f1 },
+            mov(1),
+            Instr::EnSave { f: s2 },
+            Instr::EnAnd { f: f2 },
+            mov(2),
+            Instr::EnElse { f: s2 },
+            mov(3),
+            Instr::Any,
+            Instr::EnRestore { f: s2 },
+            Instr::EnElse { f: s1 },
+            mov(4),
+            Instr::EnRestore { f: s1 },
+        ]);
+        let bit = |x: u8, pe: usize| (x >> pe) & 1 == 1;
+        let st: RefState = exec_per_pe(
+            &stream,
+            |pe| vec![(f1, u64::from(bit(c1, pe))), (f2, u64::from(bit(c2, pe))), (v, old[pe] & 0xFF)],
+            |pe| bit(en, pe),
+        );
+        let mut inner_any = false;
+        #[allow(clippy::needless_range_loop)]
+        for pe in 0..8 {
+            let want = if !bit(en, pe) {
+                old[pe] & 0xFF
+            } else if bit(c1, pe) {
+                // the second `any` runs in the inner else branch
+                inner_any |= !bit(c2, pe);
+                if bit(c2, pe) { 2 } else { 3 }
+            } else {
+                4
+            };
+            prop_assert_eq!(st.read(pe, &v), want, "PE {}", pe);
+            prop_assert_eq!(st.enable[pe], bit(en, pe));
+            prop_assert_eq!(st.read(pe, &s1), u64::from(bit(en, pe)));
+        }
+        prop_assert_eq!(st.any.clone(), vec![en != 0, inner_any]);
+    }
+
+    #[test]
+    fn enable_all_and_any(en in any::<u8>(), c in any::<u8>()) {
+        let f = Field::flag(A);
+        let stream = Stream::new(vec![Instr::EnAnd { f }, Instr::Any, Instr::EnAll, Instr::Any]);
+        let st = exec_per_pe(&stream, |pe| vec![(f, u64::from((c >> pe) & 1))], |pe| (en >> pe) & 1 == 1);
+        prop_assert_eq!(st.any.clone(), vec![en & c != 0, true]);
+        prop_assert!(st.enable.iter().all(|&e| e));
+    }
+
+    #[test]
+    fn backing_store_load_and_store(w in 1u32..=64, vals in per_pe(), en in any::<u8>()) {
+        let m = if w == 64 { u64::MAX } else { (1u64 << w) - 1 };
+        let f = fixed_field(A, FixedFmt::u(w, 0));
+        let d = fixed_field(D, FixedFmt::u(w, 0));
+        let bf = BackingField { addr: 0, width: w };
+        // store A to the backing store, then load it into D: enabled PEs get A back,
+        // disabled PEs keep D's old value (0)
+        let stream = Stream::new(vec![Instr::Store { dst: bf, a: f }, Instr::Load { d, src: bf }]);
+        let st = exec_per_pe(&stream, |pe| vec![(f, vals[pe])], |pe| (en >> pe) & 1 == 1);
+        #[allow(clippy::needless_range_loop)]
+        for pe in 0..8 {
+            let on = (en >> pe) & 1 == 1;
+            prop_assert_eq!(st.read(pe, &d), if on { vals[pe] & m } else { 0 });
+        }
+    }
+}

@@ -783,9 +783,9 @@ impl RefState {
     /// The first PE whose state differs from a fast-path region's (see [`RefState::diff`]).
     pub fn first_diff_pe(&self, r: &crate::region::Region) -> Option<usize> {
         (0..self.pes()).find(|&pe| {
+            let img = r.memory_image(pe);
             r.enabled(pe) != self.enable[pe]
                 || self.mem[pe].iter().enumerate().any(|(bit, &b)| {
-                    let img = r.memory_image(pe);
                     img.get(bit / 64)
                         .is_some_and(|w| (w >> (bit % 64)) & 1 == 1)
                         != b

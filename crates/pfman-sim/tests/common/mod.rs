@@ -5,7 +5,7 @@
 
 use pfman_sim::isa::{Field, FixedFmt, FloatFmt, Instr, Stream};
 use pfman_sim::reference::{RefState, run_on};
-use pfman_sim::{Preset, Region};
+use pfman_sim::{Preset, Region, RunOptions};
 
 /// Operand addresses: sources at 0, 64 (each may span 64 bits), a one-bit or 8-bit
 /// field at 128, the destination at 192.
@@ -48,7 +48,24 @@ pub fn run_both(stream: &Stream, region: &mut Region) -> RefState {
 
 /// Run the fast executor on `region` and compare with the reference's state.
 pub fn check_fast(stream: &Stream, region: &mut Region, st: &RefState) {
-    let _ = (stream, region, st);
+    let report = match pfman_sim::run(stream, region, &RunOptions::default()) {
+        Ok(r) => r,
+        Err(errs) => panic!(
+            "the fast executor rejected a stream the reference ran: {}\n{:?}",
+            errs.iter()
+                .map(|e| e.to_string())
+                .collect::<Vec<_>>()
+                .join("; "),
+            stream.instrs
+        ),
+    };
+    if let Some(d) = st.diff(region) {
+        panic!(
+            "fast executor and reference differ: {d}\nstream: {:?}",
+            stream.instrs
+        );
+    }
+    assert_eq!(report.any, st.any, "`any` results differ");
 }
 
 /// Run one instruction with the given initial field values (every PE gets the
@@ -78,4 +95,23 @@ pub fn exec_region(
     (0..st.pes())
         .map(|pe| (pe, st.position(pe), st.read(pe, &d)))
         .collect()
+}
+
+/// Run a stream on the tiny region where PE `pe` starts with `init(pe)` field values
+/// and enable flag `enabled(pe)`; returns the reference's final state (checked
+/// against the fast executor).
+pub fn exec_per_pe(
+    stream: &Stream,
+    init: impl Fn(usize) -> Vec<(Field, u64)>,
+    enabled: impl Fn(usize) -> bool,
+) -> RefState {
+    let p = tiny_preset();
+    let mut region = Region::new(&p, (0, 0));
+    for pe in 0..region.pes() {
+        for (f, v) in init(pe) {
+            region.write(pe, f, v);
+        }
+        region.set_enabled(pe, enabled(pe));
+    }
+    run_both(stream, &mut region)
 }
