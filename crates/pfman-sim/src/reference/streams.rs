@@ -211,6 +211,18 @@ impl<'a> Gen<'a> {
 
     /// An immediate value meant for format `fmt`.
     fn imm_value(&mut self, fmt: Format) -> ImmValue {
+        if let Format::Float(f) = fmt
+            && self.rng.chance(1, 4)
+        {
+            // ±0, ±∞, a NaN with a payload, the largest finite, the smallest subnormal
+            let (e, fr) = (f.exp_bits, f.frac_bits);
+            let sign = 1u64 << (e + fr);
+            let inf = ((1u64 << e) - 1) << fr;
+            let s = if self.rng.chance(1, 2) { sign } else { 0 };
+            let payload = self.rng.next_u64() & ((1u64 << fr) - 1);
+            let v = self.rng.pick(&[0, inf, inf | 1 | payload, inf - 1, 1]);
+            return ImmValue::Bits(s | v);
+        }
         match self.rng.below(3) {
             0 => ImmValue::Bits(self.rng.next_u64() & low_mask(fmt.width())),
             1 => ImmValue::Int(match self.rng.below(4) {
