@@ -177,3 +177,33 @@ fn fast_path_matches_reference_across_executor_chunks() {
     preset.rows = 15;
     all_agree(5000..5000 + CASES / 15, &preset);
 }
+
+#[test]
+fn sessions_of_several_streams_agree() {
+    // one region, three streams in a row (rasterize, shade, image): state persists
+    let preset = small_preset();
+    for seed in 0..CASES / 10 {
+        let mut rng = Rng::new(seed ^ 0x5e55);
+        let mut region = Region::new(&preset, (64, 32));
+        let mut st = RefState::from_region(&region);
+        for k in 0..3 {
+            let stream = gen_stream(&mut rng, &preset, 25);
+            run_on(&stream, &mut st).unwrap_or_else(|e| panic!("seed {seed}/{k}: {e}"));
+            let report = pfman_sim::run(&stream, &mut region, &pfman_sim::RunOptions::default())
+                .unwrap_or_else(|e| panic!("seed {seed}/{k}: {}", e[0]));
+            assert_eq!(st.diff(&region), None, "seed {seed}, stream {k}");
+            assert_eq!(report.any, st.any, "seed {seed}, stream {k}");
+            st.any.clear();
+        }
+    }
+}
+
+#[test]
+fn fast_path_matches_reference_on_a_pxpl5_shaped_region() {
+    // pxpl5's 208-bit pixel memory (not a multiple of 64) and a larger backing store
+    let mut preset = pfman_sim::Preset::pxpl5();
+    preset.cols = 8;
+    preset.rows = 4;
+    preset.backing_bits = 512;
+    all_agree(9000..9000 + CASES / 3, &preset);
+}
