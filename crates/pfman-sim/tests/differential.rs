@@ -207,3 +207,10 @@ fn fast_path_matches_reference_on_a_pxpl5_shaped_region() {
     preset.backing_bits = 512;
     all_agree(9000..9000 + CASES / 3, &preset);
 }
+
+#[test]
+fn fast_path_matches_reference_on_the_full_pixelflow_array() {
+    // one stream over all 8,192 PEs of the real preset (2,048 bits each)
+    let preset = pfman_sim::Preset::pixelflow();
+    all_agree(77..78, &preset);
+}

@@ -54,7 +54,10 @@ impl Rng {
     pub fn chance(&mut self, num: u64, den: u64) -> bool {
         self.below(den) < num
     }
-    /// One element of a non-empty slice (the first when empty is impossible).
+    /// One element of a slice.
+    ///
+    /// # Panics
+    /// On an empty slice (callers pass fixed, non-empty lists).
     pub fn pick<T: Copy>(&mut self, xs: &[T]) -> T {
         xs[self.below(xs.len() as u64) as usize]
     }
