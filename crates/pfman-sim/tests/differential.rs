@@ -214,3 +214,39 @@ fn fast_path_matches_reference_on_the_full_pixelflow_array() {
     let preset = pfman_sim::Preset::pixelflow();
     all_agree(77..78, &preset);
 }
+
+#[test]
+fn cost_table_agrees_with_an_independent_reading() {
+    use pfman_sim::reference::cost::cycles;
+    let mut presets = vec![small_preset(), pfman_sim::Preset::pxpl5()];
+    let mut wide = small_preset();
+    wide.alu_width = 32;
+    presets.push(wide);
+    let mut failures = BTreeSet::new();
+    for preset in &presets {
+        for seed in 0..CASES {
+            let mut rng = Rng::new(seed);
+            let mut p = preset.clone();
+            p.mem_bits = 512;
+            p.backing_bits = 256;
+            for i in &gen_stream(&mut rng, &p, LEN).instrs {
+                let (fast, want) = (pfman_sim::cost(i, &p), cycles(i, &p));
+                if fast != want {
+                    failures.insert(format!(
+                        "w={} {}: cost.rs {fast}, table {want}: {}",
+                        p.alu_width,
+                        variant_key(i),
+                        pfman_sim::asm::instr_text(i)
+                    ));
+                }
+            }
+        }
+    }
+    let list: Vec<_> = failures.iter().take(30).cloned().collect();
+    assert!(
+        failures.is_empty(),
+        "{} disagreements:\n{}",
+        failures.len(),
+        list.join("\n")
+    );
+}
