@@ -1,5 +1,5 @@
 //! An independent reading of the cost table (`spec/hardware.md`, with the operand
-//! conventions of `docs/igstream.md`), for checking [`crate::cost`] instruction by
+//! conventions of `docs/igstream.md`), for checking [`crate::cost()`] instruction by
 //! instruction. Written from the documents alone.
 //!
 //! Conventions: `w` is the ALU width; `n` the widest operand's bits, destination

@@ -31,9 +31,10 @@
 //!   `2^−149·2^−149`, is far above `2^−1074`).
 //! - `+`, `−`: if the exact sum is not an `f64`, the operands' bits span more than 53
 //!   places, so the smaller `b` satisfies `|b| < 2^(p+1−53)·|a| ≤ 2^−28·|a|`; the sum is
-//!   then within `|b|` of the target value `a`, while every midpoint is at least
-//!   `ulp(a)/2 ≥ 2^−(p+1)·|a|/2` from `a` — so `r` stays more than `2^−27·|a|` from any
-//!   midpoint.
+//!   then within `|b|` of the target value `a`, while every midpoint is at least a
+//!   quarter of `ulp(a)` from `a` (a half above it; a quarter below a power of two),
+//!   and `ulp(a)/4 ≥ 2^−(p+2)·|a| ≥ 2^−26·|a|` — so `r` stays more than
+//!   `(2^−26 − 2^−28)·|a| > 2^−27·|a|` from any midpoint.
 //! - `÷`: with `a = A·2^x`, `b = B·2^y`, `m = M·2^z` (`A, B < 2^p`, `M < 2^(p+1)`
 //!   integers), `a − m·b` is a nonzero multiple of `2^min(x, y+z)`, which makes
 //!   `|a/b − m| / |m| = |a − m·b| / |m·b|` at least `1/(M·B) > 2^−(2p+1) ≥ 2^−49`

@@ -5,7 +5,7 @@
 //!
 //! It checks only what it needs in order to give an instruction a meaning (fields
 //! inside memory, operand kinds it can interpret); full validation is
-//! [`crate::validate`]'s job. It never panics: anything it cannot interpret is a
+//! [`crate::validate()`]'s job. It never panics: anything it cannot interpret is a
 //! [`RefError`] naming the instruction.
 
 use super::big::Big;
