@@ -5,10 +5,11 @@
 //! pixel memory with their format's width (1–64), operand formats satisfy each
 //! instruction's rule, immediates fit, enable save/restore is balanced (every scope
 //! closed at the end, `en.else` and `en.restore` name the innermost scope) and no
-//! instruction writes a saved flag while its scope is open. Saved flags live in the
-//! top [`FLAG_BITS`] bits of memory, which no other instruction writes; everything
-//! else — sources overlapping destinations, fields crossing 64-bit words, shifts by
-//! more than the width, immediates that saturate — is fair game.
+//! instruction writes a saved flag while its scope is open. Saved flags are taken
+//! from the top [`FLAG_BITS`] bits of memory; other fields mostly lie below them but
+//! now and then anywhere (reading open flags, writing closed ones). Everything else —
+//! sources overlapping destinations, fields crossing 64-bit words, shifts by more
+//! than the width, immediates that saturate — is fair game.
 //!
 //! Randomness is a small seeded generator ([`Rng`]) so that a failing case is
 //! reproduced from its seed alone.
@@ -116,6 +117,7 @@ pub struct Gen<'a> {
     /// The randomness.
     pub rng: &'a mut Rng,
     data_end: u32,
+    mem_bits: u32,
     flag_base: u32,
     backing_bits: u32,
     open: Vec<Field>,
@@ -145,6 +147,7 @@ impl<'a> Gen<'a> {
         Gen {
             rng,
             data_end: flag_base,
+            mem_bits: preset.mem_bits,
             flag_base,
             backing_bits: preset.backing_bits,
             open: Vec::new(),
@@ -198,8 +201,15 @@ impl<'a> Gen<'a> {
 
     /// A field of `fmt` anywhere in the data area.
     fn field(&mut self, fmt: Format) -> Field {
-        let w = fmt.width().min(self.data_end.max(1));
-        let addr = self.rng.below(u64::from(self.data_end - w) + 1) as u32;
+        // now and then anywhere in memory, saved-flag bits included (reading them is
+        // fine; [`Gen::dest`] keeps writes off the open ones)
+        let end = if self.rng.chance(1, 8) {
+            self.mem_bits
+        } else {
+            self.data_end
+        };
+        let w = fmt.width().min(end.max(1));
+        let addr = self.rng.below(u64::from(end - w) + 1) as u32;
         Field::new(addr, fmt)
     }
 
@@ -310,8 +320,17 @@ impl<'a> Gen<'a> {
         })
     }
 
+    /// A destination: a field that overlaps no open save scope's flag.
     fn dest(&mut self, fmt: Format) -> Field {
-        self.field(fmt)
+        for _ in 0..4 {
+            let f = self.field(fmt);
+            if self.open.iter().all(|o| !o.overlaps(&f)) {
+                return f;
+            }
+        }
+        let w = fmt.width().min(self.data_end.max(1));
+        let addr = self.rng.below(u64::from(self.data_end - w) + 1) as u32;
+        Field::new(addr, fmt)
     }
 
     // ---- instructions ------------------------------------------------------------
@@ -614,11 +633,16 @@ impl<'a> Gen<'a> {
             addr: self.rng.below(u64::from(self.backing_bits - w) + 1) as u32,
             width: w,
         };
-        let fld = self.field(f);
         Some(if self.rng.chance(1, 2) {
-            Instr::Load { d: fld, src: bf }
+            Instr::Load {
+                d: self.dest(f),
+                src: bf,
+            }
         } else {
-            Instr::Store { dst: bf, a: fld }
+            Instr::Store {
+                dst: bf,
+                a: self.field(f),
+            }
         })
     }
 }
