@@ -116,6 +116,11 @@ pub fn run(
         .map(|(i, _)| (i, false))
         .collect();
     let mut trace = Vec::new();
+    let mut scratch = Scratch {
+        a: Box::new([0; CHUNK]),
+        b: Box::new([0; CHUNK]),
+        c: Box::new([0; CHUNK]),
+    };
     let pes = region.pes;
     let mut start = 0;
     while start < pes {
@@ -139,7 +144,7 @@ pub fn run(
                     }
                 }
                 Instr::Out { .. } => {}
-                _ => exec_chunk(region, op, start, n),
+                _ => exec_chunk(region, op, start, n, &mut scratch),
             }
         }
         start += n;
@@ -207,6 +212,14 @@ fn format_trace(region: &Region, idx: usize, pe: usize, text: &str, fields: &[Fi
 }
 
 type Buf = [u64; CHUNK];
+
+/// Lane buffers reused by every instruction of a run (never re-zeroed: every
+/// instruction fills the lanes it reads).
+struct Scratch {
+    a: Box<Buf>,
+    b: Box<Buf>,
+    c: Box<Buf>,
+}
 
 /// Reads the raw bits of a source into `out[..n]`.
 #[inline]
@@ -432,15 +445,15 @@ fn isqrt_round(x: u128) -> u128 {
     if x - r * r > r { r + 1 } else { r }
 }
 
-fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize) {
+fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s: &mut Scratch) {
     let pes = region.pes;
-    let mut a: Buf = [0; CHUNK];
-    let mut b: Buf = [0; CHUNK];
-    let mut c: Buf = [0; CHUNK];
+    let a: &mut Buf = &mut s.a;
+    let b: &mut Buf = &mut s.b;
+    let c: &mut Buf = &mut s.c;
     let mem = &mut region.mem;
     macro_rules! src {
         ($i:expr, $buf:expr) => {
-            read_src(mem, pes, op.srcs[$i].0, start, n, &mut $buf)
+            read_src(mem, pes, op.srcs[$i].0, start, n, $buf)
         };
     }
     macro_rules! put {
@@ -465,19 +478,22 @@ fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize) {
         Instr::Cvt { d, mode, .. } => {
             src!(0, a);
             let from = op.srcs[0].1;
-            cvt_lanes(&mut a, n, from, d.fmt, *mode);
+            cvt_lanes(a, n, from, d.fmt, *mode);
             put!(d, a);
         }
         Instr::Un { op: u, d, .. } => {
             src!(0, a);
             let fa = op.srcs[0].1;
-            un_lanes(*u, &mut a, n, fa, d.fmt);
+            un_lanes(*u, a, n, fa, d.fmt);
             put!(d, a);
         }
         Instr::Bin { op: o, d, .. } => {
+            if fused_bin(mem, pes, &region.enable, start, n, *o, d, &op.srcs) {
+                return;
+            }
             src!(0, a);
             src!(1, b);
-            bin_lanes(*o, &mut a, &b, n, op.srcs[0].1, op.srcs[1].1, d.fmt);
+            bin_lanes(*o, a, b, n, op.srcs[0].1, op.srcs[1].1, d.fmt);
             put!(d, a);
         }
         Instr::Shift {
@@ -486,15 +502,15 @@ fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize) {
             src!(0, a);
             match amount {
                 ShiftAmount::Imm(k) => b[..n].fill(*k as u64),
-                ShiftAmount::Field(f) => read_field(mem, pes, f.addr, f.width, start, n, &mut b),
+                ShiftAmount::Field(f) => read_field(mem, pes, f.addr, f.width, start, n, b),
             }
-            shift_lanes(*s, &mut a, &b, n, d.fmt);
+            shift_lanes(*s, a, b, n, d.fmt);
             put!(d, a);
         }
         Instr::Cmp { op: o, d, .. } => {
             src!(0, a);
             src!(1, b);
-            cmp_lanes(*o, &mut a, &b, n, op.srcs[0].1, op.srcs[1].1);
+            cmp_lanes(*o, a, b, n, op.srcs[0].1, op.srcs[1].1);
             put!(d, a);
         }
         Instr::Sel { d, .. } => {
@@ -506,12 +522,12 @@ fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize) {
                 (Format::Fixed(xa), Format::Fixed(xb), Format::Fixed(xd))
                     if fits62(fa) && fits62(fb) && xd.width() <= 63 =>
                 {
-                    to_stored_i64(&mut a, n, xa);
-                    to_stored_i64(&mut b, n, xb);
+                    to_stored_i64(a, n, xa);
+                    to_stored_i64(b, n, xb);
                     for i in 0..n {
                         a[i] = if c[i] & 1 == 1 { a[i] } else { b[i] };
                     }
-                    i64_to_fixed(&mut a, n, xd.exp - xa.exp, xd);
+                    i64_to_fixed(a, n, xd.exp - xa.exp, xd);
                 }
                 (Format::Fixed(_), Format::Fixed(_), Format::Fixed(_)) => {
                     for i in 0..n {
@@ -560,7 +576,7 @@ fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize) {
             put!(d, a);
         }
         Instr::EnAnd { f } => {
-            read_field(mem, pes, f.addr, 1, start, n, &mut a);
+            read_field(mem, pes, f.addr, 1, start, n, a);
             for (e, &x) in region.enable[start..start + n].iter_mut().zip(&a[..n]) {
                 *e &= x.wrapping_neg();
             }
@@ -568,27 +584,27 @@ fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize) {
         Instr::EnSave { f } => {
             a[..n].copy_from_slice(&region.enable[start..start + n]);
             let all = [u64::MAX; CHUNK];
-            write_field(mem, pes, f.addr, 1, start, n, &a, &all[..n]);
+            write_field(mem, pes, f.addr, 1, start, n, a, &all[..n]);
         }
         Instr::EnRestore { f } => {
-            read_field(mem, pes, f.addr, 1, start, n, &mut a);
+            read_field(mem, pes, f.addr, 1, start, n, a);
             for (e, &x) in region.enable[start..start + n].iter_mut().zip(&a[..n]) {
                 *e = x.wrapping_neg();
             }
         }
         Instr::EnElse { f } => {
-            read_field(mem, pes, f.addr, 1, start, n, &mut a);
+            read_field(mem, pes, f.addr, 1, start, n, a);
             for (e, &x) in region.enable[start..start + n].iter_mut().zip(&a[..n]) {
                 *e = x.wrapping_neg() & !*e;
             }
         }
         Instr::EnAll => region.enable[start..start + n].fill(u64::MAX),
         Instr::Load { d, src } => {
-            read_field(&region.backing, pes, src.addr, src.width, start, n, &mut a);
+            read_field(&region.backing, pes, src.addr, src.width, start, n, a);
             put!(d, a);
         }
         Instr::Store { dst, a: f } => {
-            read_field(mem, pes, f.addr, f.width, start, n, &mut a);
+            read_field(mem, pes, f.addr, f.width, start, n, a);
             write_field(
                 &mut region.backing,
                 pes,
@@ -596,11 +612,164 @@ fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize) {
                 dst.width,
                 start,
                 n,
-                &a,
+                a,
                 &region.enable[start..start + n],
             );
         }
         Instr::Any | Instr::Out { .. } | Instr::Print { .. } => {}
+    }
+}
+
+/// A field that lies within one 64-bit word: (word column, offset, mask).
+fn one_word(f: &Field) -> Option<(usize, u32, u64)> {
+    let off = f.addr % 64;
+    (off + f.width <= 64).then(|| ((f.addr / 64) as usize, off, low_mask(f.width)))
+}
+
+/// The fused single-pass path for two-source instructions whose fields each lie in
+/// one word: per lane, extract both sources, compute, and merge into the
+/// destination word under the enable mask, without staging lanes in buffers.
+/// Returns false (and does nothing) when the instruction does not qualify.
+#[allow(clippy::too_many_arguments)]
+fn fused_bin(
+    mem: &mut [u64],
+    pes: usize,
+    enable: &[u64],
+    start: usize,
+    n: usize,
+    o: BinOp,
+    d: &Field,
+    srcs: &[(Src, Format)],
+) -> bool {
+    let (Some(&(Src::F(fa), _)), Some(&(Src::F(fb), _))) = (srcs.first(), srcs.get(1)) else {
+        return false;
+    };
+    let (Some(da), Some(aa), Some(ba)) = (one_word(d), one_word(&fa), one_word(&fb)) else {
+        return false;
+    };
+    let en = &enable[start..start + n];
+    match (fa.fmt, fb.fmt, d.fmt) {
+        (Format::Float(FloatFmt::SINGLE), _, _) => {
+            let f: fn(f32, f32) -> f32 = match o {
+                BinOp::Add => |x, y| x + y,
+                BinOp::Sub => |x, y| x - y,
+                BinOp::Mul => |x, y| x * y,
+                BinOp::Div => |x, y| x / y,
+                BinOp::Min => fmin32,
+                BinOp::Max => fmax32,
+                _ => return false,
+            };
+            fused2(mem, pes, start, n, en, da, aa, ba, |x, y| {
+                canon32(f(f32::from_bits(x as u32), f32::from_bits(y as u32)))
+            });
+            true
+        }
+        (Format::Fixed(x), Format::Fixed(y), Format::Fixed(z))
+            if x.width() <= 31 && y.width() <= 31 && z.width() <= 63 =>
+        {
+            let (wx, wy) = (x.width(), y.width());
+            let (sx, sy) = (x.signed, y.signed);
+            let ext = move |v: u64, w: u32, s: bool| if s { num::sext(v, w) } else { v as i64 };
+            let (lo, hi) = (z.min_stored() as i64, z.max_stored() as i64);
+            let zmask = low_mask(z.width());
+            // exponent of the exact result, and the right shift into z
+            let e_res = if o == BinOp::Mul {
+                x.exp + y.exp
+            } else {
+                x.exp
+            };
+            let k = e_res - z.exp;
+            if !(0..=62).contains(&k) {
+                return false;
+            }
+            let op: fn(i64, i64) -> i64 = match o {
+                BinOp::Add => |p, q| p + q,
+                BinOp::Sub => |p, q| p - q,
+                BinOp::Mul => |p, q| p * q,
+                BinOp::Min => |p, q| p.min(q),
+                BinOp::Max => |p, q| p.max(q),
+                _ => return false,
+            };
+            if k == 0 {
+                fused2(mem, pes, start, n, en, da, aa, ba, move |p, q| {
+                    (op(ext(p, wx, sx), ext(q, wy, sy)).clamp(lo, hi) as u64) & zmask
+                });
+            } else {
+                let k = k as u32;
+                let half = 1i64 << (k - 1);
+                let rm = (1i64 << k) - 1;
+                fused2(mem, pes, start, n, en, da, aa, ba, move |p, q| {
+                    let v = op(ext(p, wx, sx), ext(q, wy, sy));
+                    let qv = v >> k;
+                    let rem = v & rm;
+                    let up = (rem > half) | ((rem == half) & (qv & 1 == 1));
+                    ((qv + up as i64).clamp(lo, hi) as u64) & zmask
+                });
+            }
+            true
+        }
+        _ => false,
+    }
+}
+
+/// The single-pass lane loop of [`fused_bin`]; handles a destination word column
+/// shared with either source (read before write, per lane).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn fused2(
+    mem: &mut [u64],
+    pes: usize,
+    start: usize,
+    n: usize,
+    en: &[u64],
+    (kd, od, md): (usize, u32, u64),
+    (ka, oa, ma): (usize, u32, u64),
+    (kb, ob, mb): (usize, u32, u64),
+    f: impl Fn(u64, u64) -> u64,
+) {
+    let (lo, hi) = mem.split_at_mut(kd * pes);
+    let (dcol, rest) = hi.split_at_mut(pes);
+    let col = |k: usize| -> Option<&[u64]> {
+        use std::cmp::Ordering::*;
+        match k.cmp(&kd) {
+            Less => Some(&lo[k * pes + start..k * pes + start + n]),
+            Greater => Some(&rest[(k - kd - 1) * pes + start..(k - kd - 1) * pes + start + n]),
+            Equal => None,
+        }
+    };
+    let dm = md << od;
+    let d = &mut dcol[start..start + n];
+    macro_rules! merge {
+        ($w:expr, $v:expr, $e:expr) => {{
+            let mm = dm & $e;
+            ($w & !mm) | (($v << od) & mm)
+        }};
+    }
+    match (col(ka), col(kb)) {
+        (Some(a), Some(b)) => {
+            for (((w, &x), &y), &e) in d.iter_mut().zip(a).zip(b).zip(en) {
+                let v = f((x >> oa) & ma, (y >> ob) & mb);
+                *w = merge!(*w, v, e);
+            }
+        }
+        (None, Some(b)) => {
+            for ((w, &y), &e) in d.iter_mut().zip(b).zip(en) {
+                let v = f((*w >> oa) & ma, (y >> ob) & mb);
+                *w = merge!(*w, v, e);
+            }
+        }
+        (Some(a), None) => {
+            for ((w, &x), &e) in d.iter_mut().zip(a).zip(en) {
+                let v = f((x >> oa) & ma, (*w >> ob) & mb);
+                *w = merge!(*w, v, e);
+            }
+        }
+        (None, None) => {
+            for (w, &e) in d.iter_mut().zip(en) {
+                let v = f((*w >> oa) & ma, (*w >> ob) & mb);
+                *w = merge!(*w, v, e);
+            }
+        }
     }
 }
 
@@ -741,7 +910,7 @@ fn float_bin(o: BinOp, x: f64, y: f64) -> f64 {
     }
 }
 
-fn bin_lanes(o: BinOp, a: &mut Buf, b: &Buf, n: usize, fa: Format, fb: Format, fd: Format) {
+fn bin_lanes(o: BinOp, a: &mut Buf, b: &mut Buf, n: usize, fa: Format, fb: Format, fd: Format) {
     match (fa, fb, fd) {
         (Format::Float(f), _, _) => {
             if f == FloatFmt::SINGLE {
@@ -791,9 +960,9 @@ fn bin_lanes(o: BinOp, a: &mut Buf, b: &Buf, n: usize, fa: Format, fb: Format, f
             BinOp::Add | BinOp::Sub | BinOp::Min | BinOp::Max
                 if fits62(fa) && fits62(fb) && d.width() <= 63 =>
             {
-                let mut bb = *b;
+                let bb = b;
                 to_stored_i64(a, n, x);
-                to_stored_i64(&mut bb, n, y);
+                to_stored_i64(bb, n, y);
                 let f: fn(i64, i64) -> i64 = match o {
                     BinOp::Add => |p, q| p + q,
                     BinOp::Sub => |p, q| p - q,
@@ -806,9 +975,9 @@ fn bin_lanes(o: BinOp, a: &mut Buf, b: &Buf, n: usize, fa: Format, fb: Format, f
                 i64_to_fixed(a, n, d.exp - x.exp, d);
             }
             BinOp::Mul if x.width() + y.width() <= 63 && d.width() <= 63 => {
-                let mut bb = *b;
+                let bb = b;
                 to_stored_i64(a, n, x);
-                to_stored_i64(&mut bb, n, y);
+                to_stored_i64(bb, n, y);
                 for (v, &w) in a[..n].iter_mut().zip(&bb[..n]) {
                     *v = (*v as i64).wrapping_mul(w as i64) as u64;
                 }
@@ -897,7 +1066,7 @@ fn shift_lanes(s: ShiftOp, a: &mut Buf, k: &Buf, n: usize, fd: Format) {
     }
 }
 
-fn cmp_lanes(o: CmpOp, a: &mut Buf, b: &Buf, n: usize, fa: Format, fb: Format) {
+fn cmp_lanes(o: CmpOp, a: &mut Buf, b: &mut Buf, n: usize, fa: Format, fb: Format) {
     fn rel<T: PartialOrd>(o: CmpOp, x: T, y: T) -> bool {
         match o {
             CmpOp::Eq => x == y,
@@ -920,9 +1089,9 @@ fn cmp_lanes(o: CmpOp, a: &mut Buf, b: &Buf, n: usize, fa: Format, fb: Format) {
             }
         }
         (Format::Fixed(x), Format::Fixed(y)) if x.width() <= 63 && y.width() <= 63 => {
-            let mut bb = *b;
+            let bb = b;
             to_stored_i64(a, n, x);
-            to_stored_i64(&mut bb, n, y);
+            to_stored_i64(bb, n, y);
             for (v, &w) in a[..n].iter_mut().zip(&bb[..n]) {
                 *v = rel(o, *v as i64, w as i64) as u64;
             }
