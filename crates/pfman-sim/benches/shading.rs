@@ -379,6 +379,30 @@ fn main() {
         g.finish();
     }
     c.final_summary();
+    // The machine may be shared: also time fast and bare alternately, so that both
+    // see the same load, and report that ratio too.
+    let mut region = Region::new(&preset, (0, 0));
+    let mut bare = Bare::new(preset.pes(), preset.cols as usize);
+    let (mut tf, mut tb) = (Vec::new(), Vec::new());
+    for _ in 0..40 {
+        let t = std::time::Instant::now();
+        run(black_box(&stream), &mut region, &RunOptions::default()).unwrap();
+        tf.push(t.elapsed().as_secs_f64());
+        let t = std::time::Instant::now();
+        bare.run(black_box(&stream));
+        tb.push(t.elapsed().as_secs_f64());
+    }
+    let med = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (mf, mb) = (med(&mut tf), med(&mut tb));
+    println!(
+        "interleaved medians (40 runs each): fast {:.3} ms, bare {:.3} ms, speed vs bare {:.2}",
+        mf * 1e3,
+        mb * 1e3,
+        mb / mf
+    );
     match (
         median_ns("shading", "fast"),
         median_ns("shading", "bare"),

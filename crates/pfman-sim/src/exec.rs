@@ -650,28 +650,20 @@ fn fused_bin(
     let en = &enable[start..start + n];
     match (fa.fmt, fb.fmt, d.fmt) {
         (Format::Float(FloatFmt::SINGLE), _, _) => {
-            let f: fn(f32, f32) -> f32 = match o {
-                BinOp::Add => |x, y| x + y,
-                BinOp::Sub => |x, y| x - y,
-                BinOp::Mul => |x, y| x * y,
-                BinOp::Div => |x, y| x / y,
-                BinOp::Min => fmin32,
-                BinOp::Max => fmax32,
+            match o {
+                BinOp::Add => fused2(mem, pes, start, n, en, da, aa, ba, F32Op::<0>),
+                BinOp::Sub => fused2(mem, pes, start, n, en, da, aa, ba, F32Op::<1>),
+                BinOp::Mul => fused2(mem, pes, start, n, en, da, aa, ba, F32Op::<2>),
+                BinOp::Div => fused2(mem, pes, start, n, en, da, aa, ba, F32Op::<3>),
+                BinOp::Min => fused2(mem, pes, start, n, en, da, aa, ba, F32Op::<4>),
+                BinOp::Max => fused2(mem, pes, start, n, en, da, aa, ba, F32Op::<5>),
                 _ => return false,
-            };
-            fused2(mem, pes, start, n, en, da, aa, ba, |x, y| {
-                canon32(f(f32::from_bits(x as u32), f32::from_bits(y as u32)))
-            });
+            }
             true
         }
         (Format::Fixed(x), Format::Fixed(y), Format::Fixed(z))
             if x.width() <= 31 && y.width() <= 31 && z.width() <= 63 =>
         {
-            let (wx, wy) = (x.width(), y.width());
-            let (sx, sy) = (x.signed, y.signed);
-            let ext = move |v: u64, w: u32, s: bool| if s { num::sext(v, w) } else { v as i64 };
-            let (lo, hi) = (z.min_stored() as i64, z.max_stored() as i64);
-            let zmask = low_mask(z.width());
             // exponent of the exact result, and the right shift into z
             let e_res = if o == BinOp::Mul {
                 x.exp + y.exp
@@ -682,33 +674,91 @@ fn fused_bin(
             if !(0..=62).contains(&k) {
                 return false;
             }
-            let op: fn(i64, i64) -> i64 = match o {
-                BinOp::Add => |p, q| p + q,
-                BinOp::Sub => |p, q| p - q,
-                BinOp::Mul => |p, q| p * q,
-                BinOp::Min => |p, q| p.min(q),
-                BinOp::Max => |p, q| p.max(q),
-                _ => return false,
+            let k = k as u32;
+            let sh = |f: FixedFmt| if f.signed { 64 - f.width() } else { 0 };
+            let p = FixOp {
+                sha: sh(x),
+                shb: sh(y),
+                k,
+                half: if k == 0 { 1 } else { 1i64 << (k - 1) },
+                rm: (1i64 << k) - 1,
+                lo: z.min_stored() as i64,
+                hi: z.max_stored() as i64,
+                zmask: low_mask(z.width()),
             };
-            if k == 0 {
-                fused2(mem, pes, start, n, en, da, aa, ba, move |p, q| {
-                    (op(ext(p, wx, sx), ext(q, wy, sy)).clamp(lo, hi) as u64) & zmask
-                });
-            } else {
-                let k = k as u32;
-                let half = 1i64 << (k - 1);
-                let rm = (1i64 << k) - 1;
-                fused2(mem, pes, start, n, en, da, aa, ba, move |p, q| {
-                    let v = op(ext(p, wx, sx), ext(q, wy, sy));
-                    let qv = v >> k;
-                    let rem = v & rm;
-                    let up = (rem > half) | ((rem == half) & (qv & 1 == 1));
-                    ((qv + up as i64).clamp(lo, hi) as u64) & zmask
-                });
+            match o {
+                BinOp::Add => fused2(mem, pes, start, n, en, da, aa, ba, FixBin::<0>(p)),
+                BinOp::Sub => fused2(mem, pes, start, n, en, da, aa, ba, FixBin::<1>(p)),
+                BinOp::Mul => fused2(mem, pes, start, n, en, da, aa, ba, FixBin::<2>(p)),
+                BinOp::Min => fused2(mem, pes, start, n, en, da, aa, ba, FixBin::<3>(p)),
+                BinOp::Max => fused2(mem, pes, start, n, en, da, aa, ba, FixBin::<4>(p)),
+                _ => return false,
             }
             true
         }
         _ => false,
+    }
+}
+
+/// A per-lane two-source operation on raw bits (monomorphized into [`fused2`]).
+trait Lane2: Copy {
+    fn f(self, x: u64, y: u64) -> u64;
+}
+
+/// IEEE single add, sub, mul, div, min, max (by `OP` 0..=5), NaNs canonical.
+#[derive(Clone, Copy)]
+struct F32Op<const OP: u8>;
+
+impl<const OP: u8> Lane2 for F32Op<OP> {
+    #[inline(always)]
+    fn f(self, x: u64, y: u64) -> u64 {
+        let (x, y) = (f32::from_bits(x as u32), f32::from_bits(y as u32));
+        canon32(match OP {
+            0 => x + y,
+            1 => x - y,
+            2 => x * y,
+            3 => x / y,
+            4 => fmin32(x, y),
+            _ => fmax32(x, y),
+        })
+    }
+}
+
+/// Narrow fixed operands: sign-extension shifts, rounding right shift `k` (ties to
+/// even) and saturation into the destination.
+#[derive(Clone, Copy)]
+struct FixOp {
+    sha: u32,
+    shb: u32,
+    k: u32,
+    half: i64,
+    rm: i64,
+    lo: i64,
+    hi: i64,
+    zmask: u64,
+}
+
+/// Fixed add, sub, mul, min, max (by `OP` 0..=4) on [`FixOp`] operands.
+#[derive(Clone, Copy)]
+struct FixBin<const OP: u8>(FixOp);
+
+impl<const OP: u8> Lane2 for FixBin<OP> {
+    #[inline(always)]
+    fn f(self, x: u64, y: u64) -> u64 {
+        let p = self.0;
+        let a = ((x << p.sha) as i64) >> p.sha;
+        let b = ((y << p.shb) as i64) >> p.shb;
+        let v = match OP {
+            0 => a + b,
+            1 => a - b,
+            2 => a * b,
+            3 => a.min(b),
+            _ => a.max(b),
+        };
+        let q = v >> p.k;
+        let rem = v & p.rm;
+        let up = (rem > p.half) | ((rem == p.half) & (q & 1 == 1));
+        ((q + up as i64).clamp(p.lo, p.hi) as u64) & p.zmask
     }
 }
 
@@ -725,7 +775,7 @@ fn fused2(
     (kd, od, md): (usize, u32, u64),
     (ka, oa, ma): (usize, u32, u64),
     (kb, ob, mb): (usize, u32, u64),
-    f: impl Fn(u64, u64) -> u64,
+    op: impl Lane2,
 ) {
     let (lo, hi) = mem.split_at_mut(kd * pes);
     let (dcol, rest) = hi.split_at_mut(pes);
@@ -748,25 +798,25 @@ fn fused2(
     match (col(ka), col(kb)) {
         (Some(a), Some(b)) => {
             for (((w, &x), &y), &e) in d.iter_mut().zip(a).zip(b).zip(en) {
-                let v = f((x >> oa) & ma, (y >> ob) & mb);
+                let v = op.f((x >> oa) & ma, (y >> ob) & mb);
                 *w = merge!(*w, v, e);
             }
         }
         (None, Some(b)) => {
             for ((w, &y), &e) in d.iter_mut().zip(b).zip(en) {
-                let v = f((*w >> oa) & ma, (y >> ob) & mb);
+                let v = op.f((*w >> oa) & ma, (y >> ob) & mb);
                 *w = merge!(*w, v, e);
             }
         }
         (Some(a), None) => {
             for ((w, &x), &e) in d.iter_mut().zip(a).zip(en) {
-                let v = f((x >> oa) & ma, (*w >> ob) & mb);
+                let v = op.f((x >> oa) & ma, (*w >> ob) & mb);
                 *w = merge!(*w, v, e);
             }
         }
         (None, None) => {
             for (w, &e) in d.iter_mut().zip(en) {
-                let v = f((*w >> oa) & ma, (*w >> ob) & mb);
+                let v = op.f((*w >> oa) & ma, (*w >> ob) & mb);
                 *w = merge!(*w, v, e);
             }
         }
@@ -834,16 +884,19 @@ fn un_lanes(u: UnOp, a: &mut Buf, n: usize, fa: Format, fd: Format) {
     match (fa, fd) {
         (Format::Float(f), _) => {
             if f == FloatFmt::SINGLE {
-                for v in &mut a[..n] {
-                    let x = f32::from_bits(*v as u32);
-                    let r = match u {
-                        UnOp::Neg => -x,
-                        UnOp::Abs => x.abs(),
-                        UnOp::Sqrt => x.sqrt(),
-                        UnOp::Floor => x.floor(),
-                        UnOp::Not => x,
+                macro_rules! go {
+                    ($f:expr) => {
+                        for v in &mut a[..n] {
+                            *v = canon32($f(f32::from_bits(*v as u32)));
+                        }
                     };
-                    *v = canon32(r);
+                }
+                match u {
+                    UnOp::Neg => go!(|x: f32| -x),
+                    UnOp::Abs => go!(|x: f32| x.abs()),
+                    UnOp::Sqrt => go!(|x: f32| x.sqrt()),
+                    UnOp::Floor => go!(|x: f32| x.floor()),
+                    UnOp::Not => {}
                 }
             } else {
                 for v in &mut a[..n] {
@@ -919,16 +972,15 @@ fn bin_lanes(o: BinOp, a: &mut Buf, b: &mut Buf, n: usize, fa: Format, fb: Forma
                         for (v, &w) in a[..n].iter_mut().zip(&b[..n]) {
                             let x = f32::from_bits(*v as u32);
                             let y = f32::from_bits(w as u32);
-                            let f: fn(f32, f32) -> f32 = $e;
-                            *v = canon32(f(x, y));
+                            *v = canon32($e(x, y));
                         }
                     };
                 }
                 match o {
-                    BinOp::Add => lanes!(|x, y| x + y),
-                    BinOp::Sub => lanes!(|x, y| x - y),
-                    BinOp::Mul => lanes!(|x, y| x * y),
-                    BinOp::Div => lanes!(|x, y| x / y),
+                    BinOp::Add => lanes!(|x: f32, y: f32| x + y),
+                    BinOp::Sub => lanes!(|x: f32, y: f32| x - y),
+                    BinOp::Mul => lanes!(|x: f32, y: f32| x * y),
+                    BinOp::Div => lanes!(|x: f32, y: f32| x / y),
                     BinOp::Min => lanes!(fmin32),
                     BinOp::Max => lanes!(fmax32),
                     _ => {}
@@ -963,14 +1015,18 @@ fn bin_lanes(o: BinOp, a: &mut Buf, b: &mut Buf, n: usize, fa: Format, fb: Forma
                 let bb = b;
                 to_stored_i64(a, n, x);
                 to_stored_i64(bb, n, y);
-                let f: fn(i64, i64) -> i64 = match o {
-                    BinOp::Add => |p, q| p + q,
-                    BinOp::Sub => |p, q| p - q,
-                    BinOp::Min => |p, q| p.min(q),
-                    _ => |p, q| p.max(q),
-                };
-                for (v, &w) in a[..n].iter_mut().zip(&bb[..n]) {
-                    *v = f(*v as i64, w as i64) as u64;
+                macro_rules! go {
+                    ($f:expr) => {
+                        for (v, &w) in a[..n].iter_mut().zip(&bb[..n]) {
+                            *v = $f(*v as i64, w as i64) as u64;
+                        }
+                    };
+                }
+                match o {
+                    BinOp::Add => go!(|p: i64, q: i64| p + q),
+                    BinOp::Sub => go!(|p: i64, q: i64| p - q),
+                    BinOp::Min => go!(|p: i64, q: i64| p.min(q)),
+                    _ => go!(|p: i64, q: i64| p.max(q)),
                 }
                 i64_to_fixed(a, n, d.exp - x.exp, d);
             }
@@ -1067,39 +1123,48 @@ fn shift_lanes(s: ShiftOp, a: &mut Buf, k: &Buf, n: usize, fd: Format) {
 }
 
 fn cmp_lanes(o: CmpOp, a: &mut Buf, b: &mut Buf, n: usize, fa: Format, fb: Format) {
-    fn rel<T: PartialOrd>(o: CmpOp, x: T, y: T) -> bool {
-        match o {
-            CmpOp::Eq => x == y,
-            CmpOp::Ne => x != y,
-            CmpOp::Lt => x < y,
-            CmpOp::Le => x <= y,
-            CmpOp::Gt => x > y,
-            CmpOp::Ge => x >= y,
-        }
+    macro_rules! per_op {
+        ($conv_a:expr, $conv_b:expr) => {{
+            macro_rules! go {
+                ($r:tt) => {
+                    for (v, &w) in a[..n].iter_mut().zip(&b[..n]) {
+                        let (x, y) = ($conv_a(*v), $conv_b(w));
+                        *v = (x $r y) as u64;
+                    }
+                };
+            }
+            match o {
+                CmpOp::Eq => go!(==),
+                CmpOp::Ne => go!(!=),
+                CmpOp::Lt => go!(<),
+                CmpOp::Le => go!(<=),
+                CmpOp::Gt => go!(>),
+                CmpOp::Ge => go!(>=),
+            }
+        }};
     }
     match (fa, fb) {
         (Format::Float(FloatFmt::SINGLE), _) => {
-            for (v, &w) in a[..n].iter_mut().zip(&b[..n]) {
-                *v = rel(o, f32::from_bits(*v as u32), f32::from_bits(w as u32)) as u64;
-            }
+            per_op!(|v: u64| f32::from_bits(v as u32), |v: u64| f32::from_bits(
+                v as u32
+            ))
         }
         (Format::Float(f), _) => {
-            for (v, &w) in a[..n].iter_mut().zip(&b[..n]) {
-                *v = rel(o, num::float_to_f64(*v, f), num::float_to_f64(w, f)) as u64;
-            }
+            per_op!(
+                |v: u64| num::float_to_f64(v, f),
+                |v: u64| num::float_to_f64(v, f)
+            )
         }
         (Format::Fixed(x), Format::Fixed(y)) if x.width() <= 63 && y.width() <= 63 => {
-            let bb = b;
             to_stored_i64(a, n, x);
-            to_stored_i64(bb, n, y);
-            for (v, &w) in a[..n].iter_mut().zip(&bb[..n]) {
-                *v = rel(o, *v as i64, w as i64) as u64;
-            }
+            to_stored_i64(b, n, y);
+            per_op!(|v: u64| v as i64, |v: u64| v as i64)
         }
         (Format::Fixed(x), Format::Fixed(y)) => {
-            for (v, &w) in a[..n].iter_mut().zip(&b[..n]) {
-                *v = rel(o, num::fixed_stored(*v, x), num::fixed_stored(w, y)) as u64;
-            }
+            per_op!(
+                |v: u64| num::fixed_stored(v, x),
+                |v: u64| num::fixed_stored(v, y)
+            )
         }
         _ => {}
     }
