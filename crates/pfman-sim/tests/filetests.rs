@@ -9,6 +9,7 @@
 //! - `; expect enabled pe(COL,ROW) = 0|1`, `; expect cycles = N`, `; expect any = 1 0 …`
 //! - `; expect error CODE`: the stream must be rejected with that code
 //!
+//! Expectations are checked on the final state of the region.
 //! Every fixture must also print back to itself (print ∘ parse is the identity).
 
 use std::path::PathBuf;
