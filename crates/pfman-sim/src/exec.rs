@@ -311,7 +311,7 @@ fn i64_to_fixed(r: &mut Buf, n: usize, s: i32, d: FixedFmt) {
     let mask = low_mask(d.width());
     if s == 0 {
         for x in &mut r[..n] {
-            *x = ((*x as i64).clamp(lo, hi) as u64) & mask;
+            *x = ((*x as i64).max(lo).min(hi) as u64) & mask;
         }
     } else if s < 0 {
         let k = s.unsigned_abs();
@@ -326,7 +326,7 @@ fn i64_to_fixed(r: &mut Buf, n: usize, s: i32, d: FixedFmt) {
             let q = v >> k;
             let rem = v & rm;
             let up = (rem > half) | ((rem == half) & (q & 1 == 1));
-            *x = (((q + up as i64).clamp(lo, hi)) as u64) & mask;
+            *x = ((q + up as i64).max(lo).min(hi) as u64) & mask;
         }
     } else {
         let s = s as u32;
@@ -337,7 +337,7 @@ fn i64_to_fixed(r: &mut Buf, n: usize, s: i32, d: FixedFmt) {
             } else {
                 (v as i128) << s
             };
-            *x = (w.clamp(lo as i128, hi as i128) as u64) & mask;
+            *x = (w.max(lo as i128).min(hi as i128) as u64) & mask;
         }
     }
 }
@@ -571,7 +571,7 @@ fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s: &mut Scra
                         .saturating_add(k[1].saturating_mul(y))
                         .saturating_add(k[2])
                 };
-                *out = (v.clamp(lo, hi) as u64) & mask;
+                *out = (v.max(lo).min(hi) as u64) & mask;
             }
             put!(d, a);
         }
@@ -686,6 +686,39 @@ fn fused_bin(
                 hi: z.max_stored() as i64,
                 zmask: low_mask(z.width()),
             };
+            if !matches!(
+                o,
+                BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Min | BinOp::Max
+            ) {
+                return false;
+            }
+            let narrow = z.width() <= 31
+                && k <= 30
+                && if o == BinOp::Mul {
+                    (x.width() - x.signed as u32) + (y.width() - y.signed as u32) <= 30
+                } else {
+                    x.width() <= 30 && y.width() <= 30
+                };
+            if narrow {
+                let q = FixOp32 {
+                    sha: p.sha.saturating_sub(32),
+                    shb: p.shb.saturating_sub(32),
+                    k,
+                    half: p.half as i32,
+                    rm: p.rm as i32,
+                    lo: p.lo as i32,
+                    hi: p.hi as i32,
+                    zmask: p.zmask as u32,
+                };
+                match o {
+                    BinOp::Add => fused2(mem, pes, start, n, en, da, aa, ba, FixBin32::<0>(q)),
+                    BinOp::Sub => fused2(mem, pes, start, n, en, da, aa, ba, FixBin32::<1>(q)),
+                    BinOp::Mul => fused2(mem, pes, start, n, en, da, aa, ba, FixBin32::<2>(q)),
+                    BinOp::Min => fused2(mem, pes, start, n, en, da, aa, ba, FixBin32::<3>(q)),
+                    _ => fused2(mem, pes, start, n, en, da, aa, ba, FixBin32::<4>(q)),
+                }
+                return true;
+            }
             match o {
                 BinOp::Add => fused2(mem, pes, start, n, en, da, aa, ba, FixBin::<0>(p)),
                 BinOp::Sub => fused2(mem, pes, start, n, en, da, aa, ba, FixBin::<1>(p)),
@@ -758,7 +791,45 @@ impl<const OP: u8> Lane2 for FixBin<OP> {
         let q = v >> p.k;
         let rem = v & p.rm;
         let up = (rem > p.half) | ((rem == p.half) & (q & 1 == 1));
-        ((q + up as i64).clamp(p.lo, p.hi) as u64) & p.zmask
+        ((q + up as i64).max(p.lo).min(p.hi) as u64) & p.zmask
+    }
+}
+
+/// [`FixOp`] in 32-bit lanes, for operands and results that fit them (these
+/// vectorize on SSE2, whose 64-bit arithmetic shifts and compares do not exist).
+#[derive(Clone, Copy)]
+struct FixOp32 {
+    sha: u32,
+    shb: u32,
+    k: u32,
+    half: i32,
+    rm: i32,
+    lo: i32,
+    hi: i32,
+    zmask: u32,
+}
+
+/// Fixed add, sub, mul, min, max (by `OP` 0..=4) in 32-bit lanes.
+#[derive(Clone, Copy)]
+struct FixBin32<const OP: u8>(FixOp32);
+
+impl<const OP: u8> Lane2 for FixBin32<OP> {
+    #[inline(always)]
+    fn f(self, x: u64, y: u64) -> u64 {
+        let p = self.0;
+        let a = ((x as u32) << p.sha) as i32 >> p.sha;
+        let b = ((y as u32) << p.shb) as i32 >> p.shb;
+        let v = match OP {
+            0 => a + b,
+            1 => a - b,
+            2 => a * b,
+            3 => a.min(b),
+            _ => a.max(b),
+        };
+        let q = v >> p.k;
+        let rem = v & p.rm;
+        let up = (rem > p.half) | ((rem == p.half) & (q & 1 == 1));
+        ((q + up as i32).max(p.lo).min(p.hi) as u32 & p.zmask) as u64
     }
 }
 
@@ -839,14 +910,34 @@ fn cvt_lanes(a: &mut Buf, n: usize, from: Format, to: Format, mode: CvtMode) {
             to_stored_i64(a, n, x);
             i64_to_fixed(a, n, d.exp - x.exp, d);
         }
-        (Format::Float(FloatFmt::SINGLE), Format::Fixed(d), _) if d.width() <= 53 => {
+        (Format::Float(FloatFmt::SINGLE), Format::Fixed(d), _) if d.width() <= 50 => {
             let scale = pow2f(d.exp);
             let lo = d.min_stored() as f64;
             let hi = d.max_stored() as f64;
             let mask = low_mask(d.width());
+            // Adding and subtracting 1.5·2^52 rounds any |x| < 2^51 to an integer
+            // with ties to even (the FPU's mode) and vectorizes, unlike a call to
+            // round_ties_even on this target. Clamping first keeps |x| small.
+            const MAGIC: f64 = 6755399441055744.0;
             for v in &mut a[..n] {
                 let x = f32::from_bits(*v as u32) as f64 * scale;
-                *v = ((x.round_ties_even().clamp(lo, hi) as i64) as u64) & mask;
+                let c = if x < lo - 1.0 {
+                    lo - 1.0
+                } else if x > hi + 1.0 {
+                    hi + 1.0
+                } else {
+                    x
+                };
+                let r = (c + MAGIC) - MAGIC;
+                let r = if r < lo {
+                    lo
+                } else if r > hi {
+                    hi
+                } else {
+                    r
+                };
+                let r = if x.is_nan() { 0.0 } else { r };
+                *v = ((r as i64) as u64) & mask;
             }
         }
         (Format::Fixed(x), Format::Float(FloatFmt::SINGLE), _) if x.width() <= 53 => {

@@ -43,5 +43,9 @@ fn every_code_is_documented_and_every_pfs_example_emits_it() {
     for c in DIAGNOSTIC_CODES {
         assert!(seen.iter().any(|s| s == c), "{c} is not documented");
     }
-    assert_eq!(seen.len(), DIAGNOSTIC_CODES.len(), "documented codes: {seen:?}");
+    assert_eq!(
+        seen.len(),
+        DIAGNOSTIC_CODES.len(),
+        "documented codes: {seen:?}"
+    );
 }
