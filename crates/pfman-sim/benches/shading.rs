@@ -323,12 +323,14 @@ fn check_same(stream: &Stream, preset: &Preset) {
 }
 
 fn median_ns(group: &str, id: &str) -> Option<f64> {
+    // `cargo bench` runs this from the package directory; the workspace target
+    // directory is two levels up (or wherever CARGO_TARGET_DIR says).
     let roots = [
         std::env::var("CARGO_TARGET_DIR")
             .map(|d| format!("{d}/criterion"))
             .unwrap_or_default(),
-        "target/criterion".into(),
         "../../target/criterion".into(),
+        "target/criterion".into(),
     ];
     for r in roots.iter().filter(|r| !r.is_empty()) {
         let p = format!("{r}/{group}/{id}/new/estimates.json");

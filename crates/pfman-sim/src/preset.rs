@@ -38,6 +38,8 @@ pub const OVERRIDE_KEYS: &[(&str, &str)] = &[
 /// Largest figures accepted by overrides (keeps region buffers allocatable).
 const MAX_PES: u64 = 1 << 20;
 const MAX_MEM_BITS: u32 = 1 << 16;
+/// Largest simulated memory of a region (pixel + backing), in bits: 512 MiB.
+const MAX_TOTAL_BITS: u64 = 1 << 32;
 
 impl Preset {
     /// `pixelflow`: 128 × 64 PEs, 2,048 bits each, byte-serial ALU, 100 MHz.
@@ -85,7 +87,15 @@ impl Preset {
 
     /// Applies one `key=value` override (keys in [`OVERRIDE_KEYS`]). The name gets
     /// `+key=value` appended so reports show what was changed.
+    /// On an error the preset is unchanged.
     pub fn apply_override(&mut self, spec: &str) -> Result<(), String> {
+        let mut next = self.clone();
+        next.apply_inner(spec)?;
+        *self = next;
+        Ok(())
+    }
+
+    fn apply_inner(&mut self, spec: &str) -> Result<(), String> {
         let Some((key, value)) = spec.split_once('=') else {
             return Err(format!(
                 "override `{spec}` is not `key=value`; keys: {}",
@@ -128,6 +138,17 @@ impl Preset {
         if self.cols as u64 * self.rows as u64 > MAX_PES {
             return Err(format!(
                 "override `{spec}`: cols × rows must be at most {MAX_PES}"
+            ));
+        }
+        let total =
+            self.cols as u64 * self.rows as u64 * (self.mem_bits as u64 + self.backing_bits as u64);
+        if total > MAX_TOTAL_BITS {
+            return Err(format!(
+                "override `{spec}`: a region of {} PEs with {} bits each needs {} MiB; the limit is {} MiB",
+                self.cols as u64 * self.rows as u64,
+                self.mem_bits as u64 + self.backing_bits as u64,
+                total / 8 / 1024 / 1024,
+                MAX_TOTAL_BITS / 8 / 1024 / 1024
             ));
         }
         self.name.push_str(&format!("+{key}={v}"));
@@ -188,6 +209,11 @@ mod tests {
         assert!(p.apply_override("speed=3").is_err());
         assert!(p.apply_override("cols=0").is_err());
         assert!(p.apply_override("clock_hz=x").is_err());
+        // a region that would need gigabytes is refused, and nothing changes
+        let mut big = Preset::pixelflow();
+        big.apply_override("cols=4096").unwrap();
+        assert!(big.apply_override("rows=4096").is_err());
+        assert_eq!(big.rows, 64);
         assert_eq!(p.mem_bits, 4096);
     }
 }
