@@ -107,6 +107,14 @@ pub fn group(tokens: &[Token], file: FileId) -> (Vec<Directive>, Vec<Diagnostic>
                     range: tok.range.clone(),
                 })
             }
+            TokenKind::Error => {
+                i += 1;
+                if let Some(d) = out.last_mut().filter(|_| stray.is_none()) {
+                    d.broken = true;
+                    d.end = tok.range.end;
+                }
+                None
+            }
             TokenKind::RBracket => {
                 i += 1;
                 diags.push(
@@ -221,6 +229,10 @@ fn array(
                 if matches!(tokens.get(i).map(|t| &t.kind), Some(TokenKind::RBracket)) {
                     i += 1;
                 }
+            }
+            TokenKind::Error => {
+                problem = true;
+                i += 1;
             }
             TokenKind::Number { value, integer } => {
                 nums.push((*value, *integer, tok.range.clone()));

@@ -410,7 +410,7 @@ impl State {
     fn world_begin(&mut self, d: &Directive) {
         self.no_args(d);
         if let Some(w) = self.world_span.clone() {
-            return self.err(
+            self.err(
                 Diagnostic::error(
                     codes::OUTSIDE_WORLD,
                     "a second `WorldBegin`: a scene has one world",
@@ -419,6 +419,16 @@ impl State {
                 .with_label(self.span(w), "the world began here")
                 .with_help("put everything in one `WorldBegin` … `WorldEnd` block"),
             );
+            // Read on as if the first world went on, so its `WorldEnd` matches.
+            self.world = WorldState::Inside;
+            self.stack.push(Frame {
+                block: Block::World,
+                begin: d.name_range.clone(),
+                ctm: self.ctm,
+                attrs: Some(self.attrs.clone()),
+            });
+            self.ctm = Matrix::IDENTITY;
+            return;
         }
         if let Some(f) = self.stack.last() {
             let (block, begin) = (f.block, f.begin.clone());

@@ -22,6 +22,9 @@ pub enum TokenKind {
     },
     LBracket,
     RBracket,
+    /// Text that is no token (already reported): the directive it sits in is
+    /// not interpreted, so one mistake gives one error.
+    Error,
 }
 
 /// A token and the bytes it came from.
@@ -84,22 +87,33 @@ fn number_shape(s: &str) -> Option<bool> {
     (i == b.len()).then_some(!dot && !exponent)
 }
 
-/// Splits `text` into tokens. Never panics; every problem is a diagnostic and the
-/// lexer goes on after it.
+/// The character at byte `pos` (a char boundary), if any.
+fn at(text: &str, pos: usize) -> Option<char> {
+    text.get(pos..).and_then(|t| t.chars().next())
+}
+
+/// Splits `text` into tokens. Never panics; every problem is a diagnostic (and an
+/// [`TokenKind::Error`] token) and the lexer goes on after it.
 pub fn lex(text: &str, file: FileId) -> (Vec<Token>, Vec<Diagnostic>) {
     let mut tokens = Vec::new();
     let mut diags = Vec::new();
-    let mut chars = text.char_indices().peekable();
-    let end_of = |i: usize, c: char| i + c.len_utf8();
-    while let Some(&(start, c)) = chars.peek() {
+    let mut pos = 0;
+    while let Some(c) = at(text, pos) {
+        let start = pos;
+        pos += c.len_utf8();
         if c.is_whitespace() {
-            chars.next();
-        } else if c == '#' {
-            while chars.peek().is_some_and(|&(_, c)| c != '\n') {
-                chars.next();
+            continue;
+        }
+        if c == '#' {
+            while let Some(c) = at(text, pos) {
+                if c == '\n' {
+                    break;
+                }
+                pos += c.len_utf8();
             }
-        } else if c == '[' || c == ']' {
-            chars.next();
+            continue;
+        }
+        if c == '[' || c == ']' {
             let kind = if c == '[' {
                 TokenKind::LBracket
             } else {
@@ -107,71 +121,84 @@ pub fn lex(text: &str, file: FileId) -> (Vec<Token>, Vec<Diagnostic>) {
             };
             tokens.push(Token {
                 kind,
-                range: start..start + 1,
+                range: start..pos,
             });
-        } else if c == '"' {
-            chars.next();
+            continue;
+        }
+        if c == '"' {
             let mut value = String::new();
-            let mut closed = None;
+            let mut closed = false;
             let mut line_end = None;
-            while let Some((i, c)) = chars.next() {
+            while let Some(c) = at(text, pos) {
+                pos += c.len_utf8();
                 match c {
                     '"' => {
-                        closed = Some(i + 1);
+                        closed = true;
                         break;
                     }
-                    '\\' => match chars.next() {
-                        Some((_, e)) => value.push(match e {
+                    '\\' => {
+                        let Some(e) = at(text, pos) else { break };
+                        pos += e.len_utf8();
+                        if e == '\n' {
+                            line_end.get_or_insert(pos - 1);
+                        }
+                        value.push(match e {
                             'n' => '\n',
                             't' => '\t',
                             'r' => '\r',
                             'b' => '\u{8}',
                             'f' => '\u{c}',
                             other => other,
-                        }),
-                        None => break,
-                    },
+                        });
+                    }
                     '\n' => {
-                        line_end.get_or_insert(i);
+                        line_end.get_or_insert(pos - 1);
                         value.push(c);
                     }
                     _ => value.push(c),
                 }
             }
-            match closed {
-                Some(end) => tokens.push(Token {
+            if closed {
+                tokens.push(Token {
                     kind: TokenKind::Str(value),
+                    range: start..pos,
+                });
+            } else {
+                // Read on after the line the string began on.
+                let end = line_end.unwrap_or(text.len());
+                pos = end;
+                tokens.push(Token {
+                    kind: TokenKind::Error,
                     range: start..end,
-                }),
-                None => {
-                    let end = line_end.unwrap_or(text.len());
-                    diags.push(
-                        Diagnostic::error(codes::UNTERMINATED_STRING, "unterminated string")
-                            .at_with(Span::new(file, start..end), "this string is never closed")
-                            .with_help("add the closing '\"'"),
-                    );
-                }
+                });
+                diags.push(
+                    Diagnostic::error(codes::UNTERMINATED_STRING, "unterminated string")
+                        .at_with(Span::new(file, start..end), "this string is never closed")
+                        .with_help("add the closing '\"'"),
+                );
             }
-        } else if is_name_start(c) {
-            let mut end = start;
-            while let Some(&(i, c)) = chars.peek() {
+            continue;
+        }
+        if is_name_start(c) {
+            while let Some(c) = at(text, pos) {
                 if !is_name_continue(c) {
                     break;
                 }
-                end = end_of(i, c);
-                chars.next();
+                pos += c.len_utf8();
             }
+            let name = text.get(start..pos).unwrap_or("").to_owned();
             tokens.push(Token {
-                kind: TokenKind::Name(text.get(start..end).unwrap_or("").to_owned()),
-                range: start..end,
+                kind: TokenKind::Name(name),
+                range: start..pos,
             });
-        } else if c.is_ascii_digit() || c == '.' || c == '+' || c == '-' {
-            let mut end = start;
-            let mut prev = '\0';
-            while let Some(&(i, c)) = chars.peek() {
+            continue;
+        }
+        if c.is_ascii_digit() || c == '.' || c == '+' || c == '-' {
+            let mut prev = c;
+            while let Some(c) = at(text, pos) {
                 // A sign continues a number only right after an exponent letter.
                 let continues = if c == '+' || c == '-' {
-                    i == start || matches!(prev, 'e' | 'E')
+                    matches!(prev, 'e' | 'E')
                 } else {
                     is_number_char(c)
                 };
@@ -179,66 +206,62 @@ pub fn lex(text: &str, file: FileId) -> (Vec<Token>, Vec<Diagnostic>) {
                     break;
                 }
                 prev = c;
-                end = end_of(i, c);
-                chars.next();
+                pos += c.len_utf8();
             }
-            let s = text.get(start..end).unwrap_or("");
-            let parsed = number_shape(s).and_then(|integer| {
+            let s = text.get(start..pos).unwrap_or("");
+            let shape = number_shape(s);
+            let parsed = shape.and_then(|integer| {
                 s.parse::<f64>()
                     .ok()
                     .filter(|v| v.is_finite())
                     .map(|value| (value, integer))
             });
-            match parsed {
-                Some((value, integer)) => tokens.push(Token {
+            if let Some((value, integer)) = parsed {
+                tokens.push(Token {
                     kind: TokenKind::Number { value, integer },
-                    range: start..end,
-                }),
-                None => {
-                    let why = if number_shape(s).is_some() {
-                        "it is too large for a 64-bit float"
-                    } else {
-                        "a number is an optional sign, digits with at most one '.', and an optional exponent such as e-3"
-                    };
-                    diags.push(
-                        Diagnostic::error(codes::MALFORMED_NUMBER, format!("malformed number `{s}`"))
-                            .at_with(Span::new(file, start..end), "not a number")
-                            .with_note(why)
-                            .with_help("write a number such as 1, -0.5 or 2.5e-3, separated from what follows by a space"),
-                    );
-                }
+                    range: start..pos,
+                });
+            } else {
+                let why = if shape.is_some() {
+                    "it is too large for a 64-bit float"
+                } else {
+                    "a number is an optional sign, digits with at most one '.', and an optional exponent such as e-3"
+                };
+                tokens.push(Token {
+                    kind: TokenKind::Error,
+                    range: start..pos,
+                });
+                diags.push(
+                    Diagnostic::error(codes::MALFORMED_NUMBER, format!("malformed number `{s}`"))
+                        .at_with(Span::new(file, start..pos), "not a number")
+                        .with_note(why)
+                        .with_help("write a number such as 1, -0.5 or 2.5e-3, separated from what follows by a space"),
+                );
             }
-        } else {
-            // A run of characters that start no token: one diagnostic.
-            let mut end = end_of(start, c);
-            chars.next();
-            while let Some(&(i, c)) = chars.peek() {
-                if c.is_whitespace()
-                    || c == '#'
-                    || c == '['
-                    || c == ']'
-                    || c == '"'
-                    || is_name_start(c)
-                    || c.is_ascii_digit()
-                    || c == '.'
-                    || c == '+'
-                    || c == '-'
-                {
-                    break;
-                }
-                end = end_of(i, c);
-                chars.next();
-            }
-            let s = text.get(start..end).unwrap_or("");
-            diags.push(
-                Diagnostic::error(
-                    codes::UNKNOWN_CHARACTER,
-                    format!("unexpected character{} `{}`", if s.chars().count() > 1 { "s" } else { "" }, s.escape_debug()),
-                )
-                .at_with(Span::new(file, start..end), "no RIB token starts here")
-                .with_help("RIB has directive names, \"strings\", numbers, [ ] arrays and # comments; remove this or quote it"),
-            );
+            continue;
         }
+        // A run of characters that start no token: one diagnostic.
+        while let Some(c) = at(text, pos) {
+            let starts_token = c.is_whitespace()
+                || matches!(c, '#' | '[' | ']' | '"' | '.' | '+' | '-')
+                || is_name_start(c)
+                || c.is_ascii_digit();
+            if starts_token {
+                break;
+            }
+            pos += c.len_utf8();
+        }
+        let s = text.get(start..pos).unwrap_or("");
+        let plural = if s.chars().count() > 1 { "s" } else { "" };
+        tokens.push(Token {
+            kind: TokenKind::Error,
+            range: start..pos,
+        });
+        diags.push(
+            Diagnostic::error(codes::UNKNOWN_CHARACTER, format!("unexpected character{plural} `{}`", s.escape_debug()))
+                .at_with(Span::new(file, start..pos), "no RIB token starts here")
+                .with_help("RIB has directive names, \"strings\", numbers, [ ] arrays and # comments; remove this or quote it"),
+        );
     }
     (tokens, diags)
 }
@@ -250,6 +273,7 @@ mod tests {
     fn kinds(text: &str) -> Vec<TokenKind> {
         let (t, d) = lex(text, FileId(0));
         assert!(d.is_empty(), "{d:?}");
+        assert!(t.iter().all(|t| t.kind != TokenKind::Error));
         t.into_iter().map(|t| t.kind).collect()
     }
 
@@ -311,7 +335,12 @@ mod tests {
             vec![codes::UNKNOWN_CHARACTER, codes::UNKNOWN_CHARACTER]
         );
         assert_eq!(codes_of("\"abc\nSphere"), vec![codes::UNTERMINATED_STRING]);
-        let (_, d) = lex("X \"abc\nY", FileId(0));
+        // An unterminated string ends at its line; lexing goes on after it.
+        let (t, d) = lex("X \"abc\nY", FileId(0));
         assert_eq!(d[0].primary.as_ref().map(|s| s.range.clone()), Some(2..6));
+        assert_eq!(
+            t.last().map(|t| &t.kind),
+            Some(&TokenKind::Name("Y".into()))
+        );
     }
 }
