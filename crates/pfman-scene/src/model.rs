@@ -148,7 +148,7 @@ pub enum Projection {
     Perspective { fov: f64 },
 }
 
-/// `Exposure gain gamma`: a pixel value is `clamp((gain · c)^(1/gamma))`.
+/// `Exposure gain gamma`: a pixel value is `(gain · c)^(1/gamma)`, then clamped to [0, 1].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Exposure {
     pub gain: f64,
