@@ -354,7 +354,9 @@ pub struct Primitive {
     pub attributes: Attributes,
     pub geometry: Geometry,
     /// Every parameter the primitive was given, `"P"` included, each with its
-    /// storage class settled and its length checked against the geometry.
+    /// storage class settled and its length checked against the geometry. A
+    /// variable named like a parameter of the surface shader overrides it on
+    /// this primitive (RenderMan's rule; the binder applies it).
     pub vars: Vec<PrimVar>,
 }
 
@@ -386,7 +388,9 @@ pub enum Geometry {
 }
 
 impl Geometry {
-    /// Values a variable of `class` must have on this geometry (elements, not numbers).
+    /// Values a variable of `class` must have on this geometry (elements, not
+    /// numbers). A sphere's 4 varying values belong to its parametric corners
+    /// `(u, v)` = (0, 0), (1, 0), (0, 1), (1, 1), in that order.
     pub fn count(&self, class: Class) -> usize {
         match (self, class) {
             (_, Class::Constant) => 1,
