@@ -1351,11 +1351,23 @@ impl State {
                 self.err(
                     Diagnostic::error(
                         codes::VERTEX_COUNT_MISMATCH,
-                        format!("\"{}\" has {}; a {} {ty_text} here needs {expected}", p.name, plural(p.values.len(), "number", "numbers"), class.as_str()),
+                        format!(
+                            "\"{}\" has {}; a {} {ty_text} here needs {expected}",
+                            p.name,
+                            plural(p.values.len(), "number", "numbers"),
+                            class.as_str()
+                        ),
                     )
                     .at_with(p.value_span.clone(), format!("{} values", p.values.len()))
-                    .with_note(format!("{} per value × {count}: {shape}", plural(components, "number", "numbers")))
-                    .with_help("give one value per vertex, or one value for the whole primitive (e.g. \"Cs\" [1 0 0])"),
+                    .with_note(format!(
+                        "{} per value × {count}: {shape}",
+                        plural(components, "number", "numbers")
+                    ))
+                    .with_help(count_help(
+                        class,
+                        &geometry,
+                        p.decl.is_none() && standard.is_some(),
+                    )),
                 );
                 continue;
             }
@@ -1373,6 +1385,31 @@ impl State {
             geometry,
             vars,
         });
+    }
+}
+
+/// What to give a variable of `class` on `geometry`.
+fn count_help(class: Class, geometry: &Geometry, standard_undeclared: bool) -> String {
+    let per_face = matches!(geometry, Geometry::PointsPolygons { .. });
+    match class {
+        Class::Constant => "give one value for the whole primitive".to_owned(),
+        Class::Uniform if per_face => "give one value per face".to_owned(),
+        Class::Uniform => "give one value for the whole primitive".to_owned(),
+        Class::FaceVarying if per_face => {
+            "give one value per vertex of each face, face after face".to_owned()
+        }
+        Class::Varying | Class::Vertex | Class::FaceVarying => {
+            let each = match geometry {
+                Geometry::Sphere { .. } => "one value per corner of the sphere's parametric patch",
+                Geometry::Polygon { .. } => "one value per vertex",
+                Geometry::PointsPolygons { .. } => "one value per point of \"P\"",
+            };
+            if standard_undeclared {
+                format!("give {each}, or one value for the whole primitive")
+            } else {
+                format!("give {each}, or declare it uniform or constant")
+            }
+        }
     }
 }
 

@@ -264,6 +264,18 @@ fn per_vertex_arrays_must_match_the_vertex_count() {
         codes_of(&w("Sphere 1 -1 1 360 \"varying float q\" [1 2 3]")),
         ["E0715"]
     );
+    // The help says what the class needs.
+    let (d, _) = diags(&w(
+        "PointsPolygons [3 3] [0 1 2 0 2 1] \"P\" [0 0 0 1 0 0 0 1 0] \"uniform float q\" [1]",
+    ));
+    assert_eq!(d[0].help.as_deref(), Some("give one value per face"));
+    let (d, _) = diags(&w(
+        "Polygon \"P\" [0 0 0 1 0 0 0 1 0] \"varying float q\" [1]",
+    ));
+    assert_eq!(
+        d[0].help.as_deref(),
+        Some("give one value per vertex, or declare it uniform or constant")
+    );
     // A sphere's varying variables have 4 values: its parametric corners.
     assert_eq!(
         codes_of(&w("Sphere 1 -1 1 360 \"varying float q\" [1 2 3 4]")),
