@@ -135,6 +135,66 @@ impl Camera {
             [-1.0, 1.0, -1.0 / a, 1.0 / a]
         }
     }
+
+    /// Camera space → the screen plane: `(x, y)` for an orthographic camera,
+    /// `(x/z, y/z) / tan(fov/2)` for a perspective one (`None` for a point at or
+    /// behind the eye, `z ≤ 0`).
+    pub fn camera_to_screen(&self, p: [f64; 3]) -> Option<[f64; 2]> {
+        match self.projection {
+            Projection::Orthographic => Some([p[0], p[1]]),
+            Projection::Perspective { fov } => {
+                if p[2] <= 0.0 {
+                    return None;
+                }
+                let k = 1.0 / (fov.to_radians() / 2.0).tan();
+                Some([k * p[0] / p[2], k * p[1] / p[2]])
+            }
+        }
+    }
+
+    /// The screen plane → raster coordinates: the screen window's top-left
+    /// corner is raster `(0, 0)`, its bottom-right `(width, height)`; pixel
+    /// `(i, j)` covers `[i, i+1) × [j, j+1)`, its center at `(i + ½, j + ½)`.
+    pub fn screen_to_raster(&self, s: [f64; 2]) -> [f64; 2] {
+        let [l, r, b, t] = self.screen_window();
+        [
+            (s[0] - l) / (r - l) * f64::from(self.width),
+            (t - s[1]) / (t - b) * f64::from(self.height),
+        ]
+    }
+
+    /// Raster coordinates → the screen plane (the inverse of [`Camera::screen_to_raster`]).
+    pub fn raster_to_screen(&self, r: [f64; 2]) -> [f64; 2] {
+        let [l, rt, b, t] = self.screen_window();
+        [
+            l + r[0] / f64::from(self.width.max(1)) * (rt - l),
+            t - r[1] / f64::from(self.height.max(1)) * (t - b),
+        ]
+    }
+
+    /// A world-space point → `(raster x, raster y, camera-space z)`; `None` when a
+    /// perspective camera cannot see it (at or behind the eye).
+    pub fn world_to_raster(&self, p: [f64; 3]) -> Option<[f64; 3]> {
+        let c = self.world_to_camera.transform_point(p);
+        let s = self.camera_to_screen(c)?;
+        let [x, y] = self.screen_to_raster(s);
+        Some([x, y, c[2]])
+    }
+
+    /// The camera-space ray through a raster point: `(origin, direction)`. For a
+    /// perspective camera it starts at the eye with direction `(sx·t, sy·t, 1)`,
+    /// `t = tan(fov/2)`; for an orthographic one it starts at `(sx, sy, 0)` and
+    /// runs along +z. (`(sx, sy)` is the raster point on the screen plane.)
+    pub fn raster_ray(&self, r: [f64; 2]) -> ([f64; 3], [f64; 3]) {
+        let [sx, sy] = self.raster_to_screen(r);
+        match self.projection {
+            Projection::Orthographic => ([sx, sy, 0.0], [0.0, 0.0, 1.0]),
+            Projection::Perspective { fov } => {
+                let t = (fov.to_radians() / 2.0).tan();
+                ([0.0; 3], [sx * t, sy * t, 1.0])
+            }
+        }
+    }
 }
 
 /// How camera space projects onto the screen.

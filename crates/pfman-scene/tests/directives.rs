@@ -419,3 +419,47 @@ fn parse_scene_file_records_the_folder_and_the_file() {
     assert!(missing[0].primary.is_none());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_camera_maps_world_points_to_raster_as_renderman_does() {
+    // 200×100, fov 90: screen window [-2, 2] × [-1, 1]; tan(45°) = 1.
+    let s = parse(
+        "Format 200 100 1 Projection \"perspective\" \"fov\" [90] Translate 0 0 5 WorldBegin WorldEnd",
+    );
+    let c = &s.camera;
+    let near = |a: [f64; 3], b: [f64; 3]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-9);
+    // The world origin is 5 in front of the eye: the image center.
+    assert!(near(
+        c.world_to_raster([0.0, 0.0, 0.0]).unwrap(),
+        [100.0, 50.0, 5.0]
+    ));
+    // (5, 5, 0) is at 45° up and right: screen (1, 1), the top edge, x three quarters across.
+    assert!(near(
+        c.world_to_raster([5.0, 5.0, 0.0]).unwrap(),
+        [150.0, 0.0, 5.0]
+    ));
+    // (-10, -5, 5) at depth 10: screen (-1, -0.5).
+    assert!(near(
+        c.world_to_raster([-10.0, -5.0, 5.0]).unwrap(),
+        [50.0, 75.0, 10.0]
+    ));
+    // Behind the eye: not visible.
+    assert_eq!(c.world_to_raster([0.0, 0.0, -6.0]), None);
+    // The ray through a raster point hits what maps there.
+    let (o, d) = c.raster_ray([150.0, 0.0]);
+    assert_eq!(o, [0.0; 3]);
+    assert!(near(d, [1.0, 1.0, 1.0]));
+    // Orthographic: screen = camera x, y; rays along +z.
+    let s = parse("Format 100 100 1 ScreenWindow -10 10 -10 10 WorldBegin WorldEnd");
+    let c = &s.camera;
+    assert!(near(
+        c.world_to_raster([5.0, 5.0, 3.0]).unwrap(),
+        [75.0, 25.0, 3.0]
+    ));
+    let (o, d) = c.raster_ray([75.0, 25.0]);
+    assert!(near(o, [5.0, 5.0, 0.0]) && near(d, [0.0, 0.0, 1.0]));
+    assert_eq!(
+        c.raster_to_screen(c.screen_to_raster([1.5, -2.5])),
+        [1.5, -2.5]
+    );
+}
