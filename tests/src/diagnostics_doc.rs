@@ -20,6 +20,8 @@ pub enum Runner {
     Check,
     /// ```` ```pfs ````: the block is an instruction stream, run as `pfman run FILE.pfs`.
     Run,
+    /// ```` ```rib ````: the block is a scene, checked as `pfman check FILE.rib`.
+    CheckScene,
     /// ```` ```console ````: lines starting with `$ ` are shell commands, run in
     /// order in an empty folder; other lines are the output a reader can expect.
     Console,
@@ -136,6 +138,7 @@ fn runner(info: &str) -> Runner {
     match info.split_whitespace().next().unwrap_or("") {
         "pf" => Runner::Check,
         "pfs" => Runner::Run,
+        "rib" => Runner::CheckScene,
         "console" => Runner::Console,
         other => Runner::Unknown(other.to_owned()),
     }
@@ -206,6 +209,7 @@ ignored
     #[test]
     fn info_strings_pick_the_runner() {
         assert_eq!(runner("pfs"), Runner::Run);
+        assert_eq!(runner("rib"), Runner::CheckScene);
         assert_eq!(runner("pf linenos"), Runner::Check);
         assert_eq!(runner("rust"), Runner::Unknown("rust".into()));
         assert!(is_code("W0203") && is_code("E0001"));

@@ -8,7 +8,8 @@
 //! usage, a missing, unreadable or non-UTF-8 file, a folder with no `.pf` files).
 //!
 //! For now the diagnostics are the parser's (E00xx); the semantic model's join them
-//! in [`diagnose`].
+//! in [`diagnose`]. A path ending in `.rib` is a scene: it is read by `pfman-scene`,
+//! which reports its E07xx diagnostics (E0700 when it cannot be read).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -19,7 +20,8 @@ use pfman_diag::{Diagnostic, FileId, Files, Span};
 
 #[derive(clap::Args)]
 pub struct CheckArgs {
-    /// Files or folders of `.pf` shaders (folders are searched recursively).
+    /// Files or folders of `.pf` shaders (folders are searched recursively), or
+    /// `.rib` scene files.
     #[arg(required = true, value_name = "PATH")]
     pub paths: Vec<PathBuf>,
     /// How to print diagnostics: `human` (on stderr) or `json` (one object per line
@@ -52,12 +54,31 @@ pub struct Outcome {
     pub checked: usize,
 }
 
-/// Collects the `.pf` files under `paths`, reads and checks each one.
+/// Collects the `.pf` files under `paths`, reads and checks each one; reads and
+/// checks each `.rib` scene named in `paths`.
 pub fn check_paths(paths: &[PathBuf]) -> Outcome {
-    let collected = files::collect(paths, SHADERS);
+    let (scenes, shaders): (Vec<PathBuf>, Vec<PathBuf>) = paths
+        .iter()
+        .cloned()
+        .partition(|p| p.extension().is_some_and(|e| e == "rib"));
+    let collected = if shaders.is_empty() {
+        files::Collected::default()
+    } else {
+        files::collect(&shaders, SHADERS)
+    };
     let mut store = Files::new();
     let mut diagnostics = collected.diagnostics;
     let mut checked = 0;
+    for path in &scenes {
+        let found = pfman_scene::check_scene_file(path, &mut store);
+        if !found
+            .iter()
+            .any(|d| d.code == pfman_scene::codes::CANNOT_READ)
+        {
+            checked += 1;
+        }
+        diagnostics.extend(found);
+    }
     for path in &collected.files {
         match files::read_source(&mut store, path) {
             Ok(id) => {

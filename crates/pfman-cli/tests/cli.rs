@@ -254,3 +254,37 @@ fn colors_only_when_asked_or_on_a_terminal() {
     );
     assert!(!r.stdout.contains('\u{1b}'), "JSON never has colors: {r:?}");
 }
+
+#[test]
+fn scenes_are_checked_with_their_e07xx_codes() {
+    let r = check(
+        &[
+            "fixtures/scenes/demo.rib",
+            "fixtures/scenes/matte-sphere.rib",
+            "fixtures/shaders/",
+        ],
+        &workspace_root(),
+    );
+    assert_eq!(r.status, Some(0), "{r:?}");
+    assert_eq!(r.stderr, "checked 10 files: no problems found\n");
+    let dir = scratch("scene-errors");
+    fs::write(dir.join("bad.rib"), "WorldBegin\nSpher 1 -1 1 360\n").unwrap();
+    let r = check(&["bad.rib", "--message-format", "json"], &dir);
+    no_panic(&r);
+    assert_eq!(r.status, Some(1), "{r:?}");
+    let lines = json_lines(&r);
+    let found: Vec<(&str, i64, i64)> = lines
+        .iter()
+        .map(|l| {
+            (
+                l["code"].as_str().unwrap_or(""),
+                l["start"]["line"].as_i64().unwrap_or(0),
+                l["start"]["column"].as_i64().unwrap_or(0),
+            )
+        })
+        .collect();
+    assert_eq!(found, [("E0709", 1, 1), ("E0706", 2, 1)]);
+    let r = check(&["missing.rib"], &dir);
+    assert_ne!(r.status, Some(0), "{r:?}");
+    assert!(r.stderr.contains("[E0700]"), "{r:?}");
+}

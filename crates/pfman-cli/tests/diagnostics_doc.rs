@@ -3,7 +3,8 @@
 //! binary, yields its code.
 //!
 //! Examples are dispatched by their fenced block's info string: `pf` runs
-//! `pfman check example.pf`, `pfs` runs `pfman run example.pfs`, `console` runs each
+//! `pfman check example.pf`, `pfs` runs `pfman run example.pfs`, `rib` runs
+//! `pfman check example.rib`, `console` runs each
 //! `$ ` line with `sh -c` in an empty folder, with this build's `pfman` first on
 //! `PATH`.
 
@@ -85,6 +86,10 @@ fn run_example(e: &Entry) -> Result<(), String> {
             fs::write(dir.join("example.pfs"), &ex.body).map_err(|e| e.to_string())?;
             vec![run(pfman(), &["run", "example.pfs"], &dir)]
         }
+        Runner::CheckScene => {
+            fs::write(dir.join("example.rib"), &ex.body).map_err(|e| e.to_string())?;
+            vec![run(pfman(), &["check", "example.rib"], &dir)]
+        }
         Runner::Console => {
             let commands = ex.commands();
             if !commands.iter().any(|c| c.starts_with("pfman ")) {
@@ -98,7 +103,7 @@ fn run_example(e: &Entry) -> Result<(), String> {
         }
         Runner::Unknown(info) => {
             return Err(format!(
-                "unknown info string `{info}` (use pf, pfs or console)"
+                "unknown info string `{info}` (use pf, pfs, rib or console)"
             ));
         }
     };

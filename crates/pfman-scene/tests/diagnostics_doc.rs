@@ -45,7 +45,7 @@ fn every_rib_example_yields_its_code_and_nothing_else() {
             panic!("{} has no example", e.code)
         };
         match &ex.runner {
-            Runner::Unknown(info) if info == "rib" => {
+            Runner::CheckScene => {
                 let mut files = Files::new();
                 let id = files.add("example.rib", ex.body.as_str());
                 let diags = parse_scene(id, &ex.body).err().unwrap_or_default();
