@@ -36,6 +36,7 @@ pub fn all_diagnostic_codes() -> Vec<&'static str> {
     let mut all: Vec<&'static str> = Vec::new();
     all.extend_from_slice(pfman_syntax::DIAGNOSTIC_CODES);
     all.extend_from_slice(pfman_scene::DIAGNOSTIC_CODES);
+    all.extend_from_slice(pfman_sim::DIAGNOSTIC_CODES);
     all.extend_from_slice(DIAGNOSTIC_CODES);
     all.sort_unstable();
     all.dedup();

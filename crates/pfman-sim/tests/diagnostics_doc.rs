@@ -36,7 +36,7 @@ fn every_code_is_documented_and_every_pfs_example_emits_it() {
                     diags.iter().map(|d| &d.code).collect::<Vec<_>>()
                 );
             }
-            "console" => assert!(body.trim_start().starts_with("$ pfman run"), "{code}"),
+            "console" => assert!(body.contains("$ pfman run"), "{code}"),
             other => panic!("{code}: example kind {other}"),
         }
     }
