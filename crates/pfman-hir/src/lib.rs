@@ -1,0 +1,6 @@
+//! pfman-hir: the incremental semantic model of pfman (work in progress).
+
+pub mod intrinsics;
+pub mod literal;
+pub mod overload;
+pub mod ty;

@@ -1,0 +1,459 @@
+//! Types: `void`, `float` (IEEE binary32), `fixed<size, exponent>` signed or
+//! unsigned, arrays of those, string literals (only as `printf`'s first argument),
+//! and the fixed-format arithmetic rules of notes.md.
+//!
+//! The uniform/varying qualifier is not part of [`Ty`]: it travels next to it as a
+//! [`Qual`], because inference decides it separately.
+
+use std::fmt;
+
+/// Largest storage, in bits, of a fixed-point value (sign bit included).
+pub const MAX_STORAGE: u32 = 64;
+
+/// A fixed-point format: real = stored × 2^(−exp).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct FixedFmt {
+    pub signed: bool,
+    /// Bits of magnitude (the sign bit of a signed format is extra).
+    pub size: u32,
+    pub exp: i32,
+}
+
+/// Why a written fixed format is not a valid one.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum FixedFmtError {
+    ZeroSize,
+    TooWide { storage: u64 },
+}
+
+impl fmt::Display for FixedFmtError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            FixedFmtError::ZeroSize => write!(f, "a fixed format needs a size of at least 1 bit"),
+            FixedFmtError::TooWide { storage } => write!(
+                f,
+                "this format needs {storage} bits of storage, more than the {MAX_STORAGE} a fixed value may take (size ≤ 63 signed, ≤ 64 unsigned)"
+            ),
+        }
+    }
+}
+
+impl FixedFmt {
+    /// A checked format: size ≥ 1 and storage (size + sign bit) ≤ 64.
+    pub fn new(signed: bool, size: i64, exp: i64) -> Result<FixedFmt, FixedFmtError> {
+        if size < 1 {
+            return Err(FixedFmtError::ZeroSize);
+        }
+        let storage = size as u64 + u64::from(signed);
+        if storage > u64::from(MAX_STORAGE) {
+            return Err(FixedFmtError::TooWide { storage });
+        }
+        let exp = exp.clamp(i64::from(i32::MIN / 4), i64::from(i32::MAX / 4)) as i32;
+        Ok(FixedFmt {
+            signed,
+            size: size as u32,
+            exp,
+        })
+    }
+
+    /// Bits of storage, sign bit included.
+    pub fn storage(self) -> u32 {
+        self.size + u32::from(self.signed)
+    }
+
+    /// Integer bits: size − exponent (may be negative).
+    pub fn int_bits(self) -> i64 {
+        i64::from(self.size) - i64::from(self.exp)
+    }
+
+    /// The comparison result format, `unsigned fixed<1,0>`.
+    pub const BOOL: FixedFmt = FixedFmt {
+        signed: false,
+        size: 1,
+        exp: 0,
+    };
+
+    /// Builds a format from (signed, size, exp) that may be wider than 64 bits of
+    /// storage: an intermediate keeps its top 64 bits, its exponent dropping to fit.
+    fn capped(signed: bool, size: i64, exp: i64) -> FixedFmt {
+        let size = size.max(1);
+        let storage = size + i64::from(signed);
+        let (size, exp) = if storage > i64::from(MAX_STORAGE) {
+            let drop = storage - i64::from(MAX_STORAGE);
+            (size - drop, exp - drop)
+        } else {
+            (size, exp)
+        };
+        FixedFmt {
+            signed,
+            size: size as u32,
+            exp: exp.clamp(i64::from(i32::MIN / 4), i64::from(i32::MAX / 4)) as i32,
+        }
+    }
+
+    /// `a + b` / `a - b`: the binary points align on the larger exponent, the result
+    /// grows by one integer bit and is signed if either operand is signed or it is a
+    /// subtraction.
+    pub fn add(self, other: FixedFmt, subtract: bool) -> FixedFmt {
+        let exp = i64::from(self.exp.max(other.exp));
+        let int = self.int_bits().max(other.int_bits()) + 1;
+        FixedFmt::capped(self.signed || other.signed || subtract, int + exp, exp)
+    }
+
+    /// `a * b`: sizes and exponents add.
+    pub fn mul(self, other: FixedFmt) -> FixedFmt {
+        FixedFmt::capped(
+            self.signed || other.signed,
+            i64::from(self.size) + i64::from(other.size),
+            i64::from(self.exp) + i64::from(other.exp),
+        )
+    }
+
+    /// `a / b` keeps precision: fixed<a,ea> / fixed<b,eb> computes (A·2^b)/B, a
+    /// fixed<a+b, ea−eb+b>.
+    pub fn div(self, other: FixedFmt) -> FixedFmt {
+        FixedFmt::capped(
+            self.signed || other.signed,
+            i64::from(self.size) + i64::from(other.size),
+            i64::from(self.exp) - i64::from(other.exp) + i64::from(other.size),
+        )
+    }
+
+    /// `a % b`: the remainder is smaller than `b` in magnitude, so it takes `b`'s
+    /// magnitude bits on the common binary point, with the sign of `a`.
+    pub fn rem(self, other: FixedFmt) -> FixedFmt {
+        let exp = i64::from(self.exp.max(other.exp));
+        FixedFmt::capped(self.signed, other.int_bits() + exp, exp)
+    }
+
+    /// A sum of `n` values of this format grows by ⌈log2 n⌉ bits.
+    pub fn sum_of(self, n: u64) -> FixedFmt {
+        let grow = ceil_log2(n);
+        FixedFmt::capped(
+            self.signed,
+            i64::from(self.size) + i64::from(grow),
+            i64::from(self.exp),
+        )
+    }
+
+    /// Unary minus: the result is signed with the same magnitude bits.
+    pub fn neg(self) -> FixedFmt {
+        FixedFmt {
+            signed: true,
+            ..self
+        }
+    }
+
+    /// The smallest format holding both (for `?:` and generic built-ins): common
+    /// binary point, the larger integer part, signed if either is.
+    pub fn union(self, other: FixedFmt) -> FixedFmt {
+        let exp = i64::from(self.exp.max(other.exp));
+        let int = self.int_bits().max(other.int_bits());
+        FixedFmt::capped(self.signed || other.signed, int + exp, exp)
+    }
+
+    /// Whether every value of `self` is a value of `other`.
+    pub fn fits_in(self, other: FixedFmt) -> bool {
+        (!self.signed || other.signed)
+            && self.exp <= other.exp
+            && self.int_bits() <= other.int_bits()
+    }
+}
+
+impl fmt::Display for FixedFmt {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if !self.signed {
+            f.write_str("unsigned ")?;
+        }
+        write!(f, "fixed<{}, {}>", self.size, self.exp)
+    }
+}
+
+/// ⌈log2 n⌉, with ⌈log2 0⌉ = ⌈log2 1⌉ = 0.
+pub fn ceil_log2(n: u64) -> u32 {
+    if n <= 1 {
+        0
+    } else {
+        64 - (n - 1).leading_zeros()
+    }
+}
+
+/// The element (scalar) part of a type.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Base {
+    Void,
+    Float,
+    Fixed(FixedFmt),
+    /// A string literal; only `printf`'s first argument may be one.
+    String,
+    /// A type that could not be determined (already reported): silences follow-ups.
+    Error,
+}
+
+/// A type: a base with array dimensions, outermost first. `float a[2][3]` has
+/// dims `[2, 3]`; `a[0]` is a `float[3]`.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct Ty {
+    pub base: Base,
+    pub dims: Vec<u32>,
+}
+
+impl Ty {
+    pub const fn scalar(base: Base) -> Ty {
+        Ty {
+            base,
+            dims: Vec::new(),
+        }
+    }
+    pub const VOID: Ty = Ty::scalar(Base::Void);
+    pub const FLOAT: Ty = Ty::scalar(Base::Float);
+    pub const ERROR: Ty = Ty::scalar(Base::Error);
+    pub const BOOL: Ty = Ty::scalar(Base::Fixed(FixedFmt::BOOL));
+
+    pub fn fixed(f: FixedFmt) -> Ty {
+        Ty::scalar(Base::Fixed(f))
+    }
+    pub fn array(base: Base, dims: Vec<u32>) -> Ty {
+        Ty { base, dims }
+    }
+    pub fn is_error(&self) -> bool {
+        self.base == Base::Error
+    }
+    pub fn is_void(&self) -> bool {
+        self.base == Base::Void && self.dims.is_empty()
+    }
+    pub fn is_array(&self) -> bool {
+        !self.dims.is_empty()
+    }
+    /// A scalar number (float or fixed).
+    pub fn is_numeric_scalar(&self) -> bool {
+        self.dims.is_empty() && matches!(self.base, Base::Float | Base::Fixed(_))
+    }
+    pub fn is_numeric(&self) -> bool {
+        matches!(self.base, Base::Float | Base::Fixed(_))
+    }
+    /// The type of `self[i]`.
+    pub fn element(&self) -> Option<Ty> {
+        let (_, rest) = self.dims.split_first()?;
+        Some(Ty {
+            base: self.base,
+            dims: rest.to_vec(),
+        })
+    }
+    pub fn with_base(&self, base: Base) -> Ty {
+        Ty {
+            base,
+            dims: self.dims.clone(),
+        }
+    }
+    pub fn element_count(&self) -> u64 {
+        self.dims.iter().map(|&d| u64::from(d)).product()
+    }
+}
+
+impl fmt::Display for Base {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Base::Void => f.write_str("void"),
+            Base::Float => f.write_str("float"),
+            Base::Fixed(x) => write!(f, "{x}"),
+            Base::String => f.write_str("string"),
+            Base::Error => f.write_str("{unknown}"),
+        }
+    }
+}
+
+impl fmt::Display for Ty {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.base)?;
+        for d in &self.dims {
+            write!(f, "[{d}]")?;
+        }
+        Ok(())
+    }
+}
+
+/// The uniform/varying qualifier. `Uniform < Varying`: joining takes the max.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Qual {
+    Uniform,
+    Varying,
+}
+
+impl Qual {
+    pub fn join(self, other: Qual) -> Qual {
+        self.max(other)
+    }
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Qual::Uniform => "uniform",
+            Qual::Varying => "varying",
+        }
+    }
+}
+
+impl fmt::Display for Qual {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A binary arithmetic operator, for [`arith_base`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ArithOp {
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Rem,
+}
+
+/// The scalar result of `a op b` for two numeric bases: mixing fixed and float
+/// computes in float; two fixed operands follow the exact, widening rules.
+pub fn arith_base(op: ArithOp, a: Base, b: Base) -> Base {
+    match (a, b) {
+        (Base::Error, _) | (_, Base::Error) => Base::Error,
+        (Base::Fixed(x), Base::Fixed(y)) => Base::Fixed(match op {
+            ArithOp::Add => x.add(y, false),
+            ArithOp::Sub => x.add(y, true),
+            ArithOp::Mul => x.mul(y),
+            ArithOp::Div => x.div(y),
+            ArithOp::Rem => x.rem(y),
+        }),
+        (Base::Float | Base::Fixed(_), Base::Float | Base::Fixed(_)) => Base::Float,
+        _ => Base::Error,
+    }
+}
+
+/// The result shape of `a * b` between two arrays: the contraction of the last
+/// index of `a` with the first of `b`. `None` when those extents differ.
+pub fn contraction_dims(a: &[u32], b: &[u32]) -> Option<(Vec<u32>, u32)> {
+    let (&la, a_rest) = a.split_last()?;
+    let (&fb, b_rest) = b.split_first()?;
+    if la != fb {
+        return None;
+    }
+    let mut dims = a_rest.to_vec();
+    dims.extend_from_slice(b_rest);
+    Some((dims, la))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fx(signed: bool, size: u32, exp: i32) -> FixedFmt {
+        FixedFmt { signed, size, exp }
+    }
+
+    #[test]
+    fn storage_limits() {
+        assert!(FixedFmt::new(true, 63, 0).is_ok());
+        assert_eq!(
+            FixedFmt::new(true, 64, 0),
+            Err(FixedFmtError::TooWide { storage: 65 })
+        );
+        assert!(FixedFmt::new(false, 64, 0).is_ok());
+        assert_eq!(FixedFmt::new(false, 0, 0), Err(FixedFmtError::ZeroSize));
+        assert_eq!(FixedFmt::new(true, 15, 0).map(|f| f.storage()), Ok(16));
+        // exponents above the size or below zero are legal
+        assert!(FixedFmt::new(false, 8, 12).is_ok());
+        assert!(FixedFmt::new(false, 8, -4).is_ok());
+    }
+
+    #[test]
+    fn add_aligns_and_grows() {
+        // fixed<8,4> + fixed<8,8>: integer bits 4 and 0 → 5; exponent 8 → size 13
+        let r = fx(true, 8, 4).add(fx(true, 8, 8), false);
+        assert_eq!(r, fx(true, 13, 8));
+        // unsigned + unsigned stays unsigned; subtraction is signed
+        assert_eq!(fx(false, 8, 0).add(fx(false, 8, 0), false), fx(false, 9, 0));
+        assert_eq!(fx(false, 8, 0).add(fx(false, 8, 0), true), fx(true, 9, 0));
+        assert_eq!(fx(false, 8, 0).add(fx(true, 4, 0), false), fx(true, 9, 0));
+    }
+
+    #[test]
+    fn mul_div_rules() {
+        assert_eq!(fx(true, 8, 4).mul(fx(false, 16, 8)), fx(true, 24, 12));
+        assert_eq!(fx(false, 8, 8).mul(fx(false, 8, 8)), fx(false, 16, 16));
+        // fixed<a,ea> / fixed<b,eb> → fixed<a+b, ea−eb+b>
+        assert_eq!(fx(false, 16, 8).div(fx(false, 8, 4)), fx(false, 24, 12));
+        assert_eq!(fx(true, 8, 0).div(fx(false, 8, 8)), fx(true, 16, 0));
+    }
+
+    #[test]
+    fn capped_at_64_bits_by_dropping_low_bits() {
+        // 40 + 40 bits = 80 bits → keep top 64, exponent drops by 16
+        let r = fx(false, 40, 20).mul(fx(false, 40, 20));
+        assert_eq!(r, fx(false, 64, 24));
+        let r = fx(true, 40, 20).mul(fx(true, 40, 20));
+        assert_eq!(r, fx(true, 63, 23));
+        assert_eq!(r.storage(), 64);
+        // integer part is kept exactly: size − exp is unchanged
+        assert_eq!(r.int_bits(), 40);
+    }
+
+    #[test]
+    fn contraction_growth() {
+        assert_eq!(ceil_log2(1), 0);
+        assert_eq!(ceil_log2(2), 1);
+        assert_eq!(ceil_log2(3), 2);
+        assert_eq!(ceil_log2(4), 2);
+        assert_eq!(ceil_log2(5), 3);
+        // a 3-element dot product of fixed<8,8> grows 16 → 18 bits
+        let p = fx(false, 8, 8).mul(fx(false, 8, 8));
+        assert_eq!(p.sum_of(3), fx(false, 18, 16));
+        assert_eq!(
+            contraction_dims(&[3, 4], &[4, 2]),
+            Some((vec![3, 2], 4)),
+            "matrix · matrix"
+        );
+        assert_eq!(contraction_dims(&[3], &[3]), Some((vec![], 3)), "dot");
+        assert_eq!(contraction_dims(&[3], &[4]), None);
+    }
+
+    #[test]
+    fn mixed_is_float() {
+        assert_eq!(
+            arith_base(ArithOp::Add, Base::Float, Base::Fixed(fx(true, 8, 0))),
+            Base::Float
+        );
+        assert_eq!(
+            arith_base(ArithOp::Mul, Base::Void, Base::Float),
+            Base::Error
+        );
+    }
+
+    #[test]
+    fn display() {
+        assert_eq!(
+            Ty::array(Base::Float, vec![2, 3]).to_string(),
+            "float[2][3]"
+        );
+        assert_eq!(Ty::BOOL.to_string(), "unsigned fixed<1, 0>");
+        assert_eq!(Ty::fixed(fx(true, 16, 8)).to_string(), "fixed<16, 8>");
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn results_always_fit_64_bits(
+            s1 in proptest::bool::ANY, a in 1u32..=63, e1 in -70i32..70,
+            s2 in proptest::bool::ANY, b in 1u32..=63, e2 in -70i32..70,
+        ) {
+            let x = fx(s1, a, e1);
+            let y = fx(s2, b, e2);
+            for r in [x.add(y, false), x.add(y, true), x.mul(y), x.div(y), x.rem(y), x.union(y), x.sum_of(1000)] {
+                proptest::prop_assert!(r.storage() <= 64 && r.size >= 1, "{r:?}");
+            }
+            // exact where it fits: a sum keeps both integer parts
+            let s = x.add(y, false);
+            if s.storage() < 64 {
+                proptest::prop_assert!(x.fits_in(s) && y.fits_in(s));
+            }
+            let u = x.union(y);
+            if u.storage() < 64 {
+                proptest::prop_assert!(x.fits_in(u) && y.fits_in(u));
+            }
+        }
+    }
+}
