@@ -61,7 +61,7 @@ impl Dyadic {
         }
         // stored = mant × 2^(exp2 + exp) must be an integer in range
         let shift = i64::from(self.exp2) + i64::from(fmt.exp);
-        if shift < 0 || shift > 127 {
+        if !(0..=127).contains(&shift) {
             return false;
         }
         let Some(stored) = self.mant.checked_mul(1i128 << shift) else {

@@ -94,14 +94,14 @@ impl FixedFmt {
     /// `a + b` / `a - b`: the binary points align on the larger exponent, the result
     /// grows by one integer bit and is signed if either operand is signed or it is a
     /// subtraction.
-    pub fn add(self, other: FixedFmt, subtract: bool) -> FixedFmt {
+    pub fn sum(self, other: FixedFmt, subtract: bool) -> FixedFmt {
         let exp = i64::from(self.exp.max(other.exp));
         let int = self.int_bits().max(other.int_bits()) + 1;
         FixedFmt::capped(self.signed || other.signed || subtract, int + exp, exp)
     }
 
     /// `a * b`: sizes and exponents add.
-    pub fn mul(self, other: FixedFmt) -> FixedFmt {
+    pub fn product(self, other: FixedFmt) -> FixedFmt {
         FixedFmt::capped(
             self.signed || other.signed,
             i64::from(self.size) + i64::from(other.size),
@@ -111,7 +111,7 @@ impl FixedFmt {
 
     /// `a / b` keeps precision: fixed<a,ea> / fixed<b,eb> computes (A·2^b)/B, a
     /// fixed<a+b, ea−eb+b>.
-    pub fn div(self, other: FixedFmt) -> FixedFmt {
+    pub fn quotient(self, other: FixedFmt) -> FixedFmt {
         FixedFmt::capped(
             self.signed || other.signed,
             i64::from(self.size) + i64::from(other.size),
@@ -121,7 +121,7 @@ impl FixedFmt {
 
     /// `a % b`: the remainder is smaller than `b` in magnitude, so it takes `b`'s
     /// magnitude bits on the common binary point, with the sign of `a`.
-    pub fn rem(self, other: FixedFmt) -> FixedFmt {
+    pub fn remainder(self, other: FixedFmt) -> FixedFmt {
         let exp = i64::from(self.exp.max(other.exp));
         FixedFmt::capped(self.signed, other.int_bits() + exp, exp)
     }
@@ -137,7 +137,7 @@ impl FixedFmt {
     }
 
     /// Unary minus: the result is signed with the same magnitude bits.
-    pub fn neg(self) -> FixedFmt {
+    pub fn negated(self) -> FixedFmt {
         FixedFmt {
             signed: true,
             ..self
@@ -314,11 +314,11 @@ pub fn arith_base(op: ArithOp, a: Base, b: Base) -> Base {
     match (a, b) {
         (Base::Error, _) | (_, Base::Error) => Base::Error,
         (Base::Fixed(x), Base::Fixed(y)) => Base::Fixed(match op {
-            ArithOp::Add => x.add(y, false),
-            ArithOp::Sub => x.add(y, true),
-            ArithOp::Mul => x.mul(y),
-            ArithOp::Div => x.div(y),
-            ArithOp::Rem => x.rem(y),
+            ArithOp::Add => x.sum(y, false),
+            ArithOp::Sub => x.sum(y, true),
+            ArithOp::Mul => x.product(y),
+            ArithOp::Div => x.quotient(y),
+            ArithOp::Rem => x.remainder(y),
         }),
         (Base::Float | Base::Fixed(_), Base::Float | Base::Fixed(_)) => Base::Float,
         _ => Base::Error,
@@ -364,29 +364,32 @@ mod tests {
     #[test]
     fn add_aligns_and_grows() {
         // fixed<8,4> + fixed<8,8>: integer bits 4 and 0 → 5; exponent 8 → size 13
-        let r = fx(true, 8, 4).add(fx(true, 8, 8), false);
+        let r = fx(true, 8, 4).sum(fx(true, 8, 8), false);
         assert_eq!(r, fx(true, 13, 8));
         // unsigned + unsigned stays unsigned; subtraction is signed
-        assert_eq!(fx(false, 8, 0).add(fx(false, 8, 0), false), fx(false, 9, 0));
-        assert_eq!(fx(false, 8, 0).add(fx(false, 8, 0), true), fx(true, 9, 0));
-        assert_eq!(fx(false, 8, 0).add(fx(true, 4, 0), false), fx(true, 9, 0));
+        assert_eq!(fx(false, 8, 0).sum(fx(false, 8, 0), false), fx(false, 9, 0));
+        assert_eq!(fx(false, 8, 0).sum(fx(false, 8, 0), true), fx(true, 9, 0));
+        assert_eq!(fx(false, 8, 0).sum(fx(true, 4, 0), false), fx(true, 9, 0));
     }
 
     #[test]
     fn mul_div_rules() {
-        assert_eq!(fx(true, 8, 4).mul(fx(false, 16, 8)), fx(true, 24, 12));
-        assert_eq!(fx(false, 8, 8).mul(fx(false, 8, 8)), fx(false, 16, 16));
+        assert_eq!(fx(true, 8, 4).product(fx(false, 16, 8)), fx(true, 24, 12));
+        assert_eq!(fx(false, 8, 8).product(fx(false, 8, 8)), fx(false, 16, 16));
         // fixed<a,ea> / fixed<b,eb> → fixed<a+b, ea−eb+b>
-        assert_eq!(fx(false, 16, 8).div(fx(false, 8, 4)), fx(false, 24, 12));
-        assert_eq!(fx(true, 8, 0).div(fx(false, 8, 8)), fx(true, 16, 0));
+        assert_eq!(
+            fx(false, 16, 8).quotient(fx(false, 8, 4)),
+            fx(false, 24, 12)
+        );
+        assert_eq!(fx(true, 8, 0).quotient(fx(false, 8, 8)), fx(true, 16, 0));
     }
 
     #[test]
     fn capped_at_64_bits_by_dropping_low_bits() {
         // 40 + 40 bits = 80 bits → keep top 64, exponent drops by 16
-        let r = fx(false, 40, 20).mul(fx(false, 40, 20));
+        let r = fx(false, 40, 20).product(fx(false, 40, 20));
         assert_eq!(r, fx(false, 64, 24));
-        let r = fx(true, 40, 20).mul(fx(true, 40, 20));
+        let r = fx(true, 40, 20).product(fx(true, 40, 20));
         assert_eq!(r, fx(true, 63, 23));
         assert_eq!(r.storage(), 64);
         // integer part is kept exactly: size − exp is unchanged
@@ -401,7 +404,7 @@ mod tests {
         assert_eq!(ceil_log2(4), 2);
         assert_eq!(ceil_log2(5), 3);
         // a 3-element dot product of fixed<8,8> grows 16 → 18 bits
-        let p = fx(false, 8, 8).mul(fx(false, 8, 8));
+        let p = fx(false, 8, 8).product(fx(false, 8, 8));
         assert_eq!(p.sum_of(3), fx(false, 18, 16));
         assert_eq!(
             contraction_dims(&[3, 4], &[4, 2]),
@@ -442,11 +445,11 @@ mod tests {
         ) {
             let x = fx(s1, a, e1);
             let y = fx(s2, b, e2);
-            for r in [x.add(y, false), x.add(y, true), x.mul(y), x.div(y), x.rem(y), x.union(y), x.sum_of(1000)] {
+            for r in [x.sum(y, false), x.sum(y, true), x.product(y), x.quotient(y), x.remainder(y), x.union(y), x.sum_of(1000)] {
                 proptest::prop_assert!(r.storage() <= 64 && r.size >= 1, "{r:?}");
             }
             // exact where it fits: a sum keeps both integer parts
-            let s = x.add(y, false);
+            let s = x.sum(y, false);
             if s.storage() < 64 {
                 proptest::prop_assert!(x.fits_in(s) && y.fits_in(s));
             }
