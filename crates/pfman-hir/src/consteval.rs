@@ -1,0 +1,391 @@
+//! Constant evaluation: array sizes, fixed parameters, top-level constants and
+//! shading-parameter defaults. Literals stay exact while the arithmetic allows;
+//! anything else folds in IEEE binary32, as the pixels and the host compute it.
+
+use std::fmt;
+
+use crate::hir::{BinOp, CExpr, UnaryOp};
+use crate::literal::{Dyadic, parse_number};
+
+/// A compile-time value.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum ConstVal {
+    /// An exact value (literals and exact arithmetic on them).
+    Exact(Dyadic),
+    /// A binary32 value, by its bits.
+    Float(u32),
+    Array(Vec<ConstVal>),
+}
+
+impl ConstVal {
+    pub fn float(v: f32) -> ConstVal {
+        ConstVal::Float(v.to_bits())
+    }
+    /// The scalar value as an f32 (arrays: `None`).
+    pub fn as_f32(&self) -> Option<f32> {
+        match self {
+            ConstVal::Exact(d) => Some(d.to_f64() as f32),
+            ConstVal::Float(b) => Some(f32::from_bits(*b)),
+            ConstVal::Array(_) => None,
+        }
+    }
+    /// The value as an integer, if it is exactly one.
+    pub fn as_integer(&self) -> Option<i64> {
+        match self {
+            ConstVal::Exact(d) => d.as_integer(),
+            ConstVal::Float(b) => {
+                let v = f32::from_bits(*b);
+                (v.fract() == 0.0 && v.abs() < 9.0e15).then_some(v as i64)
+            }
+            ConstVal::Array(_) => None,
+        }
+    }
+    fn exact_of_f32(v: f32) -> ConstVal {
+        ConstVal::float(v)
+    }
+}
+
+impl fmt::Display for ConstVal {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ConstVal::Exact(d) => write!(f, "{}", d.to_f64()),
+            ConstVal::Float(b) => write!(f, "{}", f32::from_bits(*b)),
+            ConstVal::Array(items) => {
+                f.write_str("{")?;
+                for (i, it) in items.iter().enumerate() {
+                    if i > 0 {
+                        f.write_str(", ")?;
+                    }
+                    write!(f, "{it}")?;
+                }
+                f.write_str("}")
+            }
+        }
+    }
+}
+
+/// Why an expression is not a compile-time constant.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ConstError {
+    NotConstName(String),
+    NotConstForm,
+    UnknownFunction(String),
+    BadOperands(&'static str),
+    DivByZero,
+    BadLiteral(String),
+    Missing,
+}
+
+impl fmt::Display for ConstError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ConstError::NotConstName(n) => write!(f, "`{n}` is not a compile-time constant"),
+            ConstError::NotConstForm => f.write_str("this kind of expression is never constant"),
+            ConstError::UnknownFunction(n) => {
+                write!(f, "`{n}` is not a built-in that folds at compile time")
+            }
+            ConstError::BadOperands(op) => write!(f, "`{op}` cannot fold these operands"),
+            ConstError::DivByZero => f.write_str("division by zero"),
+            ConstError::BadLiteral(t) => write!(f, "`{t}` is not a number"),
+            ConstError::Missing => f.write_str("the expression is missing"),
+        }
+    }
+}
+
+fn dyadic_add(a: Dyadic, b: Dyadic, negate_b: bool) -> Option<Dyadic> {
+    let bm = if negate_b {
+        b.mant.checked_neg()?
+    } else {
+        b.mant
+    };
+    let e = a.exp2.min(b.exp2);
+    let sa = u32::try_from(a.exp2 - e).ok()?;
+    let sb = u32::try_from(b.exp2 - e).ok()?;
+    if sa > 100 || sb > 100 {
+        return None;
+    }
+    let x = a.mant.checked_mul(1i128 << sa)?;
+    let y = bm.checked_mul(1i128 << sb)?;
+    Some(Dyadic::new(x.checked_add(y)?, e))
+}
+
+fn dyadic_mul(a: Dyadic, b: Dyadic) -> Option<Dyadic> {
+    Some(Dyadic::new(
+        a.mant.checked_mul(b.mant)?,
+        a.exp2.checked_add(b.exp2)?,
+    ))
+}
+
+fn f32_op(op: BinOp, x: f32, y: f32) -> Result<ConstVal, ConstError> {
+    let b = |c: bool| ConstVal::Exact(Dyadic::new(i128::from(c), 0));
+    Ok(match op {
+        BinOp::Add => ConstVal::float(x + y),
+        BinOp::Sub => ConstVal::float(x - y),
+        BinOp::Mul => ConstVal::float(x * y),
+        BinOp::Div if y == 0.0 => return Err(ConstError::DivByZero),
+        BinOp::Div => ConstVal::float(x / y),
+        BinOp::Rem if y == 0.0 => return Err(ConstError::DivByZero),
+        BinOp::Rem => ConstVal::float(x % y),
+        BinOp::Lt => b(x < y),
+        BinOp::Le => b(x <= y),
+        BinOp::Gt => b(x > y),
+        BinOp::Ge => b(x >= y),
+        BinOp::Eq => b(x == y),
+        BinOp::Ne => b(x != y),
+        BinOp::And => b(x != 0.0 && y != 0.0),
+        BinOp::Or => b(x != 0.0 || y != 0.0),
+        BinOp::Caret | BinOp::BitAnd | BinOp::BitOr | BinOp::Shl | BinOp::Shr => {
+            return Err(ConstError::BadOperands(op.as_str()));
+        }
+    })
+}
+
+/// Folds a binary operator on two scalar constants.
+pub fn fold_binary(op: BinOp, a: &ConstVal, b: &ConstVal) -> Result<ConstVal, ConstError> {
+    if let (ConstVal::Exact(x), ConstVal::Exact(y)) = (a, b) {
+        let exact = match op {
+            BinOp::Add => dyadic_add(*x, *y, false),
+            BinOp::Sub => dyadic_add(*x, *y, true),
+            BinOp::Mul => dyadic_mul(*x, *y),
+            // dividing by a power of two stays exact
+            BinOp::Div if y.mant == 1 || y.mant == -1 => {
+                Some(Dyadic::new(x.mant * y.mant, x.exp2.saturating_sub(y.exp2)))
+            }
+            _ => None,
+        };
+        if let Some(d) = exact {
+            return Ok(ConstVal::Exact(d));
+        }
+    }
+    match (a.as_f32(), b.as_f32()) {
+        (Some(x), Some(y)) => f32_op(op, x, y),
+        _ => Err(ConstError::BadOperands(op.as_str())),
+    }
+}
+
+fn vec3(v: &ConstVal) -> Option<[f32; 3]> {
+    match v {
+        ConstVal::Array(items) if items.len() == 3 => {
+            Some([items[0].as_f32()?, items[1].as_f32()?, items[2].as_f32()?])
+        }
+        _ => None,
+    }
+}
+
+/// Folds a call of a built-in on constants (`radians(30)`, `cos(0.5)`).
+pub fn fold_call(name: &str, args: &[ConstVal]) -> Result<ConstVal, ConstError> {
+    let unknown = || ConstError::UnknownFunction(name.to_string());
+    let scalars: Option<Vec<f32>> = args.iter().map(ConstVal::as_f32).collect();
+    if let Some(s) = &scalars {
+        let v = match (name, s.as_slice()) {
+            ("radians", [x]) => x.to_radians(),
+            ("degrees", [x]) => x.to_degrees(),
+            ("sin", [x]) => x.sin(),
+            ("cos", [x]) => x.cos(),
+            ("tan", [x]) => x.tan(),
+            ("asin", [x]) => x.asin(),
+            ("acos", [x]) => x.acos(),
+            ("atan", [x]) => x.atan(),
+            ("atan", [y, x]) => y.atan2(*x),
+            ("sqrt", [x]) => x.max(0.0).sqrt(),
+            ("exp", [x]) => x.exp(),
+            ("log", [x]) => x.ln(),
+            ("abs", [x]) => x.abs(),
+            ("floor", [x]) => x.floor(),
+            ("ceil", [x]) => x.ceil(),
+            ("sign", [x]) => {
+                if *x > 0.0 {
+                    1.0
+                } else if *x < 0.0 {
+                    -1.0
+                } else {
+                    0.0
+                }
+            }
+            ("pow", [x, y]) => x.powf(*y),
+            ("min", [x, y]) => x.min(*y),
+            ("max", [x, y]) => x.max(*y),
+            ("mod", [a, b]) => a - b * (a / b).floor(),
+            ("step", [e, x]) => f32::from(u8::from(x >= e)),
+            ("clamp", [x, lo, hi]) => x.max(*lo).min(*hi),
+            ("mix", [a, b, t]) => a * (1.0 - t) + b * t,
+            ("smoothstep", [e0, e1, x]) => {
+                let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
+                t * t * (3.0 - 2.0 * t)
+            }
+            _ => return Err(unknown()),
+        };
+        return Ok(ConstVal::exact_of_f32(v));
+    }
+    let vs: Option<Vec<[f32; 3]>> = args.iter().map(vec3).collect();
+    let vs = vs.ok_or_else(unknown)?;
+    let dot = |a: [f32; 3], b: [f32; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let arr = |v: [f32; 3]| ConstVal::Array(v.iter().map(|x| ConstVal::float(*x)).collect());
+    match (name, vs.as_slice()) {
+        ("length", [v]) => Ok(ConstVal::float(dot(*v, *v).sqrt())),
+        ("normalize", [v]) => {
+            let l = dot(*v, *v).sqrt();
+            Ok(arr(if l == 0.0 { *v } else { v.map(|x| x / l) }))
+        }
+        ("distance", [p, q]) => {
+            let d = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
+            Ok(ConstVal::float(dot(d, d).sqrt()))
+        }
+        _ => Err(unknown()),
+    }
+}
+
+/// Evaluates `e`; `lookup` gives the value of a top-level constant by name.
+pub fn eval(e: &CExpr, lookup: &dyn Fn(&str) -> Option<ConstVal>) -> Result<ConstVal, ConstError> {
+    match e {
+        CExpr::Number(text) => {
+            let lit = parse_number(text).ok_or_else(|| ConstError::BadLiteral(text.clone()))?;
+            Ok(match lit.exact {
+                Some(d) => ConstVal::Exact(d),
+                None => ConstVal::float(lit.approx as f32),
+            })
+        }
+        CExpr::Name(n) => lookup(n).ok_or_else(|| ConstError::NotConstName(n.clone())),
+        CExpr::Paren(inner) => eval(inner, lookup),
+        CExpr::Cast(_, inner) => eval(inner, lookup),
+        CExpr::Unary(op, inner) => {
+            let v = eval(inner, lookup)?;
+            match (op, v) {
+                (UnaryOp::Plus, v) => Ok(v),
+                (UnaryOp::Neg, ConstVal::Exact(d)) => {
+                    Ok(ConstVal::Exact(Dyadic::new(-d.mant, d.exp2)))
+                }
+                (UnaryOp::Neg, ConstVal::Float(b)) => Ok(ConstVal::float(-f32::from_bits(b))),
+                (UnaryOp::Neg, ConstVal::Array(items)) => Ok(ConstVal::Array(
+                    items
+                        .iter()
+                        .map(|it| fold_binary(BinOp::Sub, &ConstVal::Exact(Dyadic::new(0, 0)), it))
+                        .collect::<Result<_, _>>()?,
+                )),
+                (UnaryOp::Not, v) => {
+                    let x = v.as_f32().ok_or(ConstError::BadOperands("!"))?;
+                    Ok(ConstVal::Exact(Dyadic::new(i128::from(x == 0.0), 0)))
+                }
+            }
+        }
+        CExpr::Binary(op, a, b) => {
+            let a = eval(a, lookup)?;
+            let b = eval(b, lookup)?;
+            match (&a, &b) {
+                (ConstVal::Array(xs), ConstVal::Array(ys))
+                    if matches!(op, BinOp::Add | BinOp::Sub) && xs.len() == ys.len() =>
+                {
+                    Ok(ConstVal::Array(
+                        xs.iter()
+                            .zip(ys)
+                            .map(|(x, y)| fold_binary(*op, x, y))
+                            .collect::<Result<_, _>>()?,
+                    ))
+                }
+                (ConstVal::Array(xs), s)
+                    if matches!(op, BinOp::Mul | BinOp::Div) && s.as_f32().is_some() =>
+                {
+                    Ok(ConstVal::Array(
+                        xs.iter()
+                            .map(|x| fold_binary(*op, x, s))
+                            .collect::<Result<_, _>>()?,
+                    ))
+                }
+                (s, ConstVal::Array(ys)) if *op == BinOp::Mul && s.as_f32().is_some() => {
+                    Ok(ConstVal::Array(
+                        ys.iter()
+                            .map(|y| fold_binary(*op, s, y))
+                            .collect::<Result<_, _>>()?,
+                    ))
+                }
+                (ConstVal::Array(_), _) | (_, ConstVal::Array(_)) => {
+                    Err(ConstError::BadOperands(op.as_str()))
+                }
+                _ => fold_binary(*op, &a, &b),
+            }
+        }
+        CExpr::Call(name, args) => {
+            let vals: Vec<ConstVal> = args
+                .iter()
+                .map(|a| eval(a, lookup))
+                .collect::<Result<_, _>>()?;
+            fold_call(name, &vals)
+        }
+        CExpr::Array(items) => Ok(ConstVal::Array(
+            items
+                .iter()
+                .map(|a| eval(a, lookup))
+                .collect::<Result<_, _>>()?,
+        )),
+        CExpr::NotConst => Err(ConstError::NotConstForm),
+        CExpr::Missing => Err(ConstError::Missing),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn num(s: &str) -> CExpr {
+        CExpr::Number(s.into())
+    }
+    fn none(_: &str) -> Option<ConstVal> {
+        None
+    }
+
+    #[test]
+    fn exact_integer_arithmetic() {
+        let e = CExpr::Binary(BinOp::Mul, Box::new(num("3")), Box::new(num("4")));
+        assert_eq!(eval(&e, &none).ok().and_then(|v| v.as_integer()), Some(12));
+        let e = CExpr::Binary(BinOp::Sub, Box::new(num("0.5")), Box::new(num("0.25")));
+        assert_eq!(eval(&e, &none), Ok(ConstVal::Exact(Dyadic::new(1, -2))));
+        let e = CExpr::Binary(BinOp::Div, Box::new(num("1")), Box::new(num("3")));
+        assert_eq!(eval(&e, &none), Ok(ConstVal::float(1.0f32 / 3.0)));
+        let e = CExpr::Binary(BinOp::Div, Box::new(num("1")), Box::new(num("0")));
+        assert_eq!(eval(&e, &none), Err(ConstError::DivByZero));
+    }
+
+    #[test]
+    fn builtins_fold_in_binary32() {
+        let e = CExpr::Call("radians".into(), vec![num("30")]);
+        assert_eq!(eval(&e, &none), Ok(ConstVal::float(30f32.to_radians())));
+        let e = CExpr::Call("cos".into(), vec![num("0.5")]);
+        assert_eq!(eval(&e, &none), Ok(ConstVal::float(0.5f32.cos())));
+        let e = CExpr::Call(
+            "normalize".into(),
+            vec![CExpr::Array(vec![num("3"), num("0"), num("4")])],
+        );
+        assert_eq!(
+            eval(&e, &none).map(|v| v.to_string()),
+            Ok("{0.6, 0, 0.8}".to_string())
+        );
+        let e = CExpr::Call("frobnicate".into(), vec![num("1")]);
+        assert_eq!(
+            eval(&e, &none),
+            Err(ConstError::UnknownFunction("frobnicate".into()))
+        );
+    }
+
+    #[test]
+    fn names_and_arrays() {
+        let look = |n: &str| (n == "N").then(|| ConstVal::Exact(Dyadic::new(3, 0)));
+        let e = CExpr::Binary(
+            BinOp::Add,
+            Box::new(CExpr::Name("N".into())),
+            Box::new(num("1")),
+        );
+        assert_eq!(eval(&e, &look).ok().and_then(|v| v.as_integer()), Some(4));
+        assert_eq!(
+            eval(&CExpr::Name("x".into()), &look),
+            Err(ConstError::NotConstName("x".into()))
+        );
+        let a = CExpr::Array(vec![num("0"), num("0"), num("1")]);
+        let b = CExpr::Array(vec![num("1"), num("2"), num("3")]);
+        let e = CExpr::Binary(BinOp::Sub, Box::new(a), Box::new(b));
+        assert_eq!(
+            eval(&e, &none).map(|v| v.to_string()),
+            Ok("{-1, -2, -2}".to_string())
+        );
+        assert_eq!(eval(&CExpr::NotConst, &none), Err(ConstError::NotConstForm));
+    }
+}
