@@ -218,10 +218,12 @@ pub enum Expr {
         ty: TypeRef,
         expr: ExprId,
     },
-    /// A call of a named function: locals never shadow functions in call position.
+    /// A call of a named function.
     Call {
         callee: String,
         args: Vec<ExprId>,
+        /// A parameter or local of that name hides the function here.
+        shadowed_by: Option<LocalId>,
     },
     /// A call whose callee is not a plain name.
     BadCall {
