@@ -314,6 +314,8 @@ pub struct Body {
     pub params: Vec<LocalId>,
     /// The body block; `None` for a prototype.
     pub root: Option<StmtId>,
+    /// Problems found while lowering (a name declared twice in one scope).
+    pub lower_diags: Vec<crate::diag::BodyDiag>,
 }
 
 impl Body {

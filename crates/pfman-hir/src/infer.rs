@@ -235,6 +235,17 @@ impl<'a> Infer<'a> {
 
     fn finish(mut self) -> InferenceResult {
         let body = self.body;
+        // a parameter or local named like a typedef of the file
+        for (i, local) in body.locals.iter().enumerate() {
+            if self.env.typedefs.contains_key(&local.name) {
+                let what = if local.param.is_some() { "parameter" } else { "variable" };
+                self.diags.push(
+                    BodyDiag::error("E0103", Anchor::LocalName(LocalId(i as u32)), format!("the {what} `{}` has the name of a typedef", local.name))
+                        .label("named like a type")
+                        .help("no variable, parameter or function may share a name with a typedef of its file (even one declared later): rename it"),
+                );
+            }
+        }
         // warnings that need the whole body
         if body.root.is_some() {
             for (i, local) in body.locals.iter().enumerate() {

@@ -1,0 +1,710 @@
+//! Diagnostics with positions: per function (from inference and the source map),
+//! per file (item-level rules), per program (rules across functions and files:
+//! prototypes against definitions, recursion, the one light pass), and
+//! [`check`], which gathers them all.
+
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+
+use pfman_diag::{Diagnostic, FileId, Severity, Span};
+use pfman_syntax::{TextRange, TextSize};
+
+use crate::consteval::{self, ConstVal};
+use crate::db::{Db, Program, SourceFile};
+use crate::diag::{Anchor, BodyDiag, LabelAt};
+use crate::env::{FnSig, TyError, rc_param};
+use crate::hir::ShadingKind;
+use crate::item_tree::{Item, ItemLoc};
+use crate::lower::BodySourceMap;
+use crate::queries::{ast_id_map, body, body_source_map, defined_functions, file_env, infer, item_tree, parse};
+use crate::ty::{Base, Qual, Ty};
+
+/// A diagnostic with byte ranges, ready for [`pfman_diag`].
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct FileDiagnostic {
+    pub code: String,
+    pub severity: Severity,
+    pub message: String,
+    pub file: SourceFile,
+    pub range: TextRange,
+    pub label: String,
+    pub labels: Vec<(SourceFile, TextRange, String)>,
+    pub notes: Vec<String>,
+    pub help: Option<String>,
+}
+
+impl FileDiagnostic {
+    /// Converts to a [`pfman_diag::Diagnostic`]; `file_id` names the files the caller
+    /// registered in its [`pfman_diag::Files`] (labels in other files, such as the
+    /// prelude, become notes).
+    pub fn to_diagnostic(&self, db: &dyn Db, file_id: &dyn Fn(SourceFile) -> Option<FileId>) -> Diagnostic {
+        let mut d = Diagnostic::new(self.severity, self.code.clone(), self.message.clone());
+        if let Some(id) = file_id(self.file) {
+            d = d.at_with(Span::new(id, usize::from(self.range.start())..usize::from(self.range.end())), self.label.clone());
+        }
+        for (f, r, msg) in &self.labels {
+            match file_id(*f) {
+                Some(id) => {
+                    d = d.with_label(Span::new(id, usize::from(r.start())..usize::from(r.end())), msg.clone());
+                }
+                None => {
+                    d = d.with_note(format!("{} ({}): {msg}", f.path(db), usize::from(r.start())));
+                }
+            }
+        }
+        for n in &self.notes {
+            d = d.with_note(n.clone());
+        }
+        if let Some(h) = &self.help {
+            d = d.with_help(h.clone());
+        }
+        d
+    }
+}
+
+fn shift(r: TextRange, by: TextSize) -> TextRange {
+    r + by
+}
+
+/// Start of item `index` in its file.
+fn item_offset(db: &dyn Db, file: SourceFile, index: u32) -> TextSize {
+    ast_id_map(db, file)
+        .items
+        .get(index as usize)
+        .map_or(TextSize::from(0), |s| s.node.start())
+}
+
+fn item_name_range(db: &dyn Db, loc: ItemLoc) -> TextRange {
+    ast_id_map(db, loc.file)
+        .items
+        .get(loc.index as usize)
+        .map_or(TextRange::default(), |s| s.name.unwrap_or(s.node))
+}
+
+/// Converts a body diagnostic of function `index` in `file`.
+fn convert(db: &dyn Db, file: SourceFile, index: u32, map: &BodySourceMap, d: &BodyDiag) -> FileDiagnostic {
+    let off = item_offset(db, file, index);
+    let at = |a: Anchor| shift(map.anchor(a), off);
+    FileDiagnostic {
+        code: d.code.to_string(),
+        severity: d.severity,
+        message: d.message.clone(),
+        file,
+        range: at(d.at),
+        label: d.label.clone(),
+        labels: d
+            .labels
+            .iter()
+            .map(|(l, m)| match l {
+                LabelAt::Here(a) => (file, at(*a), m.clone()),
+                LabelAt::Item(loc) => (loc.file, item_name_range(db, *loc), m.clone()),
+            })
+            .collect(),
+        notes: d.notes.clone(),
+        help: d.help.clone(),
+    }
+}
+
+/// The diagnostics of one function body (lowering and inference).
+#[salsa::tracked(returns(ref))]
+pub fn fn_diagnostics(db: &dyn Db, file: SourceFile, index: u32) -> Vec<FileDiagnostic> {
+    let map = body_source_map(db, file, index);
+    let b = body(db, file, index);
+    let inf = infer(db, file, index);
+    b.lower_diags
+        .iter()
+        .chain(inf.diagnostics.iter())
+        .map(|d| convert(db, file, index, map, d))
+        .collect()
+}
+
+struct ItemDiags<'a> {
+    db: &'a dyn Db,
+    file: SourceFile,
+    out: Vec<FileDiagnostic>,
+}
+
+impl ItemDiags<'_> {
+    fn push(&mut self, code: &str, sev: Severity, range: TextRange, message: String) -> &mut FileDiagnostic {
+        self.out.push(FileDiagnostic {
+            code: code.to_string(),
+            severity: sev,
+            message,
+            file: self.file,
+            range,
+            label: String::new(),
+            labels: Vec::new(),
+            notes: Vec::new(),
+            help: None,
+        });
+        let n = self.out.len() - 1;
+        &mut self.out[n]
+    }
+    fn err(&mut self, code: &str, range: TextRange, message: String) -> &mut FileDiagnostic {
+        self.push(code, Severity::Error, range, message)
+    }
+    fn ty_err(&mut self, range: TextRange, e: &TyError) {
+        let d = self.err(e.code(), range, e.message());
+        d.help = Some(e.help().to_string());
+    }
+    fn name_range(&self, index: usize) -> TextRange {
+        ast_id_map(self.db, self.file)
+            .items
+            .get(index)
+            .map_or(TextRange::default(), |s| s.name.unwrap_or(s.node))
+    }
+}
+
+impl FileDiagnostic {
+    fn label(&mut self, l: impl Into<String>) -> &mut Self {
+        self.label = l.into();
+        self
+    }
+    fn help(&mut self, h: impl Into<String>) -> &mut Self {
+        self.help = Some(h.into());
+        self
+    }
+    fn with(&mut self, file: SourceFile, r: TextRange, m: impl Into<String>) -> &mut Self {
+        self.labels.push((file, r, m.into()));
+        self
+    }
+}
+
+fn const_shape_ok(v: &ConstVal, ty: &Ty) -> bool {
+    match (v, ty.dims.split_first()) {
+        (ConstVal::Array(items), Some((&n, _))) => {
+            items.len() == n as usize && ty.element().is_some_and(|e| items.iter().all(|i| const_shape_ok(i, &e)))
+        }
+        (ConstVal::Array(_), None) => false,
+        (_, Some(_)) => false,
+        (_, None) => true,
+    }
+}
+
+/// The item-level diagnostics of one file.
+#[salsa::tracked(returns(ref))]
+pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
+    let tree = item_tree(db, file);
+    let map = ast_id_map(db, file);
+    let env = file_env(db, file);
+    let mut d = ItemDiags { db, file, out: Vec::new() };
+    let typedef_names: BTreeMap<&str, usize> = tree
+        .items
+        .iter()
+        .enumerate()
+        .filter_map(|(i, it)| match it {
+            Item::Typedef(t) => Some((t.name.as_str(), i)),
+            _ => None,
+        })
+        .collect();
+    let mut seen_typedef: BTreeMap<&str, usize> = BTreeMap::new();
+    let mut seen_var: BTreeMap<&str, usize> = BTreeMap::new();
+    for (i, item) in tree.items.iter().enumerate() {
+        let spans = map.items.get(i);
+        let node = spans.map_or(TextRange::default(), |s| s.node);
+        let ty_range = spans.and_then(|s| s.ty).unwrap_or(node);
+        let name_range = d.name_range(i);
+        match item {
+            Item::Error => {}
+            Item::Typedef(t) => {
+                if let Err(e) = env.lower(&t.ty, &t.name_dims) {
+                    d.ty_err(ty_range, &e);
+                }
+                if let Some(&first) = seen_typedef.get(t.name.as_str()) {
+                    let fr = d.name_range(first);
+                    d.err("E0104", name_range, format!("the typedef `{}` is declared twice", t.name))
+                        .label("declared again here")
+                        .with(file, fr, "first declared here")
+                        .help("remove one, or rename it");
+                } else {
+                    seen_typedef.insert(&t.name, i);
+                }
+            }
+            Item::Var(v) => {
+                let ty = env.lower(&v.ty, &v.name_dims);
+                if let Err(e) = &ty {
+                    d.ty_err(ty_range, e);
+                }
+                if let Some(&ti) = typedef_names.get(v.name.as_str()) {
+                    let tr = d.name_range(ti);
+                    d.err("E0103", name_range, format!("the variable `{}` has the name of a typedef", v.name))
+                        .label("named like a type")
+                        .with(file, tr, "the typedef")
+                        .help("rename the variable or the typedef");
+                }
+                if let Some(&first) = seen_var.get(v.name.as_str()) {
+                    let fr = d.name_range(first);
+                    d.err("E0102", name_range, format!("`{}` is declared twice at the top level", v.name))
+                        .label("declared again here")
+                        .with(file, fr, "first declared here");
+                } else {
+                    seen_var.insert(&v.name, i);
+                }
+                let init_range = spans.and_then(|s| s.init).unwrap_or(name_range);
+                if v.ty.qual != Some(Qual::Uniform) {
+                    d.err("E0405", name_range, format!("the top-level variable `{}` must be a `uniform` constant", v.name))
+                        .label("top-level variable")
+                        .help("the top level holds typedefs, functions, prototypes and uniform constants with constant initializers: write `uniform`, or move the variable into a function");
+                }
+                match &v.init {
+                    None => {
+                        d.err("E0405", name_range, format!("the top-level constant `{}` needs a constant initializer", v.name))
+                            .label("no initializer")
+                            .help("write `= value` with a compile-time constant");
+                    }
+                    Some(e) => match consteval::eval(e, &|n| env.const_value(n)) {
+                        Err(why) => {
+                            d.err("E0405", init_range, format!("the initializer of `{}` is not a compile-time constant: {why}", v.name))
+                                .label("not constant")
+                                .help("use literals, other top-level constants and built-in calls on them");
+                        }
+                        Ok(val) => {
+                            if let Ok(t) = &ty
+                                && !t.is_error()
+                                && !const_shape_ok(&val, t)
+                            {
+                                d.err("E0121", init_range, format!("mismatched types: `{}` is {t}, the initializer is {val}", v.name))
+                                    .label("wrong shape");
+                            }
+                        }
+                    },
+                }
+            }
+            Item::Function(f) => {
+                let Some(sig) = env.sigs.get(&(i as u32)) else { continue };
+                let kind = sig.kind;
+                if let Err(e) = env.lower(&f.ret, &[]) {
+                    d.ty_err(ty_range, &e);
+                }
+                if let Some(&ti) = typedef_names.get(f.name.as_str()) {
+                    let tr = d.name_range(ti);
+                    d.err("E0103", name_range, format!("the function `{}` has the name of a typedef", f.name))
+                        .label("named like a type")
+                        .with(file, tr, "the typedef")
+                        .help("rename the function or the typedef");
+                }
+                for (pi, p) in f.params.iter().enumerate() {
+                    let (pname, pty, pdef) = spans
+                        .and_then(|s| s.params.get(pi))
+                        .copied()
+                        .unwrap_or((None, None, None));
+                    let pname = pname.unwrap_or(name_range);
+                    let pty = pty.unwrap_or(pname);
+                    if f.has_body {
+                        // reported again, with a body's anchors, by nothing else
+                    }
+                    let lowered = env.lower(&p.ty, &p.name_dims);
+                    if let Err(e) = &lowered {
+                        d.ty_err(pty, e);
+                    }
+                    if let Some(&ti) = typedef_names.get(p.name.as_str())
+                        && !f.has_body
+                    {
+                        let tr = d.name_range(ti);
+                        d.err("E0103", pname, format!("the parameter `{}` has the name of a typedef", p.name))
+                            .label("named like a type")
+                            .with(file, tr, "the typedef")
+                            .help("rename the parameter or the typedef");
+                    }
+                    // rendering-context parameters
+                    if let (Some(k), Some(rc)) = (kind, rc_param(&p.name)) {
+                        let allowed = match k {
+                            ShadingKind::Surface => rc.surface,
+                            ShadingKind::Light => rc.light,
+                            _ => false,
+                        };
+                        if !allowed {
+                            let uses: Vec<&str> = [("surface", rc.surface), ("light", rc.light)]
+                                .iter()
+                                .filter(|(_, b)| *b)
+                                .map(|(n, _)| *n)
+                                .collect();
+                            d.err("E0407", pname, format!("`{}` is not part of a {} function's rendering context", p.name, k.as_str()))
+                                .label("not bound here")
+                                .help(format!("`{}` exists in {} functions", p.name, uses.join(" and ")));
+                        }
+                        if p.ty.qual == Some(Qual::Uniform) {
+                            d.err("E0407", pty, format!("`{}` is varying: it cannot be declared uniform", p.name))
+                                .label("written uniform")
+                                .help("write it without a qualifier (it is always varying)");
+                        }
+                        if let Ok(t) = &lowered
+                            && !t.is_error()
+                            && (t.dims.as_slice() != rc.dims || !matches!(t.base, Base::Float | Base::Fixed(_)))
+                        {
+                            let want = Ty::array(Base::Float, rc.dims.to_vec());
+                            d.err("E0407", pty, format!("`{}` has type {want} (or a fixed element type of that shape), not {t}", p.name))
+                                .label("wrong type");
+                        }
+                        if p.default.is_some() {
+                            let dr = pdef.unwrap_or(pname);
+                            d.err("E0406", dr, format!("`{}` is bound by the pipeline and takes no default", p.name))
+                                .label("default given");
+                        }
+                        continue;
+                    }
+                    if let Some(def) = &p.default {
+                        let dr = pdef.unwrap_or(pname);
+                        if kind.is_none() {
+                            d.err("E0406", dr, format!("only shading functions take parameter defaults; `{}` is an ordinary function", f.name))
+                                .label("default given")
+                                .help("remove the default, and pass the value at every call");
+                            continue;
+                        }
+                        match consteval::eval(def, &|n| env.const_value(n)) {
+                            Err(why) => {
+                                d.err("E0406", dr, format!("the default of `{}` is not a compile-time constant: {why}", p.name))
+                                    .label("not constant")
+                                    .help("use literals, top-level constants and built-in calls on them (radians(30), cos(0.5))");
+                            }
+                            Ok(val) => {
+                                if let Ok(t) = &lowered
+                                    && !t.is_error()
+                                    && !const_shape_ok(&val, t)
+                                {
+                                    d.err("E0121", dr, format!("mismatched types: `{}` is {t}, the default is {val}", p.name))
+                                        .label("wrong shape");
+                                }
+                            }
+                        }
+                    }
+                }
+                // extern "C" functions are uniform only
+                if f.extern_abi.is_some() {
+                    let varying_param = sig.params.iter().position(|p| p.qual == Qual::Varying);
+                    if sig.ret_qual == Qual::Varying || varying_param.is_some() {
+                        let r = match varying_param {
+                            Some(pi) => spans.and_then(|s| s.params.get(pi)).and_then(|p| p.1).unwrap_or(name_range),
+                            None => ty_range,
+                        };
+                        d.err("E0206", r, format!("the extern function `{}` takes and returns uniform values only", f.name))
+                            .label("varying here")
+                            .help("C and C++ functions run on the host: remove `varying`, or drop `extern`");
+                    }
+                }
+            }
+        }
+    }
+    overload_rules(&mut d, db, file, tree, env);
+    d.out
+}
+
+/// Overload sets within a file: return-type-only differences, prototypes that
+/// disagree with their definitions, double definitions, overloaded shading
+/// functions.
+fn overload_rules(d: &mut ItemDiags<'_>, db: &dyn Db, file: SourceFile, tree: &crate::item_tree::ItemTree, env: &crate::env::FileEnv) {
+    let _ = db;
+    let mut by_name: BTreeMap<&str, Vec<&FnSig>> = BTreeMap::new();
+    for (i, it) in tree.items.iter().enumerate() {
+        if let (Item::Function(f), Some(s)) = (it, env.sigs.get(&(i as u32))) {
+            by_name.entry(f.name.as_str()).or_default().push(s);
+        }
+    }
+    for (name, sigs) in by_name {
+        if name.is_empty() {
+            continue;
+        }
+        // shading functions: one per name
+        if let Some(first) = sigs.iter().find(|s| s.kind.is_some()) {
+            for other in sigs.iter().filter(|s| s.loc != first.loc) {
+                let same_proto = other.kind == first.kind && other.param_key() == first.param_key() && (other.has_body != first.has_body);
+                if same_proto {
+                    continue;
+                }
+                let fr = d.name_range(first.loc.index as usize);
+                let or = d.name_range(other.loc.index as usize);
+                d.err("E0307", or, format!("the shading function `{name}` cannot be overloaded"))
+                    .label("another function of that name")
+                    .with(file, fr, "the shading function")
+                    .help("scenes bind shading functions by name: give each function its own name");
+            }
+            continue;
+        }
+        for (a_i, a) in sigs.iter().enumerate() {
+            for b in sigs.iter().skip(a_i + 1) {
+                if a.param_key() != b.param_key() {
+                    continue;
+                }
+                let ar = d.name_range(a.loc.index as usize);
+                let br = d.name_range(b.loc.index as usize);
+                let same_ret = a.ret_ty == b.ret_ty && a.ret_qual == b.ret_qual;
+                if a.has_body && b.has_body {
+                    d.err("E0306", br, format!("`{name}` is defined twice with the same parameters"))
+                        .label("defined again here")
+                        .with(file, ar, "first defined here")
+                        .help("remove one definition, or change its parameters");
+                } else if !same_ret && (a.has_body || b.has_body) {
+                    d.err("E0305", br, format!("the declarations of `{name}` disagree on the result: {} {} and {} {}", a.ret_qual, a.ret_ty, b.ret_qual, b.ret_ty))
+                        .label("this one")
+                        .with(file, ar, "the other")
+                        .help("a prototype must match its definition");
+                } else if !same_ret {
+                    d.err("E0304", br, format!("overloads of `{name}` differ only in their result ({} {} and {} {})", a.ret_qual, a.ret_ty, b.ret_qual, b.ret_ty))
+                        .label("this overload")
+                        .with(file, ar, "the other")
+                        .help("overloads are told apart by their parameters only");
+                } else if a.extern_abi != b.extern_abi && (a.has_body || b.has_body) {
+                    d.err("E0305", br, format!("the declarations of `{name}` disagree on `extern`"))
+                        .label("this one")
+                        .with(file, ar, "the other")
+                        .help("a prototype must match its definition");
+                }
+            }
+        }
+    }
+}
+
+/// Whole-program rules: prototypes against definitions in other files, recursion,
+/// the one light pass. Reads inference results; never re-runs them after an edit
+/// that leaves them equal.
+#[salsa::tracked(returns(ref))]
+pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic> {
+    let files = program.files(db).clone();
+    let mut out = Vec::new();
+    // every definition by (name, parameters)
+    type Key = (String, Vec<(Ty, Qual)>);
+    let mut defs: HashMap<Key, Vec<FnSig>> = HashMap::new();
+    let mut protos: Vec<FnSig> = Vec::new();
+    for &f in &files {
+        for s in file_env(db, f).sigs.values() {
+            if s.has_body {
+                defs.entry((s.name.clone(), s.param_key())).or_default().push(s.clone());
+            } else {
+                protos.push(s.clone());
+            }
+        }
+    }
+    let mk = |file: SourceFile, range: TextRange, code: &str, msg: String| FileDiagnostic {
+        code: code.to_string(),
+        severity: Severity::Error,
+        message: msg,
+        file,
+        range,
+        label: String::new(),
+        labels: Vec::new(),
+        notes: Vec::new(),
+        help: None,
+    };
+    for list in defs.values() {
+        let mut by_file: BTreeSet<u32> = BTreeSet::new();
+        for s in list.iter().skip(1) {
+            if s.loc.file == list[0].loc.file {
+                continue; // reported by the file's own checks
+            }
+            if !by_file.insert(s.loc.index) {
+                continue;
+            }
+            let mut d = mk(s.loc.file, item_name_range(db, s.loc), "E0306", format!("`{}` is defined in two files with the same parameters", s.name));
+            d.label = "defined again here".into();
+            d.labels.push((list[0].loc.file, item_name_range(db, list[0].loc), "first defined here".into()));
+            d.help = Some("remove one definition, or change its parameters".into());
+            out.push(d);
+        }
+    }
+    for p in &protos {
+        if let Some(list) = defs.get(&(p.name.clone(), p.param_key()))
+            && let Some(def) = list.iter().find(|d| d.loc.file != p.loc.file)
+            && (def.ret_ty != p.ret_ty || def.ret_qual != p.ret_qual || def.kind != p.kind)
+        {
+            let mut d = mk(
+                p.loc.file,
+                item_name_range(db, p.loc),
+                "E0305",
+                format!("the prototype of `{}` disagrees with its definition", p.name),
+            );
+            d.label = format!("declared to return {} {}", p.ret_qual, p.ret_ty);
+            d.labels.push((def.loc.file, item_name_range(db, def.loc), format!("defined to return {} {}", def.ret_qual, def.ret_ty)));
+            d.help = Some("a prototype must match its definition".into());
+            out.push(d);
+        }
+    }
+    // the call graph over definitions
+    let resolve = |loc: ItemLoc| -> Option<ItemLoc> {
+        let s = file_env(db, loc.file).sigs.get(&loc.index)?;
+        if s.has_body {
+            return Some(loc);
+        }
+        defs.get(&(s.name.clone(), s.param_key()))
+            .and_then(|l| l.first())
+            .map(|d| d.loc)
+    };
+    let mut nodes: Vec<ItemLoc> = Vec::new();
+    for &f in &files {
+        for i in defined_functions(db, f) {
+            nodes.push(ItemLoc { file: f, index: i });
+        }
+    }
+    let index_of: HashMap<ItemLoc, usize> = nodes.iter().enumerate().map(|(i, l)| (*l, i)).collect();
+    let mut edges: Vec<Vec<(usize, crate::hir::ExprId, bool)>> = vec![Vec::new(); nodes.len()];
+    for (n, loc) in nodes.iter().enumerate() {
+        for (callee, e, vc) in &infer(db, loc.file, loc.index).facts.calls {
+            if let Some(t) = resolve(*callee).and_then(|c| index_of.get(&c)) {
+                edges[n].push((*t, *e, *vc));
+            }
+        }
+    }
+    let scc = tarjan(&edges);
+    let expr_range = |loc: ItemLoc, e: crate::hir::ExprId| -> TextRange {
+        let m = body_source_map(db, loc.file, loc.index);
+        shift(m.anchor(Anchor::Expr(e)), item_offset(db, loc.file, loc.index))
+    };
+    for (n, loc) in nodes.iter().enumerate() {
+        for &(t, e, vc) in &edges[n] {
+            if scc[t] != scc[n] {
+                continue;
+            }
+            let caller = infer(db, loc.file, loc.index);
+            let name = file_env(db, loc.file).sigs.get(&loc.index).map(|s| s.name.clone()).unwrap_or_default();
+            if let Some((what, anchor)) = &caller.facts.varying_value {
+                let m = body_source_map(db, loc.file, loc.index);
+                let mut d = mk(loc.file, expr_range(*loc, e), "E0207", format!("the recursive function `{name}` has varying values: {what}"));
+                d.label = "recursive call".into();
+                d.labels.push((loc.file, shift(m.anchor(*anchor), item_offset(db, loc.file, loc.index)), "varying here".into()));
+                d.help = Some("recursion runs on the host, so a recursive function must be uniform throughout: make it uniform, or write a uniform loop".into());
+                out.push(d);
+            } else if vc {
+                let mut d = mk(loc.file, expr_range(*loc, e), "E0208", format!("the recursive call of `{}` is under varying control flow", nodes.get(t).and_then(|l| file_env(db, l.file).sigs.get(&l.index)).map(|s| s.name.clone()).unwrap_or_default()));
+                d.label = "called under a varying condition".into();
+                d.help = Some("recursive calls must happen under uniform control: test a uniform condition".into());
+                out.push(d);
+            }
+        }
+    }
+    // the one light pass: at most one illuminance reachable from a surface
+    for (n, loc) in nodes.iter().enumerate() {
+        let is_surface = file_env(db, loc.file).sigs.get(&loc.index).is_some_and(|s| s.kind == Some(ShadingKind::Surface));
+        if !is_surface {
+            continue;
+        }
+        let mut seen = vec![false; nodes.len()];
+        let mut stack = vec![n];
+        let mut order = Vec::new();
+        while let Some(x) = stack.pop() {
+            if std::mem::replace(&mut seen[x], true) {
+                continue;
+            }
+            order.push(x);
+            for &(t, _, _) in &edges[x] {
+                stack.push(t);
+            }
+        }
+        let mut found: Vec<(ItemLoc, TextRange)> = Vec::new();
+        for x in order {
+            let l = nodes[x];
+            let m = body_source_map(db, l.file, l.index);
+            let off = item_offset(db, l.file, l.index);
+            for s in &infer(db, l.file, l.index).facts.illuminance {
+                found.push((l, shift(m.anchor(Anchor::Stmt(*s)), off)));
+            }
+        }
+        if found.len() > 1 {
+            let name = file_env(db, loc.file).sigs.get(&loc.index).map(|s| s.name.clone()).unwrap_or_default();
+            let (_, first) = found[0];
+            let mut d = mk(found[1].0.file, found[1].1, "E0411", format!("the surface `{name}` reaches {} `illuminance` statements; a surface makes one pass over the lights", found.len()));
+            d.label = "another pass over the lights".into();
+            d.labels.push((found[0].0.file, first, "the first `illuminance`".into()));
+            d.labels.push((loc.file, item_name_range(db, *loc), "the surface".into()));
+            d.help = Some("merge the bodies into one `illuminance`, or use diffuse/specular/phong, which join the one pass".into());
+            out.push(d);
+        }
+    }
+    out
+}
+
+/// Strongly connected components: the component number of each node.
+fn tarjan(edges: &[Vec<(usize, crate::hir::ExprId, bool)>]) -> Vec<usize> {
+    let n = edges.len();
+    let mut index = vec![usize::MAX; n];
+    let mut low = vec![0; n];
+    let mut on = vec![false; n];
+    let mut comp = vec![usize::MAX; n];
+    let mut stack = Vec::new();
+    let mut next = 0;
+    let mut ncomp = 0;
+    for root in 0..n {
+        if index[root] != usize::MAX {
+            continue;
+        }
+        // iterative DFS: (node, next edge)
+        let mut work = vec![(root, 0usize)];
+        while let Some(&mut (v, ref mut ei)) = work.last_mut() {
+            if *ei == 0 && index[v] == usize::MAX {
+                index[v] = next;
+                low[v] = next;
+                next += 1;
+                stack.push(v);
+                on[v] = true;
+            }
+            if let Some(&(w, _, _)) = edges[v].get(*ei) {
+                *ei += 1;
+                if index[w] == usize::MAX {
+                    work.push((w, 0));
+                } else if on[w] {
+                    low[v] = low[v].min(index[w]);
+                }
+            } else {
+                work.pop();
+                if let Some(&(p, _)) = work.last() {
+                    low[p] = low[p].min(low[v]);
+                }
+                if low[v] == index[v] {
+                    while let Some(w) = stack.pop() {
+                        on[w] = false;
+                        comp[w] = ncomp;
+                        if w == v {
+                            break;
+                        }
+                    }
+                    ncomp += 1;
+                }
+            }
+        }
+    }
+    comp
+}
+
+/// A file's syntax errors as [`FileDiagnostic`]s.
+fn syntax_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
+    parse(db, file)
+        .errors()
+        .iter()
+        .map(|e| FileDiagnostic {
+            code: e.code.to_string(),
+            severity: Severity::Error,
+            message: e.message.clone(),
+            file,
+            range: e.range,
+            label: String::new(),
+            labels: Vec::new(),
+            notes: Vec::new(),
+            help: e.help.clone(),
+        })
+        .collect()
+}
+
+/// The semantic diagnostics of one file alone (items and bodies; not the
+/// whole-program rules).
+pub fn file_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
+    let mut out = item_diagnostics(db, file).clone();
+    for i in defined_functions(db, file) {
+        out.extend(fn_diagnostics(db, file, i).iter().cloned());
+    }
+    out
+}
+
+/// Checks a program: syntax and semantic diagnostics of every file, sorted by
+/// location within each file, files in the program's order.
+pub fn check(db: &dyn Db, program: Program) -> Vec<(SourceFile, Vec<FileDiagnostic>)> {
+    let files = program.files(db).clone();
+    let prog = program_diagnostics(db, program);
+    files
+        .iter()
+        .map(|&f| {
+            let mut ds = syntax_diagnostics(db, f);
+            ds.extend(file_diagnostics(db, f));
+            ds.extend(prog.iter().filter(|d| d.file == f).cloned());
+            ds.sort_by(|a, b| (a.range.start(), a.range.end(), &a.code).cmp(&(b.range.start(), b.range.end(), &b.code)));
+            ds.dedup();
+            (f, ds)
+        })
+        .collect()
+}
