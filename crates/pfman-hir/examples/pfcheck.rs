@@ -25,11 +25,15 @@ fn main() {
         files.push(p);
     }
     let program = Program::new(&db, files.clone());
-    let map: Vec<(SourceFile, pfman_diag::FileId)> = files.iter().copied().zip(ids.iter().copied()).collect();
+    let map: Vec<(SourceFile, pfman_diag::FileId)> =
+        files.iter().copied().zip(ids.iter().copied()).collect();
     let lookup = |f: SourceFile| map.iter().find(|(s, _)| *s == f).map(|(_, id)| *id);
     for (_, ds) in pfman_hir::check(&db, program) {
         for d in ds {
-            print!("{}", pfman_diag::render_human(&store, &d.to_diagnostic(&db, &lookup), false));
+            print!(
+                "{}",
+                pfman_diag::render_human(&store, &d.to_diagnostic(&db, &lookup), false)
+            );
         }
     }
 }

@@ -15,7 +15,9 @@ use crate::env::{FnSig, TyError, rc_param};
 use crate::hir::ShadingKind;
 use crate::item_tree::{Item, ItemLoc};
 use crate::lower::BodySourceMap;
-use crate::queries::{ast_id_map, body, body_source_map, defined_functions, file_env, infer, item_tree, parse};
+use crate::queries::{
+    ast_id_map, body, body_source_map, defined_functions, file_env, infer, item_tree, parse,
+};
 use crate::ty::{Base, Qual, Ty};
 
 /// A diagnostic with byte ranges, ready for [`pfman_diag`].
@@ -36,18 +38,35 @@ impl FileDiagnostic {
     /// Converts to a [`pfman_diag::Diagnostic`]; `file_id` names the files the caller
     /// registered in its [`pfman_diag::Files`] (labels in other files, such as the
     /// prelude, become notes).
-    pub fn to_diagnostic(&self, db: &dyn Db, file_id: &dyn Fn(SourceFile) -> Option<FileId>) -> Diagnostic {
+    pub fn to_diagnostic(
+        &self,
+        db: &dyn Db,
+        file_id: &dyn Fn(SourceFile) -> Option<FileId>,
+    ) -> Diagnostic {
         let mut d = Diagnostic::new(self.severity, self.code.clone(), self.message.clone());
         if let Some(id) = file_id(self.file) {
-            d = d.at_with(Span::new(id, usize::from(self.range.start())..usize::from(self.range.end())), self.label.clone());
+            d = d.at_with(
+                Span::new(
+                    id,
+                    usize::from(self.range.start())..usize::from(self.range.end()),
+                ),
+                self.label.clone(),
+            );
         }
         for (f, r, msg) in &self.labels {
             match file_id(*f) {
                 Some(id) => {
-                    d = d.with_label(Span::new(id, usize::from(r.start())..usize::from(r.end())), msg.clone());
+                    d = d.with_label(
+                        Span::new(id, usize::from(r.start())..usize::from(r.end())),
+                        msg.clone(),
+                    );
                 }
                 None => {
-                    d = d.with_note(format!("{} ({}): {msg}", f.path(db), usize::from(r.start())));
+                    d = d.with_note(format!(
+                        "{} ({}): {msg}",
+                        f.path(db),
+                        usize::from(r.start())
+                    ));
                 }
             }
         }
@@ -81,7 +100,13 @@ fn item_name_range(db: &dyn Db, loc: ItemLoc) -> TextRange {
 }
 
 /// Converts a body diagnostic of function `index` in `file`.
-fn convert(db: &dyn Db, file: SourceFile, index: u32, map: &BodySourceMap, d: &BodyDiag) -> FileDiagnostic {
+fn convert(
+    db: &dyn Db,
+    file: SourceFile,
+    index: u32,
+    map: &BodySourceMap,
+    d: &BodyDiag,
+) -> FileDiagnostic {
     let off = item_offset(db, file, index);
     let at = |a: Anchor| shift(map.anchor(a), off);
     FileDiagnostic {
@@ -124,7 +149,13 @@ struct ItemDiags<'a> {
 }
 
 impl ItemDiags<'_> {
-    fn push(&mut self, code: &str, sev: Severity, range: TextRange, message: String) -> &mut FileDiagnostic {
+    fn push(
+        &mut self,
+        code: &str,
+        sev: Severity,
+        range: TextRange,
+        message: String,
+    ) -> &mut FileDiagnostic {
         self.out.push(FileDiagnostic {
             code: code.to_string(),
             severity: sev,
@@ -172,7 +203,10 @@ impl FileDiagnostic {
 fn const_shape_ok(v: &ConstVal, ty: &Ty) -> bool {
     match (v, ty.dims.split_first()) {
         (ConstVal::Array(items), Some((&n, _))) => {
-            items.len() == n as usize && ty.element().is_some_and(|e| items.iter().all(|i| const_shape_ok(i, &e)))
+            items.len() == n as usize
+                && ty
+                    .element()
+                    .is_some_and(|e| items.iter().all(|i| const_shape_ok(i, &e)))
         }
         (ConstVal::Array(_), None) => false,
         (_, Some(_)) => false,
@@ -186,7 +220,11 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
     let tree = item_tree(db, file);
     let map = ast_id_map(db, file);
     let env = file_env(db, file);
-    let mut d = ItemDiags { db, file, out: Vec::new() };
+    let mut d = ItemDiags {
+        db,
+        file,
+        out: Vec::new(),
+    };
     let typedef_names: BTreeMap<&str, usize> = tree
         .items
         .iter()
@@ -211,10 +249,14 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                 }
                 if let Some(&first) = seen_typedef.get(t.name.as_str()) {
                     let fr = d.name_range(first);
-                    d.err("E0104", name_range, format!("the typedef `{}` is declared twice", t.name))
-                        .label("declared again here")
-                        .with(file, fr, "first declared here")
-                        .help("remove one, or rename it");
+                    d.err(
+                        "E0104",
+                        name_range,
+                        format!("the typedef `{}` is declared twice", t.name),
+                    )
+                    .label("declared again here")
+                    .with(file, fr, "first declared here")
+                    .help("remove one, or rename it");
                 } else {
                     seen_typedef.insert(&t.name, i);
                 }
@@ -226,16 +268,24 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                 }
                 if let Some(&ti) = typedef_names.get(v.name.as_str()) {
                     let tr = d.name_range(ti);
-                    d.err("E0103", name_range, format!("the variable `{}` has the name of a typedef", v.name))
-                        .label("named like a type")
-                        .with(file, tr, "the typedef")
-                        .help("rename the variable or the typedef");
+                    d.err(
+                        "E0103",
+                        name_range,
+                        format!("the variable `{}` has the name of a typedef", v.name),
+                    )
+                    .label("named like a type")
+                    .with(file, tr, "the typedef")
+                    .help("rename the variable or the typedef");
                 }
                 if let Some(&first) = seen_var.get(v.name.as_str()) {
                     let fr = d.name_range(first);
-                    d.err("E0102", name_range, format!("`{}` is declared twice at the top level", v.name))
-                        .label("declared again here")
-                        .with(file, fr, "first declared here");
+                    d.err(
+                        "E0102",
+                        name_range,
+                        format!("`{}` is declared twice at the top level", v.name),
+                    )
+                    .label("declared again here")
+                    .with(file, fr, "first declared here");
                 } else {
                     seen_var.insert(&v.name, i);
                 }
@@ -247,40 +297,55 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                 }
                 match &v.init {
                     None => {
-                        d.err("E0405", name_range, format!("the top-level constant `{}` needs a constant initializer", v.name))
-                            .label("no initializer")
-                            .help("write `= value` with a compile-time constant");
+                        d.err(
+                            "E0405",
+                            name_range,
+                            format!(
+                                "the top-level constant `{}` needs a constant initializer",
+                                v.name
+                            ),
+                        )
+                        .label("no initializer")
+                        .help("write `= value` with a compile-time constant");
                     }
-                    Some(e) => match consteval::eval(e, &|n| env.const_value(n)) {
-                        Err(why) => {
-                            d.err("E0405", init_range, format!("the initializer of `{}` is not a compile-time constant: {why}", v.name))
+                    Some(e) => {
+                        match consteval::eval(e, &|n| env.const_value(n)) {
+                            Err(why) => {
+                                d.err("E0405", init_range, format!("the initializer of `{}` is not a compile-time constant: {why}", v.name))
                                 .label("not constant")
                                 .help("use literals, other top-level constants and built-in calls on them");
-                        }
-                        Ok(val) => {
-                            if let Ok(t) = &ty
-                                && !t.is_error()
-                                && !const_shape_ok(&val, t)
-                            {
-                                d.err("E0121", init_range, format!("mismatched types: `{}` is {t}, the initializer is {val}", v.name))
+                            }
+                            Ok(val) => {
+                                if let Ok(t) = &ty
+                                    && !t.is_error()
+                                    && !const_shape_ok(&val, t)
+                                {
+                                    d.err("E0121", init_range, format!("mismatched types: `{}` is {t}, the initializer is {val}", v.name))
                                     .label("wrong shape");
+                                }
                             }
                         }
-                    },
+                    }
                 }
             }
             Item::Function(f) => {
-                let Some(sig) = env.sigs.get(&(i as u32)) else { continue };
+                let Some(sig) = env.sigs.get(&(i as u32)) else {
+                    continue;
+                };
                 let kind = sig.kind;
                 if let Err(e) = env.lower(&f.ret, &[]) {
                     d.ty_err(ty_range, &e);
                 }
                 if let Some(&ti) = typedef_names.get(f.name.as_str()) {
                     let tr = d.name_range(ti);
-                    d.err("E0103", name_range, format!("the function `{}` has the name of a typedef", f.name))
-                        .label("named like a type")
-                        .with(file, tr, "the typedef")
-                        .help("rename the function or the typedef");
+                    d.err(
+                        "E0103",
+                        name_range,
+                        format!("the function `{}` has the name of a typedef", f.name),
+                    )
+                    .label("named like a type")
+                    .with(file, tr, "the typedef")
+                    .help("rename the function or the typedef");
                 }
                 for (pi, p) in f.params.iter().enumerate() {
                     let (pname, pty, pdef) = spans
@@ -300,10 +365,14 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                         && !f.has_body
                     {
                         let tr = d.name_range(ti);
-                        d.err("E0103", pname, format!("the parameter `{}` has the name of a typedef", p.name))
-                            .label("named like a type")
-                            .with(file, tr, "the typedef")
-                            .help("rename the parameter or the typedef");
+                        d.err(
+                            "E0103",
+                            pname,
+                            format!("the parameter `{}` has the name of a typedef", p.name),
+                        )
+                        .label("named like a type")
+                        .with(file, tr, "the typedef")
+                        .help("rename the parameter or the typedef");
                     }
                     // rendering-context parameters
                     if let (Some(k), Some(rc)) = (kind, rc_param(&p.name)) {
@@ -318,18 +387,35 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                                 .filter(|(_, b)| *b)
                                 .map(|(n, _)| *n)
                                 .collect();
-                            d.err("E0407", pname, format!("`{}` is not part of a {} function's rendering context", p.name, k.as_str()))
-                                .label("not bound here")
-                                .help(format!("`{}` exists in {} functions", p.name, uses.join(" and ")));
+                            d.err(
+                                "E0407",
+                                pname,
+                                format!(
+                                    "`{}` is not part of a {} function's rendering context",
+                                    p.name,
+                                    k.as_str()
+                                ),
+                            )
+                            .label("not bound here")
+                            .help(format!(
+                                "`{}` exists in {} functions",
+                                p.name,
+                                uses.join(" and ")
+                            ));
                         }
                         if p.ty.qual == Some(Qual::Uniform) {
-                            d.err("E0407", pty, format!("`{}` is varying: it cannot be declared uniform", p.name))
-                                .label("written uniform")
-                                .help("write it without a qualifier (it is always varying)");
+                            d.err(
+                                "E0407",
+                                pty,
+                                format!("`{}` is varying: it cannot be declared uniform", p.name),
+                            )
+                            .label("written uniform")
+                            .help("write it without a qualifier (it is always varying)");
                         }
                         if let Ok(t) = &lowered
                             && !t.is_error()
-                            && (t.dims.as_slice() != rc.dims || !matches!(t.base, Base::Float | Base::Fixed(_)))
+                            && (t.dims.as_slice() != rc.dims
+                                || !matches!(t.base, Base::Float | Base::Fixed(_)))
                         {
                             let want = Ty::array(Base::Float, rc.dims.to_vec());
                             d.err("E0407", pty, format!("`{}` has type {want} (or a fixed element type of that shape), not {t}", p.name))
@@ -337,8 +423,15 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                         }
                         if p.default.is_some() {
                             let dr = pdef.unwrap_or(pname);
-                            d.err("E0406", dr, format!("`{}` is bound by the pipeline and takes no default", p.name))
-                                .label("default given");
+                            d.err(
+                                "E0406",
+                                dr,
+                                format!(
+                                    "`{}` is bound by the pipeline and takes no default",
+                                    p.name
+                                ),
+                            )
+                            .label("default given");
                         }
                         continue;
                     }
@@ -361,8 +454,15 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                                     && !t.is_error()
                                     && !const_shape_ok(&val, t)
                                 {
-                                    d.err("E0121", dr, format!("mismatched types: `{}` is {t}, the default is {val}", p.name))
-                                        .label("wrong shape");
+                                    d.err(
+                                        "E0121",
+                                        dr,
+                                        format!(
+                                            "mismatched types: `{}` is {t}, the default is {val}",
+                                            p.name
+                                        ),
+                                    )
+                                    .label("wrong shape");
                                 }
                             }
                         }
@@ -373,7 +473,10 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                     let varying_param = sig.params.iter().position(|p| p.qual == Qual::Varying);
                     if sig.ret_qual == Qual::Varying || varying_param.is_some() {
                         let r = match varying_param {
-                            Some(pi) => spans.and_then(|s| s.params.get(pi)).and_then(|p| p.1).unwrap_or(name_range),
+                            Some(pi) => spans
+                                .and_then(|s| s.params.get(pi))
+                                .and_then(|p| p.1)
+                                .unwrap_or(name_range),
                             None => ty_range,
                         };
                         d.err("E0206", r, format!("the extern function `{}` takes and returns uniform values only", f.name))
@@ -391,7 +494,13 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
 /// Overload sets within a file: return-type-only differences, prototypes that
 /// disagree with their definitions, double definitions, overloaded shading
 /// functions.
-fn overload_rules(d: &mut ItemDiags<'_>, db: &dyn Db, file: SourceFile, tree: &crate::item_tree::ItemTree, env: &crate::env::FileEnv) {
+fn overload_rules(
+    d: &mut ItemDiags<'_>,
+    db: &dyn Db,
+    file: SourceFile,
+    tree: &crate::item_tree::ItemTree,
+    env: &crate::env::FileEnv,
+) {
     let _ = db;
     let mut by_name: BTreeMap<&str, Vec<&FnSig>> = BTreeMap::new();
     for (i, it) in tree.items.iter().enumerate() {
@@ -406,16 +515,22 @@ fn overload_rules(d: &mut ItemDiags<'_>, db: &dyn Db, file: SourceFile, tree: &c
         // shading functions: one per name
         if let Some(first) = sigs.iter().find(|s| s.kind.is_some()) {
             for other in sigs.iter().filter(|s| s.loc != first.loc) {
-                let same_proto = other.kind == first.kind && other.param_key() == first.param_key() && (other.has_body != first.has_body);
+                let same_proto = other.kind == first.kind
+                    && other.param_key() == first.param_key()
+                    && (other.has_body != first.has_body);
                 if same_proto {
                     continue;
                 }
                 let fr = d.name_range(first.loc.index as usize);
                 let or = d.name_range(other.loc.index as usize);
-                d.err("E0307", or, format!("the shading function `{name}` cannot be overloaded"))
-                    .label("another function of that name")
-                    .with(file, fr, "the shading function")
-                    .help("scenes bind shading functions by name: give each function its own name");
+                d.err(
+                    "E0307",
+                    or,
+                    format!("the shading function `{name}` cannot be overloaded"),
+                )
+                .label("another function of that name")
+                .with(file, fr, "the shading function")
+                .help("scenes bind shading functions by name: give each function its own name");
             }
             continue;
         }
@@ -428,25 +543,47 @@ fn overload_rules(d: &mut ItemDiags<'_>, db: &dyn Db, file: SourceFile, tree: &c
                 let br = d.name_range(b.loc.index as usize);
                 let same_ret = a.ret_ty == b.ret_ty && a.ret_qual == b.ret_qual;
                 if a.has_body && b.has_body {
-                    d.err("E0306", br, format!("`{name}` is defined twice with the same parameters"))
-                        .label("defined again here")
-                        .with(file, ar, "first defined here")
-                        .help("remove one definition, or change its parameters");
+                    d.err(
+                        "E0306",
+                        br,
+                        format!("`{name}` is defined twice with the same parameters"),
+                    )
+                    .label("defined again here")
+                    .with(file, ar, "first defined here")
+                    .help("remove one definition, or change its parameters");
                 } else if !same_ret && (a.has_body || b.has_body) {
-                    d.err("E0305", br, format!("the declarations of `{name}` disagree on the result: {} {} and {} {}", a.ret_qual, a.ret_ty, b.ret_qual, b.ret_ty))
-                        .label("this one")
-                        .with(file, ar, "the other")
-                        .help("a prototype must match its definition");
+                    d.err(
+                        "E0305",
+                        br,
+                        format!(
+                            "the declarations of `{name}` disagree on the result: {} {} and {} {}",
+                            a.ret_qual, a.ret_ty, b.ret_qual, b.ret_ty
+                        ),
+                    )
+                    .label("this one")
+                    .with(file, ar, "the other")
+                    .help("a prototype must match its definition");
                 } else if !same_ret {
-                    d.err("E0304", br, format!("overloads of `{name}` differ only in their result ({} {} and {} {})", a.ret_qual, a.ret_ty, b.ret_qual, b.ret_ty))
-                        .label("this overload")
-                        .with(file, ar, "the other")
-                        .help("overloads are told apart by their parameters only");
+                    d.err(
+                        "E0304",
+                        br,
+                        format!(
+                            "overloads of `{name}` differ only in their result ({} {} and {} {})",
+                            a.ret_qual, a.ret_ty, b.ret_qual, b.ret_ty
+                        ),
+                    )
+                    .label("this overload")
+                    .with(file, ar, "the other")
+                    .help("overloads are told apart by their parameters only");
                 } else if a.extern_abi != b.extern_abi && (a.has_body || b.has_body) {
-                    d.err("E0305", br, format!("the declarations of `{name}` disagree on `extern`"))
-                        .label("this one")
-                        .with(file, ar, "the other")
-                        .help("a prototype must match its definition");
+                    d.err(
+                        "E0305",
+                        br,
+                        format!("the declarations of `{name}` disagree on `extern`"),
+                    )
+                    .label("this one")
+                    .with(file, ar, "the other")
+                    .help("a prototype must match its definition");
                 }
             }
         }
@@ -467,7 +604,9 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
     for &f in &files {
         for s in file_env(db, f).sigs.values() {
             if s.has_body {
-                defs.entry((s.name.clone(), s.param_key())).or_default().push(s.clone());
+                defs.entry((s.name.clone(), s.param_key()))
+                    .or_default()
+                    .push(s.clone());
             } else {
                 protos.push(s.clone());
             }
@@ -493,9 +632,21 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
             if !by_file.insert(s.loc.index) {
                 continue;
             }
-            let mut d = mk(s.loc.file, item_name_range(db, s.loc), "E0306", format!("`{}` is defined in two files with the same parameters", s.name));
+            let mut d = mk(
+                s.loc.file,
+                item_name_range(db, s.loc),
+                "E0306",
+                format!(
+                    "`{}` is defined in two files with the same parameters",
+                    s.name
+                ),
+            );
             d.label = "defined again here".into();
-            d.labels.push((list[0].loc.file, item_name_range(db, list[0].loc), "first defined here".into()));
+            d.labels.push((
+                list[0].loc.file,
+                item_name_range(db, list[0].loc),
+                "first defined here".into(),
+            ));
             d.help = Some("remove one definition, or change its parameters".into());
             out.push(d);
         }
@@ -509,10 +660,17 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
                 p.loc.file,
                 item_name_range(db, p.loc),
                 "E0305",
-                format!("the prototype of `{}` disagrees with its definition", p.name),
+                format!(
+                    "the prototype of `{}` disagrees with its definition",
+                    p.name
+                ),
             );
             d.label = format!("declared to return {} {}", p.ret_qual, p.ret_ty);
-            d.labels.push((def.loc.file, item_name_range(db, def.loc), format!("defined to return {} {}", def.ret_qual, def.ret_ty)));
+            d.labels.push((
+                def.loc.file,
+                item_name_range(db, def.loc),
+                format!("defined to return {} {}", def.ret_qual, def.ret_ty),
+            ));
             d.help = Some("a prototype must match its definition".into());
             out.push(d);
         }
@@ -533,7 +691,8 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
             nodes.push(ItemLoc { file: f, index: i });
         }
     }
-    let index_of: HashMap<ItemLoc, usize> = nodes.iter().enumerate().map(|(i, l)| (*l, i)).collect();
+    let index_of: HashMap<ItemLoc, usize> =
+        nodes.iter().enumerate().map(|(i, l)| (*l, i)).collect();
     let mut edges: Vec<Vec<(usize, crate::hir::ExprId, bool)>> = vec![Vec::new(); nodes.len()];
     for (n, loc) in nodes.iter().enumerate() {
         for (callee, e, vc) in &infer(db, loc.file, loc.index).facts.calls {
@@ -545,7 +704,10 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
     let scc = tarjan(&edges);
     let expr_range = |loc: ItemLoc, e: crate::hir::ExprId| -> TextRange {
         let m = body_source_map(db, loc.file, loc.index);
-        shift(m.anchor(Anchor::Expr(e)), item_offset(db, loc.file, loc.index))
+        shift(
+            m.anchor(Anchor::Expr(e)),
+            item_offset(db, loc.file, loc.index),
+        )
     };
     for (n, loc) in nodes.iter().enumerate() {
         for &(t, e, vc) in &edges[n] {
@@ -553,25 +715,56 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
                 continue;
             }
             let caller = infer(db, loc.file, loc.index);
-            let name = file_env(db, loc.file).sigs.get(&loc.index).map(|s| s.name.clone()).unwrap_or_default();
+            let name = file_env(db, loc.file)
+                .sigs
+                .get(&loc.index)
+                .map(|s| s.name.clone())
+                .unwrap_or_default();
             if let Some((what, anchor)) = &caller.facts.varying_value {
                 let m = body_source_map(db, loc.file, loc.index);
-                let mut d = mk(loc.file, expr_range(*loc, e), "E0207", format!("the recursive function `{name}` has varying values: {what}"));
+                let mut d = mk(
+                    loc.file,
+                    expr_range(*loc, e),
+                    "E0207",
+                    format!("the recursive function `{name}` has varying values: {what}"),
+                );
                 d.label = "recursive call".into();
-                d.labels.push((loc.file, shift(m.anchor(*anchor), item_offset(db, loc.file, loc.index)), "varying here".into()));
+                d.labels.push((
+                    loc.file,
+                    shift(m.anchor(*anchor), item_offset(db, loc.file, loc.index)),
+                    "varying here".into(),
+                ));
                 d.help = Some("recursion runs on the host, so a recursive function must be uniform throughout: make it uniform, or write a uniform loop".into());
                 out.push(d);
             } else if vc {
-                let mut d = mk(loc.file, expr_range(*loc, e), "E0208", format!("the recursive call of `{}` is under varying control flow", nodes.get(t).and_then(|l| file_env(db, l.file).sigs.get(&l.index)).map(|s| s.name.clone()).unwrap_or_default()));
+                let mut d = mk(
+                    loc.file,
+                    expr_range(*loc, e),
+                    "E0208",
+                    format!(
+                        "the recursive call of `{}` is under varying control flow",
+                        nodes
+                            .get(t)
+                            .and_then(|l| file_env(db, l.file).sigs.get(&l.index))
+                            .map(|s| s.name.clone())
+                            .unwrap_or_default()
+                    ),
+                );
                 d.label = "called under a varying condition".into();
-                d.help = Some("recursive calls must happen under uniform control: test a uniform condition".into());
+                d.help = Some(
+                    "recursive calls must happen under uniform control: test a uniform condition"
+                        .into(),
+                );
                 out.push(d);
             }
         }
     }
     // the one light pass: at most one illuminance reachable from a surface
     for (n, loc) in nodes.iter().enumerate() {
-        let is_surface = file_env(db, loc.file).sigs.get(&loc.index).is_some_and(|s| s.kind == Some(ShadingKind::Surface));
+        let is_surface = file_env(db, loc.file)
+            .sigs
+            .get(&loc.index)
+            .is_some_and(|s| s.kind == Some(ShadingKind::Surface));
         if !is_surface {
             continue;
         }
@@ -597,12 +790,26 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
             }
         }
         if found.len() > 1 {
-            let name = file_env(db, loc.file).sigs.get(&loc.index).map(|s| s.name.clone()).unwrap_or_default();
+            let name = file_env(db, loc.file)
+                .sigs
+                .get(&loc.index)
+                .map(|s| s.name.clone())
+                .unwrap_or_default();
             let (_, first) = found[0];
-            let mut d = mk(found[1].0.file, found[1].1, "E0411", format!("the surface `{name}` reaches {} `illuminance` statements; a surface makes one pass over the lights", found.len()));
+            let mut d = mk(
+                found[1].0.file,
+                found[1].1,
+                "E0411",
+                format!(
+                    "the surface `{name}` reaches {} `illuminance` statements; a surface makes one pass over the lights",
+                    found.len()
+                ),
+            );
             d.label = "another pass over the lights".into();
-            d.labels.push((found[0].0.file, first, "the first `illuminance`".into()));
-            d.labels.push((loc.file, item_name_range(db, *loc), "the surface".into()));
+            d.labels
+                .push((found[0].0.file, first, "the first `illuminance`".into()));
+            d.labels
+                .push((loc.file, item_name_range(db, *loc), "the surface".into()));
             d.help = Some("merge the bodies into one `illuminance`, or use diffuse/specular/phong, which join the one pass".into());
             out.push(d);
         }
@@ -702,7 +909,13 @@ pub fn check(db: &dyn Db, program: Program) -> Vec<(SourceFile, Vec<FileDiagnost
             let mut ds = syntax_diagnostics(db, f);
             ds.extend(file_diagnostics(db, f));
             ds.extend(prog.iter().filter(|d| d.file == f).cloned());
-            ds.sort_by(|a, b| (a.range.start(), a.range.end(), &a.code).cmp(&(b.range.start(), b.range.end(), &b.code)));
+            ds.sort_by(|a, b| {
+                (a.range.start(), a.range.end(), &a.code).cmp(&(
+                    b.range.start(),
+                    b.range.end(),
+                    &b.code,
+                ))
+            });
             ds.dedup();
             (f, ds)
         })

@@ -238,7 +238,11 @@ impl<'a> Infer<'a> {
         // a parameter or local named like a typedef of the file
         for (i, local) in body.locals.iter().enumerate() {
             if self.env.typedefs.contains_key(&local.name) {
-                let what = if local.param.is_some() { "parameter" } else { "variable" };
+                let what = if local.param.is_some() {
+                    "parameter"
+                } else {
+                    "variable"
+                };
                 self.diags.push(
                     BodyDiag::error("E0103", Anchor::LocalName(LocalId(i as u32)), format!("the {what} `{}` has the name of a typedef", local.name))
                         .label("named like a type")
@@ -451,8 +455,10 @@ impl<'a> Infer<'a> {
                         && let Some(l) = self.loops.last()
                     {
                         let id = l.id;
-                        if !self.loop_exit.contains_key(&id) {
-                            self.loop_exit.insert(id, c.clone());
+                        if let std::collections::hash_map::Entry::Vacant(v) =
+                            self.loop_exit.entry(id)
+                        {
+                            v.insert(c.clone());
                             self.changed = true;
                         }
                     }
@@ -606,8 +612,8 @@ impl<'a> Infer<'a> {
             };
             let ids: Vec<StmtId> = self.loops.iter().map(|l| l.id).collect();
             for id in ids {
-                if !self.loop_exit.contains_key(&id) {
-                    self.loop_exit.insert(id, c.clone());
+                if let std::collections::hash_map::Entry::Vacant(v) = self.loop_exit.entry(id) {
+                    v.insert(c.clone());
                     self.changed = true;
                 }
             }
@@ -2003,10 +2009,9 @@ pub fn completes(body: &Body, s: StmtId) -> bool {
     match body.stmt(s) {
         Stmt::Return(_) | Stmt::Break | Stmt::Continue => false,
         Stmt::Block(stmts) => stmts.iter().all(|st| completes(body, *st)),
-        Stmt::If { then, els, .. } => match els {
-            Some(e) => completes(body, *then) || completes(body, *e),
-            None => true,
-        },
+        Stmt::If {
+            then, els: Some(e), ..
+        } => completes(body, *then) || completes(body, *e),
         _ => true,
     }
 }

@@ -8,8 +8,8 @@ use pfman_syntax::{SyntaxKind, SyntaxNode, TextRange};
 
 use crate::diag::{Anchor, BodyDiag};
 use crate::hir::{
-    Attr, BaseRef, BinOp, Body, CExpr, Expr, ExprId, IncDec, LightStmt, Local, LocalId, ShadingKind,
-    Stmt, StmtId, TypeRef, UnaryOp,
+    Attr, BaseRef, BinOp, Body, CExpr, Expr, ExprId, IncDec, LightStmt, Local, LocalId,
+    ShadingKind, Stmt, StmtId, TypeRef, UnaryOp,
 };
 use crate::item_tree::{DeclItem, FunctionItem, Item, ItemTree, ParamItem};
 use crate::ty::Qual;
@@ -78,20 +78,33 @@ pub fn lower_cexpr(e: Option<ast::Expr>) -> CExpr {
         ast::Expr::NameRef(n) => CExpr::Name(n.text()),
         ast::Expr::ParenExpr(p) => CExpr::Paren(Box::new(lower_cexpr(p.expr()))),
         ast::Expr::PrefixExpr(p) => match p.op_kind() {
-            Some(ast::PrefixOp::Neg) => CExpr::Unary(UnaryOp::Neg, Box::new(lower_cexpr(p.operand()))),
-            Some(ast::PrefixOp::Not) => CExpr::Unary(UnaryOp::Not, Box::new(lower_cexpr(p.operand()))),
+            Some(ast::PrefixOp::Neg) => {
+                CExpr::Unary(UnaryOp::Neg, Box::new(lower_cexpr(p.operand())))
+            }
+            Some(ast::PrefixOp::Not) => {
+                CExpr::Unary(UnaryOp::Not, Box::new(lower_cexpr(p.operand())))
+            }
             _ => CExpr::NotConst,
         },
         ast::Expr::BinExpr(b) => match b.op_kind().and_then(plain_binop) {
-            Some(op) => CExpr::Binary(op, Box::new(lower_cexpr(b.lhs())), Box::new(lower_cexpr(b.rhs()))),
+            Some(op) => CExpr::Binary(
+                op,
+                Box::new(lower_cexpr(b.lhs())),
+                Box::new(lower_cexpr(b.rhs())),
+            ),
             None => CExpr::NotConst,
         },
         ast::Expr::CallExpr(c) => match c.callee_name() {
             Some(n) => CExpr::Call(n.text(), c.args().map(|a| lower_cexpr(Some(a))).collect()),
             None => CExpr::NotConst,
         },
-        ast::Expr::InlineArray(a) => CExpr::Array(a.elements().map(|x| lower_cexpr(Some(x))).collect()),
-        ast::Expr::CastExpr(c) => CExpr::Cast(Box::new(lower_type_ref(c.ty())), Box::new(lower_cexpr(c.expr()))),
+        ast::Expr::InlineArray(a) => {
+            CExpr::Array(a.elements().map(|x| lower_cexpr(Some(x))).collect())
+        }
+        ast::Expr::CastExpr(c) => CExpr::Cast(
+            Box::new(lower_type_ref(c.ty())),
+            Box::new(lower_cexpr(c.expr())),
+        ),
         ast::Expr::ErrorNode(_) => CExpr::Missing,
         _ => CExpr::NotConst,
     }
@@ -235,7 +248,13 @@ pub fn lower_items(root: &ast::SourceFile) -> (ItemTree, AstIdMap) {
                     ty: range_of(&ret),
                     params: params
                         .iter()
-                        .map(|p| (range_of(&p.name()), range_of(&p.ty()), range_of(&p.default_value())))
+                        .map(|p| {
+                            (
+                                range_of(&p.name()),
+                                range_of(&p.ty()),
+                                range_of(&p.default_value()),
+                            )
+                        })
                         .collect(),
                     init: None,
                 });
@@ -244,8 +263,10 @@ pub fn lower_items(root: &ast::SourceFile) -> (ItemTree, AstIdMap) {
                 let ty = t.ty();
                 let doc = doc_comment(t.syntax());
                 for d in t.declarators() {
-                    tree.items.push(Item::Typedef(decl_item(&ty, &d, doc.clone())));
-                    map.items.push(decl_spans(t.syntax(), SyntaxKind::TYPEDEF, &ty, &d));
+                    tree.items
+                        .push(Item::Typedef(decl_item(&ty, &d, doc.clone())));
+                    map.items
+                        .push(decl_spans(t.syntax(), SyntaxKind::TYPEDEF, &ty, &d));
                 }
             }
             ast::Item::VarDecl(v) => {
@@ -253,7 +274,8 @@ pub fn lower_items(root: &ast::SourceFile) -> (ItemTree, AstIdMap) {
                 let doc = doc_comment(v.syntax());
                 for d in v.declarators() {
                     tree.items.push(Item::Var(decl_item(&ty, &d, doc.clone())));
-                    map.items.push(decl_spans(v.syntax(), SyntaxKind::VAR_DECL, &ty, &d));
+                    map.items
+                        .push(decl_spans(v.syntax(), SyntaxKind::VAR_DECL, &ty, &d));
                 }
             }
             ast::Item::ErrorNode(_) => {}
@@ -272,7 +294,12 @@ fn decl_item(ty: &Option<ast::TypeRef>, d: &ast::Declarator, doc: String) -> Dec
     }
 }
 
-fn decl_spans(node: &SyntaxNode, kind: SyntaxKind, ty: &Option<ast::TypeRef>, d: &ast::Declarator) -> ItemSpans {
+fn decl_spans(
+    node: &SyntaxNode,
+    kind: SyntaxKind,
+    ty: &Option<ast::TypeRef>,
+    d: &ast::Declarator,
+) -> ItemSpans {
     ItemSpans {
         node: node.text_range(),
         kind,
@@ -372,18 +399,31 @@ impl BodyLower {
         self.map.local_types.push(ty_range);
         if let Some(scope) = self.scopes.last_mut()
             && !name.is_empty()
+            && let Some(prev) = scope.insert(name.clone(), id)
         {
-            if let Some(prev) = scope.insert(name.clone(), id) {
-                let what = if self.body.locals.get(prev.index()).is_some_and(|l| l.param.is_some()) {
+            {
+                let what = if self
+                    .body
+                    .locals
+                    .get(prev.index())
+                    .is_some_and(|l| l.param.is_some())
+                {
                     "parameter"
                 } else {
                     "variable"
                 };
                 self.body.lower_diags.push(
-                    BodyDiag::error("E0102", Anchor::LocalName(id), format!("`{name}` is declared twice in the same scope"))
-                        .label("declared again here")
-                        .with(Anchor::LocalName(prev), format!("the first `{name}` ({what})"))
-                        .help("rename one of them, or declare the second in an inner block"),
+                    BodyDiag::error(
+                        "E0102",
+                        Anchor::LocalName(id),
+                        format!("`{name}` is declared twice in the same scope"),
+                    )
+                    .label("declared again here")
+                    .with(
+                        Anchor::LocalName(prev),
+                        format!("the first `{name}` ({what})"),
+                    )
+                    .help("rename one of them, or declare the second in an inner block"),
                 );
             }
         }
@@ -498,7 +538,15 @@ impl BodyLower {
                 let cond = f.condition().map(|e| self.expr(&e));
                 let step = f.step().map(|e| self.expr(&e));
                 let body = self.scoped_stmt(f.body(), r);
-                self.alloc_stmt(Stmt::For { init, cond, step, body }, r)
+                self.alloc_stmt(
+                    Stmt::For {
+                        init,
+                        cond,
+                        step,
+                        body,
+                    },
+                    r,
+                )
             }
             ast::Stmt::BreakStmt(_) => self.alloc_stmt(Stmt::Break, r),
             ast::Stmt::ContinueStmt(_) => self.alloc_stmt(Stmt::Continue, r),
@@ -509,17 +557,38 @@ impl BodyLower {
             ast::Stmt::IlluminanceStmt(x) => {
                 let args: Vec<ExprId> = x.args().map(|a| self.expr(&a)).collect();
                 let body = self.scoped_stmt(x.body(), r);
-                self.alloc_stmt(Stmt::Light { kind: LightStmt::Illuminance, args, body }, r)
+                self.alloc_stmt(
+                    Stmt::Light {
+                        kind: LightStmt::Illuminance,
+                        args,
+                        body,
+                    },
+                    r,
+                )
             }
             ast::Stmt::IlluminateStmt(x) => {
                 let args: Vec<ExprId> = x.args().map(|a| self.expr(&a)).collect();
                 let body = self.scoped_stmt(x.body(), r);
-                self.alloc_stmt(Stmt::Light { kind: LightStmt::Illuminate, args, body }, r)
+                self.alloc_stmt(
+                    Stmt::Light {
+                        kind: LightStmt::Illuminate,
+                        args,
+                        body,
+                    },
+                    r,
+                )
             }
             ast::Stmt::SolarStmt(x) => {
                 let args: Vec<ExprId> = x.args().map(|a| self.expr(&a)).collect();
                 let body = self.scoped_stmt(x.body(), r);
-                self.alloc_stmt(Stmt::Light { kind: LightStmt::Solar, args, body }, r)
+                self.alloc_stmt(
+                    Stmt::Light {
+                        kind: LightStmt::Solar,
+                        args,
+                        body,
+                    },
+                    r,
+                )
             }
         }
     }
@@ -528,8 +597,12 @@ impl BodyLower {
         let r = e.syntax().text_range();
         let x = match e {
             ast::Expr::Literal(l) => match l.kind() {
-                Some(ast::LiteralKind::String) => Expr::String(l.string_value().unwrap_or_default()),
-                Some(_) => Expr::Number(l.token().map(|t| t.text().to_string()).unwrap_or_default()),
+                Some(ast::LiteralKind::String) => {
+                    Expr::String(l.string_value().unwrap_or_default())
+                }
+                Some(_) => {
+                    Expr::Number(l.token().map(|t| t.text().to_string()).unwrap_or_default())
+                }
                 None => Expr::Missing,
             },
             ast::Expr::NameRef(n) => {
@@ -551,18 +624,40 @@ impl BodyLower {
             ast::Expr::PrefixExpr(p) => {
                 let operand = self.opt_expr(p.operand(), r);
                 match p.op_kind() {
-                    Some(ast::PrefixOp::Inc) => Expr::IncDec { op: IncDec::Inc, prefix: true, expr: operand },
-                    Some(ast::PrefixOp::Dec) => Expr::IncDec { op: IncDec::Dec, prefix: true, expr: operand },
-                    Some(ast::PrefixOp::Neg) => Expr::Unary { op: UnaryOp::Neg, expr: operand },
-                    Some(ast::PrefixOp::Not) => Expr::Unary { op: UnaryOp::Not, expr: operand },
+                    Some(ast::PrefixOp::Inc) => Expr::IncDec {
+                        op: IncDec::Inc,
+                        prefix: true,
+                        expr: operand,
+                    },
+                    Some(ast::PrefixOp::Dec) => Expr::IncDec {
+                        op: IncDec::Dec,
+                        prefix: true,
+                        expr: operand,
+                    },
+                    Some(ast::PrefixOp::Neg) => Expr::Unary {
+                        op: UnaryOp::Neg,
+                        expr: operand,
+                    },
+                    Some(ast::PrefixOp::Not) => Expr::Unary {
+                        op: UnaryOp::Not,
+                        expr: operand,
+                    },
                     None => Expr::Paren(operand),
                 }
             }
             ast::Expr::PostfixExpr(p) => {
                 let operand = self.opt_expr(p.operand(), r);
                 match p.op_kind() {
-                    Some(ast::PostfixOp::Dec) => Expr::IncDec { op: IncDec::Dec, prefix: false, expr: operand },
-                    _ => Expr::IncDec { op: IncDec::Inc, prefix: false, expr: operand },
+                    Some(ast::PostfixOp::Dec) => Expr::IncDec {
+                        op: IncDec::Dec,
+                        prefix: false,
+                        expr: operand,
+                    },
+                    _ => Expr::IncDec {
+                        op: IncDec::Inc,
+                        prefix: false,
+                        expr: operand,
+                    },
                 }
             }
             ast::Expr::BinExpr(b) => {

@@ -217,8 +217,7 @@ pub fn file_env(db: &dyn Db, file: SourceFile) -> FileEnv {
     let add = |env: &mut FileEnv, s: &FnSig| {
         let set = env.functions.entry(s.name.clone()).or_default();
         let existing = set.iter().position(|c| {
-            c.sig.params
-                == s.call_sig().params
+            c.sig.params == s.call_sig().params
                 && matches!(c.callee, Callee::Fn(_))
                 && c.kind.is_none() == s.kind.is_none()
         });
@@ -247,12 +246,15 @@ pub fn file_env(db: &dyn Db, file: SourceFile) -> FileEnv {
         add(&mut env, s);
     }
     for i in intrinsics::ALL {
-        env.functions.entry(i.name().to_string()).or_default().push(Candidate {
-            callee: Callee::Intrinsic(*i),
-            sig: i.sig(),
-            display: i.signature_text(),
-            kind: None,
-        });
+        env.functions
+            .entry(i.name().to_string())
+            .or_default()
+            .push(Candidate {
+                callee: Callee::Intrinsic(*i),
+                sig: i.sig(),
+                display: i.signature_text(),
+                kind: None,
+            });
     }
     for s in own_sigs {
         env.sigs.insert(s.loc.index, s);
