@@ -1,0 +1,137 @@
+//! Execution-count tests: salsa's log of executed queries shows what an edit
+//! re-runs.
+
+use std::sync::{Arc, Mutex};
+
+use pfman_hir::queries::{body, infer};
+use pfman_hir::{Database, Program, SourceFile, check};
+use salsa::Setter;
+
+const TEXT: &str = "\
+float f(float x) {
+    float y = x * 2;
+    return y;
+}
+
+varying float g(varying float v) {
+    return v + 1;
+}
+
+surface s(float px_rc_ci[3], float Kd = 1) {
+    px_rc_ci = Kd * {1, 0, 0};
+}
+";
+
+fn setup() -> (Database, Arc<Mutex<Vec<String>>>, SourceFile, Program) {
+    let log = Arc::new(Mutex::new(Vec::new()));
+    let db = Database::with_log(log.clone());
+    let file = SourceFile::new(&db, "a.pf".into(), TEXT.into());
+    let program = Program::new(&db, vec![file]);
+    (db, log, file, program)
+}
+
+/// Runs everything `pfman check` runs, and returns the executed queries' names
+/// (without their ids), draining the log.
+fn run(db: &Database, log: &Arc<Mutex<Vec<String>>>, program: Program) -> Vec<String> {
+    let out = check(db, program);
+    assert!(
+        out.iter().all(|(_, ds)| ds.is_empty()),
+        "expected a clean file: {out:?}"
+    );
+    let mut l = log.lock().unwrap_or_else(|e| e.into_inner());
+    l.drain(..).collect()
+}
+
+fn count(executed: &[String], query: &str) -> usize {
+    executed
+        .iter()
+        .filter(|e| e.starts_with(&format!("{query}(")))
+        .count()
+}
+
+#[test]
+fn first_check_runs_every_body_once() {
+    let (db, log, _file, program) = setup();
+    let executed = run(&db, &log, program);
+    assert_eq!(count(&executed, "infer"), 3, "{executed:#?}");
+    assert_eq!(count(&executed, "body"), 3);
+    assert_eq!(count(&executed, "program_diagnostics"), 1);
+    // a second check with no edit runs nothing
+    assert!(run(&db, &log, program).is_empty());
+}
+
+#[test]
+fn edit_inside_one_body_reruns_only_that_body() {
+    let (mut db, log, file, program) = setup();
+    run(&db, &log, program);
+    let edited = TEXT.replace("return v + 1;", "return v + 2;");
+    file.set_text(&mut db).to(edited);
+    let executed = run(&db, &log, program);
+    // g's body and inference re-ran, nothing else's
+    assert_eq!(count(&executed, "infer"), 1, "{executed:#?}");
+    assert_eq!(count(&executed, "body"), 1, "{executed:#?}");
+    assert_eq!(count(&executed, "fn_diagnostics"), 1, "{executed:#?}");
+    // the item tree was recomputed but came out equal: the file environment
+    // (signatures, overload sets) was not rebuilt
+    assert_eq!(count(&executed, "file_env"), 0, "{executed:#?}");
+    assert_eq!(count(&executed, "item_diagnostics"), 0, "{executed:#?}");
+    // and the re-run inference is the one of `g` (item 1)
+    let g = infer(&db, file, 1);
+    assert_eq!(g.calls.len(), 0);
+    assert!(body(&db, file, 1).root.is_some());
+}
+
+#[test]
+fn whitespace_and_comment_edits_rerun_no_inference() {
+    let (mut db, log, file, program) = setup();
+    run(&db, &log, program);
+    // inside a body, between items, and a comment
+    let edited = TEXT
+        .replace("float y = x * 2;", "float   y =  x * 2; // doubled")
+        .replace("\n\nvarying", "\n\n/* g */\n\n\nvarying");
+    file.set_text(&mut db).to(edited);
+    let executed = run(&db, &log, program);
+    assert_eq!(count(&executed, "infer"), 0, "{executed:#?}");
+    assert_eq!(count(&executed, "file_env"), 0, "{executed:#?}");
+    // the moved bodies were lowered again (their text moved), and came out equal
+    assert!(
+        count(&executed, "body_with_source_map") >= 1,
+        "{executed:#?}"
+    );
+}
+
+#[test]
+fn whole_program_checks_do_not_rerun_inference() {
+    let (mut db, log, file, program) = setup();
+    run(&db, &log, program);
+    // an edit that changes f's inference result (a new call) re-runs the
+    // whole-program checks, which read the other bodies' cached inference
+    let edited = TEXT.replace("return y;", "return y + g(1) * 0;");
+    file.set_text(&mut db).to(edited);
+    let out = check(&db, program);
+    let executed: Vec<String> = log
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .drain(..)
+        .collect();
+    assert_eq!(count(&executed, "program_diagnostics"), 1, "{executed:#?}");
+    assert_eq!(count(&executed, "infer"), 1, "{executed:#?}");
+    // f calls g with a uniform argument: fine; the uniform result of f cannot take
+    // g's varying result, so exactly one error (E0204) appears
+    let codes: Vec<&str> = out
+        .iter()
+        .flat_map(|(_, ds)| ds.iter().map(|d| d.code.as_str()))
+        .collect();
+    assert_eq!(codes, ["E0204"], "{out:#?}");
+}
+
+#[test]
+fn item_ids_are_stable_when_bodies_change() {
+    let (mut db, _log, file, _program) = setup();
+    let before = pfman_hir::queries::item_tree(&db, file).clone();
+    file.set_text(&mut db)
+        .to(TEXT.replace("x * 2", "x * 3 + 1"));
+    let after = pfman_hir::queries::item_tree(&db, file).clone();
+    assert_eq!(before, after);
+    assert_eq!(after.items.len(), 3);
+}
