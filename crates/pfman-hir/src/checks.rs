@@ -234,6 +234,12 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
             _ => None,
         })
         .collect();
+    let mut typedef_first: BTreeMap<&str, usize> = BTreeMap::new();
+    for (i, it) in tree.items.iter().enumerate() {
+        if let Item::Typedef(t) = it {
+            typedef_first.entry(t.name.as_str()).or_insert(i);
+        }
+    }
     let mut seen_typedef: BTreeMap<&str, usize> = BTreeMap::new();
     let mut seen_var: BTreeMap<&str, usize> = BTreeMap::new();
     for (i, item) in tree.items.iter().enumerate() {
@@ -244,7 +250,14 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
         match item {
             Item::Error => {}
             Item::Typedef(t) => {
-                if let Err(e) = env.lower(&t.ty, &t.name_dims) {
+                // a typedef sees the typedefs declared before it
+                let earlier = |n: &str| match typedef_first.get(n) {
+                    Some(&j) if j < i => env.typedef(n),
+                    _ => None,
+                };
+                if let Err(e) =
+                    crate::env::lower_type(&t.ty, &t.name_dims, &earlier, &|n| env.const_value(n))
+                {
                     d.ty_err(ty_range, &e);
                 }
                 if let Some(&first) = seen_typedef.get(t.name.as_str()) {

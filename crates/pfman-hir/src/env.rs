@@ -50,7 +50,7 @@ impl TyError {
     pub fn help(&self) -> &'static str {
         match self {
             TyError::UnknownType(_) => {
-                "declare it with `typedef` in this file (typedefs are per file), or use float / fixed<size, exponent>"
+                "declare it with `typedef` in this file, before its use (typedefs are per file), or use float / fixed<size, exponent>"
             }
             TyError::BareFixed => {
                 "for example fixed<16, 8>: 16 bits, 8 of them after the binary point"

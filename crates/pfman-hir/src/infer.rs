@@ -666,22 +666,9 @@ impl<'a> Infer<'a> {
         for a in args {
             arg_tys.push(self.expr(*a).0);
         }
+        // the number of arguments is the parser's rule (E0019); the types are ours
         match forms.iter().find(|f| f.len() == args.len()) {
-            None => {
-                let list: Vec<String> = forms
-                    .iter()
-                    .map(|f| format!("({})", f.join(", ")))
-                    .collect();
-                self.diag(
-                    BodyDiag::error(
-                        "E0413",
-                        Anchor::Stmt(s),
-                        format!("`{}` takes {}", kind.as_str(), list.join(" or ")),
-                    )
-                    .label(format!("{} argument(s) given", args.len()))
-                    .help("positions and axes are float[3], angles are float"),
-                );
-            }
+            None => {}
             Some(form) => {
                 for ((name, a), t) in form.iter().zip(args).zip(&arg_tys) {
                     let want_vec = *name != "angle";

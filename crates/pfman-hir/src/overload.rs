@@ -164,6 +164,9 @@ pub struct Viable {
     pub ret_qual: Qual,
     /// The format a generic candidate was instantiated at.
     pub generic: Option<FixedFmt>,
+    /// Literal arguments this candidate takes as fixed values (the tie-break:
+    /// where nothing else decides, literals are float).
+    pub lits_as_fixed: usize,
 }
 
 /// Checks one candidate against the arguments.
@@ -193,6 +196,7 @@ pub fn check_candidate(sig: &Sig, args: &[ArgInfo]) -> Result<Viable, String> {
     }
     let mut ranks = Vec::with_capacity(args.len());
     let mut any_varying = false;
+    let mut lits_as_fixed = 0;
     for (i, a) in args.iter().enumerate() {
         any_varying |= a.qual == Qual::Varying;
         let r = match sig.params.get(i) {
@@ -215,6 +219,14 @@ pub fn check_candidate(sig: &Sig, args: &[ArgInfo]) -> Result<Viable, String> {
             None if a.ty.is_void() => Err("a void value cannot be passed".into()),
             None => Ok(Rank::Exact),
         };
+        let takes_fixed = match sig.params.get(i) {
+            Some(ParamTy::Concrete { ty, .. }) => matches!(ty.base, Base::Fixed(_)),
+            Some(ParamTy::GenericFixed { .. }) => true,
+            _ => false,
+        };
+        if takes_fixed && a.lits.is_some() {
+            lits_as_fixed += 1;
+        }
         ranks.push(r.map_err(|e| format!("argument {}: {e}", i + 1))?);
     }
     let (ret_ty, ret_qual) = match &sig.ret {
@@ -234,6 +246,7 @@ pub fn check_candidate(sig: &Sig, args: &[ArgInfo]) -> Result<Viable, String> {
         ret_ty,
         ret_qual,
         generic,
+        lits_as_fixed,
     })
 }
 
@@ -265,17 +278,43 @@ pub fn resolve(sigs: &[&Sig], args: &[ArgInfo]) -> Resolution {
     if viable.is_empty() {
         return Resolution::NoViable(failures);
     }
-    let best = viable.iter().position(|(i, v)| {
-        viable
-            .iter()
-            .all(|(j, w)| i == j || better(&v.ranks, &w.ranks))
-    });
-    match best {
+    let best_of = |set: &[(usize, Viable)]| {
+        set.iter().position(|(i, v)| {
+            set.iter()
+                .all(|(j, w)| i == j || better(&v.ranks, &w.ranks))
+        })
+    };
+    match best_of(&viable) {
         Some(b) => {
             let (i, v) = viable.swap_remove(b);
             Resolution::Chosen(i, v)
         }
         None => {
+            // among the candidates no other beats, the one taking the fewest
+            // literals as fixed values wins (literals are float where nothing asks)
+            let undominated: Vec<(usize, Viable)> = viable
+                .iter()
+                .filter(|(i, v)| {
+                    !viable
+                        .iter()
+                        .any(|(j, w)| i != j && better(&w.ranks, &v.ranks))
+                })
+                .cloned()
+                .collect();
+            let fewest = undominated
+                .iter()
+                .map(|(_, v)| v.lits_as_fixed)
+                .min()
+                .unwrap_or(0);
+            let mut least: Vec<(usize, Viable)> = undominated
+                .into_iter()
+                .filter(|(_, v)| v.lits_as_fixed == fewest)
+                .collect();
+            if least.len() == 1
+                && let Some((i, v)) = least.pop()
+            {
+                return Resolution::Chosen(i, v);
+            }
             // the tied ones: those no other viable candidate beats
             let tied = viable
                 .iter()
@@ -388,6 +427,20 @@ mod tests {
             resolve(&[&a, &b, &c], &[x.clone(), x]),
             Resolution::Ambiguous(vec![0, 1])
         );
+    }
+
+    #[test]
+    fn literals_alone_prefer_float() {
+        let u = Qual::Uniform;
+        let a = sig(vec![conc(Ty::FLOAT, u)], Ty::FLOAT, u);
+        let b = sig(vec![conc(fx(16, 8), u)], fx(16, 8), u);
+        assert!(matches!(
+            resolve(&[&b, &a], &[lit("0.5")]),
+            Resolution::Chosen(1, _)
+        ));
+        // a fixed argument still picks the fixed overload
+        let x = ArgInfo::new(fx(16, 8), u);
+        assert!(matches!(resolve(&[&b, &a], &[x]), Resolution::Chosen(0, _)));
     }
 
     #[test]
