@@ -1,4 +1,46 @@
-//! pfman-hir: the incremental semantic model of pfman (work in progress).
+//! `pfman-hir` owns the incremental semantic model of pfman, on salsa: the
+//! database and its inputs, the item tree with stable item ids, name resolution and
+//! scopes, typedefs, types and fixed-point formats, constant evaluation, the
+//! prelude, uniform/varying inference, overload resolution, the statement and
+//! shading rules, and the semantic diagnostics (codes E01xx–E04xx, W01xx–W04xx).
+//! The language server and the command line ask the same queries.
+//!
+//! # Entry points
+//! - [`Database`] (implements [`Db`]): `Database::new()`, or
+//!   [`Database::with_log`] to record query executions. It creates the prelude's
+//!   [`SourceFile`] itself ([`Db::prelude`]).
+//! - Inputs: [`SourceFile`] (`path`, `text`; change with `set_text`) and [`Program`]
+//!   (`files`: the files checked together; prototypes and `extern` declarations
+//!   connect them).
+//! - [`check`]`(db, program) -> Vec<(SourceFile, Vec<FileDiagnostic>)>`: syntax and
+//!   semantic diagnostics of every file, sorted by position, files in the program's
+//!   order. [`FileDiagnostic`] holds byte ranges; its `to_diagnostic(db, &file_id)`
+//!   makes a [`pfman_diag::Diagnostic`], given how the caller numbered the files in
+//!   its `pfman_diag::Files` (labels in unregistered files, such as the prelude,
+//!   become notes). This is what `pfman check` calls.
+//! - Queries for the IDE ([`queries`]): `parse`, `item_tree`, `ast_id_map`,
+//!   `file_env` (typedefs, constants, overload sets), `body`, `body_source_map`,
+//!   `infer` (types and qualifiers per expression and local, which locals were
+//!   inferred, the chosen overload of each call), all keyed by
+//!   `(SourceFile, item index)` for bodies; [`checks::file_diagnostics`] for one
+//!   file alone.
+//! - [`DIAGNOSTIC_CODES`]: every code this crate can emit (each documented in
+//!   `docs/diagnostics.md`, checked by `tests/diagnostics_doc.rs`).
+//!
+//! # Layers
+//! [`ty`] (types, fixed-format arithmetic), [`literal`] (exact literals),
+//! [`consteval`], [`overload`] (ranking), [`intrinsics`] and [`prelude`] (the
+//! built-in library), [`hir`] and [`item_tree`] (position-free lowered forms),
+//! [`lower`] (from `pfman_syntax::ast`, with the AST id map and body source maps),
+//! [`env`] (a file's resolved environment), [`infer`] (body inference and rules),
+//! [`checks`] (diagnostics with positions, item-level and whole-program rules).
+//!
+//! # Invariants
+//! Nothing here panics on user input. Lowered bodies and the item tree carry no
+//! positions, so an edit inside one function re-runs only that function's body
+//! queries, an edit that only moves text re-runs no inference, and the
+//! whole-program checks read cached inference results (`tests/incremental.rs`
+//! proves all three by counting salsa executions).
 
 pub mod checks;
 pub mod consteval;
