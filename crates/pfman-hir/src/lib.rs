@@ -32,7 +32,7 @@
 //! [`consteval`], [`overload`] (ranking), [`intrinsics`] and [`prelude`] (the
 //! built-in library), [`hir`] and [`item_tree`] (position-free lowered forms),
 //! [`lower`] (from `pfman_syntax::ast`, with the AST id map and body source maps),
-//! [`env`] (a file's resolved environment), [`infer`] (body inference and rules),
+//! [`env`](mod@crate::env) (a file's resolved environment), [`infer`] (body inference and rules),
 //! [`checks`] (diagnostics with positions, item-level and whole-program rules).
 //!
 //! # Invariants
