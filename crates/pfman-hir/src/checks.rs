@@ -934,3 +934,45 @@ pub fn check(db: &dyn Db, program: Program) -> Vec<(SourceFile, Vec<FileDiagnost
         })
         .collect()
 }
+
+/// Checks the files of `files` named by `ids` as one program, in a fresh
+/// database, and returns [`pfman_diag::Diagnostic`]s (syntax and semantic) in
+/// those files' ids. The one-call form for the command line.
+pub fn diagnose_files(files: &pfman_diag::Files, ids: &[FileId]) -> Vec<Diagnostic> {
+    let db = crate::db::Database::new();
+    let sources: Vec<(SourceFile, FileId)> = ids
+        .iter()
+        .map(|&id| {
+            let path = files.name(id).unwrap_or_default().to_string();
+            let text = files.text(id).unwrap_or_default().to_string();
+            (SourceFile::new(&db, path, text), id)
+        })
+        .collect();
+    let program = Program::new(&db, sources.iter().map(|(s, _)| *s).collect());
+    let lookup = |f: SourceFile| sources.iter().find(|(s, _)| *s == f).map(|(_, id)| *id);
+    check(&db, program)
+        .into_iter()
+        .flat_map(|(_, ds)| ds)
+        .map(|d| d.to_diagnostic(&db, &lookup))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn diagnose_files_maps_spans_to_the_callers_ids() {
+        let mut files = pfman_diag::Files::new();
+        let a = files.add("a.pf", "float f(float x) {\n    return x + y;\n}\n");
+        let b = files.add("b.pf", "float g(float x) {\n    return x;\n}\n");
+        let ds = diagnose_files(&files, &[a, b]);
+        assert_eq!(ds.len(), 1, "{ds:?}");
+        let d = &ds[0];
+        assert_eq!(d.code, "E0101");
+        let span = d.primary.clone().map(|s| (s.file, s.range));
+        // `y` is at byte 34 of a.pf
+        assert_eq!(span, Some((a, 34..35)));
+        assert!(d.help.is_some());
+    }
+}

@@ -148,9 +148,10 @@ pub fn fold_binary(op: BinOp, a: &ConstVal, b: &ConstVal) -> Result<ConstVal, Co
             BinOp::Sub => dyadic_add(*x, *y, true),
             BinOp::Mul => dyadic_mul(*x, *y),
             // dividing by a power of two stays exact
-            BinOp::Div if y.mant == 1 || y.mant == -1 => {
-                Some(Dyadic::new(x.mant * y.mant, x.exp2.saturating_sub(y.exp2)))
-            }
+            BinOp::Div if y.mant == 1 || y.mant == -1 => x
+                .mant
+                .checked_mul(y.mant)
+                .map(|m| Dyadic::new(m, x.exp2.saturating_sub(y.exp2))),
             _ => None,
         };
         if let Some(d) = exact {
@@ -252,9 +253,10 @@ pub fn eval(e: &CExpr, lookup: &dyn Fn(&str) -> Option<ConstVal>) -> Result<Cons
             let v = eval(inner, lookup)?;
             match (op, v) {
                 (UnaryOp::Plus, v) => Ok(v),
-                (UnaryOp::Neg, ConstVal::Exact(d)) => {
-                    Ok(ConstVal::Exact(Dyadic::new(-d.mant, d.exp2)))
-                }
+                (UnaryOp::Neg, ConstVal::Exact(d)) => Ok(match d.mant.checked_neg() {
+                    Some(m) => ConstVal::Exact(Dyadic::new(m, d.exp2)),
+                    None => ConstVal::float(-(d.to_f64() as f32)),
+                }),
                 (UnaryOp::Neg, ConstVal::Float(b)) => Ok(ConstVal::float(-f32::from_bits(b))),
                 (UnaryOp::Neg, ConstVal::Array(items)) => Ok(ConstVal::Array(
                     items

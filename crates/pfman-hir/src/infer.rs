@@ -317,6 +317,17 @@ impl<'a> Infer<'a> {
                 }
             }
         }
+        // an extern function with a body is uniform throughout
+        if self.sig.extern_abi.is_some()
+            && body.root.is_some()
+            && let Some((what, at)) = self.facts.varying_value.clone()
+        {
+            self.diags.push(
+                BodyDiag::error("E0206", at, format!("the extern function `{}` must be uniform throughout, but {what}", self.sig.name))
+                    .label("varying here")
+                    .help("C and C++ callers run on the host: keep every value of an extern function uniform, or drop `extern`"),
+            );
+        }
         let local_types = self
             .local_ty
             .iter()
@@ -959,7 +970,9 @@ impl<'a> Infer<'a> {
                 let v = self.lit_of(*expr)?;
                 Some(LitValue {
                     approx: -v.approx,
-                    exact: v.exact.map(|d| Dyadic::new(-d.mant, d.exp2)),
+                    exact: v
+                        .exact
+                        .and_then(|d| Some(Dyadic::new(d.mant.checked_neg()?, d.exp2))),
                 })
             }
             Expr::Unary {
