@@ -45,22 +45,40 @@ pub fn ast_id_map(db: &dyn Db, file: SourceFile) -> AstIdMap {
     items_with_map(db, file).1.clone()
 }
 
+/// The green nodes of the file's function items, by item index (one pass over
+/// the tree).
+#[salsa::tracked(returns(ref))]
+fn item_greens(db: &dyn Db, file: SourceFile) -> Vec<Option<GreenNode>> {
+    let map = ast_id_map(db, file);
+    let root = parse(db, file).syntax();
+    let mut functions = root
+        .children()
+        .filter(|n| n.kind() == SyntaxKind::FUNCTION)
+        .peekable();
+    map.items
+        .iter()
+        .map(|spans| {
+            if spans.kind != SyntaxKind::FUNCTION {
+                return None;
+            }
+            while functions
+                .peek()
+                .is_some_and(|n| n.text_range().start() < spans.node.start())
+            {
+                functions.next();
+            }
+            functions
+                .peek()
+                .filter(|n| n.text_range() == spans.node)
+                .map(|n| n.green().to_owned())
+        })
+        .collect()
+}
+
 /// The green node of function item `index` (positions relative to its start).
 #[salsa::tracked(returns(ref))]
 pub fn fn_green(db: &dyn Db, file: SourceFile, index: u32) -> Option<GreenNode> {
-    let spans = ast_id_map(db, file).items.get(index as usize)?;
-    if spans.kind != SyntaxKind::FUNCTION {
-        return None;
-    }
-    let root = parse(db, file).syntax();
-    let el = root.covering_element(spans.node);
-    let node = match el {
-        rowan::NodeOrToken::Node(n) => n,
-        rowan::NodeOrToken::Token(t) => t.parent()?,
-    };
-    node.ancestors()
-        .find(|n| n.kind() == SyntaxKind::FUNCTION && n.text_range() == spans.node)
-        .map(|n| n.green().to_owned())
+    item_greens(db, file).get(index as usize).cloned().flatten()
 }
 
 /// The lowered body of function item `index` and its source map.
