@@ -1878,11 +1878,13 @@ impl<'a> Infer<'a> {
         match c.callee {
             Callee::Intrinsic(i) if i.is_light_loop() => {
                 self.facts.light_loop_calls.push(e);
-                if self.sig.kind != Some(ShadingKind::Surface) {
+                if let Some(k) = self.sig.kind
+                    && k != ShadingKind::Surface
+                {
                     self.diag(
-                        BodyDiag::error("E0412", Anchor::Expr(e), format!("`{name}` is only available in surface functions"))
+                        BodyDiag::error("E0412", Anchor::Expr(e), format!("`{name}` is not available in a {} function", k.as_str()))
                             .label("a light-loop function")
-                            .help("diffuse, specular and phong sum over the lights reaching a surface point"),
+                            .help("diffuse, specular and phong sum over the lights reaching a surface point: call them in surfaces (or functions surfaces call)"),
                     );
                 } else if self.illuminance_depth > 0 || self.in_loop() {
                     let place = if self.illuminance_depth > 0 {

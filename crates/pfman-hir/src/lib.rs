@@ -25,6 +25,9 @@
 //!   inferred, the chosen overload of each call), all keyed by
 //!   `(SourceFile, item index)` for bodies; [`checks::file_diagnostics`] for one
 //!   file alone.
+//! - [`ide`]: `item_at`, `expr_at`, `definition_at`, `definition_range`,
+//!   `hover_at` (signatures of the chosen overload, inferred qualifiers, doc
+//!   comments; the prelude's functions resolve into the prelude's file).
 //! - [`DIAGNOSTIC_CODES`]: every code this crate can emit (each documented in
 //!   `docs/diagnostics.md`, checked by `tests/diagnostics_doc.rs`).
 //!
@@ -49,6 +52,7 @@ pub mod db;
 pub mod diag;
 pub mod env;
 pub mod hir;
+pub mod ide;
 pub mod infer;
 pub mod intrinsics;
 pub mod item_tree;
