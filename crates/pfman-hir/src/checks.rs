@@ -707,11 +707,68 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
     let index_of: HashMap<ItemLoc, usize> =
         nodes.iter().enumerate().map(|(i, l)| (*l, i)).collect();
     let mut edges: Vec<Vec<(usize, crate::hir::ExprId, bool)>> = vec![Vec::new(); nodes.len()];
+    let mut repeated: Vec<Vec<(usize, crate::hir::ExprId)>> = vec![Vec::new(); nodes.len()];
     for (n, loc) in nodes.iter().enumerate() {
-        for (callee, e, vc) in &infer(db, loc.file, loc.index).facts.calls {
-            if let Some(t) = resolve(*callee).and_then(|c| index_of.get(&c)) {
-                edges[n].push((*t, *e, *vc));
+        for c in &infer(db, loc.file, loc.index).facts.calls {
+            if let Some(&t) = resolve(c.callee).and_then(|c| index_of.get(&c)) {
+                edges[n].push((t, c.expr, c.varying_control));
+                if c.repeated {
+                    repeated[n].push((t, c.expr));
+                }
             }
+        }
+    }
+    // functions that make a pass over the lights, themselves or through a call
+    let mut passes: Vec<bool> = nodes
+        .iter()
+        .map(|l| {
+            let f = &infer(db, l.file, l.index).facts;
+            !f.illuminance.is_empty() || !f.light_loop_calls.is_empty()
+        })
+        .collect();
+    let mut changed = true;
+    while changed {
+        changed = false;
+        for n in 0..nodes.len() {
+            if !passes[n] && edges[n].iter().any(|&(t, _, _)| passes[t]) {
+                passes[n] = true;
+                changed = true;
+            }
+        }
+    }
+    for (n, loc) in nodes.iter().enumerate() {
+        for &(t, e) in &repeated[n] {
+            if !passes[t] {
+                continue;
+            }
+            let callee = nodes
+                .get(t)
+                .and_then(|l| file_env(db, l.file).sigs.get(&l.index))
+                .map(|s| s.name.clone())
+                .unwrap_or_default();
+            let m = body_source_map(db, loc.file, loc.index);
+            let range = shift(
+                m.anchor(Anchor::Expr(e)),
+                item_offset(db, loc.file, loc.index),
+            );
+            let mut d = mk(
+                loc.file,
+                range,
+                "E0411",
+                format!(
+                    "`{callee}` makes a pass over the lights, and is called inside a loop or an `illuminance` body"
+                ),
+            );
+            d.label = "each call would be another pass over the lights".into();
+            if let Some(l) = nodes.get(t) {
+                d.labels.push((
+                    l.file,
+                    item_name_range(db, *l),
+                    "uses illuminance or a light-loop function".into(),
+                ));
+            }
+            d.help = Some("a surface evaluates each light once: call it once, outside loops and `illuminance`".into());
+            out.push(d);
         }
     }
     let scc = tarjan(&edges);

@@ -37,14 +37,25 @@ pub struct CallInfo {
 /// so they never re-run inference.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Default)]
 pub struct BodyFacts {
-    /// Calls of user (or prelude) functions: callee, the call, under varying control.
-    pub calls: Vec<(crate::item_tree::ItemLoc, ExprId, bool)>,
+    /// Calls of user (or prelude) functions.
+    pub calls: Vec<CallFact>,
     /// `illuminance` statements of this body.
     pub illuminance: Vec<StmtId>,
     /// Calls of `diffuse`, `specular`, `phong`.
     pub light_loop_calls: Vec<ExprId>,
     /// A parameter, local or the result that is varying, if any: (what, where).
     pub varying_value: Option<(String, Anchor)>,
+}
+
+/// One call of a user (or prelude) function.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct CallFact {
+    pub callee: crate::item_tree::ItemLoc,
+    pub expr: ExprId,
+    /// Under varying control flow.
+    pub varying_control: bool,
+    /// Inside a loop or an `illuminance` body.
+    pub repeated: bool,
 }
 
 /// Everything inference learns about one body.
@@ -1912,7 +1923,12 @@ impl<'a> Infer<'a> {
                         );
                     }
                 }
-                self.facts.calls.push((loc, e, varying_control));
+                self.facts.calls.push(CallFact {
+                    callee: loc,
+                    expr: e,
+                    varying_control,
+                    repeated: self.in_loop() || self.illuminance_depth > 0,
+                });
                 if loc == self.sig.loc {
                     self.self_call(e, args);
                 }
