@@ -994,6 +994,35 @@ impl<'a> Infer<'a> {
         }
     }
 
+    /// The value of a constant scalar expression (literals, top-level constants,
+    /// arithmetic on them).
+    fn const_of(&self, e: ExprId) -> Option<f64> {
+        match self.body.expr(e) {
+            Expr::Number(t) => parse_number(t).map(|l| l.approx),
+            Expr::Global(n) => self
+                .env
+                .const_value(n)
+                .and_then(|v| v.as_f32())
+                .map(f64::from),
+            Expr::Paren(i) => self.const_of(*i),
+            Expr::Unary {
+                op: UnaryOp::Neg,
+                expr,
+            } => self.const_of(*expr).map(|v| -v),
+            Expr::Binary { op, lhs, rhs } => {
+                let (a, b) = (self.const_of(*lhs)?, self.const_of(*rhs)?);
+                match op {
+                    BinOp::Add => Some(a + b),
+                    BinOp::Sub => Some(a - b),
+                    BinOp::Mul => Some(a * b),
+                    BinOp::Div if b != 0.0 => Some(a / b),
+                    _ => None,
+                }
+            }
+            _ => None,
+        }
+    }
+
     fn lits_of(&self, e: ExprId) -> Option<Vec<LitValue>> {
         if let Some(v) = self.lit_of(e) {
             return Some(vec![v]);
@@ -1657,14 +1686,14 @@ impl<'a> Infer<'a> {
             return Ty::ERROR;
         };
         let extent = bt.dims.first().copied().unwrap_or(0);
-        if let Some(l) = self.lit_of(index) {
-            let v = l.approx.floor();
+        if let Some(value) = self.const_of(index) {
+            let v = value.floor();
             if v < 0.0 || v >= f64::from(extent) {
                 self.diag(
                     BodyDiag::error(
                         "E0124",
                         Anchor::Expr(index),
-                        format!("index {} is out of range for {bt}", l.approx),
+                        format!("index {value} is out of range for {bt}"),
                     )
                     .label(format!(
                         "valid indices are 0 to {}",
