@@ -100,7 +100,7 @@ enum Origin {
     Written,
     Rc,
     Store { value: ExprId, from: Option<Why> },
-    Control(Ctl),
+    Control { value: ExprId, ctl: Ctl },
 }
 
 struct LoopCtx {
@@ -836,10 +836,10 @@ impl<'a> Infer<'a> {
                             chain.push(format!("`{name}`"));
                             cur = from;
                         }
-                        Some(Origin::Control(c)) => {
+                        Some(Origin::Control { value, ctl: c }) => {
                             d = d.with(
-                                c.at,
-                                format!("`{name}` (declared without a qualifier) becomes varying: it is assigned under varying control flow"),
+                                Anchor::Expr(value),
+                                format!("`{name}` (declared without a qualifier) becomes varying here: it is assigned under varying control flow"),
                             );
                             chain.push(format!("`{name}`"));
                             cur = Some(Why::Ctl(Box::new(c)));
@@ -909,7 +909,10 @@ impl<'a> Infer<'a> {
                     self.changed = true;
                 } else if let Some(c) = control {
                     self.local_q[i] = Qual::Varying;
-                    self.origin[i] = Some(Origin::Control(c));
+                    self.origin[i] = Some(Origin::Control {
+                        value: value_for_origin.unwrap_or(value),
+                        ctl: c,
+                    });
                     self.changed = true;
                 }
             }
@@ -1867,10 +1870,8 @@ impl<'a> Infer<'a> {
                 }
                 d = d.help("change the arguments to match one candidate (a cast converts between float and fixed formats)");
                 self.diag(d);
-                (
-                    Ty::ERROR,
-                    infos.iter().fold(Qual::Uniform, |q, a| q.join(a.qual)),
-                )
+                // an unknown result: no uniform/varying errors follow from it
+                (Ty::ERROR, Qual::Uniform)
             }
             Resolution::Ambiguous(tied) => {
                 let mut d = BodyDiag::error(
@@ -1895,10 +1896,8 @@ impl<'a> Infer<'a> {
                 }
                 d = d.help("cast an argument so that one candidate fits better on it");
                 self.diag(d);
-                (
-                    Ty::ERROR,
-                    infos.iter().fold(Qual::Uniform, |q, a| q.join(a.qual)),
-                )
+                // an unknown result: no uniform/varying errors follow from it
+                (Ty::ERROR, Qual::Uniform)
             }
         }
     }

@@ -120,6 +120,9 @@ pub fn rank_arg(arg: &ArgInfo, ty: &Ty, qual: Qual) -> Result<Rank, String> {
     if arg.is_string {
         return Err("a string literal is only allowed as printf's format".into());
     }
+    if !arg.ty.is_error() && !ty.is_error() && arg.ty.dims != ty.dims {
+        return Err(format!("expects {ty}, the argument is {}", arg.ty));
+    }
     let qrank = match (arg.qual, qual) {
         (Qual::Varying, Qual::Uniform) => {
             return Err(format!(
