@@ -1195,8 +1195,22 @@ impl<'a> Infer<'a> {
             Expr::Ternary { cond, then, els } => {
                 let (ct, cq) = self.expr(cond);
                 self.check_condition(cond, &ct, "`?:`");
+                let pushed = if cq == Qual::Varying {
+                    let from = self.why(cond);
+                    self.cf.push(Ctl {
+                        at: Anchor::Expr(cond),
+                        what: "this `?:` condition is varying",
+                        from,
+                    });
+                    true
+                } else {
+                    false
+                };
                 let (mut a, aq) = self.expr(then);
                 let (mut b, bq) = self.expr(els);
+                if pushed {
+                    self.cf.pop();
+                }
                 if let (Base::Fixed(f), true) = (a.base, self.lit_of(els).is_some()) {
                     b = b.with_base(self.literal_next_to_fixed(els, f).unwrap_or(b.base));
                 } else if let (Base::Fixed(f), true) = (b.base, self.lit_of(then).is_some()) {

@@ -254,3 +254,75 @@ fn the_prelude_has_docs_and_pi() {
         );
     }
 }
+
+#[test]
+fn plastic_resolves_to_the_varying_library() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/shaders/plastic.pf");
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let (db, f) = one(&text);
+    let inf = infer(&db, f, 0);
+    let mut shown: Vec<String> = inf.calls.values().map(|c| c.display.clone()).collect();
+    shown.sort();
+    shown.dedup();
+    assert_eq!(
+        shown,
+        [
+            "varying float[3] ambient()",
+            "varying float[3] diffuse(varying float N[3])",
+            "varying float[3] faceforward(varying float[3] n, varying float[3] i)",
+            "varying float[3] normalize(varying float[3] v)",
+            "varying float[3] specular(varying float N[3], varying float V[3], varying float roughness)",
+        ]
+    );
+    assert_eq!(inf.facts.light_loop_calls.len(), 2);
+    assert!(inf.facts.illuminance.is_empty());
+    let float3 = Ty::array(Base::Float, vec![3]);
+    assert_eq!(
+        local(&db, f, 0, "Nf"),
+        Some((float3.clone(), Qual::Varying, true))
+    );
+    assert_eq!(
+        local(&db, f, 0, "Ka"),
+        Some((Ty::FLOAT, Qual::Uniform, false))
+    );
+    assert_eq!(
+        local(&db, f, 0, "px_rc_ci"),
+        Some((float3, Qual::Varying, false))
+    );
+}
+
+#[test]
+fn spotlight_uses_the_uniform_host_functions() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/shaders/spotlight.pf");
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let (db, f) = one(&text);
+    let inf = infer(&db, f, 0);
+    let shown: Vec<String> = inf.calls.values().map(|c| c.display.clone()).collect();
+    // axis and the cone cosines are uniform: computed once, on the host
+    assert!(
+        shown.contains(&"extern \"C\" uniform float[3] normalize(uniform float[3] v)".to_string()),
+        "{shown:?}"
+    );
+    assert!(
+        shown.contains(&"extern \"C\" uniform float cos(uniform float x)".to_string()),
+        "{shown:?}"
+    );
+    // per pixel: the beam and the soft edge
+    assert!(
+        shown.contains(&"varying float pow(varying float x, varying float y)".to_string()),
+        "{shown:?}"
+    );
+    assert!(
+        shown
+            .iter()
+            .any(|s| s.starts_with("varying float smoothstep(")),
+        "{shown:?}"
+    );
+    assert_eq!(
+        local(&db, f, 0, "cosangle").map(|x| x.1),
+        Some(Qual::Varying)
+    );
+    assert_eq!(local(&db, f, 0, "axis").map(|x| x.1), Some(Qual::Uniform));
+}
