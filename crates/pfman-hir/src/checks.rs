@@ -200,6 +200,50 @@ impl FileDiagnostic {
     }
 }
 
+/// The scalars of a constant that `fmt` cannot hold exactly, with the values
+/// they become (rounded to nearest even, saturated).
+fn inexact_in(v: &ConstVal, fmt: crate::ty::FixedFmt, out: &mut Vec<(f64, f64)>) {
+    let x = match v {
+        ConstVal::Array(items) => {
+            items.iter().for_each(|i| inexact_in(i, fmt, out));
+            return;
+        }
+        ConstVal::Exact(d) if d.fits_fixed(fmt) => return,
+        ConstVal::Exact(d) => d.to_f64(),
+        ConstVal::Float(b) => f64::from(f32::from_bits(*b)),
+    };
+    let stored = x * 2f64.powi(fmt.exp);
+    let max = 2f64.powi(fmt.size as i32) - 1.0;
+    let min = if fmt.signed {
+        -(2f64.powi(fmt.size as i32))
+    } else {
+        0.0
+    };
+    if stored.fract() == 0.0 && stored >= min && stored <= max {
+        return;
+    }
+    out.push((
+        x,
+        stored.round_ties_even().clamp(min, max) * 2f64.powi(-fmt.exp),
+    ));
+}
+
+fn warn_inexact(d: &mut ItemDiags<'_>, range: TextRange, val: &ConstVal, ty: &Ty) {
+    let Base::Fixed(fmt) = ty.base else { return };
+    let mut bad = Vec::new();
+    inexact_in(val, fmt, &mut bad);
+    if let Some((x, became)) = bad.first() {
+        d.push(
+            "W0101",
+            Severity::Warning,
+            range,
+            format!("{fmt} cannot hold {x} exactly"),
+        )
+        .label(format!("becomes {became}"))
+        .help("pick a format with enough bits, or write the value the format holds");
+    }
+}
+
 fn const_shape_ok(v: &ConstVal, ty: &Ty) -> bool {
     match (v, ty.dims.split_first()) {
         (ConstVal::Array(items), Some((&n, _))) => {
@@ -321,24 +365,25 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                         .label("no initializer")
                         .help("write `= value` with a compile-time constant");
                     }
-                    Some(e) => {
-                        match consteval::eval(e, &|n| env.const_value(n)) {
-                            Err(why) => {
-                                d.err("E0405", init_range, format!("the initializer of `{}` is not a compile-time constant: {why}", v.name))
+                    Some(e) => match consteval::eval(e, &|n| env.const_value(n)) {
+                        Err(why) => {
+                            d.err("E0405", init_range, format!("the initializer of `{}` is not a compile-time constant: {why}", v.name))
                                 .label("not constant")
                                 .help("use literals, other top-level constants and built-in calls on them");
-                            }
-                            Ok(val) => {
-                                if let Ok(t) = &ty
-                                    && !t.is_error()
-                                    && !const_shape_ok(&val, t)
-                                {
+                        }
+                        Ok(val) => {
+                            if let Ok(t) = &ty
+                                && !t.is_error()
+                            {
+                                if const_shape_ok(&val, t) {
+                                    warn_inexact(&mut d, init_range, &val, t);
+                                } else {
                                     d.err("E0121", init_range, format!("mismatched types: `{}` is {t}, the initializer is {val}", v.name))
-                                    .label("wrong shape");
+                                            .label("wrong shape");
                                 }
                             }
                         }
-                    }
+                    },
                 }
             }
             Item::Function(f) => {
@@ -465,7 +510,11 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                             Ok(val) => {
                                 if let Ok(t) = &lowered
                                     && !t.is_error()
-                                    && !const_shape_ok(&val, t)
+                                    && const_shape_ok(&val, t)
+                                {
+                                    warn_inexact(&mut d, dr, &val, t);
+                                } else if let Ok(t) = &lowered
+                                    && !t.is_error()
                                 {
                                     d.err(
                                         "E0121",
