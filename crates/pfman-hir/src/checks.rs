@@ -412,9 +412,6 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                         .unwrap_or((None, None, None));
                     let pname = pname.unwrap_or(name_range);
                     let pty = pty.unwrap_or(pname);
-                    if f.has_body {
-                        // reported again, with a body's anchors, by nothing else
-                    }
                     let lowered = env.lower(&p.ty, &p.name_dims);
                     if let Err(e) = &lowered {
                         d.ty_err(pty, e);
@@ -549,7 +546,7 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
             }
         }
     }
-    overload_rules(&mut d, db, file, tree, env);
+    overload_rules(&mut d, file, tree, env);
     d.out
 }
 
@@ -558,12 +555,10 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
 /// functions.
 fn overload_rules(
     d: &mut ItemDiags<'_>,
-    db: &dyn Db,
     file: SourceFile,
     tree: &crate::item_tree::ItemTree,
     env: &crate::env::FileEnv,
 ) {
-    let _ = db;
     let mut by_name: BTreeMap<&str, Vec<&FnSig>> = BTreeMap::new();
     for (i, it) in tree.items.iter().enumerate() {
         if let (Item::Function(f), Some(s)) = (it, env.sigs.get(&(i as u32))) {

@@ -127,6 +127,8 @@ struct Infer<'a> {
     loops: Vec<LoopCtx>,
     fn_taint: Option<Ctl>,
     illuminance_depth: u32,
+    /// Depth of `illuminate` / `solar` bodies.
+    lit_depth: u32,
     read: Vec<bool>,
     stored: Vec<bool>,
     calls: BTreeMap<ExprId, CallInfo>,
@@ -153,6 +155,7 @@ pub fn infer_body(body: &Body, env: &FileEnv, sig: &FnSig) -> InferenceResult {
         loops: Vec::new(),
         fn_taint: None,
         illuminance_depth: 0,
+        lit_depth: 0,
         read: vec![false; n],
         stored: vec![false; n],
         calls: BTreeMap::new(),
@@ -200,6 +203,7 @@ impl<'a> Infer<'a> {
         self.loops.clear();
         self.fn_taint = None;
         self.illuminance_depth = 0;
+        self.lit_depth = 0;
         self.read = vec![false; self.body.locals.len()];
         self.stored = vec![false; self.body.locals.len()];
         self.calls.clear();
@@ -742,10 +746,15 @@ impl<'a> Infer<'a> {
             },
             from: None,
         });
+        if !is_illum {
+            self.lit_depth += 1;
+        }
         self.stmt(b);
         self.cf.pop();
         if is_illum {
             self.illuminance_depth -= 1;
+        } else {
+            self.lit_depth -= 1;
         }
     }
 
@@ -1302,7 +1311,22 @@ impl<'a> Infer<'a> {
         let Some(local) = self.body.local(l) else {
             return;
         };
-        if local.param.is_none() || self.sig.kind != Some(ShadingKind::Surface) {
+        if local.param.is_none() {
+            return;
+        }
+        if self.sig.kind == Some(ShadingKind::Light)
+            && local.name == "px_rc_l"
+            && self.lit_depth == 0
+        {
+            self.diag(
+                BodyDiag::error("E0408", Anchor::Expr(e), "`px_rc_l` is read outside `illuminate` and `solar`")
+                    .label("the light direction is not known here")
+                    .with(Anchor::LocalName(l), "declared here")
+                    .help("in a light, the direction toward the surface point exists inside an `illuminate` or `solar` body"),
+            );
+            return;
+        }
+        if self.sig.kind != Some(ShadingKind::Surface) {
             return;
         }
         if (local.name == "px_rc_l" || local.name == "px_rc_cl") && self.illuminance_depth == 0 {
