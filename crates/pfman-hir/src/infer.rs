@@ -1528,7 +1528,36 @@ impl<'a> Infer<'a> {
             }
         }
         let t = self.binary_type(e, op, &lt, &rt, lhs, rhs);
+        if op == BinOp::Mul && lt.is_array() && rt.is_array() && !t.is_error() {
+            let color = [lhs, rhs].into_iter().find_map(|x| self.color_source(x));
+            if let Some(what) = color {
+                self.diag(
+                    BodyDiag::warning("W0103", Anchor::Expr(e), format!("`*` between two arrays is a dot product, and {what} is a color"))
+                        .label("contracts the colors' channels into one number")
+                        .help("for the componentwise product of colors write Einstein notation: `c[$1] = a[$1] * b[$1];`"),
+                );
+            }
+        }
         (t, lq.join(rq))
+    }
+
+    /// Whether `e` is a color: a color-valued rendering-context parameter, or the
+    /// result of `ambient`, `diffuse`, `specular` or `phong`.
+    fn color_source(&self, e: ExprId) -> Option<String> {
+        match self.body.expr(self.body.unparen(e)) {
+            Expr::Local(l) => {
+                let local = self.body.local(*l)?;
+                let colors = ["px_rc_cs", "px_rc_os", "px_rc_ci", "px_rc_oi", "px_rc_cl"];
+                (local.param.is_some()
+                    && self.sig.kind.is_some()
+                    && colors.contains(&local.name.as_str()))
+                .then(|| format!("`{}`", local.name))
+            }
+            Expr::Call { callee, .. } => ["ambient", "diffuse", "specular", "phong"]
+                .contains(&callee.as_str())
+                .then(|| format!("the result of `{callee}`")),
+            _ => None,
+        }
     }
 
     fn binary_type(
