@@ -708,6 +708,40 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
             out.push(d);
         }
     }
+    // shading functions are bound by name across the whole program
+    let mut shading: BTreeMap<String, Vec<FnSig>> = BTreeMap::new();
+    for list in defs.values() {
+        for s in list {
+            if s.kind.is_some() {
+                shading.entry(s.name.clone()).or_default().push(s.clone());
+            }
+        }
+    }
+    for list in shading.values() {
+        let Some(first) = list.first() else { continue };
+        for other in list.iter().skip(1) {
+            if other.loc.file == first.loc.file {
+                continue; // reported by the file's own checks
+            }
+            let mut d = mk(
+                other.loc.file,
+                item_name_range(db, other.loc),
+                "E0307",
+                format!(
+                    "the shading function `{}` is defined in two files",
+                    other.name
+                ),
+            );
+            d.label = "another definition of that name".into();
+            d.labels.push((
+                first.loc.file,
+                item_name_range(db, first.loc),
+                "the first definition".into(),
+            ));
+            d.help = Some("scenes bind shading functions by name: give each its own name".into());
+            out.push(d);
+        }
+    }
     for p in &protos {
         if let Some(list) = defs.get(&(p.name.clone(), p.param_key()))
             && let Some(def) = list.iter().find(|d| d.loc.file != p.loc.file)
@@ -753,6 +787,7 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
     let mut edges: Vec<Vec<(usize, crate::hir::ExprId, bool)>> = vec![Vec::new(); nodes.len()];
     let mut repeated: Vec<Vec<(usize, crate::hir::ExprId)>> = vec![Vec::new(); nodes.len()];
     for (n, loc) in nodes.iter().enumerate() {
+        db.unwind_if_revision_cancelled();
         for c in &infer(db, loc.file, loc.index).facts.calls {
             if let Some(&t) = resolve(c.callee).and_then(|c| index_of.get(&c)) {
                 edges[n].push((t, c.expr, c.varying_control));
@@ -1020,6 +1055,7 @@ pub fn check(db: &dyn Db, program: Program) -> Vec<(SourceFile, Vec<FileDiagnost
     files
         .iter()
         .map(|&f| {
+            db.unwind_if_revision_cancelled();
             let mut ds = syntax_diagnostics(db, f);
             ds.extend(file_diagnostics(db, f));
             ds.extend(prog.iter().filter(|d| d.file == f).cloned());

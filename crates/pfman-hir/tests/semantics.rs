@@ -326,3 +326,28 @@ fn spotlight_uses_the_uniform_host_functions() {
     );
     assert_eq!(local(&db, f, 0, "axis").map(|x| x.1), Some(Qual::Uniform));
 }
+
+#[test]
+fn shading_function_names_are_unique_across_files() {
+    let db = Database::new();
+    let a = SourceFile::new(
+        &db,
+        "a.pf".into(),
+        "surface s(float px_rc_ci[3]) {\n    px_rc_ci = {1, 0, 0};\n}\n".into(),
+    );
+    let b = SourceFile::new(
+        &db,
+        "b.pf".into(),
+        "surface s(float px_rc_ci[3], float k = 1) {\n    px_rc_ci = k * {0, 1, 0};\n}\n".into(),
+    );
+    let p = Program::new(&db, vec![a, b]);
+    let out = check(&db, p);
+    let codes: Vec<(String, String)> = out
+        .iter()
+        .flat_map(|(f, ds)| {
+            let path = f.path(&db).clone();
+            ds.iter().map(move |d| (path.clone(), d.code.clone()))
+        })
+        .collect();
+    assert_eq!(codes, [("b.pf".to_string(), "E0307".to_string())]);
+}
