@@ -717,6 +717,10 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
             }
         }
     }
+    let file_pos = |f: SourceFile| files.iter().position(|x| *x == f).unwrap_or(usize::MAX);
+    for list in shading.values_mut() {
+        list.sort_by_key(|s| (file_pos(s.loc.file), s.loc.index));
+    }
     for list in shading.values() {
         let Some(first) = list.first() else { continue };
         for other in list.iter().skip(1) {
@@ -963,6 +967,15 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
             out.push(d);
         }
     }
+    let file_pos = |f: SourceFile| files.iter().position(|x| *x == f).unwrap_or(usize::MAX);
+    out.sort_by(|a, b| {
+        (file_pos(a.file), a.range.start(), a.range.end(), &a.code).cmp(&(
+            file_pos(b.file),
+            b.range.start(),
+            b.range.end(),
+            &b.code,
+        ))
+    });
     out
 }
 

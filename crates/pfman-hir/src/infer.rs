@@ -715,6 +715,7 @@ impl<'a> Infer<'a> {
                                     if want_vec { "float[3]" } else { "float" }
                                 ),
                             )
+                            .help("positions and axes are float[3] points or vectors; angles are numbers (radians)")
                             .label(format!("this is {t}")),
                         );
                     }
@@ -1138,11 +1139,14 @@ impl<'a> Infer<'a> {
             Expr::Missing => (Ty::ERROR, Qual::Uniform),
             Expr::Number(text) => {
                 if parse_number(&text).is_none() {
-                    self.diag(BodyDiag::error(
-                        "E0120",
-                        Anchor::Expr(e),
-                        format!("`{text}` is not a number this toolkit can represent"),
-                    ));
+                    self.diag(
+                        BodyDiag::error(
+                            "E0120",
+                            Anchor::Expr(e),
+                            format!("`{text}` is not a number this toolkit can represent"),
+                        )
+                        .help("write a decimal number within the range of a 32-bit float"),
+                    );
                 }
                 (Ty::FLOAT, Qual::Uniform)
             }
@@ -1185,7 +1189,8 @@ impl<'a> Infer<'a> {
                             "`{}` needs a number, not {t}",
                             if op == IncDec::Inc { "++" } else { "--" }
                         ),
-                    ));
+                    )
+                    .help("increment and decrement apply to numbers; for arrays, add an array of the same shape"));
                 }
                 if let Some(root) = self.lvalue_root(expr) {
                     if let Some(r) = self.read.get_mut(root.index()) {
@@ -1235,7 +1240,8 @@ impl<'a> Infer<'a> {
                             format!("the branches of `?:` differ: {a} and {b}"),
                         )
                         .with(Anchor::Expr(then), format!("{a}"))
-                        .with(Anchor::Expr(els), format!("{b}")),
+                        .with(Anchor::Expr(els), format!("{b}"))
+                        .help("both branches of `?:` must have one shape"),
                     );
                     Ty::ERROR
                 } else {
@@ -1244,11 +1250,14 @@ impl<'a> Infer<'a> {
                         (Base::Float | Base::Fixed(_), Base::Float | Base::Fixed(_)) => Base::Float,
                         (x, y) if x == y => x,
                         _ => {
-                            self.diag(BodyDiag::error(
-                                "E0120",
-                                Anchor::Expr(e),
-                                format!("the branches of `?:` differ: {a} and {b}"),
-                            ));
+                            self.diag(
+                                BodyDiag::error(
+                                    "E0120",
+                                    Anchor::Expr(e),
+                                    format!("the branches of `?:` differ: {a} and {b}"),
+                                )
+                                .help("both branches of `?:` must be numbers"),
+                            );
                             Base::Error
                         }
                     };
@@ -1297,7 +1306,8 @@ impl<'a> Infer<'a> {
                         Anchor::Expr(callee),
                         "only functions can be called",
                     )
-                    .label("this is not a function name"),
+                    .label("this is not a function name")
+                    .help("call a function by its name: `name(arguments)`"),
                 );
                 (Ty::ERROR, Qual::Uniform)
             }
@@ -1487,7 +1497,8 @@ impl<'a> Infer<'a> {
                     Anchor::Expr(e),
                     format!("`{sym}` cannot be applied to {t}"),
                 )
-                .label(format!("this is {t}")),
+                .label(format!("this is {t}"))
+                .help("unary operators apply to numbers (and `-` to arrays of numbers)"),
             );
             return (Ty::ERROR, q);
         }
@@ -1502,11 +1513,14 @@ impl<'a> Infer<'a> {
             }
             UnaryOp::Not => {
                 if t.is_array() {
-                    self.diag(BodyDiag::error(
-                        "E0120",
-                        Anchor::Expr(e),
-                        format!("`!` needs a scalar, not {t}"),
-                    ));
+                    self.diag(
+                        BodyDiag::error(
+                            "E0120",
+                            Anchor::Expr(e),
+                            format!("`!` needs a scalar, not {t}"),
+                        )
+                        .help("compare the arrays with `==` or `!=` to get one 0-or-1 value"),
+                    );
                     return (Ty::ERROR, q);
                 }
                 (Ty::BOOL, q)
@@ -1581,7 +1595,8 @@ impl<'a> Infer<'a> {
             if t.base == Base::Void {
                 self.diag(
                     BodyDiag::error("E0128", Anchor::Expr(side), "a void value cannot be used")
-                        .label("this has no value"),
+                        .label("this has no value")
+                        .help("call the function as a statement of its own"),
                 );
                 return Ty::ERROR;
             }
@@ -1595,7 +1610,8 @@ impl<'a> Infer<'a> {
                 )
                 .label(why)
                 .with(Anchor::Expr(lhs), format!("{lt}"))
-                .with(Anchor::Expr(rhs), format!("{rt}")),
+                .with(Anchor::Expr(rhs), format!("{rt}"))
+                .help("see docs/language.md, R-TY-6, for the operators on numbers and arrays"),
             );
             Ty::ERROR
         };
@@ -1744,7 +1760,8 @@ impl<'a> Infer<'a> {
                     Anchor::Expr(index),
                     format!("an index must be a number, not {it}"),
                 )
-                .label(format!("this is {it}")),
+                .label(format!("this is {it}"))
+                .help("index with one number per dimension: `m[i][j]`"),
             );
         }
         let Some(elem) = bt.element() else {
@@ -1795,11 +1812,14 @@ impl<'a> Infer<'a> {
             return (Ty::ERROR, q);
         }
         let Some(first) = tys.first().cloned() else {
-            self.diag(BodyDiag::error(
-                "E0120",
-                Anchor::Expr(e),
-                "an inline array needs at least one element",
-            ));
+            self.diag(
+                BodyDiag::error(
+                    "E0120",
+                    Anchor::Expr(e),
+                    "an inline array needs at least one element",
+                )
+                .help("write the elements between the braces: `{1, 0, 0}`"),
+            );
             return (Ty::ERROR, q);
         };
         let all_lit = items.iter().all(|i| self.lits_of(*i).is_some());
@@ -1814,7 +1834,8 @@ impl<'a> Infer<'a> {
                             "the elements of an inline array must have one shape: {first} and {t}"
                         ),
                     )
-                    .label(format!("this element is {t}")),
+                    .label(format!("this element is {t}"))
+                    .help("every element of an inline array is a number, or an array of one shape"),
                 );
                 return (Ty::ERROR, q);
             }
