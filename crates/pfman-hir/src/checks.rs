@@ -342,7 +342,8 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                         format!("`{}` is declared twice at the top level", v.name),
                     )
                     .label("declared again here")
-                    .with(file, fr, "first declared here");
+                    .with(file, fr, "first declared here")
+                    .help("rename one of them: top-level names are one scope");
                 } else {
                     seen_var.insert(&v.name, i);
                 }
@@ -379,7 +380,8 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                                     warn_inexact(&mut d, init_range, &val, t);
                                 } else {
                                     d.err("E0121", init_range, format!("mismatched types: `{}` is {t}, the initializer is {val}", v.name))
-                                            .label("wrong shape");
+                                            .label("wrong shape")
+                                            .help("the initializer has the shape of the declared type: an inline array `{…}` for an array");
                                 }
                             }
                         }
@@ -474,7 +476,8 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                         {
                             let want = Ty::array(Base::Float, rc.dims.to_vec());
                             d.err("E0407", pty, format!("`{}` has type {want} (or a fixed element type of that shape), not {t}", p.name))
-                                .label("wrong type");
+                                .label("wrong type")
+                                .help("declare it with the shape of the table in docs/language.md (R-SH-2)");
                         }
                         if p.default.is_some() {
                             let dr = pdef.unwrap_or(pname);
@@ -486,7 +489,8 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                                     p.name
                                 ),
                             )
-                            .label("default given");
+                            .label("default given")
+                            .help("remove the default: the pipeline binds rendering-context parameters");
                         }
                         continue;
                     }
@@ -521,7 +525,8 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                                             p.name
                                         ),
                                     )
-                                    .label("wrong shape");
+                                    .label("wrong shape")
+                                    .help("the default has the shape of the parameter: an inline array `{…}` for an array");
                                 }
                             }
                         }
