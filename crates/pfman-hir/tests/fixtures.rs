@@ -102,6 +102,16 @@ fn actual(text: &str) -> (Vec<Expect>, Vec<String>) {
                 d.code,
                 d.message
             ));
+            // every semantic diagnostic says what to do
+            if d.help.is_none() && !d.code.starts_with("E00") {
+                rendered.push(format!("  ^ {} has no help line", d.code));
+                out.push(Expect {
+                    line,
+                    col: start - line_start,
+                    severity: "missing-help".into(),
+                    code: d.code.clone(),
+                });
+            }
         }
     }
     (out, rendered)
