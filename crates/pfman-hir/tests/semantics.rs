@@ -351,3 +351,14 @@ fn shading_function_names_are_unique_across_files() {
         .collect();
     assert_eq!(codes, [("b.pf".to_string(), "E0307".to_string())]);
 }
+
+#[test]
+fn the_database_is_a_send_snapshot_handle() {
+    fn send<T: Send + Clone + 'static>() {}
+    send::<Database>();
+    // a snapshot on another thread sees the same answers
+    let (db, f) = one("float g(float x) {\n    return x;\n}\n");
+    let snapshot = db.clone();
+    let handle = std::thread::spawn(move || infer(&snapshot, f, 0).local_types.len());
+    assert_eq!(handle.join().ok(), Some(1));
+}
