@@ -135,3 +135,19 @@ fn item_ids_are_stable_when_bodies_change() {
     assert_eq!(before, after);
     assert_eq!(after.items.len(), 3);
 }
+
+#[test]
+fn an_edit_that_moves_later_functions_reruns_only_its_own_inference() {
+    let (mut db, log, file, program) = setup();
+    run(&db, &log, program);
+    // a new line in f's body moves g and s down
+    let edited = TEXT.replace("float y = x * 2;", "float y = x * 2;\n    y = y + 1;");
+    file.set_text(&mut db).to(edited);
+    let executed = run(&db, &log, program);
+    assert_eq!(count(&executed, "infer"), 1, "{executed:#?}");
+    assert_eq!(count(&executed, "body"), 1, "{executed:#?}");
+    assert_eq!(count(&executed, "file_env"), 0, "{executed:#?}");
+    // g's and s's diagnostics moved with them (cheap, from cached inference)
+    let out = check(&db, program);
+    assert!(out.iter().all(|(_, ds)| ds.is_empty()));
+}
