@@ -437,7 +437,53 @@ mod tests {
         assert_eq!(Ty::fixed(fx(true, 16, 8)).to_string(), "fixed<16, 8>");
     }
 
+    fn in_range(stored: i128, f: FixedFmt) -> bool {
+        let max = (1i128 << f.size) - 1;
+        let min = if f.signed { -(1i128 << f.size) } else { 0 };
+        stored >= min && stored <= max
+    }
+
+    fn value_in(f: FixedFmt, pick: u64) -> i128 {
+        let max = (1i128 << f.size) - 1;
+        let min = if f.signed { -(1i128 << f.size) } else { 0 };
+        min + (i128::from(pick) % (max - min + 1))
+    }
+
     proptest::proptest! {
+        /// Where the result fits 64 bits, + − × ÷ are exact: the exact result of any
+        /// two values of the operand formats is a value of the result format.
+        #[test]
+        fn arithmetic_is_exact_where_it_fits(
+            s1 in proptest::bool::ANY, a in 1u32..=24, e1 in -8i32..16, p1 in proptest::num::u64::ANY,
+            s2 in proptest::bool::ANY, b in 1u32..=24, e2 in -8i32..16, p2 in proptest::num::u64::ANY,
+        ) {
+            let x = fx(s1, a, e1);
+            let y = fx(s2, b, e2);
+            let (va, vb) = (value_in(x, p1), value_in(y, p2));
+            // sum and difference on the common binary point
+            let sum = x.sum(y, false);
+            let e = i64::from(x.exp.max(y.exp));
+            let al = |v: i128, ex: i32| v << (e - i64::from(ex));
+            proptest::prop_assert_eq!(i64::from(sum.exp), e);
+            proptest::prop_assert!(in_range(al(va, x.exp) + al(vb, y.exp), sum), "{x} + {y} = {sum}");
+            let diff = x.sum(y, true);
+            proptest::prop_assert!(in_range(al(va, x.exp) - al(vb, y.exp), diff), "{x} - {y} = {diff}");
+            // product: stored values multiply, exponents add
+            let prod = x.product(y);
+            proptest::prop_assert_eq!(prod.exp, x.exp + y.exp);
+            if !(va == -(1i128 << x.size) && vb == -(1i128 << y.size)) {
+                proptest::prop_assert!(in_range(va * vb, prod), "{x} * {y} = {prod}");
+            }
+            // quotient (A·2^b)/B, for a nonzero divisor
+            // (the one quotient that does not fit, the most negative value divided
+            // by −1 in stored units, saturates like the product above)
+            if vb != 0 && !(va == -(1i128 << x.size) && vb == -1) {
+                let q = x.quotient(y);
+                proptest::prop_assert_eq!(q.exp, x.exp - y.exp + y.size as i32);
+                proptest::prop_assert!(in_range((va << y.size) / vb, q), "{x} / {y} = {q}");
+            }
+        }
+
         #[test]
         fn results_always_fit_64_bits(
             s1 in proptest::bool::ANY, a in 1u32..=63, e1 in -70i32..70,
