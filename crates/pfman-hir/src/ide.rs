@@ -183,6 +183,70 @@ pub fn hover_at(db: &dyn Db, file: SourceFile, offset: TextSize) -> Option<(Stri
     Some((format!("{q} {t}"), range))
 }
 
+/// The names visible at `offset`, innermost first: parameters and locals declared
+/// before it in enclosing scopes (a hidden outer name is left out), then the
+/// file's top-level constants (and the prelude's), then every function a call
+/// there can reach. For completion.
+pub fn visible_names(
+    db: &dyn Db,
+    file: SourceFile,
+    offset: TextSize,
+) -> Vec<(String, Option<Definition>)> {
+    let mut out: Vec<(String, Option<Definition>)> = Vec::new();
+    let mut seen = std::collections::BTreeSet::new();
+    if let Some(item) = item_at(db, file, offset)
+        && let Some(spans) = ast_id_map(db, file).items.get(item as usize)
+    {
+        let start = spans.node.start();
+        let map = body_source_map(db, file, item);
+        let b = body(db, file, item);
+        if let Some(rel) = offset.checked_sub(start) {
+            let mut locals: Vec<(usize, TextRange)> = map
+                .local_scopes
+                .iter()
+                .enumerate()
+                .filter(|(i, scope)| {
+                    scope.contains_inclusive(rel)
+                        && map.local_names.get(*i).is_some_and(|n| n.end() <= rel)
+                })
+                .map(|(i, scope)| (i, *scope))
+                .collect();
+            // innermost (latest) declarations first
+            locals.sort_by_key(|(i, _)| std::cmp::Reverse(*i));
+            for (i, _) in locals {
+                if let Some(l) = b.locals.get(i)
+                    && seen.insert(l.name.clone())
+                {
+                    out.push((
+                        l.name.clone(),
+                        Some(Definition::Local {
+                            file,
+                            item,
+                            local: LocalId(i as u32),
+                        }),
+                    ));
+                }
+            }
+        }
+    }
+    let env = file_env(db, file);
+    for (name, c) in &env.consts {
+        if seen.insert(name.clone()) {
+            out.push((name.clone(), Some(Definition::Item(c.loc))));
+        }
+    }
+    for (name, cands) in &env.functions {
+        if seen.insert(name.clone()) {
+            let def = cands.first().map(|c| match c.callee {
+                Callee::Fn(loc) => Definition::Item(loc),
+                Callee::Intrinsic(i) => Definition::Intrinsic(i),
+            });
+            out.push((name.clone(), def));
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -190,6 +254,44 @@ mod tests {
 
     fn at(text: &str, needle: &str) -> TextSize {
         TextSize::from(text.find(needle).unwrap_or(0) as u32)
+    }
+
+    #[test]
+    fn names_in_scope() {
+        let text = "uniform float K = 2;\nfloat f(float a) {\n    float b = a;\n    {\n        float a = b;\n        b = a; // here\n    }\n    return b; // after\n}\n";
+        let db = Database::new();
+        let file = SourceFile::new(&db, "t.pf".into(), text.into());
+        let names = |needle: &str| -> Vec<String> {
+            visible_names(&db, file, at(text, needle))
+                .into_iter()
+                .map(|(n, _)| n)
+                .collect()
+        };
+        let here = names("// here");
+        assert_eq!(&here[..2], ["a", "b"]);
+        // the inner `a` hides the parameter: it is listed once, and it is the local
+        let inner = visible_names(&db, file, at(text, "// here"));
+        assert!(
+            matches!(
+                inner[0].1,
+                Some(Definition::Local {
+                    local: LocalId(2),
+                    ..
+                })
+            ),
+            "{inner:?}"
+        );
+        assert!(here.contains(&"K".to_string()) && here.contains(&"PI".to_string()));
+        assert!(here.contains(&"sin".to_string()) && here.contains(&"diffuse".to_string()));
+        let after = names("// after");
+        assert_eq!(&after[..2], ["b", "a"]);
+        assert!(matches!(
+            visible_names(&db, file, at(text, "// after"))[1].1,
+            Some(Definition::Local {
+                local: LocalId(0),
+                ..
+            })
+        ));
     }
 
     #[test]

@@ -26,6 +26,7 @@
 //!   `(SourceFile, item index)` for bodies; [`checks::file_diagnostics`] for one
 //!   file alone.
 //! - [`ide`]: `item_at`, `expr_at`, `definition_at`, `definition_range`,
+//!   `visible_names` (for completion),
 //!   `hover_at` (signatures of the chosen overload, inferred qualifiers, doc
 //!   comments; the prelude's functions resolve into the prelude's file).
 //! - [`DIAGNOSTIC_CODES`]: every code this crate can emit (each documented in

@@ -319,6 +319,9 @@ pub struct BodySourceMap {
     pub stmts: Vec<TextRange>,
     pub local_names: Vec<TextRange>,
     pub local_types: Vec<TextRange>,
+    /// The scope each local is visible in (its block, or the function for
+    /// parameters).
+    pub local_scopes: Vec<TextRange>,
     pub fn_name: Option<TextRange>,
     pub ret_type: Option<TextRange>,
     pub fn_range: TextRange,
@@ -352,6 +355,7 @@ struct BodyLower {
     body: Body,
     map: BodySourceMap,
     scopes: Vec<HashMap<String, LocalId>>,
+    scope_ranges: Vec<TextRange>,
 }
 
 /// Lowers a function whose node is the root of its own tree (so every range is
@@ -366,6 +370,7 @@ pub fn lower_body(f: &ast::Function) -> (Body, BodySourceMap) {
             ..BodySourceMap::default()
         },
         scopes: vec![HashMap::new()],
+        scope_ranges: vec![f.syntax().text_range()],
     };
     for p in f.params() {
         let name = p.name();
@@ -397,6 +402,12 @@ impl BodyLower {
         self.body.locals.push(local);
         self.map.local_names.push(name_range);
         self.map.local_types.push(ty_range);
+        let scope = self
+            .scope_ranges
+            .last()
+            .copied()
+            .unwrap_or(self.map.fn_range);
+        self.map.local_scopes.push(scope);
         if let Some(scope) = self.scopes.last_mut()
             && !name.is_empty()
             && let Some(prev) = scope.insert(name.clone(), id)
@@ -461,8 +472,10 @@ impl BodyLower {
 
     fn block(&mut self, b: &ast::Block) -> StmtId {
         self.scopes.push(HashMap::new());
+        self.scope_ranges.push(b.syntax().text_range());
         let stmts: Vec<StmtId> = b.stmts().map(|s| self.stmt(&s)).collect();
         self.scopes.pop();
+        self.scope_ranges.pop();
         self.alloc_stmt(Stmt::Block(stmts), b.syntax().text_range())
     }
 
@@ -477,8 +490,11 @@ impl BodyLower {
     /// body) still gets its own scope for declarations.
     fn scoped_stmt(&mut self, s: Option<ast::Stmt>, fallback: TextRange) -> StmtId {
         self.scopes.push(HashMap::new());
+        self.scope_ranges
+            .push(s.as_ref().map_or(fallback, |x| x.syntax().text_range()));
         let id = self.opt_stmt(s, fallback);
         self.scopes.pop();
+        self.scope_ranges.pop();
         id
     }
 
