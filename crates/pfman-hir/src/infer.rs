@@ -237,6 +237,21 @@ impl<'a> Infer<'a> {
                     Ty::ERROR
                 }
             };
+            let ty = if ty.base == Base::Void {
+                let what = if local.param.is_some() {
+                    "parameter"
+                } else {
+                    "variable"
+                };
+                self.diag(
+                    BodyDiag::error("E0128", Anchor::LocalType(lid), format!("the {what} `{}` cannot be void", local.name))
+                        .label("void has no values")
+                        .help("void (and the shading kinds) are return types only: give it a value type such as float"),
+                );
+                Ty::ERROR
+            } else {
+                ty
+            };
             self.local_ty[i] = ty;
         }
         if let Some(root) = self.body.root {
@@ -268,7 +283,8 @@ impl<'a> Infer<'a> {
         // warnings that need the whole body
         if body.root.is_some() {
             for (i, local) in body.locals.iter().enumerate() {
-                if local.name.starts_with('_') {
+                // no unused warnings for names whose type was already an error
+                if local.name.starts_with('_') || self.local_ty.get(i).is_some_and(Ty::is_error) {
                     continue;
                 }
                 let lid = LocalId(i as u32);
