@@ -72,7 +72,7 @@ fn const_int(e: &CExpr, consts: ConstLookup<'_>) -> Result<i64, String> {
     match consteval::eval(e, consts) {
         Ok(v) => v
             .as_integer()
-            .ok_or_else(|| format!("{v} is not an integer")),
+            .ok_or_else(|| format!("{v} is not an integer (or does not fit 64 bits)")),
         Err(ConstError::Missing) => Err("it is missing".into()),
         Err(e) => Err(e.to_string()),
     }

@@ -24,7 +24,11 @@ pub struct FixedFmt {
 pub enum FixedFmtError {
     ZeroSize,
     TooWide { storage: u64 },
+    ExponentRange { exp: i64 },
 }
+
+/// Largest exponent magnitude a format may have.
+pub const MAX_EXPONENT: i64 = 1024;
 
 impl fmt::Display for FixedFmtError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -33,6 +37,10 @@ impl fmt::Display for FixedFmtError {
             FixedFmtError::TooWide { storage } => write!(
                 f,
                 "this format needs {storage} bits of storage, more than the {MAX_STORAGE} a fixed value may take (size ≤ 63 signed, ≤ 64 unsigned)"
+            ),
+            FixedFmtError::ExponentRange { exp } => write!(
+                f,
+                "the exponent {exp} is out of range (it must be between -{MAX_EXPONENT} and {MAX_EXPONENT})"
             ),
         }
     }
@@ -48,7 +56,10 @@ impl FixedFmt {
         if storage > u64::from(MAX_STORAGE) {
             return Err(FixedFmtError::TooWide { storage });
         }
-        let exp = exp.clamp(i64::from(i32::MIN / 4), i64::from(i32::MAX / 4)) as i32;
+        if exp.abs() > MAX_EXPONENT {
+            return Err(FixedFmtError::ExponentRange { exp });
+        }
+        let exp = exp as i32;
         Ok(FixedFmt {
             signed,
             size: size as u32,
@@ -359,6 +370,10 @@ mod tests {
         // exponents above the size or below zero are legal
         assert!(FixedFmt::new(false, 8, 12).is_ok());
         assert!(FixedFmt::new(false, 8, -4).is_ok());
+        assert_eq!(
+            FixedFmt::new(false, 8, -2000),
+            Err(FixedFmtError::ExponentRange { exp: -2000 })
+        );
     }
 
     #[test]

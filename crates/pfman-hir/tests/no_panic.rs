@@ -138,22 +138,47 @@ proptest! {
     }
 }
 
+fn codes(text: &str) -> Vec<String> {
+    let db = Database::new();
+    let f = SourceFile::new(&db, "p.pf".into(), text.to_string());
+    let p = Program::new(&db, vec![f]);
+    check(&db, p)
+        .into_iter()
+        .flat_map(|(_, ds)| ds.into_iter().map(|d| d.code))
+        .collect()
+}
+
+/// Extreme values and shapes get diagnostics, not panics or silent nonsense.
 #[test]
 fn pathological_inputs() {
-    for text in [
-        "",
-        "float",
-        "float f(",
-        "fixed<99999999999999999999, 0> x;",
-        "uniform float a[99999999999] = {1};",
-        "float f(float x) { return x[1e30]; }",
-        "float f() { return 1e38 * 1e38 - -170141183460469231731687303715884105727; }",
-        "typedef float A[3]; typedef A B[2]; typedef B A[4]; A x;",
-        "surface s(float px_rc_ci[3]) { illuminance() { illuminance() { } } }",
-        "float f(float x) { return f(f(f(x))); }",
-        "uniform float N = N + 1; float g(float a[N]) { return a[0]; }",
-        "float f(fixed<8, -100000000000> x) { return x * x * x; }",
-    ] {
-        let _ = run(text);
+    let cases: &[(&str, &[&str])] = &[
+        ("", &[]),
+        (
+            "fixed<99999999999999999999, 0> x;",
+            &["E0111", "E0405", "E0405"],
+        ),
+        ("uniform float a[99999999999] = {1};", &["E0113"]),
+        ("float f(float x) { return x[1e30]; }", &["E0123"]),
+        ("float f(float x[2]) { return x[1e30]; }", &["E0124"]),
+        (
+            "typedef float A[3]; typedef A B[2]; typedef B A[4];",
+            &["E0104"],
+        ),
+        (
+            "uniform float N = N + 1; float g(float a[N]) { return a[0]; }",
+            &["E0405", "E0113"],
+        ),
+        (
+            "float f(fixed<8, -100000000000> x) { return x; }",
+            &["E0110"],
+        ),
+        ("float f(float x) { return f(f(f(x))); }", &["W0405"]),
+        (
+            "float f() { return 170141183460469231731687303715884105727 * -170141183460469231731687303715884105727; }",
+            &[],
+        ),
+    ];
+    for (text, want) in cases {
+        assert_eq!(codes(text), *want, "{text}");
     }
 }
