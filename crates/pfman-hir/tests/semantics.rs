@@ -362,3 +362,28 @@ fn the_database_is_a_send_snapshot_handle() {
     let handle = std::thread::spawn(move || infer(&snapshot, f, 0).local_types.len());
     assert_eq!(handle.join().ok(), Some(1));
 }
+
+/// notes.md: code after a `break`, `continue` or `return` taken under varying
+/// control, up to the end of the construct it leaves, is varying control flow;
+/// a varying `break` also makes the loop's later iterations varying.
+#[test]
+fn varying_exits_taint_what_follows_them() {
+    let q = |text: &str, names: &[&str]| -> Vec<Qual> {
+        let (db, f) = one(text);
+        names
+            .iter()
+            .map(|n| local(&db, f, 0, n).map_or(Qual::Uniform, |x| x.1))
+            .collect()
+    };
+    use Qual::{Uniform as U, Varying as V};
+    let cont = "varying float g(varying float v) {\n float i;\n float a = 0;\n float b = 0;\n float c = 0;\n\
+                for (i = 0; i < 4; i++) {\n a = 1;\n if (v > i) continue;\n b = 1;\n }\n c = 1;\n return a + b + c;\n}\n";
+    assert_eq!(q(cont, &["i", "a", "b", "c"]), [U, U, V, U]);
+    let brk = cont.replace("continue", "break");
+    assert_eq!(q(&brk, &["i", "a", "b", "c"]), [U, V, V, U]);
+    let ret = "varying float h(varying float v) {\n float a = 0;\n float b = 0;\n a = 1;\n if (v > 0) return 0;\n b = 1;\n return a + b;\n}\n";
+    assert_eq!(q(ret, &["a", "b"]), [U, V]);
+    // a uniform break leaves everything uniform
+    let ubrk = brk.replace("if (v > i)", "if (i > 2)");
+    assert_eq!(q(&ubrk, &["i", "a", "b", "c"]), [U, U, U, U]);
+}
