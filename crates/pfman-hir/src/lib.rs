@@ -23,8 +23,9 @@
 //!   `file_env` (typedefs, constants, overload sets), `body`, `body_source_map`,
 //!   `infer` (types and qualifiers per expression and local, which locals were
 //!   inferred, the chosen overload of each call), all keyed by
-//!   `(SourceFile, item index)` for bodies; [`checks::file_diagnostics`] for one
-//!   file alone.
+//!   `(SourceFile, item index)` for bodies; `param_defaults` (folded defaults) and
+//!   `shading_functions` (what a scene can bind); [`checks::file_diagnostics`] for
+//!   one file alone.
 //! - [`ide`]: `item_at`, `expr_at`, `definition_at`, `definition_range`,
 //!   `visible_names` (for completion),
 //!   `hover_at` (signatures of the chosen overload, inferred qualifiers, doc

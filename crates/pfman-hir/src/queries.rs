@@ -307,3 +307,43 @@ pub fn defined_functions(db: &dyn Db, file: SourceFile) -> Vec<u32> {
         })
         .collect()
 }
+
+/// The values of function item `index`'s parameter defaults (`None` where a
+/// parameter has none, or it is not a constant: that is reported as E0406).
+/// Scenes bind shading parameters by name; these fill the ones a scene leaves out.
+pub fn param_defaults(
+    db: &dyn Db,
+    file: SourceFile,
+    index: u32,
+) -> Vec<Option<crate::consteval::ConstVal>> {
+    let env = file_env(db, file);
+    match item_tree(db, file).items.get(index as usize) {
+        Some(Item::Function(f)) => f
+            .params
+            .iter()
+            .map(|p| {
+                p.default
+                    .as_ref()
+                    .and_then(|d| crate::consteval::eval(d, &|n| env.const_value(n)).ok())
+            })
+            .collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// The shading functions of a program that have bodies, by name: what a scene can
+/// bind.
+pub fn shading_functions(
+    db: &dyn Db,
+    program: crate::db::Program,
+) -> Vec<(String, ShadingKind, ItemLoc)> {
+    let mut out = Vec::new();
+    for &f in program.files(db) {
+        for s in file_env(db, f).sigs.values() {
+            if let (Some(k), true) = (s.kind, s.has_body) {
+                out.push((s.name.clone(), k, s.loc));
+            }
+        }
+    }
+    out
+}

@@ -387,3 +387,33 @@ fn varying_exits_taint_what_follows_them() {
     let ubrk = brk.replace("if (v > i)", "if (i > 2)");
     assert_eq!(q(&ubrk, &["i", "a", "b", "c"]), [U, U, U, U]);
 }
+
+#[test]
+fn defaults_and_shading_functions_for_scene_binding() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/shaders/spotlight.pf");
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let (db, f) = one(&text);
+    let defaults = pfman_hir::queries::param_defaults(&db, f, 0);
+    // px_rc_l, px_rc_cl, intensity, lightcolor, from, to, coneangle, conedeltaangle, beamdistribution
+    assert_eq!(defaults.len(), 9);
+    assert!(defaults[0].is_none() && defaults[1].is_none());
+    let shown: Vec<String> = defaults
+        .iter()
+        .skip(2)
+        .map(|d| d.as_ref().map(|v| v.to_string()).unwrap_or_default())
+        .collect();
+    assert_eq!(shown[0], "1");
+    assert_eq!(shown[1], "{1, 1, 1}");
+    assert_eq!(shown[3], "{0, 0, 1}");
+    // radians(30), folded in binary32
+    assert_eq!(
+        defaults[6].as_ref().and_then(|v| v.as_f32()),
+        Some(30f32.to_radians())
+    );
+    let p = Program::new(&db, vec![f]);
+    let shaders = pfman_hir::queries::shading_functions(&db, p);
+    assert_eq!(shaders.len(), 1);
+    assert_eq!(shaders[0].0, "spotlight");
+    assert_eq!(shaders[0].1, pfman_hir::hir::ShadingKind::Light);
+}
