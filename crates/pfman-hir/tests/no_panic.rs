@@ -182,3 +182,19 @@ fn pathological_inputs() {
         assert_eq!(codes(text), *want, "{text}");
     }
 }
+
+/// Very long operator chains and deep nesting stop at the parser's depth limit
+/// (E0012); the checker does not overflow its stack on what is left.
+#[test]
+fn deep_input_is_cut_off_not_crashed() {
+    let sum = vec!["x"; 50_000].join(" + ");
+    let got = codes(&format!("float f(float x) {{\n    return {sum};\n}}\n"));
+    assert!(got.iter().any(|c| c == "E0012"), "{got:?}");
+    let nested = format!(
+        "float f(float x) {{\n{}x = 1;{}\nreturn x;\n}}\n",
+        "{".repeat(5000),
+        "}".repeat(5000)
+    );
+    let got = codes(&nested);
+    assert!(got.iter().any(|c| c == "E0012"), "{got:?}");
+}
