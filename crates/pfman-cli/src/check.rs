@@ -7,8 +7,9 @@
 //! 1 when the shaders have errors, 2 when the command could not do its job (bad
 //! usage, a missing, unreadable or non-UTF-8 file, a folder with no `.pf` files).
 //!
-//! For now the diagnostics are the parser's (E00xx); the semantic model's join them
-//! in [`diagnose`], which sees all the files at once. A path ending in `.rib` is a
+//! The diagnostics are the parser's (E00xx) and the semantic model's (E01xx–E04xx
+//! and their warnings), from `pfman-hir`, in [`diagnose`], which sees all the files
+//! at once. A path ending in `.rib` is a
 //! scene: it is read by `pfman-scene`, which reports its E07xx diagnostics (E0700
 //! when it cannot be read).
 
@@ -98,22 +99,10 @@ pub fn check_paths(paths: &[PathBuf]) -> Outcome {
     }
 }
 
-/// The diagnostics of a set of files checked together (one program: the semantic
-/// model, when it joins, resolves prototypes across them). For now, each file's
-/// syntax errors.
+/// The diagnostics of a set of files checked together as one program (prototypes
+/// resolve across them): the syntax and semantic diagnostics of `pfman-hir`.
 pub fn diagnose(files: &Files, ids: &[FileId]) -> Vec<Diagnostic> {
-    let mut out = Vec::new();
-    for &id in ids {
-        let text = files.text(id).unwrap_or_default();
-        let parse = pfman_syntax::parse(text);
-        out.extend(
-            parse
-                .errors()
-                .iter()
-                .map(|e| pfman_cli::syntax_diagnostic(id, e)),
-        );
-    }
-    out
+    pfman_hir::diagnose_files(files, ids)
 }
 
 #[cfg(test)]

@@ -13,7 +13,6 @@
 //!   diagnostic for every way that can fail.
 //! - [`report`]: printing diagnostics as a user asked (`--message-format`,
 //!   `--color`), counting them, the summary line and the exit status.
-//! - [`syntax_diagnostic`]: a parser error as a [`pfman_diag::Diagnostic`].
 //!
 //! Invariants: nothing here panics on user input (paths, file contents, arguments);
 //! every failure is a [`pfman_diag::Diagnostic`] with a code from [`codes`];
@@ -37,40 +36,16 @@ pub fn all_diagnostic_codes() -> Vec<&'static str> {
     all.extend_from_slice(pfman_syntax::DIAGNOSTIC_CODES);
     all.extend_from_slice(pfman_scene::DIAGNOSTIC_CODES);
     all.extend_from_slice(pfman_sim::DIAGNOSTIC_CODES);
+    all.extend_from_slice(pfman_hir::DIAGNOSTIC_CODES);
     all.extend_from_slice(DIAGNOSTIC_CODES);
     all.sort_unstable();
     all.dedup();
     all
 }
 
-/// A parser error as a diagnostic in `file`.
-pub fn syntax_diagnostic(file: FileId, e: &pfman_syntax::SyntaxError) -> Diagnostic {
-    let range = usize::from(e.range.start())..usize::from(e.range.end());
-    let d = Diagnostic::error(e.code, e.message.clone()).at(Span::new(file, range));
-    match &e.help {
-        Some(help) => d.with_help(help.clone()),
-        None => d,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn syntax_errors_keep_code_message_range_and_help() {
-        let parse = pfman_syntax::parse("float f(float x)\n{\n    return x\n}\n");
-        let e = parse.errors().first().expect("a missing ';' is an error");
-        let d = syntax_diagnostic(FileId(7), e);
-        assert_eq!(d.code, e.code);
-        assert_eq!(d.message, e.message);
-        assert!(d.is_error());
-        let span = d.primary.expect("syntax errors have a place");
-        assert_eq!(span.file, FileId(7));
-        assert_eq!(span.range.start, usize::from(e.range.start()));
-        assert_eq!(span.range.end, usize::from(e.range.end()));
-        assert_eq!(d.help, e.help);
-    }
 
     #[test]
     fn all_codes_include_every_crates_list_once() {
