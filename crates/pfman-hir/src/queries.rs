@@ -264,15 +264,18 @@ pub fn file_env(db: &dyn Db, file: SourceFile) -> FileEnv {
         add(&mut env, s);
     }
     for i in intrinsics::ALL {
-        env.functions
-            .entry(i.name().to_string())
-            .or_default()
-            .push(Candidate {
-                callee: Callee::Intrinsic(*i),
-                sig: i.sig(),
-                display: i.signature_text(),
-                kind: None,
-            });
+        let sig = i.sig();
+        let set = env.functions.entry(i.name().to_string()).or_default();
+        // a declaration with the same parameters shadows the intrinsic
+        if set.iter().any(|c| c.sig.params == sig.params) {
+            continue;
+        }
+        set.push(Candidate {
+            callee: Callee::Intrinsic(*i),
+            sig,
+            display: i.signature_text(),
+            kind: None,
+        });
     }
     for s in own_sigs {
         env.sigs.insert(s.loc.index, s);

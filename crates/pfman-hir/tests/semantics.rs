@@ -417,3 +417,21 @@ fn defaults_and_shading_functions_for_scene_binding() {
     assert_eq!(shaders[0].0, "spotlight");
     assert_eq!(shaders[0].1, pfman_hir::hir::ShadingKind::Light);
 }
+
+#[test]
+fn a_user_function_shadows_the_intrinsic_with_its_parameters() {
+    let (db, f) = one(
+        "varying float[3] diffuse(varying float n[3]) {\n    return n;\n}\n\
+         surface s(float px_rc_n[3], float px_rc_ci[3]) {\n    px_rc_ci = diffuse(px_rc_n);\n}\n",
+    );
+    let p = Program::new(&db, vec![f]);
+    let out = check(&db, p);
+    assert!(out.iter().all(|(_, ds)| ds.is_empty()), "{out:?}");
+    let inf = infer(&db, f, 1);
+    assert!(
+        inf.calls
+            .values()
+            .all(|c| matches!(c.callee, Callee::Fn(_)))
+    );
+    assert!(inf.facts.light_loop_calls.is_empty());
+}
