@@ -384,33 +384,46 @@ fn fmax64(a: f64, b: f64) -> f64 {
     }
 }
 
-#[inline]
+/// `min` as documented (NaN yields the other source; `min(−0, +0) = −0`), written
+/// as selects so that it vectorizes.
+#[inline(always)]
 fn fmin32(a: f32, b: f32) -> f32 {
-    if a.is_nan() {
-        b
-    } else if b.is_nan() || a < b {
+    // equal values differ at most in the sign of zero: OR keeps a negative sign
+    let eq = f32::from_bits(a.to_bits() | b.to_bits());
+    let r = if a < b {
         a
     } else if b < a {
         b
-    } else if a.is_sign_negative() {
+    } else {
+        eq
+    };
+    if a.is_nan() {
+        b
+    } else if b.is_nan() {
         a
     } else {
-        b
+        r
     }
 }
 
-#[inline]
+/// `max` as documented (`max(−0, +0) = +0`), as selects.
+#[inline(always)]
 fn fmax32(a: f32, b: f32) -> f32 {
-    if a.is_nan() {
-        b
-    } else if b.is_nan() || a > b {
+    // equal values differ at most in the sign of zero: AND keeps a positive sign
+    let eq = f32::from_bits(a.to_bits() & b.to_bits());
+    let r = if a > b {
         a
     } else if b > a {
         b
-    } else if a.is_sign_positive() {
+    } else {
+        eq
+    };
+    if a.is_nan() {
+        b
+    } else if b.is_nan() {
         a
     } else {
-        b
+        r
     }
 }
 
@@ -476,12 +489,20 @@ fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s: &mut Scra
             put!(d, a);
         }
         Instr::Cvt { d, mode, .. } => {
+            if *mode == CvtMode::Round
+                && fused_un(mem, pes, &region.enable, start, n, None, d, &op.srcs)
+            {
+                return;
+            }
             src!(0, a);
             let from = op.srcs[0].1;
             cvt_lanes(a, n, from, d.fmt, *mode);
             put!(d, a);
         }
         Instr::Un { op: u, d, .. } => {
+            if fused_un(mem, pes, &region.enable, start, n, Some(*u), d, &op.srcs) {
+                return;
+            }
             src!(0, a);
             let fa = op.srcs[0].1;
             un_lanes(*u, a, n, fa, d.fmt);
@@ -710,12 +731,29 @@ fn fused_bin(
                     hi: p.hi as i32,
                     zmask: p.zmask as u32,
                 };
-                match o {
-                    BinOp::Add => fused2(mem, pes, start, n, en, da, aa, ba, FixBin32::<0>(q)),
-                    BinOp::Sub => fused2(mem, pes, start, n, en, da, aa, ba, FixBin32::<1>(q)),
-                    BinOp::Mul => fused2(mem, pes, start, n, en, da, aa, ba, FixBin32::<2>(q)),
-                    BinOp::Min => fused2(mem, pes, start, n, en, da, aa, ba, FixBin32::<3>(q)),
-                    _ => fused2(mem, pes, start, n, en, da, aa, ba, FixBin32::<4>(q)),
+                macro_rules! go {
+                    ($r:literal) => {
+                        match o {
+                            BinOp::Add => {
+                                fused2(mem, pes, start, n, en, da, aa, ba, FixBin32::<0, $r>(q))
+                            }
+                            BinOp::Sub => {
+                                fused2(mem, pes, start, n, en, da, aa, ba, FixBin32::<1, $r>(q))
+                            }
+                            BinOp::Mul => {
+                                fused2(mem, pes, start, n, en, da, aa, ba, FixBin32::<2, $r>(q))
+                            }
+                            BinOp::Min => {
+                                fused2(mem, pes, start, n, en, da, aa, ba, FixBin32::<3, $r>(q))
+                            }
+                            _ => fused2(mem, pes, start, n, en, da, aa, ba, FixBin32::<4, $r>(q)),
+                        }
+                    };
+                }
+                if k == 0 {
+                    go!(false)
+                } else {
+                    go!(true)
                 }
                 return true;
             }
@@ -730,6 +768,187 @@ fn fused_bin(
             true
         }
         _ => false,
+    }
+}
+
+/// A per-lane one-source operation on raw bits (monomorphized into [`fused1`]).
+trait Lane1: Copy {
+    fn f(self, x: u64) -> u64;
+}
+
+/// IEEE single neg, abs, sqrt, floor (by `OP` 0..=3), NaNs canonical.
+#[derive(Clone, Copy)]
+struct F32Un<const OP: u8>;
+
+impl<const OP: u8> Lane1 for F32Un<OP> {
+    #[inline(always)]
+    fn f(self, x: u64) -> u64 {
+        let x = f32::from_bits(x as u32);
+        canon32(match OP {
+            0 => -x,
+            1 => x.abs(),
+            2 => x.sqrt(),
+            _ => x.floor(),
+        })
+    }
+}
+
+/// IEEE single → fixed of at most 50 bits (round to nearest even, saturate, NaN → 0);
+/// `W32` when the destination's range fits an `i32` (a packed conversion on SSE2).
+#[derive(Clone, Copy)]
+struct F32ToFix<const W32: bool> {
+    scale: f64,
+    lo: f64,
+    hi: f64,
+    mask: u64,
+}
+
+impl<const W32: bool> Lane1 for F32ToFix<W32> {
+    #[inline(always)]
+    fn f(self, v: u64) -> u64 {
+        // Adding and subtracting 1.5·2^52 rounds |x| < 2^51 to an integer with ties
+        // to even (the FPU's mode); clamping first keeps |x| that small.
+        const MAGIC: f64 = 6755399441055744.0;
+        let x = f32::from_bits(v as u32) as f64 * self.scale;
+        let c = if x < self.lo - 1.0 {
+            self.lo - 1.0
+        } else if x > self.hi + 1.0 {
+            self.hi + 1.0
+        } else {
+            x
+        };
+        let r = (c + MAGIC) - MAGIC;
+        let r = if r < self.lo {
+            self.lo
+        } else if r > self.hi {
+            self.hi
+        } else {
+            r
+        };
+        let r = if x.is_nan() { 0.0 } else { r };
+        let i = if W32 { r as i32 as i64 } else { r as i64 };
+        (i as u64) & self.mask
+    }
+}
+
+/// Fixed of at most 53 bits → IEEE single (one rounding, in `as f32`).
+#[derive(Clone, Copy)]
+struct FixToF32 {
+    sh: u32,
+    scale: f64,
+}
+
+impl Lane1 for FixToF32 {
+    #[inline(always)]
+    fn f(self, v: u64) -> u64 {
+        let s = ((v << self.sh) as i64) >> self.sh;
+        ((s as f64 * self.scale) as f32).to_bits() as u64
+    }
+}
+
+/// The fused single-pass path for one-source float operations and float ↔ fixed
+/// conversions on fields within one word. `u` is `None` for `cvt`.
+#[allow(clippy::too_many_arguments)]
+fn fused_un(
+    mem: &mut [u64],
+    pes: usize,
+    enable: &[u64],
+    start: usize,
+    n: usize,
+    u: Option<UnOp>,
+    d: &Field,
+    srcs: &[(Src, Format)],
+) -> bool {
+    let Some(&(Src::F(fa), _)) = srcs.first() else {
+        return false;
+    };
+    let (Some(da), Some(aa)) = (one_word(d), one_word(&fa)) else {
+        return false;
+    };
+    let en = &enable[start..start + n];
+    match (u, fa.fmt, d.fmt) {
+        (Some(u), Format::Float(FloatFmt::SINGLE), Format::Float(FloatFmt::SINGLE)) => {
+            match u {
+                UnOp::Neg => fused1(mem, pes, start, n, en, da, aa, F32Un::<0>),
+                UnOp::Abs => fused1(mem, pes, start, n, en, da, aa, F32Un::<1>),
+                UnOp::Sqrt => fused1(mem, pes, start, n, en, da, aa, F32Un::<2>),
+                UnOp::Floor => fused1(mem, pes, start, n, en, da, aa, F32Un::<3>),
+                UnOp::Not => return false,
+            }
+            true
+        }
+        (None, Format::Float(FloatFmt::SINGLE), Format::Fixed(z)) if z.width() <= 50 => {
+            let (scale, lo, hi) = (pow2f(z.exp), z.min_stored() as f64, z.max_stored() as f64);
+            let mask = low_mask(z.width());
+            if z.width() <= 31 {
+                let op = F32ToFix::<true> {
+                    scale,
+                    lo,
+                    hi,
+                    mask,
+                };
+                fused1(mem, pes, start, n, en, da, aa, op);
+            } else {
+                let op = F32ToFix::<false> {
+                    scale,
+                    lo,
+                    hi,
+                    mask,
+                };
+                fused1(mem, pes, start, n, en, da, aa, op);
+            }
+            true
+        }
+        (None, Format::Fixed(x), Format::Float(FloatFmt::SINGLE)) if x.width() <= 53 => {
+            let op = FixToF32 {
+                sh: if x.signed { 64 - x.width() } else { 0 },
+                scale: pow2f(-x.exp),
+            };
+            fused1(mem, pes, start, n, en, da, aa, op);
+            true
+        }
+        _ => false,
+    }
+}
+
+/// The single-pass lane loop of [`fused_un`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn fused1(
+    mem: &mut [u64],
+    pes: usize,
+    start: usize,
+    n: usize,
+    en: &[u64],
+    (kd, od, md): (usize, u32, u64),
+    (ka, oa, ma): (usize, u32, u64),
+    op: impl Lane1,
+) {
+    let (lo, hi) = mem.split_at_mut(kd * pes);
+    let (dcol, rest) = hi.split_at_mut(pes);
+    let dm = md << od;
+    let d = &mut dcol[start..start + n];
+    let merge = |w: u64, v: u64, e: u64| {
+        let mm = dm & e;
+        (w & !mm) | ((v << od) & mm)
+    };
+    use std::cmp::Ordering::*;
+    match ka.cmp(&kd) {
+        Equal => {
+            for (w, &e) in d.iter_mut().zip(en) {
+                *w = merge(*w, op.f((*w >> oa) & ma), e);
+            }
+        }
+        o => {
+            let a = if o == Less {
+                &lo[ka * pes + start..ka * pes + start + n]
+            } else {
+                &rest[(ka - kd - 1) * pes + start..(ka - kd - 1) * pes + start + n]
+            };
+            for ((w, &x), &e) in d.iter_mut().zip(a).zip(en) {
+                *w = merge(*w, op.f((x >> oa) & ma), e);
+            }
+        }
     }
 }
 
@@ -809,11 +1028,12 @@ struct FixOp32 {
     zmask: u32,
 }
 
-/// Fixed add, sub, mul, min, max (by `OP` 0..=4) in 32-bit lanes.
+/// Fixed add, sub, mul, min, max (by `OP` 0..=4) in 32-bit lanes; `ROUND` when the
+/// result needs a rounding right shift (`k > 0`).
 #[derive(Clone, Copy)]
-struct FixBin32<const OP: u8>(FixOp32);
+struct FixBin32<const OP: u8, const ROUND: bool>(FixOp32);
 
-impl<const OP: u8> Lane2 for FixBin32<OP> {
+impl<const OP: u8, const ROUND: bool> Lane2 for FixBin32<OP, ROUND> {
     #[inline(always)]
     fn f(self, x: u64, y: u64) -> u64 {
         let p = self.0;
@@ -826,10 +1046,15 @@ impl<const OP: u8> Lane2 for FixBin32<OP> {
             3 => a.min(b),
             _ => a.max(b),
         };
-        let q = v >> p.k;
-        let rem = v & p.rm;
-        let up = (rem > p.half) | ((rem == p.half) & (q & 1 == 1));
-        ((q + up as i32).max(p.lo).min(p.hi) as u32 & p.zmask) as u64
+        let r = if ROUND {
+            let q = v >> p.k;
+            let rem = v & p.rm;
+            let up = (rem > p.half) | ((rem == p.half) & (q & 1 == 1));
+            q + up as i32
+        } else {
+            v
+        };
+        (r.max(p.lo).min(p.hi) as u32 & p.zmask) as u64
     }
 }
 
@@ -1377,6 +1602,20 @@ mod tests {
         ]);
         assert_eq!(r.read(0, b), 0x7fc0_0000);
         assert_eq!(r.read(0, h), 0x7e00);
+    }
+
+    #[test]
+    fn float_min_max_edges() {
+        let nan = f32::from_bits(0x7fc0_0001);
+        for (a, b) in [(0.0f32, -0.0f32), (-0.0, 0.0)] {
+            assert_eq!(fmin32(a, b).to_bits(), 0x8000_0000);
+            assert_eq!(fmax32(a, b).to_bits(), 0);
+        }
+        assert_eq!(fmin32(nan, 2.0), 2.0);
+        assert_eq!(fmax32(3.0, nan), 3.0);
+        assert!(fmin32(nan, nan).is_nan());
+        assert_eq!(fmin32(-1.0, 1.0), -1.0);
+        assert_eq!(fmax32(f32::NEG_INFINITY, -5.0), -5.0);
     }
 
     #[test]

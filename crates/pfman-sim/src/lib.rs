@@ -15,6 +15,8 @@
 //! - [`asm`]: the `.pfs` text form (parse, print, assemble, [`asm::run_text`]).
 //! - [`Region::color_image`]: the `color` output channel as 8-bit pixels.
 //! - [`DIAGNOSTIC_CODES`]: every `E08xx` code.
+//! - [`reference`]: the naive per-PE reference interpreter (its own arithmetic), the
+//!   oracle of the differential and property tests and the benchmark's baseline.
 
 pub mod asm;
 pub mod codes;
