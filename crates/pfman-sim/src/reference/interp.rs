@@ -5,7 +5,7 @@
 //!
 //! It checks only what it needs in order to give an instruction a meaning (fields
 //! inside memory, operand kinds it can interpret); full validation is
-//! [`crate::validate`]'s job. It never panics: anything it cannot interpret is a
+//! [`crate::validate()`]'s job. It never panics: anything it cannot interpret is a
 //! [`RefError`] naming the instruction.
 
 use super::big::Big;
@@ -778,6 +778,19 @@ impl RefState {
         }
         st.outputs = r.outputs().to_vec();
         st
+    }
+
+    /// The first PE whose state differs from a fast-path region's (see [`RefState::diff`]).
+    pub fn first_diff_pe(&self, r: &crate::region::Region) -> Option<usize> {
+        (0..self.pes()).find(|&pe| {
+            let img = r.memory_image(pe);
+            r.enabled(pe) != self.enable[pe]
+                || self.mem[pe].iter().enumerate().any(|(bit, &b)| {
+                    img.get(bit / 64)
+                        .is_some_and(|w| (w >> (bit % 64)) & 1 == 1)
+                        != b
+                })
+        })
     }
 
     /// The first difference from a fast-path region, described; `None` when every

@@ -5,10 +5,11 @@
 //! pixel memory with their format's width (1–64), operand formats satisfy each
 //! instruction's rule, immediates fit, enable save/restore is balanced (every scope
 //! closed at the end, `en.else` and `en.restore` name the innermost scope) and no
-//! instruction writes a saved flag while its scope is open. Saved flags live in the
-//! top [`FLAG_BITS`] bits of memory, which no other instruction writes; everything
-//! else — sources overlapping destinations, fields crossing 64-bit words, shifts by
-//! more than the width, immediates that saturate — is fair game.
+//! instruction writes a saved flag while its scope is open. Saved flags are taken
+//! from the top [`FLAG_BITS`] bits of memory; other fields mostly lie below them but
+//! now and then anywhere (reading open flags, writing closed ones). Everything else —
+//! sources overlapping destinations, fields crossing 64-bit words, shifts by more
+//! than the width, immediates that saturate — is fair game.
 //!
 //! Randomness is a small seeded generator ([`Rng`]) so that a failing case is
 //! reproduced from its seed alone.
@@ -54,7 +55,10 @@ impl Rng {
     pub fn chance(&mut self, num: u64, den: u64) -> bool {
         self.below(den) < num
     }
-    /// One element of a non-empty slice (the first when empty is impossible).
+    /// One element of a slice.
+    ///
+    /// # Panics
+    /// On an empty slice (callers pass fixed, non-empty lists).
     pub fn pick<T: Copy>(&mut self, xs: &[T]) -> T {
         xs[self.below(xs.len() as u64) as usize]
     }
@@ -113,6 +117,7 @@ pub struct Gen<'a> {
     /// The randomness.
     pub rng: &'a mut Rng,
     data_end: u32,
+    mem_bits: u32,
     flag_base: u32,
     backing_bits: u32,
     open: Vec<Field>,
@@ -142,6 +147,7 @@ impl<'a> Gen<'a> {
         Gen {
             rng,
             data_end: flag_base,
+            mem_bits: preset.mem_bits,
             flag_base,
             backing_bits: preset.backing_bits,
             open: Vec::new(),
@@ -151,7 +157,12 @@ impl<'a> Gen<'a> {
     // ---- formats -----------------------------------------------------------------
 
     fn exp(&mut self) -> i32 {
-        if self.rng.chance(1, 8) {
+        if self.rng.chance(1, 40) {
+            self.rng.range(
+                i64::from(crate::isa::MIN_FIXED_EXP),
+                i64::from(crate::isa::MAX_FIXED_EXP),
+            ) as i32
+        } else if self.rng.chance(1, 8) {
             self.rng.range(-40, 60) as i32
         } else {
             self.rng.range(-4, 12) as i32
@@ -190,8 +201,15 @@ impl<'a> Gen<'a> {
 
     /// A field of `fmt` anywhere in the data area.
     fn field(&mut self, fmt: Format) -> Field {
-        let w = fmt.width().min(self.data_end.max(1));
-        let addr = self.rng.below(u64::from(self.data_end - w) + 1) as u32;
+        // now and then anywhere in memory, saved-flag bits included (reading them is
+        // fine; [`Gen::dest`] keeps writes off the open ones)
+        let end = if self.rng.chance(1, 8) {
+            self.mem_bits
+        } else {
+            self.data_end
+        };
+        let w = fmt.width().min(end.max(1));
+        let addr = self.rng.below(u64::from(end - w) + 1) as u32;
         Field::new(addr, fmt)
     }
 
@@ -206,6 +224,18 @@ impl<'a> Gen<'a> {
 
     /// An immediate value meant for format `fmt`.
     fn imm_value(&mut self, fmt: Format) -> ImmValue {
+        if let Format::Float(f) = fmt
+            && self.rng.chance(1, 4)
+        {
+            // ±0, ±∞, a NaN with a payload, the largest finite, the smallest subnormal
+            let (e, fr) = (f.exp_bits, f.frac_bits);
+            let sign = 1u64 << (e + fr);
+            let inf = ((1u64 << e) - 1) << fr;
+            let s = if self.rng.chance(1, 2) { sign } else { 0 };
+            let payload = self.rng.next_u64() & ((1u64 << fr) - 1);
+            let v = self.rng.pick(&[0, inf, inf | 1 | payload, inf - 1, 1]);
+            return ImmValue::Bits(s | v);
+        }
         match self.rng.below(3) {
             0 => ImmValue::Bits(self.rng.next_u64() & low_mask(fmt.width())),
             1 => ImmValue::Int(match self.rng.below(4) {
@@ -290,8 +320,17 @@ impl<'a> Gen<'a> {
         })
     }
 
+    /// A destination: a field that overlaps no open save scope's flag.
     fn dest(&mut self, fmt: Format) -> Field {
-        self.field(fmt)
+        for _ in 0..4 {
+            let f = self.field(fmt);
+            if self.open.iter().all(|o| !o.overlaps(&f)) {
+                return f;
+            }
+        }
+        let w = fmt.width().min(self.data_end.max(1));
+        let addr = self.rng.below(u64::from(self.data_end - w) + 1) as u32;
+        Field::new(addr, fmt)
     }
 
     // ---- instructions ------------------------------------------------------------
@@ -410,11 +449,16 @@ impl<'a> Gen<'a> {
                     Format::Fixed(self.fixed()),
                 ),
                 BinOp::Div => {
-                    let (ea, eb) = (self.exp(), self.exp());
-                    // k = e_D + e_B − e_A in −64..=64
-                    let k = self.rng.range(-24, 40) as i32;
-                    let ed =
-                        (ea - eb + k).clamp(crate::isa::MIN_FIXED_EXP, crate::isa::MAX_FIXED_EXP);
+                    // k = e_D + e_B − e_A must be in −64..=64
+                    let (mut ea, mut eb, mut ed) = (0, 0, 0);
+                    for _ in 0..8 {
+                        let (a, b) = (self.exp(), self.exp());
+                        let d = a - b + self.rng.range(-24, 40) as i32;
+                        if (crate::isa::MIN_FIXED_EXP..=crate::isa::MAX_FIXED_EXP).contains(&d) {
+                            (ea, eb, ed) = (a, b, d);
+                            break;
+                        }
+                    }
                     (
                         Format::Fixed(self.fixed_with(ea)),
                         Format::Fixed(self.fixed_with(eb)),
@@ -589,11 +633,16 @@ impl<'a> Gen<'a> {
             addr: self.rng.below(u64::from(self.backing_bits - w) + 1) as u32,
             width: w,
         };
-        let fld = self.field(f);
         Some(if self.rng.chance(1, 2) {
-            Instr::Load { d: fld, src: bf }
+            Instr::Load {
+                d: self.dest(f),
+                src: bf,
+            }
         } else {
-            Instr::Store { dst: bf, a: fld }
+            Instr::Store {
+                dst: bf,
+                a: self.field(f),
+            }
         })
     }
 }
