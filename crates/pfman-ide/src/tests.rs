@@ -1,0 +1,440 @@
+//! Fixture tests: `$0` marks the cursor; answers are rendered as text and
+//! snapshotted (each snapshot reviewed).
+
+use insta::assert_snapshot;
+
+use crate::fixture::{Fixture, fixture};
+use crate::{TextRange, actions, completion, hover, nav, signature, symbols, tokens};
+
+fn show(f: &Fixture, file: crate::SourceFile, r: TextRange) -> String {
+    format!("{} `{}`", f.place(file, r.start()), f.slice(file, r))
+}
+
+fn hover_at(text: &str) -> String {
+    let f = fixture(text);
+    match hover::hover(&f.db, f.program, f.file, f.offset) {
+        Some(h) => format!("{}\n{}", show(&f, f.file, h.range), h.markdown),
+        None => "no hover".into(),
+    }
+}
+
+const SHADER: &str = r#"
+/// Scales by `k`.
+float gain(float x, float k) { return x * k; }
+varying float gain(varying float x, float k) { return x * k; }
+typedef fixed<7,4> small;
+surface tint(float px_rc_ci[3], float px_rc_s, float Kd = 0.5) {
+    varying fixed<16,8> w = px_rc_s;
+    small q = 1;
+    float g = gain(px_rc_s, Kd);
+    px_rc_ci = px_rc_ci * (g + w + q);
+}
+"#;
+
+fn with_cursor(src: &str, needle: &str, shift: usize) -> String {
+    let at = src.find(needle).expect("needle") + shift;
+    format!("{}$0{}", &src[..at], &src[at..])
+}
+
+#[test]
+fn hover_varying_fixed_local() {
+    assert_snapshot!(hover_at(&with_cursor(SHADER, "w = px_rc_s", 0)), @r"
+    main.pf:7:25 `w`
+    ```pf
+    varying signed fixed<16,8> w
+    ```
+
+    size 16 · exponent 8 · signed · 17 bits · range [−256, 255.996] · step 1/256
+
+    local variable
+    ");
+}
+
+#[test]
+fn hover_inferred_local_and_typedef_format() {
+    assert_snapshot!(hover_at(&with_cursor(SHADER, "g = gain", 0)), @r"
+    main.pf:9:11 `g`
+    ```pf
+    varying float g
+    ```
+
+    local variable · `varying` inferred (no qualifier written)
+    ");
+    assert_snapshot!(hover_at(&with_cursor(SHADER, "q = 1", 0)), @r"
+    main.pf:8:11 `q`
+    ```pf
+    uniform signed fixed<7,4> q
+    ```
+
+    size 7 · exponent 4 · signed · 8 bits · range [−8, 7.9375] · step 1/16
+
+    local variable · `uniform` inferred (no qualifier written)
+    ");
+}
+
+#[test]
+fn hover_call_shows_chosen_overload() {
+    assert_snapshot!(hover_at(&with_cursor(SHADER, "gain(px_rc_s", 2)), @r"
+    main.pf:9:15 `gain`
+    ```pf
+    varying float gain(varying float x, uniform float k)
+    ```
+
+    chosen overload, of 2 candidates considered
+    ");
+    // the declaration's doc comment comes along
+    assert_snapshot!(hover_at(&with_cursor(SHADER, "gain(float x", 1)), @r"
+    main.pf:3:7 `gain`
+    ```pf
+    uniform float gain(uniform float x, uniform float k)
+    ```
+
+    Scales by `k`.
+
+    one of 2 overloads named `gain`
+    ");
+}
+
+#[test]
+fn hover_builtins_and_expressions() {
+    let src = "varying float f(varying float x, fixed<8,0> a) {\n    return sqrt(x) + max(a, a) + (x * 2);\n}\n";
+    assert_snapshot!(hover_at(&with_cursor(src, "sqrt", 1)), @r"
+    main.pf:2:12 `sqrt`
+    ```pf
+    varying float sqrt(varying float x)
+    ```
+
+    The square root of `x` (0 for negative `x`) (varying, computed per pixel).
+
+    chosen overload, of 2 candidates considered
+    ");
+    assert_snapshot!(hover_at(&with_cursor(src, "max", 1)));
+    assert_snapshot!(hover_at(&with_cursor(src, "* 2", 0)));
+}
+
+#[test]
+fn hover_ambiguous_call_lists_candidates() {
+    let src = "float g(fixed<8, 0> a, float b) { return a + b; }\nfloat g(float a, fixed<8, 0> b) { return a + b; }\nfloat f(fixed<8, 0> x) { return g$0(x, x); }\n";
+    assert_snapshot!(hover_at(src));
+}
+
+#[test]
+fn goto_definition_follows_the_chosen_overload() {
+    let f = fixture(&with_cursor(SHADER, "gain(px_rc_s", 1));
+    let t = nav::goto_definition(&f.db, f.program, f.file, f.offset);
+    let out: Vec<String> = t.iter().map(|t| show(&f, t.file, t.focus_range)).collect();
+    assert_eq!(out, ["main.pf:4:15 `gain`"]);
+    // a local
+    let f = fixture(&with_cursor(SHADER, "w + q", 0));
+    let t = nav::goto_definition(&f.db, f.program, f.file, f.offset);
+    assert_eq!(
+        t.iter()
+            .map(|t| show(&f, t.file, t.focus_range))
+            .collect::<Vec<_>>(),
+        ["main.pf:7:25 `w`"]
+    );
+    // a typedef name
+    let f = fixture(&with_cursor(SHADER, "small q", 1));
+    let t = nav::goto_definition(&f.db, f.program, f.file, f.offset);
+    assert_eq!(
+        t.iter()
+            .map(|t| show(&f, t.file, t.focus_range))
+            .collect::<Vec<_>>(),
+        ["main.pf:5:20 `small`"]
+    );
+}
+
+const TWO_FILES: &str = "//- a.pf
+float helper(float x);
+float user(float y) { return help$0er(y) + helper(y * 2); }
+//- b.pf
+float helper(float x) { return x * 2; }
+float other(float z) { return helper(z); }
+";
+
+#[test]
+fn definition_declaration_references_across_files() {
+    let f = fixture(TWO_FILES);
+    let def = nav::goto_definition(&f.db, f.program, f.file, f.offset);
+    assert_eq!(
+        def.iter()
+            .map(|t| show(&f, t.file, t.focus_range))
+            .collect::<Vec<_>>(),
+        ["b.pf:1:7 `helper`"]
+    );
+    let decl = nav::goto_declaration(&f.db, f.program, f.file, f.offset);
+    assert_eq!(
+        decl.iter()
+            .map(|t| show(&f, t.file, t.focus_range))
+            .collect::<Vec<_>>(),
+        ["a.pf:1:7 `helper`"]
+    );
+    let refs = nav::references(&f.db, f.program, f.file, f.offset, true);
+    let out: Vec<String> = refs
+        .iter()
+        .map(|r| {
+            format!(
+                "{}{}",
+                show(&f, r.file, r.range),
+                if r.is_declaration {
+                    " (declaration)"
+                } else {
+                    ""
+                }
+            )
+        })
+        .collect();
+    assert_snapshot!(out.join("\n"));
+    let without = nav::references(&f.db, f.program, f.file, f.offset, false);
+    assert_eq!(without.len(), 3);
+}
+
+#[test]
+fn highlight_a_local() {
+    let f = fixture(&with_cursor(SHADER, "px_rc_s;", 0));
+    let h = nav::highlight(&f.db, f.program, f.file, f.offset);
+    let out: Vec<String> = h.iter().map(|r| show(&f, r.file, r.range)).collect();
+    assert_snapshot!(out.join("\n"));
+}
+
+#[test]
+fn rename_local_and_refusals() {
+    let f = fixture(&with_cursor(SHADER, "w = px_rc_s", 0));
+    let edits = nav::rename(&f.db, f.program, f.file, f.offset, "weight").unwrap();
+    let out: Vec<String> = edits
+        .iter()
+        .map(|e| format!("{} → {}", show(&f, e.file, e.range), e.new_text))
+        .collect();
+    assert_snapshot!(out.join("\n"));
+    assert_snapshot!(
+        nav::rename(&f.db, f.program, f.file, f.offset, "small")
+            .unwrap_err()
+            .0
+    );
+    assert_snapshot!(
+        nav::rename(&f.db, f.program, f.file, f.offset, "g")
+            .unwrap_err()
+            .0
+    );
+    assert_snapshot!(
+        nav::rename(&f.db, f.program, f.file, f.offset, "while")
+            .unwrap_err()
+            .0
+    );
+    assert_snapshot!(
+        nav::rename(&f.db, f.program, f.file, f.offset, "sqrt")
+            .unwrap_err()
+            .0
+    );
+}
+
+#[test]
+fn rename_function_everywhere() {
+    let f = fixture(TWO_FILES);
+    let edits = nav::rename(&f.db, f.program, f.file, f.offset, "assist").unwrap();
+    let out: Vec<String> = edits.iter().map(|e| show(&f, e.file, e.range)).collect();
+    assert_snapshot!(out.join("\n"));
+    assert!(
+        nav::rename(&f.db, f.program, f.file, f.offset, "other").is_err(),
+        "clash with a function in b.pf"
+    );
+}
+
+fn labels(text: &str) -> Vec<String> {
+    let f = fixture(text);
+    completion::completions(&f.db, f.program, f.file, f.offset)
+        .into_iter()
+        .filter(|c| c.kind != completion::CompletionKind::Keyword)
+        .map(|c| format!("{:?} {} — {}", c.kind, c.label, c.detail))
+        .collect()
+}
+
+#[test]
+fn completion_is_scope_aware() {
+    let src = "float top(float a) {\n    float b = 1;\n    if (a > 0) {\n        float inner = 2;\n    }\n    $0\n    float later = 3;\n    return b;\n}\n";
+    let names: Vec<String> = labels(src)
+        .into_iter()
+        .filter(|l| l.starts_with("Local") || l.starts_with("Parameter"))
+        .collect();
+    assert_snapshot!(names.join("\n"));
+    let src = "float top(float a) {\n    float b = 1;\n    {\n        float inner = 2;\n        in$0\n    }\n    return b;\n}\n";
+    assert_snapshot!(labels(src).join("\n"));
+}
+
+#[test]
+fn completion_functions_snippets_typedefs() {
+    let src = with_cursor(SHADER, "    px_rc_ci = px_rc_ci", 4).replacen(
+        "$0px_rc_ci = px_rc_ci",
+        "ga$0\n    px_rc_ci = px_rc_ci",
+        1,
+    );
+    assert_snapshot!(labels(&src).join("\n"));
+    let src = with_cursor(SHADER, "    px_rc_ci = px_rc_ci", 4).replacen(
+        "$0px_rc_ci = px_rc_ci",
+        "il$0\n    px_rc_ci = px_rc_ci",
+        1,
+    );
+    let f = fixture(&src);
+    let c = completion::completions(&f.db, f.program, f.file, f.offset);
+    let snip = c.iter().find(|c| c.label == "illuminance").unwrap();
+    assert!(snip.is_snippet);
+    assert_snapshot!(snip.insert_text.clone().unwrap());
+    let src = with_cursor(SHADER, "{\n    varying", 2).replacen("$0", "sm$0", 1);
+    assert_snapshot!(labels(&src).join("\n"));
+}
+
+#[test]
+fn completion_rc_params_in_a_shader_parameter_list() {
+    let src = "light spot(float px_rc_l[3], px_$0) { }\n";
+    assert_snapshot!(labels(src).join("\n"));
+}
+
+#[test]
+fn signature_help_lists_overloads() {
+    let f = fixture(&with_cursor(SHADER, "Kd);", 0));
+    let h = signature::signature_help(&f.db, f.program, f.file, f.offset).unwrap();
+    let out: Vec<String> = h
+        .signatures
+        .iter()
+        .map(|s| {
+            let ps: Vec<&str> = s
+                .parameters
+                .iter()
+                .map(|(a, b)| &s.label[*a as usize..*b as usize])
+                .collect();
+            format!("{} [{}]", s.label, ps.join(" | "))
+        })
+        .collect();
+    assert_snapshot!(format!(
+        "{}\nactive signature {} parameter {}",
+        out.join("\n"),
+        h.active_signature,
+        h.active_parameter
+    ));
+}
+
+#[test]
+fn symbols_folding_selection() {
+    let f = fixture(SHADER);
+    let syms = symbols::document_symbols(&f.db, f.file);
+    let out: Vec<String> = syms
+        .iter()
+        .map(|s| {
+            format!(
+                "{:?} {} — {} [{}]",
+                s.kind,
+                s.name,
+                s.detail,
+                s.children
+                    .iter()
+                    .map(|c| format!("{} {}", c.name, c.detail))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })
+        .collect();
+    assert_snapshot!(out.join("\n"));
+    let ws = symbols::workspace_symbols(&f.db, f.program, "GA");
+    assert_eq!(
+        ws.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(),
+        ["gain", "gain"]
+    );
+    let folds = symbols::folding_ranges(&f.db, f.file);
+    let out: Vec<String> = folds
+        .iter()
+        .map(|(r, k)| {
+            format!(
+                "{k:?} {}..{}",
+                f.place(f.file, r.start()),
+                f.place(f.file, r.end())
+            )
+        })
+        .collect();
+    assert_snapshot!(out.join("\n"));
+    let f = fixture(&with_cursor(SHADER, "g + w", 0));
+    let sel = symbols::selection_ranges(&f.db, f.file, &[f.offset]);
+    let out: Vec<String> = sel[0].iter().take(5).map(|r| f.slice(f.file, *r)).collect();
+    assert_snapshot!(out.join("\n"));
+}
+
+#[test]
+fn semantic_tokens_carry_uniform_varying() {
+    let f = fixture(SHADER);
+    let toks = tokens::semantic_tokens(&f.db, f.file);
+    let out: Vec<String> = toks
+        .iter()
+        .filter(|t| {
+            matches!(
+                t.ty,
+                tokens::TokenType::Variable
+                    | tokens::TokenType::Parameter
+                    | tokens::TokenType::Function
+            )
+        })
+        .map(|t| {
+            let mods: Vec<&str> = tokens::TOKEN_MODIFIERS
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| t.modifiers & (1 << i) != 0)
+                .map(|(_, m)| *m)
+                .collect();
+            format!(
+                "{} {:?} {}",
+                show(&f, f.file, t.range),
+                t.ty,
+                mods.join(",")
+            )
+        })
+        .collect();
+    assert_snapshot!(out.join("\n"));
+    // never overlapping, in order
+    assert!(
+        toks.windows(2)
+            .all(|w| w[0].range.end() <= w[1].range.start())
+    );
+}
+
+#[test]
+fn inlay_hints() {
+    let f = fixture(SHADER);
+    let all = TextRange::up_to(crate::TextSize::of(f.file.text(&f.db).as_str()));
+    let hints = tokens::inlay_hints(&f.db, f.file, all);
+    let out: Vec<String> = hints
+        .iter()
+        .map(|h| format!("{} {:?} {:?}", f.place(f.file, h.offset), h.kind, h.label))
+        .collect();
+    assert_snapshot!(out.join("\n"));
+}
+
+#[test]
+fn code_action_makes_a_parameter_varying() {
+    let src = "//- a.pf
+float scale(uniform float x, float k);
+surface s(float px_rc_ci[3], float px_rc_s) {
+    float v = sc$0ale(px_rc_s, 2);
+    px_rc_ci = v * px_rc_ci;
+}
+//- b.pf
+float scale(uniform float x, float k) { return x * k; }
+";
+    let f = fixture(src);
+    let all = TextRange::up_to(crate::TextSize::of(f.file.text(&f.db).as_str()));
+    let acts = actions::code_actions(&f.db, f.program, f.file, all);
+    let out: Vec<String> = acts
+        .iter()
+        .map(|a| {
+            let edits: Vec<String> = a
+                .edits
+                .iter()
+                .map(|e| format!("{} → {:?}", show(&f, e.file, e.range), e.new_text))
+                .collect();
+            format!("{} ({:?})\n{}", a.title, a.fixes, edits.join("\n"))
+        })
+        .collect();
+    assert_snapshot!(out.join("\n"));
+    // no action when the fix is not certain (two overloads)
+    let src = "float h(float x) { return x; }\nfloat h(float x, float y) { return x; }\nsurface s(float px_rc_ci[3], float px_rc_s) { px_rc_ci = h(px_rc_s) * px_rc_ci; }\n";
+    let f = fixture(src);
+    let all = TextRange::up_to(crate::TextSize::of(f.file.text(&f.db).as_str()));
+    assert!(actions::code_actions(&f.db, f.program, f.file, all).is_empty());
+}

@@ -1,0 +1,1057 @@
+//! The LSP protocol layer: capabilities, the ordered write queue, reads on
+//! snapshots, diagnostics (pull or push, never both) and every request, each one a
+//! thin conversion around a `pfman_ide` function.
+
+use std::collections::{HashMap, HashSet};
+use std::panic::AssertUnwindSafe;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::Duration;
+
+use pfman_diag::Severity;
+use pfman_ide::{Database, Program, SourceFile, TextRange};
+use salsa::Database as _;
+use tokio::sync::{mpsc, watch};
+use tower_lsp_server::jsonrpc::{Error, ErrorCode, Result};
+use tower_lsp_server::ls_types::*;
+use tower_lsp_server::{Client, LanguageServer};
+
+use crate::convert::{Encoding, Lines, apply_change, code_link};
+use crate::state::{Analysis, Doc, FileMeta, Write};
+
+const CONTENT_MODIFIED: i64 = -32801;
+/// Quiet time before pushed diagnostics are computed.
+const DEBOUNCE: Duration = Duration::from_millis(40);
+
+/// Cancels a snapshot's queries when the request's future is dropped
+/// (`$/cancelRequest`, or a client gone).
+struct CancelOnDrop(Arc<OnceLock<salsa::CancellationToken>>);
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        if let Some(t) = self.0.get() {
+            t.cancel();
+        }
+    }
+}
+
+/// What a request's closure sees.
+pub struct Ctx<'a> {
+    pub db: &'a Database,
+    pub program: Program,
+    pub file: SourceFile,
+    pub meta: &'a HashMap<SourceFile, FileMeta>,
+    pub enc: Encoding,
+}
+
+impl Ctx<'_> {
+    pub fn lines(&self, f: SourceFile) -> Option<Lines<'_>> {
+        let m = self.meta.get(&f)?;
+        Some(Lines {
+            text: &m.text,
+            index: &m.index,
+            enc: self.enc,
+        })
+    }
+    pub fn uri(&self, f: SourceFile) -> Option<Uri> {
+        self.meta.get(&f).map(|m| m.uri.clone())
+    }
+    pub fn location(&self, f: SourceFile, r: TextRange) -> Option<Location> {
+        Some(Location::new(self.uri(f)?, self.lines(f)?.range(r)))
+    }
+}
+
+pub struct Shared {
+    pub client: Client,
+    pub docs: Mutex<HashMap<Uri, Doc>>,
+    pub analysis: Arc<Mutex<Analysis>>,
+    pub enc: Mutex<Encoding>,
+    pub pull: AtomicBool,
+    /// Sequence number of the last write queued / applied.
+    pub queued: AtomicU64,
+    pub applied: watch::Sender<u64>,
+    pub writes: mpsc::UnboundedSender<(u64, Write)>,
+    pub dirty: mpsc::UnboundedSender<()>,
+    pub roots: Mutex<Vec<std::path::PathBuf>>,
+    pub watch_dynamic: AtomicBool,
+}
+
+pub struct Backend {
+    pub s: Arc<Shared>,
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+fn content_modified() -> Error {
+    Error {
+        code: ErrorCode::ServerError(CONTENT_MODIFIED),
+        message: "content modified".into(),
+        data: None,
+    }
+}
+
+impl Backend {
+    pub fn new(client: Client) -> Backend {
+        let (applied, _) = watch::channel(0u64);
+        let (wtx, wrx) = mpsc::unbounded_channel();
+        let (dtx, drx) = mpsc::unbounded_channel();
+        let s = Arc::new(Shared {
+            client,
+            docs: Mutex::new(HashMap::new()),
+            analysis: Arc::new(Mutex::new(Analysis::default())),
+            enc: Mutex::new(Encoding::Utf16),
+            pull: AtomicBool::new(false),
+            queued: AtomicU64::new(0),
+            applied,
+            writes: wtx,
+            dirty: dtx,
+            roots: Mutex::new(Vec::new()),
+            watch_dynamic: AtomicBool::new(false),
+        });
+        tokio::spawn(writer(s.clone(), wrx));
+        tokio::spawn(pusher(s.clone(), drx));
+        Backend { s }
+    }
+}
+
+impl Shared {
+    /// Queues a write; returns synchronously (call it before any `.await`).
+    fn queue(&self, w: Write) {
+        let seq = self.queued.fetch_add(1, Ordering::SeqCst) + 1;
+        if self.writes.send((seq, w)).is_err() {
+            eprintln!("pfman-lsp: the writer has stopped; change dropped");
+        }
+    }
+
+    fn enc(&self) -> Encoding {
+        *lock(&self.enc)
+    }
+
+    /// Runs `f` on a snapshot that includes every write queued before the call.
+    async fn read<T, F>(&self, uri: Option<&Uri>, f: F) -> Result<Option<T>>
+    where
+        T: Send + 'static,
+        F: FnOnce(&Ctx<'_>) -> Option<T> + Send + 'static,
+    {
+        let target = self.queued.load(Ordering::SeqCst);
+        let mut rx = self.applied.subscribe();
+        if rx.wait_for(|v| *v >= target).await.is_err() {
+            return Err(Error::internal_error());
+        }
+        let analysis = self.analysis.clone();
+        let enc = self.enc();
+        let uri = uri.cloned();
+        let slot = Arc::new(OnceLock::new());
+        let _guard = CancelOnDrop(slot.clone());
+        let joined = tokio::task::spawn_blocking(move || {
+            let (db, program, file, meta) = {
+                let a = lock(&analysis);
+                let file = match &uri {
+                    Some(u) => match a.files.get(u) {
+                        Some(f) => Some(*f),
+                        None => return Ok(None),
+                    },
+                    None => None,
+                };
+                (a.db.clone(), a.program, file, a.meta.clone())
+            };
+            let _ = slot.set(db.cancellation_token());
+            let file = match file {
+                Some(f) => f,
+                None => match program.files(&db).first().copied() {
+                    Some(f) => f,
+                    None => return Ok(None),
+                },
+            };
+            salsa::Cancelled::catch(AssertUnwindSafe(|| {
+                let ctx = Ctx {
+                    db: &db,
+                    program,
+                    file,
+                    meta: &meta,
+                    enc,
+                };
+                f(&ctx)
+            }))
+        })
+        .await;
+        match joined {
+            Ok(Ok(v)) => Ok(v),
+            Ok(Err(_cancelled)) => Err(content_modified()),
+            Err(e) => {
+                eprintln!("pfman-lsp: a request failed: {e}");
+                Err(Error::internal_error())
+            }
+        }
+    }
+}
+
+/// The one writer: applies writes in order, on a blocking thread.
+async fn writer(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<(u64, Write)>) {
+    while let Some(first) = rx.recv().await {
+        let mut batch = vec![first];
+        while let Ok(more) = rx.try_recv() {
+            batch.push(more);
+        }
+        let last = batch.last().map_or(0, |(seq, _)| *seq);
+        let s2 = s.clone();
+        let done = tokio::task::spawn_blocking(move || {
+            let mut a = lock(&s2.analysis);
+            for (_, w) in batch {
+                let texts = |u: &Uri| lock(&s2.docs).get(u).map(|d| d.text.clone());
+                a.apply(w, &texts);
+            }
+        })
+        .await;
+        if let Err(e) = done {
+            eprintln!("pfman-lsp: applying a change failed: {e}");
+        }
+        s.applied.send_replace(last);
+        let _ = s.dirty.send(());
+    }
+}
+
+/// Push diagnostics (when the client does not pull): debounced, for the latest
+/// version of every open document.
+async fn pusher(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<()>) {
+    let mut last_sent: HashMap<Uri, Vec<Diagnostic>> = HashMap::new();
+    while rx.recv().await.is_some() {
+        // wait for a quiet moment
+        loop {
+            match tokio::time::timeout(DEBOUNCE, rx.recv()).await {
+                Ok(Some(())) => continue,
+                Ok(None) => return,
+                Err(_) => break,
+            }
+        }
+        if s.pull.load(Ordering::SeqCst) {
+            continue;
+        }
+        let open: Vec<(Uri, i32)> = lock(&s.docs)
+            .iter()
+            .map(|(u, d)| (u.clone(), d.version))
+            .collect();
+        // closed documents: clear once
+        let open_set: HashSet<&Uri> = open.iter().map(|(u, _)| u).collect();
+        let closed: Vec<Uri> = last_sent
+            .keys()
+            .filter(|u| !open_set.contains(u))
+            .cloned()
+            .collect();
+        for u in closed {
+            last_sent.remove(&u);
+            s.client.publish_diagnostics(u, Vec::new(), None).await;
+        }
+        for (uri, version) in open {
+            let u2 = uri.clone();
+            let res = s.read(Some(&uri), move |ctx| diagnostics(ctx, &u2)).await;
+            let Ok(Some(diags)) = res else { continue };
+            // only for the latest version
+            let current = lock(&s.docs).get(&uri).map(|d| d.version);
+            if current != Some(version) {
+                continue;
+            }
+            if last_sent.get(&uri) == Some(&diags) {
+                continue;
+            }
+            last_sent.insert(uri.clone(), diags.clone());
+            s.client
+                .publish_diagnostics(uri, diags, Some(version))
+                .await;
+        }
+    }
+}
+
+fn diagnostics(ctx: &Ctx<'_>, _uri: &Uri) -> Option<Vec<Diagnostic>> {
+    let lines = ctx.lines(ctx.file)?;
+    let ds = pfman_ide::diagnostics::file_diagnostics(ctx.db, ctx.program, ctx.file);
+    Some(
+        ds.into_iter()
+            .map(|d| {
+                let related: Vec<DiagnosticRelatedInformation> = d
+                    .related
+                    .iter()
+                    .filter_map(|(f, r, msg)| {
+                        Some(DiagnosticRelatedInformation {
+                            location: ctx.location(*f, *r)?,
+                            message: msg.clone(),
+                        })
+                    })
+                    .collect();
+                Diagnostic {
+                    range: lines.range(d.range),
+                    severity: Some(match d.severity {
+                        Severity::Error => DiagnosticSeverity::ERROR,
+                        Severity::Warning => DiagnosticSeverity::WARNING,
+                        Severity::Note => DiagnosticSeverity::INFORMATION,
+                    }),
+                    code: Some(NumberOrString::String(d.code.clone())),
+                    code_description: code_link(&d.code)
+                        .parse()
+                        .ok()
+                        .map(|href| CodeDescription { href }),
+                    source: Some("pfman".into()),
+                    message: d.message,
+                    related_information: if related.is_empty() {
+                        None
+                    } else {
+                        Some(related)
+                    },
+                    tags: None,
+                    data: None,
+                }
+            })
+            .collect(),
+    )
+}
+
+fn text_pos(p: &TextDocumentPositionParams) -> (Uri, Position) {
+    (p.text_document.uri.clone(), p.position)
+}
+
+fn markdown(value: String) -> HoverContents {
+    HoverContents::Markup(MarkupContent {
+        kind: MarkupKind::Markdown,
+        value,
+    })
+}
+
+fn semantic_legend() -> SemanticTokensLegend {
+    SemanticTokensLegend {
+        token_types: pfman_ide::tokens::TOKEN_TYPES
+            .iter()
+            .map(|t| SemanticTokenType::new(t))
+            .collect(),
+        token_modifiers: pfman_ide::tokens::TOKEN_MODIFIERS
+            .iter()
+            .map(|t| SemanticTokenModifier::new(t))
+            .collect(),
+    }
+}
+
+fn symbol_kind(k: pfman_ide::symbols::SymbolKind) -> SymbolKind {
+    use pfman_ide::symbols::SymbolKind as K;
+    match k {
+        K::Function => SymbolKind::FUNCTION,
+        K::Shader => SymbolKind::METHOD,
+        K::Typedef => SymbolKind::TYPE_PARAMETER,
+        K::Constant => SymbolKind::CONSTANT,
+        K::Parameter | K::Local => SymbolKind::VARIABLE,
+    }
+}
+
+#[allow(deprecated)]
+fn doc_symbol(lines: &Lines<'_>, s: pfman_ide::symbols::Symbol) -> DocumentSymbol {
+    DocumentSymbol {
+        name: s.name,
+        detail: Some(s.detail).filter(|d| !d.is_empty()),
+        kind: symbol_kind(s.kind),
+        tags: None,
+        deprecated: None,
+        range: lines.range(s.full_range),
+        selection_range: lines.range(s.focus_range),
+        children: Some(
+            s.children
+                .into_iter()
+                .map(|c| doc_symbol(lines, c))
+                .collect(),
+        ),
+    }
+}
+
+fn edits_to_workspace(
+    ctx: &Ctx<'_>,
+    edits: Vec<pfman_ide::nav::TextEdit>,
+) -> Option<WorkspaceEdit> {
+    let mut changes: HashMap<Uri, Vec<TextEdit>> = HashMap::new();
+    for e in edits {
+        let uri = ctx.uri(e.file)?;
+        let range = ctx.lines(e.file)?.range(e.range);
+        changes.entry(uri).or_default().push(TextEdit {
+            range,
+            new_text: e.new_text,
+        });
+    }
+    Some(WorkspaceEdit {
+        changes: Some(changes),
+        document_changes: None,
+        change_annotations: None,
+    })
+}
+
+impl LanguageServer for Backend {
+    async fn initialize(&self, p: InitializeParams) -> Result<InitializeResult> {
+        let caps = &p.capabilities;
+        let offered = caps
+            .general
+            .as_ref()
+            .and_then(|g| g.position_encodings.clone())
+            .unwrap_or_default();
+        let enc = if offered.contains(&PositionEncodingKind::UTF8) {
+            Encoding::Utf8
+        } else {
+            Encoding::Utf16
+        };
+        *lock(&self.s.enc) = enc;
+        let pull = caps
+            .text_document
+            .as_ref()
+            .is_some_and(|t| t.diagnostic.is_some());
+        self.s.pull.store(pull, Ordering::SeqCst);
+        let dynamic = caps
+            .workspace
+            .as_ref()
+            .and_then(|w| w.did_change_watched_files.as_ref())
+            .and_then(|d| d.dynamic_registration)
+            .unwrap_or(false);
+        self.s.watch_dynamic.store(dynamic, Ordering::SeqCst);
+        let mut roots = Vec::new();
+        for f in p.workspace_folders.iter().flatten() {
+            if let Some(path) = f.uri.to_file_path() {
+                roots.push(path.into_owned());
+            }
+        }
+        #[allow(deprecated)]
+        if roots.is_empty()
+            && let Some(path) = p.root_uri.as_ref().and_then(|u| u.to_file_path())
+        {
+            roots.push(path.into_owned());
+        }
+        *lock(&self.s.roots) = roots;
+        eprintln!(
+            "pfman-lsp: initialize (encoding {enc:?}, {} diagnostics)",
+            if pull { "pull" } else { "push" }
+        );
+        Ok(InitializeResult {
+            server_info: Some(ServerInfo {
+                name: "pfman-lsp".into(),
+                version: Some(env!("CARGO_PKG_VERSION").into()),
+            }),
+            capabilities: ServerCapabilities {
+                position_encoding: Some(match enc {
+                    Encoding::Utf8 => PositionEncodingKind::UTF8,
+                    Encoding::Utf16 => PositionEncodingKind::UTF16,
+                }),
+                text_document_sync: Some(TextDocumentSyncCapability::Options(
+                    TextDocumentSyncOptions {
+                        open_close: Some(true),
+                        change: Some(TextDocumentSyncKind::INCREMENTAL),
+                        ..Default::default()
+                    },
+                )),
+                hover_provider: Some(HoverProviderCapability::Simple(true)),
+                definition_provider: Some(OneOf::Left(true)),
+                declaration_provider: Some(DeclarationCapability::Simple(true)),
+                references_provider: Some(OneOf::Left(true)),
+                document_highlight_provider: Some(OneOf::Left(true)),
+                rename_provider: Some(OneOf::Right(RenameOptions {
+                    prepare_provider: Some(true),
+                    work_done_progress_options: Default::default(),
+                })),
+                completion_provider: Some(CompletionOptions {
+                    trigger_characters: Some(vec!["_".into()]),
+                    ..Default::default()
+                }),
+                signature_help_provider: Some(SignatureHelpOptions {
+                    trigger_characters: Some(vec!["(".into(), ",".into()]),
+                    retrigger_characters: None,
+                    work_done_progress_options: Default::default(),
+                }),
+                document_symbol_provider: Some(OneOf::Left(true)),
+                workspace_symbol_provider: Some(OneOf::Left(true)),
+                folding_range_provider: Some(FoldingRangeProviderCapability::Simple(true)),
+                selection_range_provider: Some(SelectionRangeProviderCapability::Simple(true)),
+                semantic_tokens_provider: Some(
+                    SemanticTokensServerCapabilities::SemanticTokensOptions(
+                        SemanticTokensOptions {
+                            legend: semantic_legend(),
+                            full: Some(SemanticTokensFullOptions::Bool(true)),
+                            range: None,
+                            work_done_progress_options: Default::default(),
+                        },
+                    ),
+                ),
+                inlay_hint_provider: Some(OneOf::Left(true)),
+                code_action_provider: Some(CodeActionProviderCapability::Simple(true)),
+                diagnostic_provider: if pull {
+                    Some(DiagnosticServerCapabilities::Options(DiagnosticOptions {
+                        identifier: Some("pfman".into()),
+                        inter_file_dependencies: true,
+                        workspace_diagnostics: false,
+                        work_done_progress_options: Default::default(),
+                    }))
+                } else {
+                    None
+                },
+                ..Default::default()
+            },
+            offset_encoding: None,
+        })
+    }
+
+    async fn initialized(&self, _: InitializedParams) {
+        let roots = lock(&self.s.roots).clone();
+        if !roots.is_empty() {
+            self.s.queue(Write::LoadRoots(roots));
+        }
+        if self.s.watch_dynamic.load(Ordering::SeqCst) {
+            let opts = DidChangeWatchedFilesRegistrationOptions {
+                watchers: vec![FileSystemWatcher {
+                    glob_pattern: GlobPattern::String("**/*.pf".into()),
+                    kind: None,
+                }],
+            };
+            let reg = Registration {
+                id: "pfman-watch".into(),
+                method: "workspace/didChangeWatchedFiles".into(),
+                register_options: serde_json::to_value(opts).ok(),
+            };
+            if let Err(e) = self.s.client.register_capability(vec![reg]).await {
+                eprintln!("pfman-lsp: could not register file watching: {e}");
+            }
+        }
+    }
+
+    async fn shutdown(&self) -> Result<()> {
+        eprintln!("pfman-lsp: shutdown");
+        Ok(())
+    }
+
+    async fn did_open(&self, p: DidOpenTextDocumentParams) {
+        let d = p.text_document;
+        lock(&self.s.docs).insert(
+            d.uri.clone(),
+            Doc {
+                text: d.text,
+                version: d.version,
+            },
+        );
+        self.s.queue(Write::Sync(d.uri));
+    }
+
+    async fn did_change(&self, p: DidChangeTextDocumentParams) {
+        // applied here, before any await: notifications are handled concurrently
+        let uri = p.text_document.uri;
+        let version = p.text_document.version;
+        let enc = self.s.enc();
+        {
+            let mut docs = lock(&self.s.docs);
+            let Some(doc) = docs.get_mut(&uri) else {
+                eprintln!(
+                    "pfman-lsp: didChange for a document that is not open: {}",
+                    uri.as_str()
+                );
+                return;
+            };
+            if version <= doc.version {
+                eprintln!(
+                    "pfman-lsp: stale didChange (version {version} ≤ {}) ignored",
+                    doc.version
+                );
+                return;
+            }
+            for c in p.content_changes {
+                apply_change(&mut doc.text, enc, c.range, &c.text);
+            }
+            doc.version = version;
+        }
+        self.s.queue(Write::Sync(uri));
+    }
+
+    async fn did_close(&self, p: DidCloseTextDocumentParams) {
+        lock(&self.s.docs).remove(&p.text_document.uri);
+        self.s.queue(Write::Close(p.text_document.uri));
+    }
+
+    async fn did_change_watched_files(&self, p: DidChangeWatchedFilesParams) {
+        let changes: Vec<(Uri, bool)> = p
+            .changes
+            .into_iter()
+            .filter(|c| c.uri.as_str().ends_with(".pf"))
+            .map(|c| (c.uri, c.typ == FileChangeType::DELETED))
+            .collect();
+        self.s.queue(Write::Disk(changes));
+    }
+
+    async fn diagnostic(
+        &self,
+        p: DocumentDiagnosticParams,
+    ) -> Result<DocumentDiagnosticReportResult> {
+        let uri = p.text_document.uri;
+        let u2 = uri.clone();
+        let items = self
+            .s
+            .read(Some(&uri), move |ctx| diagnostics(ctx, &u2))
+            .await?
+            .unwrap_or_default();
+        Ok(DocumentDiagnosticReportResult::Report(
+            DocumentDiagnosticReport::Full(RelatedFullDocumentDiagnosticReport {
+                related_documents: None,
+                full_document_diagnostic_report: FullDocumentDiagnosticReport {
+                    result_id: None,
+                    items,
+                },
+            }),
+        ))
+    }
+
+    async fn hover(&self, p: HoverParams) -> Result<Option<Hover>> {
+        let (uri, pos) = text_pos(&p.text_document_position_params);
+        self.s
+            .read(Some(&uri), move |ctx| {
+                let lines = ctx.lines(ctx.file)?;
+                let h = pfman_ide::hover::hover(ctx.db, ctx.program, ctx.file, lines.offset(pos))?;
+                Some(Hover {
+                    contents: markdown(h.markdown),
+                    range: Some(lines.range(h.range)),
+                })
+            })
+            .await
+    }
+
+    async fn goto_definition(
+        &self,
+        p: GotoDefinitionParams,
+    ) -> Result<Option<GotoDefinitionResponse>> {
+        let (uri, pos) = text_pos(&p.text_document_position_params);
+        self.s
+            .read(Some(&uri), move |ctx| {
+                let o = ctx.lines(ctx.file)?.offset(pos);
+                let locs: Vec<Location> =
+                    pfman_ide::nav::goto_definition(ctx.db, ctx.program, ctx.file, o)
+                        .into_iter()
+                        .filter_map(|t| ctx.location(t.file, t.focus_range))
+                        .collect();
+                if locs.is_empty() {
+                    None
+                } else {
+                    Some(GotoDefinitionResponse::Array(locs))
+                }
+            })
+            .await
+    }
+
+    async fn goto_declaration(
+        &self,
+        p: GotoDefinitionParams,
+    ) -> Result<Option<GotoDefinitionResponse>> {
+        let (uri, pos) = text_pos(&p.text_document_position_params);
+        self.s
+            .read(Some(&uri), move |ctx| {
+                let o = ctx.lines(ctx.file)?.offset(pos);
+                let locs: Vec<Location> =
+                    pfman_ide::nav::goto_declaration(ctx.db, ctx.program, ctx.file, o)
+                        .into_iter()
+                        .filter_map(|t| ctx.location(t.file, t.focus_range))
+                        .collect();
+                if locs.is_empty() {
+                    None
+                } else {
+                    Some(GotoDefinitionResponse::Array(locs))
+                }
+            })
+            .await
+    }
+
+    async fn references(&self, p: ReferenceParams) -> Result<Option<Vec<Location>>> {
+        let (uri, pos) = text_pos(&p.text_document_position);
+        let decl = p.context.include_declaration;
+        self.s
+            .read(Some(&uri), move |ctx| {
+                let o = ctx.lines(ctx.file)?.offset(pos);
+                Some(
+                    pfman_ide::nav::references(ctx.db, ctx.program, ctx.file, o, decl)
+                        .into_iter()
+                        .filter_map(|r| ctx.location(r.file, r.range))
+                        .collect(),
+                )
+            })
+            .await
+    }
+
+    async fn document_highlight(
+        &self,
+        p: DocumentHighlightParams,
+    ) -> Result<Option<Vec<DocumentHighlight>>> {
+        let (uri, pos) = text_pos(&p.text_document_position_params);
+        self.s
+            .read(Some(&uri), move |ctx| {
+                let lines = ctx.lines(ctx.file)?;
+                let o = lines.offset(pos);
+                Some(
+                    pfman_ide::nav::highlight(ctx.db, ctx.program, ctx.file, o)
+                        .into_iter()
+                        .map(|r| DocumentHighlight {
+                            range: lines.range(r.range),
+                            kind: Some(if r.is_declaration {
+                                DocumentHighlightKind::WRITE
+                            } else {
+                                DocumentHighlightKind::READ
+                            }),
+                        })
+                        .collect(),
+                )
+            })
+            .await
+    }
+
+    async fn prepare_rename(
+        &self,
+        p: TextDocumentPositionParams,
+    ) -> Result<Option<PrepareRenameResponse>> {
+        let (uri, pos) = text_pos(&p);
+        let r = self
+            .s
+            .read(Some(&uri), move |ctx| {
+                let lines = ctx.lines(ctx.file)?;
+                Some(
+                    pfman_ide::nav::prepare_rename(ctx.db, ctx.file, lines.offset(pos))
+                        .map(|r| lines.range(r)),
+                )
+            })
+            .await?;
+        match r {
+            Some(Ok(range)) => Ok(Some(PrepareRenameResponse::Range(range))),
+            Some(Err(e)) => Err(Error::invalid_params(e.0)),
+            None => Ok(None),
+        }
+    }
+
+    async fn rename(&self, p: RenameParams) -> Result<Option<WorkspaceEdit>> {
+        let (uri, pos) = text_pos(&p.text_document_position);
+        let new_name = p.new_name;
+        let r = self
+            .s
+            .read(Some(&uri), move |ctx| {
+                let o = ctx.lines(ctx.file)?.offset(pos);
+                Some(
+                    pfman_ide::nav::rename(ctx.db, ctx.program, ctx.file, o, &new_name)
+                        .map(|e| edits_to_workspace(ctx, e)),
+                )
+            })
+            .await?;
+        match r {
+            Some(Ok(edit)) => Ok(edit),
+            Some(Err(e)) => Err(Error::invalid_params(e.0)),
+            None => Ok(None),
+        }
+    }
+
+    async fn completion(&self, p: CompletionParams) -> Result<Option<CompletionResponse>> {
+        let (uri, pos) = text_pos(&p.text_document_position);
+        self.s
+            .read(Some(&uri), move |ctx| {
+                use pfman_ide::completion::CompletionKind as K;
+                let o = ctx.lines(ctx.file)?.offset(pos);
+                let items = pfman_ide::completion::completions(ctx.db, ctx.program, ctx.file, o)
+                    .into_iter()
+                    .map(|c| CompletionItem {
+                        label: c.label,
+                        kind: Some(match c.kind {
+                            K::Local => CompletionItemKind::VARIABLE,
+                            K::Parameter => CompletionItemKind::VARIABLE,
+                            K::Constant => CompletionItemKind::CONSTANT,
+                            K::Function => CompletionItemKind::FUNCTION,
+                            K::Typedef => CompletionItemKind::TYPE_PARAMETER,
+                            K::Keyword => CompletionItemKind::KEYWORD,
+                            K::Snippet => CompletionItemKind::SNIPPET,
+                        }),
+                        detail: Some(c.detail),
+                        documentation: c.documentation.map(|d| {
+                            Documentation::MarkupContent(MarkupContent {
+                                kind: MarkupKind::Markdown,
+                                value: d,
+                            })
+                        }),
+                        insert_text_format: Some(if c.is_snippet {
+                            InsertTextFormat::SNIPPET
+                        } else {
+                            InsertTextFormat::PLAIN_TEXT
+                        }),
+                        insert_text: c.insert_text,
+                        ..Default::default()
+                    })
+                    .collect();
+                Some(CompletionResponse::Array(items))
+            })
+            .await
+    }
+
+    async fn signature_help(&self, p: SignatureHelpParams) -> Result<Option<SignatureHelp>> {
+        let (uri, pos) = text_pos(&p.text_document_position_params);
+        self.s
+            .read(Some(&uri), move |ctx| {
+                let o = ctx.lines(ctx.file)?.offset(pos);
+                let h = pfman_ide::signature::signature_help(ctx.db, ctx.program, ctx.file, o)?;
+                Some(SignatureHelp {
+                    signatures: h
+                        .signatures
+                        .into_iter()
+                        .map(|s| {
+                            // parameter offsets in UTF-16 code units of the label
+                            let utf16 = |b: u32| {
+                                s.label
+                                    .get(..b as usize)
+                                    .map_or(b, |p| p.encode_utf16().count() as u32)
+                            };
+                            SignatureInformation {
+                                parameters: Some(
+                                    s.parameters
+                                        .iter()
+                                        .map(|(a, b)| ParameterInformation {
+                                            label: ParameterLabel::LabelOffsets([
+                                                utf16(*a),
+                                                utf16(*b),
+                                            ]),
+                                            documentation: None,
+                                        })
+                                        .collect(),
+                                ),
+                                documentation: s.documentation.clone().map(|d| {
+                                    Documentation::MarkupContent(MarkupContent {
+                                        kind: MarkupKind::Markdown,
+                                        value: d,
+                                    })
+                                }),
+                                label: s.label.clone(),
+                                active_parameter: None,
+                            }
+                        })
+                        .collect(),
+                    active_signature: Some(h.active_signature),
+                    active_parameter: Some(h.active_parameter),
+                })
+            })
+            .await
+    }
+
+    async fn document_symbol(
+        &self,
+        p: DocumentSymbolParams,
+    ) -> Result<Option<DocumentSymbolResponse>> {
+        self.s
+            .read(Some(&p.text_document.uri), move |ctx| {
+                let lines = ctx.lines(ctx.file)?;
+                let syms = pfman_ide::symbols::document_symbols(ctx.db, ctx.file);
+                Some(DocumentSymbolResponse::Nested(
+                    syms.into_iter().map(|s| doc_symbol(&lines, s)).collect(),
+                ))
+            })
+            .await
+    }
+
+    async fn symbol(&self, p: WorkspaceSymbolParams) -> Result<Option<WorkspaceSymbolResponse>> {
+        let q = p.query;
+        self.s
+            .read(None, move |ctx| {
+                #[allow(deprecated)]
+                let syms = pfman_ide::symbols::workspace_symbols(ctx.db, ctx.program, &q)
+                    .into_iter()
+                    .filter_map(|s| {
+                        Some(SymbolInformation {
+                            location: ctx.location(s.file, s.focus_range)?,
+                            name: s.name,
+                            kind: symbol_kind(s.kind),
+                            tags: None,
+                            deprecated: None,
+                            container_name: None,
+                        })
+                    })
+                    .collect();
+                Some(WorkspaceSymbolResponse::Flat(syms))
+            })
+            .await
+    }
+
+    async fn folding_range(&self, p: FoldingRangeParams) -> Result<Option<Vec<FoldingRange>>> {
+        self.s
+            .read(Some(&p.text_document.uri), move |ctx| {
+                let lines = ctx.lines(ctx.file)?;
+                Some(
+                    pfman_ide::symbols::folding_ranges(ctx.db, ctx.file)
+                        .into_iter()
+                        .map(|(r, k)| {
+                            let r = lines.range(r);
+                            FoldingRange {
+                                start_line: r.start.line,
+                                start_character: None,
+                                end_line: r.end.line,
+                                end_character: None,
+                                kind: Some(match k {
+                                    pfman_ide::symbols::FoldKind::Region => {
+                                        FoldingRangeKind::Region
+                                    }
+                                    pfman_ide::symbols::FoldKind::Comment => {
+                                        FoldingRangeKind::Comment
+                                    }
+                                }),
+                                collapsed_text: None,
+                            }
+                        })
+                        .filter(|f| f.end_line > f.start_line)
+                        .collect(),
+                )
+            })
+            .await
+    }
+
+    async fn selection_range(
+        &self,
+        p: SelectionRangeParams,
+    ) -> Result<Option<Vec<SelectionRange>>> {
+        let positions = p.positions;
+        self.s
+            .read(Some(&p.text_document.uri), move |ctx| {
+                let lines = ctx.lines(ctx.file)?;
+                let offsets: Vec<_> = positions.iter().map(|p| lines.offset(*p)).collect();
+                let chains = pfman_ide::symbols::selection_ranges(ctx.db, ctx.file, &offsets);
+                Some(
+                    chains
+                        .into_iter()
+                        .zip(&positions)
+                        .map(|(chain, p)| {
+                            let mut sel: Option<SelectionRange> = None;
+                            for r in chain.into_iter().rev() {
+                                sel = Some(SelectionRange {
+                                    range: lines.range(r),
+                                    parent: sel.map(Box::new),
+                                });
+                            }
+                            sel.unwrap_or(SelectionRange {
+                                range: Range::new(*p, *p),
+                                parent: None,
+                            })
+                        })
+                        .collect(),
+                )
+            })
+            .await
+    }
+
+    async fn semantic_tokens_full(
+        &self,
+        p: SemanticTokensParams,
+    ) -> Result<Option<SemanticTokensResult>> {
+        self.s
+            .read(Some(&p.text_document.uri), move |ctx| {
+                let lines = ctx.lines(ctx.file)?;
+                let mut data = Vec::new();
+                let (mut pl, mut pc) = (0u32, 0u32);
+                for t in pfman_ide::tokens::semantic_tokens(ctx.db, ctx.file) {
+                    // multi-line tokens (block comments) are split per line
+                    for piece in lines.index.lines(t.range) {
+                        let r = lines.range(piece);
+                        let len = if r.end.line == r.start.line {
+                            r.end.character - r.start.character
+                        } else {
+                            let text = ctx
+                                .meta
+                                .get(&ctx.file)
+                                .map(|m| m.text.clone())
+                                .unwrap_or_default();
+                            let s = text
+                                .get(usize::from(piece.start())..usize::from(piece.end()))
+                                .unwrap_or("")
+                                .trim_end_matches(['\n', '\r']);
+                            match lines.enc {
+                                crate::convert::Encoding::Utf8 => s.len() as u32,
+                                crate::convert::Encoding::Utf16 => s.encode_utf16().count() as u32,
+                            }
+                        };
+                        if len == 0 {
+                            continue;
+                        }
+                        let dl = r.start.line - pl;
+                        let dc = if dl == 0 {
+                            r.start.character - pc
+                        } else {
+                            r.start.character
+                        };
+                        data.push(SemanticToken {
+                            delta_line: dl,
+                            delta_start: dc,
+                            length: len,
+                            token_type: t.ty as u32,
+                            token_modifiers_bitset: t.modifiers,
+                        });
+                        pl = r.start.line;
+                        pc = r.start.character;
+                    }
+                }
+                Some(SemanticTokensResult::Tokens(SemanticTokens {
+                    result_id: None,
+                    data,
+                }))
+            })
+            .await
+    }
+
+    async fn inlay_hint(&self, p: InlayHintParams) -> Result<Option<Vec<InlayHint>>> {
+        let range = p.range;
+        self.s
+            .read(Some(&p.text_document.uri), move |ctx| {
+                let lines = ctx.lines(ctx.file)?;
+                let r = lines.text_range(range);
+                Some(
+                    pfman_ide::tokens::inlay_hints(ctx.db, ctx.file, r)
+                        .into_iter()
+                        .map(|h| InlayHint {
+                            position: lines.position(h.offset),
+                            label: InlayHintLabel::String(h.label),
+                            kind: Some(match h.kind {
+                                pfman_ide::tokens::HintKind::Type => InlayHintKind::TYPE,
+                                pfman_ide::tokens::HintKind::Parameter => InlayHintKind::PARAMETER,
+                            }),
+                            text_edits: None,
+                            tooltip: None,
+                            padding_left: None,
+                            padding_right: Some(matches!(
+                                h.kind,
+                                pfman_ide::tokens::HintKind::Parameter
+                            )),
+                            data: None,
+                        })
+                        .collect(),
+                )
+            })
+            .await
+    }
+
+    async fn code_action(&self, p: CodeActionParams) -> Result<Option<CodeActionResponse>> {
+        let range = p.range;
+        let diags = p.context.diagnostics;
+        self.s
+            .read(Some(&p.text_document.uri), move |ctx| {
+                let lines = ctx.lines(ctx.file)?;
+                let r = lines.text_range(range);
+                let actions = pfman_ide::actions::code_actions(ctx.db, ctx.program, ctx.file, r)
+                    .into_iter()
+                    .filter_map(|a| {
+                        let arange = lines.range(a.range);
+                        let fixes: Vec<Diagnostic> = diags
+                            .iter()
+                            .filter(|d| {
+                                a.fixes.as_deref().is_some_and(|c| {
+                                    d.code == Some(NumberOrString::String(c.to_string()))
+                                }) && d.range == arange
+                            })
+                            .cloned()
+                            .collect();
+                        Some(CodeActionOrCommand::CodeAction(CodeAction {
+                            title: a.title,
+                            kind: Some(CodeActionKind::QUICKFIX),
+                            diagnostics: if fixes.is_empty() { None } else { Some(fixes) },
+                            edit: Some(edits_to_workspace(ctx, a.edits)?),
+                            command: None,
+                            is_preferred: Some(true),
+                            disabled: None,
+                            data: None,
+                        }))
+                    })
+                    .collect();
+                Some(actions)
+            })
+            .await
+    }
+}

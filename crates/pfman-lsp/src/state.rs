@@ -1,0 +1,213 @@
+//! The server's state: open documents (edited in order, synchronously, by the
+//! notification handlers) and the salsa database with the workspace's files.
+//!
+//! Threading (see the project's rust-stack notes): the database is only touched on
+//! blocking threads; writes go through one ordered queue ([`Write`]) drained by one
+//! writer task; reads clone the database under the lock and run on a blocking thread.
+
+use std::collections::{HashMap, HashSet};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use line_index::LineIndex;
+use pfman_ide::{Database, Program, SourceFile};
+use salsa::Setter as _;
+use tower_lsp_server::ls_types::Uri;
+
+/// An open document, as the client sees it.
+pub struct Doc {
+    pub text: String,
+    pub version: i32,
+}
+
+/// What a file is, for requests: its URI and line index.
+#[derive(Clone)]
+pub struct FileMeta {
+    pub uri: Uri,
+    pub index: Arc<LineIndex>,
+    pub text: Arc<str>,
+}
+
+/// The salsa side.
+pub struct Analysis {
+    pub db: Database,
+    pub program: Program,
+    pub files: HashMap<Uri, SourceFile>,
+    /// Copy-on-write so that a request can take it along cheaply.
+    pub meta: Arc<HashMap<SourceFile, FileMeta>>,
+    /// Files of the workspace on disk (loaded at start or watched).
+    pub on_disk: HashSet<Uri>,
+    /// Open documents: their text comes from the client, not the disk.
+    pub open: HashSet<Uri>,
+}
+
+impl Default for Analysis {
+    fn default() -> Self {
+        let db = Database::default();
+        let program = Program::new(&db, Vec::new());
+        Analysis {
+            db,
+            program,
+            files: HashMap::new(),
+            meta: Arc::new(HashMap::new()),
+            on_disk: HashSet::new(),
+            open: HashSet::new(),
+        }
+    }
+}
+
+/// A change to apply to the database, in the order the client sent them.
+#[derive(Debug)]
+pub enum Write {
+    /// An open document's text changed (or it was opened): take it from the store.
+    Sync(Uri),
+    /// A document was closed.
+    Close(Uri),
+    /// Files on disk changed (`true`: deleted); they are read when applied.
+    Disk(Vec<(Uri, bool)>),
+    /// Load every `.pf` file under these folders.
+    LoadRoots(Vec<PathBuf>),
+}
+
+impl Analysis {
+    fn refresh_program(&mut self) {
+        let mut files: Vec<SourceFile> = self.files.values().copied().collect();
+        files.sort_by_key(|f| f.path(&self.db).clone());
+        if *self.program.files(&self.db) != files {
+            self.program.set_files(&mut self.db).to(files);
+        }
+    }
+
+    /// Sets (or creates) the text of `uri`.
+    pub fn set_text(&mut self, uri: &Uri, text: String) {
+        let arc: Arc<str> = Arc::from(text.as_str());
+        let file = match self.files.get(uri) {
+            Some(&f) => {
+                if f.text(&self.db) != &text {
+                    f.set_text(&mut self.db).to(text);
+                }
+                f
+            }
+            None => {
+                let f = SourceFile::new(&self.db, uri.as_str().to_string(), text);
+                self.files.insert(uri.clone(), f);
+                f
+            }
+        };
+        let index = Arc::new(LineIndex::new(&arc));
+        Arc::make_mut(&mut self.meta).insert(
+            file,
+            FileMeta {
+                uri: uri.clone(),
+                index,
+                text: arc,
+            },
+        );
+    }
+
+    pub fn remove(&mut self, uri: &Uri) {
+        if let Some(f) = self.files.remove(uri) {
+            Arc::make_mut(&mut self.meta).remove(&f);
+        }
+    }
+
+    /// Applies one write. `docs` gives open documents' current text.
+    pub fn apply(&mut self, w: Write, doc_text: &dyn Fn(&Uri) -> Option<String>) {
+        match w {
+            Write::Sync(uri) => {
+                if let Some(t) = doc_text(&uri) {
+                    self.open.insert(uri.clone());
+                    self.set_text(&uri, t);
+                }
+            }
+            Write::Close(uri) => {
+                self.open.remove(&uri);
+                let disk = if self.on_disk.contains(&uri) {
+                    read_uri(&uri)
+                } else {
+                    None
+                };
+                match disk {
+                    Some(t) => self.set_text(&uri, t),
+                    None => self.remove(&uri),
+                }
+            }
+            Write::LoadRoots(roots) => {
+                let mut n = 0;
+                for r in roots {
+                    for p in find_pf_files(&r, MAX_WORKSPACE_FILES) {
+                        if let (Some(uri), Ok(text)) =
+                            (Uri::from_file_path(&p), std::fs::read_to_string(&p))
+                        {
+                            self.on_disk.insert(uri.clone());
+                            if !self.open.contains(&uri) {
+                                self.set_text(&uri, text);
+                            }
+                            n += 1;
+                        }
+                    }
+                }
+                eprintln!("pfman-lsp: {n} workspace file(s) loaded");
+            }
+            Write::Disk(changes) => {
+                for (uri, deleted) in changes {
+                    let text = if deleted { None } else { read_uri(&uri) };
+                    match text {
+                        Some(t) => {
+                            self.on_disk.insert(uri.clone());
+                            if !self.open.contains(&uri) {
+                                self.set_text(&uri, t);
+                            }
+                        }
+                        None => {
+                            self.on_disk.remove(&uri);
+                            if !self.open.contains(&uri) {
+                                self.remove(&uri);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        self.refresh_program();
+    }
+}
+
+/// The text of a `file:` URI on disk.
+pub fn read_uri(uri: &Uri) -> Option<String> {
+    let path = uri.to_file_path()?;
+    std::fs::read_to_string(path.as_ref()).ok()
+}
+
+/// At most this many workspace files are loaded from disk.
+pub const MAX_WORKSPACE_FILES: usize = 5000;
+
+/// Every `.pf` file under `root` (hidden folders, `target` and `node_modules`
+/// skipped; at most `limit` files).
+pub fn find_pf_files(root: &Path, limit: usize) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        let mut entries: Vec<_> = entries.filter_map(Result::ok).collect();
+        entries.sort_by_key(|e| e.file_name());
+        for e in entries {
+            let name = e.file_name();
+            let name = name.to_string_lossy();
+            let Ok(ft) = e.file_type() else { continue };
+            if ft.is_dir() {
+                if !name.starts_with('.') && name != "target" && name != "node_modules" {
+                    stack.push(e.path());
+                }
+            } else if ft.is_file() && name.ends_with(".pf") {
+                out.push(e.path());
+                if out.len() >= limit {
+                    return out;
+                }
+            }
+        }
+    }
+    out
+}

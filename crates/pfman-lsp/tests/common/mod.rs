@@ -1,0 +1,250 @@
+//! A small JSON-RPC client that drives the real `pfman-lsp` binary over stdio.
+#![allow(dead_code)]
+
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::time::{Duration, Instant};
+
+use serde_json::{Value, json};
+
+pub const TIMEOUT: Duration = Duration::from_secs(30);
+
+pub struct Lsp {
+    pub child: Child,
+    stdin: Option<ChildStdin>,
+    rx: Receiver<Value>,
+    next_id: i64,
+    /// Notifications and server requests received while waiting for something else.
+    pub backlog: Vec<Value>,
+}
+
+fn read_message(r: &mut impl BufRead) -> Option<Value> {
+    let mut len = None;
+    loop {
+        let mut line = String::new();
+        if r.read_line(&mut line).ok()? == 0 {
+            return None;
+        }
+        let line = line.trim_end();
+        if line.is_empty() {
+            break;
+        }
+        if let Some(v) = line.strip_prefix("Content-Length:") {
+            len = v.trim().parse::<usize>().ok();
+        }
+    }
+    let mut buf = vec![0; len?];
+    r.read_exact(&mut buf).ok()?;
+    serde_json::from_slice(&buf).ok()
+}
+
+impl Lsp {
+    pub fn spawn() -> Lsp {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_pfman-lsp"))
+            .arg("--stdio")
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start pfman-lsp");
+        let stdout = child.stdout.take().expect("stdout");
+        let (tx, rx) = channel();
+        std::thread::spawn(move || {
+            let mut r = BufReader::new(stdout);
+            while let Some(v) = read_message(&mut r) {
+                if tx.send(v).is_err() {
+                    break;
+                }
+            }
+        });
+        let stdin = child.stdin.take();
+        Lsp {
+            child,
+            stdin,
+            rx,
+            next_id: 1,
+            backlog: Vec::new(),
+        }
+    }
+
+    pub fn send_raw(&mut self, bytes: &[u8]) {
+        let s = self.stdin.as_mut().expect("stdin open");
+        s.write_all(bytes).expect("write");
+        s.flush().expect("flush");
+    }
+
+    pub fn send(&mut self, v: &Value) {
+        let body = serde_json::to_vec(v).unwrap();
+        let mut msg = format!("Content-Length: {}\r\n\r\n", body.len()).into_bytes();
+        msg.extend(body);
+        self.send_raw(&msg);
+    }
+
+    pub fn notify(&mut self, method: &str, params: Value) {
+        self.send(&json!({"jsonrpc": "2.0", "method": method, "params": params}));
+    }
+
+    /// Sends a request; returns its id.
+    pub fn request_async(&mut self, method: &str, params: Value) -> i64 {
+        let id = self.next_id;
+        self.next_id += 1;
+        self.send(&json!({"jsonrpc": "2.0", "id": id, "method": method, "params": params}));
+        id
+    }
+
+    fn recv(&mut self, deadline: Instant) -> Option<Value> {
+        let left = deadline.saturating_duration_since(Instant::now());
+        match self.rx.recv_timeout(left) {
+            Ok(v) => {
+                // answer server requests (registerCapability, …) so the server goes on
+                if v.get("method").is_some() && v.get("id").is_some() {
+                    let id = v["id"].clone();
+                    self.send(&json!({"jsonrpc": "2.0", "id": id, "result": null}));
+                }
+                Some(v)
+            }
+            Err(RecvTimeoutError::Timeout) | Err(RecvTimeoutError::Disconnected) => None,
+        }
+    }
+
+    /// The response to request `id` (the whole message: `result` or `error`).
+    pub fn response(&mut self, id: i64) -> Value {
+        let deadline = Instant::now() + TIMEOUT;
+        loop {
+            let v = self
+                .recv(deadline)
+                .unwrap_or_else(|| panic!("no response to request {id}"));
+            if v.get("id") == Some(&json!(id)) && v.get("method").is_none() {
+                return v;
+            }
+            self.backlog.push(v);
+        }
+    }
+
+    /// Sends a request and returns its `result` (panics on an error response).
+    pub fn request(&mut self, method: &str, params: Value) -> Value {
+        let id = self.request_async(method, params);
+        let r = self.response(id);
+        assert!(r.get("error").is_none(), "{method} failed: {r}");
+        r["result"].clone()
+    }
+
+    /// The first notification `method` satisfying `pred` (from the backlog first).
+    pub fn notification(&mut self, method: &str, pred: impl Fn(&Value) -> bool) -> Option<Value> {
+        if let Some(i) = self
+            .backlog
+            .iter()
+            .position(|v| v["method"] == method && pred(&v["params"]))
+        {
+            return Some(self.backlog.remove(i)["params"].clone());
+        }
+        let deadline = Instant::now() + TIMEOUT;
+        loop {
+            let v = self.recv(deadline)?;
+            if v["method"] == method && pred(&v["params"]) {
+                return Some(v["params"].clone());
+            }
+            self.backlog.push(v);
+        }
+    }
+
+    /// Notifications `method` arriving within `wait` (nothing more is expected).
+    pub fn drain(&mut self, method: &str, wait: Duration) -> Vec<Value> {
+        let deadline = Instant::now() + wait;
+        while let Some(v) = self.recv(deadline) {
+            self.backlog.push(v);
+        }
+        let (keep, out): (Vec<_>, Vec<_>) = std::mem::take(&mut self.backlog)
+            .into_iter()
+            .partition(|v| v["method"] != method);
+        self.backlog = keep;
+        out.into_iter().map(|v| v["params"].clone()).collect()
+    }
+
+    pub fn initialize(&mut self, capabilities: Value, root: Option<&std::path::Path>) -> Value {
+        let root_uri = root.map(file_uri);
+        let folders = root_uri.as_ref().map(|u| json!([{"uri": u, "name": "ws"}]));
+        let r = self.request(
+            "initialize",
+            json!({"processId": null, "rootUri": root_uri, "capabilities": capabilities, "workspaceFolders": folders}),
+        );
+        self.notify("initialized", json!({}));
+        r
+    }
+
+    pub fn open(&mut self, uri: &str, text: &str) {
+        self.notify(
+            "textDocument/didOpen",
+            json!({"textDocument": {"uri": uri, "languageId": "pfman", "version": 1, "text": text}}),
+        );
+    }
+
+    /// shutdown + exit; returns the exit status.
+    pub fn shutdown(mut self) -> std::process::ExitStatus {
+        let r = self.request("shutdown", Value::Null);
+        assert!(r.is_null());
+        self.notify("exit", Value::Null);
+        self.wait_exit()
+    }
+
+    pub fn close_stdin(&mut self) {
+        self.stdin = None;
+    }
+
+    pub fn wait_exit(&mut self) -> std::process::ExitStatus {
+        let deadline = Instant::now() + TIMEOUT;
+        loop {
+            if let Some(s) = self.child.try_wait().expect("wait") {
+                return s;
+            }
+            if Instant::now() > deadline {
+                let _ = self.child.kill();
+                panic!("pfman-lsp did not exit");
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
+impl Drop for Lsp {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+pub fn file_uri(p: &std::path::Path) -> String {
+    format!("file://{}", p.display())
+}
+
+/// Capabilities of a client that pulls diagnostics and speaks UTF-8.
+pub fn pull_utf8() -> Value {
+    json!({"general": {"positionEncodings": ["utf-8", "utf-16"]},
+           "textDocument": {"diagnostic": {"dynamicRegistration": false},
+                            "synchronization": {"didSave": false}},
+           "workspace": {"didChangeWatchedFiles": {"dynamicRegistration": true}}})
+}
+
+/// Capabilities of a client that wants pushed diagnostics, UTF-16 only.
+pub fn push_utf16() -> Value {
+    json!({"textDocument": {"publishDiagnostics": {"relatedInformation": true}}})
+}
+
+/// `(line, character)` of the first occurrence of `needle` in `text`, plus `shift`
+/// characters, counted in UTF-16 units or bytes.
+pub fn pos_of(text: &str, needle: &str, shift: usize, utf16: bool) -> (u32, u32) {
+    let at = text.find(needle).expect("needle");
+    let before = &text[..at];
+    let line = before.matches('\n').count() as u32;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let col_text = &text[line_start..at];
+    let shifted: String = needle.chars().take(shift).collect();
+    let col_text = format!("{col_text}{shifted}");
+    let col = if utf16 {
+        col_text.encode_utf16().count()
+    } else {
+        col_text.len()
+    } as u32;
+    (line, col)
+}

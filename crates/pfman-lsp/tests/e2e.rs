@@ -1,0 +1,386 @@
+//! End to end over stdio: the real `pfman-lsp` binary, driven with JSON-RPC as an
+//! editor drives it.
+
+mod common;
+
+use std::time::Duration;
+
+use common::{Lsp, file_uri, pos_of, pull_utf8, push_utf16};
+use serde_json::{Value, json};
+
+const SHADER: &str = include_str!("data/shader.pf");
+const URI: &str = "file:///virtual/shader.pf";
+
+fn codes(items: &Value) -> Vec<String> {
+    items.as_array().map_or(vec![], |a| {
+        a.iter()
+            .map(|d| d["code"].as_str().unwrap_or("").to_string())
+            .collect()
+    })
+}
+
+fn pull(lsp: &mut Lsp, uri: &str) -> Value {
+    let r = lsp.request(
+        "textDocument/diagnostic",
+        json!({"textDocument": {"uri": uri}}),
+    );
+    assert_eq!(r["kind"], "full", "{r}");
+    r["items"].clone()
+}
+
+fn at(uri: &str, (line, character): (u32, u32)) -> Value {
+    json!({"textDocument": {"uri": uri}, "position": {"line": line, "character": character}})
+}
+
+#[test]
+fn version_and_arguments() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_pfman-lsp"))
+        .arg("--version")
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout).trim(),
+        format!("pfman-lsp {}", env!("CARGO_PKG_VERSION"))
+    );
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_pfman-lsp"))
+        .arg("--bogus")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--bogus"));
+    assert!(out.stdout.is_empty(), "nothing but LSP on stdout");
+}
+
+/// initialize → open → diagnostics → edit → fresh diagnostics → hover, definition,
+/// completion, signature help → shutdown, with a client that pulls and speaks UTF-8.
+#[test]
+fn session_pull_utf8() {
+    let mut lsp = Lsp::spawn();
+    let init = lsp.initialize(pull_utf8(), None);
+    let caps = &init["capabilities"];
+    assert_eq!(caps["positionEncoding"], "utf-8");
+    assert!(
+        caps["diagnosticProvider"].is_object(),
+        "pull offered: {caps}"
+    );
+    assert_eq!(init["serverInfo"]["name"], "pfman-lsp");
+    lsp.open(URI, SHADER);
+
+    let items = pull(&mut lsp, URI);
+    assert_eq!(codes(&items), ["E0101"], "{items}");
+    let d = &items[0];
+    // `nothere` follows a comment with an emoji: columns are bytes in UTF-8
+    let (line, col) = pos_of(SHADER, "nothere", 0, false);
+    assert_eq!(d["range"]["start"], json!({"line": line, "character": col}));
+    assert_eq!(
+        d["range"]["end"],
+        json!({"line": line, "character": col + 7})
+    );
+    assert!(
+        d["codeDescription"]["href"]
+            .as_str()
+            .unwrap()
+            .contains("docs/diagnostics.md#e0101"),
+        "{d}"
+    );
+    assert_eq!(d["severity"], 1);
+
+    // edit: `nothere` → `y`, incrementally
+    let end = (line, col + 7);
+    lsp.notify(
+        "textDocument/didChange",
+        json!({"textDocument": {"uri": URI, "version": 2}, "contentChanges": [
+            {"range": {"start": {"line": line, "character": col}, "end": {"line": end.0, "character": end.1}}, "text": "y"}]}),
+    );
+    let items = pull(&mut lsp, URI);
+    assert_eq!(
+        codes(&items),
+        Vec::<String>::new(),
+        "fresh diagnostics for version 2: {items}"
+    );
+    let text = SHADER.replacen("nothere", "y", 1);
+
+    // hover on the varying fixed local
+    let hover = lsp.request(
+        "textDocument/hover",
+        at(URI, pos_of(&text, "w = px_rc_s", 0, false)),
+    );
+    let md = hover["contents"]["value"]
+        .as_str()
+        .unwrap_or_default()
+        .to_string();
+    for want in [
+        "varying signed fixed<16,8> w",
+        "17 bits",
+        "step 1/256",
+        "exponent 8",
+        "range [−256, 255.996]",
+    ] {
+        assert!(md.contains(want), "hover lacks {want:?}: {md}");
+    }
+    // hover on a call: the chosen overload, how many were considered
+    let hover = lsp.request(
+        "textDocument/hover",
+        at(URI, pos_of(&text, "gain(px_rc_s", 1, false)),
+    );
+    let md = hover["contents"]["value"].as_str().unwrap_or_default();
+    assert!(
+        md.contains("varying float gain(varying float x, uniform float k)"),
+        "{md}"
+    );
+    assert!(md.contains("of 2 candidates considered"), "{md}");
+
+    // definition of the call: the varying overload (px_rc_s is varying)
+    let def = lsp.request(
+        "textDocument/definition",
+        at(URI, pos_of(&text, "gain(px_rc_s", 1, false)),
+    );
+    let (vline, _) = pos_of(&text, "varying float gain", 0, false);
+    assert_eq!(def[0]["uri"], URI);
+    assert_eq!(def[0]["range"]["start"]["line"], vline, "{def}");
+
+    // completion in the shader's body
+    let (l, _) = pos_of(&text, "px_rc_ci = px_rc_ci", 0, false);
+    let comp = lsp.request("textDocument/completion", at(URI, (l, 4)));
+    let labels: Vec<&str> = comp
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|c| c["label"].as_str())
+        .collect();
+    for want in ["w", "g", "Kd", "px_rc_s", "gain", "illuminance", "while"] {
+        assert!(
+            labels.contains(&want),
+            "completion lacks {want}: {labels:?}"
+        );
+    }
+    assert!(
+        !labels.contains(&"y"),
+        "`y` is bad()'s parameter, not in scope here"
+    );
+
+    // signature help in the second argument of gain(…)
+    let sh = lsp.request(
+        "textDocument/signatureHelp",
+        at(URI, pos_of(&text, "Kd);", 0, false)),
+    );
+    assert_eq!(sh["signatures"].as_array().unwrap().len(), 2, "{sh}");
+    assert_eq!(sh["activeParameter"], 1);
+    let active = sh["activeSignature"].as_u64().unwrap() as usize;
+    assert!(
+        sh["signatures"][active]["label"]
+            .as_str()
+            .unwrap()
+            .contains("varying float x"),
+        "{sh}"
+    );
+
+    // pull mode: nothing is ever pushed
+    assert!(
+        lsp.drain(
+            "textDocument/publishDiagnostics",
+            Duration::from_millis(300)
+        )
+        .is_empty()
+    );
+    let status = lsp.shutdown();
+    assert!(status.success(), "{status:?}");
+}
+
+/// A client without pull support gets pushed diagnostics, for the latest version,
+/// in UTF-16 columns; closing clears them.
+#[test]
+fn session_push_utf16() {
+    let mut lsp = Lsp::spawn();
+    let init = lsp.initialize(push_utf16(), None);
+    assert_eq!(init["capabilities"]["positionEncoding"], "utf-16");
+    assert!(
+        init["capabilities"]
+            .get("diagnosticProvider")
+            .is_none_or(Value::is_null)
+    );
+    lsp.open(URI, SHADER);
+    let p = lsp
+        .notification("textDocument/publishDiagnostics", |p| p["version"] == 1)
+        .expect("pushed for version 1");
+    assert_eq!(codes(&p["diagnostics"]), ["E0101"]);
+    let (line, col) = pos_of(SHADER, "nothere", 0, true);
+    assert_eq!(
+        p["diagnostics"][0]["range"]["start"],
+        json!({"line": line, "character": col})
+    );
+
+    // two quick edits: diagnostics come for version 3 (the text after both)
+    for (v, text) in [
+        (2, "float f() { return zz; }\n"),
+        (3, "float f() { return 1; }\n"),
+    ] {
+        lsp.notify(
+            "textDocument/didChange",
+            json!({"textDocument": {"uri": URI, "version": v}, "contentChanges": [{"text": text}]}),
+        );
+    }
+    let p = lsp
+        .notification("textDocument/publishDiagnostics", |p| p["version"] == 3)
+        .expect("pushed for version 3");
+    assert_eq!(codes(&p["diagnostics"]), Vec::<String>::new());
+    let stale = lsp.drain(
+        "textDocument/publishDiagnostics",
+        Duration::from_millis(300),
+    );
+    assert!(
+        stale.iter().all(|p| p["version"] == 3 || p["version"] == 1),
+        "only the latest version: {stale:?}"
+    );
+
+    lsp.notify(
+        "textDocument/didClose",
+        json!({"textDocument": {"uri": URI}}),
+    );
+    let p = lsp.notification("textDocument/publishDiagnostics", |p| {
+        p["uri"] == URI && p.get("version").is_none_or(Value::is_null)
+    });
+    assert_eq!(p.expect("cleared on close")["diagnostics"], json!([]));
+    assert!(lsp.shutdown().success());
+}
+
+/// Edits sent in a burst, without waiting, each inserting one character at the
+/// end (non-ASCII ones included): the server's text is the one they make.
+#[test]
+fn burst_of_incremental_edits() {
+    for (caps, utf16) in [(push_utf16(), true), (pull_utf8(), false)] {
+        let mut lsp = Lsp::spawn();
+        lsp.initialize(caps, None);
+        lsp.open(URI, "");
+        let target = "// é → 🎨\nfloat first(float a) { return a; }\n/* ü🎨 */ float second(float b) { return first(b); }\n";
+        let mut built = String::new();
+        for (i, c) in target.chars().enumerate() {
+            let line = built.matches('\n').count() as u32;
+            let last = &built[built.rfind('\n').map_or(0, |i| i + 1)..];
+            let col = if utf16 {
+                last.encode_utf16().count()
+            } else {
+                last.len()
+            } as u32;
+            let pos = json!({"line": line, "character": col});
+            lsp.notify(
+                "textDocument/didChange",
+                json!({"textDocument": {"uri": URI, "version": i + 2},
+                       "contentChanges": [{"range": {"start": pos, "end": pos}, "text": c.to_string()}]}),
+            );
+            built.push(c);
+        }
+        let syms = lsp.request(
+            "textDocument/documentSymbol",
+            json!({"textDocument": {"uri": URI}}),
+        );
+        let names: Vec<&str> = syms
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|s| s["name"].as_str())
+            .collect();
+        assert_eq!(names, ["first", "second"], "{syms}");
+        let (line, col) = pos_of(target, "second", 0, utf16);
+        assert_eq!(
+            syms[1]["selectionRange"]["start"],
+            json!({"line": line, "character": col})
+        );
+        // the call in `second` resolves to `first`
+        let def = lsp.request(
+            "textDocument/definition",
+            at(URI, pos_of(target, "first(b)", 1, utf16)),
+        );
+        assert_eq!(
+            def[0]["range"]["start"],
+            json!({"line": 1, "character": 6}),
+            "{def}"
+        );
+        assert!(lsp.shutdown().success());
+    }
+}
+
+/// Garbage, unknown methods and cancelled requests do not kill the server; stdin
+/// closing ends it cleanly.
+#[test]
+fn robustness() {
+    let mut lsp = Lsp::spawn();
+    lsp.initialize(pull_utf8(), None);
+    lsp.open(URI, SHADER);
+    lsp.send_raw(b"Content-Length: 9\r\n\r\n{not json");
+    let id = lsp.request_async("pfman/noSuchMethod", json!({}));
+    let r = lsp.response(id);
+    assert_eq!(r["error"]["code"], -32601, "{r}");
+    // a request cancelled right away: answered (result or RequestCancelled), never lost
+    let id = lsp.request_async("textDocument/hover", at(URI, (8, 25)));
+    lsp.notify("$/cancelRequest", json!({"id": id}));
+    let r = lsp.response(id);
+    assert!(
+        r.get("result").is_some() || r["error"]["code"] == -32800,
+        "{r}"
+    );
+    // a position far outside the text is clamped, not an error
+    let r = lsp.request("textDocument/hover", at(URI, (9999, 9999)));
+    assert!(r.is_null() || r.is_object());
+    // still alive
+    let items = pull(&mut lsp, URI);
+    assert_eq!(codes(&items), ["E0101"]);
+    lsp.close_stdin();
+    let status = lsp.wait_exit();
+    assert!(status.success(), "{status:?}");
+}
+
+/// Workspace files on disk are loaded (a prototype's definition in another file
+/// is found) and file-watching notifications are honoured.
+#[test]
+fn workspace_files_and_watching() {
+    let dir = pfman_tests::scratch_dir(
+        std::path::Path::new(env!("CARGO_TARGET_TMPDIR")),
+        "lsp-workspace",
+    );
+    let a = dir.join("a.pf");
+    let b = dir.join("sub").join("b.pf");
+    std::fs::create_dir_all(b.parent().unwrap()).unwrap();
+    let a_text = "float helper(float x);\nfloat user(float y) { return helper(y); }\n";
+    std::fs::write(&a, a_text).unwrap();
+    std::fs::write(&b, "float helper(float x) {\n    return x * 2;\n}\n").unwrap();
+    let mut lsp = Lsp::spawn();
+    lsp.initialize(pull_utf8(), Some(&dir));
+    let a_uri = file_uri(&a);
+    lsp.open(&a_uri, a_text);
+    let call = pos_of(a_text, "helper(y)", 1, false);
+    let def = lsp.request("textDocument/definition", at(&a_uri, call));
+    assert_eq!(
+        def[0]["uri"],
+        file_uri(&b),
+        "definition in the other file: {def}"
+    );
+    let decl = lsp.request("textDocument/declaration", at(&a_uri, call));
+    assert_eq!(decl[0]["uri"], a_uri, "declaration: the prototype: {decl}");
+    let refs = lsp.request("textDocument/references", json!({"textDocument": {"uri": a_uri},
+        "position": {"line": call.0, "character": call.1}, "context": {"includeDeclaration": true}}));
+    assert_eq!(
+        refs.as_array().unwrap().len(),
+        3,
+        "prototype, definition, call: {refs}"
+    );
+
+    // the definition moves: the watcher's notification makes the server reread it
+    std::fs::write(&b, "\n\nfloat helper(float x) { return x; }\n").unwrap();
+    lsp.notify(
+        "workspace/didChangeWatchedFiles",
+        json!({"changes": [{"uri": file_uri(&b), "type": 2}]}),
+    );
+    let def = lsp.request("textDocument/definition", at(&a_uri, call));
+    assert_eq!(def[0]["range"]["start"]["line"], 2, "{def}");
+    // deleted: only the prototype is left
+    std::fs::remove_file(&b).unwrap();
+    lsp.notify(
+        "workspace/didChangeWatchedFiles",
+        json!({"changes": [{"uri": file_uri(&b), "type": 3}]}),
+    );
+    let def = lsp.request("textDocument/definition", at(&a_uri, call));
+    assert_eq!(def[0]["uri"], a_uri, "{def}");
+    assert!(lsp.shutdown().success());
+}
