@@ -317,6 +317,17 @@ impl<'a> Infer<'a> {
                 }
             }
         }
+        // an extern function with a body is uniform throughout
+        if self.sig.extern_abi.is_some()
+            && body.root.is_some()
+            && let Some((what, at)) = self.facts.varying_value.clone()
+        {
+            self.diags.push(
+                BodyDiag::error("E0206", at, format!("the extern function `{}` must be uniform throughout, but {what}", self.sig.name))
+                    .label("varying here")
+                    .help("C and C++ callers run on the host: keep every value of an extern function uniform, or drop `extern`"),
+            );
+        }
         let local_types = self
             .local_ty
             .iter()
@@ -959,7 +970,9 @@ impl<'a> Infer<'a> {
                 let v = self.lit_of(*expr)?;
                 Some(LitValue {
                     approx: -v.approx,
-                    exact: v.exact.map(|d| Dyadic::new(-d.mant, d.exp2)),
+                    exact: v
+                        .exact
+                        .and_then(|d| Some(Dyadic::new(d.mant.checked_neg()?, d.exp2))),
                 })
             }
             Expr::Unary {
@@ -1865,11 +1878,13 @@ impl<'a> Infer<'a> {
         match c.callee {
             Callee::Intrinsic(i) if i.is_light_loop() => {
                 self.facts.light_loop_calls.push(e);
-                if self.sig.kind != Some(ShadingKind::Surface) {
+                if let Some(k) = self.sig.kind
+                    && k != ShadingKind::Surface
+                {
                     self.diag(
-                        BodyDiag::error("E0412", Anchor::Expr(e), format!("`{name}` is only available in surface functions"))
+                        BodyDiag::error("E0412", Anchor::Expr(e), format!("`{name}` is not available in a {} function", k.as_str()))
                             .label("a light-loop function")
-                            .help("diffuse, specular and phong sum over the lights reaching a surface point"),
+                            .help("diffuse, specular and phong sum over the lights reaching a surface point: call them in surfaces (or functions surfaces call)"),
                     );
                 } else if self.illuminance_depth > 0 || self.in_loop() {
                     let place = if self.illuminance_depth > 0 {

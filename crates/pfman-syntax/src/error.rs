@@ -22,11 +22,29 @@ impl SyntaxError {
         }
     }
 
+    /// An empty value to move real errors out of a list with.
+    pub(crate) fn placeholder() -> Self {
+        SyntaxError::new("", String::new(), TextRange::default())
+    }
+
     pub(crate) fn with_help(mut self, help: impl Into<String>) -> Self {
         self.help = Some(help.into());
         self
     }
 }
+
+impl std::fmt::Display for SyntaxError {
+    /// `error[E0001] at 10..10: expected ';' after the expression, found '}'`
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "error[{}] at {:?}: {}",
+            self.code, self.range, self.message
+        )
+    }
+}
+
+impl std::error::Error for SyntaxError {}
 
 /// The codes, named. Each is listed in `docs/diagnostics.md`.
 pub mod codes {

@@ -46,7 +46,7 @@ fn item(p: &mut Parser) {
     match p.current() {
         TYPEDEF_KW => typedef(p),
         EXTERN_KW => function_or_decl(p),
-        _ if at_type_start(p, 0) => function_or_decl(p),
+        _ if at_type_start(p, 0) || at_unknown_type(p, 0) => function_or_decl(p),
         _ => garbage_items(p),
     }
 }
@@ -90,8 +90,8 @@ fn typedef(p: &mut Parser) {
             "write the aliased type and then the new names, as in 'typedef float Point[3];'",
         );
     }
-    declarators(p, false, "typedef");
-    expect_semi(p, "after the typedef");
+    let named = declarators(p, false, "typedef");
+    expect_semi_or_recover(p, "after the typedef", named);
     m.complete(p, TYPEDEF);
 }
 
@@ -108,14 +108,14 @@ fn function_or_decl(p: &mut Parser) {
             "a declaration starts with its type, as in 'float f(float x);'",
         );
     }
-    if p.at(IDENT) && p.nth(1) == L_PAREN {
+    if (p.at(IDENT) || at_keyword_as_name(p)) && p.nth(1) == L_PAREN {
         name(p);
         function_rest(p);
         m.complete(p, FUNCTION);
         return;
     }
-    declarators(p, true, "declaration");
-    expect_semi(p, "after the declaration");
+    let named = declarators(p, true, "declaration");
+    expect_semi_or_recover(p, "after the declaration", named);
     m.complete(p, VAR_DECL);
 }
 
@@ -162,7 +162,7 @@ fn param_list(p: &mut Parser) {
         if matches!(p.current(), R_PAREN | L_CURLY | SEMICOLON | EOF) {
             break;
         }
-        if at_type_start(p, 0) {
+        if at_type_start(p, 0) || at_unknown_type(p, 0) {
             param(p);
         } else {
             p.error_here(
@@ -204,7 +204,7 @@ fn param_list(p: &mut Parser) {
 fn param(p: &mut Parser) {
     let m = p.start();
     type_ref(p);
-    if p.at(IDENT) {
+    if p.at(IDENT) || at_keyword_as_name(p) {
         name(p);
     }
     while p.at(L_BRACK) {
@@ -224,22 +224,88 @@ fn param(p: &mut Parser) {
     m.complete(p, PARAM);
 }
 
+/// The declared name (an identifier; a keyword standing where the name belongs
+/// is kept as the name, with an error, so the rest of the declaration parses).
 fn name(p: &mut Parser) {
+    if p.current().is_keyword() {
+        keyword_as_name_error(p);
+    }
     let m = p.start();
     p.bump();
     m.complete(p, NAME);
 }
 
+fn keyword_as_name_error(p: &mut Parser) {
+    let kw = p.current().text().unwrap_or_default();
+    p.error_here(
+        codes::EXPECTED_NAME,
+        format!("expected a name, found keyword '{kw}'"),
+        &format!("'{kw}' is a keyword and cannot be used as a name: rename it (e.g. '{kw}_')"),
+    );
+}
+
+/// A keyword where a declared name belongs: followed by what follows a name.
+fn at_keyword_as_name(p: &Parser) -> bool {
+    p.current().is_keyword()
+        && matches!(
+            p.nth(1),
+            EQ | SEMICOLON | COMMA | L_BRACK | L_PAREN | R_PAREN
+        )
+}
+
+/// Keywords that read like ordinary words (`light`, `image`, `unit`, …), used
+/// as a name in an expression: followed by an operator or a closer rather than
+/// by a declared name.
+fn at_soft_keyword_name(p: &Parser, n: usize) -> bool {
+    let k = p.nth(n);
+    let soft = k.is_shading_keyword()
+        || matches!(
+            k,
+            UNIT_KW
+                | TRANSFORM_AS_VECTOR_KW
+                | TRANSFORM_AS_NORMAL_KW
+                | TRANSFORM_AS_POINT_KW
+                | TRANSFORM_AS_PLANE_KW
+                | TRANSFORM_AS_TEXTURE_KW
+        );
+    if !soft {
+        return false;
+    }
+    let mut next = p.nth(n + 1);
+    if next == L_BRACK {
+        // `image[0] = …` indexes a name; `image[3] x` would be a type.
+        let mut i = n + 1;
+        while p.nth(i) == L_BRACK {
+            i = skip_ahead(p, i, L_BRACK, &[R_BRACK]);
+        }
+        next = p.nth(i);
+        return !matches!(next, IDENT) && !next.is_keyword();
+    }
+    infix(next).is_some()
+        || matches!(
+            next,
+            SEMICOLON | R_PAREN | R_BRACK | R_CURLY | PLUS2 | MINUS2 | COLON
+        )
+}
+
 /// `name dims* (= init)?` separated by commas. `inits`: initializers allowed.
-fn declarators(p: &mut Parser, inits: bool, what: &str) {
+/// Returns false if a name was missing (that error has been reported).
+fn declarators(p: &mut Parser, inits: bool, what: &str) -> bool {
     loop {
-        if !p.at(IDENT) {
+        if !p.at(IDENT) && !at_keyword_as_name(p) {
+            let help = match p.prev_type_name() {
+                Some(name) => format!(
+                    "'{name}' is typedef'd in this file, so it names a type everywhere: \
+                     it cannot also be a variable; rename one of them"
+                ),
+                None => "write the name being declared after its type".to_string(),
+            };
             p.error_here(
                 codes::EXPECTED_NAME,
                 format!("expected a name in this {what}, found {}", p.found()),
-                "write the name being declared after its type",
+                &help,
             );
-            return;
+            return false;
         }
         let d = p.start();
         name(p);
@@ -267,7 +333,7 @@ fn declarators(p: &mut Parser, inits: bool, what: &str) {
         }
         d.complete(p, DECLARATOR);
         if !p.eat(COMMA) {
-            return;
+            return true;
         }
     }
 }
@@ -277,6 +343,9 @@ fn declarators(p: &mut Parser, inits: bool, what: &str) {
 /// Whether the `n`th token ahead can begin a type.
 fn at_type_start(p: &Parser, n: usize) -> bool {
     let k = p.nth(n);
+    if at_soft_keyword_name(p, n) {
+        return false;
+    }
     k.is_type_qualifier()
         || k.is_base_type_keyword()
         || k == FIXED_KW
@@ -285,7 +354,7 @@ fn at_type_start(p: &Parser, n: usize) -> bool {
 
 /// qualifiers* base dims*. Returns false (consuming nothing) if no type starts here.
 fn type_ref(p: &mut Parser) -> bool {
-    if !at_type_start(p, 0) {
+    if !at_type_start(p, 0) && !at_unknown_type(p, 0) {
         return false;
     }
     let m = p.start();
@@ -300,6 +369,7 @@ fn type_ref(p: &mut Parser) -> bool {
             p.bump();
             n.complete(p, NAME_REF);
         }
+        IDENT if at_unknown_type(p, 0) => unknown_type(p),
         _ => p.error_here(
             codes::EXPECTED_TYPE,
             format!("expected a type after the qualifiers, found {}", p.found()),
@@ -311,6 +381,36 @@ fn type_ref(p: &mut Parser) -> bool {
     }
     m.complete(p, TYPE_REF);
     true
+}
+
+/// An identifier that no typedef declares, where a type belongs: followed by the
+/// declared name (`color c`).
+fn at_unknown_type(p: &Parser, n: usize) -> bool {
+    p.nth(n) == IDENT && !p.nth_is_type_name(n) && p.nth(n + 1) == IDENT
+}
+
+/// Keeps the unknown name as the type (a `NAME_REF`) with one error.
+fn unknown_type(p: &mut Parser) {
+    let name = p.nth_text(0);
+    let help = match name {
+        "color" | "point" | "vector" | "normal" => format!(
+            "pfman has no '{name}' type (RenderMan's): write 'float[3]' instead, or declare 'typedef float {name}[3];'"
+        ),
+        "matrix" => "pfman has no 'matrix' type: write 'float[4][4]' instead, or declare 'typedef float matrix[4][4];'".to_string(),
+        "string" => "pfman has no string variables: string literals appear only as printf's first argument".to_string(),
+        "int" | "double" | "bool" | "char" | "long" | "short" => format!(
+            "pfman has no '{name}': use float, or fixed<size, exponent> (fixed<31, 0> for integers)"
+        ),
+        _ => format!("declare it with 'typedef … {name};' or use float or fixed<size, exponent>"),
+    };
+    p.error_here(
+        codes::EXPECTED_TYPE,
+        format!("unknown type '{name}': no typedef in this file declares it"),
+        &help,
+    );
+    let n = p.start();
+    p.bump();
+    n.complete(p, NAME_REF);
 }
 
 /// `fixed` or `fixed<size, exponent>`; the arguments parse above the shifts and
@@ -601,11 +701,11 @@ fn stmt(p: &mut Parser) {
             p.bump();
             m.complete(p, ERROR);
         }
-        _ if at_type_start(p, 0) => {
+        _ if at_type_start(p, 0) || at_unknown_type(p, 0) => {
             let m = p.start();
             type_ref(p);
-            declarators(p, true, "declaration");
-            expect_semi(p, "after the declaration");
+            let named = declarators(p, true, "declaration");
+            expect_semi_or_recover(p, "after the declaration", named);
             m.complete(p, VAR_DECL);
         }
         _ if at_expr_start(p) => {
@@ -631,14 +731,22 @@ fn stmt(p: &mut Parser) {
 /// `;` ends the statement. If it is missing: one error; then, if what follows
 /// cannot go on parsing (a stray `)` or `]`), it is skipped up to the next `;`.
 fn expect_semi(p: &mut Parser, after: &str) {
+    expect_semi_or_recover(p, after, true);
+}
+
+/// As [`expect_semi`]; with `report` false (an error was just reported in this
+/// statement) a missing `;` only recovers, silently.
+fn expect_semi_or_recover(p: &mut Parser, after: &str, report: bool) {
     if p.eat(SEMICOLON) {
         return;
     }
-    p.error_after(
-        codes::EXPECTED_SEMICOLON,
-        format!("expected ';' {after}, found {}", p.found()),
-        "add ';' here to end the statement",
-    );
+    if report {
+        p.error_after(
+            codes::EXPECTED_SEMICOLON,
+            format!("expected ';' {after}, found {}", p.found()),
+            "add ';' here to end the statement",
+        );
+    }
     if !at_stmt_start(p) && !at_stmt_keyword(p) && !matches!(p.current(), R_CURLY | EOF) {
         let m = p.start();
         while !matches!(p.current(), SEMICOLON | R_CURLY | L_CURLY | EOF) && !at_stmt_keyword(p) {
@@ -772,7 +880,9 @@ fn for_stmt(p: &mut Parser) {
         );
     }
     for (i, part) in ["initialization", "condition"].iter().enumerate() {
-        if !p.at(SEMICOLON) && at_expr_start(p) && !at_block_brace(p) {
+        if i == 0 && at_type_start(p, 0) {
+            for_init_decl(p);
+        } else if !p.at(SEMICOLON) && at_expr_start(p) && !at_block_brace(p) {
             expr(p);
         }
         if !p.eat(SEMICOLON) {
@@ -801,6 +911,26 @@ fn for_stmt(p: &mut Parser) {
     }
     body_stmt(p, "after 'for (…)'");
     m.complete(p, FOR_STMT);
+}
+
+/// `for (float i = 0; …)`: C99 style, not pfman (the initialization is an
+/// expression). Parsed as a declaration (without its `;`) with one error, so the
+/// rest of the loop parses.
+fn for_init_decl(p: &mut Parser) {
+    let start = p.current_range().start();
+    let m = p.start();
+    type_ref(p);
+    let _named = declarators(p, true, "declaration");
+    m.complete(p, VAR_DECL);
+    let end = p.after_prev().end().max(start);
+    p.push_error(
+        crate::SyntaxError::new(
+            codes::EXPECTED_EXPR,
+            "expected an expression as the initialization of 'for', found a declaration",
+            rowan::TextRange::new(start, end),
+        )
+        .with_help("declare the variable before the loop: 'float i; for (i = 0; …)'"),
+    );
 }
 
 fn jump_stmt(p: &mut Parser, kind: SyntaxKind, what: &str) {
@@ -906,20 +1036,21 @@ fn infix(kind: SyntaxKind) -> Option<(u8, bool)> {
 }
 
 pub(crate) fn at_expr_start(p: &Parser) -> bool {
-    matches!(
-        p.current(),
-        INT_NUMBER
-            | FLOAT_NUMBER
-            | STRING
-            | EINSTEIN
-            | IDENT
-            | L_PAREN
-            | L_CURLY
-            | PLUS2
-            | MINUS2
-            | MINUS
-            | BANG
-    )
+    at_soft_keyword_name(p, 0)
+        || matches!(
+            p.current(),
+            INT_NUMBER
+                | FLOAT_NUMBER
+                | STRING
+                | EINSTEIN
+                | IDENT
+                | L_PAREN
+                | L_CURLY
+                | PLUS2
+                | MINUS2
+                | MINUS
+                | BANG
+        )
 }
 
 /// A `{` that opens a block rather than an inline array: its braces hold a `;`
@@ -1231,6 +1362,10 @@ fn primary(p: &mut Parser) -> Option<CompletedMarker> {
         INT_NUMBER | FLOAT_NUMBER | STRING => LITERAL,
         EINSTEIN => EINSTEIN_INDEX,
         IDENT => NAME_REF,
+        _ if at_soft_keyword_name(p, 0) => {
+            keyword_as_name_error(p);
+            NAME_REF
+        }
         L_PAREN => {
             let m = p.start();
             p.bump();

@@ -68,6 +68,9 @@ impl Parse {
 }
 
 /// Parses a whole file.
+///
+/// Offsets are rowan's `u32` [`TextSize`]: `text` must be shorter than 4 GiB
+/// (callers reading files must reject larger ones before parsing).
 pub fn parse(text: &str) -> Parse {
     let (tokens, mut errors) = lexer::tokenize(text);
     let mut p = parser::Parser::new(parser::Input::new(text, &tokens));
@@ -95,7 +98,9 @@ pub fn parse(text: &str) -> Parse {
 
 /// `extern` must name `"C"` or `"C++"`.
 fn check_extern_langs(root: &SyntaxNode, errors: &mut Vec<SyntaxError>) {
-    for node in root.descendants() {
+    // `extern` only starts items (inside a block it ends the block), so the
+    // specs are children of top-level items.
+    for node in root.children().flat_map(|item| item.children()) {
         if node.kind() != SyntaxKind::EXTERN_SPEC {
             continue;
         }
@@ -173,6 +178,39 @@ mod tests {
         let parse = parse(text);
         assert_eq!(parse.syntax().text().to_string(), text);
         assert!(parse.errors().is_empty(), "{:?}", parse.errors());
+    }
+
+    #[test]
+    fn unfinished_input_gets_one_error_at_the_end() {
+        for text in [
+            "surface s() { if (",
+            "typedef",
+            "surface s() { diffuse(",
+            "float f() { x = 1;",
+        ] {
+            let parse = parse(text);
+            assert_eq!(parse.errors().len(), 1, "{text}: {:?}", parse.errors());
+            assert_eq!(parse.syntax().text().to_string(), text);
+        }
+        let parse = parse("float f() { x = 1;");
+        assert_eq!(parse.errors()[0].code, codes::EXPECTED_R_CURLY);
+    }
+
+    #[test]
+    fn unterminated_string_does_not_cascade() {
+        let parse = parse("void f() { printf(\"open);\n x = 1; }");
+        let codes: Vec<_> = parse.errors().iter().map(|e| e.code).collect();
+        assert_eq!(codes, [codes::UNTERMINATED_STRING]);
+    }
+
+    #[test]
+    fn errors_display_code_range_and_message() {
+        let parse = parse("void f() { x = 1 }");
+        let shown: Vec<String> = parse.errors().iter().map(ToString::to_string).collect();
+        assert_eq!(
+            shown,
+            ["error[E0001] at 16..16: expected ';' after the expression, found '}'"]
+        );
     }
 
     #[test]
