@@ -292,7 +292,9 @@ fn diagnostics(ctx: &Ctx<'_>, _uri: &Uri) -> Option<Vec<Diagnostic>> {
                         .ok()
                         .map(|href| CodeDescription { href }),
                     source: Some("pfman".into()),
-                    message: d.message,
+                    // the code leads the message too: clients that show only the
+                    // message (Neovim's float, the probes) still show it
+                    message: format!("{}: {}", d.code, d.message),
                     related_information: if related.is_empty() {
                         None
                     } else {

@@ -1,0 +1,220 @@
+//! A real client: headless Neovim (Debian's 0.7 and PyPI's 0.12, installed by
+//! `editors/nvim/install.sh`) drives `pfman-lsp` with the shared `probe.lua`.
+//! The probe exits 0 even when nothing came back, so its output is parsed: the
+//! diagnostic's code must appear at the expected line and column (in the encoding
+//! the server negotiated with that version), and the hover on a `varying
+//! fixed<16,8>` local must show `varying`, the format, its storage bits and step.
+//!
+//! Runs for every Neovim found: `$PFMAN_NVIM` (paths separated by `:`), else
+//! `/usr/bin/nvim`, `nvim` on PATH and `target/nvim/venv/**/nvim`. With none found
+//! it says so and passes, unless `PFMAN_REQUIRE_NVIM=1` (what `cargo xtask test` sets
+//! after running the installer), when it fails.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+const SHADER: &str = include_str!("data/shader.pf");
+
+fn find_nvims(root: &Path) -> Vec<PathBuf> {
+    let mut out: Vec<PathBuf> = Vec::new();
+    if let Ok(list) = std::env::var("PFMAN_NVIM") {
+        out.extend(list.split(':').filter(|s| !s.is_empty()).map(PathBuf::from));
+    } else {
+        out.push(PathBuf::from("/usr/bin/nvim"));
+        if let Some(path) = std::env::var_os("PATH") {
+            out.extend(std::env::split_paths(&path).map(|d| d.join("nvim")));
+        }
+        let mut stack = vec![root.join("target").join("nvim")];
+        while let Some(d) = stack.pop() {
+            let Ok(rd) = std::fs::read_dir(&d) else {
+                continue;
+            };
+            for e in rd.flatten() {
+                let p = e.path();
+                if p.is_dir() {
+                    stack.push(p);
+                } else if p.file_name().is_some_and(|n| n == "nvim") {
+                    out.push(p);
+                }
+            }
+        }
+    }
+    // one of each version (a wrapper script and the binary it runs count once)
+    let mut seen: Vec<String> = Vec::new();
+    out.retain(|p| {
+        let Ok(o) = Command::new(p)
+            .arg("--version")
+            .stdin(Stdio::null())
+            .stderr(Stdio::null())
+            .output()
+        else {
+            return false;
+        };
+        let v = String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .next()
+            .unwrap_or("")
+            .to_string();
+        if !o.status.success() || v.is_empty() || seen.contains(&v) {
+            return false;
+        }
+        seen.push(v);
+        true
+    });
+    out
+}
+
+fn probe_path(root: &Path) -> Option<PathBuf> {
+    if let Ok(p) = std::env::var("PFMAN_LSP_PROBE") {
+        return Some(PathBuf::from(p));
+    }
+    root.ancestors()
+        .map(|a| a.join("shared/tools/lsp-clients/probe.lua"))
+        .find(|p| p.is_file())
+}
+
+fn run_probe(nvim: &Path, probe: &Path, file: &Path, line: u32, col: u32) -> String {
+    let mut child = Command::new(nvim)
+        .args(["--headless", "--clean", "-c"])
+        .arg(format!("luafile {}", probe.display()))
+        .env(
+            "LSP_CMD",
+            format!("{} --stdio", env!("CARGO_BIN_EXE_pfman-lsp")),
+        )
+        .env("LSP_FILE", file)
+        .env("LSP_LINE", line.to_string())
+        .env("LSP_COL", col.to_string())
+        .env("LSP_FT", "pfman")
+        .env("LSP_TIMEOUT", "20000")
+        .env("LSP_REQUESTS", "hover,definition,completion")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start nvim");
+    let deadline = Instant::now() + Duration::from_secs(180);
+    loop {
+        if child.try_wait().expect("wait").is_some() {
+            break;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let out = child.wait_with_output().expect("output");
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// `(major, minor)` from the probe's `== server … nvim X.Y.Z` line.
+fn version(out: &str) -> Option<(u32, u32)> {
+    let line = out.lines().find(|l| l.starts_with("== server "))?;
+    let v = line.rsplit("nvim ").next()?;
+    let mut it = v.trim().split('.').map(|x| x.parse::<u32>().ok());
+    Some((it.next()??, it.next()??))
+}
+
+fn step<'a>(out: &'a str, name: &str) -> Option<&'a str> {
+    out.lines()
+        .find_map(|l| l.strip_prefix(&format!("== {name} ")))
+}
+
+#[test]
+fn neovim_probe_sees_diagnostics_and_hover() {
+    let root = pfman_tests::workspace_root();
+    let required = std::env::var("PFMAN_REQUIRE_NVIM").is_ok_and(|v| v == "1");
+    let nvims = find_nvims(&root);
+    if nvims.is_empty() {
+        assert!(
+            !required,
+            "PFMAN_REQUIRE_NVIM=1 but no nvim was found (run editors/nvim/install.sh)"
+        );
+        eprintln!("skipped: no nvim found (editors/nvim/install.sh installs them)");
+        return;
+    }
+    let probe = probe_path(&root).expect("nvim is here but probe.lua is not (../shared/tools/lsp-clients/probe.lua; or set PFMAN_LSP_PROBE)");
+    let dir = pfman_tests::scratch_dir(Path::new(env!("CARGO_TARGET_TMPDIR")), "nvim");
+    let file = dir.join("shader.pf");
+    std::fs::write(&file, SHADER).unwrap();
+    // the hover: `w`, the varying fixed<16,8> local (ASCII before it)
+    let (hline, hcol) = SHADER
+        .lines()
+        .enumerate()
+        .find_map(|(i, l)| l.find(" w = ").map(|c| (i as u32, c as u32 + 1)))
+        .unwrap();
+    // the diagnostic: E0101 at `nothere`, after an emoji on its line
+    let (dline, dtext) = SHADER
+        .lines()
+        .enumerate()
+        .find(|(_, l)| l.contains("nothere"))
+        .unwrap();
+    let before = &dtext[..dtext.find("nothere").unwrap()];
+    let mut versions = Vec::new();
+    for nvim in &nvims {
+        let out = run_probe(nvim, &probe, &file, hline, hcol);
+        let ctx = format!("{}:\n{out}", nvim.display());
+        let (major, minor) = version(&out).unwrap_or_else(|| panic!("no server line: {ctx}"));
+        versions.push(format!("{major}.{minor}"));
+        // 0.7 offers UTF-16 only; later versions offer UTF-8, which the server takes
+        let utf8 = (major, minor) > (0, 7);
+        let col = if utf8 {
+            before.len()
+        } else {
+            before.encode_utf16().count()
+        };
+        let diags = step(&out, "diagnostics(pull)")
+            .or_else(|| {
+                step(&out, "diagnostics(push)")
+                    .map(|s| s.split_once(' ').map_or(s, |(_, rest)| rest))
+            })
+            .unwrap_or_else(|| panic!("no diagnostics step: {ctx}"));
+        let diags: Vec<String> = serde_json::from_str(diags)
+            .unwrap_or_else(|e| panic!("diagnostics not JSON ({e}): {ctx}"));
+        let want = format!("{dline}:{col}-{dline}:{} sev=1 E0101:", col + 7);
+        assert!(
+            diags.iter().any(|d| d.starts_with(&want)),
+            "no {want:?} in {diags:?}: {ctx}"
+        );
+        if (major, minor) > (0, 7) {
+            assert!(
+                step(&out, "diagnostics(pull)").is_some(),
+                "0.8+ should pull: {ctx}"
+            );
+            assert!(
+                !out.contains("== diagnostics(push) version"),
+                "pull and push both: {ctx}"
+            );
+        }
+        let hover: Value =
+            serde_json::from_str(step(&out, "hover").unwrap_or_else(|| panic!("no hover: {ctx}")))
+                .unwrap_or_else(|e| panic!("hover not JSON ({e}): {ctx}"));
+        let text = hover["contents"]["value"]
+            .as_str()
+            .unwrap_or_else(|| panic!("empty hover: {ctx}"));
+        for w in [
+            "varying signed fixed<16,8> w",
+            "17 bits",
+            "step 1/256",
+            "size 16 · exponent 8",
+        ] {
+            assert!(text.contains(w), "hover lacks {w:?}: {ctx}");
+        }
+        let def: Value =
+            serde_json::from_str(step(&out, "definition").unwrap_or("null")).unwrap_or(Value::Null);
+        assert_eq!(
+            def[0]["range"]["start"]["line"], hline,
+            "definition of `w`: {ctx}"
+        );
+        let completion = step(&out, "completion").unwrap_or_else(|| panic!("no completion: {ctx}"));
+        assert!(!completion.starts_with("ERROR"), "{ctx}");
+    }
+    eprintln!("Neovim versions driven: {versions:?}");
+}
