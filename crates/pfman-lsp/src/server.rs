@@ -215,7 +215,8 @@ async fn writer(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<(u64, Write)>) {
 /// Push diagnostics (when the client does not pull): debounced, for the latest
 /// version of every open document.
 async fn pusher(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<()>) {
-    let mut last_sent: HashMap<Uri, Vec<Diagnostic>> = HashMap::new();
+    // what was last published per document: its version and diagnostics
+    let mut last_sent: HashMap<Uri, (i32, Vec<Diagnostic>)> = HashMap::new();
     while rx.recv().await.is_some() {
         // wait for a quiet moment
         loop {
@@ -252,10 +253,16 @@ async fn pusher(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<()>) {
             if current != Some(version) {
                 continue;
             }
-            if last_sent.get(&uri) == Some(&diags) {
+            // a new version is always answered (clients wait for diagnostics of
+            // the version they sent); the same version only when they changed
+            // (another file's edit can change them)
+            if last_sent
+                .get(&uri)
+                .is_some_and(|(v, d)| *v == version && *d == diags)
+            {
                 continue;
             }
-            last_sent.insert(uri.clone(), diags.clone());
+            last_sent.insert(uri.clone(), (version, diags.clone()));
             s.client
                 .publish_diagnostics(uri, diags, Some(version))
                 .await;
