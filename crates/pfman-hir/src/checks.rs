@@ -200,6 +200,50 @@ impl FileDiagnostic {
     }
 }
 
+/// The scalars of a constant that `fmt` cannot hold exactly, with the values
+/// they become (rounded to nearest even, saturated).
+fn inexact_in(v: &ConstVal, fmt: crate::ty::FixedFmt, out: &mut Vec<(f64, f64)>) {
+    let x = match v {
+        ConstVal::Array(items) => {
+            items.iter().for_each(|i| inexact_in(i, fmt, out));
+            return;
+        }
+        ConstVal::Exact(d) if d.fits_fixed(fmt) => return,
+        ConstVal::Exact(d) => d.to_f64(),
+        ConstVal::Float(b) => f64::from(f32::from_bits(*b)),
+    };
+    let stored = x * 2f64.powi(fmt.exp);
+    let max = 2f64.powi(fmt.size as i32) - 1.0;
+    let min = if fmt.signed {
+        -(2f64.powi(fmt.size as i32))
+    } else {
+        0.0
+    };
+    if stored.fract() == 0.0 && stored >= min && stored <= max {
+        return;
+    }
+    out.push((
+        x,
+        stored.round_ties_even().clamp(min, max) * 2f64.powi(-fmt.exp),
+    ));
+}
+
+fn warn_inexact(d: &mut ItemDiags<'_>, range: TextRange, val: &ConstVal, ty: &Ty) {
+    let Base::Fixed(fmt) = ty.base else { return };
+    let mut bad = Vec::new();
+    inexact_in(val, fmt, &mut bad);
+    if let Some((x, became)) = bad.first() {
+        d.push(
+            "W0101",
+            Severity::Warning,
+            range,
+            format!("{fmt} cannot hold {x} exactly"),
+        )
+        .label(format!("becomes {became}"))
+        .help("pick a format with enough bits, or write the value the format holds");
+    }
+}
+
 fn const_shape_ok(v: &ConstVal, ty: &Ty) -> bool {
     match (v, ty.dims.split_first()) {
         (ConstVal::Array(items), Some((&n, _))) => {
@@ -298,7 +342,8 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                         format!("`{}` is declared twice at the top level", v.name),
                     )
                     .label("declared again here")
-                    .with(file, fr, "first declared here");
+                    .with(file, fr, "first declared here")
+                    .help("rename one of them: top-level names are one scope");
                 } else {
                     seen_var.insert(&v.name, i);
                 }
@@ -321,24 +366,26 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                         .label("no initializer")
                         .help("write `= value` with a compile-time constant");
                     }
-                    Some(e) => {
-                        match consteval::eval(e, &|n| env.const_value(n)) {
-                            Err(why) => {
-                                d.err("E0405", init_range, format!("the initializer of `{}` is not a compile-time constant: {why}", v.name))
+                    Some(e) => match consteval::eval(e, &|n| env.const_value(n)) {
+                        Err(why) => {
+                            d.err("E0405", init_range, format!("the initializer of `{}` is not a compile-time constant: {why}", v.name))
                                 .label("not constant")
                                 .help("use literals, other top-level constants and built-in calls on them");
-                            }
-                            Ok(val) => {
-                                if let Ok(t) = &ty
-                                    && !t.is_error()
-                                    && !const_shape_ok(&val, t)
-                                {
+                        }
+                        Ok(val) => {
+                            if let Ok(t) = &ty
+                                && !t.is_error()
+                            {
+                                if const_shape_ok(&val, t) {
+                                    warn_inexact(&mut d, init_range, &val, t);
+                                } else {
                                     d.err("E0121", init_range, format!("mismatched types: `{}` is {t}, the initializer is {val}", v.name))
-                                    .label("wrong shape");
+                                            .label("wrong shape")
+                                            .help("the initializer has the shape of the declared type: an inline array `{…}` for an array");
                                 }
                             }
                         }
-                    }
+                    },
                 }
             }
             Item::Function(f) => {
@@ -367,9 +414,6 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                         .unwrap_or((None, None, None));
                     let pname = pname.unwrap_or(name_range);
                     let pty = pty.unwrap_or(pname);
-                    if f.has_body {
-                        // reported again, with a body's anchors, by nothing else
-                    }
                     let lowered = env.lower(&p.ty, &p.name_dims);
                     if let Err(e) = &lowered {
                         d.ty_err(pty, e);
@@ -432,7 +476,8 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                         {
                             let want = Ty::array(Base::Float, rc.dims.to_vec());
                             d.err("E0407", pty, format!("`{}` has type {want} (or a fixed element type of that shape), not {t}", p.name))
-                                .label("wrong type");
+                                .label("wrong type")
+                                .help("declare it with the shape of the table in docs/language.md (R-SH-2)");
                         }
                         if p.default.is_some() {
                             let dr = pdef.unwrap_or(pname);
@@ -444,7 +489,8 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                                     p.name
                                 ),
                             )
-                            .label("default given");
+                            .label("default given")
+                            .help("remove the default: the pipeline binds rendering-context parameters");
                         }
                         continue;
                     }
@@ -465,7 +511,11 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                             Ok(val) => {
                                 if let Ok(t) = &lowered
                                     && !t.is_error()
-                                    && !const_shape_ok(&val, t)
+                                    && const_shape_ok(&val, t)
+                                {
+                                    warn_inexact(&mut d, dr, &val, t);
+                                } else if let Ok(t) = &lowered
+                                    && !t.is_error()
                                 {
                                     d.err(
                                         "E0121",
@@ -475,7 +525,8 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                                             p.name
                                         ),
                                     )
-                                    .label("wrong shape");
+                                    .label("wrong shape")
+                                    .help("the default has the shape of the parameter: an inline array `{…}` for an array");
                                 }
                             }
                         }
@@ -500,7 +551,7 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
             }
         }
     }
-    overload_rules(&mut d, db, file, tree, env);
+    overload_rules(&mut d, file, tree, env);
     d.out
 }
 
@@ -509,12 +560,10 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
 /// functions.
 fn overload_rules(
     d: &mut ItemDiags<'_>,
-    db: &dyn Db,
     file: SourceFile,
     tree: &crate::item_tree::ItemTree,
     env: &crate::env::FileEnv,
 ) {
-    let _ = db;
     let mut by_name: BTreeMap<&str, Vec<&FnSig>> = BTreeMap::new();
     for (i, it) in tree.items.iter().enumerate() {
         if let (Item::Function(f), Some(s)) = (it, env.sigs.get(&(i as u32))) {
@@ -664,6 +713,44 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
             out.push(d);
         }
     }
+    // shading functions are bound by name across the whole program
+    let mut shading: BTreeMap<String, Vec<FnSig>> = BTreeMap::new();
+    for list in defs.values() {
+        for s in list {
+            if s.kind.is_some() {
+                shading.entry(s.name.clone()).or_default().push(s.clone());
+            }
+        }
+    }
+    let file_pos = |f: SourceFile| files.iter().position(|x| *x == f).unwrap_or(usize::MAX);
+    for list in shading.values_mut() {
+        list.sort_by_key(|s| (file_pos(s.loc.file), s.loc.index));
+    }
+    for list in shading.values() {
+        let Some(first) = list.first() else { continue };
+        for other in list.iter().skip(1) {
+            if other.loc.file == first.loc.file {
+                continue; // reported by the file's own checks
+            }
+            let mut d = mk(
+                other.loc.file,
+                item_name_range(db, other.loc),
+                "E0307",
+                format!(
+                    "the shading function `{}` is defined in two files",
+                    other.name
+                ),
+            );
+            d.label = "another definition of that name".into();
+            d.labels.push((
+                first.loc.file,
+                item_name_range(db, first.loc),
+                "the first definition".into(),
+            ));
+            d.help = Some("scenes bind shading functions by name: give each its own name".into());
+            out.push(d);
+        }
+    }
     for p in &protos {
         if let Some(list) = defs.get(&(p.name.clone(), p.param_key()))
             && let Some(def) = list.iter().find(|d| d.loc.file != p.loc.file)
@@ -707,11 +794,69 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
     let index_of: HashMap<ItemLoc, usize> =
         nodes.iter().enumerate().map(|(i, l)| (*l, i)).collect();
     let mut edges: Vec<Vec<(usize, crate::hir::ExprId, bool)>> = vec![Vec::new(); nodes.len()];
+    let mut repeated: Vec<Vec<(usize, crate::hir::ExprId)>> = vec![Vec::new(); nodes.len()];
     for (n, loc) in nodes.iter().enumerate() {
-        for (callee, e, vc) in &infer(db, loc.file, loc.index).facts.calls {
-            if let Some(t) = resolve(*callee).and_then(|c| index_of.get(&c)) {
-                edges[n].push((*t, *e, *vc));
+        db.unwind_if_revision_cancelled();
+        for c in &infer(db, loc.file, loc.index).facts.calls {
+            if let Some(&t) = resolve(c.callee).and_then(|c| index_of.get(&c)) {
+                edges[n].push((t, c.expr, c.varying_control));
+                if c.repeated {
+                    repeated[n].push((t, c.expr));
+                }
             }
+        }
+    }
+    // functions that make a pass over the lights, themselves or through a call
+    let mut passes: Vec<bool> = nodes
+        .iter()
+        .map(|l| {
+            let f = &infer(db, l.file, l.index).facts;
+            !f.illuminance.is_empty() || !f.light_loop_calls.is_empty()
+        })
+        .collect();
+    let mut changed = true;
+    while changed {
+        changed = false;
+        for n in 0..nodes.len() {
+            if !passes[n] && edges[n].iter().any(|&(t, _, _)| passes[t]) {
+                passes[n] = true;
+                changed = true;
+            }
+        }
+    }
+    for (n, loc) in nodes.iter().enumerate() {
+        for &(t, e) in &repeated[n] {
+            if !passes[t] {
+                continue;
+            }
+            let callee = nodes
+                .get(t)
+                .and_then(|l| file_env(db, l.file).sigs.get(&l.index))
+                .map(|s| s.name.clone())
+                .unwrap_or_default();
+            let m = body_source_map(db, loc.file, loc.index);
+            let range = shift(
+                m.anchor(Anchor::Expr(e)),
+                item_offset(db, loc.file, loc.index),
+            );
+            let mut d = mk(
+                loc.file,
+                range,
+                "E0411",
+                format!(
+                    "`{callee}` makes a pass over the lights, and is called inside a loop or an `illuminance` body"
+                ),
+            );
+            d.label = "each call would be another pass over the lights".into();
+            if let Some(l) = nodes.get(t) {
+                d.labels.push((
+                    l.file,
+                    item_name_range(db, *l),
+                    "uses illuminance or a light-loop function".into(),
+                ));
+            }
+            d.help = Some("a surface evaluates each light once: call it once, outside loops and `illuminance`".into());
+            out.push(d);
         }
     }
     let scc = tarjan(&edges);
@@ -827,6 +972,15 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
             out.push(d);
         }
     }
+    let file_pos = |f: SourceFile| files.iter().position(|x| *x == f).unwrap_or(usize::MAX);
+    out.sort_by(|a, b| {
+        (file_pos(a.file), a.range.start(), a.range.end(), &a.code).cmp(&(
+            file_pos(b.file),
+            b.range.start(),
+            b.range.end(),
+            &b.code,
+        ))
+    });
     out
 }
 
@@ -919,6 +1073,7 @@ pub fn check(db: &dyn Db, program: Program) -> Vec<(SourceFile, Vec<FileDiagnost
     files
         .iter()
         .map(|&f| {
+            db.unwind_if_revision_cancelled();
             let mut ds = syntax_diagnostics(db, f);
             ds.extend(file_diagnostics(db, f));
             ds.extend(prog.iter().filter(|d| d.file == f).cloned());

@@ -37,14 +37,25 @@ pub struct CallInfo {
 /// so they never re-run inference.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Default)]
 pub struct BodyFacts {
-    /// Calls of user (or prelude) functions: callee, the call, under varying control.
-    pub calls: Vec<(crate::item_tree::ItemLoc, ExprId, bool)>,
+    /// Calls of user (or prelude) functions.
+    pub calls: Vec<CallFact>,
     /// `illuminance` statements of this body.
     pub illuminance: Vec<StmtId>,
     /// Calls of `diffuse`, `specular`, `phong`.
     pub light_loop_calls: Vec<ExprId>,
     /// A parameter, local or the result that is varying, if any: (what, where).
     pub varying_value: Option<(String, Anchor)>,
+}
+
+/// One call of a user (or prelude) function.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct CallFact {
+    pub callee: crate::item_tree::ItemLoc,
+    pub expr: ExprId,
+    /// Under varying control flow.
+    pub varying_control: bool,
+    /// Inside a loop or an `illuminance` body.
+    pub repeated: bool,
 }
 
 /// Everything inference learns about one body.
@@ -89,7 +100,7 @@ enum Origin {
     Written,
     Rc,
     Store { value: ExprId, from: Option<Why> },
-    Control(Ctl),
+    Control { value: ExprId, ctl: Ctl },
 }
 
 struct LoopCtx {
@@ -116,6 +127,8 @@ struct Infer<'a> {
     loops: Vec<LoopCtx>,
     fn_taint: Option<Ctl>,
     illuminance_depth: u32,
+    /// Depth of `illuminate` / `solar` bodies.
+    lit_depth: u32,
     read: Vec<bool>,
     stored: Vec<bool>,
     calls: BTreeMap<ExprId, CallInfo>,
@@ -142,6 +155,7 @@ pub fn infer_body(body: &Body, env: &FileEnv, sig: &FnSig) -> InferenceResult {
         loops: Vec::new(),
         fn_taint: None,
         illuminance_depth: 0,
+        lit_depth: 0,
         read: vec![false; n],
         stored: vec![false; n],
         calls: BTreeMap::new(),
@@ -189,6 +203,7 @@ impl<'a> Infer<'a> {
         self.loops.clear();
         self.fn_taint = None;
         self.illuminance_depth = 0;
+        self.lit_depth = 0;
         self.read = vec![false; self.body.locals.len()];
         self.stored = vec![false; self.body.locals.len()];
         self.calls.clear();
@@ -222,6 +237,21 @@ impl<'a> Infer<'a> {
                     Ty::ERROR
                 }
             };
+            let ty = if ty.base == Base::Void {
+                let what = if local.param.is_some() {
+                    "parameter"
+                } else {
+                    "variable"
+                };
+                self.diag(
+                    BodyDiag::error("E0128", Anchor::LocalType(lid), format!("the {what} `{}` cannot be void", local.name))
+                        .label("void has no values")
+                        .help("void (and the shading kinds) are return types only: give it a value type such as float"),
+                );
+                Ty::ERROR
+            } else {
+                ty
+            };
             self.local_ty[i] = ty;
         }
         if let Some(root) = self.body.root {
@@ -253,7 +283,8 @@ impl<'a> Infer<'a> {
         // warnings that need the whole body
         if body.root.is_some() {
             for (i, local) in body.locals.iter().enumerate() {
-                if local.name.starts_with('_') {
+                // no unused warnings for names whose type was already an error
+                if local.name.starts_with('_') || self.local_ty.get(i).is_some_and(Ty::is_error) {
                     continue;
                 }
                 let lid = LocalId(i as u32);
@@ -700,6 +731,7 @@ impl<'a> Infer<'a> {
                                     if want_vec { "float[3]" } else { "float" }
                                 ),
                             )
+                            .help("positions and axes are float[3] points or vectors; angles are numbers (radians)")
                             .label(format!("this is {t}")),
                         );
                     }
@@ -731,10 +763,15 @@ impl<'a> Infer<'a> {
             },
             from: None,
         });
+        if !is_illum {
+            self.lit_depth += 1;
+        }
         self.stmt(b);
         self.cf.pop();
         if is_illum {
             self.illuminance_depth -= 1;
+        } else {
+            self.lit_depth -= 1;
         }
     }
 
@@ -825,10 +862,10 @@ impl<'a> Infer<'a> {
                             chain.push(format!("`{name}`"));
                             cur = from;
                         }
-                        Some(Origin::Control(c)) => {
+                        Some(Origin::Control { value, ctl: c }) => {
                             d = d.with(
-                                c.at,
-                                format!("`{name}` (declared without a qualifier) becomes varying: it is assigned under varying control flow"),
+                                Anchor::Expr(value),
+                                format!("`{name}` (declared without a qualifier) becomes varying here: it is assigned under varying control flow"),
                             );
                             chain.push(format!("`{name}`"));
                             cur = Some(Why::Ctl(Box::new(c)));
@@ -898,7 +935,10 @@ impl<'a> Infer<'a> {
                     self.changed = true;
                 } else if let Some(c) = control {
                     self.local_q[i] = Qual::Varying;
-                    self.origin[i] = Some(Origin::Control(c));
+                    self.origin[i] = Some(Origin::Control {
+                        value: value_for_origin.unwrap_or(value),
+                        ctl: c,
+                    });
                     self.changed = true;
                 }
             }
@@ -979,6 +1019,35 @@ impl<'a> Infer<'a> {
                 op: UnaryOp::Plus,
                 expr,
             } => self.lit_of(*expr),
+            _ => None,
+        }
+    }
+
+    /// The value of a constant scalar expression (literals, top-level constants,
+    /// arithmetic on them).
+    fn const_of(&self, e: ExprId) -> Option<f64> {
+        match self.body.expr(e) {
+            Expr::Number(t) => parse_number(t).map(|l| l.approx),
+            Expr::Global(n) => self
+                .env
+                .const_value(n)
+                .and_then(|v| v.as_f32())
+                .map(f64::from),
+            Expr::Paren(i) => self.const_of(*i),
+            Expr::Unary {
+                op: UnaryOp::Neg,
+                expr,
+            } => self.const_of(*expr).map(|v| -v),
+            Expr::Binary { op, lhs, rhs } => {
+                let (a, b) = (self.const_of(*lhs)?, self.const_of(*rhs)?);
+                match op {
+                    BinOp::Add => Some(a + b),
+                    BinOp::Sub => Some(a - b),
+                    BinOp::Mul => Some(a * b),
+                    BinOp::Div if b != 0.0 => Some(a / b),
+                    _ => None,
+                }
+            }
             _ => None,
         }
     }
@@ -1086,11 +1155,14 @@ impl<'a> Infer<'a> {
             Expr::Missing => (Ty::ERROR, Qual::Uniform),
             Expr::Number(text) => {
                 if parse_number(&text).is_none() {
-                    self.diag(BodyDiag::error(
-                        "E0120",
-                        Anchor::Expr(e),
-                        format!("`{text}` is not a number this toolkit can represent"),
-                    ));
+                    self.diag(
+                        BodyDiag::error(
+                            "E0120",
+                            Anchor::Expr(e),
+                            format!("`{text}` is not a number this toolkit can represent"),
+                        )
+                        .help("write a decimal number within the range of a 32-bit float"),
+                    );
                 }
                 (Ty::FLOAT, Qual::Uniform)
             }
@@ -1133,7 +1205,8 @@ impl<'a> Infer<'a> {
                             "`{}` needs a number, not {t}",
                             if op == IncDec::Inc { "++" } else { "--" }
                         ),
-                    ));
+                    )
+                    .help("increment and decrement apply to numbers; for arrays, add an array of the same shape"));
                 }
                 if let Some(root) = self.lvalue_root(expr) {
                     if let Some(r) = self.read.get_mut(root.index()) {
@@ -1152,8 +1225,22 @@ impl<'a> Infer<'a> {
             Expr::Ternary { cond, then, els } => {
                 let (ct, cq) = self.expr(cond);
                 self.check_condition(cond, &ct, "`?:`");
+                let pushed = if cq == Qual::Varying {
+                    let from = self.why(cond);
+                    self.cf.push(Ctl {
+                        at: Anchor::Expr(cond),
+                        what: "this `?:` condition is varying",
+                        from,
+                    });
+                    true
+                } else {
+                    false
+                };
                 let (mut a, aq) = self.expr(then);
                 let (mut b, bq) = self.expr(els);
+                if pushed {
+                    self.cf.pop();
+                }
                 if let (Base::Fixed(f), true) = (a.base, self.lit_of(els).is_some()) {
                     b = b.with_base(self.literal_next_to_fixed(els, f).unwrap_or(b.base));
                 } else if let (Base::Fixed(f), true) = (b.base, self.lit_of(then).is_some()) {
@@ -1169,7 +1256,8 @@ impl<'a> Infer<'a> {
                             format!("the branches of `?:` differ: {a} and {b}"),
                         )
                         .with(Anchor::Expr(then), format!("{a}"))
-                        .with(Anchor::Expr(els), format!("{b}")),
+                        .with(Anchor::Expr(els), format!("{b}"))
+                        .help("both branches of `?:` must have one shape"),
                     );
                     Ty::ERROR
                 } else {
@@ -1178,11 +1266,14 @@ impl<'a> Infer<'a> {
                         (Base::Float | Base::Fixed(_), Base::Float | Base::Fixed(_)) => Base::Float,
                         (x, y) if x == y => x,
                         _ => {
-                            self.diag(BodyDiag::error(
-                                "E0120",
-                                Anchor::Expr(e),
-                                format!("the branches of `?:` differ: {a} and {b}"),
-                            ));
+                            self.diag(
+                                BodyDiag::error(
+                                    "E0120",
+                                    Anchor::Expr(e),
+                                    format!("the branches of `?:` differ: {a} and {b}"),
+                                )
+                                .help("both branches of `?:` must be numbers"),
+                            );
                             Base::Error
                         }
                     };
@@ -1231,7 +1322,8 @@ impl<'a> Infer<'a> {
                         Anchor::Expr(callee),
                         "only functions can be called",
                     )
-                    .label("this is not a function name"),
+                    .label("this is not a function name")
+                    .help("call a function by its name: `name(arguments)`"),
                 );
                 (Ty::ERROR, Qual::Uniform)
             }
@@ -1245,7 +1337,22 @@ impl<'a> Infer<'a> {
         let Some(local) = self.body.local(l) else {
             return;
         };
-        if local.param.is_none() || self.sig.kind != Some(ShadingKind::Surface) {
+        if local.param.is_none() {
+            return;
+        }
+        if self.sig.kind == Some(ShadingKind::Light)
+            && local.name == "px_rc_l"
+            && self.lit_depth == 0
+        {
+            self.diag(
+                BodyDiag::error("E0408", Anchor::Expr(e), "`px_rc_l` is read outside `illuminate` and `solar`")
+                    .label("the light direction is not known here")
+                    .with(Anchor::LocalName(l), "declared here")
+                    .help("in a light, the direction toward the surface point exists inside an `illuminate` or `solar` body"),
+            );
+            return;
+        }
+        if self.sig.kind != Some(ShadingKind::Surface) {
             return;
         }
         if (local.name == "px_rc_l" || local.name == "px_rc_cl") && self.illuminance_depth == 0 {
@@ -1406,7 +1513,8 @@ impl<'a> Infer<'a> {
                     Anchor::Expr(e),
                     format!("`{sym}` cannot be applied to {t}"),
                 )
-                .label(format!("this is {t}")),
+                .label(format!("this is {t}"))
+                .help("unary operators apply to numbers (and `-` to arrays of numbers)"),
             );
             return (Ty::ERROR, q);
         }
@@ -1421,11 +1529,14 @@ impl<'a> Infer<'a> {
             }
             UnaryOp::Not => {
                 if t.is_array() {
-                    self.diag(BodyDiag::error(
-                        "E0120",
-                        Anchor::Expr(e),
-                        format!("`!` needs a scalar, not {t}"),
-                    ));
+                    self.diag(
+                        BodyDiag::error(
+                            "E0120",
+                            Anchor::Expr(e),
+                            format!("`!` needs a scalar, not {t}"),
+                        )
+                        .help("compare the arrays with `==` or `!=` to get one 0-or-1 value"),
+                    );
                     return (Ty::ERROR, q);
                 }
                 (Ty::BOOL, q)
@@ -1447,7 +1558,36 @@ impl<'a> Infer<'a> {
             }
         }
         let t = self.binary_type(e, op, &lt, &rt, lhs, rhs);
+        if op == BinOp::Mul && lt.is_array() && rt.is_array() && !t.is_error() {
+            let color = [lhs, rhs].into_iter().find_map(|x| self.color_source(x));
+            if let Some(what) = color {
+                self.diag(
+                    BodyDiag::warning("W0103", Anchor::Expr(e), format!("`*` between two arrays is a dot product, and {what} is a color"))
+                        .label("contracts the colors' channels into one number")
+                        .help("for the componentwise product of colors write Einstein notation: `c[$1] = a[$1] * b[$1];`"),
+                );
+            }
+        }
         (t, lq.join(rq))
+    }
+
+    /// Whether `e` is a color: a color-valued rendering-context parameter, or the
+    /// result of `ambient`, `diffuse`, `specular` or `phong`.
+    fn color_source(&self, e: ExprId) -> Option<String> {
+        match self.body.expr(self.body.unparen(e)) {
+            Expr::Local(l) => {
+                let local = self.body.local(*l)?;
+                let colors = ["px_rc_cs", "px_rc_os", "px_rc_ci", "px_rc_oi", "px_rc_cl"];
+                (local.param.is_some()
+                    && self.sig.kind.is_some()
+                    && colors.contains(&local.name.as_str()))
+                .then(|| format!("`{}`", local.name))
+            }
+            Expr::Call { callee, .. } => ["ambient", "diffuse", "specular", "phong"]
+                .contains(&callee.as_str())
+                .then(|| format!("the result of `{callee}`")),
+            _ => None,
+        }
     }
 
     fn binary_type(
@@ -1471,7 +1611,8 @@ impl<'a> Infer<'a> {
             if t.base == Base::Void {
                 self.diag(
                     BodyDiag::error("E0128", Anchor::Expr(side), "a void value cannot be used")
-                        .label("this has no value"),
+                        .label("this has no value")
+                        .help("call the function as a statement of its own"),
                 );
                 return Ty::ERROR;
             }
@@ -1485,7 +1626,8 @@ impl<'a> Infer<'a> {
                 )
                 .label(why)
                 .with(Anchor::Expr(lhs), format!("{lt}"))
-                .with(Anchor::Expr(rhs), format!("{rt}")),
+                .with(Anchor::Expr(rhs), format!("{rt}"))
+                .help("see docs/language.md, R-TY-6, for the operators on numbers and arrays"),
             );
             Ty::ERROR
         };
@@ -1634,7 +1776,8 @@ impl<'a> Infer<'a> {
                     Anchor::Expr(index),
                     format!("an index must be a number, not {it}"),
                 )
-                .label(format!("this is {it}")),
+                .label(format!("this is {it}"))
+                .help("index with one number per dimension: `m[i][j]`"),
             );
         }
         let Some(elem) = bt.element() else {
@@ -1646,14 +1789,14 @@ impl<'a> Infer<'a> {
             return Ty::ERROR;
         };
         let extent = bt.dims.first().copied().unwrap_or(0);
-        if let Some(l) = self.lit_of(index) {
-            let v = l.approx.floor();
+        if let Some(value) = self.const_of(index) {
+            let v = value.floor();
             if v < 0.0 || v >= f64::from(extent) {
                 self.diag(
                     BodyDiag::error(
                         "E0124",
                         Anchor::Expr(index),
-                        format!("index {} is out of range for {bt}", l.approx),
+                        format!("index {value} is out of range for {bt}"),
                     )
                     .label(format!(
                         "valid indices are 0 to {}",
@@ -1685,11 +1828,14 @@ impl<'a> Infer<'a> {
             return (Ty::ERROR, q);
         }
         let Some(first) = tys.first().cloned() else {
-            self.diag(BodyDiag::error(
-                "E0120",
-                Anchor::Expr(e),
-                "an inline array needs at least one element",
-            ));
+            self.diag(
+                BodyDiag::error(
+                    "E0120",
+                    Anchor::Expr(e),
+                    "an inline array needs at least one element",
+                )
+                .help("write the elements between the braces: `{1, 0, 0}`"),
+            );
             return (Ty::ERROR, q);
         };
         let all_lit = items.iter().all(|i| self.lits_of(*i).is_some());
@@ -1704,7 +1850,8 @@ impl<'a> Infer<'a> {
                             "the elements of an inline array must have one shape: {first} and {t}"
                         ),
                     )
-                    .label(format!("this element is {t}")),
+                    .label(format!("this element is {t}"))
+                    .help("every element of an inline array is a number, or an array of one shape"),
                 );
                 return (Ty::ERROR, q);
             }
@@ -1827,10 +1974,8 @@ impl<'a> Infer<'a> {
                 }
                 d = d.help("change the arguments to match one candidate (a cast converts between float and fixed formats)");
                 self.diag(d);
-                (
-                    Ty::ERROR,
-                    infos.iter().fold(Qual::Uniform, |q, a| q.join(a.qual)),
-                )
+                // an unknown result: no uniform/varying errors follow from it
+                (Ty::ERROR, Qual::Uniform)
             }
             Resolution::Ambiguous(tied) => {
                 let mut d = BodyDiag::error(
@@ -1855,10 +2000,8 @@ impl<'a> Infer<'a> {
                 }
                 d = d.help("cast an argument so that one candidate fits better on it");
                 self.diag(d);
-                (
-                    Ty::ERROR,
-                    infos.iter().fold(Qual::Uniform, |q, a| q.join(a.qual)),
-                )
+                // an unknown result: no uniform/varying errors follow from it
+                (Ty::ERROR, Qual::Uniform)
             }
         }
     }
@@ -1912,7 +2055,12 @@ impl<'a> Infer<'a> {
                         );
                     }
                 }
-                self.facts.calls.push((loc, e, varying_control));
+                self.facts.calls.push(CallFact {
+                    callee: loc,
+                    expr: e,
+                    varying_control,
+                    repeated: self.in_loop() || self.illuminance_depth > 0,
+                });
                 if loc == self.sig.loc {
                     self.self_call(e, args);
                 }

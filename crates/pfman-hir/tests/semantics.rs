@@ -254,3 +254,136 @@ fn the_prelude_has_docs_and_pi() {
         );
     }
 }
+
+#[test]
+fn plastic_resolves_to_the_varying_library() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/shaders/plastic.pf");
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let (db, f) = one(&text);
+    let inf = infer(&db, f, 0);
+    let mut shown: Vec<String> = inf.calls.values().map(|c| c.display.clone()).collect();
+    shown.sort();
+    shown.dedup();
+    assert_eq!(
+        shown,
+        [
+            "varying float[3] ambient()",
+            "varying float[3] diffuse(varying float N[3])",
+            "varying float[3] faceforward(varying float[3] n, varying float[3] i)",
+            "varying float[3] normalize(varying float[3] v)",
+            "varying float[3] specular(varying float N[3], varying float V[3], varying float roughness)",
+        ]
+    );
+    assert_eq!(inf.facts.light_loop_calls.len(), 2);
+    assert!(inf.facts.illuminance.is_empty());
+    let float3 = Ty::array(Base::Float, vec![3]);
+    assert_eq!(
+        local(&db, f, 0, "Nf"),
+        Some((float3.clone(), Qual::Varying, true))
+    );
+    assert_eq!(
+        local(&db, f, 0, "Ka"),
+        Some((Ty::FLOAT, Qual::Uniform, false))
+    );
+    assert_eq!(
+        local(&db, f, 0, "px_rc_ci"),
+        Some((float3, Qual::Varying, false))
+    );
+}
+
+#[test]
+fn spotlight_uses_the_uniform_host_functions() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/shaders/spotlight.pf");
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let (db, f) = one(&text);
+    let inf = infer(&db, f, 0);
+    let shown: Vec<String> = inf.calls.values().map(|c| c.display.clone()).collect();
+    // axis and the cone cosines are uniform: computed once, on the host
+    assert!(
+        shown.contains(&"extern \"C\" uniform float[3] normalize(uniform float[3] v)".to_string()),
+        "{shown:?}"
+    );
+    assert!(
+        shown.contains(&"extern \"C\" uniform float cos(uniform float x)".to_string()),
+        "{shown:?}"
+    );
+    // per pixel: the beam and the soft edge
+    assert!(
+        shown.contains(&"varying float pow(varying float x, varying float y)".to_string()),
+        "{shown:?}"
+    );
+    assert!(
+        shown
+            .iter()
+            .any(|s| s.starts_with("varying float smoothstep(")),
+        "{shown:?}"
+    );
+    assert_eq!(
+        local(&db, f, 0, "cosangle").map(|x| x.1),
+        Some(Qual::Varying)
+    );
+    assert_eq!(local(&db, f, 0, "axis").map(|x| x.1), Some(Qual::Uniform));
+}
+
+#[test]
+fn shading_function_names_are_unique_across_files() {
+    let db = Database::new();
+    let a = SourceFile::new(
+        &db,
+        "a.pf".into(),
+        "surface s(float px_rc_ci[3]) {\n    px_rc_ci = {1, 0, 0};\n}\n".into(),
+    );
+    let b = SourceFile::new(
+        &db,
+        "b.pf".into(),
+        "surface s(float px_rc_ci[3], float k = 1) {\n    px_rc_ci = k * {0, 1, 0};\n}\n".into(),
+    );
+    let p = Program::new(&db, vec![a, b]);
+    let out = check(&db, p);
+    let codes: Vec<(String, String)> = out
+        .iter()
+        .flat_map(|(f, ds)| {
+            let path = f.path(&db).clone();
+            ds.iter().map(move |d| (path.clone(), d.code.clone()))
+        })
+        .collect();
+    assert_eq!(codes, [("b.pf".to_string(), "E0307".to_string())]);
+}
+
+#[test]
+fn the_database_is_a_send_snapshot_handle() {
+    fn send<T: Send + Clone + 'static>() {}
+    send::<Database>();
+    // a snapshot on another thread sees the same answers
+    let (db, f) = one("float g(float x) {\n    return x;\n}\n");
+    let snapshot = db.clone();
+    let handle = std::thread::spawn(move || infer(&snapshot, f, 0).local_types.len());
+    assert_eq!(handle.join().ok(), Some(1));
+}
+
+/// notes.md: code after a `break`, `continue` or `return` taken under varying
+/// control, up to the end of the construct it leaves, is varying control flow;
+/// a varying `break` also makes the loop's later iterations varying.
+#[test]
+fn varying_exits_taint_what_follows_them() {
+    let q = |text: &str, names: &[&str]| -> Vec<Qual> {
+        let (db, f) = one(text);
+        names
+            .iter()
+            .map(|n| local(&db, f, 0, n).map_or(Qual::Uniform, |x| x.1))
+            .collect()
+    };
+    use Qual::{Uniform as U, Varying as V};
+    let cont = "varying float g(varying float v) {\n float i;\n float a = 0;\n float b = 0;\n float c = 0;\n\
+                for (i = 0; i < 4; i++) {\n a = 1;\n if (v > i) continue;\n b = 1;\n }\n c = 1;\n return a + b + c;\n}\n";
+    assert_eq!(q(cont, &["i", "a", "b", "c"]), [U, U, V, U]);
+    let brk = cont.replace("continue", "break");
+    assert_eq!(q(&brk, &["i", "a", "b", "c"]), [U, V, V, U]);
+    let ret = "varying float h(varying float v) {\n float a = 0;\n float b = 0;\n a = 1;\n if (v > 0) return 0;\n b = 1;\n return a + b;\n}\n";
+    assert_eq!(q(ret, &["a", "b"]), [U, V]);
+    // a uniform break leaves everything uniform
+    let ubrk = brk.replace("if (v > i)", "if (i > 2)");
+    assert_eq!(q(&ubrk, &["i", "a", "b", "c"]), [U, U, U, U]);
+}
