@@ -139,7 +139,10 @@ fn bench(c: &mut Criterion) {
     let mut push = start(false);
     let hover_line = pull.edit_line - 4; // `    varying fixed<16,8> w = a;`
     if full {
-        percentiles("in process: set_text → file_diagnostics", in_process(rounds));
+        percentiles(
+            "in process: set_text → file_diagnostics",
+            in_process(rounds),
+        );
         percentiles(
             "edit → diagnostics (pull)",
             (0..rounds).map(|_| pull.edit_and_diagnose(true)).collect(),

@@ -47,7 +47,9 @@ fn main() -> std::process::ExitCode {
     rt.block_on(async {
         let (filtered, sink) = tokio::io::duplex(1 << 16);
         tokio::spawn(framing::filter(tokio::io::stdin(), sink));
-        let (service, socket) = LspService::new(server::Backend::new);
+        let (service, socket) = LspService::build(server::Backend::new)
+            .custom_method("pfman/debugPanic", server::Backend::debug_panic)
+            .finish();
         Server::new(filtered, tokio::io::stdout(), socket)
             .serve(service)
             .await;

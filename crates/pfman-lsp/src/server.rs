@@ -389,6 +389,25 @@ fn edits_to_workspace(
     })
 }
 
+/// The environment variable that enables `pfman/debugPanic` (for the tests).
+pub const DEBUG_PANIC_ENV: &str = "PFMAN_LSP_DEBUG_PANIC";
+
+impl Backend {
+    /// `pfman/debugPanic`: a request whose analysis panics, to test that a panic in
+    /// one request is caught, logged and answered with an internal error. Only
+    /// answered when `PFMAN_LSP_DEBUG_PANIC=1`; otherwise it is an unknown method.
+    pub async fn debug_panic(&self, _: serde_json::Value) -> Result<Option<()>> {
+        if std::env::var(DEBUG_PANIC_ENV).as_deref() != Ok("1") {
+            return Err(Error::method_not_found());
+        }
+        self.s
+            .read(None, |_| -> Option<()> {
+                panic!("pfman/debugPanic was asked to panic")
+            })
+            .await
+    }
+}
+
 impl LanguageServer for Backend {
     async fn initialize(&self, p: InitializeParams) -> Result<InitializeResult> {
         let caps = &p.capabilities;

@@ -39,19 +39,54 @@ pub struct Analysis {
     pub on_disk: HashSet<Uri>,
     /// Open documents: their text comes from the client, not the disk.
     pub open: HashSet<Uri>,
+    /// Where the prelude was written (so goto definition can open built-ins); edits
+    /// of that file are ignored (the built-in library is not the user's).
+    pub prelude_uri: Option<Uri>,
+}
+
+/// Writes the prelude's text to a read-only file in the temporary folder.
+fn write_prelude() -> Option<std::path::PathBuf> {
+    let dir = std::env::temp_dir().join(format!("pfman-lsp-{}", env!("CARGO_PKG_VERSION")));
+    let path = dir.join("prelude.pf");
+    let text = pfman_hir::prelude::PRELUDE;
+    if std::fs::read_to_string(&path).ok().as_deref() != Some(text) {
+        std::fs::create_dir_all(&dir).ok()?;
+        let tmp = dir.join(format!("prelude.pf.{}", std::process::id()));
+        std::fs::write(&tmp, text).ok()?;
+        std::fs::rename(&tmp, &path).ok()?;
+    }
+    Some(path)
 }
 
 impl Default for Analysis {
     fn default() -> Self {
         let db = Database::default();
         let program = Program::new(&db, Vec::new());
+        let mut meta = HashMap::new();
+        let mut prelude_uri = None;
+        if let (Some(file), Some(path)) = (pfman_hir::Db::prelude(&db), write_prelude())
+            && let Some(uri) = Uri::from_file_path(&path)
+        {
+            let text: Arc<str> = Arc::from(file.text(&db).as_str());
+            let index = Arc::new(LineIndex::new(&text));
+            meta.insert(
+                file,
+                FileMeta {
+                    uri: uri.clone(),
+                    index,
+                    text,
+                },
+            );
+            prelude_uri = Some(uri);
+        }
         Analysis {
             db,
             program,
             files: HashMap::new(),
-            meta: Arc::new(HashMap::new()),
+            meta: Arc::new(meta),
             on_disk: HashSet::new(),
             open: HashSet::new(),
+            prelude_uri,
         }
     }
 }
@@ -113,7 +148,10 @@ impl Analysis {
 
     /// Applies one write. `docs` gives open documents' current text.
     pub fn apply(&mut self, w: Write, doc_text: &dyn Fn(&Uri) -> Option<String>) {
+        let prelude = self.prelude_uri.clone();
+        let is_prelude = |u: &Uri| prelude.as_ref() == Some(u);
         match w {
+            Write::Sync(uri) | Write::Close(uri) if is_prelude(&uri) => {}
             Write::Sync(uri) => {
                 if let Some(t) = doc_text(&uri) {
                     self.open.insert(uri.clone());
@@ -150,7 +188,7 @@ impl Analysis {
                 eprintln!("pfman-lsp: {n} workspace file(s) loaded");
             }
             Write::Disk(changes) => {
-                for (uri, deleted) in changes {
+                for (uri, deleted) in changes.into_iter().filter(|(u, _)| !is_prelude(u)) {
                     let text = if deleted { None } else { read_uri(&uri) };
                     match text {
                         Some(t) => {

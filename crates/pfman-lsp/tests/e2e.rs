@@ -331,6 +331,60 @@ fn robustness() {
     assert!(status.success(), "{status:?}");
 }
 
+/// Goto definition on a built-in opens the prelude (written to a file for it);
+/// opening that file does not add a second copy of the built-ins.
+#[test]
+fn builtin_definition_opens_the_prelude() {
+    let mut lsp = Lsp::spawn();
+    lsp.initialize(pull_utf8(), None);
+    let text = "varying float f(varying float x) {\n    return sqrt(x);\n}\n";
+    lsp.open(URI, text);
+    let def = lsp.request(
+        "textDocument/definition",
+        at(URI, pos_of(text, "sqrt", 1, false)),
+    );
+    let uri = def[0]["uri"].as_str().expect("a location").to_string();
+    assert!(uri.ends_with("/prelude.pf"), "{def}");
+    let path = uri.strip_prefix("file://").unwrap();
+    let prelude = std::fs::read_to_string(path).unwrap();
+    let line = def[0]["range"]["start"]["line"].as_u64().unwrap() as usize;
+    assert!(
+        prelude
+            .lines()
+            .nth(line)
+            .unwrap()
+            .contains("varying float sqrt(varying float x)"),
+        "{def}"
+    );
+    lsp.open(&uri, &prelude);
+    assert_eq!(
+        codes(&pull(&mut lsp, URI)),
+        Vec::<String>::new(),
+        "no duplicate built-ins"
+    );
+    assert!(lsp.shutdown().success());
+}
+
+/// A panic inside one request is caught: that request gets an internal error, the
+/// server goes on.
+#[test]
+fn a_panicking_request_is_caught() {
+    let mut lsp = Lsp::spawn_with(&[("PFMAN_LSP_DEBUG_PANIC", "1")]);
+    lsp.initialize(pull_utf8(), None);
+    lsp.open(URI, SHADER);
+    let id = lsp.request_async("pfman/debugPanic", json!({}));
+    let r = lsp.response(id);
+    assert_eq!(r["error"]["code"], -32603, "{r}");
+    assert_eq!(codes(&pull(&mut lsp, URI)), ["E0101"]);
+    assert!(lsp.shutdown().success());
+    // without the variable the method does not exist
+    let mut lsp = Lsp::spawn();
+    lsp.initialize(pull_utf8(), None);
+    let id = lsp.request_async("pfman/debugPanic", json!({}));
+    assert_eq!(lsp.response(id)["error"]["code"], -32601);
+    assert!(lsp.shutdown().success());
+}
+
 /// Workspace files on disk are loaded (a prototype's definition in another file
 /// is found) and file-watching notifications are honoured.
 #[test]

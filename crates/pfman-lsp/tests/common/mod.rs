@@ -41,8 +41,13 @@ fn read_message(r: &mut impl BufRead) -> Option<Value> {
 
 impl Lsp {
     pub fn spawn() -> Lsp {
+        Lsp::spawn_with(&[])
+    }
+
+    pub fn spawn_with(env: &[(&str, &str)]) -> Lsp {
         let mut child = Command::new(env!("CARGO_BIN_EXE_pfman-lsp"))
             .arg("--stdio")
+            .envs(env.iter().copied())
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
