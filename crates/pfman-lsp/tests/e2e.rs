@@ -438,3 +438,71 @@ fn workspace_files_and_watching() {
     assert_eq!(def[0]["uri"], a_uri, "{def}");
     assert!(lsp.shutdown().success());
 }
+
+/// A read running while a newer edit arrives is cancelled and answered with
+/// ContentModified (−32801); `$/cancelRequest` on a running read answers
+/// RequestCancelled (−32800). Either way the next answers are right.
+#[test]
+fn newer_edits_cancel_running_reads() {
+    let mut text = String::new();
+    for i in 0..1500 {
+        text.push_str(&format!("varying float f{i}(varying float x, float k) {{\n    float a = x * k;\n    if (a > 1) {{ a = a - 1; }}\n    return a + sqrt(x) + 1;\n}}\n"));
+    }
+    let mut lsp = Lsp::spawn();
+    lsp.initialize(pull_utf8(), None);
+    lsp.open(URI, &text);
+    pull(&mut lsp, URI);
+    let (mut modified, mut answered) = (0, 0);
+    // the race is real: the edit may land before the read takes its snapshot (then
+    // the read answers normally), so try until one read was cancelled
+    for v in 2..200 {
+        if modified > 0 && v > 6 {
+            break;
+        }
+        // the edit changes one function, so the next check has work to do
+        let line = (v * 37 % 1500) * 5 + 3;
+        let id = lsp.request_async(
+            "textDocument/diagnostic",
+            json!({"textDocument": {"uri": URI}}),
+        );
+        lsp.notify(
+            "textDocument/didChange",
+            json!({"textDocument": {"uri": URI, "version": v}, "contentChanges": [
+                {"range": {"start": {"line": line, "character": 25}, "end": {"line": line, "character": 26}}, "text": (v % 9 + 1).to_string()}]}),
+        );
+        let r = lsp.response(id);
+        match r["error"]["code"].as_i64() {
+            Some(-32801) => modified += 1,
+            None => {
+                assert_eq!(r["result"]["kind"], "full", "{r}");
+                answered += 1;
+            }
+            Some(other) => panic!("unexpected error {other}: {r}"),
+        }
+        assert_eq!(codes(&pull(&mut lsp, URI)), Vec::<String>::new());
+    }
+    eprintln!("{modified} reads cancelled by a newer edit, {answered} answered");
+    assert!(
+        modified > 0,
+        "no read was ever cancelled by an edit ({answered} answered)"
+    );
+
+    // $/cancelRequest while the check runs
+    lsp.notify(
+        "textDocument/didChange",
+        json!({"textDocument": {"uri": URI, "version": 100}, "contentChanges": [
+            {"range": {"start": {"line": 3, "character": 25}, "end": {"line": 3, "character": 26}}, "text": "7"}]}),
+    );
+    let id = lsp.request_async(
+        "textDocument/diagnostic",
+        json!({"textDocument": {"uri": URI}}),
+    );
+    lsp.notify("$/cancelRequest", json!({"id": id}));
+    let r = lsp.response(id);
+    assert!(
+        r["error"]["code"] == -32800 || r["result"]["kind"] == "full",
+        "{r}"
+    );
+    assert_eq!(codes(&pull(&mut lsp, URI)), Vec::<String>::new());
+    assert!(lsp.shutdown().success());
+}
