@@ -70,7 +70,11 @@ pub struct Shared {
     pub queued: AtomicU64,
     pub applied: watch::Sender<u64>,
     pub writes: mpsc::UnboundedSender<(u64, Write)>,
-    pub dirty: mpsc::UnboundedSender<()>,
+    /// After each applied batch: whether it changed files other than the open
+    /// documents' own text (disk files, a close).
+    pub dirty: mpsc::UnboundedSender<bool>,
+    /// The client pulls and accepts `workspace/diagnostic/refresh`.
+    pub refresh: AtomicBool,
     pub roots: Mutex<Vec<std::path::PathBuf>>,
     pub watch_dynamic: AtomicBool,
 }
@@ -108,6 +112,7 @@ impl Backend {
             dirty: dtx,
             roots: Mutex::new(Vec::new()),
             watch_dynamic: AtomicBool::new(false),
+            refresh: AtomicBool::new(false),
         });
         tokio::spawn(writer(s.clone(), wrx));
         tokio::spawn(pusher(s.clone(), drx));
@@ -195,6 +200,7 @@ async fn writer(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<(u64, Write)>) {
             batch.push(more);
         }
         let last = batch.last().map_or(0, |(seq, _)| *seq);
+        let beyond_open = batch.iter().any(|(_, w)| !matches!(w, Write::Sync(_)));
         let s2 = s.clone();
         let done = tokio::task::spawn_blocking(move || {
             let mut a = lock(&s2.analysis);
@@ -208,25 +214,35 @@ async fn writer(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<(u64, Write)>) {
             eprintln!("pfman-lsp: applying a change failed: {e}");
         }
         s.applied.send_replace(last);
-        let _ = s.dirty.send(());
+        let _ = s.dirty.send(beyond_open);
     }
 }
 
 /// Push diagnostics (when the client does not pull): debounced, for the latest
 /// version of every open document.
-async fn pusher(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<()>) {
+async fn pusher(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<bool>) {
     // what was last published per document: its version and diagnostics
     let mut last_sent: HashMap<Uri, (i32, Vec<Diagnostic>)> = HashMap::new();
-    while rx.recv().await.is_some() {
+    while let Some(first) = rx.recv().await {
+        let mut beyond_open = first;
         // wait for a quiet moment
         loop {
             match tokio::time::timeout(DEBOUNCE, rx.recv()).await {
-                Ok(Some(())) => continue,
+                Ok(Some(b)) => beyond_open |= b,
                 Ok(None) => return,
                 Err(_) => break,
             }
         }
         if s.pull.load(Ordering::SeqCst) {
+            // the client pulls for the document it edits; other open documents
+            // (prototypes, definitions elsewhere) may have changed too
+            let open = lock(&s.docs).len();
+            if s.refresh.load(Ordering::SeqCst)
+                && (beyond_open || open > 1)
+                && let Err(e) = s.client.workspace_diagnostic_refresh().await
+            {
+                eprintln!("pfman-lsp: workspace/diagnostic/refresh failed: {e}");
+            }
             continue;
         }
         let open: Vec<(Uri, i32)> = lock(&s.docs)
@@ -427,6 +443,13 @@ impl LanguageServer for Backend {
             .as_ref()
             .is_some_and(|t| t.diagnostic.is_some());
         self.s.pull.store(pull, Ordering::SeqCst);
+        let refresh = caps
+            .workspace
+            .as_ref()
+            .and_then(|w| w.diagnostics.as_ref())
+            .and_then(|d| d.refresh_support)
+            .unwrap_or(false);
+        self.s.refresh.store(pull && refresh, Ordering::SeqCst);
         let dynamic = caps
             .workspace
             .as_ref()

@@ -420,6 +420,13 @@ fn workspace_files_and_watching() {
         "prototype, definition, call: {refs}"
     );
 
+    // a pulling client that accepts refreshes is asked to pull again after disk changes
+    let refresh = lsp.drain("workspace/diagnostic/refresh", Duration::from_millis(300));
+    assert!(
+        !refresh.is_empty(),
+        "refresh after the workspace was loaded"
+    );
+
     // the definition moves: the watcher's notification makes the server reread it
     std::fs::write(&b, "\n\nfloat helper(float x) { return x; }\n").unwrap();
     lsp.notify(

@@ -89,7 +89,7 @@ fn run_probe(nvim: &Path, probe: &Path, file: &Path, line: u32, col: u32) -> Str
         .env("LSP_COL", col.to_string())
         .env("LSP_FT", "pfman")
         .env("LSP_TIMEOUT", "20000")
-        .env("LSP_REQUESTS", "hover,definition,completion")
+        .env("LSP_REQUESTS", "hover,definition,completion,semanticTokens")
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -215,6 +215,20 @@ fn neovim_probe_sees_diagnostics_and_hover() {
         );
         let completion = step(&out, "completion").unwrap_or_else(|| panic!("no completion: {ctx}"));
         assert!(!completion.starts_with("ERROR"), "{ctx}");
+        let tokens: Value = serde_json::from_str(step(&out, "semanticTokens").unwrap_or("null"))
+            .unwrap_or(Value::Null);
+        // five numbers per token; the varying modifier (bit 4) is on some of them
+        let data: Vec<u64> = tokens["data"]
+            .as_array()
+            .map_or(vec![], |a| a.iter().filter_map(Value::as_u64).collect());
+        assert!(
+            data.len() >= 5 && data.len().is_multiple_of(5),
+            "semantic tokens: {ctx}"
+        );
+        assert!(
+            data.chunks(5).any(|t| t[4] & (1 << 4) != 0),
+            "no varying modifier: {ctx}"
+        );
     }
     eprintln!("Neovim versions driven: {versions:?}");
 }

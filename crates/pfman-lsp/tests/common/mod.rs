@@ -228,7 +228,8 @@ pub fn pull_utf8() -> Value {
     json!({"general": {"positionEncodings": ["utf-8", "utf-16"]},
            "textDocument": {"diagnostic": {"dynamicRegistration": false},
                             "synchronization": {"didSave": false}},
-           "workspace": {"didChangeWatchedFiles": {"dynamicRegistration": true}}})
+           "workspace": {"didChangeWatchedFiles": {"dynamicRegistration": true},
+                         "diagnostics": {"refreshSupport": true}}})
 }
 
 /// Capabilities of a client that wants pushed diagnostics, UTF-16 only.
