@@ -27,6 +27,9 @@ pub fn fixture(text: &str) -> Fixture {
             last.1.push('\n');
         }
     }
+    if parts.is_empty() {
+        parts.push(("main.pf".to_string(), String::new()));
+    }
     let mut db = Database::default();
     let mut files = Vec::new();
     let mut cursor = None;

@@ -438,3 +438,106 @@ float scale(uniform float x, float k) { return x * k; }
     let all = TextRange::up_to(crate::TextSize::of(f.file.text(&f.db).as_str()));
     assert!(actions::code_actions(&f.db, f.program, f.file, all).is_empty());
 }
+
+mod never_panics {
+    //! Every feature, at every offset, on arbitrary shader-like text: no panic, and
+    //! ranges inside the text.
+    use proptest::prelude::*;
+    use salsa::Setter as _;
+
+    use crate::fixture::fixture;
+    use crate::{TextRange, TextSize, actions, completion, hover, nav, signature, symbols, tokens};
+
+    const PIECES: &[&str] = &[
+        "float ",
+        "varying ",
+        "uniform ",
+        "fixed<16,8> ",
+        "fixed<",
+        "surface ",
+        "light ",
+        "typedef ",
+        "x",
+        "y",
+        "f",
+        "g",
+        "px_rc_ci",
+        "px_rc_s",
+        "(",
+        ")",
+        "{",
+        "}",
+        "[3]",
+        "[",
+        "]",
+        ";",
+        ",",
+        " = ",
+        " + ",
+        " * ",
+        "1",
+        "0.5",
+        "return ",
+        "if ",
+        "else ",
+        "while ",
+        "illuminance(",
+        "sqrt(",
+        "max(",
+        "$1",
+        "\n",
+        "// é → 🎨\n",
+        "/* ü */",
+        "\"s\"",
+        "extern \"C\" ",
+    ];
+
+    fn source() -> impl Strategy<Value = String> {
+        prop::collection::vec(prop::sample::select(PIECES), 0..60).prop_map(|v| v.concat())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+        #[test]
+        fn features_never_panic(text in source(), extra in source()) {
+            let mut f = fixture(&text);
+            // a second version of the file too (incremental paths)
+            for round in 0..2 {
+                if round == 1 {
+                    f.file.set_text(&mut f.db).to(format!("{text}{extra}"));
+                }
+                let t = f.file.text(&f.db).clone();
+                let len = TextSize::of(t.as_str());
+                let all = TextRange::up_to(len);
+                let inside = |r: TextRange| r.end() <= len;
+                let mut offsets: Vec<TextSize> = t.char_indices().map(|(i, _)| TextSize::from(i as u32)).collect();
+                offsets.push(len);
+                for &o in offsets.iter().step_by(3) {
+                    if let Some(h) = hover::hover(&f.db, f.program, f.file, o) {
+                        prop_assert!(inside(h.range));
+                    }
+                    for d in nav::goto_definition(&f.db, f.program, f.file, o) {
+                        prop_assert!(d.file != f.file || inside(d.focus_range));
+                    }
+                    nav::goto_declaration(&f.db, f.program, f.file, o);
+                    for r in nav::references(&f.db, f.program, f.file, o, true) {
+                        prop_assert!(r.file != f.file || inside(r.range));
+                    }
+                    let _ = nav::rename(&f.db, f.program, f.file, o, "renamed");
+                    completion::completions(&f.db, f.program, f.file, o);
+                    signature::signature_help(&f.db, f.program, f.file, o);
+                }
+                symbols::document_symbols(&f.db, f.file);
+                symbols::folding_ranges(&f.db, f.file);
+                symbols::selection_ranges(&f.db, f.file, &offsets);
+                let toks = tokens::semantic_tokens(&f.db, f.file);
+                prop_assert!(toks.windows(2).all(|w| w[0].range.end() <= w[1].range.start()));
+                tokens::inlay_hints(&f.db, f.file, all);
+                for a in actions::code_actions(&f.db, f.program, f.file, all) {
+                    prop_assert!(a.edits.iter().all(|e| e.file != f.file || inside(e.range)));
+                }
+                crate::diagnostics::file_diagnostics(&f.db, f.program, f.file);
+            }
+        }
+    }
+}
