@@ -214,4 +214,50 @@ mod tests {
             code_link("E0001")
         );
     }
+
+    proptest::proptest! {
+        /// Any change, at any position (out of range, inside a character), in
+        /// either encoding: no panic; within the text, the change lands where a
+        /// reference implementation puts it.
+        #[test]
+        fn changes_never_panic(
+            text in "[a-zé→🎨\n]{0,40}",
+            (l1, c1, l2, c2) in (0u32..6, 0u32..20, 0u32..6, 0u32..20),
+            new in "[xé🎨\n]{0,4}",
+            utf8 in proptest::bool::ANY,
+        ) {
+            let enc = if utf8 { Encoding::Utf8 } else { Encoding::Utf16 };
+            let mut t = text.clone();
+            let range = Range::new(Position::new(l1, c1), Position::new(l2, c2));
+            apply_change(&mut t, enc, Some(range), &new);
+            // reference: walk the characters
+            let offset = |p: Position| -> usize {
+                let mut line = 0;
+                let mut col = 0;
+                for (i, ch) in text.char_indices() {
+                    if line == p.line && col >= p.character {
+                        return i;
+                    }
+                    if ch == '\n' {
+                        if line == p.line {
+                            return i;
+                        }
+                        line += 1;
+                        col = 0;
+                    } else if line == p.line {
+                        let w = if utf8 { ch.len_utf8() } else { ch.len_utf16() } as u32;
+                        if col + w > p.character {
+                            return i; // inside a character: before it
+                        }
+                        col += w;
+                    }
+                }
+                text.len()
+            };
+            let (a, b) = (offset(range.start), offset(range.end));
+            let (a, b) = (a.min(b), a.max(b));
+            let want = format!("{}{new}{}", &text[..a], &text[b..]);
+            proptest::prop_assert_eq!(t, want);
+        }
+    }
 }
