@@ -14,6 +14,7 @@ use pfman_cli::report::{ColorChoice, MessageFormat, Reporter};
 use pfman_diag::{Diagnostic, Files};
 
 mod check;
+mod emit;
 mod run;
 
 #[derive(Parser)]
@@ -33,6 +34,8 @@ enum Command {
     Check(check::CheckArgs),
     /// Run an instruction stream (.pfs) on the simulated PixelFlow array.
     Run(run::RunArgs),
+    /// Compile a shading function and print its instruction stream.
+    Emit(emit::EmitArgs),
 }
 
 fn main() -> ExitCode {
@@ -43,6 +46,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Check(args) => check::main(args),
         Command::Run(args) => run::main(args),
+        Command::Emit(args) => emit::main(args),
     }
 }
 

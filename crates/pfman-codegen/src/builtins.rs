@@ -1,0 +1,818 @@
+//! The built-in library (docs/builtins.md), written once over element operations:
+//! with constant arguments every step folds on the host in binary32, with varying
+//! ones it emits the same steps as instructions, so uniform and varying results
+//! agree bit for bit.
+
+use pfman_hir::hir::ExprId;
+use pfman_hir::ty::Qual;
+use pfman_sim::{
+    BinOp, CmpOp, CvtMode, Field, FixedFmt, Imm, Instr, Operand, ShiftAmount, ShiftOp, UnOp,
+};
+
+use crate::E_UNSUPPORTED;
+use crate::emit::{Em, LightCall, R};
+use crate::value::{Base, Elem, Value};
+
+const F: Base = Base::Float;
+const PI: f64 = std::f32::consts::PI as f64;
+const HALF_PI: f64 = std::f32::consts::FRAC_PI_2 as f64;
+
+fn k(v: f64) -> Elem {
+    Elem::K(f64::from(v as f32))
+}
+
+impl Em<'_> {
+    // float helpers; every temporary they make is freed by `builtin` at the end
+    fn keep(&mut self, e: Elem, scr: &mut Vec<Elem>) -> Elem {
+        scr.push(e);
+        e
+    }
+    fn fb(&mut self, op: BinOp, a: Elem, b: Elem, s: &mut Vec<Elem>) -> Elem {
+        let r = self.arith(op, a, F, b, F, F);
+        self.keep(r, s)
+    }
+    fn fu(&mut self, op: UnOp, a: Elem, s: &mut Vec<Elem>) -> Elem {
+        let r = self.un(op, a, F);
+        self.keep(r, s)
+    }
+    fn fc(&mut self, op: CmpOp, a: Elem, b: Elem, s: &mut Vec<Elem>) -> Elem {
+        let r = self.cmp_elem(op, a, F, b, F);
+        self.keep(r, s)
+    }
+    fn fsel(&mut self, c: Elem, a: Elem, b: Elem, s: &mut Vec<Elem>) -> Elem {
+        let r = self.sel(c, a, F, b, F, F);
+        self.keep(r, s)
+    }
+    fn poly(&mut self, x: Elem, coefs: &[f64], s: &mut Vec<Elem>) -> Elem {
+        // Horner, highest coefficient first
+        let mut acc = k(coefs[0]);
+        for &c in &coefs[1..] {
+            let m = self.fb(BinOp::Mul, acc, x, s);
+            acc = self.fb(BinOp::Add, m, k(c), s);
+        }
+        acc
+    }
+
+    fn f_exp(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let mut l = Vec::new();
+        let r = self.f_exp_in(x, &mut l);
+        self.finish(&mut l, &[r]);
+        s.push(r);
+        r
+    }
+
+    fn f_exp_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let lo = self.fb(BinOp::Max, x, k(-87.0), s);
+        let xc = self.fb(BinOp::Min, lo, k(88.0), s);
+        let t = self.fb(BinOp::Mul, xc, k(std::f64::consts::LOG2_E), s);
+        let t = self.fb(BinOp::Add, t, k(0.5), s);
+        let kk = self.fu(UnOp::Floor, t, s);
+        let a = self.fb(BinOp::Mul, kk, k(0.693_359_375), s);
+        let r = self.fb(BinOp::Sub, xc, a, s);
+        let b = self.fb(BinOp::Mul, kk, k(-2.121_944_4e-4), s);
+        let r = self.fb(BinOp::Sub, r, b, s);
+        let p = self.poly(
+            r,
+            &[
+                1.0 / 5040.0,
+                1.0 / 720.0,
+                1.0 / 120.0,
+                1.0 / 24.0,
+                1.0 / 6.0,
+                0.5,
+                1.0,
+                1.0,
+            ],
+            s,
+        );
+        let scale = self.pow2(kk, s);
+        let y = self.fb(BinOp::Mul, p, scale, s);
+        let under = self.fc(CmpOp::Lt, x, k(-87.0), s);
+        self.fsel(under, k(0.0), y, s)
+    }
+
+    /// 2^k for an integral float k in [−126, 127], built in the exponent bits.
+    fn pow2(&mut self, kk: Elem, s: &mut Vec<Elem>) -> Elem {
+        if let Elem::K(v) = kk {
+            return Elem::K(2f64.powi(v as i32));
+        }
+        let u32f = Base::Fixed(FixedFmt::u(32, 0));
+        let b = self.fb(BinOp::Add, kk, k(127.0), s);
+        let e = self.conv(b, F, u32f);
+        let e = self.keep(e, s);
+        let Elem::F(ef) = e else { return k(1.0) };
+        let d = self.temp(u32f);
+        self.emit(Instr::Shift {
+            op: ShiftOp::Shl,
+            d,
+            a: Operand::Field(ef),
+            amount: ShiftAmount::Imm(23),
+        });
+        self.keep(Elem::F(d), s);
+        Elem::F(Field::float(d.addr, pfman_sim::FloatFmt::SINGLE))
+    }
+
+    fn f_log(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let mut l = Vec::new();
+        let r = self.f_log_in(x, &mut l);
+        self.finish(&mut l, &[r]);
+        s.push(r);
+        r
+    }
+
+    fn f_log_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        // x = m · 2^E with m in [1, 2)
+        let (m, e) = match x {
+            Elem::K(v) => {
+                let bits = (v as f32).to_bits();
+                let e = f64::from(((bits >> 23) & 0xff) as i32 - 127);
+                let m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
+                (Elem::K(f64::from(m)), Elem::K(e))
+            }
+            Elem::F(f) => {
+                let u32f = FixedFmt::u(32, 0);
+                let view = Field::fixed(f.addr, u32f);
+                let eb = self.temp(Base::Fixed(u32f));
+                self.keep(Elem::F(eb), s);
+                self.emit(Instr::Shift {
+                    op: ShiftOp::Shr,
+                    d: eb,
+                    a: Operand::Field(view),
+                    amount: ShiftAmount::Imm(23),
+                });
+                self.emit(Instr::Bin {
+                    op: BinOp::And,
+                    d: eb,
+                    a: Operand::Field(eb),
+                    b: Operand::Imm(Imm::bits(0xff).with_fmt(pfman_sim::Format::Fixed(u32f))),
+                });
+                let ef = self.conv(Elem::F(eb), Base::Fixed(u32f), F);
+                let ef = self.keep(ef, s);
+                let e = self.fb(BinOp::Sub, ef, k(127.0), s);
+                let mb = self.temp(Base::Fixed(u32f));
+                self.keep(Elem::F(mb), s);
+                self.emit(Instr::Bin {
+                    op: BinOp::And,
+                    d: mb,
+                    a: Operand::Field(view),
+                    b: Operand::Imm(
+                        Imm::bits(0x007f_ffff).with_fmt(pfman_sim::Format::Fixed(u32f)),
+                    ),
+                });
+                self.emit(Instr::Bin {
+                    op: BinOp::Or,
+                    d: mb,
+                    a: Operand::Field(mb),
+                    b: Operand::Imm(
+                        Imm::bits(0x3f80_0000).with_fmt(pfman_sim::Format::Fixed(u32f)),
+                    ),
+                });
+                (
+                    Elem::F(Field::float(mb.addr, pfman_sim::FloatFmt::SINGLE)),
+                    e,
+                )
+            }
+        };
+        let big = self.fc(CmpOp::Gt, m, k(std::f64::consts::SQRT_2), s);
+        let mh = self.fb(BinOp::Mul, m, k(0.5), s);
+        let m = self.fsel(big, mh, m, s);
+        let e1 = self.fb(BinOp::Add, e, k(1.0), s);
+        let e = self.fsel(big, e1, e, s);
+        let num = self.fb(BinOp::Sub, m, k(1.0), s);
+        let den = self.fb(BinOp::Add, m, k(1.0), s);
+        let t = self.fb(BinOp::Div, num, den, s);
+        let z = self.fb(BinOp::Mul, t, t, s);
+        let p = self.poly(
+            z,
+            &[2.0 / 11.0, 2.0 / 9.0, 2.0 / 7.0, 2.0 / 5.0, 2.0 / 3.0, 2.0],
+            s,
+        );
+        let lm = self.fb(BinOp::Mul, p, t, s);
+        let el = self.fb(BinOp::Mul, e, k(std::f64::consts::LN_2), s);
+        let r = self.fb(BinOp::Add, el, lm, s);
+        let zero = self.fc(CmpOp::Le, x, k(0.0), s);
+        self.fsel(zero, Elem::K(f64::NEG_INFINITY), r, s)
+    }
+
+    fn f_pow(&mut self, x: Elem, y: Elem, s: &mut Vec<Elem>) -> Elem {
+        let mut l = Vec::new();
+        let r = self.f_pow_in(x, y, &mut l);
+        self.finish(&mut l, &[r]);
+        s.push(r);
+        r
+    }
+
+    fn f_pow_in(&mut self, x: Elem, y: Elem, s: &mut Vec<Elem>) -> Elem {
+        let l = self.f_log(x, s);
+        let m = self.fb(BinOp::Mul, y, l, s);
+        let p = self.f_exp(m, s);
+        let nonpos = self.fc(CmpOp::Le, x, k(0.0), s);
+        let r = self.fsel(nonpos, k(0.0), p, s);
+        let y0 = self.fc(CmpOp::Eq, y, k(0.0), s);
+        self.fsel(y0, k(1.0), r, s)
+    }
+
+    fn f_sin(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let mut l = Vec::new();
+        let r = self.f_sin_in(x, &mut l);
+        self.finish(&mut l, &[r]);
+        s.push(r);
+        r
+    }
+
+    fn f_sin_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let t = self.fb(BinOp::Mul, x, k(1.0 / (2.0 * std::f64::consts::PI)), s);
+        let t = self.fb(BinOp::Add, t, k(0.5), s);
+        let n = self.fu(UnOp::Floor, t, s);
+        let a = self.fb(BinOp::Mul, n, k(6.28125), s);
+        let r = self.fb(BinOp::Sub, x, a, s);
+        let b = self.fb(BinOp::Mul, n, k(0.001_935_307_179_586_477), s);
+        let r = self.fb(BinOp::Sub, r, b, s);
+        let hi = self.fc(CmpOp::Gt, r, k(HALF_PI), s);
+        let rh = self.fb(BinOp::Sub, k(PI), r, s);
+        let r = self.fsel(hi, rh, r, s);
+        let lo = self.fc(CmpOp::Lt, r, k(-HALF_PI), s);
+        let rl = self.fb(BinOp::Sub, k(-PI), r, s);
+        let r = self.fsel(lo, rl, r, s);
+        let z = self.fb(BinOp::Mul, r, r, s);
+        let p = self.poly(
+            z,
+            &[
+                -1.0 / 39_916_800.0,
+                1.0 / 362_880.0,
+                -1.0 / 5040.0,
+                1.0 / 120.0,
+                -1.0 / 6.0,
+                1.0,
+            ],
+            s,
+        );
+        self.fb(BinOp::Mul, p, r, s)
+    }
+
+    fn f_cos(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let mut l = Vec::new();
+        let r = self.f_cos_in(x, &mut l);
+        self.finish(&mut l, &[r]);
+        s.push(r);
+        r
+    }
+
+    fn f_cos_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let a = self.fu(UnOp::Abs, x, s);
+        let t = self.fb(BinOp::Sub, k(HALF_PI), a, s);
+        self.f_sin(t, s)
+    }
+
+    fn f_atan(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let mut l = Vec::new();
+        let r = self.f_atan_in(x, &mut l);
+        self.finish(&mut l, &[r]);
+        s.push(r);
+        r
+    }
+
+    fn f_atan_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let a = self.fu(UnOp::Abs, x, s);
+        let inv = self.fc(CmpOp::Gt, a, k(1.0), s);
+        let r = self.fb(BinOp::Div, k(1.0), a, s);
+        let t = self.fsel(inv, r, a, s);
+        let big = self.fc(CmpOp::Gt, t, k(0.267_949_2), s);
+        let c = 0.577_350_26;
+        let num = self.fb(BinOp::Sub, t, k(c), s);
+        let m = self.fb(BinOp::Mul, t, k(c), s);
+        let den = self.fb(BinOp::Add, m, k(1.0), s);
+        let q = self.fb(BinOp::Div, num, den, s);
+        let t = self.fsel(big, q, t, s);
+        let z = self.fb(BinOp::Mul, t, t, s);
+        let p = self.poly(
+            z,
+            &[
+                -1.0 / 11.0,
+                1.0 / 9.0,
+                -1.0 / 7.0,
+                1.0 / 5.0,
+                -1.0 / 3.0,
+                1.0,
+            ],
+            s,
+        );
+        let p = self.fb(BinOp::Mul, p, t, s);
+        let p6 = self.fb(BinOp::Add, p, k(PI / 6.0), s);
+        let p = self.fsel(big, p6, p, s);
+        let pi2 = self.fb(BinOp::Sub, k(HALF_PI), p, s);
+        let p = self.fsel(inv, pi2, p, s);
+        let neg = self.fc(CmpOp::Lt, x, k(0.0), s);
+        let np = self.fu(UnOp::Neg, p, s);
+        self.fsel(neg, np, p, s)
+    }
+
+    fn f_atan2(&mut self, y: Elem, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let mut l = Vec::new();
+        let r = self.f_atan2_in(y, x, &mut l);
+        self.finish(&mut l, &[r]);
+        s.push(r);
+        r
+    }
+
+    fn f_atan2_in(&mut self, y: Elem, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let q = self.fb(BinOp::Div, y, x, s);
+        let a = self.f_atan(q, s);
+        let yneg = self.fc(CmpOp::Lt, y, k(0.0), s);
+        let off = self.fsel(yneg, k(-PI), k(PI), s);
+        let ao = self.fb(BinOp::Add, a, off, s);
+        let xneg = self.fc(CmpOp::Lt, x, k(0.0), s);
+        let r = self.fsel(xneg, ao, a, s);
+        let x0 = self.fc(CmpOp::Eq, x, k(0.0), s);
+        let y0 = self.fc(CmpOp::Eq, y, k(0.0), s);
+        let both = self.fsel(x0, y0, k(0.0), s);
+        self.fsel(both, k(0.0), r, s)
+    }
+
+    fn f_asin(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let mut l = Vec::new();
+        let r = self.f_asin_in(x, &mut l);
+        self.finish(&mut l, &[r]);
+        s.push(r);
+        r
+    }
+
+    fn f_asin_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let lo = self.fb(BinOp::Max, x, k(-1.0), s);
+        let x = self.fb(BinOp::Min, lo, k(1.0), s);
+        let x2 = self.fb(BinOp::Mul, x, x, s);
+        let om = self.fb(BinOp::Sub, k(1.0), x2, s);
+        let r = self.fu(UnOp::Sqrt, om, s);
+        let q = self.fb(BinOp::Div, x, r, s);
+        self.f_atan(q, s)
+    }
+
+    fn f_floor(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        self.fu(UnOp::Floor, x, s)
+    }
+
+    fn dot_s(&mut self, a: &[Elem], b: &[Elem], s: &mut Vec<Elem>) -> Elem {
+        let mut l = Vec::new();
+        let r = self.dot_s_in(a, b, &mut l);
+        self.finish(&mut l, &[r]);
+        s.push(r);
+        r
+    }
+
+    fn dot_s_in(&mut self, a: &[Elem], b: &[Elem], s: &mut Vec<Elem>) -> Elem {
+        let mut acc: Option<Elem> = None;
+        for (x, y) in a.iter().zip(b.iter()) {
+            let p = self.fb(BinOp::Mul, *x, *y, s);
+            acc = Some(match acc {
+                None => p,
+                Some(q) => self.fb(BinOp::Add, q, p, s),
+            });
+        }
+        acc.unwrap_or(k(0.0))
+    }
+
+    /// The dot product of two float vectors (a fresh temporary).
+    pub(crate) fn dot(&mut self, a: &Value, b: &Value) -> Elem {
+        let mut s = Vec::new();
+        let a = self.as_float_elems(a, &mut s);
+        let b = self.as_float_elems(b, &mut s);
+        let r = self.dot_s(&a, &b, &mut s);
+        self.finish(&mut s, &[r]);
+        r
+    }
+
+    fn as_float_elems(&mut self, v: &Value, s: &mut Vec<Elem>) -> Vec<Elem> {
+        v.elems
+            .iter()
+            .map(|&e| {
+                let c = self.conv(e, v.base, F);
+                if c != e {
+                    s.push(c);
+                }
+                c
+            })
+            .collect()
+    }
+
+    /// Frees the scratch temporaries except `keep`.
+    fn finish(&mut self, s: &mut Vec<Elem>, keep: &[Elem]) {
+        for e in s.drain(..) {
+            if !keep.contains(&e) {
+                self.release_elem(e);
+            }
+        }
+    }
+
+    /// Max |component|, the vector scaled by it, and whether it was zero.
+    fn scaled(&mut self, v: &[Elem], s: &mut Vec<Elem>) -> (Elem, Vec<Elem>, Elem) {
+        let mut m = k(0.0);
+        for &x in v {
+            let a = self.fu(UnOp::Abs, x, s);
+            m = self.fb(BinOp::Max, m, a, s);
+        }
+        let zero = self.fc(CmpOp::Eq, m, k(0.0), s);
+        let w: Vec<Elem> = v.iter().map(|&x| self.fb(BinOp::Div, x, m, s)).collect();
+        (m, w, zero)
+    }
+
+    fn length_s(&mut self, v: &[Elem], s: &mut Vec<Elem>) -> Elem {
+        let mut l = Vec::new();
+        let r = self.length_s_in(v, &mut l);
+        self.finish(&mut l, &[r]);
+        s.push(r);
+        r
+    }
+
+    fn length_s_in(&mut self, v: &[Elem], s: &mut Vec<Elem>) -> Elem {
+        let (m, w, zero) = self.scaled(v, s);
+        let d = self.dot_s(&w, &w, s);
+        let r = self.fu(UnOp::Sqrt, d, s);
+        let l = self.fb(BinOp::Mul, m, r, s);
+        self.fsel(zero, k(0.0), l, s)
+    }
+
+    fn normalize_s(&mut self, v: &[Elem], s: &mut Vec<Elem>) -> Vec<Elem> {
+        let mut l = Vec::new();
+        let r = self.normalize_s_in(v, &mut l);
+        self.finish(&mut l, &r);
+        s.extend(r.iter().copied());
+        r
+    }
+
+    fn normalize_s_in(&mut self, v: &[Elem], s: &mut Vec<Elem>) -> Vec<Elem> {
+        let (_, w, zero) = self.scaled(v, s);
+        let d = self.dot_s(&w, &w, s);
+        let r = self.fu(UnOp::Sqrt, d, s);
+        w.iter()
+            .map(|&x| {
+                let q = self.fb(BinOp::Div, x, r, s);
+                self.fsel(zero, k(0.0), q, s)
+            })
+            .collect()
+    }
+
+    /// `normalize(v)` (a fresh value).
+    pub(crate) fn normalize(&mut self, v: &Value) -> Value {
+        let mut s = Vec::new();
+        let e = self.as_float_elems(v, &mut s);
+        let r = self.normalize_s(&e, &mut s);
+        self.finish(&mut s, &r);
+        Value {
+            base: F,
+            dims: vec![r.len() as u32],
+            elems: r,
+        }
+    }
+
+    pub(crate) fn cos_elem(&mut self, x: Elem, b: Base) -> Elem {
+        let mut s = Vec::new();
+        let x = self.conv(x, b, F);
+        s.push(x);
+        let r = self.f_cos(x, &mut s);
+        self.finish(&mut s, &[r]);
+        r
+    }
+
+    /// The contribution of one light to a light-loop call (the factor Cl is
+    /// multiplied by), with `ln` the unit direction toward the light.
+    pub(crate) fn light_term(&mut self, call: &LightCall, ln: &Value) -> R<Elem> {
+        let mut s = Vec::new();
+        let l = ln.elems.clone();
+        let r = match call {
+            LightCall::Diffuse { n } => {
+                let n = self.as_float_elems(n, &mut s);
+                let nn = self.normalize_s(&n, &mut s);
+                let d = self.dot_s(&nn, &l, &mut s);
+                self.fb(BinOp::Max, d, k(0.0), &mut s)
+            }
+            LightCall::Specular { n, v, rough } => {
+                let n = self.as_float_elems(n, &mut s);
+                let v = self.as_float_elems(v, &mut s);
+                let nn = self.normalize_s(&n, &mut s);
+                let vn = self.normalize_s(&v, &mut s);
+                let h: Vec<Elem> = l
+                    .iter()
+                    .zip(vn.iter())
+                    .map(|(a, b)| self.fb(BinOp::Add, *a, *b, &mut s))
+                    .collect();
+                let h = self.normalize_s(&h, &mut s);
+                let d = self.dot_s(&nn, &h, &mut s);
+                let d = self.fb(BinOp::Max, d, k(0.0), &mut s);
+                let r = self.as_float_elems(rough, &mut s);
+                let e = self.fb(BinOp::Div, k(1.0), r[0], &mut s);
+                self.f_pow(d, e, &mut s)
+            }
+            LightCall::Phong { n, v, size } => {
+                let n = self.as_float_elems(n, &mut s);
+                let v = self.as_float_elems(v, &mut s);
+                let nn = self.normalize_s(&n, &mut s);
+                let vn = self.normalize_s(&v, &mut s);
+                // R = reflect(−V, N)
+                let iv: Vec<Elem> = vn.iter().map(|&x| self.fu(UnOp::Neg, x, &mut s)).collect();
+                let rr = self.reflect_s(&iv, &nn, &mut s);
+                let d = self.dot_s(&rr, &l, &mut s);
+                let d = self.fb(BinOp::Max, d, k(0.0), &mut s);
+                let sz = self.as_float_elems(size, &mut s);
+                self.f_pow(d, sz[0], &mut s)
+            }
+        };
+        self.finish(&mut s, &[r]);
+        Ok(r)
+    }
+
+    fn reflect_s(&mut self, i: &[Elem], n: &[Elem], s: &mut Vec<Elem>) -> Vec<Elem> {
+        let mut l = Vec::new();
+        let r = self.reflect_s_in(i, n, &mut l);
+        self.finish(&mut l, &r);
+        s.extend(r.iter().copied());
+        r
+    }
+
+    fn reflect_s_in(&mut self, i: &[Elem], n: &[Elem], s: &mut Vec<Elem>) -> Vec<Elem> {
+        let d = self.dot_s(n, i, s);
+        let d2 = self.fb(BinOp::Mul, d, k(2.0), s);
+        i.iter()
+            .zip(n.iter())
+            .map(|(&a, &b)| {
+                let p = self.fb(BinOp::Mul, d2, b, s);
+                self.fb(BinOp::Sub, a, p, s)
+            })
+            .collect()
+    }
+
+    /// A call of the built-in library (prelude functions and the fixed-generic
+    /// intrinsics), on evaluated arguments (not consumed).
+    pub(crate) fn builtin(
+        &mut self,
+        name: &str,
+        args: &[Value],
+        rt: Option<(Base, Vec<u32>, Qual)>,
+        e: ExprId,
+    ) -> R<Value> {
+        if name == "ambient" {
+            return self.ambient();
+        }
+        let rb = rt.as_ref().map_or(F, |t| t.0);
+        let rdims = rt.as_ref().map_or(Vec::new(), |t| t.1.clone());
+        let mut s = Vec::new();
+        // fixed-generic intrinsics keep their format
+        if let Base::Fixed(rf) = rb
+            && args.iter().all(|a| matches!(a.base, Base::Fixed(_)))
+        {
+            let x = args
+                .first()
+                .and_then(|a| a.elems.first().copied())
+                .unwrap_or(k(0.0));
+            let xb = args.first().map_or(rb, |a| a.base);
+            let y = args.get(1).and_then(|a| a.elems.first().copied());
+            let yb = args.get(1).map_or(rb, |a| a.base);
+            let r = match (name, y) {
+                ("abs", _) => {
+                    let r = self.conv(x, xb, rb);
+                    let a = self.un(UnOp::Abs, r, rb);
+                    self.drop_conv(r, x);
+                    a
+                }
+                ("min", Some(y)) => self.arith(BinOp::Min, x, xb, y, yb, rb),
+                ("max", Some(y)) => self.arith(BinOp::Max, x, xb, y, yb, rb),
+                ("clamp", Some(y)) => {
+                    let z = args
+                        .get(2)
+                        .and_then(|a| a.elems.first().copied())
+                        .unwrap_or(k(0.0));
+                    let zb = args.get(2).map_or(rb, |a| a.base);
+                    let m = self.arith(BinOp::Max, x, xb, y, yb, rb);
+                    let r = self.arith(BinOp::Min, m, rb, z, zb, rb);
+                    self.release_elem(m);
+                    r
+                }
+                ("sign", _) => {
+                    let pos = self.cmp_elem(CmpOp::Gt, x, xb, Elem::K(0.0), xb);
+                    let neg = self.cmp_elem(CmpOp::Lt, x, xb, Elem::K(0.0), xb);
+                    let a = self.sel(neg, Elem::K(-1.0), rb, Elem::K(0.0), rb, rb);
+                    let r = self.sel(pos, Elem::K(1.0), rb, a, rb, rb);
+                    for t in [pos, neg, a] {
+                        self.release_elem(t);
+                    }
+                    r
+                }
+                ("floor", _) | ("ceil", _) => self.fixed_floor(x, xb, rf, name == "ceil"),
+                _ => return Err(self.unsupported(&format!("`{name}` on fixed values"), Some(e))),
+            };
+            return Ok(Value::scalar(rb, r));
+        }
+        // float built-ins: arguments converted to float
+        let fa: Vec<Vec<Elem>> = args
+            .iter()
+            .map(|a| self.as_float_elems(a, &mut s))
+            .collect();
+        let a0 = |i: usize| fa.get(i).and_then(|v| v.first().copied()).unwrap_or(k(0.0));
+        let vec_arg = |i: usize| fa.get(i).cloned().unwrap_or_default();
+        let scalar = |r: Elem| vec![r];
+        let out: Vec<Elem> = match (name, fa.len()) {
+            ("abs", 1) => scalar(self.fu(UnOp::Abs, a0(0), &mut s)),
+            ("sign", 1) => {
+                let pos = self.fc(CmpOp::Gt, a0(0), k(0.0), &mut s);
+                let neg = self.fc(CmpOp::Lt, a0(0), k(0.0), &mut s);
+                let a = self.fsel(neg, k(-1.0), k(0.0), &mut s);
+                scalar(self.fsel(pos, k(1.0), a, &mut s))
+            }
+            ("floor", 1) => scalar(self.f_floor(a0(0), &mut s)),
+            ("ceil", 1) => {
+                let n = self.fu(UnOp::Neg, a0(0), &mut s);
+                let f = self.fu(UnOp::Floor, n, &mut s);
+                scalar(self.fu(UnOp::Neg, f, &mut s))
+            }
+            ("sqrt", 1) => {
+                let m = self.fb(BinOp::Max, a0(0), k(0.0), &mut s);
+                scalar(self.fu(UnOp::Sqrt, m, &mut s))
+            }
+            ("exp", 1) => scalar(self.f_exp(a0(0), &mut s)),
+            ("log", 1) => scalar(self.f_log(a0(0), &mut s)),
+            ("sin", 1) => scalar(self.f_sin(a0(0), &mut s)),
+            ("cos", 1) => scalar(self.f_cos(a0(0), &mut s)),
+            ("tan", 1) => {
+                let a = self.f_sin(a0(0), &mut s);
+                let b = self.f_cos(a0(0), &mut s);
+                scalar(self.fb(BinOp::Div, a, b, &mut s))
+            }
+            ("asin", 1) => scalar(self.f_asin(a0(0), &mut s)),
+            ("acos", 1) => {
+                let a = self.f_asin(a0(0), &mut s);
+                scalar(self.fb(BinOp::Sub, k(HALF_PI), a, &mut s))
+            }
+            ("atan", 1) => scalar(self.f_atan(a0(0), &mut s)),
+            ("atan", 2) => scalar(self.f_atan2(a0(0), a0(1), &mut s)),
+            ("radians", 1) => scalar(self.fb(BinOp::Mul, a0(0), k(PI / 180.0), &mut s)),
+            ("degrees", 1) => scalar(self.fb(BinOp::Mul, a0(0), k(180.0 / PI), &mut s)),
+            ("min", 2) => scalar(self.fb(BinOp::Min, a0(0), a0(1), &mut s)),
+            ("max", 2) => scalar(self.fb(BinOp::Max, a0(0), a0(1), &mut s)),
+            ("pow", 2) => scalar(self.f_pow(a0(0), a0(1), &mut s)),
+            ("mod", 2) => {
+                let q = self.fb(BinOp::Div, a0(0), a0(1), &mut s);
+                let f = self.fu(UnOp::Floor, q, &mut s);
+                let p = self.fb(BinOp::Mul, a0(1), f, &mut s);
+                let r = self.fb(BinOp::Sub, a0(0), p, &mut s);
+                let z = self.fc(CmpOp::Eq, a0(1), k(0.0), &mut s);
+                scalar(self.fsel(z, a0(0), r, &mut s))
+            }
+            ("step", 2) => {
+                let lt = self.fc(CmpOp::Lt, a0(1), a0(0), &mut s);
+                scalar(self.fsel(lt, k(0.0), k(1.0), &mut s))
+            }
+            ("clamp", 3) => {
+                let m = self.fb(BinOp::Max, a0(0), a0(1), &mut s);
+                scalar(self.fb(BinOp::Min, m, a0(2), &mut s))
+            }
+            ("mix", 3) => {
+                let t = *fa.get(2).and_then(|v| v.first()).unwrap_or(&k(0.0));
+                let a = vec_arg(0);
+                let b = vec_arg(1);
+                let om = self.fb(BinOp::Sub, k(1.0), t, &mut s);
+                a.iter()
+                    .zip(b.iter())
+                    .map(|(&x, &y)| {
+                        let p = self.fb(BinOp::Mul, x, om, &mut s);
+                        let q = self.fb(BinOp::Mul, y, t, &mut s);
+                        self.fb(BinOp::Add, p, q, &mut s)
+                    })
+                    .collect()
+            }
+            ("smoothstep", 3) => {
+                let (e0, e1, x) = (a0(0), a0(1), a0(2));
+                let num = self.fb(BinOp::Sub, x, e0, &mut s);
+                let den = self.fb(BinOp::Sub, e1, e0, &mut s);
+                let t = self.fb(BinOp::Div, num, den, &mut s);
+                let t = self.fb(BinOp::Max, t, k(0.0), &mut s);
+                let t = self.fb(BinOp::Min, t, k(1.0), &mut s);
+                let t2 = self.fb(BinOp::Mul, t, t, &mut s);
+                let tt = self.fb(BinOp::Mul, t, k(2.0), &mut s);
+                let m = self.fb(BinOp::Sub, k(3.0), tt, &mut s);
+                let h = self.fb(BinOp::Mul, t2, m, &mut s);
+                let lt = self.fc(CmpOp::Lt, x, e0, &mut s);
+                let st = self.fsel(lt, k(0.0), k(1.0), &mut s);
+                let same = self.fc(CmpOp::Eq, e0, e1, &mut s);
+                scalar(self.fsel(same, st, h, &mut s))
+            }
+            ("length", 1) => scalar(self.length_s(&vec_arg(0), &mut s)),
+            ("distance", 2) => {
+                let d: Vec<Elem> = vec_arg(0)
+                    .iter()
+                    .zip(vec_arg(1).iter())
+                    .map(|(&a, &b)| self.fb(BinOp::Sub, a, b, &mut s))
+                    .collect();
+                scalar(self.length_s(&d, &mut s))
+            }
+            ("normalize", 1) => self.normalize_s(&vec_arg(0), &mut s),
+            ("faceforward", 2) => {
+                let n = vec_arg(0);
+                let d = self.dot_s(&n, &vec_arg(1), &mut s);
+                let pos = self.fc(CmpOp::Gt, d, k(0.0), &mut s);
+                n.iter()
+                    .map(|&x| {
+                        let nx = self.fu(UnOp::Neg, x, &mut s);
+                        self.fsel(pos, nx, x, &mut s)
+                    })
+                    .collect()
+            }
+            ("reflect", 2) => self.reflect_s(&vec_arg(0), &vec_arg(1), &mut s),
+            ("refract", 3) => {
+                let (i, n, eta) = (vec_arg(0), vec_arg(1), a0(2));
+                let d = self.dot_s(&n, &i, &mut s);
+                let d2 = self.fb(BinOp::Mul, d, d, &mut s);
+                let om = self.fb(BinOp::Sub, k(1.0), d2, &mut s);
+                let e2 = self.fb(BinOp::Mul, eta, eta, &mut s);
+                let p = self.fb(BinOp::Mul, e2, om, &mut s);
+                let kk = self.fb(BinOp::Sub, k(1.0), p, &mut s);
+                let tir = self.fc(CmpOp::Lt, kk, k(0.0), &mut s);
+                let km = self.fb(BinOp::Max, kk, k(0.0), &mut s);
+                let sq = self.fu(UnOp::Sqrt, km, &mut s);
+                let ed = self.fb(BinOp::Mul, eta, d, &mut s);
+                let c = self.fb(BinOp::Add, ed, sq, &mut s);
+                i.iter()
+                    .zip(n.iter())
+                    .map(|(&a, &b)| {
+                        let x = self.fb(BinOp::Mul, eta, a, &mut s);
+                        let y = self.fb(BinOp::Mul, c, b, &mut s);
+                        let r = self.fb(BinOp::Sub, x, y, &mut s);
+                        self.fsel(tir, k(0.0), r, &mut s)
+                    })
+                    .collect()
+            }
+            _ => {
+                self.finish(&mut s, &[]);
+                let mut d = self.err(
+                    E_UNSUPPORTED,
+                    format!("the backend does not implement the built-in `{name}` yet"),
+                    Some(e),
+                );
+                d.help = Some("docs/builtins.md lists the built-ins that lower".into());
+                return Err(d);
+            }
+        };
+        self.finish(&mut s, &out);
+        // into the result format
+        let out: Vec<Elem> = out
+            .into_iter()
+            .map(|x| {
+                let c = self.conv(x, F, rb);
+                if c != x {
+                    self.release_elem(x);
+                }
+                c
+            })
+            .collect();
+        Ok(Value {
+            base: rb,
+            dims: if out.len() > 1 { rdims } else { Vec::new() },
+            elems: out,
+        })
+    }
+
+    /// Floor (or ceiling) of a fixed value into format `f`.
+    fn fixed_floor(&mut self, x: Elem, xb: Base, f: FixedFmt, ceil: bool) -> Elem {
+        let rb = Base::Fixed(f);
+        if let Elem::K(v) = x {
+            return Elem::K(crate::value::quantize(
+                if ceil { v.ceil() } else { v.floor() },
+                rb,
+            ));
+        }
+        let Base::Fixed(xf) = xb else { return x };
+        let int_size =
+            (xf.size as i64 - i64::from(xf.exp)).clamp(1, if xf.signed { 63 } else { 64 }) as u32;
+        let ib = Base::Fixed(FixedFmt::new(xf.signed || ceil, int_size, 0));
+        let src = if ceil {
+            self.neg(
+                x,
+                xb,
+                Base::Fixed(FixedFmt::new(true, xf.size.min(62), xf.exp)),
+            )
+        } else {
+            x
+        };
+        let sb = if ceil {
+            Base::Fixed(FixedFmt::new(true, xf.size.min(62), xf.exp))
+        } else {
+            xb
+        };
+        let d = self.temp(ib);
+        self.emit(Instr::Cvt {
+            d,
+            a: crate::value::operand(src, sb),
+            mode: CvtMode::Wrap,
+        });
+        if src != x {
+            self.release_elem(src);
+        }
+        let r = if ceil {
+            self.neg(Elem::F(d), ib, rb)
+        } else {
+            self.conv(Elem::F(d), ib, rb)
+        };
+        if r != Elem::F(d) {
+            self.release_elem(Elem::F(d));
+        }
+        r
+    }
+}

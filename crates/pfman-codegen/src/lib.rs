@@ -1,0 +1,396 @@
+//! `pfman-codegen`: lowers checked pfman shading functions to *host programs* that
+//! emit PixelFlow instruction streams (IGStream, [`pfman_sim::Stream`]).
+//!
+//! A [`CompiledUnit`] is one shading function and every function it calls, taken
+//! from the semantic model (bodies, inferred types and formats, uniform/varying
+//! qualifiers, chosen overloads). Running it — [`CompiledUnit::emit`] — with the
+//! uniform parameter values of one primitive (or light, or region) performs the
+//! uniform arithmetic and control flow on the host (loops, calls, recursion,
+//! `extern "C"` host math, all in IEEE binary32 like the PEs) and emits the varying
+//! work as instructions, allocating pixel memory as it goes ([`alloc`]).
+//!
+//! # Entry points
+//! - [`compile_shader`]`(db, program, file, fn_index)`: the unit of one function
+//!   (reads only cached salsa queries of `pfman-hir`).
+//! - [`CompiledUnit::emit`]`(args, layout, preset)` and
+//!   [`CompiledUnit::emit_with`] (lights, `any` oracle, call limits): a
+//!   [`Stream`] plus its [`EmitStats`], or an E06xx diagnostic.
+//! - [`ContextLayout`]: where the pipeline's G-buffer keeps each `px_rc_*` field.
+//! - [`Lights`]: the lights of the scene (their units and uniform values) for a
+//!   surface's one pass over the lights.
+//! - [`check_memory`]: the out-of-memory diagnostic (E0601) of every shading
+//!   function of a program for a preset, for `pfman check`.
+//! - [`CompiledUnit::ir_text`]: the printable host program.
+//! - [`DIAGNOSTIC_CODES`].
+
+pub mod alloc;
+mod builtins;
+mod emit;
+pub mod layout;
+mod print;
+pub mod value;
+
+use std::collections::BTreeMap;
+
+use pfman_hir::checks::FileDiagnostic;
+use pfman_hir::consteval::ConstVal;
+use pfman_hir::env::{Callee, FileEnv, FnSig};
+use pfman_hir::hir::{Body, ShadingKind};
+use pfman_hir::infer::InferenceResult;
+use pfman_hir::item_tree::Item;
+use pfman_hir::lower::BodySourceMap;
+use pfman_hir::{Db, Program, SourceFile};
+use pfman_sim::{Preset, Stream};
+use rowan::{TextRange, TextSize};
+
+pub use emit::{AnyOracle, AssumeAny, EmitOptions, EmitStats, Emitted, SimAny};
+pub use layout::ContextLayout;
+
+/// Out of pixel memory.
+pub const E_MEMORY: &str = "E0601";
+/// A uniform loop or recursion ran past the host's limit.
+pub const E_RUNAWAY: &str = "E0602";
+/// A construct the backend does not lower yet.
+pub const E_UNSUPPORTED: &str = "E0603";
+/// A host function that does not exist (link error).
+pub const E_LINK: &str = "E0604";
+/// The rendering context or the shader's arguments do not fit the shader.
+pub const E_BINDING: &str = "E0605";
+/// The shader has errors; it cannot be compiled.
+pub const E_HAS_ERRORS: &str = "E0606";
+
+/// Every code this crate can emit.
+pub const DIAGNOSTIC_CODES: &[&str] = &[
+    E_MEMORY,
+    E_RUNAWAY,
+    E_UNSUPPORTED,
+    E_LINK,
+    E_BINDING,
+    E_HAS_ERRORS,
+];
+
+/// Uniform argument values by parameter name, elements flattened in row-major
+/// order (a `float[3]` takes three numbers). Parameters not named take their
+/// defaults.
+pub type UniformArgs = BTreeMap<String, Vec<f64>>;
+
+/// One function of a unit: its body and what the semantic model decided about it.
+#[derive(Clone, Debug)]
+pub(crate) struct FuncData {
+    pub name: String,
+    pub file: usize,
+    pub sig: FnSig,
+    pub body: Body,
+    pub inf: InferenceResult,
+    pub map: BodySourceMap,
+    pub offset: TextSize,
+    /// Parameter defaults (constants).
+    pub defaults: Vec<Option<ConstVal>>,
+}
+
+/// A key of a function in a unit: (file slot, item index).
+pub(crate) type FnKey = (usize, u32);
+
+/// A compiled shading function and everything it calls: the host program.
+#[derive(Clone, Debug)]
+pub struct CompiledUnit {
+    /// The shading function's name.
+    pub name: String,
+    /// `surface`, `light`, … (`None` for an ordinary function compiled alone).
+    pub kind: Option<ShadingKind>,
+    pub(crate) root: FnKey,
+    pub(crate) files: Vec<(SourceFile, String, FileEnv)>,
+    pub(crate) prelude: Option<SourceFile>,
+    pub(crate) funcs: BTreeMap<FnKey, FuncData>,
+    /// Calls of prototypes resolved to their definitions elsewhere in the program.
+    pub(crate) links: BTreeMap<FnKey, FnKey>,
+}
+
+impl CompiledUnit {
+    /// The unit's functions, root first: (name, file path).
+    pub fn functions(&self) -> Vec<(String, String)> {
+        let mut v: Vec<(String, String)> = Vec::new();
+        if let Some(f) = self.funcs.get(&self.root) {
+            v.push((f.name.clone(), self.file_path(f.file)));
+        }
+        for (k, f) in &self.funcs {
+            if *k != self.root {
+                v.push((f.name.clone(), self.file_path(f.file)));
+            }
+        }
+        v
+    }
+
+    pub(crate) fn file_path(&self, slot: usize) -> String {
+        self.files
+            .get(slot)
+            .map(|f| f.1.clone())
+            .unwrap_or_default()
+    }
+
+    /// The root function's signature.
+    pub fn signature(&self) -> Option<&FnSig> {
+        self.funcs.get(&self.root).map(|f| &f.sig)
+    }
+
+    /// Whether the root is a light with neither `illuminate` nor `solar` (an
+    /// ambient light, which `ambient()` sums).
+    pub fn is_ambient_light(&self) -> bool {
+        self.kind == Some(ShadingKind::Light)
+            && self.funcs.values().all(|f| {
+                !f.body.stmts.iter().any(|s| match s {
+                    pfman_hir::hir::Stmt::Light { kind, args, .. } => match kind {
+                        pfman_hir::hir::LightStmt::Illuminate => true,
+                        pfman_hir::hir::LightStmt::Solar => !args.is_empty(),
+                        pfman_hir::hir::LightStmt::Illuminance => false,
+                    },
+                    _ => false,
+                })
+            })
+    }
+
+    pub(crate) fn diag(
+        &self,
+        f: &FuncData,
+        code: &str,
+        message: String,
+        range: Option<TextRange>,
+    ) -> FileDiagnostic {
+        let file = self.files.get(f.file).map(|x| x.0);
+        let r = range.unwrap_or(f.map.fn_name.unwrap_or(f.map.fn_range));
+        let r = TextRange::new(r.start() + f.offset, r.end() + f.offset);
+        FileDiagnostic {
+            code: code.to_string(),
+            severity: pfman_diag::Severity::Error,
+            message,
+            file: file.unwrap_or_else(|| self.files[0].0),
+            range: r,
+            label: String::new(),
+            labels: Vec::new(),
+            notes: Vec::new(),
+            help: None,
+        }
+    }
+}
+
+/// A scene's lights for one surface instance: each light's unit with its uniform
+/// values. Ambient lights (neither `illuminate` nor `solar`) are summed by
+/// `ambient()`; the others make the surface's one pass over the lights.
+#[derive(Clone, Debug, Default)]
+pub struct Lights<'a> {
+    pub lights: Vec<(&'a CompiledUnit, UniformArgs)>,
+}
+
+fn has_errors(db: &dyn Db, program: Program, file: SourceFile) -> Vec<FileDiagnostic> {
+    pfman_hir::check(db, program)
+        .into_iter()
+        .filter(|(f, _)| *f == file)
+        .flat_map(|(_, d)| d)
+        .filter(|d| d.severity == pfman_diag::Severity::Error)
+        .collect()
+}
+
+/// Compiles function item `fn_index` of `file` (one of `program`'s files) and
+/// everything it calls into a host program. Errors: the file's own errors from
+/// `pfman check` (the shader must check cleanly), or E06xx link errors.
+pub fn compile_shader(
+    db: &dyn Db,
+    program: Program,
+    file: SourceFile,
+    fn_index: u32,
+) -> Result<CompiledUnit, Vec<FileDiagnostic>> {
+    let errs = has_errors(db, program, file);
+    if !errs.is_empty() {
+        return Err(errs);
+    }
+    let mut unit = CompiledUnit {
+        name: String::new(),
+        kind: None,
+        root: (0, fn_index),
+        files: Vec::new(),
+        prelude: db.prelude(),
+        funcs: BTreeMap::new(),
+        links: BTreeMap::new(),
+    };
+    let slot = |unit: &mut CompiledUnit, f: SourceFile| -> usize {
+        if let Some(i) = unit.files.iter().position(|x| x.0 == f) {
+            return i;
+        }
+        unit.files.push((
+            f,
+            f.path(db).clone(),
+            pfman_hir::queries::file_env(db, f).clone(),
+        ));
+        unit.files.len() - 1
+    };
+    let root_slot = slot(&mut unit, file);
+    unit.root = (root_slot, fn_index);
+    let mut work = vec![(file, fn_index)];
+    let mut errors = Vec::new();
+    while let Some((f, index)) = work.pop() {
+        let s = slot(&mut unit, f);
+        if unit.funcs.contains_key(&(s, index)) {
+            continue;
+        }
+        let Some(sig) = pfman_hir::queries::fn_sig(db, f, index).cloned() else {
+            continue;
+        };
+        let body = pfman_hir::queries::body(db, f, index).clone();
+        let inf = pfman_hir::queries::infer(db, f, index).clone();
+        let map = pfman_hir::queries::body_source_map(db, f, index).clone();
+        let offset = pfman_hir::queries::ast_id_map(db, f)
+            .items
+            .get(index as usize)
+            .map_or(TextSize::from(0), |s| s.node.start());
+        let env = pfman_hir::queries::file_env(db, f);
+        let defaults = match pfman_hir::queries::item_tree(db, f)
+            .items
+            .get(index as usize)
+        {
+            Some(Item::Function(fi)) => fi
+                .params
+                .iter()
+                .map(|p| {
+                    p.default
+                        .as_ref()
+                        .and_then(|d| pfman_hir::consteval::eval(d, &|n| env.const_value(n)).ok())
+                })
+                .collect(),
+            _ => Vec::new(),
+        };
+        for call in inf.calls.values() {
+            let Callee::Fn(loc) = call.callee else {
+                continue;
+            };
+            if Some(loc.file) == db.prelude() {
+                continue;
+            }
+            let has_body =
+                pfman_hir::queries::fn_sig(db, loc.file, loc.index).is_some_and(|s| s.has_body);
+            if has_body {
+                work.push((loc.file, loc.index));
+                continue;
+            }
+            // a prototype: its definition elsewhere in the program, or a host function
+            let Some(proto) = pfman_hir::queries::fn_sig(db, loc.file, loc.index) else {
+                continue;
+            };
+            if proto.extern_abi.is_some() {
+                continue;
+            }
+            let def = program.files(db).iter().find_map(|&pf| {
+                pfman_hir::queries::file_env(db, pf)
+                    .sigs
+                    .values()
+                    .find(|s| {
+                        s.has_body && s.name == proto.name && s.param_key() == proto.param_key()
+                    })
+                    .map(|s| (pf, s.loc.index))
+            });
+            match def {
+                Some((pf, pi)) => {
+                    let ps = slot(&mut unit, loc.file);
+                    let ds = slot(&mut unit, pf);
+                    unit.links.insert((ps, loc.index), (ds, pi));
+                    work.push((pf, pi));
+                }
+                None => {
+                    let fd = FuncData {
+                        name: sig.name.clone(),
+                        file: s,
+                        sig: sig.clone(),
+                        body: body.clone(),
+                        inf: inf.clone(),
+                        map: map.clone(),
+                        offset,
+                        defaults: Vec::new(),
+                    };
+                    errors.push(unit.diag(
+                        &fd,
+                        E_LINK,
+                        format!(
+                            "`{}` is declared but defined in no file of the program",
+                            proto.name
+                        ),
+                        None,
+                    ));
+                }
+            }
+        }
+        unit.funcs.insert(
+            (s, index),
+            FuncData {
+                name: sig.name.clone(),
+                file: s,
+                sig,
+                body,
+                inf,
+                map,
+                offset,
+                defaults,
+            },
+        );
+    }
+    if let Some(root) = unit.funcs.get(&unit.root) {
+        unit.name = root.name.clone();
+        unit.kind = root.sig.kind;
+    }
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+    Ok(unit)
+}
+
+/// Finds the function item named `name` with a body in `file`.
+pub fn find_function(db: &dyn Db, file: SourceFile, name: &str) -> Option<u32> {
+    pfman_hir::queries::defined_functions(db, file)
+        .into_iter()
+        .find(|&i| pfman_hir::queries::fn_sig(db, file, i).is_some_and(|s| s.name == name))
+}
+
+/// The E0601 diagnostics of every shading function of `program` that does not fit
+/// `preset`'s pixel memory with its default parameter values and the standard
+/// G-buffer ([`ContextLayout::standard`]); what `pfman check --preset` reports.
+/// Functions with semantic errors are skipped (check reports those).
+pub fn check_memory(db: &dyn Db, program: Program, preset: &Preset) -> Vec<FileDiagnostic> {
+    let mut out = Vec::new();
+    for &file in program.files(db) {
+        for index in pfman_hir::queries::defined_functions(db, file) {
+            let Some(sig) = pfman_hir::queries::fn_sig(db, file, index) else {
+                continue;
+            };
+            if sig.kind.is_none() {
+                continue;
+            }
+            let Ok(unit) = compile_shader(db, program, file, index) else {
+                continue;
+            };
+            let layout = ContextLayout::standard();
+            if let Err(d) = unit.emit(&UniformArgs::new(), &layout, preset)
+                && d.code == E_MEMORY
+            {
+                out.push(d);
+            }
+        }
+    }
+    out
+}
+
+impl CompiledUnit {
+    /// Runs the host program with `args` and emits the stream (no lights, an `any`
+    /// that always answers "some pixel remains").
+    #[allow(clippy::result_large_err)] // one diagnostic per emission, on the error path
+    pub fn emit(
+        &self,
+        args: &UniformArgs,
+        layout: &ContextLayout,
+        preset: &Preset,
+    ) -> Result<Emitted, FileDiagnostic> {
+        self.emit_with(args, layout, preset, &mut EmitOptions::default())
+    }
+}
+
+/// The stream alone, for callers that need no statistics.
+pub fn stream_of(e: Emitted) -> Stream {
+    e.stream
+}

@@ -1,0 +1,365 @@
+//! Execution tests: emitted streams run on pfman-sim, per-pixel results compared
+//! with values computed in f64 here.
+
+use pfman_codegen::{
+    CompiledUnit, ContextLayout, EmitOptions, Lights, UniformArgs, compile_shader, find_function,
+};
+use pfman_hir::{Database, Program, SourceFile};
+use pfman_sim::{Field, FloatFmt, Preset, Region, RunOptions, num};
+
+fn unit(db: &Database, src: &str, name: &str) -> CompiledUnit {
+    let f = SourceFile::new(db, "t.pf".into(), src.into());
+    let p = Program::new(db, vec![f]);
+    let i = find_function(db, f, name).expect("function");
+    match compile_shader(db, p, f, i) {
+        Ok(u) => u,
+        Err(ds) => panic!("{:?}", ds.iter().map(|d| &d.message).collect::<Vec<_>>()),
+    }
+}
+
+fn fval(r: &Region, pe: usize, f: Field) -> f64 {
+    num::to_f64(r.read(pe, f), f.fmt)
+}
+
+/// Runs surface `name` with px_rc_s = xs[pe] (and px_rc_t = ys[pe]) and returns
+/// px_rc_ci per PE.
+fn run_s(src: &str, name: &str, xs: &[f64], ys: &[f64]) -> Vec<[f64; 3]> {
+    let db = Database::new();
+    let u = unit(&db, src, name);
+    let layout = ContextLayout::standard();
+    let preset = Preset::pixelflow();
+    let e = u.emit(&UniformArgs::new(), &layout, &preset).expect("emit");
+    let mut r = Region::new(&preset, (0, 0));
+    let s = layout.fields["px_rc_s"][0];
+    let t = layout.fields["px_rc_t"][0];
+    for (pe, x) in xs.iter().enumerate() {
+        r.write(pe, s, num::f64_to_float(*x, FloatFmt::SINGLE));
+        let y = ys.get(pe).copied().unwrap_or(0.0);
+        r.write(pe, t, num::f64_to_float(y, FloatFmt::SINGLE));
+    }
+    pfman_sim::run(&e.stream, &mut r, &RunOptions::default()).expect("run");
+    let ci = &layout.fields["px_rc_ci"];
+    (0..xs.len())
+        .map(|pe| {
+            [
+                fval(&r, pe, ci[0]),
+                fval(&r, pe, ci[1]),
+                fval(&r, pe, ci[2]),
+            ]
+        })
+        .collect()
+}
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * (1.0 + b.abs()) || (a.is_nan() && b.is_nan())
+}
+
+fn check1(expr: &str, xs: &[f64], f: impl Fn(f64) -> f64, tol: f64) {
+    let src = format!(
+        "surface t(float px_rc_s, float px_rc_t, float px_rc_ci[3]) {{ float x = px_rc_s; px_rc_ci[0] = {expr}; }}"
+    );
+    let got = run_s(&src, "t", xs, &[]);
+    for (x, g) in xs.iter().zip(got.iter()) {
+        let want = f(f64::from(*x as f32));
+        assert!(
+            close(g[0], want, tol),
+            "{expr} at x = {x}: got {}, want {want}",
+            g[0]
+        );
+    }
+    // the uniform (host) version agrees bit for bit
+    for x in xs {
+        let src = format!(
+            "surface t(float px_rc_s, float px_rc_ci[3]) {{ uniform float x = {x:e}; px_rc_ci[0] = {expr}; }}"
+        );
+        let vary = run_s(
+            &format!(
+                "surface t(float px_rc_s, float px_rc_ci[3]) {{ float x = px_rc_s; px_rc_ci[0] = {expr}; }}"
+            ),
+            "t",
+            &[*x],
+            &[],
+        );
+        let uni = run_s(&src, "t", &[0.0], &[]);
+        assert_eq!(
+            uni[0][0].to_bits(),
+            vary[0][0].to_bits(),
+            "{expr} at {x}: uniform {} vs varying {}",
+            uni[0][0],
+            vary[0][0]
+        );
+    }
+}
+
+const XS: &[f64] = &[-3.5, -1.0, -0.25, 0.0, 0.3, 0.5, 1.0, 2.0, 7.25, 100.0];
+
+#[test]
+fn elementary_functions_match_f64() {
+    check1(
+        "sqrt(x)",
+        XS,
+        |x| if x < 0.0 { 0.0 } else { x.sqrt() },
+        1e-6,
+    );
+    check1("abs(x)", XS, f64::abs, 0.0);
+    check1("floor(x)", XS, f64::floor, 0.0);
+    check1("ceil(x)", XS, f64::ceil, 0.0);
+    check1(
+        "sign(x)",
+        XS,
+        |x| {
+            if x > 0.0 {
+                1.0
+            } else if x < 0.0 {
+                -1.0
+            } else {
+                0.0
+            }
+        },
+        0.0,
+    );
+    check1(
+        "exp(x)",
+        &[-10.0, -1.0, 0.0, 0.5, 1.0, 10.0, 80.0],
+        f64::exp,
+        2e-6,
+    );
+    check1("log(x)", &[0.001, 0.5, 1.0, 2.0, 10.0, 1e6], f64::ln, 2e-6);
+    check1("sin(x)", XS, f64::sin, 2e-6);
+    check1("cos(x)", XS, f64::cos, 2e-6);
+    check1("atan(x)", XS, f64::atan, 2e-6);
+    check1(
+        "asin(x)",
+        &[-2.0, -1.0, -0.5, 0.0, 0.3, 1.0, 5.0],
+        |x| x.clamp(-1.0, 1.0).asin(),
+        2e-6,
+    );
+    check1(
+        "acos(x)",
+        &[-2.0, -1.0, -0.5, 0.0, 0.3, 1.0, 5.0],
+        |x| x.clamp(-1.0, 1.0).acos(),
+        2e-6,
+    );
+    check1("pow(x, 2.5)", &[0.0, 0.5, 1.0, 3.0], |x| x.powf(2.5), 1e-5);
+    check1("mod(x, 2)", XS, |x| x - 2.0 * (x / 2.0).floor(), 1e-6);
+    check1(
+        "smoothstep(0, 1, x)",
+        XS,
+        |x| {
+            let t = x.clamp(0.0, 1.0);
+            t * t * (3.0 - 2.0 * t)
+        },
+        1e-6,
+    );
+    check1(
+        "smoothstep(0.5, 0.5, x)",
+        XS,
+        |x| if x < 0.5 { 0.0 } else { 1.0 },
+        0.0,
+    );
+    check1("step(0.5, x)", XS, |x| if x < 0.5 { 0.0 } else { 1.0 }, 0.0);
+    check1("clamp(x, -1, 1)", XS, |x| x.clamp(-1.0, 1.0), 0.0);
+    check1("mix(1, 3, x)", XS, |x| 1.0 * (1.0 - x) + 3.0 * x, 1e-6);
+    check1("radians(x)", XS, f64::to_radians, 1e-6);
+}
+
+#[test]
+fn edge_rules() {
+    // pow(0, 0) = 1
+    check1("pow(x, 0)", &[0.0, 2.0], |_| 1.0, 0.0);
+    // normalize: zero stays zero; tiny and huge vectors come out unit length
+    let src = "surface t(float px_rc_s, float px_rc_ci[3]) { float v[3] = {px_rc_s, 2 * px_rc_s, -2 * px_rc_s}; px_rc_ci = normalize(v); }";
+    let got = run_s(src, "t", &[0.0, 1e-30, 1.0, 1e30], &[]);
+    assert_eq!(got[0], [0.0, 0.0, 0.0]);
+    for g in &got[1..] {
+        let len = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+        assert!(close(len, 1.0, 1e-6), "{g:?}");
+        assert!(close(g[0], 1.0 / 3.0, 1e-6), "{g:?}");
+    }
+    // faceforward with I.N = 0 returns N
+    let src = "surface t(float px_rc_s, float px_rc_ci[3]) { float n[3] = {0, 0, px_rc_s}; float i[3] = {1, 0, 0}; px_rc_ci = faceforward(n, i); }";
+    assert_eq!(run_s(src, "t", &[1.0], &[])[0], [0.0, 0.0, 1.0]);
+    // refract under total internal reflection is zero
+    let src = "surface t(float px_rc_s, float px_rc_ci[3]) { float n[3] = {0, 0, 1}; float i[3] = {px_rc_s, 0, -0.1}; px_rc_ci = refract(normalize(i), n, 1.5); }";
+    assert_eq!(run_s(src, "t", &[1.0], &[])[0], [0.0, 0.0, 0.0]);
+}
+
+#[test]
+fn nested_varying_ifs_and_a_varying_break() {
+    let src = "surface t(float px_rc_s, float px_rc_t, float px_rc_ci[3]) {
+        float acc = 0;
+        uniform float i;
+        for (i = 0; i < 10; i += 1) {
+            if (i >= px_rc_s) {
+                if (px_rc_t > 0) { acc += 100; } else { acc += 1000; }
+                break;
+            }
+            acc += 1;
+        }
+        px_rc_ci[0] = acc;
+    }";
+    let xs = [0.0, 3.0, 5.0, 20.0];
+    let ys = [1.0, -1.0, 1.0, 1.0];
+    let got = run_s(src, "t", &xs, &ys);
+    for ((x, y), g) in xs.iter().zip(ys.iter()).zip(got.iter()) {
+        let mut acc = 0.0;
+        for i in 0..10 {
+            if f64::from(i) >= *x {
+                acc += if *y > 0.0 { 100.0 } else { 1000.0 };
+                break;
+            }
+            acc += 1.0;
+        }
+        assert_eq!(g[0], acc, "x = {x}, y = {y}");
+    }
+}
+
+#[test]
+fn fixed_point_arithmetic_and_varying_indices() {
+    let src = "surface t(float px_rc_s, float px_rc_ci[3]) {
+        fixed<16,8> a = px_rc_s;
+        fixed<16,8> b = a * a + 0.5;
+        float m[3] = {10, 20, 30};
+        px_rc_ci[0] = b;
+        px_rc_ci[1] = m[px_rc_s];
+        float v[3] = {1, 2, 3};
+        px_rc_ci[2] = v * m;
+    }";
+    let xs = [0.0, 1.0, 1.5, 2.0, 7.0];
+    let got = run_s(src, "t", &xs, &[]);
+    for (x, g) in xs.iter().zip(got.iter()) {
+        let a = (x * 256.0).round() / 256.0;
+        let b = ((a * a + 0.5) * 256.0).round_ties_even() / 256.0;
+        assert_eq!(g[0], b.min(32767.0 / 256.0 * 256.0), "x = {x}");
+        let idx = (x.floor() as usize).min(2);
+        assert_eq!(g[1], [10.0, 20.0, 30.0][idx]);
+        assert_eq!(g[2], 140.0);
+    }
+}
+
+#[test]
+fn matte_under_a_distant_light_is_kd_cl_n_dot_l() {
+    let db = Database::new();
+    let matte = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/matte.pf"),
+        "matte",
+    );
+    let dist = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/distantlight.pf"),
+        "distantlight",
+    );
+    let layout = ContextLayout::standard();
+    let preset = Preset::pixelflow();
+    let mut largs = UniformArgs::new();
+    largs.insert("from".into(), vec![0.0, 0.0, 0.0]);
+    largs.insert("to".into(), vec![0.0, 0.0, 1.0]);
+    let mut opts = EmitOptions {
+        lights: Lights {
+            lights: vec![(&dist, largs)],
+        },
+        ..EmitOptions::default()
+    };
+    let mut args = UniformArgs::new();
+    args.insert("Kd".into(), vec![0.8]);
+    args.insert("Ka".into(), vec![0.0]);
+    let e = matte
+        .emit_with(&args, &layout, &preset, &mut opts)
+        .expect("emit");
+    assert_eq!(e.stats.light_runs, 1, "one pass over one light");
+    let mut r = Region::new(&preset, (0, 0));
+    let normals = [[0.0, 0.0, -1.0], [0.0, 0.6, -0.8], [1.0, 0.0, 0.0]];
+    let put = |r: &mut Region, pe: usize, name: &str, v: [f64; 3]| {
+        for (k, f) in layout.fields[name].iter().enumerate() {
+            r.write(pe, *f, num::f64_to_float(v[k], FloatFmt::SINGLE));
+        }
+    };
+    for (pe, n) in normals.iter().enumerate() {
+        put(&mut r, pe, "px_rc_n", *n);
+        put(&mut r, pe, "px_rc_i", [0.0, 0.0, 1.0]);
+        put(&mut r, pe, "px_rc_p", [0.0, 0.0, 5.0]);
+        put(&mut r, pe, "px_rc_cs", [1.0, 0.5, 0.25]);
+        put(&mut r, pe, "px_rc_os", [1.0, 1.0, 1.0]);
+    }
+    pfman_sim::run(&e.stream, &mut r, &RunOptions::default()).expect("run");
+    for (pe, n) in normals.iter().enumerate() {
+        // L toward the light = −(to − from) = (0,0,−1); Nf faces the viewer
+        let ndl = (-n[2]).max(0.0);
+        for (k, cs) in [1.0, 0.5, 0.25].iter().enumerate() {
+            let want = cs * 0.8 * ndl;
+            let got = fval(&r, pe, layout.fields["px_rc_ci"][k]);
+            assert!(
+                close(got, want, 1e-6),
+                "pe {pe} channel {k}: {got} vs {want}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_standard_shaders_compile_and_emit() {
+    let db = Database::new();
+    for (file, name) in [
+        ("constant", "constant"),
+        ("matte", "matte"),
+        ("plastic", "plastic"),
+        ("metal", "metal"),
+        ("ambientlight", "ambientlight"),
+        ("distantlight", "distantlight"),
+        ("pointlight", "pointlight"),
+        ("spotlight", "spotlight"),
+    ] {
+        let src =
+            std::fs::read_to_string(format!("../../fixtures/shaders/{file}.pf")).expect("read");
+        let u = unit(&db, &src, name);
+        let e = u
+            .emit(
+                &UniformArgs::new(),
+                &ContextLayout::standard(),
+                &Preset::pixelflow(),
+            )
+            .unwrap_or_else(|d| panic!("{name}: {}", d.message));
+        pfman_sim::validate(&e.stream, &Preset::pixelflow()).expect("valid stream");
+        assert!(!e.stream.instrs.is_empty(), "{name}");
+    }
+}
+
+#[test]
+fn out_of_memory_and_runaway_loops_are_diagnostics() {
+    let db = Database::new();
+    let u = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/plastic.pf"),
+        "plastic",
+    );
+    let d = u
+        .emit(
+            &UniformArgs::new(),
+            &ContextLayout::standard(),
+            &Preset::pxpl5(),
+        )
+        .expect_err("208 bits hold no G-buffer");
+    assert_eq!(d.code, "E0601");
+    assert!(d.message.contains("208"), "{}", d.message);
+    assert!(
+        d.notes.iter().any(|n| n.contains("context px_rc")),
+        "{:?}",
+        d.notes
+    );
+
+    let u = unit(
+        &db,
+        "surface t(float px_rc_ci[3]) { uniform float i = 0; while (1) { i += 1; } }",
+        "t",
+    );
+    let d = u
+        .emit(
+            &UniformArgs::new(),
+            &ContextLayout::standard(),
+            &Preset::pixelflow(),
+        )
+        .expect_err("runaway");
+    assert_eq!(d.code, "E0602");
+    assert!(d.message.contains("while loop"), "{}", d.message);
+}
