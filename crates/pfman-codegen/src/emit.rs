@@ -29,7 +29,7 @@ use pfman_sim::{
     ShiftAmount, ShiftOp, Stream, UnOp,
 };
 
-use crate::alloc::Alloc;
+use crate::alloc::{Alloc, pack};
 use crate::layout::ContextLayout;
 use crate::value::{Base, Elem, Value, base_of, imm, operand, quantize};
 use crate::{
@@ -174,6 +174,7 @@ pub(crate) struct Em<'u> {
     pub light_work: Option<LightWork>,
     pub light_runs: u32,
     light_surface: Option<usize>,
+    reserved: Vec<(u32, u32, String)>,
 }
 
 fn hir_base(inf: &pfman_hir::infer::InferenceResult, e: ExprId) -> Option<(Base, Vec<u32>, Qual)> {
@@ -375,6 +376,7 @@ impl<'u> Em<'u> {
             s.push(Instr::EnRestore { f: *f });
         }
         self.emit(Instr::Any);
+        pack(&mut s, &self.mem, &self.reserved);
         self.any.any(&Stream::new(s))
     }
 
@@ -2883,7 +2885,8 @@ impl CompiledUnit {
         let any = std::mem::replace(&mut opts.any, Box::new(AssumeAny));
         let mut em = Em {
             out: Vec::new(),
-            mem: Alloc::new(0, &layout.ranges()),
+            mem: Alloc::new(),
+            reserved: layout.ranges(),
             frames: Vec::new(),
             cur: 0,
             open: Vec::new(),
@@ -2961,7 +2964,9 @@ impl CompiledUnit {
         em.release(&v);
         // context fields the shader wrote in another format were converted at entry:
         // nothing to write back for float layouts (the common case)
-        let peak = em.mem.peak();
+        let mut out = std::mem::take(&mut em.out);
+        let packing = pack(&mut out, &em.mem, &em.reserved);
+        let peak = packing.peak;
         if peak > preset.mem_bits {
             let mut d = self.diag(
                 fd,
@@ -2972,9 +2977,8 @@ impl CompiledUnit {
                 ),
                 None,
             );
-            let largest: Vec<String> = em
-                .mem
-                .at_peak()
+            let largest: Vec<String> = packing
+                .at_peak
                 .iter()
                 .take(6)
                 .map(|(n, w)| format!("{n}: {w} bits"))
@@ -2988,10 +2992,10 @@ impl CompiledUnit {
         let stats = EmitStats {
             peak_bits: peak,
             light_runs: em.light_runs,
-            instructions: em.out.len(),
+            instructions: out.len(),
         };
         Ok(Emitted {
-            stream: Stream::new(em.out),
+            stream: Stream::new(out),
             stats,
         })
     }
