@@ -347,6 +347,63 @@ impl Em<'_> {
         self.f_atan(q, s)
     }
 
+    /// A lattice value in [0, 1): fract(sin(n) · 43758.5453).
+    fn hash(&mut self, n: Elem, s: &mut Vec<Elem>) -> Elem {
+        let sn = self.f_sin(n, s);
+        let m = self.fb(BinOp::Mul, sn, k(43758.5453), s);
+        let f = self.fu(UnOp::Floor, m, s);
+        let r = self.fb(BinOp::Sub, m, f, s);
+        // guard against rounding to 1
+        self.fb(BinOp::Min, r, k(0.999_999_94), s)
+    }
+
+    /// Value noise: lattice values at the integer points, blended with the
+    /// smoothstep weight f²(3 − 2f) along each axis.
+    fn noise_in(&mut self, p: &[Elem], s: &mut Vec<Elem>) -> Elem {
+        const W: [f64; 3] = [12.9898, 78.233, 37.719];
+        let mut cell = Vec::new();
+        let mut wts = Vec::new();
+        for &x in p {
+            let i = self.fu(UnOp::Floor, x, s);
+            let f = self.fb(BinOp::Sub, x, i, s);
+            let f2 = self.fb(BinOp::Mul, f, f, s);
+            let t = self.fb(BinOp::Mul, f, k(2.0), s);
+            let u = self.fb(BinOp::Sub, k(3.0), t, s);
+            let w = self.fb(BinOp::Mul, f2, u, s);
+            cell.push(i);
+            wts.push(w);
+        }
+        let n = p.len();
+        // corner values, then blend axis by axis (last axis first)
+        let mut vals = Vec::new();
+        for corner in 0..(1usize << n) {
+            let mut acc = k(0.0);
+            for (a, &c) in cell.iter().enumerate() {
+                let ca = if corner >> a & 1 == 1 {
+                    self.fb(BinOp::Add, c, k(1.0), s)
+                } else {
+                    c
+                };
+                let m = self.fb(BinOp::Mul, ca, k(W[a % 3]), s);
+                acc = self.fb(BinOp::Add, acc, m, s);
+            }
+            vals.push(self.hash(acc, s));
+        }
+        for a in (0..n).rev() {
+            let half = vals.len() / 2;
+            let mut next = Vec::new();
+            for j in 0..half {
+                let (lo, hi) = (vals[j], vals[j + half]);
+                let d = self.fb(BinOp::Sub, hi, lo, s);
+                let m = self.fb(BinOp::Mul, d, wts[a], s);
+                next.push(self.fb(BinOp::Add, lo, m, s));
+            }
+            // corners are indexed with axis a as bit a: pair j with j + 2^a
+            vals = next;
+        }
+        vals.first().copied().unwrap_or(k(0.0))
+    }
+
     fn f_floor(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
         self.fu(UnOp::Floor, x, s)
     }
@@ -693,6 +750,14 @@ impl Em<'_> {
                 let st = self.fsel(lt, k(0.0), k(1.0), &mut s);
                 let same = self.fc(CmpOp::Eq, e0, e1, &mut s);
                 scalar(self.fsel(same, st, h, &mut s))
+            }
+            ("noise", 1) => {
+                let p = vec_arg(0);
+                let mut l = Vec::new();
+                let r = self.noise_in(&p, &mut l);
+                self.finish(&mut l, &[r]);
+                s.push(r);
+                scalar(r)
             }
             ("length", 1) => scalar(self.length_s(&vec_arg(0), &mut s)),
             ("distance", 2) => {

@@ -44,6 +44,10 @@ pub trait AnyOracle {
     /// `stream` is everything emitted so far, closed (an `any` last, then the open
     /// enable scopes restored); the answer is that `any`'s value.
     fn any(&mut self, stream: &Stream) -> bool;
+    /// Whether [`AnyOracle::any`] reads its stream (building it costs time).
+    fn wants_stream(&self) -> bool {
+        true
+    }
 }
 
 /// Always answers yes: loops then run until their uniform condition ends them
@@ -54,6 +58,9 @@ pub struct AssumeAny;
 impl AnyOracle for AssumeAny {
     fn any(&mut self, _: &Stream) -> bool {
         true
+    }
+    fn wants_stream(&self) -> bool {
+        false
     }
 }
 
@@ -370,6 +377,10 @@ impl<'u> Em<'u> {
     }
 
     fn ask_any(&mut self) -> bool {
+        if !self.any.wants_stream() {
+            self.emit(Instr::Any);
+            return self.any.any(&Stream::default());
+        }
         let mut s = self.out.clone();
         s.push(Instr::Any);
         for f in self.open.iter().rev() {
@@ -437,8 +448,11 @@ impl<'u> Em<'u> {
         }
     }
 
+    /// Frees the memo entries of the current frame's statement.
     fn clear_memo(&mut self) {
-        let memo: Vec<Value> = self.memo.drain().map(|(_, v)| v).collect();
+        let cur = self.cur;
+        let keys: Vec<(usize, ExprId)> = self.memo.keys().filter(|k| k.0 == cur).copied().collect();
+        let memo: Vec<Value> = keys.iter().filter_map(|k| self.memo.remove(k)).collect();
         for v in memo {
             for f in v.fields() {
                 self.mem.free(f.addr);

@@ -56,18 +56,9 @@ pub const E_UNSUPPORTED: &str = "E0603";
 pub const E_LINK: &str = "E0604";
 /// The rendering context or the shader's arguments do not fit the shader.
 pub const E_BINDING: &str = "E0605";
-/// The shader has errors; it cannot be compiled.
-pub const E_HAS_ERRORS: &str = "E0606";
 
 /// Every code this crate can emit.
-pub const DIAGNOSTIC_CODES: &[&str] = &[
-    E_MEMORY,
-    E_RUNAWAY,
-    E_UNSUPPORTED,
-    E_LINK,
-    E_BINDING,
-    E_HAS_ERRORS,
-];
+pub const DIAGNOSTIC_CODES: &[&str] = &[E_MEMORY, E_RUNAWAY, E_UNSUPPORTED, E_LINK, E_BINDING];
 
 /// Uniform argument values by parameter name, elements flattened in row-major
 /// order (a `float[3]` takes three numbers). Parameters not named take their
@@ -258,7 +249,7 @@ pub fn compile_shader(
                 .collect(),
             _ => Vec::new(),
         };
-        for call in inf.calls.values() {
+        for (call_expr, call) in &inf.calls {
             let Callee::Fn(loc) = call.callee else {
                 continue;
             };
@@ -312,7 +303,7 @@ pub fn compile_shader(
                             "`{}` is declared but defined in no file of the program",
                             proto.name
                         ),
-                        None,
+                        map.exprs.get(call_expr.index()).copied(),
                     ));
                 }
             }

@@ -363,3 +363,187 @@ fn out_of_memory_and_runaway_loops_are_diagnostics() {
     assert_eq!(d.code, "E0602");
     assert!(d.message.contains("while loop"), "{}", d.message);
 }
+
+#[test]
+fn noise_is_deterministic_continuous_across_zero_and_in_range() {
+    let src = "surface t(float px_rc_s, float px_rc_t, float px_rc_ci[3]) {
+        float p[3] = {px_rc_s, px_rc_t, 0.5};
+        px_rc_ci[0] = noise(px_rc_s);
+        px_rc_ci[1] = noise(p);
+    }";
+    let xs = [-1e-4, 1e-4, 0.0, 0.25, 0.25, 3.7, 1e6, -1e9, 1e9, 12345.678];
+    let ys = [0.0, 0.0, 0.0, 0.5, 0.5, -2.0, 7.0, 1e9, -3.0, 0.1];
+    let got = run_s(src, "t", &xs, &ys);
+    for g in &got {
+        assert!(
+            (0.0..1.0).contains(&g[0]) && (0.0..1.0).contains(&g[1]),
+            "{g:?}"
+        );
+    }
+    assert!(
+        (got[0][0] - got[1][0]).abs() < 1e-3,
+        "continuous across 0: {got:?}"
+    );
+    assert!(
+        (got[0][1] - got[1][1]).abs() < 1e-3,
+        "continuous across 0: {got:?}"
+    );
+    assert_eq!(got[3], got[4], "deterministic");
+    // not constant
+    assert!((got[3][0] - got[5][0]).abs() > 1e-6 || (got[3][1] - got[5][1]).abs() > 1e-6);
+    let again = run_s(src, "t", &xs, &ys);
+    assert_eq!(got, again);
+}
+
+#[test]
+fn plastic_runs_each_light_once_and_ambient_sums_ambient_lights() {
+    let db = Database::new();
+    let plastic = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/plastic.pf"),
+        "plastic",
+    );
+    let dist = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/distantlight.pf"),
+        "distantlight",
+    );
+    let point = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/pointlight.pf"),
+        "pointlight",
+    );
+    let amb = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/ambientlight.pf"),
+        "ambientlight",
+    );
+    assert!(amb.is_ambient_light() && !dist.is_ambient_light() && !point.is_ambient_light());
+    let mut a1 = UniformArgs::new();
+    a1.insert("intensity".into(), vec![0.25]);
+    let mut a2 = UniformArgs::new();
+    a2.insert("lightcolor".into(), vec![0.5, 0.25, 1.0]);
+    let mut opts = EmitOptions {
+        lights: Lights {
+            lights: vec![
+                (&dist, UniformArgs::new()),
+                (&point, UniformArgs::new()),
+                (&amb, a1),
+                (&amb, a2),
+            ],
+        },
+        ..EmitOptions::default()
+    };
+    let layout = ContextLayout::standard();
+    let preset = Preset::pixelflow();
+    let mut args = UniformArgs::new();
+    args.insert("Kd".into(), vec![0.0]);
+    args.insert("Ks".into(), vec![0.0]);
+    let e = plastic
+        .emit_with(&args, &layout, &preset, &mut opts)
+        .expect("emit");
+    // diffuse and specular share one pass: two non-ambient lights run once each,
+    // the two ambient lights once each for ambient()
+    assert_eq!(e.stats.light_runs, 4);
+    let mut r = Region::new(&preset, (0, 0));
+    for (name, v) in [
+        ("px_rc_n", [0.0, 0.0, -1.0]),
+        ("px_rc_i", [0.0, 0.0, 1.0]),
+        ("px_rc_cs", [1.0, 1.0, 1.0]),
+        ("px_rc_os", [1.0, 1.0, 1.0]),
+        ("px_rc_p", [0.0, 0.0, 4.0]),
+    ] {
+        for (k, f) in layout.fields[name].iter().enumerate() {
+            r.write(0, *f, num::f64_to_float(v[k], FloatFmt::SINGLE));
+        }
+    }
+    pfman_sim::run(&e.stream, &mut r, &RunOptions::default()).expect("run");
+    // Ka = 1, Kd = Ks = 0: the ambient sum (0.25,0.25,0.25) + (0.5,0.25,1)
+    let want = [0.75, 0.5, 1.25];
+    for (k, w) in want.iter().enumerate() {
+        let got = fval(&r, 0, layout.fields["px_rc_ci"][k]);
+        assert!(close(got, *w, 1e-6), "{k}: {got}");
+    }
+}
+
+#[test]
+fn a_loop_left_only_by_varying_breaks_ends_when_no_pixel_remains() {
+    let db = Database::new();
+    let u = unit(
+        &db,
+        "surface t(float px_rc_s, float px_rc_ci[3]) {
+            float n = 0;
+            while (1) { if (n >= px_rc_s) break; n += 1; }
+            px_rc_ci[0] = n;
+        }",
+        "t",
+    );
+    let layout = ContextLayout::standard();
+    let preset = Preset::pixelflow();
+    let mut r = Region::new(&preset, (0, 0));
+    let xs = [0.0, 2.0, 5.0];
+    for pe in 0..r.pes() {
+        let x = xs.get(pe).copied().unwrap_or(0.0);
+        r.write(
+            pe,
+            layout.fields["px_rc_s"][0],
+            num::f64_to_float(x, FloatFmt::SINGLE),
+        );
+    }
+    let mut opts = EmitOptions {
+        any: Box::new(pfman_codegen::SimAny { region: r.clone() }),
+        ..EmitOptions::default()
+    };
+    let e = u
+        .emit_with(&UniformArgs::new(), &layout, &preset, &mut opts)
+        .expect("emit");
+    pfman_sim::run(&e.stream, &mut r, &RunOptions::default()).expect("run");
+    for (pe, x) in xs.iter().enumerate() {
+        assert_eq!(fval(&r, pe, layout.fields["px_rc_ci"][0]), *x);
+    }
+    // with the default oracle the host cannot know: the loop runs to its limit
+    let d = u
+        .emit(&UniformArgs::new(), &layout, &preset)
+        .expect_err("no oracle");
+    assert_eq!(d.code, "E0602");
+}
+
+#[test]
+fn printf_lowers_to_print() {
+    let db = Database::new();
+    let u = unit(
+        &db,
+        "surface t(float px_rc_s, float px_rc_ci[3]) { uniform float k = 2; printf(\"s=%f k=%f\\n\", px_rc_s, k); px_rc_ci[0] = 1; }",
+        "t",
+    );
+    let e = u
+        .emit(
+            &UniformArgs::new(),
+            &ContextLayout::standard(),
+            &Preset::pixelflow(),
+        )
+        .expect("emit");
+    let p = e
+        .stream
+        .instrs
+        .iter()
+        .find_map(|i| match i {
+            pfman_sim::Instr::Print { text, fields } => Some((text.clone(), fields.clone())),
+            _ => None,
+        })
+        .expect("a print");
+    assert!(p.0.contains("k=2"), "{}", p.0);
+    assert_eq!(p.1.len(), 1);
+    let mut r = Region::new(&Preset::pixelflow(), (0, 0));
+    r.write(
+        3,
+        ContextLayout::standard().fields["px_rc_s"][0],
+        num::f64_to_float(0.5, FloatFmt::SINGLE),
+    );
+    let rep = pfman_sim::run(&e.stream, &mut r, &RunOptions { debug_pe: Some(3) }).expect("run");
+    assert!(
+        rep.trace.iter().any(|t| t.contains("=0.5")),
+        "{:?}",
+        rep.trace
+    );
+}
