@@ -160,6 +160,9 @@ pub(crate) struct LightWork {
     pub calls: Vec<(LightCall, Value)>,
     /// (surface frame index, illuminance statement).
     pub body: Option<(usize, StmtId)>,
+    /// `illuminance(P, axis, angle)`: only lights whose direction lies within
+    /// `angle` of `axis`.
+    pub cone: Option<(Value, Elem, Base)>,
 }
 
 pub(crate) struct Em<'u> {
@@ -1943,6 +1946,12 @@ impl<'u> Em<'u> {
                 if ps.is_rc {
                     let v = match self.ctx.get(&ps.name).cloned() {
                         Some(v) => v,
+                        // a surface reads these only inside illuminance, which binds them
+                        None if matches!(ps.name.as_str(), "px_rc_l" | "px_rc_cl") => Value {
+                            base: pb,
+                            dims: ps.ty.dims.clone(),
+                            elems: vec![Elem::K(0.0); n],
+                        },
                         None => {
                             return Err(self.err(
                                 E_BINDING,
@@ -1970,7 +1979,7 @@ impl<'u> Em<'u> {
                             elems: fields.into_iter().map(Elem::F).collect(),
                         }
                     };
-                    let owned = v.base != self.ctx.get(&ps.name).map_or(pb, |c| c.base);
+                    let owned = self.ctx.get(&ps.name).is_some_and(|c| c.base != v.base);
                     self.set_local(l, v, owned);
                     continue;
                 }
@@ -2073,6 +2082,32 @@ impl<'u> Em<'u> {
                 self.en_restore(s);
             }
             r?;
+            // outputs the shader declared in another format than the context's:
+            // converted back into the context's fields
+            for (pi, &l) in fd.body.params.iter().enumerate() {
+                let Some(ps) = fd.sig.params.get(pi) else {
+                    continue;
+                };
+                if !ps.is_rc
+                    || !matches!(
+                        ps.name.as_str(),
+                        "px_rc_ci" | "px_rc_oi" | "px_rc_cl" | "px_rc_l"
+                    )
+                {
+                    continue;
+                }
+                let (Some(ctxv), Some(Some(v))) = (
+                    self.ctx.get(&ps.name).cloned(),
+                    self.fr().locals.get(l.index()).cloned(),
+                ) else {
+                    continue;
+                };
+                if ctxv.base != v.base {
+                    for (d, src) in ctxv.fields().zip(v.elems.iter()) {
+                        self.store_elem(d, *src, v.base);
+                    }
+                }
+            }
             let ret = self.frm().ret.take();
             Ok(ret.unwrap_or(Value {
                 base: Base::Float,
@@ -2280,6 +2315,7 @@ impl<'u> Em<'u> {
                 .map(|(_, lc, acc)| (lc.clone(), acc.clone()))
                 .collect(),
             body: None,
+            cone: None,
         };
         self.light_pass(lw)?;
         for (c, lc, acc) in work {
@@ -2398,6 +2434,23 @@ impl<'u> Em<'u> {
             self.release_elem(contrib);
         }
         if let Some((sf, stmt)) = work.body {
+            let cone_save = match &work.cone {
+                Some((axis, ang, ab)) => {
+                    let save = self.en_save("saved enable (illuminance cone)");
+                    let an = self.normalize(axis);
+                    let d = self.dot(&ln, &an);
+                    let c = self.cos_elem(*ang, *ab);
+                    let inside = self.cmp_elem(CmpOp::Ge, d, Base::Float, c, Base::Float);
+                    let t = self.materialize(inside, Base::BOOL);
+                    self.emit(Instr::EnAnd { f: t });
+                    for x in [d, c, inside] {
+                        self.release_elem(x);
+                    }
+                    self.release(&an);
+                    Some(save)
+                }
+                None => None,
+            };
             // the illuminance body, in the surface's frame, with L and Cl bound
             let here = self.cur;
             self.cur = sf;
@@ -2424,6 +2477,9 @@ impl<'u> Em<'u> {
                 }
             }
             self.cur = here;
+            if let Some(save) = cone_save {
+                self.en_restore(save);
+            }
             r?;
         }
         self.release(&ln);
@@ -2440,20 +2496,23 @@ impl<'u> Em<'u> {
         match kind {
             LightStmt::Illuminance => {
                 // the surface side: one pass over the lights with this body
-                let mut save = None;
-                if vals.len() == 3 {
-                    // restricted to a cone around axis: handled per light below
-                    save = Some(());
-                }
-                let _ = save;
+                let cone = if vals.len() == 3 {
+                    let axis = self.broadcast(vals[1].clone(), 3);
+                    let ang = vals[2].elems.first().copied().unwrap_or(Elem::K(0.0));
+                    Some((axis, ang, vals[2].base))
+                } else {
+                    None
+                };
                 let lw = LightWork {
                     calls: Vec::new(),
                     body: Some((self.cur, body)),
+                    cone,
                 };
+                let r = self.light_pass(lw);
                 for v in &vals {
                     self.release(v);
                 }
-                self.light_pass(lw)?;
+                r?;
                 let _ = s;
                 Ok(Flow::Normal)
             }

@@ -547,3 +547,68 @@ fn printf_lowers_to_print() {
         rep.trace
     );
 }
+
+#[test]
+fn context_fields_declared_fixed_are_converted_in_and_out() {
+    let src = "surface t(fixed<16,8> px_rc_s, fixed<12,8> px_rc_ci[3]) {
+        px_rc_ci[0] = px_rc_s * 2;
+        px_rc_ci[1] = 100;
+    }";
+    let got = run_s(src, "t", &[0.5, 1.25, -3.0, 3.1], &[]);
+    for (g, x) in got.iter().zip([0.5f64, 1.25, -3.0, 3.1]) {
+        let xs = (x * 256.0).round_ties_even() / 256.0;
+        assert_eq!(g[0], xs * 2.0, "{x}");
+        // 100 saturates at the largest s.fixed<12,8>: (2^12 - 1) / 256
+        assert_eq!(g[1], 4095.0 / 256.0);
+    }
+}
+
+#[test]
+fn illuminance_runs_its_body_per_light_within_its_cone() {
+    let db = Database::new();
+    let surf = unit(
+        &db,
+        "surface t(float px_rc_p[3], float px_rc_n[3], float px_rc_l[3], float px_rc_cl[3], float px_rc_ci[3]) {
+            float c[3] = {0, 0, 0};
+            illuminance(px_rc_p, px_rc_n, PI / 2) { c = c + px_rc_cl; }
+            px_rc_ci = c;
+        }",
+        "t",
+    );
+    let dist = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/distantlight.pf"),
+        "distantlight",
+    );
+    let mut front = UniformArgs::new();
+    front.insert("intensity".into(), vec![0.25]);
+    let mut back = UniformArgs::new();
+    back.insert("intensity".into(), vec![0.5]);
+    back.insert("to".into(), vec![0.0, 0.0, -1.0]);
+    let mut opts = EmitOptions {
+        lights: Lights {
+            lights: vec![(&dist, front), (&dist, back)],
+        },
+        ..EmitOptions::default()
+    };
+    let layout = ContextLayout::standard();
+    let preset = Preset::pixelflow();
+    let e = surf
+        .emit_with(&UniformArgs::new(), &layout, &preset, &mut opts)
+        .expect("emit");
+    assert_eq!(e.stats.light_runs, 2);
+    let mut r = Region::new(&preset, (0, 0));
+    for (k, f) in layout.fields["px_rc_n"].iter().enumerate() {
+        r.write(
+            0,
+            *f,
+            num::f64_to_float([0.0, 0.0, -1.0][k], FloatFmt::SINGLE),
+        );
+    }
+    pfman_sim::run(&e.stream, &mut r, &RunOptions::default()).expect("run");
+    let got: Vec<f64> = layout.fields["px_rc_ci"]
+        .iter()
+        .map(|f| fval(&r, 0, *f))
+        .collect();
+    assert_eq!(got, vec![0.25, 0.25, 0.25]);
+}
