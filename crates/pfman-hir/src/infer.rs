@@ -127,6 +127,8 @@ struct Infer<'a> {
     loops: Vec<LoopCtx>,
     fn_taint: Option<Ctl>,
     illuminance_depth: u32,
+    /// Depth of `illuminate` / `solar` bodies.
+    lit_depth: u32,
     read: Vec<bool>,
     stored: Vec<bool>,
     calls: BTreeMap<ExprId, CallInfo>,
@@ -153,6 +155,7 @@ pub fn infer_body(body: &Body, env: &FileEnv, sig: &FnSig) -> InferenceResult {
         loops: Vec::new(),
         fn_taint: None,
         illuminance_depth: 0,
+        lit_depth: 0,
         read: vec![false; n],
         stored: vec![false; n],
         calls: BTreeMap::new(),
@@ -200,6 +203,7 @@ impl<'a> Infer<'a> {
         self.loops.clear();
         self.fn_taint = None;
         self.illuminance_depth = 0;
+        self.lit_depth = 0;
         self.read = vec![false; self.body.locals.len()];
         self.stored = vec![false; self.body.locals.len()];
         self.calls.clear();
@@ -233,6 +237,21 @@ impl<'a> Infer<'a> {
                     Ty::ERROR
                 }
             };
+            let ty = if ty.base == Base::Void {
+                let what = if local.param.is_some() {
+                    "parameter"
+                } else {
+                    "variable"
+                };
+                self.diag(
+                    BodyDiag::error("E0128", Anchor::LocalType(lid), format!("the {what} `{}` cannot be void", local.name))
+                        .label("void has no values")
+                        .help("void (and the shading kinds) are return types only: give it a value type such as float"),
+                );
+                Ty::ERROR
+            } else {
+                ty
+            };
             self.local_ty[i] = ty;
         }
         if let Some(root) = self.body.root {
@@ -264,7 +283,8 @@ impl<'a> Infer<'a> {
         // warnings that need the whole body
         if body.root.is_some() {
             for (i, local) in body.locals.iter().enumerate() {
-                if local.name.starts_with('_') {
+                // no unused warnings for names whose type was already an error
+                if local.name.starts_with('_') || self.local_ty.get(i).is_some_and(Ty::is_error) {
                     continue;
                 }
                 let lid = LocalId(i as u32);
@@ -711,6 +731,7 @@ impl<'a> Infer<'a> {
                                     if want_vec { "float[3]" } else { "float" }
                                 ),
                             )
+                            .help("positions and axes are float[3] points or vectors; angles are numbers (radians)")
                             .label(format!("this is {t}")),
                         );
                     }
@@ -742,10 +763,15 @@ impl<'a> Infer<'a> {
             },
             from: None,
         });
+        if !is_illum {
+            self.lit_depth += 1;
+        }
         self.stmt(b);
         self.cf.pop();
         if is_illum {
             self.illuminance_depth -= 1;
+        } else {
+            self.lit_depth -= 1;
         }
     }
 
@@ -1129,11 +1155,14 @@ impl<'a> Infer<'a> {
             Expr::Missing => (Ty::ERROR, Qual::Uniform),
             Expr::Number(text) => {
                 if parse_number(&text).is_none() {
-                    self.diag(BodyDiag::error(
-                        "E0120",
-                        Anchor::Expr(e),
-                        format!("`{text}` is not a number this toolkit can represent"),
-                    ));
+                    self.diag(
+                        BodyDiag::error(
+                            "E0120",
+                            Anchor::Expr(e),
+                            format!("`{text}` is not a number this toolkit can represent"),
+                        )
+                        .help("write a decimal number within the range of a 32-bit float"),
+                    );
                 }
                 (Ty::FLOAT, Qual::Uniform)
             }
@@ -1176,7 +1205,8 @@ impl<'a> Infer<'a> {
                             "`{}` needs a number, not {t}",
                             if op == IncDec::Inc { "++" } else { "--" }
                         ),
-                    ));
+                    )
+                    .help("increment and decrement apply to numbers; for arrays, add an array of the same shape"));
                 }
                 if let Some(root) = self.lvalue_root(expr) {
                     if let Some(r) = self.read.get_mut(root.index()) {
@@ -1195,8 +1225,22 @@ impl<'a> Infer<'a> {
             Expr::Ternary { cond, then, els } => {
                 let (ct, cq) = self.expr(cond);
                 self.check_condition(cond, &ct, "`?:`");
+                let pushed = if cq == Qual::Varying {
+                    let from = self.why(cond);
+                    self.cf.push(Ctl {
+                        at: Anchor::Expr(cond),
+                        what: "this `?:` condition is varying",
+                        from,
+                    });
+                    true
+                } else {
+                    false
+                };
                 let (mut a, aq) = self.expr(then);
                 let (mut b, bq) = self.expr(els);
+                if pushed {
+                    self.cf.pop();
+                }
                 if let (Base::Fixed(f), true) = (a.base, self.lit_of(els).is_some()) {
                     b = b.with_base(self.literal_next_to_fixed(els, f).unwrap_or(b.base));
                 } else if let (Base::Fixed(f), true) = (b.base, self.lit_of(then).is_some()) {
@@ -1212,7 +1256,8 @@ impl<'a> Infer<'a> {
                             format!("the branches of `?:` differ: {a} and {b}"),
                         )
                         .with(Anchor::Expr(then), format!("{a}"))
-                        .with(Anchor::Expr(els), format!("{b}")),
+                        .with(Anchor::Expr(els), format!("{b}"))
+                        .help("both branches of `?:` must have one shape"),
                     );
                     Ty::ERROR
                 } else {
@@ -1221,11 +1266,14 @@ impl<'a> Infer<'a> {
                         (Base::Float | Base::Fixed(_), Base::Float | Base::Fixed(_)) => Base::Float,
                         (x, y) if x == y => x,
                         _ => {
-                            self.diag(BodyDiag::error(
-                                "E0120",
-                                Anchor::Expr(e),
-                                format!("the branches of `?:` differ: {a} and {b}"),
-                            ));
+                            self.diag(
+                                BodyDiag::error(
+                                    "E0120",
+                                    Anchor::Expr(e),
+                                    format!("the branches of `?:` differ: {a} and {b}"),
+                                )
+                                .help("both branches of `?:` must be numbers"),
+                            );
                             Base::Error
                         }
                     };
@@ -1274,7 +1322,8 @@ impl<'a> Infer<'a> {
                         Anchor::Expr(callee),
                         "only functions can be called",
                     )
-                    .label("this is not a function name"),
+                    .label("this is not a function name")
+                    .help("call a function by its name: `name(arguments)`"),
                 );
                 (Ty::ERROR, Qual::Uniform)
             }
@@ -1288,7 +1337,22 @@ impl<'a> Infer<'a> {
         let Some(local) = self.body.local(l) else {
             return;
         };
-        if local.param.is_none() || self.sig.kind != Some(ShadingKind::Surface) {
+        if local.param.is_none() {
+            return;
+        }
+        if self.sig.kind == Some(ShadingKind::Light)
+            && local.name == "px_rc_l"
+            && self.lit_depth == 0
+        {
+            self.diag(
+                BodyDiag::error("E0408", Anchor::Expr(e), "`px_rc_l` is read outside `illuminate` and `solar`")
+                    .label("the light direction is not known here")
+                    .with(Anchor::LocalName(l), "declared here")
+                    .help("in a light, the direction toward the surface point exists inside an `illuminate` or `solar` body"),
+            );
+            return;
+        }
+        if self.sig.kind != Some(ShadingKind::Surface) {
             return;
         }
         if (local.name == "px_rc_l" || local.name == "px_rc_cl") && self.illuminance_depth == 0 {
@@ -1449,7 +1513,8 @@ impl<'a> Infer<'a> {
                     Anchor::Expr(e),
                     format!("`{sym}` cannot be applied to {t}"),
                 )
-                .label(format!("this is {t}")),
+                .label(format!("this is {t}"))
+                .help("unary operators apply to numbers (and `-` to arrays of numbers)"),
             );
             return (Ty::ERROR, q);
         }
@@ -1464,11 +1529,14 @@ impl<'a> Infer<'a> {
             }
             UnaryOp::Not => {
                 if t.is_array() {
-                    self.diag(BodyDiag::error(
-                        "E0120",
-                        Anchor::Expr(e),
-                        format!("`!` needs a scalar, not {t}"),
-                    ));
+                    self.diag(
+                        BodyDiag::error(
+                            "E0120",
+                            Anchor::Expr(e),
+                            format!("`!` needs a scalar, not {t}"),
+                        )
+                        .help("compare the arrays with `==` or `!=` to get one 0-or-1 value"),
+                    );
                     return (Ty::ERROR, q);
                 }
                 (Ty::BOOL, q)
@@ -1490,7 +1558,36 @@ impl<'a> Infer<'a> {
             }
         }
         let t = self.binary_type(e, op, &lt, &rt, lhs, rhs);
+        if op == BinOp::Mul && lt.is_array() && rt.is_array() && !t.is_error() {
+            let color = [lhs, rhs].into_iter().find_map(|x| self.color_source(x));
+            if let Some(what) = color {
+                self.diag(
+                    BodyDiag::warning("W0103", Anchor::Expr(e), format!("`*` between two arrays is a dot product, and {what} is a color"))
+                        .label("contracts the colors' channels into one number")
+                        .help("for the componentwise product of colors write Einstein notation: `c[$1] = a[$1] * b[$1];`"),
+                );
+            }
+        }
         (t, lq.join(rq))
+    }
+
+    /// Whether `e` is a color: a color-valued rendering-context parameter, or the
+    /// result of `ambient`, `diffuse`, `specular` or `phong`.
+    fn color_source(&self, e: ExprId) -> Option<String> {
+        match self.body.expr(self.body.unparen(e)) {
+            Expr::Local(l) => {
+                let local = self.body.local(*l)?;
+                let colors = ["px_rc_cs", "px_rc_os", "px_rc_ci", "px_rc_oi", "px_rc_cl"];
+                (local.param.is_some()
+                    && self.sig.kind.is_some()
+                    && colors.contains(&local.name.as_str()))
+                .then(|| format!("`{}`", local.name))
+            }
+            Expr::Call { callee, .. } => ["ambient", "diffuse", "specular", "phong"]
+                .contains(&callee.as_str())
+                .then(|| format!("the result of `{callee}`")),
+            _ => None,
+        }
     }
 
     fn binary_type(
@@ -1514,7 +1611,8 @@ impl<'a> Infer<'a> {
             if t.base == Base::Void {
                 self.diag(
                     BodyDiag::error("E0128", Anchor::Expr(side), "a void value cannot be used")
-                        .label("this has no value"),
+                        .label("this has no value")
+                        .help("call the function as a statement of its own"),
                 );
                 return Ty::ERROR;
             }
@@ -1528,7 +1626,8 @@ impl<'a> Infer<'a> {
                 )
                 .label(why)
                 .with(Anchor::Expr(lhs), format!("{lt}"))
-                .with(Anchor::Expr(rhs), format!("{rt}")),
+                .with(Anchor::Expr(rhs), format!("{rt}"))
+                .help("see docs/language.md, R-TY-6, for the operators on numbers and arrays"),
             );
             Ty::ERROR
         };
@@ -1677,7 +1776,8 @@ impl<'a> Infer<'a> {
                     Anchor::Expr(index),
                     format!("an index must be a number, not {it}"),
                 )
-                .label(format!("this is {it}")),
+                .label(format!("this is {it}"))
+                .help("index with one number per dimension: `m[i][j]`"),
             );
         }
         let Some(elem) = bt.element() else {
@@ -1728,11 +1828,14 @@ impl<'a> Infer<'a> {
             return (Ty::ERROR, q);
         }
         let Some(first) = tys.first().cloned() else {
-            self.diag(BodyDiag::error(
-                "E0120",
-                Anchor::Expr(e),
-                "an inline array needs at least one element",
-            ));
+            self.diag(
+                BodyDiag::error(
+                    "E0120",
+                    Anchor::Expr(e),
+                    "an inline array needs at least one element",
+                )
+                .help("write the elements between the braces: `{1, 0, 0}`"),
+            );
             return (Ty::ERROR, q);
         };
         let all_lit = items.iter().all(|i| self.lits_of(*i).is_some());
@@ -1747,7 +1850,8 @@ impl<'a> Infer<'a> {
                             "the elements of an inline array must have one shape: {first} and {t}"
                         ),
                     )
-                    .label(format!("this element is {t}")),
+                    .label(format!("this element is {t}"))
+                    .help("every element of an inline array is a number, or an array of one shape"),
                 );
                 return (Ty::ERROR, q);
             }

@@ -264,15 +264,18 @@ pub fn file_env(db: &dyn Db, file: SourceFile) -> FileEnv {
         add(&mut env, s);
     }
     for i in intrinsics::ALL {
-        env.functions
-            .entry(i.name().to_string())
-            .or_default()
-            .push(Candidate {
-                callee: Callee::Intrinsic(*i),
-                sig: i.sig(),
-                display: i.signature_text(),
-                kind: None,
-            });
+        let sig = i.sig();
+        let set = env.functions.entry(i.name().to_string()).or_default();
+        // a declaration with the same parameters shadows the intrinsic
+        if set.iter().any(|c| c.sig.params == sig.params) {
+            continue;
+        }
+        set.push(Candidate {
+            callee: Callee::Intrinsic(*i),
+            sig,
+            display: i.signature_text(),
+            kind: None,
+        });
     }
     for s in own_sigs {
         env.sigs.insert(s.loc.index, s);
@@ -306,4 +309,44 @@ pub fn defined_functions(db: &dyn Db, file: SourceFile) -> Vec<u32> {
             _ => None,
         })
         .collect()
+}
+
+/// The values of function item `index`'s parameter defaults (`None` where a
+/// parameter has none, or it is not a constant: that is reported as E0406).
+/// Scenes bind shading parameters by name; these fill the ones a scene leaves out.
+pub fn param_defaults(
+    db: &dyn Db,
+    file: SourceFile,
+    index: u32,
+) -> Vec<Option<crate::consteval::ConstVal>> {
+    let env = file_env(db, file);
+    match item_tree(db, file).items.get(index as usize) {
+        Some(Item::Function(f)) => f
+            .params
+            .iter()
+            .map(|p| {
+                p.default
+                    .as_ref()
+                    .and_then(|d| crate::consteval::eval(d, &|n| env.const_value(n)).ok())
+            })
+            .collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// The shading functions of a program that have bodies, by name: what a scene can
+/// bind.
+pub fn shading_functions(
+    db: &dyn Db,
+    program: crate::db::Program,
+) -> Vec<(String, ShadingKind, ItemLoc)> {
+    let mut out = Vec::new();
+    for &f in program.files(db) {
+        for s in file_env(db, f).sigs.values() {
+            if let (Some(k), true) = (s.kind, s.has_body) {
+                out.push((s.name.clone(), k, s.loc));
+            }
+        }
+    }
+    out
 }
