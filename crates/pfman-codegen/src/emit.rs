@@ -81,10 +81,13 @@ impl AnyOracle for SimAny {
     }
 }
 
+/// Stack of the host program's thread.
+const HOST_STACK: usize = 64 << 20;
+
 /// Options of [`CompiledUnit::emit_with`].
 pub struct EmitOptions<'a> {
     pub lights: Lights<'a>,
-    pub any: Box<dyn AnyOracle + 'a>,
+    pub any: Box<dyn AnyOracle + Send + 'a>,
     /// Iterations of one uniform loop the host runs before E0602.
     pub loop_limit: u64,
     /// Depth of calls (recursion) before E0602.
@@ -178,7 +181,7 @@ pub(crate) struct Em<'u> {
     memo: HashMap<(usize, ExprId), Value>,
     ctx: BTreeMap<String, Value>,
     lights: Vec<(&'u CompiledUnit, UniformArgs)>,
-    any: Box<dyn AnyOracle + 'u>,
+    any: Box<dyn AnyOracle + Send + 'u>,
     loop_limit: u64,
     call_limit: u32,
     pub light_work: Option<LightWork>,
@@ -2934,8 +2937,33 @@ impl CompiledUnit {
     /// Runs the host program: binds the context, the uniform arguments and the
     /// lights, runs the root function and returns the stream, or the first E06xx
     /// error (out of memory, runaway loop, unsupported construct, binding).
+    ///
+    /// The host program runs on a helper thread with a large stack, so deep
+    /// uniform recursion stops at the call limit (E0602), not at the host's stack.
     #[allow(clippy::result_large_err)] // one diagnostic per emission, on the error path
     pub fn emit_with<'a>(
+        &'a self,
+        args: &UniformArgs,
+        layout: &ContextLayout,
+        preset: &Preset,
+        opts: &mut EmitOptions<'a>,
+    ) -> Result<Emitted, FileDiagnostic> {
+        let run = std::thread::scope(|sc| {
+            std::thread::Builder::new()
+                .stack_size(HOST_STACK)
+                .spawn_scoped(sc, || self.emit_on_this_thread(args, layout, preset, opts))
+                .ok()
+                .map(|h| h.join())
+        });
+        match run {
+            Some(Ok(r)) => r,
+            // no thread could be made (or it failed): run here
+            _ => self.emit_on_this_thread(args, layout, preset, opts),
+        }
+    }
+
+    #[allow(clippy::result_large_err)]
+    fn emit_on_this_thread<'a>(
         &'a self,
         args: &UniformArgs,
         layout: &ContextLayout,

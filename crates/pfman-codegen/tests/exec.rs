@@ -612,3 +612,95 @@ fn illuminance_runs_its_body_per_light_within_its_cone() {
         .collect();
     assert_eq!(got, vec![0.25, 0.25, 0.25]);
 }
+
+#[test]
+fn varying_return_continue_recursion_cross_and_indexed_stores() {
+    let src = "
+        varying float pick(varying float x) {
+            if (x < 0)
+                return -1;
+            if (x > 10)
+                return 10;
+            return x * 2;
+        }
+        float fact(float n) {
+            if (n <= 1)
+                return 1;
+            return n * fact(n - 1);
+        }
+        surface t(float px_rc_s, float px_rc_t, float px_rc_ci[3]) {
+            float odd = 0;
+            uniform float i;
+            for (i = 0; i < 6; i += 1) {
+                if (i >= px_rc_t)
+                    continue;
+                odd += i;
+            }
+            float a[3] = {1, 0, 0};
+            float b[3] = {0, px_rc_s, 0};
+            float c[3] = a ^ b;
+            float m[3] = {0, 0, 0};
+            m[px_rc_t] = 7;
+            px_rc_ci[0] = pick(px_rc_s) + fact(5);
+            px_rc_ci[1] = odd + c[2];
+            px_rc_ci[2] = m[0] + 10 * m[1] + 100 * m[2];
+        }";
+    let xs = [-3.0, 0.5, 4.0, 12.0];
+    let ys = [0.0, 1.0, 2.0, 9.0];
+    let got = run_s(src, "t", &xs, &ys);
+    for ((x, y), g) in xs.iter().zip(ys.iter()).zip(got.iter()) {
+        let pick = if *x < 0.0 {
+            -1.0
+        } else if *x > 10.0 {
+            10.0
+        } else {
+            x * 2.0
+        };
+        assert_eq!(g[0], pick + 120.0, "x = {x}");
+        let odd: f64 = (0..6).map(f64::from).filter(|i| i < y).sum();
+        assert_eq!(g[1], odd + x, "y = {y}: cross product z = a.x * b.y");
+        let k = (y.floor() as usize).min(2);
+        assert_eq!(g[2], 7.0 * [1.0, 10.0, 100.0][k], "y = {y}");
+    }
+}
+
+#[test]
+fn runaway_recursion_names_the_function() {
+    let db = Database::new();
+    let u = unit(
+        &db,
+        "float down(float n) { return down(n - 1); }
+         surface t(float px_rc_ci[3]) { px_rc_ci[0] = down(3); }",
+        "t",
+    );
+    let d = u
+        .emit(
+            &UniformArgs::new(),
+            &ContextLayout::standard(),
+            &Preset::pixelflow(),
+        )
+        .expect_err("runaway");
+    assert_eq!(d.code, "E0602");
+    assert!(d.message.contains("`down`"), "{}", d.message);
+}
+
+#[test]
+fn check_memory_reports_every_shader_that_does_not_fit() {
+    let db = Database::new();
+    let f = SourceFile::new(
+        &db,
+        "m.pf".into(),
+        include_str!("../../../fixtures/shaders/matte.pf").into(),
+    );
+    let g = SourceFile::new(
+        &db,
+        "c.pf".into(),
+        include_str!("../../../fixtures/shaders/constant.pf").into(),
+    );
+    let p = Program::new(&db, vec![f, g]);
+    let big = pfman_codegen::check_memory(&db, p, &Preset::pxpl5());
+    let names: Vec<String> = big.iter().map(|d| d.message.clone()).collect();
+    assert_eq!(big.len(), 2, "{names:?}");
+    assert!(big.iter().all(|d| d.code == "E0601"));
+    assert!(pfman_codegen::check_memory(&db, p, &Preset::pixelflow()).is_empty());
+}
