@@ -45,8 +45,8 @@ impl Em<'_> {
     }
     fn poly(&mut self, x: Elem, coefs: &[f64], s: &mut Vec<Elem>) -> Elem {
         // Horner, highest coefficient first
-        let mut acc = k(coefs[0]);
-        for &c in &coefs[1..] {
+        let mut acc = k(coefs.first().copied().unwrap_or(0.0));
+        for &c in coefs.iter().skip(1) {
             let m = self.fb(BinOp::Mul, acc, x, s);
             acc = self.fb(BinOp::Add, m, k(c), s);
         }
@@ -393,7 +393,9 @@ impl Em<'_> {
             let half = vals.len() / 2;
             let mut next = Vec::new();
             for j in 0..half {
-                let (lo, hi) = (vals[j], vals[j + half]);
+                let (Some(&lo), Some(&hi)) = (vals.get(j), vals.get(j + half)) else {
+                    continue;
+                };
                 let d = self.fb(BinOp::Sub, hi, lo, s);
                 let m = self.fb(BinOp::Mul, d, wts[a], s);
                 next.push(self.fb(BinOp::Add, lo, m, s));
@@ -556,7 +558,12 @@ impl Em<'_> {
                 let d = self.dot_s(&nn, &h, &mut s);
                 let d = self.fb(BinOp::Max, d, k(0.0), &mut s);
                 let r = self.as_float_elems(rough, &mut s);
-                let e = self.fb(BinOp::Div, k(1.0), r[0], &mut s);
+                let e = self.fb(
+                    BinOp::Div,
+                    k(1.0),
+                    r.first().copied().unwrap_or(k(1.0)),
+                    &mut s,
+                );
                 self.f_pow(d, e, &mut s)
             }
             LightCall::Phong { n, v, size } => {
@@ -570,7 +577,7 @@ impl Em<'_> {
                 let d = self.dot_s(&rr, &l, &mut s);
                 let d = self.fb(BinOp::Max, d, k(0.0), &mut s);
                 let sz = self.as_float_elems(size, &mut s);
-                self.f_pow(d, sz[0], &mut s)
+                self.f_pow(d, sz.first().copied().unwrap_or(k(1.0)), &mut s)
             }
         };
         self.finish(&mut s, &[r]);

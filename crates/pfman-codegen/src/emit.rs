@@ -1169,8 +1169,8 @@ impl<'u> Em<'u> {
                     for j in 0..inner {
                         let mut acc: Option<Elem> = None;
                         for k in 0..n {
-                            let x = a.elems[i * n + k];
-                            let y = b.elems[k * inner + j];
+                            let x = a.elems.get(i * n + k).copied().unwrap_or(Elem::K(0.0));
+                            let y = b.elems.get(k * inner + j).copied().unwrap_or(Elem::K(0.0));
                             let p = self.arith(BinOp::Mul, x, a.base, y, b.base, rb);
                             acc = Some(match acc {
                                 None => p,
@@ -1490,7 +1490,11 @@ impl<'u> Em<'u> {
         let iv = self.expr(index)?;
         if let Some(k) = iv.as_const() {
             let k = clamp_index(k, n);
-            let elems = bv.elems[k * stride..(k + 1) * stride].to_vec();
+            let elems = bv
+                .elems
+                .get(k * stride..(k + 1) * stride)
+                .map(<[Elem]>::to_vec)
+                .unwrap_or_default();
             // release the parts of a temporary base that are not taken
             for (i, el) in bv.elems.iter().enumerate() {
                 if i < k * stride || i >= (k + 1) * stride {
@@ -1507,10 +1511,14 @@ impl<'u> Em<'u> {
         self.release(&iv);
         let mut elems = Vec::new();
         for j in 0..stride {
-            let mut acc = bv.elems[j];
+            let mut acc = bv.elems.get(j).copied().unwrap_or(Elem::K(0.0));
             let mut acc_new = false;
             for (k, fl) in flags.iter().enumerate().skip(1) {
-                let x = bv.elems[k * stride + j];
+                let x = bv
+                    .elems
+                    .get(k * stride + j)
+                    .copied()
+                    .unwrap_or(Elem::K(0.0));
                 let r = self.sel(Elem::F(*fl), x, bv.base, acc, bv.base, bv.base);
                 if acc_new {
                     self.release_elem(acc);
@@ -1840,8 +1848,22 @@ impl<'u> Em<'u> {
         let idx = [(1, 2), (2, 0), (0, 1)];
         let mut elems = Vec::new();
         for (i, j) in idx {
-            let p = self.arith(BinOp::Mul, a.elems[i], a.base, b.elems[j], b.base, rb);
-            let q = self.arith(BinOp::Mul, a.elems[j], a.base, b.elems[i], b.base, rb);
+            let p = self.arith(
+                BinOp::Mul,
+                a.elems.get(i).copied().unwrap_or(Elem::K(0.0)),
+                a.base,
+                b.elems.get(j).copied().unwrap_or(Elem::K(0.0)),
+                b.base,
+                rb,
+            );
+            let q = self.arith(
+                BinOp::Mul,
+                a.elems.get(j).copied().unwrap_or(Elem::K(0.0)),
+                a.base,
+                b.elems.get(i).copied().unwrap_or(Elem::K(0.0)),
+                b.base,
+                rb,
+            );
             let r = self.arith(BinOp::Sub, p, rb, q, rb, rb);
             self.release_elem(p);
             self.release_elem(q);
@@ -2415,13 +2437,15 @@ impl<'u> Em<'u> {
             for k in 0..3 {
                 let p = self.arith(
                     BinOp::Mul,
-                    cl.elems[k],
+                    cl.elems.get(k).copied().unwrap_or(Elem::K(0.0)),
                     cl.base,
                     contrib,
                     Base::Float,
                     Base::Float,
                 );
-                let Elem::F(a) = acc.elems[k] else { continue };
+                let Some(Elem::F(a)) = acc.elems.get(k).copied() else {
+                    continue;
+                };
                 let s = self.arith(
                     BinOp::Add,
                     Elem::F(a),
@@ -2551,9 +2575,9 @@ impl<'u> Em<'u> {
                     for k in 0..3 {
                         el.push(self.arith(
                             BinOp::Sub,
-                            p.elems[k],
+                            p.elems.get(k).copied().unwrap_or(Elem::K(0.0)),
                             p.base,
-                            from.elems[k],
+                            from.elems.get(k).copied().unwrap_or(Elem::K(0.0)),
                             from.base,
                             Base::Float,
                         ));
@@ -2656,9 +2680,9 @@ impl<'u> Em<'u> {
                     for k in 0..3 {
                         el.push(self.arith(
                             BinOp::Add,
-                            a.elems[k],
+                            a.elems.get(k).copied().unwrap_or(Elem::K(0.0)),
                             Base::Float,
-                            clv.elems[k],
+                            clv.elems.get(k).copied().unwrap_or(Elem::K(0.0)),
                             Base::Float,
                             Base::Float,
                         ));
@@ -2975,7 +2999,7 @@ impl CompiledUnit {
                 code: E_BINDING.into(),
                 severity: pfman_diag::Severity::Error,
                 message: "the unit has no root function".into(),
-                file: self.files[0].0,
+                file: self.root_file,
                 range: rowan::TextRange::default(),
                 label: String::new(),
                 labels: vec![],
