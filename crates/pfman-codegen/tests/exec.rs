@@ -704,3 +704,27 @@ fn check_memory_reports_every_shader_that_does_not_fit() {
     assert!(big.iter().all(|d| d.code == "E0601"));
     assert!(pfman_codegen::check_memory(&db, p, &Preset::pixelflow()).is_empty());
 }
+
+#[test]
+fn einstein_sums_dot_products_traces_and_componentwise_products() {
+    let src = "surface t(float px_rc_s, float px_rc_ci[3]) {
+        float a[3] = {px_rc_s, 2, 3};
+        float b[3] = {4, 5, px_rc_s};
+        float m[2][2] = {{px_rc_s, 7}, {8, 10}};
+        float d = a[$1] * b[$1];
+        float tr = m[$1][$1];
+        float c[3];
+        c[$1] = a[$1] * b[$1];
+        px_rc_ci[0] = d;
+        px_rc_ci[1] = tr + 1;
+        px_rc_ci[2] = c[0] + c[1] + c[2] + a[$1] * b[$1];
+    }";
+    let xs = [0.0, 1.5, -2.0];
+    let got = run_s(src, "t", &xs, &[]);
+    for (x, g) in xs.iter().zip(got.iter()) {
+        let d = x * 4.0 + 10.0 + 3.0 * x;
+        assert_eq!(g[0], d, "dot at {x}");
+        assert_eq!(g[1], x + 10.0 + 1.0, "trace at {x}");
+        assert_eq!(g[2], 2.0 * d, "componentwise at {x}");
+    }
+}
