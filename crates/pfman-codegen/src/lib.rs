@@ -2,26 +2,41 @@
 //! emit PixelFlow instruction streams (IGStream, [`pfman_sim::Stream`]).
 //!
 //! A [`CompiledUnit`] is one shading function and every function it calls, taken
-//! from the semantic model (bodies, inferred types and formats, uniform/varying
-//! qualifiers, chosen overloads). Running it — [`CompiledUnit::emit`] — with the
-//! uniform parameter values of one primitive (or light, or region) performs the
-//! uniform arithmetic and control flow on the host (loops, calls, recursion,
-//! `extern "C"` host math, all in IEEE binary32 like the PEs) and emits the varying
-//! work as instructions, allocating pixel memory as it goes ([`alloc`]).
+//! from the semantic model (bodies, inferred types and fixed formats,
+//! uniform/varying qualifiers, chosen overloads, parameter defaults). That is the
+//! host program's IR; [`CompiledUnit::ir_text`] prints it with each statement marked
+//! `host` or `emit`. Running it — [`CompiledUnit::emit`] — with the uniform
+//! parameter values of one primitive (or light) performs the uniform arithmetic and
+//! control flow on the host (loops, calls, recursion, host math, all in IEEE
+//! binary32 exactly as the PEs round) and emits the varying work as instructions
+//! on virtual fields, which [`alloc::pack`] then places in pixel memory by live
+//! range (exact widths, shared where ranges do not overlap, around the G-buffer).
 //!
-//! # Entry points
-//! - [`compile_shader`]`(db, program, file, fn_index)`: the unit of one function
-//!   (reads only cached salsa queries of `pfman-hir`).
-//! - [`CompiledUnit::emit`]`(args, layout, preset)` and
-//!   [`CompiledUnit::emit_with`] (lights, `any` oracle, call limits): a
-//!   [`Stream`] plus its [`EmitStats`], or an E06xx diagnostic.
-//! - [`ContextLayout`]: where the pipeline's G-buffer keeps each `px_rc_*` field.
-//! - [`Lights`]: the lights of the scene (their units and uniform values) for a
-//!   surface's one pass over the lights.
-//! - [`check_memory`]: the out-of-memory diagnostic (E0601) of every shading
-//!   function of a program for a preset, for `pfman check`.
-//! - [`CompiledUnit::ir_text`]: the printable host program.
-//! - [`DIAGNOSTIC_CODES`].
+//! # Entry points (what the pipeline calls)
+//! - [`compile_shader`]`(db, program, file, fn_index)` (and [`find_function`] to
+//!   get the index from a name): the unit, or the file's errors / E0604 link
+//!   errors. Reads only cached salsa queries of `pfman-hir`.
+//! - [`CompiledUnit::emit`]`(args, layout, preset)`: no lights, `any` assumed true;
+//!   [`CompiledUnit::emit_with`]`(args, layout, preset, &mut EmitOptions { lights,
+//!   any, loop_limit, call_limit })` for a surface with the scene's lights (each a
+//!   light unit with its uniform values, [`Lights`]) and an [`AnyOracle`]
+//!   ([`SimAny`] runs the prefix on a copy of the region so loops left by varying
+//!   `break`s end when no pixel remains). The result is an [`Emitted`]: the stream
+//!   and [`EmitStats`] (peak bits, light runs, instructions) — or one E06xx
+//!   diagnostic.
+//! - [`ContextLayout`]: where the G-buffer keeps each `px_rc_*` field and in which
+//!   format (`ContextLayout::standard()`: 23 singles from bit 0), plus reserved
+//!   ranges (surface id, depth…).
+//! - [`UniformArgs`]: parameter values by name (flattened elements); defaults fill
+//!   the rest.
+//! - [`check_memory`]`(db, program, preset)`: E0601 for every shading function that
+//!   does not fit, for `pfman check --preset`.
+//! - [`DIAGNOSTIC_CODES`] lists E0601–E0605.
+//!
+//! # Invariants
+//! Nothing here panics on user input. The emitted stream is straight-line (uniform
+//! control flow ran on the host), balanced in its enable saves and restores, and
+//! valid for the preset when `emit` returns it.
 
 pub mod alloc;
 mod builtins;
