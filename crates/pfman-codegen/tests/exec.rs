@@ -1,0 +1,730 @@
+//! Execution tests: emitted streams run on pfman-sim, per-pixel results compared
+//! with values computed in f64 here.
+
+use pfman_codegen::{
+    CompiledUnit, ContextLayout, EmitOptions, Lights, UniformArgs, compile_shader, find_function,
+};
+use pfman_hir::{Database, Program, SourceFile};
+use pfman_sim::{Field, FloatFmt, Preset, Region, RunOptions, num};
+
+fn unit(db: &Database, src: &str, name: &str) -> CompiledUnit {
+    let f = SourceFile::new(db, "t.pf".into(), src.into());
+    let p = Program::new(db, vec![f]);
+    let i = find_function(db, f, name).expect("function");
+    match compile_shader(db, p, f, i) {
+        Ok(u) => u,
+        Err(ds) => panic!("{:?}", ds.iter().map(|d| &d.message).collect::<Vec<_>>()),
+    }
+}
+
+fn fval(r: &Region, pe: usize, f: Field) -> f64 {
+    num::to_f64(r.read(pe, f), f.fmt)
+}
+
+/// Runs surface `name` with px_rc_s = xs[pe] (and px_rc_t = ys[pe]) and returns
+/// px_rc_ci per PE.
+fn run_s(src: &str, name: &str, xs: &[f64], ys: &[f64]) -> Vec<[f64; 3]> {
+    let db = Database::new();
+    let u = unit(&db, src, name);
+    let layout = ContextLayout::standard();
+    let preset = Preset::pixelflow();
+    let e = u.emit(&UniformArgs::new(), &layout, &preset).expect("emit");
+    let mut r = Region::new(&preset, (0, 0));
+    let s = layout.fields["px_rc_s"][0];
+    let t = layout.fields["px_rc_t"][0];
+    for (pe, x) in xs.iter().enumerate() {
+        r.write(pe, s, num::f64_to_float(*x, FloatFmt::SINGLE));
+        let y = ys.get(pe).copied().unwrap_or(0.0);
+        r.write(pe, t, num::f64_to_float(y, FloatFmt::SINGLE));
+    }
+    pfman_sim::run(&e.stream, &mut r, &RunOptions::default()).expect("run");
+    let ci = &layout.fields["px_rc_ci"];
+    (0..xs.len())
+        .map(|pe| {
+            [
+                fval(&r, pe, ci[0]),
+                fval(&r, pe, ci[1]),
+                fval(&r, pe, ci[2]),
+            ]
+        })
+        .collect()
+}
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * (1.0 + b.abs()) || (a.is_nan() && b.is_nan())
+}
+
+fn check1(expr: &str, xs: &[f64], f: impl Fn(f64) -> f64, tol: f64) {
+    let src = format!(
+        "surface t(float px_rc_s, float px_rc_t, float px_rc_ci[3]) {{ float x = px_rc_s; px_rc_ci[0] = {expr}; }}"
+    );
+    let got = run_s(&src, "t", xs, &[]);
+    for (x, g) in xs.iter().zip(got.iter()) {
+        let want = f(f64::from(*x as f32));
+        assert!(
+            close(g[0], want, tol),
+            "{expr} at x = {x}: got {}, want {want}",
+            g[0]
+        );
+    }
+    // the uniform (host) version agrees bit for bit
+    for x in xs {
+        let src = format!(
+            "surface t(float px_rc_s, float px_rc_ci[3]) {{ uniform float x = {x:e}; px_rc_ci[0] = {expr}; }}"
+        );
+        let vary = run_s(
+            &format!(
+                "surface t(float px_rc_s, float px_rc_ci[3]) {{ float x = px_rc_s; px_rc_ci[0] = {expr}; }}"
+            ),
+            "t",
+            &[*x],
+            &[],
+        );
+        let uni = run_s(&src, "t", &[0.0], &[]);
+        assert_eq!(
+            uni[0][0].to_bits(),
+            vary[0][0].to_bits(),
+            "{expr} at {x}: uniform {} vs varying {}",
+            uni[0][0],
+            vary[0][0]
+        );
+    }
+}
+
+const XS: &[f64] = &[-3.5, -1.0, -0.25, 0.0, 0.3, 0.5, 1.0, 2.0, 7.25, 100.0];
+
+#[test]
+fn elementary_functions_match_f64() {
+    check1(
+        "sqrt(x)",
+        XS,
+        |x| if x < 0.0 { 0.0 } else { x.sqrt() },
+        1e-6,
+    );
+    check1("abs(x)", XS, f64::abs, 0.0);
+    check1("floor(x)", XS, f64::floor, 0.0);
+    check1("ceil(x)", XS, f64::ceil, 0.0);
+    check1(
+        "sign(x)",
+        XS,
+        |x| {
+            if x > 0.0 {
+                1.0
+            } else if x < 0.0 {
+                -1.0
+            } else {
+                0.0
+            }
+        },
+        0.0,
+    );
+    check1(
+        "exp(x)",
+        &[-10.0, -1.0, 0.0, 0.5, 1.0, 10.0, 80.0],
+        f64::exp,
+        2e-6,
+    );
+    check1("log(x)", &[0.001, 0.5, 1.0, 2.0, 10.0, 1e6], f64::ln, 2e-6);
+    check1("sin(x)", XS, f64::sin, 2e-6);
+    check1("cos(x)", XS, f64::cos, 2e-6);
+    check1("atan(x)", XS, f64::atan, 2e-6);
+    check1(
+        "asin(x)",
+        &[-2.0, -1.0, -0.5, 0.0, 0.3, 1.0, 5.0],
+        |x| x.clamp(-1.0, 1.0).asin(),
+        2e-6,
+    );
+    check1(
+        "acos(x)",
+        &[-2.0, -1.0, -0.5, 0.0, 0.3, 1.0, 5.0],
+        |x| x.clamp(-1.0, 1.0).acos(),
+        2e-6,
+    );
+    check1("pow(x, 2.5)", &[0.0, 0.5, 1.0, 3.0], |x| x.powf(2.5), 1e-5);
+    check1("mod(x, 2)", XS, |x| x - 2.0 * (x / 2.0).floor(), 1e-6);
+    check1(
+        "smoothstep(0, 1, x)",
+        XS,
+        |x| {
+            let t = x.clamp(0.0, 1.0);
+            t * t * (3.0 - 2.0 * t)
+        },
+        1e-6,
+    );
+    check1(
+        "smoothstep(0.5, 0.5, x)",
+        XS,
+        |x| if x < 0.5 { 0.0 } else { 1.0 },
+        0.0,
+    );
+    check1("step(0.5, x)", XS, |x| if x < 0.5 { 0.0 } else { 1.0 }, 0.0);
+    check1("clamp(x, -1, 1)", XS, |x| x.clamp(-1.0, 1.0), 0.0);
+    check1("mix(1, 3, x)", XS, |x| 1.0 * (1.0 - x) + 3.0 * x, 1e-6);
+    check1("radians(x)", XS, f64::to_radians, 1e-6);
+}
+
+#[test]
+fn edge_rules() {
+    // pow(0, 0) = 1
+    check1("pow(x, 0)", &[0.0, 2.0], |_| 1.0, 0.0);
+    // normalize: zero stays zero; tiny and huge vectors come out unit length
+    let src = "surface t(float px_rc_s, float px_rc_ci[3]) { float v[3] = {px_rc_s, 2 * px_rc_s, -2 * px_rc_s}; px_rc_ci = normalize(v); }";
+    let got = run_s(src, "t", &[0.0, 1e-30, 1.0, 1e30], &[]);
+    assert_eq!(got[0], [0.0, 0.0, 0.0]);
+    for g in &got[1..] {
+        let len = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+        assert!(close(len, 1.0, 1e-6), "{g:?}");
+        assert!(close(g[0], 1.0 / 3.0, 1e-6), "{g:?}");
+    }
+    // faceforward with I.N = 0 returns N
+    let src = "surface t(float px_rc_s, float px_rc_ci[3]) { float n[3] = {0, 0, px_rc_s}; float i[3] = {1, 0, 0}; px_rc_ci = faceforward(n, i); }";
+    assert_eq!(run_s(src, "t", &[1.0], &[])[0], [0.0, 0.0, 1.0]);
+    // refract under total internal reflection is zero
+    let src = "surface t(float px_rc_s, float px_rc_ci[3]) { float n[3] = {0, 0, 1}; float i[3] = {px_rc_s, 0, -0.1}; px_rc_ci = refract(normalize(i), n, 1.5); }";
+    assert_eq!(run_s(src, "t", &[1.0], &[])[0], [0.0, 0.0, 0.0]);
+}
+
+#[test]
+fn nested_varying_ifs_and_a_varying_break() {
+    let src = "surface t(float px_rc_s, float px_rc_t, float px_rc_ci[3]) {
+        float acc = 0;
+        uniform float i;
+        for (i = 0; i < 10; i += 1) {
+            if (i >= px_rc_s) {
+                if (px_rc_t > 0) { acc += 100; } else { acc += 1000; }
+                break;
+            }
+            acc += 1;
+        }
+        px_rc_ci[0] = acc;
+    }";
+    let xs = [0.0, 3.0, 5.0, 20.0];
+    let ys = [1.0, -1.0, 1.0, 1.0];
+    let got = run_s(src, "t", &xs, &ys);
+    for ((x, y), g) in xs.iter().zip(ys.iter()).zip(got.iter()) {
+        let mut acc = 0.0;
+        for i in 0..10 {
+            if f64::from(i) >= *x {
+                acc += if *y > 0.0 { 100.0 } else { 1000.0 };
+                break;
+            }
+            acc += 1.0;
+        }
+        assert_eq!(g[0], acc, "x = {x}, y = {y}");
+    }
+}
+
+#[test]
+fn fixed_point_arithmetic_and_varying_indices() {
+    let src = "surface t(float px_rc_s, float px_rc_ci[3]) {
+        fixed<16,8> a = px_rc_s;
+        fixed<16,8> b = a * a + 0.5;
+        float m[3] = {10, 20, 30};
+        px_rc_ci[0] = b;
+        px_rc_ci[1] = m[px_rc_s];
+        float v[3] = {1, 2, 3};
+        px_rc_ci[2] = v * m;
+    }";
+    let xs = [0.0, 1.0, 1.5, 2.0, 7.0];
+    let got = run_s(src, "t", &xs, &[]);
+    for (x, g) in xs.iter().zip(got.iter()) {
+        let a = (x * 256.0).round() / 256.0;
+        let b = ((a * a + 0.5) * 256.0).round_ties_even() / 256.0;
+        assert_eq!(g[0], b.min(32767.0 / 256.0 * 256.0), "x = {x}");
+        let idx = (x.floor() as usize).min(2);
+        assert_eq!(g[1], [10.0, 20.0, 30.0][idx]);
+        assert_eq!(g[2], 140.0);
+    }
+}
+
+#[test]
+fn matte_under_a_distant_light_is_kd_cl_n_dot_l() {
+    let db = Database::new();
+    let matte = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/matte.pf"),
+        "matte",
+    );
+    let dist = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/distantlight.pf"),
+        "distantlight",
+    );
+    let layout = ContextLayout::standard();
+    let preset = Preset::pixelflow();
+    let mut largs = UniformArgs::new();
+    largs.insert("from".into(), vec![0.0, 0.0, 0.0]);
+    largs.insert("to".into(), vec![0.0, 0.0, 1.0]);
+    let mut opts = EmitOptions {
+        lights: Lights {
+            lights: vec![(&dist, largs)],
+        },
+        ..EmitOptions::default()
+    };
+    let mut args = UniformArgs::new();
+    args.insert("Kd".into(), vec![0.8]);
+    args.insert("Ka".into(), vec![0.0]);
+    let e = matte
+        .emit_with(&args, &layout, &preset, &mut opts)
+        .expect("emit");
+    assert_eq!(e.stats.light_runs, 1, "one pass over one light");
+    let mut r = Region::new(&preset, (0, 0));
+    let normals = [[0.0, 0.0, -1.0], [0.0, 0.6, -0.8], [1.0, 0.0, 0.0]];
+    let put = |r: &mut Region, pe: usize, name: &str, v: [f64; 3]| {
+        for (k, f) in layout.fields[name].iter().enumerate() {
+            r.write(pe, *f, num::f64_to_float(v[k], FloatFmt::SINGLE));
+        }
+    };
+    for (pe, n) in normals.iter().enumerate() {
+        put(&mut r, pe, "px_rc_n", *n);
+        put(&mut r, pe, "px_rc_i", [0.0, 0.0, 1.0]);
+        put(&mut r, pe, "px_rc_p", [0.0, 0.0, 5.0]);
+        put(&mut r, pe, "px_rc_cs", [1.0, 0.5, 0.25]);
+        put(&mut r, pe, "px_rc_os", [1.0, 1.0, 1.0]);
+    }
+    pfman_sim::run(&e.stream, &mut r, &RunOptions::default()).expect("run");
+    for (pe, n) in normals.iter().enumerate() {
+        // L toward the light = −(to − from) = (0,0,−1); Nf faces the viewer
+        let ndl = (-n[2]).max(0.0);
+        for (k, cs) in [1.0, 0.5, 0.25].iter().enumerate() {
+            let want = cs * 0.8 * ndl;
+            let got = fval(&r, pe, layout.fields["px_rc_ci"][k]);
+            assert!(
+                close(got, want, 1e-6),
+                "pe {pe} channel {k}: {got} vs {want}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_standard_shaders_compile_and_emit() {
+    let db = Database::new();
+    for (file, name) in [
+        ("constant", "constant"),
+        ("matte", "matte"),
+        ("plastic", "plastic"),
+        ("metal", "metal"),
+        ("ambientlight", "ambientlight"),
+        ("distantlight", "distantlight"),
+        ("pointlight", "pointlight"),
+        ("spotlight", "spotlight"),
+    ] {
+        let src =
+            std::fs::read_to_string(format!("../../fixtures/shaders/{file}.pf")).expect("read");
+        let u = unit(&db, &src, name);
+        let e = u
+            .emit(
+                &UniformArgs::new(),
+                &ContextLayout::standard(),
+                &Preset::pixelflow(),
+            )
+            .unwrap_or_else(|d| panic!("{name}: {}", d.message));
+        pfman_sim::validate(&e.stream, &Preset::pixelflow()).expect("valid stream");
+        assert!(!e.stream.instrs.is_empty(), "{name}");
+    }
+}
+
+#[test]
+fn out_of_memory_and_runaway_loops_are_diagnostics() {
+    let db = Database::new();
+    let u = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/plastic.pf"),
+        "plastic",
+    );
+    let d = u
+        .emit(
+            &UniformArgs::new(),
+            &ContextLayout::standard(),
+            &Preset::pxpl5(),
+        )
+        .expect_err("208 bits hold no G-buffer");
+    assert_eq!(d.code, "E0601");
+    assert!(d.message.contains("208"), "{}", d.message);
+    assert!(
+        d.notes.iter().any(|n| n.contains("context px_rc")),
+        "{:?}",
+        d.notes
+    );
+
+    let u = unit(
+        &db,
+        "surface t(float px_rc_ci[3]) { uniform float i = 0; while (1) { i += 1; } }",
+        "t",
+    );
+    let d = u
+        .emit(
+            &UniformArgs::new(),
+            &ContextLayout::standard(),
+            &Preset::pixelflow(),
+        )
+        .expect_err("runaway");
+    assert_eq!(d.code, "E0602");
+    assert!(d.message.contains("while loop"), "{}", d.message);
+}
+
+#[test]
+fn noise_is_deterministic_continuous_across_zero_and_in_range() {
+    let src = "surface t(float px_rc_s, float px_rc_t, float px_rc_ci[3]) {
+        float p[3] = {px_rc_s, px_rc_t, 0.5};
+        px_rc_ci[0] = noise(px_rc_s);
+        px_rc_ci[1] = noise(p);
+    }";
+    let xs = [-1e-4, 1e-4, 0.0, 0.25, 0.25, 3.7, 1e6, -1e9, 1e9, 12345.678];
+    let ys = [0.0, 0.0, 0.0, 0.5, 0.5, -2.0, 7.0, 1e9, -3.0, 0.1];
+    let got = run_s(src, "t", &xs, &ys);
+    for g in &got {
+        assert!(
+            (0.0..1.0).contains(&g[0]) && (0.0..1.0).contains(&g[1]),
+            "{g:?}"
+        );
+    }
+    assert!(
+        (got[0][0] - got[1][0]).abs() < 1e-3,
+        "continuous across 0: {got:?}"
+    );
+    assert!(
+        (got[0][1] - got[1][1]).abs() < 1e-3,
+        "continuous across 0: {got:?}"
+    );
+    assert_eq!(got[3], got[4], "deterministic");
+    // not constant
+    assert!((got[3][0] - got[5][0]).abs() > 1e-6 || (got[3][1] - got[5][1]).abs() > 1e-6);
+    let again = run_s(src, "t", &xs, &ys);
+    assert_eq!(got, again);
+}
+
+#[test]
+fn plastic_runs_each_light_once_and_ambient_sums_ambient_lights() {
+    let db = Database::new();
+    let plastic = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/plastic.pf"),
+        "plastic",
+    );
+    let dist = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/distantlight.pf"),
+        "distantlight",
+    );
+    let point = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/pointlight.pf"),
+        "pointlight",
+    );
+    let amb = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/ambientlight.pf"),
+        "ambientlight",
+    );
+    assert!(amb.is_ambient_light() && !dist.is_ambient_light() && !point.is_ambient_light());
+    let mut a1 = UniformArgs::new();
+    a1.insert("intensity".into(), vec![0.25]);
+    let mut a2 = UniformArgs::new();
+    a2.insert("lightcolor".into(), vec![0.5, 0.25, 1.0]);
+    let mut opts = EmitOptions {
+        lights: Lights {
+            lights: vec![
+                (&dist, UniformArgs::new()),
+                (&point, UniformArgs::new()),
+                (&amb, a1),
+                (&amb, a2),
+            ],
+        },
+        ..EmitOptions::default()
+    };
+    let layout = ContextLayout::standard();
+    let preset = Preset::pixelflow();
+    let mut args = UniformArgs::new();
+    args.insert("Kd".into(), vec![0.0]);
+    args.insert("Ks".into(), vec![0.0]);
+    let e = plastic
+        .emit_with(&args, &layout, &preset, &mut opts)
+        .expect("emit");
+    // diffuse and specular share one pass: two non-ambient lights run once each,
+    // the two ambient lights once each for ambient()
+    assert_eq!(e.stats.light_runs, 4);
+    let mut r = Region::new(&preset, (0, 0));
+    for (name, v) in [
+        ("px_rc_n", [0.0, 0.0, -1.0]),
+        ("px_rc_i", [0.0, 0.0, 1.0]),
+        ("px_rc_cs", [1.0, 1.0, 1.0]),
+        ("px_rc_os", [1.0, 1.0, 1.0]),
+        ("px_rc_p", [0.0, 0.0, 4.0]),
+    ] {
+        for (k, f) in layout.fields[name].iter().enumerate() {
+            r.write(0, *f, num::f64_to_float(v[k], FloatFmt::SINGLE));
+        }
+    }
+    pfman_sim::run(&e.stream, &mut r, &RunOptions::default()).expect("run");
+    // Ka = 1, Kd = Ks = 0: the ambient sum (0.25,0.25,0.25) + (0.5,0.25,1)
+    let want = [0.75, 0.5, 1.25];
+    for (k, w) in want.iter().enumerate() {
+        let got = fval(&r, 0, layout.fields["px_rc_ci"][k]);
+        assert!(close(got, *w, 1e-6), "{k}: {got}");
+    }
+}
+
+#[test]
+fn a_loop_left_only_by_varying_breaks_ends_when_no_pixel_remains() {
+    let db = Database::new();
+    let u = unit(
+        &db,
+        "surface t(float px_rc_s, float px_rc_ci[3]) {
+            float n = 0;
+            while (1) { if (n >= px_rc_s) break; n += 1; }
+            px_rc_ci[0] = n;
+        }",
+        "t",
+    );
+    let layout = ContextLayout::standard();
+    let preset = Preset::pixelflow();
+    let mut r = Region::new(&preset, (0, 0));
+    let xs = [0.0, 2.0, 5.0];
+    for pe in 0..r.pes() {
+        let x = xs.get(pe).copied().unwrap_or(0.0);
+        r.write(
+            pe,
+            layout.fields["px_rc_s"][0],
+            num::f64_to_float(x, FloatFmt::SINGLE),
+        );
+    }
+    let mut opts = EmitOptions {
+        any: Box::new(pfman_codegen::SimAny { region: r.clone() }),
+        ..EmitOptions::default()
+    };
+    let e = u
+        .emit_with(&UniformArgs::new(), &layout, &preset, &mut opts)
+        .expect("emit");
+    pfman_sim::run(&e.stream, &mut r, &RunOptions::default()).expect("run");
+    for (pe, x) in xs.iter().enumerate() {
+        assert_eq!(fval(&r, pe, layout.fields["px_rc_ci"][0]), *x);
+    }
+    // with the default oracle the host cannot know: the loop runs to its limit
+    let d = u
+        .emit(&UniformArgs::new(), &layout, &preset)
+        .expect_err("no oracle");
+    assert_eq!(d.code, "E0602");
+}
+
+#[test]
+fn printf_lowers_to_print() {
+    let db = Database::new();
+    let u = unit(
+        &db,
+        "surface t(float px_rc_s, float px_rc_ci[3]) { uniform float k = 2; printf(\"s=%f k=%f\\n\", px_rc_s, k); px_rc_ci[0] = 1; }",
+        "t",
+    );
+    let e = u
+        .emit(
+            &UniformArgs::new(),
+            &ContextLayout::standard(),
+            &Preset::pixelflow(),
+        )
+        .expect("emit");
+    let p = e
+        .stream
+        .instrs
+        .iter()
+        .find_map(|i| match i {
+            pfman_sim::Instr::Print { text, fields } => Some((text.clone(), fields.clone())),
+            _ => None,
+        })
+        .expect("a print");
+    assert!(p.0.contains("k=2"), "{}", p.0);
+    assert_eq!(p.1.len(), 1);
+    let mut r = Region::new(&Preset::pixelflow(), (0, 0));
+    r.write(
+        3,
+        ContextLayout::standard().fields["px_rc_s"][0],
+        num::f64_to_float(0.5, FloatFmt::SINGLE),
+    );
+    let rep = pfman_sim::run(&e.stream, &mut r, &RunOptions { debug_pe: Some(3) }).expect("run");
+    assert!(
+        rep.trace.iter().any(|t| t.contains("=0.5")),
+        "{:?}",
+        rep.trace
+    );
+}
+
+#[test]
+fn context_fields_declared_fixed_are_converted_in_and_out() {
+    let src = "surface t(fixed<16,8> px_rc_s, fixed<12,8> px_rc_ci[3]) {
+        px_rc_ci[0] = px_rc_s * 2;
+        px_rc_ci[1] = 100;
+    }";
+    let got = run_s(src, "t", &[0.5, 1.25, -3.0, 3.1], &[]);
+    for (g, x) in got.iter().zip([0.5f64, 1.25, -3.0, 3.1]) {
+        let xs = (x * 256.0).round_ties_even() / 256.0;
+        assert_eq!(g[0], xs * 2.0, "{x}");
+        // 100 saturates at the largest s.fixed<12,8>: (2^12 - 1) / 256
+        assert_eq!(g[1], 4095.0 / 256.0);
+    }
+}
+
+#[test]
+fn illuminance_runs_its_body_per_light_within_its_cone() {
+    let db = Database::new();
+    let surf = unit(
+        &db,
+        "surface t(float px_rc_p[3], float px_rc_n[3], float px_rc_l[3], float px_rc_cl[3], float px_rc_ci[3]) {
+            float c[3] = {0, 0, 0};
+            illuminance(px_rc_p, px_rc_n, PI / 2) { c = c + px_rc_cl; }
+            px_rc_ci = c;
+        }",
+        "t",
+    );
+    let dist = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/distantlight.pf"),
+        "distantlight",
+    );
+    let mut front = UniformArgs::new();
+    front.insert("intensity".into(), vec![0.25]);
+    let mut back = UniformArgs::new();
+    back.insert("intensity".into(), vec![0.5]);
+    back.insert("to".into(), vec![0.0, 0.0, -1.0]);
+    let mut opts = EmitOptions {
+        lights: Lights {
+            lights: vec![(&dist, front), (&dist, back)],
+        },
+        ..EmitOptions::default()
+    };
+    let layout = ContextLayout::standard();
+    let preset = Preset::pixelflow();
+    let e = surf
+        .emit_with(&UniformArgs::new(), &layout, &preset, &mut opts)
+        .expect("emit");
+    assert_eq!(e.stats.light_runs, 2);
+    let mut r = Region::new(&preset, (0, 0));
+    for (k, f) in layout.fields["px_rc_n"].iter().enumerate() {
+        r.write(
+            0,
+            *f,
+            num::f64_to_float([0.0, 0.0, -1.0][k], FloatFmt::SINGLE),
+        );
+    }
+    pfman_sim::run(&e.stream, &mut r, &RunOptions::default()).expect("run");
+    let got: Vec<f64> = layout.fields["px_rc_ci"]
+        .iter()
+        .map(|f| fval(&r, 0, *f))
+        .collect();
+    assert_eq!(got, vec![0.25, 0.25, 0.25]);
+}
+
+#[test]
+fn varying_return_continue_recursion_cross_and_indexed_stores() {
+    let src = "
+        varying float pick(varying float x) {
+            if (x < 0)
+                return -1;
+            if (x > 10)
+                return 10;
+            return x * 2;
+        }
+        float fact(float n) {
+            if (n <= 1)
+                return 1;
+            return n * fact(n - 1);
+        }
+        surface t(float px_rc_s, float px_rc_t, float px_rc_ci[3]) {
+            float odd = 0;
+            uniform float i;
+            for (i = 0; i < 6; i += 1) {
+                if (i >= px_rc_t)
+                    continue;
+                odd += i;
+            }
+            float a[3] = {1, 0, 0};
+            float b[3] = {0, px_rc_s, 0};
+            float c[3] = a ^ b;
+            float m[3] = {0, 0, 0};
+            m[px_rc_t] = 7;
+            px_rc_ci[0] = pick(px_rc_s) + fact(5);
+            px_rc_ci[1] = odd + c[2];
+            px_rc_ci[2] = m[0] + 10 * m[1] + 100 * m[2];
+        }";
+    let xs = [-3.0, 0.5, 4.0, 12.0];
+    let ys = [0.0, 1.0, 2.0, 9.0];
+    let got = run_s(src, "t", &xs, &ys);
+    for ((x, y), g) in xs.iter().zip(ys.iter()).zip(got.iter()) {
+        let pick = if *x < 0.0 {
+            -1.0
+        } else if *x > 10.0 {
+            10.0
+        } else {
+            x * 2.0
+        };
+        assert_eq!(g[0], pick + 120.0, "x = {x}");
+        let odd: f64 = (0..6).map(f64::from).filter(|i| i < y).sum();
+        assert_eq!(g[1], odd + x, "y = {y}: cross product z = a.x * b.y");
+        let k = (y.floor() as usize).min(2);
+        assert_eq!(g[2], 7.0 * [1.0, 10.0, 100.0][k], "y = {y}");
+    }
+}
+
+#[test]
+fn runaway_recursion_names_the_function() {
+    let db = Database::new();
+    let u = unit(
+        &db,
+        "float down(float n) { return down(n - 1); }
+         surface t(float px_rc_ci[3]) { px_rc_ci[0] = down(3); }",
+        "t",
+    );
+    let d = u
+        .emit(
+            &UniformArgs::new(),
+            &ContextLayout::standard(),
+            &Preset::pixelflow(),
+        )
+        .expect_err("runaway");
+    assert_eq!(d.code, "E0602");
+    assert!(d.message.contains("`down`"), "{}", d.message);
+}
+
+#[test]
+fn check_memory_reports_every_shader_that_does_not_fit() {
+    let db = Database::new();
+    let f = SourceFile::new(
+        &db,
+        "m.pf".into(),
+        include_str!("../../../fixtures/shaders/matte.pf").into(),
+    );
+    let g = SourceFile::new(
+        &db,
+        "c.pf".into(),
+        include_str!("../../../fixtures/shaders/constant.pf").into(),
+    );
+    let p = Program::new(&db, vec![f, g]);
+    let big = pfman_codegen::check_memory(&db, p, &Preset::pxpl5());
+    let names: Vec<String> = big.iter().map(|d| d.message.clone()).collect();
+    assert_eq!(big.len(), 2, "{names:?}");
+    assert!(big.iter().all(|d| d.code == "E0601"));
+    assert!(pfman_codegen::check_memory(&db, p, &Preset::pixelflow()).is_empty());
+}
+
+#[test]
+fn einstein_sums_dot_products_traces_and_componentwise_products() {
+    let src = "surface t(float px_rc_s, float px_rc_ci[3]) {
+        float a[3] = {px_rc_s, 2, 3};
+        float b[3] = {4, 5, px_rc_s};
+        float m[2][2] = {{px_rc_s, 7}, {8, 10}};
+        float d = a[$1] * b[$1];
+        float tr = m[$1][$1];
+        float c[3];
+        c[$1] = a[$1] * b[$1];
+        px_rc_ci[0] = d;
+        px_rc_ci[1] = tr + 1;
+        px_rc_ci[2] = c[0] + c[1] + c[2] + a[$1] * b[$1];
+    }";
+    let xs = [0.0, 1.5, -2.0];
+    let got = run_s(src, "t", &xs, &[]);
+    for (x, g) in xs.iter().zip(got.iter()) {
+        let d = x * 4.0 + 10.0 + 3.0 * x;
+        assert_eq!(g[0], d, "dot at {x}");
+        assert_eq!(g[1], x + 10.0 + 1.0, "trace at {x}");
+        assert_eq!(g[2], 2.0 * d, "componentwise at {x}");
+    }
+}
