@@ -1,0 +1,30 @@
+//! `pfman-ref` owns the reference renderer: a scene evaluated in f64 straight
+//! from the semantic model (`pfman-hir`), one sample at a time. It shares no code
+//! with the code generator or the simulator, so it is the oracle the pipeline's
+//! tests compare against and the baseline for accuracy figures.
+//!
+//! # Entry points
+//! - [`render`]`(scene, shaders) -> Result<Image, RefError>`: the whole image,
+//!   box-filtered, with a coverage and a silhouette mask per pixel.
+//! - [`ShaderSet`]: the shader sources (`standard()`, `for_scene(scene)`,
+//!   `add(path, text)`); shaders are found by name in file order.
+//! - [`Image`]: `pixel(x, y)`, `is_silhouette`, `to_rgb8`, `to_rgb16`,
+//!   `write_png`.
+//! - [`sample_hit`]: what one raster point sees (for analytic tests).
+//! - [`eval`]: the interpreter ([`eval::Machine`], [`eval::Program`]) and
+//!   [`builtins`]: the built-in library in f64, with its edge rules.
+//!
+//! The rasterization, binding and shading rules are in `docs/rendering.md`;
+//! the pipeline (`pfman-render`) must follow the same rules.
+//!
+//! # Invariants
+//! Nothing panics on a scene or a shader: a shader that does not check, a
+//! shader not found, a parameter the shader does not declare, a value count
+//! that does not fit, or a runaway loop is a [`RefError`].
+
+pub mod builtins;
+pub mod eval;
+mod render;
+pub mod value;
+
+pub use render::{Hit, Image, RefError, STANDARD_SHADERS, ShaderSet, render, sample_hit};
