@@ -42,7 +42,7 @@ fn err<T>(message: impl Into<String>) -> Result<T, EvalError> {
 }
 
 /// How many statements one shading call may execute before it is stopped.
-pub const STEP_LIMIT: u64 = 50_000_000;
+pub const STEP_LIMIT: u64 = 5_000_000;
 /// How deep calls may nest.
 pub const CALL_DEPTH_LIMIT: u32 = 256;
 
