@@ -293,6 +293,15 @@ enum Interp {
 
 /// Renders `scene` with the shaders of `shaders`, one sample at a time.
 pub fn render(scene: &Scene, shaders: &ShaderSet) -> Result<Image, RefError> {
+    if let Some(im) = &scene.imager {
+        return rerr(
+            format!(
+                "the reference renderer does not run imager shaders (the scene names `{}`)",
+                im.name
+            ),
+            Some(im.name_span.clone()),
+        );
+    }
     let prog = shaders.program();
     let prepared = prepare(scene, &prog, shaders)?;
     let cam = &scene.camera;
@@ -302,6 +311,8 @@ pub fn render(scene: &Scene, shaders: &ShaderSet) -> Result<Image, RefError> {
     let mut color = vec![[0.0; 3]; n];
     let mut coverage = vec![0.0; n];
     let mut silhouette = vec![false; n];
+    // the primitive the first sample of each pixel sees
+    let mut first: Vec<Option<usize>> = vec![None; n];
     let per = f64::from(sx * sy);
     for py in 0..cam.height {
         for px in 0..cam.width {
@@ -339,28 +350,26 @@ pub fn render(scene: &Scene, shaders: &ShaderSet) -> Result<Image, RefError> {
             if let Some(slot) = silhouette.get_mut(idx) {
                 *slot = mixed;
             }
+            if let Some(slot) = first.get_mut(idx) {
+                *slot = seen.flatten();
+            }
         }
     }
-    // a pixel next to a silhouette pixel is marked too (its neighbours' samples
-    // straddle the edge in another renderer's rounding)
+    // a pixel is on a silhouette when its samples see different primitives (or
+    // some see none), or when a 4-neighbour's first sample sees another one than
+    // its own: there another renderer's rounding may move the edge by a sample
     let mut grown = silhouette.clone();
-    let (w, h) = (cam.width as i64, cam.height as i64);
+    let (w, h) = (i64::from(cam.width), i64::from(cam.height));
+    let at = |x: i64, y: i64| first.get((y * w + x) as usize).copied().flatten();
     for y in 0..h {
         for x in 0..w {
-            if silhouette
-                .get((y * w + x) as usize)
-                .copied()
-                .unwrap_or(false)
-            {
-                for (dx, dy) in [(-1, 0), (1, 0), (0, -1), (0, 1)] {
-                    let (nx, ny) = (x + dx, y + dy);
-                    if (0..w).contains(&nx)
-                        && (0..h).contains(&ny)
-                        && let Some(s) = grown.get_mut((ny * w + nx) as usize)
-                    {
-                        *s = true;
-                    }
-                }
+            let me = at(x, y);
+            let edge = [(-1, 0), (1, 0), (0, -1), (0, 1)].iter().any(|(dx, dy)| {
+                let (nx, ny) = (x + dx, y + dy);
+                (0..w).contains(&nx) && (0..h).contains(&ny) && at(nx, ny) != me
+            });
+            if edge && let Some(s) = grown.get_mut((y * w + x) as usize) {
+                *s = true;
             }
         }
     }

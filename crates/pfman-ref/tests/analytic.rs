@@ -345,3 +345,33 @@ fn demo_renders_to_png() {
     let covered = img.coverage.iter().filter(|&&c| c > 0.0).count();
     assert!(covered > img.coverage.len() / 3);
 }
+
+#[test]
+fn silhouettes_are_marked_with_one_sample_per_pixel() {
+    let s = fixture("matte-sphere.rib");
+    let img = rendered(&s);
+    // the center and the corners are not on the silhouette; some pixel on each
+    // row through the sphere is
+    assert!(!img.is_silhouette(32, 32) && !img.is_silhouette(0, 0));
+    let row: Vec<bool> = (0..64).map(|x| img.is_silhouette(x, 32)).collect();
+    let first = row
+        .iter()
+        .position(|&b| b)
+        .expect("an edge on the middle row");
+    // the edge pixel pair straddles coverage: one covered, one not
+    let covered = |x: u32| img.coverage[(32 * 64 + x) as usize] > 0.0;
+    assert_ne!(covered(first as u32), covered(first as u32 + 1));
+}
+
+#[test]
+fn per_vertex_colors_interpolate_over_the_fan_triangles() {
+    let s = fixture("per-vertex.rib");
+    let img = render(&s, &ShaderSet::for_scene(&s)).unwrap_or_else(|e| panic!("{e}"));
+    // pixel (19, 19) is centred at (0.4375, -0.4375), in the triangle P0 P1 P2
+    // with barycentrics (0.28125, 0.4375, 0.28125); the constant quad is in front
+    let want = [0.28125, 0.4375, 0.28125];
+    let got = img.pixel(19, 19).unwrap();
+    for (g, w) in got.iter().zip(want) {
+        assert!((g - w).abs() < 1e-12, "{got:?}");
+    }
+}
