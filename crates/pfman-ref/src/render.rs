@@ -583,7 +583,7 @@ fn bind(
         let want = ty.element_count() as usize;
         let from_prim = prim.and_then(|p| p.var(name));
         let given = match from_prim {
-            Some(v) if matches!(v.class, Class::Varying | Class::Vertex | Class::FaceVarying) => {
+            Some(v) if v.class != Class::Constant => {
                 varying.push((i, name.clone()));
                 v.element(0).map(<[f64]>::to_vec)
             }

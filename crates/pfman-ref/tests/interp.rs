@@ -139,3 +139,38 @@ fn a_broken_shader_the_scene_does_not_use_does_not_matter() {
     let e = render(&scene, &shaders).expect_err("a broken shader is an error");
     assert!(e.message.contains("does not check"), "{}", e.message);
 }
+
+#[test]
+fn a_fixed_rendering_context_field_reads_its_format() {
+    let src =
+        "surface fc(fixed<8,7> px_rc_cs[3], float px_rc_ci[3]) {\n  px_rc_ci = px_rc_cs;\n}\n";
+    // Color [0.25 0.5 0.75] is exact in fixed<8,7>
+    assert_eq!(shade(src, "fc", ""), [0.25, 0.5, 0.75]);
+    let src2 =
+        "surface fc2(fixed<8,7> px_rc_s, float px_rc_ci[3]) {\n  px_rc_ci = {px_rc_s, 0, 0};\n}\n";
+    let text = "Format 1 1 1\nScreenWindow -1 1 -1 1\nWorldBegin\nSurface \"fc2\"\n\
+                Polygon \"P\" [-2 -2 1  2 -2 1  0 2 1] \"s\" [0.3 0.3 0.3]\nWorldEnd\n";
+    let scene = parse_scene(FileId(0), text).unwrap_or_else(|d| panic!("{d:?}"));
+    let mut shaders = ShaderSet::standard();
+    shaders.add("fc2.pf", src2);
+    let img = render(&scene, &shaders).unwrap_or_else(|e| panic!("{e}"));
+    // 0.3 is not: round(38.4) / 128
+    let s = img.pixel(0, 0).unwrap()[0];
+    assert_eq!(s, 38.0 / 128.0);
+}
+
+#[test]
+fn a_uniform_primitive_variable_binds_per_face() {
+    let src = "surface uq(float px_rc_ci[3], float q = 0) {\n  px_rc_ci = {q, 0, 0};\n}\n";
+    // two faces: the left half of the frame and the right half
+    let text = "Format 2 1 1\nScreenWindow -1 1 -0.5 0.5\nWorldBegin\nSurface \"uq\"\n\
+                PointsPolygons [4 4] [0 1 4 3  1 2 5 4]\n\
+                \"P\" [-1 -1 1  0 -1 1  1 -1 1  -1 1 1  0 1 1  1 1 1]\n\
+                \"uniform float q\" [0.25 0.75]\nWorldEnd\n";
+    let scene = parse_scene(FileId(0), text).unwrap_or_else(|d| panic!("{d:?}"));
+    let mut shaders = ShaderSet::standard();
+    shaders.add("uq.pf", src);
+    let img = render(&scene, &shaders).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(img.pixel(0, 0).unwrap()[0], 0.25);
+    assert_eq!(img.pixel(1, 0).unwrap()[0], 0.75);
+}
