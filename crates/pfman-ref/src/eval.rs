@@ -278,6 +278,8 @@ struct Place {
 enum Target {
     Local(LocalId),
     Rc(&'static str),
+    /// A temporary holding an rvalue that is indexed (a call's result).
+    Temp(usize),
 }
 
 struct Frame {
@@ -300,6 +302,8 @@ pub struct Machine<'p, 'db> {
     ambient_cache: Option<[f64; 3]>,
     /// Collected by a light's `illuminate` / `solar` statements.
     emissions: Vec<Emission>,
+    /// Indexed rvalues of the statements being evaluated (a stack).
+    temps: Vec<Val>,
     steps: u64,
     depth: u32,
 }
@@ -313,6 +317,7 @@ impl<'p, 'db> Machine<'p, 'db> {
             emission_cache: None,
             ambient_cache: None,
             emissions: Vec::new(),
+            temps: Vec::new(),
             steps: 0,
             depth: 0,
         }
@@ -629,12 +634,16 @@ impl<'p, 'db> Machine<'p, 'db> {
     fn eval_top(&mut self, f: &mut Frame, e: ExprId) -> Result<Val, EvalError> {
         let info = f.info.clone();
         let uses = info.einstein.get(e.index()).is_some_and(|s| !s.is_empty());
-        if !uses {
-            return self.eval(f, e);
-        }
-        let saved_memo = f.memo.replace(HashMap::new());
-        let out = self.eval_einstein_stmt(f, e);
-        f.memo = saved_memo;
+        let temps = self.temps.len();
+        let out = if uses {
+            let saved_memo = f.memo.replace(HashMap::new());
+            let out = self.eval_einstein_stmt(f, e);
+            f.memo = saved_memo;
+            out
+        } else {
+            self.eval(f, e)
+        };
+        self.temps.truncate(temps);
         out
     }
 
@@ -1082,10 +1091,9 @@ impl<'p, 'db> Machine<'p, 'db> {
             _ => {
                 let v = self.eval(f, ex)?;
                 let dims = v.dims.clone();
-                let key = temp_key(self.depth);
-                self.rc.insert(key, v);
+                self.temps.push(v);
                 Ok(Place {
-                    target: Target::Rc(key),
+                    target: Target::Temp(self.temps.len() - 1),
                     start: 0,
                     dims,
                 })
@@ -1098,6 +1106,7 @@ impl<'p, 'db> Machine<'p, 'db> {
         let src = match p.target {
             Target::Local(l) => f.locals.get(l.index()),
             Target::Rc(name) => self.rc.get(name),
+            Target::Temp(i) => self.temps.get(i),
         };
         let data = src
             .and_then(|v| v.data.get(p.start..p.start + n))
@@ -1134,6 +1143,7 @@ impl<'p, 'db> Machine<'p, 'db> {
                 _ => None,
             },
             Target::Rc(_) => self.rc_fixed(f, p),
+            Target::Temp(_) => None,
         };
         let n = p.dims.iter().map(|&d| d as usize).product::<usize>();
         let mut data = v.data;
@@ -1147,6 +1157,7 @@ impl<'p, 'db> Machine<'p, 'db> {
         let dst = match p.target {
             Target::Local(l) => f.locals.get_mut(l.index()),
             Target::Rc(name) => self.rc.get_mut(name),
+            Target::Temp(i) => self.temps.get_mut(i),
         };
         let Some(dst) = dst else {
             return err("a store into a variable that does not exist");
@@ -1159,17 +1170,6 @@ impl<'p, 'db> Machine<'p, 'db> {
             None => err("a store outside its variable"),
         }
     }
-}
-
-const TEMP_KEYS: [&str; 8] = [
-    "$tmp0", "$tmp1", "$tmp2", "$tmp3", "$tmp4", "$tmp5", "$tmp6", "$tmp7",
-];
-
-fn temp_key(depth: u32) -> &'static str {
-    TEMP_KEYS
-        .get(depth as usize % TEMP_KEYS.len())
-        .copied()
-        .unwrap_or("$tmp")
 }
 
 fn restore(rc: &mut HashMap<&'static str, Val>, key: &'static str, v: Option<Val>) {

@@ -9,7 +9,8 @@
 //! - [`ShaderSet`]: the shader sources (`standard()`, `for_scene(scene)`,
 //!   `add(path, text)`); shaders are found by name in file order.
 //! - [`Image`]: `pixel(x, y)`, `is_silhouette`, `to_rgb8`, `to_rgb16`,
-//!   `write_png`.
+//!   `write_png`, and `compare_rgb8(other, skip_silhouettes)`: the largest
+//!   channel difference (in 1/255) from another renderer's 8-bit image.
 //! - [`sample_hit`]: what one raster point sees (for analytic tests).
 //! - [`eval`]: the interpreter ([`eval::Machine`], [`eval::Program`]) and
 //!   [`builtins`]: the built-in library in f64, with its edge rules.
@@ -27,4 +28,6 @@ pub mod eval;
 mod render;
 pub mod value;
 
-pub use render::{Hit, Image, RefError, STANDARD_SHADERS, ShaderSet, render, sample_hit};
+pub use render::{
+    Comparison, Hit, Image, RefError, STANDARD_SHADERS, ShaderSet, render, sample_hit,
+};

@@ -208,6 +208,55 @@ impl Image {
             .flat_map(|c| c.map(|x| self.quantized(x, 65535.0) as u16))
             .collect()
     }
+    /// How `other` (8-bit RGB, row-major, the size of this image, as
+    /// [`Image::to_rgb8`] lays it out) differs from this image's 8-bit values:
+    /// the largest channel difference and where, over every pixel, or over the
+    /// pixels off a silhouette when `skip_silhouettes`.
+    pub fn compare_rgb8(
+        &self,
+        other: &[u8],
+        skip_silhouettes: bool,
+    ) -> Result<Comparison, RefError> {
+        let mine = self.to_rgb8();
+        if other.len() != mine.len() {
+            return rerr(
+                format!(
+                    "the images differ in size: {} bytes against the reference's {} ({}×{} RGB)",
+                    other.len(),
+                    mine.len(),
+                    self.width,
+                    self.height
+                ),
+                None,
+            );
+        }
+        let mut c = Comparison {
+            max_diff: 0,
+            worst: None,
+            compared: 0,
+            skipped: 0,
+        };
+        for (i, (a, b)) in mine.chunks(3).zip(other.chunks(3)).enumerate() {
+            if skip_silhouettes && self.silhouette.get(i).copied().unwrap_or(false) {
+                c.skipped += 1;
+                continue;
+            }
+            c.compared += 1;
+            let d = a
+                .iter()
+                .zip(b)
+                .map(|(x, y)| x.abs_diff(*y))
+                .max()
+                .unwrap_or(0);
+            if d > c.max_diff {
+                c.max_diff = d;
+                let w = self.width.max(1) as usize;
+                c.worst = Some(((i % w) as u32, (i / w) as u32));
+            }
+        }
+        Ok(c)
+    }
+
     /// Writes an 8-bit RGB PNG.
     pub fn write_png(&self, path: &Path) -> Result<(), RefError> {
         let file = std::fs::File::create(path).map_err(|e| RefError {
@@ -225,6 +274,18 @@ impl Image {
         w.write_image_data(&self.to_rgb8()).map_err(fail)?;
         Ok(())
     }
+}
+
+/// The result of [`Image::compare_rgb8`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Comparison {
+    /// The largest difference of any channel, in 1/255 steps.
+    pub max_diff: u8,
+    /// The first pixel where it occurs (`None` when the images agree).
+    pub worst: Option<(u32, u32)>,
+    /// Pixels compared and pixels skipped (silhouettes).
+    pub compared: usize,
+    pub skipped: usize,
 }
 
 /// A shader with its uniform parameters bound.

@@ -375,3 +375,24 @@ fn per_vertex_colors_interpolate_over_the_fan_triangles() {
         assert!((g - w).abs() < 1e-12, "{got:?}");
     }
 }
+
+#[test]
+fn comparison_finds_the_worst_pixel_and_skips_silhouettes() {
+    let s = fixture("matte-sphere.rib");
+    let img = rendered(&s);
+    let mut other = img.to_rgb8();
+    let same = img.compare_rgb8(&other, true).unwrap();
+    assert_eq!((same.max_diff, same.worst), (0, None));
+    assert_eq!(same.compared + same.skipped, 64 * 64);
+    assert!(same.skipped > 0);
+    // change the center by 3 and a silhouette pixel by 200
+    let center = (32 * 64 + 32) * 3;
+    other[center + 1] = other[center + 1].wrapping_add(3);
+    let edge = (0..64 * 64).find(|&i| img.silhouette[i]).unwrap();
+    other[edge * 3] = other[edge * 3].wrapping_add(200);
+    let c = img.compare_rgb8(&other, true).unwrap();
+    assert_eq!((c.max_diff, c.worst), (3, Some((32, 32))));
+    let all = img.compare_rgb8(&other, false).unwrap();
+    assert!(all.max_diff >= 56);
+    assert!(img.compare_rgb8(&other[3..], true).is_err());
+}
