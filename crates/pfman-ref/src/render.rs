@@ -649,9 +649,21 @@ fn bind(
                 v.element(0).map(<[f64]>::to_vec)
             }
             Some(v) => v.element(0).map(<[f64]>::to_vec),
-            None => sref
-                .param(name)
-                .and_then(|p| p.numbers().map(<[f64]>::to_vec)),
+            None => match sref.param(name) {
+                Some(p) => match p.numbers() {
+                    Some(n) => Some(n.to_vec()),
+                    None => {
+                        return rerr(
+                            format!(
+                                "parameter `{name}` of `{}` is a {ty}, but the scene gives strings",
+                                sref.name
+                            ),
+                            Some(p.value_span.clone()),
+                        );
+                    }
+                },
+                None => None,
+            },
         };
         let raw = match given {
             Some(nums) => {
@@ -678,12 +690,6 @@ fn bind(
             None => match defaults.get(i).cloned().flatten() {
                 Some(v) => v,
                 None => {
-                    if sref.param(name).is_some() {
-                        return rerr(
-                            format!("parameter `{name}` of `{}` takes numbers", sref.name),
-                            sref.param(name).map(|p| p.value_span.clone()),
-                        );
-                    }
                     return rerr(
                         format!(
                             "parameter `{name}` of `{}` has no default and the scene gives no value",

@@ -299,6 +299,8 @@ fn binding_errors_say_what_is_wrong() {
     );
     let e = bad(&base("Surface \"matte\" \"Kd\" [1 2]"));
     assert!(e.message.contains("gives 2 values"), "{}", e.message);
+    let e = bad(&base("Surface \"matte\" \"Kd\" \"high\""));
+    assert!(e.message.contains("gives strings"), "{}", e.message);
     let e = bad(&base("Surface \"pointlight\""));
     assert!(e.message.contains("is a light shader"), "{}", e.message);
 }
