@@ -299,7 +299,7 @@ pub struct Machine<'p, 'db> {
     lights: &'p [LightInstance],
     /// Emissions of the non-ambient lights at the last position asked for.
     emission_cache: Option<([u64; 3], Vec<Emission>)>,
-    ambient_cache: Option<[f64; 3]>,
+    ambient_cache: Option<([u64; 3], [f64; 3])>,
     /// Collected by a light's `illuminate` / `solar` statements.
     emissions: Vec<Emission>,
     /// Indexed rvalues of the statements being evaluated (a stack).
@@ -614,10 +614,13 @@ impl<'p, 'db> Machine<'p, 'db> {
 
     /// The sum of the ambient lights' colors.
     pub fn ambient(&mut self) -> Result<[f64; 3], EvalError> {
-        if let Some(a) = self.ambient_cache {
+        let p = self.rc_vec("px_rc_p");
+        let key = p.map(f64::to_bits);
+        if let Some((k, a)) = self.ambient_cache
+            && k == key
+        {
             return Ok(a);
         }
-        let p = self.rc_vec("px_rc_p");
         let mut sum = [0.0; 3];
         for light in self.lights.iter().filter(|l| l.ambient) {
             let mut m = Machine::new(self.prog, &[]);
@@ -625,7 +628,7 @@ impl<'p, 'db> Machine<'p, 'db> {
             m.run_shading(light.func, &light.args)?;
             sum = crate::value::add(sum, m.rc_vec("px_rc_cl"));
         }
-        self.ambient_cache = Some(sum);
+        self.ambient_cache = Some((key, sum));
         Ok(sum)
     }
 
