@@ -32,11 +32,22 @@ pub struct CheckArgs {
     /// When to color human output.
     #[arg(long, value_enum, default_value_t, value_name = "WHEN")]
     pub color: ColorChoice,
+    /// The machine whose pixel memory the shading functions must fit
+    /// (pixelflow or pxpl5).
+    #[arg(long, default_value = "pixelflow", value_name = "NAME")]
+    pub preset: String,
 }
 
 pub fn main(args: CheckArgs) -> ExitCode {
-    let outcome = check_paths(&args.paths);
     let mut reporter = Reporter::new(args.message_format, args.color);
+    let preset = match pfman_cli::preset_named(&args.preset) {
+        Ok(p) => p,
+        Err(d) => {
+            reporter.emit(&Files::new(), &d);
+            return ExitCode::from(2);
+        }
+    };
+    let outcome = check_paths(&args.paths, &preset);
     for d in &outcome.diagnostics {
         reporter.emit(&outcome.files, d);
     }
@@ -57,7 +68,7 @@ pub struct Outcome {
 
 /// Collects the `.pf` files under `paths`, reads and checks them together; reads
 /// and checks each `.rib` scene named in `paths`.
-pub fn check_paths(paths: &[PathBuf]) -> Outcome {
+pub fn check_paths(paths: &[PathBuf], preset: &pfman_sim::Preset) -> Outcome {
     let (scenes, shaders): (Vec<PathBuf>, Vec<PathBuf>) = paths
         .iter()
         .cloned()
@@ -87,7 +98,7 @@ pub fn check_paths(paths: &[PathBuf]) -> Outcome {
             Err(d) => diagnostics.push(*d),
         }
     }
-    diagnostics.extend(diagnose(&store, &read));
+    diagnostics.extend(diagnose(&store, &read, preset));
     // File ids follow the sorted path order, so this sorts by file, then position;
     // the sort is stable, so diagnostics at one place keep the order they were
     // found in (a lexer error before the parser error it causes).
@@ -100,9 +111,13 @@ pub fn check_paths(paths: &[PathBuf]) -> Outcome {
 }
 
 /// The diagnostics of a set of files checked together as one program (prototypes
-/// resolve across them): the syntax and semantic diagnostics of `pfman-hir`.
-pub fn diagnose(files: &Files, ids: &[FileId]) -> Vec<Diagnostic> {
-    pfman_hir::diagnose_files(files, ids)
+/// resolve across them): the syntax and semantic diagnostics of `pfman-hir`, then
+/// whether each shading function fits `preset`'s pixel memory (`pfman-codegen`,
+/// E0601; functions with semantic errors are not compiled).
+pub fn diagnose(files: &Files, ids: &[FileId], preset: &pfman_sim::Preset) -> Vec<Diagnostic> {
+    pfman_hir::diagnose_files_with(files, ids, |db, program| {
+        pfman_codegen::check_memory(db, program, preset)
+    })
 }
 
 #[cfg(test)]
@@ -129,7 +144,7 @@ mod tests {
 
     #[test]
     fn the_standard_shaders_check_clean() {
-        let out = check_paths(&[shaders()]);
+        let out = check_paths(&[shaders()], &pfman_sim::Preset::pixelflow());
         assert_eq!(out.checked, 8);
         assert!(out.diagnostics.is_empty(), "{:#?}", out.diagnostics);
     }
@@ -143,7 +158,10 @@ mod tests {
         )
         .unwrap();
         fs::write(dir.join("a.pf"), "float f() { z = 3 }\n").unwrap();
-        let out = check_paths(&[dir.join("b.pf"), dir.clone(), dir.join("missing.pf")]);
+        let out = check_paths(
+            &[dir.join("b.pf"), dir.clone(), dir.join("missing.pf")],
+            &pfman_sim::Preset::pixelflow(),
+        );
         assert_eq!(out.checked, 2);
         let places: Vec<(Option<String>, usize)> = out
             .diagnostics

@@ -47,13 +47,9 @@ pub fn main(args: EmitArgs) -> ExitCode {
             return fail(&files, &[d]);
         }
     };
-    let Some(preset) = Preset::by_name(&args.preset) else {
-        let d = Diagnostic::error(
-            pfman_sim::codes::E_PRESET,
-            format!("unknown preset `{}`", args.preset),
-        )
-        .with_help(format!("the presets are: {}", Preset::NAMES.join(", ")));
-        return fail(&files, &[d]);
+    let preset = match pfman_cli::preset_named(&args.preset) {
+        Ok(p) => p,
+        Err(d) => return fail(&files, &[d]),
     };
     let id = files.add(name.clone(), text.clone());
     let db = Database::new();

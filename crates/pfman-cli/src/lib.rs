@@ -13,6 +13,7 @@
 //!   diagnostic for every way that can fail.
 //! - [`report`]: printing diagnostics as a user asked (`--message-format`,
 //!   `--color`), counting them, the summary line and the exit status.
+//! - [`preset_named`]: the machine preset a `--preset NAME` asks for.
 //!
 //! Invariants: nothing here panics on user input (paths, file contents, arguments);
 //! every failure is a [`pfman_diag::Diagnostic`] with a code from [`codes`];
@@ -34,11 +35,27 @@ pub fn all_diagnostic_codes() -> Vec<&'static str> {
     all.extend_from_slice(pfman_syntax::DIAGNOSTIC_CODES);
     all.extend_from_slice(pfman_scene::DIAGNOSTIC_CODES);
     all.extend_from_slice(pfman_sim::DIAGNOSTIC_CODES);
+    all.extend_from_slice(pfman_codegen::DIAGNOSTIC_CODES);
     all.extend_from_slice(pfman_hir::DIAGNOSTIC_CODES);
     all.extend_from_slice(DIAGNOSTIC_CODES);
     all.sort_unstable();
     all.dedup();
     all
+}
+
+/// The machine preset `--preset NAME` names, or an E0821 diagnostic listing the
+/// known ones.
+pub fn preset_named(name: &str) -> Result<pfman_sim::Preset, pfman_diag::Diagnostic> {
+    pfman_sim::Preset::by_name(name).ok_or_else(|| {
+        pfman_diag::Diagnostic::error(
+            pfman_sim::codes::E_PRESET,
+            format!("unknown preset `{name}`"),
+        )
+        .with_help(format!(
+            "the presets are: {}",
+            pfman_sim::Preset::NAMES.join(", ")
+        ))
+    })
 }
 
 #[cfg(test)]

@@ -73,12 +73,7 @@ type Failure = (Option<Files>, Vec<Diagnostic>);
 
 fn run(args: &RunArgs) -> Result<(), Failure> {
     let one = |d: Diagnostic| (None, vec![d]);
-    let mut preset = Preset::by_name(&args.preset).ok_or_else(|| {
-        one(
-            Diagnostic::error(E_PRESET, format!("unknown preset `{}`", args.preset))
-                .with_help(format!("presets: {}", Preset::NAMES.join(", "))),
-        )
-    })?;
+    let mut preset = pfman_cli::preset_named(&args.preset).map_err(one)?;
     for o in &args.overrides {
         preset
             .apply_override(o)

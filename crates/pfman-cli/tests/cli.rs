@@ -381,3 +381,37 @@ fn scenes_are_checked_with_their_e07xx_codes() {
     assert_ne!(r.status, Some(0), "{r:?}");
     assert!(r.stderr.contains("[E0700]"), "{r:?}");
 }
+
+#[test]
+fn the_preset_decides_whether_shaders_fit_pixel_memory() {
+    let root = workspace_root();
+    // pixelflow's 2,048 bits per pixel hold every standard shader.
+    let r = check(&["--preset", "pixelflow", "fixtures/shaders/"], &root);
+    assert_eq!(r.status, Some(0), "{r:?}");
+    // pxpl5's 208 bits hold no G-buffer: each shading function is out of memory,
+    // and the message says how much it needs and how much there is.
+    let r = check(
+        &[
+            "--preset",
+            "pxpl5",
+            "--message-format",
+            "json",
+            "fixtures/shaders/matte.pf",
+        ],
+        &root,
+    );
+    no_panic(&r);
+    assert_eq!(r.status, Some(1), "{r:?}");
+    let lines = json_lines(&r);
+    let oom: Vec<&Value> = lines.iter().filter(|d| d["code"] == "E0601").collect();
+    assert_eq!(oom.len(), 1, "{r:?}");
+    let message = oom[0]["message"].as_str().unwrap_or("");
+    assert!(message.contains("208"), "{message}");
+    assert_eq!(oom[0]["file"], "fixtures/shaders/matte.pf");
+    // An unknown machine is a usage error.
+    let r = check(&["--preset", "cray", "fixtures/shaders/"], &root);
+    no_panic(&r);
+    assert_eq!(r.status, Some(2), "{r:?}");
+    assert!(r.stderr.contains("[E0821]"), "{r:?}");
+    assert!(r.stderr.contains("pixelflow"), "{r:?}");
+}

@@ -1094,6 +1094,17 @@ pub fn check(db: &dyn Db, program: Program) -> Vec<(SourceFile, Vec<FileDiagnost
 /// database, and returns [`pfman_diag::Diagnostic`]s (syntax and semantic) in
 /// those files' ids. The one-call form for the command line.
 pub fn diagnose_files(files: &pfman_diag::Files, ids: &[FileId]) -> Vec<Diagnostic> {
+    diagnose_files_with(files, ids, |_, _| Vec::new())
+}
+
+/// [`diagnose_files`], plus what `more` finds in the same database and program
+/// after the semantic checks (the command line adds the code generator's
+/// pixel-memory check this way, without building a second database).
+pub fn diagnose_files_with(
+    files: &pfman_diag::Files,
+    ids: &[FileId],
+    more: impl FnOnce(&crate::db::Database, Program) -> Vec<FileDiagnostic>,
+) -> Vec<Diagnostic> {
     let db = crate::db::Database::new();
     let sources: Vec<(SourceFile, FileId)> = ids
         .iter()
@@ -1105,9 +1116,13 @@ pub fn diagnose_files(files: &pfman_diag::Files, ids: &[FileId]) -> Vec<Diagnost
         .collect();
     let program = Program::new(&db, sources.iter().map(|(s, _)| *s).collect());
     let lookup = |f: SourceFile| sources.iter().find(|(s, _)| *s == f).map(|(_, id)| *id);
-    check(&db, program)
+    let mut found: Vec<FileDiagnostic> = check(&db, program)
         .into_iter()
         .flat_map(|(_, ds)| ds)
+        .collect();
+    found.extend(more(&db, program));
+    found
+        .into_iter()
         .map(|d| d.to_diagnostic(&db, &lookup))
         .collect()
 }

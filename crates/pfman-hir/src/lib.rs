@@ -65,6 +65,6 @@ pub mod prelude;
 pub mod queries;
 pub mod ty;
 
-pub use checks::{FileDiagnostic, check, diagnose_files};
+pub use checks::{FileDiagnostic, check, diagnose_files, diagnose_files_with};
 pub use db::{Database, Db, Program, SourceFile};
 pub use diag::DIAGNOSTIC_CODES;
