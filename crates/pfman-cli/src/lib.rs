@@ -24,8 +24,6 @@ pub mod report;
 
 pub use codes::DIAGNOSTIC_CODES;
 
-use pfman_diag::{Diagnostic, FileId, Span};
-
 /// Every diagnostic code `pfman` can print: the syntax codes, the command line's
 /// own codes, and those of every other crate the subcommands run.
 ///

@@ -32,6 +32,8 @@ pub struct FileDiagnostic {
     pub labels: Vec<(SourceFile, TextRange, String)>,
     pub notes: Vec<String>,
     pub help: Option<String>,
+    /// A fix a code action can apply: replace `range` of `file` with the text.
+    pub fix: Option<(TextRange, String)>,
 }
 
 impl FileDiagnostic {
@@ -126,6 +128,7 @@ fn convert(
             .collect(),
         notes: d.notes.clone(),
         help: d.help.clone(),
+        fix: d.fix.as_ref().map(|(a, t)| (at(*a), t.clone())),
     }
 }
 
@@ -166,6 +169,7 @@ impl ItemDiags<'_> {
             labels: Vec::new(),
             notes: Vec::new(),
             help: None,
+            fix: None,
         });
         let n = self.out.len() - 1;
         &mut self.out[n]
@@ -684,6 +688,7 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
         labels: Vec::new(),
         notes: Vec::new(),
         help: None,
+        fix: None,
     };
     for list in defs.values() {
         let mut by_file: BTreeSet<u32> = BTreeSet::new();
@@ -1051,6 +1056,7 @@ fn syntax_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
             labels: Vec::new(),
             notes: Vec::new(),
             help: e.help.clone(),
+            fix: None,
         })
         .collect()
 }

@@ -391,3 +391,184 @@ mod tests {
         assert_eq!(eval(&CExpr::NotConst, &none), Err(ConstError::NotConstForm));
     }
 }
+
+/// Why a constant matrix has no inverse.
+#[derive(Clone, Debug, PartialEq)]
+pub enum InverseError {
+    /// Not an `n × n` matrix of numbers: the shape found.
+    NotSquare(Vec<u32>),
+    /// The matrix is singular (a pivot column was zero, in exact arithmetic on the
+    /// f64 values, or below `1e-12` times the largest entry).
+    Singular,
+}
+
+/// Inverts the `n × n` matrix `m` (row-major) by Gauss-Jordan elimination with
+/// partial pivoting in f64, the method compile-time inversion uses: at each column
+/// the row with the largest magnitude becomes the pivot. A pivot whose magnitude
+/// is not above `1e-12` times the largest entry of the matrix counts as zero (the
+/// matrix is singular). Callers round the f64 result to binary32, the type the
+/// program computes in.
+pub fn invert_f64(m: &[f64], n: usize) -> Result<Vec<f64>, InverseError> {
+    if n == 0 || m.len() != n * n {
+        return Err(InverseError::NotSquare(vec![
+            n as u32,
+            (m.len() / n.max(1)) as u32,
+        ]));
+    }
+    let scale = m.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    if scale == 0.0 || !scale.is_finite() {
+        return Err(InverseError::Singular);
+    }
+    let w = 2 * n;
+    // the augmented matrix [m | I]
+    let mut a = vec![0.0f64; n * w];
+    for r in 0..n {
+        for c in 0..n {
+            a[r * w + c] = m[r * n + c];
+        }
+        a[r * w + n + r] = 1.0;
+    }
+    for col in 0..n {
+        let mut best = col;
+        for r in col + 1..n {
+            if a[r * w + col].abs() > a[best * w + col].abs() {
+                best = r;
+            }
+        }
+        if a[best * w + col].abs() <= 1e-12 * scale {
+            return Err(InverseError::Singular);
+        }
+        if best != col {
+            for c in 0..w {
+                a.swap(best * w + c, col * w + c);
+            }
+        }
+        let p = a[col * w + col];
+        for c in 0..w {
+            a[col * w + c] /= p;
+        }
+        for r in 0..n {
+            if r != col {
+                let f = a[r * w + col];
+                if f != 0.0 {
+                    for c in 0..w {
+                        a[r * w + c] -= f * a[col * w + c];
+                    }
+                }
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(n * n);
+    for r in 0..n {
+        out.extend_from_slice(&a[r * w + n..r * w + w]);
+    }
+    Ok(out)
+}
+
+/// The inverse of a constant matrix (a `ConstVal::Array` of `n` rows of `n`
+/// numbers), rounded to binary32.
+pub fn fold_inverse(m: &ConstVal) -> Result<ConstVal, InverseError> {
+    let ConstVal::Array(rows) = m else {
+        return Err(InverseError::NotSquare(Vec::new()));
+    };
+    let n = rows.len();
+    let mut flat = Vec::with_capacity(n * n);
+    for row in rows {
+        match row {
+            ConstVal::Array(items) if items.len() == n => {
+                for x in items {
+                    flat.push(f64::from(x.as_f32().ok_or_else(|| {
+                        InverseError::NotSquare(vec![n as u32, n as u32, 0])
+                    })?));
+                }
+            }
+            ConstVal::Array(items) => {
+                return Err(InverseError::NotSquare(vec![n as u32, items.len() as u32]));
+            }
+            _ => return Err(InverseError::NotSquare(vec![n as u32])),
+        }
+    }
+    let inv = invert_f64(&flat, n)?;
+    Ok(ConstVal::Array(
+        inv.chunks(n)
+            .map(|r| ConstVal::Array(r.iter().map(|x| ConstVal::float(*x as f32)).collect()))
+            .collect(),
+    ))
+}
+
+#[cfg(test)]
+mod inverse_tests {
+    use super::*;
+
+    fn close(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12)
+    }
+
+    #[test]
+    fn inverse_3x3_by_hand() {
+        // m = [[2,0,1],[1,3,2],[1,1,1]]:
+        // det = 2·(3·1 − 2·1) − 0·(1·1 − 2·1) + 1·(1·1 − 3·1) = 2 − 2 = 0, singular.
+        assert_eq!(
+            invert_f64(&[2.0, 0.0, 1.0, 1.0, 3.0, 2.0, 1.0, 1.0, 1.0], 3),
+            Err(InverseError::Singular)
+        );
+        // m = [[2,0,0],[0,4,0],[1,0,1]]: det 8; the adjugate over 8, by hand:
+        // inverse = [[1/2, 0, 0], [0, 1/4, 0], [−1/2, 0, 1]].
+        let inv = invert_f64(&[2.0, 0.0, 0.0, 0.0, 4.0, 0.0, 1.0, 0.0, 1.0], 3).unwrap();
+        assert!(
+            close(&inv, &[0.5, 0.0, 0.0, 0.0, 0.25, 0.0, -0.5, 0.0, 1.0]),
+            "{inv:?}"
+        );
+        // m = [[1,2,3],[0,1,4],[5,6,0]]: det = 1; inverse (cofactors, by hand)
+        // = [[−24, 18, 5], [20, −15, −4], [−5, 4, 1]]; the first pivot needs a swap.
+        let inv = invert_f64(&[1.0, 2.0, 3.0, 0.0, 1.0, 4.0, 5.0, 6.0, 0.0], 3).unwrap();
+        assert!(
+            close(&inv, &[-24.0, 18.0, 5.0, 20.0, -15.0, -4.0, -5.0, 4.0, 1.0]),
+            "{inv:?}"
+        );
+    }
+
+    #[test]
+    fn inverse_4x4_by_hand() {
+        // a translation by (1, 2, 3) in homogeneous coordinates (row-vector form):
+        // its inverse translates by (−1, −2, −3).
+        let m = [
+            1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 2.0, 3.0, 1.0,
+        ];
+        let inv = invert_f64(&m, 4).unwrap();
+        let want = [
+            1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, -2.0, -3.0, 1.0,
+        ];
+        assert!(close(&inv, &want), "{inv:?}");
+        // a swap of rows 0 and 3 with a scale: [[0,0,0,2],[0,1,0,0],[0,0,4,0],[1,0,0,0]];
+        // inverse by hand: [[0,0,0,1],[0,1,0,0],[0,0,1/4,0],[1/2,0,0,0]].
+        let m = [
+            0.0, 0.0, 0.0, 2.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 4.0, 0.0, 1.0, 0.0, 0.0, 0.0,
+        ];
+        let inv = invert_f64(&m, 4).unwrap();
+        let want = [
+            0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.25, 0.0, 0.5, 0.0, 0.0, 0.0,
+        ];
+        assert!(close(&inv, &want), "{inv:?}");
+        // rank 3: the last row is the sum of the first two
+        let m = [
+            1.0, 2.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 3.0, 0.0, 1.0, 1.0, 1.0, 3.0, 1.0, 1.0,
+        ];
+        assert_eq!(invert_f64(&m, 4), Err(InverseError::Singular));
+    }
+
+    #[test]
+    fn fold_inverse_rounds_to_f32() {
+        let row = |v: [f32; 2]| ConstVal::Array(v.iter().map(|x| ConstVal::float(*x)).collect());
+        // [[4,7],[2,6]]: det 10, inverse [[0.6,−0.7],[−0.2,0.4]]
+        let inv = fold_inverse(&ConstVal::Array(vec![row([4.0, 7.0]), row([2.0, 6.0])])).unwrap();
+        assert_eq!(
+            inv,
+            ConstVal::Array(vec![row([0.6, -0.7]), row([-0.2, 0.4])])
+        );
+        assert!(matches!(
+            fold_inverse(&ConstVal::Array(vec![row([1.0, 2.0])])),
+            Err(InverseError::NotSquare(_))
+        ));
+    }
+}

@@ -11,13 +11,15 @@ pub const DIAGNOSTIC_CODES: &[&str] = &[
     // names and types
     "E0101", "E0102", "E0103", "E0104", "E0105", "E0110", "E0111", "E0112", "E0113", "E0114",
     "E0120", "E0121", "E0122", "E0123", "E0124", "E0125", "E0126", "E0127", "E0128", "E0129",
-    "E0130", "W0101", "W0102", "W0103", // uniform / varying
+    "E0130", "W0101", "W0102", // uniform / varying
     "E0201", "E0202", "E0203", "E0204", "E0205", "E0206", "E0207", "E0208",
     // overloads and calls
     "E0301", "E0302", "E0303", "E0304", "E0305", "E0306", "E0307", "E0308", "E0309",
     // statements and shading rules
     "E0401", "E0402", "E0403", "E0404", "E0405", "E0406", "E0407", "E0408", "E0409", "E0410",
     "E0411", "E0412", "E0413", "W0401", "W0402", "W0403", "W0404", "W0405",
+    // linear algebra, Einstein summation, ranges
+    "E0501", "E0502", "E0503", "E0504", "E0505", "E0506", "E0507", "E0508", "W0501", "W0502",
 ];
 
 /// Where in a body a diagnostic (or one of its labels) points.
@@ -54,6 +56,8 @@ pub struct BodyDiag {
     pub labels: Vec<(LabelAt, String)>,
     pub notes: Vec<String>,
     pub help: Option<String>,
+    /// A fix a code action can apply: replace the text of the anchor with this.
+    pub fix: Option<(Anchor, String)>,
 }
 
 impl BodyDiag {
@@ -67,6 +71,7 @@ impl BodyDiag {
             labels: Vec::new(),
             notes: Vec::new(),
             help: None,
+            fix: None,
         }
     }
     pub fn warning(code: &'static str, at: Anchor, message: impl Into<String>) -> BodyDiag {
@@ -89,6 +94,10 @@ impl BodyDiag {
     }
     pub fn note(mut self, n: impl Into<String>) -> BodyDiag {
         self.notes.push(n.into());
+        self
+    }
+    pub fn fix(mut self, at: Anchor, replacement: impl Into<String>) -> BodyDiag {
+        self.fix = Some((at, replacement.into()));
         self
     }
     pub fn help(mut self, h: impl Into<String>) -> BodyDiag {

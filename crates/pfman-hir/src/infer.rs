@@ -13,7 +13,9 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 
+use crate::consteval::{ConstVal, InverseError, fold_inverse};
 use crate::diag::{Anchor, BodyDiag};
+use crate::einstein::EinsteinInfo;
 use crate::env::{Callee, FileEnv, FnSig, TyError, rc_param};
 use crate::hir::{
     BinOp, Body, Expr, ExprId, IncDec, LightStmt, LocalId, ShadingKind, Stmt, StmtId, UnaryOp,
@@ -68,6 +70,67 @@ pub struct InferenceResult {
     pub calls: BTreeMap<ExprId, CallInfo>,
     pub diagnostics: Vec<BodyDiag>,
     pub facts: BodyFacts,
+    /// What each linear-algebra operator computes (contraction, inverse, cross,
+    /// wedge, xor), by the operator's expression (a `Binary`, or an `Assign` for
+    /// `^=`, `/=`, `*=`).
+    pub ops: BTreeMap<ExprId, OpInfo>,
+    /// The Einstein analysis of each statement that uses `$n` indices, by the
+    /// statement's root expression (an assignment's `Assign`, a declaration's
+    /// initializer, or the expression of an expression statement).
+    pub einstein: BTreeMap<ExprId, EinsteinInfo>,
+}
+
+/// What a linear-algebra operator computes.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum OpInfo {
+    /// `a * b` between arrays: the last index of `a` contracted with the first of
+    /// `b`, summing `n` products.
+    Contraction { n: u32, result: Ty },
+    /// `s / m` with `s` a scalar: `s` times the inverse of the square matrix `m`
+    /// (`1 / m` is the inverse). `folded`: the inverse of a constant `m`,
+    /// computed at compile time (f64 Gauss-Jordan with partial pivoting, rounded
+    /// to binary32), row by row.
+    Inverse { of: Ty, folded: Option<ConstVal> },
+    /// `b / m` with `b` an array: `b * (1 / m)`, a contraction with the inverse.
+    DivideByMatrix {
+        of: Ty,
+        result: Ty,
+        folded: Option<ConstVal>,
+    },
+    /// `u ^ v` of two 3-vectors.
+    Cross { result: Ty },
+    /// `u ^ v` of two n-vectors (n ≠ 3): `u⊗v − v⊗u`, an n×n antisymmetric matrix.
+    Wedge { n: u32, result: Ty },
+    /// `a ^ b` of two fixed values of one format.
+    Xor { result: Ty },
+}
+
+impl OpInfo {
+    /// What the operator computes, for hover: "contraction over 3 → float[3]".
+    pub fn describe(&self) -> String {
+        match self {
+            OpInfo::Contraction { n, result } => format!("contraction over {n} → {result}"),
+            OpInfo::Inverse { of, folded } => {
+                let f = if folded.is_some() {
+                    " (folded at compile time)"
+                } else {
+                    ""
+                };
+                format!("inverse of {of}{f}")
+            }
+            OpInfo::DivideByMatrix { of, result, folded } => {
+                let f = if folded.is_some() {
+                    " (inverse folded at compile time)"
+                } else {
+                    ""
+                };
+                format!("contraction with the inverse of {of} → {result}{f}")
+            }
+            OpInfo::Cross { result } => format!("cross product → {result}"),
+            OpInfo::Wedge { n, result } => format!("wedge product of {n}-vectors → {result}"),
+            OpInfo::Xor { result } => format!("bitwise xor → {result}"),
+        }
+    }
 }
 
 impl InferenceResult {
@@ -76,6 +139,16 @@ impl InferenceResult {
     }
     pub fn local_type(&self, l: LocalId) -> Option<&(Ty, Qual)> {
         self.local_types.get(l.index())
+    }
+    /// What the operator expression `e` computes, if it is a linear-algebra one.
+    pub fn op_info(&self, e: ExprId) -> Option<&OpInfo> {
+        self.ops.get(&e)
+    }
+    /// The Einstein analysis of the statement whose root expression is `root`
+    /// (see [`InferenceResult::einstein`]): free and summed indices with their
+    /// extents, and which calls run once.
+    pub fn einstein_at(&self, root: ExprId) -> Option<&EinsteinInfo> {
+        self.einstein.get(&root)
     }
 }
 
@@ -134,6 +207,7 @@ struct Infer<'a> {
     calls: BTreeMap<ExprId, CallInfo>,
     facts: BodyFacts,
     diags: Vec<BodyDiag>,
+    ops: BTreeMap<ExprId, OpInfo>,
 }
 
 /// Infers `body`, the body of the function with signature `sig`, in file `env`.
@@ -161,6 +235,7 @@ pub fn infer_body(body: &Body, env: &FileEnv, sig: &FnSig) -> InferenceResult {
         calls: BTreeMap::new(),
         facts: BodyFacts::default(),
         diags: Vec::new(),
+        ops: BTreeMap::new(),
     };
     // parameters and written qualifiers are fixed before the passes
     for (i, local) in body.locals.iter().enumerate() {
@@ -209,6 +284,7 @@ impl<'a> Infer<'a> {
         self.calls.clear();
         self.facts = BodyFacts::default();
         self.diags.clear();
+        self.ops.clear();
     }
 
     fn diag(&mut self, d: BodyDiag) {
@@ -359,12 +435,13 @@ impl<'a> Infer<'a> {
                     .help("C and C++ callers run on the host: keep every value of an extern function uniform, or drop `extern`"),
             );
         }
-        let local_types = self
+        let local_types: Vec<(Ty, Qual)> = self
             .local_ty
             .iter()
             .cloned()
             .zip(self.local_q.iter().copied())
             .collect();
+        let einstein = self.statement_rules(&local_types);
         InferenceResult {
             expr_types: self.expr_ty,
             local_types,
@@ -372,7 +449,173 @@ impl<'a> Infer<'a> {
             calls: self.calls,
             diagnostics: self.diags,
             facts: self.facts,
+            ops: self.ops,
+            einstein,
         }
+    }
+
+    /// The statement roots of the body: (target of the assignment, value, root).
+    fn statement_roots(&self) -> Vec<(Option<ExprId>, ExprId, ExprId)> {
+        let body = self.body;
+        let mut out = Vec::new();
+        let mut push = |e: ExprId| match body.expr(e) {
+            Expr::Assign { lhs, rhs, .. } => out.push((Some(*lhs), *rhs, e)),
+            _ => out.push((None, e, e)),
+        };
+        for st in &body.stmts {
+            match st {
+                Stmt::Expr(e) | Stmt::Return(Some(e)) => push(*e),
+                Stmt::Decl(decls) => decls.iter().filter_map(|(_, i)| *i).for_each(&mut push),
+                Stmt::If { cond, .. } | Stmt::While { cond, .. } | Stmt::DoUntil { cond, .. } => {
+                    push(*cond)
+                }
+                Stmt::For { cond, step, .. } => {
+                    cond.iter().chain(step.iter()).copied().for_each(&mut push)
+                }
+                Stmt::Light { args, .. } => args.iter().copied().for_each(&mut push),
+                _ => {}
+            }
+        }
+        out
+    }
+
+    /// The per-statement rules that need the final types: Einstein summation
+    /// (E0502–E0507), the color-product lint (W0501), fixed-point store ranges
+    /// (W0502). Returns the Einstein analyses.
+    fn statement_rules(&mut self, local_types: &[(Ty, Qual)]) -> BTreeMap<ExprId, EinsteinInfo> {
+        let body = self.body;
+        let mut out = BTreeMap::new();
+        let roots = self.statement_roots();
+        for &(lhs, rhs, root) in &roots {
+            if let Some((info, diags)) = crate::einstein::analyze(body, &self.expr_ty, lhs, rhs) {
+                self.diags.extend(diags);
+                for &c in &info.per_index_calls {
+                    if let Expr::Call { callee, .. } = body.expr(c)
+                        && self.facts.light_loop_calls.contains(&c)
+                    {
+                        self.diags.push(
+                            BodyDiag::error("E0507", Anchor::Expr(c), format!("`{callee}` would run once per value of an Einstein index: a light-loop function runs once per surface"))
+                                .label("its arguments use an Einstein index")
+                                .help(format!("call `{callee}` on whole arrays and index its result: `{callee}(Nf)[$1]` runs one light pass")),
+                        );
+                    }
+                    for f in &mut self.facts.calls {
+                        if f.expr == c {
+                            f.repeated = true;
+                        }
+                    }
+                }
+                out.insert(root, info);
+            }
+        }
+        // the color-product lint
+        for &(lhs, rhs, root) in &roots {
+            let mut muls = Vec::new();
+            find_color_dots(self, rhs, &mut muls);
+            for (m, what) in muls {
+                let fix = self.color_fix(lhs, rhs, root);
+                let help = match &fix {
+                    Some(text) => format!("for the componentwise product write Einstein notation: `{text};`"),
+                    None => "for the componentwise product of colors write Einstein notation: `c[$1] = a[$1] * b[$1];`".to_string(),
+                };
+                let mut d = BodyDiag::warning(
+                    "W0501",
+                    Anchor::Expr(m),
+                    format!("`*` between two arrays is a dot product, and {what} is a color"),
+                )
+                .label("contracts the colors' channels into one number")
+                .help(help);
+                if let Some(text) = fix {
+                    d = d.fix(Anchor::Expr(root), text);
+                }
+                self.diags.push(d);
+            }
+        }
+        // fixed-point stores that can overflow
+        let consts = |n: &str| self.env.const_value(n);
+        let renv = crate::range::RangeEnv {
+            body,
+            expr_types: &self.expr_ty,
+            local_types,
+            constant: &consts,
+            shading: self.sig.kind.is_some(),
+        };
+        let mut stores: Vec<(ExprId, ExprId, Ty)> = Vec::new();
+        for &(lhs, rhs, root) in &roots {
+            if let (Some(l), Expr::Assign { op: None, .. }) = (lhs, body.expr(root))
+                && let Some((t, _)) = self.expr_ty.get(l.index())
+            {
+                stores.push((root, rhs, t.clone()));
+            }
+        }
+        for st in &body.stmts {
+            if let Stmt::Decl(decls) = st {
+                for (l, init) in decls {
+                    if let (Some(i), Some((t, _))) = (init, local_types.get(l.index())) {
+                        stores.push((*i, *i, t.clone()));
+                    }
+                }
+            }
+        }
+        let mut warns = Vec::new();
+        for (at, value, target) in stores {
+            let Base::Fixed(f) = target.base else {
+                continue;
+            };
+            // a literal store is checked by the literal rules
+            if self.lits_of(value).is_some() {
+                continue;
+            }
+            let Some(mut r) = crate::range::expr_range(&renv, value) else {
+                continue;
+            };
+            if let Some(info) = out.get(&at).or_else(|| {
+                roots
+                    .iter()
+                    .find(|x| x.1 == value)
+                    .and_then(|x| out.get(&x.2))
+            }) {
+                let n: u64 = info.summed.iter().map(|(_, e)| u64::from(*e)).product();
+                if n > 1 {
+                    match r.sum_of(n) {
+                        Some(x) => r = x,
+                        None => continue,
+                    }
+                }
+            }
+            if !r.fits(f) {
+                let fr = crate::range::format_range(f);
+                warns.push(
+                    BodyDiag::warning("W0502", Anchor::Expr(value), format!("this store into {f} can overflow: the value lies in {r}, the format holds {fr}"))
+                        .label(format!("in {r}"))
+                        .help("stores saturate: widen the format, or clamp the value to the format's range first"),
+                );
+            }
+        }
+        self.diags.extend(warns);
+        out
+    }
+
+    /// The Einstein rewrite of an assignment whose value multiplies colors.
+    fn color_fix(&self, lhs: Option<ExprId>, rhs: ExprId, root: ExprId) -> Option<String> {
+        let body = self.body;
+        let l = lhs?;
+        let Expr::Assign { op, .. } = body.expr(root) else {
+            return None;
+        };
+        let dims = &self.expr_ty.get(l.index())?.0.dims;
+        let [n] = dims.as_slice() else { return None };
+        let mut k = 1;
+        while crate::einstein::uses_index_n(body, root, k) {
+            k += 1;
+        }
+        let (text, is_array) = crate::einstein::componentwise(body, &self.expr_ty, rhs, *n, k)?;
+        if !is_array {
+            return None;
+        }
+        let target = crate::einstein::print_expr(body, l)?;
+        let o = op.map_or(String::new(), |b| b.as_str().to_string());
+        Some(format!("{target}[${k}] {o}= {text}"))
     }
 
     // ---- control flow ----
@@ -1558,16 +1801,6 @@ impl<'a> Infer<'a> {
             }
         }
         let t = self.binary_type(e, op, &lt, &rt, lhs, rhs);
-        if op == BinOp::Mul && lt.is_array() && rt.is_array() && !t.is_error() {
-            let color = [lhs, rhs].into_iter().find_map(|x| self.color_source(x));
-            if let Some(what) = color {
-                self.diag(
-                    BodyDiag::warning("W0103", Anchor::Expr(e), format!("`*` between two arrays is a dot product, and {what} is a color"))
-                        .label("contracts the colors' channels into one number")
-                        .help("for the componentwise product of colors write Einstein notation: `c[$1] = a[$1] * b[$1];`"),
-                );
-            }
-        }
         (t, lq.join(rq))
     }
 
@@ -1670,7 +1903,15 @@ impl<'a> Infer<'a> {
                             Base::Fixed(f) => Base::Fixed(f.sum_of(u64::from(n))),
                             b => b,
                         };
-                        Ty::array(base, dims)
+                        let t = Ty::array(base, dims);
+                        self.ops.insert(
+                            e,
+                            OpInfo::Contraction {
+                                n,
+                                result: t.clone(),
+                            },
+                        );
+                        t
                     }
                     None => {
                         self.diag(
@@ -1689,12 +1930,7 @@ impl<'a> Infer<'a> {
             }
             BinOp::Div => {
                 if !rt.dims.is_empty() {
-                    self.diag(
-                        BodyDiag::error("E0120", Anchor::Expr(e), format!("dividing by an array ({rt}) is a matrix inverse, which is not supported yet"))
-                            .label("the divisor is an array")
-                            .help("divide by a scalar, or use Einstein notation for elementwise division"),
-                    );
-                    return Ty::ERROR;
+                    return self.divide_by_matrix(e, lt, rt, lhs, rhs);
                 }
                 Ty::array(arith_base(ArithOp::Div, lt.base, rt.base), lt.dims.clone())
             }
@@ -1705,17 +1941,16 @@ impl<'a> Infer<'a> {
                 Ty::scalar(arith_base(ArithOp::Rem, lt.base, rt.base))
             }
             BinOp::BitAnd | BinOp::BitOr | BinOp::Caret => {
-                if op == BinOp::Caret && lt.dims == [3] && rt.dims == [3] {
-                    let base = match (lt.base, rt.base) {
-                        (Base::Fixed(a), Base::Fixed(b)) => {
-                            Base::Fixed(a.product(b).sum(a.product(b), true))
-                        }
-                        _ => Base::Float,
-                    };
-                    return Ty::array(base, vec![3]);
+                if op == BinOp::Caret && (lt.is_array() || rt.is_array()) {
+                    return self.caret_arrays(e, lt, rt, lhs, rhs);
                 }
                 match (lt.base, rt.base) {
-                    (Base::Fixed(a), Base::Fixed(b)) if a == b && lt.dims == rt.dims => lt.clone(),
+                    (Base::Fixed(a), Base::Fixed(b)) if a == b && lt.dims == rt.dims => {
+                        if op == BinOp::Caret {
+                            self.ops.insert(e, OpInfo::Xor { result: lt.clone() });
+                        }
+                        lt.clone()
+                    }
                     _ => {
                         let d = BodyDiag::error(
                             "E0126",
@@ -1761,6 +1996,138 @@ impl<'a> Infer<'a> {
                     return mismatch(self, "`==` and `!=` compare arrays of equal shape".into());
                 }
                 Ty::BOOL
+            }
+        }
+    }
+
+    /// A constant array value of `e` (inline arrays of constants, top-level
+    /// constants), for compile-time inversion.
+    fn const_array(&self, e: ExprId) -> Option<ConstVal> {
+        match self.body.expr(e) {
+            Expr::InlineArray(items) => Some(ConstVal::Array(
+                items
+                    .iter()
+                    .map(|i| self.const_array(*i))
+                    .collect::<Option<Vec<_>>>()?,
+            )),
+            Expr::Global(n) => self.env.const_value(n),
+            Expr::Paren(i) => self.const_array(*i),
+            _ => self.const_of(e).map(|v| ConstVal::float(v as f32)),
+        }
+    }
+
+    /// `s / m` (the inverse of `m`, scaled) and `b / m` (`b * (1 / m)`).
+    fn divide_by_matrix(&mut self, e: ExprId, lt: &Ty, rt: &Ty, lhs: ExprId, rhs: ExprId) -> Ty {
+        let n = match rt.dims.as_slice() {
+            [a, b] if a == b => *a,
+            _ => {
+                let what = if rt.dims.len() == 2 {
+                    "it is not square"
+                } else {
+                    "only a matrix (a two-dimensional array) has an inverse"
+                };
+                self.diag(
+                    BodyDiag::error("E0501", Anchor::Expr(rhs), format!("cannot invert {rt}: {what}"))
+                        .label(format!("this is {rt}"))
+                        .with(Anchor::Expr(e), "`/` by an array multiplies by its inverse")
+                        .help("`1 / m` inverts a square matrix `float[n][n]`; to divide elementwise write Einstein notation: `c[$1] = a[$1] / b[$1];`"),
+                );
+                return Ty::ERROR;
+            }
+        };
+        // the inverse is computed in float
+        let inv = Ty::array(Base::Float, vec![n, n]);
+        let folded = match self.const_array(rhs).map(|m| fold_inverse(&m)) {
+            Some(Ok(v)) => Some(v),
+            Some(Err(InverseError::Singular)) => {
+                self.diag(
+                    BodyDiag::error("E0505", Anchor::Expr(rhs), format!("this constant {rt} is singular: it has no inverse"))
+                        .label("its rows are linearly dependent")
+                        .help("a matrix with a zero determinant cannot be inverted: fix the constant, or do not divide by it"),
+                );
+                return Ty::ERROR;
+            }
+            _ => None,
+        };
+        if lt.dims.is_empty() {
+            self.ops.insert(
+                e,
+                OpInfo::Inverse {
+                    of: rt.clone(),
+                    folded,
+                },
+            );
+            return inv;
+        }
+        match contraction_dims(&lt.dims, &inv.dims) {
+            Some((dims, _)) => {
+                let t = Ty::array(Base::Float, dims);
+                self.ops.insert(
+                    e,
+                    OpInfo::DivideByMatrix {
+                        of: rt.clone(),
+                        result: t.clone(),
+                        folded,
+                    },
+                );
+                t
+            }
+            None => {
+                self.diag(
+                    BodyDiag::error(
+                        "E0127",
+                        Anchor::Expr(e),
+                        format!("`b / m` is `b * (1 / m)`: it contracts the last index of {lt} with the inverse of {rt}, but their extents differ"),
+                    )
+                    .with(Anchor::Expr(lhs), format!("last extent {}", lt.dims.last().copied().unwrap_or(0)))
+                    .with(Anchor::Expr(rhs), format!("{n} rows"))
+                    .help("the left operand's last extent must equal the matrix's size"),
+                );
+                Ty::ERROR
+            }
+        }
+    }
+
+    /// `^` with an array operand: the cross product of 3-vectors, the wedge
+    /// product of other vectors of one length.
+    fn caret_arrays(&mut self, e: ExprId, lt: &Ty, rt: &Ty, lhs: ExprId, rhs: ExprId) -> Ty {
+        let prod = |a: Base, b: Base| match (a, b) {
+            (Base::Fixed(x), Base::Fixed(y)) => Base::Fixed(x.product(y).sum(x.product(y), true)),
+            _ => Base::Float,
+        };
+        match (lt.dims.as_slice(), rt.dims.as_slice()) {
+            ([3], [3]) => {
+                let t = Ty::array(prod(lt.base, rt.base), vec![3]);
+                self.ops.insert(e, OpInfo::Cross { result: t.clone() });
+                t
+            }
+            ([a], [b]) if a == b => {
+                let t = Ty::array(prod(lt.base, rt.base), vec![*a, *a]);
+                self.ops.insert(
+                    e,
+                    OpInfo::Wedge {
+                        n: *a,
+                        result: t.clone(),
+                    },
+                );
+                t
+            }
+            _ => {
+                let why = if lt.dims.len() == 1 && rt.dims.len() == 1 {
+                    "the vectors' lengths differ".to_string()
+                } else if lt.dims.is_empty() || rt.dims.is_empty() {
+                    "`^` of a scalar and an array is not defined".to_string()
+                } else {
+                    "the wedge product is defined for vectors (one-dimensional arrays) only"
+                        .to_string()
+                };
+                self.diag(
+                    BodyDiag::error("E0508", Anchor::Expr(e), format!("`^` cannot combine {lt} and {rt}: {why}"))
+                        .with(Anchor::Expr(lhs), format!("{lt}"))
+                        .with(Anchor::Expr(rhs), format!("{rt}"))
+                        .help("`^` is the cross product of two 3-vectors, the wedge product of two n-vectors (an n×n matrix), or the xor of two fixed values of one format"),
+                );
+                Ty::ERROR
             }
         }
     }
@@ -2152,6 +2519,27 @@ pub fn for_each_child(e: &Expr, mut f: impl FnMut(ExprId)) {
         }
         Expr::InlineArray(items) => items.iter().for_each(|a| f(*a)),
     }
+}
+
+/// The `*` products between two arrays with a color operand under `e`.
+fn find_color_dots(inf: &Infer<'_>, e: ExprId, out: &mut Vec<(ExprId, String)>) {
+    let body = inf.body;
+    if let Expr::Binary {
+        op: BinOp::Mul,
+        lhs,
+        rhs,
+    } = body.expr(e)
+    {
+        let arr = |x: ExprId| inf.expr_ty.get(x.index()).is_some_and(|t| t.0.is_array());
+        if arr(*lhs)
+            && arr(*rhs)
+            && inf.expr_ty.get(e.index()).is_some_and(|t| !t.0.is_error())
+            && let Some(what) = [*lhs, *rhs].into_iter().find_map(|x| inf.color_source(x))
+        {
+            out.push((e, what));
+        }
+    }
+    for_each_child(body.expr(e), |c| find_color_dots(inf, c, out));
 }
 
 /// Whether control can reach the end of `s` (fall through to what follows).

@@ -2,7 +2,9 @@
 //! database and its inputs, the item tree with stable item ids, name resolution and
 //! scopes, typedefs, types and fixed-point formats, constant evaluation, the
 //! prelude, uniform/varying inference, overload resolution, the statement and
-//! shading rules, and the semantic diagnostics (codes E01xx–E04xx, W01xx–W04xx).
+//! shading rules, and the semantic diagnostics (codes E01xx–E05xx, W01xx–W05xx), with the linear algebra
+//! of arrays: matrix inverse, cross and wedge products, Einstein summation, the
+//! color-product lint and fixed-point range analysis.
 //! The language server and the command line ask the same queries.
 //!
 //! # Entry points
@@ -22,7 +24,10 @@
 //! - Queries for the IDE ([`queries`]): `parse`, `item_tree`, `ast_id_map`,
 //!   `file_env` (typedefs, constants, overload sets), `body`, `body_source_map`,
 //!   `infer` (types and qualifiers per expression and local, which locals were
-//!   inferred, the chosen overload of each call), all keyed by
+//!   inferred, the chosen overload of each call, what each linear-algebra operator
+//!   computes — `InferenceResult::op_info`, with constant inverses folded — and
+//!   the Einstein analysis of each statement — `InferenceResult::einstein_at`),
+//!   all keyed by
 //!   `(SourceFile, item index)` for bodies; `param_defaults` (folded defaults) and
 //!   `shading_functions` (what a scene can bind); [`checks::file_diagnostics`] for
 //!   one file alone.
@@ -39,7 +44,9 @@
 //! built-in library), [`hir`] and [`item_tree`] (position-free lowered forms),
 //! [`lower`] (from `pfman_syntax::ast`, with the AST id map and body source maps),
 //! [`env`](mod@crate::env) (a file's resolved environment), [`infer`] (body inference and rules),
-//! [`checks`] (diagnostics with positions, item-level and whole-program rules).
+//! [`einstein`] (Einstein summation analysis, the expression printer), [`range`]
+//! (interval range analysis), [`checks`] (diagnostics with positions, item-level
+//! and whole-program rules).
 //!
 //! # Invariants
 //! Nothing here panics on user input. Lowered bodies and the item tree carry no
@@ -52,6 +59,7 @@ pub mod checks;
 pub mod consteval;
 pub mod db;
 pub mod diag;
+pub mod einstein;
 pub mod env;
 pub mod hir;
 pub mod ide;
@@ -63,6 +71,7 @@ pub mod lower;
 pub mod overload;
 pub mod prelude;
 pub mod queries;
+pub mod range;
 pub mod ty;
 
 pub use checks::{FileDiagnostic, check, diagnose_files};
