@@ -572,3 +572,31 @@ mod inverse_tests {
         ));
     }
 }
+
+#[cfg(test)]
+mod inverse_props {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// A strictly diagonally dominant matrix is invertible, and m · m⁻¹ = I.
+        #[test]
+        fn inverse_times_matrix_is_identity(
+            n in 1usize..6,
+            cells in proptest::collection::vec(-1.0f64..1.0, 36),
+        ) {
+            let mut m: Vec<f64> = cells[..n * n].to_vec();
+            for i in 0..n {
+                m[i * n + i] += if m[i * n + i] >= 0.0 { n as f64 } else { -(n as f64) };
+            }
+            let inv = invert_f64(&m, n).unwrap();
+            for r in 0..n {
+                for c in 0..n {
+                    let v: f64 = (0..n).map(|k| m[r * n + k] * inv[k * n + c]).sum();
+                    let want = if r == c { 1.0 } else { 0.0 };
+                    prop_assert!((v - want).abs() < 1e-9, "({r},{c}) = {v}");
+                }
+            }
+        }
+    }
+}

@@ -179,8 +179,22 @@ pub fn hover_at(db: &dyn Db, file: SourceFile, offset: TextSize) -> Option<(Stri
         return Some((text, range));
     }
     let (item, e, range) = expr_at(db, file, offset)?;
-    let (t, q) = infer(db, file, item).expr_type(e)?.clone();
-    Some((format!("{q} {t}"), range))
+    let inf = infer(db, file, item);
+    let (t, q) = inf.expr_type(e)?.clone();
+    match inf.op_info(e) {
+        Some(op) => Some((format!("{q} {t}\n\n{}", op.describe()), range)),
+        None => Some((format!("{q} {t}"), range)),
+    }
+}
+
+/// What the linear-algebra operator at `offset` computes ("contraction over 3 →
+/// float[3]", "inverse of float[4][4]", "cross product → float[3]", the wedge
+/// product, xor), with the range of its expression: the innermost expression
+/// there that is such an operator (a `*`, `/`, `^` or `^=`).
+pub fn operator_at(db: &dyn Db, file: SourceFile, offset: TextSize) -> Option<(String, TextRange)> {
+    let (item, e, range) = expr_at(db, file, offset)?;
+    let op = infer(db, file, item).op_info(e)?;
+    Some((op.describe(), range))
 }
 
 /// The names visible at `offset`, innermost first: parameters and locals declared

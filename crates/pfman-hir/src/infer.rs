@@ -106,7 +106,7 @@ pub enum OpInfo {
 }
 
 impl OpInfo {
-    /// What the operator computes, for hover: "contraction over 3 → float[3]".
+    /// What the operator computes, for hover: `contraction over 3 → float[3]`.
     pub fn describe(&self) -> String {
         match self {
             OpInfo::Contraction { n, result } => format!("contraction over {n} → {result}"),
