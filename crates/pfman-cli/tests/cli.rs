@@ -383,19 +383,12 @@ fn scenes_are_checked_with_their_e07xx_codes() {
 }
 
 #[test]
-fn the_repaired_tensor_example_checks_without_errors() {
-    // §3.2's contraction, inverse (`1 / a`, `b / a`) and cross product (`u ^ v`):
-    // no errors and no linear-algebra diagnostic (its unused locals may warn).
+fn the_repaired_tensor_example_checks_clean() {
+    // §3.2's contraction, inverse (`1 / a`, `b / a`) and cross product (`u ^ v`).
     let root = workspace_root();
     let path = "fixtures/syntax/spec-3.2-tensor.pf";
     let r = check(&["--message-format", "json", path], &root);
     no_panic(&r);
     assert_eq!(r.status, Some(0), "{r:?}");
-    let lines = json_lines(&r);
-    for d in &lines {
-        let code = d["code"].as_str().unwrap_or_default();
-        assert!(d["severity"] != "error", "{d}");
-        assert!(!code.starts_with("E05") && !code.starts_with("W05"), "{d}");
-        assert_eq!(code, "W0402", "only unused-local warnings: {d}");
-    }
+    assert!(json_lines(&r).is_empty(), "{r:?}");
 }
