@@ -20,7 +20,7 @@ use crate::infer::for_each_child;
 use crate::ty::{Qual, Ty};
 
 /// The analysis of one statement that uses Einstein indices.
-#[derive(Clone, Debug, PartialEq, Eq, Hash, Default)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct EinsteinInfo {
     /// Free indices (on the left of the assignment) and their extents, by index
     /// number: the statement runs once per value of each.
@@ -31,6 +31,11 @@ pub struct EinsteinInfo {
     pub once_calls: Vec<ExprId>,
     /// Calls whose arguments use an index: evaluated per index value.
     pub per_index_calls: Vec<ExprId>,
+    /// The type of the summed value: the right side's type, a fixed format grown by
+    /// ⌈log2 N⌉ integer bits for the N = product of the summed extents terms it
+    /// adds (notes.md's contraction growth); the right side's type when nothing is
+    /// summed.
+    pub value_ty: Ty,
 }
 
 impl EinsteinInfo {
@@ -163,7 +168,13 @@ pub fn analyze(
     if left.is_empty() && right.is_empty() {
         return None;
     }
-    let mut info = EinsteinInfo::default();
+    let mut info = EinsteinInfo {
+        free: Vec::new(),
+        summed: Vec::new(),
+        once_calls: Vec::new(),
+        per_index_calls: Vec::new(),
+        value_ty: types.get(rhs.index()).map_or(Ty::ERROR, |t| t.0.clone()),
+    };
     let mut diags = Vec::new();
     let mut all: Vec<u32> = left.keys().chain(right.keys()).copied().collect();
     all.sort_unstable();
@@ -278,6 +289,12 @@ pub fn analyze(
             }
         }
         info.summed.push((n, ext));
+    }
+    let n: u64 = info.summed.iter().map(|(_, e)| u64::from(*e)).product();
+    if let crate::ty::Base::Fixed(f) = info.value_ty.base
+        && n > 1
+    {
+        info.value_ty = info.value_ty.with_base(crate::ty::Base::Fixed(f.sum_of(n)));
     }
     // calls: once, or per index value
     let mut cs = Vec::new();

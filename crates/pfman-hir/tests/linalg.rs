@@ -138,6 +138,7 @@ fn the_einstein_analysis_is_recorded_per_statement() {
     assert_eq!(e0.summed, vec![(2, 4)]);
     assert_eq!(e0.extent(2), Some(4));
     assert!(e0.once_calls.is_empty() && e0.per_index_calls.is_empty());
+    assert_eq!(e0.value_ty, Ty::FLOAT);
     let e1 = inf.einstein_at(stmt_root(&db, f, 0, 1)).unwrap();
     assert_eq!(e1.free, vec![(1, 3)]);
     assert!(e1.summed.is_empty());
@@ -154,6 +155,26 @@ fn the_einstein_analysis_is_recorded_per_statement() {
     assert_eq!(names, vec!["diffuse", "normalize"]);
     let diags = check(&db, Program::new(&db, vec![f]));
     assert!(diags.iter().all(|(_, d)| d.is_empty()), "{diags:?}");
+}
+
+#[test]
+fn an_einstein_sum_of_fixed_products_grows_by_log2_n_bits() {
+    let (db, f) = one("fixed<20, 8> f(fixed<7, 4> a[5], fixed<7, 4> b[5]) {\n\
+             fixed<20, 8> s;\n\
+             s = a[$1] * b[$1];\n\
+             return s;\n}\n");
+    let inf = infer(&db, f, 0);
+    let e = inf.einstein_at(stmt_root(&db, f, 0, 0)).unwrap();
+    assert_eq!(e.summed, vec![(1, 5)]);
+    // a product fixed<14, 8>, five of them summed: ⌈log2 5⌉ = 3 more bits
+    assert_eq!(
+        e.value_ty,
+        Ty::fixed(pfman_hir::ty::FixedFmt {
+            signed: true,
+            size: 17,
+            exp: 8
+        })
+    );
 }
 
 #[test]
