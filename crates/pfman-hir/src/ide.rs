@@ -187,8 +187,8 @@ pub fn hover_at(db: &dyn Db, file: SourceFile, offset: TextSize) -> Option<(Stri
     }
 }
 
-/// What the linear-algebra operator at `offset` computes ("contraction over 3 →
-/// float[3]", "inverse of float[4][4]", "cross product → float[3]", the wedge
+/// What the linear-algebra operator at `offset` computes (`contraction over 3 →
+/// float[3]`, `inverse of float[4][4]`, `cross product → float[3]`, the wedge
 /// product, xor), with the range of its expression: the innermost expression
 /// there that is such an operator (a `*`, `/`, `^` or `^=`).
 pub fn operator_at(db: &dyn Db, file: SourceFile, offset: TextSize) -> Option<(String, TextRange)> {

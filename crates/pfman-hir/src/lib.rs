@@ -34,7 +34,9 @@
 //! - [`ide`]: `item_at`, `expr_at`, `definition_at`, `definition_range`,
 //!   `visible_names` (for completion),
 //!   `hover_at` (signatures of the chosen overload, inferred qualifiers, doc
-//!   comments; the prelude's functions resolve into the prelude's file).
+//!   comments, shapes such as `float[3][3]`, and on an operator what it computes;
+//!   the prelude's functions resolve into the prelude's file), `operator_at`
+//!   (what a `*`, `/`, `^` computes: contraction, inverse, cross, wedge, xor).
 //! - [`DIAGNOSTIC_CODES`]: every code this crate can emit (each documented in
 //!   `docs/diagnostics.md`, checked by `tests/diagnostics_doc.rs`).
 //!
