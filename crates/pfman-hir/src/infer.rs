@@ -533,13 +533,13 @@ impl<'a> Infer<'a> {
         }
         // fixed-point stores that can overflow
         let consts = |n: &str| self.env.const_value(n);
-        let renv = crate::range::RangeEnv {
+        let renv = crate::range::RangeEnv::new(
             body,
-            expr_types: &self.expr_ty,
+            &self.expr_ty,
             local_types,
-            constant: &consts,
-            shading: self.sig.kind.is_some(),
-        };
+            &consts,
+            self.sig.kind.is_some(),
+        );
         let mut stores: Vec<(ExprId, ExprId, Ty)> = Vec::new();
         for &(lhs, rhs, root) in &roots {
             if let (Some(l), Expr::Assign { op: None, .. }) = (lhs, body.expr(root))
@@ -549,12 +549,19 @@ impl<'a> Infer<'a> {
             }
         }
         for st in &body.stmts {
-            if let Stmt::Decl(decls) = st {
-                for (l, init) in decls {
-                    if let (Some(i), Some((t, _))) = (init, local_types.get(l.index())) {
-                        stores.push((*i, *i, t.clone()));
+            match st {
+                Stmt::Decl(decls) => {
+                    for (l, init) in decls {
+                        if let (Some(i), Some((t, _))) = (init, local_types.get(l.index())) {
+                            stores.push((*i, *i, t.clone()));
+                        }
                     }
                 }
+                // a returned value is stored into the result type
+                Stmt::Return(Some(v)) if self.sig.kind.is_none() => {
+                    stores.push((*v, *v, self.sig.ret_ty.clone()));
+                }
+                _ => {}
             }
         }
         let mut warns = Vec::new();

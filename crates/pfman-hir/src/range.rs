@@ -10,10 +10,16 @@
 //! no known range ([`expr_range`] returns `None`), and nothing is claimed about
 //! it. A contraction over `n` sums `n` products: its interval is `n` times the
 //! products', which is growth by at most ⌈log2 n⌉ bits ([`Interval::sum_of`]).
-//! Parameter defaults are not used as ranges: a scene may bind any value.
+//! A local's range is the hull of the values stored into it (initializers and
+//! `=`, flow-insensitively), or its format's when a store is compound (`+=`,
+//! `++`) or depends on the local itself. Parameter defaults are not used as
+//! ranges: a scene (or a caller) may pass any value.
 //!
 //! Entry points: [`Interval`], [`format_range`], [`expr_range`] over a
 //! [`RangeEnv`].
+
+use std::cell::RefCell;
+use std::collections::BTreeMap;
 
 use crate::consteval::ConstVal;
 use crate::hir::{Attr, BinOp, Body, Expr, ExprId, LocalId, UnaryOp};
@@ -117,7 +123,8 @@ pub fn format_range(f: FixedFmt) -> Interval {
     Interval { lo, hi }
 }
 
-/// What [`expr_range`] reads: the body, its inferred types, top-level constants.
+/// What [`expr_range`] reads: the body, its inferred types, top-level constants,
+/// and the values stored into each local.
 pub struct RangeEnv<'a> {
     pub body: &'a Body,
     pub expr_types: &'a [(Ty, Qual)],
@@ -126,6 +133,87 @@ pub struct RangeEnv<'a> {
     /// Whether the body is a shading function (its `px_rc_*` parameters are the
     /// rendering context).
     pub shading: bool,
+    /// Every value stored into a local (initializer, `=` to it or to an element),
+    /// or `None` when some store is not a plain one (`+=`, `++`) or it is a
+    /// parameter: then its range is its format's.
+    pub stored_values: BTreeMap<LocalId, Option<Vec<ExprId>>>,
+    memo: RefCell<BTreeMap<LocalId, Option<Interval>>>,
+}
+
+impl<'a> RangeEnv<'a> {
+    pub fn new(
+        body: &'a Body,
+        expr_types: &'a [(Ty, Qual)],
+        local_types: &'a [(Ty, Qual)],
+        constant: &'a dyn Fn(&str) -> Option<ConstVal>,
+        shading: bool,
+    ) -> RangeEnv<'a> {
+        RangeEnv {
+            body,
+            expr_types,
+            local_types,
+            constant,
+            shading,
+            stored_values: stored_values(body),
+            memo: RefCell::new(BTreeMap::new()),
+        }
+    }
+}
+
+fn root_local(body: &Body, e: ExprId) -> Option<LocalId> {
+    match body.expr(e) {
+        Expr::Local(l) => Some(*l),
+        Expr::Index { base, .. } | Expr::Paren(base) => root_local(body, *base),
+        _ => None,
+    }
+}
+
+/// The values stored into each local of `body` (see [`RangeEnv::stored_values`]).
+pub fn stored_values(body: &Body) -> BTreeMap<LocalId, Option<Vec<ExprId>>> {
+    let mut out: BTreeMap<LocalId, Option<Vec<ExprId>>> = BTreeMap::new();
+    for (i, l) in body.locals.iter().enumerate() {
+        let id = LocalId(i as u32);
+        out.insert(
+            id,
+            if l.param.is_some() {
+                None
+            } else {
+                Some(Vec::new())
+            },
+        );
+    }
+    for st in &body.stmts {
+        if let crate::hir::Stmt::Decl(decls) = st {
+            for (l, init) in decls {
+                if let (Some(i), Some(slot)) = (init, out.get_mut(l)) {
+                    match slot.as_mut() {
+                        Some(v) if !crate::einstein::uses_index(body, *i) => v.push(*i),
+                        _ => *slot = None,
+                    }
+                }
+            }
+        }
+    }
+    for e in &body.exprs {
+        let (target, value) = match e {
+            Expr::Assign { op: None, lhs, rhs } => (root_local(body, *lhs), Some(*rhs)),
+            Expr::Assign { lhs, .. } | Expr::IncDec { expr: lhs, .. } => {
+                (root_local(body, *lhs), None)
+            }
+            _ => continue,
+        };
+        if let Some(t) = target
+            && let Some(slot) = out.get_mut(&t)
+        {
+            // an Einstein statement's value is summed or spread over indices:
+            // its range is not the expression's
+            match (value, slot.as_mut()) {
+                (Some(v), Some(list)) if !crate::einstein::uses_index(body, v) => list.push(v),
+                _ => *slot = None,
+            }
+        }
+    }
+    out
 }
 
 fn const_range(v: &ConstVal) -> Option<Interval> {
@@ -140,6 +228,37 @@ fn const_range(v: &ConstVal) -> Option<Interval> {
 }
 
 fn local_range(env: &RangeEnv<'_>, l: LocalId) -> Option<Interval> {
+    // the hull of the values stored into it, when every store is known (a cycle
+    // through the local itself, as in `x = x + 1`, falls back to the format)
+    if let Some(Some(values)) = env.stored_values.get(&l)
+        && !values.is_empty()
+    {
+        let cached = env.memo.borrow().get(&l).copied();
+        let r = match cached {
+            Some(r) => r,
+            None => {
+                env.memo.borrow_mut().insert(l, None);
+                let mut acc: Option<Interval> = None;
+                let mut all = true;
+                for v in values {
+                    match expr_range(env, *v) {
+                        Some(x) => acc = Some(acc.map_or(x, |a| a.hull(x))),
+                        None => all = false,
+                    }
+                }
+                let r = if all { acc } else { None };
+                env.memo.borrow_mut().insert(l, r);
+                r
+            }
+        };
+        if let Some(r) = r {
+            // stores saturate
+            return Some(match env.local_types.get(l.index()).map(|t| t.0.base) {
+                Some(Base::Fixed(f)) => r.saturate(f),
+                _ => r,
+            });
+        }
+    }
     let (ty, _) = env.local_types.get(l.index())?;
     if let Base::Fixed(f) = ty.base {
         return Some(format_range(f));
