@@ -415,3 +415,14 @@ fn the_preset_decides_whether_shaders_fit_pixel_memory() {
     assert!(r.stderr.contains("[E0821]"), "{r:?}");
     assert!(r.stderr.contains("pixelflow"), "{r:?}");
 }
+
+#[test]
+fn the_repaired_tensor_example_checks_clean() {
+    // §3.2's contraction, inverse (`1 / a`, `b / a`) and cross product (`u ^ v`).
+    let root = workspace_root();
+    let path = "fixtures/syntax/spec-3.2-tensor.pf";
+    let r = check(&["--message-format", "json", path], &root);
+    no_panic(&r);
+    assert_eq!(r.status, Some(0), "{r:?}");
+    assert!(json_lines(&r).is_empty(), "{r:?}");
+}
