@@ -3111,6 +3111,7 @@ impl CompiledUnit {
                 labels: vec![],
                 notes: vec![],
                 help: None,
+                fix: None,
             });
         };
         let any = std::mem::replace(&mut opts.any, Box::new(AssumeAny));

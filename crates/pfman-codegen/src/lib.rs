@@ -176,6 +176,7 @@ impl CompiledUnit {
             labels: Vec::new(),
             notes: Vec::new(),
             help: None,
+            fix: None,
         }
     }
 }
