@@ -9,7 +9,6 @@ use std::process::ExitCode;
 use pfman_codegen::{ContextLayout, UniformArgs, compile_shader, find_function};
 use pfman_diag::{Diagnostic, Files, render_human};
 use pfman_hir::{Database, Program, SourceFile};
-use pfman_sim::Preset;
 
 #[derive(clap::Args)]
 pub struct EmitArgs {
@@ -49,7 +48,7 @@ pub fn main(args: EmitArgs) -> ExitCode {
     };
     let preset = match pfman_cli::preset_named(&args.preset) {
         Ok(p) => p,
-        Err(d) => return fail(&files, &[d]),
+        Err(d) => return fail(&files, &[*d]),
     };
     let id = files.add(name.clone(), text.clone());
     let db = Database::new();

@@ -45,16 +45,18 @@ pub fn all_diagnostic_codes() -> Vec<&'static str> {
 
 /// The machine preset `--preset NAME` names, or an E0821 diagnostic listing the
 /// known ones.
-pub fn preset_named(name: &str) -> Result<pfman_sim::Preset, pfman_diag::Diagnostic> {
+pub fn preset_named(name: &str) -> Result<pfman_sim::Preset, Box<pfman_diag::Diagnostic>> {
     pfman_sim::Preset::by_name(name).ok_or_else(|| {
-        pfman_diag::Diagnostic::error(
-            pfman_sim::codes::E_PRESET,
-            format!("unknown preset `{name}`"),
+        Box::new(
+            pfman_diag::Diagnostic::error(
+                pfman_sim::codes::E_PRESET,
+                format!("unknown preset `{name}`"),
+            )
+            .with_help(format!(
+                "the presets are: {}",
+                pfman_sim::Preset::NAMES.join(", ")
+            )),
         )
-        .with_help(format!(
-            "the presets are: {}",
-            pfman_sim::Preset::NAMES.join(", ")
-        ))
     })
 }
 

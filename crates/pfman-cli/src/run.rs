@@ -10,7 +10,7 @@ use std::process::ExitCode;
 use pfman_diag::{Diagnostic, Files, render_human};
 use pfman_sim::asm::{assemble, stream_error_diagnostic};
 use pfman_sim::codes::{E_ARG, E_OUTPUT, E_PRESET, E_READ};
-use pfman_sim::{ColorImage, Preset, RunOptions, run_fresh};
+use pfman_sim::{ColorImage, RunOptions, run_fresh};
 
 #[derive(clap::Args)]
 pub struct RunArgs {
@@ -73,7 +73,7 @@ type Failure = (Option<Files>, Vec<Diagnostic>);
 
 fn run(args: &RunArgs) -> Result<(), Failure> {
     let one = |d: Diagnostic| (None, vec![d]);
-    let mut preset = pfman_cli::preset_named(&args.preset).map_err(one)?;
+    let mut preset = pfman_cli::preset_named(&args.preset).map_err(|d| one(*d))?;
     for o in &args.overrides {
         preset
             .apply_override(o)
