@@ -41,6 +41,8 @@ pub struct Ctx<'a> {
     pub file: SourceFile,
     pub meta: &'a HashMap<SourceFile, FileMeta>,
     pub enc: Encoding,
+    /// Whether diagnostic messages start with their code (see `Shared`).
+    pub code_in_message: bool,
 }
 
 impl Ctx<'_> {
@@ -77,6 +79,11 @@ pub struct Shared {
     pub refresh: AtomicBool,
     pub roots: Mutex<Vec<std::path::PathBuf>>,
     pub watch_dynamic: AtomicBool,
+    /// The client does not advertise `codeDescriptionSupport` for diagnostics, so
+    /// it likely shows only the message (Neovim's float, eglot): the code then
+    /// leads the message. Clients that link codes (VS Code) show the code
+    /// themselves and get the bare message.
+    pub code_in_message: AtomicBool,
 }
 
 pub struct Backend {
@@ -112,6 +119,7 @@ impl Backend {
             dirty: dtx,
             roots: Mutex::new(Vec::new()),
             watch_dynamic: AtomicBool::new(false),
+            code_in_message: AtomicBool::new(true),
             refresh: AtomicBool::new(false),
         });
         tokio::spawn(writer(s.clone(), wrx));
@@ -146,6 +154,7 @@ impl Shared {
         }
         let analysis = self.analysis.clone();
         let enc = self.enc();
+        let code_in_message = self.code_in_message.load(Ordering::SeqCst);
         let uri = uri.cloned();
         let slot = Arc::new(OnceLock::new());
         let _guard = CancelOnDrop(slot.clone());
@@ -176,6 +185,7 @@ impl Shared {
                     file,
                     meta: &meta,
                     enc,
+                    code_in_message,
                 };
                 f(&ctx)
             }))
@@ -315,9 +325,11 @@ fn diagnostics(ctx: &Ctx<'_>, _uri: &Uri) -> Option<Vec<Diagnostic>> {
                         .ok()
                         .map(|href| CodeDescription { href }),
                     source: Some("pfman".into()),
-                    // the code leads the message too: clients that show only the
-                    // message (Neovim's float, the probes) still show it
-                    message: format!("{}: {}", d.code, d.message),
+                    message: if ctx.code_in_message {
+                        format!("{}: {}", d.code, d.message)
+                    } else {
+                        d.message.clone()
+                    },
                     related_information: if related.is_empty() {
                         None
                     } else {
@@ -457,6 +469,13 @@ impl LanguageServer for Backend {
             .and_then(|d| d.dynamic_registration)
             .unwrap_or(false);
         self.s.watch_dynamic.store(dynamic, Ordering::SeqCst);
+        let links_codes = caps
+            .text_document
+            .as_ref()
+            .and_then(|t| t.publish_diagnostics.as_ref())
+            .and_then(|d| d.code_description_support)
+            .unwrap_or(false);
+        self.s.code_in_message.store(!links_codes, Ordering::SeqCst);
         let mut roots = Vec::new();
         for f in p.workspace_folders.iter().flatten() {
             if let Some(path) = f.uri.to_file_path() {

@@ -513,3 +513,25 @@ fn newer_edits_cancel_running_reads() {
     assert_eq!(codes(&pull(&mut lsp, URI)), Vec::<String>::new());
     assert!(lsp.shutdown().success());
 }
+
+#[test]
+fn the_code_leads_the_message_only_for_clients_that_do_not_link_codes() {
+    // A client that shows only the message (Neovim, eglot: no
+    // `codeDescriptionSupport`) gets the code in front of it; one that links codes
+    // (VS Code) shows the code itself and gets the bare message.
+    for (links_codes, expected) in [(false, true), (true, false)] {
+        let mut caps = pull_utf8();
+        if links_codes {
+            caps["textDocument"]["publishDiagnostics"] = json!({"codeDescriptionSupport": true});
+        }
+        let mut lsp = Lsp::spawn();
+        lsp.initialize(caps, None);
+        lsp.open(URI, SHADER);
+        let items = pull(&mut lsp, URI);
+        assert_eq!(codes(&items), ["E0101"], "{items}");
+        let message = items[0]["message"].as_str().unwrap_or("");
+        assert_eq!(message.starts_with("E0101: "), expected, "{message}");
+        assert!(message.contains("nothere"), "{message}");
+        assert!(lsp.shutdown().success());
+    }
+}
