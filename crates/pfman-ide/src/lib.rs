@@ -337,40 +337,7 @@ pub(crate) fn has_body(db: &dyn Db, loc: ItemLoc) -> bool {
 }
 
 /// The keywords of the language.
-pub const KEYWORDS: &[&str] = &[
-    "void",
-    "float",
-    "fixed",
-    "signed",
-    "unsigned",
-    "uniform",
-    "varying",
-    "typedef",
-    "extern",
-    "return",
-    "if",
-    "else",
-    "while",
-    "do",
-    "until",
-    "for",
-    "break",
-    "continue",
-    "illuminance",
-    "illuminate",
-    "solar",
-    "surface",
-    "light",
-    "primitive",
-    "interpolator",
-    "image",
-    "unit",
-    "transform_as_vector",
-    "transform_as_normal",
-    "transform_as_point",
-    "transform_as_plane",
-    "transform_as_texture",
-];
+pub use pfman_syntax::KEYWORDS;
 
 /// Whether `name` is a valid identifier that is not a keyword.
 pub fn is_identifier(name: &str) -> bool {

@@ -29,7 +29,7 @@ use rowan::GreenNode;
 pub use error::{DIAGNOSTIC_CODES, SyntaxError, codes};
 pub use parser::DEPTH_LIMIT;
 pub use rowan::{TextRange, TextSize};
-pub use syntax_kind::{PfLanguage, SyntaxElement, SyntaxKind, SyntaxNode, SyntaxToken};
+pub use syntax_kind::{KEYWORDS, PfLanguage, SyntaxElement, SyntaxKind, SyntaxNode, SyntaxToken};
 
 /// The result of parsing one file: an immutable green tree and the syntax
 /// errors found, sorted by position. Cheap to clone; `Send + Sync + Eq`.

@@ -574,3 +574,59 @@ mod tests {
         }
     }
 }
+
+/// Every keyword of the language, as spelled in source (the completion list and
+/// the name checks of the editor use it; [`SyntaxKind::from_keyword`] reads it).
+pub const KEYWORDS: &[&str] = &[
+    "void",
+    "float",
+    "fixed",
+    "signed",
+    "unsigned",
+    "uniform",
+    "varying",
+    "typedef",
+    "extern",
+    "return",
+    "if",
+    "else",
+    "while",
+    "do",
+    "until",
+    "for",
+    "break",
+    "continue",
+    "illuminance",
+    "illuminate",
+    "solar",
+    "surface",
+    "light",
+    "primitive",
+    "interpolator",
+    "image",
+    "unit",
+    "transform_as_vector",
+    "transform_as_normal",
+    "transform_as_point",
+    "transform_as_plane",
+    "transform_as_texture",
+];
+
+#[cfg(test)]
+mod keyword_tests {
+    use super::*;
+
+    #[test]
+    fn keywords_lists_every_keyword_kind_once() {
+        let kinds: Vec<SyntaxKind> = KEYWORDS
+            .iter()
+            .map(|k| SyntaxKind::from_keyword(k).expect("a keyword"))
+            .collect();
+        assert!(kinds.iter().all(|k| k.is_keyword()));
+        let span = TRANSFORM_AS_TEXTURE_KW as u16 - VOID_KW as u16 + 1;
+        assert_eq!(kinds.len(), span as usize);
+        for (k, text) in kinds.iter().zip(KEYWORDS) {
+            assert_eq!(k.text(), Some(*text));
+        }
+    }
+}
