@@ -3,9 +3,13 @@
 //! A validated stream is compiled (immediates encoded into their context formats),
 //! then run **chunk-major**: the PEs are split into chunks of [`CHUNK`] lanes and the
 //! whole stream runs on one chunk before the next, so the chunk's pixel memory stays
-//! in cache. Every instruction on a chunk is a few tight loops over contiguous `u64`
-//! lanes: read the source fields out of their word columns, compute, and merge the
-//! result into the destination's word column under the enable mask. This is valid
+//! in cache. Every instruction on a chunk is a few tight loops over contiguous
+//! 32-bit word columns: read the source fields out of their columns, compute, and
+//! merge the result into the destination's column under the enable mask. Fields
+//! that lie within one 32-bit word (IEEE singles at `addr % 32 == 0`, narrow fixed
+//! fields) run fused in `u32`/`f32` lanes, four to an SSE2 register; whole-word
+//! operands skip the shifts and masks, and a chunk whose PEs are all enabled skips
+//! the enable merge (a whole-word destination is then a plain store). This is valid
 //! because every instruction is independent per PE; the only cross-PE instruction,
 //! `any`, is an OR accumulated over chunks (its value goes to the host and cannot
 //! change the stream). Common formats (fixed values of up to 62 bits, IEEE single)
@@ -223,7 +227,7 @@ struct Scratch {
 
 /// Reads the raw bits of a source into `out[..n]`.
 #[inline]
-fn read_src(mem: &[u64], pes: usize, src: Src, start: usize, n: usize, out: &mut Buf) {
+fn read_src(mem: &[u32], pes: usize, src: Src, start: usize, n: usize, out: &mut Buf) {
     match src {
         Src::K(k) => out[..n].fill(k),
         Src::F(f) => read_field(mem, pes, f.addr, f.width, start, n, out),
@@ -232,7 +236,7 @@ fn read_src(mem: &[u64], pes: usize, src: Src, start: usize, n: usize, out: &mut
 
 #[inline]
 fn read_field(
-    mem: &[u64],
+    mem: &[u32],
     pes: usize,
     addr: u32,
     width: u32,
@@ -240,18 +244,27 @@ fn read_field(
     n: usize,
     out: &mut Buf,
 ) {
-    let k = (addr / 64) as usize;
-    let off = addr % 64;
+    let k = (addr / 32) as usize;
+    let off = addr % 32;
     let mask = low_mask(width);
-    let w0 = &mem[k * pes + start..k * pes + start + n];
-    if off + width <= 64 {
-        for (o, &w) in out[..n].iter_mut().zip(w0) {
-            *o = (w >> off) & mask;
+    let col = |j: usize| &mem[(k + j) * pes + start..(k + j) * pes + start + n];
+    match (off + width).div_ceil(32) {
+        1 => {
+            let m = mask as u32;
+            for (o, &w) in out[..n].iter_mut().zip(col(0)) {
+                *o = ((w >> off) & m) as u64;
+            }
         }
-    } else {
-        let w1 = &mem[(k + 1) * pes + start..(k + 1) * pes + start + n];
-        for ((o, &a), &b) in out[..n].iter_mut().zip(w0).zip(w1) {
-            *o = ((a >> off) | (b << (64 - off))) & mask;
+        2 => {
+            for ((o, &a), &b) in out[..n].iter_mut().zip(col(0)).zip(col(1)) {
+                *o = ((a as u64 | (b as u64) << 32) >> off) & mask;
+            }
+        }
+        _ => {
+            // off >= 1 here: the field crosses two word boundaries
+            for (((o, &a), &b), &c) in out[..n].iter_mut().zip(col(0)).zip(col(1)).zip(col(2)) {
+                *o = (((a as u64 | (b as u64) << 32) >> off) | ((c as u64) << (64 - off))) & mask;
+            }
         }
     }
 }
@@ -260,33 +273,35 @@ fn read_field(
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn write_field(
-    mem: &mut [u64],
+    mem: &mut [u32],
     pes: usize,
     addr: u32,
     width: u32,
     start: usize,
     n: usize,
     vals: &Buf,
-    en: &[u64],
+    en: &[u32],
 ) {
-    let k = (addr / 64) as usize;
-    let off = addr % 64;
+    let k = (addr / 32) as usize;
+    let off = addr % 32;
     let mask = low_mask(width);
-    {
-        let m0 = mask << off;
-        let w0 = &mut mem[k * pes + start..k * pes + start + n];
-        for ((w, &v), &e) in w0.iter_mut().zip(&vals[..n]).zip(en) {
-            let mm = m0 & e;
-            *w = (*w & !mm) | ((v << off) & mm);
-        }
-    }
-    if off + width > 64 {
-        let sh = 64 - off;
-        let m1 = mask >> sh;
-        let w1 = &mut mem[(k + 1) * pes + start..(k + 1) * pes + start + n];
-        for ((w, &v), &e) in w1.iter_mut().zip(&vals[..n]).zip(en) {
-            let mm = m1 & e;
-            *w = (*w & !mm) | ((v >> sh) & mm);
+    for j in 0..(off + width).div_ceil(32) as usize {
+        // word j holds field bits from 32j - off on
+        let (m, sh_left, sh) = if j == 0 {
+            ((mask << off) as u32, true, off)
+        } else {
+            let sh = 32 * j as u32 - off;
+            ((mask >> sh) as u32, false, sh)
+        };
+        let w = &mut mem[(k + j) * pes + start..(k + j) * pes + start + n];
+        for ((w, &v), &e) in w.iter_mut().zip(&vals[..n]).zip(en) {
+            let part = if sh_left {
+                (v << sh) as u32
+            } else {
+                (v >> sh) as u32
+            };
+            let mm = m & e;
+            *w = (*w & !mm) | (part & mm);
         }
     }
 }
@@ -348,12 +363,8 @@ fn fits62(f: Format) -> bool {
 }
 
 #[inline]
-fn canon32(x: f32) -> u64 {
-    if x.is_nan() {
-        0x7fc0_0000
-    } else {
-        x.to_bits() as u64
-    }
+fn canon32(x: f32) -> u32 {
+    if x.is_nan() { 0x7fc0_0000 } else { x.to_bits() }
 }
 
 fn fmin64(a: f64, b: f64) -> f64 {
@@ -576,6 +587,55 @@ fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s: &mut Scra
             let mask = low_mask(xd.width());
             let k: Vec<i128> = op.coef.iter().map(|&v| v as i128).collect();
             let quad = k.len() == 6;
+            // The chunk's largest |x| and |y|: when the largest possible |value|
+            // fits an i64, exact i64 arithmetic equals the saturating i128 one.
+            let (x0, x1) = (ox as i128, ox as i128 + cols as i128 - 1);
+            let (y0, y1) = (
+                (oy + (start / cols) as i64) as i128,
+                (oy + ((start + n - 1) / cols) as i64) as i128,
+            );
+            let mx = x0.abs().max(x1.abs());
+            let my = y0.abs().max(y1.abs());
+            let term = |c: i128, v: i128| c.abs().saturating_mul(v);
+            let bound = if quad {
+                term(k[0], mx * mx)
+                    .saturating_add(term(k[1], mx * my))
+                    .saturating_add(term(k[2], my * my))
+                    .saturating_add(term(k[3], mx))
+                    .saturating_add(term(k[4], my))
+                    .saturating_add(k[5].abs())
+            } else {
+                term(k[0], mx)
+                    .saturating_add(term(k[1], my))
+                    .saturating_add(k[2].abs())
+            };
+            if bound <= i64::MAX as i128 && hi <= i64::MAX as i128 && lo >= i64::MIN as i128 {
+                let k: Vec<i64> = op.coef.clone();
+                let (lo, hi) = (lo as i64, hi as i64);
+                let (mut col, mut row) = (start % cols, start / cols);
+                for out in &mut a[..n] {
+                    let x = ox + col as i64;
+                    let y = oy + row as i64;
+                    let v = if quad {
+                        k[0] * (x * x)
+                            + k[1] * (x * y)
+                            + k[2] * (y * y)
+                            + k[3] * x
+                            + k[4] * y
+                            + k[5]
+                    } else {
+                        k[0] * x + k[1] * y + k[2]
+                    };
+                    *out = (v.max(lo).min(hi) as u64) & mask;
+                    col += 1;
+                    if col == cols {
+                        col = 0;
+                        row += 1;
+                    }
+                }
+                put!(d, a);
+                return;
+            }
             for (i, out) in a[..n].iter_mut().enumerate() {
                 let pe = start + i;
                 let x = (ox + (pe % cols) as i64) as i128;
@@ -599,27 +659,29 @@ fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s: &mut Scra
         Instr::EnAnd { f } => {
             read_field(mem, pes, f.addr, 1, start, n, a);
             for (e, &x) in region.enable[start..start + n].iter_mut().zip(&a[..n]) {
-                *e &= x.wrapping_neg();
+                *e &= (x as u32).wrapping_neg();
             }
         }
         Instr::EnSave { f } => {
-            a[..n].copy_from_slice(&region.enable[start..start + n]);
-            let all = [u64::MAX; CHUNK];
+            for (x, &e) in a[..n].iter_mut().zip(&region.enable[start..start + n]) {
+                *x = e as u64;
+            }
+            let all = [u32::MAX; CHUNK];
             write_field(mem, pes, f.addr, 1, start, n, a, &all[..n]);
         }
         Instr::EnRestore { f } => {
             read_field(mem, pes, f.addr, 1, start, n, a);
             for (e, &x) in region.enable[start..start + n].iter_mut().zip(&a[..n]) {
-                *e = x.wrapping_neg();
+                *e = (x as u32).wrapping_neg();
             }
         }
         Instr::EnElse { f } => {
             read_field(mem, pes, f.addr, 1, start, n, a);
             for (e, &x) in region.enable[start..start + n].iter_mut().zip(&a[..n]) {
-                *e = x.wrapping_neg() & !*e;
+                *e = (x as u32).wrapping_neg() & !*e;
             }
         }
-        Instr::EnAll => region.enable[start..start + n].fill(u64::MAX),
+        Instr::EnAll => region.enable[start..start + n].fill(u32::MAX),
         Instr::Load { d, src } => {
             read_field(&region.backing, pes, src.addr, src.width, start, n, a);
             put!(d, a);
@@ -641,21 +703,28 @@ fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s: &mut Scra
     }
 }
 
-/// A field that lies within one 64-bit word: (word column, offset, mask).
-fn one_word(f: &Field) -> Option<(usize, u32, u64)> {
-    let off = f.addr % 64;
-    (off + f.width <= 64).then(|| ((f.addr / 64) as usize, off, low_mask(f.width)))
+/// A field that lies within one 32-bit word: (word column, offset, mask).
+fn one_word(f: &Field) -> Option<(usize, u32, u32)> {
+    let off = f.addr % 32;
+    (off + f.width <= 32).then(|| ((f.addr / 32) as usize, off, low_mask(f.width) as u32))
+}
+
+/// Whether every lane of a chunk is enabled (then the fused loops merge under the
+/// field mask alone and do not read the enable flags).
+#[inline]
+fn all_on(en: &[u32]) -> bool {
+    en.iter().fold(u32::MAX, |a, &e| a & e) == u32::MAX
 }
 
 /// The fused single-pass path for two-source instructions whose fields each lie in
-/// one word: per lane, extract both sources, compute, and merge into the
+/// one 32-bit word: per lane, extract both sources, compute, and merge into the
 /// destination word under the enable mask, without staging lanes in buffers.
 /// Returns false (and does nothing) when the instruction does not qualify.
 #[allow(clippy::too_many_arguments)]
 fn fused_bin(
-    mem: &mut [u64],
+    mem: &mut [u32],
     pes: usize,
-    enable: &[u64],
+    enable: &[u32],
     start: usize,
     n: usize,
     o: BinOp,
@@ -683,7 +752,7 @@ fn fused_bin(
             true
         }
         (Format::Fixed(x), Format::Fixed(y), Format::Fixed(z))
-            if x.width() <= 31 && y.width() <= 31 && z.width() <= 63 =>
+            if x.width() <= 31 && y.width() <= 31 =>
         {
             // exponent of the exact result, and the right shift into z
             let e_res = if o == BinOp::Mul {
@@ -773,7 +842,7 @@ fn fused_bin(
 
 /// A per-lane one-source operation on raw bits (monomorphized into [`fused1`]).
 trait Lane1: Copy {
-    fn f(self, x: u64) -> u64;
+    fn f(self, x: u32) -> u32;
 }
 
 /// IEEE single neg, abs, sqrt, floor (by `OP` 0..=3), NaNs canonical.
@@ -782,8 +851,8 @@ struct F32Un<const OP: u8>;
 
 impl<const OP: u8> Lane1 for F32Un<OP> {
     #[inline(always)]
-    fn f(self, x: u64) -> u64 {
-        let x = f32::from_bits(x as u32);
+    fn f(self, x: u32) -> u32 {
+        let x = f32::from_bits(x);
         canon32(match OP {
             0 => -x,
             1 => x.abs(),
@@ -805,11 +874,11 @@ struct F32ToFix<const W32: bool> {
 
 impl<const W32: bool> Lane1 for F32ToFix<W32> {
     #[inline(always)]
-    fn f(self, v: u64) -> u64 {
+    fn f(self, v: u32) -> u32 {
         // Adding and subtracting 1.5·2^52 rounds |x| < 2^51 to an integer with ties
         // to even (the FPU's mode); clamping first keeps |x| that small.
         const MAGIC: f64 = 6755399441055744.0;
-        let x = f32::from_bits(v as u32) as f64 * self.scale;
+        let x = f32::from_bits(v) as f64 * self.scale;
         let c = if x < self.lo - 1.0 {
             self.lo - 1.0
         } else if x > self.hi + 1.0 {
@@ -827,7 +896,61 @@ impl<const W32: bool> Lane1 for F32ToFix<W32> {
         };
         let r = if x.is_nan() { 0.0 } else { r };
         let i = if W32 { r as i32 as i64 } else { r as i64 };
-        (i as u64) & self.mask
+        ((i as u64) & self.mask) as u32
+    }
+}
+
+/// IEEE single → fixed of at most 22 bits at an exponent in 0..=100, in `f32`
+/// lanes (four to an SSE2 register): the product by `2^exp` is exact or overflows
+/// to a saturating infinity, the bounds ± 1 are exact singles, and adding and
+/// subtracting 1.5·2^23 rounds |x| ≤ 2^22 + 1 to an integer with ties to even.
+#[derive(Clone, Copy)]
+struct F32ToFixNarrow {
+    scale: f32,
+    lo: f32,
+    hi: f32,
+    mask: u32,
+}
+
+impl Lane1 for F32ToFixNarrow {
+    #[inline(always)]
+    fn f(self, v: u32) -> u32 {
+        const MAGIC: f32 = 12582912.0;
+        let x = f32::from_bits(v) * self.scale;
+        let c = if x < self.lo - 1.0 {
+            self.lo - 1.0
+        } else if x > self.hi + 1.0 {
+            self.hi + 1.0
+        } else {
+            x
+        };
+        let r = (c + MAGIC) - MAGIC;
+        let r = if r < self.lo {
+            self.lo
+        } else if r > self.hi {
+            self.hi
+        } else {
+            r
+        };
+        let r = if x.is_nan() { 0.0 } else { r };
+        (r as i32 as u32) & self.mask
+    }
+}
+
+/// Fixed of at most 24 bits at an exponent in -127..=126 → IEEE single, in `f32`
+/// lanes: the integer converts exactly and the product by the normal power of two
+/// `2^-exp` is the one rounding.
+#[derive(Clone, Copy)]
+struct FixToF32Narrow {
+    sh: u32,
+    scale: f32,
+}
+
+impl Lane1 for FixToF32Narrow {
+    #[inline(always)]
+    fn f(self, v: u32) -> u32 {
+        let s = (v << self.sh) as i32 >> self.sh;
+        (s as f32 * self.scale).to_bits()
     }
 }
 
@@ -840,9 +963,9 @@ struct FixToF32 {
 
 impl Lane1 for FixToF32 {
     #[inline(always)]
-    fn f(self, v: u64) -> u64 {
-        let s = ((v << self.sh) as i64) >> self.sh;
-        ((s as f64 * self.scale) as f32).to_bits() as u64
+    fn f(self, v: u32) -> u32 {
+        let s = (((v as u64) << self.sh) as i64) >> self.sh;
+        ((s as f64 * self.scale) as f32).to_bits()
     }
 }
 
@@ -850,9 +973,9 @@ impl Lane1 for FixToF32 {
 /// conversions on fields within one word. `u` is `None` for `cvt`.
 #[allow(clippy::too_many_arguments)]
 fn fused_un(
-    mem: &mut [u64],
+    mem: &mut [u32],
     pes: usize,
-    enable: &[u64],
+    enable: &[u32],
     start: usize,
     n: usize,
     u: Option<UnOp>,
@@ -877,6 +1000,18 @@ fn fused_un(
             }
             true
         }
+        (None, Format::Float(FloatFmt::SINGLE), Format::Fixed(z))
+            if z.width() <= 22 && (0..=100).contains(&z.exp) =>
+        {
+            let op = F32ToFixNarrow {
+                scale: pow2f(z.exp) as f32,
+                lo: z.min_stored() as f32,
+                hi: z.max_stored() as f32,
+                mask: low_mask(z.width()) as u32,
+            };
+            fused1(mem, pes, start, n, en, da, aa, op);
+            true
+        }
         (None, Format::Float(FloatFmt::SINGLE), Format::Fixed(z)) if z.width() <= 50 => {
             let (scale, lo, hi) = (pow2f(z.exp), z.min_stored() as f64, z.max_stored() as f64);
             let mask = low_mask(z.width());
@@ -899,6 +1034,16 @@ fn fused_un(
             }
             true
         }
+        (None, Format::Fixed(x), Format::Float(FloatFmt::SINGLE))
+            if x.width() <= 24 && (-127..=126).contains(&x.exp) =>
+        {
+            let op = FixToF32Narrow {
+                sh: if x.signed { 32 - x.width() } else { 0 },
+                scale: pow2f(-x.exp) as f32,
+            };
+            fused1(mem, pes, start, n, en, da, aa, op);
+            true
+        }
         (None, Format::Fixed(x), Format::Float(FloatFmt::SINGLE)) if x.width() <= 53 => {
             let op = FixToF32 {
                 sh: if x.signed { 64 - x.width() } else { 0 },
@@ -915,28 +1060,62 @@ fn fused_un(
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn fused1(
-    mem: &mut [u64],
+    mem: &mut [u32],
     pes: usize,
     start: usize,
     n: usize,
-    en: &[u64],
-    (kd, od, md): (usize, u32, u64),
-    (ka, oa, ma): (usize, u32, u64),
+    en: &[u32],
+    d: (usize, u32, u32),
+    a: (usize, u32, u32),
+    op: impl Lane1,
+) {
+    let full = |(_, o, m): (usize, u32, u32)| o == 0 && m == u32::MAX;
+    match (all_on(en), full(a), full(d)) {
+        (true, true, true) => fused1_in::<true, true, true>(mem, pes, start, n, en, d, a, op),
+        (true, true, false) => fused1_in::<true, true, false>(mem, pes, start, n, en, d, a, op),
+        (true, false, true) => fused1_in::<true, false, true>(mem, pes, start, n, en, d, a, op),
+        (true, false, false) => fused1_in::<true, false, false>(mem, pes, start, n, en, d, a, op),
+        (false, true, true) => fused1_in::<false, true, true>(mem, pes, start, n, en, d, a, op),
+        (false, true, false) => fused1_in::<false, true, false>(mem, pes, start, n, en, d, a, op),
+        (false, false, true) => fused1_in::<false, false, true>(mem, pes, start, n, en, d, a, op),
+        (false, false, false) => fused1_in::<false, false, false>(mem, pes, start, n, en, d, a, op),
+    }
+}
+
+/// [`fused1`] for a chunk whose lanes are all enabled (`ALL`) or not, with a
+/// source (`FA`) and a destination (`FD`) that are whole 32-bit words or not.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn fused1_in<const ALL: bool, const FA: bool, const FD: bool>(
+    mem: &mut [u32],
+    pes: usize,
+    start: usize,
+    n: usize,
+    en: &[u32],
+    (kd, od, md): (usize, u32, u32),
+    (ka, oa, ma): (usize, u32, u32),
     op: impl Lane1,
 ) {
     let (lo, hi) = mem.split_at_mut(kd * pes);
     let (dcol, rest) = hi.split_at_mut(pes);
     let dm = md << od;
     let d = &mut dcol[start..start + n];
-    let merge = |w: u64, v: u64, e: u64| {
-        let mm = dm & e;
-        (w & !mm) | ((v << od) & mm)
+    let merge = |w: u32, v: u32, e: u32| {
+        if ALL && FD {
+            v
+        } else if FD {
+            (w & !e) | (v & e)
+        } else {
+            let mm = if ALL { dm } else { dm & e };
+            (w & !mm) | ((v << od) & mm)
+        }
     };
+    let get = |x: u32| if FA { x } else { (x >> oa) & ma };
     use std::cmp::Ordering::*;
     match ka.cmp(&kd) {
         Equal => {
             for (w, &e) in d.iter_mut().zip(en) {
-                *w = merge(*w, op.f((*w >> oa) & ma), e);
+                *w = merge(*w, op.f(get(*w)), e);
             }
         }
         o => {
@@ -946,7 +1125,7 @@ fn fused1(
                 &rest[(ka - kd - 1) * pes + start..(ka - kd - 1) * pes + start + n]
             };
             for ((w, &x), &e) in d.iter_mut().zip(a).zip(en) {
-                *w = merge(*w, op.f((x >> oa) & ma), e);
+                *w = merge(*w, op.f(get(x)), e);
             }
         }
     }
@@ -954,7 +1133,7 @@ fn fused1(
 
 /// A per-lane two-source operation on raw bits (monomorphized into [`fused2`]).
 trait Lane2: Copy {
-    fn f(self, x: u64, y: u64) -> u64;
+    fn f(self, x: u32, y: u32) -> u32;
 }
 
 /// IEEE single add, sub, mul, div, min, max (by `OP` 0..=5), NaNs canonical.
@@ -963,8 +1142,8 @@ struct F32Op<const OP: u8>;
 
 impl<const OP: u8> Lane2 for F32Op<OP> {
     #[inline(always)]
-    fn f(self, x: u64, y: u64) -> u64 {
-        let (x, y) = (f32::from_bits(x as u32), f32::from_bits(y as u32));
+    fn f(self, x: u32, y: u32) -> u32 {
+        let (x, y) = (f32::from_bits(x), f32::from_bits(y));
         canon32(match OP {
             0 => x + y,
             1 => x - y,
@@ -996,10 +1175,10 @@ struct FixBin<const OP: u8>(FixOp);
 
 impl<const OP: u8> Lane2 for FixBin<OP> {
     #[inline(always)]
-    fn f(self, x: u64, y: u64) -> u64 {
+    fn f(self, x: u32, y: u32) -> u32 {
         let p = self.0;
-        let a = ((x << p.sha) as i64) >> p.sha;
-        let b = ((y << p.shb) as i64) >> p.shb;
+        let a = (((x as u64) << p.sha) as i64) >> p.sha;
+        let b = (((y as u64) << p.shb) as i64) >> p.shb;
         let v = match OP {
             0 => a + b,
             1 => a - b,
@@ -1010,7 +1189,7 @@ impl<const OP: u8> Lane2 for FixBin<OP> {
         let q = v >> p.k;
         let rem = v & p.rm;
         let up = (rem > p.half) | ((rem == p.half) & (q & 1 == 1));
-        ((q + up as i64).max(p.lo).min(p.hi) as u64) & p.zmask
+        (((q + up as i64).max(p.lo).min(p.hi) as u64) & p.zmask) as u32
     }
 }
 
@@ -1035,10 +1214,10 @@ struct FixBin32<const OP: u8, const ROUND: bool>(FixOp32);
 
 impl<const OP: u8, const ROUND: bool> Lane2 for FixBin32<OP, ROUND> {
     #[inline(always)]
-    fn f(self, x: u64, y: u64) -> u64 {
+    fn f(self, x: u32, y: u32) -> u32 {
         let p = self.0;
-        let a = ((x as u32) << p.sha) as i32 >> p.sha;
-        let b = ((y as u32) << p.shb) as i32 >> p.shb;
+        let a = (x << p.sha) as i32 >> p.sha;
+        let b = (y << p.shb) as i32 >> p.shb;
         let v = match OP {
             0 => a + b,
             1 => a - b,
@@ -1054,7 +1233,7 @@ impl<const OP: u8, const ROUND: bool> Lane2 for FixBin32<OP, ROUND> {
         } else {
             v
         };
-        (r.max(p.lo).min(p.hi) as u32 & p.zmask) as u64
+        r.max(p.lo).min(p.hi) as u32 & p.zmask
     }
 }
 
@@ -1063,19 +1242,44 @@ impl<const OP: u8, const ROUND: bool> Lane2 for FixBin32<OP, ROUND> {
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn fused2(
-    mem: &mut [u64],
+    mem: &mut [u32],
     pes: usize,
     start: usize,
     n: usize,
-    en: &[u64],
-    (kd, od, md): (usize, u32, u64),
-    (ka, oa, ma): (usize, u32, u64),
-    (kb, ob, mb): (usize, u32, u64),
+    en: &[u32],
+    d: (usize, u32, u32),
+    a: (usize, u32, u32),
+    b: (usize, u32, u32),
+    op: impl Lane2,
+) {
+    // whole-word operands (IEEE singles at addr % 32 == 0) need no shifts or masks
+    let full = [d, a, b].iter().all(|&(_, o, m)| o == 0 && m == u32::MAX);
+    match (all_on(en), full) {
+        (true, true) => fused2_in::<true, true>(mem, pes, start, n, en, d, a, b, op),
+        (false, true) => fused2_in::<false, true>(mem, pes, start, n, en, d, a, b, op),
+        (true, false) => fused2_in::<true, false>(mem, pes, start, n, en, d, a, b, op),
+        (false, false) => fused2_in::<false, false>(mem, pes, start, n, en, d, a, b, op),
+    }
+}
+
+/// [`fused2`] for a chunk whose lanes are all enabled (`ALL`) or not, on operands
+/// that are all whole 32-bit words (`FULL`) or not.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn fused2_in<const ALL: bool, const FULL: bool>(
+    mem: &mut [u32],
+    pes: usize,
+    start: usize,
+    n: usize,
+    en: &[u32],
+    (kd, od, md): (usize, u32, u32),
+    (ka, oa, ma): (usize, u32, u32),
+    (kb, ob, mb): (usize, u32, u32),
     op: impl Lane2,
 ) {
     let (lo, hi) = mem.split_at_mut(kd * pes);
     let (dcol, rest) = hi.split_at_mut(pes);
-    let col = |k: usize| -> Option<&[u64]> {
+    let col = |k: usize| -> Option<&[u32]> {
         use std::cmp::Ordering::*;
         match k.cmp(&kd) {
             Less => Some(&lo[k * pes + start..k * pes + start + n]),
@@ -1087,32 +1291,43 @@ fn fused2(
     let d = &mut dcol[start..start + n];
     macro_rules! merge {
         ($w:expr, $v:expr, $e:expr) => {{
-            let mm = dm & $e;
-            ($w & !mm) | (($v << od) & mm)
+            if ALL && FULL {
+                $v
+            } else if FULL {
+                ($w & !$e) | ($v & $e)
+            } else {
+                let mm = if ALL { dm } else { dm & $e };
+                ($w & !mm) | (($v << od) & mm)
+            }
         }};
+    }
+    macro_rules! get {
+        ($x:expr, $o:expr, $m:expr) => {
+            if FULL { $x } else { ($x >> $o) & $m }
+        };
     }
     match (col(ka), col(kb)) {
         (Some(a), Some(b)) => {
             for (((w, &x), &y), &e) in d.iter_mut().zip(a).zip(b).zip(en) {
-                let v = op.f((x >> oa) & ma, (y >> ob) & mb);
+                let v = op.f(get!(x, oa, ma), get!(y, ob, mb));
                 *w = merge!(*w, v, e);
             }
         }
         (None, Some(b)) => {
             for ((w, &y), &e) in d.iter_mut().zip(b).zip(en) {
-                let v = op.f((*w >> oa) & ma, (y >> ob) & mb);
+                let v = op.f(get!(*w, oa, ma), get!(y, ob, mb));
                 *w = merge!(*w, v, e);
             }
         }
         (Some(a), None) => {
             for ((w, &x), &e) in d.iter_mut().zip(a).zip(en) {
-                let v = op.f((x >> oa) & ma, (*w >> ob) & mb);
+                let v = op.f(get!(x, oa, ma), get!(*w, ob, mb));
                 *w = merge!(*w, v, e);
             }
         }
         (None, None) => {
             for (w, &e) in d.iter_mut().zip(en) {
-                let v = op.f((*w >> oa) & ma, (*w >> ob) & mb);
+                let v = op.f(get!(*w, oa, ma), get!(*w, ob, mb));
                 *w = merge!(*w, v, e);
             }
         }
@@ -1203,7 +1418,7 @@ fn un_lanes(u: UnOp, a: &mut Buf, n: usize, fa: Format, fd: Format) {
                 macro_rules! go {
                     ($f:expr) => {
                         for v in &mut a[..n] {
-                            *v = canon32($f(f32::from_bits(*v as u32)));
+                            *v = canon32($f(f32::from_bits(*v as u32))) as u64;
                         }
                     };
                 }
@@ -1288,7 +1503,7 @@ fn bin_lanes(o: BinOp, a: &mut Buf, b: &mut Buf, n: usize, fa: Format, fb: Forma
                         for (v, &w) in a[..n].iter_mut().zip(&b[..n]) {
                             let x = f32::from_bits(*v as u32);
                             let y = f32::from_bits(w as u32);
-                            *v = canon32($e(x, y));
+                            *v = canon32($e(x, y)) as u64;
                         }
                     };
                 }

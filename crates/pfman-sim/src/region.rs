@@ -1,13 +1,16 @@
 //! The state of one region: every PE's pixel memory, backing store, enable flag and
 //! screen position, plus the region's output marks.
 //!
-//! Layout (for speed): memory is stored as 64-bit **word columns**. Word `k` of every
-//! PE (bits `64k .. 64k+64`) is contiguous: `mem[k * pes + pe]`. A field
-//! `m[addr:width]` lies in word `addr / 64` (and the next word when it crosses a
-//! 64-bit boundary), so one instruction is a loop over contiguous `u64`s, one lane
-//! per PE, that the compiler vectorizes: shift, mask, sign-extend, compute, merge
-//! back under the enable mask. Enable flags are a `u64` mask per PE (0 or all ones)
-//! so masked writes are branch-free. The backing store uses the same layout.
+//! Layout (for speed): memory is stored as 32-bit **word columns**. Word `k` of every
+//! PE (bits `32k .. 32k+32`) is contiguous: `mem[k * pes + pe]`. A field
+//! `m[addr:width]` lies in word `addr / 32` (and the next one or two words when it
+//! crosses a 32-bit boundary), so one instruction is a loop over contiguous `u32`s,
+//! one lane per PE, that the compiler vectorizes four lanes to an SSE2 register:
+//! shift, mask, sign-extend, compute, merge back under the enable mask. A field that
+//! lies within one 32-bit word (an IEEE single at `addr % 32 == 0`, a 16-bit fixed
+//! at `addr % 16 == 0`) never touches a second column. Enable flags are a `u32` mask
+//! per PE (0 or all ones) so masked writes are branch-free. The backing store uses
+//! the same layout.
 
 use crate::isa::{BackingField, Field};
 use crate::preset::Preset;
@@ -18,11 +21,12 @@ pub struct Region {
     pub(crate) preset: Preset,
     pub(crate) origin: (i64, i64),
     pub(crate) pes: usize,
+    /// 64-bit words per PE (the memory holds twice as many 32-bit columns).
     pub(crate) mem_words: usize,
-    pub(crate) mem: Vec<u64>,
-    pub(crate) backing: Vec<u64>,
-    /// 0 or `u64::MAX` per PE.
-    pub(crate) enable: Vec<u64>,
+    pub(crate) mem: Vec<u32>,
+    pub(crate) backing: Vec<u32>,
+    /// 0 or `u32::MAX` per PE.
+    pub(crate) enable: Vec<u32>,
     pub(crate) outputs: Vec<(String, Vec<Field>)>,
     /// One bit per pixel-memory bit: touched by some instruction this session.
     pub(crate) used: Vec<u64>,
@@ -53,9 +57,9 @@ impl Region {
             origin,
             pes,
             mem_words,
-            mem: vec![0; mem_words * pes],
-            backing: vec![0; backing_words * pes],
-            enable: vec![u64::MAX; pes],
+            mem: vec![0; 2 * mem_words * pes],
+            backing: vec![0; 2 * backing_words * pes],
+            enable: vec![u32::MAX; pes],
             outputs: Vec::new(),
             used: vec![0; mem_words],
         }
@@ -120,7 +124,11 @@ impl Region {
             return Vec::new();
         }
         (0..self.mem_words)
-            .map(|k| self.mem[k * self.pes + pe])
+            .map(|k| {
+                let lo = self.mem[2 * k * self.pes + pe] as u64;
+                let hi = self.mem[(2 * k + 1) * self.pes + pe] as u64;
+                lo | hi << 32
+            })
             .collect()
     }
 
@@ -148,7 +156,7 @@ impl Region {
     }
     pub fn set_enabled(&mut self, pe: usize, on: bool) {
         if let Some(e) = self.enable.get_mut(pe) {
-            *e = if on { u64::MAX } else { 0 };
+            *e = if on { u32::MAX } else { 0 };
         }
     }
     /// Number of enabled PEs.
@@ -182,7 +190,7 @@ impl Region {
     }
 }
 
-fn read_bits(mem: &[u64], pes: usize, total_bits: u32, pe: usize, addr: u32, width: u32) -> u64 {
+fn read_bits(mem: &[u32], pes: usize, total_bits: u32, pe: usize, addr: u32, width: u32) -> u64 {
     let width = width.min(64);
     if pe >= pes || width == 0 {
         return 0;
@@ -193,14 +201,14 @@ fn read_bits(mem: &[u64], pes: usize, total_bits: u32, pe: usize, addr: u32, wid
         if b >= total_bits as u64 {
             break;
         }
-        let w = mem[(b / 64) as usize * pes + pe];
-        out |= ((w >> (b % 64)) & 1) << i;
+        let w = mem[(b / 32) as usize * pes + pe];
+        out |= (((w >> (b % 32)) & 1) as u64) << i;
     }
     out
 }
 
 fn write_bits(
-    mem: &mut [u64],
+    mem: &mut [u32],
     pes: usize,
     total_bits: u32,
     pe: usize,
@@ -217,8 +225,8 @@ fn write_bits(
         if b >= total_bits as u64 {
             break;
         }
-        let w = &mut mem[(b / 64) as usize * pes + pe];
-        let bit = 1u64 << (b % 64);
+        let w = &mut mem[(b / 32) as usize * pes + pe];
+        let bit = 1u32 << (b % 32);
         if (bits >> i) & 1 == 1 {
             *w |= bit;
         } else {
