@@ -540,12 +540,18 @@ fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s: &mut Scra
             put!(d, a);
         }
         Instr::Cmp { op: o, d, .. } => {
+            if fused_cmp(mem, pes, &region.enable, start, n, *o, d, &op.srcs) {
+                return;
+            }
             src!(0, a);
             src!(1, b);
             cmp_lanes(*o, a, b, n, op.srcs[0].1, op.srcs[1].1);
             put!(d, a);
         }
         Instr::Sel { d, .. } => {
+            if fused_sel(mem, pes, &region.enable, start, n, d, &op.srcs) {
+                return;
+            }
             src!(0, c);
             src!(1, a);
             src!(2, b);
@@ -837,6 +843,132 @@ fn fused_bin(
             true
         }
         _ => false,
+    }
+}
+
+/// IEEE single compares eq, ne, lt, le, gt, ge (by `OP` 0..=5) into a 1-bit result.
+#[derive(Clone, Copy)]
+struct F32Cmp<const OP: u8>;
+
+impl<const OP: u8> Lane2 for F32Cmp<OP> {
+    #[inline(always)]
+    fn f(self, x: u32, y: u32) -> u32 {
+        let (x, y) = (f32::from_bits(x), f32::from_bits(y));
+        (match OP {
+            0 => x == y,
+            1 => x != y,
+            2 => x < y,
+            3 => x <= y,
+            4 => x > y,
+            _ => x >= y,
+        }) as u32
+    }
+}
+
+/// The fused path of IEEE-single compares whose fields each lie in one 32-bit
+/// word. Returns false (and does nothing) when the instruction does not qualify.
+#[allow(clippy::too_many_arguments)]
+fn fused_cmp(
+    mem: &mut [u32],
+    pes: usize,
+    enable: &[u32],
+    start: usize,
+    n: usize,
+    o: CmpOp,
+    d: &Field,
+    srcs: &[(Src, Format)],
+) -> bool {
+    let (Some(&(Src::F(fa), _)), Some(&(Src::F(fb), _))) = (srcs.first(), srcs.get(1)) else {
+        return false;
+    };
+    if fa.fmt != Format::Float(FloatFmt::SINGLE) || fb.fmt != fa.fmt {
+        return false;
+    }
+    let (Some(da), Some(aa), Some(ba)) = (one_word(d), one_word(&fa), one_word(&fb)) else {
+        return false;
+    };
+    let en = &enable[start..start + n];
+    match o {
+        CmpOp::Eq => fused2(mem, pes, start, n, en, da, aa, ba, F32Cmp::<0>),
+        CmpOp::Ne => fused2(mem, pes, start, n, en, da, aa, ba, F32Cmp::<1>),
+        CmpOp::Lt => fused2(mem, pes, start, n, en, da, aa, ba, F32Cmp::<2>),
+        CmpOp::Le => fused2(mem, pes, start, n, en, da, aa, ba, F32Cmp::<3>),
+        CmpOp::Gt => fused2(mem, pes, start, n, en, da, aa, ba, F32Cmp::<4>),
+        CmpOp::Ge => fused2(mem, pes, start, n, en, da, aa, ba, F32Cmp::<5>),
+    }
+    true
+}
+
+/// The fused path of `sel` when both choices have the destination's format (a
+/// float, or a fixed format of at most 31 bits, where `sel` copies bits) and every
+/// field lies in one 32-bit word: the source lanes are staged in `u32` buffers
+/// (so that the destination may alias any of them), then merged in one pass.
+fn fused_sel(
+    mem: &mut [u32],
+    pes: usize,
+    enable: &[u32],
+    start: usize,
+    n: usize,
+    d: &Field,
+    srcs: &[(Src, Format)],
+) -> bool {
+    let [(Src::F(fc), _), (Src::F(fa), _), (Src::F(fb), _)] = srcs else {
+        return false;
+    };
+    if fa.fmt != d.fmt || fb.fmt != d.fmt || !(d.fmt.is_float() || d.fmt.width() <= 31) {
+        return false;
+    }
+    let (Some(dd), Some(cc), Some(aa), Some(bb)) =
+        (one_word(d), one_word(fc), one_word(fa), one_word(fb))
+    else {
+        return false;
+    };
+    let mut x = [[0u32; CHUNK]; 3];
+    for (buf, &(k, _, _)) in x.iter_mut().zip(&[cc, aa, bb]) {
+        buf[..n].copy_from_slice(&mem[k * pes + start..k * pes + start + n]);
+    }
+    let en = &enable[start..start + n];
+    let full = [dd, aa, bb]
+        .iter()
+        .all(|&(_, o, m)| o == 0 && m == u32::MAX);
+    let dcol = &mut mem[dd.0 * pes + start..dd.0 * pes + start + n];
+    match (all_on(en), full) {
+        (true, true) => sel_in::<true, true>(dcol, en, &x, dd, cc, aa, bb),
+        (false, true) => sel_in::<false, true>(dcol, en, &x, dd, cc, aa, bb),
+        (true, false) => sel_in::<true, false>(dcol, en, &x, dd, cc, aa, bb),
+        (false, false) => sel_in::<false, false>(dcol, en, &x, dd, cc, aa, bb),
+    }
+    true
+}
+
+/// The merge loop of [`fused_sel`] (`ALL`: every lane enabled; `FULL`: the
+/// destination and both choices are whole words).
+#[inline(always)]
+fn sel_in<const ALL: bool, const FULL: bool>(
+    d: &mut [u32],
+    en: &[u32],
+    [xc, xa, xb]: &[[u32; CHUNK]; 3],
+    (_, od, md): (usize, u32, u32),
+    (_, oc, _): (usize, u32, u32),
+    (_, oa, ma): (usize, u32, u32),
+    (_, ob, mb): (usize, u32, u32),
+) {
+    let dm = md << od;
+    for ((((w, &e), &c), &a), &b) in d.iter_mut().zip(en).zip(xc).zip(xa).zip(xb) {
+        let (a, b) = if FULL {
+            (a, b)
+        } else {
+            ((a >> oa) & ma, (b >> ob) & mb)
+        };
+        let v = if (c >> oc) & 1 == 1 { a } else { b };
+        *w = if ALL && FULL {
+            v
+        } else if FULL {
+            (*w & !e) | (v & e)
+        } else {
+            let mm = if ALL { dm } else { dm & e };
+            (*w & !mm) | ((v << od) & mm)
+        };
     }
 }
 

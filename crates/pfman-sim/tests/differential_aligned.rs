@@ -63,7 +63,7 @@ fn instr(rng: &mut Rng) -> Instr {
         a: a.into(),
         b: b.into(),
     };
-    match rng.below(9) {
+    match rng.below(10) {
         0 | 1 => {
             let op = rng.pick(&[
                 BinOp::Add,
@@ -128,6 +128,32 @@ fn instr(rng: &mut Rng) -> Instr {
             a: single(rng).into(),
             b: single(rng).into(),
         },
+        8 => {
+            // the destination often aliases the condition's word or a choice
+            let (d, a, b) = if rng.chance(1, 2) {
+                let (a, b) = (single(rng), single(rng));
+                let d = if rng.chance(1, 2) { a } else { single(rng) };
+                (d, a, b)
+            } else {
+                let e = rng.range(-4, 20) as i32;
+                let f = fixed_fmt(rng, e);
+                let (a, b) = (narrow(rng, f), narrow(rng, f));
+                let d = if rng.chance(1, 2) { b } else { narrow(rng, f) };
+                (d, a, b)
+            };
+            // the condition now and then in the destination's own word
+            let c = if rng.chance(1, 4) {
+                Field::flag(32 * (d.addr / 32) + rng.below(32) as u32)
+            } else {
+                flag(rng)
+            };
+            Instr::Sel {
+                d,
+                c: c.into(),
+                a: a.into(),
+                b: b.into(),
+            }
+        }
         _ => {
             if rng.chance(1, 3) {
                 Instr::EnAll
@@ -155,7 +181,12 @@ fn aligned_streams_agree_with_the_reference_bit_for_bit() {
         fused_like += stream
             .instrs
             .iter()
-            .filter(|i| matches!(i, Instr::Bin { .. } | Instr::Un { .. } | Instr::Cvt { .. }))
+            .filter(|i| {
+                matches!(
+                    i,
+                    Instr::Bin { .. } | Instr::Un { .. } | Instr::Cvt { .. } | Instr::Sel { .. }
+                )
+            })
             .count();
         let mut region = Region::new(&preset, (rng.below(50) as i64, rng.below(50) as i64));
         random_memory(&mut rng, &mut region);
