@@ -106,24 +106,25 @@ fn shading_stream() -> Stream {
     Stream::new(v)
 }
 
-/// The bare baseline: every field as a plain `Vec<f32>` or `Vec<i64>` (stored
-/// values), every instruction one simple loop over slices with the same rounding and
-/// saturation; no bit fields, no enable masks, no copies.
+/// The bare baseline: every field as a plain `Vec<f32>` or `Vec<i32>` (stored
+/// values of the 16-bit fixed format; their exact products fit an `i32`), every
+/// instruction one simple loop over slices with the same rounding and saturation;
+/// no bit fields, no enable masks, no copies.
 struct Bare {
     f: Vec<Vec<f32>>,
-    x: Vec<Vec<i64>>,
+    x: Vec<Vec<i32>>,
     flag: Vec<bool>,
     cols: usize,
 }
 
 #[inline(always)]
-fn rnd_sat(v: i64, k: u32) -> i64 {
+fn rnd_sat(v: i32, k: u32) -> i32 {
     // round v / 2^k to nearest even, saturate to s.fixed<15,·>
     let q = v >> k;
     let rem = v & ((1 << k) - 1);
     let half = 1 << (k - 1);
     let up = (rem > half) | ((rem == half) & (q & 1 == 1));
-    (q + up as i64).clamp(-32768, 32767)
+    (q + up as i32).clamp(-32768, 32767)
 }
 
 fn fidx(f: &Field) -> usize {
@@ -224,7 +225,7 @@ impl Bare {
                 let cols = self.cols;
                 for (pe, o) in self.x[xidx(d)].iter_mut().enumerate() {
                     let (x, y) = ((pe % cols) as i64, (pe / cols) as i64);
-                    *o = (k[0] * x + k[1] * y + k[2]).clamp(-32768, 32767);
+                    *o = (k[0] * x + k[1] * y + k[2]).clamp(-32768, 32767) as i32;
                 }
             }
             Instr::Cvt { d, a, .. } => {
@@ -238,7 +239,7 @@ impl Bare {
                     for (o, &v) in out.iter_mut().zip(src) {
                         *o = (v as f64 * 4096.0)
                             .round_ties_even()
-                            .clamp(-32768.0, 32767.0) as i64;
+                            .clamp(-32768.0, 32767.0) as i32;
                     }
                 }
             }

@@ -619,6 +619,26 @@ fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s: &mut Scra
                 let k: Vec<i64> = op.coef.clone();
                 let (lo, hi) = (lo as i64, hi as i64);
                 let (mut col, mut row) = (start % cols, start / cols);
+                if !quad {
+                    // row by row: each next lane adds k[0] (every value is exact and
+                    // within the bound, so no step overflows)
+                    let mut i = 0;
+                    while i < n {
+                        let len = (cols - col).min(n - i);
+                        let mut v = k[0] * (ox + col as i64) + k[1] * (oy + row as i64) + k[2];
+                        for (j, out) in a[i..i + len].iter_mut().enumerate() {
+                            if j > 0 {
+                                v += k[0];
+                            }
+                            *out = (v.max(lo).min(hi) as u64) & mask;
+                        }
+                        i += len;
+                        col = 0;
+                        row += 1;
+                    }
+                    put!(d, a);
+                    return;
+                }
                 for out in &mut a[..n] {
                     let x = ox + col as i64;
                     let y = oy + row as i64;
