@@ -1054,19 +1054,24 @@ impl<const W32: bool> Lane1 for F32ToFix<W32> {
 
 /// IEEE single → fixed of at most 22 bits at an exponent in 0..=100, in `f32`
 /// lanes (four to an SSE2 register): the product by `2^exp` is exact or overflows
-/// to a saturating infinity, the bounds ± 1 are exact singles, and adding and
-/// subtracting 1.5·2^23 rounds |x| ≤ 2^22 + 1 to an integer with ties to even.
+/// to a saturating infinity, the bounds ± 1 are exact singles, and adding
+/// 1.5·2^23 rounds |x| ≤ 2^22 + 1 to an integer with ties to even.
 #[derive(Clone, Copy)]
 struct F32ToFixNarrow {
     scale: f32,
     lo: f32,
     hi: f32,
+    ilo: i32,
+    ihi: i32,
     mask: u32,
 }
 
 impl Lane1 for F32ToFixNarrow {
     #[inline(always)]
     fn f(self, v: u32) -> u32 {
+        // t = c + 1.5·2^23 lies in [2^23, 2^24], where consecutive singles differ by
+        // one: its bits minus those of 1.5·2^23 are the rounded integer. (This
+        // replaces a saturating `as i32`, which SSE2 cannot do four lanes at a time.)
         const MAGIC: f32 = 12582912.0;
         let x = f32::from_bits(v) * self.scale;
         let c = if x < self.lo - 1.0 {
@@ -1076,16 +1081,10 @@ impl Lane1 for F32ToFixNarrow {
         } else {
             x
         };
-        let r = (c + MAGIC) - MAGIC;
-        let r = if r < self.lo {
-            self.lo
-        } else if r > self.hi {
-            self.hi
-        } else {
-            r
-        };
-        let r = if x.is_nan() { 0.0 } else { r };
-        (r as i32 as u32) & self.mask
+        let i = ((c + MAGIC).to_bits() as i32).wrapping_sub(MAGIC.to_bits() as i32);
+        let i = i.max(self.ilo).min(self.ihi);
+        let i = if x.is_nan() { 0 } else { i };
+        (i as u32) & self.mask
     }
 }
 
@@ -1159,6 +1158,8 @@ fn fused_un(
                 scale: pow2f(z.exp) as f32,
                 lo: z.min_stored() as f32,
                 hi: z.max_stored() as f32,
+                ilo: z.min_stored() as i32,
+                ihi: z.max_stored() as i32,
                 mask: low_mask(z.width()) as u32,
             };
             fused1(mem, pes, start, n, en, da, aa, op);
