@@ -1,0 +1,25 @@
+//! The binding errors of the pipeline (E0730–E0739; the rest of E07xx belongs to
+//! `pfman-scene`).
+
+/// A shader name found in no file or folder searched.
+pub const UNKNOWN_SHADER: &str = "E0730";
+/// A parameter the shader does not declare.
+pub const UNDECLARED_PARAMETER: &str = "E0731";
+/// A value whose count (or kind) does not fit its parameter.
+pub const BAD_VALUE: &str = "E0732";
+/// A surface shader named where a light is wanted, or the reverse.
+pub const WRONG_KIND: &str = "E0733";
+/// A primitive variable the pipeline does not bind yet (not `constant`).
+pub const VARYING_PRIMVAR: &str = "E0734";
+/// The simulator rejected an emitted stream (a code generator bug).
+pub const STREAM_REJECTED: &str = "E0735";
+
+/// Every code this crate can emit.
+pub const DIAGNOSTIC_CODES: &[&str] = &[
+    UNKNOWN_SHADER,
+    UNDECLARED_PARAMETER,
+    BAD_VALUE,
+    WRONG_KIND,
+    VARYING_PRIMVAR,
+    STREAM_REJECTED,
+];

@@ -1,0 +1,711 @@
+//! `pfman-render`: the PixelFlow rendering pipeline. It owns turning a scene
+//! (`pfman-scene`) into an image on the simulated array (`pfman-sim`), with the
+//! shaders compiled by `pfman-codegen`, following the rules of
+//! `docs/rendering.md` (the same ones the reference renderer `pfman-ref` follows).
+//!
+//! # Entry points
+//! - [`Shaders`]: the shader sources a scene may name, searched in order
+//!   ([`Shaders::standard`], [`Shaders::add`], [`Shaders::add_dir`]).
+//! - [`render`]`(scene, shaders, preset, files) -> Result<Frame, Vec<Diagnostic>>`:
+//!   binds the scene's surfaces and lights to compiled units (only the shaders the
+//!   scene names are compiled), cuts the image into regions of the preset's array
+//!   size, and per region and sample writes the G-buffer, runs each shader instance
+//!   present with the enable flags of its own pixels, and reads `px_rc_ci` back.
+//! - [`Frame`]: the RGB8 image and [`Stats`].
+//! - [`DIAGNOSTIC_CODES`]: the binding errors E0730–E0734 ([`codes`]).
+//!
+//! The stages are described in `docs/pipeline.md`. Rasterization (coverage,
+//! depth and the interpolated context per PE) is done on the host for now and
+//! written into pixel memory with [`pfman_sim::Region::write`]; only shading runs
+//! as instruction streams. Spheres and polygons are rasterized; primitive
+//! variables other than `constant` ones are not bound yet (E0734).
+//!
+//! # Invariants
+//! Nothing panics on a scene or a shader: every problem is a coded diagnostic.
+//! Output is deterministic: two renders of one scene give identical bytes.
+
+pub mod codes;
+mod raster;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Instant;
+
+use pfman_codegen::{CompiledUnit, ContextLayout, EmitOptions, Lights, UniformArgs};
+use pfman_diag::{Diagnostic, FileId, Files};
+use pfman_hir::env::rc_param;
+use pfman_hir::hir::{Attr, ShadingKind};
+use pfman_hir::{Database, Program, SourceFile};
+use pfman_scene::{Matrix, Scene, ShaderRef};
+use pfman_sim::{Preset, Region, RunOptions, Stream};
+
+pub use codes::DIAGNOSTIC_CODES;
+pub use raster::Sample;
+
+/// The standard shaders (`fixtures/shaders`), embedded: `(file name, text)`.
+pub const STANDARD_SHADERS: &[(&str, &str)] = &[
+    (
+        "ambientlight.pf",
+        include_str!("../../../fixtures/shaders/ambientlight.pf"),
+    ),
+    (
+        "constant.pf",
+        include_str!("../../../fixtures/shaders/constant.pf"),
+    ),
+    (
+        "distantlight.pf",
+        include_str!("../../../fixtures/shaders/distantlight.pf"),
+    ),
+    (
+        "matte.pf",
+        include_str!("../../../fixtures/shaders/matte.pf"),
+    ),
+    (
+        "metal.pf",
+        include_str!("../../../fixtures/shaders/metal.pf"),
+    ),
+    (
+        "plastic.pf",
+        include_str!("../../../fixtures/shaders/plastic.pf"),
+    ),
+    (
+        "pointlight.pf",
+        include_str!("../../../fixtures/shaders/pointlight.pf"),
+    ),
+    (
+        "spotlight.pf",
+        include_str!("../../../fixtures/shaders/spotlight.pf"),
+    ),
+];
+
+/// The shader sources a scene is rendered with, searched by name in the order
+/// they were added.
+#[derive(Clone, Debug, Default)]
+pub struct Shaders {
+    sources: Vec<(String, String)>,
+    /// Every file and folder searched (for the "not found" message).
+    places: Vec<String>,
+}
+
+impl Shaders {
+    /// No shaders.
+    pub fn new() -> Shaders {
+        Shaders::default()
+    }
+
+    /// The embedded standard shaders alone.
+    pub fn standard() -> Shaders {
+        let mut s = Shaders::new();
+        s.add_standard();
+        s
+    }
+
+    /// What a scene can name: the `*.pf` files of its shader folders, then the
+    /// standard shaders.
+    pub fn for_scene(scene: &Scene) -> Shaders {
+        let mut s = Shaders::new();
+        for dir in scene.shader_dirs() {
+            s.add_dir(&dir);
+        }
+        s.add_standard();
+        s
+    }
+
+    /// Adds one source (searched after those added before).
+    pub fn add(&mut self, path: impl Into<String>, text: impl Into<String>) {
+        let path = path.into();
+        self.places.push(path.clone());
+        self.sources.push((path, text.into()));
+    }
+
+    /// Adds the embedded standard shaders.
+    pub fn add_standard(&mut self) {
+        for (name, text) in STANDARD_SHADERS {
+            self.add(format!("<builtin>/{name}"), *text);
+        }
+    }
+
+    /// Adds every `*.pf` file of a folder, sorted by name. A folder that cannot be
+    /// read adds nothing but is still listed as searched.
+    pub fn add_dir(&mut self, dir: &Path) {
+        if let Ok(rd) = std::fs::read_dir(dir) {
+            let mut paths: Vec<_> = rd
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|e| e == "pf"))
+                .collect();
+            paths.sort();
+            for p in paths {
+                if let Ok(text) = std::fs::read_to_string(&p) {
+                    self.sources.push((p.display().to_string(), text));
+                }
+            }
+        }
+        self.places.push(format!("{}/", dir.display()));
+    }
+}
+
+/// What a render cost.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Stats {
+    /// The shading functions compiled, by name, in the order first bound.
+    pub shaders_compiled: Vec<String>,
+    /// Functions compiled in all (the shading functions and what they call).
+    pub functions_compiled: usize,
+    /// Streams emitted (one per surface instance).
+    pub streams_emitted: usize,
+    /// Instructions issued to the array (every run of every stream).
+    pub instructions: u64,
+    /// Cycles spent by shading runs (surface code and the light code inlined
+    /// into it).
+    pub shade_cycles: u64,
+    /// Light-shader bodies emitted into surface streams (0 without lights).
+    pub light_runs: u64,
+    /// Regions cut from the image, and those shaded (touched by a primitive).
+    pub regions: usize,
+    pub regions_shaded: usize,
+    /// Simulated frame time at the preset clock, in seconds (shading cycles).
+    pub simulated_seconds: f64,
+    /// The highest pixel-memory bit any stream used, + 1.
+    pub peak_bits: u32,
+    /// Host wall-clock time of the render, in seconds.
+    pub host_seconds: f64,
+    /// The preset's name and clock.
+    pub preset: String,
+    pub clock_hz: u64,
+}
+
+/// A rendered frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    pub width: u32,
+    pub height: u32,
+    /// RGB, 8 bits per channel, row-major from the top-left pixel.
+    pub rgb8: Vec<u8>,
+    pub stats: Stats,
+}
+
+/// A surface instance: one primitive's surface shader with its bound values.
+struct Instance {
+    emitted: Stream,
+}
+
+/// Renders `scene` on the simulated array of `preset` with the shaders of
+/// `shaders`. Shader files are added to `files` so diagnostics in them render.
+pub fn render(
+    scene: &Scene,
+    shaders: &Shaders,
+    preset: &Preset,
+    files: &mut Files,
+) -> Result<Frame, Vec<Diagnostic>> {
+    let started = Instant::now();
+    let mut stats = Stats {
+        preset: preset.name.clone(),
+        clock_hz: preset.clock_hz,
+        ..Stats::default()
+    };
+    let db = Database::new();
+    let sources: Vec<SourceFile> = shaders
+        .sources
+        .iter()
+        .map(|(p, t)| SourceFile::new(&db, p.clone(), t.clone()))
+        .collect();
+    let program = Program::new(&db, sources.clone());
+    let mut binder = Binder {
+        db: &db,
+        program,
+        sources: &sources,
+        shaders,
+        files,
+        ids: Vec::new(),
+        units: BTreeMap::new(),
+        stats: &mut stats,
+    };
+    let layout = ContextLayout::standard();
+    let w2e = scene.camera.world_to_camera;
+
+    // lights, bound once each
+    let mut light_args: Vec<Option<(String, UniformArgs)>> = Vec::new();
+    let mut errors = Vec::new();
+    for l in &scene.lights {
+        let to_eye = w2e.mul(&l.light_to_world);
+        match binder.bind(&l.shader, ShadingKind::Light, &to_eye) {
+            Ok(args) => light_args.push(Some((l.shader.name.clone(), args))),
+            Err(d) => {
+                errors.extend(d);
+                light_args.push(None);
+            }
+        }
+    }
+    // surfaces
+    let default_surface = ShaderRef {
+        name: "constant".into(),
+        name_span: scene.world_span.clone(),
+        span: scene.world_span.clone(),
+        params: Vec::new(),
+    };
+    let mut surface_args: Vec<Option<(String, UniformArgs, Vec<usize>)>> = Vec::new();
+    for prim in &scene.primitives {
+        let sref = scene.surface_of(prim).unwrap_or(&default_surface);
+        for v in &prim.vars {
+            if v.class != pfman_scene::Class::Constant
+                && !raster::BUILTIN_VARS.contains(&v.param.name.as_str())
+            {
+                errors.push(
+                    Diagnostic::error(
+                        codes::VARYING_PRIMVAR,
+                        format!(
+                            "the pipeline does not bind {} primitive variable `{}` yet",
+                            v.class.as_str(),
+                            v.param.name
+                        ),
+                    )
+                    .at_with(v.param.name_span.clone(), "given here")
+                    .with_help("give the value in the Surface parameter list, or render with the reference renderer"),
+                );
+            }
+        }
+        let to_eye = w2e.mul(&prim.object_to_world);
+        match binder.bind_surface(sref, &to_eye, prim) {
+            Ok(args) => surface_args.push(Some((
+                sref.name.clone(),
+                args,
+                prim.attributes.lights.iter().map(|l| l.0).collect(),
+            ))),
+            Err(d) => {
+                errors.extend(d);
+                surface_args.push(None);
+            }
+        }
+    }
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+    // emit one stream per surface instance, with its lights
+    let mut instances = Vec::new();
+    for sa in surface_args.iter().flatten() {
+        let (name, args, lids) = sa;
+        let Some(unit) = binder.units.get(name) else {
+            continue;
+        };
+        let mut lights = Lights::default();
+        for id in lids {
+            if let Some(Some((lname, largs))) = light_args.get(*id)
+                && let Some(lu) = binder.units.get(lname)
+            {
+                lights.lights.push((lu, largs.clone()));
+            }
+        }
+        let mut opts = EmitOptions {
+            lights,
+            ..EmitOptions::default()
+        };
+        match unit.emit_with(args, &layout, preset, &mut opts) {
+            Ok(e) => {
+                binder.stats.streams_emitted += 1;
+                binder.stats.light_runs += u64::from(e.stats.light_runs);
+                binder.stats.peak_bits = binder.stats.peak_bits.max(e.stats.peak_bits);
+                instances.push(Instance { emitted: e.stream });
+            }
+            Err(d) => {
+                let ids = &binder.ids;
+                let id_of = |f: SourceFile| ids.iter().find(|x| x.0 == f).map(|x| x.1);
+                return Err(vec![d.to_diagnostic(&db, &id_of)]);
+            }
+        }
+    }
+
+    let prepared = raster::prepare(scene);
+    let cam = &scene.camera;
+    let (w, h) = (cam.width, cam.height);
+    let [sx, sy] = cam.pixel_samples;
+    let (sx, sy) = (sx.max(1), sy.max(1));
+    let mut sums = vec![[0.0f64; 3]; (w as usize) * (h as usize)];
+    let (cols, rows) = (preset.cols.max(1), preset.rows.max(1));
+    let mut y0 = 0;
+    while y0 < h {
+        let mut x0 = 0;
+        while x0 < w {
+            stats.regions += 1;
+            let bounds = [x0, y0, (x0 + cols).min(w), (y0 + rows).min(h)];
+            let touching = raster::touching(&prepared, cam, bounds);
+            if !touching.is_empty() {
+                stats.regions_shaded += 1;
+                shade_region(
+                    &ShadeCtx {
+                        preset,
+                        layout: &layout,
+                        prepared: &prepared,
+                        instances: &instances,
+                        cam,
+                        samples: (sx, sy),
+                        bounds,
+                    },
+                    &touching,
+                    &mut sums,
+                    &mut stats,
+                )?;
+            }
+            x0 += cols;
+        }
+        y0 += rows;
+    }
+    let per = f64::from(sx * sy);
+    let mut rgb8 = Vec::with_capacity(sums.len() * 3);
+    for s in &sums {
+        for c in s {
+            rgb8.push(quantize8(c / per, cam.exposure));
+        }
+    }
+    stats.simulated_seconds = stats.shade_cycles as f64 / preset.clock_hz.max(1) as f64;
+    stats.host_seconds = started.elapsed().as_secs_f64();
+    Ok(Frame {
+        width: w,
+        height: h,
+        rgb8,
+        stats,
+    })
+}
+
+/// A channel's stored 8-bit value: `(gain·c)^(1/gamma)` clamped to [0, 1], times
+/// 255, rounded half away from zero; negative counts as 0.
+fn quantize8(c: f64, e: pfman_scene::Exposure) -> u8 {
+    let c = if c.is_nan() || c < 0.0 { 0.0 } else { c };
+    let v = (e.gain * c).powf(1.0 / e.gamma).clamp(0.0, 1.0) * 255.0;
+    v.round().clamp(0.0, 255.0) as u8
+}
+
+struct ShadeCtx<'a> {
+    preset: &'a Preset,
+    layout: &'a ContextLayout,
+    prepared: &'a [raster::Prepared<'a>],
+    instances: &'a [Instance],
+    cam: &'a pfman_scene::Camera,
+    samples: (u32, u32),
+    bounds: [u32; 4],
+}
+
+fn shade_region(
+    c: &ShadeCtx<'_>,
+    touching: &[usize],
+    sums: &mut [[f64; 3]],
+    stats: &mut Stats,
+) -> Result<(), Vec<Diagnostic>> {
+    let [x0, y0, x1, y1] = c.bounds;
+    let (sx, sy) = c.samples;
+    let width = c.cam.width as usize;
+    let field = |name: &str| c.layout.fields.get(name).cloned().unwrap_or_default();
+    let names = [
+        "px_rc_p", "px_rc_n", "px_rc_i", "px_rc_s", "px_rc_t", "px_rc_cs", "px_rc_os",
+    ];
+    let ctx_fields: Vec<Vec<pfman_sim::Field>> = names.iter().map(|n| field(n)).collect();
+    let ci = field("px_rc_ci");
+    let mut region = Region::new(c.preset, (i64::from(x0), i64::from(y0)));
+    for b in 0..sy {
+        for a in 0..sx {
+            // the surface id of each PE (None: no primitive), from host rasterization
+            let mut ids: Vec<Option<usize>> = vec![None; region.pes()];
+            for py in y0..y1 {
+                for px in x0..x1 {
+                    let Some(pe) = region.pe_index(px - x0, py - y0) else {
+                        continue;
+                    };
+                    let r = [
+                        f64::from(px) + (f64::from(a) + 0.5) / f64::from(sx),
+                        f64::from(py) + (f64::from(b) + 0.5) / f64::from(sy),
+                    ];
+                    let Some(s) = raster::nearest(c.prepared, touching, c.cam, r) else {
+                        continue;
+                    };
+                    let values: [&[f64]; 7] = [&s.p, &s.n, &s.i, &[s.s], &[s.t], &s.cs, &s.os];
+                    for (fs, vs) in ctx_fields.iter().zip(values) {
+                        for (f, v) in fs.iter().zip(vs) {
+                            region.write(pe, *f, u64::from((*v as f32).to_bits()));
+                        }
+                    }
+                    if let Some(slot) = ids.get_mut(pe) {
+                        *slot = Some(s.prim);
+                    }
+                }
+            }
+            // each surface instance present, on its own pixels
+            let mut present: Vec<usize> = ids.iter().flatten().copied().collect();
+            present.sort_unstable();
+            present.dedup();
+            for prim in present {
+                let Some(inst) = c.instances.get(prim) else {
+                    continue;
+                };
+                for (pe, id) in ids.iter().enumerate() {
+                    region.set_enabled(pe, *id == Some(prim));
+                }
+                for f in &ci {
+                    for (pe, id) in ids.iter().enumerate() {
+                        if *id == Some(prim) {
+                            region.write(pe, *f, 0);
+                        }
+                    }
+                }
+                let report = pfman_sim::run(&inst.emitted, &mut region, &RunOptions::default())
+                    .map_err(|es| {
+                        es.iter()
+                            .map(|e| {
+                                Diagnostic::error(
+                                    codes::STREAM_REJECTED,
+                                    format!(
+                                        "the simulator rejected the stream emitted for primitive {prim}: {e:?}"
+                                    ),
+                                )
+                                .with_help("this is a code generator bug: please report it with the scene")
+                            })
+                            .collect::<Vec<_>>()
+                    })?;
+                stats.instructions += report.instructions;
+                stats.shade_cycles += report.cycles;
+                for (pe, id) in ids.iter().enumerate() {
+                    if *id != Some(prim) {
+                        continue;
+                    }
+                    let (col, row) = region.pe_col_row(pe);
+                    let idx = (y0 + row) as usize * width + (x0 + col) as usize;
+                    if let Some(sum) = sums.get_mut(idx) {
+                        for (k, f) in ci.iter().enumerate().take(3) {
+                            let v = pfman_sim::num::to_f64(region.read(pe, *f), f.fmt);
+                            if let Some(s) = sum.get_mut(k) {
+                                *s += v;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Finds, compiles and binds shaders; keeps each unit compiled once.
+struct Binder<'a> {
+    db: &'a Database,
+    program: Program,
+    sources: &'a [SourceFile],
+    shaders: &'a Shaders,
+    files: &'a mut Files,
+    ids: Vec<(SourceFile, FileId)>,
+    units: BTreeMap<String, CompiledUnit>,
+    stats: &'a mut Stats,
+}
+
+impl Binder<'_> {
+    fn unit(
+        &mut self,
+        sref: &ShaderRef,
+        kind: ShadingKind,
+    ) -> Result<&CompiledUnit, Vec<Diagnostic>> {
+        if !self.units.contains_key(&sref.name) {
+            let found = self.sources.iter().find_map(|&f| {
+                pfman_codegen::find_function(self.db, f, &sref.name).map(|i| (f, i))
+            });
+            let Some((file, index)) = found else {
+                return Err(vec![
+                    Diagnostic::error(
+                        codes::UNKNOWN_SHADER,
+                        format!(
+                            "no {} shader named `{}`: looked in {}",
+                            kind.as_str(),
+                            sref.name,
+                            if self.shaders.places.is_empty() {
+                                "no files".to_string()
+                            } else {
+                                self.shaders.places.join(", ")
+                            }
+                        ),
+                    )
+                    .at_with(sref.name_span.clone(), "named here")
+                    .with_help("put the shader's .pf file in a folder of the scene's shader search path (Option \"searchpath\" \"shader\")"),
+                ]);
+            };
+            for (&sf, (p, t)) in self.sources.iter().zip(&self.shaders.sources) {
+                if !self.ids.iter().any(|x| x.0 == sf) {
+                    let id = self.files.add(p.clone(), t.clone());
+                    self.ids.push((sf, id));
+                }
+            }
+            let unit = pfman_codegen::compile_shader(self.db, self.program, file, index).map_err(
+                |ds| {
+                    let ids = &self.ids;
+                    let id_of = |f: SourceFile| ids.iter().find(|x| x.0 == f).map(|x| x.1);
+                    ds.iter()
+                        .map(|d| d.to_diagnostic(self.db, &id_of))
+                        .collect::<Vec<_>>()
+                },
+            )?;
+            self.stats.shaders_compiled.push(sref.name.clone());
+            self.stats.functions_compiled += unit.functions().len();
+            self.units.insert(sref.name.clone(), unit);
+        }
+        let unit = self.units.get(&sref.name).ok_or_else(Vec::new)?;
+        if unit.kind != Some(kind) {
+            return Err(vec![
+                Diagnostic::error(
+                    codes::WRONG_KIND,
+                    format!(
+                        "`{}` is a {} shader, not a {} shader",
+                        sref.name,
+                        unit.kind.map_or("plain function", |k| k.as_str()),
+                        kind.as_str()
+                    ),
+                )
+                .at_with(
+                    sref.name_span.clone(),
+                    format!("a {} shader is wanted here", kind.as_str()),
+                )
+                .with_help(format!("name a {} shader here", kind.as_str())),
+            ]);
+        }
+        Ok(unit)
+    }
+
+    fn bind_surface(
+        &mut self,
+        sref: &ShaderRef,
+        to_eye: &Matrix,
+        prim: &pfman_scene::Primitive,
+    ) -> Result<UniformArgs, Vec<Diagnostic>> {
+        let mut args = self.bind(sref, ShadingKind::Surface, to_eye)?;
+        // a constant primitive variable of a parameter's name overrides the list
+        let unit = self.unit(sref, ShadingKind::Surface)?;
+        let params = unit
+            .signature()
+            .map(|s| s.params.clone())
+            .unwrap_or_default();
+        for p in params.iter().filter(|p| !p.is_rc) {
+            if let Some(v) = prim.var(&p.name)
+                && v.class == pfman_scene::Class::Constant
+                && let Some(n) = v.param.numbers()
+            {
+                args.insert(p.name.clone(), transform(&p.attrs, n, to_eye));
+            }
+        }
+        Ok(args)
+    }
+
+    /// The uniform values of a shader instance: the directive's list, each
+    /// transformed by its parameter's attributes with `to_eye`.
+    fn bind(
+        &mut self,
+        sref: &ShaderRef,
+        kind: ShadingKind,
+        to_eye: &Matrix,
+    ) -> Result<UniformArgs, Vec<Diagnostic>> {
+        let unit = self.unit(sref, kind)?;
+        let params = unit
+            .signature()
+            .map(|s| s.params.clone())
+            .unwrap_or_default();
+        let mut args = UniformArgs::new();
+        let mut errors = Vec::new();
+        for given in &sref.params {
+            let decl = params.iter().find(|p| p.name == given.name && !p.is_rc);
+            let Some(decl) = decl else {
+                let names: Vec<&str> = params
+                    .iter()
+                    .filter(|p| !p.is_rc && rc_param(&p.name).is_none())
+                    .map(|p| p.name.as_str())
+                    .collect();
+                errors.push(
+                    Diagnostic::error(
+                        codes::UNDECLARED_PARAMETER,
+                        format!(
+                            "the {} shader `{}` has no parameter `{}` (it declares: {})",
+                            kind.as_str(),
+                            sref.name,
+                            given.name,
+                            if names.is_empty() {
+                                "none".to_string()
+                            } else {
+                                names.join(", ")
+                            }
+                        ),
+                    )
+                    .at_with(given.name_span.clone(), "not a parameter of the shader")
+                    .with_help("use one of the declared names, or drop the value"),
+                );
+                continue;
+            };
+            let want = decl.ty.element_count() as usize;
+            match given.numbers() {
+                Some(n) if n.len() == want => {
+                    args.insert(decl.name.clone(), transform(&decl.attrs, n, to_eye));
+                }
+                _ => errors.push(
+                    Diagnostic::error(
+                        codes::BAD_VALUE,
+                        format!(
+                            "parameter `{}` of `{}` is a {} ({want} number{}), but the scene gives {}",
+                            decl.name,
+                            sref.name,
+                            decl.ty,
+                            if want == 1 { "" } else { "s" },
+                            match given.numbers() {
+                                Some(n) => format!("{} number{}", n.len(), if n.len() == 1 { "" } else { "s" }),
+                                None => "strings".to_string(),
+                            }
+                        ),
+                    )
+                    .at_with(given.value_span.clone(), "this value")
+                    .with_help(format!("give exactly {want} number{}", if want == 1 { "" } else { "s" })),
+                ),
+            }
+        }
+        if errors.is_empty() {
+            Ok(args)
+        } else {
+            Err(errors)
+        }
+    }
+}
+
+/// Applies a parameter's `transform_as_*` and `unit` attributes to its elements
+/// (each 3-vector, or each 4-vector for planes), as `docs/rendering.md` says.
+fn transform(attrs: &[Attr], n: &[f64], m: &Matrix) -> Vec<f64> {
+    let mut out = n.to_vec();
+    let inv_t = m.inverse().map(|i| i.transpose());
+    for a in attrs {
+        match a {
+            Attr::TransformAsPoint | Attr::TransformAsVector | Attr::TransformAsNormal => {
+                for ch in out.chunks_exact_mut(3) {
+                    let v = [ch[0], ch[1], ch[2]];
+                    let r = match a {
+                        Attr::TransformAsPoint => m.transform_point(v),
+                        Attr::TransformAsVector => m.transform_vector(v),
+                        _ => inv_t.map_or(v, |t| t.transform_vector(v)),
+                    };
+                    ch.copy_from_slice(&r);
+                }
+            }
+            Attr::TransformAsPlane => {
+                if let Some(t) = inv_t {
+                    for ch in out.chunks_exact_mut(4) {
+                        let v = [ch[0], ch[1], ch[2], ch[3]];
+                        let mut r = [0.0; 4];
+                        for (i, ri) in r.iter_mut().enumerate() {
+                            *ri = (0..4).map(|k| t.m[i][k] * v[k]).sum();
+                        }
+                        ch.copy_from_slice(&r);
+                    }
+                }
+            }
+            Attr::TransformAsTexture => {}
+            Attr::Unit => {
+                for ch in out.chunks_exact_mut(3) {
+                    let l = (ch[0] * ch[0] + ch[1] * ch[1] + ch[2] * ch[2]).sqrt();
+                    if l > 0.0 {
+                        for x in ch.iter_mut() {
+                            *x /= l;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,386 @@
+//! Host-side rasterization: what each sample sees, by the rules of
+//! `docs/rendering.md` (spheres as quadrics, polygons as triangle fans with
+//! perspective-correct interpolation), and which regions a primitive can touch.
+
+use pfman_scene::{Camera, Class, Geometry, Matrix, Primitive, Projection, Scene};
+
+/// Primitive variables the rasterizer consumes itself (not shader parameters).
+pub(crate) const BUILTIN_VARS: &[&str] = &["P"];
+
+/// The context of one sample: what the G-buffer receives.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sample {
+    /// Index into `Scene::primitives`.
+    pub prim: usize,
+    /// Eye-space depth.
+    pub depth: f64,
+    pub p: [f64; 3],
+    pub n: [f64; 3],
+    pub i: [f64; 3],
+    pub s: f64,
+    pub t: f64,
+    pub cs: [f64; 3],
+    pub os: [f64; 3],
+}
+
+/// A triangle of a polygon fan, in eye space and raster.
+pub(crate) struct Tri {
+    eye: [[f64; 3]; 3],
+    ras: [[f64; 2]; 3],
+    area: f64,
+}
+
+pub(crate) struct Prepared<'s> {
+    prim: &'s Primitive,
+    index: usize,
+    object_to_eye: Matrix,
+    eye_to_object: Matrix,
+    normal_to_eye: Matrix,
+    tris: Vec<(Tri, [f64; 3])>,
+    /// Raster bounding box `[x0, y0, x1, y1]`, or `None` for "anywhere".
+    bbox: Option<[f64; 4]>,
+    cs: [f64; 3],
+    os: [f64; 3],
+    st: Option<[f64; 2]>,
+}
+
+fn constant3(prim: &Primitive, name: &str, or: [f64; 3]) -> [f64; 3] {
+    match prim.var(name) {
+        Some(v) if v.class == Class::Constant => match v.param.numbers() {
+            Some([a, b, c, ..]) => [*a, *b, *c],
+            _ => or,
+        },
+        _ => or,
+    }
+}
+
+fn constant_st(prim: &Primitive) -> Option<[f64; 2]> {
+    let num = |name: &str| {
+        prim.var(name)
+            .filter(|v| v.class == Class::Constant)
+            .and_then(|v| v.param.numbers().map(<[f64]>::to_vec))
+    };
+    if let Some(v) = num("st")
+        && let [s, t, ..] = v.as_slice()
+    {
+        return Some([*s, *t]);
+    }
+    let s = num("s").and_then(|v| v.first().copied());
+    let t = num("t").and_then(|v| v.first().copied());
+    (s.is_some() || t.is_some()).then(|| [s.unwrap_or(0.0), t.unwrap_or(0.0)])
+}
+
+fn to_raster(cam: &Camera, p: [f64; 3]) -> Option<[f64; 2]> {
+    if matches!(cam.projection, Projection::Perspective { .. }) && p[2] <= 0.0 {
+        return None;
+    }
+    cam.camera_to_screen(p).map(|s| cam.screen_to_raster(s))
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn unit(a: [f64; 3]) -> [f64; 3] {
+    let l = dot(a, a).sqrt();
+    if l > 0.0 {
+        [a[0] / l, a[1] / l, a[2] / l]
+    } else {
+        a
+    }
+}
+
+fn faces(prim: &Primitive) -> Vec<Vec<[f64; 3]>> {
+    match &prim.geometry {
+        Geometry::Sphere { .. } => Vec::new(),
+        Geometry::Polygon { points } => vec![points.clone()],
+        Geometry::PointsPolygons {
+            nverts,
+            vertices,
+            points,
+        } => {
+            let mut out = Vec::new();
+            let mut at = 0usize;
+            for &n in nverts {
+                let face = vertices
+                    .get(at..at + n)
+                    .unwrap_or(&[])
+                    .iter()
+                    .filter_map(|&v| points.get(v).copied())
+                    .collect();
+                at += n;
+                out.push(face);
+            }
+            out
+        }
+    }
+}
+
+/// Everything the rasterizer needs per primitive, computed once.
+pub(crate) fn prepare(scene: &Scene) -> Vec<Prepared<'_>> {
+    let cam = &scene.camera;
+    let w2e = cam.world_to_camera;
+    let mut out = Vec::new();
+    for (index, prim) in scene.primitives.iter().enumerate() {
+        let object_to_eye = w2e.mul(&prim.object_to_world);
+        let Some(eye_to_object) = object_to_eye.inverse() else {
+            continue; // singular: flattened to nothing visible
+        };
+        let normal_to_eye = eye_to_object.transpose();
+        let mut tris = Vec::new();
+        let mut corners = Vec::new();
+        for face in faces(prim) {
+            let eye: Vec<[f64; 3]> = face
+                .iter()
+                .map(|&p| object_to_eye.transform_point(p))
+                .collect();
+            corners.extend(eye.iter().copied());
+            // Newell normal
+            let mut nn = [0.0; 3];
+            for (k, a) in eye.iter().enumerate() {
+                let b = eye.get((k + 1) % eye.len()).copied().unwrap_or(*a);
+                nn[0] += (a[1] - b[1]) * (a[2] + b[2]);
+                nn[1] += (a[2] - b[2]) * (a[0] + b[0]);
+                nn[2] += (a[0] - b[0]) * (a[1] + b[1]);
+            }
+            let nn = unit(nn);
+            for k in 1..eye.len().saturating_sub(1) {
+                let (Some(&v0), Some(&v1), Some(&v2)) = (eye.first(), eye.get(k), eye.get(k + 1))
+                else {
+                    continue;
+                };
+                let (Some(r0), Some(r1), Some(r2)) =
+                    (to_raster(cam, v0), to_raster(cam, v1), to_raster(cam, v2))
+                else {
+                    continue;
+                };
+                let mut t = Tri {
+                    eye: [v0, v1, v2],
+                    ras: [r0, r1, r2],
+                    area: edge(r0, r1, r2),
+                };
+                if t.area < 0.0 {
+                    t.eye.swap(1, 2);
+                    t.ras.swap(1, 2);
+                    t.area = -t.area;
+                }
+                if t.area > 0.0 {
+                    tris.push((t, nn));
+                }
+            }
+        }
+        if let Geometry::Sphere { radius, .. } = prim.geometry {
+            let r = radius.abs();
+            for &x in &[-r, r] {
+                for &y in &[-r, r] {
+                    for &z in &[-r, r] {
+                        corners.push(object_to_eye.transform_point([x, y, z]));
+                    }
+                }
+            }
+        }
+        let projected: Option<Vec<[f64; 2]>> = corners.iter().map(|&p| to_raster(cam, p)).collect();
+        let bbox = projected.filter(|v| !v.is_empty()).map(|v| {
+            let mut b = [
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+            ];
+            for [x, y] in v {
+                b = [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)];
+            }
+            b
+        });
+        out.push(Prepared {
+            prim,
+            index,
+            object_to_eye,
+            eye_to_object,
+            normal_to_eye,
+            tris,
+            bbox,
+            cs: constant3(prim, "Cs", prim.attributes.color),
+            os: constant3(prim, "Os", prim.attributes.opacity),
+            st: constant_st(prim),
+        });
+    }
+    out
+}
+
+/// The prepared primitives (indices into the prepared list) whose raster bounds
+/// meet the pixels `[x0, y0, x1, y1)`.
+pub(crate) fn touching(prepared: &[Prepared<'_>], _cam: &Camera, b: [u32; 4]) -> Vec<usize> {
+    let [x0, y0, x1, y1] = b.map(f64::from);
+    prepared
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| match p.bbox {
+            None => {
+                !matches!(
+                    p.prim.geometry,
+                    Geometry::Polygon { .. } | Geometry::PointsPolygons { .. }
+                ) || !p.tris.is_empty()
+            }
+            Some([bx0, by0, bx1, by1]) => bx1 >= x0 && bx0 <= x1 && by1 >= y0 && by0 <= y1,
+        })
+        .map(|(i, _)| i)
+        .collect()
+}
+
+fn edge(a: [f64; 2], b: [f64; 2], q: [f64; 2]) -> f64 {
+    (b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0])
+}
+
+/// Whether a sample with edge value `e` on edge `a → b` is inside (the tie rule).
+fn inside(a: [f64; 2], b: [f64; 2], e: f64) -> bool {
+    if e > 0.0 {
+        return true;
+    }
+    if e < 0.0 {
+        return false;
+    }
+    let g = [-(b[1] - a[1]), b[0] - a[0]];
+    g[0] > 0.0 || (g[0] == 0.0 && g[1] > 0.0)
+}
+
+/// The nearest sample among `which` (indices into `prepared`) at raster `r`.
+/// Ties in depth keep the earlier primitive.
+pub(crate) fn nearest(
+    prepared: &[Prepared<'_>],
+    which: &[usize],
+    cam: &Camera,
+    r: [f64; 2],
+) -> Option<Sample> {
+    let (o, d) = cam.raster_ray(r);
+    let mut best: Option<Sample> = None;
+    for &k in which {
+        let Some(p) = prepared.get(k) else { continue };
+        let hit = match p.prim.geometry {
+            Geometry::Sphere { .. } => sphere(p, o, d),
+            _ => polygon(p, cam, r),
+        };
+        if let Some(h) = hit
+            && best.as_ref().is_none_or(|b| h.depth < b.depth)
+        {
+            best = Some(h);
+        }
+    }
+    best
+}
+
+fn sphere(p: &Prepared<'_>, o: [f64; 3], d: [f64; 3]) -> Option<Sample> {
+    let Geometry::Sphere {
+        radius,
+        zmin,
+        zmax,
+        thetamax,
+    } = p.prim.geometry
+    else {
+        return None;
+    };
+    let oo = p.eye_to_object.transform_point(o);
+    let dd = p.eye_to_object.transform_vector(d);
+    let a = dot(dd, dd);
+    let b = 2.0 * dot(oo, dd);
+    let c = dot(oo, oo) - radius * radius;
+    let disc = b * b - 4.0 * a * c;
+    if a == 0.0 || disc < 0.0 {
+        return None;
+    }
+    let sq = disc.sqrt();
+    let (t0, t1) = ((-b - sq) / (2.0 * a), (-b + sq) / (2.0 * a));
+    let tmax = thetamax.to_radians();
+    for t in [t0.min(t1), t0.max(t1)] {
+        let q = [oo[0] + t * dd[0], oo[1] + t * dd[1], oo[2] + t * dd[2]];
+        if q[2] < zmin || q[2] > zmax {
+            continue;
+        }
+        let mut phi = q[1].atan2(q[0]);
+        if phi < 0.0 {
+            phi += std::f64::consts::TAU;
+        }
+        if phi > tmax {
+            continue;
+        }
+        let pe = p.object_to_eye.transform_point(q);
+        if pe[2] <= 0.0 {
+            continue;
+        }
+        let n =
+            unit(
+                p.normal_to_eye
+                    .transform_vector([q[0] / radius, q[1] / radius, q[2] / radius]),
+            );
+        let u = if tmax > 0.0 { phi / tmax } else { 0.0 };
+        let v = if zmax > zmin {
+            (q[2] - zmin) / (zmax - zmin)
+        } else {
+            0.0
+        };
+        let [s, tt] = p.st.unwrap_or([u, v]);
+        return Some(Sample {
+            prim: p.index,
+            depth: pe[2],
+            p: pe,
+            n,
+            i: sub(pe, o),
+            s,
+            t: tt,
+            cs: p.cs,
+            os: p.os,
+        });
+    }
+    None
+}
+
+fn polygon(p: &Prepared<'_>, cam: &Camera, r: [f64; 2]) -> Option<Sample> {
+    let persp = matches!(cam.projection, Projection::Perspective { .. });
+    let mut best: Option<Sample> = None;
+    for (t, nn) in &p.tris {
+        let [a, b, c] = t.ras;
+        let (ea, eb, ec) = (edge(b, c, r), edge(c, a, r), edge(a, b, r));
+        if !(inside(b, c, ea) && inside(c, a, eb) && inside(a, b, ec)) {
+            continue;
+        }
+        let lam = [ea / t.area, eb / t.area, ec / t.area];
+        let w = if persp {
+            let q: Vec<f64> = lam.iter().zip(&t.eye).map(|(l, e)| l / e[2]).collect();
+            let sum: f64 = q.iter().sum();
+            if sum == 0.0 {
+                continue;
+            }
+            [q[0] / sum, q[1] / sum, q[2] / sum]
+        } else {
+            lam
+        };
+        let mut pe = [0.0; 3];
+        for (wi, e) in w.iter().zip(&t.eye) {
+            for k in 0..3 {
+                pe[k] += wi * e[k];
+            }
+        }
+        if pe[2] <= 0.0 {
+            continue;
+        }
+        let i = if persp { pe } else { [0.0, 0.0, pe[2]] };
+        let [s, tt] = p.st.unwrap_or([0.0, 0.0]);
+        let hit = Sample {
+            prim: p.index,
+            depth: pe[2],
+            p: pe,
+            n: *nn,
+            i,
+            s,
+            t: tt,
+            cs: p.cs,
+            os: p.os,
+        };
+        if best.as_ref().is_none_or(|b| hit.depth < b.depth) {
+            best = Some(hit);
+        }
+    }
+    best
+}

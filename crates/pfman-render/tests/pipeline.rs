@@ -1,0 +1,124 @@
+//! The pipeline against the reference renderer, its statistics and determinism.
+
+use std::path::Path;
+
+use pfman_diag::Files;
+use pfman_render::{Frame, Shaders, render};
+use pfman_scene::{Scene, parse_scene, parse_scene_file};
+use pfman_sim::Preset;
+
+fn fixture(name: &str) -> (Scene, Files) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/scenes")
+        .join(name);
+    let mut files = Files::new();
+    let scene = parse_scene_file(&path, &mut files).expect("fixture scene parses");
+    (scene, files)
+}
+
+fn scene_text(text: &str) -> (Scene, Files) {
+    let mut files = Files::new();
+    let id = files.add("test.rib", text);
+    let scene = parse_scene(id, text).expect("test scene parses");
+    (scene, files)
+}
+
+fn pixelflow() -> Preset {
+    Preset::by_name("pixelflow").expect("the pixelflow preset exists")
+}
+
+fn pipeline(scene: &Scene, files: &mut Files) -> Frame {
+    match render(scene, &Shaders::standard(), &pixelflow(), files) {
+        Ok(f) => f,
+        Err(ds) => panic!("render failed: {ds:?}"),
+    }
+}
+
+fn reference_diff(scene: &Scene, frame: &Frame) -> (u8, usize) {
+    let image =
+        pfman_ref::render(scene, &pfman_ref::ShaderSet::standard()).expect("reference renders");
+    let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
+    (c.max_diff, c.compared)
+}
+
+#[test]
+fn matte_sphere_under_a_distant_light_matches_the_reference() {
+    let (scene, mut files) = fixture("matte-sphere.rib");
+    let frame = pipeline(&scene, &mut files);
+    let (diff, compared) = reference_diff(&scene, &frame);
+    assert!(compared > 500, "too few pixels compared: {compared}");
+    assert!(diff <= 2, "largest difference {diff}/255 off silhouettes");
+    // the sphere is lit: some pixel is far from black
+    assert!(frame.rgb8.iter().any(|&v| v > 100));
+}
+
+#[test]
+fn colored_sphere_matches_the_reference() {
+    let (scene, mut files) = fixture("colored-sphere.rib");
+    let frame = pipeline(&scene, &mut files);
+    let (diff, compared) = reference_diff(&scene, &frame);
+    assert!(compared > 100, "too few pixels compared: {compared}");
+    assert!(diff <= 2, "largest difference {diff}/255 off silhouettes");
+}
+
+#[test]
+fn stats_name_exactly_the_shaders_the_scene_uses() {
+    let (scene, mut files) = fixture("matte-sphere.rib");
+    let frame = pipeline(&scene, &mut files);
+    let mut names = frame.stats.shaders_compiled.clone();
+    names.sort();
+    assert_eq!(names, ["distantlight", "matte"]);
+    assert_eq!(frame.stats.streams_emitted, 1);
+    assert!(frame.stats.light_runs > 0);
+    assert!(frame.stats.shade_cycles > 0);
+    assert!(frame.stats.simulated_seconds > 0.0);
+    assert!(frame.stats.regions_shaded <= frame.stats.regions);
+}
+
+#[test]
+fn without_lights_there_is_no_light_work() {
+    let (scene, mut files) = scene_text(
+        "Format 32 32 1\nProjection \"perspective\" \"fov\" [40]\nTranslate 0 0 5\nWorldBegin\n  Surface \"matte\"\n  Sphere 1 -1 1 360\nWorldEnd\n",
+    );
+    let frame = pipeline(&scene, &mut files);
+    assert_eq!(frame.stats.shaders_compiled, ["matte"]);
+    assert_eq!(frame.stats.light_runs, 0);
+    let (diff, _) = reference_diff(&scene, &frame);
+    assert!(diff <= 2, "largest difference {diff}/255");
+}
+
+#[test]
+fn two_renders_give_identical_bytes() {
+    let (scene, mut files) = fixture("matte-sphere.rib");
+    let a = pipeline(&scene, &mut files);
+    let b = pipeline(&scene, &mut files);
+    assert_eq!(a.rgb8, b.rgb8);
+    assert_eq!(a.stats.shade_cycles, b.stats.shade_cycles);
+}
+
+#[test]
+fn an_unknown_shader_says_where_it_looked() {
+    let (scene, mut files) = scene_text(
+        "Format 8 8 1\nWorldBegin\n  Surface \"nosuch\"\n  Sphere 1 -1 1 360\nWorldEnd\n",
+    );
+    let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
+    assert_eq!(ds.len(), 1);
+    assert_eq!(ds[0].code, "E0730");
+    assert!(ds[0].primary.is_some(), "the error points at the name");
+    assert!(ds[0].message.contains("nosuch"), "{}", ds[0].message);
+    assert!(
+        ds[0].message.contains("<builtin>/matte.pf"),
+        "{}",
+        ds[0].message
+    );
+}
+
+#[test]
+fn an_undeclared_parameter_lists_the_declared_ones() {
+    let (scene, mut files) = scene_text(
+        "Format 8 8 1\nWorldBegin\n  Surface \"matte\" \"Kx\" [1]\n  Sphere 1 -1 1 360\nWorldEnd\n",
+    );
+    let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
+    assert_eq!(ds[0].code, "E0731");
+    assert!(ds[0].message.contains("Ka, Kd"), "{}", ds[0].message);
+}
