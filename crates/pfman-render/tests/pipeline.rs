@@ -122,3 +122,27 @@ fn an_undeclared_parameter_lists_the_declared_ones() {
     assert_eq!(ds[0].code, "E0731");
     assert!(ds[0].message.contains("Ka, Kd"), "{}", ds[0].message);
 }
+
+#[test]
+fn the_demo_scene_matches_the_reference() {
+    // polygons, three standard surfaces and all four light types
+    let (scene, mut files) = fixture("demo.rib");
+    let frame = pipeline(&scene, &mut files);
+    let (diff, compared) = reference_diff(&scene, &frame);
+    assert!(compared > 10_000, "too few pixels compared: {compared}");
+    assert!(diff <= 2, "largest difference {diff}/255 off silhouettes");
+    let mut names = frame.stats.shaders_compiled.clone();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "ambientlight",
+            "distantlight",
+            "matte",
+            "metal",
+            "plastic",
+            "pointlight",
+            "spotlight"
+        ]
+    );
+}
