@@ -37,6 +37,7 @@ pub fn all_diagnostic_codes() -> Vec<&'static str> {
     all.extend_from_slice(pfman_sim::DIAGNOSTIC_CODES);
     all.extend_from_slice(pfman_codegen::DIAGNOSTIC_CODES);
     all.extend_from_slice(pfman_hir::DIAGNOSTIC_CODES);
+    all.extend_from_slice(pfman_render::DIAGNOSTIC_CODES);
     all.extend_from_slice(DIAGNOSTIC_CODES);
     all.sort_unstable();
     all.dedup();

@@ -16,6 +16,7 @@ use pfman_diag::{Diagnostic, Files};
 mod check;
 mod emit;
 mod run;
+mod simulate;
 
 #[derive(Parser)]
 #[command(
@@ -36,6 +37,8 @@ enum Command {
     Run(run::RunArgs),
     /// Compile a shading function and print its instruction stream.
     Emit(emit::EmitArgs),
+    /// Render a scene (.rib) on the simulated PixelFlow array to a PNG.
+    Simulate(simulate::SimulateArgs),
 }
 
 fn main() -> ExitCode {
@@ -47,6 +50,7 @@ fn main() -> ExitCode {
         Command::Check(args) => check::main(args),
         Command::Run(args) => run::main(args),
         Command::Emit(args) => emit::main(args),
+        Command::Simulate(args) => simulate::main(args),
     }
 }
 

@@ -1,5 +1,6 @@
 //! The binding errors of the pipeline (E0730–E0739; the rest of E07xx belongs to
-//! `pfman-scene`).
+//! `pfman-scene`). A stream the simulator rejects (a code generator bug) is
+//! reported with the simulator's own E08xx code.
 
 /// A shader name found in no file or folder searched.
 pub const UNKNOWN_SHADER: &str = "E0730";
@@ -11,8 +12,6 @@ pub const BAD_VALUE: &str = "E0732";
 pub const WRONG_KIND: &str = "E0733";
 /// A primitive variable the pipeline does not bind yet (not `constant`).
 pub const VARYING_PRIMVAR: &str = "E0734";
-/// The simulator rejected an emitted stream (a code generator bug).
-pub const STREAM_REJECTED: &str = "E0735";
 
 /// Every code this crate can emit.
 pub const DIAGNOSTIC_CODES: &[&str] = &[
@@ -21,5 +20,4 @@ pub const DIAGNOSTIC_CODES: &[&str] = &[
     BAD_VALUE,
     WRONG_KIND,
     VARYING_PRIMVAR,
-    STREAM_REJECTED,
 ];

@@ -450,9 +450,10 @@ fn shade_region(
                         es.iter()
                             .map(|e| {
                                 Diagnostic::error(
-                                    codes::STREAM_REJECTED,
+                                    e.code,
                                     format!(
-                                        "the simulator rejected the stream emitted for primitive {prim}: {e:?}"
+                                        "the simulator rejected the stream emitted for primitive {prim} at instruction {}: {}",
+                                        e.index, e.message
                                     ),
                                 )
                                 .with_help("this is a code generator bug: please report it with the scene")

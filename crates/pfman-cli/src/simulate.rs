@@ -1,0 +1,190 @@
+//! `pfman simulate [SCENE.rib] [-o OUT.png] [--preset NAME] [--stats]
+//! [--stats-format json]`: renders a scene with the PixelFlow pipeline
+//! (`pfman-render`) on the simulated array and writes the image as a PNG. With no
+//! scene, renders the built-in demo (`fixtures/scenes/demo.rib`, embedded, with the
+//! standard shaders) to `pfman.png`.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use pfman_diag::{Diagnostic, Files, render_human};
+use pfman_render::{Frame, Shaders, Stats};
+use pfman_sim::codes::E_OUTPUT;
+
+/// The built-in demo scene.
+const DEMO: &str = include_str!("../../../fixtures/scenes/demo.rib");
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum StatsFormat {
+    Human,
+    Json,
+}
+
+#[derive(clap::Args)]
+pub struct SimulateArgs {
+    /// The scene (.rib); without one, the built-in demo.
+    pub scene: Option<PathBuf>,
+    /// The PNG to write (default: the scene's name with .png, or pfman.png).
+    #[arg(short = 'o', long = "output", value_name = "FILE.png")]
+    pub output: Option<PathBuf>,
+    /// Machine preset: pixelflow or pxpl5.
+    #[arg(long, default_value = "pixelflow")]
+    pub preset: String,
+    /// Print what the render cost (shaders compiled, instructions, cycles, time).
+    #[arg(long)]
+    pub stats: bool,
+    /// How --stats prints: human or json (json implies --stats).
+    #[arg(long, value_enum, value_name = "FORMAT")]
+    pub stats_format: Option<StatsFormat>,
+}
+
+fn fail(files: &Files, diags: &[Diagnostic]) -> ExitCode {
+    let mut err = std::io::stderr().lock();
+    for d in diags {
+        let _ = write!(err, "{}", render_human(files, d, false));
+    }
+    ExitCode::FAILURE
+}
+
+pub fn main(args: SimulateArgs) -> ExitCode {
+    let mut files = Files::new();
+    match run(&args, &mut files) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(diags) => fail(&files, &diags),
+    }
+}
+
+fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
+    let preset = pfman_cli::preset_named(&args.preset).map_err(|d| vec![*d])?;
+    let (scene, default_out) = match &args.scene {
+        Some(path) => (
+            pfman_scene::parse_scene_file(path, files)?,
+            path.with_extension("png"),
+        ),
+        None => {
+            let id = files.add("<builtin>/demo.rib", DEMO);
+            (
+                pfman_scene::parse_scene(id, DEMO)?,
+                PathBuf::from("pfman.png"),
+            )
+        }
+    };
+    let shaders = match &args.scene {
+        Some(_) => Shaders::for_scene(&scene),
+        None => Shaders::standard(),
+    };
+    let frame = pfman_render::render(&scene, &shaders, &preset, files)?;
+    let out = args.output.clone().unwrap_or(default_out);
+    write_png(&out, &frame).map_err(|m| {
+        vec![
+            Diagnostic::error(E_OUTPUT, format!("cannot write {}: {m}", out.display())).with_help(
+                "check that the folder exists and is writable, or choose another path with -o",
+            ),
+        ]
+    })?;
+    let format = args
+        .stats_format
+        .or(args.stats.then_some(StatsFormat::Human));
+    let mut stdout = std::io::stdout().lock();
+    let text = match format {
+        Some(StatsFormat::Json) => stats_json(&frame),
+        Some(StatsFormat::Human) => {
+            format!(
+                "wrote {} ({}x{})\n{}",
+                out.display(),
+                frame.width,
+                frame.height,
+                stats_human(&frame.stats)
+            )
+        }
+        None => format!(
+            "wrote {} ({}x{})\n",
+            out.display(),
+            frame.width,
+            frame.height
+        ),
+    };
+    // a closed pipe is not an error worth reporting
+    let _ = stdout.write_all(text.as_bytes());
+    Ok(())
+}
+
+fn write_png(path: &Path, frame: &Frame) -> Result<(), String> {
+    let f = std::fs::File::create(path).map_err(|e| e.to_string())?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(f), frame.width, frame.height);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut w = enc.write_header().map_err(|e| e.to_string())?;
+    w.write_image_data(&frame.rgb8).map_err(|e| e.to_string())?;
+    w.finish().map_err(|e| e.to_string())
+}
+
+fn stats_human(s: &Stats) -> String {
+    format!(
+        "shaders compiled:   {} ({})\n\
+         functions compiled: {}\n\
+         streams emitted:    {}\n\
+         regions shaded:     {} of {}\n\
+         instructions:       {}\n\
+         shading cycles:     {}\n\
+         light runs:         {}\n\
+         peak pixel memory:  {} bits\n\
+         simulated time:     {:.6} s at {} Hz ({})\n\
+         host time:          {:.3} s\n",
+        s.shaders_compiled.len(),
+        s.shaders_compiled.join(", "),
+        s.functions_compiled,
+        s.streams_emitted,
+        s.regions_shaded,
+        s.regions,
+        s.instructions,
+        s.shade_cycles,
+        s.light_runs,
+        s.peak_bits,
+        s.simulated_seconds,
+        s.clock_hz,
+        s.preset,
+        s.host_seconds,
+    )
+}
+
+fn json_string(s: &str) -> String {
+    let mut out = String::from("\"");
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            c if (c as u32) < 0x20 => out.push_str(&format!("\\u{:04x}", c as u32)),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+fn stats_json(frame: &Frame) -> String {
+    let s = &frame.stats;
+    let names: Vec<String> = s.shaders_compiled.iter().map(|n| json_string(n)).collect();
+    format!(
+        "{{\"width\":{},\"height\":{},\"preset\":{},\"clock_hz\":{},\"shaders_compiled\":[{}],\
+         \"functions_compiled\":{},\"streams_emitted\":{},\"regions\":{},\"regions_shaded\":{},\
+         \"instructions\":{},\"cycles\":{{\"shade\":{}}},\"light_runs\":{},\"peak_bits\":{},\
+         \"simulated_seconds\":{},\"host_seconds\":{}}}\n",
+        frame.width,
+        frame.height,
+        json_string(&s.preset),
+        s.clock_hz,
+        names.join(","),
+        s.functions_compiled,
+        s.streams_emitted,
+        s.regions,
+        s.regions_shaded,
+        s.instructions,
+        s.shade_cycles,
+        s.light_runs,
+        s.peak_bits,
+        s.simulated_seconds,
+        s.host_seconds,
+    )
+}
