@@ -218,6 +218,7 @@ pub fn render(
         files,
         ids: Vec::new(),
         units: BTreeMap::new(),
+        defaults: BTreeMap::new(),
         stats: &mut stats,
     };
     let layout = ContextLayout::standard();
@@ -492,7 +493,44 @@ struct Binder<'a> {
     files: &'a mut Files,
     ids: Vec<(SourceFile, FileId)>,
     units: BTreeMap<String, CompiledUnit>,
+    /// Each unit's parameter defaults by name (folded constants, flattened).
+    defaults: BTreeMap<String, BTreeMap<String, Vec<f64>>>,
     stats: &'a mut Stats,
+}
+
+/// A folded constant's numbers, row-major.
+fn flatten(v: &pfman_hir::consteval::ConstVal, out: &mut Vec<f64>) -> Option<()> {
+    match v {
+        pfman_hir::consteval::ConstVal::Array(items) => {
+            for i in items {
+                flatten(i, out)?;
+            }
+        }
+        leaf => out.push(f64::from(leaf.as_f32()?)),
+    }
+    Some(())
+}
+
+/// The defaults of function `index` of `file` that fold to constants.
+fn defaults_of(db: &Database, file: SourceFile, index: u32) -> BTreeMap<String, Vec<f64>> {
+    let env = pfman_hir::queries::file_env(db, file);
+    let mut out = BTreeMap::new();
+    if let Some(pfman_hir::item_tree::Item::Function(fi)) = pfman_hir::queries::item_tree(db, file)
+        .items
+        .get(index as usize)
+    {
+        for p in &fi.params {
+            let Some(d) = &p.default else { continue };
+            let Ok(v) = pfman_hir::consteval::eval(d, &|n| env.const_value(n)) else {
+                continue;
+            };
+            let mut nums = Vec::new();
+            if flatten(&v, &mut nums).is_some() {
+                out.insert(p.name.clone(), nums);
+            }
+        }
+    }
+    out
 }
 
 impl Binder<'_> {
@@ -542,6 +580,8 @@ impl Binder<'_> {
             self.stats.shaders_compiled.push(sref.name.clone());
             self.stats.functions_compiled += unit.functions().len();
             self.units.insert(sref.name.clone(), unit);
+            self.defaults
+                .insert(sref.name.clone(), defaults_of(self.db, file, index));
         }
         let unit = self.units.get(&sref.name).ok_or_else(Vec::new)?;
         if unit.kind != Some(kind) {
@@ -655,6 +695,20 @@ impl Binder<'_> {
                     .at_with(given.value_span.clone(), "this value")
                     .with_help(format!("give exactly {want} number{}", if want == 1 { "" } else { "s" })),
                 ),
+            }
+        }
+        // defaults are carried to eye space like given values (docs/rendering.md)
+        let defaults = self.defaults.get(&sref.name);
+        for p in params.iter().filter(|p| !p.is_rc) {
+            let moves = p
+                .attrs
+                .iter()
+                .any(|a| !matches!(a, Attr::TransformAsTexture));
+            if moves
+                && !args.contains_key(&p.name)
+                && let Some(d) = defaults.and_then(|d| d.get(&p.name))
+            {
+                args.insert(p.name.clone(), transform(&p.attrs, d, to_eye));
             }
         }
         if errors.is_empty() {

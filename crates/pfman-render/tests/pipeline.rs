@@ -146,3 +146,16 @@ fn the_demo_scene_matches_the_reference() {
         ]
     );
 }
+
+#[test]
+fn light_defaults_are_carried_to_eye_space() {
+    // distantlight's default from/to are points in the light's space: with the
+    // camera turned, the light arrives from the side in eye space
+    let (scene, mut files) = scene_text(
+        "Format 48 48 1\nProjection \"perspective\" \"fov\" [40]\nTranslate 0 0 5\nRotate 60 0 1 0\nWorldBegin\n  LightSource \"distantlight\" 1\n  Surface \"matte\"\n  Sphere 1 -1 1 360\nWorldEnd\n",
+    );
+    let frame = pipeline(&scene, &mut files);
+    let (diff, compared) = reference_diff(&scene, &frame);
+    assert!(compared > 200, "too few pixels compared: {compared}");
+    assert!(diff <= 2, "largest difference {diff}/255 off silhouettes");
+}
