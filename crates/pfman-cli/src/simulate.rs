@@ -127,6 +127,7 @@ fn stats_human(s: &Stats) -> String {
          streams emitted:    {}\n\
          regions shaded:     {} of {}\n\
          instructions:       {}\n\
+         select cycles:      {}\n\
          shading cycles:     {}\n\
          light runs:         {}\n\
          peak pixel memory:  {} bits\n\
@@ -139,6 +140,7 @@ fn stats_human(s: &Stats) -> String {
         s.regions_shaded,
         s.regions,
         s.instructions,
+        s.select_cycles,
         s.shade_cycles,
         s.light_runs,
         s.peak_bits,
@@ -169,7 +171,7 @@ fn stats_json(frame: &Frame) -> String {
     format!(
         "{{\"width\":{},\"height\":{},\"preset\":{},\"clock_hz\":{},\"shaders_compiled\":[{}],\
          \"functions_compiled\":{},\"streams_emitted\":{},\"regions\":{},\"regions_shaded\":{},\
-         \"instructions\":{},\"cycles\":{{\"shade\":{}}},\"light_runs\":{},\"peak_bits\":{},\
+         \"instructions\":{},\"cycles\":{{\"select\":{},\"shade\":{}}},\"light_runs\":{},\"peak_bits\":{},\
          \"simulated_seconds\":{},\"host_seconds\":{}}}\n",
         frame.width,
         frame.height,
@@ -181,6 +183,7 @@ fn stats_json(frame: &Frame) -> String {
         s.regions,
         s.regions_shaded,
         s.instructions,
+        s.select_cycles,
         s.shade_cycles,
         s.light_runs,
         s.peak_bits,

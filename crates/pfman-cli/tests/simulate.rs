@@ -67,6 +67,7 @@ fn json_stats_name_exactly_the_shaders_the_scene_uses() {
     );
     assert_eq!(v["streams_emitted"], 1);
     assert!(v["cycles"]["shade"].as_u64().is_some_and(|c| c > 0));
+    assert!(v["cycles"]["select"].as_u64().is_some_and(|c| c > 0));
     assert!(v["simulated_seconds"].as_f64().is_some_and(|s| s > 0.0));
     assert_eq!(read_png(&out).0, 64);
 }

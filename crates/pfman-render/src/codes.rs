@@ -12,7 +12,6 @@ pub const BAD_VALUE: &str = "E0732";
 pub const WRONG_KIND: &str = "E0733";
 /// A primitive variable the pipeline does not bind yet (not `constant`).
 pub const VARYING_PRIMVAR: &str = "E0734";
-
 /// Every code this crate can emit.
 pub const DIAGNOSTIC_CODES: &[&str] = &[
     UNKNOWN_SHADER,

@@ -10,14 +10,16 @@
 //!   binds the scene's surfaces and lights to compiled units (only the shaders the
 //!   scene names are compiled), cuts the image into regions of the preset's array
 //!   size, and per region and sample writes the G-buffer, runs each shader instance
-//!   present with the enable flags of its own pixels, and reads `px_rc_ci` back.
+//!   present with the enable flags of its own pixels (selected on the array by a
+//!   compare on the G-buffer's surface-id field and an `en.and`), and reads
+//!   `px_rc_ci` back.
 //! - [`Frame`]: the RGB8 image and [`Stats`].
 //! - [`DIAGNOSTIC_CODES`]: the binding errors E0730–E0734 ([`codes`]).
 //!
 //! The stages are described in `docs/pipeline.md`. Rasterization (coverage,
 //! depth and the interpolated context per PE) is done on the host for now and
-//! written into pixel memory with [`pfman_sim::Region::write`]; only shading runs
-//! as instruction streams. Spheres and polygons are rasterized; primitive
+//! written into pixel memory with [`pfman_sim::Region::write`] (its cycles are not
+//! counted yet); selection and shading run as instruction streams. Spheres and polygons are rasterized; primitive
 //! variables other than `constant` ones are not bound yet (E0734).
 //!
 //! # Invariants
@@ -37,7 +39,7 @@ use pfman_hir::env::rc_param;
 use pfman_hir::hir::{Attr, ShadingKind};
 use pfman_hir::{Database, Program, SourceFile};
 use pfman_scene::{Matrix, Scene, ShaderRef};
-use pfman_sim::{Preset, Region, RunOptions, Stream};
+use pfman_sim::{CmpOp, Field, FixedFmt, Imm, Instr, Operand, Preset, Region, RunOptions, Stream};
 
 pub use codes::DIAGNOSTIC_CODES;
 pub use raster::Sample;
@@ -158,6 +160,9 @@ pub struct Stats {
     /// Cycles spent by shading runs (surface code and the light code inlined
     /// into it).
     pub shade_cycles: u64,
+    /// Cycles spent selecting each instance's pixels (a compare on the surface id,
+    /// an `en.and`) and clearing their `px_rc_ci`.
+    pub select_cycles: u64,
     /// Light-shader bodies emitted into surface streams (0 without lights).
     pub light_runs: u64,
     /// Regions cut from the image, and those shaded (touched by a primitive).
@@ -183,6 +188,10 @@ pub struct Frame {
     pub rgb8: Vec<u8>,
     pub stats: Stats,
 }
+
+/// Bits of the G-buffer's surface-id field (`u.fixed<32,0>`: 0 = no primitive,
+/// primitive index + 1 otherwise; a scene cannot hold 2³² primitives in memory).
+const SURFACE_ID_BITS: u32 = 32;
 
 /// A surface instance: one primitive's surface shader with its bound values.
 struct Instance {
@@ -221,7 +230,14 @@ pub fn render(
         defaults: BTreeMap::new(),
         stats: &mut stats,
     };
-    let layout = ContextLayout::standard();
+    let mut layout = ContextLayout::standard();
+    let id_at = layout.end();
+    layout
+        .reserved
+        .push((id_at, SURFACE_ID_BITS, "surface id".to_string()));
+    layout
+        .reserved
+        .push((id_at + SURFACE_ID_BITS, 1, "surface match".to_string()));
     let w2e = scene.camera.world_to_camera;
 
     // lights, bound once each
@@ -357,7 +373,8 @@ pub fn render(
             rgb8.push(quantize8(c / per, cam.exposure));
         }
     }
-    stats.simulated_seconds = stats.shade_cycles as f64 / preset.clock_hz.max(1) as f64;
+    stats.simulated_seconds =
+        (stats.shade_cycles + stats.select_cycles) as f64 / preset.clock_hz.max(1) as f64;
     stats.host_seconds = started.elapsed().as_secs_f64();
     Ok(Frame {
         width: w,
@@ -400,6 +417,9 @@ fn shade_region(
     ];
     let ctx_fields: Vec<Vec<pfman_sim::Field>> = names.iter().map(|n| field(n)).collect();
     let ci = field("px_rc_ci");
+    let id_at = c.layout.end() - SURFACE_ID_BITS - 1;
+    let id_field = Field::fixed(id_at, FixedFmt::u(SURFACE_ID_BITS, 0));
+    let match_field = Field::flag(id_at + SURFACE_ID_BITS);
     let mut region = Region::new(c.preset, (i64::from(x0), i64::from(y0)));
     for b in 0..sy {
         for a in 0..sx {
@@ -415,8 +435,10 @@ fn shade_region(
                         f64::from(py) + (f64::from(b) + 0.5) / f64::from(sy),
                     ];
                     let Some(s) = raster::nearest(c.prepared, touching, c.cam, r) else {
+                        region.write(pe, id_field, 0);
                         continue;
                     };
+                    region.write(pe, id_field, s.prim as u64 + 1);
                     let values: [&[f64]; 7] = [&s.p, &s.n, &s.i, &[s.s], &[s.t], &s.cs, &s.os];
                     for (fs, vs) in ctx_fields.iter().zip(values) {
                         for (f, v) in fs.iter().zip(vs) {
@@ -436,31 +458,30 @@ fn shade_region(
                 let Some(inst) = c.instances.get(prim) else {
                     continue;
                 };
-                for (pe, id) in ids.iter().enumerate() {
-                    region.set_enabled(pe, *id == Some(prim));
-                }
+                // select the instance's pixels on the array: en.all; eq match,
+                // id, #k; en.and match; then clear px_rc_ci where enabled
+                let mut select = vec![
+                    Instr::EnAll,
+                    Instr::Cmp {
+                        op: CmpOp::Eq,
+                        d: match_field,
+                        a: Operand::Field(id_field),
+                        b: Operand::Imm(Imm::int(prim as i64 + 1)),
+                    },
+                    Instr::EnAnd { f: match_field },
+                ];
                 for f in &ci {
-                    for (pe, id) in ids.iter().enumerate() {
-                        if *id == Some(prim) {
-                            region.write(pe, *f, 0);
-                        }
-                    }
+                    select.push(Instr::Mov {
+                        d: *f,
+                        a: Operand::Imm(Imm::real(0.0)),
+                    });
                 }
+                let sel = pfman_sim::run(&Stream::new(select), &mut region, &RunOptions::default())
+                    .map_err(|es| rejected(&es, prim))?;
+                stats.instructions += sel.instructions;
+                stats.select_cycles += sel.cycles;
                 let report = pfman_sim::run(&inst.emitted, &mut region, &RunOptions::default())
-                    .map_err(|es| {
-                        es.iter()
-                            .map(|e| {
-                                Diagnostic::error(
-                                    e.code,
-                                    format!(
-                                        "the simulator rejected the stream emitted for primitive {prim} at instruction {}: {}",
-                                        e.index, e.message
-                                    ),
-                                )
-                                .with_help("this is a code generator bug: please report it with the scene")
-                            })
-                            .collect::<Vec<_>>()
-                    })?;
+                    .map_err(|es| rejected(&es, prim))?;
                 stats.instructions += report.instructions;
                 stats.shade_cycles += report.cycles;
                 for (pe, id) in ids.iter().enumerate() {
@@ -482,6 +503,23 @@ fn shade_region(
         }
     }
     Ok(())
+}
+
+/// The diagnostics of a stream the simulator rejected (a pipeline or code
+/// generator bug), with the simulator's own codes.
+fn rejected(es: &[pfman_sim::StreamError], prim: usize) -> Vec<Diagnostic> {
+    es.iter()
+        .map(|e| {
+            Diagnostic::error(
+                e.code,
+                format!(
+                    "the simulator rejected a stream for primitive {prim} at instruction {}: {}",
+                    e.index, e.message
+                ),
+            )
+            .with_help("this is a pipeline or code generator bug: please report it with the scene")
+        })
+        .collect()
 }
 
 /// Finds, compiles and binds shaders; keeps each unit compiled once.

@@ -71,6 +71,10 @@ fn stats_name_exactly_the_shaders_the_scene_uses() {
     assert_eq!(frame.stats.streams_emitted, 1);
     assert!(frame.stats.light_runs > 0);
     assert!(frame.stats.shade_cycles > 0);
+    assert!(
+        frame.stats.select_cycles > 0,
+        "instances are selected on the array"
+    );
     assert!(frame.stats.simulated_seconds > 0.0);
     assert!(frame.stats.regions_shaded <= frame.stats.regions);
 }
