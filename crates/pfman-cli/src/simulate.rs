@@ -127,6 +127,7 @@ fn stats_human(s: &Stats) -> String {
          streams emitted:    {}\n\
          regions shaded:     {} of {}\n\
          instructions:       {}\n\
+         raster cycles:      {} (host rasterization, cost-table estimate)\n\
          select cycles:      {}\n\
          shading cycles:     {}\n\
          light runs:         {}\n\
@@ -140,6 +141,7 @@ fn stats_human(s: &Stats) -> String {
         s.regions_shaded,
         s.regions,
         s.instructions,
+        s.raster_cycles,
         s.select_cycles,
         s.shade_cycles,
         s.light_runs,
@@ -171,7 +173,7 @@ fn stats_json(frame: &Frame) -> String {
     format!(
         "{{\"width\":{},\"height\":{},\"preset\":{},\"clock_hz\":{},\"shaders_compiled\":[{}],\
          \"functions_compiled\":{},\"streams_emitted\":{},\"regions\":{},\"regions_shaded\":{},\
-         \"instructions\":{},\"cycles\":{{\"select\":{},\"shade\":{}}},\"light_runs\":{},\"peak_bits\":{},\
+         \"instructions\":{},\"cycles\":{{\"raster\":{},\"select\":{},\"shade\":{}}},\"light_runs\":{},\"peak_bits\":{},\
          \"simulated_seconds\":{},\"host_seconds\":{}}}\n",
         frame.width,
         frame.height,
@@ -183,6 +185,7 @@ fn stats_json(frame: &Frame) -> String {
         s.regions,
         s.regions_shaded,
         s.instructions,
+        s.raster_cycles,
         s.select_cycles,
         s.shade_cycles,
         s.light_runs,

@@ -160,6 +160,10 @@ pub struct Stats {
     /// Cycles spent by shading runs (surface code and the light code inlined
     /// into it).
     pub shade_cycles: u64,
+    /// Cycles the host rasterization stands for: the cost-table cycles of the
+    /// `lin`/`quad` evaluations, compares and enable operations it replaces, per
+    /// primitive touching a region, per sample (`docs/pipeline.md`); not run.
+    pub raster_cycles: u64,
     /// Cycles spent selecting each instance's pixels (a compare on the surface id,
     /// an `en.and`) and clearing their `px_rc_ci`.
     pub select_cycles: u64,
@@ -421,8 +425,16 @@ fn shade_region(
     let id_field = Field::fixed(id_at, FixedFmt::u(SURFACE_ID_BITS, 0));
     let match_field = Field::flag(id_at + SURFACE_ID_BITS);
     let mut region = Region::new(c.preset, (i64::from(x0), i64::from(y0)));
+    // what rasterizing these primitives costs on the array, per sample
+    let raster_per_sample: u64 = touching
+        .iter()
+        .filter_map(|&k| c.prepared.get(k))
+        .flat_map(raster::stand_in)
+        .map(|i| pfman_sim::cost(&i, c.preset))
+        .sum();
     for b in 0..sy {
         for a in 0..sx {
+            stats.raster_cycles += raster_per_sample;
             // the surface id of each PE (None: no primitive), from host rasterization
             let mut ids: Vec<Option<usize>> = vec![None; region.pes()];
             for py in y0..y1 {

@@ -3,6 +3,7 @@
 //! perspective-correct interpolation), and which regions a primitive can touch.
 
 use pfman_scene::{Camera, Class, Geometry, Matrix, Primitive, Projection, Scene};
+use pfman_sim::{CmpOp, Field, FixedFmt, FloatFmt, Imm, Instr, Operand};
 
 /// Primitive variables the rasterizer consumes itself (not shader parameters).
 pub(crate) const BUILTIN_VARS: &[&str] = &["P"];
@@ -384,3 +385,138 @@ fn polygon(p: &Prepared<'_>, cam: &Camera, r: [f64; 2]) -> Option<Sample> {
     }
     best
 }
+
+/// The instructions host rasterization stands for, for one primitive in one
+/// region and sample, as `docs/pipeline.md` lists them; their cost is counted
+/// with the simulator's cost table (the instructions are not run: the host
+/// computes the same values). The addresses are placeholders: costs depend only
+/// on formats.
+pub(crate) fn stand_in(p: &Prepared<'_>) -> Vec<Instr> {
+    let e = Field::fixed(0, FixedFmt::s(31, -8));
+    let z = Field::fixed(32, FixedFmt::s(31, -16));
+    let zbuf = Field::fixed(64, FixedFmt::s(31, -16));
+    let id = Field::fixed(96, FixedFmt::u(32, 0));
+    let flag = Field::flag(128);
+    let num = Field::fixed(129, FixedFmt::s(31, -16));
+    let f = Field::float(161, FloatFmt::SINGLE);
+    let wf = Field::float(193, FloatFmt::SINGLE);
+    let zero = || Operand::Imm(Imm::int(0));
+    let lin = |d| Instr::Lin {
+        d,
+        coef: [Imm::int(0), Imm::int(0), Imm::int(0)],
+    };
+    let quad = |d| Instr::Quad {
+        d,
+        coef: [Imm::int(0); 6],
+    };
+    // the nearest-hit test and the writes of a winner
+    let depth_test = [
+        Instr::Cmp {
+            op: CmpOp::Lt,
+            d: flag,
+            a: Operand::Field(z),
+            b: Operand::Field(zbuf),
+        },
+        Instr::EnAnd { f: flag },
+        Instr::Mov {
+            d: zbuf,
+            a: Operand::Field(z),
+        },
+        Instr::Mov {
+            d: id,
+            a: Operand::Imm(Imm::int(0)),
+        },
+    ];
+    let mut v = Vec::new();
+    match p.prim.geometry {
+        Geometry::Sphere { .. } => {
+            // coverage: the ray's discriminant, a quadratic in x, y
+            v.push(quad(e));
+            v.push(Instr::Cmp {
+                op: CmpOp::Ge,
+                d: flag,
+                a: Operand::Field(e),
+                b: zero(),
+            });
+            v.push(Instr::EnAnd { f: flag });
+            // depth: the nearer root
+            v.push(Instr::Cvt {
+                d: f,
+                a: Operand::Field(e),
+                mode: pfman_sim::CvtMode::Round,
+            });
+            v.push(Instr::Un {
+                op: pfman_sim::UnOp::Sqrt,
+                d: f,
+                a: Operand::Field(f),
+            });
+            v.push(quad(z));
+            v.extend(depth_test.iter().cloned());
+            // the context: 17 singles, each a quadratic plus the root's share
+            for _ in 0..CONTEXT_SINGLES {
+                v.push(quad(num));
+                v.push(Instr::Cvt {
+                    d: wf,
+                    a: Operand::Field(num),
+                    mode: pfman_sim::CvtMode::Round,
+                });
+                v.push(Instr::Bin {
+                    op: pfman_sim::BinOp::Add,
+                    d: wf,
+                    a: Operand::Field(wf),
+                    b: Operand::Field(f),
+                });
+            }
+            v.push(Instr::EnAll);
+        }
+        _ => {
+            for _ in &p.tris {
+                // coverage: three edge functions
+                for _ in 0..3 {
+                    v.push(lin(e));
+                    v.push(Instr::Cmp {
+                        op: CmpOp::Ge,
+                        d: flag,
+                        a: Operand::Field(e),
+                        b: zero(),
+                    });
+                    v.push(Instr::EnAnd { f: flag });
+                }
+                // depth: 1/z is linear in screen space; z = 1 / (1/z)
+                v.push(lin(z));
+                v.push(Instr::Cvt {
+                    d: f,
+                    a: Operand::Field(z),
+                    mode: pfman_sim::CvtMode::Round,
+                });
+                v.push(Instr::Bin {
+                    op: pfman_sim::BinOp::Div,
+                    d: f,
+                    a: Operand::Imm(Imm::real(1.0)),
+                    b: Operand::Field(f),
+                });
+                v.extend(depth_test.iter().cloned());
+                // the context, perspective-correct: (value/z) linear, times z
+                for _ in 0..CONTEXT_SINGLES {
+                    v.push(lin(num));
+                    v.push(Instr::Cvt {
+                        d: wf,
+                        a: Operand::Field(num),
+                        mode: pfman_sim::CvtMode::Round,
+                    });
+                    v.push(Instr::Bin {
+                        op: pfman_sim::BinOp::Mul,
+                        d: wf,
+                        a: Operand::Field(wf),
+                        b: Operand::Field(f),
+                    });
+                }
+                v.push(Instr::EnAll);
+            }
+        }
+    }
+    v
+}
+
+/// Singles of the context the rasterizer writes: P, N, I (3 each), s, t, Cs, Os.
+const CONTEXT_SINGLES: usize = 17;

@@ -163,3 +163,31 @@ fn light_defaults_are_carried_to_eye_space() {
     assert!(compared > 200, "too few pixels compared: {compared}");
     assert!(diff <= 2, "largest difference {diff}/255 off silhouettes");
 }
+
+#[test]
+fn an_empty_world_shades_no_region_and_is_black() {
+    let (scene, mut files) =
+        scene_text("Format 40 20 1\nWorldBegin\n  LightSource \"distantlight\" 1\nWorldEnd\n");
+    let frame = pipeline(&scene, &mut files);
+    assert_eq!(frame.stats.regions, 1);
+    assert_eq!(frame.stats.regions_shaded, 0);
+    assert_eq!(frame.stats.raster_cycles, 0);
+    assert_eq!(frame.stats.shade_cycles, 0);
+    assert_eq!(frame.stats.streams_emitted, 0);
+    assert_eq!(frame.rgb8.len(), 40 * 20 * 3);
+    assert!(frame.rgb8.iter().all(|&v| v == 0));
+}
+
+#[test]
+fn regions_no_primitive_touches_are_skipped() {
+    // a small sphere in the top-left corner of a frame wider than one region
+    let (scene, mut files) = scene_text(
+        "Format 300 140 1\nProjection \"perspective\" \"fov\" [40]\nTranslate -1.5 0.5 5\nWorldBegin\n  Surface \"constant\"\n  Sphere 0.2 -0.2 0.2 360\nWorldEnd\n",
+    );
+    let frame = pipeline(&scene, &mut files);
+    assert!(frame.stats.regions > 1);
+    assert!(frame.stats.regions_shaded >= 1);
+    assert!(frame.stats.regions_shaded < frame.stats.regions);
+    let (diff, _) = reference_diff(&scene, &frame);
+    assert!(diff <= 2, "largest difference {diff}/255");
+}
