@@ -19,8 +19,10 @@
 //! The stages are described in `docs/pipeline.md`. Rasterization (coverage,
 //! depth and the interpolated context per PE) is done on the host for now and
 //! written into pixel memory with [`pfman_sim::Region::write`] (its cycles are not
-//! counted yet); selection and shading run as instruction streams. Spheres and polygons are rasterized; primitive
-//! variables other than `constant` ones are not bound yet (E0734).
+//! counted yet); selection and shading run as instruction streams. Spheres and polygons are rasterized, with
+//! per-vertex `Cs`, `Os`, `N`, `st`, `s`, `t` interpolated by their class; a
+//! non-constant primitive variable naming a shader parameter is not bound yet
+//! (E0734).
 //!
 //! # Invariants
 //! Nothing panics on a scene or a shader: every problem is a coded diagnostic.
@@ -267,9 +269,36 @@ pub fn render(
     let mut surface_args: Vec<Option<(String, UniformArgs, Vec<usize>)>> = Vec::new();
     for prim in &scene.primitives {
         let sref = scene.surface_of(prim).unwrap_or(&default_surface);
+        let to_eye = w2e.mul(&prim.object_to_world);
+        match binder.bind_surface(sref, &to_eye, prim) {
+            Ok(args) => surface_args.push(Some((
+                sref.name.clone(),
+                args,
+                prim.attributes.lights.iter().map(|l| l.0).collect(),
+            ))),
+            Err(d) => {
+                errors.extend(d);
+                surface_args.push(None);
+            }
+        }
+        // a varying primitive variable that names a shader parameter would need a
+        // per-pixel parameter: not bound yet
+        let declared: Vec<String> = binder
+            .units
+            .get(&sref.name)
+            .and_then(|u| u.signature())
+            .map(|sig| {
+                sig.params
+                    .iter()
+                    .filter(|p| !p.is_rc)
+                    .map(|p| p.name.clone())
+                    .collect()
+            })
+            .unwrap_or_default();
         for v in &prim.vars {
             if v.class != pfman_scene::Class::Constant
                 && !raster::BUILTIN_VARS.contains(&v.param.name.as_str())
+                && declared.contains(&v.param.name)
             {
                 errors.push(
                     Diagnostic::error(
@@ -283,18 +312,6 @@ pub fn render(
                     .at_with(v.param.name_span.clone(), "given here")
                     .with_help("give the value in the Surface parameter list, or render with the reference renderer"),
                 );
-            }
-        }
-        let to_eye = w2e.mul(&prim.object_to_world);
-        match binder.bind_surface(sref, &to_eye, prim) {
-            Ok(args) => surface_args.push(Some((
-                sref.name.clone(),
-                args,
-                prim.attributes.lights.iter().map(|l| l.0).collect(),
-            ))),
-            Err(d) => {
-                errors.extend(d);
-                surface_args.push(None);
             }
         }
     }

@@ -5,8 +5,8 @@
 use pfman_scene::{Camera, Class, Geometry, Matrix, Primitive, Projection, Scene};
 use pfman_sim::{CmpOp, Field, FixedFmt, FloatFmt, Imm, Instr, Operand};
 
-/// Primitive variables the rasterizer consumes itself (not shader parameters).
-pub(crate) const BUILTIN_VARS: &[&str] = &["P"];
+/// Primitive variables the rasterizer interpolates itself into the context.
+pub(crate) const BUILTIN_VARS: &[&str] = &["P", "N", "Cs", "Os", "st", "s", "t"];
 
 /// The context of one sample: what the G-buffer receives.
 #[derive(Clone, Debug, PartialEq)]
@@ -29,6 +29,69 @@ pub(crate) struct Tri {
     eye: [[f64; 3]; 3],
     ras: [[f64; 2]; 3],
     area: f64,
+    /// Point indices (vertex/varying values) and face-vertex indices
+    /// (facevarying values) of the three corners, and the face (uniform values).
+    pidx: [usize; 3],
+    fvidx: [usize; 3],
+    face: usize,
+}
+
+/// Where a hit is, for interpolating primitive variables.
+enum At<'a> {
+    /// A sphere's parametric (u, v): bilinear over its 4 corners.
+    Sphere(f64, f64),
+    /// A triangle with perspective-correct weights.
+    Tri(&'a Tri, [f64; 3]),
+}
+
+/// A primitive variable's value at a hit, by its class (`docs/rendering.md`).
+fn var_at(prim: &Primitive, name: &str, at: &At<'_>) -> Option<Vec<f64>> {
+    let v = prim.var(name)?;
+    let n = v.components;
+    let mix = |items: &[(usize, f64)]| -> Option<Vec<f64>> {
+        let mut out = vec![0.0; n];
+        for &(i, w) in items {
+            let e = v.element(i)?;
+            for (o, x) in out.iter_mut().zip(e) {
+                *o += w * x;
+            }
+        }
+        Some(out)
+    };
+    match (v.class, at) {
+        (Class::Constant, _) => v.element(0).map(<[f64]>::to_vec),
+        (Class::Uniform, At::Sphere(..)) => v.element(0).map(<[f64]>::to_vec),
+        (Class::Uniform, At::Tri(t, _)) => v.element(t.face).map(<[f64]>::to_vec),
+        (_, At::Sphere(u, w)) => mix(&[
+            (0, (1.0 - u) * (1.0 - w)),
+            (1, u * (1.0 - w)),
+            (2, (1.0 - u) * w),
+            (3, u * w),
+        ]),
+        (Class::FaceVarying, At::Tri(t, w)) => {
+            mix(&[(t.fvidx[0], w[0]), (t.fvidx[1], w[1]), (t.fvidx[2], w[2])])
+        }
+        (_, At::Tri(t, w)) => mix(&[(t.pidx[0], w[0]), (t.pidx[1], w[1]), (t.pidx[2], w[2])]),
+    }
+}
+
+fn three(v: Option<Vec<f64>>, or: [f64; 3]) -> [f64; 3] {
+    match v.as_deref() {
+        Some([a, b, c, ..]) => [*a, *b, *c],
+        _ => or,
+    }
+}
+
+/// `s`, `t` from `st`, else `s` / `t`, else the default.
+fn st_at(prim: &Primitive, at: &At<'_>, or: [f64; 2]) -> [f64; 2] {
+    if let Some(v) = var_at(prim, "st", at)
+        && let [s, t, ..] = v.as_slice()
+    {
+        return [*s, *t];
+    }
+    let s = var_at(prim, "s", at).and_then(|v| v.first().copied());
+    let t = var_at(prim, "t", at).and_then(|v| v.first().copied());
+    [s.unwrap_or(or[0]), t.unwrap_or(or[1])]
 }
 
 pub(crate) struct Prepared<'s> {
@@ -40,35 +103,6 @@ pub(crate) struct Prepared<'s> {
     tris: Vec<(Tri, [f64; 3])>,
     /// Raster bounding box `[x0, y0, x1, y1]`, or `None` for "anywhere".
     bbox: Option<[f64; 4]>,
-    cs: [f64; 3],
-    os: [f64; 3],
-    st: Option<[f64; 2]>,
-}
-
-fn constant3(prim: &Primitive, name: &str, or: [f64; 3]) -> [f64; 3] {
-    match prim.var(name) {
-        Some(v) if v.class == Class::Constant => match v.param.numbers() {
-            Some([a, b, c, ..]) => [*a, *b, *c],
-            _ => or,
-        },
-        _ => or,
-    }
-}
-
-fn constant_st(prim: &Primitive) -> Option<[f64; 2]> {
-    let num = |name: &str| {
-        prim.var(name)
-            .filter(|v| v.class == Class::Constant)
-            .and_then(|v| v.param.numbers().map(<[f64]>::to_vec))
-    };
-    if let Some(v) = num("st")
-        && let [s, t, ..] = v.as_slice()
-    {
-        return Some([*s, *t]);
-    }
-    let s = num("s").and_then(|v| v.first().copied());
-    let t = num("t").and_then(|v| v.first().copied());
-    (s.is_some() || t.is_some()).then(|| [s.unwrap_or(0.0), t.unwrap_or(0.0)])
 }
 
 fn to_raster(cam: &Camera, p: [f64; 3]) -> Option<[f64; 2]> {
@@ -93,10 +127,16 @@ fn unit(a: [f64; 3]) -> [f64; 3] {
     }
 }
 
-fn faces(prim: &Primitive) -> Vec<Vec<[f64; 3]>> {
+/// A face: its object-space points, their point indices and face-vertex indices.
+type Face = (Vec<[f64; 3]>, Vec<usize>, Vec<usize>);
+
+fn faces(prim: &Primitive) -> Vec<Face> {
     match &prim.geometry {
         Geometry::Sphere { .. } => Vec::new(),
-        Geometry::Polygon { points } => vec![points.clone()],
+        Geometry::Polygon { points } => {
+            let idx: Vec<usize> = (0..points.len()).collect();
+            vec![(points.clone(), idx.clone(), idx)]
+        }
         Geometry::PointsPolygons {
             nverts,
             vertices,
@@ -105,12 +145,16 @@ fn faces(prim: &Primitive) -> Vec<Vec<[f64; 3]>> {
             let mut out = Vec::new();
             let mut at = 0usize;
             for &n in nverts {
-                let face = vertices
-                    .get(at..at + n)
-                    .unwrap_or(&[])
-                    .iter()
-                    .filter_map(|&v| points.get(v).copied())
-                    .collect();
+                let mut face = (Vec::new(), Vec::new(), Vec::new());
+                for fv in at..at + n {
+                    if let Some(&v) = vertices.get(fv)
+                        && let Some(&p) = points.get(v)
+                    {
+                        face.0.push(p);
+                        face.1.push(v);
+                        face.2.push(fv);
+                    }
+                }
                 at += n;
                 out.push(face);
             }
@@ -132,7 +176,7 @@ pub(crate) fn prepare(scene: &Scene) -> Vec<Prepared<'_>> {
         let normal_to_eye = eye_to_object.transpose();
         let mut tris = Vec::new();
         let mut corners = Vec::new();
-        for face in faces(prim) {
+        for (face_index, (face, pidx, fvidx)) in faces(prim).into_iter().enumerate() {
             let eye: Vec<[f64; 3]> = face
                 .iter()
                 .map(|&p| object_to_eye.transform_point(p))
@@ -157,14 +201,20 @@ pub(crate) fn prepare(scene: &Scene) -> Vec<Prepared<'_>> {
                 else {
                     continue;
                 };
+                let at = |v: &[usize], i: usize| v.get(i).copied().unwrap_or(0);
                 let mut t = Tri {
                     eye: [v0, v1, v2],
                     ras: [r0, r1, r2],
                     area: edge(r0, r1, r2),
+                    pidx: [at(&pidx, 0), at(&pidx, k), at(&pidx, k + 1)],
+                    fvidx: [at(&fvidx, 0), at(&fvidx, k), at(&fvidx, k + 1)],
+                    face: face_index,
                 };
                 if t.area < 0.0 {
                     t.eye.swap(1, 2);
                     t.ras.swap(1, 2);
+                    t.pidx.swap(1, 2);
+                    t.fvidx.swap(1, 2);
                     t.area = -t.area;
                 }
                 if t.area > 0.0 {
@@ -203,9 +253,6 @@ pub(crate) fn prepare(scene: &Scene) -> Vec<Prepared<'_>> {
             normal_to_eye,
             tris,
             bbox,
-            cs: constant3(prim, "Cs", prim.attributes.color),
-            os: constant3(prim, "Os", prim.attributes.opacity),
-            st: constant_st(prim),
         });
     }
     out
@@ -321,7 +368,8 @@ fn sphere(p: &Prepared<'_>, o: [f64; 3], d: [f64; 3]) -> Option<Sample> {
         } else {
             0.0
         };
-        let [s, tt] = p.st.unwrap_or([u, v]);
+        let at = At::Sphere(u, v);
+        let [s, tt] = st_at(p.prim, &at, [u, v]);
         return Some(Sample {
             prim: p.index,
             depth: pe[2],
@@ -330,8 +378,8 @@ fn sphere(p: &Prepared<'_>, o: [f64; 3], d: [f64; 3]) -> Option<Sample> {
             i: sub(pe, o),
             s,
             t: tt,
-            cs: p.cs,
-            os: p.os,
+            cs: three(var_at(p.prim, "Cs", &at), p.prim.attributes.color),
+            os: three(var_at(p.prim, "Os", &at), p.prim.attributes.opacity),
         });
     }
     None
@@ -367,17 +415,22 @@ fn polygon(p: &Prepared<'_>, cam: &Camera, r: [f64; 2]) -> Option<Sample> {
             continue;
         }
         let i = if persp { pe } else { [0.0, 0.0, pe[2]] };
-        let [s, tt] = p.st.unwrap_or([0.0, 0.0]);
+        let at = At::Tri(t, w);
+        let [s, tt] = st_at(p.prim, &at, [0.0, 0.0]);
+        let n = match var_at(p.prim, "N", &at) {
+            Some(v) if v.len() >= 3 => unit(p.normal_to_eye.transform_vector([v[0], v[1], v[2]])),
+            _ => *nn,
+        };
         let hit = Sample {
             prim: p.index,
             depth: pe[2],
             p: pe,
-            n: *nn,
+            n,
             i,
             s,
             t: tt,
-            cs: p.cs,
-            os: p.os,
+            cs: three(var_at(p.prim, "Cs", &at), p.prim.attributes.color),
+            os: three(var_at(p.prim, "Os", &at), p.prim.attributes.opacity),
         };
         if best.as_ref().is_none_or(|b| hit.depth < b.depth) {
             best = Some(hit);

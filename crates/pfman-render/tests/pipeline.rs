@@ -191,3 +191,23 @@ fn regions_no_primitive_touches_are_skipped() {
     let (diff, _) = reference_diff(&scene, &frame);
     assert!(diff <= 2, "largest difference {diff}/255");
 }
+
+#[test]
+fn per_vertex_colors_normals_and_st_match_the_reference() {
+    let (scene, mut files) = fixture("per-vertex.rib");
+    let frame = pipeline(&scene, &mut files);
+    let (diff, compared) = reference_diff(&scene, &frame);
+    assert!(compared > 300, "too few pixels compared: {compared}");
+    assert!(diff <= 2, "largest difference {diff}/255 off silhouettes");
+}
+
+#[test]
+fn a_varying_shader_parameter_is_not_bound_yet() {
+    let (scene, mut files) = scene_text(
+        "Format 8 8 1\nWorldBegin\n  Surface \"matte\"\n  Polygon \"P\" [0 0 5  1 0 5  0 1 5] \"varying float Kd\" [1 0.5 0.2]\nWorldEnd\n",
+    );
+    let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
+    assert_eq!(ds.len(), 1);
+    assert_eq!(ds[0].code, "E0734");
+    assert!(ds[0].message.contains("`Kd`"), "{}", ds[0].message);
+}
