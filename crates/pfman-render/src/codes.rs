@@ -12,6 +12,9 @@ pub const BAD_VALUE: &str = "E0732";
 pub const WRONG_KIND: &str = "E0733";
 /// A primitive variable the pipeline does not bind yet (not `constant`).
 pub const VARYING_PRIMVAR: &str = "E0734";
+/// An `Imager` shader: the pipeline does not run imagers yet.
+pub const IMAGER: &str = "E0735";
+
 /// Every code this crate can emit.
 pub const DIAGNOSTIC_CODES: &[&str] = &[
     UNKNOWN_SHADER,
@@ -19,4 +22,5 @@ pub const DIAGNOSTIC_CODES: &[&str] = &[
     BAD_VALUE,
     WRONG_KIND,
     VARYING_PRIMVAR,
+    IMAGER,
 ];

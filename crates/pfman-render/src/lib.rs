@@ -14,7 +14,7 @@
 //!   compare on the G-buffer's surface-id field and an `en.and`), and reads
 //!   `px_rc_ci` back.
 //! - [`Frame`]: the RGB8 image and [`Stats`].
-//! - [`DIAGNOSTIC_CODES`]: the binding errors E0730–E0734 ([`codes`]).
+//! - [`DIAGNOSTIC_CODES`]: the binding errors E0730–E0735 ([`codes`]).
 //!
 //! The stages are described in `docs/pipeline.md`. Rasterization (coverage,
 //! depth and the interpolated context per PE) is done on the host for now and
@@ -213,6 +213,19 @@ pub fn render(
     files: &mut Files,
 ) -> Result<Frame, Vec<Diagnostic>> {
     let started = Instant::now();
+    if let Some(im) = &scene.imager {
+        return Err(vec![
+            Diagnostic::error(
+                codes::IMAGER,
+                format!(
+                    "the pipeline does not run imager shaders yet (the scene names `{}`)",
+                    im.name
+                ),
+            )
+            .at_with(im.name_span.clone(), "an imager")
+            .with_help("remove the Imager directive to render the scene without it"),
+        ]);
+    }
     let mut stats = Stats {
         preset: preset.name.clone(),
         clock_hz: preset.clock_hz,

@@ -211,3 +211,11 @@ fn a_varying_shader_parameter_is_not_bound_yet() {
     assert_eq!(ds[0].code, "E0734");
     assert!(ds[0].message.contains("`Kd`"), "{}", ds[0].message);
 }
+
+#[test]
+fn an_imager_is_a_coded_error() {
+    let (scene, mut files) = scene_text("Imager \"background\"\nWorldBegin\nWorldEnd\n");
+    let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
+    assert_eq!(ds[0].code, "E0735");
+    assert!(ds[0].primary.is_some());
+}
