@@ -219,3 +219,35 @@ fn an_imager_is_a_coded_error() {
     assert_eq!(ds[0].code, "E0735");
     assert!(ds[0].primary.is_some());
 }
+
+#[test]
+fn a_broken_unused_shader_in_the_library_does_not_stop_the_render() {
+    let mut shaders = Shaders::new();
+    shaders.add(
+        "lib/broken.pf",
+        "surface broken(float px_rc_ci[3]) { px_rc_ci = undefined_name; }\n",
+    );
+    shaders.add(
+        "lib/two.pf",
+        "surface flat(float px_rc_ci[3], float px_rc_oi[3]) { px_rc_ci = {0.5, 0.25, 1}; px_rc_oi = {1, 1, 1}; }\n\
+         surface unused(float px_rc_ci[3]) { px_rc_ci = {1, 1, 1}; }\n",
+    );
+    let (scene, mut files) = scene_text(
+        "Format 16 16 1\nTranslate 0 0 5\nWorldBegin\n  Surface \"flat\"\n  Sphere 1 -1 1 360\nWorldEnd\n",
+    );
+    let frame = render(&scene, &shaders, &pixelflow(), &mut files).expect("renders");
+    assert_eq!(frame.stats.shaders_compiled, ["flat"]);
+    assert_eq!(frame.stats.functions_compiled, 1);
+    assert_eq!(frame.stats.light_runs, 0);
+    // the centre pixel is the flat color
+    let c = (8 * 16 + 8) * 3;
+    assert_eq!(frame.rgb8.get(c..c + 3), Some(&[128u8, 64, 255][..]));
+    // naming the broken one reports its errors, in its file
+    let (scene, mut files) = scene_text(
+        "Format 4 4 1\nWorldBegin\n  Surface \"broken\"\n  Sphere 1 -1 1 360\nWorldEnd\n",
+    );
+    let ds = render(&scene, &shaders, &pixelflow(), &mut files).expect_err("must fail");
+    assert!(!ds.is_empty());
+    let span = ds[0].primary.as_ref().expect("a place");
+    assert_eq!(files.name(span.file), Some("lib/broken.pf"));
+}
