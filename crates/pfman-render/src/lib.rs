@@ -35,6 +35,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
 
+use rayon::prelude::*;
+
 use pfman_codegen::{CompiledUnit, ContextLayout, EmitOptions, Lights, UniformArgs};
 use pfman_diag::{Diagnostic, FileId, Files};
 use pfman_hir::env::rc_param;
@@ -171,6 +173,9 @@ pub struct Stats {
     pub select_cycles: u64,
     /// Light-shader bodies emitted into surface streams (0 without lights).
     pub light_runs: u64,
+    /// Cycles of each region (raster + select + shade), row-major; 0 for a
+    /// region no primitive touches.
+    pub region_cycles: Vec<u64>,
     /// Regions cut from the image, and those shaded (touched by a primitive).
     pub regions: usize,
     pub regions_shaded: usize,
@@ -372,33 +377,62 @@ pub fn render(
     let (sx, sy) = (sx.max(1), sy.max(1));
     let mut sums = vec![[0.0f64; 3]; (w as usize) * (h as usize)];
     let (cols, rows) = (preset.cols.max(1), preset.rows.max(1));
+    // the regions, row-major, with the primitives each may see
+    let mut regions = Vec::new();
     let mut y0 = 0;
     while y0 < h {
         let mut x0 = 0;
         while x0 < w {
-            stats.regions += 1;
             let bounds = [x0, y0, (x0 + cols).min(w), (y0 + rows).min(h)];
-            let touching = raster::touching(&prepared, cam, bounds);
-            if !touching.is_empty() {
-                stats.regions_shaded += 1;
-                shade_region(
-                    &ShadeCtx {
-                        preset,
-                        layout: &layout,
-                        prepared: &prepared,
-                        instances: &instances,
-                        cam,
-                        samples: (sx, sy),
-                        bounds,
-                    },
-                    &touching,
-                    &mut sums,
-                    &mut stats,
-                )?;
-            }
+            regions.push((bounds, raster::touching(&prepared, cam, bounds)));
             x0 += cols;
         }
         y0 += rows;
+    }
+    // regions are independent: shade them in parallel, merge in region order
+    let results: Vec<RegionResult> = regions
+        .par_iter()
+        .map(|(bounds, touching)| {
+            let [x0, y0, x1, y1] = *bounds;
+            let mut local = Stats::default();
+            let mut part = vec![[0.0f64; 3]; ((x1 - x0) * (y1 - y0)) as usize];
+            if !touching.is_empty() {
+                let ctx = ShadeCtx {
+                    preset,
+                    layout: &layout,
+                    prepared: &prepared,
+                    instances: &instances,
+                    cam,
+                    samples: (sx, sy),
+                    bounds: *bounds,
+                };
+                shade_region(&ctx, touching, &mut part, &mut local)?;
+            }
+            Ok((part, local))
+        })
+        .collect();
+    for ((bounds, touching), result) in regions.iter().zip(results) {
+        let (part, local) = result?;
+        let [x0, y0, x1, _] = *bounds;
+        stats.regions += 1;
+        if !touching.is_empty() {
+            stats.regions_shaded += 1;
+        }
+        stats.instructions += local.instructions;
+        stats.raster_cycles += local.raster_cycles;
+        stats.select_cycles += local.select_cycles;
+        stats.shade_cycles += local.shade_cycles;
+        stats
+            .region_cycles
+            .push(local.raster_cycles + local.select_cycles + local.shade_cycles);
+        let rw = (x1 - x0) as usize;
+        for (k, v) in part.iter().enumerate() {
+            let (col, row) = (k % rw.max(1), k / rw.max(1));
+            let idx = (y0 as usize + row) * (w as usize) + x0 as usize + col;
+            if let Some(sum) = sums.get_mut(idx) {
+                *sum = *v;
+            }
+        }
     }
     let per = f64::from(sx * sy);
     let mut rgb8 = Vec::with_capacity(sums.len() * 3);
@@ -407,8 +441,9 @@ pub fn render(
             rgb8.push(quantize8(c / per, cam.exposure));
         }
     }
-    stats.simulated_seconds =
-        (stats.shade_cycles + stats.select_cycles) as f64 / preset.clock_hz.max(1) as f64;
+    stats.simulated_seconds = (stats.raster_cycles + stats.select_cycles + stats.shade_cycles)
+        as f64
+        / preset.clock_hz.max(1) as f64;
     stats.host_seconds = started.elapsed().as_secs_f64();
     Ok(Frame {
         width: w,
@@ -425,6 +460,9 @@ fn quantize8(c: f64, e: pfman_scene::Exposure) -> u8 {
     let v = (e.gain * c).powf(1.0 / e.gamma).clamp(0.0, 1.0) * 255.0;
     v.round().clamp(0.0, 255.0) as u8
 }
+
+/// One region's pixel sums (row-major within the region) and figures.
+type RegionResult = Result<(Vec<[f64; 3]>, Stats), Vec<Diagnostic>>;
 
 struct ShadeCtx<'a> {
     preset: &'a Preset,
@@ -444,7 +482,8 @@ fn shade_region(
 ) -> Result<(), Vec<Diagnostic>> {
     let [x0, y0, x1, y1] = c.bounds;
     let (sx, sy) = c.samples;
-    let width = c.cam.width as usize;
+    // `sums` holds this region's pixels, row-major
+    let width = (x1 - x0) as usize;
     let field = |name: &str| c.layout.fields.get(name).cloned().unwrap_or_default();
     let names = [
         "px_rc_p", "px_rc_n", "px_rc_i", "px_rc_s", "px_rc_t", "px_rc_cs", "px_rc_os",
@@ -531,7 +570,7 @@ fn shade_region(
                         continue;
                     }
                     let (col, row) = region.pe_col_row(pe);
-                    let idx = (y0 + row) as usize * width + (x0 + col) as usize;
+                    let idx = row as usize * width + col as usize;
                     if let Some(sum) = sums.get_mut(idx) {
                         for (k, f) in ci.iter().enumerate().take(3) {
                             let v = pfman_sim::num::to_f64(region.read(pe, *f), f.fmt);

@@ -188,6 +188,18 @@ fn regions_no_primitive_touches_are_skipped() {
     assert!(frame.stats.regions > 1);
     assert!(frame.stats.regions_shaded >= 1);
     assert!(frame.stats.regions_shaded < frame.stats.regions);
+    // zero cycles in the regions no primitive touches, some in the others
+    let zero = frame
+        .stats
+        .region_cycles
+        .iter()
+        .filter(|&&c| c == 0)
+        .count();
+    assert_eq!(frame.stats.region_cycles.len(), frame.stats.regions);
+    assert_eq!(zero, frame.stats.regions - frame.stats.regions_shaded);
+    let total: u64 = frame.stats.region_cycles.iter().sum();
+    let s = &frame.stats;
+    assert_eq!(total, s.raster_cycles + s.select_cycles + s.shade_cycles);
     let (diff, _) = reference_diff(&scene, &frame);
     assert!(diff <= 2, "largest difference {diff}/255");
 }
@@ -250,4 +262,16 @@ fn a_broken_unused_shader_in_the_library_does_not_stop_the_render() {
     assert!(!ds.is_empty());
     let span = ds[0].primary.as_ref().expect("a place");
     assert_eq!(files.name(span.file), Some("lib/broken.pf"));
+}
+
+#[test]
+fn renders_running_at_once_give_identical_bytes() {
+    let (scene, _) = fixture("demo.rib");
+    let frames: Vec<Frame> = std::thread::scope(|s| {
+        let a = s.spawn(|| pipeline(&scene, &mut Files::new()));
+        let b = s.spawn(|| pipeline(&scene, &mut Files::new()));
+        vec![a.join().expect("first"), b.join().expect("second")]
+    });
+    assert_eq!(frames[0].rgb8, frames[1].rgb8);
+    assert_eq!(frames[0].stats.region_cycles, frames[1].stats.region_cycles);
 }
