@@ -396,7 +396,11 @@ fn polygon(p: &Prepared<'_>, cam: &Camera, r: [f64; 2]) -> Option<Sample> {
         }
         let lam = [ea / t.area, eb / t.area, ec / t.area];
         let w = if persp {
-            let q: Vec<f64> = lam.iter().zip(&t.eye).map(|(l, e)| l / e[2]).collect();
+            let q = [
+                lam[0] / t.eye[0][2],
+                lam[1] / t.eye[1][2],
+                lam[2] / t.eye[2][2],
+            ];
             let sum: f64 = q.iter().sum();
             if sum == 0.0 {
                 continue;
