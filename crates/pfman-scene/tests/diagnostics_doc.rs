@@ -14,7 +14,9 @@ fn entries() -> Vec<Entry> {
     let text = std::fs::read_to_string(&path).unwrap();
     diagnostics_doc::parse(&text)
         .into_iter()
-        .filter(|e| e.code.starts_with("E07"))
+        // E0700–E0729 are this crate's; E073x are the pipeline's binding codes
+        // (pfman-render), checked by the CLI's doc test.
+        .filter(|e| e.code.starts_with("E07") && e.code.as_str() < "E0730")
         .collect()
 }
 
