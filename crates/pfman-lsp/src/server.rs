@@ -343,6 +343,18 @@ fn diagnostics(ctx: &Ctx<'_>, _uri: &Uri) -> Option<Vec<Diagnostic>> {
     )
 }
 
+/// The locations of navigation targets, or `None` when there are none.
+fn goto_response(
+    ctx: &Ctx<'_>,
+    targets: Vec<pfman_ide::NavTarget>,
+) -> Option<GotoDefinitionResponse> {
+    let locs: Vec<Location> = targets
+        .into_iter()
+        .filter_map(|t| ctx.location(t.file, t.focus_range))
+        .collect();
+    (!locs.is_empty()).then_some(GotoDefinitionResponse::Array(locs))
+}
+
 fn text_pos(p: &TextDocumentPositionParams) -> (Uri, Position) {
     (p.text_document.uri.clone(), p.position)
 }
@@ -688,16 +700,10 @@ impl LanguageServer for Backend {
         self.s
             .read(Some(&uri), move |ctx| {
                 let o = ctx.lines(ctx.file)?.offset(pos);
-                let locs: Vec<Location> =
-                    pfman_ide::nav::goto_definition(ctx.db, ctx.program, ctx.file, o)
-                        .into_iter()
-                        .filter_map(|t| ctx.location(t.file, t.focus_range))
-                        .collect();
-                if locs.is_empty() {
-                    None
-                } else {
-                    Some(GotoDefinitionResponse::Array(locs))
-                }
+                goto_response(
+                    ctx,
+                    pfman_ide::nav::goto_definition(ctx.db, ctx.program, ctx.file, o),
+                )
             })
             .await
     }
@@ -710,16 +716,10 @@ impl LanguageServer for Backend {
         self.s
             .read(Some(&uri), move |ctx| {
                 let o = ctx.lines(ctx.file)?.offset(pos);
-                let locs: Vec<Location> =
-                    pfman_ide::nav::goto_declaration(ctx.db, ctx.program, ctx.file, o)
-                        .into_iter()
-                        .filter_map(|t| ctx.location(t.file, t.focus_range))
-                        .collect();
-                if locs.is_empty() {
-                    None
-                } else {
-                    Some(GotoDefinitionResponse::Array(locs))
-                }
+                goto_response(
+                    ctx,
+                    pfman_ide::nav::goto_declaration(ctx.db, ctx.program, ctx.file, o),
+                )
             })
             .await
     }
