@@ -80,3 +80,26 @@ mod tests {
         assert_eq!(all, sorted);
     }
 }
+
+/// Parses a command-line coordinate pair `X,Y` (whole numbers within ±2²⁰) for
+/// the option `what` (`--debug-pixel`, `--region`).
+pub fn xy_pair(s: &str, what: &str) -> Result<(i64, i64), Box<pfman_diag::Diagnostic>> {
+    use pfman_diag::Diagnostic;
+    use pfman_sim::codes::E_ARG;
+    let bad = || {
+        Box::new(
+            Diagnostic::error(E_ARG, format!("{what} `{s}` is not two whole numbers X,Y"))
+                .with_help(format!("write {what} as X,Y, e.g. 0,0")),
+        )
+    };
+    let (x, y) = s.split_once(',').ok_or_else(bad)?;
+    let x: i64 = x.trim().parse().map_err(|_| bad())?;
+    let y: i64 = y.trim().parse().map_err(|_| bad())?;
+    if x.abs() > 1 << 20 || y.abs() > 1 << 20 {
+        return Err(Box::new(
+            Diagnostic::error(E_ARG, format!("{what} `{s}` is too far from the origin"))
+                .with_help("coordinates are limited to ±1048576"),
+        ));
+    }
+    Ok((x, y))
+}

@@ -9,7 +9,7 @@ use std::process::ExitCode;
 
 use pfman_diag::{Diagnostic, Files, render_human};
 use pfman_sim::asm::{assemble, stream_error_diagnostic};
-use pfman_sim::codes::{E_ARG, E_OUTPUT, E_PRESET, E_READ};
+use pfman_sim::codes::{E_OUTPUT, E_PRESET, E_READ};
 use pfman_sim::{ColorImage, RunOptions, run_fresh};
 
 #[derive(clap::Args)]
@@ -35,22 +35,8 @@ pub struct RunArgs {
     pub output: Option<PathBuf>,
 }
 
-#[allow(clippy::result_large_err)] // one diagnostic per run, on the error path only
 fn pair(s: &str, what: &str) -> Result<(i64, i64), Diagnostic> {
-    let bad = || {
-        Diagnostic::error(E_ARG, format!("{what} `{s}` is not two whole numbers X,Y"))
-            .with_help(format!("write {what} as X,Y, e.g. 0,0"))
-    };
-    let (x, y) = s.split_once(',').ok_or_else(bad)?;
-    let x: i64 = x.trim().parse().map_err(|_| bad())?;
-    let y: i64 = y.trim().parse().map_err(|_| bad())?;
-    if x.abs() > 1 << 20 || y.abs() > 1 << 20 {
-        return Err(
-            Diagnostic::error(E_ARG, format!("{what} `{s}` is too far from the origin"))
-                .with_help("coordinates are limited to ±1048576"),
-        );
-    }
-    Ok((x, y))
+    pfman_cli::xy_pair(s, what).map_err(|d| *d)
 }
 
 fn fail(files: &Files, diags: &[Diagnostic]) -> ExitCode {
@@ -158,6 +144,7 @@ fn write_png(path: &Path, img: &ColorImage) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use pfman_sim::codes::E_ARG;
 
     fn args(file: &str, out: Option<PathBuf>) -> RunArgs {
         RunArgs {

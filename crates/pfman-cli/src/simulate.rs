@@ -1,16 +1,18 @@
 //! `pfman simulate [SCENE.rib] [-o OUT.png] [--preset NAME] [--stats]
-//! [--stats-format json]`: renders a scene with the PixelFlow pipeline
+//! [--stats-format json] [--debug-pixel X,Y] [--bit-depth 8|16]`: renders a scene with the PixelFlow pipeline
 //! (`pfman-render`) on the simulated array and writes the image as a PNG. With no
 //! scene, renders the built-in demo (`fixtures/scenes/demo.rib`, embedded, with the
-//! standard shaders) to `pfman.png`.
+//! standard shaders) to `pfman.png`. On a terminal, a progress bar on stderr
+//! counts the regions done.
 
-use std::io::Write;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
 
 use pfman_diag::{Diagnostic, Files, render_human};
-use pfman_render::{Frame, Shaders, Stats};
-use pfman_sim::codes::E_OUTPUT;
+use pfman_render::{Frame, RenderOptions, Shaders, Stats};
+use pfman_sim::codes::{E_ARG, E_OUTPUT};
 
 /// The built-in demo scene.
 const DEMO: &str = include_str!("../../../fixtures/scenes/demo.rib");
@@ -37,6 +39,16 @@ pub struct SimulateArgs {
     /// How --stats prints: human or json (json implies --stats).
     #[arg(long, value_enum, value_name = "FORMAT")]
     pub stats_format: Option<StatsFormat>,
+    /// Print what the shaders' printf calls print at this pixel (x from the
+    /// left, y from the top), for every sample pass that covers it.
+    #[arg(long, value_name = "X,Y")]
+    pub debug_pixel: Option<String>,
+    /// Bits per channel of the PNG: 8 or 16.
+    #[arg(long, default_value = "8", value_name = "BITS")]
+    pub bit_depth: u8,
+    /// No progress bar, even on a terminal.
+    #[arg(long)]
+    pub no_progress: bool,
 }
 
 fn fail(files: &Files, diags: &[Diagnostic]) -> ExitCode {
@@ -74,9 +86,58 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
         Some(_) => Shaders::for_scene(&scene),
         None => Shaders::standard(),
     };
-    let frame = pfman_render::render(&scene, &shaders, &preset, files)?;
+    if args.bit_depth != 8 && args.bit_depth != 16 {
+        return Err(vec![
+            Diagnostic::error(
+                E_ARG,
+                format!(
+                    "--bit-depth {} is not a PNG depth this writes",
+                    args.bit_depth
+                ),
+            )
+            .with_help("use --bit-depth 8 (the default) or --bit-depth 16"),
+        ]);
+    }
+    let mut options = RenderOptions::default();
+    if let Some(p) = &args.debug_pixel {
+        let (x, y) = pfman_cli::xy_pair(p, "--debug-pixel").map_err(|d| vec![*d])?;
+        let (w, h) = (scene.camera.width, scene.camera.height);
+        if x < 0 || y < 0 || x >= i64::from(w) || y >= i64::from(h) {
+            return Err(vec![
+                Diagnostic::error(
+                    E_ARG,
+                    format!("--debug-pixel {x},{y} is outside the {w}x{h} image"),
+                )
+                .with_help(format!(
+                    "give a pixel with 0 <= x < {w} and 0 <= y < {h}, counted from the top-left"
+                )),
+            ]);
+        }
+        options.debug_pixel = Some((x as u32, y as u32));
+    }
+    let progress = !args.no_progress && std::io::stderr().is_terminal();
+    if progress {
+        options.progress = Some(Arc::new(|done, total| {
+            let width = 30;
+            let filled = done * width / total.max(1);
+            let mut err = std::io::stderr().lock();
+            let _ = write!(
+                err,
+                "\rrendering [{}{}] {done}/{total} regions",
+                "#".repeat(filled),
+                ".".repeat(width - filled)
+            );
+            let _ = err.flush();
+        }));
+    }
+    let frame = pfman_render::render_with(&scene, &shaders, &preset, files, &options);
+    if progress {
+        // clear the bar's line
+        eprint!("\r{:60}\r", "");
+    }
+    let frame = frame?;
     let out = args.output.clone().unwrap_or(default_out);
-    write_png(&out, &frame).map_err(|m| {
+    write_png(&out, &frame, args.bit_depth).map_err(|m| {
         vec![
             Diagnostic::error(E_OUTPUT, format!("cannot write {}: {m}", out.display())).with_help(
                 "check that the folder exists and is writable, or choose another path with -o",
@@ -87,6 +148,20 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
         .stats_format
         .or(args.stats.then_some(StatsFormat::Human));
     let mut stdout = std::io::stdout().lock();
+    if let Some((x, y)) = options.debug_pixel {
+        let mut t = format!("printf at pixel {x},{y}:");
+        if frame.debug_trace.is_empty() {
+            t.push_str(" nothing (no printf ran on this pixel)\n");
+        } else {
+            t.push('\n');
+            for line in &frame.debug_trace {
+                t.push_str("  ");
+                t.push_str(line);
+                t.push('\n');
+            }
+        }
+        let _ = stdout.write_all(t.as_bytes());
+    }
     let text = match format {
         Some(StatsFormat::Json) => stats_json(&frame),
         Some(StatsFormat::Human) => {
@@ -110,13 +185,22 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
     Ok(())
 }
 
-fn write_png(path: &Path, frame: &Frame) -> Result<(), String> {
+fn write_png(path: &Path, frame: &Frame, bits: u8) -> Result<(), String> {
     let f = std::fs::File::create(path).map_err(|e| e.to_string())?;
     let mut enc = png::Encoder::new(std::io::BufWriter::new(f), frame.width, frame.height);
     enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    let mut w = enc.write_header().map_err(|e| e.to_string())?;
-    w.write_image_data(&frame.rgb8).map_err(|e| e.to_string())?;
+    let mut w;
+    if bits == 16 {
+        enc.set_depth(png::BitDepth::Sixteen);
+        w = enc.write_header().map_err(|e| e.to_string())?;
+        // PNG stores 16-bit samples big-endian
+        let data: Vec<u8> = frame.rgb16.iter().flat_map(|v| v.to_be_bytes()).collect();
+        w.write_image_data(&data).map_err(|e| e.to_string())?;
+    } else {
+        enc.set_depth(png::BitDepth::Eight);
+        w = enc.write_header().map_err(|e| e.to_string())?;
+        w.write_image_data(&frame.rgb8).map_err(|e| e.to_string())?;
+    }
     w.finish().map_err(|e| e.to_string())
 }
 

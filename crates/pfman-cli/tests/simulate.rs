@@ -31,12 +31,12 @@ fn the_demo_is_written_to_pfman_png() {
     let r = run(pfman(), &["simulate"], &d);
     assert_eq!(r.status, Some(0), "{}{}", r.stdout, r.stderr);
     assert!(
-        r.stdout.contains("wrote pfman.png (256x256)"),
+        r.stdout.contains("wrote pfman.png (512x512)"),
         "{}",
         r.stdout
     );
     let (w, h, data) = read_png(&d.join("pfman.png"));
-    assert_eq!((w, h), (256, 256));
+    assert_eq!((w, h), (512, 512));
     // lit spheres on a lit ground: far from a black image
     let bright = data.chunks(3).filter(|p| p.iter().any(|&c| c > 60)).count();
     assert!(bright > 10_000, "only {bright} bright pixels");
@@ -98,4 +98,93 @@ fn an_unknown_preset_is_a_coded_error() {
     assert_ne!(r.status, Some(0));
     assert!(r.stderr.contains("error[E"), "{}", r.stderr);
     assert!(!d.join("pfman.png").exists());
+}
+
+/// A one-sphere scene with a surface that prints its normal, in a fresh folder.
+fn printing_scene(label: &str) -> PathBuf {
+    let d = dir(label);
+    std::fs::write(
+        d.join("printing.pf"),
+        "surface printing(float px_rc_n[3], float px_rc_ci[3]) {\n\
+         \x20   printf(\"N = %f\\n\", px_rc_n);\n\
+         \x20   px_rc_ci = {-px_rc_n[2], 0.5, 0.5 - 0.5 * px_rc_n[1]};\n}\n",
+    )
+    .expect("write the shader");
+    std::fs::write(
+        d.join("s.rib"),
+        "Format 32 32 1\nTranslate 0 0 5\nWorldBegin\nSurface \"printing\"\nSphere 1 -1 1 360\nWorldEnd\n",
+    )
+    .expect("write the scene");
+    d
+}
+
+#[test]
+fn debug_pixel_prints_the_shaders_printf_at_that_pixel() {
+    let d = printing_scene("debug");
+    let r = run(
+        pfman(),
+        &["simulate", "s.rib", "--debug-pixel", "16,16"],
+        &d,
+    );
+    assert_eq!(r.status, Some(0), "{}{}", r.stdout, r.stderr);
+    assert!(
+        r.stdout.starts_with("printf at pixel 16,16:\n  N = "),
+        "{}",
+        r.stdout
+    );
+    // the normal at the image center faces the camera (eye space looks down +z)
+    let line = r.stdout.lines().nth(1).expect("a trace line");
+    let n: Vec<f64> = line
+        .split_whitespace()
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    assert_eq!(n.len(), 3, "{line}");
+    assert!(n[2] < -0.99, "{line}");
+    let r = run(pfman(), &["simulate", "s.rib", "--debug-pixel", "0,0"], &d);
+    assert!(r.stdout.contains("nothing (no printf ran"), "{}", r.stdout);
+}
+
+#[test]
+fn bad_debug_pixels_and_depths_are_coded_errors() {
+    let d = printing_scene("badargs");
+    for args in [
+        &["simulate", "s.rib", "--debug-pixel", "32,0"][..],
+        &["simulate", "s.rib", "--debug-pixel", "x"][..],
+        &["simulate", "s.rib", "--bit-depth", "12"][..],
+    ] {
+        let r = run(pfman(), args, &d);
+        assert_eq!(r.status, Some(1), "{args:?}: {}{}", r.stdout, r.stderr);
+        assert!(r.stderr.contains("error[E0822]"), "{args:?}: {}", r.stderr);
+        assert!(r.stderr.contains("help:"), "{args:?}: {}", r.stderr);
+        assert!(!d.join("s.png").exists(), "{args:?} wrote an image");
+    }
+}
+
+#[test]
+fn bit_depth_16_writes_a_16_bit_png_of_the_same_image() {
+    let d = printing_scene("depth16");
+    let r = run(pfman(), &["simulate", "s.rib", "-o", "8.png"], &d);
+    assert_eq!(r.status, Some(0), "{}{}", r.stdout, r.stderr);
+    let r = run(
+        pfman(),
+        &["simulate", "s.rib", "-o", "16.png", "--bit-depth", "16"],
+        &d,
+    );
+    assert_eq!(r.status, Some(0), "{}{}", r.stdout, r.stderr);
+    let (_, _, eight) = read_png(&d.join("8.png"));
+    let f = std::fs::File::open(d.join("16.png")).expect("the 16-bit PNG");
+    let mut reader = png::Decoder::new(std::io::BufReader::new(f))
+        .read_info()
+        .expect("a PNG header");
+    let mut buf = vec![0; reader.output_buffer_size().expect("a buffer size")];
+    let info = reader.next_frame(&mut buf).expect("a frame");
+    assert_eq!(info.bit_depth, png::BitDepth::Sixteen);
+    assert_eq!((info.width, info.height), (32, 32));
+    buf.truncate(info.buffer_size());
+    assert_eq!(buf.len(), eight.len() * 2);
+    for (k, pair) in buf.chunks(2).enumerate() {
+        let v = u16::from_be_bytes([pair[0], pair[1]]);
+        let as8 = (f64::from(v) / 65535.0 * 255.0).round() as i32;
+        assert!((as8 - i32::from(eight[k])).abs() <= 1, "channel {k}");
+    }
 }

@@ -134,9 +134,22 @@ pub fn fields_mut(i: &mut Instr, f: &mut impl FnMut(&mut Field)) {
         | Instr::EnSave { f: x }
         | Instr::EnRestore { f: x }
         | Instr::EnElse { f: x } => f(x),
-        Instr::Out { fields, .. } | Instr::Print { fields, .. } => {
+        Instr::Out { fields, .. } => {
             for x in fields {
                 f(x);
+            }
+        }
+        Instr::Print { text, fields } => {
+            // each field's `<m[ADDR]>` placeholder in the text follows the field
+            let mut at = 0;
+            for x in fields {
+                let old = format!("<m[{}]>", x.addr);
+                f(x);
+                if let Some(k) = text.get(at..).and_then(|t| t.find(&old)) {
+                    let new = format!("<m[{}]>", x.addr);
+                    text.replace_range(at + k..at + k + old.len(), &new);
+                    at += k + new.len();
+                }
             }
         }
         Instr::Store { a, .. } => f(a),

@@ -197,7 +197,33 @@ pub struct Frame {
     pub height: u32,
     /// RGB, 8 bits per channel, row-major from the top-left pixel.
     pub rgb8: Vec<u8>,
+    /// RGB, 16 bits per channel, the same values quantized to 65,535 levels
+    /// (`docs/rendering.md`'s exposure rule with 65,535 for 255).
+    pub rgb16: Vec<u16>,
+    /// What `printf` printed at [`RenderOptions::debug_pixel`], in run order:
+    /// one line per `print` for each sample pass and stream that covered it.
+    pub debug_trace: Vec<String>,
     pub stats: Stats,
+}
+
+/// How a render is run, beyond the scene and the machine.
+#[derive(Clone, Default)]
+pub struct RenderOptions {
+    /// The pixel `(x, y)` (from the top-left) whose `printf` output is kept in
+    /// [`Frame::debug_trace`]; `None`: `printf` is silent.
+    pub debug_pixel: Option<(u32, u32)>,
+    /// Called as regions finish, with `(regions done, regions in all)`, from the
+    /// rendering threads; for a progress bar.
+    pub progress: Option<std::sync::Arc<dyn Fn(usize, usize) + Send + Sync>>,
+}
+
+impl std::fmt::Debug for RenderOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RenderOptions")
+            .field("debug_pixel", &self.debug_pixel)
+            .field("progress", &self.progress.is_some())
+            .finish()
+    }
 }
 
 /// Bits of the G-buffer's surface-id field (`u.fixed<32,0>`: 0 = no primitive,
@@ -216,6 +242,18 @@ pub fn render(
     shaders: &Shaders,
     preset: &Preset,
     files: &mut Files,
+) -> Result<Frame, Vec<Diagnostic>> {
+    render_with(scene, shaders, preset, files, &RenderOptions::default())
+}
+
+/// [`render`] with options: a debug pixel whose `printf` output is kept, a
+/// progress callback.
+pub fn render_with(
+    scene: &Scene,
+    shaders: &Shaders,
+    preset: &Preset,
+    files: &mut Files,
+    options: &RenderOptions,
 ) -> Result<Frame, Vec<Diagnostic>> {
     let started = Instant::now();
     if let Some(im) = &scene.imager {
@@ -390,13 +428,19 @@ pub fn render(
         y0 += rows;
     }
     // regions are independent: shade them in parallel, merge in region order
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let total = regions.len();
     let results: Vec<RegionResult> = regions
         .par_iter()
         .map(|(bounds, touching)| {
             let [x0, y0, x1, y1] = *bounds;
             let mut local = Stats::default();
+            let mut trace = Vec::new();
             let mut part = vec![[0.0f64; 3]; ((x1 - x0) * (y1 - y0)) as usize];
             if !touching.is_empty() {
+                let debug = options
+                    .debug_pixel
+                    .filter(|&(x, y)| (x0..x1).contains(&x) && (y0..y1).contains(&y));
                 let ctx = ShadeCtx {
                     preset,
                     layout: &layout,
@@ -405,14 +449,21 @@ pub fn render(
                     cam,
                     samples: (sx, sy),
                     bounds: *bounds,
+                    debug,
                 };
-                shade_region(&ctx, touching, &mut part, &mut local)?;
+                shade_region(&ctx, touching, &mut part, &mut local, &mut trace)?;
             }
-            Ok((part, local))
+            let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            if let Some(p) = &options.progress {
+                p(n, total);
+            }
+            Ok((part, local, trace))
         })
         .collect();
+    let mut debug_trace = Vec::new();
     for ((bounds, touching), result) in regions.iter().zip(results) {
-        let (part, local) = result?;
+        let (part, local, trace) = result?;
+        debug_trace.extend(trace);
         let [x0, y0, x1, _] = *bounds;
         stats.regions += 1;
         if !touching.is_empty() {
@@ -436,9 +487,11 @@ pub fn render(
     }
     let per = f64::from(sx * sy);
     let mut rgb8 = Vec::with_capacity(sums.len() * 3);
+    let mut rgb16 = Vec::with_capacity(sums.len() * 3);
     for s in &sums {
         for c in s {
-            rgb8.push(quantize8(c / per, cam.exposure));
+            rgb8.push(quantize(c / per, cam.exposure, 255.0) as u8);
+            rgb16.push(quantize(c / per, cam.exposure, 65535.0) as u16);
         }
     }
     stats.simulated_seconds = (stats.raster_cycles + stats.select_cycles + stats.shade_cycles)
@@ -449,20 +502,24 @@ pub fn render(
         width: w,
         height: h,
         rgb8,
+        rgb16,
+        debug_trace,
         stats,
     })
 }
 
-/// A channel's stored 8-bit value: `(gain·c)^(1/gamma)` clamped to [0, 1], times
-/// 255, rounded half away from zero; negative counts as 0.
-fn quantize8(c: f64, e: pfman_scene::Exposure) -> u8 {
+/// A channel's stored value: `(gain·c)^(1/gamma)` clamped to [0, 1], times
+/// `max` (255 or 65,535), rounded half away from zero; negative and NaN count
+/// as 0.
+fn quantize(c: f64, e: pfman_scene::Exposure, max: f64) -> f64 {
     let c = if c.is_nan() || c < 0.0 { 0.0 } else { c };
-    let v = (e.gain * c).powf(1.0 / e.gamma).clamp(0.0, 1.0) * 255.0;
-    v.round().clamp(0.0, 255.0) as u8
+    let v = (e.gain * c).powf(1.0 / e.gamma).clamp(0.0, 1.0) * max;
+    v.round().clamp(0.0, max)
 }
 
-/// One region's pixel sums (row-major within the region) and figures.
-type RegionResult = Result<(Vec<[f64; 3]>, Stats), Vec<Diagnostic>>;
+/// One region's pixel sums (row-major within the region), figures, and the
+/// debug pixel's trace.
+type RegionResult = Result<(Vec<[f64; 3]>, Stats, Vec<String>), Vec<Diagnostic>>;
 
 struct ShadeCtx<'a> {
     preset: &'a Preset,
@@ -472,6 +529,8 @@ struct ShadeCtx<'a> {
     cam: &'a pfman_scene::Camera,
     samples: (u32, u32),
     bounds: [u32; 4],
+    /// The debug pixel, when it is in this region.
+    debug: Option<(u32, u32)>,
 }
 
 fn shade_region(
@@ -479,6 +538,7 @@ fn shade_region(
     touching: &[usize],
     sums: &mut [[f64; 3]],
     stats: &mut Stats,
+    trace: &mut Vec<String>,
 ) -> Result<(), Vec<Diagnostic>> {
     let [x0, y0, x1, y1] = c.bounds;
     let (sx, sy) = c.samples;
@@ -494,6 +554,9 @@ fn shade_region(
     let id_field = Field::fixed(id_at, FixedFmt::u(SURFACE_ID_BITS, 0));
     let match_field = Field::flag(id_at + SURFACE_ID_BITS);
     let mut region = Region::new(c.preset, (i64::from(x0), i64::from(y0)));
+    let shade_opts = RunOptions {
+        debug_pe: c.debug.and_then(|(x, y)| region.pe_index(x - x0, y - y0)),
+    };
     // what rasterizing these primitives costs on the array, per sample
     let raster_per_sample: u64 = touching
         .iter()
@@ -561,8 +624,21 @@ fn shade_region(
                     .map_err(|es| rejected(&es, prim))?;
                 stats.instructions += sel.instructions;
                 stats.select_cycles += sel.cycles;
-                let report = pfman_sim::run(&inst.emitted, &mut region, &RunOptions::default())
+                let report = pfman_sim::run(&inst.emitted, &mut region, &shade_opts)
                     .map_err(|es| rejected(&es, prim))?;
+                if !report.trace.is_empty() {
+                    let tag = if sx * sy > 1 {
+                        format!("[sample {}] ", b * sx + a)
+                    } else {
+                        String::new()
+                    };
+                    // the simulator's `[index] pe(x,y) ` prefix names what the
+                    // caller already knows
+                    trace.extend(report.trace.iter().map(|t| {
+                        let text = t.split_once(") ").map_or(t.as_str(), |(_, r)| r);
+                        format!("{tag}{}", text.trim_end_matches('\n'))
+                    }));
+                }
                 stats.instructions += report.instructions;
                 stats.shade_cycles += report.cycles;
                 for (pe, id) in ids.iter().enumerate() {

@@ -202,17 +202,31 @@ pub fn run_fresh(
 
 fn format_trace(region: &Region, idx: usize, pe: usize, text: &str, fields: &[Field]) -> String {
     let (x, y) = region.screen_pos(pe);
-    let mut s = format!("[{idx}] pe({x},{y}) {text}");
+    // each field fills the first `<m[ADDR]>` placeholder for its address after
+    // the previous one; fields without a placeholder are listed after the text
+    let mut out = String::new();
+    let mut rest = text;
+    let mut extra = String::new();
     for f in fields {
         let bits = region.read(pe, *f);
-        s.push_str(&format!(
-            " m[{}:{}]={} ({bits:#x})",
-            f.addr,
-            f.width,
-            num::to_f64(bits, f.fmt)
-        ));
+        let v = num::to_f64(bits, f.fmt);
+        let shown = match f.fmt {
+            // floats are at most single: the shortest spelling that reads back
+            Format::Float(_) => format!("{}", v as f32),
+            _ => format!("{v}"),
+        };
+        let mark = format!("<m[{}]>", f.addr);
+        match rest.find(&mark) {
+            Some(at) => {
+                out.push_str(&rest[..at]);
+                out.push_str(&shown);
+                rest = &rest[at + mark.len()..];
+            }
+            None => extra.push_str(&format!(" m[{}:{}]={shown} ({bits:#x})", f.addr, f.width)),
+        }
     }
-    s
+    out.push_str(rest);
+    format!("[{idx}] pe({x},{y}) {out}{extra}")
 }
 
 type Buf = [u64; CHUNK];

@@ -536,7 +536,9 @@ pub enum Instr {
     Out { name: String, fields: Vec<Field> },
     /// `print "TEXT", F1, …`: host-side trace of the fields' values at the debug PE
     /// chosen by the run options, printed only if that PE is enabled; no cycles,
-    /// no effect on the machine state.
+    /// no effect on the machine state. Each field's value replaces the first
+    /// `<m[ADDR]>` placeholder for its address in `TEXT` after the previous
+    /// field's; a field with no placeholder is listed after the text.
     Print { text: String, fields: Vec<Field> },
     /// `load D, b[addr:width]`: copies raw bits from the PE's backing store into `D`
     /// (widths must be equal, E0811); masked by enable like any write.

@@ -1,0 +1,139 @@
+//! What a render hands back besides the 8-bit image: the 16-bit image and the
+//! debug pixel's `printf` trace, both checked against the reference renderer.
+
+use pfman_diag::Files;
+use pfman_render::{RenderOptions, Shaders, render_with};
+use pfman_scene::{Scene, parse_scene};
+use pfman_sim::Preset;
+
+/// A surface that prints its normal and its diffuse factor, then shades with it.
+const PRINTING: &str = "\
+surface printing(float Kd = 0.8,
+                 float px_rc_n[3], float px_rc_cs[3], float px_rc_ci[3]) {
+    float d;
+    d = -Kd * px_rc_n[2];
+    printf(\"N = %f, d = %f\\n\", px_rc_n, d);
+    px_rc_ci = px_rc_cs * d;
+}
+";
+
+fn scene(samples: &str) -> (Scene, Files) {
+    let text = format!(
+        "Format 48 40 1\n{samples}Projection \"perspective\" \"fov\" [40]\nTranslate 0 0 5\n\
+         WorldBegin\nColor [0.9 0.5 0.2]\nSurface \"printing\"\nSphere 1 -1 1 360\nWorldEnd\n"
+    );
+    let mut files = Files::new();
+    let id = files.add("test.rib", text.clone());
+    let scene = parse_scene(id, &text).expect("test scene parses");
+    (scene, files)
+}
+
+fn shaders() -> (Shaders, pfman_ref::ShaderSet) {
+    let mut s = Shaders::new();
+    s.add("printing.pf", PRINTING);
+    s.add_standard();
+    let mut r = pfman_ref::ShaderSet::new();
+    r.add("printing.pf", PRINTING);
+    r.add_standard();
+    (s, r)
+}
+
+fn preset() -> Preset {
+    Preset::by_name("pixelflow").expect("the pixelflow preset exists")
+}
+
+/// The numbers of a trace line, in order.
+fn numbers(line: &str) -> Vec<f64> {
+    line.split(|c: char| c == ' ' || c == ',' || c == '=')
+        .filter_map(|w| w.parse::<f64>().ok())
+        .collect()
+}
+
+#[test]
+fn the_debug_pixel_prints_what_the_reference_sees_there() {
+    let (scene, mut files) = scene("");
+    let (s, r) = shaders();
+    let (x, y) = (30u32, 17u32);
+    let opts = RenderOptions {
+        debug_pixel: Some((x, y)),
+        ..RenderOptions::default()
+    };
+    let frame = render_with(&scene, &s, &preset(), &mut files, &opts).expect("renders");
+    assert_eq!(frame.debug_trace.len(), 1, "{:?}", frame.debug_trace);
+    let line = &frame.debug_trace[0];
+    assert!(line.starts_with("N = "), "{line}");
+    let got = numbers(line);
+    assert_eq!(got.len(), 4, "{line}");
+    let hit = pfman_ref::sample_hit(&scene, &r, [f64::from(x) + 0.5, f64::from(y) + 0.5])
+        .expect("the reference runs")
+        .expect("the pixel sees the sphere");
+    for k in 0..3 {
+        assert!((got[k] - hit.n[k]).abs() < 1e-5, "{line} vs {:?}", hit.n);
+    }
+    assert!((got[3] + 0.8 * hit.n[2]).abs() < 1e-5, "{line}");
+    // a pixel off the sphere runs no surface code, so prints nothing
+    let opts = RenderOptions {
+        debug_pixel: Some((0, 0)),
+        ..RenderOptions::default()
+    };
+    let frame = render_with(&scene, &s, &preset(), &mut files, &opts).expect("renders");
+    assert!(frame.debug_trace.is_empty(), "{:?}", frame.debug_trace);
+}
+
+#[test]
+fn every_sample_pass_prints_under_its_own_tag() {
+    let (scene, mut files) = scene("PixelSamples 2 2\n");
+    let (s, _) = shaders();
+    let opts = RenderOptions {
+        debug_pixel: Some((24, 20)),
+        ..RenderOptions::default()
+    };
+    let frame = render_with(&scene, &s, &preset(), &mut files, &opts).expect("renders");
+    let tags: Vec<&str> = frame
+        .debug_trace
+        .iter()
+        .filter_map(|l| l.split_once(']').map(|(t, _)| t))
+        .collect();
+    assert_eq!(
+        tags,
+        ["[sample 0", "[sample 1", "[sample 2", "[sample 3"],
+        "{:?}",
+        frame.debug_trace
+    );
+    // the samples sit at different places on the sphere: different normals
+    let first = numbers(&frame.debug_trace[0]);
+    let last = numbers(&frame.debug_trace[3]);
+    assert_ne!(first, last);
+}
+
+#[test]
+fn the_16_bit_image_matches_the_reference_and_the_8_bit_one() {
+    let (scene, mut files) = scene("");
+    let (s, r) = shaders();
+    let frame =
+        render_with(&scene, &s, &preset(), &mut files, &RenderOptions::default()).expect("renders");
+    let image = pfman_ref::render(&scene, &r).expect("the reference renders");
+    let reference = image.to_rgb16();
+    assert_eq!(frame.rgb16.len(), reference.len());
+    let mut compared = 0;
+    let mut worst = 0u32;
+    for (k, (a, b)) in frame.rgb16.iter().zip(&reference).enumerate() {
+        let px = (k / 3) as u32;
+        let (x, y) = (px % frame.width, px / frame.width);
+        // the 8-bit value is the 16-bit one at 255 levels
+        let eight = (f64::from(*a) / 65535.0 * 255.0).round() as i32;
+        assert!(
+            (eight - i32::from(frame.rgb8[k])).abs() <= 1,
+            "pixel {x},{y}"
+        );
+        if image.is_silhouette(x, y) {
+            continue;
+        }
+        compared += 1;
+        worst = worst.max(u32::from(a.abs_diff(*b)));
+    }
+    assert!(compared > 600, "only {compared} channels compared");
+    // single-precision shading: far inside the 8-bit tolerance of 2/255 (514)
+    assert!(worst <= 64, "largest 16-bit difference {worst}/65535");
+    assert!(frame.rgb16.iter().any(|&v| v > 30_000), "the sphere is lit");
+}
