@@ -35,6 +35,7 @@ pub struct RunArgs {
     pub output: Option<PathBuf>,
 }
 
+#[allow(clippy::result_large_err)] // one diagnostic per run, on the error path only
 fn pair(s: &str, what: &str) -> Result<(i64, i64), Diagnostic> {
     pfman_cli::xy_pair(s, what).map_err(|d| *d)
 }
