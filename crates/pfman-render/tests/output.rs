@@ -44,7 +44,7 @@ fn preset() -> Preset {
 
 /// The numbers of a trace line, in order.
 fn numbers(line: &str) -> Vec<f64> {
-    line.split(|c: char| c == ' ' || c == ',' || c == '=')
+    line.split([' ', ',', '='])
         .filter_map(|w| w.parse::<f64>().ok())
         .collect()
 }
@@ -67,8 +67,8 @@ fn the_debug_pixel_prints_what_the_reference_sees_there() {
     let hit = pfman_ref::sample_hit(&scene, &r, [f64::from(x) + 0.5, f64::from(y) + 0.5])
         .expect("the reference runs")
         .expect("the pixel sees the sphere");
-    for k in 0..3 {
-        assert!((got[k] - hit.n[k]).abs() < 1e-5, "{line} vs {:?}", hit.n);
+    for (g, n) in got.iter().zip(hit.n) {
+        assert!((g - n).abs() < 1e-5, "{line} vs {:?}", hit.n);
     }
     assert!((got[3] + 0.8 * hit.n[2]).abs() < 1e-5, "{line}");
     // a pixel off the sphere runs no surface code, so prints nothing
