@@ -61,26 +61,6 @@ pub fn preset_named(name: &str) -> Result<pfman_sim::Preset, Box<pfman_diag::Dia
     })
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn all_codes_include_every_crates_list_once() {
-        let all = all_diagnostic_codes();
-        for code in pfman_syntax::DIAGNOSTIC_CODES
-            .iter()
-            .chain(DIAGNOSTIC_CODES)
-        {
-            assert!(all.contains(code), "{code}");
-        }
-        let mut sorted = all.clone();
-        sorted.sort_unstable();
-        sorted.dedup();
-        assert_eq!(all, sorted);
-    }
-}
-
 /// Parses a command-line coordinate pair `X,Y` (whole numbers within ±2²⁰) for
 /// the option `what` (`--debug-pixel`, `--region`).
 pub fn xy_pair(s: &str, what: &str) -> Result<(i64, i64), Box<pfman_diag::Diagnostic>> {
@@ -102,4 +82,24 @@ pub fn xy_pair(s: &str, what: &str) -> Result<(i64, i64), Box<pfman_diag::Diagno
         ));
     }
     Ok((x, y))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn all_codes_include_every_crates_list_once() {
+        let all = all_diagnostic_codes();
+        for code in pfman_syntax::DIAGNOSTIC_CODES
+            .iter()
+            .chain(DIAGNOSTIC_CODES)
+        {
+            assert!(all.contains(code), "{code}");
+        }
+        let mut sorted = all.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        assert_eq!(all, sorted);
+    }
 }
