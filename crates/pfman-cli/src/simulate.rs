@@ -170,7 +170,7 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
                 out.display(),
                 frame.width,
                 frame.height,
-                stats_human(&frame.stats)
+                stats_human(&frame.stats, preset.mem_bits)
             )
         }
         None => format!(
@@ -204,37 +204,87 @@ fn write_png(path: &Path, frame: &Frame, bits: u8) -> Result<(), String> {
     w.finish().map_err(|e| e.to_string())
 }
 
-fn stats_human(s: &Stats) -> String {
-    format!(
-        "shaders compiled:   {} ({})\n\
-         functions compiled: {}\n\
-         streams emitted:    {}\n\
-         regions shaded:     {} of {}\n\
-         instructions:       {}\n\
-         raster cycles:      {} (host rasterization, cost-table estimate)\n\
-         select cycles:      {}\n\
-         shading cycles:     {}\n\
-         light runs:         {}\n\
-         peak pixel memory:  {} bits\n\
-         simulated time:     {:.6} s at {} Hz ({})\n\
-         host time:          {:.3} s\n",
-        s.shaders_compiled.len(),
+fn plural(n: impl Into<u64>, one: &str, many: &str) -> String {
+    let n = n.into();
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
+/// `--stats`: what was compiled, then per stage what ran and what it cost.
+fn stats_human(s: &Stats, mem_bits: u32) -> String {
+    let mut out = String::new();
+    out.push_str(&format!(
+        "compiled: {} ({}); {} ({}); {}\n",
+        plural(s.shaders_compiled.len() as u64, "shader", "shaders"),
         s.shaders_compiled.join(", "),
-        s.functions_compiled,
-        s.streams_emitted,
-        s.regions_shaded,
-        s.regions,
-        s.instructions,
-        s.raster_cycles,
-        s.select_cycles,
-        s.shade_cycles,
-        s.light_runs,
-        s.peak_bits,
+        plural(s.functions_compiled as u64, "function", "functions"),
+        s.functions.join(", "),
+        plural(s.streams_emitted as u64, "stream", "streams"),
+    ));
+    out.push_str(&format!(
+        "{:<8} {:<44} {:>13} {:>13}\n",
+        "stage", "what ran", "instructions", "cycles"
+    ));
+    let passes = s.regions_shaded as u64 * u64::from(s.samples.max(1));
+    let rows = [
+        (
+            "raster",
+            format!(
+                "{} of {}, {} each",
+                plural(s.regions_shaded as u64, "region", "regions"),
+                s.regions,
+                plural(s.samples.max(1), "sample pass", "sample passes")
+            ),
+            s.raster_instructions,
+            s.raster_cycles,
+        ),
+        (
+            "select",
+            format!("{} pixel selections", s.shade_runs),
+            s.select_instructions,
+            s.select_cycles,
+        ),
+        (
+            "shade",
+            format!(
+                "{} in {}, {}",
+                plural(s.shade_runs, "surface run", "surface runs"),
+                plural(passes, "pass", "passes"),
+                plural(s.light_runs, "light body", "light bodies")
+            ),
+            s.shade_instructions,
+            s.shade_cycles,
+        ),
+        (
+            "imager",
+            if s.imager_runs == 0 {
+                "none in the scene: not run".to_string()
+            } else {
+                plural(s.imager_runs, "region", "regions")
+            },
+            s.imager_instructions,
+            s.imager_cycles,
+        ),
+    ];
+    let (mut ti, mut tc) = (0u64, 0u64);
+    for (stage, what, instrs, cycles) in rows {
+        ti += instrs;
+        tc += cycles;
+        out.push_str(&format!(
+            "{stage:<8} {what:<44} {instrs:>13} {cycles:>13}\n"
+        ));
+    }
+    out.push_str(&format!("{:<8} {:<44} {ti:>13} {tc:>13}\n", "total", ""));
+    out.push_str(&format!(
+        "simulated frame time: {:.6} s at {} MHz ({})\n\
+         peak pixel memory:    {} of {mem_bits} bits\n\
+         host time:            {:.3} s\n",
         s.simulated_seconds,
-        s.clock_hz,
+        s.clock_hz as f64 / 1e6,
         s.preset,
+        s.peak_bits,
         s.host_seconds,
-    )
+    ));
+    out
 }
 
 fn json_string(s: &str) -> String {
@@ -256,8 +306,10 @@ fn stats_json(frame: &Frame) -> String {
     let names: Vec<String> = s.shaders_compiled.iter().map(|n| json_string(n)).collect();
     format!(
         "{{\"width\":{},\"height\":{},\"preset\":{},\"clock_hz\":{},\"shaders_compiled\":[{}],\
-         \"functions_compiled\":{},\"streams_emitted\":{},\"regions\":{},\"regions_shaded\":{},\
-         \"instructions\":{},\"cycles\":{{\"raster\":{},\"select\":{},\"shade\":{}}},\"light_runs\":{},\"peak_bits\":{},\
+         \"functions_compiled\":{},\"functions\":[{}],\"streams_emitted\":{},\"regions\":{},\"regions_shaded\":{},\
+         \"instructions\":{},\"cycles\":{{\"raster\":{},\"select\":{},\"shade\":{},\"imager\":{}}},\
+         \"instructions_by_stage\":{{\"raster\":{},\"select\":{},\"shade\":{},\"imager\":{}}},\
+         \"samples\":{},\"shade_runs\":{},\"light_runs\":{},\"imager_runs\":{},\"region_cycles\":[{}],\"peak_bits\":{},\
          \"simulated_seconds\":{},\"host_seconds\":{}}}\n",
         frame.width,
         frame.height,
@@ -265,6 +317,11 @@ fn stats_json(frame: &Frame) -> String {
         s.clock_hz,
         names.join(","),
         s.functions_compiled,
+        s.functions
+            .iter()
+            .map(|n| json_string(n))
+            .collect::<Vec<_>>()
+            .join(","),
         s.streams_emitted,
         s.regions,
         s.regions_shaded,
@@ -272,7 +329,20 @@ fn stats_json(frame: &Frame) -> String {
         s.raster_cycles,
         s.select_cycles,
         s.shade_cycles,
+        s.imager_cycles,
+        s.raster_instructions,
+        s.select_instructions,
+        s.shade_instructions,
+        s.imager_instructions,
+        s.samples,
+        s.shade_runs,
         s.light_runs,
+        s.imager_runs,
+        s.region_cycles
+            .iter()
+            .map(u64::to_string)
+            .collect::<Vec<_>>()
+            .join(","),
         s.peak_bits,
         s.simulated_seconds,
         s.host_seconds,

@@ -84,11 +84,75 @@ fn human_stats_show_no_light_work_without_lights() {
     assert_eq!(r.status, Some(0), "{}{}", r.stdout, r.stderr);
     assert!(r.stdout.contains("wrote s.png (16x16)"), "{}", r.stdout);
     assert!(
-        r.stdout.contains("shaders compiled:   1 (matte)\n"),
+        r.stdout
+            .contains("compiled: 1 shader (matte); 1 function (matte); 1 stream\n"),
         "{}",
         r.stdout
     );
-    assert!(r.stdout.contains("light runs:         0\n"), "{}", r.stdout);
+    let shade = r
+        .stdout
+        .lines()
+        .find(|l| l.starts_with("shade "))
+        .expect("a shade row");
+    assert!(shade.contains(", 0 light bodies"), "{shade}");
+    let imager = r
+        .stdout
+        .lines()
+        .find(|l| l.starts_with("imager "))
+        .expect("an imager row");
+    assert!(imager.contains("not run"), "{imager}");
+    assert!(imager.ends_with(" 0"), "{imager}");
+}
+
+#[test]
+fn stats_show_only_what_a_scene_from_a_library_calls_for() {
+    let d = dir("library");
+    let lib = d.join("lib");
+    std::fs::create_dir_all(&lib).expect("make the library folder");
+    // two surfaces; the one the scene names calls a helper, the other is broken
+    std::fs::write(
+        lib.join("shaders.pf"),
+        "float half(float x) { return x / 2; }\n\
+         surface halfgrey(float px_rc_ci[3]) { px_rc_ci = {half(1), half(1), half(1)}; }\n\
+         surface other(float px_rc_ci[3]) { px_rc_ci = {1, 1, 1}; }\n",
+    )
+    .expect("write the library");
+    std::fs::write(
+        lib.join("broken.pf"),
+        "surface broken(float px_rc_ci[3]) { px_rc_ci = ; }\n",
+    )
+    .expect("write the broken shader");
+    std::fs::write(
+        d.join("s.rib"),
+        "Format 300 80 1\nOption \"searchpath\" \"shader\" [\"lib\"]\nTranslate 0 0 5\n\
+         WorldBegin\nTranslate -2 0 0\nSurface \"halfgrey\"\nSphere 0.5 -0.5 0.5 360\nWorldEnd\n",
+    )
+    .expect("write the scene");
+    let r = run(
+        pfman(),
+        &["simulate", "s.rib", "--stats-format", "json"],
+        &d,
+    );
+    assert_eq!(r.status, Some(0), "{}{}", r.stdout, r.stderr);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).expect("JSON stats");
+    assert_eq!(v["shaders_compiled"], serde_json::json!(["halfgrey"]));
+    assert_eq!(v["functions"], serde_json::json!(["halfgrey", "half"]));
+    assert_eq!(v["light_runs"], 0);
+    assert_eq!(v["imager_runs"], 0);
+    assert_eq!(v["cycles"]["imager"], 0);
+    // 3 x 2 regions; the sphere touches one: the others cost nothing
+    let regions: Vec<u64> = v["region_cycles"]
+        .as_array()
+        .expect("region cycles")
+        .iter()
+        .filter_map(serde_json::Value::as_u64)
+        .collect();
+    assert_eq!(regions.len(), 6);
+    assert_eq!(regions.iter().filter(|&&c| c > 0).count(), 1, "{regions:?}");
+    // check still reports the broken shader the render did not need
+    let r = run(pfman(), &["check", "lib"], &d);
+    assert_eq!(r.status, Some(1), "{}{}", r.stdout, r.stderr);
+    assert!(r.stderr.contains("broken.pf"), "{}", r.stderr);
 }
 
 #[test]

@@ -440,20 +440,26 @@ pub fn item_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
                         let allowed = match k {
                             ShadingKind::Surface => rc.surface,
                             ShadingKind::Light => rc.light,
+                            ShadingKind::Image => rc.image,
                             _ => false,
                         };
                         if !allowed {
-                            let uses: Vec<&str> = [("surface", rc.surface), ("light", rc.light)]
-                                .iter()
-                                .filter(|(_, b)| *b)
-                                .map(|(n, _)| *n)
-                                .collect();
+                            let uses: Vec<&str> = [
+                                ("surface", rc.surface),
+                                ("light", rc.light),
+                                ("image", rc.image),
+                            ]
+                            .iter()
+                            .filter(|(_, b)| *b)
+                            .map(|(n, _)| *n)
+                            .collect();
                             d.err(
                                 "E0407",
                                 pname,
                                 format!(
-                                    "`{}` is not part of a {} function's rendering context",
+                                    "`{}` is not part of {} {} function's rendering context",
                                     p.name,
+                                    if k == ShadingKind::Image { "an" } else { "a" },
                                     k.as_str()
                                 ),
                             )

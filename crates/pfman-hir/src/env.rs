@@ -134,6 +134,9 @@ pub struct RcParam {
     pub dims: &'static [u32],
     pub surface: bool,
     pub light: bool,
+    /// Bound in `image` functions (the imager stage): `px_rc_p` is the pixel's
+    /// raster position, `px_rc_ci` / `px_rc_oi` its filtered color and coverage.
+    pub image: bool,
 }
 
 /// The rendering-context parameters of notes.md's table.
@@ -143,66 +146,77 @@ pub const RC_PARAMS: &[RcParam] = &[
         dims: &[3],
         surface: true,
         light: true,
+        image: true,
     },
     RcParam {
         name: "px_rc_n",
         dims: &[3],
         surface: true,
         light: false,
+        image: false,
     },
     RcParam {
         name: "px_rc_i",
         dims: &[3],
         surface: true,
         light: false,
+        image: false,
     },
     RcParam {
         name: "px_rc_s",
         dims: &[],
         surface: true,
         light: false,
+        image: false,
     },
     RcParam {
         name: "px_rc_t",
         dims: &[],
         surface: true,
         light: false,
+        image: false,
     },
     RcParam {
         name: "px_rc_cs",
         dims: &[3],
         surface: true,
         light: false,
+        image: false,
     },
     RcParam {
         name: "px_rc_os",
         dims: &[3],
         surface: true,
         light: false,
+        image: false,
     },
     RcParam {
         name: "px_rc_l",
         dims: &[3],
         surface: true,
         light: true,
+        image: false,
     },
     RcParam {
         name: "px_rc_cl",
         dims: &[3],
         surface: true,
         light: true,
+        image: false,
     },
     RcParam {
         name: "px_rc_ci",
         dims: &[3],
         surface: true,
         light: false,
+        image: true,
     },
     RcParam {
         name: "px_rc_oi",
         dims: &[3],
         surface: true,
         light: false,
+        image: true,
     },
 ];
 

@@ -354,17 +354,21 @@ enum Interp {
 
 /// Renders `scene` with the shaders of `shaders`, one sample at a time.
 pub fn render(scene: &Scene, shaders: &ShaderSet) -> Result<Image, RefError> {
-    if let Some(im) = &scene.imager {
-        return rerr(
-            format!(
-                "the reference renderer does not run imager shaders (the scene names `{}`)",
-                im.name
-            ),
-            Some(im.name_span.clone()),
-        );
-    }
     let prog = shaders.program();
     let prepared = prepare(scene, &prog, shaders)?;
+    // the imager, bound before any pixel is shaded so a bad one fails at once;
+    // its parameters are taken as the scene gives them
+    let imager = match &scene.imager {
+        Some(im) => Some(bind(
+            &prog,
+            shaders,
+            im,
+            ShadingKind::Image,
+            &Matrix::IDENTITY,
+            None,
+        )?),
+        None => None,
+    };
     let cam = &scene.camera;
     let [sx, sy] = cam.pixel_samples;
     let (sx, sy) = (sx.max(1), sy.max(1));
@@ -402,11 +406,16 @@ pub fn render(scene: &Scene, shaders: &ShaderSet) -> Result<Image, RefError> {
                     }
                 }
             }
+            let cover = f64::from(hits) / per;
+            let mut filtered = scale(sum, 1.0 / per);
+            if let Some(im) = &imager {
+                filtered = image_pixel(&prog, im, [px, py], filtered, cover, &scene.imager)?;
+            }
             if let Some(slot) = color.get_mut(idx) {
-                *slot = scale(sum, 1.0 / per);
+                *slot = filtered;
             }
             if let Some(slot) = coverage.get_mut(idx) {
-                *slot = f64::from(hits) / per;
+                *slot = cover;
             }
             if let Some(slot) = silhouette.get_mut(idx) {
                 *slot = mixed;
@@ -442,6 +451,32 @@ pub fn render(scene: &Scene, shaders: &ShaderSet) -> Result<Image, RefError> {
         silhouette: grown,
         exposure: cam.exposure,
     })
+}
+
+/// The imager stage at one pixel (`docs/rendering.md`): the image function runs
+/// with `px_rc_ci` the box-filtered color, `px_rc_oi` the coverage in each
+/// channel, `px_rc_p` the pixel center in raster space (`x + ½, y + ½, 0`), and
+/// what it leaves in `px_rc_ci` is the pixel's color.
+fn image_pixel(
+    prog: &Program<'_>,
+    im: &BoundShader,
+    [x, y]: [u32; 2],
+    color: [f64; 3],
+    coverage: f64,
+    sref: &Option<ShaderRef>,
+) -> Result<[f64; 3], RefError> {
+    let mut m = Machine::new(prog, &[]);
+    m.rc.insert(
+        "px_rc_p",
+        Val::vec3([f64::from(x) + 0.5, f64::from(y) + 0.5, 0.0]),
+    );
+    m.rc.insert("px_rc_ci", Val::vec3(color));
+    m.rc.insert("px_rc_oi", Val::vec3([coverage; 3]));
+    m.run_shading(im.func, &im.args).map_err(|e| RefError {
+        message: format!("while running the imager at pixel {x},{y}: {}", e.message),
+        span: sref.as_ref().map(|s| s.name_span.clone()),
+    })?;
+    Ok(m.rc.get("px_rc_ci").map(Val::as3).unwrap_or([0.0; 3]))
 }
 
 /// The sample at raster point `r`: the nearest primitive hit, if any.

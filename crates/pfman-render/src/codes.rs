@@ -1,4 +1,4 @@
-//! The binding errors of the pipeline (E0730–E0739; the rest of E07xx belongs to
+//! The binding errors of the pipeline (E0730–E0734; E0735–E0739 are free; the rest of E07xx belongs to
 //! `pfman-scene`). A stream the simulator rejects (a code generator bug) is
 //! reported with the simulator's own E08xx code.
 
@@ -12,8 +12,6 @@ pub const BAD_VALUE: &str = "E0732";
 pub const WRONG_KIND: &str = "E0733";
 /// A primitive variable the pipeline does not bind yet (not `constant`).
 pub const VARYING_PRIMVAR: &str = "E0734";
-/// An `Imager` shader: the pipeline does not run imagers yet.
-pub const IMAGER: &str = "E0735";
 
 /// Every code this crate can emit.
 pub const DIAGNOSTIC_CODES: &[&str] = &[
@@ -22,5 +20,4 @@ pub const DIAGNOSTIC_CODES: &[&str] = &[
     BAD_VALUE,
     WRONG_KIND,
     VARYING_PRIMVAR,
-    IMAGER,
 ];

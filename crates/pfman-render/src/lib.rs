@@ -14,7 +14,7 @@
 //!   compare on the G-buffer's surface-id field and an `en.and`), and reads
 //!   `px_rc_ci` back.
 //! - [`Frame`]: the RGB8 image and [`Stats`].
-//! - [`DIAGNOSTIC_CODES`]: the binding errors E0730–E0735 ([`codes`]).
+//! - [`DIAGNOSTIC_CODES`]: the binding errors E0730–E0734 ([`codes`]).
 //!
 //! The stages are described in `docs/pipeline.md`. Rasterization (coverage,
 //! depth and the interpolated context per PE) is done on the host for now and
@@ -157,10 +157,22 @@ pub struct Stats {
     pub shaders_compiled: Vec<String>,
     /// Functions compiled in all (the shading functions and what they call).
     pub functions_compiled: usize,
+    /// Their names, each once, in the order first compiled.
+    pub functions: Vec<String>,
     /// Streams emitted (one per surface instance).
     pub streams_emitted: usize,
-    /// Instructions issued to the array (every run of every stream).
+    /// Instructions issued to the array (every run of every stream), and by
+    /// stage.
     pub instructions: u64,
+    pub raster_instructions: u64,
+    pub select_instructions: u64,
+    pub shade_instructions: u64,
+    pub imager_instructions: u64,
+    /// Surface-instance runs: one per instance present in a region, per sample
+    /// pass.
+    pub shade_runs: u64,
+    /// Sample passes per pixel (`PixelSamples` x · y; 1 without it).
+    pub samples: u32,
     /// Cycles spent by shading runs (surface code and the light code inlined
     /// into it).
     pub shade_cycles: u64,
@@ -173,6 +185,10 @@ pub struct Stats {
     pub select_cycles: u64,
     /// Light-shader bodies emitted into surface streams (0 without lights).
     pub light_runs: u64,
+    /// Cycles of the imager stage (0 without an `Imager`), and the regions it
+    /// ran on (every region: an imager sees the whole image).
+    pub imager_cycles: u64,
+    pub imager_runs: u64,
     /// Cycles of each region (raster + select + shade), row-major; 0 for a
     /// region no primitive touches.
     pub region_cycles: Vec<u64>,
@@ -256,19 +272,6 @@ pub fn render_with(
     options: &RenderOptions,
 ) -> Result<Frame, Vec<Diagnostic>> {
     let started = Instant::now();
-    if let Some(im) = &scene.imager {
-        return Err(vec![
-            Diagnostic::error(
-                codes::IMAGER,
-                format!(
-                    "the pipeline does not run imager shaders yet (the scene names `{}`)",
-                    im.name
-                ),
-            )
-            .at_with(im.name_span.clone(), "an imager")
-            .with_help("remove the Imager directive to render the scene without it"),
-        ]);
-    }
     let mut stats = Stats {
         preset: preset.name.clone(),
         clock_hz: preset.clock_hz,
@@ -313,6 +316,14 @@ pub fn render_with(
                 errors.extend(d);
                 light_args.push(None);
             }
+        }
+    }
+    // the imager, with its parameters as the scene gives them
+    let mut imager_args = None;
+    if let Some(im) = &scene.imager {
+        match binder.bind(im, ShadingKind::Image, &Matrix::IDENTITY) {
+            Ok(args) => imager_args = Some((im.name.clone(), args)),
+            Err(d) => errors.extend(d),
         }
     }
     // surfaces
@@ -408,11 +419,31 @@ pub fn render_with(
         }
     }
 
+    // the imager's one stream: it runs once per region, on every pixel
+    let mut imager = None;
+    if let Some((name, args)) = &imager_args
+        && let Some(unit) = binder.units.get(name)
+    {
+        match unit.emit_with(args, &layout, preset, &mut EmitOptions::default()) {
+            Ok(e) => {
+                binder.stats.streams_emitted += 1;
+                binder.stats.peak_bits = binder.stats.peak_bits.max(e.stats.peak_bits);
+                imager = Some(e.stream);
+            }
+            Err(d) => {
+                let ids = &binder.ids;
+                let id_of = |f: SourceFile| ids.iter().find(|x| x.0 == f).map(|x| x.1);
+                return Err(vec![d.to_diagnostic(&db, &id_of)]);
+            }
+        }
+    }
+
     let prepared = raster::prepare(scene);
     let cam = &scene.camera;
     let (w, h) = (cam.width, cam.height);
     let [sx, sy] = cam.pixel_samples;
     let (sx, sy) = (sx.max(1), sy.max(1));
+    stats.samples = sx * sy;
     let mut sums = vec![[0.0f64; 3]; (w as usize) * (h as usize)];
     let (cols, rows) = (preset.cols.max(1), preset.rows.max(1));
     // the regions, row-major, with the primitives each may see
@@ -437,10 +468,11 @@ pub fn render_with(
             let mut local = Stats::default();
             let mut trace = Vec::new();
             let mut part = vec![[0.0f64; 3]; ((x1 - x0) * (y1 - y0)) as usize];
+            let mut cover = vec![0u32; part.len()];
+            let debug = options
+                .debug_pixel
+                .filter(|&(x, y)| (x0..x1).contains(&x) && (y0..y1).contains(&y));
             if !touching.is_empty() {
-                let debug = options
-                    .debug_pixel
-                    .filter(|&(x, y)| (x0..x1).contains(&x) && (y0..y1).contains(&y));
                 let ctx = ShadeCtx {
                     preset,
                     layout: &layout,
@@ -451,7 +483,25 @@ pub fn render_with(
                     bounds: *bounds,
                     debug,
                 };
-                shade_region(&ctx, touching, &mut part, &mut local, &mut trace)?;
+                shade_region(
+                    &ctx, touching, &mut part, &mut cover, &mut local, &mut trace,
+                )?;
+            }
+            // the box filter, then the imager on the filtered pixels
+            let per = f64::from(sx * sy);
+            for v in part.iter_mut().flatten() {
+                *v /= per;
+            }
+            if let Some(stream) = &imager {
+                let job = ImageJob {
+                    preset,
+                    layout: &layout,
+                    stream,
+                    bounds: *bounds,
+                    samples: sx * sy,
+                    debug,
+                };
+                image_region(&job, &mut part, &cover, &mut local, &mut trace)?;
             }
             let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             if let Some(p) = &options.progress {
@@ -470,12 +520,19 @@ pub fn render_with(
             stats.regions_shaded += 1;
         }
         stats.instructions += local.instructions;
+        stats.raster_instructions += local.raster_instructions;
+        stats.select_instructions += local.select_instructions;
+        stats.shade_instructions += local.shade_instructions;
+        stats.imager_instructions += local.imager_instructions;
+        stats.shade_runs += local.shade_runs;
         stats.raster_cycles += local.raster_cycles;
         stats.select_cycles += local.select_cycles;
         stats.shade_cycles += local.shade_cycles;
-        stats
-            .region_cycles
-            .push(local.raster_cycles + local.select_cycles + local.shade_cycles);
+        stats.imager_cycles += local.imager_cycles;
+        stats.imager_runs += local.imager_runs;
+        stats.region_cycles.push(
+            local.raster_cycles + local.select_cycles + local.shade_cycles + local.imager_cycles,
+        );
         let rw = (x1 - x0) as usize;
         for (k, v) in part.iter().enumerate() {
             let (col, row) = (k % rw.max(1), k / rw.max(1));
@@ -485,18 +542,18 @@ pub fn render_with(
             }
         }
     }
-    let per = f64::from(sx * sy);
     let mut rgb8 = Vec::with_capacity(sums.len() * 3);
     let mut rgb16 = Vec::with_capacity(sums.len() * 3);
     for s in &sums {
         for c in s {
-            rgb8.push(quantize(c / per, cam.exposure, 255.0) as u8);
-            rgb16.push(quantize(c / per, cam.exposure, 65535.0) as u16);
+            rgb8.push(quantize(*c, cam.exposure, 255.0) as u8);
+            rgb16.push(quantize(*c, cam.exposure, 65535.0) as u16);
         }
     }
-    stats.simulated_seconds = (stats.raster_cycles + stats.select_cycles + stats.shade_cycles)
-        as f64
-        / preset.clock_hz.max(1) as f64;
+    stats.simulated_seconds =
+        (stats.raster_cycles + stats.select_cycles + stats.shade_cycles + stats.imager_cycles)
+            as f64
+            / preset.clock_hz.max(1) as f64;
     stats.host_seconds = started.elapsed().as_secs_f64();
     Ok(Frame {
         width: w,
@@ -537,6 +594,7 @@ fn shade_region(
     c: &ShadeCtx<'_>,
     touching: &[usize],
     sums: &mut [[f64; 3]],
+    cover: &mut [u32],
     stats: &mut Stats,
     trace: &mut Vec<String>,
 ) -> Result<(), Vec<Diagnostic>> {
@@ -623,6 +681,7 @@ fn shade_region(
                 let sel = pfman_sim::run(&Stream::new(select), &mut region, &RunOptions::default())
                     .map_err(|es| rejected(&es, prim))?;
                 stats.instructions += sel.instructions;
+                stats.select_instructions += sel.instructions;
                 stats.select_cycles += sel.cycles;
                 let report = pfman_sim::run(&inst.emitted, &mut region, &shade_opts)
                     .map_err(|es| rejected(&es, prim))?;
@@ -640,13 +699,18 @@ fn shade_region(
                     }));
                 }
                 stats.instructions += report.instructions;
+                stats.shade_instructions += report.instructions;
                 stats.shade_cycles += report.cycles;
+                stats.shade_runs += 1;
                 for (pe, id) in ids.iter().enumerate() {
                     if *id != Some(prim) {
                         continue;
                     }
                     let (col, row) = region.pe_col_row(pe);
                     let idx = row as usize * width + col as usize;
+                    if let Some(n) = cover.get_mut(idx) {
+                        *n += 1;
+                    }
                     if let Some(sum) = sums.get_mut(idx) {
                         for (k, f) in ci.iter().enumerate().take(3) {
                             let v = pfman_sim::num::to_f64(region.read(pe, *f), f.fmt);
@@ -655,6 +719,100 @@ fn shade_region(
                             }
                         }
                     }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// What the imager stage of one region needs.
+struct ImageJob<'a> {
+    preset: &'a Preset,
+    layout: &'a ContextLayout,
+    stream: &'a Stream,
+    bounds: [u32; 4],
+    /// Sample passes per pixel (coverage is `hits / samples`).
+    samples: u32,
+    debug: Option<(u32, u32)>,
+}
+
+/// The imager stage of one region (`docs/pipeline.md`): the box-filtered colors
+/// (`colors`, row-major in the region) go into the array's `px_rc_ci`, the
+/// coverage into `px_rc_oi`, each pixel's raster center into `px_rc_p`; the
+/// imager's stream runs on every pixel, and `px_rc_ci` is read back as the
+/// pixel's color.
+fn image_region(
+    job: &ImageJob<'_>,
+    colors: &mut [[f64; 3]],
+    cover: &[u32],
+    stats: &mut Stats,
+    trace: &mut Vec<String>,
+) -> Result<(), Vec<Diagnostic>> {
+    let [x0, y0, x1, y1] = job.bounds;
+    let width = (x1 - x0) as usize;
+    let field = |name: &str| job.layout.fields.get(name).cloned().unwrap_or_default();
+    let (ci, oi, p) = (field("px_rc_ci"), field("px_rc_oi"), field("px_rc_p"));
+    let mut region = Region::new(job.preset, (i64::from(x0), i64::from(y0)));
+    let single = |v: f64| u64::from((v as f32).to_bits());
+    for py in y0..y1 {
+        for px in x0..x1 {
+            let Some(pe) = region.pe_index(px - x0, py - y0) else {
+                continue;
+            };
+            let idx = (py - y0) as usize * width + (px - x0) as usize;
+            let color = colors.get(idx).copied().unwrap_or_default();
+            let alpha = f64::from(cover.get(idx).copied().unwrap_or(0)) / f64::from(job.samples);
+            for (f, v) in ci.iter().zip(color) {
+                region.write(pe, *f, single(v));
+            }
+            for f in &oi {
+                region.write(pe, *f, single(alpha));
+            }
+            let center = [f64::from(px) + 0.5, f64::from(py) + 0.5, 0.0];
+            for (f, v) in p.iter().zip(center) {
+                region.write(pe, *f, single(v));
+            }
+        }
+    }
+    let opts = RunOptions {
+        debug_pe: job.debug.and_then(|(x, y)| region.pe_index(x - x0, y - y0)),
+    };
+    let mut stream = Stream::new(vec![Instr::EnAll]);
+    stream.instrs.extend(job.stream.instrs.iter().cloned());
+    let report = pfman_sim::run(&stream, &mut region, &opts).map_err(|es| {
+        es.iter()
+            .map(|e| {
+                Diagnostic::error(
+                    e.code,
+                    format!(
+                        "the simulator rejected the imager's stream at instruction {}: {}",
+                        e.index, e.message
+                    ),
+                )
+                .with_help(
+                    "this is a pipeline or code generator bug: please report it with the scene",
+                )
+            })
+            .collect::<Vec<_>>()
+    })?;
+    stats.instructions += report.instructions;
+    stats.imager_instructions += report.instructions;
+    stats.imager_cycles += report.cycles;
+    stats.imager_runs += 1;
+    trace.extend(report.trace.iter().map(|t| {
+        let text = t.split_once(") ").map_or(t.as_str(), |(_, r)| r);
+        format!("[imager] {}", text.trim_end_matches('\n'))
+    }));
+    for py in y0..y1 {
+        for px in x0..x1 {
+            let Some(pe) = region.pe_index(px - x0, py - y0) else {
+                continue;
+            };
+            let idx = (py - y0) as usize * width + (px - x0) as usize;
+            if let Some(c) = colors.get_mut(idx) {
+                for (k, f) in ci.iter().enumerate().take(3) {
+                    c[k] = pfman_sim::num::to_f64(region.read(pe, *f), f.fmt);
                 }
             }
         }
@@ -691,6 +849,15 @@ struct Binder<'a> {
     /// Each unit's parameter defaults by name (folded constants, flattened).
     defaults: BTreeMap<String, BTreeMap<String, Vec<f64>>>,
     stats: &'a mut Stats,
+}
+
+/// "a" or "an" before a shader kind's name.
+fn article(kind: ShadingKind) -> &'static str {
+    if kind.as_str().starts_with(['a', 'e', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
+    }
 }
 
 /// A folded constant's numbers, row-major.
@@ -774,6 +941,11 @@ impl Binder<'_> {
             )?;
             self.stats.shaders_compiled.push(sref.name.clone());
             self.stats.functions_compiled += unit.functions().len();
+            for (name, _) in unit.functions() {
+                if !self.stats.functions.contains(&name) {
+                    self.stats.functions.push(name);
+                }
+            }
             self.units.insert(sref.name.clone(), unit);
             self.defaults
                 .insert(sref.name.clone(), defaults_of(self.db, file, index));
@@ -784,17 +956,27 @@ impl Binder<'_> {
                 Diagnostic::error(
                     codes::WRONG_KIND,
                     format!(
-                        "`{}` is a {} shader, not a {} shader",
+                        "`{}` is {}, not {} {} shader",
                         sref.name,
-                        unit.kind.map_or("plain function", |k| k.as_str()),
+                        unit.kind
+                            .map_or("a plain function".to_string(), |k| format!(
+                                "{} {} shader",
+                                article(k),
+                                k.as_str()
+                            )),
+                        article(kind),
                         kind.as_str()
                     ),
                 )
                 .at_with(
                     sref.name_span.clone(),
-                    format!("a {} shader is wanted here", kind.as_str()),
+                    format!("{} {} shader is wanted here", article(kind), kind.as_str()),
                 )
-                .with_help(format!("name a {} shader here", kind.as_str())),
+                .with_help(format!(
+                    "name {} {} shader here",
+                    article(kind),
+                    kind.as_str()
+                )),
             ]);
         }
         Ok(unit)

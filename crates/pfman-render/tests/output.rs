@@ -137,3 +137,103 @@ fn the_16_bit_image_matches_the_reference_and_the_8_bit_one() {
     assert!(worst <= 64, "largest 16-bit difference {worst}/65535");
     assert!(frame.rgb16.iter().any(|&v| v > 30_000), "the sphere is lit");
 }
+
+/// An imager that fills uncovered pixels with a background color and darkens
+/// toward the left and right edges.
+const VIGNETTE: &str = "\
+image vignette(float strength = 0.5, float background[3] = {0.1, 0.2, 0.4},
+               float width = 64,
+               float px_rc_p[3], float px_rc_ci[3], float px_rc_oi[3]) {
+    float dx, fall;
+    dx = (px_rc_p[0] - width / 2) / (width / 2);
+    fall = 1 - strength * dx * dx;
+    px_rc_ci[$1] = (px_rc_ci[$1] + (1 - px_rc_oi[$1]) * background[$1]) * fall;
+}
+";
+
+/// A 300x80 image (3 x 2 pixelflow regions) with a small lit sphere in the
+/// left half, and an imager when `imager` is given.
+fn imaged(imager: &str) -> (Scene, Files) {
+    let text = format!(
+        "Format 300 80 1\nPixelSamples 2 2\nProjection \"perspective\" \"fov\" [30]\n{imager}\
+         Translate 0 0 8\nWorldBegin\nLightSource \"distantlight\" 1\nTranslate -1.5 0 0\n\
+         Surface \"plastic\"\nSphere 1 -1 1 360\nWorldEnd\n"
+    );
+    let mut files = Files::new();
+    let id = files.add("imaged.rib", text.clone());
+    (parse_scene(id, &text).expect("test scene parses"), files)
+}
+
+fn imager_shaders() -> (Shaders, pfman_ref::ShaderSet) {
+    let mut s = Shaders::new();
+    s.add("vignette.pf", VIGNETTE);
+    s.add_standard();
+    let mut r = pfman_ref::ShaderSet::new();
+    r.add("vignette.pf", VIGNETTE);
+    r.add_standard();
+    (s, r)
+}
+
+#[test]
+fn an_imager_runs_on_every_region_and_matches_the_reference() {
+    let (scene, mut files) = imaged("Imager \"vignette\" \"width\" [300] \"strength\" [0.6]\n");
+    let (s, r) = imager_shaders();
+    let frame =
+        render_with(&scene, &s, &preset(), &mut files, &RenderOptions::default()).expect("renders");
+    let image = pfman_ref::render(&scene, &r).expect("the reference renders");
+    let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
+    assert!(c.compared > 20_000, "only {} pixels compared", c.compared);
+    assert!(c.max_diff <= 2, "largest difference {}/255", c.max_diff);
+    // the reference itself, by hand: an uncovered pixel gets background * fall
+    let (x, y) = (290u32, 3u32);
+    let dx = (f64::from(x) + 0.5 - 150.0) / 150.0;
+    let fall = 1.0 - 0.6 * dx * dx;
+    let px = image.pixel(x, y).expect("in the image");
+    for (got, bg) in px.iter().zip([0.1, 0.2, 0.4]) {
+        assert!((got - bg * fall).abs() < 1e-6, "{px:?}");
+    }
+    let k = ((y * 300 + x) * 3) as usize;
+    assert_eq!(
+        &frame.rgb8[k..k + 3],
+        &[0.1, 0.2, 0.4].map(|c: f64| (c * fall * 255.0).round() as u8)[..]
+    );
+    // the imager ran once on each of the 6 regions, untouched ones included
+    let st = &frame.stats;
+    assert_eq!(st.regions, 6);
+    assert_eq!(st.imager_runs, 6);
+    assert!(st.imager_cycles > 0);
+    assert!(
+        st.region_cycles.iter().all(|&c| c > 0),
+        "{:?}",
+        st.region_cycles
+    );
+    assert!(st.shaders_compiled.contains(&"vignette".to_string()));
+}
+
+#[test]
+fn without_an_imager_no_imager_stage_runs() {
+    let (scene, mut files) = imaged("");
+    let (s, _) = imager_shaders();
+    let frame =
+        render_with(&scene, &s, &preset(), &mut files, &RenderOptions::default()).expect("renders");
+    let st = &frame.stats;
+    assert_eq!((st.imager_runs, st.imager_cycles), (0, 0));
+    assert!(!st.shaders_compiled.contains(&"vignette".to_string()));
+    // regions the sphere does not touch cost nothing
+    assert!(st.region_cycles.contains(&0), "{:?}", st.region_cycles);
+}
+
+#[test]
+fn an_imager_naming_a_surface_is_the_wrong_kind() {
+    let (scene, mut files) = imaged("Imager \"matte\"\n");
+    let (s, _) = imager_shaders();
+    let ds = render_with(&scene, &s, &preset(), &mut files, &RenderOptions::default())
+        .expect_err("must fail");
+    assert_eq!(ds[0].code, "E0733");
+    assert!(
+        ds[0].message.contains("not an image shader"),
+        "{}",
+        ds[0].message
+    );
+    assert!(ds[0].primary.is_some());
+}

@@ -225,14 +225,6 @@ fn a_varying_shader_parameter_is_not_bound_yet() {
 }
 
 #[test]
-fn an_imager_is_a_coded_error() {
-    let (scene, mut files) = scene_text("Imager \"background\"\nWorldBegin\nWorldEnd\n");
-    let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
-    assert_eq!(ds[0].code, "E0735");
-    assert!(ds[0].primary.is_some());
-}
-
-#[test]
 fn a_broken_unused_shader_in_the_library_does_not_stop_the_render() {
     let mut shaders = Shaders::new();
     shaders.add(
