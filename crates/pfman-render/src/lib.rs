@@ -896,6 +896,28 @@ fn defaults_of(db: &Database, file: SourceFile, index: u32) -> BTreeMap<String, 
 }
 
 impl Binder<'_> {
+    /// A note naming the searched files with syntax errors: a shader whose header
+    /// does not parse is not found by name, and the user should hear why.
+    fn unparsable_note(&self) -> Option<String> {
+        let broken: Vec<String> = self
+            .sources
+            .iter()
+            .zip(&self.shaders.sources)
+            .filter(|(f, _)| !pfman_hir::queries::parse(self.db, **f).errors().is_empty())
+            .map(|(_, (p, _))| p.clone())
+            .collect();
+        (!broken.is_empty()).then(|| {
+            format!(
+                "{} searched {} syntax errors, so a shader in {} may not be recognized: {} (run `pfman check` on {})",
+                if broken.len() == 1 { "a file" } else { "files" },
+                if broken.len() == 1 { "has" } else { "have" },
+                if broken.len() == 1 { "it" } else { "them" },
+                broken.join(", "),
+                if broken.len() == 1 { "it" } else { "them" },
+            )
+        })
+    }
+
     fn unit(
         &mut self,
         sref: &ShaderRef,
@@ -906,8 +928,7 @@ impl Binder<'_> {
                 pfman_codegen::find_function(self.db, f, &sref.name).map(|i| (f, i))
             });
             let Some((file, index)) = found else {
-                return Err(vec![
-                    Diagnostic::error(
+                let mut d = Diagnostic::error(
                         codes::UNKNOWN_SHADER,
                         format!(
                             "no {} shader named `{}`: looked in {}",
@@ -921,8 +942,11 @@ impl Binder<'_> {
                         ),
                     )
                     .at_with(sref.name_span.clone(), "named here")
-                    .with_help("put the shader's .pf file in a folder of the scene's shader search path (Option \"searchpath\" \"shader\")"),
-                ]);
+                    .with_help("put the shader's .pf file in a folder of the scene's shader search path (Option \"searchpath\" \"shader\")");
+                if let Some(note) = self.unparsable_note() {
+                    d = d.with_note(note);
+                }
+                return Err(vec![d]);
             };
             for (&sf, (p, t)) in self.sources.iter().zip(&self.shaders.sources) {
                 if !self.ids.iter().any(|x| x.0 == sf) {

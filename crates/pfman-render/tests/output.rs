@@ -237,3 +237,23 @@ fn an_imager_naming_a_surface_is_the_wrong_kind() {
     );
     assert!(ds[0].primary.is_some());
 }
+
+#[test]
+fn an_unknown_shader_names_the_searched_files_that_do_not_parse() {
+    let (scene, mut files) = scene("");
+    let mut s = Shaders::new();
+    // `printing` with `;` between parameters: its header does not parse
+    s.add("printing.pf", PRINTING.replacen(',', ";", 1));
+    s.add_standard();
+    let ds = render_with(&scene, &s, &preset(), &mut files, &RenderOptions::default())
+        .expect_err("must fail");
+    assert_eq!(ds[0].code, "E0730");
+    assert!(
+        ds[0]
+            .notes
+            .iter()
+            .any(|n| n.contains("syntax errors") && n.contains("printing.pf")),
+        "{:?}",
+        ds[0].notes
+    );
+}
