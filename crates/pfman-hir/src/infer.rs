@@ -2557,6 +2557,65 @@ pub fn completes(body: &Body, s: StmtId) -> bool {
         Stmt::If {
             then, els: Some(e), ..
         } => completes(body, *then) || completes(body, *e),
+        // a loop whose condition is a nonzero constant ends only by a `break`
+        // of its own (a `return` inside leaves the function)
+        Stmt::While { cond, body: b } if constant_truth(body, *cond) == Some(true) => {
+            breaks_out(body, *b)
+        }
+        Stmt::For { cond, body: b, .. }
+            if cond.is_none_or(|c| constant_truth(body, c) == Some(true)) =>
+        {
+            breaks_out(body, *b)
+        }
+        // `do … until (0)` never stops by its condition
+        Stmt::DoUntil { body: b, cond } if constant_truth(body, *cond) == Some(false) => {
+            breaks_out(body, *b)
+        }
+        // the body runs at least once: if it always leaves the function, so does
+        // the loop
+        Stmt::DoUntil { body: b, .. } => {
+            completes(body, *b) || breaks_out(body, *b) || continues(body, *b)
+        }
         _ => true,
+    }
+}
+
+/// The value of a condition that is a number literal (in parentheses or not):
+/// `Some(true)` for nonzero.
+fn constant_truth(body: &Body, e: ExprId) -> Option<bool> {
+    match body.expr(body.unparen(e)) {
+        Expr::Number(n) => n
+            .trim_end_matches(['f', 'F'])
+            .parse::<f64>()
+            .ok()
+            .map(|v| v != 0.0),
+        _ => None,
+    }
+}
+
+/// Whether a `break` in `s` leaves the loop `s` is the body of (not one of a
+/// nested loop).
+fn breaks_out(body: &Body, s: StmtId) -> bool {
+    loop_exit(body, s, &|st| matches!(st, Stmt::Break))
+}
+
+/// Whether a `continue` in `s` belongs to the loop `s` is the body of.
+fn continues(body: &Body, s: StmtId) -> bool {
+    loop_exit(body, s, &|st| matches!(st, Stmt::Continue))
+}
+
+fn loop_exit(body: &Body, s: StmtId, is_exit: &dyn Fn(&Stmt) -> bool) -> bool {
+    let st = body.stmt(s);
+    if is_exit(st) {
+        return true;
+    }
+    match st {
+        Stmt::Block(stmts) => stmts.iter().any(|x| loop_exit(body, *x, is_exit)),
+        Stmt::If { then, els, .. } => {
+            loop_exit(body, *then, is_exit) || els.is_some_and(|e| loop_exit(body, e, is_exit))
+        }
+        Stmt::Light { body: b, .. } => loop_exit(body, *b, is_exit),
+        // a nested loop's own `break` and `continue` are its own
+        _ => false,
     }
 }

@@ -546,14 +546,25 @@ impl BodyLower {
                 self.alloc_stmt(Stmt::DoUntil { body, cond }, r)
             }
             ast::Stmt::ForStmt(f) => {
-                let init = f.init().map(|e| {
-                    let er = e.syntax().text_range();
-                    let x = self.expr(&e);
-                    self.alloc_stmt(Stmt::Expr(x), er)
-                });
+                // a declaration as the initialization is a syntax error (E0005),
+                // but its names are scoped to the loop so that no second error
+                // follows from them
+                self.scopes.push(HashMap::new());
+                self.scope_ranges.push(r);
+                let init = match (f.init(), f.init_decl()) {
+                    (Some(e), _) => {
+                        let er = e.syntax().text_range();
+                        let x = self.expr(&e);
+                        Some(self.alloc_stmt(Stmt::Expr(x), er))
+                    }
+                    (None, Some(d)) => Some(self.stmt(&ast::Stmt::VarDecl(d))),
+                    (None, None) => None,
+                };
                 let cond = f.condition().map(|e| self.expr(&e));
                 let step = f.step().map(|e| self.expr(&e));
                 let body = self.scoped_stmt(f.body(), r);
+                self.scopes.pop();
+                self.scope_ranges.pop();
                 self.alloc_stmt(
                     Stmt::For {
                         init,

@@ -435,3 +435,35 @@ fn a_user_function_shadows_the_intrinsic_with_its_parameters() {
     );
     assert!(inf.facts.light_loop_calls.is_empty());
 }
+
+#[test]
+fn a_declaration_in_a_for_is_one_error_and_scoped_to_the_loop() {
+    let db = Database::new();
+    let a = SourceFile::new(
+        &db,
+        "a.pf".into(),
+        "float f(float n) {\n    float s = 0;\n    for (float i = 0; i < n; i++)\n        s = s + i;\n    \
+         for (float i = 0; i < n; i++) {\n        s = s * i;\n    }\n    return s;\n}\n"
+            .into(),
+    );
+    let p = Program::new(&db, vec![a]);
+    let codes: Vec<String> = check(&db, p)
+        .into_iter()
+        .flat_map(|(_, ds)| ds.into_iter().map(|d| d.code))
+        .collect();
+    // the syntax error only: no unknown `i`, no unused `i`, no duplicate `i`
+    assert_eq!(codes, ["E0005", "E0005"]);
+    // outside the loop the name is gone
+    let b = SourceFile::new(
+        &db,
+        "b.pf".into(),
+        "float g(float n) {\n    for (float i = 0; i < n; i++)\n        n = n - 1;\n    return i;\n}\n"
+            .into(),
+    );
+    let p = Program::new(&db, vec![b]);
+    let codes: Vec<String> = check(&db, p)
+        .into_iter()
+        .flat_map(|(_, ds)| ds.into_iter().map(|d| d.code))
+        .collect();
+    assert_eq!(codes, ["E0005", "E0101"]);
+}

@@ -623,7 +623,20 @@ impl ForStmt {
     /// A declaration written as the initialization (`for (float i = 0; …)`):
     /// not pfman, reported as an error, kept so that the names resolve.
     pub fn init_decl(&self) -> Option<VarDecl> {
-        child(&self.0)
+        // inside the parentheses, before the first `;`
+        let mut inside = false;
+        for e in self.0.children_with_tokens() {
+            match e.kind() {
+                L_PAREN if !inside => inside = true,
+                R_PAREN | SEMICOLON if inside => return None,
+                _ => {
+                    if let (true, Some(node)) = (inside, e.into_node()) {
+                        return VarDecl::cast(node);
+                    }
+                }
+            }
+        }
+        None
     }
     pub fn condition(&self) -> Option<Expr> {
         self.part(1)
@@ -631,8 +644,15 @@ impl ForStmt {
     pub fn step(&self) -> Option<Expr> {
         self.part(2)
     }
+    /// The loop body: the statement after `for (…)` (not a declaration written
+    /// as the initialization).
     pub fn body(&self) -> Option<Stmt> {
-        child(&self.0)
+        let init = self.init_decl().map(|d| d.syntax().clone());
+        self.0
+            .children()
+            .filter(|n| Some(n) != init.as_ref())
+            .filter_map(Stmt::cast)
+            .last()
     }
 }
 
