@@ -564,7 +564,8 @@ impl Em<'_> {
                     r.first().copied().unwrap_or(k(1.0)),
                     &mut s,
                 );
-                self.f_pow(d, e, &mut s)
+                let p = self.f_pow(d, e, &mut s);
+                self.facing_light(&nn, &l, p, &mut s)
             }
             LightCall::Phong { n, v, size } => {
                 let n = self.as_float_elems(n, &mut s);
@@ -577,11 +578,22 @@ impl Em<'_> {
                 let d = self.dot_s(&rr, &l, &mut s);
                 let d = self.fb(BinOp::Max, d, k(0.0), &mut s);
                 let sz = self.as_float_elems(size, &mut s);
-                self.f_pow(d, sz.first().copied().unwrap_or(k(1.0)), &mut s)
+                let p = self.f_pow(d, sz.first().copied().unwrap_or(k(1.0)), &mut s);
+                self.facing_light(&nn, &l, p, &mut s)
             }
         };
         self.finish(&mut s, &[r]);
         Ok(r)
+    }
+
+    /// `term` where the light is on the normal's side (`N̂·L̂ ≥ 0`, with the cone
+    /// tolerance of docs/rendering.md), else 0: the light-loop functions use only
+    /// the emissions in the cone `(N̂, π/2)`. (`diffuse` needs no test: its
+    /// `max(0, N̂·L̂)` is already 0 outside.)
+    fn facing_light(&mut self, nn: &[Elem], l: &[Elem], term: Elem, s: &mut Vec<Elem>) -> Elem {
+        let d = self.dot_s(nn, l, s);
+        let facing = self.fc(CmpOp::Ge, d, k(-1e-12), s);
+        self.fsel(facing, term, k(0.0), s)
     }
 
     fn reflect_s(&mut self, i: &[Elem], n: &[Elem], s: &mut Vec<Elem>) -> Vec<Elem> {

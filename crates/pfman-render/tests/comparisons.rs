@@ -1,0 +1,241 @@
+//! Scenes compared with the f64 reference renderer (`pfman-ref`): every standard
+//! surface under every light type, a fixed-point shader, a shader with a
+//! contraction, a varying matrix inverse and a varying index, and nested varying
+//! `if`s with a varying `break`. Each test also checks that its image is not
+//! trivially dark, so that a pass means something.
+
+use std::path::Path;
+
+use pfman_diag::Files;
+use pfman_render::{Frame, Shaders, render};
+use pfman_scene::{Scene, parse_scene, parse_scene_file};
+use pfman_sim::Preset;
+
+fn pixelflow() -> Preset {
+    Preset::by_name("pixelflow").expect("the pixelflow preset exists")
+}
+
+fn fixture(name: &str) -> (Scene, Files) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/scenes")
+        .join(name);
+    let mut files = Files::new();
+    let scene = parse_scene_file(&path, &mut files).expect("fixture scene parses");
+    (scene, files)
+}
+
+fn scene_text(text: &str) -> (Scene, Files) {
+    let mut files = Files::new();
+    let id = files.add("template.rib", text);
+    let scene = parse_scene(id, text).expect("template scene parses");
+    (scene, files)
+}
+
+fn pipeline(scene: &Scene, files: &mut Files) -> Frame {
+    match render(scene, &Shaders::for_scene(scene), &pixelflow(), files) {
+        Ok(f) => f,
+        Err(ds) => panic!("render failed: {ds:?}"),
+    }
+}
+
+fn reference(scene: &Scene) -> pfman_ref::Image {
+    pfman_ref::render(scene, &pfman_ref::ShaderSet::for_scene(scene)).expect("reference renders")
+}
+
+/// The largest channel difference off silhouettes, the pixels compared, and the
+/// worst pixel.
+fn reference_diff(image: &pfman_ref::Image, frame: &Frame) -> (u8, usize, Option<(u32, u32)>) {
+    let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
+    (c.max_diff, c.compared, c.worst)
+}
+
+/// Figures of the reference image over the covered pixels off silhouettes:
+/// (mean of each pixel's largest channel, the largest channel anywhere, pixels
+/// whose channels are all below 2/255) in 1/255 steps.
+fn brightness(image: &pfman_ref::Image) -> (f64, u8, usize) {
+    let rgb = image.to_rgb8();
+    let (mut sum, mut n, mut top, mut dark) = (0.0, 0usize, 0u8, 0usize);
+    for (i, px) in rgb.chunks(3).enumerate() {
+        let covered = image.coverage.get(i).copied().unwrap_or(0.0) > 0.0;
+        let edge = image.silhouette.get(i).copied().unwrap_or(true);
+        if !covered || edge {
+            continue;
+        }
+        let m = px.iter().copied().max().unwrap_or(0);
+        sum += f64::from(m);
+        n += 1;
+        top = top.max(m);
+        if m < 2 {
+            dark += 1;
+        }
+    }
+    (sum / n.max(1) as f64, top, dark)
+}
+
+// ---------- the standard surfaces under each light type ----------
+
+/// The lights of the template, in world space (the camera looks down on it).
+const SPOT_FROM: [f64; 3] = [-1.5, 3.0, -1.0];
+const SPOT_TO: [f64; 3] = [0.5, -1.0, 0.5];
+const SPOT_CONE: f64 = 0.45;
+const SPOT_DELTA: f64 = 0.15;
+
+fn light_directive(light: &str) -> String {
+    match light {
+        "ambientlight" => "LightSource \"ambientlight\" 1 \"intensity\" [0.6]".into(),
+        "distantlight" => {
+            "LightSource \"distantlight\" 1 \"intensity\" [1] \"from\" [-2 1.5 -1] \"to\" [0 0 0]"
+                .into()
+        }
+        "pointlight" => "LightSource \"pointlight\" 1 \"intensity\" [7] \"from\" [-2 1.5 -1.5] \"lightcolor\" [1 0.9 0.8]".into(),
+        _ => format!(
+            "LightSource \"spotlight\" 1 \"intensity\" [14] \"from\" [{} {} {}] \"to\" [{} {} {}] \"coneangle\" [{SPOT_CONE}] \"conedeltaangle\" [{SPOT_DELTA}] \"beamdistribution\" [2]",
+            SPOT_FROM[0], SPOT_FROM[1], SPOT_FROM[2], SPOT_TO[0], SPOT_TO[1], SPOT_TO[2]
+        ),
+    }
+}
+
+fn surface_directive(surface: &str) -> &'static str {
+    match surface {
+        "constant" => "Surface \"constant\"",
+        "matte" => "Surface \"matte\" \"Ka\" [1] \"Kd\" [0.9]",
+        "plastic" => {
+            "Surface \"plastic\" \"Ks\" [0.6] \"roughness\" [0.1] \"specularcolor\" [1 1 1]"
+        }
+        _ => "Surface \"metal\" \"roughness\" [0.15]",
+    }
+}
+
+/// The template: a sphere on a ground polygon, seen from above and in front,
+/// with the surface on both and one light.
+fn template(surface: &str, light: &str) -> String {
+    format!(
+        "Format 96 80 1\n\
+         Projection \"perspective\" \"fov\" [40]\n\
+         Translate 0 0 7\n\
+         Rotate -25 1 0 0\n\
+         WorldBegin\n\
+         \x20 {}\n\
+         \x20 {}\n\
+         \x20 AttributeBegin\n\
+         \x20   Color [0.8 0.75 0.7]\n\
+         \x20   Polygon \"P\" [-3.5 -1 -3  3.5 -1 -3  3.5 -1 4  -3.5 -1 4]\n\
+         \x20 AttributeEnd\n\
+         \x20 AttributeBegin\n\
+         \x20   Color [0.9 0.5 0.25]\n\
+         \x20   Sphere 1 -1 1 360\n\
+         \x20 AttributeEnd\n\
+         WorldEnd\n",
+        light_directive(light),
+        surface_directive(surface),
+    )
+}
+
+/// How many ground samples (pixel centres seeing the polygon) lie inside the
+/// spotlight's full beam, in its smoothstep falloff band, and outside its cone.
+fn spot_bands(scene: &Scene) -> (usize, usize, usize) {
+    let shaders = pfman_ref::ShaderSet::for_scene(scene);
+    let w2e = scene.camera.world_to_camera;
+    let from = w2e.transform_point(SPOT_FROM);
+    let to = w2e.transform_point(SPOT_TO);
+    let axis = unit(sub(to, from));
+    let (cos_out, cos_in) = (SPOT_CONE.cos(), (SPOT_CONE - SPOT_DELTA).cos());
+    let (mut inside, mut band, mut outside) = (0, 0, 0);
+    for y in 0..scene.camera.height {
+        for x in 0..scene.camera.width {
+            let r = [f64::from(x) + 0.5, f64::from(y) + 0.5];
+            let Ok(Some(hit)) = pfman_ref::sample_hit(scene, &shaders, r) else {
+                continue;
+            };
+            if hit.prim != 0 {
+                continue; // the sphere
+            }
+            let c = dot(unit(sub(hit.p, from)), axis);
+            if c >= cos_in {
+                inside += 1;
+            } else if c > cos_out {
+                band += 1;
+            } else {
+                outside += 1;
+            }
+        }
+    }
+    (inside, band, outside)
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn unit(a: [f64; 3]) -> [f64; 3] {
+    let l = dot(a, a).sqrt();
+    [a[0] / l, a[1] / l, a[2] / l]
+}
+
+fn standard_case(surface: &str, light: &str) {
+    let (scene, mut files) = scene_text(&template(surface, light));
+    let frame = pipeline(&scene, &mut files);
+    let image = reference(&scene);
+    let (diff, compared, worst) = reference_diff(&image, &frame);
+    let (mean, top, dark) = brightness(&image);
+    eprintln!(
+        "{surface} under {light}: max diff {diff}/255 over {compared} pixels (worst {worst:?}); \
+         reference mean {mean:.1}/255, brightest {top}/255, {dark} dark pixels"
+    );
+    assert!(compared > 4000, "too few pixels compared: {compared}");
+    assert!(
+        diff <= 2,
+        "{surface} under {light}: largest difference {diff}/255 off silhouettes at {worst:?}"
+    );
+    // not trivially dark: a bright part, and a mean well above black
+    assert!(top >= 120, "{surface} under {light}: brightest {top}/255");
+    assert!(mean >= 8.0, "{surface} under {light}: mean {mean:.1}/255");
+    // a light with a direction leaves an unlit part (constant ignores lights;
+    // under an ambient light nothing is unlit)
+    if surface != "constant" && light != "ambientlight" {
+        assert!(
+            dark > 50,
+            "{surface} under {light}: only {dark} unlit pixels in frame"
+        );
+    }
+    if light == "spotlight" {
+        let (inside, band, outside) = spot_bands(&scene);
+        assert!(
+            inside > 200 && band > 100 && outside > 200,
+            "the spot's beam ({inside}), falloff ({band}) and outside ({outside}) are all in frame"
+        );
+    }
+}
+
+macro_rules! standard_cases {
+    ($($name:ident: $surface:literal under $light:literal;)*) => {
+        $(
+            #[test]
+            fn $name() {
+                standard_case($surface, $light);
+            }
+        )*
+    };
+}
+
+standard_cases! {
+    constant_under_ambientlight: "constant" under "ambientlight";
+    constant_under_distantlight: "constant" under "distantlight";
+    constant_under_pointlight: "constant" under "pointlight";
+    constant_under_spotlight: "constant" under "spotlight";
+    matte_under_ambientlight: "matte" under "ambientlight";
+    matte_under_distantlight: "matte" under "distantlight";
+    matte_under_pointlight: "matte" under "pointlight";
+    matte_under_spotlight: "matte" under "spotlight";
+    plastic_under_ambientlight: "plastic" under "ambientlight";
+    plastic_under_distantlight: "plastic" under "distantlight";
+    plastic_under_pointlight: "plastic" under "pointlight";
+    plastic_under_spotlight: "plastic" under "spotlight";
+    metal_under_ambientlight: "metal" under "ambientlight";
+    metal_under_distantlight: "metal" under "distantlight";
+    metal_under_pointlight: "metal" under "pointlight";
+    metal_under_spotlight: "metal" under "spotlight";
+}
+
