@@ -239,3 +239,100 @@ standard_cases! {
     metal_under_spotlight: "metal" under "spotlight";
 }
 
+
+// ---------- fixed-point shaders ----------
+
+/// The largest 8-bit difference `fixedmatte`/`coarsematte`
+/// (`fixtures/scenes/shaders/fixedmatte.pf`) may show against the reference,
+/// with unit vectors in steps of `qn`, N·L in steps of `qd` and light colors and
+/// sums in steps of `qs`, for lights whose colors reach at most `cl` (largest
+/// channel) and a final factor `Os·Cs·Kd` of at most `k`.
+///
+/// The reference rounds each stored fixed value to its format as the pipeline
+/// does, but from f64 inputs where the pipeline's come from binary32 (relative
+/// error below `EPS`): two values that differ by `d` before a store to a step
+/// `q` differ by at most `d + q` after it (each rounds by up to q/2, possibly in
+/// opposite directions). So, per store:
+/// - `Nf`, `Ln` (each component): `dv = qn + EPS`;
+/// - `Nf·Ln` is exact in both (a fixed contraction does not round), and
+///   |Σ a_i b_i − Σ a'_i b'_i| ≤ (‖a‖₁ + ‖b‖₁)·dv + 3dv² ≤ 2√3·dv + 3dv² for
+///   unit vectors; `clamp` does not widen a difference; stored: `+ qd`;
+/// - `cl`: `qs + EPS·cl`;
+/// - each light adds `cl·dndl + dcl + dcl·dndl` (N·L ≤ 1) and the store `qs`;
+/// - the float color `Os·Cs·Kd·sum` scales the sum's difference by `k`;
+/// - two colors `d` apart give 8-bit values at most `⌊255·d⌋ + 1` apart.
+fn fixed_error_bound(qn: f64, qd: f64, qs: f64, cl: &[f64], k: f64) -> u8 {
+    const EPS: f64 = 1e-5;
+    let dv = qn + EPS;
+    let dndl = 2.0 * 3f64.sqrt() * dv + 3.0 * dv * dv + qd;
+    let mut dsum = 0.0;
+    for &c in cl {
+        let dcl = qs + EPS * c;
+        dsum += (c + qs) * dndl + dcl + dcl * dndl + qs;
+    }
+    let d = k * dsum + EPS;
+    (255.0 * d).floor().min(254.0) as u8 + 1
+}
+
+/// The light colors' largest channel in `fixed-matte.rib` / `coarse-matte.rib`:
+/// the distant light's intensity, and the point light's intensity over the
+/// squared distance to the nearest lit point (the sphere's, |from| − 1, is
+/// nearer than the ground's, from.y + 1).
+fn fixed_scene_light_colors() -> [f64; 2] {
+    let from: [f64; 3] = [2.0, 2.0, -1.5];
+    let d = dot(from, from).sqrt() - 1.0;
+    [0.8, 5.0 / (d * d)]
+}
+
+fn fixed_case(file: &str, bound: u8) {
+    let (scene, mut files) = fixture(file);
+    let frame = pipeline(&scene, &mut files);
+    let image = reference(&scene);
+    let (diff, compared, worst) = reference_diff(&image, &frame);
+    let (mean, top, dark) = brightness(&image);
+    eprintln!(
+        "{file}: max diff {diff}/255 (bound {bound}/255) over {compared} pixels (worst {worst:?}); \
+         reference mean {mean:.1}/255, brightest {top}/255, {dark} dark pixels"
+    );
+    assert!(compared > 4000, "too few pixels compared: {compared}");
+    assert!(
+        diff <= bound,
+        "{file}: largest difference {diff}/255 at {worst:?}, bound {bound}/255"
+    );
+    assert!(top >= 120 && mean >= 20.0, "brightest {top}, mean {mean:.1}");
+}
+
+#[test]
+fn fixed_point_matte_is_within_its_formats_error() {
+    // fixed<16,15> unit vectors, fixed<16,14> N·L, colors and sums
+    let p = |e: i32| 2f64.powi(-e);
+    let bound = fixed_error_bound(p(15), p(14), p(14), &fixed_scene_light_colors(), 0.81);
+    assert_eq!(bound, 1, "these formats are finer than 8-bit output");
+    fixed_case("fixed-matte.rib", bound);
+}
+
+#[test]
+fn coarse_fixed_point_matte_is_within_its_formats_error() {
+    // fixed<8,7> unit vectors and N·L, fixed<8,6> colors and sums
+    let p = |e: i32| 2f64.powi(-e);
+    let bound = fixed_error_bound(p(7), p(7), p(6), &fixed_scene_light_colors(), 0.81);
+    fixed_case("coarse-matte.rib", bound);
+    // the coarse formats really do differ from a float matte: the image is not
+    // the float shader's
+    let (scene, mut files) = fixture("coarse-matte.rib");
+    let coarse = pipeline(&scene, &mut files);
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenes/coarse-matte.rib"),
+    )
+    .expect("fixture reads")
+    .replace("\"coarsematte\"", "\"matte\" \"Ka\" [0]");
+    let (fscene, mut ffiles) = scene_text(&text);
+    let float = pipeline(&fscene, &mut ffiles);
+    let differ = coarse
+        .rgb8
+        .iter()
+        .zip(&float.rgb8)
+        .filter(|(a, b)| a.abs_diff(**b) > 1)
+        .count();
+    assert!(differ > 100, "only {differ} channels differ from float matte");
+}
