@@ -17,6 +17,10 @@ const F: Base = Base::Float;
 const PI: f64 = std::f32::consts::PI as f64;
 const HALF_PI: f64 = std::f32::consts::FRAC_PI_2 as f64;
 
+/// A matrix whose smallest pivot (after partial pivoting) is not above this
+/// fraction of its largest entry counts as singular (docs/builtins.md).
+pub(crate) const INVERSE_TOLERANCE: f64 = 1e-5;
+
 fn k(v: f64) -> Elem {
     Elem::K(f64::from(v as f32))
 }
@@ -584,6 +588,97 @@ impl Em<'_> {
         };
         self.finish(&mut s, &[r]);
         Ok(r)
+    }
+
+    /// The inverse of the square float matrix `m` (`n × n`, elements row-major),
+    /// `1 / m` (docs/builtins.md, "Matrix inverse"): Gauss-Jordan elimination
+    /// with partial pivoting in binary32, element by element, so a uniform matrix
+    /// folds on the host and a varying one is computed per pixel with compares
+    /// and selects. Where the smallest pivot's magnitude is not above
+    /// [`INVERSE_TOLERANCE`] times the matrix's largest entry (or the matrix is
+    /// zero) the matrix counts as singular and the result is the zero matrix.
+    /// A fresh value; `m` is not consumed.
+    pub(crate) fn inverse(&mut self, m: &Value, n: usize) -> Value {
+        let mut s = Vec::new();
+        let me = self.as_float_elems(m, &mut s);
+        let w = 2 * n;
+        // the augmented matrix [m | I]; columns left of the current one are the
+        // identity's and are not computed
+        let mut a = vec![k(0.0); n * w];
+        for r in 0..n {
+            for c in 0..n {
+                a[r * w + c] = me.get(r * n + c).copied().unwrap_or(k(0.0));
+            }
+            a[r * w + n + r] = k(1.0);
+        }
+        let mut scale = k(0.0);
+        for &x in &me {
+            let ax = self.fu(UnOp::Abs, x, &mut s);
+            scale = self.fb(BinOp::Max, scale, ax, &mut s);
+        }
+        let mut pmin: Option<Elem> = None;
+        for col in 0..n {
+            // partial pivoting: the largest |a[r][col]| (r ≥ col) moves to row col
+            for r in col + 1..n {
+                let x = self.fu(UnOp::Abs, a[r * w + col], &mut s);
+                let y = self.fu(UnOp::Abs, a[col * w + col], &mut s);
+                let c = self.fc(CmpOp::Gt, x, y, &mut s);
+                for j in col..w {
+                    let (p, q) = (a[col * w + j], a[r * w + j]);
+                    if p == q {
+                        continue;
+                    }
+                    a[col * w + j] = self.fsel(c, q, p, &mut s);
+                    a[r * w + j] = self.fsel(c, p, q, &mut s);
+                }
+            }
+            let p = a[col * w + col];
+            let ap = self.fu(UnOp::Abs, p, &mut s);
+            pmin = Some(match pmin {
+                None => ap,
+                Some(m0) => self.fb(BinOp::Min, m0, ap, &mut s),
+            });
+            for j in col + 1..w {
+                let x = a[col * w + j];
+                if x != k(0.0) {
+                    a[col * w + j] = self.fb(BinOp::Div, x, p, &mut s);
+                }
+            }
+            a[col * w + col] = k(1.0);
+            for r in 0..n {
+                if r == col {
+                    continue;
+                }
+                let f = a[r * w + col];
+                if f == k(0.0) {
+                    continue;
+                }
+                for j in col + 1..w {
+                    let y = a[col * w + j];
+                    if y == k(0.0) {
+                        continue;
+                    }
+                    let fy = self.fb(BinOp::Mul, f, y, &mut s);
+                    a[r * w + j] = self.fb(BinOp::Sub, a[r * w + j], fy, &mut s);
+                }
+                a[r * w + col] = k(0.0);
+            }
+        }
+        let tol = self.fb(BinOp::Mul, scale, k(INVERSE_TOLERANCE), &mut s);
+        let singular = self.fc(CmpOp::Le, pmin.unwrap_or(k(0.0)), tol, &mut s);
+        let mut elems = Vec::with_capacity(n * n);
+        for r in 0..n {
+            for c in 0..n {
+                let x = a[r * w + n + c];
+                elems.push(self.fsel(singular, k(0.0), x, &mut s));
+            }
+        }
+        self.finish(&mut s, &elems);
+        Value {
+            base: F,
+            dims: vec![n as u32, n as u32],
+            elems,
+        }
     }
 
     /// `term` where the light is on the normal's side (`N̂·L̂ ≥ 0`, with the cone

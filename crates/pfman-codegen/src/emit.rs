@@ -1281,7 +1281,32 @@ impl<'u> Em<'u> {
                 Ok(c)
             }
             HBin::Div if !b.dims.is_empty() => {
-                Err(self.unsupported("division by an array (matrix inverse)", Some(e)))
+                // s / m is s times the inverse of m; b / m is b * (1 / m)
+                let n = match b.dims.as_slice() {
+                    [r, c] if r == c => *r as usize,
+                    _ => return Err(self.unsupported("division by an array that is not a square matrix", Some(e))),
+                };
+                let inv = self.inverse(b, n);
+                if !a.dims.is_empty() {
+                    let r = self.binary(HBin::Mul, a, &inv, Some((rb, rdims)), e);
+                    self.release(&inv);
+                    return r;
+                }
+                let x = a.elems.first().copied().unwrap_or(Elem::K(1.0));
+                if x == Elem::K(1.0) {
+                    return Ok(inv);
+                }
+                let elems = inv
+                    .elems
+                    .iter()
+                    .map(|&y| self.arith(BinOp::Mul, x, a.base, y, Base::Float, Base::Float))
+                    .collect();
+                self.release(&inv);
+                Ok(Value {
+                    base: Base::Float,
+                    dims: inv.dims,
+                    elems,
+                })
             }
             _ => {
                 let n = a.elems.len().max(b.elems.len());

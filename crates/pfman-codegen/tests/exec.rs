@@ -728,3 +728,81 @@ fn einstein_sums_dot_products_traces_and_componentwise_products() {
         assert_eq!(g[2], 2.0 * d, "componentwise at {x}");
     }
 }
+
+#[test]
+fn the_inverse_of_a_varying_matrix_is_computed_per_pixel() {
+    // [[4x, 2], [2, 2]]: x = 1: det 4, inverse [[1/2, −1/2], [−1/2, 1]];
+    // x = 0: [[0, 2], [2, 2]] needs a row exchange, det −4, inverse
+    // [[−1/2, 1/2], [1/2, 0]]; x = 1/2: singular, the zero matrix (by hand)
+    let got = run_s(
+        "surface t(float px_rc_s, float px_rc_ci[3]) {
+            float m[2][2] = {{4 * px_rc_s, 2}, {2, 2}};
+            float i[2][2] = 1 / m;
+            px_rc_ci = {i[0][0], i[0][1], i[1][1]};
+        }",
+        "t",
+        &[1.0, 0.0, 0.5],
+        &[],
+    );
+    let want = [[0.5, -0.5, 1.0], [-0.5, 0.5, 0.0], [0.0, 0.0, 0.0]];
+    for (g, w) in got.iter().zip(want) {
+        for (a, b) in g.iter().zip(w) {
+            assert!(close(*a, b, 1e-6), "{got:?} vs {want:?}");
+        }
+    }
+    // 3×3 with two exchanges, 4×4, and b / m = b * (1 / m): [[0, 4, 0], [2, 0, 0],
+    // [1, 0, 1]] has inverse [[0, 1/2, 0], [1/4, 0, 0], [0, −1/2, 1]];
+    // [[0, 0, 0, 2], [0, 1, 0, 0], [0, 0, 4, 0], [1, 0, 0, 0]] has inverse
+    // [[0, 0, 0, 1], [0, 1, 0, 0], [0, 0, 1/4, 0], [1/2, 0, 0, 0]];
+    // {1, 2} / [[4, 7], [2, 6]] = {1, 2} · [[0.6, −0.7], [−0.2, 0.4]] = {0.2, 0.1}
+    let got = run_s(
+        "surface t(float px_rc_s, float px_rc_t, float px_rc_ci[3]) {
+            float z = px_rc_s;
+            float one = 1 + px_rc_s;
+            float m3[3][3] = {{z, 4, 0}, {2, 0, 0}, {1, 0, 1}};
+            float m4[4][4] = {{z, 0, 0, 2 * one}, {0, one, 0, 0}, {0, 0, 4, 0}, {1, 0, 0, z}};
+            float m2[2][2] = {{4 * one, 7}, {2, 6}};
+            float i3[3][3] = 1 / m3;
+            float i4[4][4] = 1 / m4;
+            float v[2] = {1, 2} / m2;
+            if (px_rc_t < 0.5) {
+                px_rc_ci = {i3[0][1], i3[1][0], i3[2][1]};
+            } else if (px_rc_t < 1.5) {
+                px_rc_ci = {i4[0][3], i4[2][2], i4[3][0]};
+            } else {
+                px_rc_ci = {v[0], v[1], 0};
+            }
+        }",
+        "t",
+        &[0.0, 0.0, 0.0],
+        &[0.0, 1.0, 2.0],
+    );
+    let want = [[0.5, 0.25, -0.5], [1.0, 0.25, 0.5], [0.2, 0.1, 0.0]];
+    for (g, w) in got.iter().zip(want) {
+        for (a, b) in g.iter().zip(w) {
+            assert!(close(*a, b, 1e-6), "{got:?} vs {want:?}");
+        }
+    }
+    // a uniform matrix folds on the host to the same bits
+    let uni = run_s(
+        "surface t(float px_rc_s, float px_rc_ci[3]) {
+            uniform float m[2][2] = {{0, 2}, {2, 2}};
+            float i[2][2] = 1 / m;
+            px_rc_ci = {i[0][0], i[0][1], i[1][1]};
+        }",
+        "t",
+        &[0.0],
+        &[],
+    );
+    let vary = run_s(
+        "surface t(float px_rc_s, float px_rc_ci[3]) {
+            float m[2][2] = {{px_rc_s, 2}, {2, 2}};
+            float i[2][2] = 1 / m;
+            px_rc_ci = {i[0][0], i[0][1], i[1][1]};
+        }",
+        "t",
+        &[0.0],
+        &[],
+    );
+    assert_eq!(uni[0].map(f64::to_bits), vary[0].map(f64::to_bits));
+}

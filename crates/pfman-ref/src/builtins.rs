@@ -48,6 +48,54 @@ pub fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
     t * t * (3.0 - 2.0 * t)
 }
 
+/// A matrix whose smallest pivot (partial pivoting) is not above this fraction of
+/// its largest entry counts as singular (docs/builtins.md, "Matrix inverse").
+pub const INVERSE_TOLERANCE: f64 = 1e-5;
+
+/// The inverse of the `n × n` matrix `m` (row-major) by Gauss-Jordan elimination
+/// with partial pivoting; the zero matrix when `m` is singular by the
+/// [`INVERSE_TOLERANCE`] rule (or zero, or not finite).
+pub fn inverse(m: &[f64], n: usize) -> Vec<f64> {
+    let zero = vec![0.0; n * n];
+    if m.len() != n * n {
+        return zero;
+    }
+    let scale = m.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    if scale == 0.0 || !scale.is_finite() {
+        return zero;
+    }
+    let w = 2 * n;
+    let mut a = vec![0.0f64; n * w];
+    for r in 0..n {
+        a[r * w..r * w + n].copy_from_slice(&m[r * n..r * n + n]);
+        a[r * w + n + r] = 1.0;
+    }
+    for col in 0..n {
+        let best = (col..n)
+            .max_by(|&x, &y| a[x * w + col].abs().total_cmp(&a[y * w + col].abs()))
+            .unwrap_or(col);
+        if a[best * w + col].abs() <= INVERSE_TOLERANCE * scale {
+            return zero;
+        }
+        for c in 0..w {
+            a.swap(best * w + c, col * w + c);
+        }
+        let p = a[col * w + col];
+        for c in 0..w {
+            a[col * w + c] /= p;
+        }
+        for r in (0..n).filter(|&r| r != col) {
+            let f = a[r * w + col];
+            for c in 0..w {
+                a[r * w + c] -= f * a[col * w + c];
+            }
+        }
+    }
+    (0..n)
+        .flat_map(|r| a[r * w + n..r * w + w].to_vec())
+        .collect()
+}
+
 pub fn reflect(i: [f64; 3], n: [f64; 3]) -> [f64; 3] {
     sub(i, scale(n, 2.0 * dot(n, i)))
 }

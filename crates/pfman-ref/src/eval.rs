@@ -817,6 +817,7 @@ impl<'p, 'db> Machine<'p, 'db> {
                                 Ok(Val::vec3(crate::value::cross(a.as3(), b.as3())))
                             }
                             BinOp::Caret => bit_op(op, &a, &b, &Self::expr_ty(f, lhs)),
+                            BinOp::Div if !b.is_scalar() => divide_by_matrix(a, &b),
                             _ => arith(op, a, b),
                         }
                     }
@@ -1234,6 +1235,24 @@ fn index_range(info: &FnInfo, n: u32) -> Result<i64, EvalError> {
         }
     }
     err(format!("the extent of the index ${n} is unknown"))
+}
+
+/// `a / m` with a matrix divisor (R-LA-1 of docs/language.md): `s / m` is `s`
+/// times the inverse of `m`, `b / m` with an array `b` is `b * (1 / m)`.
+pub fn divide_by_matrix(a: Val, m: &Val) -> Result<Val, EvalError> {
+    let n = match m.dims.as_slice() {
+        [r, c] if r == c => *r as usize,
+        _ => return err("a division by an array that is not a square matrix"),
+    };
+    let inv = Val {
+        dims: m.dims.clone(),
+        data: crate::builtins::inverse(&m.data, n),
+    };
+    if a.is_scalar() {
+        let s = a.num();
+        return Ok(inv.map(|x| s * x));
+    }
+    arith(BinOp::Mul, a, inv)
 }
 
 /// `+ - * / %` on values: elementwise for equal shapes, scalar broadcast, and

@@ -398,3 +398,52 @@ fn comparison_finds_the_worst_pixel_and_skips_silhouettes() {
     assert!(all.max_diff >= 56);
     assert!(img.compare_rgb8(&other[3..], true).is_err());
 }
+
+/// A flat shader's color on a polygon filling a 4×4 frame.
+fn flat_color(shader: &str, name: &str) -> [f64; 3] {
+    let mut shaders = ShaderSet::new();
+    shaders.add("inv.pf", shader);
+    shaders.add_standard();
+    let s = scene(&format!(
+        "Format 4 4 1\nWorldBegin\n  Surface \"{name}\"\n  Polygon \"P\" [-10 -10 5  10 -10 5  10 10 5  -10 10 5]\nWorldEnd\n"
+    ));
+    let img = render(&s, &shaders).unwrap_or_else(|e| panic!("render failed: {e}"));
+    img.pixel(1, 1).expect("a pixel")
+}
+
+#[test]
+fn a_matrix_divisor_is_an_inverse() {
+    // m = [[4, 7], [2, 6]]: det 10, inverse [[0.6, −0.7], [−0.2, 0.4]] (by hand);
+    // {1, 2} / m = {1·0.6 + 2·(−0.2), 1·(−0.7) + 2·0.4} = {0.2, 0.1};
+    // (2 / m)[1][1] = 0.8; s = [[1, 2], [2, 4]] is singular: 1 / s is zero.
+    // The matrices vary (px_rc_s), so nothing is folded at compile time.
+    let c = flat_color(
+        "surface inv(float px_rc_s, float px_rc_ci[3]) {
+            float one = 1 + 0 * px_rc_s;
+            float m[2][2] = {{4 * one, 7}, {2, 6}};
+            float sing[2][2] = {{one, 2}, {2, 4}};
+            float v[2] = {1, 2} / m;
+            px_rc_ci = {v[0], v[1], (2 / m)[1][1] - 0.5 + (1 / sing)[0][0]};
+        }",
+        "inv",
+    );
+    let want = [0.2, 0.1, 0.3];
+    for (g, w) in c.iter().zip(want) {
+        assert!((g - w).abs() < 1e-12, "{c:?} vs {want:?}");
+    }
+    // 3×3 with a row exchange: m = [[0, 4, 0], [2, 0, 0], [1, 0, 1]], inverse by
+    // hand [[0, 1/2, 0], [1/4, 0, 0], [0, −1/2, 1]]
+    let c = flat_color(
+        "surface inv3(float px_rc_s, float px_rc_ci[3]) {
+            float z = 0 * px_rc_s;
+            float m[3][3] = {{z, 4, 0}, {2, 0, 0}, {1, 0, 1}};
+            float i[3][3] = 1 / m;
+            px_rc_ci = {i[0][1], i[1][0], i[2][1] + 1};
+        }",
+        "inv3",
+    );
+    let want = [0.5, 0.25, 0.5];
+    for (g, w) in c.iter().zip(want) {
+        assert!((g - w).abs() < 1e-12, "{c:?} vs {want:?}");
+    }
+}

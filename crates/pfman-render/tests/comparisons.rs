@@ -336,3 +336,33 @@ fn coarse_fixed_point_matte_is_within_its_formats_error() {
         .count();
     assert!(differ > 100, "only {differ} channels differ from float matte");
 }
+
+// ---------- linear algebra: contraction, a varying inverse, a varying index ----------
+
+#[test]
+fn contraction_varying_inverse_and_varying_index_match_the_reference() {
+    let (scene, mut files) = fixture("linalg.rib");
+    let frame = pipeline(&scene, &mut files);
+    let image = reference(&scene);
+    let (diff, compared, worst) = reference_diff(&image, &frame);
+    let (mean, top, dark) = brightness(&image);
+    eprintln!(
+        "linalg: max diff {diff}/255 over {compared} pixels (worst {worst:?}); \
+         reference mean {mean:.1}/255, brightest {top}/255, {dark} dark pixels"
+    );
+    assert!(compared > 4000, "too few pixels compared: {compared}");
+    assert!(diff <= 2, "largest difference {diff}/255 at {worst:?}");
+    assert!(top >= 120 && mean >= 20.0, "brightest {top}, mean {mean:.1}");
+    // the varying index picks all four palette entries: each channel is the
+    // largest somewhere and the red-green one (index 3) shows too
+    let rgb = image.to_rgb8();
+    let picks = |f: &dyn Fn(&[u16]) -> bool| {
+        rgb.chunks(3)
+            .filter(|p| f(&[u16::from(p[0]), u16::from(p[1]), u16::from(p[2])]))
+            .count()
+    };
+    assert!(picks(&|p| p[0] > 2 * p[1] && p[0] > 2 * p[2]) > 100, "red");
+    assert!(picks(&|p| p[1] > 2 * p[0] && p[1] > 2 * p[2]) > 100, "green");
+    assert!(picks(&|p| p[2] > 2 * p[0] && p[2] > 2 * p[1]) > 100, "blue");
+    assert!(picks(&|p| p[0] > 2 * p[2] && p[1] > 2 * p[2]) > 100, "yellow");
+}
