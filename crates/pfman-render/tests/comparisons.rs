@@ -366,3 +366,40 @@ fn contraction_varying_inverse_and_varying_index_match_the_reference() {
     assert!(picks(&|p| p[2] > 2 * p[0] && p[2] > 2 * p[1]) > 100, "blue");
     assert!(picks(&|p| p[0] > 2 * p[2] && p[1] > 2 * p[2]) > 100, "yellow");
 }
+
+// ---------- varying control flow ----------
+
+#[test]
+fn nested_varying_ifs_with_a_varying_break_match_the_reference() {
+    let (scene, mut files) = fixture("branches.rib");
+    let frame = pipeline(&scene, &mut files);
+    let image = reference(&scene);
+    let (diff, compared, worst) = reference_diff(&image, &frame);
+    let (mean, top, dark) = brightness(&image);
+    eprintln!(
+        "branches: max diff {diff}/255 over {compared} pixels (worst {worst:?}); \
+         reference mean {mean:.1}/255, brightest {top}/255, {dark} dark pixels"
+    );
+    assert!(compared > 4000, "too few pixels compared: {compared}");
+    assert!(diff <= 2, "largest difference {diff}/255 at {worst:?}");
+    assert!(top >= 120 && mean >= 20.0, "brightest {top}, mean {mean:.1}");
+    // every iteration adds 0.1 to one channel: a pixel that ran all ten sums to
+    // 1 (255), one that broke out sums to less; both kinds are in frame, and
+    // each branch ran somewhere
+    let rgb = image.to_rgb8();
+    let sums: Vec<u32> = rgb
+        .chunks(3)
+        .zip(&image.coverage)
+        .filter(|(_, c)| **c > 0.0)
+        .map(|(p, _)| p.iter().map(|&v| u32::from(v)).sum())
+        .collect();
+    let full = sums.iter().filter(|&&s| s.abs_diff(255) <= 2).count();
+    let broke = sums.iter().filter(|&&s| s < 240).count();
+    assert!(full > 300 && broke > 300, "ran all: {full}, broke out: {broke}");
+    for ch in 0..3 {
+        assert!(
+            rgb.chunks(3).any(|p| p[ch] >= 25),
+            "channel {ch} never counted"
+        );
+    }
+}
