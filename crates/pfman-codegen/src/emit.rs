@@ -1280,6 +1280,28 @@ impl<'u> Em<'u> {
                 let c = self.cross(a, b, rb);
                 Ok(c)
             }
+            HBin::Caret if !a.dims.is_empty() && !b.dims.is_empty() => {
+                // the wedge product (R-LA-4): w[i][j] = a[i]·b[j] − a[j]·b[i]
+                let n = a.elems.len().min(b.elems.len());
+                let mut elems = vec![Elem::K(0.0); n * n];
+                for i in 0..n {
+                    for j in i + 1..n {
+                        let p = self.arith(BinOp::Mul, a.elems[i], a.base, b.elems[j], b.base, rb);
+                        let q = self.arith(BinOp::Mul, a.elems[j], a.base, b.elems[i], b.base, rb);
+                        let d = self.arith(BinOp::Sub, p, rb, q, rb, rb);
+                        let nd = self.neg(d, rb, rb);
+                        self.release_elem(p);
+                        self.release_elem(q);
+                        elems[i * n + j] = d;
+                        elems[j * n + i] = nd;
+                    }
+                }
+                Ok(Value {
+                    base: rb,
+                    dims: rdims,
+                    elems,
+                })
+            }
             HBin::Div if !b.dims.is_empty() => {
                 // s / m is s times the inverse of m; b / m is b * (1 / m)
                 let n = match b.dims.as_slice() {
@@ -1329,14 +1351,7 @@ impl<'u> Em<'u> {
                             } else {
                                 ShiftOp::Shr
                             };
-                            match self.shift(sop, x, a.base, y, b.base, rb) {
-                                Some(r) => r,
-                                None => {
-                                    return Err(
-                                        self.unsupported("a shift by a varying amount", Some(e))
-                                    );
-                                }
-                            }
+                            self.shift(sop, x, a.base, y, b.base, rb)
                         }
                         _ => return Err(self.unsupported("this operator", Some(e))),
                     };
@@ -1906,14 +1921,16 @@ impl<'u> Em<'u> {
         x: Elem,
         xb: Base,
         y: Elem,
-        _yb: Base,
+        yb: Base,
         rb: Base,
-    ) -> Option<Elem> {
-        let Elem::K(k) = y else { return None };
+    ) -> Elem {
+        let Elem::K(k) = y else {
+            return self.varying_shift(op, x, xb, y, yb, rb);
+        };
         let k = k.max(0.0) as u32;
         if let Elem::K(a) = x {
             let Base::Fixed(f) = xb else {
-                return Some(Elem::K(a));
+                return Elem::K(a);
             };
             let s = (a * 2f64.powi(f.exp)).round() as i128;
             let w = f.width();
@@ -1940,7 +1957,7 @@ impl<'u> Em<'u> {
                     }
                 }
             };
-            return Some(Elem::K(quantize(r as f64 / 2f64.powi(f.exp), rb)));
+            return Elem::K(quantize(r as f64 / 2f64.powi(f.exp), rb));
         }
         let x2 = self.conv(x, xb, rb);
         let d = self.temp(rb);
@@ -1951,7 +1968,69 @@ impl<'u> Em<'u> {
             amount: ShiftAmount::Imm(k),
         });
         self.drop_conv(x2, x);
-        Some(Elem::F(d))
+        Elem::F(d)
+    }
+
+    /// `x << y` / `x >> y` with a per-pixel amount: the amount floored, held at
+    /// 0 below and at 127 above (every amount past the width acts alike) in a
+    /// `u.fixed<7,0>` field, then the machine's shift by a field (a sequence of
+    /// conditional shifts by 1, 2, 4, … 64, as its cost says).
+    fn varying_shift(
+        &mut self,
+        op: ShiftOp,
+        x: Elem,
+        xb: Base,
+        y: Elem,
+        yb: Base,
+        rb: Base,
+    ) -> Elem {
+        let amount_fmt = Base::Fixed(FixedFmt::u(SHIFT_AMOUNT_BITS, 0));
+        let floored = match yb {
+            Base::Float => self.un(UnOp::Floor, y, Base::Float),
+            Base::Fixed(f) if f.exp > 0 => {
+                let int = FixedFmt::new(
+                    f.signed,
+                    (f.size as i64 - i64::from(f.exp)).clamp(1, 63) as u32,
+                    0,
+                );
+                let d = self.temp(Base::Fixed(int));
+                self.emit(Instr::Cvt {
+                    d,
+                    a: operand(y, yb),
+                    mode: CvtMode::Wrap,
+                });
+                Elem::F(d)
+            }
+            Base::Fixed(_) => y,
+        };
+        let fb = match yb {
+            Base::Fixed(f) if f.exp > 0 => Base::Fixed(FixedFmt::new(
+                f.signed,
+                (f.size as i64 - i64::from(f.exp)).clamp(1, 63) as u32,
+                0,
+            )),
+            other => other,
+        };
+        // rounding an integer into u.fixed<7,0> saturates: negative → 0, ≥ 128 → 127
+        let amount = self.conv(floored, fb, amount_fmt);
+        if floored != y {
+            self.drop_conv(floored, amount);
+        }
+        let amount_field = self.materialize(amount, amount_fmt);
+        let x1 = self.conv(x, xb, rb);
+        let x2 = self.materialize(x1, rb);
+        let d = self.temp(rb);
+        self.emit(Instr::Shift {
+            op,
+            d,
+            a: Operand::Field(x2),
+            amount: ShiftAmount::Field(amount_field),
+        });
+        self.drop_conv(Elem::F(x2), x);
+        if Elem::F(amount_field) != y {
+            self.release_elem(Elem::F(amount_field));
+        }
+        Elem::F(d)
     }
 
     pub(crate) fn cross(&mut self, a: &Value, b: &Value, rb: Base) -> Value {
@@ -2831,6 +2910,9 @@ fn restore_ctx(ctx: &mut BTreeMap<String, Value>, name: &str, old: Option<Value>
         }
     }
 }
+
+/// Bits of a per-pixel shift amount (`u.fixed<7,0>`: 0–127, past every width).
+const SHIFT_AMOUNT_BITS: u32 = 7;
 
 fn exp_of(b: Base) -> i32 {
     match b {

@@ -806,3 +806,63 @@ fn the_inverse_of_a_varying_matrix_is_computed_per_pixel() {
     );
     assert_eq!(uni[0].map(f64::to_bits), vary[0].map(f64::to_bits));
 }
+
+#[test]
+fn shifts_by_a_varying_amount() {
+    // signed fixed<8,0> holds 9 bits: 100 << 2 = 400 wraps to 400 − 512 = −112;
+    // −5 >> 1 = −3 (arithmetic); a negative amount shifts by 0; an amount past the
+    // width gives 0 (shl) and −1 for a negative value (shr); a fractional amount
+    // is floored (1.75 → 1). All by hand.
+    let src = "surface t(float px_rc_s, float px_rc_t, float px_rc_ci[3]) {
+        fixed<8,0> a = px_rc_s;
+        fixed<8,0> n = px_rc_t;
+        fixed<8,2> q = px_rc_t;
+        px_rc_ci = {a << n, a >> n, a << q};
+    }";
+    let a = [3.0, -5.0, 100.0, 7.0, -7.0, 6.0];
+    let n = [2.0, 1.0, 2.0, -1.0, 20.0, 1.75];
+    let got = run_s(src, "t", &a, &n);
+    // the third column shifts by the floored fixed<8,2> amount
+    let want = [
+        [12.0, 0.0, 12.0],
+        [-10.0, -3.0, -10.0],
+        [-112.0, 25.0, -112.0],
+        [7.0, 7.0, 7.0],
+        [0.0, -1.0, 0.0],
+        // n = 1.75 rounds to 2 in fixed<8,0>, floors to 1 in fixed<8,2>
+        [24.0, 1.0, 12.0],
+    ];
+    for (i, (g, w)) in got.iter().zip(want).enumerate() {
+        assert_eq!(*g, w, "pixel {i}: a = {}, n = {}", a[i], n[i]);
+    }
+}
+
+#[test]
+fn the_wedge_product_of_two_vectors() {
+    // u = (s, 1), v = (2, s): (u ∧ v)[0][1] = s·s − 1·2, [1][0] its negative, the
+    // diagonal 0. s = 3: 7; 4-vectors (s, 1, 0, 0) ∧ (2, s, 1, 1): [0][1] = s² − 2,
+    // [0][2] = s·1 − 0·2 = s, [3][1] = 0·s − 1·1 = −1 (by hand)
+    let got = run_s(
+        "surface t(float px_rc_s, float px_rc_ci[3]) {
+            float u[2] = {px_rc_s, 1};
+            float v[2] = {2, px_rc_s};
+            float w[2][2] = u ^ v;
+            px_rc_ci = {w[0][1], w[1][0], w[1][1]};
+        }",
+        "t",
+        &[3.0],
+        &[],
+    );
+    assert_eq!(got, [[7.0, -7.0, 0.0]]);
+    let got = run_s(
+        "surface t(float px_rc_s, float px_rc_ci[3]) {
+            fixed<8,4> u[4] = {px_rc_s, 1, 0, 0};
+            fixed<8,4> v[4] = {2, px_rc_s, 1, 1};
+            px_rc_ci = {(u ^ v)[0][1], (u ^ v)[0][2], (u ^ v)[3][1]};
+        }",
+        "t",
+        &[3.0],
+        &[],
+    );
+    assert_eq!(got, [[7.0, 3.0, -1.0]]);
+}

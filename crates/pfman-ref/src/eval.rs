@@ -816,6 +816,7 @@ impl<'p, 'db> Machine<'p, 'db> {
                             BinOp::Caret if a.dims == [3] && b.dims == [3] => {
                                 Ok(Val::vec3(crate::value::cross(a.as3(), b.as3())))
                             }
+                            BinOp::Caret if !a.is_scalar() && !b.is_scalar() => wedge(&a, &b),
                             BinOp::Caret => bit_op(op, &a, &b, &Self::expr_ty(f, lhs)),
                             BinOp::Div if !b.is_scalar() => divide_by_matrix(a, &b),
                             _ => arith(op, a, b),
@@ -1235,6 +1236,25 @@ fn index_range(info: &FnInfo, n: u32) -> Result<i64, EvalError> {
         }
     }
     err(format!("the extent of the index ${n} is unknown"))
+}
+
+/// `u ^ v` of two n-vectors, n ≠ 3 (R-LA-4 of docs/language.md): the wedge
+/// product, the n×n matrix `w[i][j] = u[i]·v[j] − u[j]·v[i]`.
+pub fn wedge(u: &Val, v: &Val) -> Result<Val, EvalError> {
+    if u.dims.len() != 1 || u.dims != v.dims {
+        return err("a wedge product of values that are not two vectors of one length");
+    }
+    let n = u.data.len();
+    let mut data = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..n {
+            data[i * n + j] = u.data[i] * v.data[j] - u.data[j] * v.data[i];
+        }
+    }
+    Ok(Val {
+        dims: vec![n as u32, n as u32],
+        data,
+    })
 }
 
 /// `a / m` with a matrix divisor (R-LA-1 of docs/language.md): `s / m` is `s`

@@ -447,3 +447,25 @@ fn a_matrix_divisor_is_an_inverse() {
         assert!((g - w).abs() < 1e-12, "{c:?} vs {want:?}");
     }
 }
+
+#[test]
+fn the_wedge_of_two_vectors_is_their_antisymmetric_product() {
+    // (s + 3, 1) ∧ (2, s + 3) with s = 0 on this polygon: [0][1] = 3·3 − 1·2 = 7;
+    // fixed 4-vectors (3, 1, 0, 0) ∧ (2, 3, 1, 1): [0][2] = 3·1 − 0·2 = 3,
+    // [3][1] = 0·3 − 1·1 = −1, so 0.5 + [3][1]/4 = 0.25 (by hand)
+    let c = flat_color(
+        "surface w(float px_rc_s, float px_rc_ci[3]) {
+            float u[2] = {px_rc_s + 3, 1};
+            float v[2] = {2, px_rc_s + 3};
+            fixed<8,4> a[4] = {3 + px_rc_s, 1, 0, 0};
+            fixed<8,4> b[4] = {2, 3 + px_rc_s, 1, 1};
+            float w[2][2] = u ^ v;
+            px_rc_ci = {w[0][1] / 10, (a ^ b)[0][2] / 10, 0.5 + (a ^ b)[3][1] / 4};
+        }",
+        "w",
+    );
+    let want = [0.7, 0.3, 0.25];
+    for (g, w) in c.iter().zip(want) {
+        assert!((g - w).abs() < 1e-12, "{c:?} vs {want:?}");
+    }
+}
