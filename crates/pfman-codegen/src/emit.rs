@@ -1223,6 +1223,33 @@ impl<'u> Em<'u> {
         e: ExprId,
     ) -> R<Value> {
         let (rb, rdims) = rt.unwrap_or((a.base, a.dims.clone()));
+        if matches!(op, HBin::Eq | HBin::Ne) && (a.elems.len() > 1 || b.elems.len() > 1) {
+            // arrays are equal when every element is
+            let n = a.elems.len().max(b.elems.len());
+            let mut all = Elem::K(1.0);
+            for i in 0..n {
+                let x = *a.elems.get(i).or(a.elems.first()).unwrap_or(&Elem::K(0.0));
+                let y = *b.elems.get(i).or(b.elems.first()).unwrap_or(&Elem::K(0.0));
+                let c = self.cmp_elem(CmpOp::Eq, x, a.base, y, b.base);
+                all = match (all, c) {
+                    (Elem::K(k), c) if k != 0.0 => c,
+                    (Elem::K(_), _) | (_, Elem::K(0.0)) => Elem::K(0.0),
+                    (x, Elem::K(_)) => x,
+                    (x, c) => {
+                        let r = self.arith(BinOp::And, x, Base::BOOL, c, Base::BOOL, Base::BOOL);
+                        self.release_elem(x);
+                        self.release_elem(c);
+                        r
+                    }
+                };
+            }
+            if op == HBin::Ne {
+                let r = self.cmp_elem(CmpOp::Eq, all, Base::BOOL, Elem::K(0.0), Base::BOOL);
+                self.release_elem(all);
+                all = r;
+            }
+            return Ok(Value::scalar(Base::BOOL, all));
+        }
         if op.is_comparison() {
             let x = a.elems.first().copied().unwrap_or(Elem::K(0.0));
             let y = b.elems.first().copied().unwrap_or(Elem::K(0.0));
@@ -2911,6 +2938,9 @@ fn restore_ctx(ctx: &mut BTreeMap<String, Value>, name: &str, old: Option<Value>
     }
 }
 
+/// The largest fixed-point exponent magnitude the machine's formats take.
+const MAX_EXPONENT: i32 = 256;
+
 /// Bits of a per-pixel shift amount (`u.fixed<7,0>`: 0–127, past every width).
 const SHIFT_AMOUNT_BITS: u32 = 7;
 
@@ -3305,6 +3335,32 @@ impl CompiledUnit {
         // nothing to write back for float layouts (the common case)
         let mut out = std::mem::take(&mut em.out);
         let packing = pack(&mut out, &em.mem, &em.reserved);
+        // the machine's fixed formats have exponents in −256..=256; a format the
+        // language allows (or a product of two) can pass that
+        let mut far: Option<i32> = None;
+        for ins in out.iter_mut() {
+            crate::alloc::fields_mut(ins, &mut |f: &mut Field| {
+                if let Some(x) = f.fmt.fixed()
+                    && !(-MAX_EXPONENT..=MAX_EXPONENT).contains(&x.exp)
+                    && far.is_none_or(|e| x.exp.abs() > e.abs())
+                {
+                    far = Some(x.exp);
+                }
+            });
+        }
+        if let Some(exp) = far {
+            let mut d = self.diag(
+                fd,
+                E_UNSUPPORTED,
+                format!(
+                    "`{}` computes in a fixed format with exponent {exp}, beyond the machine's −{MAX_EXPONENT}..={MAX_EXPONENT}",
+                    fd.name
+                ),
+                None,
+            );
+            d.help = Some("use fixed formats whose exponents (and those of their products) stay within ±256, or float".into());
+            return Err(d);
+        }
         let peak = packing.peak;
         if peak > preset.mem_bits {
             let mut d = self.diag(

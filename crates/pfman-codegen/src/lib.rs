@@ -65,7 +65,8 @@ pub use layout::ContextLayout;
 pub const E_MEMORY: &str = "E0601";
 /// A uniform loop or recursion ran past the host's limit.
 pub const E_RUNAWAY: &str = "E0602";
-/// A construct the backend does not lower yet.
+/// A construct the machine cannot run (a fixed exponent beyond ±256) or the
+/// backend does not lower.
 pub const E_UNSUPPORTED: &str = "E0603";
 /// A host function that does not exist (link error).
 pub const E_LINK: &str = "E0604";

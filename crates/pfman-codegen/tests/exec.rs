@@ -866,3 +866,34 @@ fn the_wedge_product_of_two_vectors() {
     );
     assert_eq!(got, [[7.0, 3.0, -1.0]]);
 }
+
+#[test]
+fn arrays_compare_equal_when_every_element_does() {
+    // (s, 2, 3) against (s, t, 3): equal only where t = 2
+    let got = run_s(
+        "surface t(float px_rc_s, float px_rc_t, float px_rc_ci[3]) {
+            float a[3] = {px_rc_s, 2, 3};
+            float b[3] = {px_rc_s, px_rc_t, 3};
+            px_rc_ci = {a == b, a != b, {1, 2} == {1, 2}};
+        }",
+        "t",
+        &[0.5, 0.5],
+        &[2.0, 5.0],
+    );
+    assert_eq!(got, [[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]]);
+}
+
+#[test]
+fn a_fixed_exponent_beyond_the_machine_is_e0603() {
+    let db = Database::new();
+    let u = unit(
+        &db,
+        "surface t(float px_rc_s, float px_rc_ci[3]) { fixed<8,200> a = px_rc_s; px_rc_ci[0] = a * a; }",
+        "t",
+    );
+    let d = u
+        .emit(&UniformArgs::new(), &ContextLayout::standard(), &Preset::pixelflow())
+        .expect_err("exponent 400 does not exist on the machine");
+    assert_eq!(d.code, "E0603");
+    assert!(d.message.contains("exponent 400"), "{}", d.message);
+}
