@@ -1333,7 +1333,12 @@ impl<'u> Em<'u> {
                 // s / m is s times the inverse of m; b / m is b * (1 / m)
                 let n = match b.dims.as_slice() {
                     [r, c] if r == c => *r as usize,
-                    _ => return Err(self.unsupported("division by an array that is not a square matrix", Some(e))),
+                    _ => {
+                        return Err(self.unsupported(
+                            "division by an array that is not a square matrix",
+                            Some(e),
+                        ));
+                    }
                 };
                 let inv = self.inverse(b, n);
                 if !a.dims.is_empty() {
@@ -1942,15 +1947,7 @@ impl<'u> Em<'u> {
         r
     }
 
-    fn shift(
-        &mut self,
-        op: ShiftOp,
-        x: Elem,
-        xb: Base,
-        y: Elem,
-        yb: Base,
-        rb: Base,
-    ) -> Elem {
+    fn shift(&mut self, op: ShiftOp, x: Elem, xb: Base, y: Elem, yb: Base, rb: Base) -> Elem {
         let Elem::K(k) = y else {
             return self.varying_shift(op, x, xb, y, yb, rb);
         };

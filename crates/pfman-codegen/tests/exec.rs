@@ -892,7 +892,11 @@ fn a_fixed_exponent_beyond_the_machine_is_e0603() {
         "t",
     );
     let d = u
-        .emit(&UniformArgs::new(), &ContextLayout::standard(), &Preset::pixelflow())
+        .emit(
+            &UniformArgs::new(),
+            &ContextLayout::standard(),
+            &Preset::pixelflow(),
+        )
         .expect_err("exponent 400 does not exist on the machine");
     assert_eq!(d.code, "E0603");
     assert!(d.message.contains("exponent 400"), "{}", d.message);

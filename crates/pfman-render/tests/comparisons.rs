@@ -239,7 +239,6 @@ standard_cases! {
     metal_under_spotlight: "metal" under "spotlight";
 }
 
-
 // ---------- fixed-point shaders ----------
 
 /// The largest 8-bit difference `fixedmatte`/`coarsematte`
@@ -299,7 +298,10 @@ fn fixed_case(file: &str, bound: u8) {
         diff <= bound,
         "{file}: largest difference {diff}/255 at {worst:?}, bound {bound}/255"
     );
-    assert!(top >= 120 && mean >= 20.0, "brightest {top}, mean {mean:.1}");
+    assert!(
+        top >= 120 && mean >= 20.0,
+        "brightest {top}, mean {mean:.1}"
+    );
 }
 
 #[test]
@@ -334,7 +336,10 @@ fn coarse_fixed_point_matte_is_within_its_formats_error() {
         .zip(&float.rgb8)
         .filter(|(a, b)| a.abs_diff(**b) > 1)
         .count();
-    assert!(differ > 100, "only {differ} channels differ from float matte");
+    assert!(
+        differ > 100,
+        "only {differ} channels differ from float matte"
+    );
 }
 
 // ---------- linear algebra: contraction, a varying inverse, a varying index ----------
@@ -352,7 +357,10 @@ fn contraction_varying_inverse_and_varying_index_match_the_reference() {
     );
     assert!(compared > 4000, "too few pixels compared: {compared}");
     assert!(diff <= 2, "largest difference {diff}/255 at {worst:?}");
-    assert!(top >= 120 && mean >= 20.0, "brightest {top}, mean {mean:.1}");
+    assert!(
+        top >= 120 && mean >= 20.0,
+        "brightest {top}, mean {mean:.1}"
+    );
     // the varying index picks all four palette entries: each channel is the
     // largest somewhere and the red-green one (index 3) shows too
     let rgb = image.to_rgb8();
@@ -362,9 +370,15 @@ fn contraction_varying_inverse_and_varying_index_match_the_reference() {
             .count()
     };
     assert!(picks(&|p| p[0] > 2 * p[1] && p[0] > 2 * p[2]) > 100, "red");
-    assert!(picks(&|p| p[1] > 2 * p[0] && p[1] > 2 * p[2]) > 100, "green");
+    assert!(
+        picks(&|p| p[1] > 2 * p[0] && p[1] > 2 * p[2]) > 100,
+        "green"
+    );
     assert!(picks(&|p| p[2] > 2 * p[0] && p[2] > 2 * p[1]) > 100, "blue");
-    assert!(picks(&|p| p[0] > 2 * p[2] && p[1] > 2 * p[2]) > 100, "yellow");
+    assert!(
+        picks(&|p| p[0] > 2 * p[2] && p[1] > 2 * p[2]) > 100,
+        "yellow"
+    );
 }
 
 // ---------- varying control flow ----------
@@ -382,7 +396,10 @@ fn nested_varying_ifs_with_a_varying_break_match_the_reference() {
     );
     assert!(compared > 4000, "too few pixels compared: {compared}");
     assert!(diff <= 2, "largest difference {diff}/255 at {worst:?}");
-    assert!(top >= 120 && mean >= 20.0, "brightest {top}, mean {mean:.1}");
+    assert!(
+        top >= 120 && mean >= 20.0,
+        "brightest {top}, mean {mean:.1}"
+    );
     // every iteration adds 0.1 to one channel: a pixel that ran all ten sums to
     // 1 (255), one that broke out sums to less; both kinds are in frame, and
     // each branch ran somewhere
@@ -395,7 +412,10 @@ fn nested_varying_ifs_with_a_varying_break_match_the_reference() {
         .collect();
     let full = sums.iter().filter(|&&s| s.abs_diff(255) <= 2).count();
     let broke = sums.iter().filter(|&&s| s < 240).count();
-    assert!(full > 300 && broke > 300, "ran all: {full}, broke out: {broke}");
+    assert!(
+        full > 300 && broke > 300,
+        "ran all: {full}, broke out: {broke}"
+    );
     for ch in 0..3 {
         assert!(
             rgb.chunks(3).any(|p| p[ch] >= 25),
