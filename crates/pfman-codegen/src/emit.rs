@@ -1223,6 +1223,33 @@ impl<'u> Em<'u> {
         e: ExprId,
     ) -> R<Value> {
         let (rb, rdims) = rt.unwrap_or((a.base, a.dims.clone()));
+        if matches!(op, HBin::Eq | HBin::Ne) && (a.elems.len() > 1 || b.elems.len() > 1) {
+            // arrays are equal when every element is
+            let n = a.elems.len().max(b.elems.len());
+            let mut all = Elem::K(1.0);
+            for i in 0..n {
+                let x = *a.elems.get(i).or(a.elems.first()).unwrap_or(&Elem::K(0.0));
+                let y = *b.elems.get(i).or(b.elems.first()).unwrap_or(&Elem::K(0.0));
+                let c = self.cmp_elem(CmpOp::Eq, x, a.base, y, b.base);
+                all = match (all, c) {
+                    (Elem::K(k), c) if k != 0.0 => c,
+                    (Elem::K(_), _) | (_, Elem::K(0.0)) => Elem::K(0.0),
+                    (x, Elem::K(_)) => x,
+                    (x, c) => {
+                        let r = self.arith(BinOp::And, x, Base::BOOL, c, Base::BOOL, Base::BOOL);
+                        self.release_elem(x);
+                        self.release_elem(c);
+                        r
+                    }
+                };
+            }
+            if op == HBin::Ne {
+                let r = self.cmp_elem(CmpOp::Eq, all, Base::BOOL, Elem::K(0.0), Base::BOOL);
+                self.release_elem(all);
+                all = r;
+            }
+            return Ok(Value::scalar(Base::BOOL, all));
+        }
         if op.is_comparison() {
             let x = a.elems.first().copied().unwrap_or(Elem::K(0.0));
             let y = b.elems.first().copied().unwrap_or(Elem::K(0.0));
@@ -1280,8 +1307,60 @@ impl<'u> Em<'u> {
                 let c = self.cross(a, b, rb);
                 Ok(c)
             }
+            HBin::Caret if !a.dims.is_empty() && !b.dims.is_empty() => {
+                // the wedge product (R-LA-4): w[i][j] = a[i]·b[j] − a[j]·b[i]
+                let n = a.elems.len().min(b.elems.len());
+                let mut elems = vec![Elem::K(0.0); n * n];
+                for i in 0..n {
+                    for j in i + 1..n {
+                        let p = self.arith(BinOp::Mul, a.elems[i], a.base, b.elems[j], b.base, rb);
+                        let q = self.arith(BinOp::Mul, a.elems[j], a.base, b.elems[i], b.base, rb);
+                        let d = self.arith(BinOp::Sub, p, rb, q, rb, rb);
+                        let nd = self.neg(d, rb, rb);
+                        self.release_elem(p);
+                        self.release_elem(q);
+                        elems[i * n + j] = d;
+                        elems[j * n + i] = nd;
+                    }
+                }
+                Ok(Value {
+                    base: rb,
+                    dims: rdims,
+                    elems,
+                })
+            }
             HBin::Div if !b.dims.is_empty() => {
-                Err(self.unsupported("division by an array (matrix inverse)", Some(e)))
+                // s / m is s times the inverse of m; b / m is b * (1 / m)
+                let n = match b.dims.as_slice() {
+                    [r, c] if r == c => *r as usize,
+                    _ => {
+                        return Err(self.unsupported(
+                            "division by an array that is not a square matrix",
+                            Some(e),
+                        ));
+                    }
+                };
+                let inv = self.inverse(b, n);
+                if !a.dims.is_empty() {
+                    let r = self.binary(HBin::Mul, a, &inv, Some((rb, rdims)), e);
+                    self.release(&inv);
+                    return r;
+                }
+                let x = a.elems.first().copied().unwrap_or(Elem::K(1.0));
+                if x == Elem::K(1.0) {
+                    return Ok(inv);
+                }
+                let elems = inv
+                    .elems
+                    .iter()
+                    .map(|&y| self.arith(BinOp::Mul, x, a.base, y, Base::Float, Base::Float))
+                    .collect();
+                self.release(&inv);
+                Ok(Value {
+                    base: Base::Float,
+                    dims: inv.dims,
+                    elems,
+                })
             }
             _ => {
                 let n = a.elems.len().max(b.elems.len());
@@ -1304,14 +1383,7 @@ impl<'u> Em<'u> {
                             } else {
                                 ShiftOp::Shr
                             };
-                            match self.shift(sop, x, a.base, y, b.base, rb) {
-                                Some(r) => r,
-                                None => {
-                                    return Err(
-                                        self.unsupported("a shift by a varying amount", Some(e))
-                                    );
-                                }
-                            }
+                            self.shift(sop, x, a.base, y, b.base, rb)
                         }
                         _ => return Err(self.unsupported("this operator", Some(e))),
                     };
@@ -1875,20 +1947,14 @@ impl<'u> Em<'u> {
         r
     }
 
-    fn shift(
-        &mut self,
-        op: ShiftOp,
-        x: Elem,
-        xb: Base,
-        y: Elem,
-        _yb: Base,
-        rb: Base,
-    ) -> Option<Elem> {
-        let Elem::K(k) = y else { return None };
+    fn shift(&mut self, op: ShiftOp, x: Elem, xb: Base, y: Elem, yb: Base, rb: Base) -> Elem {
+        let Elem::K(k) = y else {
+            return self.varying_shift(op, x, xb, y, yb, rb);
+        };
         let k = k.max(0.0) as u32;
         if let Elem::K(a) = x {
             let Base::Fixed(f) = xb else {
-                return Some(Elem::K(a));
+                return Elem::K(a);
             };
             let s = (a * 2f64.powi(f.exp)).round() as i128;
             let w = f.width();
@@ -1915,7 +1981,7 @@ impl<'u> Em<'u> {
                     }
                 }
             };
-            return Some(Elem::K(quantize(r as f64 / 2f64.powi(f.exp), rb)));
+            return Elem::K(quantize(r as f64 / 2f64.powi(f.exp), rb));
         }
         let x2 = self.conv(x, xb, rb);
         let d = self.temp(rb);
@@ -1926,7 +1992,69 @@ impl<'u> Em<'u> {
             amount: ShiftAmount::Imm(k),
         });
         self.drop_conv(x2, x);
-        Some(Elem::F(d))
+        Elem::F(d)
+    }
+
+    /// `x << y` / `x >> y` with a per-pixel amount: the amount floored, held at
+    /// 0 below and at 127 above (every amount past the width acts alike) in a
+    /// `u.fixed<7,0>` field, then the machine's shift by a field (a sequence of
+    /// conditional shifts by 1, 2, 4, … 64, as its cost says).
+    fn varying_shift(
+        &mut self,
+        op: ShiftOp,
+        x: Elem,
+        xb: Base,
+        y: Elem,
+        yb: Base,
+        rb: Base,
+    ) -> Elem {
+        let amount_fmt = Base::Fixed(FixedFmt::u(SHIFT_AMOUNT_BITS, 0));
+        let floored = match yb {
+            Base::Float => self.un(UnOp::Floor, y, Base::Float),
+            Base::Fixed(f) if f.exp > 0 => {
+                let int = FixedFmt::new(
+                    f.signed,
+                    (f.size as i64 - i64::from(f.exp)).clamp(1, 63) as u32,
+                    0,
+                );
+                let d = self.temp(Base::Fixed(int));
+                self.emit(Instr::Cvt {
+                    d,
+                    a: operand(y, yb),
+                    mode: CvtMode::Wrap,
+                });
+                Elem::F(d)
+            }
+            Base::Fixed(_) => y,
+        };
+        let fb = match yb {
+            Base::Fixed(f) if f.exp > 0 => Base::Fixed(FixedFmt::new(
+                f.signed,
+                (f.size as i64 - i64::from(f.exp)).clamp(1, 63) as u32,
+                0,
+            )),
+            other => other,
+        };
+        // rounding an integer into u.fixed<7,0> saturates: negative → 0, ≥ 128 → 127
+        let amount = self.conv(floored, fb, amount_fmt);
+        if floored != y {
+            self.drop_conv(floored, amount);
+        }
+        let amount_field = self.materialize(amount, amount_fmt);
+        let x1 = self.conv(x, xb, rb);
+        let x2 = self.materialize(x1, rb);
+        let d = self.temp(rb);
+        self.emit(Instr::Shift {
+            op,
+            d,
+            a: Operand::Field(x2),
+            amount: ShiftAmount::Field(amount_field),
+        });
+        self.drop_conv(Elem::F(x2), x);
+        if Elem::F(amount_field) != y {
+            self.release_elem(Elem::F(amount_field));
+        }
+        Elem::F(d)
     }
 
     pub(crate) fn cross(&mut self, a: &Value, b: &Value, rb: Base) -> Value {
@@ -2807,6 +2935,12 @@ fn restore_ctx(ctx: &mut BTreeMap<String, Value>, name: &str, old: Option<Value>
     }
 }
 
+/// The largest fixed-point exponent magnitude the machine's formats take.
+const MAX_EXPONENT: i32 = 256;
+
+/// Bits of a per-pixel shift amount (`u.fixed<7,0>`: 0–127, past every width).
+const SHIFT_AMOUNT_BITS: u32 = 7;
+
 fn exp_of(b: Base) -> i32 {
     match b {
         Base::Fixed(f) => f.exp,
@@ -3198,6 +3332,32 @@ impl CompiledUnit {
         // nothing to write back for float layouts (the common case)
         let mut out = std::mem::take(&mut em.out);
         let packing = pack(&mut out, &em.mem, &em.reserved);
+        // the machine's fixed formats have exponents in −256..=256; a format the
+        // language allows (or a product of two) can pass that
+        let mut far: Option<i32> = None;
+        for ins in out.iter_mut() {
+            crate::alloc::fields_mut(ins, &mut |f: &mut Field| {
+                if let Some(x) = f.fmt.fixed()
+                    && !(-MAX_EXPONENT..=MAX_EXPONENT).contains(&x.exp)
+                    && far.is_none_or(|e| x.exp.abs() > e.abs())
+                {
+                    far = Some(x.exp);
+                }
+            });
+        }
+        if let Some(exp) = far {
+            let mut d = self.diag(
+                fd,
+                E_UNSUPPORTED,
+                format!(
+                    "`{}` computes in a fixed format with exponent {exp}, beyond the machine's −{MAX_EXPONENT}..={MAX_EXPONENT}",
+                    fd.name
+                ),
+                None,
+            );
+            d.help = Some("use fixed formats whose exponents (and those of their products) stay within ±256, or float".into());
+            return Err(d);
+        }
         let peak = packing.peak;
         if peak > preset.mem_bits {
             let mut d = self.diag(

@@ -728,3 +728,176 @@ fn einstein_sums_dot_products_traces_and_componentwise_products() {
         assert_eq!(g[2], 2.0 * d, "componentwise at {x}");
     }
 }
+
+#[test]
+fn the_inverse_of_a_varying_matrix_is_computed_per_pixel() {
+    // [[4x, 2], [2, 2]]: x = 1: det 4, inverse [[1/2, −1/2], [−1/2, 1]];
+    // x = 0: [[0, 2], [2, 2]] needs a row exchange, det −4, inverse
+    // [[−1/2, 1/2], [1/2, 0]]; x = 1/2: singular, the zero matrix (by hand)
+    let got = run_s(
+        "surface t(float px_rc_s, float px_rc_ci[3]) {
+            float m[2][2] = {{4 * px_rc_s, 2}, {2, 2}};
+            float i[2][2] = 1 / m;
+            px_rc_ci = {i[0][0], i[0][1], i[1][1]};
+        }",
+        "t",
+        &[1.0, 0.0, 0.5],
+        &[],
+    );
+    let want = [[0.5, -0.5, 1.0], [-0.5, 0.5, 0.0], [0.0, 0.0, 0.0]];
+    for (g, w) in got.iter().zip(want) {
+        for (a, b) in g.iter().zip(w) {
+            assert!(close(*a, b, 1e-6), "{got:?} vs {want:?}");
+        }
+    }
+    // 3×3 with two exchanges, 4×4, and b / m = b * (1 / m): [[0, 4, 0], [2, 0, 0],
+    // [1, 0, 1]] has inverse [[0, 1/2, 0], [1/4, 0, 0], [0, −1/2, 1]];
+    // [[0, 0, 0, 2], [0, 1, 0, 0], [0, 0, 4, 0], [1, 0, 0, 0]] has inverse
+    // [[0, 0, 0, 1], [0, 1, 0, 0], [0, 0, 1/4, 0], [1/2, 0, 0, 0]];
+    // {1, 2} / [[4, 7], [2, 6]] = {1, 2} · [[0.6, −0.7], [−0.2, 0.4]] = {0.2, 0.1}
+    let got = run_s(
+        "surface t(float px_rc_s, float px_rc_t, float px_rc_ci[3]) {
+            float z = px_rc_s;
+            float one = 1 + px_rc_s;
+            float m3[3][3] = {{z, 4, 0}, {2, 0, 0}, {1, 0, 1}};
+            float m4[4][4] = {{z, 0, 0, 2 * one}, {0, one, 0, 0}, {0, 0, 4, 0}, {1, 0, 0, z}};
+            float m2[2][2] = {{4 * one, 7}, {2, 6}};
+            float i3[3][3] = 1 / m3;
+            float i4[4][4] = 1 / m4;
+            float v[2] = {1, 2} / m2;
+            if (px_rc_t < 0.5) {
+                px_rc_ci = {i3[0][1], i3[1][0], i3[2][1]};
+            } else if (px_rc_t < 1.5) {
+                px_rc_ci = {i4[0][3], i4[2][2], i4[3][0]};
+            } else {
+                px_rc_ci = {v[0], v[1], 0};
+            }
+        }",
+        "t",
+        &[0.0, 0.0, 0.0],
+        &[0.0, 1.0, 2.0],
+    );
+    let want = [[0.5, 0.25, -0.5], [1.0, 0.25, 0.5], [0.2, 0.1, 0.0]];
+    for (g, w) in got.iter().zip(want) {
+        for (a, b) in g.iter().zip(w) {
+            assert!(close(*a, b, 1e-6), "{got:?} vs {want:?}");
+        }
+    }
+    // a uniform matrix folds on the host to the same bits
+    let uni = run_s(
+        "surface t(float px_rc_s, float px_rc_ci[3]) {
+            uniform float m[2][2] = {{0, 2}, {2, 2}};
+            float i[2][2] = 1 / m;
+            px_rc_ci = {i[0][0], i[0][1], i[1][1]};
+        }",
+        "t",
+        &[0.0],
+        &[],
+    );
+    let vary = run_s(
+        "surface t(float px_rc_s, float px_rc_ci[3]) {
+            float m[2][2] = {{px_rc_s, 2}, {2, 2}};
+            float i[2][2] = 1 / m;
+            px_rc_ci = {i[0][0], i[0][1], i[1][1]};
+        }",
+        "t",
+        &[0.0],
+        &[],
+    );
+    assert_eq!(uni[0].map(f64::to_bits), vary[0].map(f64::to_bits));
+}
+
+#[test]
+fn shifts_by_a_varying_amount() {
+    // signed fixed<8,0> holds 9 bits: 100 << 2 = 400 wraps to 400 − 512 = −112;
+    // −5 >> 1 = −3 (arithmetic); a negative amount shifts by 0; an amount past the
+    // width gives 0 (shl) and −1 for a negative value (shr); a fractional amount
+    // is floored (1.75 → 1). All by hand.
+    let src = "surface t(float px_rc_s, float px_rc_t, float px_rc_ci[3]) {
+        fixed<8,0> a = px_rc_s;
+        fixed<8,0> n = px_rc_t;
+        fixed<8,2> q = px_rc_t;
+        px_rc_ci = {a << n, a >> n, a << q};
+    }";
+    let a = [3.0, -5.0, 100.0, 7.0, -7.0, 6.0];
+    let n = [2.0, 1.0, 2.0, -1.0, 20.0, 1.75];
+    let got = run_s(src, "t", &a, &n);
+    // the third column shifts by the floored fixed<8,2> amount
+    let want = [
+        [12.0, 0.0, 12.0],
+        [-10.0, -3.0, -10.0],
+        [-112.0, 25.0, -112.0],
+        [7.0, 7.0, 7.0],
+        [0.0, -1.0, 0.0],
+        // n = 1.75 rounds to 2 in fixed<8,0>, floors to 1 in fixed<8,2>
+        [24.0, 1.0, 12.0],
+    ];
+    for (i, (g, w)) in got.iter().zip(want).enumerate() {
+        assert_eq!(*g, w, "pixel {i}: a = {}, n = {}", a[i], n[i]);
+    }
+}
+
+#[test]
+fn the_wedge_product_of_two_vectors() {
+    // u = (s, 1), v = (2, s): (u ∧ v)[0][1] = s·s − 1·2, [1][0] its negative, the
+    // diagonal 0. s = 3: 7; 4-vectors (s, 1, 0, 0) ∧ (2, s, 1, 1): [0][1] = s² − 2,
+    // [0][2] = s·1 − 0·2 = s, [3][1] = 0·s − 1·1 = −1 (by hand)
+    let got = run_s(
+        "surface t(float px_rc_s, float px_rc_ci[3]) {
+            float u[2] = {px_rc_s, 1};
+            float v[2] = {2, px_rc_s};
+            float w[2][2] = u ^ v;
+            px_rc_ci = {w[0][1], w[1][0], w[1][1]};
+        }",
+        "t",
+        &[3.0],
+        &[],
+    );
+    assert_eq!(got, [[7.0, -7.0, 0.0]]);
+    let got = run_s(
+        "surface t(float px_rc_s, float px_rc_ci[3]) {
+            fixed<8,4> u[4] = {px_rc_s, 1, 0, 0};
+            fixed<8,4> v[4] = {2, px_rc_s, 1, 1};
+            px_rc_ci = {(u ^ v)[0][1], (u ^ v)[0][2], (u ^ v)[3][1]};
+        }",
+        "t",
+        &[3.0],
+        &[],
+    );
+    assert_eq!(got, [[7.0, 3.0, -1.0]]);
+}
+
+#[test]
+fn arrays_compare_equal_when_every_element_does() {
+    // (s, 2, 3) against (s, t, 3): equal only where t = 2
+    let got = run_s(
+        "surface t(float px_rc_s, float px_rc_t, float px_rc_ci[3]) {
+            float a[3] = {px_rc_s, 2, 3};
+            float b[3] = {px_rc_s, px_rc_t, 3};
+            px_rc_ci = {a == b, a != b, {1, 2} == {1, 2}};
+        }",
+        "t",
+        &[0.5, 0.5],
+        &[2.0, 5.0],
+    );
+    assert_eq!(got, [[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]]);
+}
+
+#[test]
+fn a_fixed_exponent_beyond_the_machine_is_e0603() {
+    let db = Database::new();
+    let u = unit(
+        &db,
+        "surface t(float px_rc_s, float px_rc_ci[3]) { fixed<8,200> a = px_rc_s; px_rc_ci[0] = a * a; }",
+        "t",
+    );
+    let d = u
+        .emit(
+            &UniformArgs::new(),
+            &ContextLayout::standard(),
+            &Preset::pixelflow(),
+        )
+        .expect_err("exponent 400 does not exist on the machine");
+    assert_eq!(d.code, "E0603");
+    assert!(d.message.contains("exponent 400"), "{}", d.message);
+}
