@@ -50,7 +50,7 @@ fn the_standard_shaders_check_clean() {
 }
 
 #[test]
-fn the_readme_main_command_checks_the_fixtures_clean() {
+fn the_readme_main_command_renders_the_demo() {
     let readme = fs::read_to_string(workspace_root().join("README.md")).unwrap();
     let prefix = "cargo run --release -p pfman-cli -- ";
     let line = readme
@@ -58,9 +58,13 @@ fn the_readme_main_command_checks_the_fixtures_clean() {
         .find_map(|l| l.trim().trim_matches('`').strip_prefix(prefix))
         .unwrap_or_else(|| panic!("README.md has no `{prefix}…` command"));
     let args: Vec<&str> = line.split_whitespace().collect();
-    assert_eq!(args.first(), Some(&"check"), "{line}");
-    let r = run(pfman(), &args, &workspace_root());
+    assert_eq!(args.first(), Some(&"simulate"), "{line}");
+    // run where the image may be written, not in the checkout
+    let dir = scratch("readme-main");
+    let r = run(pfman(), &args, &dir);
     assert_eq!(r.status, Some(0), "README's main command failed: {r:?}");
+    assert!(dir.join("pfman.png").is_file(), "{r:?}");
+    assert!(r.stdout.contains("simulated frame time"), "{}", r.stdout);
 }
 
 #[test]
