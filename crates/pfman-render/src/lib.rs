@@ -46,7 +46,6 @@ use pfman_scene::{Matrix, Scene, ShaderRef};
 use pfman_sim::{CmpOp, Field, FixedFmt, Imm, Instr, Operand, Preset, Region, RunOptions, Stream};
 
 pub use codes::DIAGNOSTIC_CODES;
-pub use raster::Sample;
 
 /// The standard shaders (`fixtures/shaders`), embedded: `(file name, text)`.
 pub const STANDARD_SHADERS: &[(&str, &str)] = &[
@@ -207,6 +206,23 @@ const SURFACE_ID_BITS: u32 = 32;
 /// A surface instance: one primitive's surface shader with its bound values.
 struct Instance {
     emitted: Stream,
+    /// The context groups its stream reads: the rasterizer writes only those.
+    needs: raster::Needs,
+}
+
+/// The context groups a stream reads.
+fn needs_of(stream: &Stream, f: &raster::Fields) -> raster::Needs {
+    let reads: Vec<Field> = stream.instrs.iter().flat_map(Instr::reads).collect();
+    let any = |fs: &[Field]| fs.iter().any(|g| reads.iter().any(|r| r.overlaps(g)));
+    raster::Needs {
+        p: any(&f.p),
+        n: any(&f.n),
+        i: any(&f.i),
+        s: any(&[f.s]),
+        t: any(&[f.t]),
+        cs: any(&f.cs),
+        os: any(&f.os),
+    }
 }
 
 /// Renders `scene` on the simulated array of `preset` with the shaders of
@@ -336,11 +352,21 @@ pub fn render(
     if !errors.is_empty() {
         return Err(errors);
     }
+    let fields = gbuffer_fields(&layout);
+    if !scene.primitives.is_empty()
+        && let Some(d) = raster_memory(&fields, preset, &scene.world_span)
+    {
+        return Err(vec![d]);
+    }
     // emit one stream per surface instance, with its lights
-    let mut instances = Vec::new();
-    for sa in surface_args.iter().flatten() {
-        let (name, args, lids) = sa;
+    let mut instances: Vec<Option<Instance>> = Vec::new();
+    for sa in &surface_args {
+        let Some((name, args, lids)) = sa else {
+            instances.push(None);
+            continue;
+        };
         let Some(unit) = binder.units.get(name) else {
+            instances.push(None);
             continue;
         };
         let mut lights = Lights::default();
@@ -360,7 +386,11 @@ pub fn render(
                 binder.stats.streams_emitted += 1;
                 binder.stats.light_runs += u64::from(e.stats.light_runs);
                 binder.stats.peak_bits = binder.stats.peak_bits.max(e.stats.peak_bits);
-                instances.push(Instance { emitted: e.stream });
+                let needs = needs_of(&e.stream, &fields);
+                instances.push(Some(Instance {
+                    emitted: e.stream,
+                    needs,
+                }));
             }
             Err(d) => {
                 let ids = &binder.ids;
@@ -384,7 +414,7 @@ pub fn render(
         let mut x0 = 0;
         while x0 < w {
             let bounds = [x0, y0, (x0 + cols).min(w), (y0 + rows).min(h)];
-            regions.push((bounds, raster::touching(&prepared, cam, bounds)));
+            regions.push((bounds, raster::touching(&prepared, bounds)));
             x0 += cols;
         }
         y0 += rows;
@@ -400,6 +430,7 @@ pub fn render(
                 let ctx = ShadeCtx {
                     preset,
                     layout: &layout,
+                    fields: &fields,
                     prepared: &prepared,
                     instances: &instances,
                     cam,
@@ -420,6 +451,9 @@ pub fn render(
         }
         stats.instructions += local.instructions;
         stats.raster_cycles += local.raster_cycles;
+        if local.raster_cycles > 0 {
+            stats.peak_bits = stats.peak_bits.max(fields.end);
+        }
         stats.select_cycles += local.select_cycles;
         stats.shade_cycles += local.shade_cycles;
         stats
@@ -467,11 +501,148 @@ type RegionResult = Result<(Vec<[f64; 3]>, Stats), Vec<Diagnostic>>;
 struct ShadeCtx<'a> {
     preset: &'a Preset,
     layout: &'a ContextLayout,
-    prepared: &'a [raster::Prepared<'a>],
-    instances: &'a [Instance],
+    fields: &'a raster::Fields,
+    prepared: &'a [raster::Prepared],
+    instances: &'a [Option<Instance>],
     cam: &'a pfman_scene::Camera,
     samples: (u32, u32),
     bounds: [u32; 4],
+}
+
+/// The G-buffer fields of `layout` (its context and the surface id reserved
+/// after it) and the rasterizer's scratch after them.
+fn gbuffer_fields(layout: &ContextLayout) -> raster::Fields {
+    let id_at = layout.end() - SURFACE_ID_BITS - 1;
+    let id = Field::fixed(id_at, FixedFmt::u(SURFACE_ID_BITS, 0));
+    raster::Fields::new(
+        |name| layout.fields.get(name).cloned().unwrap_or_default(),
+        id,
+        layout.end(),
+    )
+}
+
+/// E0736 when the G-buffer and the rasterizer's scratch do not fit the preset.
+fn raster_memory(f: &raster::Fields, preset: &Preset, at: &pfman_diag::Span) -> Option<Diagnostic> {
+    (f.end > preset.mem_bits).then(|| {
+        Diagnostic::error(
+            codes::RASTER_MEMORY,
+            format!(
+                "rasterizing needs {} bits of pixel memory (the G-buffer and the rasterizer's z-buffer and temporaries); the `{}` preset has {}",
+                f.end, preset.name, preset.mem_bits
+            ),
+        )
+        .at_with(at.clone(), "the primitives of this world")
+        .with_help("render on a machine with more pixel memory (`--set mem_bits=N`)")
+    })
+}
+
+/// The emitter of one region: its PEs' largest screen coordinates bound the
+/// coefficients of its `lin`/`quad` instructions.
+fn emitter<'a>(
+    fields: &'a raster::Fields,
+    preset: &Preset,
+    cam: &pfman_scene::Camera,
+    x0: u32,
+    y0: u32,
+) -> raster::Emitter<'a> {
+    let far = |o: u32, n: u32| {
+        f64::from(o)
+            .abs()
+            .max(f64::from(o) + f64::from(n.max(1) - 1))
+    };
+    raster::Emitter {
+        f: fields,
+        mx: far(x0, preset.cols),
+        my: far(y0, preset.rows),
+        persp: matches!(cam.projection, pfman_scene::Projection::Perspective { .. }),
+    }
+}
+
+/// One sample pass of rasterization on the array: the z-buffer and surface ids
+/// cleared, then each primitive of `touching` (indices into `prepared`) in scene
+/// order, writing the context groups `needs(primitive)` asks for.
+#[allow(clippy::too_many_arguments)]
+fn raster_pass(
+    em: &raster::Emitter<'_>,
+    region: &mut Region,
+    prepared: &[raster::Prepared],
+    touching: &[usize],
+    cam: &pfman_scene::Camera,
+    off: (f64, f64),
+    needs: &dyn Fn(usize) -> raster::Needs,
+    stats: &mut Stats,
+) -> Result<(), Vec<Diagnostic>> {
+    let mut instrs = em.f.init();
+    for p in touching.iter().filter_map(|&k| prepared.get(k)) {
+        instrs.extend(em.primitive(p, cam, off, &needs(p.index)));
+    }
+    let report = pfman_sim::run(&Stream::new(instrs), region, &RunOptions::default())
+        .map_err(|es| rejected(&es, "the rasterizer"))?;
+    stats.instructions += report.instructions;
+    stats.raster_cycles += report.cycles;
+    Ok(())
+}
+
+/// The primitive each pixel's first sample sees, rasterized on the simulated
+/// array of `preset` (row-major from the top-left pixel; `None` where no
+/// primitive is): the coverage and depth test of [`render`] without shading.
+pub fn coverage(scene: &Scene, preset: &Preset) -> Result<Vec<Option<usize>>, Vec<Diagnostic>> {
+    let mut layout = ContextLayout::standard();
+    let id_at = layout.end();
+    layout
+        .reserved
+        .push((id_at, SURFACE_ID_BITS, "surface id".to_string()));
+    layout
+        .reserved
+        .push((id_at + SURFACE_ID_BITS, 1, "surface match".to_string()));
+    let fields = gbuffer_fields(&layout);
+    if !scene.primitives.is_empty()
+        && let Some(d) = raster_memory(&fields, preset, &scene.world_span)
+    {
+        return Err(vec![d]);
+    }
+    let prepared = raster::prepare(scene);
+    let cam = &scene.camera;
+    let [sx, sy] = cam.pixel_samples;
+    let off = (0.5 / f64::from(sx.max(1)), 0.5 / f64::from(sy.max(1)));
+    let (w, h) = (cam.width, cam.height);
+    let (cols, rows) = (preset.cols.max(1), preset.rows.max(1));
+    let mut out = vec![None; (w as usize) * (h as usize)];
+    let mut stats = Stats::default();
+    for y0 in (0..h).step_by(rows as usize) {
+        for x0 in (0..w).step_by(cols as usize) {
+            let bounds = [x0, y0, (x0 + cols).min(w), (y0 + rows).min(h)];
+            let touching = raster::touching(&prepared, bounds);
+            if touching.is_empty() {
+                continue;
+            }
+            let mut region = Region::new(preset, (i64::from(x0), i64::from(y0)));
+            let em = emitter(&fields, preset, cam, x0, y0);
+            let none = |_| raster::Needs::default();
+            raster_pass(
+                &em,
+                &mut region,
+                &prepared,
+                &touching,
+                cam,
+                off,
+                &none,
+                &mut stats,
+            )?;
+            for py in y0..bounds[3] {
+                for px in x0..bounds[2] {
+                    let Some(pe) = region.pe_index(px - x0, py - y0) else {
+                        continue;
+                    };
+                    let id = region.read(pe, fields.id) as usize;
+                    if let Some(slot) = out.get_mut(py as usize * w as usize + px as usize) {
+                        *slot = id.checked_sub(1);
+                    }
+                }
+            }
+        }
+    }
+    Ok(out)
 }
 
 fn shade_region(
@@ -484,50 +655,43 @@ fn shade_region(
     let (sx, sy) = c.samples;
     // `sums` holds this region's pixels, row-major
     let width = (x1 - x0) as usize;
-    let field = |name: &str| c.layout.fields.get(name).cloned().unwrap_or_default();
-    let names = [
-        "px_rc_p", "px_rc_n", "px_rc_i", "px_rc_s", "px_rc_t", "px_rc_cs", "px_rc_os",
-    ];
-    let ctx_fields: Vec<Vec<pfman_sim::Field>> = names.iter().map(|n| field(n)).collect();
-    let ci = field("px_rc_ci");
-    let id_at = c.layout.end() - SURFACE_ID_BITS - 1;
-    let id_field = Field::fixed(id_at, FixedFmt::u(SURFACE_ID_BITS, 0));
-    let match_field = Field::flag(id_at + SURFACE_ID_BITS);
+    let ci = c.layout.fields.get("px_rc_ci").cloned().unwrap_or_default();
+    let id_field = c.fields.id;
+    let match_field = Field::flag(id_field.addr + SURFACE_ID_BITS);
     let mut region = Region::new(c.preset, (i64::from(x0), i64::from(y0)));
-    // what rasterizing these primitives costs on the array, per sample
-    let raster_per_sample: u64 = touching
-        .iter()
-        .filter_map(|&k| c.prepared.get(k))
-        .flat_map(raster::stand_in)
-        .map(|i| pfman_sim::cost(&i, c.preset))
-        .sum();
+    let em = emitter(c.fields, c.preset, c.cam, x0, y0);
+    let needs = |prim: usize| {
+        c.instances
+            .get(prim)
+            .and_then(Option::as_ref)
+            .map(|i| i.needs)
+            .unwrap_or_default()
+    };
     for b in 0..sy {
         for a in 0..sx {
-            stats.raster_cycles += raster_per_sample;
-            // the surface id of each PE (None: no primitive), from host rasterization
+            // rasterize on the array: the G-buffer of this sample pass
+            let off = (
+                (f64::from(a) + 0.5) / f64::from(sx),
+                (f64::from(b) + 0.5) / f64::from(sy),
+            );
+            raster_pass(
+                &em,
+                &mut region,
+                c.prepared,
+                touching,
+                c.cam,
+                off,
+                &needs,
+                stats,
+            )?;
+            // the surface id of each PE of the image (None: no primitive), read back
             let mut ids: Vec<Option<usize>> = vec![None; region.pes()];
             for py in y0..y1 {
                 for px in x0..x1 {
-                    let Some(pe) = region.pe_index(px - x0, py - y0) else {
-                        continue;
-                    };
-                    let r = [
-                        f64::from(px) + (f64::from(a) + 0.5) / f64::from(sx),
-                        f64::from(py) + (f64::from(b) + 0.5) / f64::from(sy),
-                    ];
-                    let Some(s) = raster::nearest(c.prepared, touching, c.cam, r) else {
-                        region.write(pe, id_field, 0);
-                        continue;
-                    };
-                    region.write(pe, id_field, s.prim as u64 + 1);
-                    let values: [&[f64]; 7] = [&s.p, &s.n, &s.i, &[s.s], &[s.t], &s.cs, &s.os];
-                    for (fs, vs) in ctx_fields.iter().zip(values) {
-                        for (f, v) in fs.iter().zip(vs) {
-                            region.write(pe, *f, u64::from((*v as f32).to_bits()));
-                        }
-                    }
-                    if let Some(slot) = ids.get_mut(pe) {
-                        *slot = Some(s.prim);
+                    if let Some(pe) = region.pe_index(px - x0, py - y0)
+                        && let Some(slot) = ids.get_mut(pe)
+                    {
+                        *slot = (region.read(pe, id_field) as usize).checked_sub(1);
                     }
                 }
             }
@@ -536,7 +700,7 @@ fn shade_region(
             present.sort_unstable();
             present.dedup();
             for prim in present {
-                let Some(inst) = c.instances.get(prim) else {
+                let Some(Some(inst)) = c.instances.get(prim) else {
                     continue;
                 };
                 // select the instance's pixels on the array: en.all; eq match,
@@ -557,12 +721,13 @@ fn shade_region(
                         a: Operand::Imm(Imm::real(0.0)),
                     });
                 }
+                let who = format!("primitive {prim}");
                 let sel = pfman_sim::run(&Stream::new(select), &mut region, &RunOptions::default())
-                    .map_err(|es| rejected(&es, prim))?;
+                    .map_err(|es| rejected(&es, &who))?;
                 stats.instructions += sel.instructions;
                 stats.select_cycles += sel.cycles;
                 let report = pfman_sim::run(&inst.emitted, &mut region, &RunOptions::default())
-                    .map_err(|es| rejected(&es, prim))?;
+                    .map_err(|es| rejected(&es, &who))?;
                 stats.instructions += report.instructions;
                 stats.shade_cycles += report.cycles;
                 for (pe, id) in ids.iter().enumerate() {
@@ -588,13 +753,13 @@ fn shade_region(
 
 /// The diagnostics of a stream the simulator rejected (a pipeline or code
 /// generator bug), with the simulator's own codes.
-fn rejected(es: &[pfman_sim::StreamError], prim: usize) -> Vec<Diagnostic> {
+fn rejected(es: &[pfman_sim::StreamError], who: &str) -> Vec<Diagnostic> {
     es.iter()
         .map(|e| {
             Diagnostic::error(
                 e.code,
                 format!(
-                    "the simulator rejected a stream for primitive {prim} at instruction {}: {}",
+                    "the simulator rejected a stream for {who} at instruction {}: {}",
                     e.index, e.message
                 ),
             )

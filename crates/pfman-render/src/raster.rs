@@ -1,130 +1,299 @@
-//! Host-side rasterization: what each sample sees, by the rules of
-//! `docs/rendering.md` (spheres as quadrics, polygons as triangle fans with
-//! perspective-correct interpolation), and which regions a primitive can touch.
+//! Rasterization on the array, as PixelFlow did it: per region, per sample pass
+//! and per primitive touching the region, the host computes the coefficients of
+//! linear and quadratic expressions in screen position and emits an instruction
+//! stream that evaluates them with the array's expression evaluators
+//! (`lin`, `quad`), keeps each PE's nearest sample in a z-buffer and writes the
+//! winner's surface id and context into the G-buffer. The rules (coverage with
+//! the tie rule, perspective-correct interpolation, sphere roots and clipping)
+//! are those of `docs/rendering.md`, which `pfman-ref` follows in f64; the
+//! formats and the error budget are in `docs/pipeline.md`.
+//!
+//! The host work here is uniform only: transforms, projections, edge and plane
+//! coefficients, and which regions a primitive's raster bounds touch.
 
 use pfman_scene::{Camera, Class, Geometry, Matrix, Primitive, Projection, Scene};
-use pfman_sim::{CmpOp, Field, FixedFmt, FloatFmt, Imm, Instr, Operand};
+use pfman_sim::{
+    BinOp, CmpOp, CvtMode, Field, FixedFmt, FloatFmt, Imm, Instr, MAX_FIXED_EXP, MIN_FIXED_EXP,
+    Operand, UnOp,
+};
 
 /// Primitive variables the rasterizer interpolates itself into the context.
 pub(crate) const BUILTIN_VARS: &[&str] = &["P", "N", "Cs", "Os", "st", "s", "t"];
 
-/// The context of one sample: what the G-buffer receives.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Sample {
-    /// Index into `Scene::primitives`.
-    pub prim: usize,
-    /// Eye-space depth.
-    pub depth: f64,
-    pub p: [f64; 3],
-    pub n: [f64; 3],
-    pub i: [f64; 3],
-    pub s: f64,
-    pub t: f64,
-    pub cs: [f64; 3],
-    pub os: [f64; 3],
+/// A linear expression in screen position: `[c, a, b]` for `c + a·x + b·y`.
+type Lin = [f64; 3];
+/// A quadratic one, in the order of `quad`'s coefficients:
+/// `[a, b, c, d, e, f]` for `a·x² + b·x·y + c·y² + d·x + e·y + f`.
+type Quad = [f64; 6];
+
+fn lmul(p: Lin, q: Lin) -> Quad {
+    [
+        p[1] * q[1],
+        p[1] * q[2] + p[2] * q[1],
+        p[2] * q[2],
+        p[0] * q[1] + p[1] * q[0],
+        p[0] * q[2] + p[2] * q[0],
+        p[0] * q[0],
+    ]
+}
+fn qadd(p: Quad, q: Quad) -> Quad {
+    std::array::from_fn(|i| p[i] + q[i])
+}
+fn qscale(p: Quad, k: f64) -> Quad {
+    p.map(|x| x * k)
+}
+fn lscale(p: Lin, k: f64) -> Lin {
+    p.map(|x| x * k)
+}
+fn ladd(p: Lin, q: Lin) -> Lin {
+    [p[0] + q[0], p[1] + q[1], p[2] + q[2]]
+}
+fn is_const_l(p: &Lin) -> bool {
+    p[1] == 0.0 && p[2] == 0.0
+}
+fn is_const_q(p: &Quad) -> bool {
+    p[..5].iter().all(|&x| x == 0.0)
+}
+/// `Σ_k p_k · q_k` of two linear 3-vectors.
+fn ldot(p: &[Lin; 3], q: &[Lin; 3]) -> Quad {
+    (0..3).fold([0.0; 6], |acc, k| qadd(acc, lmul(p[k], q[k])))
+}
+/// A 3×3 matrix (rows of the linear part of `m`) times a linear 3-vector.
+fn mlin(m: &Matrix, v: &[Lin; 3]) -> [Lin; 3] {
+    std::array::from_fn(|r| (0..3).fold([0.0; 3], |acc, k| ladd(acc, lscale(v[k], m.m[r][k]))))
 }
 
-/// A triangle of a polygon fan, in eye space and raster.
+/// Which groups of the context a surface's stream reads (only those are written).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) struct Needs {
+    pub p: bool,
+    pub n: bool,
+    pub i: bool,
+    pub s: bool,
+    pub t: bool,
+    pub cs: bool,
+    pub os: bool,
+}
+
+/// The G-buffer and scratch fields the raster streams use.
+#[derive(Clone, Debug)]
+pub(crate) struct Fields {
+    pub p: [Field; 3],
+    pub n: [Field; 3],
+    pub i: [Field; 3],
+    pub s: Field,
+    pub t: Field,
+    pub cs: [Field; 3],
+    pub os: [Field; 3],
+    pub id: Field,
+    /// Scratch (after the G-buffer; shaders may reuse it later in a pass).
+    pub zbuf: Field,
+    flags: u32,
+    e64: u32,
+    floats: u32,
+    /// One past the last scratch bit.
+    pub end: u32,
+}
+
+/// Float scratch slots.
+const NFLOAT: u32 = 22;
+/// One-bit scratch slots.
+const NFLAG: u32 = 8;
+const F32: FloatFmt = FloatFmt::SINGLE;
+
+// the float slots, by use
+const Z: u32 = 0; // this primitive's depth (t for a sphere)
+const TMP: u32 = 1;
+const TMP2: u32 = 2;
+const SQ: u32 = 3;
+const NB: u32 = 4;
+const A2: u32 = 5;
+const T0: u32 = 6;
+const T1: u32 = 7;
+const QX: u32 = 8;
+const QY: u32 = 9;
+const QZ: u32 = 10;
+const U: u32 = 11;
+const V: u32 = 12;
+const UV: u32 = 13;
+const PHI: u32 = 14;
+/// atan2 temporaries: 15..=21.
+const AT: u32 = 15;
+
+// the flag slots
+const FL: u32 = 0;
+const V0: u32 = 1;
+const V1: u32 = 2;
+const COVER: u32 = 3;
+const AF: u32 = 4; // 4..=7 for atan2
+
+impl Fields {
+    /// The context fields of `layout` and the scratch after `gbuffer_end`.
+    pub fn new(ctx: impl Fn(&str) -> Vec<Field>, id: Field, gbuffer_end: u32) -> Fields {
+        let three = |n: &str| {
+            let v = ctx(n);
+            std::array::from_fn(|k| v.get(k).copied().unwrap_or(Field::float(0, F32)))
+        };
+        let one = |n: &str| ctx(n).first().copied().unwrap_or(Field::float(0, F32));
+        let base = gbuffer_end.div_ceil(64) * 64;
+        Fields {
+            p: three("px_rc_p"),
+            n: three("px_rc_n"),
+            i: three("px_rc_i"),
+            s: one("px_rc_s"),
+            t: one("px_rc_t"),
+            cs: three("px_rc_cs"),
+            os: three("px_rc_os"),
+            id,
+            zbuf: Field::float(base, F32),
+            flags: base + 32,
+            e64: base + 64,
+            floats: base + 128,
+            end: base + 128 + 32 * NFLOAT,
+        }
+    }
+    fn f(&self, k: u32) -> Field {
+        Field::float(self.floats + 32 * k, F32)
+    }
+    fn flag(&self, k: u32) -> Field {
+        debug_assert!(k < NFLAG);
+        Field::flag(self.flags + k)
+    }
+
+    /// The start of every sample pass: no primitive, depth +infinity.
+    pub fn init(&self) -> Vec<Instr> {
+        vec![
+            Instr::EnAll,
+            Instr::Mov {
+                d: self.id,
+                a: Operand::Imm(Imm::int(0)),
+            },
+            Instr::Mov {
+                d: self.zbuf,
+                a: Operand::Imm(Imm::bits(0x7f80_0000)),
+            },
+        ]
+    }
+}
+
+/// A per-pixel value of a triangle: the same everywhere, or one per corner.
+#[derive(Clone, Copy, Debug)]
+enum TriVal {
+    Const(f64),
+    Corners([f64; 3]),
+}
+
+fn tri_val(c: [f64; 3]) -> TriVal {
+    if c[0] == c[1] && c[1] == c[2] {
+        TriVal::Const(c[0])
+    } else {
+        TriVal::Corners(c)
+    }
+}
+
+/// A triangle of a polygon fan, oriented so its raster area is positive, with
+/// its context values per corner (eye space).
 pub(crate) struct Tri {
-    eye: [[f64; 3]; 3],
     ras: [[f64; 2]; 3],
+    z: [f64; 3],
     area: f64,
-    /// Point indices (vertex/varying values) and face-vertex indices
-    /// (facevarying values) of the three corners, and the face (uniform values).
-    pidx: [usize; 3],
-    fvidx: [usize; 3],
-    face: usize,
+    p: [TriVal; 2],
+    /// Per-corner normals still to be normalized per pixel, or the unit normal.
+    n: [TriVal; 3],
+    n_varies: bool,
+    s: TriVal,
+    t: TriVal,
+    cs: [TriVal; 3],
+    os: [TriVal; 3],
 }
 
-/// Where a hit is, for interpolating primitive variables.
-enum At<'a> {
-    /// A sphere's parametric (u, v): bilinear over its 4 corners.
-    Sphere(f64, f64),
-    /// A triangle with perspective-correct weights.
-    Tri(&'a Tri, [f64; 3]),
+/// A per-pixel value of a sphere.
+#[derive(Clone, Copy, Debug)]
+enum SphVal {
+    Const(f64),
+    /// Bilinear over the parametric corners (u, v) = (0,0), (1,0), (0,1), (1,1).
+    Bilinear([f64; 4]),
+    U,
+    V,
 }
 
-/// A primitive variable's value at a hit, by its class (`docs/rendering.md`).
-fn var_at(prim: &Primitive, name: &str, at: &At<'_>) -> Option<Vec<f64>> {
-    let v = prim.var(name)?;
-    let n = v.components;
-    let mix = |items: &[(usize, f64)]| -> Option<Vec<f64>> {
-        let mut out = vec![0.0; n];
-        for &(i, w) in items {
-            let e = v.element(i)?;
-            for (o, x) in out.iter_mut().zip(e) {
-                *o += w * x;
-            }
-        }
-        Some(out)
-    };
-    match (v.class, at) {
-        (Class::Constant, _) => v.element(0).map(<[f64]>::to_vec),
-        (Class::Uniform, At::Sphere(..)) => v.element(0).map(<[f64]>::to_vec),
-        (Class::Uniform, At::Tri(t, _)) => v.element(t.face).map(<[f64]>::to_vec),
-        (_, At::Sphere(u, w)) => mix(&[
-            (0, (1.0 - u) * (1.0 - w)),
-            (1, u * (1.0 - w)),
-            (2, (1.0 - u) * w),
-            (3, u * w),
-        ]),
-        (Class::FaceVarying, At::Tri(t, w)) => {
-            mix(&[(t.fvidx[0], w[0]), (t.fvidx[1], w[1]), (t.fvidx[2], w[2])])
-        }
-        (_, At::Tri(t, w)) => mix(&[(t.pidx[0], w[0]), (t.pidx[1], w[1]), (t.pidx[2], w[2])]),
-    }
-}
-
-fn three(v: Option<Vec<f64>>, or: [f64; 3]) -> [f64; 3] {
-    match v.as_deref() {
-        Some([a, b, c, ..]) => [*a, *b, *c],
-        _ => or,
-    }
-}
-
-/// `s`, `t` from `st`, else `s` / `t`, else the default.
-fn st_at(prim: &Primitive, at: &At<'_>, or: [f64; 2]) -> [f64; 2] {
-    if let Some(v) = var_at(prim, "st", at)
-        && let [s, t, ..] = v.as_slice()
-    {
-        return [*s, *t];
-    }
-    let s = var_at(prim, "s", at).and_then(|v| v.first().copied());
-    let t = var_at(prim, "t", at).and_then(|v| v.first().copied());
-    [s.unwrap_or(or[0]), t.unwrap_or(or[1])]
-}
-
-pub(crate) struct Prepared<'s> {
-    prim: &'s Primitive,
-    index: usize,
-    object_to_eye: Matrix,
+pub(crate) struct Sphere {
+    radius: f64,
+    zmin: f64,
+    zmax: f64,
+    tmax: f64,
     eye_to_object: Matrix,
-    normal_to_eye: Matrix,
-    tris: Vec<(Tri, [f64; 3])>,
+    /// normal_to_eye / radius (rows).
+    w: Matrix,
+    /// Whether every point of the sphere's bounds is in front of the eye.
+    in_front: bool,
+    s: SphVal,
+    t: SphVal,
+    cs: [SphVal; 3],
+    os: [SphVal; 3],
+}
+
+enum Shape {
+    Sphere(Box<Sphere>),
+    Tris(Vec<Tri>),
+}
+
+/// Everything the rasterizer needs per primitive, computed once.
+pub(crate) struct Prepared {
+    /// Index into `Scene::primitives`.
+    pub index: usize,
+    shape: Shape,
     /// Raster bounding box `[x0, y0, x1, y1]`, or `None` for "anywhere".
     bbox: Option<[f64; 4]>,
 }
 
-fn to_raster(cam: &Camera, p: [f64; 3]) -> Option<[f64; 2]> {
-    if matches!(cam.projection, Projection::Perspective { .. }) && p[2] <= 0.0 {
-        return None;
+/// Where a value is read, for interpolating primitive variables.
+enum At {
+    /// A triangle corner: point index, face-vertex index, face.
+    Corner(usize, usize, usize),
+}
+
+/// A primitive variable's value by its class (`docs/rendering.md`).
+fn var_at(prim: &Primitive, name: &str, at: &At) -> Option<Vec<f64>> {
+    let v = prim.var(name)?;
+    let At::Corner(p, fv, face) = *at;
+    let e = match v.class {
+        Class::Constant => v.element(0),
+        Class::Uniform => v.element(face).or_else(|| v.element(0)),
+        Class::FaceVarying => v.element(fv),
+        _ => v.element(p),
+    };
+    e.map(|e| e.iter().take(v.components).copied().collect())
+}
+
+/// `s`, `t` from `st`, else `s` / `t`, else `None` (the shape's default).
+fn st_at(prim: &Primitive, at: &At) -> [Option<f64>; 2] {
+    if let Some(v) = var_at(prim, "st", at)
+        && let [s, t, ..] = v.as_slice()
+    {
+        return [Some(*s), Some(*t)];
     }
+    let s = var_at(prim, "s", at).and_then(|v| v.first().copied());
+    let t = var_at(prim, "t", at).and_then(|v| v.first().copied());
+    [s, t]
+}
+
+fn to_raster(cam: &Camera, p: [f64; 3]) -> Option<[f64; 2]> {
     cam.camera_to_screen(p).map(|s| cam.screen_to_raster(s))
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
-fn unit(a: [f64; 3]) -> [f64; 3] {
-    let l = dot(a, a).sqrt();
-    if l > 0.0 {
-        [a[0] / l, a[1] / l, a[2] / l]
-    } else {
-        a
+/// Unit length, as the reference's `normalize` (zero stays zero).
+fn unit(v: [f64; 3]) -> [f64; 3] {
+    let m = v[0].abs().max(v[1].abs()).max(v[2].abs());
+    if !(m > 0.0 && m.is_finite()) {
+        return [0.0; 3];
     }
+    let w = v.map(|x| x / m);
+    let l = dot(w, w).sqrt();
+    w.map(|x| x / l)
 }
 
 /// A face: its object-space points, their point indices and face-vertex indices.
@@ -155,16 +324,154 @@ fn faces(prim: &Primitive) -> Vec<Face> {
                         face.2.push(fv);
                     }
                 }
+                // a face with a bad index is dropped whole, as the reference does
+                if face.0.len() == n {
+                    out.push(face);
+                }
                 at += n;
-                out.push(face);
             }
             out
         }
     }
 }
 
+fn three(v: Option<Vec<f64>>, or: [f64; 3]) -> [f64; 3] {
+    match v.as_deref() {
+        Some([a, b, c, ..]) => [*a, *b, *c],
+        _ => or,
+    }
+}
+
+/// The triangles of one face, with their corner values.
+fn face_tris(
+    prim: &Primitive,
+    cam: &Camera,
+    normal_to_eye: &Matrix,
+    face_index: usize,
+    eye: &[[f64; 3]],
+    pidx: &[usize],
+    fvidx: &[usize],
+) -> Vec<Tri> {
+    // Newell normal
+    let mut nn = [0.0; 3];
+    for (k, a) in eye.iter().enumerate() {
+        let b = eye.get((k + 1) % eye.len()).copied().unwrap_or(*a);
+        nn[0] += (a[1] - b[1]) * (a[2] + b[2]);
+        nn[1] += (a[2] - b[2]) * (a[0] + b[0]);
+        nn[2] += (a[0] - b[0]) * (a[1] + b[1]);
+    }
+    let nn = unit(nn);
+    let persp = matches!(cam.projection, Projection::Perspective { .. });
+    let mut out = Vec::new();
+    for k in 1..eye.len().saturating_sub(1) {
+        let (Some(&v0), Some(&v1), Some(&v2)) = (eye.first(), eye.get(k), eye.get(k + 1)) else {
+            continue;
+        };
+        if persp && [v0, v1, v2].iter().any(|v| v[2] <= 0.0) {
+            continue;
+        }
+        let (Some(r0), Some(r1), Some(r2)) =
+            (to_raster(cam, v0), to_raster(cam, v1), to_raster(cam, v2))
+        else {
+            continue;
+        };
+        let area = edge(r0, r1, r2);
+        if area == 0.0 || !area.is_finite() {
+            continue;
+        }
+        let at = |v: &[usize], i: usize| v.get(i).copied().unwrap_or(0);
+        let mut corners = [0, k, k + 1];
+        if area < 0.0 {
+            corners.swap(1, 2);
+        }
+        let pos = [v0, v1, v2];
+        let ras = [r0, r1, r2];
+        let pick = |c: usize| {
+            if c == 0 {
+                0
+            } else if c == k {
+                1
+            } else {
+                2
+            }
+        };
+        let eye3: [[f64; 3]; 3] = std::array::from_fn(|j| pos[pick(corners[j])]);
+        let ras3: [[f64; 2]; 3] = std::array::from_fn(|j| ras[pick(corners[j])]);
+        let ats: [At; 3] = std::array::from_fn(|j| {
+            At::Corner(at(pidx, corners[j]), at(fvidx, corners[j]), face_index)
+        });
+        let per = |f: &dyn Fn(&At) -> [f64; 3]| -> [[f64; 3]; 3] {
+            let v: [[f64; 3]; 3] = std::array::from_fn(|j| f(&ats[j]));
+            // transpose: component-major
+            std::array::from_fn(|c| [v[0][c], v[1][c], v[2][c]])
+        };
+        let cs = per(&|a| three(var_at(prim, "Cs", a), prim.attributes.color));
+        let os = per(&|a| three(var_at(prim, "Os", a), prim.attributes.opacity));
+        let st: [[Option<f64>; 2]; 3] = std::array::from_fn(|j| st_at(prim, &ats[j]));
+        let s = tri_val(std::array::from_fn(|j| st[j][0].unwrap_or(0.0)));
+        let t = tri_val(std::array::from_fn(|j| st[j][1].unwrap_or(0.0)));
+        let normals: Option<[[f64; 3]; 3]> = {
+            let v: Vec<[f64; 3]> = ats
+                .iter()
+                .filter_map(|a| match var_at(prim, "N", a).as_deref() {
+                    Some([x, y, z, ..]) => Some(normal_to_eye.transform_vector([*x, *y, *z])),
+                    _ => None,
+                })
+                .collect();
+            (v.len() == 3).then(|| std::array::from_fn(|j| v[j]))
+        };
+        let (n, n_varies) = match normals {
+            Some(c) if c[0] == c[1] && c[1] == c[2] => (unit(c[0]).map(TriVal::Const), false),
+            Some(c) => (
+                std::array::from_fn(|k| TriVal::Corners([c[0][k], c[1][k], c[2][k]])),
+                true,
+            ),
+            None => (nn.map(TriVal::Const), false),
+        };
+        out.push(Tri {
+            ras: ras3,
+            z: [eye3[0][2], eye3[1][2], eye3[2][2]],
+            area: area.abs(),
+            p: [
+                tri_val([eye3[0][0], eye3[1][0], eye3[2][0]]),
+                tri_val([eye3[0][1], eye3[1][1], eye3[2][1]]),
+            ],
+            n,
+            n_varies,
+            s,
+            t,
+            cs: cs.map(tri_val),
+            os: os.map(tri_val),
+        });
+    }
+    out
+}
+
+/// A sphere's value of a primitive variable component (or the default).
+fn sph_val(prim: &Primitive, name: &str, k: usize, or: SphVal) -> SphVal {
+    let Some(v) = prim.var(name) else { return or };
+    if v.components <= k {
+        return or;
+    }
+    match v.class {
+        Class::Constant | Class::Uniform => v
+            .element(0)
+            .and_then(|e| e.get(k).copied())
+            .map_or(or, SphVal::Const),
+        _ => {
+            let c: Option<Vec<f64>> = (0..4)
+                .map(|i| v.element(i).and_then(|e| e.get(k).copied()))
+                .collect();
+            match c.as_deref() {
+                Some([a, b, c, d]) => SphVal::Bilinear([*a, *b, *c, *d]),
+                _ => or,
+            }
+        }
+    }
+}
+
 /// Everything the rasterizer needs per primitive, computed once.
-pub(crate) fn prepare(scene: &Scene) -> Vec<Prepared<'_>> {
+pub(crate) fn prepare(scene: &Scene) -> Vec<Prepared> {
     let cam = &scene.camera;
     let w2e = cam.world_to_camera;
     let mut out = Vec::new();
@@ -174,64 +481,82 @@ pub(crate) fn prepare(scene: &Scene) -> Vec<Prepared<'_>> {
             continue; // singular: flattened to nothing visible
         };
         let normal_to_eye = eye_to_object.transpose();
-        let mut tris = Vec::new();
         let mut corners = Vec::new();
-        for (face_index, (face, pidx, fvidx)) in faces(prim).into_iter().enumerate() {
-            let eye: Vec<[f64; 3]> = face
-                .iter()
-                .map(|&p| object_to_eye.transform_point(p))
-                .collect();
-            corners.extend(eye.iter().copied());
-            // Newell normal
-            let mut nn = [0.0; 3];
-            for (k, a) in eye.iter().enumerate() {
-                let b = eye.get((k + 1) % eye.len()).copied().unwrap_or(*a);
-                nn[0] += (a[1] - b[1]) * (a[2] + b[2]);
-                nn[1] += (a[2] - b[2]) * (a[0] + b[0]);
-                nn[2] += (a[0] - b[0]) * (a[1] + b[1]);
-            }
-            let nn = unit(nn);
-            for k in 1..eye.len().saturating_sub(1) {
-                let (Some(&v0), Some(&v1), Some(&v2)) = (eye.first(), eye.get(k), eye.get(k + 1))
-                else {
-                    continue;
-                };
-                let (Some(r0), Some(r1), Some(r2)) =
-                    (to_raster(cam, v0), to_raster(cam, v1), to_raster(cam, v2))
-                else {
-                    continue;
-                };
-                let at = |v: &[usize], i: usize| v.get(i).copied().unwrap_or(0);
-                let mut t = Tri {
-                    eye: [v0, v1, v2],
-                    ras: [r0, r1, r2],
-                    area: edge(r0, r1, r2),
-                    pidx: [at(&pidx, 0), at(&pidx, k), at(&pidx, k + 1)],
-                    fvidx: [at(&fvidx, 0), at(&fvidx, k), at(&fvidx, k + 1)],
-                    face: face_index,
-                };
-                if t.area < 0.0 {
-                    t.eye.swap(1, 2);
-                    t.ras.swap(1, 2);
-                    t.pidx.swap(1, 2);
-                    t.fvidx.swap(1, 2);
-                    t.area = -t.area;
-                }
-                if t.area > 0.0 {
-                    tris.push((t, nn));
-                }
-            }
-        }
-        if let Geometry::Sphere { radius, .. } = prim.geometry {
-            let r = radius.abs();
-            for &x in &[-r, r] {
-                for &y in &[-r, r] {
-                    for &z in &[-r, r] {
-                        corners.push(object_to_eye.transform_point([x, y, z]));
+        let shape = match prim.geometry {
+            Geometry::Sphere {
+                radius,
+                zmin,
+                zmax,
+                thetamax,
+            } => {
+                let r = radius.abs();
+                for &x in &[-r, r] {
+                    for &y in &[-r, r] {
+                        for &z in &[-r, r] {
+                            corners.push(object_to_eye.transform_point([x, y, z]));
+                        }
                     }
                 }
+                let mut w = normal_to_eye;
+                for row in w.m.iter_mut() {
+                    for x in row.iter_mut() {
+                        *x /= radius;
+                    }
+                }
+                // `st` wins whole when present, else `s`, `t`, else (u, v)
+                let has_st = prim.var("st").is_some_and(|v| v.components >= 2);
+                let (s, t) = if has_st {
+                    (
+                        sph_val(prim, "st", 0, SphVal::U),
+                        sph_val(prim, "st", 1, SphVal::V),
+                    )
+                } else {
+                    (
+                        sph_val(prim, "s", 0, SphVal::U),
+                        sph_val(prim, "t", 0, SphVal::V),
+                    )
+                };
+                let col = |name: &str, or: [f64; 3]| -> [SphVal; 3] {
+                    std::array::from_fn(|k| sph_val(prim, name, k, SphVal::Const(or[k])))
+                };
+                Shape::Sphere(Box::new(Sphere {
+                    radius,
+                    zmin,
+                    zmax,
+                    tmax: thetamax.to_radians(),
+                    eye_to_object,
+                    w,
+                    in_front: corners.iter().all(|c| c[2] > 0.0),
+                    s,
+                    t,
+                    cs: col("Cs", prim.attributes.color),
+                    os: col("Os", prim.attributes.opacity),
+                }))
             }
-        }
+            _ => {
+                let mut tris = Vec::new();
+                for (face_index, (face, pidx, fvidx)) in faces(prim).into_iter().enumerate() {
+                    let eye: Vec<[f64; 3]> = face
+                        .iter()
+                        .map(|&p| object_to_eye.transform_point(p))
+                        .collect();
+                    corners.extend(eye.iter().copied());
+                    tris.extend(face_tris(
+                        prim,
+                        cam,
+                        &normal_to_eye,
+                        face_index,
+                        &eye,
+                        &pidx,
+                        &fvidx,
+                    ));
+                }
+                if tris.is_empty() {
+                    continue; // covers nothing
+                }
+                Shape::Tris(tris)
+            }
+        };
         let projected: Option<Vec<[f64; 2]>> = corners.iter().map(|&p| to_raster(cam, p)).collect();
         let bbox = projected.filter(|v| !v.is_empty()).map(|v| {
             let mut b = [
@@ -245,33 +570,20 @@ pub(crate) fn prepare(scene: &Scene) -> Vec<Prepared<'_>> {
             }
             b
         });
-        out.push(Prepared {
-            prim,
-            index,
-            object_to_eye,
-            eye_to_object,
-            normal_to_eye,
-            tris,
-            bbox,
-        });
+        out.push(Prepared { index, shape, bbox });
     }
     out
 }
 
 /// The prepared primitives (indices into the prepared list) whose raster bounds
 /// meet the pixels `[x0, y0, x1, y1)`.
-pub(crate) fn touching(prepared: &[Prepared<'_>], _cam: &Camera, b: [u32; 4]) -> Vec<usize> {
+pub(crate) fn touching(prepared: &[Prepared], b: [u32; 4]) -> Vec<usize> {
     let [x0, y0, x1, y1] = b.map(f64::from);
     prepared
         .iter()
         .enumerate()
         .filter(|(_, p)| match p.bbox {
-            None => {
-                !matches!(
-                    p.prim.geometry,
-                    Geometry::Polygon { .. } | Geometry::PointsPolygons { .. }
-                ) || !p.tris.is_empty()
-            }
+            None => true,
             Some([bx0, by0, bx1, by1]) => bx1 >= x0 && bx0 <= x1 && by1 >= y0 && by0 <= y1,
         })
         .map(|(i, _)| i)
@@ -282,298 +594,609 @@ fn edge(a: [f64; 2], b: [f64; 2], q: [f64; 2]) -> f64 {
     (b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0])
 }
 
-/// Whether a sample with edge value `e` on edge `a → b` is inside (the tie rule).
-fn inside(a: [f64; 2], b: [f64; 2], e: f64) -> bool {
-    if e > 0.0 {
-        return true;
-    }
-    if e < 0.0 {
-        return false;
-    }
-    let g = [-(b[1] - a[1]), b[0] - a[0]];
-    g[0] > 0.0 || (g[0] == 0.0 && g[1] > 0.0)
+/// Whether a sample exactly on edge `a → b` belongs to the triangle (the tie rule).
+fn owns_edge(a: [f64; 2], b: [f64; 2]) -> bool {
+    let gx = -(b[1] - a[1]);
+    let gy = b[0] - a[0];
+    gx > 0.0 || (gx == 0.0 && gy > 0.0)
 }
 
-/// The nearest sample among `which` (indices into `prepared`) at raster `r`.
-/// Ties in depth keep the earlier primitive.
-pub(crate) fn nearest(
-    prepared: &[Prepared<'_>],
-    which: &[usize],
-    cam: &Camera,
-    r: [f64; 2],
-) -> Option<Sample> {
-    let (o, d) = cam.raster_ray(r);
-    let mut best: Option<Sample> = None;
-    for &k in which {
-        let Some(p) = prepared.get(k) else { continue };
-        let hit = match p.prim.geometry {
-            Geometry::Sphere { .. } => sphere(p, o, d),
-            _ => polygon(p, cam, r),
-        };
-        if let Some(h) = hit
-            && best.as_ref().is_none_or(|b| h.depth < b.depth)
-        {
-            best = Some(h);
-        }
+/// The exponent of a 64-bit `lin`/`quad` destination for an expression whose
+/// terms are bounded by `bound` over the region: the largest that keeps the
+/// value and every coefficient within 2⁶¹ stored units (`None`: not finite).
+fn exp_for(bound: f64) -> Option<i32> {
+    if !bound.is_finite() {
+        return None;
     }
-    best
+    if bound == 0.0 {
+        return Some(0);
+    }
+    let e = (61.0 - bound.log2()).floor();
+    Some(e.clamp(f64::from(MIN_FIXED_EXP), f64::from(MAX_FIXED_EXP)) as i32)
 }
 
-fn sphere(p: &Prepared<'_>, o: [f64; 3], d: [f64; 3]) -> Option<Sample> {
-    let Geometry::Sphere {
-        radius,
-        zmin,
-        zmax,
-        thetamax,
-    } = p.prim.geometry
-    else {
-        return None;
-    };
-    let oo = p.eye_to_object.transform_point(o);
-    let dd = p.eye_to_object.transform_vector(d);
-    let a = dot(dd, dd);
-    let b = 2.0 * dot(oo, dd);
-    let c = dot(oo, oo) - radius * radius;
-    let disc = b * b - 4.0 * a * c;
-    if a == 0.0 || disc < 0.0 {
-        return None;
+/// One region's emitter: the screen-position bounds of its PEs and the fields.
+pub(crate) struct Emitter<'a> {
+    pub f: &'a Fields,
+    /// Largest |screen x| and |screen y| of the region's PEs.
+    pub mx: f64,
+    pub my: f64,
+    pub persp: bool,
+}
+
+/// The stream being built for one primitive; `ok` turns false when a
+/// coefficient is not finite (the primitive then covers nothing).
+struct Out<'e> {
+    e: &'e Emitter<'e>,
+    v: Vec<Instr>,
+    ok: bool,
+}
+
+fn imm(x: f64) -> Operand {
+    Operand::Imm(Imm::real(x))
+}
+fn fld(f: Field) -> Operand {
+    Operand::Field(f)
+}
+
+impl Out<'_> {
+    fn push(&mut self, i: Instr) {
+        self.v.push(i);
     }
-    let sq = disc.sqrt();
-    let (t0, t1) = ((-b - sq) / (2.0 * a), (-b + sq) / (2.0 * a));
-    let tmax = thetamax.to_radians();
-    for t in [t0.min(t1), t0.max(t1)] {
-        let q = [oo[0] + t * dd[0], oo[1] + t * dd[1], oo[2] + t * dd[2]];
-        if q[2] < zmin || q[2] > zmax {
-            continue;
+    fn fixed(&mut self, e: Option<i32>) -> Field {
+        let e = e.unwrap_or_else(|| {
+            self.ok = false;
+            0
+        });
+        Field::fixed(self.e.f.e64, FixedFmt::s(63, e))
+    }
+    /// `lin` of `c` into the 64-bit scratch, at the best exponent.
+    fn lin(&mut self, c: Lin) -> Field {
+        let bound = c[1].abs() * self.e.mx + c[2].abs() * self.e.my + c[0].abs();
+        let d = self.fixed(exp_for(bound));
+        if !c.iter().all(|x| x.is_finite()) {
+            self.ok = false;
         }
-        let mut phi = q[1].atan2(q[0]);
-        if phi < 0.0 {
-            phi += std::f64::consts::TAU;
+        let k = |x: f64| Imm::real(if x.is_finite() { x } else { 0.0 });
+        self.push(Instr::Lin {
+            d,
+            coef: [k(c[1]), k(c[2]), k(c[0])],
+        });
+        d
+    }
+    fn quad(&mut self, q: Quad) -> Field {
+        let (x, y) = (self.e.mx, self.e.my);
+        let bound = q[0].abs() * x * x
+            + q[1].abs() * x * y
+            + q[2].abs() * y * y
+            + q[3].abs() * x
+            + q[4].abs() * y
+            + q[5].abs();
+        let d = self.fixed(exp_for(bound));
+        if !q.iter().all(|x| x.is_finite()) {
+            self.ok = false;
         }
-        if phi > tmax {
-            continue;
-        }
-        let pe = p.object_to_eye.transform_point(q);
-        if pe[2] <= 0.0 {
-            continue;
-        }
-        let n =
-            unit(
-                p.normal_to_eye
-                    .transform_vector([q[0] / radius, q[1] / radius, q[2] / radius]),
-            );
-        let u = if tmax > 0.0 { phi / tmax } else { 0.0 };
-        let v = if zmax > zmin {
-            (q[2] - zmin) / (zmax - zmin)
-        } else {
-            0.0
-        };
-        let at = At::Sphere(u, v);
-        let [s, tt] = st_at(p.prim, &at, [u, v]);
-        return Some(Sample {
-            prim: p.index,
-            depth: pe[2],
-            p: pe,
-            n,
-            i: sub(pe, o),
-            s,
-            t: tt,
-            cs: three(var_at(p.prim, "Cs", &at), p.prim.attributes.color),
-            os: three(var_at(p.prim, "Os", &at), p.prim.attributes.opacity),
+        let coef = q.map(|x| Imm::real(if x.is_finite() { x } else { 0.0 }));
+        self.push(Instr::Quad { d, coef });
+        d
+    }
+    fn cvt(&mut self, d: Field, a: Field) {
+        self.push(Instr::Cvt {
+            d,
+            a: fld(a),
+            mode: CvtMode::Round,
         });
     }
-    None
-}
-
-fn polygon(p: &Prepared<'_>, cam: &Camera, r: [f64; 2]) -> Option<Sample> {
-    let persp = matches!(cam.projection, Projection::Perspective { .. });
-    let mut best: Option<Sample> = None;
-    for (t, nn) in &p.tris {
-        let [a, b, c] = t.ras;
-        let (ea, eb, ec) = (edge(b, c, r), edge(c, a, r), edge(a, b, r));
-        if !(inside(b, c, ea) && inside(c, a, eb) && inside(a, b, ec)) {
-            continue;
-        }
-        let lam = [ea / t.area, eb / t.area, ec / t.area];
-        let w = if persp {
-            let q = [
-                lam[0] / t.eye[0][2],
-                lam[1] / t.eye[1][2],
-                lam[2] / t.eye[2][2],
-            ];
-            let sum: f64 = q.iter().sum();
-            if sum == 0.0 {
-                continue;
-            }
-            [q[0] / sum, q[1] / sum, q[2] / sum]
+    /// `d := c(x, y)` as a float: a `mov` when `c` is constant.
+    fn lin_to(&mut self, d: Field, c: Lin) {
+        if is_const_l(&c) {
+            self.mov_imm(d, c[0]);
         } else {
-            lam
+            let e = self.lin(c);
+            self.cvt(d, e);
+        }
+    }
+    fn mov_imm(&mut self, d: Field, x: f64) {
+        if !x.is_finite() {
+            self.ok = false;
+        }
+        self.push(Instr::Mov {
+            d,
+            a: imm(if x.is_finite() { x } else { 0.0 }),
+        });
+    }
+    fn mov(&mut self, d: Field, a: Field) {
+        if d != a {
+            self.push(Instr::Mov { d, a: fld(a) });
+        }
+    }
+    fn bin(&mut self, op: BinOp, d: Field, a: Operand, b: Operand) {
+        self.push(Instr::Bin { op, d, a, b });
+    }
+    fn cmp(&mut self, op: CmpOp, d: Field, a: Operand, b: Operand) {
+        self.push(Instr::Cmp { op, d, a, b });
+    }
+    fn sel(&mut self, d: Field, c: Field, a: Operand, b: Operand) {
+        self.push(Instr::Sel { d, c: fld(c), a, b });
+    }
+    fn en_and(&mut self, f: Field) {
+        self.push(Instr::EnAnd { f });
+    }
+    /// `d := l1 + t·l2` (floats; `l1`, `l2` linear in screen position).
+    fn affine_t(&mut self, d: Field, l1: Lin, t: Field, l2: Lin) {
+        let tmp = self.e.f.f(TMP);
+        if is_const_l(&l2) {
+            if l2[0] == 1.0 {
+                self.mov(d, t);
+            } else {
+                self.bin(BinOp::Mul, d, fld(t), imm(l2[0]));
+            }
+        } else {
+            self.lin_to(tmp, l2);
+            self.bin(BinOp::Mul, d, fld(tmp), fld(t));
+        }
+        if is_const_l(&l1) {
+            if l1[0] != 0.0 {
+                self.bin(BinOp::Add, d, fld(d), imm(l1[0]));
+            }
+        } else {
+            self.lin_to(tmp, l1);
+            self.bin(BinOp::Add, d, fld(d), fld(tmp));
+        }
+    }
+    /// Divides `v` by its length in place (a zero vector becomes NaN; the
+    /// reference keeps it zero, which no visible normal is).
+    fn normalize(&mut self, v: [Field; 3]) {
+        let (l, sq) = (self.e.f.f(TMP), self.e.f.f(TMP2));
+        self.bin(BinOp::Mul, l, fld(v[0]), fld(v[0]));
+        for c in &v[1..] {
+            self.bin(BinOp::Mul, sq, fld(*c), fld(*c));
+            self.bin(BinOp::Add, l, fld(l), fld(sq));
+        }
+        self.push(Instr::Un {
+            op: UnOp::Sqrt,
+            d: l,
+            a: fld(l),
+        });
+        for c in v {
+            self.bin(BinOp::Div, c, fld(c), fld(l));
+        }
+    }
+    /// `d := atan2(y, x)` taken in `[0, 2π)`, from the same reduction the
+    /// built-in `atan` uses (`docs/builtins.md`): the ratio of the smaller to
+    /// the larger magnitude, a shift by π/6 above tan 15°, an odd polynomial of
+    /// degree 11, then the octant and quadrant.
+    fn atan2(&mut self, d: Field, y: Field, x: Field) {
+        use std::f64::consts::{FRAC_PI_2, FRAC_PI_6, PI, TAU};
+        let f = self.e.f;
+        let [ax, ay, mx, r, num, den, z] = std::array::from_fn(|k| f.f(AT + k as u32));
+        let [fsw, fbig, fneg, fz] = std::array::from_fn(|k| f.flag(AF + k as u32));
+        self.push(Instr::Un {
+            op: UnOp::Abs,
+            d: ax,
+            a: fld(x),
+        });
+        self.push(Instr::Un {
+            op: UnOp::Abs,
+            d: ay,
+            a: fld(y),
+        });
+        self.bin(BinOp::Max, mx, fld(ax), fld(ay));
+        self.bin(BinOp::Min, r, fld(ax), fld(ay));
+        self.bin(BinOp::Div, r, fld(r), fld(mx));
+        // 0/0 at the axis: the angle is 0
+        self.cmp(CmpOp::Eq, fz, fld(mx), imm(0.0));
+        self.sel(r, fz, imm(0.0), fld(r));
+        self.cmp(CmpOp::Gt, fsw, fld(ay), fld(ax));
+        let c = 0.577_350_269_189_625_8; // tan 30°
+        self.cmp(CmpOp::Gt, fbig, fld(r), imm(0.267_949_192_431_122_7));
+        self.bin(BinOp::Sub, num, fld(r), imm(c));
+        self.bin(BinOp::Mul, den, fld(r), imm(c));
+        self.bin(BinOp::Add, den, fld(den), imm(1.0));
+        self.bin(BinOp::Div, num, fld(num), fld(den));
+        self.sel(r, fbig, fld(num), fld(r));
+        self.bin(BinOp::Mul, z, fld(r), fld(r));
+        let coefs = [
+            -1.0 / 11.0,
+            1.0 / 9.0,
+            -1.0 / 7.0,
+            1.0 / 5.0,
+            -1.0 / 3.0,
+            1.0,
+        ];
+        self.mov_imm(num, coefs[0]);
+        for k in &coefs[1..] {
+            self.bin(BinOp::Mul, num, fld(num), fld(z));
+            self.bin(BinOp::Add, num, fld(num), imm(*k));
+        }
+        self.bin(BinOp::Mul, num, fld(num), fld(r));
+        self.bin(BinOp::Add, den, fld(num), imm(FRAC_PI_6));
+        self.sel(num, fbig, fld(den), fld(num));
+        // the octant: atan(|y|/|x|) = π/2 − atan(|x|/|y|)
+        self.bin(BinOp::Sub, den, imm(FRAC_PI_2), fld(num));
+        self.push(Instr::Sel {
+            d: num,
+            c: fld(fsw),
+            a: fld(den),
+            b: fld(num),
+        });
+        // the quadrant: x < 0 → π − a; y < 0 → 2π − a
+        self.cmp(CmpOp::Lt, fneg, fld(x), imm(0.0));
+        self.bin(BinOp::Sub, den, imm(PI), fld(num));
+        self.sel(num, fneg, fld(den), fld(num));
+        self.cmp(CmpOp::Lt, fneg, fld(y), imm(0.0));
+        self.bin(BinOp::Sub, den, imm(TAU), fld(num));
+        self.sel(d, fneg, fld(den), fld(num));
+    }
+}
+
+impl<'e> Emitter<'e> {
+    /// The stream that rasterizes prepared primitive `p` for the sample at
+    /// offset `off` within each pixel, writing surface id `p.index + 1` and
+    /// the context groups `needs` where it is nearest.
+    pub fn primitive(
+        &'e self,
+        p: &Prepared,
+        cam: &Camera,
+        off: (f64, f64),
+        needs: &Needs,
+    ) -> Vec<Instr> {
+        let mut o = Out {
+            e: self,
+            v: Vec::new(),
+            ok: true,
         };
-        let mut pe = [0.0; 3];
-        for (wi, e) in w.iter().zip(&t.eye) {
+        let id = p.index as i64 + 1;
+        match &p.shape {
+            Shape::Tris(tris) => {
+                for t in tris {
+                    let mut one = Out {
+                        e: self,
+                        v: Vec::new(),
+                        ok: true,
+                    };
+                    one.tri(t, id, off, needs);
+                    if one.ok {
+                        o.v.extend(one.v);
+                    }
+                }
+            }
+            Shape::Sphere(s) => {
+                o.sphere(s, cam, id, off, needs);
+            }
+        }
+        if o.ok { o.v } else { Vec::new() }
+    }
+}
+
+impl Out<'_> {
+    /// The depth test against the z-buffer and the writes of depth and id.
+    fn depth_test(&mut self, z: Field, id: i64) {
+        let f = self.e.f;
+        self.cmp(CmpOp::Lt, f.flag(FL), fld(z), fld(f.zbuf));
+        self.en_and(f.flag(FL));
+        self.mov(f.zbuf, z);
+        self.push(Instr::Mov {
+            d: f.id,
+            a: Operand::Imm(Imm::int(id)),
+        });
+    }
+
+    fn tri(&mut self, t: &Tri, id: i64, off: (f64, f64), needs: &Needs) {
+        let f = self.e.f;
+        let persp = self.e.persp;
+        self.push(Instr::EnAll);
+        // coverage: the three edge functions, each λ_i · area
+        let mut lam = [[0.0; 3]; 3];
+        for (e, l) in lam.iter_mut().enumerate() {
+            let (a, b) = (t.ras[(e + 1) % 3], t.ras[(e + 2) % 3]);
+            let ca = -(b[1] - a[1]);
+            let cb = b[0] - a[0];
+            let cc = (b[1] - a[1]) * a[0] - (b[0] - a[0]) * a[1];
+            let c = [cc + ca * off.0 + cb * off.1, ca, cb];
+            let d = self.lin(c);
+            let op = if owns_edge(a, b) {
+                CmpOp::Ge
+            } else {
+                CmpOp::Gt
+            };
+            self.cmp(op, f.flag(FL), fld(d), Operand::Imm(Imm::int(0)));
+            self.en_and(f.flag(FL));
+            *l = lscale(c, 1.0 / t.area);
+        }
+        // Σ λ_i · k_i
+        let comb = |k: [f64; 3]| -> Lin {
+            (0..3).fold([0.0; 3], |acc, i| ladd(acc, lscale(lam[i], k[i])))
+        };
+        let z = f.f(Z);
+        if persp {
+            // 1/z is linear in screen position
+            let q = comb(t.z.map(|z| 1.0 / z));
+            let qf = f.f(TMP2);
+            self.lin_to(qf, q);
+            self.bin(BinOp::Div, z, imm(1.0), fld(qf));
+        } else {
+            self.lin_to(z, comb(t.z));
+            if t.z.iter().any(|&z| z <= 0.0) {
+                self.cmp(CmpOp::Gt, f.flag(FL), fld(z), imm(0.0));
+                self.en_and(f.flag(FL));
+            }
+        }
+        self.depth_test(z, id);
+        // a value interpolated perspective-correctly: (value/z) is linear
+        let attr = |o: &mut Out<'_>, d: Field, v: TriVal, times_z: bool| match v {
+            TriVal::Const(x) => o.mov_imm(d, x),
+            TriVal::Corners(c) if persp => {
+                let l = comb([c[0] / t.z[0], c[1] / t.z[1], c[2] / t.z[2]]);
+                if times_z {
+                    let tmp = o.e.f.f(TMP);
+                    o.lin_to(tmp, l);
+                    o.bin(BinOp::Mul, d, fld(tmp), fld(z));
+                } else {
+                    o.lin_to(d, l);
+                }
+            }
+            TriVal::Corners(c) => o.lin_to(d, comb(c)),
+        };
+        let p_at = if needs.p {
+            Some(f.p)
+        } else if needs.i && persp {
+            Some(f.i)
+        } else {
+            None
+        };
+        if let Some(dst) = p_at {
+            attr(self, dst[0], t.p[0], true);
+            attr(self, dst[1], t.p[1], true);
+            self.mov(dst[2], z);
+        }
+        if needs.i {
+            if persp {
+                if needs.p {
+                    for k in 0..3 {
+                        self.mov(f.i[k], f.p[k]);
+                    }
+                }
+            } else {
+                self.mov_imm(f.i[0], 0.0);
+                self.mov_imm(f.i[1], 0.0);
+                self.mov(f.i[2], z);
+            }
+        }
+        if needs.n {
+            // a normal is normalized per pixel, so 1/z's scale may stay
             for k in 0..3 {
-                pe[k] += wi * e[k];
+                attr(self, f.n[k], t.n[k], false);
+            }
+            if t.n_varies {
+                self.normalize(f.n);
             }
         }
-        if pe[2] <= 0.0 {
-            continue;
+        if needs.s {
+            attr(self, f.s, t.s, true);
         }
-        let i = if persp { pe } else { [0.0, 0.0, pe[2]] };
-        let at = At::Tri(t, w);
-        let [s, tt] = st_at(p.prim, &at, [0.0, 0.0]);
-        let n = match var_at(p.prim, "N", &at) {
-            Some(v) if v.len() >= 3 => unit(p.normal_to_eye.transform_vector([v[0], v[1], v[2]])),
-            _ => *nn,
-        };
-        let hit = Sample {
-            prim: p.index,
-            depth: pe[2],
-            p: pe,
-            n,
-            i,
-            s,
-            t: tt,
-            cs: three(var_at(p.prim, "Cs", &at), p.prim.attributes.color),
-            os: three(var_at(p.prim, "Os", &at), p.prim.attributes.opacity),
-        };
-        if best.as_ref().is_none_or(|b| hit.depth < b.depth) {
-            best = Some(hit);
+        if needs.t {
+            attr(self, f.t, t.t, true);
         }
-    }
-    best
-}
-
-/// The instructions host rasterization stands for, for one primitive in one
-/// region and sample, as `docs/pipeline.md` lists them; their cost is counted
-/// with the simulator's cost table (the instructions are not run: the host
-/// computes the same values). The addresses are placeholders: costs depend only
-/// on formats.
-pub(crate) fn stand_in(p: &Prepared<'_>) -> Vec<Instr> {
-    let e = Field::fixed(0, FixedFmt::s(31, -8));
-    let z = Field::fixed(32, FixedFmt::s(31, -16));
-    let zbuf = Field::fixed(64, FixedFmt::s(31, -16));
-    let id = Field::fixed(96, FixedFmt::u(32, 0));
-    let flag = Field::flag(128);
-    let num = Field::fixed(129, FixedFmt::s(31, -16));
-    let f = Field::float(161, FloatFmt::SINGLE);
-    let wf = Field::float(193, FloatFmt::SINGLE);
-    let zero = || Operand::Imm(Imm::int(0));
-    let lin = |d| Instr::Lin {
-        d,
-        coef: [Imm::int(0), Imm::int(0), Imm::int(0)],
-    };
-    let quad = |d| Instr::Quad {
-        d,
-        coef: [Imm::int(0); 6],
-    };
-    // the nearest-hit test and the writes of a winner
-    let depth_test = [
-        Instr::Cmp {
-            op: CmpOp::Lt,
-            d: flag,
-            a: Operand::Field(z),
-            b: Operand::Field(zbuf),
-        },
-        Instr::EnAnd { f: flag },
-        Instr::Mov {
-            d: zbuf,
-            a: Operand::Field(z),
-        },
-        Instr::Mov {
-            d: id,
-            a: Operand::Imm(Imm::int(0)),
-        },
-    ];
-    let mut v = Vec::new();
-    match p.prim.geometry {
-        Geometry::Sphere { .. } => {
-            // coverage: the ray's discriminant, a quadratic in x, y
-            v.push(quad(e));
-            v.push(Instr::Cmp {
-                op: CmpOp::Ge,
-                d: flag,
-                a: Operand::Field(e),
-                b: zero(),
-            });
-            v.push(Instr::EnAnd { f: flag });
-            // depth: the nearer root
-            v.push(Instr::Cvt {
-                d: f,
-                a: Operand::Field(e),
-                mode: pfman_sim::CvtMode::Round,
-            });
-            v.push(Instr::Un {
-                op: pfman_sim::UnOp::Sqrt,
-                d: f,
-                a: Operand::Field(f),
-            });
-            v.push(quad(z));
-            v.extend(depth_test.iter().cloned());
-            // the context: 17 singles, each a quadratic plus the root's share
-            for _ in 0..CONTEXT_SINGLES {
-                v.push(quad(num));
-                v.push(Instr::Cvt {
-                    d: wf,
-                    a: Operand::Field(num),
-                    mode: pfman_sim::CvtMode::Round,
-                });
-                v.push(Instr::Bin {
-                    op: pfman_sim::BinOp::Add,
-                    d: wf,
-                    a: Operand::Field(wf),
-                    b: Operand::Field(f),
-                });
-            }
-            v.push(Instr::EnAll);
-        }
-        _ => {
-            for _ in &p.tris {
-                // coverage: three edge functions
-                for _ in 0..3 {
-                    v.push(lin(e));
-                    v.push(Instr::Cmp {
-                        op: CmpOp::Ge,
-                        d: flag,
-                        a: Operand::Field(e),
-                        b: zero(),
-                    });
-                    v.push(Instr::EnAnd { f: flag });
+        for (need, dst, vals) in [(needs.cs, f.cs, t.cs), (needs.os, f.os, t.os)] {
+            if need {
+                for k in 0..3 {
+                    attr(self, dst[k], vals[k], true);
                 }
-                // depth: 1/z is linear in screen space; z = 1 / (1/z)
-                v.push(lin(z));
-                v.push(Instr::Cvt {
-                    d: f,
-                    a: Operand::Field(z),
-                    mode: pfman_sim::CvtMode::Round,
-                });
-                v.push(Instr::Bin {
-                    op: pfman_sim::BinOp::Div,
-                    d: f,
-                    a: Operand::Imm(Imm::real(1.0)),
-                    b: Operand::Field(f),
-                });
-                v.extend(depth_test.iter().cloned());
-                // the context, perspective-correct: (value/z) linear, times z
-                for _ in 0..CONTEXT_SINGLES {
-                    v.push(lin(num));
-                    v.push(Instr::Cvt {
-                        d: wf,
-                        a: Operand::Field(num),
-                        mode: pfman_sim::CvtMode::Round,
-                    });
-                    v.push(Instr::Bin {
-                        op: pfman_sim::BinOp::Mul,
-                        d: wf,
-                        a: Operand::Field(wf),
-                        b: Operand::Field(f),
-                    });
-                }
-                v.push(Instr::EnAll);
             }
         }
     }
-    v
-}
 
-/// Singles of the context the rasterizer writes: P, N, I (3 each), s, t, Cs, Os.
-const CONTEXT_SINGLES: usize = 17;
+    #[allow(clippy::too_many_lines)]
+    fn sphere(&mut self, s: &Sphere, cam: &Camera, id: i64, off: (f64, f64), needs: &Needs) {
+        let f = self.e.f;
+        let persp = self.e.persp;
+        // the eye ray of the PE at screen (x, y): o + t·d, each linear in x, y
+        let ray = |x: f64, y: f64| cam.raster_ray([x + off.0, y + off.1]);
+        let (o0, d0) = ray(0.0, 0.0);
+        let (ox, dx) = ray(1.0, 0.0);
+        let (oy, dy) = ray(0.0, 1.0);
+        let o: [Lin; 3] = std::array::from_fn(|k| [o0[k], ox[k] - o0[k], oy[k] - o0[k]]);
+        let d: [Lin; 3] = std::array::from_fn(|k| [d0[k], dx[k] - d0[k], dy[k] - d0[k]]);
+        // in object space
+        let m = &s.eye_to_object;
+        let oo: [Lin; 3] = {
+            let v = mlin(m, &o);
+            std::array::from_fn(|r| ladd(v[r], [m.m[r][3], 0.0, 0.0]))
+        };
+        let dd = mlin(m, &d);
+        let a = ldot(&dd, &dd);
+        let b2 = ldot(&oo, &dd); // b / 2
+        let c = qadd(
+            ldot(&oo, &oo),
+            [0.0, 0.0, 0.0, 0.0, 0.0, -s.radius * s.radius],
+        );
+        // b is linear; one of a, c is constant (a perspective ray starts at the
+        // eye, an orthographic one has a constant direction)
+        if b2[..3].iter().any(|&x| x != 0.0) {
+            self.ok = false;
+            return;
+        }
+        let b: Lin = [2.0 * b2[5], 2.0 * b2[3], 2.0 * b2[4]];
+        let ac = if is_const_q(&a) {
+            qscale(c, a[5])
+        } else if is_const_q(&c) {
+            qscale(a, c[5])
+        } else {
+            self.ok = false;
+            return;
+        };
+        let disc = qadd(lmul(b, b), qscale(ac, -4.0));
+        self.push(Instr::EnAll);
+        let e = self.quad(disc);
+        self.cmp(CmpOp::Ge, f.flag(FL), fld(e), Operand::Imm(Imm::int(0)));
+        self.en_and(f.flag(FL));
+        let sq = f.f(SQ);
+        self.cvt(sq, e);
+        self.push(Instr::Un {
+            op: UnOp::Sqrt,
+            d: sq,
+            a: fld(sq),
+        });
+        let nb = f.f(NB);
+        self.lin_to(nb, lscale(b, -1.0));
+        let a2 = f.f(A2);
+        if is_const_q(&a) {
+            self.mov_imm(a2, 2.0 * a[5]);
+        } else {
+            let e = self.quad(qscale(a, 2.0));
+            self.cvt(a2, e);
+        }
+        let (t0, t1) = (f.f(T0), f.f(T1));
+        self.bin(BinOp::Sub, t0, fld(nb), fld(sq));
+        self.bin(BinOp::Div, t0, fld(t0), fld(a2));
+        // which tests a root needs: in front of the eye (eye-space z = t), the
+        // z range, the angle
+        let clip_z = s.zmin > -s.radius.abs() || s.zmax < s.radius.abs();
+        let clip_phi = s.tmax < std::f64::consts::TAU;
+        let eye_inside = persp && (c[5] <= 0.0);
+        let test_front = !s.in_front;
+        let two_roots = clip_z || clip_phi || eye_inside || (!persp && test_front);
+        let q_of = |o: &mut Out<'_>, t: Field, k: usize, dst: Field| {
+            o.affine_t(dst, oo[k], t, dd[k]);
+        };
+        let phi = f.f(PHI);
+        let validity = |o: &mut Out<'_>, t: Field, v: Field| {
+            // v := every test of root t
+            o.push(Instr::Mov {
+                d: v,
+                a: Operand::Imm(Imm::int(1)),
+            });
+            let fl = o.e.f.flag(FL);
+            let and = |o: &mut Out<'_>, op: CmpOp, a: Field, b: f64| {
+                o.cmp(op, fl, fld(a), imm(b));
+                o.bin(BinOp::And, v, fld(v), fld(fl));
+            };
+            if test_front {
+                and(o, CmpOp::Gt, t, 0.0);
+            }
+            if clip_z {
+                let qz = o.e.f.f(QZ);
+                q_of(o, t, 2, qz);
+                and(o, CmpOp::Ge, qz, s.zmin);
+                and(o, CmpOp::Le, qz, s.zmax);
+            }
+            if clip_phi {
+                let (qx, qy) = (o.e.f.f(QX), o.e.f.f(QY));
+                q_of(o, t, 0, qx);
+                q_of(o, t, 1, qy);
+                o.atan2(phi, qy, qx);
+                and(o, CmpOp::Le, phi, s.tmax);
+            }
+        };
+        let z = f.f(Z);
+        if two_roots {
+            self.bin(BinOp::Add, t1, fld(nb), fld(sq));
+            self.bin(BinOp::Div, t1, fld(t1), fld(a2));
+            validity(self, t0, f.flag(V0));
+            validity(self, t1, f.flag(V1));
+            self.sel(z, f.flag(V0), fld(t0), fld(t1));
+            self.bin(BinOp::Or, f.flag(COVER), fld(f.flag(V0)), fld(f.flag(V1)));
+            self.en_and(f.flag(COVER));
+        } else {
+            self.mov(z, t0);
+            if test_front {
+                self.cmp(CmpOp::Gt, f.flag(FL), fld(z), imm(0.0));
+                self.en_and(f.flag(FL));
+            }
+        }
+        self.depth_test(z, id);
+        // the context of the winners
+        let p_at = if needs.p {
+            Some(f.p)
+        } else if needs.i && persp {
+            Some(f.i)
+        } else {
+            None
+        };
+        if let Some(dst) = p_at {
+            for k in 0..3 {
+                self.affine_t(dst[k], o[k], z, d[k]);
+            }
+        }
+        if needs.i {
+            if persp {
+                if needs.p {
+                    for k in 0..3 {
+                        self.mov(f.i[k], f.p[k]);
+                    }
+                }
+            } else {
+                for k in 0..3 {
+                    self.affine_t(f.i[k], [0.0; 3], z, d[k]);
+                }
+            }
+        }
+        if needs.n {
+            // N = W·q = W·oo + t·W·dd
+            let (wo, wd) = (mlin(&s.w, &oo), mlin(&s.w, &dd));
+            for k in 0..3 {
+                self.affine_t(f.n[k], wo[k], z, wd[k]);
+            }
+            self.normalize(f.n);
+        }
+        // the parametric (u, v) when a value needs them
+        let groups: Vec<(bool, Vec<(Field, SphVal)>)> = vec![
+            (needs.s, vec![(f.s, s.s)]),
+            (needs.t, vec![(f.t, s.t)]),
+            (needs.cs, (0..3).map(|k| (f.cs[k], s.cs[k])).collect()),
+            (needs.os, (0..3).map(|k| (f.os[k], s.os[k])).collect()),
+        ];
+        let wanted: Vec<(Field, SphVal)> = groups
+            .into_iter()
+            .filter(|g| g.0)
+            .flat_map(|g| g.1)
+            .collect();
+        let bilinear = wanted.iter().any(|w| matches!(w.1, SphVal::Bilinear(_)));
+        let need_u = bilinear || wanted.iter().any(|w| matches!(w.1, SphVal::U));
+        let need_v = bilinear || wanted.iter().any(|w| matches!(w.1, SphVal::V));
+        let (u, v) = (f.f(U), f.f(V));
+        if need_u {
+            let (qx, qy) = (f.f(QX), f.f(QY));
+            q_of(self, z, 0, qx);
+            q_of(self, z, 1, qy);
+            self.atan2(phi, qy, qx);
+            if s.tmax > 0.0 {
+                self.bin(BinOp::Div, u, fld(phi), imm(s.tmax));
+            } else {
+                self.mov_imm(u, 0.0);
+            }
+        }
+        if need_v {
+            if s.zmax > s.zmin {
+                let qz = f.f(QZ);
+                q_of(self, z, 2, qz);
+                self.bin(BinOp::Sub, v, fld(qz), imm(s.zmin));
+                self.bin(BinOp::Div, v, fld(v), imm(s.zmax - s.zmin));
+            } else {
+                self.mov_imm(v, 0.0);
+            }
+        }
+        let uv = f.f(UV);
+        if bilinear {
+            self.bin(BinOp::Mul, uv, fld(u), fld(v));
+        }
+        for (dst, val) in wanted {
+            match val {
+                SphVal::Const(x) => self.mov_imm(dst, x),
+                SphVal::U => self.mov(dst, u),
+                SphVal::V => self.mov(dst, v),
+                SphVal::Bilinear([c0, c1, c2, c3]) => {
+                    // c0 + u(c1 − c0) + v(c2 − c0) + uv(c0 − c1 − c2 + c3)
+                    let tmp = f.f(TMP);
+                    self.bin(BinOp::Mul, dst, fld(u), imm(c1 - c0));
+                    self.bin(BinOp::Mul, tmp, fld(v), imm(c2 - c0));
+                    self.bin(BinOp::Add, dst, fld(dst), fld(tmp));
+                    self.bin(BinOp::Mul, tmp, fld(uv), imm(c0 - c1 - c2 + c3));
+                    self.bin(BinOp::Add, dst, fld(dst), fld(tmp));
+                    self.bin(BinOp::Add, dst, fld(dst), imm(c0));
+                }
+            }
+        }
+    }
+}
