@@ -275,3 +275,145 @@ fn renders_running_at_once_give_identical_bytes() {
     assert_eq!(frames[0].rgb8, frames[1].rgb8);
     assert_eq!(frames[0].stats.region_cycles, frames[1].stats.region_cycles);
 }
+
+/// Pixels whose first sample sees another primitive on the array than in the
+/// reference: `(off a silhouette, on one)`.
+fn coverage_diff(scene: &Scene) -> (usize, usize, usize) {
+    let shaders = pfman_ref::ShaderSet::standard();
+    let image = pfman_ref::render(scene, &shaders).expect("reference renders");
+    let ours = pfman_render::coverage(scene, &pixelflow()).expect("rasterizes");
+    let cam = &scene.camera;
+    let [sx, sy] = cam.pixel_samples;
+    let (mut off, mut on, mut covered) = (0, 0, 0);
+    for y in 0..cam.height {
+        for x in 0..cam.width {
+            let r = [
+                f64::from(x) + 0.5 / f64::from(sx.max(1)),
+                f64::from(y) + 0.5 / f64::from(sy.max(1)),
+            ];
+            let want = pfman_ref::sample_hit(scene, &shaders, r)
+                .expect("reference sample")
+                .map(|h| h.prim);
+            let got = ours[(y * cam.width + x) as usize];
+            covered += usize::from(got.is_some());
+            if want != got {
+                if image.is_silhouette(x, y) {
+                    on += 1;
+                } else {
+                    off += 1;
+                }
+            }
+        }
+    }
+    (off, on, covered)
+}
+
+#[test]
+fn coverage_on_the_array_matches_the_reference_pixel_for_pixel() {
+    // a perspective triangle and sphere, overlapping
+    let (scene, _) = scene_text(
+        "Format 96 64 1\nProjection \"perspective\" \"fov\" [40]\nWorldBegin\n  Translate 0 0 6\n  Polygon \"P\" [-2.3 -1.1 0.5  1.7 -0.4 -0.7  0.2 1.9 1.1]\n  Translate 0.8 0.3 -0.5\n  Sphere 0.9 -0.9 0.9 360\nWorldEnd\n",
+    );
+    let (off, on, covered) = coverage_diff(&scene);
+    assert!(covered > 1000, "too few pixels covered: {covered}");
+    assert_eq!(off, 0, "pixels off silhouettes that differ");
+    // on silhouettes the two may round a sample that lies on an edge differently
+    eprintln!("perspective: {on} silhouette pixels differ of {covered} covered");
+    assert!(on <= 2, "{on} silhouette pixels differ");
+}
+
+#[test]
+fn edges_through_sample_centres_follow_the_tie_rule_exactly() {
+    // orthographic, with the square's edges and diagonal through pixel centres:
+    // every tie is exact in f64 and on the array, so every pixel agrees
+    let (scene, _) = scene_text(
+        "Format 32 32 1\nProjection \"orthographic\"\nScreenWindow -16 16 -16 16\nWorldBegin\n  Translate 0 0 5\n  Polygon \"P\" [-8.5 -6.5 0  7.5 -6.5 0  7.5 9.5 0  -8.5 9.5 0]\n  Polygon \"P\" [7.5 -6.5 -1  12.5 -6.5 -1  12.5 0.5 -1]\n  Translate -9 -9 -2\n  Sphere 4.5 -4.5 4.5 360\nWorldEnd\n",
+    );
+    let (off, on, covered) = coverage_diff(&scene);
+    assert!(covered > 300, "too few pixels covered: {covered}");
+    assert_eq!((off, on), (0, 0), "pixels that differ (off, on silhouettes)");
+}
+
+#[test]
+fn cut_spheres_and_their_parameters_match_the_reference() {
+    // zmin/zmax/thetamax cuts show the inside; s, t are the sphere's (u, v)
+    let source = "surface showst(float px_rc_s, float px_rc_t, float px_rc_ci[3], float px_rc_oi[3]) {\n  px_rc_ci[0] = px_rc_s; px_rc_ci[1] = px_rc_t; px_rc_ci[2] = 0.5;\n  px_rc_oi = {1, 1, 1};\n}\n";
+    let text = "Format 64 48 1\nProjection \"perspective\" \"fov\" [40]\nTranslate 0 0 6\nWorldBegin\n  Surface \"showst\"\n  AttributeBegin\n    Translate -1.1 0 0\n    Rotate 70 1 0 0\n    Sphere 1 -0.6 0.8 270\n  AttributeEnd\n  AttributeBegin\n    Translate 1.1 0 0\n    Rotate -30 0 1 0\n    Sphere 0.9 -0.9 0.9 360\n  AttributeEnd\nWorldEnd\n";
+    let (scene, mut files) = scene_text(text);
+    let mut shaders = Shaders::new();
+    shaders.add("showst.pf", source);
+    let frame = render(&scene, &shaders, &pixelflow(), &mut files).expect("renders");
+    let mut refs = pfman_ref::ShaderSet::new();
+    refs.add("showst.pf", source);
+    let image = pfman_ref::render(&scene, &refs).expect("reference renders");
+    let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
+    assert!(c.compared > 1000, "too few pixels compared: {}", c.compared);
+    assert!(
+        c.max_diff <= 2,
+        "largest difference {}/255 at {:?}",
+        c.max_diff,
+        c.worst
+    );
+}
+
+#[test]
+fn composition_by_depth_does_not_depend_on_drawing_order() {
+    let far = "  AttributeBegin\n    Color [0.2 0.9 0.3]\n    Surface \"matte\"\n    Polygon \"P\" [-2 -1.5 7  2.5 -1 6.5  0.5 2 7.5]\n  AttributeEnd\n";
+    let near = "  AttributeBegin\n    Color [0.9 0.3 0.2]\n    Surface \"plastic\"\n    Translate 0.4 0.2 5.5\n    Sphere 0.8 -0.8 0.8 360\n  AttributeEnd\n";
+    let head = "Format 64 48 1\nProjection \"perspective\" \"fov\" [45]\nWorldBegin\n  LightSource \"distantlight\" 1 \"from\" [0 1 -1] \"to\" [0 0 0]\n  LightSource \"ambientlight\" 2 \"intensity\" [0.2]\n";
+    let (a, mut fa) = scene_text(&format!("{head}{far}{near}WorldEnd\n"));
+    let (b, mut fb) = scene_text(&format!("{head}{near}{far}WorldEnd\n"));
+    let (ia, ib) = (pipeline(&a, &mut fa), pipeline(&b, &mut fb));
+    assert_eq!(ia.rgb8, ib.rgb8, "the image depends on the drawing order");
+    for (scene, frame) in [(&a, &ia), (&b, &ib)] {
+        let (diff, compared) = reference_diff(scene, frame);
+        assert!(compared > 1000, "too few pixels compared: {compared}");
+        assert!(diff <= 2, "largest difference {diff}/255 off silhouettes");
+    }
+    // both are visible: the sphere in front, the triangle around it
+    let ids = pfman_render::coverage(&a, &pixelflow()).expect("rasterizes");
+    assert!(ids.contains(&Some(0)) && ids.contains(&Some(1)));
+}
+
+#[test]
+fn raster_cycles_are_counted_and_grow_with_the_primitives_of_a_region() {
+    let scene_of = |n: usize| {
+        let sphere = "  Sphere 1 -1 1 360\n";
+        scene_text(&format!(
+            "Format 32 32 1\nProjection \"perspective\" \"fov\" [40]\nTranslate 0 0 5\nWorldBegin\n  Surface \"constant\"\n  Polygon \"P\" [-3 -3 2  3 -3 2  0 3 2]\n{}WorldEnd\n",
+            sphere.repeat(n)
+        ))
+    };
+    let cycles: Vec<u64> = (0..4)
+        .map(|n| {
+            let (scene, mut files) = scene_of(n);
+            let frame = pipeline(&scene, &mut files);
+            let s = &frame.stats;
+            assert_eq!(s.regions, 1);
+            assert!(s.raster_cycles > 0);
+            assert_eq!(
+                s.region_cycles,
+                [s.raster_cycles + s.select_cycles + s.shade_cycles]
+            );
+            s.raster_cycles
+        })
+        .collect();
+    // every sphere adds the same stream: the cycles grow by the same step
+    let step = cycles[1] - cycles[0];
+    assert!(step > 0);
+    assert_eq!(cycles[2] - cycles[1], step);
+    assert_eq!(cycles[3] - cycles[2], step);
+}
+
+#[test]
+fn rasterizing_beyond_pixel_memory_is_a_coded_error() {
+    let (scene, mut files) = scene_text(
+        "Format 8 8 1\nWorldBegin\n  Surface \"constant\"\n  Sphere 1 -1 1 360\nWorldEnd\n",
+    );
+    let mut preset = pixelflow();
+    preset.apply_override("mem_bits=900").expect("override");
+    let ds = render(&scene, &Shaders::standard(), &preset, &mut files).expect_err("must fail");
+    assert_eq!(ds[0].code, "E0736");
+    assert!(ds[0].message.contains("900"), "{}", ds[0].message);
+    assert!(ds[0].primary.is_some());
+}
