@@ -15,9 +15,6 @@ pub const VARYING_PRIMVAR: &str = "E0734";
 /// An `Imager` shader: the pipeline does not run imagers yet.
 pub const IMAGER: &str = "E0735";
 
-/// The G-buffer and the rasterizer's scratch do not fit the preset's pixel memory.
-pub const RASTER_MEMORY: &str = "E0736";
-
 /// Every code this crate can emit.
 pub const DIAGNOSTIC_CODES: &[&str] = &[
     UNKNOWN_SHADER,
@@ -26,5 +23,4 @@ pub const DIAGNOSTIC_CODES: &[&str] = &[
     WRONG_KIND,
     VARYING_PRIMVAR,
     IMAGER,
-    RASTER_MEMORY,
 ];

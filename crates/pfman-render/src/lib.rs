@@ -9,18 +9,23 @@
 //! - [`render`]`(scene, shaders, preset, files) -> Result<Frame, Vec<Diagnostic>>`:
 //!   binds the scene's surfaces and lights to compiled units (only the shaders the
 //!   scene names are compiled), cuts the image into regions of the preset's array
-//!   size, and per region and sample writes the G-buffer, runs each shader instance
-//!   present with the enable flags of its own pixels (selected on the array by a
-//!   compare on the G-buffer's surface-id field and an `en.and`), and reads
-//!   `px_rc_ci` back.
+//!   size, and per region and sample rasterizes on the array (the G-buffer and
+//!   z-buffer written by `lin`/`quad` streams, `raster.rs`), runs each shader
+//!   instance present with the enable flags of its own pixels (selected on the
+//!   array by a compare on the G-buffer's surface-id field and an `en.and`), and
+//!   reads `px_rc_ci` back.
+//! - [`coverage`]`(scene, preset)`: the primitive each pixel's first sample sees,
+//!   from the same rasterization streams without shading.
 //! - [`Frame`]: the RGB8 image and [`Stats`].
-//! - [`DIAGNOSTIC_CODES`]: the binding errors E0730–E0735 ([`codes`]).
+//! - [`DIAGNOSTIC_CODES`]: the binding errors E0730–E0735 ([`codes`]); a G-buffer
+//!   and raster scratch that do not fit pixel memory are E0601, the code
+//!   generator's out-of-memory code.
 //!
-//! The stages are described in `docs/pipeline.md`. Rasterization (coverage,
-//! depth and the interpolated context per PE) is done on the host for now and
-//! written into pixel memory with [`pfman_sim::Region::write`] (its cycles are not
-//! counted yet); selection and shading run as instruction streams. Spheres and polygons are rasterized, with
-//! per-vertex `Cs`, `Os`, `N`, `st`, `s`, `t` interpolated by their class; a
+//! The stages, the raster streams, their fixed formats and error budget are
+//! described in `docs/pipeline.md`. Spheres (with their z and angle cuts) and
+//! polygons (triangle fans with the tie rule) are rasterized, with per-vertex
+//! `Cs`, `Os`, `N`, `st`, `s`, `t` interpolated perspective-correctly by their
+//! class; only the context groups an instance's stream reads are written. A
 //! non-constant primitive variable naming a shader parameter is not bound yet
 //! (E0734).
 //!
@@ -163,9 +168,9 @@ pub struct Stats {
     /// Cycles spent by shading runs (surface code and the light code inlined
     /// into it).
     pub shade_cycles: u64,
-    /// Cycles the host rasterization stands for: the cost-table cycles of the
-    /// `lin`/`quad` evaluations, compares and enable operations it replaces, per
-    /// primitive touching a region, per sample (`docs/pipeline.md`); not run.
+    /// Cycles of the rasterization streams run on the array (per region and
+    /// sample pass: the z-buffer's clear and every primitive touching the
+    /// region; 0 for a region no primitive touches).
     pub raster_cycles: u64,
     /// Cycles spent selecting each instance's pixels (a compare on the surface id,
     /// an `en.and`) and clearing their `px_rc_ci`.
@@ -178,9 +183,11 @@ pub struct Stats {
     /// Regions cut from the image, and those shaded (touched by a primitive).
     pub regions: usize,
     pub regions_shaded: usize,
-    /// Simulated frame time at the preset clock, in seconds (shading cycles).
+    /// Simulated frame time at the preset clock, in seconds (raster + select +
+    /// shade cycles).
     pub simulated_seconds: f64,
-    /// The highest pixel-memory bit any stream used, + 1.
+    /// The highest pixel-memory bit any stream used, + 1 (shading streams and,
+    /// when one ran, the rasterizer's scratch).
     pub peak_bits: u32,
     /// Host wall-clock time of the render, in seconds.
     pub host_seconds: f64,
@@ -353,11 +360,6 @@ pub fn render(
         return Err(errors);
     }
     let fields = gbuffer_fields(&layout);
-    if !scene.primitives.is_empty()
-        && let Some(d) = raster_memory(&fields, preset, &scene.world_span)
-    {
-        return Err(vec![d]);
-    }
     // emit one stream per surface instance, with its lights
     let mut instances: Vec<Option<Instance>> = Vec::new();
     for sa in &surface_args {
@@ -400,6 +402,12 @@ pub fn render(
         }
     }
 
+    // after the shaders' own memory check (E0601 from the code generator)
+    if !scene.primitives.is_empty()
+        && let Some(d) = raster_memory(&fields, preset, &scene.world_span)
+    {
+        return Err(vec![d]);
+    }
     let prepared = raster::prepare(scene);
     let cam = &scene.camera;
     let (w, h) = (cam.width, cam.height);
@@ -521,11 +529,12 @@ fn gbuffer_fields(layout: &ContextLayout) -> raster::Fields {
     )
 }
 
-/// E0736 when the G-buffer and the rasterizer's scratch do not fit the preset.
+/// Out of pixel memory (E0601, the code generator's code for the same
+/// condition) when the G-buffer and the rasterizer's scratch do not fit.
 fn raster_memory(f: &raster::Fields, preset: &Preset, at: &pfman_diag::Span) -> Option<Diagnostic> {
     (f.end > preset.mem_bits).then(|| {
         Diagnostic::error(
-            codes::RASTER_MEMORY,
+            pfman_codegen::E_MEMORY,
             format!(
                 "rasterizing needs {} bits of pixel memory (the G-buffer and the rasterizer's z-buffer and temporaries); the `{}` preset has {}",
                 f.end, preset.name, preset.mem_bits

@@ -1127,8 +1127,8 @@ impl Out<'_> {
                     }
                 }
             } else {
-                for k in 0..3 {
-                    self.affine_t(f.i[k], [0.0; 3], z, d[k]);
+                for (dst, dk) in f.i.iter().zip(d) {
+                    self.affine_t(*dst, [0.0; 3], z, dk);
                 }
             }
         }

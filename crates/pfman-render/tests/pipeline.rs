@@ -331,7 +331,11 @@ fn edges_through_sample_centres_follow_the_tie_rule_exactly() {
     );
     let (off, on, covered) = coverage_diff(&scene);
     assert!(covered > 300, "too few pixels covered: {covered}");
-    assert_eq!((off, on), (0, 0), "pixels that differ (off, on silhouettes)");
+    assert_eq!(
+        (off, on),
+        (0, 0),
+        "pixels that differ (off, on silhouettes)"
+    );
 }
 
 #[test]
@@ -406,14 +410,20 @@ fn raster_cycles_are_counted_and_grow_with_the_primitives_of_a_region() {
 }
 
 #[test]
-fn rasterizing_beyond_pixel_memory_is_a_coded_error() {
+fn rasterizing_beyond_pixel_memory_is_out_of_memory() {
     let (scene, mut files) = scene_text(
         "Format 8 8 1\nWorldBegin\n  Surface \"constant\"\n  Sphere 1 -1 1 360\nWorldEnd\n",
     );
     let mut preset = pixelflow();
-    preset.apply_override("mem_bits=900").expect("override");
+    // room for the constant shader and the G-buffer, not for the rasterizer's scratch
+    preset.apply_override("mem_bits=1200").expect("override");
     let ds = render(&scene, &Shaders::standard(), &preset, &mut files).expect_err("must fail");
-    assert_eq!(ds[0].code, "E0736");
-    assert!(ds[0].message.contains("900"), "{}", ds[0].message);
+    assert_eq!(ds[0].code, "E0601");
+    assert!(
+        ds[0].message.contains("rasterizing needs 1664 bits"),
+        "{}",
+        ds[0].message
+    );
+    assert!(ds[0].message.contains("has 1200"), "{}", ds[0].message);
     assert!(ds[0].primary.is_some());
 }
