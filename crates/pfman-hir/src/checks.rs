@@ -786,6 +786,82 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
             out.push(d);
         }
     }
+    // link time: an extern prototype names a host function (one of the
+    // prelude's) or an extern function the program defines
+    let prelude = db.prelude();
+    let types = |s: &FnSig| s.params.iter().map(|p| p.ty.clone()).collect::<Vec<_>>();
+    let hosts: Vec<FnSig> = prelude
+        .map(|pf| {
+            file_env(db, pf)
+                .sigs
+                .values()
+                .filter(|h| h.extern_abi.is_some())
+                .cloned()
+                .collect()
+        })
+        .unwrap_or_default();
+    for p in protos
+        .iter()
+        .filter(|p| p.extern_abi.is_some() && Some(p.loc.file) != prelude)
+    {
+        let defined = defs
+            .values()
+            .flatten()
+            .any(|d| d.extern_abi.is_some() && d.name == p.name && types(d) == types(p));
+        if defined {
+            continue;
+        }
+        let same_name: Vec<&FnSig> = hosts.iter().filter(|h| h.name == p.name).collect();
+        let at = item_name_range(db, p.loc);
+        match same_name.iter().find(|h| types(h) == types(p)) {
+            Some(h) if h.ret_ty == p.ret_ty => {}
+            Some(h) => {
+                let mut d = mk(
+                    p.loc.file,
+                    at,
+                    "E0310",
+                    format!(
+                        "the host function `{}` returns {}, not {}",
+                        p.name, h.ret_ty, p.ret_ty
+                    ),
+                );
+                d.label = format!("declared to return {}", p.ret_ty);
+                d.help = Some(format!("declare it as the host has it: {}", h.display()));
+                out.push(d);
+            }
+            None => {
+                let mut names: Vec<&str> = hosts.iter().map(|h| h.name.as_str()).collect();
+                names.sort_unstable();
+                names.dedup();
+                let (message, help) = if same_name.is_empty() {
+                    (
+                        format!("no host function is named `{}`", p.name),
+                        format!(
+                            "an extern prototype must name a host function the toolkit links ({}) or an extern function defined in the program; define `{}` in pfman instead",
+                            names.join(", "),
+                            p.name
+                        ),
+                    )
+                } else {
+                    (
+                        format!("no host function `{}` takes these parameters", p.name),
+                        format!(
+                            "the host has {}",
+                            same_name
+                                .iter()
+                                .map(|h| h.display())
+                                .collect::<Vec<_>>()
+                                .join(" and ")
+                        ),
+                    )
+                };
+                let mut d = mk(p.loc.file, at, "E0310", message);
+                d.label = "declared extern here".into();
+                d.help = Some(help);
+                out.push(d);
+            }
+        }
+    }
     // the call graph over definitions
     let resolve = |loc: ItemLoc| -> Option<ItemLoc> {
         let s = file_env(db, loc.file).sigs.get(&loc.index)?;
