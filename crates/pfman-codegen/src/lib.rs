@@ -363,8 +363,23 @@ pub fn find_function(db: &dyn Db, file: SourceFile, name: &str) -> Option<u32> {
 /// G-buffer ([`ContextLayout::standard`]); what `pfman check --preset` reports.
 /// Functions with semantic errors are skipped (check reports those).
 pub fn check_memory(db: &dyn Db, program: Program, preset: &Preset) -> Vec<FileDiagnostic> {
+    program
+        .files(db)
+        .iter()
+        .flat_map(|&file| memory_diagnostics(db, program, file, preset))
+        .collect()
+}
+
+/// [`check_memory`] for the shading functions of one file of `program` (what the
+/// language server adds to a file's diagnostics).
+pub fn memory_diagnostics(
+    db: &dyn Db,
+    program: Program,
+    file: SourceFile,
+    preset: &Preset,
+) -> Vec<FileDiagnostic> {
     let mut out = Vec::new();
-    for &file in program.files(db) {
+    {
         for index in pfman_hir::queries::defined_functions(db, file) {
             let Some(sig) = pfman_hir::queries::fn_sig(db, file, index) else {
                 continue;

@@ -17,7 +17,8 @@ pub struct IdeDiagnostic {
     pub related: Vec<(SourceFile, TextRange, String)>,
 }
 
-fn convert(d: &FileDiagnostic) -> IdeDiagnostic {
+/// A semantic model (or code generator) diagnostic in the editor's form.
+pub fn convert(d: &FileDiagnostic) -> IdeDiagnostic {
     let mut message = d.message.clone();
     if !d.label.is_empty() && d.label != d.message {
         message.push_str(&format!(" ({})", d.label));

@@ -43,6 +43,8 @@ pub struct Ctx<'a> {
     pub enc: Encoding,
     /// Whether diagnostic messages start with their code (see `Shared`).
     pub code_in_message: bool,
+    /// The machine shaders are checked against for pixel memory (E0601).
+    pub preset: &'a pfman_sim::Preset,
 }
 
 impl Ctx<'_> {
@@ -84,6 +86,9 @@ pub struct Shared {
     /// leads the message. Clients that link codes (VS Code) show the code
     /// themselves and get the bare message.
     pub code_in_message: AtomicBool,
+    /// The machine preset for the pixel-memory check: `initializationOptions`'
+    /// `"preset"` (`pixelflow` unless the client names another).
+    pub preset: Mutex<pfman_sim::Preset>,
 }
 
 pub struct Backend {
@@ -121,6 +126,7 @@ impl Backend {
             watch_dynamic: AtomicBool::new(false),
             code_in_message: AtomicBool::new(true),
             refresh: AtomicBool::new(false),
+            preset: Mutex::new(default_preset()),
         });
         tokio::spawn(writer(s.clone(), wrx));
         tokio::spawn(pusher(s.clone(), drx));
@@ -155,6 +161,7 @@ impl Shared {
         let analysis = self.analysis.clone();
         let enc = self.enc();
         let code_in_message = self.code_in_message.load(Ordering::SeqCst);
+        let preset = lock(&self.preset).clone();
         let uri = uri.cloned();
         let slot = Arc::new(OnceLock::new());
         let _guard = CancelOnDrop(slot.clone());
@@ -186,6 +193,7 @@ impl Shared {
                     meta: &meta,
                     enc,
                     code_in_message,
+                    preset: &preset,
                 };
                 f(&ctx)
             }))
@@ -296,9 +304,22 @@ async fn pusher(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<bool>) {
     }
 }
 
+/// The preset when the client names none.
+fn default_preset() -> pfman_sim::Preset {
+    pfman_sim::Preset::pixelflow()
+}
+
 fn diagnostics(ctx: &Ctx<'_>, _uri: &Uri) -> Option<Vec<Diagnostic>> {
     let lines = ctx.lines(ctx.file)?;
-    let ds = pfman_ide::diagnostics::file_diagnostics(ctx.db, ctx.program, ctx.file);
+    let mut ds = pfman_ide::diagnostics::file_diagnostics(ctx.db, ctx.program, ctx.file);
+    // whether this file's shaders fit the preset's pixel memory, once they check
+    if !ds.iter().any(|d| d.severity == Severity::Error) {
+        ds.extend(
+            pfman_codegen::memory_diagnostics(ctx.db, ctx.program, ctx.file, ctx.preset)
+                .iter()
+                .map(pfman_ide::diagnostics::convert),
+        );
+    }
     Some(
         ds.into_iter()
             .map(|d| {
@@ -488,6 +509,26 @@ impl LanguageServer for Backend {
             .and_then(|d| d.code_description_support)
             .unwrap_or(false);
         self.s.code_in_message.store(!links_codes, Ordering::SeqCst);
+        // `initializationOptions: { "preset": "pxpl5" }` picks the machine
+        let named = p
+            .initialization_options
+            .as_ref()
+            .and_then(|o| o.get("preset"))
+            .and_then(|v| v.as_str())
+            .map(str::to_string);
+        if let Some(name) = named {
+            match pfman_sim::Preset::by_name(&name) {
+                Some(preset) => *lock(&self.s.preset) = preset,
+                None => {
+                    let msg = format!(
+                        "pfman-lsp: no machine preset named `{name}` (known: {}); checking pixel memory for pixelflow",
+                        pfman_sim::Preset::NAMES.join(", ")
+                    );
+                    eprintln!("{msg}");
+                    self.s.client.show_message(MessageType::WARNING, msg).await;
+                }
+            }
+        }
         let mut roots = Vec::new();
         for f in p.workspace_folders.iter().flatten() {
             if let Some(path) = f.uri.to_file_path() {

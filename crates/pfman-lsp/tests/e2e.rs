@@ -535,3 +535,58 @@ fn the_code_leads_the_message_only_for_clients_that_do_not_link_codes() {
         assert!(lsp.shutdown().success());
     }
 }
+
+/// The standard matte: about 900 bits of pixel memory with the G-buffer.
+const MATTE: &str = include_str!("../../../fixtures/shaders/matte.pf");
+
+#[test]
+fn pixel_memory_is_checked_for_the_preset_the_client_names() {
+    let uri = "file:///virtual/matte.pf";
+    // pixelflow (the default): matte fits
+    let mut lsp = Lsp::spawn();
+    lsp.initialize(pull_utf8(), None);
+    lsp.open(uri, MATTE);
+    assert_eq!(codes(&pull(&mut lsp, uri)), Vec::<String>::new());
+    assert!(lsp.shutdown().success());
+    // pxpl5's 208 bits hold no G-buffer: E0601, with the figures
+    let mut lsp = Lsp::spawn();
+    let r = lsp.request(
+        "initialize",
+        json!({"processId": null, "rootUri": null, "capabilities": pull_utf8(),
+               "initializationOptions": {"preset": "pxpl5"}}),
+    );
+    assert!(r["capabilities"].is_object(), "{r}");
+    lsp.notify("initialized", json!({}));
+    lsp.open(uri, MATTE);
+    let items = pull(&mut lsp, uri);
+    assert_eq!(codes(&items), ["E0601"], "{items}");
+    let msg = items[0]["message"].as_str().unwrap_or("");
+    assert!(msg.contains("pxpl5") && msg.contains("208"), "{msg}");
+    // a file with a semantic error gets that error, not a memory check
+    lsp.notify(
+        "textDocument/didChange",
+        json!({"textDocument": {"uri": uri, "version": 2},
+               "contentChanges": [{"text": format!("{MATTE}\nfloat broken() {{ return nowhere; }}\n")}]}),
+    );
+    let items = pull(&mut lsp, uri);
+    assert!(!codes(&items).contains(&"E0601".to_string()), "{items}");
+    assert!(codes(&items).contains(&"E0101".to_string()), "{items}");
+    assert!(lsp.shutdown().success());
+    // an unknown preset: a warning to the user, and the default machine
+    let mut lsp = Lsp::spawn();
+    lsp.request(
+        "initialize",
+        json!({"processId": null, "rootUri": null, "capabilities": pull_utf8(),
+               "initializationOptions": {"preset": "cray"}}),
+    );
+    lsp.notify("initialized", json!({}));
+    let shown = lsp
+        .notification("window/showMessage", |p| {
+            p["message"].as_str().is_some_and(|m| m.contains("cray"))
+        })
+        .expect("a warning about the preset");
+    assert_eq!(shown["type"], 2, "{shown}");
+    lsp.open(uri, MATTE);
+    assert_eq!(codes(&pull(&mut lsp, uri)), Vec::<String>::new());
+    assert!(lsp.shutdown().success());
+}

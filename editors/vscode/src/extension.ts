@@ -37,8 +37,8 @@ export function activate(context: vscode.ExtensionContext): void {
   context.subscriptions.push(
     vscode.commands.registerCommand('pfman.restartServer', () => enqueue(() => restart(context))),
     vscode.workspace.onDidChangeConfiguration((e) => {
-      if (e.affectsConfiguration('pfman.server')) {
-        log('pfman.server settings changed: restarting the server');
+      if (e.affectsConfiguration('pfman.server') || e.affectsConfiguration('pfman.preset')) {
+        log('pfman settings changed: restarting the server');
         void enqueue(() => restart(context));
       }
     }),
@@ -120,6 +120,8 @@ async function start(context: vscode.ExtensionContext): Promise<void> {
   const serverOptions: ServerOptions = { run: executable, debug: executable };
 
   const clientOptions: LanguageClientOptions = {
+    // the machine the server checks pixel memory for (pfman.preset)
+    initializationOptions: { preset: config.get<string>('preset') ?? 'pixelflow' },
     documentSelector: [
       { scheme: 'file', language: 'pfman' },
       { scheme: 'untitled', language: 'pfman' },
