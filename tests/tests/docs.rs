@@ -54,7 +54,7 @@ fn the_code_map_has_an_entry_for_every_crate_and_no_stale_ones() {
 fn the_readme_gives_the_two_commands_and_a_true_map() {
     let readme = read("README.md");
     for command in [
-        "cargo run --release -p pfman-cli -- check fixtures/shaders/",
+        "cargo run --release -p pfman-cli -- simulate --stats",
         "cargo xtask test",
     ] {
         assert!(
