@@ -82,7 +82,14 @@ pub fn check_paths(paths: &[PathBuf], preset: &pfman_sim::Preset) -> Outcome {
     let mut diagnostics = collected.diagnostics;
     let mut scenes_read = 0;
     for path in &scenes {
-        let found = pfman_scene::check_scene_file(path, &mut store);
+        // the scene's syntax, then its binding to the shaders it can name
+        let found = match pfman_scene::parse_scene_file(path, &mut store) {
+            Ok(scene) => {
+                let shaders = pfman_render::Shaders::for_scene(&scene);
+                pfman_render::check_scene(&scene, &shaders, preset, &mut store)
+            }
+            Err(ds) => ds,
+        };
         if !found
             .iter()
             .any(|d| d.code == pfman_scene::codes::CANNOT_READ)

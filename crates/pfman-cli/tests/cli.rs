@@ -430,3 +430,33 @@ fn the_repaired_tensor_example_checks_clean() {
     assert_eq!(r.status, Some(0), "{r:?}");
     assert!(json_lines(&r).is_empty(), "{r:?}");
 }
+
+#[test]
+fn checking_a_scene_reports_its_binding_errors_without_rendering() {
+    let dir = scratch("scene-binding");
+    fs::write(
+        dir.join("s.rib"),
+        "Format 64 64 1\nWorldBegin\nSurface \"nosuch\"\nSphere 1 -1 1 360\n\
+         Surface \"matte\" \"Kq\" [1]\nSphere 1 -1 1 360\nLightSource \"matte\" 1\nWorldEnd\n",
+    )
+    .unwrap();
+    let r = check(&["s.rib", "--message-format", "json"], &dir);
+    no_panic(&r);
+    assert_eq!(r.status, Some(1), "{r:?}");
+    let codes: Vec<String> = json_lines(&r)
+        .iter()
+        .map(|d| d["code"].as_str().unwrap_or("").to_string())
+        .collect();
+    // sorted by position in the scene
+    assert_eq!(codes, ["E0730", "E0731", "E0733"], "{r:?}");
+    assert!(!dir.join("s.png").exists());
+    // a scene that binds is clean, and nothing is written
+    fs::write(
+        dir.join("ok.rib"),
+        "Format 64 64 1\nWorldBegin\nLightSource \"distantlight\" 1\nSurface \"matte\" \"Kd\" [0.5]\nSphere 1 -1 1 360\nWorldEnd\n",
+    )
+    .unwrap();
+    let r = check(&["ok.rib"], &dir);
+    assert_eq!(r.status, Some(0), "{r:?}");
+    assert!(!dir.join("ok.png").exists());
+}

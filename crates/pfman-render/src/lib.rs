@@ -237,6 +237,9 @@ pub struct RenderOptions {
     /// Called as regions finish, with `(regions done, regions in all)`, from the
     /// rendering threads; for a progress bar.
     pub progress: Option<std::sync::Arc<dyn Fn(usize, usize) + Send + Sync>>,
+    /// Stop after binding, compiling and emitting ([`check_scene`]): no region
+    /// runs and the frame is empty.
+    pub bind_only: bool,
 }
 
 impl std::fmt::Debug for RenderOptions {
@@ -244,6 +247,7 @@ impl std::fmt::Debug for RenderOptions {
         f.debug_struct("RenderOptions")
             .field("debug_pixel", &self.debug_pixel)
             .field("progress", &self.progress.is_some())
+            .field("bind_only", &self.bind_only)
             .finish()
     }
 }
@@ -283,6 +287,26 @@ pub fn render(
     files: &mut Files,
 ) -> Result<Frame, Vec<Diagnostic>> {
     render_with(scene, shaders, preset, files, &RenderOptions::default())
+}
+
+/// What `pfman check scene.rib` reports beyond the scene's syntax: every
+/// binding error (unknown shaders, undeclared parameters, values of the wrong
+/// count, shaders of the wrong kind), the shaders' own errors, and whether each
+/// instance's stream and the G-buffer fit `preset`'s pixel memory, without
+/// rendering.
+pub fn check_scene(
+    scene: &Scene,
+    shaders: &Shaders,
+    preset: &Preset,
+    files: &mut Files,
+) -> Vec<Diagnostic> {
+    let options = RenderOptions {
+        bind_only: true,
+        ..RenderOptions::default()
+    };
+    render_with(scene, shaders, preset, files, &options)
+        .err()
+        .unwrap_or_default()
 }
 
 /// [`render`] with options: a debug pixel whose `printf` output is kept, a
@@ -475,6 +499,18 @@ pub fn render_with(
                 return Err(vec![d.to_diagnostic(&db, &id_of)]);
             }
         }
+    }
+    if options.bind_only {
+        // `check_scene`: everything is bound, compiled and emitted; nothing runs
+        stats.host_seconds = started.elapsed().as_secs_f64();
+        return Ok(Frame {
+            width: 0,
+            height: 0,
+            rgb8: Vec::new(),
+            rgb16: Vec::new(),
+            debug_trace: Vec::new(),
+            stats,
+        });
     }
 
     let prepared = raster::prepare(scene);
