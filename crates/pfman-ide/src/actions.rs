@@ -3,6 +3,8 @@
 //! - A call of a function with one overload fails only because varying arguments
 //!   go to uniform parameters: make those parameters `varying` (in the definition
 //!   and every prototype).
+//! - A diagnostic that carries its own fix (the semantic model's `fix`: W0501's
+//!   Einstein rewrite of a color product): apply it.
 
 use pfman_hir::env::Callee;
 use pfman_hir::hir::{Expr, ExprId};
@@ -30,7 +32,7 @@ pub fn code_actions(
     file: SourceFile,
     range: TextRange,
 ) -> Vec<CodeAction> {
-    let mut out = Vec::new();
+    let mut out = fixes_of_diagnostics(db, program, file, range);
     let prelude = db.prelude();
     for f in all_fns(db, file) {
         for (i, e) in f.body.exprs.iter().enumerate() {
@@ -170,4 +172,43 @@ pub fn code_actions(
         }
     }
     out
+}
+
+/// The fixes the diagnostics of `file` carry, for those intersecting `range`.
+fn fixes_of_diagnostics(
+    db: &dyn Db,
+    program: Program,
+    file: SourceFile,
+    range: TextRange,
+) -> Vec<CodeAction> {
+    pfman_hir::check(db, program)
+        .into_iter()
+        .filter(|(f, _)| *f == file)
+        .flat_map(|(_, ds)| ds)
+        .filter(|d| d.range.intersect(range).is_some())
+        .filter_map(|d| {
+            let (at, text) = d.fix.clone()?;
+            Some(CodeAction {
+                title: format!("Rewrite as `{}`", one_line(&text)),
+                edits: vec![TextEdit {
+                    file,
+                    range: at,
+                    new_text: text,
+                }],
+                fixes: Some(d.code.clone()),
+                range: d.range,
+            })
+        })
+        .collect()
+}
+
+/// A replacement as a title shows it: one line, at most 60 characters.
+fn one_line(text: &str) -> String {
+    let flat: String = text.split_whitespace().collect::<Vec<_>>().join(" ");
+    if flat.chars().count() > 60 {
+        let cut: String = flat.chars().take(57).collect();
+        format!("{cut}...")
+    } else {
+        flat
+    }
 }

@@ -439,6 +439,38 @@ float scale(uniform float x, float k) { return x * k; }
     assert!(actions::code_actions(&f.db, f.program, f.file, all).is_empty());
 }
 
+#[test]
+fn code_action_applies_the_einstein_rewrite_of_a_color_product() {
+    let src = "surface s(float px_rc_cs[3], float px_rc_os[3], float px_rc_ci[3]) {
+    px_rc_ci = px_rc_cs * px_rc_os * 0.5;
+}
+";
+    let f = fixture(src);
+    let all = TextRange::up_to(crate::TextSize::of(f.file.text(&f.db).as_str()));
+    let acts = actions::code_actions(&f.db, f.program, f.file, all);
+    assert_eq!(acts.len(), 1, "{acts:?}");
+    let a = &acts[0];
+    assert_eq!(a.fixes.as_deref(), Some("W0501"));
+    assert_eq!(a.edits.len(), 1);
+    // applying the edit gives a file with no diagnostics at all
+    let text = f.file.text(&f.db).clone();
+    let e = &a.edits[0];
+    let fixed = format!(
+        "{}{}{}",
+        &text[..usize::from(e.range.start())],
+        e.new_text,
+        &text[usize::from(e.range.end())..]
+    );
+    assert!(fixed.contains("px_rc_ci[$1] = "), "{fixed}");
+    let g = fixture(&fixed);
+    let left: Vec<String> = pfman_hir::check(&g.db, g.program)
+        .into_iter()
+        .flat_map(|(_, ds)| ds.into_iter().map(|d| format!("{} {}", d.code, d.message)))
+        .collect();
+    assert!(left.is_empty(), "{fixed}\n{left:?}");
+    assert!(a.title.starts_with("Rewrite as `px_rc_ci[$1]"), "{}", a.title);
+}
+
 mod never_panics {
     //! Every feature, at every offset, on arbitrary shader-like text: no panic, and
     //! ranges inside the text.
