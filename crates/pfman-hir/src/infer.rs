@@ -541,11 +541,24 @@ impl<'a> Infer<'a> {
             self.sig.kind.is_some(),
         );
         let mut stores: Vec<(ExprId, ExprId, Ty)> = Vec::new();
+        // `+=` / `-=`: the target may hold any value of its format, so only an
+        // increment that does not fit the format by itself is sure to overflow
+        let mut increments: Vec<ExprId> = Vec::new();
         for &(lhs, rhs, root) in &roots {
-            if let (Some(l), Expr::Assign { op: None, .. }) = (lhs, body.expr(root))
-                && let Some((t, _)) = self.expr_ty.get(l.index())
-            {
-                stores.push((root, rhs, t.clone()));
+            let Some(l) = lhs else { continue };
+            let Some((t, _)) = self.expr_ty.get(l.index()) else {
+                continue;
+            };
+            match body.expr(root) {
+                Expr::Assign { op: None, .. } => stores.push((root, rhs, t.clone())),
+                Expr::Assign {
+                    op: Some(BinOp::Add | BinOp::Sub),
+                    ..
+                } => {
+                    stores.push((root, rhs, t.clone()));
+                    increments.push(rhs);
+                }
+                _ => {}
             }
         }
         for st in &body.stmts {
@@ -590,7 +603,14 @@ impl<'a> Infer<'a> {
                     }
                 }
             }
-            if !r.fits(f) {
+            if !r.fits(f) && increments.contains(&value) {
+                let fr = crate::range::format_range(f);
+                warns.push(
+                    BodyDiag::warning("W0502", Anchor::Expr(value), format!("this increment does not fit {f} by itself: it lies in {r}, the format holds {fr}"))
+                        .label(format!("in {r}"))
+                        .help("stores saturate: widen the target's format, or scale the increment down"),
+                );
+            } else if !r.fits(f) {
                 let fr = crate::range::format_range(f);
                 warns.push(
                     BodyDiag::warning("W0502", Anchor::Expr(value), format!("this store into {f} can overflow: the value lies in {r}, the format holds {fr}"))
