@@ -205,6 +205,8 @@ struct Infer<'a> {
     read: Vec<bool>,
     stored: Vec<bool>,
     calls: BTreeMap<ExprId, CallInfo>,
+    /// Arguments passed to fixed-format parameters: stores for range analysis.
+    arg_stores: Vec<(ExprId, Ty)>,
     facts: BodyFacts,
     diags: Vec<BodyDiag>,
     ops: BTreeMap<ExprId, OpInfo>,
@@ -233,6 +235,7 @@ pub fn infer_body(body: &Body, env: &FileEnv, sig: &FnSig) -> InferenceResult {
         read: vec![false; n],
         stored: vec![false; n],
         calls: BTreeMap::new(),
+        arg_stores: Vec::new(),
         facts: BodyFacts::default(),
         diags: Vec::new(),
         ops: BTreeMap::new(),
@@ -561,6 +564,10 @@ impl<'a> Infer<'a> {
                 _ => {}
             }
         }
+        // an argument is stored into its parameter's format
+        for (a, t) in &self.arg_stores {
+            stores.push((*a, *a, t.clone()));
+        }
         for st in &body.stmts {
             match st {
                 Stmt::Decl(decls) => {
@@ -609,6 +616,13 @@ impl<'a> Infer<'a> {
                     BodyDiag::warning("W0502", Anchor::Expr(value), format!("this increment does not fit {f} by itself: it lies in {r}, the format holds {fr}"))
                         .label(format!("in {r}"))
                         .help("stores saturate: widen the target's format, or scale the increment down"),
+                );
+            } else if !r.fits(f) && self.arg_stores.iter().any(|(a, _)| *a == value) {
+                let fr = crate::range::format_range(f);
+                warns.push(
+                    BodyDiag::warning("W0502", Anchor::Expr(value), format!("this argument can overflow its {f} parameter: the value lies in {r}, the format holds {fr}"))
+                        .label(format!("in {r}"))
+                        .help("arguments are stored into the parameter's format and saturate: widen the parameter's format, or clamp the argument first"),
                 );
             } else if !r.fits(f) {
                 let fr = crate::range::format_range(f);
@@ -2332,6 +2346,9 @@ impl<'a> Infer<'a> {
                 for (p, a) in c.sig.params.iter().zip(args) {
                     if let crate::overload::ParamTy::Concrete { ty, .. } = p {
                         self.coerce_literal(*a, ty);
+                        if matches!(ty.base, Base::Fixed(_)) {
+                            self.arg_stores.push((*a, ty.clone()));
+                        }
                     } else if let (crate::overload::ParamTy::GenericFixed { .. }, Some(g)) =
                         (p, v.generic)
                     {
