@@ -188,6 +188,9 @@ pub(crate) struct Em<'u> {
     pub light_runs: u32,
     light_surface: Option<usize>,
     reserved: Vec<(u32, u32, String)>,
+    /// The root function's parameters bound to pixel fields
+    /// ([`ContextLayout::params`]).
+    param_fields: BTreeMap<String, Vec<Field>>,
 }
 
 fn hir_base(inf: &pfman_hir::infer::InferenceResult, e: ExprId) -> Option<(Base, Vec<u32>, Qual)> {
@@ -2221,6 +2224,54 @@ impl<'u> Em<'u> {
                     self.set_local(l, v, owned);
                     continue;
                 }
+                // a parameter of the root the pipeline wrote per pixel: its fields
+                let pixel = if self.frames.len() == 1 {
+                    self.param_fields.get(&ps.name).cloned()
+                } else {
+                    None
+                };
+                if let Some(fs) = pixel.filter(|_| vals.is_empty()) {
+                    let fb = fs.first().and_then(|f| Base::of_format(f.fmt)).unwrap_or(pb);
+                    let q = fd.inf.local_type(l).map_or(ps.qual, |t| t.1);
+                    if fs.len() != n || q == Qual::Uniform {
+                        return Err(self.err(
+                            E_BINDING,
+                            if q == Qual::Uniform {
+                                format!("uniform parameter `{}` bound to pixel fields", ps.name)
+                            } else {
+                                format!(
+                                    "parameter `{}` takes {n} value(s); {} pixel fields were bound",
+                                    ps.name,
+                                    fs.len()
+                                )
+                            },
+                            None,
+                        ));
+                    }
+                    let v = Value {
+                        base: fb,
+                        dims: ps.ty.dims.clone(),
+                        elems: fs.iter().map(|f| Elem::F(*f)).collect(),
+                    };
+                    if fb == pb {
+                        // read in place: the G-buffer's copy is this pixel's own
+                        self.set_local(l, v, false);
+                    } else {
+                        // another format: a converted copy
+                        let fields: Vec<Field> =
+                            (0..n).map(|_| self.var_field(pb, &ps.name)).collect();
+                        for (d, s) in fields.iter().zip(v.elems.iter()) {
+                            self.store_elem(*d, *s, fb);
+                        }
+                        let c = Value {
+                            base: pb,
+                            dims: ps.ty.dims.clone(),
+                            elems: fields.into_iter().map(Elem::F).collect(),
+                        };
+                        self.set_local(l, c, true);
+                    }
+                    continue;
+                }
                 let arg = if let Some(v) = vals.pop() {
                     v
                 } else if let Some(xs) = named.get(&ps.name) {
@@ -3268,6 +3319,7 @@ impl CompiledUnit {
             light_work: None,
             light_runs: 0,
             light_surface: None,
+            param_fields: layout.params.clone(),
         };
         for (name, fields) in &layout.fields {
             let Some(b) = fields.first().and_then(|f| Base::of_format(f.fmt)) else {

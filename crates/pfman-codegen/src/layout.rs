@@ -9,9 +9,18 @@ use pfman_sim::{Field, FloatFmt};
 /// format. A shader reads and writes these fields directly when its declared format
 /// matches, and converts (into a temporary at entry, back at exit) when not.
 /// `px_rc_l` and `px_rc_cl` are not here: the light pass binds them.
+///
+/// `params` binds ordinary parameters of the root shading function to pixel
+/// fields: a parameter named there is read from those fields (its elements,
+/// row-major) instead of from the uniform values, because the pipeline wrote a
+/// per-pixel value there (a varying primitive variable interpolated into the
+/// G-buffer). The parameter must be `varying` in the shader. Like the context's
+/// fields, they are kept out of the allocator.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ContextLayout {
     pub fields: BTreeMap<String, Vec<Field>>,
+    /// Parameters read from pixel fields, by name.
+    pub params: BTreeMap<String, Vec<Field>>,
     /// Other bits the pipeline keeps (surface id, depth, …): `(addr, width, what)`.
     pub reserved: Vec<(u32, u32, String)>,
 }
@@ -53,6 +62,7 @@ impl ContextLayout {
         let f = self
             .fields
             .values()
+            .chain(self.params.values())
             .flatten()
             .map(|f| f.addr + f.width)
             .max()
@@ -76,6 +86,10 @@ impl ContextLayout {
                     .map(move |f| (f.addr, f.width, format!("context {n}")))
             })
             .collect();
+        v.extend(self.params.iter().flat_map(|(n, fs)| {
+            fs.iter()
+                .map(move |f| (f.addr, f.width, format!("parameter {n}")))
+        }));
         v.extend(self.reserved.iter().cloned());
         v
     }

@@ -248,30 +248,93 @@ impl std::fmt::Debug for RenderOptions {
     }
 }
 
-/// Bits of the G-buffer's surface-id field (`u.fixed<32,0>`: 0 = no primitive,
-/// primitive index + 1 otherwise; a scene cannot hold 2³² primitives in memory).
+/// Bits of the G-buffer's surface-id field (`u.fixed<32,0>` at bit 0: 0 = no
+/// primitive, primitive index + 1 otherwise; a scene cannot hold 2³²
+/// primitives in memory).
 const SURFACE_ID_BITS: u32 = 32;
+/// The one-bit match flag the selection compares into, after the surface id.
+const MATCH_AT: u32 = SURFACE_ID_BITS;
+/// Where every surface instance's part of the G-buffer (the union keyed by
+/// surface id) starts: after the surface id and the match flag.
+pub const GBUFFER_BASE: u32 = MATCH_AT + 1;
+
+/// A layout with only the G-buffer's fixed part: the surface id and the match
+/// flag, reserved.
+fn header_layout() -> ContextLayout {
+    let mut l = ContextLayout::default();
+    l.reserved
+        .push((0, SURFACE_ID_BITS, "surface id".to_string()));
+    l.reserved.push((MATCH_AT, 1, "surface match".to_string()));
+    l
+}
+
+/// The surface-id field.
+fn id_field() -> Field {
+    Field::fixed(0, FixedFmt::u(SURFACE_ID_BITS, 0))
+}
 
 /// A surface instance: one primitive's surface shader with its bound values.
 struct Instance {
     emitted: Stream,
-    /// The context groups its stream reads: the rasterizer writes only those.
-    needs: raster::Needs,
+    /// Where the rasterizer writes this instance's part of the G-buffer (its
+    /// layout's context groups the stream reads, and its varying parameters).
+    target: raster::Target,
+    /// Its `px_rc_ci` fields (read back after it ran).
+    ci: Vec<Field>,
 }
 
-/// The context groups a stream reads.
-fn needs_of(stream: &Stream, f: &raster::Fields) -> raster::Needs {
-    let reads: Vec<Field> = stream.instrs.iter().flat_map(Instr::reads).collect();
-    let any = |fs: &[Field]| fs.iter().any(|g| reads.iter().any(|r| r.overlaps(g)));
-    raster::Needs {
-        p: any(&f.p),
-        n: any(&f.n),
-        i: any(&f.i),
-        s: any(&[f.s]),
-        t: any(&[f.t]),
-        cs: any(&f.cs),
-        os: any(&f.os),
+/// A varying parameter of one primitive's surface: what the rasterizer
+/// interpolates, and the element format the shader declares.
+struct VaryingParam {
+    spec: raster::ParamSpec,
+    base: pfman_codegen::value::Base,
+}
+
+/// Whether any instruction of `stream` reads a field overlapping `fs`
+/// (`writes`: or writes one).
+fn touches(stream: &Stream, fs: &[Field], writes: bool) -> bool {
+    stream.instrs.iter().any(|i| {
+        i.reads().iter().any(|r| fs.iter().any(|g| r.overlaps(g)))
+            || (writes && i.dest().is_some_and(|d| fs.iter().any(|g| d.overlaps(g))))
+    })
+}
+
+/// The G-buffer layout of one surface instance, from [`GBUFFER_BASE`]: each
+/// context group `keep` accepts, in the element format the shader declares for
+/// it (single when it does not declare it), then the varying parameters in
+/// their declared formats; the surface id and match flag reserved.
+fn instance_layout(
+    sig: Option<&pfman_hir::env::FnSig>,
+    varying: &[VaryingParam],
+    keep: &dyn Fn(&str) -> bool,
+) -> ContextLayout {
+    let mut l = header_layout();
+    let mut at = GBUFFER_BASE;
+    let mut place = |base: pfman_codegen::value::Base, n: usize| -> Vec<Field> {
+        (0..n)
+            .map(|_| {
+                let f = Field::new(at, base.format());
+                at += f.width;
+                f
+            })
+            .collect()
+    };
+    for (name, n) in pfman_codegen::layout::STANDARD_FIELDS {
+        if !keep(name) {
+            continue;
+        }
+        let declared = sig
+            .and_then(|s| s.params.iter().find(|p| p.is_rc && p.name == *name))
+            .and_then(|p| pfman_codegen::value::base_of(p.ty.base))
+            .unwrap_or(pfman_codegen::value::Base::Float);
+        l.fields
+            .insert((*name).to_string(), place(declared, *n as usize));
     }
+    for v in varying {
+        l.params
+            .insert(v.spec.name.clone(), place(v.base, v.spec.count));
+    }
+    l
 }
 
 /// Renders `scene` on the simulated array of `preset` with the shaders of
@@ -315,17 +378,10 @@ pub fn render_with(
         files,
         ids: Vec::new(),
         units: BTreeMap::new(),
+        locs: BTreeMap::new(),
         defaults: BTreeMap::new(),
         stats: &mut stats,
     };
-    let mut layout = ContextLayout::standard();
-    let id_at = layout.end();
-    layout
-        .reserved
-        .push((id_at, SURFACE_ID_BITS, "surface id".to_string()));
-    layout
-        .reserved
-        .push((id_at + SURFACE_ID_BITS, 1, "surface match".to_string()));
     let w2e = scene.camera.world_to_camera;
 
     // lights, bound once each
@@ -357,61 +413,35 @@ pub fn render_with(
         params: Vec::new(),
     };
     let mut surface_args: Vec<Option<(String, UniformArgs, Vec<usize>)>> = Vec::new();
+    let mut varying: Vec<Vec<VaryingParam>> = Vec::new();
     for prim in &scene.primitives {
         let sref = scene.surface_of(prim).unwrap_or(&default_surface);
         let to_eye = w2e.mul(&prim.object_to_world);
         match binder.bind_surface(sref, &to_eye, prim) {
-            Ok(args) => surface_args.push(Some((
-                sref.name.clone(),
-                args,
-                prim.attributes.lights.iter().map(|l| l.0).collect(),
-            ))),
+            Ok((args, vp)) => {
+                surface_args.push(Some((
+                    sref.name.clone(),
+                    args,
+                    prim.attributes.lights.iter().map(|l| l.0).collect(),
+                )));
+                varying.push(vp);
+            }
             Err(d) => {
                 errors.extend(d);
                 surface_args.push(None);
-            }
-        }
-        // a varying primitive variable that names a shader parameter would need a
-        // per-pixel parameter: not bound yet
-        let declared: Vec<String> = binder
-            .units
-            .get(&sref.name)
-            .and_then(|u| u.signature())
-            .map(|sig| {
-                sig.params
-                    .iter()
-                    .filter(|p| !p.is_rc)
-                    .map(|p| p.name.clone())
-                    .collect()
-            })
-            .unwrap_or_default();
-        for v in &prim.vars {
-            if v.class != pfman_scene::Class::Constant
-                && !raster::BUILTIN_VARS.contains(&v.param.name.as_str())
-                && declared.contains(&v.param.name)
-            {
-                errors.push(
-                    Diagnostic::error(
-                        codes::VARYING_PRIMVAR,
-                        format!(
-                            "the pipeline does not bind {} primitive variable `{}` yet",
-                            v.class.as_str(),
-                            v.param.name
-                        ),
-                    )
-                    .at_with(v.param.name_span.clone(), "given here")
-                    .with_help("give the value in the Surface parameter list, or render with the reference renderer"),
-                );
+                varying.push(Vec::new());
             }
         }
     }
     if !errors.is_empty() {
         return Err(errors);
     }
-    let fields = gbuffer_fields(&layout);
-    // emit one stream per surface instance, with its lights
+    // emit one stream per surface instance, with its lights and its own
+    // G-buffer layout: a first emission with every context group finds the
+    // groups its stream touches, the second has only those
     let mut instances: Vec<Option<Instance>> = Vec::new();
-    for sa in &surface_args {
+    let mut gbuffer_end = GBUFFER_BASE;
+    for (sa, vp) in surface_args.iter().zip(&varying) {
         let Some((name, args, lids)) = sa else {
             instances.push(None);
             continue;
@@ -420,27 +450,67 @@ pub fn render_with(
             instances.push(None);
             continue;
         };
-        let mut lights = Lights::default();
-        for id in lids {
-            if let Some(Some((lname, largs))) = light_args.get(*id)
-                && let Some(lu) = binder.units.get(lname)
-            {
-                lights.lights.push((lu, largs.clone()));
+        let lights = || {
+            let mut lights = Lights::default();
+            for id in lids {
+                if let Some(Some((lname, largs))) = light_args.get(*id)
+                    && let Some(lu) = binder.units.get(lname)
+                {
+                    lights.lights.push((lu, largs.clone()));
+                }
             }
-        }
-        let mut opts = EmitOptions {
-            lights,
-            ..EmitOptions::default()
+            lights
         };
-        match unit.emit_with(args, &layout, preset, &mut opts) {
-            Ok(e) => {
+        let emit = |layout: &ContextLayout| {
+            let mut opts = EmitOptions {
+                lights: lights(),
+                ..EmitOptions::default()
+            };
+            unit.emit_with(args, layout, preset, &mut opts)
+        };
+        let sig = unit.signature();
+        let wide = instance_layout(sig, vp, &|_| true);
+        let result = emit(&wide).and_then(|probe| {
+            // `px_rc_ci` is read back; a light pass binds `illuminate`/`solar`
+            // to the surface position even where a light does not read it
+            let kept = |n: &str| {
+                n == "px_rc_ci"
+                    || (n == "px_rc_p" && !lids.is_empty())
+                    || wide
+                        .fields
+                        .get(n)
+                        .is_some_and(|fs| touches(&probe.stream, fs, true))
+            };
+            let layout = instance_layout(sig, vp, &kept);
+            emit(&layout).map(|e| (e, layout))
+        });
+        match result {
+            Ok((e, layout)) => {
                 binder.stats.streams_emitted += 1;
                 binder.stats.light_runs += u64::from(e.stats.light_runs);
                 binder.stats.peak_bits = binder.stats.peak_bits.max(e.stats.peak_bits);
-                let needs = needs_of(&e.stream, &fields);
+                gbuffer_end = gbuffer_end.max(layout.end());
+                // the rasterizer writes the groups the stream reads
+                let mut target = raster::Target::of(|n| {
+                    layout
+                        .fields
+                        .get(n)
+                        .filter(|fs| touches(&e.stream, fs, false))
+                        .cloned()
+                });
+                target.params = vp
+                    .iter()
+                    .map(|v| {
+                        (
+                            layout.params.get(&v.spec.name).cloned().unwrap_or_default(),
+                            v.spec.unit,
+                        )
+                    })
+                    .collect();
                 instances.push(Some(Instance {
                     emitted: e.stream,
-                    needs,
+                    target,
+                    ci: layout.fields.get("px_rc_ci").cloned().unwrap_or_default(),
                 }));
             }
             Err(d) => {
@@ -450,6 +520,7 @@ pub fn render_with(
             }
         }
     }
+    let fields = raster::Fields::new(id_field(), gbuffer_end);
 
     // after the shaders' own memory check (E0601 from the code generator)
     if !scene.primitives.is_empty()
@@ -463,6 +534,8 @@ pub fn render_with(
     if let Some((name, args)) = &imager_args
         && let Some(unit) = binder.units.get(name)
     {
+        // the imager runs in a region of its own, on the standard context
+        let layout = ContextLayout::standard();
         match unit.emit_with(args, &layout, preset, &mut EmitOptions::default()) {
             Ok(e) => {
                 binder.stats.streams_emitted += 1;
@@ -477,7 +550,12 @@ pub fn render_with(
         }
     }
 
-    let prepared = raster::prepare(scene);
+    let specs: Vec<Vec<raster::ParamSpec>> = varying
+        .iter()
+        .map(|vp| vp.iter().map(|v| v.spec.clone()).collect())
+        .collect();
+    let prepared = raster::prepare(scene, &specs);
+    let imager_layout = ContextLayout::standard();
     let cam = &scene.camera;
     let (w, h) = (cam.width, cam.height);
     let [sx, sy] = cam.pixel_samples;
@@ -514,7 +592,6 @@ pub fn render_with(
             if !touching.is_empty() {
                 let ctx = ShadeCtx {
                     preset,
-                    layout: &layout,
                     fields: &fields,
                     prepared: &prepared,
                     instances: &instances,
@@ -535,7 +612,7 @@ pub fn render_with(
             if let Some(stream) = &imager {
                 let job = ImageJob {
                     preset,
-                    layout: &layout,
+                    layout: &imager_layout,
                     stream,
                     bounds: *bounds,
                     samples: sx * sy,
@@ -623,7 +700,6 @@ type RegionResult = Result<(Vec<[f64; 3]>, Stats, Vec<String>), Vec<Diagnostic>>
 
 struct ShadeCtx<'a> {
     preset: &'a Preset,
-    layout: &'a ContextLayout,
     fields: &'a raster::Fields,
     prepared: &'a [raster::Prepared],
     instances: &'a [Option<Instance>],
@@ -632,18 +708,6 @@ struct ShadeCtx<'a> {
     bounds: [u32; 4],
     /// The debug pixel, when it is in this region.
     debug: Option<(u32, u32)>,
-}
-
-/// The G-buffer fields of `layout` (its context and the surface id reserved
-/// after it) and the rasterizer's scratch after them.
-fn gbuffer_fields(layout: &ContextLayout) -> raster::Fields {
-    let id_at = layout.end() - SURFACE_ID_BITS - 1;
-    let id = Field::fixed(id_at, FixedFmt::u(SURFACE_ID_BITS, 0));
-    raster::Fields::new(
-        |name| layout.fields.get(name).cloned().unwrap_or_default(),
-        id,
-        layout.end(),
-    )
 }
 
 /// Out of pixel memory (E0601, the code generator's code for the same
@@ -686,21 +750,22 @@ fn emitter<'a>(
 
 /// One sample pass of rasterization on the array: the z-buffer and surface ids
 /// cleared, then each primitive of `touching` (indices into `prepared`) in scene
-/// order, writing the context groups `needs(primitive)` asks for.
+/// order, writing its instance's G-buffer fields (`target(primitive)`).
 #[allow(clippy::too_many_arguments)]
-fn raster_pass(
+fn raster_pass<'t>(
     em: &raster::Emitter<'_>,
     region: &mut Region,
     prepared: &[raster::Prepared],
     touching: &[usize],
     cam: &pfman_scene::Camera,
     off: (f64, f64),
-    needs: &dyn Fn(usize) -> raster::Needs,
+    target: &dyn Fn(usize) -> Option<&'t raster::Target>,
     stats: &mut Stats,
 ) -> Result<(), Vec<Diagnostic>> {
+    let none = raster::Target::default();
     let mut instrs = em.f.init();
     for p in touching.iter().filter_map(|&k| prepared.get(k)) {
-        instrs.extend(em.primitive(p, cam, off, &needs(p.index)));
+        instrs.extend(em.primitive(p, cam, off, target(p.index).unwrap_or(&none)));
     }
     let report = pfman_sim::run(&Stream::new(instrs), region, &RunOptions::default())
         .map_err(|es| rejected(&es, "the rasterizer"))?;
@@ -714,21 +779,13 @@ fn raster_pass(
 /// array of `preset` (row-major from the top-left pixel; `None` where no
 /// primitive is): the coverage and depth test of [`render`] without shading.
 pub fn coverage(scene: &Scene, preset: &Preset) -> Result<Vec<Option<usize>>, Vec<Diagnostic>> {
-    let mut layout = ContextLayout::standard();
-    let id_at = layout.end();
-    layout
-        .reserved
-        .push((id_at, SURFACE_ID_BITS, "surface id".to_string()));
-    layout
-        .reserved
-        .push((id_at + SURFACE_ID_BITS, 1, "surface match".to_string()));
-    let fields = gbuffer_fields(&layout);
+    let fields = raster::Fields::new(id_field(), GBUFFER_BASE);
     if !scene.primitives.is_empty()
         && let Some(d) = raster_memory(&fields, preset, &scene.world_span)
     {
         return Err(vec![d]);
     }
-    let prepared = raster::prepare(scene);
+    let prepared = raster::prepare(scene, &[]);
     let cam = &scene.camera;
     let [sx, sy] = cam.pixel_samples;
     let off = (0.5 / f64::from(sx.max(1)), 0.5 / f64::from(sy.max(1)));
@@ -745,7 +802,7 @@ pub fn coverage(scene: &Scene, preset: &Preset) -> Result<Vec<Option<usize>>, Ve
             }
             let mut region = Region::new(preset, (i64::from(x0), i64::from(y0)));
             let em = emitter(&fields, preset, cam, x0, y0);
-            let none = |_| raster::Needs::default();
+            let none = |_| None;
             raster_pass(
                 &em,
                 &mut region,
@@ -784,20 +841,18 @@ fn shade_region(
     let (sx, sy) = c.samples;
     // `sums` holds this region's pixels, row-major
     let width = (x1 - x0) as usize;
-    let ci = c.layout.fields.get("px_rc_ci").cloned().unwrap_or_default();
     let id_field = c.fields.id;
-    let match_field = Field::flag(id_field.addr + SURFACE_ID_BITS);
+    let match_field = Field::flag(MATCH_AT);
     let mut region = Region::new(c.preset, (i64::from(x0), i64::from(y0)));
     let shade_opts = RunOptions {
         debug_pe: c.debug.and_then(|(x, y)| region.pe_index(x - x0, y - y0)),
     };
     let em = emitter(c.fields, c.preset, c.cam, x0, y0);
-    let needs = |prim: usize| {
+    let target = |prim: usize| {
         c.instances
             .get(prim)
             .and_then(Option::as_ref)
-            .map(|i| i.needs)
-            .unwrap_or_default()
+            .map(|i| &i.target)
     };
     for b in 0..sy {
         for a in 0..sx {
@@ -813,7 +868,7 @@ fn shade_region(
                 touching,
                 c.cam,
                 off,
-                &needs,
+                &target,
                 stats,
             )?;
             // the surface id of each PE of the image (None: no primitive), read back
@@ -847,7 +902,8 @@ fn shade_region(
                     },
                     Instr::EnAnd { f: match_field },
                 ];
-                for f in &ci {
+                let ci = &inst.ci;
+                for f in ci {
                     select.push(Instr::Mov {
                         d: *f,
                         a: Operand::Imm(Imm::real(0.0)),
@@ -1022,6 +1078,8 @@ struct Binder<'a> {
     files: &'a mut Files,
     ids: Vec<(SourceFile, FileId)>,
     units: BTreeMap<String, CompiledUnit>,
+    /// Where each unit's shading function is: (file, item index).
+    locs: BTreeMap<String, (SourceFile, u32)>,
     /// Each unit's parameter defaults by name (folded constants, flattened).
     defaults: BTreeMap<String, BTreeMap<String, Vec<f64>>>,
     stats: &'a mut Stats,
@@ -1147,6 +1205,7 @@ impl Binder<'_> {
                 }
             }
             self.units.insert(sref.name.clone(), unit);
+            self.locs.insert(sref.name.clone(), (file, index));
             self.defaults
                 .insert(sref.name.clone(), defaults_of(self.db, file, index));
         }
@@ -1182,28 +1241,163 @@ impl Binder<'_> {
         Ok(unit)
     }
 
+    /// A surface's uniform values (as [`Binder::bind`], then a `constant`
+    /// primitive variable of a parameter's name overrides the list, and so does
+    /// a `uniform` one on a primitive of one face) and its varying parameters:
+    /// each other primitive variable naming a parameter, which must be
+    /// `varying` in the shader (E0734 otherwise).
     fn bind_surface(
         &mut self,
         sref: &ShaderRef,
         to_eye: &Matrix,
         prim: &pfman_scene::Primitive,
-    ) -> Result<UniformArgs, Vec<Diagnostic>> {
+    ) -> Result<(UniformArgs, Vec<VaryingParam>), Vec<Diagnostic>> {
         let mut args = self.bind(sref, ShadingKind::Surface, to_eye)?;
-        // a constant primitive variable of a parameter's name overrides the list
         let unit = self.unit(sref, ShadingKind::Surface)?;
         let params = unit
             .signature()
             .map(|s| s.params.clone())
             .unwrap_or_default();
-        for p in params.iter().filter(|p| !p.is_rc) {
-            if let Some(v) = prim.var(&p.name)
-                && v.class == pfman_scene::Class::Constant
-                && let Some(n) = v.param.numbers()
-            {
-                args.insert(p.name.clone(), transform(&p.attrs, n, to_eye));
+        let one_face = !matches!(
+            prim.geometry,
+            pfman_scene::Geometry::PointsPolygons { .. }
+        );
+        let mut varying = Vec::new();
+        let mut errors = Vec::new();
+        for (pi, p) in params.iter().enumerate().filter(|(_, p)| !p.is_rc) {
+            let Some(v) = prim.var(&p.name) else { continue };
+            let single = v.class == pfman_scene::Class::Constant
+                || (v.class == pfman_scene::Class::Uniform && one_face);
+            if single {
+                let value = if v.class == pfman_scene::Class::Constant {
+                    v.param.numbers()
+                } else {
+                    v.element(0)
+                };
+                if let Some(n) = value {
+                    args.insert(p.name.clone(), transform(&p.attrs, n, to_eye));
+                }
+                continue;
+            }
+            let want = p.ty.element_count() as usize;
+            if p.qual == pfman_hir::ty::Qual::Uniform {
+                errors.push(self.must_be_uniform(sref, pi, v));
+                continue;
+            }
+            if v.components != want {
+                errors.push(
+                    Diagnostic::error(
+                        codes::BAD_VALUE,
+                        format!(
+                            "parameter `{}` of `{}` is a {} ({want} number{}), but each of this {} variable's values has {}",
+                            p.name,
+                            sref.name,
+                            p.ty,
+                            if want == 1 { "" } else { "s" },
+                            v.class.as_str(),
+                            v.components
+                        ),
+                    )
+                    .at_with(v.param.name_span.clone(), "declared here")
+                    .with_help(format!("declare it with the parameter's type (e.g. `\"{} {} {}\"`)", v.class.as_str(), p.ty, p.name)),
+                );
+                continue;
+            }
+            let Some(base) = pfman_codegen::value::base_of(p.ty.base) else {
+                continue;
+            };
+            varying.push(VaryingParam {
+                spec: raster::ParamSpec {
+                    name: p.name.clone(),
+                    count: want,
+                    attrs: p
+                        .attrs
+                        .iter()
+                        .filter(|a| !matches!(a, Attr::Unit))
+                        .cloned()
+                        .collect(),
+                    unit: p.attrs.contains(&Attr::Unit),
+                },
+                base,
+            });
+        }
+        if errors.is_empty() {
+            Ok((args, varying))
+        } else {
+            Err(errors)
+        }
+    }
+
+    /// E0734: a primitive variable that varies over the primitive names
+    /// parameter `pi` of `sref`'s shader, which is uniform there. Says why: it
+    /// is declared `uniform` or without a qualifier (shader parameters default
+    /// to uniform), and what the semantic model reports when the parameter is
+    /// taken as varying (a use that needs it uniform), if anything.
+    fn must_be_uniform(
+        &self,
+        sref: &ShaderRef,
+        pi: usize,
+        v: &pfman_scene::PrimVar,
+    ) -> Diagnostic {
+        let name = &v.param.name;
+        let mut written = None;
+        let mut blocked = None;
+        if let Some(&(file, index)) = self.locs.get(&sref.name) {
+            let body = pfman_hir::queries::body(self.db, file, index);
+            let env = pfman_hir::queries::file_env(self.db, file);
+            if let (Some(&l), Some(sig)) = (
+                body.params.get(pi),
+                pfman_hir::queries::fn_sig(self.db, file, index),
+            ) {
+                written = body.locals.get(l.index()).map(|x| x.ty.qual);
+                // the shader again, with the parameter varying
+                let mut vbody = body.clone();
+                let mut vsig = sig.clone();
+                if let Some(x) = vbody.locals.get_mut(l.index()) {
+                    x.ty.qual = Some(pfman_hir::ty::Qual::Varying);
+                }
+                if let Some(x) = vsig.params.get_mut(pi) {
+                    x.qual = pfman_hir::ty::Qual::Varying;
+                }
+                let before = pfman_hir::infer::infer_body(&body, &env, sig);
+                let after = pfman_hir::infer::infer_body(&vbody, &env, &vsig);
+                blocked = after
+                    .diagnostics
+                    .iter()
+                    .filter(|d| d.severity == pfman_diag::Severity::Error)
+                    .find(|d| !before.diagnostics.iter().any(|b| b.message == d.message))
+                    .map(|d| d.message.clone());
             }
         }
-        Ok(args)
+        let declared = match written.flatten() {
+            Some(_) => format!("it is declared `uniform` in `{}`", sref.name),
+            None => format!(
+                "it is declared without a qualifier in `{}`, and shader parameters are uniform unless declared `varying`",
+                sref.name
+            ),
+        };
+        let mut d = Diagnostic::error(
+            codes::VARYING_PRIMVAR,
+            format!(
+                "parameter `{name}` must be uniform in the shader, but this {} primitive variable gives it per {}: {declared}",
+                v.class.as_str(),
+                match v.class {
+                    pfman_scene::Class::Uniform => "face",
+                    pfman_scene::Class::FaceVarying => "face corner",
+                    _ => "vertex",
+                }
+            ),
+        )
+        .at_with(v.param.name_span.clone(), "varies over the primitive");
+        d = match blocked {
+            Some(why) => d
+                .with_note(format!("declared `varying`, the shader would not check: {why}"))
+                .with_help("give one value (in the Surface parameter list or as a `constant` variable), or change the shader so the parameter need not be uniform"),
+            None => d.with_help(format!(
+                "declare it `varying` in the shader to take per-pixel values, or give one value (in the Surface parameter list or as a `constant` variable)"
+            )),
+        };
+        d
     }
 
     /// The uniform values of a shader instance: the directive's list, each
@@ -1298,7 +1492,7 @@ impl Binder<'_> {
 
 /// Applies a parameter's `transform_as_*` and `unit` attributes to its elements
 /// (each 3-vector, or each 4-vector for planes), as `docs/rendering.md` says.
-fn transform(attrs: &[Attr], n: &[f64], m: &Matrix) -> Vec<f64> {
+pub(crate) fn transform(attrs: &[Attr], n: &[f64], m: &Matrix) -> Vec<f64> {
     let mut out = n.to_vec();
     let inv_t = m.inverse().map(|i| i.transpose());
     for a in attrs {

@@ -11,14 +11,12 @@
 //! The host work here is uniform only: transforms, projections, edge and plane
 //! coefficients, and which regions a primitive's raster bounds touch.
 
+use pfman_hir::hir::Attr;
 use pfman_scene::{Camera, Class, Geometry, Matrix, Primitive, Projection, Scene};
 use pfman_sim::{
-    BinOp, CmpOp, CvtMode, Field, FixedFmt, FloatFmt, Imm, Instr, MAX_FIXED_EXP, MIN_FIXED_EXP,
-    Operand, UnOp,
+    BinOp, CmpOp, CvtMode, Field, FixedFmt, FloatFmt, Format, Imm, Instr, MAX_FIXED_EXP,
+    MIN_FIXED_EXP, Operand, UnOp,
 };
-
-/// Primitive variables the rasterizer interpolates itself into the context.
-pub(crate) const BUILTIN_VARS: &[&str] = &["P", "N", "Cs", "Os", "st", "s", "t"];
 
 /// A linear expression in screen position: `[c, a, b]` for `c + a·x + b·y`.
 type Lin = [f64; 3];
@@ -63,28 +61,64 @@ fn mlin(m: &Matrix, v: &[Lin; 3]) -> [Lin; 3] {
     std::array::from_fn(|r| (0..3).fold([0.0; 3], |acc, k| ladd(acc, lscale(v[k], m.m[r][k]))))
 }
 
-/// Which groups of the context a surface's stream reads (only those are written).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub(crate) struct Needs {
-    pub p: bool,
-    pub n: bool,
-    pub i: bool,
-    pub s: bool,
-    pub t: bool,
-    pub cs: bool,
-    pub os: bool,
+/// Where the rasterizer writes one primitive's context: its surface
+/// instance's layout (the G-buffer is a union keyed by surface id). A group is
+/// written only when its stream reads it (`Some`); each element in the field's
+/// format (a single is written in place, any other format is computed as a
+/// single in the scratch and converted with `cvt`, rounding and saturating).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct Target {
+    pub p: Option<[Field; 3]>,
+    pub n: Option<[Field; 3]>,
+    pub i: Option<[Field; 3]>,
+    pub s: Option<Field>,
+    pub t: Option<Field>,
+    pub cs: Option<[Field; 3]>,
+    pub os: Option<[Field; 3]>,
+    /// The instance's varying parameters, in the order of the primitive's
+    /// [`ParamSpec`]s: their element fields and whether they are `unit`.
+    pub params: Vec<(Vec<Field>, bool)>,
 }
 
-/// The G-buffer and scratch fields the raster streams use.
+impl Target {
+    /// The groups of a context layout (`ctx` gives a name's element fields).
+    pub fn of(ctx: impl Fn(&str) -> Option<Vec<Field>>) -> Target {
+        let three = |n: &str| {
+            ctx(n).and_then(|v| (v.len() == 3).then(|| std::array::from_fn(|k| v[k])))
+        };
+        let one = |n: &str| ctx(n).and_then(|v| v.first().copied());
+        Target {
+            p: three("px_rc_p"),
+            n: three("px_rc_n"),
+            i: three("px_rc_i"),
+            s: one("px_rc_s"),
+            t: one("px_rc_t"),
+            cs: three("px_rc_cs"),
+            os: three("px_rc_os"),
+            params: Vec::new(),
+        }
+    }
+}
+
+/// A shader parameter a primitive variable gives per face, vertex or corner:
+/// interpolated by the rasterizer into pixel fields.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct ParamSpec {
+    /// The primitive variable (and parameter) name.
+    pub name: String,
+    /// Numbers per element (the parameter's element count).
+    pub count: usize,
+    /// The parameter's `transform_as_*` attributes: object to eye space for
+    /// each corner value on the host (linear maps, so they commute with the
+    /// interpolation, whose weights sum to 1).
+    pub attrs: Vec<Attr>,
+    /// `unit`: each 3-vector normalized per pixel, after interpolation.
+    pub unit: bool,
+}
+
+/// The G-buffer's fixed part and the rasterizer's scratch.
 #[derive(Clone, Debug)]
 pub(crate) struct Fields {
-    pub p: [Field; 3],
-    pub n: [Field; 3],
-    pub i: [Field; 3],
-    pub s: Field,
-    pub t: Field,
-    pub cs: [Field; 3],
-    pub os: [Field; 3],
     pub id: Field,
     /// Scratch (after the G-buffer; shaders may reuse it later in a pass).
     pub zbuf: Field,
@@ -119,6 +153,9 @@ const UV: u32 = 13;
 const PHI: u32 = 14;
 /// atan2 temporaries: 15..=21.
 const AT: u32 = 15;
+/// Where context values in another format than single are computed before
+/// their `cvt` (slots dead once the depth test ran); `T0` for scalars.
+const STAGE: [u32; 3] = [SQ, NB, A2];
 
 // the flag slots
 const FL: u32 = 0;
@@ -128,22 +165,11 @@ const COVER: u32 = 3;
 const AF: u32 = 4; // 4..=7 for atan2
 
 impl Fields {
-    /// The context fields of `layout` and the scratch after `gbuffer_end`.
-    pub fn new(ctx: impl Fn(&str) -> Vec<Field>, id: Field, gbuffer_end: u32) -> Fields {
-        let three = |n: &str| {
-            let v = ctx(n);
-            std::array::from_fn(|k| v.get(k).copied().unwrap_or(Field::float(0, F32)))
-        };
-        let one = |n: &str| ctx(n).first().copied().unwrap_or(Field::float(0, F32));
+    /// The surface-id field and the scratch after `gbuffer_end` (the end of the
+    /// largest instance layout).
+    pub fn new(id: Field, gbuffer_end: u32) -> Fields {
         let base = gbuffer_end.div_ceil(64) * 64;
         Fields {
-            p: three("px_rc_p"),
-            n: three("px_rc_n"),
-            i: three("px_rc_i"),
-            s: one("px_rc_s"),
-            t: one("px_rc_t"),
-            cs: three("px_rc_cs"),
-            os: three("px_rc_os"),
             id,
             zbuf: Field::float(base, F32),
             flags: base + 32,
@@ -205,6 +231,8 @@ pub(crate) struct Tri {
     t: TriVal,
     cs: [TriVal; 3],
     os: [TriVal; 3],
+    /// The varying parameters' elements (eye space), per [`ParamSpec`].
+    params: Vec<Vec<TriVal>>,
 }
 
 /// A per-pixel value of a sphere.
@@ -231,6 +259,8 @@ pub(crate) struct Sphere {
     t: SphVal,
     cs: [SphVal; 3],
     os: [SphVal; 3],
+    /// The varying parameters' elements (eye space), per [`ParamSpec`].
+    params: Vec<Vec<SphVal>>,
 }
 
 enum Shape {
@@ -343,10 +373,13 @@ fn three(v: Option<Vec<f64>>, or: [f64; 3]) -> [f64; 3] {
 }
 
 /// The triangles of one face, with their corner values.
+#[allow(clippy::too_many_arguments)]
 fn face_tris(
     prim: &Primitive,
     cam: &Camera,
+    to_eye: &Matrix,
     normal_to_eye: &Matrix,
+    params: &[ParamSpec],
     face_index: usize,
     eye: &[[f64; 3]],
     pidx: &[usize],
@@ -408,6 +441,15 @@ fn face_tris(
         let cs = per(&|a| three(var_at(prim, "Cs", a), prim.attributes.color));
         let os = per(&|a| three(var_at(prim, "Os", a), prim.attributes.opacity));
         let st: [[Option<f64>; 2]; 3] = std::array::from_fn(|j| st_at(prim, &ats[j]));
+        let pvals: Vec<Vec<TriVal>> = params
+            .iter()
+            .map(|ps| {
+                let c: [Vec<f64>; 3] = std::array::from_fn(|j| param_value(prim, ps, &ats[j], to_eye));
+                (0..ps.count)
+                    .map(|e| tri_val(std::array::from_fn(|j| c[j].get(e).copied().unwrap_or(0.0))))
+                    .collect()
+            })
+            .collect();
         let s = tri_val(std::array::from_fn(|j| st[j][0].unwrap_or(0.0)));
         let t = tri_val(std::array::from_fn(|j| st[j][1].unwrap_or(0.0)));
         let normals: Option<[[f64; 3]; 3]> = {
@@ -442,9 +484,52 @@ fn face_tris(
             t,
             cs: cs.map(tri_val),
             os: os.map(tri_val),
+            params: pvals,
         });
     }
     out
+}
+
+/// A varying parameter's value at a triangle corner, by its variable's class,
+/// carried to eye space.
+fn param_value(prim: &Primitive, ps: &ParamSpec, at: &At, to_eye: &Matrix) -> Vec<f64> {
+    let v = var_at(prim, &ps.name, at).unwrap_or_default();
+    crate::transform(&ps.attrs, &v, to_eye)
+}
+
+/// A varying parameter's elements on a sphere: one value (a `uniform` variable),
+/// or bilinear over the four parametric corners, each carried to eye space.
+fn sphere_param(prim: &Primitive, ps: &ParamSpec, to_eye: &Matrix) -> Vec<SphVal> {
+    let Some(v) = prim.var(&ps.name) else {
+        return vec![SphVal::Const(0.0); ps.count];
+    };
+    let at = |i: usize| {
+        crate::transform(
+            &ps.attrs,
+            v.element(i).or_else(|| v.element(0)).unwrap_or_default(),
+            to_eye,
+        )
+    };
+    let get = |c: &[f64], e: usize| c.get(e).copied().unwrap_or(0.0);
+    match v.class {
+        Class::Constant | Class::Uniform => {
+            let c = at(0);
+            (0..ps.count).map(|e| SphVal::Const(get(&c, e))).collect()
+        }
+        _ => {
+            let c: [Vec<f64>; 4] = std::array::from_fn(at);
+            (0..ps.count)
+                .map(|e| {
+                    let k: [f64; 4] = std::array::from_fn(|i| get(&c[i], e));
+                    if k.iter().all(|&x| x == k[0]) {
+                        SphVal::Const(k[0])
+                    } else {
+                        SphVal::Bilinear(k)
+                    }
+                })
+                .collect()
+        }
+    }
 }
 
 /// A sphere's value of a primitive variable component (or the default).
@@ -470,12 +555,14 @@ fn sph_val(prim: &Primitive, name: &str, k: usize, or: SphVal) -> SphVal {
     }
 }
 
-/// Everything the rasterizer needs per primitive, computed once.
-pub(crate) fn prepare(scene: &Scene) -> Vec<Prepared> {
+/// Everything the rasterizer needs per primitive, computed once; `params`
+/// holds each primitive's varying parameters (by primitive index).
+pub(crate) fn prepare(scene: &Scene, params: &[Vec<ParamSpec>]) -> Vec<Prepared> {
     let cam = &scene.camera;
     let w2e = cam.world_to_camera;
     let mut out = Vec::new();
     for (index, prim) in scene.primitives.iter().enumerate() {
+        let specs = params.get(index).map_or(&[][..], Vec::as_slice);
         let object_to_eye = w2e.mul(&prim.object_to_world);
         let Some(eye_to_object) = object_to_eye.inverse() else {
             continue; // singular: flattened to nothing visible
@@ -531,6 +618,10 @@ pub(crate) fn prepare(scene: &Scene) -> Vec<Prepared> {
                     t,
                     cs: col("Cs", prim.attributes.color),
                     os: col("Os", prim.attributes.opacity),
+                    params: specs
+                        .iter()
+                        .map(|ps| sphere_param(prim, ps, &object_to_eye))
+                        .collect(),
                 }))
             }
             _ => {
@@ -544,7 +635,9 @@ pub(crate) fn prepare(scene: &Scene) -> Vec<Prepared> {
                     tris.extend(face_tris(
                         prim,
                         cam,
+                        &object_to_eye,
                         &normal_to_eye,
+                        specs,
                         face_index,
                         &eye,
                         &pidx,
@@ -640,6 +733,33 @@ fn fld(f: Field) -> Operand {
 }
 
 impl Out<'_> {
+    /// Where a value for `d` is computed as a single: `d` itself when it is
+    /// one, else float scratch slot `slot` (converted into `d` by [`Out::put`]).
+    fn stage(&self, d: Field, slot: u32) -> Field {
+        if d.fmt == Format::Float(F32) {
+            d
+        } else {
+            self.e.f.f(slot)
+        }
+    }
+    /// [`Out::stage`] for a 3-vector: the staging slots are dead once the
+    /// depth test ran.
+    fn stage3(&self, d: [Field; 3]) -> [Field; 3] {
+        [
+            self.stage(d[0], STAGE[0]),
+            self.stage(d[1], STAGE[1]),
+            self.stage(d[2], STAGE[2]),
+        ]
+    }
+    /// `d := v` from a single: a `mov` in the same format, else a `cvt`
+    /// (rounding to nearest, ties to even, and saturating).
+    fn put(&mut self, d: Field, v: Field) {
+        if d.fmt == v.fmt {
+            self.mov(d, v);
+        } else {
+            self.cvt(d, v);
+        }
+    }
     fn push(&mut self, i: Instr) {
         self.v.push(i);
     }
@@ -833,13 +953,14 @@ impl Out<'_> {
 impl<'e> Emitter<'e> {
     /// The stream that rasterizes prepared primitive `p` for the sample at
     /// offset `off` within each pixel, writing surface id `p.index + 1` and
-    /// the context groups `needs` where it is nearest.
+    /// the context groups of `target` (the primitive's instance layout) where
+    /// it is nearest.
     pub fn primitive(
         &'e self,
         p: &Prepared,
         cam: &Camera,
         off: (f64, f64),
-        needs: &Needs,
+        target: &Target,
     ) -> Vec<Instr> {
         let mut o = Out {
             e: self,
@@ -855,14 +976,14 @@ impl<'e> Emitter<'e> {
                         v: Vec::new(),
                         ok: true,
                     };
-                    one.tri(t, id, off, needs);
+                    one.tri(t, id, off, target);
                     if one.ok {
                         o.v.extend(one.v);
                     }
                 }
             }
             Shape::Sphere(s) => {
-                o.sphere(s, cam, id, off, needs);
+                o.sphere(s, cam, id, off, target);
             }
         }
         if o.ok { o.v } else { Vec::new() }
@@ -882,7 +1003,7 @@ impl Out<'_> {
         });
     }
 
-    fn tri(&mut self, t: &Tri, id: i64, off: (f64, f64), needs: &Needs) {
+    fn tri(&mut self, t: &Tri, id: i64, off: (f64, f64), tg: &Target) {
         let f = self.e.f;
         let persp = self.e.persp;
         self.push(Instr::EnAll);
@@ -938,57 +1059,104 @@ impl Out<'_> {
             }
             TriVal::Corners(c) => o.lin_to(d, comb(c)),
         };
-        let p_at = if needs.p {
-            Some(f.p)
-        } else if needs.i && persp {
-            Some(f.i)
-        } else {
-            None
+        // a value into `d` (any format): an immediate when it is constant,
+        // else computed as a single (in `d` or the staging slot) and put
+        let value = |o: &mut Out<'_>, d: Field, v: TriVal, times_z: bool| {
+            if let TriVal::Const(x) = v {
+                o.mov_imm(d, x);
+            } else {
+                let st = o.stage(d, T0);
+                attr(o, st, v, times_z);
+                o.put(d, st);
+            }
         };
-        if let Some(dst) = p_at {
-            attr(self, dst[0], t.p[0], true);
-            attr(self, dst[1], t.p[1], true);
-            self.mov(dst[2], z);
+        // P, and under perspective I = P
+        let p_dst = tg.p.or(if persp { tg.i } else { None });
+        if let Some(dst) = p_dst {
+            let st = self.stage3(dst);
+            attr(self, st[0], t.p[0], true);
+            attr(self, st[1], t.p[1], true);
+            self.mov(st[2], z);
+            if let (true, Some(_), Some(i)) = (persp, tg.p, tg.i) {
+                for k in 0..3 {
+                    self.put(i[k], st[k]);
+                }
+            }
+            for k in 0..3 {
+                self.put(dst[k], st[k]);
+            }
         }
-        if needs.i {
-            if persp {
-                if needs.p {
+        if let (false, Some(i)) = (persp, tg.i) {
+            self.mov_imm(i[0], 0.0);
+            self.mov_imm(i[1], 0.0);
+            self.put(i[2], z);
+        }
+        if let Some(n) = tg.n {
+            if t.n_varies {
+                // a normal is normalized per pixel, so 1/z's scale may stay
+                let st = self.stage3(n);
+                for k in 0..3 {
+                    attr(self, st[k], t.n[k], false);
+                }
+                self.normalize(st);
+                for k in 0..3 {
+                    self.put(n[k], st[k]);
+                }
+            } else {
+                for k in 0..3 {
+                    value(self, n[k], t.n[k], false);
+                }
+            }
+        }
+        if let Some(d) = tg.s {
+            value(self, d, t.s, true);
+        }
+        if let Some(d) = tg.t {
+            value(self, d, t.t, true);
+        }
+        for (dst, vals) in [(tg.cs, t.cs), (tg.os, t.os)] {
+            if let Some(dst) = dst {
+                for k in 0..3 {
+                    value(self, dst[k], vals[k], true);
+                }
+            }
+        }
+        // the varying parameters
+        for ((fields, is_unit), vals) in tg.params.iter().zip(&t.params) {
+            if *is_unit {
+                for (d, v) in fields.chunks(3).zip(vals.chunks(3)) {
+                    let (Ok(d3), Ok(v3)) = (<[Field; 3]>::try_from(d), <[TriVal; 3]>::try_from(v))
+                    else {
+                        for (d, v) in d.iter().zip(v) {
+                            value(self, *d, *v, true);
+                        }
+                        continue;
+                    };
+                    if let [TriVal::Const(a), TriVal::Const(b), TriVal::Const(c)] = v3 {
+                        for (d, x) in d3.iter().zip(unit([a, b, c])) {
+                            self.mov_imm(*d, x);
+                        }
+                        continue;
+                    }
+                    let st = self.stage3(d3);
                     for k in 0..3 {
-                        self.mov(f.i[k], f.p[k]);
+                        attr(self, st[k], v3[k], false);
+                    }
+                    self.normalize(st);
+                    for k in 0..3 {
+                        self.put(d3[k], st[k]);
                     }
                 }
             } else {
-                self.mov_imm(f.i[0], 0.0);
-                self.mov_imm(f.i[1], 0.0);
-                self.mov(f.i[2], z);
-            }
-        }
-        if needs.n {
-            // a normal is normalized per pixel, so 1/z's scale may stay
-            for k in 0..3 {
-                attr(self, f.n[k], t.n[k], false);
-            }
-            if t.n_varies {
-                self.normalize(f.n);
-            }
-        }
-        if needs.s {
-            attr(self, f.s, t.s, true);
-        }
-        if needs.t {
-            attr(self, f.t, t.t, true);
-        }
-        for (need, dst, vals) in [(needs.cs, f.cs, t.cs), (needs.os, f.os, t.os)] {
-            if need {
-                for k in 0..3 {
-                    attr(self, dst[k], vals[k], true);
+                for (d, v) in fields.iter().zip(vals) {
+                    value(self, *d, *v, true);
                 }
             }
         }
     }
 
     #[allow(clippy::too_many_lines)]
-    fn sphere(&mut self, s: &Sphere, cam: &Camera, id: i64, off: (f64, f64), needs: &Needs) {
+    fn sphere(&mut self, s: &Sphere, cam: &Camera, id: i64, off: (f64, f64), tg: &Target) {
         let f = self.e.f;
         let persp = self.e.persp;
         // the eye ray of the PE at screen (x, y): o + t·d, each linear in x, y
@@ -1106,55 +1274,76 @@ impl Out<'_> {
             }
         }
         self.depth_test(z, id);
-        // the context of the winners
-        let p_at = if needs.p {
-            Some(f.p)
-        } else if needs.i && persp {
-            Some(f.i)
-        } else {
-            None
-        };
-        if let Some(dst) = p_at {
+        // the context of the winners; P, and under perspective I = P − eye
+        let p_dst = tg.p.or(if persp { tg.i } else { None });
+        if let Some(dst) = p_dst {
+            let st = self.stage3(dst);
             for k in 0..3 {
-                self.affine_t(dst[k], o[k], z, d[k]);
+                self.affine_t(st[k], o[k], z, d[k]);
+            }
+            if let (true, Some(_), Some(i)) = (persp, tg.p, tg.i) {
+                for k in 0..3 {
+                    self.put(i[k], st[k]);
+                }
+            }
+            for k in 0..3 {
+                self.put(dst[k], st[k]);
             }
         }
-        if needs.i {
-            if persp {
-                if needs.p {
-                    for k in 0..3 {
-                        self.mov(f.i[k], f.p[k]);
+        if let (false, Some(i)) = (persp, tg.i) {
+            for (dst, dk) in i.iter().zip(d) {
+                let st = self.stage(*dst, T0);
+                self.affine_t(st, [0.0; 3], z, dk);
+                self.put(*dst, st);
+            }
+        }
+        if let Some(n) = tg.n {
+            // N = W·q = W·oo + t·W·dd
+            let (wo, wd) = (mlin(&s.w, &oo), mlin(&s.w, &dd));
+            let st = self.stage3(n);
+            for k in 0..3 {
+                self.affine_t(st[k], wo[k], z, wd[k]);
+            }
+            self.normalize(st);
+            for k in 0..3 {
+                self.put(n[k], st[k]);
+            }
+        }
+        // the parametric (u, v) when a value needs them
+        let mut wanted: Vec<(Field, SphVal)> = Vec::new();
+        if let Some(d) = tg.s {
+            wanted.push((d, s.s));
+        }
+        if let Some(d) = tg.t {
+            wanted.push((d, s.t));
+        }
+        for (dst, vals) in [(tg.cs, s.cs), (tg.os, s.os)] {
+            if let Some(dst) = dst {
+                wanted.extend(dst.into_iter().zip(vals));
+            }
+        }
+        // unit parameters are normalized as groups of 3
+        let mut groups: Vec<([Field; 3], [SphVal; 3])> = Vec::new();
+        for ((fields, is_unit), vals) in tg.params.iter().zip(&s.params) {
+            if *is_unit {
+                for (d, v) in fields.chunks(3).zip(vals.chunks(3)) {
+                    match (<[Field; 3]>::try_from(d), <[SphVal; 3]>::try_from(v)) {
+                        (Ok(d3), Ok(v3)) => groups.push((d3, v3)),
+                        _ => wanted.extend(d.iter().copied().zip(v.iter().copied())),
                     }
                 }
             } else {
-                for (dst, dk) in f.i.iter().zip(d) {
-                    self.affine_t(*dst, [0.0; 3], z, dk);
-                }
+                wanted.extend(fields.iter().copied().zip(vals.iter().copied()));
             }
         }
-        if needs.n {
-            // N = W·q = W·oo + t·W·dd
-            let (wo, wd) = (mlin(&s.w, &oo), mlin(&s.w, &dd));
-            for k in 0..3 {
-                self.affine_t(f.n[k], wo[k], z, wd[k]);
-            }
-            self.normalize(f.n);
-        }
-        // the parametric (u, v) when a value needs them
-        let groups: Vec<(bool, Vec<(Field, SphVal)>)> = vec![
-            (needs.s, vec![(f.s, s.s)]),
-            (needs.t, vec![(f.t, s.t)]),
-            (needs.cs, (0..3).map(|k| (f.cs[k], s.cs[k])).collect()),
-            (needs.os, (0..3).map(|k| (f.os[k], s.os[k])).collect()),
-        ];
-        let wanted: Vec<(Field, SphVal)> = groups
-            .into_iter()
-            .filter(|g| g.0)
-            .flat_map(|g| g.1)
+        let all: Vec<SphVal> = wanted
+            .iter()
+            .map(|w| w.1)
+            .chain(groups.iter().flat_map(|g| g.1))
             .collect();
-        let bilinear = wanted.iter().any(|w| matches!(w.1, SphVal::Bilinear(_)));
-        let need_u = bilinear || wanted.iter().any(|w| matches!(w.1, SphVal::U));
-        let need_v = bilinear || wanted.iter().any(|w| matches!(w.1, SphVal::V));
+        let bilinear = all.iter().any(|w| matches!(w, SphVal::Bilinear(_)));
+        let need_u = bilinear || all.iter().any(|w| matches!(w, SphVal::U));
+        let need_v = bilinear || all.iter().any(|w| matches!(w, SphVal::V));
         let (u, v) = (f.f(U), f.f(V));
         if need_u {
             let (qx, qy) = (f.f(QX), f.f(QY));
@@ -1181,21 +1370,46 @@ impl Out<'_> {
         if bilinear {
             self.bin(BinOp::Mul, uv, fld(u), fld(v));
         }
+        // one value into the single `d`
+        let elem = |o: &mut Out<'_>, d: Field, val: SphVal| match val {
+            SphVal::Const(x) => o.mov_imm(d, x),
+            SphVal::U => o.mov(d, u),
+            SphVal::V => o.mov(d, v),
+            SphVal::Bilinear([c0, c1, c2, c3]) => {
+                // c0 + u(c1 − c0) + v(c2 − c0) + uv(c0 − c1 − c2 + c3)
+                let tmp = o.e.f.f(TMP);
+                o.bin(BinOp::Mul, d, fld(u), imm(c1 - c0));
+                o.bin(BinOp::Mul, tmp, fld(v), imm(c2 - c0));
+                o.bin(BinOp::Add, d, fld(d), fld(tmp));
+                o.bin(BinOp::Mul, tmp, fld(uv), imm(c0 - c1 - c2 + c3));
+                o.bin(BinOp::Add, d, fld(d), fld(tmp));
+                o.bin(BinOp::Add, d, fld(d), imm(c0));
+            }
+        };
         for (dst, val) in wanted {
             match val {
                 SphVal::Const(x) => self.mov_imm(dst, x),
-                SphVal::U => self.mov(dst, u),
-                SphVal::V => self.mov(dst, v),
-                SphVal::Bilinear([c0, c1, c2, c3]) => {
-                    // c0 + u(c1 − c0) + v(c2 − c0) + uv(c0 − c1 − c2 + c3)
-                    let tmp = f.f(TMP);
-                    self.bin(BinOp::Mul, dst, fld(u), imm(c1 - c0));
-                    self.bin(BinOp::Mul, tmp, fld(v), imm(c2 - c0));
-                    self.bin(BinOp::Add, dst, fld(dst), fld(tmp));
-                    self.bin(BinOp::Mul, tmp, fld(uv), imm(c0 - c1 - c2 + c3));
-                    self.bin(BinOp::Add, dst, fld(dst), fld(tmp));
-                    self.bin(BinOp::Add, dst, fld(dst), imm(c0));
+                _ => {
+                    let st = self.stage(dst, T0);
+                    elem(self, st, val);
+                    self.put(dst, st);
                 }
+            }
+        }
+        for (d3, v3) in groups {
+            if let [SphVal::Const(a), SphVal::Const(b), SphVal::Const(c)] = v3 {
+                for (d, x) in d3.iter().zip(unit([a, b, c])) {
+                    self.mov_imm(*d, x);
+                }
+                continue;
+            }
+            let st = self.stage3(d3);
+            for k in 0..3 {
+                elem(self, st[k], v3[k]);
+            }
+            self.normalize(st);
+            for k in 0..3 {
+                self.put(d3[k], st[k]);
             }
         }
     }

@@ -423,3 +423,55 @@ fn nested_varying_ifs_with_a_varying_break_match_the_reference() {
         );
     }
 }
+
+// ---------- varying shader parameters ----------
+
+/// A scene's image against the reference, within `bound` off silhouettes.
+fn reference_case(file: &str, bound: u8, min_compared: usize) -> Frame {
+    let (scene, mut files) = fixture(file);
+    let frame = pipeline(&scene, &mut files);
+    let image = reference(&scene);
+    let (diff, compared, worst) = reference_diff(&image, &frame);
+    let (mean, top, dark) = brightness(&image);
+    eprintln!(
+        "{file}: max diff {diff}/255 (bound {bound}/255) over {compared} pixels (worst {worst:?}); \
+         reference mean {mean:.1}/255, brightest {top}/255, {dark} dark pixels"
+    );
+    assert!(compared > min_compared, "too few pixels compared: {compared}");
+    assert!(
+        diff <= bound,
+        "{file}: largest difference {diff}/255 at {worst:?}, bound {bound}/255"
+    );
+    assert!(top >= 100 && mean >= 15.0, "brightest {top}, mean {mean:.1}");
+    frame
+}
+
+#[test]
+fn varying_facevarying_uniform_and_vertex_parameters_match_the_reference() {
+    // a polygon with per-vertex `varying float Kd` and `varying color tint`, a
+    // PointsPolygons with a facevarying tint and a per-face Kd, a sphere with
+    // per-corner values (shaders/varying.pf `vmatte`)
+    let frame = reference_case("varying-params.rib", 2, 3000);
+    // the per-pixel values are really used: the image has strongly colored
+    // pixels of each primary (the tints), which one uniform tint cannot give
+    let mut seen = [false; 3];
+    for px in frame.rgb8.chunks(3) {
+        for (k, s) in seen.iter_mut().enumerate() {
+            let others = (0..3).filter(|&j| j != k).map(|j| px[j]).max().unwrap_or(0);
+            if px[k] > 60 && u16::from(px[k]) > 2 * u16::from(others) {
+                *s = true;
+            }
+        }
+    }
+    assert_eq!(seen, [true; 3], "red, green and blue tints all show");
+}
+
+#[test]
+fn a_per_vertex_unit_normal_parameter_matches_the_reference() {
+    // `bentmatte`'s `varying unit transform_as_normal fixed<16,15> bent[3]`:
+    // each corner carried to eye space on the host, interpolated and
+    // normalized per pixel, then stored in steps of 2^-15 (the reference rounds
+    // it to the same format); the lighting is float, so the float bound holds:
+    // a 2^-15 step moves N·L by at most √3·2^-15 ≪ 1/255
+    reference_case("bent-normals.rib", 2, 1500);
+}

@@ -214,14 +214,55 @@ fn per_vertex_colors_normals_and_st_match_the_reference() {
 }
 
 #[test]
-fn a_varying_shader_parameter_is_not_bound_yet() {
+fn a_varying_primitive_variable_for_a_uniform_parameter_is_e0734() {
+    // matte declares `float Kd` without a qualifier: uniform, as every shader
+    // parameter is unless declared `varying`
     let (scene, mut files) = scene_text(
         "Format 8 8 1\nWorldBegin\n  Surface \"matte\"\n  Polygon \"P\" [0 0 5  1 0 5  0 1 5] \"varying float Kd\" [1 0.5 0.2]\nWorldEnd\n",
     );
     let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
     assert_eq!(ds.len(), 1);
     assert_eq!(ds[0].code, "E0734");
-    assert!(ds[0].message.contains("`Kd`"), "{}", ds[0].message);
+    assert!(ds[0].message.contains("`Kd` must be uniform"), "{}", ds[0].message);
+    assert!(ds[0].message.contains("without a qualifier"), "{}", ds[0].message);
+    assert!(
+        ds[0].help.as_deref().is_some_and(|h| h.contains("declare it `varying`")),
+        "{:?}",
+        ds[0].help
+    );
+    assert!(ds[0].primary.is_some());
+}
+
+#[test]
+fn a_parameter_the_shader_needs_uniform_says_why() {
+    // loopmatte's Kd bounds a uniform loop: declared varying, the shader
+    // would not check, and the diagnostic says so
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenes/shaders");
+    let mut shaders = Shaders::new();
+    shaders.add_dir(&dir);
+    shaders.add_standard();
+    let (scene, mut files) = scene_text(
+        "Format 8 8 1\nWorldBegin\n  Surface \"loopmatte\"\n  Polygon \"P\" [0 0 5  1 0 5  0 1 5] \"vertex float Kd\" [1 2 3]\nWorldEnd\n",
+    );
+    let ds = render(&scene, &shaders, &pixelflow(), &mut files).expect_err("must fail");
+    assert_eq!(ds[0].code, "E0734");
+    let note = ds[0].notes.join(" ");
+    assert!(note.contains("would not check"), "{note}");
+    assert!(note.contains("loop"), "{note}");
+}
+
+#[test]
+fn a_varying_parameter_with_the_wrong_count_is_e0732() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenes/shaders");
+    let mut shaders = Shaders::new();
+    shaders.add_dir(&dir);
+    shaders.add_standard();
+    let (scene, mut files) = scene_text(
+        "Format 8 8 1\nWorldBegin\n  Surface \"vmatte\"\n  Polygon \"P\" [0 0 5  1 0 5  0 1 5] \"varying float tint\" [1 2 3]\nWorldEnd\n",
+    );
+    let ds = render(&scene, &shaders, &pixelflow(), &mut files).expect_err("must fail");
+    assert_eq!(ds[0].code, "E0732");
+    assert!(ds[0].message.contains("`tint`"), "{}", ds[0].message);
 }
 
 #[test]
@@ -407,12 +448,15 @@ fn rasterizing_beyond_pixel_memory_is_out_of_memory() {
         "Format 8 8 1\nWorldBegin\n  Surface \"constant\"\n  Sphere 1 -1 1 360\nWorldEnd\n",
     );
     let mut preset = pixelflow();
-    // room for the constant shader and the G-buffer, not for the rasterizer's scratch
+    // room for the constant shader and its G-buffer, not for the rasterizer's
+    // scratch: the surface id and match flag (33 bits), constant's Cs, Os, Ci,
+    // Oi as singles (384), then from bit 448 the z-buffer, flags, a 64-bit
+    // field and 22 singles: 448 + 32 + 32 + 64 + 704 = 1280
     preset.apply_override("mem_bits=1200").expect("override");
     let ds = render(&scene, &Shaders::standard(), &preset, &mut files).expect_err("must fail");
     assert_eq!(ds[0].code, "E0601");
     assert!(
-        ds[0].message.contains("rasterizing needs 1664 bits"),
+        ds[0].message.contains("rasterizing needs 1280 bits"),
         "{}",
         ds[0].message
     );
