@@ -475,3 +475,36 @@ fn a_per_vertex_unit_normal_parameter_matches_the_reference() {
     // a 2^-15 step moves N·L by at most √3·2^-15 ≪ 1/255
     reference_case("bent-normals.rib", 2, 1500);
 }
+
+// ---------- a shader's own G-buffer formats ----------
+
+#[test]
+fn a_fixed_point_context_matches_the_reference_and_takes_less_memory() {
+    // narrowmatte declares px_rc_n as fixed<16,15> and Cs, Os, Ci, Oi as
+    // unsigned fixed<16,15>; the rasterizer converts into them (round to
+    // nearest, saturate). The error it adds to float matte's: each color and
+    // opacity within 2^-16, the normal's components within 2^-16 (so the
+    // renormalized normal within √3·2^-16, N·L within 2√3·2^-16), the stored
+    // Ci within 2^-16; with light sums up to `cl` and Cs·Os ≤ 1:
+    let q = 2f64.powi(-16);
+    let cl: f64 = fixed_scene_light_colors().iter().sum();
+    let d = 2.0 * q * cl + 2.0 * 3f64.sqrt() * q * cl + q;
+    let bound = 2 + (255.0 * d).floor() as u8;
+    assert_eq!(bound, 2, "the fixed context adds less than 1/255");
+    let narrow = reference_case("narrow-matte.rib", bound, 4000);
+    // the same scene with float matte: the narrow G-buffer needs fewer bits
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenes/narrow-matte.rib"),
+    )
+    .expect("fixture reads")
+    .replace("\"narrowmatte\"", "\"matte\"");
+    let (fscene, mut ffiles) = scene_text(&text);
+    let float = pipeline(&fscene, &mut ffiles);
+    eprintln!(
+        "peak bits: narrowmatte {}, matte {}",
+        narrow.stats.peak_bits, float.stats.peak_bits
+    );
+    // the G-buffer shrinks by 672 − 435 = 237 bits; the rasterizer's scratch
+    // starts at the next multiple of 64 after it, so the peak falls by 256
+    assert_eq!(float.stats.peak_bits - narrow.stats.peak_bits, 256);
+}
