@@ -252,20 +252,62 @@ impl std::fmt::Debug for RenderOptions {
 /// primitive, primitive index + 1 otherwise; a scene cannot hold 2³²
 /// primitives in memory).
 const SURFACE_ID_BITS: u32 = 32;
-/// The one-bit match flag the selection compares into, after the surface id.
-const MATCH_AT: u32 = SURFACE_ID_BITS;
 /// Where every surface instance's part of the G-buffer (the union keyed by
-/// surface id) starts: after the surface id and the match flag.
-pub const GBUFFER_BASE: u32 = MATCH_AT + 1;
+/// surface id) starts: after the surface id.
+pub const GBUFFER_BASE: u32 = SURFACE_ID_BITS;
 
-/// A layout with only the G-buffer's fixed part: the surface id and the match
-/// flag, reserved.
+/// A layout with only the G-buffer's fixed part: the surface id, reserved.
 fn header_layout() -> ContextLayout {
     let mut l = ContextLayout::default();
     l.reserved
         .push((0, SURFACE_ID_BITS, "surface id".to_string()));
-    l.reserved.push((MATCH_AT, 1, "surface match".to_string()));
     l
+}
+
+/// Places groups of fields `(is parameter, name, element format, elements)`
+/// from [`GBUFFER_BASE`] the way the simulator runs fastest (`docs/performance.md`):
+/// fields of 32 bits or more at multiples of 32, in order, then the narrower
+/// ones first-fit into 32-bit words, so none straddles a word.
+#[allow(clippy::type_complexity)]
+fn place_fields(
+    groups: &[(bool, String, pfman_codegen::value::Base, usize)],
+) -> Vec<(bool, String, pfman_codegen::value::Base, Vec<Field>)> {
+    let mut at = GBUFFER_BASE.div_ceil(32) * 32;
+    let mut out: Vec<(bool, String, pfman_codegen::value::Base, Vec<Field>)> = groups
+        .iter()
+        .map(|(p, n, b, _)| (*p, n.clone(), *b, Vec::new()))
+        .collect();
+    for (g, (_, _, base, n)) in groups.iter().enumerate() {
+        let w = base.width();
+        if w >= 32 {
+            for _ in 0..*n {
+                out[g].3.push(Field::new(at, base.format()));
+                at += w.div_ceil(32) * 32;
+            }
+        }
+    }
+    // open words: (start, bits used)
+    let mut words: Vec<(u32, u32)> = Vec::new();
+    for (g, (_, _, base, n)) in groups.iter().enumerate() {
+        let w = base.width();
+        if w >= 32 {
+            continue;
+        }
+        for _ in 0..*n {
+            let slot = match words.iter_mut().find(|(_, used)| used + w <= 32) {
+                Some(word) => word,
+                None => {
+                    words.push((at, 0));
+                    at += 32;
+                    let last = words.len() - 1;
+                    &mut words[last]
+                }
+            };
+            out[g].3.push(Field::new(slot.0 + slot.1, base.format()));
+            slot.1 += w;
+        }
+    }
+    out
 }
 
 /// The surface-id field.
@@ -309,16 +351,7 @@ fn instance_layout(
     keep: &dyn Fn(&str) -> bool,
 ) -> ContextLayout {
     let mut l = header_layout();
-    let mut at = GBUFFER_BASE;
-    let mut place = |base: pfman_codegen::value::Base, n: usize| -> Vec<Field> {
-        (0..n)
-            .map(|_| {
-                let f = Field::new(at, base.format());
-                at += f.width;
-                f
-            })
-            .collect()
-    };
+    let mut groups: Vec<(bool, String, pfman_codegen::value::Base, usize)> = Vec::new();
     for (name, n) in pfman_codegen::layout::STANDARD_FIELDS {
         if !keep(name) {
             continue;
@@ -327,12 +360,17 @@ fn instance_layout(
             .and_then(|s| s.params.iter().find(|p| p.is_rc && p.name == *name))
             .and_then(|p| pfman_codegen::value::base_of(p.ty.base))
             .unwrap_or(pfman_codegen::value::Base::Float);
-        l.fields
-            .insert((*name).to_string(), place(declared, *n as usize));
+        groups.push((false, (*name).to_string(), declared, *n as usize));
     }
     for v in varying {
-        l.params
-            .insert(v.spec.name.clone(), place(v.base, v.spec.count));
+        groups.push((true, v.spec.name.clone(), v.base, v.spec.count));
+    }
+    for (is_param, name, _, fs) in place_fields(&groups) {
+        if is_param {
+            l.params.insert(name, fs);
+        } else {
+            l.fields.insert(name, fs);
+        }
     }
     l
 }
@@ -842,7 +880,8 @@ fn shade_region(
     // `sums` holds this region's pixels, row-major
     let width = (x1 - x0) as usize;
     let id_field = c.fields.id;
-    let match_field = Field::flag(MATCH_AT);
+    // the selection's compare goes into the rasterizer's scratch (dead by now)
+    let match_field = c.fields.match_flag();
     let mut region = Region::new(c.preset, (i64::from(x0), i64::from(y0)));
     let shade_opts = RunOptions {
         debug_pe: c.debug.and_then(|(x, y)| region.pe_index(x - x0, y - y0)),

@@ -181,6 +181,11 @@ impl Fields {
     fn f(&self, k: u32) -> Field {
         Field::float(self.floats + 32 * k, F32)
     }
+    /// A one-bit scratch field the selection of an instance's pixels may use
+    /// once rasterization is done.
+    pub fn match_flag(&self) -> Field {
+        self.flag(FL)
+    }
     fn flag(&self, k: u32) -> Field {
         debug_assert!(k < NFLAG);
         Field::flag(self.flags + k)

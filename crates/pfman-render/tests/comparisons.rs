@@ -504,7 +504,11 @@ fn a_fixed_point_context_matches_the_reference_and_takes_less_memory() {
         "peak bits: narrowmatte {}, matte {}",
         narrow.stats.peak_bits, float.stats.peak_bits
     );
-    // the G-buffer shrinks by 672 − 435 = 237 bits; the rasterizer's scratch
-    // starts at the next multiple of 64 after it, so the peak falls by 256
-    assert_eq!(float.stats.peak_bits - narrow.stats.peak_bits, 256);
+    // after the 32-bit surface id, matte's part of the G-buffer is 7 groups of
+    // 3 singles (P, N, I, Cs, Os, Ci, Oi: 672 bits, to bit 704); narrowmatte's
+    // is P and I as singles (192) and its 15 fixed fields (3 of 17 bits, 12 of
+    // 16) packed so none straddles a 32-bit word: 9 words, 288 bits, to bit
+    // 512. The rasterizer's scratch starts at the next multiple of 64 and is
+    // the peak: it falls by 704 − 512 = 192 bits
+    assert_eq!(float.stats.peak_bits - narrow.stats.peak_bits, 192);
 }

@@ -449,9 +449,9 @@ fn rasterizing_beyond_pixel_memory_is_out_of_memory() {
     );
     let mut preset = pixelflow();
     // room for the constant shader and its G-buffer, not for the rasterizer's
-    // scratch: the surface id and match flag (33 bits), constant's Cs, Os, Ci,
-    // Oi as singles (384), then from bit 448 the z-buffer, flags, a 64-bit
-    // field and 22 singles: 448 + 32 + 32 + 64 + 704 = 1280
+    // scratch: the surface id (32 bits), constant's Cs, Os, Ci, Oi as
+    // singles (384), then from bit 448 the z-buffer, flags, a 64-bit field and
+    // 22 singles: 448 + 32 + 32 + 64 + 704 = 1280
     preset.apply_override("mem_bits=1200").expect("override");
     let ds = render(&scene, &Shaders::standard(), &preset, &mut files).expect_err("must fail");
     assert_eq!(ds[0].code, "E0601");
