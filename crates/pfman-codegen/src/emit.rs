@@ -2231,7 +2231,10 @@ impl<'u> Em<'u> {
                     None
                 };
                 if let Some(fs) = pixel.filter(|_| vals.is_empty()) {
-                    let fb = fs.first().and_then(|f| Base::of_format(f.fmt)).unwrap_or(pb);
+                    let fb = fs
+                        .first()
+                        .and_then(|f| Base::of_format(f.fmt))
+                        .unwrap_or(pb);
                     let q = fd.inf.local_type(l).map_or(ps.qual, |t| t.1);
                     if fs.len() != n || q == Qual::Uniform {
                         return Err(self.err(

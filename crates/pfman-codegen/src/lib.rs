@@ -26,7 +26,9 @@
 //!   diagnostic.
 //! - [`ContextLayout`]: where the G-buffer keeps each `px_rc_*` field and in which
 //!   format (`ContextLayout::standard()`: 23 singles from bit 0), plus reserved
-//!   ranges (surface id, depth…).
+//!   ranges (surface id, depth…), and `params`: parameters of the root read from
+//!   pixel fields (a varying value the pipeline wrote per pixel) before the
+//!   uniform values.
 //! - [`UniformArgs`]: parameter values by name (flattened elements); defaults fill
 //!   the rest.
 //! - [`check_memory`]`(db, program, preset)`: E0601 for every shading function that

@@ -10,7 +10,8 @@ pub const UNDECLARED_PARAMETER: &str = "E0731";
 pub const BAD_VALUE: &str = "E0732";
 /// A surface shader named where a light is wanted, or the reverse.
 pub const WRONG_KIND: &str = "E0733";
-/// A primitive variable the pipeline does not bind yet (not `constant`).
+/// A primitive variable that varies over the primitive names a parameter the
+/// shader has uniform (declared `uniform`, or with no qualifier).
 pub const VARYING_PRIMVAR: &str = "E0734";
 
 /// Every code this crate can emit.

@@ -25,9 +25,15 @@
 //! described in `docs/pipeline.md`. Spheres (with their z and angle cuts) and
 //! polygons (triangle fans with the tie rule) are rasterized, with per-vertex
 //! `Cs`, `Os`, `N`, `st`, `s`, `t` interpolated perspective-correctly by their
-//! class; only the context groups an instance's stream reads are written. A
-//! non-constant primitive variable naming a shader parameter is not bound yet
-//! (E0734).
+//! class. The G-buffer is a union keyed by surface id: after the 32-bit id
+//! (bit 0), each surface instance has its own layout from [`GBUFFER_BASE`] —
+//! the context groups its stream touches, in the formats its shader declares,
+//! and its *varying parameters* (a primitive variable that varies over the
+//! primitive and names a `varying` shader parameter, interpolated like the
+//! context and read by the stream in place, `ContextLayout::params`). The
+//! rasterizer writes only the groups the stream reads, converting with `cvt`
+//! into fixed fields. A varying variable for a parameter the shader has
+//! uniform is E0734.
 //!
 //! # Invariants
 //! Nothing panics on a scene or a shader: every problem is a coded diagnostic.
@@ -479,6 +485,7 @@ pub fn render_with(
     // groups its stream touches, the second has only those
     let mut instances: Vec<Option<Instance>> = Vec::new();
     let mut gbuffer_end = GBUFFER_BASE;
+    #[allow(clippy::result_large_err)] // one diagnostic per emission, on the error path
     for (sa, vp) in surface_args.iter().zip(&varying) {
         let Some((name, args, lids)) = sa else {
             instances.push(None);
@@ -1297,10 +1304,7 @@ impl Binder<'_> {
             .signature()
             .map(|s| s.params.clone())
             .unwrap_or_default();
-        let one_face = !matches!(
-            prim.geometry,
-            pfman_scene::Geometry::PointsPolygons { .. }
-        );
+        let one_face = !matches!(prim.geometry, pfman_scene::Geometry::PointsPolygons { .. });
         let mut varying = Vec::new();
         let mut errors = Vec::new();
         for (pi, p) in params.iter().enumerate().filter(|(_, p)| !p.is_rc) {
@@ -1372,12 +1376,7 @@ impl Binder<'_> {
     /// is declared `uniform` or without a qualifier (shader parameters default
     /// to uniform), and what the semantic model reports when the parameter is
     /// taken as varying (a use that needs it uniform), if anything.
-    fn must_be_uniform(
-        &self,
-        sref: &ShaderRef,
-        pi: usize,
-        v: &pfman_scene::PrimVar,
-    ) -> Diagnostic {
+    fn must_be_uniform(&self, sref: &ShaderRef, pi: usize, v: &pfman_scene::PrimVar) -> Diagnostic {
         let name = &v.param.name;
         let mut written = None;
         let mut blocked = None;
@@ -1398,8 +1397,8 @@ impl Binder<'_> {
                 if let Some(x) = vsig.params.get_mut(pi) {
                     x.qual = pfman_hir::ty::Qual::Varying;
                 }
-                let before = pfman_hir::infer::infer_body(&body, &env, sig);
-                let after = pfman_hir::infer::infer_body(&vbody, &env, &vsig);
+                let before = pfman_hir::infer::infer_body(body, env, sig);
+                let after = pfman_hir::infer::infer_body(&vbody, env, &vsig);
                 blocked = after
                     .diagnostics
                     .iter()
@@ -1432,9 +1431,9 @@ impl Binder<'_> {
             Some(why) => d
                 .with_note(format!("declared `varying`, the shader would not check: {why}"))
                 .with_help("give one value (in the Surface parameter list or as a `constant` variable), or change the shader so the parameter need not be uniform"),
-            None => d.with_help(format!(
-                "declare it `varying` in the shader to take per-pixel values, or give one value (in the Surface parameter list or as a `constant` variable)"
-            )),
+            None => d.with_help(
+                "declare it `varying` in the shader to take per-pixel values, or give one value (in the Surface parameter list or as a `constant` variable)",
+            ),
         };
         d
     }

@@ -83,9 +83,8 @@ pub(crate) struct Target {
 impl Target {
     /// The groups of a context layout (`ctx` gives a name's element fields).
     pub fn of(ctx: impl Fn(&str) -> Option<Vec<Field>>) -> Target {
-        let three = |n: &str| {
-            ctx(n).and_then(|v| (v.len() == 3).then(|| std::array::from_fn(|k| v[k])))
-        };
+        let three =
+            |n: &str| ctx(n).and_then(|v| (v.len() == 3).then(|| std::array::from_fn(|k| v[k])));
         let one = |n: &str| ctx(n).and_then(|v| v.first().copied());
         Target {
             p: three("px_rc_p"),
@@ -449,7 +448,8 @@ fn face_tris(
         let pvals: Vec<Vec<TriVal>> = params
             .iter()
             .map(|ps| {
-                let c: [Vec<f64>; 3] = std::array::from_fn(|j| param_value(prim, ps, &ats[j], to_eye));
+                let c: [Vec<f64>; 3] =
+                    std::array::from_fn(|j| param_value(prim, ps, &ats[j], to_eye));
                 (0..ps.count)
                     .map(|e| tri_val(std::array::from_fn(|j| c[j].get(e).copied().unwrap_or(0.0))))
                     .collect()
@@ -1100,16 +1100,16 @@ impl Out<'_> {
             if t.n_varies {
                 // a normal is normalized per pixel, so 1/z's scale may stay
                 let st = self.stage3(n);
-                for k in 0..3 {
-                    attr(self, st[k], t.n[k], false);
+                for (d, v) in st.iter().zip(t.n) {
+                    attr(self, *d, v, false);
                 }
                 self.normalize(st);
-                for k in 0..3 {
-                    self.put(n[k], st[k]);
+                for (d, v) in n.iter().zip(st) {
+                    self.put(*d, v);
                 }
             } else {
-                for k in 0..3 {
-                    value(self, n[k], t.n[k], false);
+                for (d, v) in n.iter().zip(t.n) {
+                    value(self, *d, v, false);
                 }
             }
         }

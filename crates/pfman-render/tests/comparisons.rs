@@ -437,12 +437,18 @@ fn reference_case(file: &str, bound: u8, min_compared: usize) -> Frame {
         "{file}: max diff {diff}/255 (bound {bound}/255) over {compared} pixels (worst {worst:?}); \
          reference mean {mean:.1}/255, brightest {top}/255, {dark} dark pixels"
     );
-    assert!(compared > min_compared, "too few pixels compared: {compared}");
+    assert!(
+        compared > min_compared,
+        "too few pixels compared: {compared}"
+    );
     assert!(
         diff <= bound,
         "{file}: largest difference {diff}/255 at {worst:?}, bound {bound}/255"
     );
-    assert!(top >= 100 && mean >= 15.0, "brightest {top}, mean {mean:.1}");
+    assert!(
+        top >= 100 && mean >= 15.0,
+        "brightest {top}, mean {mean:.1}"
+    );
     frame
 }
 

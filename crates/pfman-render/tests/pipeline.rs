@@ -223,10 +223,21 @@ fn a_varying_primitive_variable_for_a_uniform_parameter_is_e0734() {
     let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
     assert_eq!(ds.len(), 1);
     assert_eq!(ds[0].code, "E0734");
-    assert!(ds[0].message.contains("`Kd` must be uniform"), "{}", ds[0].message);
-    assert!(ds[0].message.contains("without a qualifier"), "{}", ds[0].message);
     assert!(
-        ds[0].help.as_deref().is_some_and(|h| h.contains("declare it `varying`")),
+        ds[0].message.contains("`Kd` must be uniform"),
+        "{}",
+        ds[0].message
+    );
+    assert!(
+        ds[0].message.contains("without a qualifier"),
+        "{}",
+        ds[0].message
+    );
+    assert!(
+        ds[0]
+            .help
+            .as_deref()
+            .is_some_and(|h| h.contains("declare it `varying`")),
         "{:?}",
         ds[0].help
     );
@@ -237,7 +248,8 @@ fn a_varying_primitive_variable_for_a_uniform_parameter_is_e0734() {
 fn a_parameter_the_shader_needs_uniform_says_why() {
     // loopmatte's Kd bounds a uniform loop: declared varying, the shader
     // would not check, and the diagnostic says so
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenes/shaders");
+    let dir =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenes/shaders");
     let mut shaders = Shaders::new();
     shaders.add_dir(&dir);
     shaders.add_standard();
@@ -253,7 +265,8 @@ fn a_parameter_the_shader_needs_uniform_says_why() {
 
 #[test]
 fn a_varying_parameter_with_the_wrong_count_is_e0732() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenes/shaders");
+    let dir =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenes/shaders");
     let mut shaders = Shaders::new();
     shaders.add_dir(&dir);
     shaders.add_standard();
