@@ -423,3 +423,98 @@ fn nested_varying_ifs_with_a_varying_break_match_the_reference() {
         );
     }
 }
+
+// ---------- varying shader parameters ----------
+
+/// A scene's image against the reference, within `bound` off silhouettes.
+fn reference_case(file: &str, bound: u8, min_compared: usize) -> Frame {
+    let (scene, mut files) = fixture(file);
+    let frame = pipeline(&scene, &mut files);
+    let image = reference(&scene);
+    let (diff, compared, worst) = reference_diff(&image, &frame);
+    let (mean, top, dark) = brightness(&image);
+    eprintln!(
+        "{file}: max diff {diff}/255 (bound {bound}/255) over {compared} pixels (worst {worst:?}); \
+         reference mean {mean:.1}/255, brightest {top}/255, {dark} dark pixels"
+    );
+    assert!(
+        compared > min_compared,
+        "too few pixels compared: {compared}"
+    );
+    assert!(
+        diff <= bound,
+        "{file}: largest difference {diff}/255 at {worst:?}, bound {bound}/255"
+    );
+    assert!(
+        top >= 100 && mean >= 15.0,
+        "brightest {top}, mean {mean:.1}"
+    );
+    frame
+}
+
+#[test]
+fn varying_facevarying_uniform_and_vertex_parameters_match_the_reference() {
+    // a polygon with per-vertex `varying float Kd` and `varying color tint`, a
+    // PointsPolygons with a facevarying tint and a per-face Kd, a sphere with
+    // per-corner values (shaders/varying.pf `vmatte`)
+    let frame = reference_case("varying-params.rib", 2, 3000);
+    // the per-pixel values are really used: the image has strongly colored
+    // pixels of each primary (the tints), which one uniform tint cannot give
+    let mut seen = [false; 3];
+    for px in frame.rgb8.chunks(3) {
+        for (k, s) in seen.iter_mut().enumerate() {
+            let others = (0..3).filter(|&j| j != k).map(|j| px[j]).max().unwrap_or(0);
+            if px[k] > 60 && u16::from(px[k]) > 2 * u16::from(others) {
+                *s = true;
+            }
+        }
+    }
+    assert_eq!(seen, [true; 3], "red, green and blue tints all show");
+}
+
+#[test]
+fn a_per_vertex_unit_normal_parameter_matches_the_reference() {
+    // `bentmatte`'s `varying unit transform_as_normal fixed<16,15> bent[3]`:
+    // each corner carried to eye space on the host, interpolated and
+    // normalized per pixel, then stored in steps of 2^-15 (the reference rounds
+    // it to the same format); the lighting is float, so the float bound holds:
+    // a 2^-15 step moves N·L by at most √3·2^-15 ≪ 1/255
+    reference_case("bent-normals.rib", 2, 1500);
+}
+
+// ---------- a shader's own G-buffer formats ----------
+
+#[test]
+fn a_fixed_point_context_matches_the_reference_and_takes_less_memory() {
+    // narrowmatte declares px_rc_n as fixed<16,15> and Cs, Os, Ci, Oi as
+    // unsigned fixed<16,15>; the rasterizer converts into them (round to
+    // nearest, saturate). The error it adds to float matte's: each color and
+    // opacity within 2^-16, the normal's components within 2^-16 (so the
+    // renormalized normal within √3·2^-16, N·L within 2√3·2^-16), the stored
+    // Ci within 2^-16; with light sums up to `cl` and Cs·Os ≤ 1:
+    let q = 2f64.powi(-16);
+    let cl: f64 = fixed_scene_light_colors().iter().sum();
+    let d = 2.0 * q * cl + 2.0 * 3f64.sqrt() * q * cl + q;
+    let bound = 2 + (255.0 * d).floor() as u8;
+    assert_eq!(bound, 2, "the fixed context adds less than 1/255");
+    let narrow = reference_case("narrow-matte.rib", bound, 4000);
+    // the same scene with float matte: the narrow G-buffer needs fewer bits
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenes/narrow-matte.rib"),
+    )
+    .expect("fixture reads")
+    .replace("\"narrowmatte\"", "\"matte\"");
+    let (fscene, mut ffiles) = scene_text(&text);
+    let float = pipeline(&fscene, &mut ffiles);
+    eprintln!(
+        "peak bits: narrowmatte {}, matte {}",
+        narrow.stats.peak_bits, float.stats.peak_bits
+    );
+    // after the 32-bit surface id, matte's part of the G-buffer is 7 groups of
+    // 3 singles (P, N, I, Cs, Os, Ci, Oi: 672 bits, to bit 704); narrowmatte's
+    // is P and I as singles (192) and its 15 fixed fields (3 of 17 bits, 12 of
+    // 16) packed so none straddles a 32-bit word: 9 words, 288 bits, to bit
+    // 512. The rasterizer's scratch starts at the next multiple of 64 and is
+    // the peak: it falls by 704 − 512 = 192 bits
+    assert_eq!(float.stats.peak_bits - narrow.stats.peak_bits, 192);
+}
