@@ -153,7 +153,7 @@ pub fn fields_mut(i: &mut Instr, f: &mut impl FnMut(&mut Field)) {
             }
         }
         Instr::Store { a, .. } => f(a),
-        Instr::EnAll | Instr::Any => {}
+        Instr::EnAll | Instr::Any | Instr::SkipNone { .. } => {}
     }
 }
 

@@ -585,6 +585,8 @@ enum K {
     Str,
     /// a channel name
     Chan,
+    /// an instruction count: a plain integer immediate `#N`
+    N,
 }
 
 fn signature(m: &str) -> Option<(&'static [K], Option<K>)> {
@@ -599,6 +601,7 @@ fn signature(m: &str) -> Option<(&'static [K], Option<K>)> {
         "quad" => (&[F, I, I, I, I, I, I], None),
         "en.and" | "en.save" | "en.restore" | "en.else" => (&[F], None),
         "en.all" | "any" => (&[], None),
+        "skip.none" => (&[N], None),
         "out" => (&[Chan, F], Some(F)),
         "print" => (&[Str], Some(F)),
         "load" => (&[F, B], None),
@@ -644,6 +647,7 @@ pub const MNEMONICS: &[&str] = &[
     "en.else",
     "en.all",
     "any",
+    "skip.none",
     "out",
     "print",
     "load",
@@ -659,6 +663,7 @@ fn kind_name(k: K) -> &'static str {
         K::B => "a backing-store field b[addr:width]",
         K::Str => "a string",
         K::Chan => "a channel name",
+        K::N => "an instruction count #N",
     }
 }
 
@@ -670,6 +675,7 @@ enum Lowered {
     B(BackingField),
     Str(String),
     Chan(String),
+    N(u32),
 }
 
 /// Lowers a parsed program to a stream: resolves labels, checks mnemonics, operand
@@ -901,6 +907,16 @@ fn lower_operand(
             SynOperand::Name(s) => Ok(Lowered::Chan(s.clone())),
             _ => Err(wrong(op)),
         },
+        K::N => match op {
+            SynOperand::Imm(Imm {
+                value: ImmValue::Int(v),
+                fmt: None,
+            }) => u32::try_from(*v)
+                .map(Lowered::N)
+                .map_err(|_| format!("instruction count {v} is not a count 0..=4294967295")),
+            SynOperand::Imm(_) => Err("an instruction count is a plain integer like #12".into()),
+            _ => Err(wrong(op)),
+        },
     }
 }
 
@@ -1027,6 +1043,10 @@ fn build(m: &str, ops: &[Lowered]) -> Option<Instr> {
         "en.else" => flag(|f| Instr::EnElse { f }),
         "en.all" => ops.is_empty().then_some(Instr::EnAll),
         "any" => ops.is_empty().then_some(Instr::Any),
+        "skip.none" => match ops {
+            [L::N(n)] => Some(Instr::SkipNone { n: *n }),
+            _ => None,
+        },
         "out" => match ops {
             [L::Chan(name), rest @ ..] => Some(Instr::Out {
                 name: name.clone(),
@@ -1209,6 +1229,7 @@ pub fn instr_text(i: &Instr) -> String {
             vec![field_text(f)]
         }
         Instr::EnAll | Instr::Any => vec![],
+        Instr::SkipNone { n } => vec![format!("#{n}")],
         Instr::Out { name, fields } => std::iter::once(name.clone())
             .chain(fields.iter().map(field_text))
             .collect(),

@@ -5,7 +5,8 @@ pub use crate::asm::{
     E_ARITY, E_CHAR, E_KIND, E_LABEL, E_MNEMONIC, E_NUMBER, E_SYNTAX, E_UNDEFINED,
 };
 pub use crate::validate::{
-    E_BACKING, E_BAD_FORMAT, E_CLOBBER, E_ENABLE, E_FMT_MISMATCH, E_IMM, E_WIDTH, E_WIDTH_FMT,
+    E_BACKING, E_BAD_FORMAT, E_CLOBBER, E_ENABLE, E_FMT_MISMATCH, E_IMM, E_SKIP, E_WIDTH,
+    E_WIDTH_FMT,
 };
 
 /// `pfman run`: the stream file cannot be read.
@@ -36,6 +37,7 @@ pub const DIAGNOSTIC_CODES: &[&str] = &[
     E_BACKING,
     E_ARITY,
     E_KIND,
+    E_SKIP,
     E_READ,
     E_PRESET,
     E_ARG,

@@ -141,7 +141,8 @@ pub fn cost(instr: &Instr, preset: &Preset) -> u64 {
         | Instr::EnRestore { .. }
         | Instr::EnElse { .. }
         | Instr::EnAll => 1,
-        Instr::Any => 4,
+        // the host asks the array's `any` OR and decides: the `any` latency
+        Instr::Any | Instr::SkipNone { .. } => 4,
         Instr::Out { .. } | Instr::Print { .. } => 0,
         Instr::Load { src, .. } => 8 * cdiv(src.width as u64, w),
         Instr::Store { dst, .. } => 8 * cdiv(dst.width as u64, w),
@@ -198,6 +199,7 @@ pub fn class_of(instr: &Instr) -> &'static str {
         | Instr::EnElse { .. }
         | Instr::EnAll => "enable",
         Instr::Any => "any",
+        Instr::SkipNone { .. } => "skip",
         Instr::Out { .. } | Instr::Print { .. } => "free",
         Instr::Load { .. } | Instr::Store { .. } => "backing",
     }

@@ -10,9 +10,11 @@
 //! fields) run fused in `u32`/`f32` lanes, four to an SSE2 register; whole-word
 //! operands skip the shifts and masks, and a chunk whose PEs are all enabled skips
 //! the enable merge (a whole-word destination is then a plain store). This is valid
-//! because every instruction is independent per PE; the only cross-PE instruction,
-//! `any`, is an OR accumulated over chunks (its value goes to the host and cannot
-//! change the stream). Common formats (fixed values of up to 62 bits, IEEE single)
+//! because every instruction is independent per PE; the cross-PE instructions are
+//! `any`, an OR accumulated over chunks (its value goes to the host and cannot
+//! change the stream), and `skip.none`, where the host's decision needs every
+//! chunk: the stream runs in segments ending at each `skip.none`, each segment
+//! chunk-major over the array, and the host then skips or goes on. Common formats (fixed values of up to 62 bits, IEEE single)
 //! have dedicated loops; everything else goes through the exact per-lane routines
 //! of [`crate::num`].
 
@@ -113,12 +115,15 @@ pub fn run(
 ) -> Result<RunReport, Vec<StreamError>> {
     validate(stream, &region.preset)?;
     let ops: Vec<Op> = stream.instrs.iter().map(compile).collect();
-    let mut any_acc: Vec<(usize, bool)> = ops
-        .iter()
-        .enumerate()
-        .filter(|(_, o)| matches!(o.instr, Instr::Any))
-        .map(|(i, _)| (i, false))
-        .collect();
+    // slot of each `any` (none is ever skipped: skipped ranges hold no `any`)
+    let mut any_slot = vec![usize::MAX; ops.len()];
+    let mut any_acc: Vec<bool> = Vec::new();
+    for (i, o) in ops.iter().enumerate() {
+        if matches!(o.instr, Instr::Any) {
+            any_slot[i] = any_acc.len();
+            any_acc.push(false);
+        }
+    }
     let mut trace = Vec::new();
     let mut scratch = Scratch {
         a: Box::new([0; CHUNK]),
@@ -126,43 +131,67 @@ pub fn run(
         c: Box::new([0; CHUNK]),
     };
     let pes = region.pes;
-    let mut start = 0;
-    while start < pes {
-        let n = CHUNK.min(pes - start);
-        let mut any_i = 0;
-        for (idx, op) in ops.iter().enumerate() {
-            match &op.instr {
-                Instr::Any => {
-                    let e = &region.enable[start..start + n];
-                    if let Some(slot) = any_acc.get_mut(any_i) {
-                        slot.1 |= e.iter().any(|&x| x != 0);
+    // The stream runs in segments that end at a `skip.none`: each segment runs
+    // chunk-major over the whole array, then the host asks whether any PE is
+    // enabled and skips or goes on. Without skips the stream is one segment.
+    let mut executed = vec![false; ops.len()];
+    let mut skips: Vec<(usize, usize)> = Vec::new();
+    let mut pc = 0;
+    while pc < ops.len() {
+        let seg_end = (pc..ops.len())
+            .find(|&i| matches!(ops[i].instr, Instr::SkipNone { .. }))
+            .unwrap_or(ops.len());
+        let mut start = 0;
+        while start < pes {
+            let n = CHUNK.min(pes - start);
+            for (idx, op) in ops.iter().enumerate().take(seg_end).skip(pc) {
+                match &op.instr {
+                    Instr::Any => {
+                        let e = &region.enable[start..start + n];
+                        if let Some(slot) = any_acc.get_mut(any_slot[idx]) {
+                            *slot |= e.iter().any(|&x| x != 0);
+                        }
                     }
-                    any_i += 1;
-                }
-                Instr::Print { text, fields } => {
-                    if let Some(pe) = opts.debug_pe
-                        && (start..start + n).contains(&pe)
-                        && region.enabled(pe)
-                    {
-                        trace.push(format_trace(region, idx, pe, text, fields));
+                    Instr::Print { text, fields } => {
+                        if let Some(pe) = opts.debug_pe
+                            && (start..start + n).contains(&pe)
+                            && region.enabled(pe)
+                        {
+                            trace.push(format_trace(region, idx, pe, text, fields));
+                        }
                     }
+                    Instr::Out { .. } | Instr::SkipNone { .. } => {}
+                    _ => exec_chunk(region, op, start, n, &mut scratch),
                 }
-                Instr::Out { .. } => {}
-                _ => exec_chunk(region, op, start, n, &mut scratch),
+            }
+            start += n;
+        }
+        executed[pc..seg_end].fill(true);
+        pc = seg_end;
+        if let Some(Instr::SkipNone { n }) = ops.get(pc).map(|o| &o.instr) {
+            executed[pc] = true;
+            let none = region.enable.iter().all(|&e| e == 0);
+            pc += 1;
+            if none && *n > 0 {
+                skips.push((pc, *n as usize));
+                pc += *n as usize;
             }
         }
-        start += n;
     }
     // region-level effects, in stream order
     let mut by_class: BTreeMap<&'static str, (u64, u64)> = BTreeMap::new();
     let mut cycles = 0u64;
-    for instr in &stream.instrs {
+    let mut instructions = 0u64;
+    let mut skipped = 0u64;
+    let mut skipped_cycles = 0u64;
+    for (instr, &ran) in stream.instrs.iter().zip(&executed) {
         if let Instr::Out { name, fields } = instr {
             match region.outputs.iter_mut().find(|(n, _)| n == name) {
                 Some(slot) => slot.1 = fields.clone(),
                 None => region.outputs.push((name.clone(), fields.clone())),
             }
         }
+        // the stream's footprint, skipped or not
         if let Some(d) = instr.dest() {
             region.mark_used(d.addr, d.width);
         }
@@ -170,6 +199,12 @@ pub fn run(
             region.mark_used(f.addr, f.width);
         }
         let c = cost(instr, &region.preset);
+        if !ran {
+            skipped += 1;
+            skipped_cycles += c;
+            continue;
+        }
+        instructions += 1;
         cycles += c;
         let e = by_class.entry(class_of(instr)).or_default();
         e.0 += 1;
@@ -178,11 +213,14 @@ pub fn run(
     Ok(RunReport {
         preset: region.preset.clone(),
         origin: region.origin,
-        instructions: stream.instrs.len() as u64,
+        instructions,
         cycles,
         by_class,
         bits_in_use: region.bits_in_use(),
-        any: any_acc.into_iter().map(|(_, v)| v).collect(),
+        any: any_acc,
+        skipped,
+        skipped_cycles,
+        skips,
         trace,
     })
 }
@@ -739,7 +777,7 @@ fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s: &mut Scra
                 &region.enable[start..start + n],
             );
         }
-        Instr::Any | Instr::Out { .. } | Instr::Print { .. } => {}
+        Instr::Any | Instr::SkipNone { .. } | Instr::Out { .. } | Instr::Print { .. } => {}
     }
 }
 

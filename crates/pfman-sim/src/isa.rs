@@ -530,6 +530,19 @@ pub enum Instr {
     /// `any`: the OR of all PEs' enable flags, returned to the host (recorded in
     /// the run report, in order). Writes nothing.
     Any,
+    /// `skip.none #N`: the host sequencer asks the array whether any PE is enabled
+    /// (the `any` OR) and, if none is, skips the next `N` instructions of the
+    /// stream; otherwise it goes on with the next one. Writes nothing. Forward only,
+    /// so every stream still ends. The validator (E0818) accepts it only when the
+    /// skipped range is *skippable*: it lies within the stream, is balanced in save
+    /// scopes (every `en.restore`/`en.else` in it closes or inverts a scope opened
+    /// in it, every scope opened in it closes in it), contains no `en.all`, `any` or
+    /// `out`, contains every nested `skip.none`'s range, and no instruction after it
+    /// reads a flag saved inside it before writing that flag. Then, when no PE is
+    /// enabled, running the range would change only those saved flags (to 0), so
+    /// skipping it leaves every bit the stream reads later as running it would
+    /// (`docs/igstream.md` has the proof). Costs the `any` latency.
+    SkipNone { n: u32 },
     /// `out NAME, F1, F2, …`: marks fields as the region's result channel `NAME`
     /// (`color` with 1, 3 or 4 fields is the image; `depth` …). Writes nothing; a
     /// later mark of the same name replaces the earlier. Costs 0 cycles.
@@ -658,6 +671,7 @@ impl Instr {
             Instr::EnElse { .. } => "en.else",
             Instr::EnAll => "en.all",
             Instr::Any => "any",
+            Instr::SkipNone { .. } => "skip.none",
             Instr::Out { .. } => "out",
             Instr::Print { .. } => "print",
             Instr::Load { .. } => "load",
@@ -718,6 +732,7 @@ impl Instr {
             | Instr::EnSave { .. }
             | Instr::EnAll
             | Instr::Any
+            | Instr::SkipNone { .. }
             | Instr::Load { .. } => {}
         }
         v

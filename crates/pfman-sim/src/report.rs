@@ -11,10 +11,17 @@ use crate::preset::Preset;
 pub struct RunReport {
     pub preset: Preset,
     pub origin: (i64, i64),
+    /// Instructions that ran (the stream's length less the skipped ones).
     pub instructions: u64,
-    /// Total cycles (every instruction, whatever the enable flags).
+    /// Total cycles of the instructions that ran, whatever the enable flags.
     pub cycles: u64,
-    /// Class → (instructions, cycles).
+    /// Instructions skipped by `skip.none` (no PE was enabled).
+    pub skipped: u64,
+    /// The cycles those instructions would have cost.
+    pub skipped_cycles: u64,
+    /// The skipped ranges as (first instruction index, count), in order.
+    pub skips: Vec<(usize, usize)>,
+    /// Class → (instructions, cycles) of the instructions that ran.
     pub by_class: BTreeMap<&'static str, (u64, u64)>,
     /// Pixel-memory bits touched in this region's session so far (its peak use: the
     /// machine never frees a bit within a session).
@@ -26,6 +33,15 @@ pub struct RunReport {
 }
 
 impl RunReport {
+    /// Whether instruction `index` of the stream ran (was not skipped).
+    pub fn ran(&self, index: usize) -> bool {
+        let k = self.skips.partition_point(|&(s, _)| s <= index);
+        k == 0 || {
+            let (s, n) = self.skips[k - 1];
+            index >= s + n
+        }
+    }
+
     /// Simulated time at the preset clock, in seconds.
     pub fn simulated_seconds(&self) -> f64 {
         self.cycles as f64 / self.preset.clock_hz as f64
@@ -44,6 +60,15 @@ impl fmt::Display for RunReport {
             self.simulated_seconds() * 1e6,
             self.preset.clock_hz as f64 / 1e6
         )?;
+        if self.skipped > 0 {
+            writeln!(
+                f,
+                "skipped (no pixel enabled): {} instructions in {} range(s), {} cycles saved",
+                self.skipped,
+                self.skips.len(),
+                self.skipped_cycles
+            )?;
+        }
         writeln!(
             f,
             "pixel memory in use: {} of {} bits per PE",

@@ -48,6 +48,8 @@ pub const E_ENABLE: &str = "E0813";
 pub const E_CLOBBER: &str = "E0814";
 /// Backing-store field outside the backing store.
 pub const E_BACKING: &str = "E0815";
+/// A `skip.none` whose range is not skippable.
+pub const E_SKIP: &str = "E0818";
 
 struct V<'a> {
     preset: &'a Preset,
@@ -256,9 +258,27 @@ pub fn validate(stream: &Stream, preset: &Preset) -> Result<(), Vec<StreamError>
         errs: Vec::new(),
     };
     let mut scopes: Vec<Field> = Vec::new();
+    // where each open scope was opened, and for each en.restore / en.else the
+    // opening en.save of the scope it closes or inverts (for the skip rule)
+    let mut opened_at: Vec<usize> = Vec::new();
+    let mut opener = vec![usize::MAX; stream.instrs.len()];
     for (index, instr) in stream.instrs.iter().enumerate() {
         v.index = index;
         check_instr(&mut v, instr);
+        match instr {
+            Instr::EnSave { .. } => opened_at.push(index),
+            Instr::EnRestore { .. } => {
+                if let Some(p) = opened_at.pop() {
+                    opener[index] = p;
+                }
+            }
+            Instr::EnElse { .. } => {
+                if let Some(&p) = opened_at.last() {
+                    opener[index] = p;
+                }
+            }
+            _ => {}
+        }
         // writes into an open saved flag
         if let Some(d) = instr.dest()
             && let Some(s) = scopes.iter().find(|s| s.overlaps(d))
@@ -324,6 +344,7 @@ pub fn validate(stream: &Stream, preset: &Preset) -> Result<(), Vec<StreamError>
             _ => {}
         }
     }
+    check_skips(&mut v, stream, &opener);
     if let Some(top) = scopes.last() {
         v.index = stream.instrs.len();
         v.err(
@@ -342,6 +363,212 @@ pub fn validate(stream: &Stream, preset: &Preset) -> Result<(), Vec<StreamError>
         Ok(())
     } else {
         Err(v.errs)
+    }
+}
+
+/// A segment tree answering the minimum (or, negated, the maximum) of a range.
+struct MinTree {
+    n: usize,
+    t: Vec<usize>,
+}
+
+impl MinTree {
+    fn new(xs: &[usize]) -> MinTree {
+        let n = xs.len().max(1);
+        let mut t = vec![usize::MAX; 2 * n];
+        t[n..n + xs.len()].copy_from_slice(xs);
+        for i in (1..n).rev() {
+            t[i] = t[2 * i].min(t[2 * i + 1]);
+        }
+        MinTree { n, t }
+    }
+    /// The minimum over `lo..hi` (`usize::MAX` when empty).
+    fn min(&self, lo: usize, hi: usize) -> usize {
+        let (mut l, mut r) = (lo + self.n, hi.min(self.n) + self.n);
+        let mut m = usize::MAX;
+        while l < r {
+            if l & 1 == 1 {
+                m = m.min(self.t[l]);
+                l += 1;
+            }
+            if r & 1 == 1 {
+                r -= 1;
+                m = m.min(self.t[r]);
+            }
+            l /= 2;
+            r /= 2;
+        }
+        m
+    }
+}
+
+/// The `skip.none` rule (see [`Instr::SkipNone`] and `docs/igstream.md`): for each
+/// `skip.none #N` at `i`, the range `i+1 .. i+1+N`
+/// 1. ends within the stream;
+/// 2. closes or inverts no scope opened before it (every `en.restore`/`en.else` in
+///    it belongs to an `en.save` in it) and leaves no scope open: the scope depth
+///    at its end is the depth at its start;
+/// 3. holds no `en.all`, `any` or `out`;
+/// 4. holds the whole range of every `skip.none` in it;
+/// 5. no instruction after the range reads a flag saved by an `en.save` in the
+///    range before some instruction writes it.
+///
+/// Each check is a range query, so a stream with one skip per loop iteration is
+/// validated in `O(n log n)`, not in the product of skips and range lengths.
+fn check_skips(v: &mut V, stream: &Stream, opener: &[usize]) {
+    let instrs = &stream.instrs;
+    let len = instrs.len();
+    if !instrs.iter().any(|i| matches!(i, Instr::SkipNone { .. })) {
+        return;
+    }
+    // scope depth before each instruction (and at the end)
+    let mut depth = Vec::with_capacity(len + 1);
+    let mut d: usize = 0;
+    // forbidden instructions: prefix counts
+    let mut forbidden = Vec::with_capacity(len + 1);
+    let mut nf = 0usize;
+    // negated ends of nested skips (a minimum of negated ends is the maximum end)
+    let mut neg_end = vec![usize::MAX; len];
+    for (j, i) in instrs.iter().enumerate() {
+        depth.push(d);
+        forbidden.push(nf);
+        match i {
+            Instr::EnSave { .. } => d += 1,
+            Instr::EnRestore { .. } => d = d.saturating_sub(1),
+            Instr::EnAll | Instr::Any | Instr::Out { .. } => nf += 1,
+            Instr::SkipNone { n } => {
+                neg_end[j] = usize::MAX - (j + 1).saturating_add(*n as usize);
+            }
+            _ => {}
+        }
+    }
+    depth.push(d);
+    forbidden.push(nf);
+    let openers = MinTree::new(opener);
+    let ends = MinTree::new(&neg_end);
+    // flags saved anywhere: their saves, and every read or write touching them
+    let saved_bits: std::collections::BTreeSet<u32> = instrs
+        .iter()
+        .filter_map(|i| match i {
+            Instr::EnSave { f } if f.width == 1 => Some(f.addr),
+            _ => None,
+        })
+        .collect();
+    let mut saves: std::collections::BTreeMap<u32, Vec<usize>> = Default::default();
+    // (position, whether the first touch there reads)
+    let mut touches: std::collections::BTreeMap<u32, Vec<(usize, bool)>> = Default::default();
+    for (j, i) in instrs.iter().enumerate() {
+        if let Instr::EnSave { f } = i
+            && f.width == 1
+        {
+            saves.entry(f.addr).or_default().push(j);
+        }
+        let mut hit = |f: &Field, read: bool| {
+            let end = f.addr.saturating_add(f.width);
+            for &b in saved_bits.range(f.addr..end) {
+                let t = touches.entry(b).or_default();
+                match t.last_mut() {
+                    Some((p, r)) if *p == j => *r |= read,
+                    _ => t.push((j, read)),
+                }
+            }
+        };
+        // reads first: an instruction reads its sources before it writes
+        for f in i.reads() {
+            hit(&f, true);
+        }
+        if let Some(f) = i.dest() {
+            hit(f, false);
+        }
+    }
+    for (i, instr) in instrs.iter().enumerate() {
+        let Instr::SkipNone { n } = instr else {
+            continue;
+        };
+        v.index = i;
+        let end = (i + 1).saturating_add(*n as usize);
+        if end > len {
+            v.err(
+                Some(0),
+                E_SKIP,
+                format!(
+                    "skip.none #{n} skips past the end of the stream: only {} instruction(s) follow it",
+                    len - i - 1
+                ),
+                "skip.none jumps forward within the stream; count the instructions to skip",
+            );
+            continue;
+        }
+        let lo = i + 1;
+        let o = openers.min(lo, end);
+        if o <= i {
+            let at = (lo..end).find(|&j| opener[j] <= i).unwrap_or(lo);
+            v.err(
+                Some(0),
+                E_SKIP,
+                format!(
+                    "the skipped range holds instruction {at} ({}), which changes the enable of a scope opened before the skip; with no PE enabled it could enable some",
+                    instrs[at].mnemonic()
+                ),
+                "end the skipped range before the en.restore or en.else of an enclosing scope",
+            );
+        } else if depth[end] != depth[lo] {
+            v.err(
+                Some(0),
+                E_SKIP,
+                format!(
+                    "the skipped range leaves {} en.save scope(s) open",
+                    depth[end].saturating_sub(depth[lo])
+                ),
+                "a skipped range must close every scope it opens",
+            );
+        }
+        if forbidden[end] != forbidden[lo] {
+            let at = (lo..end)
+                .find(|&j| matches!(instrs[j], Instr::EnAll | Instr::Any | Instr::Out { .. }))
+                .unwrap_or(lo);
+            v.err(
+                Some(0),
+                E_SKIP,
+                format!(
+                    "the skipped range holds instruction {at} (`{}`), which acts whatever the enable flags",
+                    instrs[at].mnemonic()
+                ),
+                "en.all, any and out must run whether or not a pixel is enabled: keep them out of skipped ranges",
+            );
+        }
+        let far = usize::MAX - ends.min(lo, end);
+        if ends.min(lo, end) != usize::MAX && far > end {
+            v.err(
+                Some(0),
+                E_SKIP,
+                format!(
+                    "a skip.none inside the skipped range jumps to instruction {far}, past this range's end at {end}"
+                ),
+                "nest skipped ranges: an inner one must end where the outer one ends or before",
+            );
+        }
+        // flags saved inside the range: first touch after it must not read them
+        for (b, ps) in &saves {
+            let k = ps.partition_point(|&p| p < lo);
+            if ps.get(k).is_none_or(|&p| p >= end) {
+                continue;
+            }
+            let Some(t) = touches.get(b) else { continue };
+            let k = t.partition_point(|&(p, _)| p < end);
+            if let Some(&(p, true)) = t.get(k) {
+                v.err(
+                    Some(0),
+                    E_SKIP,
+                    format!(
+                        "instruction {p} ({}) reads m[{b}:1], a flag saved inside the skipped range, before writing it; skipping leaves that flag as it was, running the range would have cleared it",
+                        instrs[p].mnemonic()
+                    ),
+                    "a flag saved inside a skipped range is dead after it: write it before reading it again",
+                );
+                break;
+            }
+        }
     }
 }
 
@@ -605,7 +832,7 @@ fn check_instr(v: &mut V, instr: &Instr) {
         Instr::EnAnd { f } | Instr::EnSave { f } | Instr::EnRestore { f } | Instr::EnElse { f } => {
             check_flag(v, 0, f)
         }
-        Instr::EnAll | Instr::Any => {}
+        Instr::EnAll | Instr::Any | Instr::SkipNone { .. } => {}
         Instr::Out { fields, .. } | Instr::Print { fields, .. } => {
             for (i, f) in fields.iter().enumerate() {
                 v.field(i + 1, f);

@@ -94,6 +94,7 @@ fn instr() -> impl Strategy<Value = Instr> {
         field().prop_map(|f| Instr::EnElse { f }),
         Just(Instr::EnAll),
         Just(Instr::Any),
+        any::<u32>().prop_map(|n| Instr::SkipNone { n }),
         (name(), prop::collection::vec(field(), 1..4))
             .prop_map(|(name, fields)| Instr::Out { name, fields }),
         (".{0,12}", prop::collection::vec(field(), 0..3))

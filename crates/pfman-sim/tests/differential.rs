@@ -39,6 +39,30 @@ fn generator_covers_every_instruction_variant_and_format_class() {
 }
 
 #[test]
+fn generated_skips_both_skip_and_run() {
+    // the generator's skip.none ranges must be exercised both ways: some skipped
+    // (no PE enabled), some run
+    let preset = small_preset();
+    let (mut skips, mut skipped) = (0usize, 0usize);
+    for seed in 0..CASES {
+        let mut rng = Rng::new(seed);
+        let stream = gen_stream(&mut rng, &preset, LEN);
+        skips += stream
+            .instrs
+            .iter()
+            .filter(|i| matches!(i, pfman_sim::Instr::SkipNone { n } if *n > 0))
+            .count();
+        let mut region = Region::new(&preset, (0, 0));
+        random_memory(&mut rng, &mut region);
+        let mut st = RefState::from_region(&region);
+        run_on(&stream, &mut st).expect("reference runs");
+        skipped += st.skipped.len();
+    }
+    assert!(skipped > 20, "only {skipped} ranges skipped");
+    assert!(skips > skipped + 20, "{skips} skips, {skipped} skipped");
+}
+
+#[test]
 fn reference_runs_every_generated_stream() {
     let preset = small_preset();
     for seed in 0..CASES {
@@ -84,6 +108,26 @@ fn differential(seed: u64, preset: &pfman_sim::Preset, len: usize) -> Result<(),
     let report = pfman_sim::run(&stream, &mut region, &pfman_sim::RunOptions::default())
         .map_err(|e| format!("seed {seed}: fast path rejected: {}", e[0]))?;
     let first = st.diff(&region);
+    if report.skips != st.skipped {
+        return Err(format!(
+            "seed {seed}: skipped ranges differ: fast {:?}, reference {:?}",
+            report.skips, st.skipped
+        ));
+    }
+    // what ran and what was skipped add up to the stream's static cost
+    let total: u64 = stream
+        .instrs
+        .iter()
+        .map(|i| pfman_sim::cost(i, preset))
+        .sum();
+    if report.cycles + report.skipped_cycles != total
+        || report.instructions + report.skipped != stream.instrs.len() as u64
+    {
+        return Err(format!(
+            "seed {seed}: ran {} + skipped {} cycles, but the stream costs {total}",
+            report.cycles, report.skipped_cycles
+        ));
+    }
     if first.is_none() && report.any == st.any {
         return Ok(());
     }
@@ -193,7 +237,9 @@ fn sessions_of_several_streams_agree() {
                 .unwrap_or_else(|e| panic!("seed {seed}/{k}: {}", e[0]));
             assert_eq!(st.diff(&region), None, "seed {seed}, stream {k}");
             assert_eq!(report.any, st.any, "seed {seed}, stream {k}");
+            assert_eq!(report.skips, st.skipped, "seed {seed}, stream {k}");
             st.any.clear();
+            st.skipped.clear();
         }
     }
 }

@@ -6,7 +6,8 @@
 //! - `; expect pe(COL,ROW) FIELD = BITS` raw bits (`0x…` or decimal) of a label or
 //!   an inline field `m[a:w] FORMAT` at a PE
 //! - `; expect pe(COL,ROW) FIELD ~ VALUE within TOL` its value within a tolerance
-//! - `; expect enabled pe(COL,ROW) = 0|1`, `; expect cycles = N`, `; expect any = 1 0 …`
+//! - `; expect enabled pe(COL,ROW) = 0|1`, `; expect cycles = N`, `; expect any = 1 0 …`,
+//!   `; expect skipped = N` (instructions skipped by `skip.none`)
 //! - `; expect error CODE`: the stream must be rejected with that code
 //!
 //! Expectations are checked on the final state of the region.
@@ -116,6 +117,8 @@ fn run_file(path: &PathBuf) -> usize {
     for e in &expects {
         if let Some(v) = e.strip_prefix("cycles =") {
             assert_eq!(report.cycles, parse_u64(v), "{name}: cycles");
+        } else if let Some(v) = e.strip_prefix("skipped =") {
+            assert_eq!(report.skipped, parse_u64(v), "{name}: skipped");
         } else if let Some(v) = e.strip_prefix("any =") {
             let want: Vec<bool> = v.split_whitespace().map(|b| b == "1").collect();
             assert_eq!(report.any, want, "{name}: any");

@@ -132,7 +132,10 @@ pub fn cycles(instr: &Instr, preset: &Preset) -> u64 {
         | Instr::EnRestore { .. }
         | Instr::EnElse { .. }
         | Instr::EnAll => 1,
+        // spec/hardware.md: "any: OR of all enable flags, returned to the host | 4";
+        // skip.none is that question asked by the sequencer
         Instr::Any => 4,
+        Instr::SkipNone { .. } => 4,
         Instr::Out { .. } | Instr::Print { .. } => 0,
         Instr::Load { src, .. } => 8 * ceil(u64::from(src.width), w),
         Instr::Store { dst, .. } => 8 * ceil(u64::from(dst.width), w),

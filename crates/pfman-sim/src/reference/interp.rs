@@ -55,6 +55,8 @@ pub struct RefState {
     pub any: Vec<bool>,
     /// Output channels marked by `out`, in order of their first mark.
     pub outputs: Vec<(String, Vec<Field>)>,
+    /// The ranges `skip.none` skipped, as (first instruction index, count).
+    pub skipped: Vec<(usize, usize)>,
 }
 
 impl RefState {
@@ -70,6 +72,7 @@ impl RefState {
             enable: vec![true; n],
             any: Vec::new(),
             outputs: Vec::new(),
+            skipped: Vec::new(),
         }
     }
 
@@ -137,9 +140,29 @@ pub fn run(stream: &Stream, preset: &Preset, origin: (i64, i64)) -> Result<RefSt
 }
 
 /// Run a stream on an existing region state (a session's later streams).
+///
+/// The host walks the stream in order; at `skip.none #N` it asks whether any PE is
+/// enabled and, if none is, jumps over the next `N` instructions.
 pub fn run_on(stream: &Stream, st: &mut RefState) -> Result<(), RefError> {
-    for (index, instr) in stream.instrs.iter().enumerate() {
+    let mut index = 0;
+    while let Some(instr) = stream.instrs.get(index) {
+        if let Instr::SkipNone { n } = instr {
+            let n = *n as usize;
+            if index + n >= stream.instrs.len() {
+                return Err(RefError {
+                    index,
+                    message: format!("skip.none #{n} skips past the end of the stream"),
+                });
+            }
+            index += 1;
+            if n > 0 && st.enable.iter().all(|&e| !e) {
+                st.skipped.push((index, n));
+                index += n;
+            }
+            continue;
+        }
         step(instr, st).map_err(|message| RefError { index, message })?;
+        index += 1;
     }
     Ok(())
 }
@@ -351,6 +374,8 @@ fn step(instr: &Instr, st: &mut RefState) -> Result<(), String> {
             }
         }
         Instr::EnAll => st.enable.iter_mut().for_each(|e| *e = true),
+        // handled by the host loop in `run_on`
+        Instr::SkipNone { .. } => {}
         Instr::Any => {
             let any = st.enable.iter().any(|&e| e);
             st.any.push(any);

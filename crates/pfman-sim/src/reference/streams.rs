@@ -121,6 +121,9 @@ pub struct Gen<'a> {
     flag_base: u32,
     backing_bits: u32,
     open: Vec<Field>,
+    /// Inside a skipped range: the scope depth at its start (no restore or else
+    /// below it) — and no `en.all`, `any`, `out`.
+    floor: Option<usize>,
 }
 
 /// A random well-formed stream of about `len` instructions for `preset` (which needs
@@ -129,8 +132,12 @@ pub struct Gen<'a> {
 pub fn gen_stream(rng: &mut Rng, preset: &Preset, len: usize) -> Stream {
     let mut g = Gen::new(rng, preset);
     let mut instrs = Vec::with_capacity(len + 8);
-    for _ in 0..len {
-        instrs.push(g.instr());
+    while instrs.len() < len {
+        if g.data_end >= 64 && g.rng.chance(1, 14) {
+            g.skip_block(&mut instrs, 0);
+        } else {
+            instrs.push(g.instr());
+        }
     }
     while let Some(f) = g.open.pop() {
         instrs.push(Instr::EnRestore { f });
@@ -151,7 +158,68 @@ impl<'a> Gen<'a> {
             flag_base,
             backing_bits: preset.backing_bits,
             open: Vec::new(),
+            floor: None,
         }
+    }
+
+    /// A `skip.none` and the skippable range it guards: often after disabling every
+    /// PE (`mov F, #0` then `en.and F`) so that it skips; a balanced body without
+    /// `en.all`, `any` or `out`, perhaps with a nested skip; then a write of every
+    /// flag the body saved (those flags are dead after a skipped range).
+    fn skip_block(&mut self, out: &mut Vec<Instr>, nesting: u32) {
+        if self.rng.chance(1, 2)
+            && let Some(f) = self.free_flag()
+        {
+            out.push(Instr::Mov {
+                d: f,
+                a: Operand::Imm(Imm::int(0)),
+            });
+            out.push(Instr::EnAnd { f });
+        }
+        let at = out.len();
+        out.push(Instr::SkipNone { n: 0 });
+        let outer = self.floor.replace(self.open.len());
+        let floor = self.open.len();
+        let k = self.rng.range(0, 8);
+        for _ in 0..k {
+            if nesting < 2 && self.rng.chance(1, 6) {
+                self.skip_block(out, nesting + 1);
+            } else {
+                out.push(self.instr());
+            }
+        }
+        while self.open.len() > floor {
+            if let Some(f) = self.open.pop() {
+                out.push(Instr::EnRestore { f });
+            }
+        }
+        self.floor = outer;
+        let n = (out.len() - at - 1) as u32;
+        out[at] = Instr::SkipNone { n };
+        let saved: Vec<Field> = out[at + 1..]
+            .iter()
+            .filter_map(|i| match i {
+                Instr::EnSave { f } => Some(*f),
+                _ => None,
+            })
+            .collect();
+        for f in saved {
+            out.push(Instr::Mov {
+                d: f,
+                a: Operand::Imm(Imm::int(0)),
+            });
+        }
+    }
+
+    /// A flag bit that no open scope uses.
+    fn free_flag(&mut self) -> Option<Field> {
+        let free: Vec<u32> = (self.flag_base..self.flag_base + FLAG_BITS)
+            .filter(|a| self.open.iter().all(|f| f.addr != *a))
+            .collect();
+        if free.is_empty() {
+            return None;
+        }
+        Some(Field::flag(self.rng.pick(&free)))
     }
 
     // ---- formats -----------------------------------------------------------------
@@ -357,8 +425,9 @@ impl<'a> Gen<'a> {
                 72..=75 => self.lin(),
                 76..=78 => self.quad(),
                 79..=90 => self.enable(),
-                91..=92 => Some(Instr::Any),
-                93..=94 => self.out(),
+                91..=92 if self.floor.is_none() => Some(Instr::Any),
+                93..=94 if self.floor.is_none() => self.out(),
+                91..=94 => None,
                 95..=96 => self.print(),
                 _ => self.backing(),
             };
@@ -589,8 +658,10 @@ impl<'a> Gen<'a> {
                 self.open.push(f);
                 Some(Instr::EnSave { f })
             }
+            3 | 4 if self.open.len() <= self.floor.unwrap_or(0) => None,
             3 => self.open.last().copied().map(|f| Instr::EnElse { f }),
             4 => self.open.pop().map(|f| Instr::EnRestore { f }),
+            _ if self.floor.is_some() => None,
             _ => Some(Instr::EnAll),
         }
     }
@@ -710,6 +781,7 @@ pub fn all_variant_keys() -> Vec<String> {
         "en.else",
         "en.all",
         "any",
+        "skip.none",
         "out",
         "print",
         "load",
