@@ -50,8 +50,9 @@ pub trait AnyOracle {
     }
 }
 
-/// Always answers yes: loops then run until their uniform condition ends them
-/// (correct, since the pixels that left are disabled; only slower).
+/// Always answers yes: the host runs a loop until its uniform condition ends it,
+/// and the `skip.none` at the start of each later iteration skips the rest when
+/// the stream runs once no pixel remains (PixelFlow's host asking `any`).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct AssumeAny;
 
@@ -65,7 +66,10 @@ impl AnyOracle for AssumeAny {
 }
 
 /// Asks the simulator: runs the closed prefix on a copy of `region` (the region's
-/// state before the shader's stream) and returns its last `any`.
+/// state before the shader's stream) and returns its last `any`, so the host stops
+/// emitting a loop's iterations once no pixel remains in that region. Costly
+/// (each question re-runs the prefix) and tied to one region's state: for tests
+/// and single-region runs; the pipeline relies on `skip.none`.
 #[derive(Clone, Debug)]
 pub struct SimAny {
     pub region: Region,
@@ -382,9 +386,12 @@ impl<'u> Em<'u> {
         d
     }
 
+    /// The host's question "is any pixel still in this loop?" at emission time.
+    /// The default oracle cannot know and says yes: the stream's `skip.none`s
+    /// answer it when the stream runs. An oracle that simulates ([`SimAny`]) gets
+    /// the closed prefix, with an `any` last; nothing is emitted for it.
     fn ask_any(&mut self) -> bool {
         if !self.any.wants_stream() {
-            self.emit(Instr::Any);
             return self.any.any(&Stream::default());
         }
         let mut s = self.out.clone();
@@ -392,7 +399,6 @@ impl<'u> Em<'u> {
         for f in self.open.iter().rev() {
             s.push(Instr::EnRestore { f: *f });
         }
-        self.emit(Instr::Any);
         pack(&mut s, &self.mem, &self.reserved);
         self.any.any(&Stream::new(s))
     }
@@ -694,8 +700,14 @@ impl<'u> Em<'u> {
             self.stmt(i)?;
         }
         let (vb, vc) = varying_exits(&self.func().body, &self.func().inf, body);
-        let scoped = vb || vc || self.fr().alive.is_some();
-        let save = if scoped {
+        // Pixels leave the loop for good by a varying `break` (and `return` inside a
+        // function with a varying return): the loop's scope restores those that
+        // broke at its end, and from the second iteration on each one starts with
+        // a `skip.none` to that end, so once no pixel remains the rest costs
+        // nothing. A `continue` only leaves the iteration: an iteration scope
+        // brings its pixels back at the iteration's end.
+        let leaves = vb || self.fr().alive.is_some();
+        let save = if vb {
             Some(self.en_save("saved enable (loop)"))
         } else {
             None
@@ -718,6 +730,8 @@ impl<'u> Em<'u> {
         };
         let vdepth0 = self.vdepth;
         self.frm().loops.push(LoopFrame { brk, cont, vdepth0 });
+        // the `skip.none`s of this loop, patched at its end
+        let mut skips: Vec<usize> = Vec::new();
         let mut iters = 0u64;
         let result = (|| -> R<Flow> {
             loop {
@@ -739,15 +753,35 @@ impl<'u> Em<'u> {
                     let what = loop_name(&self.func().body, s);
                     let mut d = self.err_stmt(
                         E_RUNAWAY,
-                        format!(
-                            "this {what} ran {} iterations on the host without ending",
-                            self.loop_limit
-                        ),
+                        if leaves {
+                            format!(
+                                "this {what} ran {} iterations on the host without its uniform condition ending it: only pixels leave it, and when the last one leaves is known only when the stream runs, not while the host emits it",
+                                self.loop_limit
+                            )
+                        } else {
+                            format!(
+                                "this {what} ran {} iterations on the host without ending",
+                                self.loop_limit
+                            )
+                        },
                         s,
                     );
-                    d.help = Some("make sure its uniform condition becomes false; a loop left only by a varying `break` ends when no pixel remains".into());
+                    d.help = Some(if leaves {
+                        "give it a uniform bound (for example `for (i = 0; i < 64; i += 1)` around the varying `break`): the iterations after the last pixel leaves are skipped when the stream runs".into()
+                    } else {
+                        "make sure its uniform condition becomes false".into()
+                    });
                     return Err(d);
                 }
+                if leaves && iters > 1 {
+                    skips.push(self.out.len());
+                    self.emit(Instr::SkipNone { n: 0 });
+                }
+                let it = if vc {
+                    Some(self.en_save("saved enable (iteration)"))
+                } else {
+                    None
+                };
                 if let Some(c) = cont {
                     self.emit(Instr::Mov {
                         d: c,
@@ -760,21 +794,16 @@ impl<'u> Em<'u> {
                     self.exits.pop();
                 }
                 let flow = flow?;
-                if let Some(sv) = save {
+                if let Some(it) = it {
                     // re-enable the pixels that continued
-                    self.emit(Instr::EnRestore { f: sv });
-                    self.emit(Instr::EnSave { f: sv });
-                    let exits = self.exits.clone();
-                    for f in exits {
-                        self.emit(Instr::EnAnd { f });
-                    }
+                    self.en_restore(it);
                 }
                 match flow {
                     Flow::Break => return Ok(Flow::Normal),
                     Flow::Return => return Ok(Flow::Return),
                     _ => {}
                 }
-                if (vb || self.fr().alive.is_some()) && !self.ask_any() {
+                if leaves && !self.ask_any() {
                     return Ok(Flow::Normal);
                 }
                 if let Some(st) = step {
@@ -799,6 +828,13 @@ impl<'u> Em<'u> {
         self.frm().loops.pop();
         if brk.is_some() {
             self.exits.pop();
+        }
+        // every skip jumps to the loop's end: the restore of its scope
+        let end = self.out.len();
+        for at in skips {
+            self.out[at] = Instr::SkipNone {
+                n: (end - at - 1) as u32,
+            };
         }
         if let Some(sv) = save {
             self.en_restore(sv);

@@ -501,11 +501,88 @@ fn a_loop_left_only_by_varying_breaks_ends_when_no_pixel_remains() {
     for (pe, x) in xs.iter().enumerate() {
         assert_eq!(fval(&r, pe, layout.fields["px_rc_ci"][0]), *x);
     }
-    // with the default oracle the host cannot know: the loop runs to its limit
+    // with the default oracle the host cannot know: the loop runs to its limit,
+    // and the error says why and what to do
     let d = u
         .emit(&UniformArgs::new(), &layout, &preset)
         .expect_err("no oracle");
     assert_eq!(d.code, "E0602");
+    assert!(d.message.contains("only pixels leave it"), "{}", d.message);
+    assert!(
+        d.help.as_deref().is_some_and(|h| h.contains("uniform bound")),
+        "{:?}",
+        d.help
+    );
+}
+
+/// A 10-iteration loop that every pixel leaves in its second iteration: the run
+/// skips iterations 3–10 (the report counts them), costs fewer cycles than the
+/// same stream with its skips disabled, and leaves the same pixels.
+#[test]
+fn a_loop_every_pixel_leaves_early_skips_its_remaining_iterations() {
+    let db = Database::new();
+    let u = unit(
+        &db,
+        "surface t(float px_rc_s, float px_rc_ci[3]) {
+            float n = 0;
+            uniform float i;
+            for (i = 0; i < 10; i += 1) {
+                if (n >= px_rc_s) break;
+                n += px_rc_s;
+            }
+            px_rc_ci[0] = n;
+        }",
+        "t",
+    );
+    let layout = ContextLayout::standard();
+    let preset = Preset::pixelflow();
+    let e = u
+        .emit(&UniformArgs::new(), &layout, &preset)
+        .expect("emit");
+    let skips: Vec<u32> = e
+        .stream
+        .instrs
+        .iter()
+        .filter_map(|i| match i {
+            pfman_sim::Instr::SkipNone { n } => Some(*n),
+            _ => None,
+        })
+        .collect();
+    // one before each of iterations 2..=10, each to the loop's end
+    assert_eq!(skips.len(), 9);
+    assert!(skips.windows(2).all(|w| w[0] > w[1]), "{skips:?}");
+    let mut start = Region::new(&preset, (0, 0));
+    let s = layout.fields["px_rc_s"][0];
+    let xs: Vec<f64> = (0..start.pes()).map(|pe| 0.5 + (pe % 7) as f64).collect();
+    for (pe, x) in xs.iter().enumerate() {
+        start.write(pe, s, num::f64_to_float(*x, FloatFmt::SINGLE));
+    }
+    let never = pfman_sim::Stream::new(
+        e.stream
+            .instrs
+            .iter()
+            .map(|i| match i {
+                pfman_sim::Instr::SkipNone { .. } => pfman_sim::Instr::SkipNone { n: 0 },
+                i => i.clone(),
+            })
+            .collect(),
+    );
+    let mut with = start.clone();
+    let rw = pfman_sim::run(&e.stream, &mut with, &RunOptions::default()).expect("run");
+    let mut without = start.clone();
+    let ro = pfman_sim::run(&never, &mut without, &RunOptions::default()).expect("run");
+    // iteration 2 runs (its skip goes on), every pixel breaks there: the skip
+    // before iteration 3 jumps to the end
+    assert_eq!(rw.skips.len(), 1);
+    assert_eq!(rw.skipped as u32, skips[1]);
+    assert!(rw.cycles < ro.cycles, "{} vs {}", rw.cycles, ro.cycles);
+    assert_eq!(rw.cycles + rw.skipped_cycles, ro.cycles);
+    let ci = layout.fields["px_rc_ci"][0];
+    for (pe, x) in xs.iter().enumerate() {
+        // n = s after the first iteration, then the break
+        assert_eq!(fval(&with, pe, ci), *x, "pe {pe}");
+        assert_eq!(with.read(pe, ci), without.read(pe, ci), "pe {pe}");
+    }
 }
 
 #[test]
