@@ -117,6 +117,13 @@ pub struct EmitStats {
     /// Lights whose code ran (once per light pass).
     pub light_runs: u32,
     pub instructions: usize,
+    /// The instructions that are light-shader code, as (first index, count)
+    /// ranges in stream order: the bodies of the lights' functions (their cone
+    /// tests, `Cl`, `L`), inlined by the light pass and by `ambient()`, but not
+    /// the surface's per-light work run inside them (the `illuminance` body, the
+    /// fused `diffuse`/`specular`/`phong` sums) nor `ambient()`'s own sums.
+    /// Indices are the final stream's: packing keeps the instruction order.
+    pub light_code: Vec<(usize, usize)>,
 }
 
 /// An emitted stream with its figures.
@@ -174,6 +181,10 @@ pub(crate) struct LightWork {
 
 pub(crate) struct Em<'u> {
     pub out: Vec<Instr>,
+    /// Per emitted instruction: whether it is light-shader code.
+    light_code: Vec<bool>,
+    /// Whether the host is running a light's own code now.
+    in_light: bool,
     pub mem: Alloc,
     frames: Vec<Frame<'u>>,
     cur: usize,
@@ -239,6 +250,7 @@ impl<'u> Em<'u> {
 
     pub(crate) fn emit(&mut self, i: Instr) {
         self.out.push(i);
+        self.light_code.push(self.in_light);
     }
 
     pub(crate) fn temp(&mut self, b: Base) -> Field {
@@ -2646,7 +2658,9 @@ impl<'u> Em<'u> {
                     elems: cl.iter().map(|f| Elem::F(*f)).collect(),
                 },
             );
+            let was = std::mem::replace(&mut self.in_light, true);
             let r = self.run_function(unit, fd, Vec::new(), &args);
+            self.in_light = was;
             restore_ctx(&mut self.ctx, "px_rc_l", old_l);
             restore_ctx(&mut self.ctx, "px_rc_cl", old_cl);
             for f in cl.iter().chain(l.iter()) {
@@ -2668,6 +2682,14 @@ impl<'u> Em<'u> {
     /// At the end of a light's `illuminate`/`solar` body (its cone mask on): the
     /// surface's per-light work, with L toward the light and Cl bound.
     fn per_light_work(&mut self) -> R<()> {
+        // the surface's work, not the light's code
+        let was = std::mem::replace(&mut self.in_light, false);
+        let r = self.per_light_work_in();
+        self.in_light = was;
+        r
+    }
+
+    fn per_light_work_in(&mut self) -> R<()> {
         let Some(work) = self.light_work.take() else {
             return Ok(());
         };
@@ -2907,7 +2929,9 @@ impl<'u> Em<'u> {
                 },
             );
             let saved_work = self.light_work.take();
+            let was = std::mem::replace(&mut self.in_light, true);
             let r = self.run_function(unit, fd, Vec::new(), &args);
+            self.in_light = was;
             self.light_work = saved_work;
             restore_ctx(&mut self.ctx, "px_rc_cl", old);
             let r = r?;
@@ -3287,6 +3311,8 @@ impl CompiledUnit {
         let any = std::mem::replace(&mut opts.any, Box::new(AssumeAny));
         let mut em = Em {
             out: Vec::new(),
+            light_code: Vec::new(),
+            in_light: false,
             mem: Alloc::new(),
             reserved: layout.ranges(),
             frames: Vec::new(),
@@ -3417,10 +3443,18 @@ impl CompiledUnit {
             d.help = Some("use narrower fixed formats, fewer live arrays, or a preset with more memory (--set mem_bits=N)".into());
             return Err(d);
         }
+        let mut light_code: Vec<(usize, usize)> = Vec::new();
+        for (i, _) in em.light_code.iter().enumerate().filter(|(_, l)| **l) {
+            match light_code.last_mut() {
+                Some((s, n)) if *s + *n == i => *n += 1,
+                _ => light_code.push((i, 1)),
+            }
+        }
         let stats = EmitStats {
             peak_bits: peak,
             light_runs: em.light_runs,
             instructions: out.len(),
+            light_code,
         };
         Ok(Emitted {
             stream: Stream::new(out),

@@ -268,6 +268,23 @@ fn matte_under_a_distant_light_is_kd_cl_n_dot_l() {
         .emit_with(&args, &layout, &preset, &mut opts)
         .expect("emit");
     assert_eq!(e.stats.light_runs, 1, "one pass over one light");
+    // the light's own code is marked, not the surface's work inside the pass:
+    // no marked instruction writes the surface's result
+    let marked: usize = e.stats.light_code.iter().map(|r| r.1).sum();
+    assert!(marked > 0 && marked < e.stream.instrs.len(), "{marked}");
+    let ci = &layout.fields["px_rc_ci"];
+    for &(first, n) in &e.stats.light_code {
+        for i in &e.stream.instrs[first..first + n] {
+            assert!(
+                i.dest().is_none_or(|d| ci.iter().all(|c| !c.overlaps(d))),
+                "light code writes px_rc_ci: {i:?}"
+            );
+        }
+    }
+    let alone = matte
+        .emit(&args, &layout, &preset)
+        .expect("emit without lights");
+    assert!(alone.stats.light_code.is_empty());
     let mut r = Region::new(&preset, (0, 0));
     let normals = [[0.0, 0.0, -1.0], [0.0, 0.6, -0.8], [1.0, 0.0, 0.0]];
     let put = |r: &mut Region, pe: usize, name: &str, v: [f64; 3]| {

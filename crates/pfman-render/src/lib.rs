@@ -189,6 +189,12 @@ pub struct Stats {
     pub select_cycles: u64,
     /// Light-shader bodies emitted into surface streams (0 without lights).
     pub light_runs: u64,
+    /// The light stage: the instructions of the lights' own code (inlined into
+    /// the surface streams by the light pass and `ambient()`) that ran, and their
+    /// cycles (part of `shade_cycles`; instructions `skip.none` skipped are not
+    /// counted). 0 without lights.
+    pub light_instructions: u64,
+    pub light_cycles: u64,
     /// Cycles of the imager stage (0 without an `Imager`), and the regions it
     /// ran on (every region: an imager sees the whole image).
     pub imager_cycles: u64,
@@ -255,6 +261,8 @@ const SURFACE_ID_BITS: u32 = 32;
 /// A surface instance: one primitive's surface shader with its bound values.
 struct Instance {
     emitted: Stream,
+    /// Its light-shader code: (first index, count) ranges of `emitted`.
+    light_code: Vec<(usize, usize)>,
     /// The context groups its stream reads: the rasterizer writes only those.
     needs: raster::Needs,
 }
@@ -439,6 +447,7 @@ pub fn render_with(
                 binder.stats.peak_bits = binder.stats.peak_bits.max(e.stats.peak_bits);
                 let needs = needs_of(&e.stream, &fields);
                 instances.push(Some(Instance {
+                    light_code: e.stats.light_code,
                     emitted: e.stream,
                     needs,
                 }));
@@ -571,6 +580,8 @@ pub fn render_with(
         }
         stats.select_cycles += local.select_cycles;
         stats.shade_cycles += local.shade_cycles;
+        stats.light_instructions += local.light_instructions;
+        stats.light_cycles += local.light_cycles;
         stats.imager_cycles += local.imager_cycles;
         stats.imager_runs += local.imager_runs;
         stats.region_cycles.push(
@@ -878,6 +889,14 @@ fn shade_region(
                 stats.shade_instructions += report.instructions;
                 stats.shade_cycles += report.cycles;
                 stats.shade_runs += 1;
+                for &(first, n) in &inst.light_code {
+                    for (i, instr) in inst.emitted.instrs.iter().enumerate().skip(first).take(n) {
+                        if report.ran(i) {
+                            stats.light_instructions += 1;
+                            stats.light_cycles += pfman_sim::cost(instr, region.preset());
+                        }
+                    }
+                }
                 for (pe, id) in ids.iter().enumerate() {
                     if *id != Some(prim) {
                         continue;

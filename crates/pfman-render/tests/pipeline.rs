@@ -71,6 +71,10 @@ fn stats_name_exactly_the_shaders_the_scene_uses() {
     assert_eq!(frame.stats.streams_emitted, 1);
     assert!(frame.stats.light_runs > 0);
     assert!(frame.stats.shade_cycles > 0);
+    // the distant light's code ran in every shading run: part of the shading
+    assert!(frame.stats.light_instructions > 0);
+    assert!(frame.stats.light_cycles > 0);
+    assert!(frame.stats.light_cycles < frame.stats.shade_cycles);
     assert!(
         frame.stats.select_cycles > 0,
         "instances are selected on the array"
@@ -87,6 +91,9 @@ fn without_lights_there_is_no_light_work() {
     let frame = pipeline(&scene, &mut files);
     assert_eq!(frame.stats.shaders_compiled, ["matte"]);
     assert_eq!(frame.stats.light_runs, 0);
+    assert_eq!(frame.stats.light_instructions, 0);
+    assert_eq!(frame.stats.light_cycles, 0);
+    assert!(frame.stats.shade_cycles > 0);
     let (diff, _) = reference_diff(&scene, &frame);
     assert!(diff <= 2, "largest difference {diff}/255");
 }
