@@ -275,6 +275,10 @@ fn stats_human(s: &Stats, mem_bits: u32) -> String {
     }
     out.push_str(&format!("{:<8} {:<44} {ti:>13} {tc:>13}\n", "total", ""));
     out.push_str(&format!(
+        "light stage (within shade): {} instructions, {} cycles\n",
+        s.light_instructions, s.light_cycles
+    ));
+    out.push_str(&format!(
         "simulated frame time: {:.6} s at {} MHz ({})\n\
          peak pixel memory:    {} of {mem_bits} bits\n\
          host time:            {:.3} s\n",
@@ -309,7 +313,7 @@ fn stats_json(frame: &Frame) -> String {
          \"functions_compiled\":{},\"functions\":[{}],\"streams_emitted\":{},\"regions\":{},\"regions_shaded\":{},\
          \"instructions\":{},\"cycles\":{{\"raster\":{},\"select\":{},\"shade\":{},\"imager\":{}}},\
          \"instructions_by_stage\":{{\"raster\":{},\"select\":{},\"shade\":{},\"imager\":{}}},\
-         \"samples\":{},\"shade_runs\":{},\"light_runs\":{},\"imager_runs\":{},\"region_cycles\":[{}],\"peak_bits\":{},\
+         \"samples\":{},\"shade_runs\":{},\"light_runs\":{},\"light\":{{\"instructions\":{},\"cycles\":{}}},\"imager_runs\":{},\"region_cycles\":[{}],\"peak_bits\":{},\
          \"simulated_seconds\":{},\"host_seconds\":{}}}\n",
         frame.width,
         frame.height,
@@ -337,6 +341,8 @@ fn stats_json(frame: &Frame) -> String {
         s.samples,
         s.shade_runs,
         s.light_runs,
+        s.light_instructions,
+        s.light_cycles,
         s.imager_runs,
         s.region_cycles
             .iter()

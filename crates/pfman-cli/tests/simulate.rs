@@ -138,6 +138,8 @@ fn stats_show_only_what_a_scene_from_a_library_calls_for() {
     assert_eq!(v["shaders_compiled"], serde_json::json!(["halfgrey"]));
     assert_eq!(v["functions"], serde_json::json!(["halfgrey", "half"]));
     assert_eq!(v["light_runs"], 0);
+    assert_eq!(v["light"]["cycles"], 0);
+    assert_eq!(v["light"]["instructions"], 0);
     assert_eq!(v["imager_runs"], 0);
     assert_eq!(v["cycles"]["imager"], 0);
     // 3 x 2 regions; the sphere touches one: the others cost nothing

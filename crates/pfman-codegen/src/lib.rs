@@ -16,14 +16,18 @@
 //! - [`compile_shader`]`(db, program, file, fn_index)` (and [`find_function`] to
 //!   get the index from a name): the unit, or the file's errors / E0604 link
 //!   errors. Reads only cached salsa queries of `pfman-hir`.
-//! - [`CompiledUnit::emit`]`(args, layout, preset)`: no lights, `any` assumed true;
+//! - [`CompiledUnit::emit`]`(args, layout, preset)`: no lights; a loop that pixels
+//!   leave runs to its uniform bound on the host, and each of its later iterations
+//!   starts with a `skip.none` to the loop's end (skipped when the stream runs once
+//!   no pixel remains);
 //!   [`CompiledUnit::emit_with`]`(args, layout, preset, &mut EmitOptions { lights,
 //!   any, loop_limit, call_limit })` for a surface with the scene's lights (each a
 //!   light unit with its uniform values, [`Lights`]) and an [`AnyOracle`]
-//!   ([`SimAny`] runs the prefix on a copy of the region so loops left by varying
-//!   `break`s end when no pixel remains). The result is an [`Emitted`]: the stream
-//!   and [`EmitStats`] (peak bits, light runs, instructions) — or one E06xx
-//!   diagnostic.
+//!   ([`SimAny`] runs the prefix on a copy of one region so the host stops a loop
+//!   left by varying `break`s when no pixel of that region remains; for tests).
+//!   The result is an [`Emitted`]: the stream and [`EmitStats`] (peak bits, light
+//!   runs, instructions, which instructions are light-shader code) — or one
+//!   E06xx diagnostic.
 //! - [`ContextLayout`]: where the G-buffer keeps each `px_rc_*` field and in which
 //!   format (`ContextLayout::standard()`: 23 singles from bit 0), plus reserved
 //!   ranges (surface id, depth…).
@@ -387,8 +391,9 @@ pub fn check_memory(db: &dyn Db, program: Program, preset: &Preset) -> Vec<FileD
 }
 
 impl CompiledUnit {
-    /// Runs the host program with `args` and emits the stream (no lights, an `any`
-    /// that always answers "some pixel remains").
+    /// Runs the host program with `args` and emits the stream (no lights; the host
+    /// assumes some pixel remains in a loop, and the stream's `skip.none`s answer
+    /// that when it runs).
     #[allow(clippy::result_large_err)] // one diagnostic per emission, on the error path
     pub fn emit(
         &self,

@@ -526,7 +526,9 @@ fn a_loop_left_only_by_varying_breaks_ends_when_no_pixel_remains() {
     assert_eq!(d.code, "E0602");
     assert!(d.message.contains("only pixels leave it"), "{}", d.message);
     assert!(
-        d.help.as_deref().is_some_and(|h| h.contains("uniform bound")),
+        d.help
+            .as_deref()
+            .is_some_and(|h| h.contains("uniform bound")),
         "{:?}",
         d.help
     );
@@ -553,9 +555,7 @@ fn a_loop_every_pixel_leaves_early_skips_its_remaining_iterations() {
     );
     let layout = ContextLayout::standard();
     let preset = Preset::pixelflow();
-    let e = u
-        .emit(&UniformArgs::new(), &layout, &preset)
-        .expect("emit");
+    let e = u.emit(&UniformArgs::new(), &layout, &preset).expect("emit");
     let skips: Vec<u32> = e
         .stream
         .instrs

@@ -89,7 +89,10 @@ fn a_skip_saves_the_rest_of_the_loop_and_the_report_says_so() {
     assert_eq!(ro.skipped, 0);
     assert_eq!(rw.cycles + rw.skipped_cycles, ro.cycles);
     assert!(rw.cycles < ro.cycles);
-    assert!(rw.to_string().contains("skipped (no pixel enabled): 31 instructions"));
+    assert!(
+        rw.to_string()
+            .contains("skipped (no pixel enabled): 31 instructions")
+    );
     // the result is the same: x = 2 everywhere
     let x = pfman_sim::asm::parse_field(X).expect("field");
     for pe in [0, 100, 8191] {
@@ -146,7 +149,11 @@ fn skipping_changes_nothing_but_the_flags_saved_inside() {
                     continue;
                 }
                 let f = pfman_sim::Field::flag(bit);
-                assert_eq!(a.read(pe, f), b.read(pe, f), "seed {seed} pe {pe} bit {bit}");
+                assert_eq!(
+                    a.read(pe, f),
+                    b.read(pe, f),
+                    "seed {seed} pe {pe} bit {bit}"
+                );
             }
             for bit in 0..preset.backing_bits {
                 let f = pfman_sim::BackingField {
