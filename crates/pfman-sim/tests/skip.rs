@@ -56,25 +56,32 @@ fn the_rule_rejects_each_unsafe_range() {
 }
 
 /// A loop-shaped stream: ten iterations of `x += 1` where every pixel leaves in
-/// the second; each iteration ends with a skip to the end of the loop.
+/// the second; iterations 2..10 start with a skip to the end of the loop.
 fn loop_stream(skips: bool) -> String {
-    let mut body = Vec::new();
-    let iteration = format!("add {X}, {X}, #1\nen.save {F1}\nen.restore {F1}");
+    const BRK: &str = "m[2:1] u.fixed<1,0>";
+    let mut lines: Vec<String> = vec![format!("en.save {F0}"), format!("mov {BRK}, #1")];
+    let mut at = Vec::new();
     for k in 0..10 {
-        body.push(iteration.clone());
+        if k > 0 {
+            at.push(lines.len());
+            lines.push(String::new());
+        }
+        lines.push(format!("add {X}, {X}, #1"));
+        lines.push(format!("en.save {F1}"));
+        lines.push(format!("en.restore {F1}"));
         if k == 1 {
             // every pixel breaks
-            body.push(format!("mov {F1}, #0\nen.and {F1}"));
-        }
-        if k < 9 {
-            let rest = (9 - k) * 3 + if k == 0 { 2 } else { 0 };
-            body.push(format!("skip.none #{}", if skips { rest } else { 0 }));
+            lines.push(format!("mov {BRK}, #0"));
+            lines.push(format!("en.and {BRK}"));
         }
     }
-    format!(
-        "en.save {F0}\n{}\nen.restore {F0}\nout color, {X}",
-        body.join("\n")
-    )
+    let end = lines.len();
+    for a in at {
+        lines[a] = format!("skip.none #{}", if skips { end - a - 1 } else { 0 });
+    }
+    lines.push(format!("en.restore {F0}"));
+    lines.push(format!("out color, {X}"));
+    lines.join("\n")
 }
 
 #[test]
@@ -86,6 +93,7 @@ fn a_skip_saves_the_rest_of_the_loop_and_the_report_says_so() {
     // iterations 3..10 skipped: 8 × 3 instructions and the 7 skips between them
     assert_eq!(rw.skips.len(), 1);
     assert_eq!(rw.skipped, 8 * 3 + 7);
+    assert_eq!(rw.skipped_cycles, 8 * (2 + 1 + 1) + 7 * 4);
     assert_eq!(ro.skipped, 0);
     assert_eq!(rw.cycles + rw.skipped_cycles, ro.cycles);
     assert!(rw.cycles < ro.cycles);
