@@ -468,7 +468,11 @@ fn code_action_applies_the_einstein_rewrite_of_a_color_product() {
         .flat_map(|(_, ds)| ds.into_iter().map(|d| format!("{} {}", d.code, d.message)))
         .collect();
     assert!(left.is_empty(), "{fixed}\n{left:?}");
-    assert!(a.title.starts_with("Rewrite as `px_rc_ci[$1]"), "{}", a.title);
+    assert!(
+        a.title.starts_with("Rewrite as `px_rc_ci[$1]"),
+        "{}",
+        a.title
+    );
 }
 
 mod never_panics {

@@ -33,9 +33,29 @@ const STANDARD: &[&str] = &[
     "spotlight",
 ];
 
+/// The shading functions the fixture scenes' own shader folder defines
+/// (`fixtures/scenes/shaders/*.pf`), found by their declarations.
+fn own_shaders(dir: &std::path::Path) -> Vec<String> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir.join("shaders")).unwrap().flatten() {
+        let text = std::fs::read_to_string(e.path()).unwrap_or_default();
+        for line in text.lines() {
+            for kind in ["surface ", "light ", "image "] {
+                if let Some(rest) = line.trim_start().strip_prefix(kind)
+                    && let Some((name, _)) = rest.split_once('(')
+                {
+                    out.push(name.trim().to_string());
+                }
+            }
+        }
+    }
+    out
+}
+
 #[test]
-fn every_fixture_parses_and_names_only_standard_shaders() {
+fn every_fixture_parses_and_names_only_shaders_that_exist() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenes");
+    let own = own_shaders(&dir);
     let mut names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .filter_map(|e| e.ok()?.file_name().into_string().ok())
@@ -47,7 +67,11 @@ fn every_fixture_parses_and_names_only_standard_shaders() {
         let s = fixture(n);
         assert!(!s.primitives.is_empty(), "{n} has no primitives");
         for sh in s.surfaces.iter().chain(s.lights.iter().map(|l| &l.shader)) {
-            assert!(STANDARD.contains(&sh.name.as_str()), "{n}: {}", sh.name);
+            assert!(
+                STANDARD.contains(&sh.name.as_str()) || own.contains(&sh.name),
+                "{n}: {} is neither a standard shader nor one of {own:?}",
+                sh.name
+            );
         }
     }
 }
