@@ -281,26 +281,15 @@ impl Em<'_> {
         let inv = self.fc(CmpOp::Gt, a, k(1.0), s);
         let r = self.fb(BinOp::Div, k(1.0), a, s);
         let t = self.fsel(inv, r, a, s);
-        let big = self.fc(CmpOp::Gt, t, k(0.267_949_2), s);
-        let c = 0.577_350_26;
+        let big = self.fc(CmpOp::Gt, t, k(atan_approx::TAN_PI_12), s);
+        let c = atan_approx::TAN_PI_6;
         let num = self.fb(BinOp::Sub, t, k(c), s);
         let m = self.fb(BinOp::Mul, t, k(c), s);
         let den = self.fb(BinOp::Add, m, k(1.0), s);
         let q = self.fb(BinOp::Div, num, den, s);
         let t = self.fsel(big, q, t, s);
         let z = self.fb(BinOp::Mul, t, t, s);
-        let p = self.poly(
-            z,
-            &[
-                -1.0 / 11.0,
-                1.0 / 9.0,
-                -1.0 / 7.0,
-                1.0 / 5.0,
-                -1.0 / 3.0,
-                1.0,
-            ],
-            s,
-        );
+        let p = self.poly(z, &atan_approx::POLY, s);
         let p = self.fb(BinOp::Mul, p, t, s);
         let p6 = self.fb(BinOp::Add, p, k(PI / 6.0), s);
         let p = self.fsel(big, p6, p, s);
@@ -994,4 +983,24 @@ impl Em<'_> {
         }
         r
     }
+}
+
+/// The arctangent the built-ins and the rasterizer (a sphere's `s` from
+/// `atan2`) both lower: |x| ≤ 1 by `1/x`; above tan(π/12), the argument is
+/// moved by π/6 (`(t − tan π/6) / (1 + t·tan π/6)`, adding π/6 after); then
+/// the odd series to x¹¹, in Horner form over z = t², highest power first.
+pub mod atan_approx {
+    /// tan(π/12): above it the argument is shifted by π/6.
+    pub const TAN_PI_12: f64 = 0.267_949_192_431_122_7;
+    /// tan(π/6).
+    pub const TAN_PI_6: f64 = 0.577_350_269_189_625_8;
+    /// The series' coefficients, highest power first: −1/11, 1/9, …, 1 (times t).
+    pub const POLY: [f64; 6] = [
+        -1.0 / 11.0,
+        1.0 / 9.0,
+        -1.0 / 7.0,
+        1.0 / 5.0,
+        -1.0 / 3.0,
+        1.0,
+    ];
 }

@@ -46,6 +46,7 @@
 
 pub mod alloc;
 mod builtins;
+pub use builtins::atan_approx;
 mod emit;
 pub mod layout;
 mod print;

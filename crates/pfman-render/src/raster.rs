@@ -758,6 +758,19 @@ impl Out<'_> {
     }
     /// `d := v` from a single: a `mov` in the same format, else a `cvt`
     /// (rounding to nearest, ties to even, and saturating).
+    /// Stores a staged `P` into its fields, and into `I` too when `I = P`
+    /// (perspective: the eye is at the origin).
+    fn put_p(&mut self, st: [Field; 3], dst: [Field; 3], i: Option<[Field; 3]>) {
+        if let Some(i) = i {
+            for (d, v) in i.iter().zip(st) {
+                self.put(*d, v);
+            }
+        }
+        for (d, v) in dst.iter().zip(st) {
+            self.put(*d, v);
+        }
+    }
+
     fn put(&mut self, d: Field, v: Field) {
         if d.fmt == v.fmt {
             self.mov(d, v);
@@ -913,22 +926,16 @@ impl Out<'_> {
         self.cmp(CmpOp::Eq, fz, fld(mx), imm(0.0));
         self.sel(r, fz, imm(0.0), fld(r));
         self.cmp(CmpOp::Gt, fsw, fld(ay), fld(ax));
-        let c = 0.577_350_269_189_625_8; // tan 30°
-        self.cmp(CmpOp::Gt, fbig, fld(r), imm(0.267_949_192_431_122_7));
+        use pfman_codegen::atan_approx;
+        let c = atan_approx::TAN_PI_6;
+        self.cmp(CmpOp::Gt, fbig, fld(r), imm(atan_approx::TAN_PI_12));
         self.bin(BinOp::Sub, num, fld(r), imm(c));
         self.bin(BinOp::Mul, den, fld(r), imm(c));
         self.bin(BinOp::Add, den, fld(den), imm(1.0));
         self.bin(BinOp::Div, num, fld(num), fld(den));
         self.sel(r, fbig, fld(num), fld(r));
         self.bin(BinOp::Mul, z, fld(r), fld(r));
-        let coefs = [
-            -1.0 / 11.0,
-            1.0 / 9.0,
-            -1.0 / 7.0,
-            1.0 / 5.0,
-            -1.0 / 3.0,
-            1.0,
-        ];
+        let coefs = atan_approx::POLY;
         self.mov_imm(num, coefs[0]);
         for k in &coefs[1..] {
             self.bin(BinOp::Mul, num, fld(num), fld(z));
@@ -1082,14 +1089,7 @@ impl Out<'_> {
             attr(self, st[0], t.p[0], true);
             attr(self, st[1], t.p[1], true);
             self.mov(st[2], z);
-            if let (true, Some(_), Some(i)) = (persp, tg.p, tg.i) {
-                for k in 0..3 {
-                    self.put(i[k], st[k]);
-                }
-            }
-            for k in 0..3 {
-                self.put(dst[k], st[k]);
-            }
+            self.put_p(st, dst, (persp && tg.p.is_some()).then_some(tg.i).flatten());
         }
         if let (false, Some(i)) = (persp, tg.i) {
             self.mov_imm(i[0], 0.0);
@@ -1286,14 +1286,7 @@ impl Out<'_> {
             for k in 0..3 {
                 self.affine_t(st[k], o[k], z, d[k]);
             }
-            if let (true, Some(_), Some(i)) = (persp, tg.p, tg.i) {
-                for k in 0..3 {
-                    self.put(i[k], st[k]);
-                }
-            }
-            for k in 0..3 {
-                self.put(dst[k], st[k]);
-            }
+            self.put_p(st, dst, (persp && tg.p.is_some()).then_some(tg.i).flatten());
         }
         if let (false, Some(i)) = (persp, tg.i) {
             for (dst, dk) in i.iter().zip(d) {

@@ -4,42 +4,17 @@
 //! `if`s with a varying `break`. Each test also checks that its image is not
 //! trivially dark, so that a pass means something.
 
+mod common;
+
 use std::path::Path;
 
+use common::{fixture, pipeline, reference};
 use pfman_diag::Files;
-use pfman_render::{Frame, Shaders, render};
-use pfman_scene::{Scene, parse_scene, parse_scene_file};
-use pfman_sim::Preset;
-
-fn pixelflow() -> Preset {
-    Preset::by_name("pixelflow").expect("the pixelflow preset exists")
-}
-
-fn fixture(name: &str) -> (Scene, Files) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fixtures/scenes")
-        .join(name);
-    let mut files = Files::new();
-    let scene = parse_scene_file(&path, &mut files).expect("fixture scene parses");
-    (scene, files)
-}
+use pfman_render::Frame;
+use pfman_scene::Scene;
 
 fn scene_text(text: &str) -> (Scene, Files) {
-    let mut files = Files::new();
-    let id = files.add("template.rib", text);
-    let scene = parse_scene(id, text).expect("template scene parses");
-    (scene, files)
-}
-
-fn pipeline(scene: &Scene, files: &mut Files) -> Frame {
-    match render(scene, &Shaders::for_scene(scene), &pixelflow(), files) {
-        Ok(f) => f,
-        Err(ds) => panic!("render failed: {ds:?}"),
-    }
-}
-
-fn reference(scene: &Scene) -> pfman_ref::Image {
-    pfman_ref::render(scene, &pfman_ref::ShaderSet::for_scene(scene)).expect("reference renders")
+    common::scene_named("template.rib", text)
 }
 
 /// The largest channel difference off silhouettes, the pixels compared, and the

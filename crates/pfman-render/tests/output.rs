@@ -1,6 +1,8 @@
 //! What a render hands back besides the 8-bit image: the 16-bit image and the
 //! debug pixel's `printf` trace, both checked against the reference renderer.
 
+mod common;
+
 use pfman_diag::Files;
 use pfman_render::{RenderOptions, Shaders, render_with};
 use pfman_scene::{Scene, parse_scene};
@@ -29,17 +31,11 @@ fn scene(samples: &str) -> (Scene, Files) {
 }
 
 fn shaders() -> (Shaders, pfman_ref::ShaderSet) {
-    let mut s = Shaders::new();
-    s.add("printing.pf", PRINTING);
-    s.add_standard();
-    let mut r = pfman_ref::ShaderSet::new();
-    r.add("printing.pf", PRINTING);
-    r.add_standard();
-    (s, r)
+    common::shader_sets(&[("printing.pf", PRINTING)])
 }
 
 fn preset() -> Preset {
-    Preset::by_name("pixelflow").expect("the pixelflow preset exists")
+    common::pixelflow()
 }
 
 /// The numbers of a trace line, in order.
@@ -165,13 +161,7 @@ fn imaged(imager: &str) -> (Scene, Files) {
 }
 
 fn imager_shaders() -> (Shaders, pfman_ref::ShaderSet) {
-    let mut s = Shaders::new();
-    s.add("vignette.pf", VIGNETTE);
-    s.add_standard();
-    let mut r = pfman_ref::ShaderSet::new();
-    r.add("vignette.pf", VIGNETTE);
-    r.add_standard();
-    (s, r)
+    common::shader_sets(&[("vignette.pf", VIGNETTE)])
 }
 
 #[test]

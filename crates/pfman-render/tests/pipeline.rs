@@ -1,42 +1,18 @@
 //! The pipeline against the reference renderer, its statistics and determinism.
 
-use std::path::Path;
+mod common;
 
+use common::{fixture, pipeline, pixelflow};
 use pfman_diag::Files;
 use pfman_render::{Frame, Shaders, render};
-use pfman_scene::{Scene, parse_scene, parse_scene_file};
-use pfman_sim::Preset;
-
-fn fixture(name: &str) -> (Scene, Files) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fixtures/scenes")
-        .join(name);
-    let mut files = Files::new();
-    let scene = parse_scene_file(&path, &mut files).expect("fixture scene parses");
-    (scene, files)
-}
+use pfman_scene::Scene;
 
 fn scene_text(text: &str) -> (Scene, Files) {
-    let mut files = Files::new();
-    let id = files.add("test.rib", text);
-    let scene = parse_scene(id, text).expect("test scene parses");
-    (scene, files)
-}
-
-fn pixelflow() -> Preset {
-    Preset::by_name("pixelflow").expect("the pixelflow preset exists")
-}
-
-fn pipeline(scene: &Scene, files: &mut Files) -> Frame {
-    match render(scene, &Shaders::standard(), &pixelflow(), files) {
-        Ok(f) => f,
-        Err(ds) => panic!("render failed: {ds:?}"),
-    }
+    common::scene_named("test.rib", text)
 }
 
 fn reference_diff(scene: &Scene, frame: &Frame) -> (u8, usize) {
-    let image =
-        pfman_ref::render(scene, &pfman_ref::ShaderSet::standard()).expect("reference renders");
+    let image = common::reference(scene);
     let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
     (c.max_diff, c.compared)
 }

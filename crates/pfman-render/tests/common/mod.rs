@@ -1,0 +1,58 @@
+//! What the pipeline's test files share: scenes from fixtures or text, the
+//! preset, a render that must succeed, and shader sets for both renderers.
+#![allow(dead_code)] // each test file uses its own part
+
+use std::path::Path;
+
+use pfman_diag::Files;
+use pfman_render::{Frame, Shaders, render};
+use pfman_scene::{Scene, parse_scene, parse_scene_file};
+use pfman_sim::Preset;
+
+pub fn pixelflow() -> Preset {
+    Preset::by_name("pixelflow").expect("the pixelflow preset exists")
+}
+
+/// A scene of `fixtures/scenes`, with its shader folder.
+pub fn fixture(name: &str) -> (Scene, Files) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/scenes")
+        .join(name);
+    let mut files = Files::new();
+    let scene = parse_scene_file(&path, &mut files).expect("fixture scene parses");
+    (scene, files)
+}
+
+/// A scene from text, named `name` in diagnostics.
+pub fn scene_named(name: &str, text: &str) -> (Scene, Files) {
+    let mut files = Files::new();
+    let id = files.add(name, text);
+    let scene = parse_scene(id, text).expect("test scene parses");
+    (scene, files)
+}
+
+/// The pipeline's frame with the shaders the scene can name; panics on errors.
+pub fn pipeline(scene: &Scene, files: &mut Files) -> Frame {
+    match render(scene, &Shaders::for_scene(scene), &pixelflow(), files) {
+        Ok(f) => f,
+        Err(ds) => panic!("render failed: {ds:?}"),
+    }
+}
+
+/// The reference image with the shaders the scene can name.
+pub fn reference(scene: &Scene) -> pfman_ref::Image {
+    pfman_ref::render(scene, &pfman_ref::ShaderSet::for_scene(scene)).expect("reference renders")
+}
+
+/// The same extra sources, then the standard shaders, for both renderers.
+pub fn shader_sets(extra: &[(&str, &str)]) -> (Shaders, pfman_ref::ShaderSet) {
+    let mut s = Shaders::new();
+    let mut r = pfman_ref::ShaderSet::new();
+    for (path, text) in extra {
+        s.add(*path, *text);
+        r.add(*path, *text);
+    }
+    s.add_standard();
+    r.add_standard();
+    (s, r)
+}
