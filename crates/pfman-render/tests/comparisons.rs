@@ -317,25 +317,39 @@ fn coarse_fixed_point_matte_is_within_its_formats_error() {
     );
 }
 
-// ---------- linear algebra: contraction, a varying inverse, a varying index ----------
-
-#[test]
-fn contraction_varying_inverse_and_varying_index_match_the_reference() {
-    let (scene, mut files) = fixture("linalg.rib");
+/// Renders a float-shader fixture scene with both renderers and asserts they
+/// agree within 2/255 off silhouettes over enough pixels, on an image that is
+/// not dark; returns the reference image for the test's own checks.
+fn float_fixture_matches_the_reference(name: &str) -> pfman_ref::Image {
+    let (scene, mut files) = fixture(&format!("{name}.rib"));
     let frame = pipeline(&scene, &mut files);
     let image = reference(&scene);
     let (diff, compared, worst) = reference_diff(&image, &frame);
     let (mean, top, dark) = brightness(&image);
     eprintln!(
-        "linalg: max diff {diff}/255 over {compared} pixels (worst {worst:?}); \
+        "{name}: max diff {diff}/255 over {compared} pixels (worst {worst:?}); \
          reference mean {mean:.1}/255, brightest {top}/255, {dark} dark pixels"
     );
-    assert!(compared > 4000, "too few pixels compared: {compared}");
-    assert!(diff <= 2, "largest difference {diff}/255 at {worst:?}");
+    assert!(
+        compared > 4000,
+        "{name}: too few pixels compared: {compared}"
+    );
+    assert!(
+        diff <= 2,
+        "{name}: largest difference {diff}/255 at {worst:?}"
+    );
     assert!(
         top >= 120 && mean >= 20.0,
-        "brightest {top}, mean {mean:.1}"
+        "{name}: brightest {top}, mean {mean:.1}"
     );
+    image
+}
+
+// ---------- linear algebra: contraction, a varying inverse, a varying index ----------
+
+#[test]
+fn contraction_varying_inverse_and_varying_index_match_the_reference() {
+    let image = float_fixture_matches_the_reference("linalg");
     // the varying index picks all four palette entries: each channel is the
     // largest somewhere and the red-green one (index 3) shows too
     let rgb = image.to_rgb8();
@@ -360,21 +374,7 @@ fn contraction_varying_inverse_and_varying_index_match_the_reference() {
 
 #[test]
 fn nested_varying_ifs_with_a_varying_break_match_the_reference() {
-    let (scene, mut files) = fixture("branches.rib");
-    let frame = pipeline(&scene, &mut files);
-    let image = reference(&scene);
-    let (diff, compared, worst) = reference_diff(&image, &frame);
-    let (mean, top, dark) = brightness(&image);
-    eprintln!(
-        "branches: max diff {diff}/255 over {compared} pixels (worst {worst:?}); \
-         reference mean {mean:.1}/255, brightest {top}/255, {dark} dark pixels"
-    );
-    assert!(compared > 4000, "too few pixels compared: {compared}");
-    assert!(diff <= 2, "largest difference {diff}/255 at {worst:?}");
-    assert!(
-        top >= 120 && mean >= 20.0,
-        "brightest {top}, mean {mean:.1}"
-    );
+    let image = float_fixture_matches_the_reference("branches");
     // every iteration adds 0.1 to one channel: a pixel that ran all ten sums to
     // 1 (255), one that broke out sums to less; both kinds are in frame, and
     // each branch ran somewhere
