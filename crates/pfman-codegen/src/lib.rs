@@ -197,6 +197,10 @@ pub struct Lights<'a> {
     pub lights: Vec<(&'a CompiledUnit, UniformArgs)>,
 }
 
+/// The file's errors in the program (a query, so that a unit depends on their
+/// value, not on everything the check read: an edit elsewhere that leaves them
+/// as they were does not recompile it).
+#[salsa::tracked(returns(ref))]
 fn has_errors(db: &dyn Db, program: Program, file: SourceFile) -> Vec<FileDiagnostic> {
     pfman_hir::check(db, program)
         .into_iter()
@@ -209,7 +213,29 @@ fn has_errors(db: &dyn Db, program: Program, file: SourceFile) -> Vec<FileDiagno
 /// Compiles function item `fn_index` of `file` (one of `program`'s files) and
 /// everything it calls into a host program. Errors: the file's own errors from
 /// `pfman check` (the shader must check cleanly), or E06xx link errors.
+///
+/// A salsa query: the unit is rebuilt only when a query it read changed (the
+/// language server's memory check and repeated renders reuse it).
 pub fn compile_shader(
+    db: &dyn Db,
+    program: Program,
+    file: SourceFile,
+    fn_index: u32,
+) -> Result<CompiledUnit, Vec<FileDiagnostic>> {
+    compiled_unit(db, program, file, fn_index).clone()
+}
+
+#[salsa::tracked(returns(ref), no_eq)]
+fn compiled_unit(
+    db: &dyn Db,
+    program: Program,
+    file: SourceFile,
+    fn_index: u32,
+) -> Result<CompiledUnit, Vec<FileDiagnostic>> {
+    compile_uncached(db, program, file, fn_index)
+}
+
+fn compile_uncached(
     db: &dyn Db,
     program: Program,
     file: SourceFile,
@@ -217,7 +243,7 @@ pub fn compile_shader(
 ) -> Result<CompiledUnit, Vec<FileDiagnostic>> {
     let errs = has_errors(db, program, file);
     if !errs.is_empty() {
-        return Err(errs);
+        return Err(errs.clone());
     }
     let mut unit = CompiledUnit {
         name: String::new(),
@@ -394,7 +420,7 @@ pub fn memory_diagnostics(
             if sig.kind.is_none() {
                 continue;
             }
-            let Ok(unit) = compile_shader(db, program, file, index) else {
+            let Ok(unit) = compiled_unit(db, program, file, index) else {
                 continue;
             };
             let layout = ContextLayout::standard();
