@@ -279,6 +279,10 @@ fn stats_human(s: &Stats, mem_bits: u32) -> String {
         s.light_instructions, s.light_cycles
     ));
     out.push_str(&format!(
+        "skipped (no pixel enabled): {} instructions, {} cycles not spent\n",
+        s.skipped_instructions, s.skipped_cycles
+    ));
+    out.push_str(&format!(
         "simulated frame time: {:.6} s at {} MHz ({})\n\
          peak pixel memory:    {} of {mem_bits} bits\n\
          host time:            {:.3} s\n",
@@ -313,7 +317,7 @@ fn stats_json(frame: &Frame) -> String {
          \"functions_compiled\":{},\"functions\":[{}],\"streams_emitted\":{},\"regions\":{},\"regions_shaded\":{},\
          \"instructions\":{},\"cycles\":{{\"raster\":{},\"select\":{},\"shade\":{},\"imager\":{}}},\
          \"instructions_by_stage\":{{\"raster\":{},\"select\":{},\"shade\":{},\"imager\":{}}},\
-         \"samples\":{},\"shade_runs\":{},\"light_runs\":{},\"light\":{{\"instructions\":{},\"cycles\":{}}},\"imager_runs\":{},\"region_cycles\":[{}],\"peak_bits\":{},\
+         \"samples\":{},\"shade_runs\":{},\"light_runs\":{},\"light\":{{\"instructions\":{},\"cycles\":{}}},\"skipped\":{{\"instructions\":{},\"cycles\":{}}},\"imager_runs\":{},\"region_cycles\":[{}],\"peak_bits\":{},\
          \"simulated_seconds\":{},\"host_seconds\":{}}}\n",
         frame.width,
         frame.height,
@@ -343,6 +347,8 @@ fn stats_json(frame: &Frame) -> String {
         s.light_runs,
         s.light_instructions,
         s.light_cycles,
+        s.skipped_instructions,
+        s.skipped_cycles,
         s.imager_runs,
         s.region_cycles
             .iter()

@@ -88,6 +88,11 @@ impl AnyOracle for SimAny {
 /// Stack of the host program's thread.
 const HOST_STACK: usize = 64 << 20;
 
+/// How many expressions a varying `if` branch holds (a call or a loop counts
+/// this much alone) before it gets a `skip.none`: the question costs 4 cycles
+/// on every run, a skipped branch of this size saves far more.
+const SKIP_WORTH: usize = 16;
+
 /// Options of [`CompiledUnit::emit_with`].
 pub struct EmitOptions<'a> {
     pub lights: Lights<'a>,
@@ -593,11 +598,13 @@ impl<'u> Em<'u> {
         let save = self.en_save("saved enable (if)");
         self.emit(Instr::EnAnd { f: t });
         self.vdepth += 1;
+        let skip = self.skip_if_worth(then);
         let r = self.stmt(then);
         if let Err(e) = r {
             self.vdepth -= 1;
             return Err(e);
         }
+        self.patch_skip(skip);
         if let Some(e) = els {
             self.en_restore(save);
             let nt = t;
@@ -608,9 +615,11 @@ impl<'u> Em<'u> {
             });
             let save2 = self.en_save("saved enable (else)");
             self.emit(Instr::EnAnd { f: nt });
+            let skip = self.skip_if_worth(e);
             let r = self.stmt(e);
             self.vdepth -= 1;
             r?;
+            self.patch_skip(skip);
             self.en_restore(save2);
         } else {
             self.vdepth -= 1;
@@ -618,6 +627,61 @@ impl<'u> Em<'u> {
         }
         self.mem.free(t.addr);
         Ok(Flow::Normal)
+    }
+
+    /// Before a varying `if`'s branch: a `skip.none` over it when the branch is
+    /// big enough to pay for the host's question (`SKIP_WORTH` expressions, or
+    /// any call or light statement); its count is patched by [`Self::patch_skip`].
+    fn skip_if_worth(&mut self, branch: StmtId) -> Option<usize> {
+        let body = &self.func().body;
+        let mut weight = 0usize;
+        let mut stack = vec![branch];
+        let mut exprs: Vec<ExprId> = Vec::new();
+        while let Some(st) = stack.pop() {
+            match body.stmt(st) {
+                Stmt::Expr(e) | Stmt::Return(Some(e)) => exprs.push(*e),
+                Stmt::Decl(ds) => exprs.extend(ds.iter().filter_map(|(_, i)| *i)),
+                Stmt::Block(ss) => stack.extend(ss.iter().copied()),
+                Stmt::If { cond, then, els } => {
+                    exprs.push(*cond);
+                    stack.push(*then);
+                    stack.extend(*els);
+                }
+                Stmt::While { cond, body: b } | Stmt::DoUntil { body: b, cond } => {
+                    exprs.push(*cond);
+                    stack.push(*b);
+                    weight += SKIP_WORTH;
+                }
+                Stmt::For { body: b, .. } => {
+                    stack.push(*b);
+                    weight += SKIP_WORTH;
+                }
+                Stmt::Light { .. } => weight += SKIP_WORTH,
+                _ => {}
+            }
+        }
+        while let Some(e) = exprs.pop() {
+            weight += 1;
+            let x = body.expr(e);
+            if matches!(x, Expr::Call { .. }) {
+                weight += SKIP_WORTH;
+            }
+            pfman_hir::infer::for_each_child(x, |c| exprs.push(c));
+        }
+        (weight >= SKIP_WORTH).then(|| {
+            self.emit(Instr::SkipNone { n: 0 });
+            self.out.len() - 1
+        })
+    }
+
+    /// Points a `skip.none` placed at `at` past everything emitted since.
+    fn patch_skip(&mut self, at: Option<usize>) {
+        if let Some(at) = at {
+            let n = self.out.len() - at - 1;
+            if let Some(slot) = self.out.get_mut(at) {
+                *slot = Instr::SkipNone { n: n as u32 };
+            }
+        }
     }
 
     fn stmt_exit(&mut self, brk: bool) -> R<Flow> {
@@ -2939,6 +3003,12 @@ impl<'u> Em<'u> {
                 for v in &vals {
                     self.release(v);
                 }
+                // the host asks whether any pixel is in the cone: a region the
+                // cone misses skips the light's body and the surface's work
+                let skip = (!is_solar && vals.len() == 3).then(|| {
+                    self.emit(Instr::SkipNone { n: 0 });
+                    self.out.len() - 1
+                });
                 self.vdepth += 1;
                 let r = self.stmt(body);
                 let r = r.and_then(|f| {
@@ -2946,6 +3016,7 @@ impl<'u> Em<'u> {
                     Ok(f)
                 });
                 self.vdepth -= 1;
+                self.patch_skip(skip);
                 self.en_restore(save);
                 r?;
                 Ok(Flow::Normal)

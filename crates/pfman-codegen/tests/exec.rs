@@ -995,3 +995,47 @@ fn a_fixed_exponent_beyond_the_machine_is_e0603() {
     assert_eq!(d.code, "E0603");
     assert!(d.message.contains("exponent 400"), "{}", d.message);
 }
+
+#[test]
+fn a_branch_no_pixel_takes_is_skipped_with_the_same_result() {
+    let db = Database::new();
+    let src = include_str!("../../../fixtures/codegen/if_skip.pf");
+    let u = unit(&db, src, "if_skip");
+    let layout = ContextLayout::standard();
+    let preset = Preset::pixelflow();
+    let e = u.emit(&UniformArgs::new(), &layout, &preset).expect("emit");
+    let skips: Vec<(usize, u32)> = e
+        .stream
+        .instrs
+        .iter()
+        .enumerate()
+        .filter_map(|(k, i)| match i {
+            pfman_sim::Instr::SkipNone { n } => Some((k, *n)),
+            _ => None,
+        })
+        .collect();
+    // one skip, over the big branch only
+    assert_eq!(skips.len(), 1, "{skips:?}");
+    let s = layout.fields["px_rc_s"][0];
+    let ci = layout.fields["px_rc_ci"][0];
+    for (xs_of, taken) in [(0.2f64, false), (0.9, true)] {
+        let mut r = Region::new(&preset, (0, 0));
+        // every pixel on one side, except the mixed case's first pixel
+        for pe in 0..r.pes() {
+            let x = if taken && pe > 0 { 0.1 } else { xs_of };
+            r.write(pe, s, num::f64_to_float(x, FloatFmt::SINGLE));
+        }
+        let rep = pfman_sim::run(&e.stream, &mut r, &RunOptions::default()).expect("run");
+        if taken {
+            // one pixel takes the branch: nothing is skipped, and it is shaded
+            assert_eq!(rep.skipped, 0);
+            assert!(close(fval(&r, 0, ci), 0.9f64.powf(2.2), 1e-5));
+            assert_eq!(fval(&r, 1, ci), 0.0);
+        } else {
+            // no pixel does: the branch is skipped, every pixel takes the else
+            assert_eq!(rep.skipped as u32, skips[0].1);
+            assert!(rep.skipped_cycles > 0);
+            assert!((0..r.pes()).all(|pe| fval(&r, pe, ci) == 0.0));
+        }
+    }
+}

@@ -181,6 +181,11 @@ pub struct Stats {
     /// Surface-instance runs: one per instance present in a region, per sample
     /// pass.
     pub shade_runs: u64,
+    /// Shading instructions the host skipped (`skip.none`: no pixel of the
+    /// region was enabled, e.g. a spotlight's cone missed it), and their cycles;
+    /// not part of any stage's figures.
+    pub skipped_instructions: u64,
+    pub skipped_cycles: u64,
     /// Sample passes per pixel (`PixelSamples` x · y; 1 without it).
     pub samples: u32,
     /// Cycles spent by shading runs (surface code and the light code inlined
@@ -732,6 +737,8 @@ pub fn render_with(
         stats.shade_instructions += local.shade_instructions;
         stats.imager_instructions += local.imager_instructions;
         stats.shade_runs += local.shade_runs;
+        stats.skipped_instructions += local.skipped_instructions;
+        stats.skipped_cycles += local.skipped_cycles;
         stats.raster_cycles += local.raster_cycles;
         if local.raster_cycles > 0 {
             stats.peak_bits = stats.peak_bits.max(fields.end);
@@ -1027,6 +1034,8 @@ fn shade_region(
                 stats.shade_instructions += report.instructions;
                 stats.shade_cycles += report.cycles;
                 stats.shade_runs += 1;
+                stats.skipped_instructions += report.skipped;
+                stats.skipped_cycles += report.skipped_cycles;
                 for &(first, n) in &inst.light_code {
                     for (i, instr) in inst.emitted.instrs.iter().enumerate().skip(first).take(n) {
                         if report.ran(i) {

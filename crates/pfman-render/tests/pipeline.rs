@@ -135,6 +135,35 @@ fn the_demo_scene_matches_the_reference() {
 }
 
 #[test]
+fn regions_the_spotlight_cone_misses_skip_its_work() {
+    // one spotlight aimed at the left of a wide ground polygon: the regions on
+    // the right see none of its cone, so the host skips its code there
+    let (scene, mut files) = scene_text(
+        "Format 384 64 1\nProjection \"perspective\" \"fov\" [60]\nTranslate 0 0 6\nRotate -60 1 0 0\n\
+         WorldBegin\nLightSource \"spotlight\" 1 \"intensity\" [20] \"from\" [-6 3 0] \"to\" [-6 0 0] \
+         \"coneangle\" [0.3]\nSurface \"matte\"\n\
+         Polygon \"P\" [-12 0 -3  12 0 -3  12 0 3  -12 0 3]\nWorldEnd\n",
+    );
+    let frame = pipeline(&scene, &mut files);
+    let st = &frame.stats;
+    assert!(st.skipped_instructions > 0, "{st:?}");
+    assert!(st.skipped_cycles > 0);
+    // the cone is in frame: some pixels are lit, and the image is the reference's
+    assert!(frame.rgb8.iter().any(|&v| v > 100));
+    let (diff, compared) = reference_diff(&scene, &frame);
+    assert!(compared > 10_000, "too few pixels compared: {compared}");
+    assert!(diff <= 2, "largest difference {diff}/255 off silhouettes");
+    // a distant light reaches every pixel: nothing is skipped
+    let (scene, mut files) = scene_text(
+        "Format 384 64 1\nProjection \"perspective\" \"fov\" [60]\nTranslate 0 0 6\nRotate -60 1 0 0\n\
+         WorldBegin\nLightSource \"distantlight\" 1\nSurface \"matte\"\n\
+         Polygon \"P\" [-12 0 -3  12 0 -3  12 0 3  -12 0 3]\nWorldEnd\n",
+    );
+    let frame = pipeline(&scene, &mut files);
+    assert_eq!(frame.stats.skipped_instructions, 0);
+}
+
+#[test]
 fn light_defaults_are_carried_to_eye_space() {
     // distantlight's default from/to are points in the light's space: with the
     // camera turned, the light arrives from the side in eye space
