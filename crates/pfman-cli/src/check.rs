@@ -36,11 +36,15 @@ pub struct CheckArgs {
     /// (pixelflow or pxpl5).
     #[arg(long, default_value = "pixelflow", value_name = "NAME")]
     pub preset: String,
+    /// Override a preset figure, e.g. `--set mem_bits=4096` (repeatable; keys:
+    /// cols, rows, mem_bits, backing_bits, alu_width, clock_hz).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<String>,
 }
 
 pub fn main(args: CheckArgs) -> ExitCode {
     let mut reporter = Reporter::new(args.message_format, args.color);
-    let preset = match pfman_cli::preset_named(&args.preset) {
+    let preset = match pfman_cli::machine(&args.preset, &args.overrides) {
         Ok(p) => p,
         Err(d) => {
             reporter.emit(&Files::new(), &d);

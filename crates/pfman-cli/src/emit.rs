@@ -20,6 +20,10 @@ pub struct EmitArgs {
     /// Machine preset: pixelflow or pxpl5.
     #[arg(long, default_value = "pixelflow")]
     pub preset: String,
+    /// Override a preset figure, e.g. `--set mem_bits=4096` (repeatable; keys:
+    /// cols, rows, mem_bits, backing_bits, alu_width, clock_hz).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<String>,
     /// Also print the host program.
     #[arg(long)]
     pub ir: bool,
@@ -46,7 +50,7 @@ pub fn main(args: EmitArgs) -> ExitCode {
             return fail(&files, &[d]);
         }
     };
-    let preset = match pfman_cli::preset_named(&args.preset) {
+    let preset = match pfman_cli::machine(&args.preset, &args.overrides) {
         Ok(p) => p,
         Err(d) => return fail(&files, &[*d]),
     };

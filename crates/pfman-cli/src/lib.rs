@@ -13,7 +13,8 @@
 //!   diagnostic for every way that can fail.
 //! - [`report`]: printing diagnostics as a user asked (`--message-format`,
 //!   `--color`), counting them, the summary line and the exit status.
-//! - [`preset_named`]: the machine preset a `--preset NAME` asks for.
+//! - [`preset_named`]: the machine preset a `--preset NAME` asks for;
+//!   [`machine`]: with its `--set KEY=VALUE` overrides.
 //!
 //! Invariants: nothing here panics on user input (paths, file contents, arguments);
 //! every failure is a [`pfman_diag::Diagnostic`] with a code from [`codes`];
@@ -59,6 +60,22 @@ pub fn preset_named(name: &str) -> Result<pfman_sim::Preset, Box<pfman_diag::Dia
             )),
         )
     })
+}
+
+/// The machine `--preset NAME` and its `--set KEY=VALUE` overrides describe.
+pub fn machine(
+    name: &str,
+    overrides: &[String],
+) -> Result<pfman_sim::Preset, Box<pfman_diag::Diagnostic>> {
+    let mut preset = preset_named(name)?;
+    for o in overrides {
+        preset.apply_override(o).map_err(|m| {
+            Box::new(pfman_diag::Diagnostic::error(pfman_sim::codes::E_PRESET, m).with_help(
+                "write --set KEY=VALUE with a key of cols, rows, mem_bits, backing_bits, alu_width, clock_hz",
+            ))
+        })?;
+    }
+    Ok(preset)
 }
 
 /// Parses a command-line coordinate pair `X,Y` (whole numbers within ±2²⁰) for

@@ -33,6 +33,10 @@ pub struct SimulateArgs {
     /// Machine preset: pixelflow or pxpl5.
     #[arg(long, default_value = "pixelflow")]
     pub preset: String,
+    /// Override a preset figure, e.g. `--set mem_bits=4096` (repeatable; keys:
+    /// cols, rows, mem_bits, backing_bits, alu_width, clock_hz).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<String>,
     /// Print what the render cost (shaders compiled, instructions, cycles, time).
     #[arg(long)]
     pub stats: bool,
@@ -68,7 +72,7 @@ pub fn main(args: SimulateArgs) -> ExitCode {
 }
 
 fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
-    let preset = pfman_cli::preset_named(&args.preset).map_err(|d| vec![*d])?;
+    let preset = pfman_cli::machine(&args.preset, &args.overrides).map_err(|d| vec![*d])?;
     let (scene, default_out) = match &args.scene {
         Some(path) => (
             pfman_scene::parse_scene_file(path, files)?,

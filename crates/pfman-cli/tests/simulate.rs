@@ -254,3 +254,41 @@ fn bit_depth_16_writes_a_16_bit_png_of_the_same_image() {
         assert!((as8 - i32::from(eight[k])).abs() <= 1, "channel {k}");
     }
 }
+
+#[test]
+fn set_overrides_the_preset_for_simulate_and_check() {
+    let d = printing_scene("set");
+    // pxpl5's 208 bits hold no G-buffer; with more memory the scene renders
+    let r = run(pfman(), &["simulate", "s.rib", "--preset", "pxpl5"], &d);
+    assert_eq!(r.status, Some(1), "{}{}", r.stdout, r.stderr);
+    assert!(r.stderr.contains("error[E0601]"), "{}", r.stderr);
+    let r = run(
+        pfman(),
+        &[
+            "simulate",
+            "s.rib",
+            "--preset",
+            "pxpl5",
+            "--set",
+            "mem_bits=4096",
+            "--stats-format",
+            "json",
+        ],
+        &d,
+    );
+    assert_eq!(r.status, Some(0), "{}{}", r.stdout, r.stderr);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).expect("JSON stats");
+    assert_eq!(v["preset"], "pxpl5+mem_bits=4096");
+    // check honours the same overrides
+    let r = run(
+        pfman(),
+        &["check", "printing.pf", "--set", "mem_bits=200"],
+        &d,
+    );
+    assert_eq!(r.status, Some(1), "{}{}", r.stdout, r.stderr);
+    assert!(r.stderr.contains("error[E0601]"), "{}", r.stderr);
+    // an unknown key is a coded usage error
+    let r = run(pfman(), &["simulate", "s.rib", "--set", "bogus=1"], &d);
+    assert_ne!(r.status, Some(0));
+    assert!(r.stderr.contains("error[E0821]"), "{}", r.stderr);
+}
