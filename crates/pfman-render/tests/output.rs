@@ -247,3 +247,23 @@ fn an_unknown_shader_names_the_searched_files_that_do_not_parse() {
         ds[0].notes
     );
 }
+
+#[test]
+fn progress_counts_every_region_once() {
+    let (scene, mut files) = imaged("");
+    let (s, _) = imager_shaders();
+    let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let log = seen.clone();
+    let opts = RenderOptions {
+        progress: Some(std::sync::Arc::new(move |done, total| {
+            log.lock().unwrap_or_else(|e| e.into_inner()).push((done, total));
+        })),
+        ..RenderOptions::default()
+    };
+    let frame = render_with(&scene, &s, &preset(), &mut files, &opts).expect("renders");
+    let mut calls = seen.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    calls.sort_unstable();
+    // 3 x 2 regions: each reported once, counting up to the total
+    assert_eq!(frame.stats.regions, 6);
+    assert_eq!(calls, (1..=6).map(|n| (n, 6)).collect::<Vec<_>>());
+}
