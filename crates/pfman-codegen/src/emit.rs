@@ -2938,23 +2938,24 @@ impl<'u> Em<'u> {
                     // an ambient light: the body runs everywhere
                     return self.stmt(body);
                 }
-                let Some(p) = self.ctx.get("px_rc_p").cloned() else {
-                    return Err(self.err_stmt(
-                        E_BINDING,
-                        "a light needs the surface position px_rc_p in the rendering context"
-                            .into(),
-                        s,
-                    ));
-                };
                 let Some(lv) = self.ctx.get("px_rc_l").cloned() else {
                     return self.stmt(body);
                 };
-                // px_rc_l: from the light to the point (illuminate) or the axis (solar)
+                // px_rc_l: from the light to the point (illuminate) or the axis
+                // (solar, which needs no position)
                 let dir = if is_solar {
                     vals.first()
                         .cloned()
                         .unwrap_or(Value::konst(Base::Float, 0.0))
                 } else {
+                    let Some(p) = self.ctx.get("px_rc_p").cloned() else {
+                        return Err(self.err_stmt(
+                            E_BINDING,
+                            "a light needs the surface position px_rc_p in the rendering context"
+                                .into(),
+                            s,
+                        ));
+                    };
                     let from = vals
                         .first()
                         .cloned()

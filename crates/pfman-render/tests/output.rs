@@ -256,7 +256,9 @@ fn progress_counts_every_region_once() {
     let log = seen.clone();
     let opts = RenderOptions {
         progress: Some(std::sync::Arc::new(move |done, total| {
-            log.lock().unwrap_or_else(|e| e.into_inner()).push((done, total));
+            log.lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .push((done, total));
         })),
         ..RenderOptions::default()
     };
