@@ -1,5 +1,5 @@
-//! Random small scenes (spheres, cut spheres and polygons at random places and
-//! angles, every standard surface, one or two lights of random kinds): the
+//! Random small scenes (spheres, cut spheres and triangles with and without
+//! per-vertex colors at random places and angles, perspective or orthographic, every standard surface, one or two lights of random kinds): the
 //! pipeline never panics, and where it renders, it agrees with the reference
 //! renderer within 2/255 off silhouettes.
 
@@ -15,11 +15,16 @@ enum Prim {
         zcut: f64,
         thetamax: f64,
     },
-    Triangle([[f64; 3]; 3]),
+    /// With per-vertex colors when the second part is given.
+    Triangle([[f64; 3]; 3], Option<[[f64; 3]; 3]>),
 }
 
 fn coord() -> impl Strategy<Value = f64> {
     -2.0..2.0f64
+}
+
+fn color() -> impl Strategy<Value = [f64; 3]> {
+    (0.0..1.0f64, 0.0..1.0f64, 0.0..1.0f64).prop_map(|(r, g, b)| [r, g, b])
 }
 
 fn point() -> impl Strategy<Value = [f64; 3]> {
@@ -40,7 +45,11 @@ fn prim() -> impl Strategy<Value = Prim> {
                 zcut,
                 thetamax
             }),
-        [point(), point(), point()].prop_map(Prim::Triangle),
+        (
+            [point(), point(), point()],
+            prop::option::of([color(), color(), color()])
+        )
+            .prop_map(|(v, c)| Prim::Triangle(v, c)),
     ]
 }
 
@@ -56,9 +65,15 @@ fn scene_text(
     prims: &[(Prim, usize, [f64; 3], [f64; 3])],
     lights: &[usize],
     samples: u32,
+    ortho: bool,
 ) -> String {
+    let projection = if ortho {
+        "Projection \"orthographic\"\nScreenWindow -3 3 -2.4 2.4"
+    } else {
+        "Projection \"perspective\" \"fov\" [50]"
+    };
     let mut s = format!(
-        "Format 40 32 1\nPixelSamples {samples} {samples}\nProjection \"perspective\" \"fov\" [50]\n\
+        "Format 40 32 1\nPixelSamples {samples} {samples}\n{projection}\n\
          Translate 0 0 6\nWorldBegin\n"
     );
     for (k, l) in lights.iter().enumerate() {
@@ -87,11 +102,18 @@ fn scene_text(
                     r * zcut
                 ));
             }
-            Prim::Triangle(v) => {
-                s.push_str(&format!(
-                    "Polygon \"P\" [{} {} {}  {} {} {}  {} {} {}]\n",
-                    v[0][0], v[0][1], v[0][2], v[1][0], v[1][1], v[1][2], v[2][0], v[2][1], v[2][2]
-                ));
+            Prim::Triangle(v, cs) => {
+                let list = |v: &[[f64; 3]; 3]| {
+                    v.iter()
+                        .map(|p| format!("{} {} {}", p[0], p[1], p[2]))
+                        .collect::<Vec<_>>()
+                        .join("  ")
+                };
+                s.push_str(&format!("Polygon \"P\" [{}]", list(v)));
+                if let Some(c) = cs {
+                    s.push_str(&format!(" \"Cs\" [{}]", list(c)));
+                }
+                s.push('\n');
             }
         }
         s.push_str("AttributeEnd\n");
@@ -112,8 +134,9 @@ proptest! {
         ),
         lights in prop::collection::vec(0..LIGHTS.len(), 1..3),
         samples in 1u32..3,
+        ortho in any::<bool>(),
     ) {
-        let text = scene_text(&prims, &lights, samples);
+        let text = scene_text(&prims, &lights, samples, ortho);
         let (scene, mut files) = common::scene_named("random.rib", &text);
         let frame = pfman_render::render(
             &scene,
