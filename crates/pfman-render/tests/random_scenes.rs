@@ -1,7 +1,8 @@
-//! Random small scenes (spheres, cut spheres and triangles with and without
-//! per-vertex colors at random places and angles, perspective or orthographic, every standard surface, one or two lights of random kinds): the
-//! pipeline never panics, and where it renders, it agrees with the reference
-//! renderer within 2/255 off silhouettes.
+//! Random small scenes: spheres, cut spheres and triangles (with and without
+//! per-vertex colors) at random places and angles, perspective or orthographic,
+//! every standard surface, one or two lights of random kinds. The pipeline never
+//! panics, and where it renders, it agrees with the reference renderer within
+//! 2/255 off silhouettes.
 
 mod common;
 
