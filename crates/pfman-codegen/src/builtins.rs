@@ -18,8 +18,9 @@ const PI: f64 = std::f32::consts::PI as f64;
 const HALF_PI: f64 = std::f32::consts::FRAC_PI_2 as f64;
 
 /// A matrix whose smallest pivot (after partial pivoting) is not above this
-/// fraction of its largest entry counts as singular (docs/builtins.md).
-pub(crate) const INVERSE_TOLERANCE: f64 = 1e-5;
+/// fraction of its largest entry counts as singular (docs/builtins.md): the
+/// language's rule, as the semantic model folds constants with it.
+pub(crate) use pfman_hir::consteval::INVERSE_TOLERANCE;
 
 fn k(v: f64) -> Elem {
     Elem::K(f64::from(v as f32))

@@ -397,16 +397,22 @@ mod tests {
 pub enum InverseError {
     /// Not an `n × n` matrix of numbers: the shape found.
     NotSquare(Vec<u32>),
-    /// The matrix is singular (a pivot column was zero, in exact arithmetic on the
-    /// f64 values, or below `1e-12` times the largest entry).
+    /// The matrix is singular: a pivot not above [`INVERSE_TOLERANCE`] times the
+    /// largest entry.
     Singular,
 }
+
+/// The language's rule for a singular matrix (docs/builtins.md, "Matrix
+/// inverse"): a pivot (after partial pivoting) not above this fraction of the
+/// matrix's largest entry. A constant matrix that singular is the error E0505;
+/// the code generator and the reference renderer give zero for any other.
+pub const INVERSE_TOLERANCE: f64 = 1e-5;
 
 /// Inverts the `n × n` matrix `m` (row-major) by Gauss-Jordan elimination with
 /// partial pivoting in f64, the method compile-time inversion uses: at each column
 /// the row with the largest magnitude becomes the pivot. A pivot whose magnitude
-/// is not above `1e-12` times the largest entry of the matrix counts as zero (the
-/// matrix is singular). Callers round the f64 result to binary32, the type the
+/// is not above [`INVERSE_TOLERANCE`] times the largest entry of the matrix counts
+/// as zero (the matrix is singular). Callers round the f64 result to binary32, the type the
 /// program computes in.
 pub fn invert_f64(m: &[f64], n: usize) -> Result<Vec<f64>, InverseError> {
     if n == 0 || m.len() != n * n {
@@ -435,7 +441,7 @@ pub fn invert_f64(m: &[f64], n: usize) -> Result<Vec<f64>, InverseError> {
                 best = r;
             }
         }
-        if a[best * w + col].abs() <= 1e-12 * scale {
+        if a[best * w + col].abs() <= INVERSE_TOLERANCE * scale {
             return Err(InverseError::Singular);
         }
         if best != col {

@@ -2082,9 +2082,9 @@ impl<'a> Infer<'a> {
             Some(Ok(v)) => Some(v),
             Some(Err(InverseError::Singular)) => {
                 self.diag(
-                    BodyDiag::error("E0505", Anchor::Expr(rhs), format!("this constant {rt} is singular: it has no inverse"))
-                        .label("its rows are linearly dependent")
-                        .help("a matrix with a zero determinant cannot be inverted: fix the constant, or do not divide by it"),
+                    BodyDiag::error("E0505", Anchor::Expr(rhs), format!("this constant {rt} is singular (or too nearly so to invert in float): it has no inverse"))
+                        .label("its rows are linearly dependent, or nearly")
+                        .help("a pivot below 1e-5 times the largest entry has no inverse worth computing in binary32 (docs/builtins.md): fix the constant, or do not divide by it"),
                 );
                 return Ty::ERROR;
             }

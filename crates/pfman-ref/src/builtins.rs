@@ -49,8 +49,9 @@ pub fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
 }
 
 /// A matrix whose smallest pivot (partial pivoting) is not above this fraction of
-/// its largest entry counts as singular (docs/builtins.md, "Matrix inverse").
-pub const INVERSE_TOLERANCE: f64 = 1e-5;
+/// its largest entry counts as singular (docs/builtins.md, "Matrix inverse"): the
+/// language's rule, from the semantic model.
+pub use pfman_hir::consteval::INVERSE_TOLERANCE;
 
 /// The inverse of the `n × n` matrix `m` (row-major) by Gauss-Jordan elimination
 /// with partial pivoting; the zero matrix when `m` is singular by the
