@@ -73,10 +73,26 @@ pub struct Outcome {
 /// Collects the `.pf` files under `paths`, reads and checks them together; reads
 /// and checks each `.rib` scene named in `paths`.
 pub fn check_paths(paths: &[PathBuf], preset: &pfman_sim::Preset) -> Outcome {
-    let (scenes, shaders): (Vec<PathBuf>, Vec<PathBuf>) = paths
+    let (mut scenes, named): (Vec<PathBuf>, Vec<PathBuf>) = paths
         .iter()
         .cloned()
         .partition(|p| p.extension().is_some_and(|e| e == "rib"));
+    // a folder's scenes are checked too; a folder of scenes alone holds no
+    // shaders to complain about
+    let mut shaders = Vec::new();
+    for p in named {
+        if p.is_dir() {
+            let found = files::find(&p, files::SCENES);
+            if found.is_empty() || !files::find(&p, SHADERS).is_empty() {
+                shaders.push(p);
+            }
+            scenes.extend(found);
+        } else {
+            shaders.push(p);
+        }
+    }
+    scenes.sort();
+    scenes.dedup();
     let collected = if shaders.is_empty() {
         files::Collected::default()
     } else {

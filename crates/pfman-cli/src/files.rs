@@ -32,6 +32,22 @@ pub const SHADERS: Kind = Kind {
     what: "pfman shaders",
 };
 
+/// The scenes `pfman check` also reads from the folders it is given.
+pub const SCENES: Kind = Kind {
+    extension: "rib",
+    command: "pfman check",
+    what: "RIB scenes",
+};
+
+/// The files of `kind` under the folder `root` (recursively, sorted), ignoring
+/// what cannot be read (a [`collect`] of the same folder reports that).
+pub fn find(root: &Path, kind: Kind) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    search_folder(root, kind, &mut found, &mut Vec::new());
+    found.sort();
+    found
+}
+
 impl Kind {
     fn matches(&self, path: &Path) -> bool {
         path.extension()

@@ -460,3 +460,40 @@ fn checking_a_scene_reports_its_binding_errors_without_rendering() {
     assert_eq!(r.status, Some(0), "{r:?}");
     assert!(!dir.join("ok.png").exists());
 }
+
+#[test]
+fn checking_a_folder_checks_its_scenes_too() {
+    let dir = scratch("folder-scenes");
+    fs::create_dir_all(dir.join("scenes")).unwrap();
+    fs::write(
+        dir.join("scenes/bad.rib"),
+        "WorldBegin\nSurface \"nosuch\"\nSphere 1 -1 1 360\nWorldEnd\n",
+    )
+    .unwrap();
+    fs::write(
+        dir.join("scenes/good.rib"),
+        "WorldBegin\nSurface \"matte\"\nSphere 1 -1 1 360\nWorldEnd\n",
+    )
+    .unwrap();
+    // a folder of scenes alone
+    let r = check(&["scenes", "--message-format", "json"], &dir);
+    no_panic(&r);
+    assert_eq!(r.status, Some(1), "{r:?}");
+    let found: Vec<(String, String)> = json_lines(&r)
+        .iter()
+        .map(|d| {
+            (
+                d["code"].as_str().unwrap_or("").to_string(),
+                d["file"].as_str().unwrap_or("").to_string(),
+            )
+        })
+        .collect();
+    assert_eq!(found.len(), 1, "{r:?}");
+    assert_eq!(found[0].0, "E0730");
+    assert!(found[0].1.ends_with("bad.rib"), "{r:?}");
+    // shaders and scenes side by side: both checked
+    fs::write(dir.join("scenes/ok.pf"), "float one() { return 1; }\n").unwrap();
+    let r = check(&["scenes"], &dir);
+    assert_eq!(r.status, Some(1), "{r:?}");
+    assert!(r.stderr.contains("3 files checked"), "{}", r.stderr);
+}
