@@ -529,6 +529,26 @@ impl LanguageServer for Backend {
                 }
             }
         }
+        // `"set": ["mem_bits=4096", …]`: the preset's figures, as `--set` does
+        let overrides: Vec<String> = p
+            .initialization_options
+            .as_ref()
+            .and_then(|o| o.get("set"))
+            .and_then(|v| v.as_array())
+            .map(|a| {
+                a.iter()
+                    .filter_map(|x| x.as_str().map(str::to_string))
+                    .collect()
+            })
+            .unwrap_or_default();
+        for o in overrides {
+            let applied = lock(&self.s.preset).apply_override(&o);
+            if let Err(m) = applied {
+                let msg = format!("pfman-lsp: initializationOptions.set `{o}`: {m}");
+                eprintln!("{msg}");
+                self.s.client.show_message(MessageType::WARNING, msg).await;
+            }
+        }
         let mut roots = Vec::new();
         for f in p.workspace_folders.iter().flatten() {
             if let Some(path) = f.uri.to_file_path() {

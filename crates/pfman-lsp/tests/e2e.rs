@@ -572,6 +572,17 @@ fn pixel_memory_is_checked_for_the_preset_the_client_names() {
     assert!(!codes(&items).contains(&"E0601".to_string()), "{items}");
     assert!(codes(&items).contains(&"E0101".to_string()), "{items}");
     assert!(lsp.shutdown().success());
+    // pxpl5 with more memory, as `--set mem_bits=4096` gives it: matte fits
+    let mut lsp = Lsp::spawn();
+    lsp.request(
+        "initialize",
+        json!({"processId": null, "rootUri": null, "capabilities": pull_utf8(),
+               "initializationOptions": {"preset": "pxpl5", "set": ["mem_bits=4096"]}}),
+    );
+    lsp.notify("initialized", json!({}));
+    lsp.open(uri, MATTE);
+    assert_eq!(codes(&pull(&mut lsp, uri)), Vec::<String>::new());
+    assert!(lsp.shutdown().success());
     // an unknown preset: a warning to the user, and the default machine
     let mut lsp = Lsp::spawn();
     lsp.request(
