@@ -260,11 +260,7 @@ fn a_varying_primitive_variable_for_a_uniform_parameter_is_e0734() {
 fn a_parameter_the_shader_needs_uniform_says_why() {
     // loopmatte's Kd bounds a uniform loop: declared varying, the shader
     // would not check, and the diagnostic says so
-    let dir =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenes/shaders");
-    let mut shaders = Shaders::new();
-    shaders.add_dir(&dir);
-    shaders.add_standard();
+    let shaders = common::fixture_shaders();
     let (scene, mut files) = scene_text(
         "Format 8 8 1\nWorldBegin\n  Surface \"loopmatte\"\n  Polygon \"P\" [0 0 5  1 0 5  0 1 5] \"vertex float Kd\" [1 2 3]\nWorldEnd\n",
     );
@@ -277,11 +273,7 @@ fn a_parameter_the_shader_needs_uniform_says_why() {
 
 #[test]
 fn a_varying_parameter_with_the_wrong_count_is_e0732() {
-    let dir =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenes/shaders");
-    let mut shaders = Shaders::new();
-    shaders.add_dir(&dir);
-    shaders.add_standard();
+    let shaders = common::fixture_shaders();
     let (scene, mut files) = scene_text(
         "Format 8 8 1\nWorldBegin\n  Surface \"vmatte\"\n  Polygon \"P\" [0 0 5  1 0 5  0 1 5] \"varying float tint\" [1 2 3]\nWorldEnd\n",
     );

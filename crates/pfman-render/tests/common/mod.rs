@@ -56,3 +56,13 @@ pub fn shader_sets(extra: &[(&str, &str)]) -> (Shaders, pfman_ref::ShaderSet) {
     r.add_standard();
     (s, r)
 }
+
+/// The fixture scenes' own shaders (`fixtures/scenes/shaders`), then the
+/// standard ones.
+pub fn fixture_shaders() -> Shaders {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenes/shaders");
+    let mut shaders = Shaders::new();
+    shaders.add_dir(&dir);
+    shaders.add_standard();
+    shaders
+}
