@@ -134,13 +134,29 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
             let _ = err.flush();
         }));
     }
+    // a folder that does not exist is known before the render, not after it
+    let out = args.output.clone().unwrap_or(default_out);
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty())
+        && !dir.is_dir()
+    {
+        return Err(vec![
+            Diagnostic::error(
+                E_OUTPUT,
+                format!(
+                    "cannot write {}: the folder {} does not exist",
+                    out.display(),
+                    dir.display()
+                ),
+            )
+            .with_help("create the folder, or choose another path with -o"),
+        ]);
+    }
     let frame = pfman_render::render_with(&scene, &shaders, &preset, files, &options);
     if progress {
         // clear the bar's line
         eprint!("\r{:60}\r", "");
     }
     let frame = frame?;
-    let out = args.output.clone().unwrap_or(default_out);
     write_png(&out, &frame, args.bit_depth).map_err(|m| {
         vec![
             Diagnostic::error(E_OUTPUT, format!("cannot write {}: {m}", out.display())).with_help(

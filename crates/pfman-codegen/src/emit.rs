@@ -544,6 +544,15 @@ impl<'u> Em<'u> {
                             self.store_elem(*d, *s, v.base);
                         }
                         self.release(&v);
+                    } else {
+                        // no initializer: zero, as a uniform local is, never
+                        // whatever the memory held
+                        for d in &fields {
+                            self.emit(Instr::Mov {
+                                d: *d,
+                                a: imm(0.0, base),
+                            });
+                        }
                     }
                     Value {
                         base,

@@ -1039,3 +1039,32 @@ fn a_branch_no_pixel_takes_is_skipped_with_the_same_result() {
         }
     }
 }
+
+#[test]
+fn a_varying_local_without_an_initializer_is_zero_even_after_a_skip() {
+    // the uninitialized local's field could land on a flag saved inside the
+    // skipped branch: it is zeroed, so the stream is valid and reads 0
+    let src = "surface u(float px_rc_s, float px_rc_ci[3]) {
+        if (px_rc_s > 0.5) {
+            float a = pow(px_rc_s, 2.2);
+            if (a > 0.7) { a = a * 2; }
+            px_rc_ci = {a, a, a};
+        }
+        varying fixed<7,0> z;
+        if (z) px_rc_ci[1] = 1;
+    }";
+    for x in [0.2, 0.9] {
+        let out = run_s(src, "u", &[x; 64], &[]);
+        for c in &out {
+            let a = if x > 0.5 {
+                let p = x.powf(2.2);
+                if p > 0.7 { 2.0 * p } else { p }
+            } else {
+                0.0
+            };
+            assert!(close(c[0], a, 1e-5), "{x}: {c:?}");
+            // z is 0: the second `if` never sets the green channel
+            assert!(close(c[1], a, 1e-5), "{x}: {c:?}");
+        }
+    }
+}

@@ -519,12 +519,67 @@ pub fn render_with(
     }
     // emit one stream per surface instance, with its lights and its own
     // G-buffer layout: a first emission with every context group finds the
-    // groups its stream touches, the second has only those
-    let mut instances: Vec<Option<Instance>> = Vec::new();
-    let mut gbuffer_end = GBUFFER_BASE;
+    // groups its stream touches; once every instance's part is known, the
+    // second emission keeps its temporaries above the whole union, since an
+    // `en.save` writes its flag in every pixel (another surface's G-buffer
+    // there included)
+    let lights_of = |lids: &[usize]| {
+        let mut lights = Lights::default();
+        for id in lids {
+            if let Some(Some((lname, largs))) = light_args.get(*id)
+                && let Some(lu) = binder.units.get(lname)
+            {
+                lights.lights.push((lu, largs.clone()));
+            }
+        }
+        lights
+    };
     #[allow(clippy::result_large_err)] // one diagnostic per emission, on the error path
+    let emit = |unit: &CompiledUnit, args: &UniformArgs, lids: &[usize], layout: &ContextLayout| {
+        let mut opts = EmitOptions {
+            lights: lights_of(lids),
+            ..EmitOptions::default()
+        };
+        unit.emit_with(args, layout, preset, &mut opts)
+    };
+    let fail = |d: pfman_hir::checks::FileDiagnostic| {
+        let ids = &binder.ids;
+        let id_of = |f: SourceFile| ids.iter().find(|x| x.0 == f).map(|x| x.1);
+        vec![d.to_diagnostic(&db, &id_of)]
+    };
+    let mut layouts: Vec<Option<ContextLayout>> = Vec::new();
+    let mut gbuffer_end = GBUFFER_BASE;
     for (sa, vp) in surface_args.iter().zip(&varying) {
         let Some((name, args, lids)) = sa else {
+            layouts.push(None);
+            continue;
+        };
+        let Some(unit) = binder.units.get(name) else {
+            layouts.push(None);
+            continue;
+        };
+        let sig = unit.signature();
+        let wide = instance_layout(sig, vp, &|_| true);
+        let probe = emit(unit, args, lids, &wide).map_err(fail)?;
+        // `px_rc_ci` is read back; a light pass binds `illuminate` to the
+        // surface position; every context parameter the shader declares is
+        // bound (one it never reads costs memory, not raster work)
+        let kept = |n: &str| {
+            n == "px_rc_ci"
+                || (n == "px_rc_p" && !lids.is_empty())
+                || sig.is_some_and(|s| s.params.iter().any(|p| p.is_rc && p.name == n))
+                || wide
+                    .fields
+                    .get(n)
+                    .is_some_and(|fs| touches(&probe.stream, fs, true))
+        };
+        let layout = instance_layout(sig, vp, &kept);
+        gbuffer_end = gbuffer_end.max(layout.end());
+        layouts.push(Some(layout));
+    }
+    let mut instances: Vec<Option<Instance>> = Vec::new();
+    for ((sa, vp), layout) in surface_args.iter().zip(&varying).zip(layouts) {
+        let (Some((name, args, lids)), Some(mut layout)) = (sa, layout) else {
             instances.push(None);
             continue;
         };
@@ -532,76 +587,41 @@ pub fn render_with(
             instances.push(None);
             continue;
         };
-        let lights = || {
-            let mut lights = Lights::default();
-            for id in lids {
-                if let Some(Some((lname, largs))) = light_args.get(*id)
-                    && let Some(lu) = binder.units.get(lname)
-                {
-                    lights.lights.push((lu, largs.clone()));
-                }
-            }
-            lights
-        };
-        let emit = |layout: &ContextLayout| {
-            let mut opts = EmitOptions {
-                lights: lights(),
-                ..EmitOptions::default()
-            };
-            unit.emit_with(args, layout, preset, &mut opts)
-        };
-        let sig = unit.signature();
-        let wide = instance_layout(sig, vp, &|_| true);
-        let result = emit(&wide).and_then(|probe| {
-            // `px_rc_ci` is read back; a light pass binds `illuminate`/`solar`
-            // to the surface position even where a light does not read it
-            let kept = |n: &str| {
-                n == "px_rc_ci"
-                    || (n == "px_rc_p" && !lids.is_empty())
-                    || wide
-                        .fields
-                        .get(n)
-                        .is_some_and(|fs| touches(&probe.stream, fs, true))
-            };
-            let layout = instance_layout(sig, vp, &kept);
-            emit(&layout).map(|e| (e, layout))
-        });
-        match result {
-            Ok((e, layout)) => {
-                binder.stats.streams_emitted += 1;
-                binder.stats.light_runs += u64::from(e.stats.light_runs);
-                binder.stats.peak_bits = binder.stats.peak_bits.max(e.stats.peak_bits);
-                gbuffer_end = gbuffer_end.max(layout.end());
-                // the rasterizer writes the groups the stream reads
-                let mut target = raster::Target::of(|n| {
-                    layout
-                        .fields
-                        .get(n)
-                        .filter(|fs| touches(&e.stream, fs, false))
-                        .cloned()
-                });
-                target.params = vp
-                    .iter()
-                    .map(|v| {
-                        (
-                            layout.params.get(&v.spec.name).cloned().unwrap_or_default(),
-                            v.spec.unit,
-                        )
-                    })
-                    .collect();
-                instances.push(Some(Instance {
-                    light_code: e.stats.light_code,
-                    emitted: e.stream,
-                    target,
-                    ci: layout.fields.get("px_rc_ci").cloned().unwrap_or_default(),
-                }));
-            }
-            Err(d) => {
-                let ids = &binder.ids;
-                let id_of = |f: SourceFile| ids.iter().find(|x| x.0 == f).map(|x| x.1);
-                return Err(vec![d.to_diagnostic(&db, &id_of)]);
-            }
+        let own_end = layout.end();
+        if gbuffer_end > own_end {
+            layout.reserved.push((
+                own_end,
+                gbuffer_end - own_end,
+                "other surfaces' G-buffer".to_string(),
+            ));
         }
+        let e = emit(unit, args, lids, &layout).map_err(fail)?;
+        binder.stats.streams_emitted += 1;
+        binder.stats.light_runs += u64::from(e.stats.light_runs);
+        binder.stats.peak_bits = binder.stats.peak_bits.max(e.stats.peak_bits);
+        // the rasterizer writes the groups the stream reads
+        let mut target = raster::Target::of(|n| {
+            layout
+                .fields
+                .get(n)
+                .filter(|fs| touches(&e.stream, fs, false))
+                .cloned()
+        });
+        target.params = vp
+            .iter()
+            .map(|v| {
+                (
+                    layout.params.get(&v.spec.name).cloned().unwrap_or_default(),
+                    v.spec.unit,
+                )
+            })
+            .collect();
+        instances.push(Some(Instance {
+            light_code: e.stats.light_code,
+            emitted: e.stream,
+            target,
+            ci: layout.fields.get("px_rc_ci").cloned().unwrap_or_default(),
+        }));
     }
     let fields = raster::Fields::new(id_field(), gbuffer_end);
 
@@ -633,7 +653,20 @@ pub fn render_with(
         }
     }
     if options.bind_only {
-        // `check_scene`: everything is bound, compiled and emitted; nothing runs
+        // `check_scene`: everything is bound, compiled and emitted, and every
+        // stream is one the simulator accepts; nothing runs
+        for (k, inst) in instances.iter().enumerate() {
+            if let Some(inst) = inst
+                && let Err(es) = pfman_sim::validate(&inst.emitted, preset)
+            {
+                return Err(rejected(&es, &format!("primitive {k}")));
+            }
+        }
+        if let Some(stream) = &imager
+            && let Err(es) = pfman_sim::validate(stream, preset)
+        {
+            return Err(rejected(&es, "the imager"));
+        }
         stats.host_seconds = started.elapsed().as_secs_f64();
         return Ok(Frame {
             width: 0,

@@ -480,3 +480,51 @@ fn rasterizing_beyond_pixel_memory_is_out_of_memory() {
     assert!(ds[0].message.contains("has 1200"), "{}", ds[0].message);
     assert!(ds[0].primary.is_some());
 }
+
+/// A surface with a small G-buffer part and 30 nested varying `if`s (each
+/// `en.save` writes its flag in every pixel, so the flags reach far above the
+/// part), and one that declares a context parameter it never reads.
+fn small_parts() -> String {
+    let depth = 30;
+    let mut s =
+        String::from("surface branchy(float px_rc_s, float px_rc_ci[3]) {\n    float c = 0;\n");
+    for k in 0..depth {
+        s.push_str(&format!("if (px_rc_s > -{}) {{\n", k + 1));
+    }
+    s.push_str("c = 0.5;\n");
+    for _ in 0..depth {
+        s.push_str("}\n");
+    }
+    s.push_str("    px_rc_ci = {c, c, c};\n}\n");
+    s.push_str("surface unread(float px_rc_t, float px_rc_ci[3]) {\n    px_rc_ci = {0.25, 0.5, 0.75};\n}\n");
+    s
+}
+
+#[test]
+fn one_surfaces_scratch_never_touches_anothers_g_buffer() {
+    // the small-part surface runs first in each region; the matte ground after
+    // it must still read its own normal and color
+    for first in ["branchy", "unread"] {
+        let text = format!(
+            "Format 64 64 1\nProjection \"perspective\" \"fov\" [40]\nTranslate 0 0 7\nRotate -25 1 0 0\n\
+             WorldBegin\nLightSource \"distantlight\" 1 \"from\" [1 3 -2] \"to\" [0 0 0]\n\
+             AttributeBegin\nSurface \"{first}\"\nSphere 0.5 -0.5 0.5 360\nAttributeEnd\n\
+             AttributeBegin\nColor [0.8 0.75 0.7]\nSurface \"matte\"\n\
+             Polygon \"P\" [-3.5 -1 -3  3.5 -1 -3  3.5 -1 4  -3.5 -1 4]\nAttributeEnd\nWorldEnd\n"
+        );
+        let (scene, mut files) = scene_text(&text);
+        let small = small_parts();
+        let (s, r) = common::shader_sets(&[("small.pf", &small)]);
+        let frame = render(&scene, &s, &pixelflow(), &mut files)
+            .unwrap_or_else(|ds| panic!("{first}: {ds:?}"));
+        let image = pfman_ref::render(&scene, &r).expect("the reference renders");
+        let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
+        assert!(c.compared > 2000, "{first}: {} compared", c.compared);
+        assert!(
+            c.max_diff <= 2,
+            "{first}: {}/255 at {:?}",
+            c.max_diff,
+            c.worst
+        );
+    }
+}
