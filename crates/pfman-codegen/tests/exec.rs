@@ -17,6 +17,18 @@ fn unit(db: &Database, src: &str, name: &str) -> CompiledUnit {
     }
 }
 
+/// The unit's stream with default parameters, the standard layout, pixelflow.
+#[allow(clippy::result_large_err)] // tests look at the diagnostic
+fn emit_default(
+    u: &CompiledUnit,
+) -> Result<pfman_codegen::Emitted, pfman_hir::checks::FileDiagnostic> {
+    u.emit(
+        &UniformArgs::new(),
+        &ContextLayout::standard(),
+        &Preset::pixelflow(),
+    )
+}
+
 fn fval(r: &Region, pe: usize, f: Field) -> f64 {
     num::to_f64(r.read(pe, f), f.fmt)
 }
@@ -370,13 +382,7 @@ fn out_of_memory_and_runaway_loops_are_diagnostics() {
         "surface t(float px_rc_ci[3]) { uniform float i = 0; while (1) { i += 1; } }",
         "t",
     );
-    let d = u
-        .emit(
-            &UniformArgs::new(),
-            &ContextLayout::standard(),
-            &Preset::pixelflow(),
-        )
-        .expect_err("runaway");
+    let d = emit_default(&u).expect_err("runaway");
     assert_eq!(d.code, "E0602");
     assert!(d.message.contains("while loop"), "{}", d.message);
 }
@@ -767,13 +773,7 @@ fn runaway_recursion_names_the_function() {
          surface t(float px_rc_ci[3]) { px_rc_ci[0] = down(3); }",
         "t",
     );
-    let d = u
-        .emit(
-            &UniformArgs::new(),
-            &ContextLayout::standard(),
-            &Preset::pixelflow(),
-        )
-        .expect_err("runaway");
+    let d = emit_default(&u).expect_err("runaway");
     assert_eq!(d.code, "E0602");
     assert!(d.message.contains("`down`"), "{}", d.message);
 }
@@ -985,13 +985,7 @@ fn a_fixed_exponent_beyond_the_machine_is_e0603() {
         "surface t(float px_rc_s, float px_rc_ci[3]) { fixed<8,200> a = px_rc_s; px_rc_ci[0] = a * a; }",
         "t",
     );
-    let d = u
-        .emit(
-            &UniformArgs::new(),
-            &ContextLayout::standard(),
-            &Preset::pixelflow(),
-        )
-        .expect_err("exponent 400 does not exist on the machine");
+    let d = emit_default(&u).expect_err("exponent 400 does not exist on the machine");
     assert_eq!(d.code, "E0603");
     assert!(d.message.contains("exponent 400"), "{}", d.message);
 }

@@ -547,15 +547,16 @@ pub fn render_with(
         let id_of = |f: SourceFile| ids.iter().find(|x| x.0 == f).map(|x| x.1);
         vec![d.to_diagnostic(&db, &id_of)]
     };
-    let mut layouts: Vec<Option<ContextLayout>> = Vec::new();
+    // per primitive: its unit, values, lights, varying parameters and layout
+    let mut planned = Vec::new();
     let mut gbuffer_end = GBUFFER_BASE;
     for (sa, vp) in surface_args.iter().zip(&varying) {
         let Some((name, args, lids)) = sa else {
-            layouts.push(None);
+            planned.push(None);
             continue;
         };
         let Some(unit) = binder.units.get(name) else {
-            layouts.push(None);
+            planned.push(None);
             continue;
         };
         let sig = unit.signature();
@@ -575,15 +576,11 @@ pub fn render_with(
         };
         let layout = instance_layout(sig, vp, &kept);
         gbuffer_end = gbuffer_end.max(layout.end());
-        layouts.push(Some(layout));
+        planned.push(Some((unit, args, lids, vp, layout)));
     }
     let mut instances: Vec<Option<Instance>> = Vec::new();
-    for ((sa, vp), layout) in surface_args.iter().zip(&varying).zip(layouts) {
-        let (Some((name, args, lids)), Some(mut layout)) = (sa, layout) else {
-            instances.push(None);
-            continue;
-        };
-        let Some(unit) = binder.units.get(name) else {
+    for plan in planned {
+        let Some((unit, args, lids, vp, mut layout)) = plan else {
             instances.push(None);
             continue;
         };
@@ -1056,12 +1053,7 @@ fn shade_region(
                     } else {
                         String::new()
                     };
-                    // the simulator's `[index] pe(x,y) ` prefix names what the
-                    // caller already knows
-                    trace.extend(report.trace.iter().map(|t| {
-                        let text = t.split_once(") ").map_or(t.as_str(), |(_, r)| r);
-                        format!("{tag}{}", text.trim_end_matches('\n'))
-                    }));
+                    trace.extend(report.trace.iter().map(|t| format!("{tag}{}", printed(t))));
                 }
                 stats.instructions += report.instructions;
                 stats.shade_instructions += report.instructions;
@@ -1099,6 +1091,15 @@ fn shade_region(
         }
     }
     Ok(())
+}
+
+/// What a `print` printed, from its simulator trace line: without the
+/// `[index] pe(x,y) ` prefix (the caller knows the pixel) or a final newline.
+fn printed(trace: &str) -> &str {
+    trace
+        .split_once(") ")
+        .map_or(trace, |(_, r)| r)
+        .trim_end_matches('\n')
 }
 
 /// What the imager stage of one region needs.
@@ -1155,30 +1156,18 @@ fn image_region(
     };
     let mut stream = Stream::new(vec![Instr::EnAll]);
     stream.instrs.extend(job.stream.instrs.iter().cloned());
-    let report = pfman_sim::run(&stream, &mut region, &opts).map_err(|es| {
-        es.iter()
-            .map(|e| {
-                Diagnostic::error(
-                    e.code,
-                    format!(
-                        "the simulator rejected the imager's stream at instruction {}: {}",
-                        e.index, e.message
-                    ),
-                )
-                .with_help(
-                    "this is a pipeline or code generator bug: please report it with the scene",
-                )
-            })
-            .collect::<Vec<_>>()
-    })?;
+    let report = pfman_sim::run(&stream, &mut region, &opts)
+        .map_err(|es| rejected(&es, "the imager (after its leading en.all)"))?;
     stats.instructions += report.instructions;
     stats.imager_instructions += report.instructions;
     stats.imager_cycles += report.cycles;
     stats.imager_runs += 1;
-    trace.extend(report.trace.iter().map(|t| {
-        let text = t.split_once(") ").map_or(t.as_str(), |(_, r)| r);
-        format!("[imager] {}", text.trim_end_matches('\n'))
-    }));
+    trace.extend(
+        report
+            .trace
+            .iter()
+            .map(|t| format!("[imager] {}", printed(t))),
+    );
     for py in y0..y1 {
         for px in x0..x1 {
             let Some(pe) = region.pe_index(px - x0, py - y0) else {

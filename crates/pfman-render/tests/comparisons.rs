@@ -317,32 +317,44 @@ fn coarse_fixed_point_matte_is_within_its_formats_error() {
     );
 }
 
-/// Renders a float-shader fixture scene with both renderers and asserts they
-/// agree within 2/255 off silhouettes over enough pixels, on an image that is
-/// not dark; returns the reference image for the test's own checks.
-fn float_fixture_matches_the_reference(name: &str) -> pfman_ref::Image {
-    let (scene, mut files) = fixture(&format!("{name}.rib"));
+/// Renders fixture scene `file` with both renderers and asserts they agree
+/// within `bound`/255 off silhouettes over more than `min_compared` pixels, on
+/// a reference image whose brightest channel and mean reach `floor` (in 1/255);
+/// returns both images for the test's own checks.
+fn fixture_against_reference(
+    file: &str,
+    bound: u8,
+    min_compared: usize,
+    floor: (u8, f64),
+) -> (Frame, pfman_ref::Image) {
+    let (scene, mut files) = fixture(file);
     let frame = pipeline(&scene, &mut files);
     let image = reference(&scene);
     let (diff, compared, worst) = reference_diff(&image, &frame);
     let (mean, top, dark) = brightness(&image);
     eprintln!(
-        "{name}: max diff {diff}/255 over {compared} pixels (worst {worst:?}); \
+        "{file}: max diff {diff}/255 (bound {bound}/255) over {compared} pixels (worst {worst:?}); \
          reference mean {mean:.1}/255, brightest {top}/255, {dark} dark pixels"
     );
     assert!(
-        compared > 4000,
-        "{name}: too few pixels compared: {compared}"
+        compared > min_compared,
+        "{file}: too few pixels compared: {compared}"
     );
     assert!(
-        diff <= 2,
-        "{name}: largest difference {diff}/255 at {worst:?}"
+        diff <= bound,
+        "{file}: largest difference {diff}/255 at {worst:?}, bound {bound}/255"
     );
     assert!(
-        top >= 120 && mean >= 20.0,
-        "{name}: brightest {top}, mean {mean:.1}"
+        top >= floor.0 && mean >= floor.1,
+        "{file}: brightest {top}, mean {mean:.1}"
     );
-    image
+    (frame, image)
+}
+
+/// A float-shader fixture scene (`NAME.rib`): within 2/255 over more than 4,000
+/// pixels, not dark; the reference image.
+fn float_fixture_matches_the_reference(name: &str) -> pfman_ref::Image {
+    fixture_against_reference(&format!("{name}.rib"), 2, 4000, (120, 20.0)).1
 }
 
 // ---------- linear algebra: contraction, a varying inverse, a varying index ----------
@@ -403,28 +415,7 @@ fn nested_varying_ifs_with_a_varying_break_match_the_reference() {
 
 /// A scene's image against the reference, within `bound` off silhouettes.
 fn reference_case(file: &str, bound: u8, min_compared: usize) -> Frame {
-    let (scene, mut files) = fixture(file);
-    let frame = pipeline(&scene, &mut files);
-    let image = reference(&scene);
-    let (diff, compared, worst) = reference_diff(&image, &frame);
-    let (mean, top, dark) = brightness(&image);
-    eprintln!(
-        "{file}: max diff {diff}/255 (bound {bound}/255) over {compared} pixels (worst {worst:?}); \
-         reference mean {mean:.1}/255, brightest {top}/255, {dark} dark pixels"
-    );
-    assert!(
-        compared > min_compared,
-        "too few pixels compared: {compared}"
-    );
-    assert!(
-        diff <= bound,
-        "{file}: largest difference {diff}/255 at {worst:?}, bound {bound}/255"
-    );
-    assert!(
-        top >= 100 && mean >= 15.0,
-        "brightest {top}, mean {mean:.1}"
-    );
-    frame
+    fixture_against_reference(file, bound, min_compared, (100, 15.0)).0
 }
 
 #[test]
