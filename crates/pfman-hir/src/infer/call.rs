@@ -2,7 +2,7 @@
 //! (light-loop functions, shading functions), the call facts the whole-program
 //! checks read, and self-recursion with unchanged arguments.
 
-use super::{CallFact, CallInfo, Infer};
+use super::{BodyInference, CallFact, CallInfo};
 use crate::diag::{Anchor, BodyDiag};
 use crate::env::{Callee, rc_param};
 use crate::hir::{Body, Expr, ExprId, LocalId, ShadingKind};
@@ -10,7 +10,7 @@ use crate::intrinsics::Intrinsic;
 use crate::overload::{ArgInfo, Resolution, resolve};
 use crate::ty::{Base, Qual, Ty};
 
-impl Infer<'_> {
+impl BodyInference<'_> {
     pub(super) fn call(
         &mut self,
         e: ExprId,
@@ -25,7 +25,7 @@ impl Infer<'_> {
             infos.push(ArgInfo {
                 ty: t,
                 qual: q,
-                lits: self.lits_of(*a),
+                lits: self.literals_of(*a),
                 is_string,
             });
         }
@@ -61,7 +61,7 @@ impl Infer<'_> {
             return (Ty::ERROR, Qual::Uniform);
         };
         let sigs: Vec<&crate::overload::Sig> = cands.iter().map(|c| &c.sig).collect();
-        let control = self.control();
+        let control = self.varying_control();
         let arg_list: Vec<String> = infos
             .iter()
             .map(|a| {

@@ -4,37 +4,37 @@
 
 use std::collections::BTreeSet;
 
-use super::{Infer, Origin, Why, for_each_child};
+use super::{BodyInference, VaryingOrigin, VaryingReason, for_each_child};
 use crate::diag::{Anchor, BodyDiag};
 use crate::env::Callee;
 use crate::hir::{Expr, ExprId, LocalId};
 use crate::ty::Qual;
 
-impl Infer<'_> {
+impl BodyInference<'_> {
     /// Where the varying-ness of expression `e` comes from.
-    pub(super) fn why(&self, e: ExprId) -> Option<Why> {
+    pub(super) fn varying_reason(&self, e: ExprId) -> Option<VaryingReason> {
         let (_, q) = self.expr_ty.get(e.index())?;
         if *q != Qual::Varying {
             return None;
         }
         match self.body.expr(e) {
-            Expr::Local(l) => Some(Why::Local(*l)),
+            Expr::Local(l) => Some(VaryingReason::Local(*l)),
             Expr::Call { callee, args, .. } => {
                 if let Some(info) = self.calls.get(&e)
                     && let Callee::Intrinsic(i) = info.callee
                     && i.is_light_loop()
                 {
-                    return Some(Why::Call(e, callee.clone()));
+                    return Some(VaryingReason::Call(e, callee.clone()));
                 }
                 args.iter()
-                    .find_map(|a| self.why(*a))
-                    .or_else(|| Some(Why::Call(e, callee.clone())))
+                    .find_map(|a| self.varying_reason(*a))
+                    .or_else(|| Some(VaryingReason::Call(e, callee.clone())))
             }
             other => {
                 let mut found = None;
                 for_each_child(other, |c| {
                     if found.is_none() {
-                        found = self.why(c);
+                        found = self.varying_reason(c);
                     }
                 });
                 found
@@ -43,7 +43,7 @@ impl Infer<'_> {
     }
 
     /// Adds the chain of reasons to `d`: labels, and a note naming the chain.
-    pub(super) fn explain(&self, mut d: BodyDiag, why: Option<&Why>) -> BodyDiag {
+    pub(super) fn explain_varying(&self, mut d: BodyDiag, why: Option<&VaryingReason>) -> BodyDiag {
         let mut chain: Vec<String> = Vec::new();
         let mut seen = BTreeSet::new();
         let mut cur = why.cloned();
@@ -54,26 +54,26 @@ impl Infer<'_> {
                 break;
             }
             match w {
-                Why::Call(e, name) => {
+                VaryingReason::Call(e, name) => {
                     d = d.with(
                         Anchor::Expr(e),
                         format!("`{name}` returns a varying value here"),
                     );
                     chain.push(format!("the call of `{name}`"));
                 }
-                Why::Ctl(c) => {
+                VaryingReason::Control(c) => {
                     d = d.with(c.at, c.what);
                     chain.push(c.what.trim_start_matches("this ").to_string());
                     cur = c.from.clone();
                 }
-                Why::Local(l) => {
+                VaryingReason::Local(l) => {
                     if !seen.insert(l) {
                         break;
                     }
                     let name = self.local_name(l);
                     let is_param = self.body.local(l).is_some_and(|x| x.param.is_some());
-                    match self.origin.get(l.index()).cloned().flatten() {
-                        Some(Origin::Written) => {
+                    match self.varying_origin.get(l.index()).cloned().flatten() {
+                        Some(VaryingOrigin::Written) => {
                             let what = if is_param { "parameter" } else { "variable" };
                             d = d.with(
                                 Anchor::LocalName(l),
@@ -81,14 +81,14 @@ impl Infer<'_> {
                             );
                             chain.push(format!("varying {what} `{name}`"));
                         }
-                        Some(Origin::Rc) => {
+                        Some(VaryingOrigin::RenderingContext) => {
                             d = d.with(
                                 Anchor::LocalName(l),
                                 format!("`{name}` is part of the pixel's rendering context: always varying"),
                             );
                             chain.push(format!("rendering-context parameter `{name}`"));
                         }
-                        Some(Origin::Store { value, from }) => {
+                        Some(VaryingOrigin::Store { value, from }) => {
                             d = d.with(
                                 Anchor::Expr(value),
                                 format!("`{name}` (declared without a qualifier) becomes varying here: it is given a varying value"),
@@ -96,13 +96,13 @@ impl Infer<'_> {
                             chain.push(format!("`{name}`"));
                             cur = from;
                         }
-                        Some(Origin::Control { value, ctl: c }) => {
+                        Some(VaryingOrigin::Control { value, ctl: c }) => {
                             d = d.with(
                                 Anchor::Expr(value),
                                 format!("`{name}` (declared without a qualifier) becomes varying here: it is assigned under varying control flow"),
                             );
                             chain.push(format!("`{name}`"));
-                            cur = Some(Why::Ctl(Box::new(c)));
+                            cur = Some(VaryingReason::Control(Box::new(c)));
                         }
                         None => {
                             chain.push(format!("`{name}`"));
@@ -132,20 +132,20 @@ impl Infer<'_> {
     ) {
         let i = l.index();
         self.stored[i] = true;
-        let control = self.control();
-        match self.written.get(i).copied().flatten() {
+        let control = self.varying_control();
+        match self.written_qual.get(i).copied().flatten() {
             Some(Qual::Varying) => {}
             Some(Qual::Uniform) => {
                 let name = self.local_name(l);
                 if vq == Qual::Varying {
-                    let why = self.why(value);
+                    let why = self.varying_reason(value);
                     let mut d = BodyDiag::error("E0201", Anchor::Expr(value), format!("cannot store a varying value in uniform `{name}`"))
                         .label("this value is varying")
                         .with(Anchor::LocalName(l), format!("`{name}` is uniform"))
                         .help(format!(
                             "declare `{name}` varying (or without a qualifier, to let it be inferred), or compute the value from uniform values only"
                         ));
-                    d = self.explain(d, why.as_ref());
+                    d = self.explain_varying(d, why.as_ref());
                     self.diag(d);
                 } else if let Some(c) = control {
                     let mut d = BodyDiag::error(
@@ -158,24 +158,24 @@ impl Infer<'_> {
                     .help(format!(
                         "declare `{name}` varying, or move the store out of the varying construct"
                     ));
-                    d = self.explain(d, Some(&Why::Ctl(Box::new(c))));
+                    d = self.explain_varying(d, Some(&VaryingReason::Control(Box::new(c))));
                     self.diag(d);
                 }
             }
             None => {
-                if self.local_q[i] == Qual::Varying {
+                if self.local_qual[i] == Qual::Varying {
                     return;
                 }
                 if vq == Qual::Varying {
-                    self.local_q[i] = Qual::Varying;
-                    self.origin[i] = Some(Origin::Store {
+                    self.local_qual[i] = Qual::Varying;
+                    self.varying_origin[i] = Some(VaryingOrigin::Store {
                         value: value_for_origin.unwrap_or(value),
-                        from: self.why(value),
+                        from: self.varying_reason(value),
                     });
                     self.changed = true;
                 } else if let Some(c) = control {
-                    self.local_q[i] = Qual::Varying;
-                    self.origin[i] = Some(Origin::Control {
+                    self.local_qual[i] = Qual::Varying;
+                    self.varying_origin[i] = Some(VaryingOrigin::Control {
                         value: value_for_origin.unwrap_or(value),
                         ctl: c,
                     });

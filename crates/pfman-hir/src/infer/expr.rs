@@ -2,14 +2,14 @@
 //! names, assignment targets, assignments, unary operators, indexing, inline
 //! arrays, and whether a value fits its target.
 
-use super::{Ctl, Infer};
+use super::{BodyInference, VaryingControl};
 use crate::diag::{Anchor, BodyDiag};
 use crate::env::rc_param;
 use crate::hir::{BinOp, Expr, ExprId, IncDec, LocalId, ShadingKind, UnaryOp};
 use crate::literal::parse_number;
 use crate::ty::{Base, FixedFmt, Qual, Ty};
 
-impl Infer<'_> {
+impl BodyInference<'_> {
     pub(super) fn check_assignable(&mut self, at: ExprId, vt: &Ty, target: &Ty) {
         self.check_assignable_code(at, vt, target, "E0121", "the value");
     }
@@ -64,7 +64,7 @@ impl Infer<'_> {
 
     // ---- expressions ----
 
-    pub(super) fn set(&mut self, e: ExprId, t: Ty, q: Qual) -> (Ty, Qual) {
+    pub(super) fn set_type(&mut self, e: ExprId, t: Ty, q: Qual) -> (Ty, Qual) {
         if let Some(slot) = self.expr_ty.get_mut(e.index()) {
             *slot = (t.clone(), q);
         }
@@ -105,7 +105,7 @@ impl Infer<'_> {
                 self.check_rc_read(e, l);
                 (
                     self.local_ty.get(l.index()).cloned().unwrap_or(Ty::ERROR),
-                    self.local_q
+                    self.local_qual
                         .get(l.index())
                         .copied()
                         .unwrap_or(Qual::Uniform),
@@ -157,8 +157,8 @@ impl Infer<'_> {
                 let (ct, cq) = self.expr(cond);
                 self.check_condition(cond, &ct, "`?:`");
                 let pushed = if cq == Qual::Varying {
-                    let from = self.why(cond);
-                    self.cf.push(Ctl {
+                    let from = self.varying_reason(cond);
+                    self.control_stack.push(VaryingControl {
                         at: Anchor::Expr(cond),
                         what: "this `?:` condition is varying",
                         from,
@@ -170,11 +170,11 @@ impl Infer<'_> {
                 let (mut a, aq) = self.expr(then);
                 let (mut b, bq) = self.expr(els);
                 if pushed {
-                    self.cf.pop();
+                    self.control_stack.pop();
                 }
-                if let (Base::Fixed(f), true) = (a.base, self.lit_of(els).is_some()) {
+                if let (Base::Fixed(f), true) = (a.base, self.literal_of(els).is_some()) {
                     b = b.with_base(self.literal_next_to_fixed(els, f).unwrap_or(b.base));
-                } else if let (Base::Fixed(f), true) = (b.base, self.lit_of(then).is_some()) {
+                } else if let (Base::Fixed(f), true) = (b.base, self.literal_of(then).is_some()) {
                     a = a.with_base(self.literal_next_to_fixed(then, f).unwrap_or(a.base));
                 }
                 let t = if a.is_error() || b.is_error() {
@@ -261,7 +261,7 @@ impl Infer<'_> {
             Expr::Index { base, index } => self.index(e, base, index),
             Expr::InlineArray(items) => self.inline_array(e, &items),
         };
-        self.set(e, t, q)
+        self.set_type(e, t, q)
     }
 
     pub(super) fn check_rc_read(&mut self, e: ExprId, l: LocalId) {
@@ -273,7 +273,7 @@ impl Infer<'_> {
         }
         if self.sig.kind == Some(ShadingKind::Light)
             && local.name == "px_rc_l"
-            && self.lit_depth == 0
+            && self.illuminate_depth == 0
         {
             self.diag(
                 BodyDiag::error("E0408", Anchor::Expr(e), "`px_rc_l` is read outside `illuminate` and `solar`")
@@ -347,11 +347,11 @@ impl Infer<'_> {
             Expr::Local(l) => {
                 let t = self.local_ty.get(l.index()).cloned().unwrap_or(Ty::ERROR);
                 let q = self
-                    .local_q
+                    .local_qual
                     .get(l.index())
                     .copied()
                     .unwrap_or(Qual::Uniform);
-                self.set(e, t.clone(), q);
+                self.set_type(e, t.clone(), q);
                 (t, Qual::Uniform)
             }
             Expr::Paren(i) => {
@@ -361,7 +361,7 @@ impl Infer<'_> {
                     .get(i.index())
                     .cloned()
                     .unwrap_or((Ty::ERROR, Qual::Uniform));
-                self.set(e, full.0, full.1);
+                self.set_type(e, full.0, full.1);
                 r
             }
             Expr::Index { base, index } => {
@@ -372,7 +372,7 @@ impl Infer<'_> {
                     .map_or(Qual::Uniform, |x| x.1);
                 let (it, iq) = self.expr(index);
                 let t = self.index_type(e, &bt, index, &it);
-                self.set(e, t.clone(), bq.join(iq));
+                self.set_type(e, t.clone(), bq.join(iq));
                 (t, iq0.join(iq))
             }
             _ => {
@@ -412,7 +412,7 @@ impl Infer<'_> {
                     *x = true;
                 }
                 let (rt, rq) = self.expr(rhs);
-                let rt = match (lt.base, self.lit_of(rhs).is_some()) {
+                let rt = match (lt.base, self.literal_of(rhs).is_some()) {
                     (Base::Fixed(f), true) => {
                         rt.with_base(self.literal_next_to_fixed(rhs, f).unwrap_or(rt.base))
                     }
@@ -505,7 +505,7 @@ impl Infer<'_> {
             return Ty::ERROR;
         };
         let extent = bt.dims.first().copied().unwrap_or(0);
-        if let Some(value) = self.const_of(index) {
+        if let Some(value) = self.const_scalar(index) {
             let v = value.floor();
             if v < 0.0 || v >= f64::from(extent) {
                 self.diag(
@@ -554,7 +554,7 @@ impl Infer<'_> {
             );
             return (Ty::ERROR, q);
         };
-        let all_lit = items.iter().all(|i| self.lits_of(*i).is_some());
+        let all_lit = items.iter().all(|i| self.literals_of(*i).is_some());
         let mut base = first.base;
         for (t, it) in tys.iter().zip(items) {
             if t.dims != first.dims || !t.is_numeric() {

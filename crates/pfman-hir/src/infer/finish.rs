@@ -5,13 +5,13 @@
 
 use std::collections::BTreeMap;
 
-use super::{Infer, InferenceResult, completes, for_each_child};
+use super::{BodyInference, InferenceResult, completes, for_each_child};
 use crate::diag::{Anchor, BodyDiag};
 use crate::einstein::EinsteinInfo;
 use crate::hir::{BinOp, Expr, ExprId, LocalId, Stmt};
 use crate::ty::{Base, Qual, Ty};
 
-impl Infer<'_> {
+impl BodyInference<'_> {
     pub(super) fn finish(mut self) -> InferenceResult {
         let body = self.body;
         // a parameter or local named like a typedef of the file
@@ -85,7 +85,7 @@ impl Infer<'_> {
         if self.sig.ret_qual == Qual::Varying && !self.sig.ret_ty.is_void() {
             self.facts.varying_value = Some(("its result is varying".into(), Anchor::FnRet));
         } else {
-            for (i, q) in self.local_q.iter().enumerate() {
+            for (i, q) in self.local_qual.iter().enumerate() {
                 if *q == Qual::Varying {
                     let name = self.local_name(LocalId(i as u32));
                     let what = match body.locals.get(i).and_then(|l| l.param) {
@@ -112,13 +112,13 @@ impl Infer<'_> {
             .local_ty
             .iter()
             .cloned()
-            .zip(self.local_q.iter().copied())
+            .zip(self.local_qual.iter().copied())
             .collect();
         let einstein = self.statement_rules(&local_types);
         InferenceResult {
             expr_types: self.expr_ty,
             local_types,
-            local_inferred: self.written.iter().map(Option::is_none).collect(),
+            local_inferred: self.written_qual.iter().map(Option::is_none).collect(),
             calls: self.calls,
             diagnostics: self.diags,
             facts: self.facts,
@@ -263,7 +263,7 @@ impl Infer<'_> {
                 continue;
             };
             // a literal store is checked by the literal rules
-            if self.lits_of(value).is_some() {
+            if self.literals_of(value).is_some() {
                 continue;
             }
             let Some(mut r) = crate::range::expr_range(&renv, value) else {
@@ -284,23 +284,23 @@ impl Infer<'_> {
                 }
             }
             if !r.fits(f) && increments.contains(&value) {
-                let fr = crate::range::format_range(f);
+                let holds = crate::range::format_range(f);
                 warns.push(
-                    BodyDiag::warning("W0502", Anchor::Expr(value), format!("this increment does not fit {f} by itself: it lies in {r}, the format holds {fr}"))
+                    BodyDiag::warning("W0502", Anchor::Expr(value), format!("this increment does not fit {f} by itself: it lies in {r}, the format holds {holds}"))
                         .label(format!("in {r}"))
                         .help("stores saturate: widen the target's format, or scale the increment down"),
                 );
             } else if !r.fits(f) && self.arg_stores.iter().any(|(a, _)| *a == value) {
-                let fr = crate::range::format_range(f);
+                let holds = crate::range::format_range(f);
                 warns.push(
-                    BodyDiag::warning("W0502", Anchor::Expr(value), format!("this argument can overflow its {f} parameter: the value lies in {r}, the format holds {fr}"))
+                    BodyDiag::warning("W0502", Anchor::Expr(value), format!("this argument can overflow its {f} parameter: the value lies in {r}, the format holds {holds}"))
                         .label(format!("in {r}"))
                         .help("arguments are stored into the parameter's format and saturate: widen the parameter's format, or clamp the argument first"),
                 );
             } else if !r.fits(f) {
-                let fr = crate::range::format_range(f);
+                let holds = crate::range::format_range(f);
                 warns.push(
-                    BodyDiag::warning("W0502", Anchor::Expr(value), format!("this store into {f} can overflow: the value lies in {r}, the format holds {fr}"))
+                    BodyDiag::warning("W0502", Anchor::Expr(value), format!("this store into {f} can overflow: the value lies in {r}, the format holds {holds}"))
                         .label(format!("in {r}"))
                         .help("stores saturate: widen the format, or clamp the value to the format's range first"),
                 );
@@ -358,7 +358,7 @@ impl Infer<'_> {
 }
 
 /// The `*` products between two arrays with a color operand under `e`.
-fn find_color_dots(inf: &Infer<'_>, e: ExprId, out: &mut Vec<(ExprId, String)>) {
+fn find_color_dots(inf: &BodyInference<'_>, e: ExprId, out: &mut Vec<(ExprId, String)>) {
     let body = inf.body;
     if let Expr::Binary {
         op: BinOp::Mul,

@@ -2,23 +2,23 @@
 //! literal takes next to a fixed operand or parameter (with the warnings when it
 //! cannot hold it exactly), and constant scalars and arrays.
 
-use super::Infer;
+use super::BodyInference;
 use crate::consteval::ConstVal;
 use crate::diag::{Anchor, BodyDiag};
 use crate::hir::{BinOp, Expr, ExprId, UnaryOp};
 use crate::literal::{Dyadic, LitValue, parse_number, rounded_fixed};
 use crate::ty::{Base, FixedFmt, Ty};
 
-impl Infer<'_> {
-    pub(super) fn lit_of(&self, e: ExprId) -> Option<LitValue> {
+impl BodyInference<'_> {
+    pub(super) fn literal_of(&self, e: ExprId) -> Option<LitValue> {
         match self.body.expr(e) {
             Expr::Number(t) => parse_number(t),
-            Expr::Paren(i) => self.lit_of(*i),
+            Expr::Paren(i) => self.literal_of(*i),
             Expr::Unary {
                 op: UnaryOp::Neg,
                 expr,
             } => {
-                let v = self.lit_of(*expr)?;
+                let v = self.literal_of(*expr)?;
                 Some(LitValue {
                     approx: -v.approx,
                     exact: v
@@ -29,14 +29,14 @@ impl Infer<'_> {
             Expr::Unary {
                 op: UnaryOp::Plus,
                 expr,
-            } => self.lit_of(*expr),
+            } => self.literal_of(*expr),
             _ => None,
         }
     }
 
     /// The value of a constant scalar expression (literals, top-level constants,
     /// arithmetic on them).
-    pub(super) fn const_of(&self, e: ExprId) -> Option<f64> {
+    pub(super) fn const_scalar(&self, e: ExprId) -> Option<f64> {
         match self.body.expr(e) {
             Expr::Number(t) => parse_number(t).map(|l| l.approx),
             Expr::Global(n) => self
@@ -44,13 +44,13 @@ impl Infer<'_> {
                 .const_value(n)
                 .and_then(|v| v.as_f32())
                 .map(f64::from),
-            Expr::Paren(i) => self.const_of(*i),
+            Expr::Paren(i) => self.const_scalar(*i),
             Expr::Unary {
                 op: UnaryOp::Neg,
                 expr,
-            } => self.const_of(*expr).map(|v| -v),
+            } => self.const_scalar(*expr).map(|v| -v),
             Expr::Binary { op, lhs, rhs } => {
-                let (a, b) = (self.const_of(*lhs)?, self.const_of(*rhs)?);
+                let (a, b) = (self.const_scalar(*lhs)?, self.const_scalar(*rhs)?);
                 match op {
                     BinOp::Add => Some(a + b),
                     BinOp::Sub => Some(a - b),
@@ -63,19 +63,19 @@ impl Infer<'_> {
         }
     }
 
-    pub(super) fn lits_of(&self, e: ExprId) -> Option<Vec<LitValue>> {
-        if let Some(v) = self.lit_of(e) {
+    pub(super) fn literals_of(&self, e: ExprId) -> Option<Vec<LitValue>> {
+        if let Some(v) = self.literal_of(e) {
             return Some(vec![v]);
         }
         match self.body.expr(e) {
             Expr::InlineArray(items) => {
                 let mut out = Vec::new();
                 for it in items {
-                    out.extend(self.lits_of(*it)?);
+                    out.extend(self.literals_of(*it)?);
                 }
                 Some(out)
             }
-            Expr::Paren(i) => self.lits_of(*i),
+            Expr::Paren(i) => self.literals_of(*i),
             _ => None,
         }
     }
@@ -86,7 +86,7 @@ impl Infer<'_> {
         let Base::Fixed(f) = target.base else {
             return;
         };
-        let Some(lits) = self.lits_of(e) else {
+        let Some(lits) = self.literals_of(e) else {
             return;
         };
         for l in &lits {
@@ -119,7 +119,7 @@ impl Infer<'_> {
     /// Next to a fixed operand of format `other`, a literal takes the smallest format
     /// holding it exactly (or `other`'s size, rounded, with a warning).
     pub(super) fn literal_next_to_fixed(&mut self, e: ExprId, other: FixedFmt) -> Option<Base> {
-        let l = self.lit_of(e)?;
+        let l = self.literal_of(e)?;
         let base = match l.exact.and_then(|d| d.smallest_fixed()) {
             Some(f) => Base::Fixed(f),
             None => {
@@ -154,7 +154,7 @@ impl Infer<'_> {
             )),
             Expr::Global(n) => self.env.const_value(n),
             Expr::Paren(i) => self.const_array(*i),
-            _ => self.const_of(e).map(|v| ConstVal::float(v as f32)),
+            _ => self.const_scalar(e).map(|v| ConstVal::float(v as f32)),
         }
     }
 }

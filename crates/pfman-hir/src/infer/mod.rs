@@ -165,56 +165,77 @@ impl InferenceResult {
     }
 }
 
-/// Why something is varying.
+/// Why a value is varying: one step of the chain a diagnostic explains.
 #[derive(Clone, Debug, PartialEq)]
-enum Why {
+enum VaryingReason {
+    /// The value of a varying local (its [`VaryingOrigin`] says why).
     Local(LocalId),
+    /// The result of a call that returns a varying value (the callee's name).
     Call(ExprId, String),
-    Ctl(Box<Ctl>),
+    /// The value is computed under varying control flow.
+    Control(Box<VaryingControl>),
 }
 
-/// A piece of varying control flow.
+/// A piece of varying control flow: where it is, what it is (a label text), and
+/// why it is varying.
 #[derive(Clone, Debug, PartialEq)]
-struct Ctl {
+struct VaryingControl {
     at: Anchor,
     what: &'static str,
-    from: Option<Why>,
+    from: Option<VaryingReason>,
 }
 
+/// Why a local is varying.
 #[derive(Clone, Debug, PartialEq)]
-enum Origin {
+enum VaryingOrigin {
+    /// Declared `varying`.
     Written,
-    Rc,
-    Store { value: ExprId, from: Option<Why> },
-    Control { value: ExprId, ctl: Ctl },
+    /// A rendering-context parameter (`px_rc_*`): always varying.
+    RenderingContext,
+    /// Written without a qualifier, and given a varying value at `value`.
+    Store {
+        value: ExprId,
+        from: Option<VaryingReason>,
+    },
+    /// Written without a qualifier, and assigned at `value` under varying
+    /// control flow.
+    Control { value: ExprId, ctl: VaryingControl },
 }
 
-struct LoopCtx {
+/// A loop the walk is inside.
+struct LoopFrame {
     id: StmtId,
     /// A varying `continue`/`break` earlier in this iteration.
-    taint: Option<Ctl>,
+    taint: Option<VaryingControl>,
 }
 
-struct Infer<'a> {
+/// The state of one inference pass over a body (see [`infer_body`] for the
+/// passes).
+struct BodyInference<'a> {
     body: &'a Body,
     env: &'a FileEnv,
     sig: &'a FnSig,
-    emit: bool,
+    /// Diagnostics are kept (the last pass, after the fixpoint).
+    report: bool,
     expr_ty: Vec<(Ty, Qual)>,
     local_ty: Vec<Ty>,
-    local_q: Vec<Qual>,
+    local_qual: Vec<Qual>,
     /// The written qualifier (params: written or the uniform default).
-    written: Vec<Option<Qual>>,
-    origin: Vec<Option<Origin>>,
+    written_qual: Vec<Option<Qual>>,
+    /// Why each varying local is varying.
+    varying_origin: Vec<Option<VaryingOrigin>>,
     /// Loops whose body a varying `break`/`return` leaves: persistent across passes.
-    loop_exit: HashMap<StmtId, Ctl>,
+    loop_exit: HashMap<StmtId, VaryingControl>,
+    /// A local became varying in this pass: another pass follows.
     changed: bool,
-    cf: Vec<Ctl>,
-    loops: Vec<LoopCtx>,
-    fn_taint: Option<Ctl>,
+    /// The varying constructs (`if`, `?:`, light bodies) the walk is inside.
+    control_stack: Vec<VaryingControl>,
+    loops: Vec<LoopFrame>,
+    /// A `return` taken under varying control earlier in the body.
+    function_taint: Option<VaryingControl>,
     illuminance_depth: u32,
     /// Depth of `illuminate` / `solar` bodies.
-    lit_depth: u32,
+    illuminate_depth: u32,
     read: Vec<bool>,
     stored: Vec<bool>,
     calls: BTreeMap<ExprId, CallInfo>,
@@ -228,23 +249,23 @@ struct Infer<'a> {
 /// Infers `body`, the body of the function with signature `sig`, in file `env`.
 pub fn infer_body(body: &Body, env: &FileEnv, sig: &FnSig) -> InferenceResult {
     let n = body.locals.len();
-    let mut inf = Infer {
+    let mut inf = BodyInference {
         body,
         env,
         sig,
-        emit: false,
+        report: false,
         expr_ty: Vec::new(),
         local_ty: vec![Ty::ERROR; n],
-        local_q: vec![Qual::Uniform; n],
-        written: vec![None; n],
-        origin: vec![None; n],
+        local_qual: vec![Qual::Uniform; n],
+        written_qual: vec![None; n],
+        varying_origin: vec![None; n],
         loop_exit: HashMap::new(),
         changed: false,
-        cf: Vec::new(),
+        control_stack: Vec::new(),
         loops: Vec::new(),
-        fn_taint: None,
+        function_taint: None,
         illuminance_depth: 0,
-        lit_depth: 0,
+        illuminate_depth: 0,
         read: vec![false; n],
         stored: vec![false; n],
         calls: BTreeMap::new(),
@@ -263,11 +284,15 @@ pub fn infer_body(body: &Body, env: &FileEnv, sig: &FnSig) -> InferenceResult {
         } else {
             local.ty.qual
         };
-        inf.written[i] = q;
+        inf.written_qual[i] = q;
         if let Some(q) = q {
-            inf.local_q[i] = q;
+            inf.local_qual[i] = q;
             if q == Qual::Varying {
-                inf.origin[i] = Some(if is_rc { Origin::Rc } else { Origin::Written });
+                inf.varying_origin[i] = Some(if is_rc {
+                    VaryingOrigin::RenderingContext
+                } else {
+                    VaryingOrigin::Written
+                });
             }
         }
     }
@@ -281,20 +306,20 @@ pub fn infer_body(body: &Body, env: &FileEnv, sig: &FnSig) -> InferenceResult {
         }
     }
     inf.reset();
-    inf.emit = true;
+    inf.report = true;
     inf.run();
     inf.finish()
 }
 
-impl<'a> Infer<'a> {
+impl<'a> BodyInference<'a> {
     fn reset(&mut self) {
         self.changed = false;
         self.expr_ty = vec![(Ty::ERROR, Qual::Uniform); self.body.exprs.len()];
-        self.cf.clear();
+        self.control_stack.clear();
         self.loops.clear();
-        self.fn_taint = None;
+        self.function_taint = None;
         self.illuminance_depth = 0;
-        self.lit_depth = 0;
+        self.illuminate_depth = 0;
         self.read = vec![false; self.body.locals.len()];
         self.stored = vec![false; self.body.locals.len()];
         self.calls.clear();
@@ -304,7 +329,7 @@ impl<'a> Infer<'a> {
     }
 
     fn diag(&mut self, d: BodyDiag) {
-        if self.emit {
+        if self.report {
             self.diags.push(d);
         }
     }

@@ -2,18 +2,18 @@
 //! contraction (`*` between arrays), `/` by a matrix (the inverse), `^` (cross
 //! and wedge products, xor), shifts and comparisons.
 
-use super::{Infer, OpInfo};
+use super::{BodyInference, OpInfo};
 use crate::consteval::{InverseError, fold_inverse};
 use crate::diag::{Anchor, BodyDiag};
 use crate::hir::{BinOp, ExprId};
 use crate::ty::{ArithOp, Base, Qual, Ty, arith_base, contraction_dims};
 
-impl Infer<'_> {
+impl BodyInference<'_> {
     pub(super) fn binary(&mut self, e: ExprId, op: BinOp, lhs: ExprId, rhs: ExprId) -> (Ty, Qual) {
         let (mut lt, lq) = self.expr(lhs);
         let (mut rt, rq) = self.expr(rhs);
-        let l_lit = self.lit_of(lhs).is_some();
-        let r_lit = self.lit_of(rhs).is_some();
+        let l_lit = self.literal_of(lhs).is_some();
+        let r_lit = self.literal_of(rhs).is_some();
         // a literal next to a fixed operand takes a fixed format
         if !matches!(op, BinOp::Shl | BinOp::Shr) {
             if let (Base::Fixed(f), true, false) = (lt.base, r_lit, l_lit) {
@@ -174,7 +174,7 @@ impl Infer<'_> {
                 let amount_ok = rt.is_numeric_scalar()
                     && (matches!(rt.base, Base::Fixed(_))
                         || self
-                            .lit_of(rhs)
+                            .literal_of(rhs)
                             .and_then(|l| l.exact)
                             .and_then(|d| d.as_integer())
                             .is_some());

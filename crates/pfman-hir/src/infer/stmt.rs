@@ -2,20 +2,20 @@
 //! light statements (`illuminance`, `illuminate`, `solar`), and whether a
 //! statement can complete.
 
-use super::{Ctl, Infer, LoopCtx, Why};
+use super::{BodyInference, LoopFrame, VaryingControl, VaryingReason};
 use crate::diag::{Anchor, BodyDiag};
 use crate::hir::{Body, Expr, ExprId, LightStmt, ShadingKind, Stmt, StmtId};
 use crate::ty::{Qual, Ty};
 
-impl Infer<'_> {
-    pub(super) fn control(&self) -> Option<Ctl> {
-        if let Some(c) = self.cf.last() {
+impl BodyInference<'_> {
+    pub(super) fn varying_control(&self) -> Option<VaryingControl> {
+        if let Some(c) = self.control_stack.last() {
             return Some(c.clone());
         }
         if let Some(c) = self.loops.iter().rev().find_map(|l| l.taint.clone()) {
             return Some(c);
         }
-        self.fn_taint.clone()
+        self.function_taint.clone()
     }
 
     pub(super) fn in_loop(&self) -> bool {
@@ -62,8 +62,8 @@ impl Infer<'_> {
                 let (ct, cq) = self.expr(cond);
                 self.check_condition(cond, &ct, "an `if`");
                 let pushed = if cq == Qual::Varying {
-                    let from = self.why(cond);
-                    self.cf.push(Ctl {
+                    let from = self.varying_reason(cond);
+                    self.control_stack.push(VaryingControl {
                         at: Anchor::Expr(cond),
                         what: "this `if` condition is varying",
                         from,
@@ -77,7 +77,7 @@ impl Infer<'_> {
                     self.stmt(e);
                 }
                 if pushed {
-                    self.cf.pop();
+                    self.control_stack.pop();
                 }
             }
             Stmt::While { cond, body: b } => {
@@ -114,15 +114,15 @@ impl Infer<'_> {
                             .label(format!("there is no loop for this `{word}` to leave"))
                             .help("`break` and `continue` may appear only inside while, do-until and for loops"),
                     );
-                } else if let Some(ctl) = self.control() {
-                    let c = Ctl {
+                } else if let Some(ctl) = self.varying_control() {
+                    let c = VaryingControl {
                         at: Anchor::Stmt(s),
                         what: if word == "break" {
                             "this `break` is taken under varying control"
                         } else {
                             "this `continue` is taken under varying control"
                         },
-                        from: Some(Why::Ctl(Box::new(ctl))),
+                        from: Some(VaryingReason::Control(Box::new(ctl))),
                     };
                     if word == "break"
                         && let Some(l) = self.loops.last()
@@ -140,12 +140,12 @@ impl Infer<'_> {
                     }
                 }
             }
-            Stmt::Return(value) => self.ret(s, value),
+            Stmt::Return(value) => self.return_stmt(s, value),
             Stmt::Light {
                 kind,
                 args,
                 body: b,
-            } => self.light(s, kind, &args, b),
+            } => self.light_stmt(s, kind, &args, b),
             Stmt::Typedef => {
                 self.diag(
                     BodyDiag::error("E0404", Anchor::Stmt(s), "`typedef` inside a function")
@@ -174,18 +174,19 @@ impl Infer<'_> {
     pub(super) fn loop_cond(&mut self, cond: ExprId) {
         // the condition and increment run for the whole loop: iteration taint does
         // not reach them
-        let saved: Vec<Option<Ctl>> = self.loops.iter_mut().map(|l| l.taint.take()).collect();
+        let saved: Vec<Option<VaryingControl>> =
+            self.loops.iter_mut().map(|l| l.taint.take()).collect();
         let (ct, cq) = self.expr(cond);
         for (l, t) in self.loops.iter_mut().zip(saved) {
             l.taint = t;
         }
         self.check_condition(cond, &ct, "a loop");
         if cq == Qual::Varying {
-            let why = self.why(cond);
+            let why = self.varying_reason(cond);
             let mut d = BodyDiag::error("E0203", Anchor::Expr(cond), "a loop condition must be uniform")
                 .label("this condition is varying")
                 .help("loop conditions decide for all pixels at once: compute them from uniform values, and test the varying value with an `if` (and `break`) inside the loop");
-            d = self.explain(d, why.as_ref());
+            d = self.explain_varying(d, why.as_ref());
             self.diag(d);
         }
     }
@@ -193,18 +194,18 @@ impl Infer<'_> {
     pub(super) fn loop_body(&mut self, id: StmtId, b: StmtId, step: Option<ExprId>) {
         let exit = self.loop_exit.get(&id).cloned();
         let pushed = if let Some(c) = exit {
-            self.cf.push(c);
+            self.control_stack.push(c);
             true
         } else {
             false
         };
-        self.loops.push(LoopCtx { id, taint: None });
+        self.loops.push(LoopFrame { id, taint: None });
         self.stmt(b);
         if let Some(l) = self.loops.last_mut() {
             l.taint = None;
         }
         if pushed {
-            self.cf.pop();
+            self.control_stack.pop();
         }
         if let Some(st) = step {
             self.expr(st);
@@ -212,7 +213,7 @@ impl Infer<'_> {
         self.loops.pop();
     }
 
-    pub(super) fn ret(&mut self, s: StmtId, value: Option<ExprId>) {
+    pub(super) fn return_stmt(&mut self, s: StmtId, value: Option<ExprId>) {
         let ret_ty = self.sig.ret_ty.clone();
         let shading = self.sig.kind.is_some();
         match value {
@@ -232,7 +233,7 @@ impl Infer<'_> {
                 } else {
                     self.check_assignable_code(v, &vt, &ret_ty, "E0403", "the returned value");
                     if vq == Qual::Varying && self.sig.ret_qual == Qual::Uniform {
-                        let why = self.why(v);
+                        let why = self.varying_reason(v);
                         let mut d = BodyDiag::error(
                             "E0204",
                             Anchor::Expr(v),
@@ -244,9 +245,9 @@ impl Infer<'_> {
                         .label("this value is varying")
                         .with(Anchor::FnRet, "the return type is uniform (the default)")
                         .help("declare the result `varying`, or return a uniform value");
-                        d = self.explain(d, why.as_ref());
+                        d = self.explain_varying(d, why.as_ref());
                         self.diag(d);
-                    } else if let Some(ctl) = self.control()
+                    } else if let Some(ctl) = self.varying_control()
                         && self.sig.ret_qual == Qual::Uniform
                     {
                         let mut d = BodyDiag::error(
@@ -257,7 +258,7 @@ impl Infer<'_> {
                         .label("pixels may return different values here")
                         .with(Anchor::FnRet, "the return type is uniform (the default)")
                         .help("declare the result `varying`, or return under uniform control only");
-                        d = self.explain(d, Some(&Why::Ctl(Box::new(ctl))));
+                        d = self.explain_varying(d, Some(&VaryingReason::Control(Box::new(ctl))));
                         self.diag(d);
                     }
                 }
@@ -277,11 +278,11 @@ impl Infer<'_> {
                 }
             }
         }
-        if let Some(ctl) = self.control() {
-            let c = Ctl {
+        if let Some(ctl) = self.varying_control() {
+            let c = VaryingControl {
                 at: Anchor::Stmt(s),
                 what: "this `return` is taken under varying control",
-                from: Some(Why::Ctl(Box::new(ctl))),
+                from: Some(VaryingReason::Control(Box::new(ctl))),
             };
             let ids: Vec<StmtId> = self.loops.iter().map(|l| l.id).collect();
             for id in ids {
@@ -290,11 +291,11 @@ impl Infer<'_> {
                     self.changed = true;
                 }
             }
-            self.fn_taint.get_or_insert(c);
+            self.function_taint.get_or_insert(c);
         }
     }
 
-    pub(super) fn light(&mut self, s: StmtId, kind: LightStmt, args: &[ExprId], b: StmtId) {
+    pub(super) fn light_stmt(&mut self, s: StmtId, kind: LightStmt, args: &[ExprId], b: StmtId) {
         let fkind = self.sig.kind;
         let allowed = match kind {
             LightStmt::Illuminance => fkind == Some(ShadingKind::Surface),
@@ -381,7 +382,7 @@ impl Infer<'_> {
             }
             self.illuminance_depth += 1;
         }
-        self.cf.push(Ctl {
+        self.control_stack.push(VaryingControl {
             at: Anchor::Stmt(s),
             what: match kind {
                 LightStmt::Illuminance => {
@@ -395,14 +396,14 @@ impl Infer<'_> {
             from: None,
         });
         if !is_illum {
-            self.lit_depth += 1;
+            self.illuminate_depth += 1;
         }
         self.stmt(b);
-        self.cf.pop();
+        self.control_stack.pop();
         if is_illum {
             self.illuminance_depth -= 1;
         } else {
-            self.lit_depth -= 1;
+            self.illuminate_depth -= 1;
         }
     }
 }
