@@ -31,27 +31,8 @@ pub enum Attr {
     TransformAsTexture,
 }
 
-/// The kind of a shading function.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum ShadingKind {
-    Surface,
-    Light,
-    Primitive,
-    Interpolator,
-    Image,
-}
-
-impl ShadingKind {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            ShadingKind::Surface => "surface",
-            ShadingKind::Light => "light",
-            ShadingKind::Primitive => "primitive",
-            ShadingKind::Interpolator => "interpolator",
-            ShadingKind::Image => "image",
-        }
-    }
-}
+/// The kind of a shading function: the syntax's, one type for the whole toolkit.
+pub use pfman_syntax::ast::ShadingKind;
 
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Default)]
 pub enum BaseRef {

@@ -205,6 +205,19 @@ pub enum ShadingKind {
     Image,
 }
 
+impl ShadingKind {
+    /// The keyword: `surface`, `light`, ….
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ShadingKind::Surface => "surface",
+            ShadingKind::Light => "light",
+            ShadingKind::Primitive => "primitive",
+            ShadingKind::Interpolator => "interpolator",
+            ShadingKind::Image => "image",
+        }
+    }
+}
+
 impl Function {
     pub fn extern_spec(&self) -> Option<ExternSpec> {
         child(&self.0)
