@@ -37,3 +37,10 @@ fn no_viable_overload_lists_candidates() {
         "float g(float a, float b) {\n    return a + b;\n}\nfloat g(float v[3]) {\n    return v[0];\n}\nfloat f(varying float x) {\n    return g(x);\n}\n"
     ));
 }
+
+#[test]
+fn unknown_name_suggests_the_closest_in_scope() {
+    insta::assert_snapshot!(render(
+        "surface matte(float px_rc_cs[3], float px_rc_ci[3], float Ka = 1, float Kd = 1) {\n    px_rc_ci[$1] = px_rc_cs[$1] * (Ka * ambient()[$1] + Kdd * diffuse(px_rc_cs)[$1]);\n}\n"
+    ));
+}

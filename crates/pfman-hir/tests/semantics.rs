@@ -467,3 +467,84 @@ fn a_declaration_in_a_for_is_one_error_and_scoped_to_the_loop() {
         .collect();
     assert_eq!(codes, ["E0005", "E0101"]);
 }
+
+/// The diagnostics of a one-file program: (code, help, fix text).
+fn diagnostics(text: &str) -> Vec<(String, Option<String>, Option<String>)> {
+    let (db, f) = one(text);
+    let program = Program::new(&db, vec![f]);
+    check(&db, program)
+        .into_iter()
+        .flat_map(|(_, ds)| ds)
+        .map(|d| (d.code, d.help, d.fix.map(|(_, t)| t)))
+        .collect()
+}
+
+const MATTE_KDD: &str = "surface matte(float px_rc_n[3], float px_rc_i[3],\n\
+     float px_rc_cs[3], float px_rc_os[3],\n\
+     float px_rc_ci[3], float px_rc_oi[3],\n\
+     float Ka = 1, float Kd = 1)\n\
+     {\n\
+     float Nf[3] = faceforward(normalize(px_rc_n), px_rc_i);\n\
+     px_rc_oi = px_rc_os;\n\
+     px_rc_ci[$1] = px_rc_os[$1] * px_rc_cs[$1] * (Ka * ambient()[$1] + Kdd * diffuse(Nf)[$1]);\n\
+     }\n";
+
+#[test]
+fn an_unknown_name_suggests_the_closest_name_in_scope() {
+    let ds = diagnostics(MATTE_KDD);
+    // `Kd` is unused once `Kdd` stands in its place
+    let codes: Vec<&str> = ds.iter().map(|d| d.0.as_str()).collect();
+    assert_eq!(codes, ["W0403", "E0101"], "{ds:?}");
+    let (_, help, fix) = &ds[1];
+    let help = help.as_deref().unwrap_or_default();
+    assert!(
+        help.contains("did you mean `Kd`, a parameter in scope?"),
+        "{help}"
+    );
+    assert_eq!(fix.as_deref(), Some("Kd"));
+    // the fix applied: no errors left
+    let fixed = MATTE_KDD.replace("Kdd", "Kd");
+    assert!(diagnostics(&fixed).is_empty());
+}
+
+#[test]
+fn suggestions_are_the_names_in_scope_only() {
+    // a local of a block that has ended, one declared later, one of another
+    // branch: none is in scope, so none is suggested
+    let out_of_scope = "float f(float x) {\n\
+         if (x > 0) {\n        float total = x;\n    } else {\n        total = 1;\n    }\n\
+         float y = totl;\n\
+         float totl2 = 2;\n\
+         return y;\n}\n";
+    let ds = diagnostics(out_of_scope);
+    let e0101: Vec<_> = ds.iter().filter(|d| d.0 == "E0101").collect();
+    assert_eq!(e0101.len(), 2, "{ds:?}");
+    for (_, help, fix) in &e0101 {
+        assert_eq!(*fix, None, "{ds:?}");
+        assert!(
+            help.as_deref()
+                .unwrap_or_default()
+                .starts_with("declare it before use")
+        );
+    }
+    // in scope: a local of an enclosing block, a `for` loop's variable, a
+    // top-level constant; the innermost of equally close names wins
+    let in_scope = "uniform float scale = 2;\n\
+         float f(float x) {\n\
+         float acc = 0;\n\
+         for (float i = 0; i < 3; i += 1) {\n\
+         acc += ii * scal;\n\
+         }\n\
+         return acc + x;\n}\n";
+    let fixes: Vec<Option<String>> = diagnostics(in_scope)
+        .into_iter()
+        .filter(|d| d.0 == "E0101")
+        .map(|d| d.2)
+        .collect();
+    assert_eq!(fixes, [Some("i".to_string()), Some("scale".to_string())]);
+    // a name too far from every other is not guessed at
+    let far = "float f(float x) {\n    return x + y;\n}\n";
+    let ds = diagnostics(far);
+    assert_eq!(ds.len(), 1);
+    assert_eq!(ds[0].2, None);
+}

@@ -323,11 +323,36 @@ impl BodyInference<'_> {
             d = d.help(format!("`{name}` is a type (a typedef), not a value"));
         } else if rc_param(name).is_some() {
             d = d.help(format!("rendering-context values are parameters: declare `{name}` in the shading function's parameter list"));
+        } else if let Some((close, what)) = self.closest_in_scope(name) {
+            d = d
+                .help(format!(
+                    "did you mean `{close}`, {what} in scope? Otherwise declare `{name}` before use"
+                ))
+                .fix(Anchor::Expr(e), close);
         } else {
             d = d.help("declare it before use (locals, parameters and top-level uniform constants are values)");
         }
         self.diag(d);
         (Ty::ERROR, Qual::Uniform)
+    }
+
+    /// The name in scope that `name` is most likely a misspelling of, and what
+    /// it is: the parameters and locals in scope (innermost first), then the
+    /// top-level constants. Close means at most one edit (insertion, deletion,
+    /// substitution, transposition) per three characters, and fewer edits than
+    /// `name` has characters.
+    fn closest_in_scope(&self, name: &str) -> Option<(String, &'static str)> {
+        let locals = self.in_scope.iter().rev().filter_map(|l| {
+            let local = self.body.local(*l)?;
+            let what = if local.param.is_some() {
+                "a parameter"
+            } else {
+                "a variable"
+            };
+            Some((local.name.as_str(), what))
+        });
+        let consts = self.env.consts.keys().map(|c| (c.as_str(), "a constant"));
+        closest_name(name, locals.chain(consts)).map(|(n, what)| (n.to_string(), what))
     }
 
     pub(super) fn lvalue_root(&self, e: ExprId) -> Option<LocalId> {
@@ -582,5 +607,56 @@ impl BodyInference<'_> {
         let mut dims = vec![items.len() as u32];
         dims.extend(first.dims.iter().copied());
         (Ty::array(base, dims), q)
+    }
+}
+
+/// The candidate closest to `name` by Damerau-Levenshtein distance, if it is
+/// close enough to be a misspelling (see `closest_in_scope`); the first of
+/// equally close ones.
+fn closest_name<'a, T>(
+    name: &str,
+    candidates: impl Iterator<Item = (&'a str, T)>,
+) -> Option<(&'a str, T)> {
+    let len = name.chars().count();
+    let most = (len / 3).max(1).min(len.saturating_sub(1));
+    let mut best: Option<(usize, &'a str, T)> = None;
+    for (c, what) in candidates {
+        if c.is_empty() || c == name {
+            continue;
+        }
+        let d = strsim::damerau_levenshtein(name, c);
+        if d <= most && best.as_ref().is_none_or(|(b, _, _)| d < *b) {
+            best = Some((d, c, what));
+        }
+    }
+    best.map(|(_, c, what)| (c, what))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::closest_name;
+
+    fn closest<'a>(name: &str, names: &[&'a str]) -> Option<&'a str> {
+        closest_name(name, names.iter().map(|n| (*n, ()))).map(|(n, ())| n)
+    }
+
+    #[test]
+    fn a_misspelling_finds_the_name_it_is_close_to() {
+        assert_eq!(closest("Kdd", &["Ks", "Kd", "roughness"]), Some("Kd"));
+        // a missing letter, and a transposition, are one edit each
+        assert_eq!(closest("rougness", &["Kd", "roughness"]), Some("roughness"));
+        assert_eq!(closest("dK", &["Kd"]), Some("Kd"));
+        // the first of equally close names (innermost scope first)
+        assert_eq!(closest("ab", &["xb", "ax"]), Some("xb"));
+    }
+
+    #[test]
+    fn names_that_are_not_close_find_nothing() {
+        // one letter differs in every letter
+        assert_eq!(closest("y", &["x"]), None);
+        assert_eq!(closest("Kdd", &["Ks", "roughness"]), None);
+        assert_eq!(closest("abcdef", &["abxyzf"]), None);
+        assert_eq!(closest("x", &[""]), None);
+        assert_eq!(closest("nothere", &[]), None);
     }
 }

@@ -238,6 +238,9 @@ struct BodyInference<'a> {
     illuminate_depth: u32,
     read: Vec<bool>,
     stored: Vec<bool>,
+    /// The parameters and locals in scope at this point of the walk, innermost
+    /// last (for the names an unknown one may be a misspelling of).
+    in_scope: Vec<LocalId>,
     calls: BTreeMap<ExprId, CallInfo>,
     /// Arguments passed to fixed-format parameters: stores for range analysis.
     arg_stores: Vec<(ExprId, Ty)>,
@@ -268,6 +271,7 @@ pub fn infer_body(body: &Body, env: &FileEnv, sig: &FnSig) -> InferenceResult {
         illuminate_depth: 0,
         read: vec![false; n],
         stored: vec![false; n],
+        in_scope: body.params.clone(),
         calls: BTreeMap::new(),
         arg_stores: Vec::new(),
         facts: BodyFacts::default(),
@@ -322,6 +326,7 @@ impl<'a> BodyInference<'a> {
         self.illuminate_depth = 0;
         self.read = vec![false; self.body.locals.len()];
         self.stored = vec![false; self.body.locals.len()];
+        self.in_scope = self.body.params.clone();
         self.calls.clear();
         self.facts = BodyFacts::default();
         self.diags.clear();

@@ -24,7 +24,18 @@ impl BodyInference<'_> {
 
     // ---- statements ----
 
+    /// Walks statement `s`. The names it declares go out of scope after it, as
+    /// lowering scopes them: a branch or a loop body is a scope of its own, a
+    /// `for` loop's initializer is in scope to the end of the loop.
     pub(super) fn stmt(&mut self, s: StmtId) {
+        let in_scope = self.in_scope.len();
+        self.stmt_in_scope(s);
+        self.in_scope.truncate(in_scope);
+    }
+
+    /// Walks statement `s`, leaving the names it declares in scope (for the
+    /// statements of a block, and a `for` loop's initializer).
+    fn stmt_in_scope(&mut self, s: StmtId) {
         let body = self.body;
         match body.stmt(s).clone() {
             Stmt::Expr(e) => {
@@ -38,6 +49,8 @@ impl BodyInference<'_> {
                         self.check_assignable(init, &vt, &target);
                         self.store(l, init, vq, Some(init));
                     }
+                    // a name is in scope after its own initializer
+                    self.in_scope.push(l);
                 }
             }
             Stmt::Block(stmts) => {
@@ -52,7 +65,11 @@ impl BodyInference<'_> {
                                 .help("remove it, or move it before the `return`, `break` or `continue` that ends the path"),
                         );
                     }
-                    self.stmt(st);
+                    if matches!(body.stmt(st), Stmt::Decl(_)) {
+                        self.stmt_in_scope(st);
+                    } else {
+                        self.stmt(st);
+                    }
                     if reachable && !completes(body, st) {
                         reachable = false;
                     }
@@ -95,7 +112,7 @@ impl BodyInference<'_> {
                 body: b,
             } => {
                 if let Some(i) = init {
-                    self.stmt(i);
+                    self.stmt_in_scope(i);
                 }
                 if let Some(c) = cond {
                     self.loop_cond(c);
