@@ -338,8 +338,12 @@ fn demo_renders_to_png() {
         "{}/../../fixtures/scenes/demo.rib",
         env!("CARGO_MANIFEST_DIR")
     );
-    let s = fixture("demo.rib");
+    // at 128×128: the same square framing for a sixteenth of the samples
+    let mut s = fixture("demo.rib");
+    s.camera.width = 128;
+    s.camera.height = 128;
     let img = rendered(&s);
+    assert_eq!((img.width, img.height), (128, 128));
     let out = std::env::temp_dir().join("pfman-ref-demo.png");
     img.write_png(&out).expect("png written");
     assert!(std::fs::metadata(&out).unwrap().len() > 1000, "{path}");

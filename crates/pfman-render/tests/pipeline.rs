@@ -112,11 +112,15 @@ fn an_undeclared_parameter_lists_the_declared_ones() {
 
 #[test]
 fn the_demo_scene_matches_the_reference() {
-    // polygons, three standard surfaces and all four light types
-    let (scene, mut files) = fixture("demo.rib");
+    // polygons, three standard surfaces and all four light types, at 128×128
+    // (the f64 reference pays per sample; 512×512 took half a minute of it)
+    let (mut scene, mut files) = fixture("demo.rib");
+    assert_eq!((scene.camera.width, scene.camera.height), (512, 512));
+    scene.camera.width = 128;
+    scene.camera.height = 128;
     let frame = pipeline(&scene, &mut files);
     let (diff, compared) = reference_diff(&scene, &frame);
-    assert!(compared > 10_000, "too few pixels compared: {compared}");
+    assert!(compared > 8_000, "too few pixels compared: {compared}");
     assert!(diff <= 2, "largest difference {diff}/255 off silhouettes");
     let mut names = frame.stats.shaders_compiled.clone();
     names.sort();
