@@ -135,3 +135,205 @@ fn ci_runs_the_readme_test_command_and_the_lints() {
         ".cargo/config.toml does not define the xtask alias"
     );
 }
+
+/// Every backticked path and code item that `docs/architecture.md` names exists:
+/// a path (`src/check.rs`, `fixtures/shaders/`) relative to the section's crate or
+/// to the repository, an item (`Database`, `parse(text)`, `pfman_hir::queries`,
+/// `Parse::syntax()`) defined in some crate's sources.
+#[test]
+fn the_code_map_names_only_paths_and_items_that_exist() {
+    let map = read("docs/architecture.md");
+    let root = workspace_root();
+    let sources = rust_sources(&root);
+    let mut problems = Vec::new();
+    let mut checked = (0, 0);
+    let mut section_dir = root.clone();
+    let mut in_code_block = false;
+    for (n, line) in map.lines().enumerate() {
+        if line.starts_with("```") {
+            in_code_block = !in_code_block;
+            continue;
+        }
+        if in_code_block {
+            continue;
+        }
+        if let Some(rest) = line.strip_prefix("### ") {
+            let first = rest.split_whitespace().next().unwrap_or("");
+            let dir = root.join(first.trim_end_matches(['/', ',']));
+            section_dir = if dir.is_dir() { dir } else { root.clone() };
+            continue;
+        }
+        for token in backticked(line) {
+            match classify(token) {
+                Named::Path(p) => {
+                    checked.0 += 1;
+                    let p = p.trim_end_matches('/');
+                    let found = [&section_dir, &section_dir.join("src"), &root]
+                        .iter()
+                        .any(|base| base.join(p).exists());
+                    if !found {
+                        problems.push(format!("line {}: path `{token}` does not exist", n + 1));
+                    }
+                }
+                Named::Item(name) => {
+                    checked.1 += 1;
+                    if !defines(&sources, name) {
+                        problems.push(format!(
+                            "line {}: `{token}` names `{name}`, defined nowhere in the sources",
+                            n + 1
+                        ));
+                    }
+                }
+                Named::Other => {}
+            }
+        }
+    }
+    assert!(
+        checked.0 >= 20 && checked.1 >= 40,
+        "too little checked: {checked:?}"
+    );
+    assert!(
+        problems.is_empty(),
+        "docs/architecture.md:\n{}",
+        problems.join("\n")
+    );
+}
+
+/// The spans between backticks on one line.
+fn backticked(line: &str) -> Vec<&str> {
+    line.split('`').skip(1).step_by(2).collect()
+}
+
+enum Named<'a> {
+    Path(&'a str),
+    Item(&'a str),
+    Other,
+}
+
+/// Names from other projects that the map may mention as code.
+const EXTERNAL: &[&str] = &[
+    "Option",
+    "Result",
+    "Vec",
+    "String",
+    "Box",
+    "ContentModified",
+    "CARGO_BIN_EXE_",
+    "Cli",
+    "try_parse",
+    "TextRange",
+    "TextSize",
+];
+
+fn classify(token: &str) -> Named<'_> {
+    let t = token.trim();
+    if t.is_empty()
+        || t.starts_with(['-', '$', '.', '<', '#', '"', '\''])
+        || t.starts_with("E0")
+        || t.starts_with("W0")
+        || t.starts_with("px_rc_")
+        || t.starts_with("cargo ")
+        || t.starts_with("npm ")
+        || t.starts_with("pfman ")
+        || t.contains("://")
+    {
+        return Named::Other;
+    }
+    const EXTS: &[&str] = &[
+        ".rs", ".md", ".pf", ".rib", ".pfs", ".toml", ".lua", ".el", ".sh", ".ts", ".json",
+        ".snap", ".js",
+    ];
+    let pathlike = !t.contains(' ')
+        && !t.contains("::")
+        && !t.contains('(')
+        && (t.ends_with('/')
+            || (t.contains('/') && !t.contains('*'))
+            || EXTS.iter().any(|e| t.ends_with(e)));
+    if pathlike {
+        // `.ci/run` and the like start with a dot; a path with a glob is a pattern
+        return Named::Path(t);
+    }
+    // an item: `a::b::c`, `f(args)`, `Type`, `Type::method()`, `Type { .. }`
+    let head = t.split(['(', ' ', '<', '{', '[']).next().unwrap_or("");
+    let last = head.rsplit("::").next().unwrap_or("").trim_end_matches('!');
+    let qualified = head.contains("::");
+    let called = t[head.len()..].starts_with('(');
+    let camel = last.chars().next().is_some_and(|c| c.is_ascii_uppercase())
+        && last.chars().nth(1).is_some_and(|c| c.is_ascii_lowercase());
+    let ident = !last.is_empty()
+        && last.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        && !last.chars().next().is_some_and(|c| c.is_ascii_digit());
+    if !ident || EXTERNAL.iter().any(|e| last.starts_with(e)) {
+        return Named::Other;
+    }
+    if qualified || called || camel {
+        Named::Item(last)
+    } else {
+        Named::Other
+    }
+}
+
+/// The text of every `.rs` file of the workspace's crates, tests and xtask.
+fn rust_sources(root: &std::path::Path) -> String {
+    fn walk(dir: &std::path::Path, out: &mut String) {
+        let Ok(rd) = fs::read_dir(dir) else { return };
+        let mut paths: Vec<_> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
+        paths.sort();
+        for p in paths {
+            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+            if p.is_dir() && name != "target" && name != "node_modules" {
+                walk(&p, out);
+            } else if name.ends_with(".rs") {
+                out.push_str(&fs::read_to_string(&p).unwrap_or_default());
+                out.push('\n');
+            }
+        }
+    }
+    let mut out = String::new();
+    for d in ["crates", "tests", "xtask"] {
+        walk(&root.join(d), &mut out);
+    }
+    out
+}
+
+/// Whether the sources define `name`: an item (`fn`, `struct`, `enum`, `trait`,
+/// `type`, `const`, `static`, `mod`, `macro_rules!`), a public field, or an enum
+/// variant (a line that starts with the name).
+fn defines(sources: &str, name: &str) -> bool {
+    let item = |kw: &str| {
+        sources
+            .match_indices(&format!("{kw} {name}"))
+            .any(|(i, m)| {
+                let after = sources[i + m.len()..].chars().next();
+                let before = sources[..i].chars().next_back();
+                !after.is_some_and(|c| c.is_ascii_alphanumeric() || c == '_')
+                    && !before.is_some_and(|c| c.is_ascii_alphanumeric() || c == '_')
+            })
+    };
+    if [
+        "fn",
+        "struct",
+        "enum",
+        "trait",
+        "type",
+        "const",
+        "static",
+        "mod",
+        "macro_rules!",
+    ]
+    .iter()
+    .any(|kw| item(kw))
+    {
+        return true;
+    }
+    sources.lines().any(|l| {
+        let l = l.trim_start();
+        let l = l.strip_prefix("pub ").unwrap_or(l);
+        l.strip_prefix(name).is_some_and(|rest| {
+            rest.starts_with(':')
+                || rest.starts_with(',')
+                || rest.starts_with(" {")
+                || rest.starts_with('(')
+        }) && !l.contains(';')
+    })
+}
