@@ -1,0 +1,228 @@
+//! The host program's entry: [`CompiledUnit::emit_with`] sets up the emitter on a
+//! thread with a large stack, binds the rendering context, runs the root
+//! function, packs the stream into pixel memory and checks what the machine
+//! cannot take (fixed exponents, pixel memory).
+
+use std::collections::{BTreeMap, HashMap};
+
+use pfman_hir::checks::FileDiagnostic;
+use pfman_sim::{Field, Preset, Stream};
+
+use super::{AssumeAny, Em, EmitOptions, EmitStats, Emitted};
+use crate::alloc::{Alloc, pack};
+use crate::layout::ContextLayout;
+use crate::value::{Base, Elem, Value};
+use crate::{CompiledUnit, E_BINDING, E_MEMORY, E_UNSUPPORTED, UniformArgs};
+
+/// Stack of the host program's thread.
+pub(super) const HOST_STACK: usize = 64 << 20;
+
+/// The largest fixed-point exponent magnitude the machine's formats take.
+pub(super) const MAX_EXPONENT: i32 = 256;
+
+impl CompiledUnit {
+    /// Runs the host program: binds the context, the uniform arguments and the
+    /// lights, runs the root function and returns the stream, or the first E06xx
+    /// error (out of memory, runaway loop, unsupported construct, binding).
+    ///
+    /// The host program runs on a helper thread with a large stack, so deep
+    /// uniform recursion stops at the call limit (E0602), not at the host's stack.
+    #[allow(clippy::result_large_err)] // one diagnostic per emission, on the error path
+    pub fn emit_with<'a>(
+        &'a self,
+        args: &UniformArgs,
+        layout: &ContextLayout,
+        preset: &Preset,
+        opts: &mut EmitOptions<'a>,
+    ) -> Result<Emitted, FileDiagnostic> {
+        let run = std::thread::scope(|sc| {
+            std::thread::Builder::new()
+                .stack_size(HOST_STACK)
+                .spawn_scoped(sc, || self.emit_on_this_thread(args, layout, preset, opts))
+                .ok()
+                .map(|h| h.join())
+        });
+        match run {
+            Some(Ok(r)) => r,
+            // no thread could be made (or it failed): run here
+            _ => self.emit_on_this_thread(args, layout, preset, opts),
+        }
+    }
+
+    #[allow(clippy::result_large_err)]
+    fn emit_on_this_thread<'a>(
+        &'a self,
+        args: &UniformArgs,
+        layout: &ContextLayout,
+        preset: &Preset,
+        opts: &mut EmitOptions<'a>,
+    ) -> Result<Emitted, FileDiagnostic> {
+        let Some(fd) = self.funcs.get(&self.root) else {
+            return Err(FileDiagnostic {
+                code: E_BINDING.into(),
+                severity: pfman_diag::Severity::Error,
+                message: "the unit has no root function".into(),
+                file: self.root_file,
+                range: rowan::TextRange::default(),
+                label: String::new(),
+                labels: vec![],
+                notes: vec![],
+                help: None,
+                fix: None,
+            });
+        };
+        let any = std::mem::replace(&mut opts.any, Box::new(AssumeAny));
+        let mut em = Em {
+            out: Vec::new(),
+            light_code: Vec::new(),
+            in_light: false,
+            mem: Alloc::new(),
+            reserved: layout.ranges(),
+            frames: Vec::new(),
+            cur: 0,
+            open: Vec::new(),
+            exits: Vec::new(),
+            vdepth: 0,
+            ein: BTreeMap::new(),
+            memo: HashMap::new(),
+            ctx: BTreeMap::new(),
+            lights: opts.lights.lights.clone(),
+            any,
+            loop_limit: opts.loop_limit,
+            call_limit: opts.call_limit,
+            light_work: None,
+            light_runs: 0,
+            light_surface: None,
+            param_fields: layout.params.clone(),
+        };
+        for (name, fields) in &layout.fields {
+            let Some(b) = fields.first().and_then(|f| Base::of_format(f.fmt)) else {
+                continue;
+            };
+            em.ctx.insert(
+                name.clone(),
+                Value {
+                    base: b,
+                    dims: if fields.len() > 1 {
+                        vec![fields.len() as u32]
+                    } else {
+                        vec![]
+                    },
+                    elems: fields.iter().map(|f| Elem::F(*f)).collect(),
+                },
+            );
+        }
+        // a shader run outside the light pass still has px_rc_l / px_rc_cl storage
+        if fd.sig.kind == Some(pfman_hir::hir::ShadingKind::Light) {
+            for n in ["px_rc_l", "px_rc_cl"] {
+                if !em.ctx.contains_key(n) {
+                    let fs: Vec<Field> = (0..3).map(|_| em.var_field(Base::Float, n)).collect();
+                    em.ctx.insert(
+                        n.into(),
+                        Value {
+                            base: Base::Float,
+                            dims: vec![3],
+                            elems: fs.into_iter().map(Elem::F).collect(),
+                        },
+                    );
+                }
+            }
+        }
+        // check the named arguments exist
+        for k in args.keys() {
+            if !fd.sig.params.iter().any(|p| &p.name == k && !p.is_rc) {
+                let mut d = self.diag(
+                    fd,
+                    E_BINDING,
+                    format!("`{}` has no parameter `{k}`", fd.name),
+                    None,
+                );
+                d.help = Some(format!(
+                    "its parameters are: {}",
+                    fd.sig
+                        .params
+                        .iter()
+                        .filter(|p| !p.is_rc)
+                        .map(|p| p.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ));
+                return Err(d);
+            }
+        }
+        let r = em.run_function(self, fd, Vec::new(), args);
+        opts.any = std::mem::replace(&mut em.any, Box::new(AssumeAny));
+        let v = r.map_err(|b| *b)?;
+        em.release(&v);
+        // context fields the shader wrote in another format were converted at entry:
+        // nothing to write back for float layouts (the common case)
+        let mut out = std::mem::take(&mut em.out);
+        let packing = pack(&mut out, &em.mem, &em.reserved);
+        // the machine's fixed formats have exponents in −256..=256; a format the
+        // language allows (or a product of two) can pass that
+        let mut far: Option<i32> = None;
+        for ins in out.iter_mut() {
+            crate::alloc::fields_mut(ins, &mut |f: &mut Field| {
+                if let Some(x) = f.fmt.fixed()
+                    && !(-MAX_EXPONENT..=MAX_EXPONENT).contains(&x.exp)
+                    && far.is_none_or(|e| x.exp.abs() > e.abs())
+                {
+                    far = Some(x.exp);
+                }
+            });
+        }
+        if let Some(exp) = far {
+            let mut d = self.diag(
+                fd,
+                E_UNSUPPORTED,
+                format!(
+                    "`{}` computes in a fixed format with exponent {exp}, beyond the machine's −{MAX_EXPONENT}..={MAX_EXPONENT}",
+                    fd.name
+                ),
+                None,
+            );
+            d.help = Some("use fixed formats whose exponents (and those of their products) stay within ±256, or float".into());
+            return Err(d);
+        }
+        let peak = packing.peak;
+        if peak > preset.mem_bits {
+            let mut d = self.diag(
+                fd,
+                E_MEMORY,
+                format!(
+                    "`{}` needs {peak} bits of pixel memory; the `{}` preset has {}",
+                    fd.name, preset.name, preset.mem_bits
+                ),
+                None,
+            );
+            let largest: Vec<String> = packing
+                .at_peak
+                .iter()
+                .take(6)
+                .map(|(n, w)| format!("{n}: {w} bits"))
+                .collect();
+            d.label = "does not fit".into();
+            d.notes
+                .push(format!("largest at the peak: {}", largest.join(", ")));
+            d.help = Some("use narrower fixed formats, fewer live arrays, or a preset with more memory (--set mem_bits=N)".into());
+            return Err(d);
+        }
+        let mut light_code: Vec<(usize, usize)> = Vec::new();
+        for (i, _) in em.light_code.iter().enumerate().filter(|(_, l)| **l) {
+            match light_code.last_mut() {
+                Some((s, n)) if *s + *n == i => *n += 1,
+                _ => light_code.push((i, 1)),
+            }
+        }
+        let stats = EmitStats {
+            peak_bits: peak,
+            light_runs: em.light_runs,
+            instructions: out.len(),
+            light_code,
+        };
+        Ok(Emitted {
+            stream: Stream::new(out),
+            stats,
+        })
+    }
+}
