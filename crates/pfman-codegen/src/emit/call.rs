@@ -3,7 +3,8 @@
 //! intrinsics and built-ins, and `printf`.
 
 use pfman_hir::env::Callee;
-use pfman_hir::hir::{Expr, ExprId};
+use pfman_hir::env::ParamSig;
+use pfman_hir::hir::{Expr, ExprId, LocalId};
 use pfman_hir::intrinsics::Intrinsic;
 use pfman_hir::ty::Qual;
 use pfman_sim::{Field, Instr};
@@ -95,239 +96,317 @@ impl<'u> Em<'u> {
         });
         self.cur = self.frames.len() - 1;
         vals.reverse();
-        let result = (|| -> R<Value> {
-            for (pi, &l) in fd.body.params.iter().enumerate() {
-                let Some(ps) = fd.sig.params.get(pi) else {
-                    continue;
-                };
-                let Some(pb) = base_of(ps.ty.base) else {
-                    continue;
-                };
-                let n = ps.ty.element_count() as usize;
-                if ps.is_rc {
-                    let v = match self.ctx.get(&ps.name).cloned() {
-                        Some(v) => v,
-                        // a surface reads these only inside illuminance, which binds them
-                        None if matches!(ps.name.as_str(), "px_rc_l" | "px_rc_cl") => Value {
-                            base: pb,
-                            dims: ps.ty.dims.clone(),
-                            elems: vec![Elem::K(0.0); n],
-                        },
-                        None => {
-                            return Err(self.err(
-                                E_BINDING,
-                                format!(
-                                    "the rendering context does not provide `{}` here",
-                                    ps.name
-                                ),
-                                None,
-                            ));
-                        }
-                    };
-                    let v = if v.base == pb {
-                        v
-                    } else {
-                        // a shader declaring another format: a converted copy
-                        let fields: Vec<Field> =
-                            (0..n).map(|_| self.var_field(pb, &ps.name)).collect();
-                        for (d, s) in fields.iter().zip(v.elems.iter()) {
-                            self.store_elem(*d, *s, v.base);
-                        }
-                        self.frm().owned.resize(nloc, false);
-                        Value {
-                            base: pb,
-                            dims: ps.ty.dims.clone(),
-                            elems: fields.into_iter().map(Elem::F).collect(),
-                        }
-                    };
-                    let owned = self.ctx.get(&ps.name).is_some_and(|c| c.base != v.base);
-                    self.set_local(l, v, owned);
-                    continue;
-                }
-                // a parameter of the root the pipeline wrote per pixel: its fields
-                let pixel = if self.frames.len() == 1 {
-                    self.param_fields.get(&ps.name).cloned()
-                } else {
-                    None
-                };
-                if let Some(fs) = pixel.filter(|_| vals.is_empty()) {
-                    let fb = fs
-                        .first()
-                        .and_then(|f| Base::of_format(f.fmt))
-                        .unwrap_or(pb);
-                    let q = fd.inf.local_type(l).map_or(ps.qual, |t| t.1);
-                    if fs.len() != n || q == Qual::Uniform {
-                        return Err(self.err(
-                            E_BINDING,
-                            if q == Qual::Uniform {
-                                format!("uniform parameter `{}` bound to pixel fields", ps.name)
-                            } else {
-                                format!(
-                                    "parameter `{}` takes {n} value(s); {} pixel fields were bound",
-                                    ps.name,
-                                    fs.len()
-                                )
-                            },
-                            None,
-                        ));
-                    }
-                    let v = Value {
-                        base: fb,
-                        dims: ps.ty.dims.clone(),
-                        elems: fs.iter().map(|f| Elem::F(*f)).collect(),
-                    };
-                    if fb == pb {
-                        // read in place: the G-buffer's copy is this pixel's own
-                        self.set_local(l, v, false);
-                    } else {
-                        // another format: a converted copy
-                        let fields: Vec<Field> =
-                            (0..n).map(|_| self.var_field(pb, &ps.name)).collect();
-                        for (d, s) in fields.iter().zip(v.elems.iter()) {
-                            self.store_elem(*d, *s, fb);
-                        }
-                        let c = Value {
-                            base: pb,
-                            dims: ps.ty.dims.clone(),
-                            elems: fields.into_iter().map(Elem::F).collect(),
-                        };
-                        self.set_local(l, c, true);
-                    }
-                    continue;
-                }
-                let arg = if let Some(v) = vals.pop() {
-                    v
-                } else if let Some(xs) = named.get(&ps.name) {
-                    if xs.len() != n && xs.len() != 1 {
-                        return Err(self.err(
-                            E_BINDING,
-                            format!(
-                                "parameter `{}` takes {n} value(s); {} were given",
-                                ps.name,
-                                xs.len()
-                            ),
-                            None,
-                        ));
-                    }
-                    Value {
-                        base: pb,
-                        dims: ps.ty.dims.clone(),
-                        elems: (0..n)
-                            .map(|i| {
-                                Elem::K(quantize(*xs.get(i).or(xs.first()).unwrap_or(&0.0), pb))
-                            })
-                            .collect(),
-                    }
-                } else if let Some(Some(cv)) = fd.defaults.get(pi) {
-                    let mut el = Vec::new();
-                    flatten_const(cv, &mut el);
-                    Value {
-                        base: pb,
-                        dims: ps.ty.dims.clone(),
-                        elems: (0..n)
-                            .map(|i| {
-                                Elem::K(quantize(*el.get(i).or(el.first()).unwrap_or(&0.0), pb))
-                            })
-                            .collect(),
-                    }
-                } else {
-                    return Err(self.err(
-                        E_BINDING,
-                        format!("parameter `{}` has no value and no default", ps.name),
-                        None,
-                    ));
-                };
-                let arg = self.convert(arg, pb);
-                let arg = self.broadcast(arg, n);
-                let q = fd.inf.local_type(l).map_or(ps.qual, |t| t.1);
-                if arg.is_uniform() {
-                    let mut a = arg;
-                    a.dims = ps.ty.dims.clone();
-                    self.set_local(l, a, false);
-                } else if q == Qual::Uniform {
-                    return Err(self.err(
-                        E_BINDING,
-                        format!("a varying value passed to uniform parameter `{}`", ps.name),
-                        None,
-                    ));
-                } else {
-                    // pass by value: a copy the callee may write
-                    let fields: Vec<Field> = (0..n).map(|_| self.var_field(pb, &ps.name)).collect();
-                    for (d, s) in fields.iter().zip(arg.elems.iter()) {
-                        self.store_elem(*d, *s, pb);
-                    }
-                    self.release(&arg);
-                    let v = Value {
-                        base: pb,
-                        dims: ps.ty.dims.clone(),
-                        elems: fields.into_iter().map(Elem::F).collect(),
-                    };
-                    self.set_local(l, v, true);
-                }
+        let result = self.run_frame(fd, vals, named);
+        self.pop_frame(caller);
+        let r = result?;
+        // the result slot becomes the caller's temporary
+        for f in r.fields() {
+            self.mem.make_temp(f.addr);
+        }
+        Ok(r)
+    }
+
+    /// The body of [`Self::run_function`] in its new frame: binds the parameters
+    /// (`vals` reversed, the next argument last), runs the body, writes the
+    /// context outputs back and takes the result.
+    fn run_frame(
+        &mut self,
+        fd: &'u FuncData,
+        mut vals: Vec<Value>,
+        named: &UniformArgs,
+    ) -> R<Value> {
+        for (pi, &l) in fd.body.params.iter().enumerate() {
+            let Some(ps) = fd.sig.params.get(pi) else {
+                continue;
+            };
+            let Some(pb) = base_of(ps.ty.base) else {
+                continue;
+            };
+            if ps.is_rc {
+                self.bind_context_param(fd, l, ps, pb)?;
+                continue;
             }
-            let has_vret = fd
-                .body
-                .root
-                .is_some_and(|r| varying_return(&fd.body, &fd.inf, r, false));
-            let save = if has_vret {
-                let s = self.en_save("saved enable (function)");
-                let a = self.flag(&format!("`{}` still running", fd.name));
-                self.emit(Instr::Mov {
-                    d: a,
-                    a: imm(1.0, Base::BOOL),
-                });
-                self.exits.push(a);
-                self.frm().alive = Some(a);
-                Some(s)
+            // a parameter of the root the pipeline wrote per pixel: its fields
+            let pixel = if self.frames.len() == 1 {
+                self.param_fields.get(&ps.name).cloned()
             } else {
                 None
             };
-            let r = match fd.body.root {
-                Some(root) => self.stmt(root),
-                None => Ok(Flow::Normal),
-            };
-            if let Some(s) = save {
-                self.exits.pop();
-                if let Some(a) = self.fr().alive {
-                    self.mem.free(a.addr);
-                }
-                self.en_restore(s);
+            if let Some(fs) = pixel.filter(|_| vals.is_empty()) {
+                self.bind_pixel_param(fd, l, ps, pb, &fs)?;
+                continue;
             }
-            r?;
-            // outputs the shader declared in another format than the context's:
-            // converted back into the context's fields
-            for (pi, &l) in fd.body.params.iter().enumerate() {
-                let Some(ps) = fd.sig.params.get(pi) else {
-                    continue;
-                };
-                if !ps.is_rc
-                    || !matches!(
-                        ps.name.as_str(),
-                        "px_rc_ci" | "px_rc_oi" | "px_rc_cl" | "px_rc_l"
+            let arg = self.argument_value(fd, pi, ps, pb, &mut vals, named)?;
+            self.bind_argument(fd, l, ps, pb, arg)?;
+        }
+        self.run_body(fd)?;
+        self.write_back_context(fd);
+        let ret = self.frm().ret.take();
+        Ok(ret.unwrap_or(Value {
+            base: Base::Float,
+            dims: vec![],
+            elems: vec![],
+        }))
+    }
+
+    /// Binds a `px_rc_*` parameter to the rendering context's value (a converted
+    /// copy when the shader declares another format).
+    fn bind_context_param(&mut self, fd: &FuncData, l: LocalId, ps: &ParamSig, pb: Base) -> R<()> {
+        let nloc = fd.body.locals.len();
+        let n = ps.ty.element_count() as usize;
+        let v = match self.ctx.get(&ps.name).cloned() {
+            Some(v) => v,
+            // a surface reads these only inside illuminance, which binds them
+            None if matches!(ps.name.as_str(), "px_rc_l" | "px_rc_cl") => Value {
+                base: pb,
+                dims: ps.ty.dims.clone(),
+                elems: vec![Elem::K(0.0); n],
+            },
+            None => {
+                return Err(self.err(
+                    E_BINDING,
+                    format!("the rendering context does not provide `{}` here", ps.name),
+                    None,
+                ));
+            }
+        };
+        let v = if v.base == pb {
+            v
+        } else {
+            // a shader declaring another format: a converted copy
+            let fields: Vec<Field> = (0..n).map(|_| self.var_field(pb, &ps.name)).collect();
+            for (d, s) in fields.iter().zip(v.elems.iter()) {
+                self.store_elem(*d, *s, v.base);
+            }
+            self.frm().owned.resize(nloc, false);
+            Value {
+                base: pb,
+                dims: ps.ty.dims.clone(),
+                elems: fields.into_iter().map(Elem::F).collect(),
+            }
+        };
+        let owned = self.ctx.get(&ps.name).is_some_and(|c| c.base != v.base);
+        self.set_local(l, v, owned);
+        Ok(())
+    }
+
+    /// Binds a parameter of the root to the pixel fields the pipeline wrote
+    /// ([`ContextLayout::params`](crate::ContextLayout::params)): read in place,
+    /// or a converted copy in another format.
+    fn bind_pixel_param(
+        &mut self,
+        fd: &FuncData,
+        l: LocalId,
+        ps: &ParamSig,
+        pb: Base,
+        fs: &[Field],
+    ) -> R<()> {
+        let n = ps.ty.element_count() as usize;
+        let fb = fs
+            .first()
+            .and_then(|f| Base::of_format(f.fmt))
+            .unwrap_or(pb);
+        let q = fd.inf.local_type(l).map_or(ps.qual, |t| t.1);
+        if fs.len() != n || q == Qual::Uniform {
+            return Err(self.err(
+                E_BINDING,
+                if q == Qual::Uniform {
+                    format!("uniform parameter `{}` bound to pixel fields", ps.name)
+                } else {
+                    format!(
+                        "parameter `{}` takes {n} value(s); {} pixel fields were bound",
+                        ps.name,
+                        fs.len()
                     )
-                {
-                    continue;
-                }
-                let (Some(ctxv), Some(Some(v))) = (
-                    self.ctx.get(&ps.name).cloned(),
-                    self.fr().locals.get(l.index()).cloned(),
-                ) else {
-                    continue;
-                };
-                if ctxv.base != v.base {
-                    for (d, src) in ctxv.fields().zip(v.elems.iter()) {
-                        self.store_elem(d, *src, v.base);
-                    }
+                },
+                None,
+            ));
+        }
+        let v = Value {
+            base: fb,
+            dims: ps.ty.dims.clone(),
+            elems: fs.iter().map(|f| Elem::F(*f)).collect(),
+        };
+        if fb == pb {
+            // read in place: the G-buffer's copy is this pixel's own
+            self.set_local(l, v, false);
+        } else {
+            // another format: a converted copy
+            let fields: Vec<Field> = (0..n).map(|_| self.var_field(pb, &ps.name)).collect();
+            for (d, s) in fields.iter().zip(v.elems.iter()) {
+                self.store_elem(*d, *s, fb);
+            }
+            let c = Value {
+                base: pb,
+                dims: ps.ty.dims.clone(),
+                elems: fields.into_iter().map(Elem::F).collect(),
+            };
+            self.set_local(l, c, true);
+        }
+        Ok(())
+    }
+
+    /// The value of parameter `pi`: the next positional argument, else the
+    /// named uniform value, else its default (E0605 when there is none).
+    fn argument_value(
+        &mut self,
+        fd: &FuncData,
+        pi: usize,
+        ps: &ParamSig,
+        pb: Base,
+        vals: &mut Vec<Value>,
+        named: &UniformArgs,
+    ) -> R<Value> {
+        let n = ps.ty.element_count() as usize;
+        let arg = if let Some(v) = vals.pop() {
+            v
+        } else if let Some(xs) = named.get(&ps.name) {
+            if xs.len() != n && xs.len() != 1 {
+                return Err(self.err(
+                    E_BINDING,
+                    format!(
+                        "parameter `{}` takes {n} value(s); {} were given",
+                        ps.name,
+                        xs.len()
+                    ),
+                    None,
+                ));
+            }
+            Value {
+                base: pb,
+                dims: ps.ty.dims.clone(),
+                elems: (0..n)
+                    .map(|i| Elem::K(quantize(*xs.get(i).or(xs.first()).unwrap_or(&0.0), pb)))
+                    .collect(),
+            }
+        } else if let Some(Some(cv)) = fd.defaults.get(pi) {
+            let mut el = Vec::new();
+            flatten_const(cv, &mut el);
+            Value {
+                base: pb,
+                dims: ps.ty.dims.clone(),
+                elems: (0..n)
+                    .map(|i| Elem::K(quantize(*el.get(i).or(el.first()).unwrap_or(&0.0), pb)))
+                    .collect(),
+            }
+        } else {
+            return Err(self.err(
+                E_BINDING,
+                format!("parameter `{}` has no value and no default", ps.name),
+                None,
+            ));
+        };
+        Ok(arg)
+    }
+
+    /// Binds an argument value to its parameter: a uniform one as it is, a
+    /// varying one by value (a copy the callee may write).
+    fn bind_argument(
+        &mut self,
+        fd: &FuncData,
+        l: LocalId,
+        ps: &ParamSig,
+        pb: Base,
+        arg: Value,
+    ) -> R<()> {
+        let n = ps.ty.element_count() as usize;
+        let arg = self.convert(arg, pb);
+        let arg = self.broadcast(arg, n);
+        let q = fd.inf.local_type(l).map_or(ps.qual, |t| t.1);
+        if arg.is_uniform() {
+            let mut a = arg;
+            a.dims = ps.ty.dims.clone();
+            self.set_local(l, a, false);
+        } else if q == Qual::Uniform {
+            return Err(self.err(
+                E_BINDING,
+                format!("a varying value passed to uniform parameter `{}`", ps.name),
+                None,
+            ));
+        } else {
+            // pass by value: a copy the callee may write
+            let fields: Vec<Field> = (0..n).map(|_| self.var_field(pb, &ps.name)).collect();
+            for (d, s) in fields.iter().zip(arg.elems.iter()) {
+                self.store_elem(*d, *s, pb);
+            }
+            self.release(&arg);
+            let v = Value {
+                base: pb,
+                dims: ps.ty.dims.clone(),
+                elems: fields.into_iter().map(Elem::F).collect(),
+            };
+            self.set_local(l, v, true);
+        }
+        Ok(())
+    }
+
+    /// Runs the function's body; one with a `return` under varying control runs
+    /// in an enable scope with a "still running" flag its returns clear.
+    fn run_body(&mut self, fd: &FuncData) -> R<()> {
+        let has_vret = fd
+            .body
+            .root
+            .is_some_and(|r| varying_return(&fd.body, &fd.inf, r, false));
+        let save = if has_vret {
+            let s = self.en_save("saved enable (function)");
+            let a = self.flag(&format!("`{}` still running", fd.name));
+            self.emit(Instr::Mov {
+                d: a,
+                a: imm(1.0, Base::BOOL),
+            });
+            self.exits.push(a);
+            self.frm().alive = Some(a);
+            Some(s)
+        } else {
+            None
+        };
+        let r = match fd.body.root {
+            Some(root) => self.stmt(root),
+            None => Ok(Flow::Normal),
+        };
+        if let Some(s) = save {
+            self.exits.pop();
+            if let Some(a) = self.fr().alive {
+                self.mem.free(a.addr);
+            }
+            self.en_restore(s);
+        }
+        r?;
+        Ok(())
+    }
+
+    /// Outputs the shader declared in another format than the context's:
+    /// converted back into the context's fields.
+    fn write_back_context(&mut self, fd: &FuncData) {
+        for (pi, &l) in fd.body.params.iter().enumerate() {
+            let Some(ps) = fd.sig.params.get(pi) else {
+                continue;
+            };
+            if !ps.is_rc
+                || !matches!(
+                    ps.name.as_str(),
+                    "px_rc_ci" | "px_rc_oi" | "px_rc_cl" | "px_rc_l"
+                )
+            {
+                continue;
+            }
+            let (Some(ctxv), Some(Some(v))) = (
+                self.ctx.get(&ps.name).cloned(),
+                self.fr().locals.get(l.index()).cloned(),
+            ) else {
+                continue;
+            };
+            if ctxv.base != v.base {
+                for (d, src) in ctxv.fields().zip(v.elems.iter()) {
+                    self.store_elem(d, *src, v.base);
                 }
             }
-            let ret = self.frm().ret.take();
-            Ok(ret.unwrap_or(Value {
-                base: Base::Float,
-                dims: vec![],
-                elems: vec![],
-            }))
-        })();
-        // free the frame's variables
+        }
+    }
+
+    /// Leaves the current frame for `caller`'s, freeing the fields of the
+    /// variables the frame owned.
+    fn pop_frame(&mut self, caller: usize) {
         let fr = self.frames.pop();
         self.cur = caller;
         if let Some(fr) = fr {
@@ -339,12 +418,6 @@ impl<'u> Em<'u> {
                 }
             }
         }
-        let r = result?;
-        // the result slot becomes the caller's temporary
-        for f in r.fields() {
-            self.mem.make_temp(f.addr);
-        }
-        Ok(r)
     }
 
     pub(super) fn intrinsic(

@@ -6,13 +6,13 @@
 use std::collections::{BTreeMap, HashMap};
 
 use pfman_hir::checks::FileDiagnostic;
-use pfman_sim::{Field, Preset, Stream};
+use pfman_sim::{Field, Instr, Preset, Stream};
 
-use super::{AssumeAny, Em, EmitOptions, EmitStats, Emitted};
-use crate::alloc::{Alloc, pack};
+use super::{AnyOracle, AssumeAny, Em, EmitOptions, EmitStats, Emitted};
+use crate::alloc::{Alloc, Packing, pack};
 use crate::layout::ContextLayout;
 use crate::value::{Base, Elem, Value};
-use crate::{CompiledUnit, E_BINDING, E_MEMORY, E_UNSUPPORTED, UniformArgs};
+use crate::{CompiledUnit, E_BINDING, E_MEMORY, E_UNSUPPORTED, FuncData, UniformArgs};
 
 /// Stack of the host program's thread.
 pub(super) const HOST_STACK: usize = 64 << 20;
@@ -72,63 +72,34 @@ impl CompiledUnit {
             });
         };
         let any = std::mem::replace(&mut opts.any, Box::new(AssumeAny));
-        let mut em = Em {
-            out: Vec::new(),
-            light_code: Vec::new(),
-            in_light: false,
-            mem: Alloc::new(),
-            reserved: layout.ranges(),
-            frames: Vec::new(),
-            cur: 0,
-            open: Vec::new(),
-            exits: Vec::new(),
-            vdepth: 0,
-            ein: BTreeMap::new(),
-            memo: HashMap::new(),
-            ctx: BTreeMap::new(),
-            lights: opts.lights.lights.clone(),
-            any,
-            loop_limit: opts.loop_limit,
-            call_limit: opts.call_limit,
-            light_work: None,
-            light_runs: 0,
-            light_surface: None,
-            param_fields: layout.params.clone(),
+        let mut em = Em::new(layout, opts, any);
+        em.bind_context(layout, fd);
+        self.check_named_args(fd, args)?;
+        let r = em.run_function(self, fd, Vec::new(), args);
+        opts.any = std::mem::replace(&mut em.any, Box::new(AssumeAny));
+        let v = r.map_err(|b| *b)?;
+        em.release(&v);
+        // context fields the shader wrote in another format were converted at entry:
+        // nothing to write back for float layouts (the common case)
+        let mut out = std::mem::take(&mut em.out);
+        let packing = pack(&mut out, &em.mem, &em.reserved);
+        self.check_exponents(fd, &mut out)?;
+        self.check_memory(fd, &packing, preset)?;
+        let stats = EmitStats {
+            peak_bits: packing.peak,
+            light_runs: em.light_runs,
+            instructions: out.len(),
+            light_code: light_code_ranges(&em.light_code),
         };
-        for (name, fields) in &layout.fields {
-            let Some(b) = fields.first().and_then(|f| Base::of_format(f.fmt)) else {
-                continue;
-            };
-            em.ctx.insert(
-                name.clone(),
-                Value {
-                    base: b,
-                    dims: if fields.len() > 1 {
-                        vec![fields.len() as u32]
-                    } else {
-                        vec![]
-                    },
-                    elems: fields.iter().map(|f| Elem::F(*f)).collect(),
-                },
-            );
-        }
-        // a shader run outside the light pass still has px_rc_l / px_rc_cl storage
-        if fd.sig.kind == Some(pfman_hir::hir::ShadingKind::Light) {
-            for n in ["px_rc_l", "px_rc_cl"] {
-                if !em.ctx.contains_key(n) {
-                    let fs: Vec<Field> = (0..3).map(|_| em.var_field(Base::Float, n)).collect();
-                    em.ctx.insert(
-                        n.into(),
-                        Value {
-                            base: Base::Float,
-                            dims: vec![3],
-                            elems: fs.into_iter().map(Elem::F).collect(),
-                        },
-                    );
-                }
-            }
-        }
-        // check the named arguments exist
+        Ok(Emitted {
+            stream: Stream::new(out),
+            stats,
+        })
+    }
+
+    /// E0605 when `args` names a parameter the root function does not have.
+    #[allow(clippy::result_large_err)]
+    fn check_named_args(&self, fd: &FuncData, args: &UniformArgs) -> Result<(), FileDiagnostic> {
         for k in args.keys() {
             if !fd.sig.params.iter().any(|p| &p.name == k && !p.is_rc) {
                 let mut d = self.diag(
@@ -150,16 +121,14 @@ impl CompiledUnit {
                 return Err(d);
             }
         }
-        let r = em.run_function(self, fd, Vec::new(), args);
-        opts.any = std::mem::replace(&mut em.any, Box::new(AssumeAny));
-        let v = r.map_err(|b| *b)?;
-        em.release(&v);
-        // context fields the shader wrote in another format were converted at entry:
-        // nothing to write back for float layouts (the common case)
-        let mut out = std::mem::take(&mut em.out);
-        let packing = pack(&mut out, &em.mem, &em.reserved);
-        // the machine's fixed formats have exponents in −256..=256; a format the
-        // language allows (or a product of two) can pass that
+        Ok(())
+    }
+
+    /// E0603 when the packed stream computes in a fixed format the machine does
+    /// not have: its formats have exponents in −256..=256, and a format the
+    /// language allows (or a product of two) can pass that.
+    #[allow(clippy::result_large_err)]
+    fn check_exponents(&self, fd: &FuncData, out: &mut [Instr]) -> Result<(), FileDiagnostic> {
         let mut far: Option<i32> = None;
         for ins in out.iter_mut() {
             crate::alloc::fields_mut(ins, &mut |f: &mut Field| {
@@ -184,6 +153,18 @@ impl CompiledUnit {
             d.help = Some("use fixed formats whose exponents (and those of their products) stay within ±256, or float".into());
             return Err(d);
         }
+        Ok(())
+    }
+
+    /// E0601 when the packed stream's peak does not fit the preset's pixel
+    /// memory, with the largest owners at the peak.
+    #[allow(clippy::result_large_err)]
+    fn check_memory(
+        &self,
+        fd: &FuncData,
+        packing: &Packing,
+        preset: &Preset,
+    ) -> Result<(), FileDiagnostic> {
         let peak = packing.peak;
         if peak > preset.mem_bits {
             let mut d = self.diag(
@@ -207,22 +188,90 @@ impl CompiledUnit {
             d.help = Some("use narrower fixed formats, fewer live arrays, or a preset with more memory (--set mem_bits=N)".into());
             return Err(d);
         }
-        let mut light_code: Vec<(usize, usize)> = Vec::new();
-        for (i, _) in em.light_code.iter().enumerate().filter(|(_, l)| **l) {
-            match light_code.last_mut() {
-                Some((s, n)) if *s + *n == i => *n += 1,
-                _ => light_code.push((i, 1)),
+        Ok(())
+    }
+}
+
+/// Per instruction whether it is light-shader code → (first index, count) runs.
+fn light_code_ranges(flags: &[bool]) -> Vec<(usize, usize)> {
+    let mut light_code: Vec<(usize, usize)> = Vec::new();
+    for (i, _) in flags.iter().enumerate().filter(|(_, l)| **l) {
+        match light_code.last_mut() {
+            Some((s, n)) if *s + *n == i => *n += 1,
+            _ => light_code.push((i, 1)),
+        }
+    }
+    light_code
+}
+
+impl<'u> Em<'u> {
+    /// An emitter with nothing emitted yet, for `layout`'s reserved ranges and
+    /// root parameters and `opts`' lights and limits.
+    fn new(
+        layout: &ContextLayout,
+        opts: &EmitOptions<'u>,
+        any: Box<dyn AnyOracle + Send + 'u>,
+    ) -> Self {
+        Em {
+            out: Vec::new(),
+            light_code: Vec::new(),
+            in_light: false,
+            mem: Alloc::new(),
+            reserved: layout.ranges(),
+            frames: Vec::new(),
+            cur: 0,
+            open: Vec::new(),
+            exits: Vec::new(),
+            vdepth: 0,
+            ein: BTreeMap::new(),
+            memo: HashMap::new(),
+            ctx: BTreeMap::new(),
+            lights: opts.lights.lights.clone(),
+            any,
+            loop_limit: opts.loop_limit,
+            call_limit: opts.call_limit,
+            light_work: None,
+            light_runs: 0,
+            light_surface: None,
+            param_fields: layout.params.clone(),
+        }
+    }
+
+    /// Binds the rendering context: every field of `layout`, and for a light
+    /// shader `px_rc_l` / `px_rc_cl` storage of its own when the layout has none
+    /// (a light run outside the light pass).
+    fn bind_context(&mut self, layout: &ContextLayout, fd: &FuncData) {
+        for (name, fields) in &layout.fields {
+            let Some(b) = fields.first().and_then(|f| Base::of_format(f.fmt)) else {
+                continue;
+            };
+            self.ctx.insert(
+                name.clone(),
+                Value {
+                    base: b,
+                    dims: if fields.len() > 1 {
+                        vec![fields.len() as u32]
+                    } else {
+                        vec![]
+                    },
+                    elems: fields.iter().map(|f| Elem::F(*f)).collect(),
+                },
+            );
+        }
+        if fd.sig.kind == Some(pfman_hir::hir::ShadingKind::Light) {
+            for n in ["px_rc_l", "px_rc_cl"] {
+                if !self.ctx.contains_key(n) {
+                    let fs: Vec<Field> = (0..3).map(|_| self.var_field(Base::Float, n)).collect();
+                    self.ctx.insert(
+                        n.into(),
+                        Value {
+                            base: Base::Float,
+                            dims: vec![3],
+                            elems: fs.into_iter().map(Elem::F).collect(),
+                        },
+                    );
+                }
             }
         }
-        let stats = EmitStats {
-            peak_bits: peak,
-            light_runs: em.light_runs,
-            instructions: out.len(),
-            light_code,
-        };
-        Ok(Emitted {
-            stream: Stream::new(out),
-            stats,
-        })
     }
 }

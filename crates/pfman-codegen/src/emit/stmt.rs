@@ -2,6 +2,7 @@
 //! enable flag with an optional `skip.none`), loops with their varying exits,
 //! `break`, `continue` and `return`.
 
+use pfman_hir::checks::FileDiagnostic;
 use pfman_hir::hir::{Expr, ExprId, LocalId, Stmt, StmtId};
 use pfman_hir::ty::Qual;
 use pfman_sim::{Field, Instr, Operand, UnOp};
@@ -405,43 +406,15 @@ impl<'u> Em<'u> {
         let mut iters = 0u64;
         let result = (|| -> R<Flow> {
             loop {
-                if !until && let Some(c) = cond {
-                    let v = self.expr(c)?;
-                    let Some(k) = v.as_const() else {
-                        return Err(self.err(
-                            E_UNSUPPORTED,
-                            "a loop condition must be uniform".into(),
-                            Some(c),
-                        ));
-                    };
-                    if k == 0.0 {
-                        return Ok(Flow::Normal);
-                    }
+                if !until
+                    && let Some(c) = cond
+                    && !self.loop_condition(c)?
+                {
+                    return Ok(Flow::Normal);
                 }
                 iters += 1;
                 if iters > self.loop_limit {
-                    let what = loop_name(&self.func().body, s);
-                    let mut d = self.err_stmt(
-                        E_RUNAWAY,
-                        if leaves {
-                            format!(
-                                "this {what} ran {} iterations on the host without its uniform condition ending it: only pixels leave it, and when the last one leaves is known only when the stream runs, not while the host emits it",
-                                self.loop_limit
-                            )
-                        } else {
-                            format!(
-                                "this {what} ran {} iterations on the host without ending",
-                                self.loop_limit
-                            )
-                        },
-                        s,
-                    );
-                    d.help = Some(if leaves {
-                        "give it a uniform bound (for example `for (i = 0; i < 64; i += 1)` around the varying `break`): the iterations after the last pixel leaves are skipped when the stream runs".into()
-                    } else {
-                        "make sure its uniform condition becomes false".into()
-                    });
-                    return Err(d);
+                    return Err(self.runaway_loop(s, leaves));
                 }
                 if leaves && iters > 1 {
                     skips.push(self.out.len());
@@ -480,18 +453,11 @@ impl<'u> Em<'u> {
                     let v = self.expr(st)?;
                     self.release(&v);
                 }
-                if until && let Some(c) = cond {
-                    let v = self.expr(c)?;
-                    let Some(k) = v.as_const() else {
-                        return Err(self.err(
-                            E_UNSUPPORTED,
-                            "a loop condition must be uniform".into(),
-                            Some(c),
-                        ));
-                    };
-                    if k != 0.0 {
-                        return Ok(Flow::Normal);
-                    }
+                if until
+                    && let Some(c) = cond
+                    && self.loop_condition(c)?
+                {
+                    return Ok(Flow::Normal);
                 }
             }
         })();
@@ -513,6 +479,47 @@ impl<'u> Em<'u> {
             self.mem.free(f.addr);
         }
         result
+    }
+
+    /// A loop's uniform condition, evaluated on the host (E0603 when it is
+    /// varying).
+    fn loop_condition(&mut self, c: ExprId) -> R<bool> {
+        let v = self.expr(c)?;
+        let Some(k) = v.as_const() else {
+            return Err(self.err(
+                E_UNSUPPORTED,
+                "a loop condition must be uniform".into(),
+                Some(c),
+            ));
+        };
+        Ok(k != 0.0)
+    }
+
+    /// E0602 for loop `s` that ran past the loop limit; `leaves`: pixels leave it
+    /// by varying exits.
+    fn runaway_loop(&self, s: StmtId, leaves: bool) -> Box<FileDiagnostic> {
+        let what = loop_name(&self.func().body, s);
+        let mut d = self.err_stmt(
+            E_RUNAWAY,
+            if leaves {
+                format!(
+                    "this {what} ran {} iterations on the host without its uniform condition ending it: only pixels leave it, and when the last one leaves is known only when the stream runs, not while the host emits it",
+                    self.loop_limit
+                )
+            } else {
+                format!(
+                    "this {what} ran {} iterations on the host without ending",
+                    self.loop_limit
+                )
+            },
+            s,
+        );
+        d.help = Some(if leaves {
+            "give it a uniform bound (for example `for (i = 0; i < 64; i += 1)` around the varying `break`): the iterations after the last pixel leaves are skipped when the stream runs".into()
+        } else {
+            "make sure its uniform condition becomes false".into()
+        });
+        d
     }
 
     pub(super) fn statement_expr(&mut self, e: ExprId) -> R<()> {
