@@ -10,7 +10,7 @@ use pfman_sim::{
 };
 
 use crate::E_UNSUPPORTED;
-use crate::emit::{Em, LightCall, R};
+use crate::emit::{EmitResult, Emitter, LightCall};
 use crate::value::{Base, Elem, Value};
 
 const F: Base = Base::Float;
@@ -26,7 +26,7 @@ fn k(v: f64) -> Elem {
     Elem::K(f64::from(v as f32))
 }
 
-impl Em<'_> {
+impl Emitter<'_> {
     // float helpers; every temporary they make is freed by `builtin` at the end
     fn keep(&mut self, e: Elem, scr: &mut Vec<Elem>) -> Elem {
         scr.push(e);
@@ -528,7 +528,7 @@ impl Em<'_> {
 
     /// The contribution of one light to a light-loop call (the factor Cl is
     /// multiplied by), with `ln` the unit direction toward the light.
-    pub(crate) fn light_term(&mut self, call: &LightCall, ln: &Value) -> R<Elem> {
+    pub(crate) fn light_term(&mut self, call: &LightCall, ln: &Value) -> EmitResult<Elem> {
         let mut s = Vec::new();
         let l = ln.elems.clone();
         let r = match call {
@@ -709,7 +709,7 @@ impl Em<'_> {
         args: &[Value],
         rt: Option<(Base, Vec<u32>, Qual)>,
         e: ExprId,
-    ) -> R<Value> {
+    ) -> EmitResult<Value> {
         if name == "ambient" {
             return self.ambient();
         }

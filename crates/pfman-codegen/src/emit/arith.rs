@@ -5,10 +5,10 @@
 
 use pfman_sim::{BinOp, CmpOp, CvtMode, FixedFmt, Instr, Operand, ShiftAmount, ShiftOp, UnOp};
 
-use super::Em;
+use super::Emitter;
 use crate::value::{Base, Elem, Value, operand, quantize};
 
-impl<'u> Em<'u> {
+impl<'u> Emitter<'u> {
     /// Aligns a fixed operand to exponent `exp` (exact, widening up to 64 bits).
     pub(super) fn align(&mut self, e: Elem, b: Base, exp: i32) -> (Elem, Base) {
         match b {

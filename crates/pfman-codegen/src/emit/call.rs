@@ -10,12 +10,12 @@ use pfman_hir::ty::Qual;
 use pfman_sim::{Field, Instr};
 
 use super::stmt::varying_return;
-use super::{Em, Flow, Frame, R, flatten_const, hir_base};
+use super::{CallFrame, EmitResult, Emitter, Flow, flatten_const, hir_base};
 use crate::value::{Base, Elem, Value, base_of, imm, quantize};
 use crate::{CompiledUnit, E_BINDING, E_RUNAWAY, FnKey, FuncData, UniformArgs};
 
-impl<'u> Em<'u> {
-    pub(super) fn call(&mut self, e: ExprId, callee: &str, args: &[ExprId]) -> R<Value> {
+impl<'u> Emitter<'u> {
+    pub(super) fn call(&mut self, e: ExprId, callee: &str, args: &[ExprId]) -> EmitResult<Value> {
         let f = self.func();
         let info = f.inf.calls.get(&e).cloned();
         let rt = hir_base(&f.inf, e);
@@ -49,7 +49,12 @@ impl<'u> Em<'u> {
         }
     }
 
-    pub(super) fn call_user(&mut self, key: FnKey, e: ExprId, args: &[ExprId]) -> R<Value> {
+    pub(super) fn call_user(
+        &mut self,
+        key: FnKey,
+        e: ExprId,
+        args: &[ExprId],
+    ) -> EmitResult<Value> {
         let unit = self.unit();
         let Some(fd) = unit.funcs.get(&key) else {
             return Err(self.unsupported("this call", Some(e)));
@@ -81,10 +86,10 @@ impl<'u> Em<'u> {
         fd: &'u FuncData,
         mut vals: Vec<Value>,
         named: &UniformArgs,
-    ) -> R<Value> {
+    ) -> EmitResult<Value> {
         let nloc = fd.body.locals.len();
         let caller = self.cur;
-        self.frames.push(Frame {
+        self.frames.push(CallFrame {
             unit,
             f: fd,
             locals: vec![None; nloc],
@@ -114,7 +119,7 @@ impl<'u> Em<'u> {
         fd: &'u FuncData,
         mut vals: Vec<Value>,
         named: &UniformArgs,
-    ) -> R<Value> {
+    ) -> EmitResult<Value> {
         for (pi, &l) in fd.body.params.iter().enumerate() {
             let Some(ps) = fd.sig.params.get(pi) else {
                 continue;
@@ -141,7 +146,7 @@ impl<'u> Em<'u> {
         }
         self.run_body(fd)?;
         self.write_back_context(fd);
-        let ret = self.frm().ret.take();
+        let ret = self.frame_mut().ret.take();
         Ok(ret.unwrap_or(Value {
             base: Base::Float,
             dims: vec![],
@@ -151,7 +156,13 @@ impl<'u> Em<'u> {
 
     /// Binds a `px_rc_*` parameter to the rendering context's value (a converted
     /// copy when the shader declares another format).
-    fn bind_context_param(&mut self, fd: &FuncData, l: LocalId, ps: &ParamSig, pb: Base) -> R<()> {
+    fn bind_context_param(
+        &mut self,
+        fd: &FuncData,
+        l: LocalId,
+        ps: &ParamSig,
+        pb: Base,
+    ) -> EmitResult<()> {
         let nloc = fd.body.locals.len();
         let n = ps.ty.element_count() as usize;
         let v = match self.ctx.get(&ps.name).cloned() {
@@ -178,7 +189,7 @@ impl<'u> Em<'u> {
             for (d, s) in fields.iter().zip(v.elems.iter()) {
                 self.store_elem(*d, *s, v.base);
             }
-            self.frm().owned.resize(nloc, false);
+            self.frame_mut().owned.resize(nloc, false);
             Value {
                 base: pb,
                 dims: ps.ty.dims.clone(),
@@ -200,7 +211,7 @@ impl<'u> Em<'u> {
         ps: &ParamSig,
         pb: Base,
         fs: &[Field],
-    ) -> R<()> {
+    ) -> EmitResult<()> {
         let n = ps.ty.element_count() as usize;
         let fb = fs
             .first()
@@ -256,7 +267,7 @@ impl<'u> Em<'u> {
         pb: Base,
         vals: &mut Vec<Value>,
         named: &UniformArgs,
-    ) -> R<Value> {
+    ) -> EmitResult<Value> {
         let n = ps.ty.element_count() as usize;
         let arg = if let Some(v) = vals.pop() {
             v
@@ -308,7 +319,7 @@ impl<'u> Em<'u> {
         ps: &ParamSig,
         pb: Base,
         arg: Value,
-    ) -> R<()> {
+    ) -> EmitResult<()> {
         let n = ps.ty.element_count() as usize;
         let arg = self.convert(arg, pb);
         let arg = self.broadcast(arg, n);
@@ -342,7 +353,7 @@ impl<'u> Em<'u> {
 
     /// Runs the function's body; one with a `return` under varying control runs
     /// in an enable scope with a "still running" flag its returns clear.
-    fn run_body(&mut self, fd: &FuncData) -> R<()> {
+    fn run_body(&mut self, fd: &FuncData) -> EmitResult<()> {
         let has_vret = fd
             .body
             .root
@@ -355,7 +366,7 @@ impl<'u> Em<'u> {
                 a: imm(1.0, Base::BOOL),
             });
             self.exits.push(a);
-            self.frm().alive = Some(a);
+            self.frame_mut().alive = Some(a);
             Some(s)
         } else {
             None
@@ -366,7 +377,7 @@ impl<'u> Em<'u> {
         };
         if let Some(s) = save {
             self.exits.pop();
-            if let Some(a) = self.fr().alive {
+            if let Some(a) = self.frame().alive {
                 self.mem.free(a.addr);
             }
             self.en_restore(s);
@@ -392,7 +403,7 @@ impl<'u> Em<'u> {
             }
             let (Some(ctxv), Some(Some(v))) = (
                 self.ctx.get(&ps.name).cloned(),
-                self.fr().locals.get(l.index()).cloned(),
+                self.frame().locals.get(l.index()).cloned(),
             ) else {
                 continue;
             };
@@ -407,10 +418,10 @@ impl<'u> Em<'u> {
     /// Leaves the current frame for `caller`'s, freeing the fields of the
     /// variables the frame owned.
     fn pop_frame(&mut self, caller: usize) {
-        let fr = self.frames.pop();
+        let frame = self.frames.pop();
         self.cur = caller;
-        if let Some(fr) = fr {
-            for (v, owned) in fr.locals.iter().zip(fr.owned.iter()) {
+        if let Some(frame) = frame {
+            for (v, owned) in frame.locals.iter().zip(frame.owned.iter()) {
                 if let (Some(v), true) = (v, owned) {
                     for f in v.fields() {
                         self.mem.free(f.addr);
@@ -426,7 +437,7 @@ impl<'u> Em<'u> {
         e: ExprId,
         args: &[ExprId],
         rt: Option<(Base, Vec<u32>, Qual)>,
-    ) -> R<Value> {
+    ) -> EmitResult<Value> {
         match i {
             Intrinsic::Printf => self.printf(e, args),
             Intrinsic::Diffuse | Intrinsic::Specular | Intrinsic::Phong => {
@@ -458,7 +469,7 @@ impl<'u> Em<'u> {
         }
     }
 
-    pub(super) fn printf(&mut self, _e: ExprId, args: &[ExprId]) -> R<Value> {
+    pub(super) fn printf(&mut self, _e: ExprId, args: &[ExprId]) -> EmitResult<Value> {
         let body = &self.func().body;
         let fmt = match args.first().map(|a| body.expr(body.unparen(*a))) {
             Some(Expr::String(s)) => s.trim_matches('"').to_string(),

@@ -3,11 +3,11 @@
 
 use pfman_hir::hir::{BinOp as HBin, Expr, ExprId};
 
-use super::{Em, R, hir_base};
+use super::{EmitResult, Emitter, hir_base};
 use crate::value::{Base, Value, base_of};
 
-impl<'u> Em<'u> {
-    pub(super) fn einstein_assign(&mut self, e: ExprId, free: &[u32]) -> R<()> {
+impl<'u> Emitter<'u> {
+    pub(super) fn einstein_assign(&mut self, e: ExprId, free: &[u32]) -> EmitResult<()> {
         let body = &self.func().body;
         let Expr::Assign { lhs, .. } = body.expr(body.unparen(e)).clone() else {
             return Ok(());
@@ -40,7 +40,7 @@ impl<'u> Em<'u> {
     /// Evaluates `e` summing every Einstein index it uses that is not bound (not
     /// on the statement's left): per term of a top-level sum, over the index's
     /// range.
-    pub(super) fn ein_sum(&mut self, e: ExprId) -> R<Value> {
+    pub(super) fn ein_sum(&mut self, e: ExprId) -> EmitResult<Value> {
         let body = &self.func().body;
         let inf = &self.func().inf;
         let mut idx = Vec::new();

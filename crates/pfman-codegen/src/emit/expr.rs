@@ -7,12 +7,12 @@ use pfman_hir::ty::Qual;
 use pfman_sim::{BinOp, CmpOp, Instr, Operand, ShiftOp};
 
 use super::einstein::uses_einstein;
-use super::{Em, R, flatten_const, hir_base};
+use super::{EmitResult, Emitter, flatten_const, hir_base};
 use crate::E_BINDING;
 use crate::value::{Base, Elem, Value, operand, quantize};
 
-impl<'u> Em<'u> {
-    pub(crate) fn expr(&mut self, e: ExprId) -> R<Value> {
+impl<'u> Emitter<'u> {
+    pub(crate) fn expr(&mut self, e: ExprId) -> EmitResult<Value> {
         let f = self.func();
         let ex = f.body.expr(e).clone();
         let ty = hir_base(&f.inf, e);
@@ -65,7 +65,12 @@ impl<'u> Em<'u> {
     }
 
     /// A global constant's value.
-    fn global(&mut self, name: &str, ty: Option<(Base, Vec<u32>, Qual)>, e: ExprId) -> R<Value> {
+    fn global(
+        &mut self,
+        name: &str,
+        ty: Option<(Base, Vec<u32>, Qual)>,
+        e: ExprId,
+    ) -> EmitResult<Value> {
         let f = self.func();
         let env = &self.unit().files[f.file].2;
         let Some(cv) = env.const_value(name) else {
@@ -82,7 +87,12 @@ impl<'u> Em<'u> {
     }
 
     /// `+x`, `-x` (elementwise), `!x`.
-    fn unary(&mut self, op: UnaryOp, expr: ExprId, ty: Option<(Base, Vec<u32>, Qual)>) -> R<Value> {
+    fn unary(
+        &mut self,
+        op: UnaryOp,
+        expr: ExprId,
+        ty: Option<(Base, Vec<u32>, Qual)>,
+    ) -> EmitResult<Value> {
         let v = self.expr(expr)?;
         let (rb, _, _) = ty.unwrap_or((v.base, vec![], Qual::Uniform));
         match op {
@@ -103,7 +113,7 @@ impl<'u> Em<'u> {
 
     /// `++x`, `x++`, `--x`, `x--`: stores the new value; yields the new or the
     /// old one.
-    fn inc_dec(&mut self, op: IncDec, prefix: bool, expr: ExprId, e: ExprId) -> R<Value> {
+    fn inc_dec(&mut self, op: IncDec, prefix: bool, expr: ExprId, e: ExprId) -> EmitResult<Value> {
         let old = self.expr(expr)?;
         let one = Value::konst(old.base, 1.0);
         let bop = if op == IncDec::Inc {
@@ -129,7 +139,7 @@ impl<'u> Em<'u> {
         then: ExprId,
         els: ExprId,
         ty: Option<(Base, Vec<u32>, Qual)>,
-    ) -> R<Value> {
+    ) -> EmitResult<Value> {
         let c = self.expr(cond)?;
         if let Some(k) = c.as_const() {
             let v = if k != 0.0 {
@@ -168,7 +178,7 @@ impl<'u> Em<'u> {
 
     /// A call, its result kept in the memo while an Einstein statement repeats
     /// it with the same arguments (arguments that use no Einstein index).
-    fn call_memoized(&mut self, e: ExprId, callee: &str, args: &[ExprId]) -> R<Value> {
+    fn call_memoized(&mut self, e: ExprId, callee: &str, args: &[ExprId]) -> EmitResult<Value> {
         let f = self.func();
         let memo_ok = !self.ein.is_empty() && !args.iter().any(|a| uses_einstein(&f.body, *a));
         let key = (self.cur_id(), e);
@@ -186,7 +196,11 @@ impl<'u> Em<'u> {
     }
 
     /// An array literal `{a, b, …}` in the element base of its type.
-    fn inline_array(&mut self, items: &[ExprId], ty: Option<(Base, Vec<u32>, Qual)>) -> R<Value> {
+    fn inline_array(
+        &mut self,
+        items: &[ExprId],
+        ty: Option<(Base, Vec<u32>, Qual)>,
+    ) -> EmitResult<Value> {
         let mut elems = Vec::new();
         let mut dims_in: Vec<u32> = Vec::new();
         let rb = ty.as_ref().map_or(Base::Float, |t| t.0);
@@ -232,8 +246,8 @@ impl<'u> Em<'u> {
         }
     }
 
-    pub(super) fn read_local(&mut self, l: LocalId, e: ExprId) -> R<Value> {
-        match self.fr().locals.get(l.index()).cloned().flatten() {
+    pub(super) fn read_local(&mut self, l: LocalId, e: ExprId) -> EmitResult<Value> {
+        match self.frame().locals.get(l.index()).cloned().flatten() {
             Some(v) => Ok(v),
             None => {
                 let name = self
@@ -251,7 +265,7 @@ impl<'u> Em<'u> {
         }
     }
 
-    pub(super) fn logical(&mut self, op: HBin, lhs: ExprId, rhs: ExprId) -> R<Value> {
+    pub(super) fn logical(&mut self, op: HBin, lhs: ExprId, rhs: ExprId) -> EmitResult<Value> {
         let a = self.expr(lhs)?;
         if let Some(k) = a.as_const() {
             // uniform: short-circuit on the host
@@ -321,7 +335,7 @@ impl<'u> Em<'u> {
         b: &Value,
         rt: Option<(Base, Vec<u32>)>,
         e: ExprId,
-    ) -> R<Value> {
+    ) -> EmitResult<Value> {
         let (rb, rdims) = rt.unwrap_or((a.base, a.dims.clone()));
         if matches!(op, HBin::Eq | HBin::Ne) && (a.elems.len() > 1 || b.elems.len() > 1) {
             return Ok(self.array_equality(op, a, b));
@@ -393,7 +407,7 @@ impl<'u> Em<'u> {
         rb: Base,
         rdims: Vec<u32>,
         e: ExprId,
-    ) -> R<Value> {
+    ) -> EmitResult<Value> {
         let (Some(&n), Some(&m)) = (a.dims.last(), b.dims.first()) else {
             return Err(self.unsupported("this product", Some(e)));
         };
@@ -463,7 +477,7 @@ impl<'u> Em<'u> {
         rb: Base,
         rdims: Vec<u32>,
         e: ExprId,
-    ) -> R<Value> {
+    ) -> EmitResult<Value> {
         let n = match b.dims.as_slice() {
             [r, c] if r == c => *r as usize,
             _ => {
@@ -497,7 +511,14 @@ impl<'u> Em<'u> {
 
     /// An arithmetic, bitwise or shift operator element by element, a scalar
     /// operand broadcast.
-    fn elementwise(&mut self, op: HBin, a: &Value, b: &Value, rb: Base, e: ExprId) -> R<Value> {
+    fn elementwise(
+        &mut self,
+        op: HBin,
+        a: &Value,
+        b: &Value,
+        rb: Base,
+        e: ExprId,
+    ) -> EmitResult<Value> {
         let n = a.elems.len().max(b.elems.len());
         let mut elems = Vec::new();
         for i in 0..n {

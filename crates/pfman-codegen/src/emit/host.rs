@@ -8,7 +8,7 @@ use std::collections::{BTreeMap, HashMap};
 use pfman_hir::checks::FileDiagnostic;
 use pfman_sim::{Field, Instr, Preset, Stream};
 
-use super::{AnyOracle, AssumeAny, Em, EmitOptions, EmitStats, Emitted};
+use super::{AnyOracle, AssumeAny, EmitOptions, EmitStats, Emitted, Emitter};
 use crate::alloc::{Alloc, Packing, pack};
 use crate::layout::ContextLayout;
 use crate::value::{Base, Elem, Value};
@@ -72,7 +72,7 @@ impl CompiledUnit {
             });
         };
         let any = std::mem::replace(&mut opts.any, Box::new(AssumeAny));
-        let mut em = Em::new(layout, opts, any);
+        let mut em = Emitter::new(layout, opts, any);
         em.bind_context(layout, fd);
         self.check_named_args(fd, args)?;
         let r = em.run_function(self, fd, Vec::new(), args);
@@ -204,7 +204,7 @@ fn light_code_ranges(flags: &[bool]) -> Vec<(usize, usize)> {
     light_code
 }
 
-impl<'u> Em<'u> {
+impl<'u> Emitter<'u> {
     /// An emitter with nothing emitted yet, for `layout`'s reserved ranges and
     /// root parameters and `opts`' lights and limits.
     fn new(
@@ -212,7 +212,7 @@ impl<'u> Em<'u> {
         opts: &EmitOptions<'u>,
         any: Box<dyn AnyOracle + Send + 'u>,
     ) -> Self {
-        Em {
+        Emitter {
             out: Vec::new(),
             light_code: Vec::new(),
             in_light: false,

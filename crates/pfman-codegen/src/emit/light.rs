@@ -9,15 +9,15 @@ use pfman_hir::hir::{Expr, ExprId, LightStmt, StmtId};
 use pfman_hir::intrinsics::Intrinsic;
 use pfman_sim::{BinOp, CmpOp, Field, Instr};
 
-use super::{Em, Flow, LightCall, LightWork, R};
+use super::{EmitResult, Emitter, Flow, LightCall, LightWork};
 use crate::E_BINDING;
 use crate::value::{Base, Elem, Value, imm};
 
-impl<'u> Em<'u> {
+impl<'u> Emitter<'u> {
     /// Finds the light-loop calls of a statement's expressions, evaluates their
     /// arguments and runs one fused pass over the lights; their results wait in
     /// the memo.
-    pub(super) fn prefetch_light_calls(&mut self, roots: &[ExprId]) -> R<()> {
+    pub(super) fn prefetch_light_calls(&mut self, roots: &[ExprId]) -> EmitResult<()> {
         let body = &self.func().body;
         let inf = &self.func().inf;
         let mut calls = Vec::new();
@@ -30,11 +30,11 @@ impl<'u> Em<'u> {
         self.fused_pass(&calls)
     }
 
-    pub(super) fn prefetch_one(&mut self, e: ExprId) -> R<()> {
+    pub(super) fn prefetch_one(&mut self, e: ExprId) -> EmitResult<()> {
         self.fused_pass(&[e])
     }
 
-    pub(super) fn fused_pass(&mut self, calls: &[ExprId]) -> R<()> {
+    pub(super) fn fused_pass(&mut self, calls: &[ExprId]) -> EmitResult<()> {
         let mut work = Vec::new();
         for &c in calls {
             let body = &self.func().body;
@@ -116,7 +116,7 @@ impl<'u> Em<'u> {
     }
 
     /// Runs every non-ambient light once with `work` to do under its mask.
-    pub(crate) fn light_pass(&mut self, work: LightWork) -> R<()> {
+    pub(crate) fn light_pass(&mut self, work: LightWork) -> EmitResult<()> {
         let lights = self.lights.clone();
         let saved = self.light_work.replace(work);
         let surface = self.cur;
@@ -175,7 +175,7 @@ impl<'u> Em<'u> {
 
     /// At the end of a light's `illuminate`/`solar` body (its cone mask on): the
     /// surface's per-light work, with L toward the light and Cl bound.
-    pub(super) fn per_light_work(&mut self) -> R<()> {
+    pub(super) fn per_light_work(&mut self) -> EmitResult<()> {
         // the surface's work, not the light's code
         let was = std::mem::replace(&mut self.in_light, false);
         let r = self.per_light_work_in();
@@ -183,7 +183,7 @@ impl<'u> Em<'u> {
         r
     }
 
-    pub(super) fn per_light_work_in(&mut self) -> R<()> {
+    pub(super) fn per_light_work_in(&mut self) -> EmitResult<()> {
         let Some(work) = self.light_work.take() else {
             return Ok(());
         };
@@ -256,7 +256,7 @@ impl<'u> Em<'u> {
                     _ => None,
                 };
                 if let Some(v) = v {
-                    saved.push((lid, self.fr().locals.get(lid.index()).cloned().flatten()));
+                    saved.push((lid, self.frame().locals.get(lid.index()).cloned().flatten()));
                     self.set_local(lid, v, false);
                 }
             }
@@ -264,7 +264,7 @@ impl<'u> Em<'u> {
             let r = self.stmt(stmt);
             self.vdepth -= 1;
             for (lid, old) in saved {
-                if let Some(slot) = self.frm().locals.get_mut(lid.index()) {
+                if let Some(slot) = self.frame_mut().locals.get_mut(lid.index()) {
                     *slot = old;
                 }
             }
@@ -286,7 +286,7 @@ impl<'u> Em<'u> {
         kind: LightStmt,
         args: &[ExprId],
         body: StmtId,
-    ) -> R<Flow> {
+    ) -> EmitResult<Flow> {
         let mut vals = Vec::new();
         for a in args {
             vals.push(self.expr(*a)?);
@@ -408,7 +408,7 @@ impl<'u> Em<'u> {
     }
 
     /// `ambient()`: the sum of the ambient lights' colors.
-    pub(crate) fn ambient(&mut self) -> R<Value> {
+    pub(crate) fn ambient(&mut self) -> EmitResult<Value> {
         let lights = self.lights.clone();
         let mut acc: Option<Value> = None;
         for (unit, args) in lights {

@@ -46,7 +46,9 @@ mod light;
 mod place;
 mod stmt;
 
-pub(crate) type R<T> = Result<T, Box<FileDiagnostic>>;
+/// What an emitting step returns: its result, or the one E06xx diagnostic that
+/// stops the emission.
+pub(crate) type EmitResult<T> = Result<T, Box<FileDiagnostic>>;
 
 /// Answers the host's question "is any pixel still enabled?" at an `any`.
 pub trait AnyOracle {
@@ -139,6 +141,8 @@ pub struct Emitted {
     pub stats: EmitStats,
 }
 
+/// How a statement run on the host ended: normally, or by a uniform `break`,
+/// `continue` or `return` (varying ones clear flags and end normally).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Flow {
     Normal,
@@ -147,6 +151,7 @@ enum Flow {
     Return,
 }
 
+/// An open loop of the current call: its varying `break` / `continue` flags.
 #[derive(Debug)]
 struct LoopFrame {
     brk: Option<Field>,
@@ -155,7 +160,9 @@ struct LoopFrame {
     vdepth0: u32,
 }
 
-struct Frame<'u> {
+/// One call of a function on the host: its unit and function, the values of
+/// its locals, its result so far and its open loops.
+struct CallFrame<'u> {
     unit: &'u CompiledUnit,
     f: &'u FuncData,
     locals: Vec<Option<Value>>,
@@ -185,14 +192,16 @@ pub(crate) struct LightWork {
     pub cone: Option<(Value, Elem, Base)>,
 }
 
-pub(crate) struct Em<'u> {
+/// The host program's interpreter while it runs: the instructions emitted so
+/// far, the pixel memory, the call stack and the open enable scopes.
+pub(crate) struct Emitter<'u> {
     pub out: Vec<Instr>,
     /// Per emitted instruction: whether it is light-shader code.
     light_code: Vec<bool>,
     /// Whether the host is running a light's own code now.
     in_light: bool,
     pub mem: Alloc,
-    frames: Vec<Frame<'u>>,
+    frames: Vec<CallFrame<'u>>,
     cur: usize,
     /// Enable scopes open now (for closing prefixes at `any`).
     open: Vec<Field>,
@@ -214,6 +223,7 @@ pub(crate) struct Em<'u> {
     param_fields: BTreeMap<String, Vec<Field>>,
 }
 
+/// The codegen base, dimensions and qualifier of expression `e`'s inferred type.
 pub(super) fn hir_base(
     inf: &pfman_hir::infer::InferenceResult,
     e: ExprId,
@@ -222,6 +232,7 @@ pub(super) fn hir_base(
     Some((base_of(ty.base)?, ty.dims.clone(), *q))
 }
 
+/// A constant's elements in order, as host numbers.
 pub(crate) fn flatten_const(c: &ConstVal, out: &mut Vec<f64>) {
     match c {
         ConstVal::Array(items) => {
@@ -234,11 +245,12 @@ pub(crate) fn flatten_const(c: &ConstVal, out: &mut Vec<f64>) {
     }
 }
 
-impl<'u> Em<'u> {
-    fn fr(&self) -> &Frame<'u> {
+impl<'u> Emitter<'u> {
+    /// The current call's frame.
+    fn frame(&self) -> &CallFrame<'u> {
         &self.frames[self.cur]
     }
-    fn frm(&mut self) -> &mut Frame<'u> {
+    fn frame_mut(&mut self) -> &mut CallFrame<'u> {
         &mut self.frames[self.cur]
     }
     fn func(&self) -> &'u FuncData {
@@ -440,7 +452,7 @@ impl<'u> Em<'u> {
     }
 
     fn under_varying(&self) -> bool {
-        let f = self.fr();
+        let f = self.frame();
         self.vdepth > f.vdepth0
     }
 }

@@ -5,18 +5,18 @@
 use pfman_hir::hir::{BinOp as HBin, Expr, ExprId, LocalId};
 use pfman_sim::{BinOp, CmpOp, Field, Instr, Operand, UnOp};
 
-use super::{Em, R};
+use super::{EmitResult, Emitter};
 use crate::E_BINDING;
 use crate::value::{Base, Elem, Value, base_of, imm, quantize};
 
-impl<'u> Em<'u> {
+impl<'u> Emitter<'u> {
     pub(super) fn assign(
         &mut self,
         op: Option<HBin>,
         lhs: ExprId,
         rhs: ExprId,
         e: ExprId,
-    ) -> R<Value> {
+    ) -> EmitResult<Value> {
         let v = self.ein_sum(rhs)?;
         let v = match op {
             None => v,
@@ -70,7 +70,7 @@ impl<'u> Em<'u> {
         self.expr_after_store(lhs)
     }
 
-    pub(super) fn expr_after_store(&mut self, lhs: ExprId) -> R<Value> {
+    pub(super) fn expr_after_store(&mut self, lhs: ExprId) -> EmitResult<Value> {
         // the value of an assignment: the stored place, re-read (cheap: no copy)
         let body = &self.func().body;
         match body.expr(body.unparen(lhs)) {
@@ -88,7 +88,7 @@ impl<'u> Em<'u> {
 
     /// Resolves a place: the local and, per choice of a varying index, the
     /// condition flag and the element indices.
-    pub(super) fn place(&mut self, e: ExprId) -> R<Place> {
+    pub(super) fn place(&mut self, e: ExprId) -> EmitResult<Place> {
         let body = &self.func().body;
         match body.expr(body.unparen(e)).clone() {
             Expr::Local(l) => {
@@ -183,9 +183,9 @@ impl<'u> Em<'u> {
         flags
     }
 
-    pub(super) fn store_to(&mut self, lhs: ExprId, v: Value) -> R<()> {
+    pub(super) fn store_to(&mut self, lhs: ExprId, v: Value) -> EmitResult<()> {
         let (l, choices, _) = self.place(lhs)?;
-        let Some(cur) = self.fr().locals.get(l.index()).cloned().flatten() else {
+        let Some(cur) = self.frame().locals.get(l.index()).cloned().flatten() else {
             return Err(self.err(
                 E_BINDING,
                 "assignment to a variable without storage".into(),
@@ -241,12 +241,12 @@ impl<'u> Em<'u> {
     }
 
     pub(super) fn set_local_keep(&mut self, l: LocalId, v: Value) {
-        if let Some(slot) = self.frm().locals.get_mut(l.index()) {
+        if let Some(slot) = self.frame_mut().locals.get_mut(l.index()) {
             *slot = Some(v);
         }
     }
 
-    pub(super) fn index(&mut self, base: ExprId, index: ExprId, e: ExprId) -> R<Value> {
+    pub(super) fn index(&mut self, base: ExprId, index: ExprId, e: ExprId) -> EmitResult<Value> {
         let bv = self.expr(base)?;
         let Some((&n, rest)) = bv.dims.split_first() else {
             return Err(self.unsupported("indexing a scalar", Some(e)));

@@ -8,12 +8,12 @@ use pfman_hir::ty::Qual;
 use pfman_sim::{Field, Instr, Operand, UnOp};
 
 use super::einstein::einstein_indices;
-use super::{Em, Flow, LoopFrame, R};
+use super::{EmitResult, Emitter, Flow, LoopFrame};
 use crate::value::{Base, Elem, Value, base_of, imm};
 use crate::{E_RUNAWAY, E_UNSUPPORTED};
 
-impl<'u> Em<'u> {
-    pub(super) fn stmt(&mut self, s: StmtId) -> R<Flow> {
+impl<'u> Emitter<'u> {
+    pub(super) fn stmt(&mut self, s: StmtId) -> EmitResult<Flow> {
         let body = &self.func().body;
         let st = body.stmt(s).clone();
         match st {
@@ -75,7 +75,7 @@ impl<'u> Em<'u> {
         }
     }
 
-    pub(super) fn declare(&mut self, l: LocalId, init: Option<ExprId>) -> R<()> {
+    pub(super) fn declare(&mut self, l: LocalId, init: Option<ExprId>) -> EmitResult<()> {
         let f = self.func();
         let Some((ty, q)) = f.inf.local_type(l).cloned() else {
             return Ok(());
@@ -150,14 +150,14 @@ impl<'u> Em<'u> {
     }
 
     pub(super) fn set_local(&mut self, l: LocalId, v: Value, owned: bool) {
-        let fr = self.frm();
+        let frame = self.frame_mut();
         let i = l.index();
-        if fr.locals.len() <= i {
-            fr.locals.resize(i + 1, None);
-            fr.owned.resize(i + 1, false);
+        if frame.locals.len() <= i {
+            frame.locals.resize(i + 1, None);
+            frame.owned.resize(i + 1, false);
         }
-        fr.locals[i] = Some(v);
-        fr.owned[i] = owned;
+        frame.locals[i] = Some(v);
+        frame.owned[i] = owned;
     }
 
     /// A scalar broadcast to `n` elements (arrays pass unchanged).
@@ -173,7 +173,12 @@ impl<'u> Em<'u> {
         v
     }
 
-    pub(super) fn stmt_if(&mut self, cond: ExprId, then: StmtId, els: Option<StmtId>) -> R<Flow> {
+    pub(super) fn stmt_if(
+        &mut self,
+        cond: ExprId,
+        then: StmtId,
+        els: Option<StmtId>,
+    ) -> EmitResult<Flow> {
         let c = self.expr(cond)?;
         if let Some(k) = c.as_const() {
             return if k != 0.0 {
@@ -276,9 +281,9 @@ impl<'u> Em<'u> {
         }
     }
 
-    pub(super) fn stmt_exit(&mut self, brk: bool) -> R<Flow> {
+    pub(super) fn stmt_exit(&mut self, brk: bool) -> EmitResult<Flow> {
         let vd = self.vdepth;
-        let Some(lp) = self.fr().loops.last() else {
+        let Some(lp) = self.frame().loops.last() else {
             return Ok(Flow::Normal);
         };
         if vd == lp.vdepth0 {
@@ -295,21 +300,24 @@ impl<'u> Em<'u> {
         Ok(Flow::Normal)
     }
 
-    pub(super) fn stmt_return(&mut self, e: Option<ExprId>) -> R<Flow> {
+    pub(super) fn stmt_return(&mut self, e: Option<ExprId>) -> EmitResult<Flow> {
         let value = match e {
             Some(e) => Some(self.expr(e)?),
             None => None,
         };
         let f = self.func();
         let ret_base = base_of(f.sig.ret_ty.base);
-        let varying = self.under_varying() || self.fr().alive.is_some() && self.fr().ret.is_some();
+        let varying =
+            self.under_varying() || self.frame().alive.is_some() && self.frame().ret.is_some();
         if let (Some(v), Some(rb)) = (value, ret_base) {
             let n = f.sig.ret_ty.element_count().max(1) as usize;
             let v = self.convert(v, rb);
             let v = self.broadcast(v, n);
-            if !varying && self.fr().ret.is_none() && (v.is_uniform() || self.fr().alive.is_none())
+            if !varying
+                && self.frame().ret.is_none()
+                && (v.is_uniform() || self.frame().alive.is_none())
             {
-                self.frm().ret = Some(Value {
+                self.frame_mut().ret = Some(Value {
                     base: rb,
                     dims: f.sig.ret_ty.dims.clone(),
                     elems: v.elems,
@@ -317,7 +325,7 @@ impl<'u> Em<'u> {
                 return Ok(Flow::Return);
             }
             // a result slot in pixel memory
-            let slot = match self.fr().ret.clone() {
+            let slot = match self.frame().ret.clone() {
                 Some(s) if s.elems.iter().all(|e| matches!(e, Elem::F(_))) => s,
                 other => {
                     let fields: Vec<Field> = (0..n).map(|_| self.temp(rb)).collect();
@@ -342,10 +350,10 @@ impl<'u> Em<'u> {
                 self.store_elem(d, *src, rb);
             }
             self.release(&v);
-            self.frm().ret = Some(slot);
+            self.frame_mut().ret = Some(slot);
         }
         if varying {
-            if let Some(a) = self.fr().alive {
+            if let Some(a) = self.frame().alive {
                 self.emit(Instr::Mov {
                     d: a,
                     a: imm(0.0, Base::BOOL),
@@ -366,7 +374,7 @@ impl<'u> Em<'u> {
         step: Option<ExprId>,
         body: StmtId,
         until: bool,
-    ) -> R<Flow> {
+    ) -> EmitResult<Flow> {
         if let Some(i) = init {
             self.stmt(i)?;
         }
@@ -377,7 +385,7 @@ impl<'u> Em<'u> {
         // a `skip.none` to that end, so once no pixel remains the rest costs
         // nothing. A `continue` only leaves the iteration: an iteration scope
         // brings its pixels back at the iteration's end.
-        let leaves = vb || self.fr().alive.is_some();
+        let leaves = vb || self.frame().alive.is_some();
         let save = if vb {
             Some(self.en_save("saved enable (loop)"))
         } else {
@@ -400,11 +408,13 @@ impl<'u> Em<'u> {
             None
         };
         let vdepth0 = self.vdepth;
-        self.frm().loops.push(LoopFrame { brk, cont, vdepth0 });
+        self.frame_mut()
+            .loops
+            .push(LoopFrame { brk, cont, vdepth0 });
         // the `skip.none`s of this loop, patched at its end
         let mut skips: Vec<usize> = Vec::new();
         let mut iters = 0u64;
-        let result = (|| -> R<Flow> {
+        let result = (|| -> EmitResult<Flow> {
             loop {
                 if !until
                     && let Some(c) = cond
@@ -461,7 +471,7 @@ impl<'u> Em<'u> {
                 }
             }
         })();
-        self.frm().loops.pop();
+        self.frame_mut().loops.pop();
         if brk.is_some() {
             self.exits.pop();
         }
@@ -483,7 +493,7 @@ impl<'u> Em<'u> {
 
     /// A loop's uniform condition, evaluated on the host (E0603 when it is
     /// varying).
-    fn loop_condition(&mut self, c: ExprId) -> R<bool> {
+    fn loop_condition(&mut self, c: ExprId) -> EmitResult<bool> {
         let v = self.expr(c)?;
         let Some(k) = v.as_const() else {
             return Err(self.err(
@@ -522,7 +532,7 @@ impl<'u> Em<'u> {
         d
     }
 
-    pub(super) fn statement_expr(&mut self, e: ExprId) -> R<()> {
+    pub(super) fn statement_expr(&mut self, e: ExprId) -> EmitResult<()> {
         let body = &self.func().body;
         // an Einstein statement runs once per value of its free indices
         if let Expr::Assign { lhs, .. } = body.expr(body.unparen(e)) {
