@@ -63,7 +63,7 @@ use pfman_hir::item_tree::Item;
 use pfman_hir::lower::BodySourceMap;
 use pfman_hir::{Db, Program, SourceFile};
 use pfman_sim::{Preset, Stream};
-use rowan::{TextRange, TextSize};
+use pfman_syntax::{TextRange, TextSize};
 
 pub use emit::{AnyOracle, AssumeAny, EmitOptions, EmitStats, Emitted, SimAny};
 pub use layout::ContextLayout;

@@ -63,7 +63,7 @@ impl CompiledUnit {
                 severity: pfman_diag::Severity::Error,
                 message: "the unit has no root function".into(),
                 file: self.root_file,
-                range: rowan::TextRange::default(),
+                range: pfman_syntax::TextRange::default(),
                 label: String::new(),
                 labels: vec![],
                 notes: vec![],
