@@ -1062,3 +1062,307 @@ fn a_varying_local_without_an_initializer_is_zero_even_after_a_skip() {
         }
     }
 }
+
+/// Runs `fixtures/codegen/NAME.pf` (function `NAME`, the stream its filetest
+/// snapshots) with one pixel per input, each input naming context fields and
+/// their elements, and returns px_rc_ci per pixel.
+fn run_filetest(name: &str, inputs: &[Vec<(&str, Vec<f64>)>]) -> Vec<[f64; 3]> {
+    let path = format!(
+        "{}/../../fixtures/codegen/{name}.pf",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let src = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let db = Database::new();
+    let u = unit(&db, &src, name);
+    let layout = ContextLayout::standard();
+    let preset = Preset::pixelflow();
+    let e = emit_default(&u).unwrap_or_else(|d| panic!("{name}: {}", d.message));
+    let mut r = Region::new(&preset, (0, 0));
+    for (pe, fields) in inputs.iter().enumerate() {
+        for (field, xs) in fields {
+            for (f, x) in layout.fields[*field].iter().zip(xs) {
+                r.write(pe, *f, num::f64_to_float(*x, FloatFmt::SINGLE));
+            }
+        }
+    }
+    pfman_sim::run(&e.stream, &mut r, &RunOptions::default()).expect("run");
+    let ci = &layout.fields["px_rc_ci"];
+    (0..inputs.len())
+        .map(|pe| [0, 1, 2].map(|k| fval(&r, pe, ci[k])))
+        .collect()
+}
+
+/// One pixel per `(s, t)`: px_rc_s and px_rc_t.
+fn st(pairs: &[(f64, f64)]) -> Vec<Vec<(&'static str, Vec<f64>)>> {
+    pairs
+        .iter()
+        .map(|&(s, t)| vec![("px_rc_s", vec![s]), ("px_rc_t", vec![t])])
+        .collect()
+}
+
+/// Binary32, as the machine computes.
+fn f32of(x: f64) -> f32 {
+    x as f32
+}
+
+/// The filetests (`tests/filetests.rs`) only detect that a stream changed; this
+/// checks what each filetest's stream computes, on the simulator, against values
+/// worked out here. Every `fixtures/codegen/*.pf` must have a case.
+#[test]
+fn every_filetest_stream_computes_its_values() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/codegen");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .expect("fixtures/codegen")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "pf"))
+        .filter_map(|p| p.file_stem().and_then(|s| s.to_str()).map(String::from))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 13, "the filetests are missing: {names:?}");
+    let mut missing = Vec::new();
+    for name in &names {
+        match name.as_str() {
+            "array_equal" => filetest_array_equal(),
+            "einstein" => filetest_einstein(),
+            "fixed_add" => filetest_fixed_add(),
+            "if_else" => filetest_if_else(),
+            "if_skip" => filetest_if_skip(),
+            "inverse" => filetest_inverse(),
+            "loop_continue" => filetest_loop_continue(),
+            "nested_break" => filetest_nested_break(),
+            "uniform_loop" => filetest_uniform_loop(),
+            "varying_break" => filetest_varying_break(),
+            "varying_return" => filetest_varying_return(),
+            "varying_shift" => filetest_varying_shift(),
+            "wedge" => filetest_wedge(),
+            other => missing.push(other.to_string()),
+        }
+    }
+    assert!(
+        missing.is_empty(),
+        "fixtures/codegen files without an execution case here: {missing:?}"
+    );
+}
+
+/// Checks channel `k` of every pixel against `want(pixel index)`.
+fn expect_channel(name: &str, got: &[[f64; 3]], k: usize, want: impl Fn(usize) -> f64, tol: f64) {
+    for (i, g) in got.iter().enumerate() {
+        let w = want(i);
+        assert!(
+            close(g[k], w, tol),
+            "{name}, pixel {i}, channel {k}: got {}, want {w}",
+            g[k]
+        );
+    }
+}
+
+fn filetest_array_equal() {
+    // a = (s, 2, 3), b = (s, t, t): equal only where t is both 2 and 3, never
+    let pairs = [(0.5, 2.0), (0.5, 3.0), (-1.0, 7.0)];
+    let got = run_filetest("array_equal", &st(&pairs));
+    let eq = |i: usize| {
+        let (s, t) = pairs[i];
+        let a = [s, 2.0, 3.0];
+        let b = [s, t, t];
+        if a == b { 1.0 } else { 0.0 }
+    };
+    expect_channel("array_equal", &got, 0, eq, 0.0);
+    expect_channel("array_equal", &got, 1, |i| 1.0 - eq(i), 0.0);
+}
+
+fn filetest_einstein() {
+    // ci[k] = cs[k] · os[k], one binary32 product per element
+    let inputs = [
+        ([0.5, 2.0, -3.0], [4.0, 0.25, 1.5]),
+        ([1.1, 2.2, 3.3], [0.7, -0.3, 10.0]),
+    ];
+    let got = run_filetest(
+        "einstein",
+        &inputs
+            .iter()
+            .map(|(cs, os)| vec![("px_rc_cs", cs.to_vec()), ("px_rc_os", os.to_vec())])
+            .collect::<Vec<_>>(),
+    );
+    for k in 0..3 {
+        expect_channel(
+            "einstein",
+            &got,
+            k,
+            |i| f64::from(f32of(inputs[i].0[k]) * f32of(inputs[i].1[k])),
+            0.0,
+        );
+    }
+}
+
+fn filetest_fixed_add() {
+    // values exact in fixed<8,4>: c = a + 3 exact in fixed<12,4>, c · a exact
+    let xs = [0.5, 1.25, -2.0625, 3.0, 7.5];
+    let got = run_filetest("fixed_add", &st(&xs.map(|s| (s, 0.0))));
+    expect_channel("fixed_add", &got, 0, |i| (xs[i] + 3.0) * xs[i], 0.0);
+}
+
+fn filetest_if_else() {
+    let xs = [-1.0, 0.5, 0.500_01, 2.0];
+    let got = run_filetest("if_else", &st(&xs.map(|s| (s, 0.0))));
+    expect_channel(
+        "if_else",
+        &got,
+        0,
+        |i| if f32of(xs[i]) > 0.5 { 1.0 } else { 2.0 },
+        0.0,
+    );
+}
+
+fn filetest_if_skip() {
+    // the pixels mixed in one region: the skipped and shaded cases are
+    // `a_branch_no_pixel_takes_is_skipped_with_the_same_result`
+    let xs = [0.2, 0.5, 0.9, 3.0];
+    let got = run_filetest("if_skip", &st(&xs.map(|s| (s, 0.0))));
+    for k in 0..3 {
+        expect_channel(
+            "if_skip",
+            &got,
+            k,
+            |i| if xs[i] > 0.5 { xs[i].powf(2.2) } else { 0.0 },
+            1e-5,
+        );
+    }
+}
+
+fn filetest_inverse() {
+    // m = [[s, 2], [t, 1]], det = s − 2t, m⁻¹ = [[1, −2], [−t, s]] / det; s = 0
+    // needs the row exchange; det = 0 gives the zero matrix
+    let pairs = [(1.0, 0.0), (0.0, 1.0), (3.0, 0.5), (2.0, 1.0)];
+    let got = run_filetest("inverse", &st(&pairs));
+    let inv = |i: usize| {
+        let (s, t) = pairs[i];
+        let det = s - 2.0 * t;
+        if det == 0.0 {
+            [0.0; 3]
+        } else {
+            [1.0 / det, -2.0 / det, (s - t) / det]
+        }
+    };
+    for k in 0..3 {
+        expect_channel("inverse", &got, k, |i| inv(i)[k], 1e-6);
+    }
+}
+
+fn filetest_loop_continue() {
+    // iteration i counts the pixels with s ≥ i (the others continue)
+    let xs = [-1.0, 0.0, 0.5, 1.0, 2.0];
+    let got = run_filetest("loop_continue", &st(&xs.map(|s| (s, 0.0))));
+    expect_channel(
+        "loop_continue",
+        &got,
+        0,
+        |i| f64::from(u8::from(xs[i] >= 0.0) + u8::from(xs[i] >= 1.0)),
+        0.0,
+    );
+}
+
+/// `n` counted up from 0 while `n < s`, at most twice (the loops of
+/// `varying_break` and of `nested_break`'s `steps`).
+fn steps(s: f64) -> f64 {
+    let mut n = 0.0;
+    for _ in 0..2 {
+        if n >= s {
+            break;
+        }
+        n += 1.0;
+    }
+    n
+}
+
+fn filetest_nested_break() {
+    // the outer loop adds steps(s) twice (its break at n ≥ 3 comes after both)
+    let xs = [-1.0, 0.0, 0.5, 1.0, 1.5, 5.0];
+    let got = run_filetest("nested_break", &st(&xs.map(|s| (s, 0.0))));
+    expect_channel(
+        "nested_break",
+        &got,
+        0,
+        |i| {
+            let mut n = 0.0;
+            for _ in 0..2 {
+                n += steps(xs[i]);
+                if n >= 3.0 {
+                    break;
+                }
+            }
+            n
+        },
+        0.0,
+    );
+}
+
+fn filetest_uniform_loop() {
+    // acc = ((1·s) + 2·s) + 3·s in binary32, in the host's order
+    let xs = [0.1, -2.5, 3.3];
+    let got = run_filetest("uniform_loop", &st(&xs.map(|s| (s, 0.0))));
+    expect_channel(
+        "uniform_loop",
+        &got,
+        0,
+        |i| {
+            let s = f32of(xs[i]);
+            let mut acc = 0.0f32;
+            for k in 1..=3 {
+                acc += k as f32 * s;
+            }
+            f64::from(acc)
+        },
+        0.0,
+    );
+}
+
+fn filetest_varying_break() {
+    let xs = [-1.0, 0.0, 0.5, 1.0, 1.5, 3.0];
+    let got = run_filetest("varying_break", &st(&xs.map(|s| (s, 0.0))));
+    expect_channel("varying_break", &got, 0, |i| steps(xs[i]), 0.0);
+}
+
+fn filetest_varying_return() {
+    let xs = [-2.0, 0.0, 1.5, 3.25];
+    let got = run_filetest("varying_return", &st(&xs.map(|s| (s, 0.0))));
+    expect_channel(
+        "varying_return",
+        &got,
+        0,
+        |i| if xs[i] < 0.0 { 0.0 } else { 2.0 * xs[i] },
+        0.0,
+    );
+}
+
+fn filetest_varying_shift() {
+    // a = s in fixed<8,0>, the amount t in fixed<8,2> floored; no value here
+    // leaves the 9 bits, so << is a·2^k and >> is ⌊a / 2^k⌋
+    let pairs = [
+        (3.0, 2.0),
+        (-5.0, 1.0),
+        (6.0, 1.75),
+        (7.0, 0.0),
+        (-7.0, 0.5),
+    ];
+    let got = run_filetest("varying_shift", &st(&pairs));
+    let k = |i: usize| 2f64.powf(pairs[i].1.floor());
+    expect_channel("varying_shift", &got, 0, |i| pairs[i].0 * k(i), 0.0);
+    expect_channel(
+        "varying_shift",
+        &got,
+        1,
+        |i| (pairs[i].0 / k(i)).floor(),
+        0.0,
+    );
+}
+
+fn filetest_wedge() {
+    // u = (s, 1), v = (2, t): w[0][1] = s·t − 2 (binary32), w[1][0] = −w[0][1],
+    // w[0][0] = 0
+    let pairs = [(3.0, 3.0), (0.5, 4.0), (1.5, -2.0), (0.1, 0.3)];
+    let got = run_filetest("wedge", &st(&pairs));
+    let w01 = |i: usize| f64::from(f32of(pairs[i].0) * f32of(pairs[i].1) - 2.0);
+    expect_channel("wedge", &got, 0, w01, 0.0);
+    expect_channel("wedge", &got, 1, |i| -w01(i), 0.0);
+    expect_channel("wedge", &got, 2, |_| 0.0, 0.0);
+}
