@@ -1,23 +1,28 @@
-//! Filetests: every `fixtures/codegen/NAME.pf` compiles (function `NAME`) to the
-//! stream written in `NAME.pfs` beside it. `PFMAN_BLESS=1` rewrites them.
+//! Filetests: every `fixtures/codegen/NAME.pf` compiles (function `NAME`, default
+//! parameter values, the standard G-buffer layout, the `pixelflow` preset) to the
+//! stream in the insta snapshot `tests/snapshots/stream@NAME.snap`, in the `.pfs`
+//! text form of `pfman run` after a first comment line with the instruction count
+//! and peak pixel memory.
+//!
+//! These are change detectors, not a proof that the streams are right: each
+//! snapshot is what this same code emitted once, reviewed by hand. A change in
+//! emission shows as a snapshot diff; review it (`cargo insta review`, or
+//! `INSTA_UPDATE=always` and `git diff`) and commit it only if it is intended.
+//! What the streams compute is checked by `every_filetest_stream_computes_its_values`
+//! in `tests/exec.rs`, which runs every fixture here on the simulator.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use pfman_codegen::{ContextLayout, UniformArgs, compile_shader, find_function};
 use pfman_hir::{Database, Program, SourceFile};
 use pfman_sim::Preset;
 
-fn emit_text(path: &Path) -> String {
-    let name = path
-        .file_stem()
-        .and_then(|s| s.to_str())
-        .unwrap_or_default()
-        .to_string();
+fn emit_text(path: &Path, name: &str) -> String {
     let db = Database::new();
     let text = std::fs::read_to_string(path).expect("read fixture");
     let f = SourceFile::new(&db, path.display().to_string(), text);
     let p = Program::new(&db, vec![f]);
-    let i = find_function(&db, f, &name).unwrap_or_else(|| panic!("{name}: no function {name}"));
+    let i = find_function(&db, f, name).unwrap_or_else(|| panic!("{name}: no function {name}"));
     let u = compile_shader(&db, p, f, i).unwrap_or_else(|d| {
         panic!(
             "{name}: {:?}",
@@ -37,52 +42,58 @@ fn emit_text(path: &Path) -> String {
     )
 }
 
-fn diff(want: &str, got: &str) -> String {
-    let (w, g): (Vec<&str>, Vec<&str>) = (want.lines().collect(), got.lines().collect());
-    let mut out = String::new();
-    for i in 0..w.len().max(g.len()) {
-        match (w.get(i), g.get(i)) {
-            (Some(a), Some(b)) if a == b => {}
-            (a, b) => {
-                out.push_str(&format!(
-                    "line {}:\n  - {}\n  + {}\n",
-                    i + 1,
-                    a.unwrap_or(&""),
-                    b.unwrap_or(&"")
-                ));
-            }
-        }
-    }
-    out
-}
-
-#[test]
-fn codegen_filetests() {
+fn fixtures() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/codegen");
-    let bless = std::env::var_os("PFMAN_BLESS").is_some();
     let mut entries: Vec<_> = std::fs::read_dir(&dir)
         .expect("fixtures/codegen")
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "pf"))
         .collect();
     entries.sort();
+    entries
+}
+
+#[test]
+fn codegen_filetests() {
+    let entries = fixtures();
     assert!(entries.len() >= 5, "the filetests are missing");
-    let mut failures = Vec::new();
     for pf in entries {
-        let got = emit_text(&pf);
-        let expected = pf.with_extension("pfs");
-        if bless {
-            std::fs::write(&expected, &got).expect("write");
-            continue;
-        }
-        let want = std::fs::read_to_string(&expected).unwrap_or_default();
-        if want != got {
-            failures.push(format!("{}:\n{}", pf.display(), diff(&want, &got)));
-        }
+        let name = pf
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .expect("utf-8 file name")
+            .to_string();
+        let got = emit_text(&pf, &name);
+        insta::with_settings!({
+            snapshot_suffix => name.clone(),
+            prepend_module_to_snapshot => false,
+            omit_expression => true,
+            input_file => &pf,
+        }, {
+            insta::assert_snapshot!("stream", got);
+        });
     }
-    assert!(
-        failures.is_empty(),
-        "streams differ (PFMAN_BLESS=1 to accept):\n{}",
-        failures.join("\n")
-    );
+}
+
+/// Every snapshot belongs to a fixture (a deleted or renamed fixture leaves none
+/// behind).
+#[test]
+fn every_snapshot_has_its_fixture() {
+    let names: Vec<String> = fixtures()
+        .iter()
+        .filter_map(|p| p.file_stem().and_then(|s| s.to_str()).map(String::from))
+        .collect();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/snapshots");
+    let stale: Vec<String> = std::fs::read_dir(&dir)
+        .expect("tests/snapshots")
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .filter_map(|f| {
+            let name = f
+                .strip_prefix("stream@")?
+                .strip_suffix(".snap")?
+                .to_string();
+            (!names.contains(&name)).then_some(f)
+        })
+        .collect();
+    assert!(stale.is_empty(), "snapshots without a fixture: {stale:?}");
 }
