@@ -499,7 +499,7 @@ fn face_tris(
 /// carried to eye space.
 fn param_value(prim: &Primitive, ps: &ParamSpec, at: &At, to_eye: &Matrix) -> Vec<f64> {
     let v = var_at(prim, &ps.name, at).unwrap_or_default();
-    crate::transform(&ps.attrs, &v, to_eye)
+    crate::bind::transform(&ps.attrs, &v, to_eye)
 }
 
 /// A varying parameter's elements on a sphere: one value (a `uniform` variable),
@@ -509,7 +509,7 @@ fn sphere_param(prim: &Primitive, ps: &ParamSpec, to_eye: &Matrix) -> Vec<SphVal
         return vec![SphVal::Const(0.0); ps.count];
     };
     let at = |i: usize| {
-        crate::transform(
+        crate::bind::transform(
             &ps.attrs,
             v.element(i).or_else(|| v.element(0)).unwrap_or_default(),
             to_eye,

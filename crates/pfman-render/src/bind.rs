@@ -1,0 +1,510 @@
+//! Binding a scene's shader references to compiled units: finding each shading
+//! function by name, compiling it once, and turning the scene's values (and the
+//! shader's folded defaults) into uniform arguments in eye space; the binding
+//! errors E0730–E0734.
+
+use std::collections::BTreeMap;
+
+use pfman_codegen::{CompiledUnit, UniformArgs};
+use pfman_diag::{Diagnostic, FileId, Files};
+use pfman_hir::env::rc_param;
+use pfman_hir::hir::{Attr, ShadingKind};
+use pfman_hir::{Database, Program, SourceFile};
+use pfman_scene::{Matrix, ShaderRef};
+
+use crate::{Shaders, Stats, codes, raster};
+
+/// A varying parameter of one primitive's surface: what the rasterizer
+/// interpolates, and the element format the shader declares.
+pub(crate) struct VaryingParam {
+    pub(crate) spec: raster::ParamSpec,
+    pub(crate) base: pfman_codegen::value::Base,
+}
+
+/// Finds, compiles and binds shaders; keeps each unit compiled once.
+pub(crate) struct Binder<'a> {
+    db: &'a Database,
+    program: Program,
+    sources: &'a [SourceFile],
+    shaders: &'a Shaders,
+    files: &'a mut Files,
+    ids: Vec<(SourceFile, FileId)>,
+    pub(crate) units: BTreeMap<String, CompiledUnit>,
+    /// Where each unit's shading function is: (file, item index).
+    locs: BTreeMap<String, (SourceFile, u32)>,
+    /// Each unit's parameter defaults by name (folded constants, flattened).
+    defaults: BTreeMap<String, BTreeMap<String, Vec<f64>>>,
+    /// What compiling cost: the shading functions and the functions they call.
+    pub(crate) stats: Stats,
+}
+
+/// "a" or "an" before a shader kind's name.
+fn article(kind: ShadingKind) -> &'static str {
+    if kind.as_str().starts_with(['a', 'e', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
+    }
+}
+
+/// A folded constant's numbers, row-major.
+fn flatten(v: &pfman_hir::consteval::ConstVal, out: &mut Vec<f64>) -> Option<()> {
+    match v {
+        pfman_hir::consteval::ConstVal::Array(items) => {
+            for i in items {
+                flatten(i, out)?;
+            }
+        }
+        leaf => out.push(f64::from(leaf.as_f32()?)),
+    }
+    Some(())
+}
+
+/// The defaults of function `index` of `file` that fold to constants.
+fn defaults_of(db: &Database, file: SourceFile, index: u32) -> BTreeMap<String, Vec<f64>> {
+    let env = pfman_hir::queries::file_env(db, file);
+    let mut out = BTreeMap::new();
+    if let Some(pfman_hir::item_tree::Item::Function(fi)) = pfman_hir::queries::item_tree(db, file)
+        .items
+        .get(index as usize)
+    {
+        for p in &fi.params {
+            let Some(d) = &p.default else { continue };
+            let Ok(v) = pfman_hir::consteval::eval(d, &|n| env.const_value(n)) else {
+                continue;
+            };
+            let mut nums = Vec::new();
+            if flatten(&v, &mut nums).is_some() {
+                out.insert(p.name.clone(), nums);
+            }
+        }
+    }
+    out
+}
+
+impl<'a> Binder<'a> {
+    pub(crate) fn new(
+        db: &'a Database,
+        program: Program,
+        sources: &'a [SourceFile],
+        shaders: &'a Shaders,
+        files: &'a mut Files,
+    ) -> Binder<'a> {
+        Binder {
+            db,
+            program,
+            sources,
+            shaders,
+            files,
+            ids: Vec::new(),
+            units: BTreeMap::new(),
+            locs: BTreeMap::new(),
+            defaults: BTreeMap::new(),
+            stats: Stats::default(),
+        }
+    }
+
+    /// A diagnostic of a shader file, located in the files registered so far.
+    pub(crate) fn diagnostic(&self, d: &pfman_hir::checks::FileDiagnostic) -> Diagnostic {
+        let ids = &self.ids;
+        let id_of = |f: SourceFile| ids.iter().find(|x| x.0 == f).map(|x| x.1);
+        d.to_diagnostic(self.db, &id_of)
+    }
+
+    /// A note naming the searched files with syntax errors: a shader whose header
+    /// does not parse is not found by name, and the user should hear why.
+    fn unparsable_note(&self) -> Option<String> {
+        let broken: Vec<String> = self
+            .sources
+            .iter()
+            .zip(&self.shaders.sources)
+            .filter(|(f, _)| !pfman_hir::queries::parse(self.db, **f).errors().is_empty())
+            .map(|(_, (p, _))| p.clone())
+            .collect();
+        (!broken.is_empty()).then(|| {
+            format!(
+                "{} searched {} syntax errors, so a shader in {} may not be recognized: {} (run `pfman check` on {})",
+                if broken.len() == 1 { "a file" } else { "files" },
+                if broken.len() == 1 { "has" } else { "have" },
+                if broken.len() == 1 { "it" } else { "them" },
+                broken.join(", "),
+                if broken.len() == 1 { "it" } else { "them" },
+            )
+        })
+    }
+
+    fn unit(
+        &mut self,
+        sref: &ShaderRef,
+        kind: ShadingKind,
+    ) -> Result<&CompiledUnit, Vec<Diagnostic>> {
+        if !self.units.contains_key(&sref.name) {
+            let found = self.sources.iter().find_map(|&f| {
+                pfman_codegen::find_function(self.db, f, &sref.name).map(|i| (f, i))
+            });
+            let Some((file, index)) = found else {
+                let mut d = Diagnostic::error(
+                        codes::UNKNOWN_SHADER,
+                        format!(
+                            "no {} shader named `{}`: looked in {}",
+                            kind.as_str(),
+                            sref.name,
+                            if self.shaders.places.is_empty() {
+                                "no files".to_string()
+                            } else {
+                                self.shaders.places.join(", ")
+                            }
+                        ),
+                    )
+                    .at_with(sref.name_span.clone(), "named here")
+                    .with_help("put the shader's .pf file in a folder of the scene's shader search path (Option \"searchpath\" \"shader\")");
+                if let Some(note) = self.unparsable_note() {
+                    d = d.with_note(note);
+                }
+                return Err(vec![d]);
+            };
+            for (&sf, (p, t)) in self.sources.iter().zip(&self.shaders.sources) {
+                if !self.ids.iter().any(|x| x.0 == sf) {
+                    let id = self.files.add(p.clone(), t.clone());
+                    self.ids.push((sf, id));
+                }
+            }
+            let unit = pfman_codegen::compile_shader(self.db, self.program, file, index).map_err(
+                |ds| {
+                    let ids = &self.ids;
+                    let id_of = |f: SourceFile| ids.iter().find(|x| x.0 == f).map(|x| x.1);
+                    ds.iter()
+                        .map(|d| d.to_diagnostic(self.db, &id_of))
+                        .collect::<Vec<_>>()
+                },
+            )?;
+            self.stats.shaders_compiled.push(sref.name.clone());
+            self.stats.functions_compiled += unit.functions().len();
+            for (name, _) in unit.functions() {
+                if !self.stats.functions.contains(&name) {
+                    self.stats.functions.push(name);
+                }
+            }
+            self.units.insert(sref.name.clone(), unit);
+            self.locs.insert(sref.name.clone(), (file, index));
+            self.defaults
+                .insert(sref.name.clone(), defaults_of(self.db, file, index));
+        }
+        let unit = self.units.get(&sref.name).ok_or_else(Vec::new)?;
+        if unit.kind != Some(kind) {
+            return Err(vec![
+                Diagnostic::error(
+                    codes::WRONG_KIND,
+                    format!(
+                        "`{}` is {}, not {} {} shader",
+                        sref.name,
+                        unit.kind
+                            .map_or("a plain function".to_string(), |k| format!(
+                                "{} {} shader",
+                                article(k),
+                                k.as_str()
+                            )),
+                        article(kind),
+                        kind.as_str()
+                    ),
+                )
+                .at_with(
+                    sref.name_span.clone(),
+                    format!("{} {} shader is wanted here", article(kind), kind.as_str()),
+                )
+                .with_help(format!(
+                    "name {} {} shader here",
+                    article(kind),
+                    kind.as_str()
+                )),
+            ]);
+        }
+        Ok(unit)
+    }
+
+    /// A surface's uniform values (as [`Binder::bind`], then a `constant`
+    /// primitive variable of a parameter's name overrides the list, and so does
+    /// a `uniform` one on a primitive of one face) and its varying parameters:
+    /// each other primitive variable naming a parameter, which must be
+    /// `varying` in the shader (E0734 otherwise).
+    pub(crate) fn bind_surface(
+        &mut self,
+        sref: &ShaderRef,
+        to_eye: &Matrix,
+        prim: &pfman_scene::Primitive,
+    ) -> Result<(UniformArgs, Vec<VaryingParam>), Vec<Diagnostic>> {
+        let mut args = self.bind(sref, ShadingKind::Surface, to_eye)?;
+        let unit = self.unit(sref, ShadingKind::Surface)?;
+        let params = unit
+            .signature()
+            .map(|s| s.params.clone())
+            .unwrap_or_default();
+        let one_face = !matches!(prim.geometry, pfman_scene::Geometry::PointsPolygons { .. });
+        let mut varying = Vec::new();
+        let mut errors = Vec::new();
+        for (pi, p) in params.iter().enumerate().filter(|(_, p)| !p.is_rc) {
+            let Some(v) = prim.var(&p.name) else { continue };
+            let single = v.class == pfman_scene::Class::Constant
+                || (v.class == pfman_scene::Class::Uniform && one_face);
+            if single {
+                let value = if v.class == pfman_scene::Class::Constant {
+                    v.param.numbers()
+                } else {
+                    v.element(0)
+                };
+                if let Some(n) = value {
+                    args.insert(p.name.clone(), transform(&p.attrs, n, to_eye));
+                }
+                continue;
+            }
+            let want = p.ty.element_count() as usize;
+            if p.qual == pfman_hir::ty::Qual::Uniform {
+                errors.push(self.must_be_uniform(sref, pi, v));
+                continue;
+            }
+            if v.components != want {
+                errors.push(
+                    Diagnostic::error(
+                        codes::BAD_VALUE,
+                        format!(
+                            "parameter `{}` of `{}` is a {} ({want} number{}), but each of this {} variable's values has {}",
+                            p.name,
+                            sref.name,
+                            p.ty,
+                            if want == 1 { "" } else { "s" },
+                            v.class.as_str(),
+                            v.components
+                        ),
+                    )
+                    .at_with(v.param.name_span.clone(), "declared here")
+                    .with_help(format!("declare it with the parameter's type (e.g. `\"{} {} {}\"`)", v.class.as_str(), p.ty, p.name)),
+                );
+                continue;
+            }
+            let Some(base) = pfman_codegen::value::base_of(p.ty.base) else {
+                continue;
+            };
+            varying.push(VaryingParam {
+                spec: raster::ParamSpec {
+                    name: p.name.clone(),
+                    count: want,
+                    attrs: p
+                        .attrs
+                        .iter()
+                        .filter(|a| !matches!(a, Attr::Unit))
+                        .cloned()
+                        .collect(),
+                    unit: p.attrs.contains(&Attr::Unit),
+                },
+                base,
+            });
+        }
+        if errors.is_empty() {
+            Ok((args, varying))
+        } else {
+            Err(errors)
+        }
+    }
+
+    /// E0734: a primitive variable that varies over the primitive names
+    /// parameter `pi` of `sref`'s shader, which is uniform there. Says why: it
+    /// is declared `uniform` or without a qualifier (shader parameters default
+    /// to uniform), and what the semantic model reports when the parameter is
+    /// taken as varying (a use that needs it uniform), if anything.
+    fn must_be_uniform(&self, sref: &ShaderRef, pi: usize, v: &pfman_scene::PrimVar) -> Diagnostic {
+        let name = &v.param.name;
+        let mut written = None;
+        let mut blocked = None;
+        if let Some(&(file, index)) = self.locs.get(&sref.name) {
+            let body = pfman_hir::queries::body(self.db, file, index);
+            let env = pfman_hir::queries::file_env(self.db, file);
+            if let (Some(&l), Some(sig)) = (
+                body.params.get(pi),
+                pfman_hir::queries::fn_sig(self.db, file, index),
+            ) {
+                written = body.locals.get(l.index()).map(|x| x.ty.qual);
+                // the shader again, with the parameter varying
+                let mut vbody = body.clone();
+                let mut vsig = sig.clone();
+                if let Some(x) = vbody.locals.get_mut(l.index()) {
+                    x.ty.qual = Some(pfman_hir::ty::Qual::Varying);
+                }
+                if let Some(x) = vsig.params.get_mut(pi) {
+                    x.qual = pfman_hir::ty::Qual::Varying;
+                }
+                let before = pfman_hir::infer::infer_body(body, env, sig);
+                let after = pfman_hir::infer::infer_body(&vbody, env, &vsig);
+                blocked = after
+                    .diagnostics
+                    .iter()
+                    .filter(|d| d.severity == pfman_diag::Severity::Error)
+                    .find(|d| !before.diagnostics.iter().any(|b| b.message == d.message))
+                    .map(|d| d.message.clone());
+            }
+        }
+        let declared = match written.flatten() {
+            Some(_) => format!("it is declared `uniform` in `{}`", sref.name),
+            None => format!(
+                "it is declared without a qualifier in `{}`, and shader parameters are uniform unless declared `varying`",
+                sref.name
+            ),
+        };
+        let mut d = Diagnostic::error(
+            codes::VARYING_PRIMVAR,
+            format!(
+                "parameter `{name}` must be uniform in the shader, but this {} primitive variable gives it per {}: {declared}",
+                v.class.as_str(),
+                match v.class {
+                    pfman_scene::Class::Uniform => "face",
+                    pfman_scene::Class::FaceVarying => "face corner",
+                    _ => "vertex",
+                }
+            ),
+        )
+        .at_with(v.param.name_span.clone(), "varies over the primitive");
+        d = match blocked {
+            Some(why) => d
+                .with_note(format!("declared `varying`, the shader would not check: {why}"))
+                .with_help("give one value (in the Surface parameter list or as a `constant` variable), or change the shader so the parameter need not be uniform"),
+            None => d.with_help(
+                "declare it `varying` in the shader to take per-pixel values, or give one value (in the Surface parameter list or as a `constant` variable)",
+            ),
+        };
+        d
+    }
+
+    /// The uniform values of a shader instance: the directive's list, each
+    /// transformed by its parameter's attributes with `to_eye`.
+    pub(crate) fn bind(
+        &mut self,
+        sref: &ShaderRef,
+        kind: ShadingKind,
+        to_eye: &Matrix,
+    ) -> Result<UniformArgs, Vec<Diagnostic>> {
+        let unit = self.unit(sref, kind)?;
+        let params = unit
+            .signature()
+            .map(|s| s.params.clone())
+            .unwrap_or_default();
+        let mut args = UniformArgs::new();
+        let mut errors = Vec::new();
+        for given in &sref.params {
+            let decl = params.iter().find(|p| p.name == given.name && !p.is_rc);
+            let Some(decl) = decl else {
+                let names: Vec<&str> = params
+                    .iter()
+                    .filter(|p| !p.is_rc && rc_param(&p.name).is_none())
+                    .map(|p| p.name.as_str())
+                    .collect();
+                errors.push(
+                    Diagnostic::error(
+                        codes::UNDECLARED_PARAMETER,
+                        format!(
+                            "the {} shader `{}` has no parameter `{}` (it declares: {})",
+                            kind.as_str(),
+                            sref.name,
+                            given.name,
+                            if names.is_empty() {
+                                "none".to_string()
+                            } else {
+                                names.join(", ")
+                            }
+                        ),
+                    )
+                    .at_with(given.name_span.clone(), "not a parameter of the shader")
+                    .with_help("use one of the declared names, or drop the value"),
+                );
+                continue;
+            };
+            let want = decl.ty.element_count() as usize;
+            match given.numbers() {
+                Some(n) if n.len() == want => {
+                    args.insert(decl.name.clone(), transform(&decl.attrs, n, to_eye));
+                }
+                _ => errors.push(
+                    Diagnostic::error(
+                        codes::BAD_VALUE,
+                        format!(
+                            "parameter `{}` of `{}` is a {} ({want} number{}), but the scene gives {}",
+                            decl.name,
+                            sref.name,
+                            decl.ty,
+                            if want == 1 { "" } else { "s" },
+                            match given.numbers() {
+                                Some(n) => format!("{} number{}", n.len(), if n.len() == 1 { "" } else { "s" }),
+                                None => "strings".to_string(),
+                            }
+                        ),
+                    )
+                    .at_with(given.value_span.clone(), "this value")
+                    .with_help(format!("give exactly {want} number{}", if want == 1 { "" } else { "s" })),
+                ),
+            }
+        }
+        // defaults are carried to eye space like given values (docs/rendering.md)
+        let defaults = self.defaults.get(&sref.name);
+        for p in params.iter().filter(|p| !p.is_rc) {
+            let moves = p
+                .attrs
+                .iter()
+                .any(|a| !matches!(a, Attr::TransformAsTexture));
+            if moves
+                && !args.contains_key(&p.name)
+                && let Some(d) = defaults.and_then(|d| d.get(&p.name))
+            {
+                args.insert(p.name.clone(), transform(&p.attrs, d, to_eye));
+            }
+        }
+        if errors.is_empty() {
+            Ok(args)
+        } else {
+            Err(errors)
+        }
+    }
+}
+
+/// Applies a parameter's `transform_as_*` and `unit` attributes to its elements
+/// (each 3-vector, or each 4-vector for planes), as `docs/rendering.md` says.
+pub(crate) fn transform(attrs: &[Attr], n: &[f64], m: &Matrix) -> Vec<f64> {
+    let mut out = n.to_vec();
+    let inv_t = m.inverse().map(|i| i.transpose());
+    for a in attrs {
+        match a {
+            Attr::TransformAsPoint | Attr::TransformAsVector | Attr::TransformAsNormal => {
+                for ch in out.chunks_exact_mut(3) {
+                    let v = [ch[0], ch[1], ch[2]];
+                    let r = match a {
+                        Attr::TransformAsPoint => m.transform_point(v),
+                        Attr::TransformAsVector => m.transform_vector(v),
+                        _ => inv_t.map_or(v, |t| t.transform_vector(v)),
+                    };
+                    ch.copy_from_slice(&r);
+                }
+            }
+            Attr::TransformAsPlane => {
+                if let Some(t) = inv_t {
+                    for ch in out.chunks_exact_mut(4) {
+                        let v = [ch[0], ch[1], ch[2], ch[3]];
+                        let mut r = [0.0; 4];
+                        for (i, ri) in r.iter_mut().enumerate() {
+                            *ri = (0..4).map(|k| t.m[i][k] * v[k]).sum();
+                        }
+                        ch.copy_from_slice(&r);
+                    }
+                }
+            }
+            Attr::TransformAsTexture => {}
+            Attr::Unit => {
+                for ch in out.chunks_exact_mut(3) {
+                    let l = (ch[0] * ch[0] + ch[1] * ch[1] + ch[2] * ch[2]).sqrt();
+                    if l > 0.0 {
+                        for x in ch.iter_mut() {
+                            *x /= l;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out
+}

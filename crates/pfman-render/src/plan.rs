@@ -1,0 +1,358 @@
+//! The first half of a render: binding the scene's shaders, emitting one stream
+//! per surface instance (and the imager's), laying out the G-buffer, and
+//! checking that every stream is one the simulator accepts. Nothing runs on the
+//! array; [`crate::execute`] does that.
+
+use std::time::Instant;
+
+use pfman_codegen::{CompiledUnit, ContextLayout, EmitOptions, Lights, UniformArgs};
+use pfman_diag::{Diagnostic, Files};
+use pfman_hir::hir::ShadingKind;
+use pfman_hir::{Database, Program, SourceFile};
+use pfman_scene::{Matrix, Scene, ShaderRef};
+use pfman_sim::{Field, Preset, Stream};
+
+use crate::bind::{Binder, VaryingParam};
+use crate::execute::rejected;
+use crate::gbuffer::{GBUFFER_BASE, id_field, instance_layout, raster_memory, touches};
+use crate::{Shaders, Stats, raster};
+
+/// A scene bound, compiled and emitted for one machine, ready to run
+/// ([`crate::execute`]).
+pub struct Plan<'s> {
+    pub(crate) scene: &'s Scene,
+    pub(crate) preset: &'s Preset,
+    /// One per primitive (`None`: a primitive without an instance).
+    pub(crate) instances: Vec<Option<Instance>>,
+    /// Each primitive's varying parameters, for the rasterizer.
+    pub(crate) specs: Vec<Vec<raster::ParamSpec>>,
+    /// The G-buffer and the rasterizer's scratch.
+    pub(crate) fields: raster::Fields,
+    /// The imager's one stream (run once per region, on every pixel).
+    pub(crate) imager: Option<Stream>,
+    /// What planning cost (compiling and emitting; `host_seconds` is the time
+    /// planning took).
+    pub(crate) stats: Stats,
+}
+
+impl Plan<'_> {
+    /// The figures of planning: the shaders and functions compiled, the streams
+    /// emitted, their peak memory.
+    pub fn stats(&self) -> &Stats {
+        &self.stats
+    }
+}
+
+/// A surface instance: one primitive's surface shader with its bound values.
+pub(crate) struct Instance {
+    pub(crate) emitted: Stream,
+    /// Where the rasterizer writes this instance's part of the G-buffer (its
+    /// layout's context groups the stream reads, and its varying parameters).
+    pub(crate) target: raster::Target,
+    /// Its `px_rc_ci` fields (read back after it ran).
+    pub(crate) ci: Vec<Field>,
+    /// Its light-shader code: (first index, count) ranges of `emitted`.
+    pub(crate) light_code: Vec<(usize, usize)>,
+}
+
+/// Binds, compiles and emits `scene` for `preset` with the shaders of
+/// `shaders`, and checks every stream emitted (what [`crate::check_scene`]
+/// reports). Shader files are added to `files` so diagnostics in them render.
+pub fn plan<'s>(
+    scene: &'s Scene,
+    shaders: &Shaders,
+    preset: &'s Preset,
+    files: &mut Files,
+) -> Result<Plan<'s>, Vec<Diagnostic>> {
+    let started = Instant::now();
+    let db = Database::new();
+    let sources: Vec<SourceFile> = shaders
+        .sources
+        .iter()
+        .map(|(p, t)| SourceFile::new(&db, p.clone(), t.clone()))
+        .collect();
+    let program = Program::new(&db, sources.clone());
+    let mut binder = Binder::new(&db, program, &sources, shaders, files);
+    let bound = bind_scene(&mut binder, scene)?;
+    let mut stats = Stats {
+        preset: preset.name.clone(),
+        clock_hz: preset.clock_hz,
+        ..std::mem::take(&mut binder.stats)
+    };
+    let (instances, gbuffer_end) = emit_instances(&binder, &bound, preset, &mut stats)?;
+    let fields = raster::Fields::new(id_field(), gbuffer_end);
+    // after the shaders' own memory check (E0601 from the code generator)
+    if !scene.primitives.is_empty()
+        && let Some(d) = raster_memory(&fields, preset, &scene.world_span)
+    {
+        return Err(vec![d]);
+    }
+    let imager = emit_imager(&binder, &bound, preset, &mut stats)?;
+    validate_streams(&instances, imager.as_ref(), preset)?;
+    stats.host_seconds = started.elapsed().as_secs_f64();
+    let specs = bound
+        .varying
+        .iter()
+        .map(|vp| vp.iter().map(|v| v.spec.clone()).collect())
+        .collect();
+    Ok(Plan {
+        scene,
+        preset,
+        instances,
+        specs,
+        fields,
+        imager,
+        stats,
+    })
+}
+
+/// A surface's binding: its shader's name, uniform values, and the lights that
+/// illuminate it (indices into the scene's lights).
+struct SurfaceBinding {
+    name: String,
+    args: UniformArgs,
+    lights: Vec<usize>,
+}
+
+/// The scene's shader references bound: one entry per light and primitive
+/// (`None` where binding failed), and the imager.
+struct Bound {
+    lights: Vec<Option<(String, UniformArgs)>>,
+    imager: Option<(String, UniformArgs)>,
+    surfaces: Vec<Option<SurfaceBinding>>,
+    /// Each primitive's varying parameters.
+    varying: Vec<Vec<VaryingParam>>,
+}
+
+/// Binds every light (once each), the imager (with its parameters as the scene
+/// gives them) and every primitive's surface (`constant` when it has none); all
+/// the binding errors, or the bindings.
+fn bind_scene(binder: &mut Binder<'_>, scene: &Scene) -> Result<Bound, Vec<Diagnostic>> {
+    let w2e = scene.camera.world_to_camera;
+    let mut errors = Vec::new();
+    let mut lights = Vec::new();
+    for l in &scene.lights {
+        let to_eye = w2e.mul(&l.light_to_world);
+        match binder.bind(&l.shader, ShadingKind::Light, &to_eye) {
+            Ok(args) => lights.push(Some((l.shader.name.clone(), args))),
+            Err(d) => {
+                errors.extend(d);
+                lights.push(None);
+            }
+        }
+    }
+    let mut imager = None;
+    if let Some(im) = &scene.imager {
+        match binder.bind(im, ShadingKind::Image, &Matrix::IDENTITY) {
+            Ok(args) => imager = Some((im.name.clone(), args)),
+            Err(d) => errors.extend(d),
+        }
+    }
+    let default_surface = ShaderRef {
+        name: "constant".into(),
+        name_span: scene.world_span.clone(),
+        span: scene.world_span.clone(),
+        params: Vec::new(),
+    };
+    let mut surfaces = Vec::new();
+    let mut varying = Vec::new();
+    for prim in &scene.primitives {
+        let sref = scene.surface_of(prim).unwrap_or(&default_surface);
+        let to_eye = w2e.mul(&prim.object_to_world);
+        match binder.bind_surface(sref, &to_eye, prim) {
+            Ok((args, vp)) => {
+                surfaces.push(Some(SurfaceBinding {
+                    name: sref.name.clone(),
+                    args,
+                    lights: prim.attributes.lights.iter().map(|l| l.0).collect(),
+                }));
+                varying.push(vp);
+            }
+            Err(d) => {
+                errors.extend(d);
+                surfaces.push(None);
+                varying.push(Vec::new());
+            }
+        }
+    }
+    if errors.is_empty() {
+        Ok(Bound {
+            lights,
+            imager,
+            surfaces,
+            varying,
+        })
+    } else {
+        Err(errors)
+    }
+}
+
+/// One surface instance to emit: its unit, values, lights, varying parameters
+/// and G-buffer layout.
+struct Planned<'b> {
+    unit: &'b CompiledUnit,
+    binding: &'b SurfaceBinding,
+    varying: &'b [VaryingParam],
+    layout: ContextLayout,
+}
+
+/// Emits one stream per surface instance, with its lights and its own G-buffer
+/// layout: a first emission with every context group finds the groups its
+/// stream touches; once every instance's part is known, the second emission
+/// keeps its temporaries above the whole union, since an `en.save` writes its
+/// flag in every pixel (another surface's G-buffer there included). The
+/// instances, and where the G-buffer ends.
+fn emit_instances(
+    binder: &Binder<'_>,
+    bound: &Bound,
+    preset: &Preset,
+    stats: &mut Stats,
+) -> Result<(Vec<Option<Instance>>, u32), Vec<Diagnostic>> {
+    let lights_of = |lids: &[usize]| {
+        let mut lights = Lights::default();
+        for id in lids {
+            if let Some(Some((lname, largs))) = bound.lights.get(*id)
+                && let Some(lu) = binder.units.get(lname)
+            {
+                lights.lights.push((lu, largs.clone()));
+            }
+        }
+        lights
+    };
+    let emit = |p: &Planned<'_>, layout: &ContextLayout| {
+        let mut opts = EmitOptions {
+            lights: lights_of(&p.binding.lights),
+            ..EmitOptions::default()
+        };
+        p.unit
+            .emit_with(&p.binding.args, layout, preset, &mut opts)
+            .map_err(|d| vec![binder.diagnostic(&d)])
+    };
+    // per primitive: the layout of the groups its stream touches
+    let mut planned = Vec::new();
+    let mut gbuffer_end = GBUFFER_BASE;
+    for (binding, vp) in bound.surfaces.iter().zip(&bound.varying) {
+        let Some(binding) = binding else {
+            planned.push(None);
+            continue;
+        };
+        let Some(unit) = binder.units.get(&binding.name) else {
+            planned.push(None);
+            continue;
+        };
+        let sig = unit.signature();
+        let mut p = Planned {
+            unit,
+            binding,
+            varying: vp,
+            layout: instance_layout(sig, vp, &|_| true),
+        };
+        let probe = emit(&p, &p.layout)?;
+        // `px_rc_ci` is read back; a light pass binds `illuminate` to the
+        // surface position; every context parameter the shader declares is
+        // bound (one it never reads costs memory, not raster work)
+        let wide = &p.layout;
+        let kept = |n: &str| {
+            n == "px_rc_ci"
+                || (n == "px_rc_p" && !binding.lights.is_empty())
+                || sig.is_some_and(|s| s.params.iter().any(|p| p.is_rc && p.name == n))
+                || wide
+                    .fields
+                    .get(n)
+                    .is_some_and(|fs| touches(&probe.stream, fs, true))
+        };
+        let layout = instance_layout(sig, vp, &kept);
+        gbuffer_end = gbuffer_end.max(layout.end());
+        p.layout = layout;
+        planned.push(Some(p));
+    }
+    let mut instances = Vec::new();
+    for p in planned {
+        let Some(mut p) = p else {
+            instances.push(None);
+            continue;
+        };
+        let own_end = p.layout.end();
+        if gbuffer_end > own_end {
+            p.layout.reserved.push((
+                own_end,
+                gbuffer_end - own_end,
+                "other surfaces' G-buffer".to_string(),
+            ));
+        }
+        let e = emit(&p, &p.layout)?;
+        stats.streams_emitted += 1;
+        stats.light_runs += u64::from(e.stats.light_runs);
+        stats.peak_bits = stats.peak_bits.max(e.stats.peak_bits);
+        // the rasterizer writes the groups the stream reads
+        let layout = &p.layout;
+        let mut target = raster::Target::of(|n| {
+            layout
+                .fields
+                .get(n)
+                .filter(|fs| touches(&e.stream, fs, false))
+                .cloned()
+        });
+        target.params = p
+            .varying
+            .iter()
+            .map(|v| {
+                (
+                    layout.params.get(&v.spec.name).cloned().unwrap_or_default(),
+                    v.spec.unit,
+                )
+            })
+            .collect();
+        instances.push(Some(Instance {
+            light_code: e.stats.light_code,
+            emitted: e.stream,
+            target,
+            ci: layout.fields.get("px_rc_ci").cloned().unwrap_or_default(),
+        }));
+    }
+    Ok((instances, gbuffer_end))
+}
+
+/// The imager's one stream, emitted on the standard context (it runs in a
+/// region of its own).
+fn emit_imager(
+    binder: &Binder<'_>,
+    bound: &Bound,
+    preset: &Preset,
+    stats: &mut Stats,
+) -> Result<Option<Stream>, Vec<Diagnostic>> {
+    let Some((name, args)) = &bound.imager else {
+        return Ok(None);
+    };
+    let Some(unit) = binder.units.get(name) else {
+        return Ok(None);
+    };
+    let layout = ContextLayout::standard();
+    let e = unit
+        .emit_with(args, &layout, preset, &mut EmitOptions::default())
+        .map_err(|d| vec![binder.diagnostic(&d)])?;
+    stats.streams_emitted += 1;
+    stats.peak_bits = stats.peak_bits.max(e.stats.peak_bits);
+    Ok(Some(e.stream))
+}
+
+/// Every stream emitted is one the simulator accepts.
+fn validate_streams(
+    instances: &[Option<Instance>],
+    imager: Option<&Stream>,
+    preset: &Preset,
+) -> Result<(), Vec<Diagnostic>> {
+    for (k, inst) in instances.iter().enumerate() {
+        if let Some(inst) = inst
+            && let Err(es) = pfman_sim::validate(&inst.emitted, preset)
+        {
+            return Err(rejected(&es, &format!("primitive {k}")));
+        }
+    }
+    if let Some(stream) = imager
+        && let Err(es) = pfman_sim::validate(stream, preset)
+    {
+        return Err(rejected(&es, "the imager"));
+    }
+    Ok(())
+}
