@@ -722,6 +722,18 @@ pub(crate) struct Emitter<'a> {
     pub persp: bool,
 }
 
+/// A sphere's eye rays, in eye space (`o + t·d`) and in object space
+/// (`oo + t·dd`), each coordinate linear in the screen position, and the field
+/// holding the winning root `t` (the eye-space depth).
+#[derive(Clone, Copy)]
+struct SphereRay {
+    o: [Lin; 3],
+    d: [Lin; 3],
+    oo: [Lin; 3],
+    dd: [Lin; 3],
+    z: Field,
+}
+
 /// The stream being built for one primitive; `ok` turns false when a
 /// coefficient is not finite (the primitive then covers nothing).
 struct Out<'e> {
@@ -1160,8 +1172,27 @@ impl Out<'_> {
         }
     }
 
-    #[allow(clippy::too_many_lines)]
+    /// A sphere: its coverage and depth test, then the context of the pixels
+    /// it wins and the values its stream reads.
     fn sphere(&mut self, s: &Sphere, cam: &Camera, id: i64, off: (f64, f64), tg: &Target) {
+        let Some(ray) = self.sphere_depth(s, cam, id, off) else {
+            return;
+        };
+        self.sphere_context(s, &ray, tg);
+        self.sphere_values(s, &ray, tg);
+    }
+
+    /// The sphere's coverage and depth test: the eye ray of each PE, in object
+    /// space, meets the sphere at a root that passes the front, z and angle
+    /// tests, nearer than the z-buffer. The ray and the depth field (`None`,
+    /// and `ok` cleared, for a form the streams cannot express).
+    fn sphere_depth(
+        &mut self,
+        s: &Sphere,
+        cam: &Camera,
+        id: i64,
+        off: (f64, f64),
+    ) -> Option<SphereRay> {
         let f = self.e.f;
         let persp = self.e.persp;
         // the eye ray of the PE at screen (x, y): o + t·d, each linear in x, y
@@ -1188,7 +1219,7 @@ impl Out<'_> {
         // eye, an orthographic one has a constant direction)
         if b2[..3].iter().any(|&x| x != 0.0) {
             self.ok = false;
-            return;
+            return None;
         }
         let b: Lin = [2.0 * b2[5], 2.0 * b2[3], 2.0 * b2[4]];
         let ac = if is_const_q(&a) {
@@ -1197,7 +1228,7 @@ impl Out<'_> {
             qscale(a, c[5])
         } else {
             self.ok = false;
-            return;
+            return None;
         };
         let disc = qadd(lmul(b, b), qscale(ac, -4.0));
         self.push(Instr::EnAll);
@@ -1279,7 +1310,14 @@ impl Out<'_> {
             }
         }
         self.depth_test(z, id);
-        // the context of the winners; P, and under perspective I = P − eye
+        Some(SphereRay { o, d, oo, dd, z })
+    }
+
+    /// The context of the pixels the sphere won: P, under perspective I = P −
+    /// eye (orthographic: the ray's direction), and the normal.
+    fn sphere_context(&mut self, s: &Sphere, ray: &SphereRay, tg: &Target) {
+        let persp = self.e.persp;
+        let SphereRay { o, d, oo, dd, z } = *ray;
         let p_dst = tg.p.or(if persp { tg.i } else { None });
         if let Some(dst) = p_dst {
             let st = self.stage3(dst);
@@ -1307,7 +1345,18 @@ impl Out<'_> {
                 self.put(n[k], st[k]);
             }
         }
-        // the parametric (u, v) when a value needs them
+    }
+
+    /// The values the stream reads that vary over the sphere: from its
+    /// parametric (u, v) when a value needs them (`s`, `t`, `Cs`, `Os` and the
+    /// varying parameters, unit ones normalized in groups of 3).
+    fn sphere_values(&mut self, s: &Sphere, ray: &SphereRay, tg: &Target) {
+        let f = self.e.f;
+        let SphereRay { oo, dd, z, .. } = *ray;
+        let phi = f.f(PHI);
+        let q_of = |o: &mut Out<'_>, t: Field, k: usize, dst: Field| {
+            o.affine_t(dst, oo[k], t, dd[k]);
+        };
         let mut wanted: Vec<(Field, SphVal)> = Vec::new();
         if let Some(d) = tg.s {
             wanted.push((d, s.s));
