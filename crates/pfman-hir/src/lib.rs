@@ -28,7 +28,8 @@
 //!   computes — `InferenceResult::op_info`, with constant inverses folded — and
 //!   the Einstein analysis of each statement — `InferenceResult::einstein_at`),
 //!   all keyed by
-//!   `(SourceFile, item index)` for bodies; `param_defaults` (folded defaults) and
+//!   `(SourceFile, item index)` for bodies; `param_defaults` (folded defaults),
+//!   `uniform_reason` (why a parameter must be uniform) and
 //!   `shading_functions` (what a scene can bind); [`checks::file_diagnostics`] for
 //!   one file alone.
 //! - [`ide`]: `item_at`, `expr_at`, `definition_at`, `definition_range`,

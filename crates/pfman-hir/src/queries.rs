@@ -7,7 +7,9 @@
 //! ```
 //! `item_tree`, `fn_green` and `body` are the firewalls: they re-execute after an
 //! edit but come out equal when the edit did not touch them, so what depends on them
-//! is reused (salsa backdates equal results).
+//! is reused (salsa backdates equal results). `uniform_reason(file, i, param)`
+//! infers body `i` once more with the parameter varying, to say what needs it
+//! uniform.
 
 use pfman_syntax::ast::AstNode;
 use pfman_syntax::{Parse, SyntaxKind, SyntaxNode, ast};
@@ -349,4 +351,70 @@ pub fn shading_functions(
         }
     }
     out
+}
+
+/// Why a parameter of a shading function is uniform, for a scene that gives it
+/// per-face or per-vertex values (E0734).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UniformReason {
+    /// The qualifier written on the parameter: `Some(Uniform)`, or `None` when it
+    /// has none (shader parameters are uniform unless declared `varying`).
+    pub written: Option<Qual>,
+    /// What the function would not check with the parameter declared
+    /// `varying`: the first error inference reports then and not as written
+    /// (a use that needs the parameter uniform). `None`: declaring it
+    /// `varying` is enough.
+    pub blocking: Option<String>,
+}
+
+/// Why parameter `param` of function item `index` must be uniform: how it is
+/// declared, and what declaring it `varying` would break (the body inferred
+/// again with the parameter varying, compared with [`infer`]). `None` when the
+/// item is not a function with such a parameter, or the parameter is varying.
+#[salsa::tracked(returns(ref))]
+pub fn uniform_reason(
+    db: &dyn Db,
+    file: SourceFile,
+    index: u32,
+    param: u32,
+) -> Option<UniformReason> {
+    let sig = fn_sig(db, file, index)?;
+    let p = sig.params.get(param as usize)?;
+    if p.qual != Qual::Uniform {
+        return None;
+    }
+    let body = body(db, file, index);
+    let Some(local) = body
+        .params
+        .get(param as usize)
+        .and_then(|l| body.locals.get(l.index()))
+    else {
+        return Some(UniformReason {
+            written: None,
+            blocking: None,
+        });
+    };
+    let written = local.ty.qual;
+    let mut vbody = body.clone();
+    let mut vsig = sig.clone();
+    if let Some(l) = vbody
+        .params
+        .get(param as usize)
+        .copied()
+        .and_then(|l| vbody.locals.get_mut(l.index()))
+    {
+        l.ty.qual = Some(Qual::Varying);
+    }
+    if let Some(x) = vsig.params.get_mut(param as usize) {
+        x.qual = Qual::Varying;
+    }
+    let before = infer(db, file, index);
+    let after = infer_body(&vbody, file_env(db, file), &vsig);
+    let blocking = after
+        .diagnostics
+        .iter()
+        .filter(|d| d.severity == pfman_diag::Severity::Error)
+        .find(|d| !before.diagnostics.iter().any(|b| b.message == d.message))
+        .map(|d| d.message.clone());
+    Some(UniformReason { written, blocking })
 }

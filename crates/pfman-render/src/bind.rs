@@ -60,23 +60,20 @@ fn flatten(v: &pfman_hir::consteval::ConstVal, out: &mut Vec<f64>) -> Option<()>
     Some(())
 }
 
-/// The defaults of function `index` of `file` that fold to constants.
+/// The defaults of function `index` of `file` that fold to constants, by
+/// parameter name.
 fn defaults_of(db: &Database, file: SourceFile, index: u32) -> BTreeMap<String, Vec<f64>> {
-    let env = pfman_hir::queries::file_env(db, file);
+    let Some(sig) = pfman_hir::queries::fn_sig(db, file, index) else {
+        return BTreeMap::new();
+    };
+    let defaults = pfman_hir::queries::param_defaults(db, file, index);
     let mut out = BTreeMap::new();
-    if let Some(pfman_hir::item_tree::Item::Function(fi)) = pfman_hir::queries::item_tree(db, file)
-        .items
-        .get(index as usize)
-    {
-        for p in &fi.params {
-            let Some(d) = &p.default else { continue };
-            let Ok(v) = pfman_hir::consteval::eval(d, &|n| env.const_value(n)) else {
-                continue;
-            };
-            let mut nums = Vec::new();
-            if flatten(&v, &mut nums).is_some() {
-                out.insert(p.name.clone(), nums);
-            }
+    for (p, d) in sig.params.iter().zip(defaults) {
+        let mut nums = Vec::new();
+        if let Some(v) = d
+            && flatten(&v, &mut nums).is_some()
+        {
+            out.insert(p.name.clone(), nums);
         }
     }
     out
@@ -310,39 +307,16 @@ impl<'a> Binder<'a> {
     /// parameter `pi` of `sref`'s shader, which is uniform there. Says why: it
     /// is declared `uniform` or without a qualifier (shader parameters default
     /// to uniform), and what the semantic model reports when the parameter is
-    /// taken as varying (a use that needs it uniform), if anything.
+    /// taken as varying (a use that needs it uniform, `uniform_reason`), if
+    /// anything.
     fn must_be_uniform(&self, sref: &ShaderRef, pi: usize, v: &pfman_scene::PrimVar) -> Diagnostic {
         let name = &v.param.name;
-        let mut written = None;
-        let mut blocked = None;
-        if let Some(&(file, index)) = self.locs.get(&sref.name) {
-            let body = pfman_hir::queries::body(self.db, file, index);
-            let env = pfman_hir::queries::file_env(self.db, file);
-            if let (Some(&l), Some(sig)) = (
-                body.params.get(pi),
-                pfman_hir::queries::fn_sig(self.db, file, index),
-            ) {
-                written = body.locals.get(l.index()).map(|x| x.ty.qual);
-                // the shader again, with the parameter varying
-                let mut vbody = body.clone();
-                let mut vsig = sig.clone();
-                if let Some(x) = vbody.locals.get_mut(l.index()) {
-                    x.ty.qual = Some(pfman_hir::ty::Qual::Varying);
-                }
-                if let Some(x) = vsig.params.get_mut(pi) {
-                    x.qual = pfman_hir::ty::Qual::Varying;
-                }
-                let before = pfman_hir::infer::infer_body(body, env, sig);
-                let after = pfman_hir::infer::infer_body(&vbody, env, &vsig);
-                blocked = after
-                    .diagnostics
-                    .iter()
-                    .filter(|d| d.severity == pfman_diag::Severity::Error)
-                    .find(|d| !before.diagnostics.iter().any(|b| b.message == d.message))
-                    .map(|d| d.message.clone());
-            }
-        }
-        let declared = match written.flatten() {
+        let reason = self.locs.get(&sref.name).and_then(|&(file, index)| {
+            pfman_hir::queries::uniform_reason(self.db, file, index, pi as u32).as_ref()
+        });
+        let written = reason.and_then(|r| r.written);
+        let blocked = reason.and_then(|r| r.blocking.clone());
+        let declared = match written {
             Some(_) => format!("it is declared `uniform` in `{}`", sref.name),
             None => format!(
                 "it is declared without a qualifier in `{}`, and shader parameters are uniform unless declared `varying`",
