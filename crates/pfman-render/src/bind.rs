@@ -60,6 +60,32 @@ fn flatten(v: &pfman_hir::consteval::ConstVal, out: &mut Vec<f64>) -> Option<()>
     Some(())
 }
 
+/// The names among `candidates` close to `name` (a misspelling: at most one
+/// edit in three, case aside, by Damerau–Levenshtein distance), closest
+/// first, then by name.
+fn close_names<'c>(name: &str, candidates: impl IntoIterator<Item = &'c str>) -> Vec<&'c str> {
+    let wanted = name.to_lowercase();
+    let limit = (wanted.chars().count() / 3).max(1);
+    let mut close: Vec<(usize, &str)> = candidates
+        .into_iter()
+        .filter(|c| *c != name)
+        .map(|c| (strsim::damerau_levenshtein(&wanted, &c.to_lowercase()), c))
+        .filter(|(d, _)| *d <= limit)
+        .collect();
+    close.sort();
+    close.dedup();
+    close.into_iter().map(|(_, c)| c).collect()
+}
+
+/// `` `a` ``, `` `a` or `b` ``, `` `a`, `b` or `c` ``.
+fn one_of(names: &[&str]) -> String {
+    let quoted: Vec<String> = names.iter().map(|n| format!("`{n}`")).collect();
+    match quoted.split_last() {
+        Some((last, rest)) if !rest.is_empty() => format!("{} or {last}", rest.join(", ")),
+        _ => quoted.concat(),
+    }
+}
+
 /// The defaults of function `index` of `file` that fold to constants, by
 /// parameter name.
 fn defaults_of(db: &Database, file: SourceFile, index: u32) -> BTreeMap<String, Vec<f64>> {
@@ -141,20 +167,42 @@ impl<'a> Binder<'a> {
             });
             let Some((file, index)) = found else {
                 let mut d = Diagnostic::error(
-                        codes::UNKNOWN_SHADER,
-                        format!(
-                            "no {} shader named `{}`: looked in {}",
+                    codes::UNKNOWN_SHADER,
+                    format!(
+                        "no {} shader named `{}`: looked in {}",
+                        kind.as_str(),
+                        sref.name,
+                        if self.shaders.places.is_empty() {
+                            "no files".to_string()
+                        } else {
+                            self.shaders.places.join(", ")
+                        }
+                    ),
+                )
+                .at_with(sref.name_span.clone(), "named here");
+                let search = "put the shader's .pf file in a folder of the scene's shader search path (Option \"searchpath\" \"shader\")";
+                let mut names: Vec<String> =
+                    pfman_hir::queries::shading_functions(self.db, self.program)
+                        .into_iter()
+                        .filter(|(_, k, _)| *k == kind)
+                        .map(|(n, _, _)| n)
+                        .collect();
+                names.sort();
+                names.dedup();
+                let close = close_names(&sref.name, names.iter().map(String::as_str));
+                d = if close.is_empty() {
+                    if !names.is_empty() {
+                        d = d.with_note(format!(
+                            "the {} shaders found: {}",
                             kind.as_str(),
-                            sref.name,
-                            if self.shaders.places.is_empty() {
-                                "no files".to_string()
-                            } else {
-                                self.shaders.places.join(", ")
-                            }
-                        ),
-                    )
-                    .at_with(sref.name_span.clone(), "named here")
-                    .with_help("put the shader's .pf file in a folder of the scene's shader search path (Option \"searchpath\" \"shader\")");
+                            names.join(", ")
+                        ));
+                    }
+                    d.with_help(search)
+                } else {
+                    d.with_help(format!("did you mean {}?", one_of(&close)))
+                        .with_note(format!("or {search}"))
+                };
                 if let Some(note) = self.unparsable_note() {
                     d = d.with_note(note);
                 }
@@ -386,7 +434,12 @@ impl<'a> Binder<'a> {
                         ),
                     )
                     .at_with(given.name_span.clone(), "not a parameter of the shader")
-                    .with_help("use one of the declared names, or drop the value"),
+                    .with_help(
+                        match close_names(&given.name, names.iter().copied()).as_slice() {
+                            [] => "use one of the declared names, or drop the value".to_string(),
+                            close => format!("did you mean {}?", one_of(close)),
+                        },
+                    ),
                 );
                 continue;
             };
@@ -481,4 +534,26 @@ pub(crate) fn transform(attrs: &[Attr], n: &[f64], m: &Matrix) -> Vec<f64> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{close_names, one_of};
+
+    #[test]
+    fn close_names_are_misspellings_closest_first() {
+        let params = ["Ka", "Kd", "roughness"];
+        assert_eq!(close_names("Kdd", params), ["Kd"]);
+        assert_eq!(close_names("Kx", params), ["Ka", "Kd"]);
+        assert_eq!(close_names("ROUGHNES", params), ["roughness"]);
+        assert!(close_names("shiny", ["constant", "matte", "metal", "plastic"]).is_empty());
+        assert_eq!(close_names("platsic", ["metal", "plastic"]), ["plastic"]);
+    }
+
+    #[test]
+    fn one_of_joins_with_or() {
+        assert_eq!(one_of(&["a"]), "`a`");
+        assert_eq!(one_of(&["a", "b"]), "`a` or `b`");
+        assert_eq!(one_of(&["a", "b", "c"]), "`a`, `b` or `c`");
+    }
 }

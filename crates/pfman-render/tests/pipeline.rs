@@ -111,6 +111,37 @@ fn an_undeclared_parameter_lists_the_declared_ones() {
 }
 
 #[test]
+fn an_unknown_shader_suggests_a_close_name_or_lists_the_shaders() {
+    let (scene, mut files) = scene_text(
+        "Format 8 8 1\nWorldBegin\n  Surface \"platsic\"\n  Sphere 1 -1 1 360\nWorldEnd\n",
+    );
+    let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
+    assert_eq!(ds[0].code, "E0730");
+    assert_eq!(ds[0].help.as_deref(), Some("did you mean `plastic`?"));
+    // nothing close: the surface shaders there are (lights are not offered)
+    let (scene, mut files) = scene_text(
+        "Format 8 8 1\nWorldBegin\n  Surface \"nosuch\"\n  Sphere 1 -1 1 360\nWorldEnd\n",
+    );
+    let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
+    let notes = ds[0].notes.join(" ");
+    assert!(
+        notes.contains("the surface shaders found: constant, matte, metal, plastic"),
+        "{notes}"
+    );
+    assert!(!notes.contains("pointlight"), "{notes}");
+}
+
+#[test]
+fn a_misspelled_parameter_suggests_the_declared_one() {
+    let (scene, mut files) = scene_text(
+        "Format 8 8 1\nWorldBegin\n  Surface \"matte\" \"Kdd\" [1]\n  Sphere 1 -1 1 360\nWorldEnd\n",
+    );
+    let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
+    assert_eq!(ds[0].code, "E0731");
+    assert_eq!(ds[0].help.as_deref(), Some("did you mean `Kd`?"));
+}
+
+#[test]
 fn the_demo_scene_matches_the_reference() {
     // polygons, three standard surfaces and all four light types
     let (scene, mut files) = fixture("demo.rib");
