@@ -11,7 +11,7 @@ use std::process::ExitCode;
 use std::sync::Arc;
 
 use pfman_diag::{Diagnostic, Files, render_human};
-use pfman_render::{Frame, RenderOptions, Shaders, Stats};
+use pfman_render::{RenderOptions, RenderOutput, Shaders, Stats};
 use pfman_sim::codes::{E_ARG, E_OUTPUT};
 
 /// The built-in demo scene.
@@ -205,7 +205,7 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
     Ok(())
 }
 
-fn write_png(path: &Path, frame: &Frame, bits: u8) -> Result<(), String> {
+fn write_png(path: &Path, frame: &RenderOutput, bits: u8) -> Result<(), String> {
     let f = std::fs::File::create(path).map_err(|e| e.to_string())?;
     let mut enc = png::Encoder::new(std::io::BufWriter::new(f), frame.width, frame.height);
     enc.set_color(png::ColorType::Rgb);
@@ -329,7 +329,7 @@ fn json_string(s: &str) -> String {
     out
 }
 
-fn stats_json(frame: &Frame) -> String {
+fn stats_json(frame: &RenderOutput) -> String {
     let s = &frame.stats;
     let names: Vec<String> = s.shaders_compiled.iter().map(|n| json_string(n)).collect();
     format!(

@@ -40,6 +40,23 @@ impl ConstVal {
             ConstVal::Array(_) => None,
         }
     }
+    /// The value's numbers, row-major (an array's elements in order, nested
+    /// arrays flattened): exact values as the nearest f64, floats widened.
+    /// Where a constant initializes a value, a default fills a parameter, or a
+    /// scene's missing value is filled in, it is these numbers, quantized by the
+    /// caller to the destination's format.
+    pub fn flatten(&self) -> Vec<f64> {
+        let mut out = Vec::new();
+        self.flatten_into(&mut out);
+        out
+    }
+    fn flatten_into(&self, out: &mut Vec<f64>) {
+        match self {
+            ConstVal::Exact(d) => out.push(d.to_f64()),
+            ConstVal::Float(b) => out.push(f64::from(f32::from_bits(*b))),
+            ConstVal::Array(items) => items.iter().for_each(|i| i.flatten_into(out)),
+        }
+    }
     fn exact_of_f32(v: f32) -> ConstVal {
         ConstVal::float(v)
     }
@@ -333,6 +350,17 @@ mod tests {
     }
     fn none(_: &str) -> Option<ConstVal> {
         None
+    }
+
+    #[test]
+    fn flatten_gives_the_numbers_row_major() {
+        let row = |a: &str, b: &str| CExpr::Array(vec![num(a), num(b)]);
+        let e = CExpr::Array(vec![row("0.75", "2"), row("3", "4")]);
+        let v = eval(&e, &none).expect("constant");
+        assert_eq!(v.flatten(), [0.75, 2.0, 3.0, 4.0]);
+        // a float is widened, not re-rounded
+        assert_eq!(ConstVal::float(0.1).flatten(), [f64::from(0.1f32)]);
+        assert_eq!(ConstVal::Array(Vec::new()).flatten(), Vec::<f64>::new());
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //!
 //! - Every number is an f64. A value stored into a `fixed` variable, parameter or
 //!   result, or cast to a fixed format, is rounded to its format's step (ties to
-//!   even) and saturated ([`crate::value::quantize`]); arithmetic between stores is
+//!   even) and saturated ([`crate::value::round_to_fixed`]); arithmetic between stores is
 //!   exact f64, so the reference shows what the formats themselves cost.
 //! - The rendering context (`px_rc_*`) is one store per shading call chain: a
 //!   shading function's `px_rc_*` parameters are references into it, so a surface
@@ -26,7 +26,7 @@ use pfman_hir::ty::{Base, Ty};
 use pfman_hir::{Database, Db, queries};
 
 use crate::builtins;
-use crate::value::{Val, convert, dot, from_bits, normalize, quantize, scale, sub, to_bits};
+use crate::value::{Val, convert, dot, from_bits, normalize, round_to_fixed, scale, sub, to_bits};
 
 /// A run-time failure of the interpreter (the checker passed, but the program
 /// could not be run: a runaway loop, a function with no definition, …).
@@ -79,16 +79,17 @@ pub struct FnInfo {
     pub ret_ty: Ty,
 }
 
-/// The shaders' program: a salsa database and the files holding the shaders.
-pub struct Program<'db> {
+/// The shaders loaded for interpretation: a salsa database, the files holding
+/// them, and each function's checked body and facts, found once and cached.
+pub struct LoadedShaders<'db> {
     pub db: &'db Database,
     pub files: Vec<pfman_hir::SourceFile>,
     cache: std::cell::RefCell<HashMap<ItemLoc, std::rc::Rc<FnInfo>>>,
 }
 
-impl<'db> Program<'db> {
-    pub fn new(db: &'db Database, files: Vec<pfman_hir::SourceFile>) -> Program<'db> {
-        Program {
+impl<'db> LoadedShaders<'db> {
+    pub fn new(db: &'db Database, files: Vec<pfman_hir::SourceFile>) -> LoadedShaders<'db> {
+        LoadedShaders {
             db,
             files,
             cache: Default::default(),
@@ -215,19 +216,9 @@ impl<'db> Program<'db> {
     }
 }
 
-fn const_flat(c: &pfman_hir::consteval::ConstVal, out: &mut Vec<f64>) {
-    use pfman_hir::consteval::ConstVal;
-    match c {
-        ConstVal::Exact(d) => out.push(d.to_f64()),
-        ConstVal::Float(b) => out.push(f64::from(f32::from_bits(*b))),
-        ConstVal::Array(items) => items.iter().for_each(|i| const_flat(i, out)),
-    }
-}
-
 /// A folded constant as a value of type `ty`.
 pub fn const_val(c: &pfman_hir::consteval::ConstVal, ty: &Ty) -> Val {
-    let mut data = Vec::new();
-    const_flat(c, &mut data);
+    let data = c.flatten();
     Val {
         dims: if data.len() == 1 && ty.dims.is_empty() {
             Vec::new()
@@ -282,7 +273,7 @@ enum Target {
     Temp(usize),
 }
 
-struct Frame {
+struct CallFrame {
     info: std::rc::Rc<FnInfo>,
     locals: Vec<Val>,
     /// Locals that are `px_rc_*` parameters of a shading function.
@@ -293,7 +284,7 @@ struct Frame {
 
 /// The interpreter for one shading call chain at one sample.
 pub struct Machine<'p, 'db> {
-    prog: &'p Program<'db>,
+    prog: &'p LoadedShaders<'db>,
     /// The rendering context: `px_rc_*` name → value.
     pub rc: HashMap<&'static str, Val>,
     lights: &'p [LightInstance],
@@ -309,7 +300,7 @@ pub struct Machine<'p, 'db> {
 }
 
 impl<'p, 'db> Machine<'p, 'db> {
-    pub fn new(prog: &'p Program<'db>, lights: &'p [LightInstance]) -> Machine<'p, 'db> {
+    pub fn new(prog: &'p LoadedShaders<'db>, lights: &'p [LightInstance]) -> Machine<'p, 'db> {
         Machine {
             prog,
             rc: HashMap::new(),
@@ -362,7 +353,7 @@ impl<'p, 'db> Machine<'p, 'db> {
             locals.push(v);
             rc.push(rc_name);
         }
-        let mut frame = Frame {
+        let mut frame = CallFrame {
             info: info.clone(),
             locals,
             rc,
@@ -391,7 +382,7 @@ impl<'p, 'db> Machine<'p, 'db> {
         Ok(())
     }
 
-    fn exec(&mut self, f: &mut Frame, s: StmtId) -> Result<Flow, EvalError> {
+    fn exec(&mut self, f: &mut CallFrame, s: StmtId) -> Result<Flow, EvalError> {
         self.tick()?;
         let info = f.info.clone();
         match info.body.stmt(s) {
@@ -501,7 +492,7 @@ impl<'p, 'db> Machine<'p, 'db> {
 
     fn light_stmt(
         &mut self,
-        f: &mut Frame,
+        f: &mut CallFrame,
         kind: LightStmt,
         args: &[ExprId],
         body: StmtId,
@@ -634,7 +625,7 @@ impl<'p, 'db> Machine<'p, 'db> {
 
     /// Evaluates a statement-level expression: Einstein statements loop over
     /// their free indices, and indices in a term are summed.
-    fn eval_top(&mut self, f: &mut Frame, e: ExprId) -> Result<Val, EvalError> {
+    fn eval_top(&mut self, f: &mut CallFrame, e: ExprId) -> Result<Val, EvalError> {
         let info = f.info.clone();
         let uses = info.einstein.get(e.index()).is_some_and(|s| !s.is_empty());
         let temps = self.temps.len();
@@ -650,7 +641,7 @@ impl<'p, 'db> Machine<'p, 'db> {
         out
     }
 
-    fn eval_einstein_stmt(&mut self, f: &mut Frame, e: ExprId) -> Result<Val, EvalError> {
+    fn eval_einstein_stmt(&mut self, f: &mut CallFrame, e: ExprId) -> Result<Val, EvalError> {
         let info = f.info.clone();
         let body = &info.body;
         let ex = body.unparen(e);
@@ -689,7 +680,7 @@ impl<'p, 'db> Machine<'p, 'db> {
 
     /// A term: sums over the Einstein indices it uses that nothing binds; an
     /// additive chain is split into its terms first.
-    fn eval_term(&mut self, f: &mut Frame, e: ExprId) -> Result<Val, EvalError> {
+    fn eval_term(&mut self, f: &mut CallFrame, e: ExprId) -> Result<Val, EvalError> {
         let info = f.info.clone();
         let body = &info.body;
         let ex = body.unparen(e);
@@ -741,7 +732,7 @@ impl<'p, 'db> Machine<'p, 'db> {
         Ok(sum.unwrap_or_else(|| Val::scalar(0.0)))
     }
 
-    fn expr_ty(f: &Frame, e: ExprId) -> Ty {
+    fn expr_ty(f: &CallFrame, e: ExprId) -> Ty {
         f.info
             .infer
             .expr_type(e)
@@ -749,7 +740,7 @@ impl<'p, 'db> Machine<'p, 'db> {
             .unwrap_or(Ty::FLOAT)
     }
 
-    fn eval(&mut self, f: &mut Frame, e: ExprId) -> Result<Val, EvalError> {
+    fn eval(&mut self, f: &mut CallFrame, e: ExprId) -> Result<Val, EvalError> {
         let info = f.info.clone();
         let body = &info.body;
         match body.expr(e) {
@@ -863,7 +854,7 @@ impl<'p, 'db> Machine<'p, 'db> {
 
     fn call(
         &mut self,
-        f: &mut Frame,
+        f: &mut CallFrame,
         e: ExprId,
         name: &str,
         args: &[ExprId],
@@ -1026,7 +1017,7 @@ impl<'p, 'db> Machine<'p, 'db> {
 
     fn assign(
         &mut self,
-        f: &mut Frame,
+        f: &mut CallFrame,
         op: Option<BinOp>,
         lhs: ExprId,
         v: Val,
@@ -1052,7 +1043,7 @@ impl<'p, 'db> Machine<'p, 'db> {
         Ok(self.read_place(f, &place))
     }
 
-    fn place(&mut self, f: &mut Frame, e: ExprId) -> Result<Place, EvalError> {
+    fn place(&mut self, f: &mut CallFrame, e: ExprId) -> Result<Place, EvalError> {
         let info = f.info.clone();
         match info.body.expr(e) {
             Expr::Paren(i) => self.place(f, *i),
@@ -1089,7 +1080,7 @@ impl<'p, 'db> Machine<'p, 'db> {
 
     /// A place for an indexed rvalue whose base is not a variable (a call's
     /// result): the value goes into a temporary rendering-context slot.
-    fn place_or_temp(&mut self, f: &mut Frame, e: ExprId) -> Result<Place, EvalError> {
+    fn place_or_temp(&mut self, f: &mut CallFrame, e: ExprId) -> Result<Place, EvalError> {
         let ex = f.info.body.unparen(e);
         match f.info.body.expr(ex) {
             Expr::Local(_) | Expr::Index { .. } => self.place(f, ex),
@@ -1106,7 +1097,7 @@ impl<'p, 'db> Machine<'p, 'db> {
         }
     }
 
-    fn read_place(&self, f: &Frame, p: &Place) -> Val {
+    fn read_place(&self, f: &CallFrame, p: &Place) -> Val {
         let n = p.dims.iter().map(|&d| d as usize).product::<usize>();
         let src = match p.target {
             Target::Local(l) => f.locals.get(l.index()),
@@ -1124,13 +1115,13 @@ impl<'p, 'db> Machine<'p, 'db> {
         if let Target::Rc(_) = p.target {
             // a fixed-typed px_rc_* parameter reads its format's value
             if let Some(fmt) = self.rc_fixed(f, p) {
-                v = v.map(|x| quantize(x, fmt));
+                v = v.map(|x| round_to_fixed(x, fmt));
             }
         }
         v
     }
 
-    fn rc_fixed(&self, f: &Frame, p: &Place) -> Option<pfman_hir::ty::FixedFmt> {
+    fn rc_fixed(&self, f: &CallFrame, p: &Place) -> Option<pfman_hir::ty::FixedFmt> {
         let Target::Rc(name) = p.target else {
             return None;
         };
@@ -1141,7 +1132,7 @@ impl<'p, 'db> Machine<'p, 'db> {
         }
     }
 
-    fn write_place(&mut self, f: &mut Frame, p: &Place, v: Val) -> Result<(), EvalError> {
+    fn write_place(&mut self, f: &mut CallFrame, p: &Place, v: Val) -> Result<(), EvalError> {
         let fixed = match p.target {
             Target::Local(l) => match local_ty(&f.info, l).base {
                 Base::Fixed(fmt) => Some(fmt),
@@ -1157,7 +1148,7 @@ impl<'p, 'db> Machine<'p, 'db> {
             data = vec![fill; n];
         }
         if let Some(fmt) = fixed {
-            data.iter_mut().for_each(|x| *x = quantize(*x, fmt));
+            data.iter_mut().for_each(|x| *x = round_to_fixed(*x, fmt));
         }
         let dst = match p.target {
             Target::Local(l) => f.locals.get_mut(l.index()),

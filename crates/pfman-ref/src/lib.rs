@@ -4,7 +4,7 @@
 //! tests compare against and the baseline for accuracy figures.
 //!
 //! # Entry points
-//! - [`render`]`(scene, shaders) -> Result<Image, RefError>`: the whole image,
+//! - [`render`]`(scene, shaders) -> Result<Image, RenderError>`: the whole image,
 //!   box-filtered, with a coverage and a silhouette mask per pixel.
 //! - [`ShaderSet`]: the shader sources (`standard()`, `for_scene(scene)`,
 //!   `add(path, text)`); shaders are found by name in file order.
@@ -12,7 +12,7 @@
 //!   `write_png`, and `compare_rgb8(other, skip_silhouettes)`: the largest
 //!   channel difference (in 1/255) from another renderer's 8-bit image.
 //! - [`sample_hit`]: what one raster point sees (for analytic tests).
-//! - [`eval`]: the interpreter ([`eval::Machine`], [`eval::Program`]) and
+//! - [`eval`]: the interpreter ([`eval::Machine`], [`eval::LoadedShaders`]) and
 //!   [`builtins`]: the built-in library in f64, with its edge rules.
 //!
 //! The rasterization, binding and shading rules are in `docs/rendering.md`;
@@ -21,7 +21,7 @@
 //! # Invariants
 //! Nothing panics on a scene or a shader: a shader that does not check, a
 //! shader not found, a parameter the shader does not declare, a value count
-//! that does not fit, or a runaway loop is a [`RefError`].
+//! that does not fit, or a runaway loop is a [`RenderError`].
 
 pub mod builtins;
 pub mod eval;
@@ -29,5 +29,5 @@ mod render;
 pub mod value;
 
 pub use render::{
-    Comparison, Hit, Image, RefError, STANDARD_SHADERS, ShaderSet, render, sample_hit,
+    Comparison, Hit, Image, RenderError, STANDARD_SHADERS, ShaderSet, render, sample_hit,
 };

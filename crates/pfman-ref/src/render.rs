@@ -10,7 +10,7 @@ use pfman_hir::ty::Ty;
 use pfman_hir::{Database, SourceFile};
 use pfman_scene::{Camera, Class, Geometry, Matrix, Primitive, Projection, Scene, ShaderRef};
 
-use crate::eval::{LightInstance, Machine, Program};
+use crate::eval::{LightInstance, LoadedShaders, Machine};
 use crate::value::{Val, add, convert, dot, normalize, scale, sub};
 
 /// The standard shaders, built in (the same sources as `fixtures/shaders/`).
@@ -53,21 +53,21 @@ pub const STANDARD_SHADERS: &[(&str, &str)] = &[
 /// find or bind, or a shader that fails while running. `span` points into the
 /// scene where the scene is at fault.
 #[derive(Clone, Debug, PartialEq)]
-pub struct RefError {
+pub struct RenderError {
     pub message: String,
     pub span: Option<pfman_diag::Span>,
 }
 
-impl std::fmt::Display for RefError {
+impl std::fmt::Display for RenderError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(&self.message)
     }
 }
 
-impl std::error::Error for RefError {}
+impl std::error::Error for RenderError {}
 
-fn rerr<T>(message: impl Into<String>, span: Option<pfman_diag::Span>) -> Result<T, RefError> {
-    Err(RefError {
+fn rerr<T>(message: impl Into<String>, span: Option<pfman_diag::Span>) -> Result<T, RenderError> {
+    Err(RenderError {
         message: message.into(),
         span,
     })
@@ -149,8 +149,8 @@ impl ShaderSet {
         self.places.push(dir.display().to_string());
     }
 
-    fn program(&self) -> Program<'_> {
-        Program::new(&self.db, self.files.clone())
+    fn load(&self) -> LoadedShaders<'_> {
+        LoadedShaders::new(&self.db, self.files.clone())
     }
 }
 
@@ -185,7 +185,7 @@ impl Image {
     }
     /// A pixel's value as the image stores it: `(gain · c)^(1/gamma)` clamped
     /// to [0, 1], times `max`, rounded (half away from zero).
-    pub fn quantized(&self, c: f64, max: f64) -> f64 {
+    pub fn exposed_level(&self, c: f64, max: f64) -> f64 {
         let g = (self.exposure.gain * c).max(0.0);
         let v = if self.exposure.gamma == 1.0 {
             g
@@ -198,14 +198,14 @@ impl Image {
     pub fn to_rgb8(&self) -> Vec<u8> {
         self.color
             .iter()
-            .flat_map(|c| c.map(|x| self.quantized(x, 255.0) as u8))
+            .flat_map(|c| c.map(|x| self.exposed_level(x, 255.0) as u8))
             .collect()
     }
     /// 16-bit RGB, row-major.
     pub fn to_rgb16(&self) -> Vec<u16> {
         self.color
             .iter()
-            .flat_map(|c| c.map(|x| self.quantized(x, 65535.0) as u16))
+            .flat_map(|c| c.map(|x| self.exposed_level(x, 65535.0) as u16))
             .collect()
     }
     /// How `other` (8-bit RGB, row-major, the size of this image, as
@@ -216,7 +216,7 @@ impl Image {
         &self,
         other: &[u8],
         skip_silhouettes: bool,
-    ) -> Result<Comparison, RefError> {
+    ) -> Result<Comparison, RenderError> {
         let mine = self.to_rgb8();
         if other.len() != mine.len() {
             return rerr(
@@ -258,15 +258,15 @@ impl Image {
     }
 
     /// Writes an 8-bit RGB PNG.
-    pub fn write_png(&self, path: &Path) -> Result<(), RefError> {
-        let file = std::fs::File::create(path).map_err(|e| RefError {
+    pub fn write_png(&self, path: &Path) -> Result<(), RenderError> {
+        let file = std::fs::File::create(path).map_err(|e| RenderError {
             message: format!("cannot create {}: {e}", path.display()),
             span: None,
         })?;
         let mut enc = png::Encoder::new(std::io::BufWriter::new(file), self.width, self.height);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
-        let fail = |e: png::EncodingError| RefError {
+        let fail = |e: png::EncodingError| RenderError {
             message: format!("cannot write {}: {e}", path.display()),
             span: None,
         };
@@ -353,8 +353,8 @@ enum Interp {
 }
 
 /// Renders `scene` with the shaders of `shaders`, one sample at a time.
-pub fn render(scene: &Scene, shaders: &ShaderSet) -> Result<Image, RefError> {
-    let prog = shaders.program();
+pub fn render(scene: &Scene, shaders: &ShaderSet) -> Result<Image, RenderError> {
+    let prog = shaders.load();
     let prepared = prepare(scene, &prog, shaders)?;
     // the imager, bound before any pixel is shaded so a bad one fails at once;
     // its parameters are taken as the scene gives them
@@ -458,13 +458,13 @@ pub fn render(scene: &Scene, shaders: &ShaderSet) -> Result<Image, RefError> {
 /// channel, `px_rc_p` the pixel center in raster space (`x + ½, y + ½, 0`), and
 /// what it leaves in `px_rc_ci` is the pixel's color.
 fn image_pixel(
-    prog: &Program<'_>,
+    prog: &LoadedShaders<'_>,
     im: &BoundShader,
     [x, y]: [u32; 2],
     color: [f64; 3],
     coverage: f64,
     sref: &Option<ShaderRef>,
-) -> Result<[f64; 3], RefError> {
+) -> Result<[f64; 3], RenderError> {
     let mut m = Machine::new(prog, &[]);
     m.rc.insert(
         "px_rc_p",
@@ -472,7 +472,7 @@ fn image_pixel(
     );
     m.rc.insert("px_rc_ci", Val::vec3(color));
     m.rc.insert("px_rc_oi", Val::vec3([coverage; 3]));
-    m.run_shading(im.func, &im.args).map_err(|e| RefError {
+    m.run_shading(im.func, &im.args).map_err(|e| RenderError {
         message: format!("while running the imager at pixel {x},{y}: {}", e.message),
         span: sref.as_ref().map(|s| s.name_span.clone()),
     })?;
@@ -484,24 +484,24 @@ pub fn sample_hit(
     scene: &Scene,
     shaders: &ShaderSet,
     r: [f64; 2],
-) -> Result<Option<Hit>, RefError> {
-    let prog = shaders.program();
+) -> Result<Option<Hit>, RenderError> {
+    let prog = shaders.load();
     let prepared = prepare(scene, &prog, shaders)?;
     Ok(visible(&scene.camera, &prepared, r))
 }
 
 fn prepare<'s>(
     scene: &'s Scene,
-    prog: &Program<'_>,
+    prog: &LoadedShaders<'_>,
     shaders: &ShaderSet,
-) -> Result<Vec<Prepared<'s>>, RefError> {
+) -> Result<Vec<Prepared<'s>>, RenderError> {
     let w2e = scene.camera.world_to_camera;
     // lights, bound once each
     let mut lights = Vec::new();
     for l in &scene.lights {
         let to_eye = w2e.mul(&l.light_to_world);
         let b = bind(prog, shaders, &l.shader, ShadingKind::Light, &to_eye, None)?;
-        let ambient = prog.is_ambient_light(b.func).map_err(|e| RefError {
+        let ambient = prog.is_ambient_light(b.func).map_err(|e| RenderError {
             message: e.message,
             span: Some(l.shader.name_span.clone()),
         })?;
@@ -608,13 +608,13 @@ fn faces_of(prim: &Primitive, to_eye: &Matrix) -> Vec<Face> {
 /// primitive variable of that name) or its default, transforms
 /// `transform_as_*` parameters to eye space and normalizes `unit` ones.
 fn bind(
-    prog: &Program<'_>,
+    prog: &LoadedShaders<'_>,
     shaders: &ShaderSet,
     sref: &ShaderRef,
     kind: ShadingKind,
     to_eye: &Matrix,
     prim: Option<&Primitive>,
-) -> Result<BoundShader, RefError> {
+) -> Result<BoundShader, RenderError> {
     let Some((func, found)) = prog.shading_function(&sref.name) else {
         return rerr(
             format!(
@@ -641,7 +641,7 @@ fn bind(
             Some(sref.name_span.clone()),
         );
     }
-    let fail = |e: crate::eval::EvalError| RefError {
+    let fail = |e: crate::eval::EvalError| RenderError {
         message: e.message,
         span: Some(sref.name_span.clone()),
     };
@@ -1049,7 +1049,11 @@ fn interp_var(prim: &Primitive, name: &str, interp: &Interp) -> Option<Vec<f64>>
     }
 }
 
-fn shade(prog: &Program<'_>, prims: &[Prepared<'_>], h: &Hit) -> Result<[f64; 3], RefError> {
+fn shade(
+    prog: &LoadedShaders<'_>,
+    prims: &[Prepared<'_>],
+    h: &Hit,
+) -> Result<[f64; 3], RenderError> {
     let Some(p) = prims.get(h.prim) else {
         return Ok([0.0; 3]);
     };
@@ -1062,7 +1066,7 @@ fn shade(prog: &Program<'_>, prims: &[Prepared<'_>], h: &Hit) -> Result<[f64; 3]
         .unwrap_or(prim.attributes.opacity);
     let mut args = p.surface.args.clone();
     if !p.surface.varying.is_empty() {
-        let info = prog.info(p.surface.func).map_err(|e| RefError {
+        let info = prog.info(p.surface.func).map_err(|e| RenderError {
             message: e.message,
             span: Some(prim.span.clone()),
         })?;
@@ -1096,10 +1100,11 @@ fn shade(prog: &Program<'_>, prims: &[Prepared<'_>], h: &Hit) -> Result<[f64; 3]
     m.rc.insert("px_rc_os", Val::vec3(os));
     m.rc.insert("px_rc_ci", Val::vec3([0.0; 3]));
     m.rc.insert("px_rc_oi", Val::vec3([0.0; 3]));
-    m.run_shading(p.surface.func, &args).map_err(|e| RefError {
-        message: format!("while shading the primitive here: {}", e.message),
-        span: Some(prim.span.clone()),
-    })?;
+    m.run_shading(p.surface.func, &args)
+        .map_err(|e| RenderError {
+            message: format!("while shading the primitive here: {}", e.message),
+            span: Some(prim.span.clone()),
+        })?;
     let ci = m.rc.get("px_rc_ci").map(Val::as3).unwrap_or([0.0; 3]);
     Ok(ci)
 }

@@ -59,7 +59,7 @@ impl Val {
 
 /// Rounds `x` to the format's step (to nearest, ties to even) and saturates it
 /// to the format's range: what a store into, or a cast to, `fmt` does.
-pub fn quantize(x: f64, fmt: FixedFmt) -> f64 {
+pub fn round_to_fixed(x: f64, fmt: FixedFmt) -> f64 {
     if x.is_nan() {
         return 0.0;
     }
@@ -89,14 +89,14 @@ pub fn convert(v: Val, ty: &Ty) -> Val {
         v.dims = ty.dims.clone();
     }
     if let Base::Fixed(fmt) = ty.base {
-        v = v.map(|x| quantize(x, fmt));
+        v = v.map(|x| round_to_fixed(x, fmt));
     }
     v
 }
 
 /// The stored integer of `x` in `fmt` (two's complement within the storage bits).
 pub fn to_bits(x: f64, fmt: FixedFmt) -> i128 {
-    (quantize(x, fmt) * 2f64.powi(fmt.exp)) as i128
+    (round_to_fixed(x, fmt) * 2f64.powi(fmt.exp)) as i128
 }
 
 /// The value of stored bits in `fmt`, wrapping to the storage width (bits shifted
@@ -167,18 +167,18 @@ mod tests {
             size: 8,
             exp: 8,
         };
-        assert_eq!(quantize(0.5, f), 0.5);
-        assert_eq!(quantize(2.0, f), 255.0 / 256.0);
-        assert_eq!(quantize(-1.0, f), 0.0);
+        assert_eq!(round_to_fixed(0.5, f), 0.5);
+        assert_eq!(round_to_fixed(2.0, f), 255.0 / 256.0);
+        assert_eq!(round_to_fixed(-1.0, f), 0.0);
         // 1.5 / 256 is a tie: to even (2 / 256)
-        assert_eq!(quantize(1.5 / 256.0, f), 2.0 / 256.0);
+        assert_eq!(round_to_fixed(1.5 / 256.0, f), 2.0 / 256.0);
         let s = FixedFmt {
             signed: true,
             size: 7,
             exp: 0,
         };
-        assert_eq!(quantize(-500.0, s), -128.0);
-        assert_eq!(quantize(500.0, s), 127.0);
+        assert_eq!(round_to_fixed(-500.0, s), -128.0);
+        assert_eq!(round_to_fixed(500.0, s), 127.0);
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! Properties of the reference's number handling.
 
 use pfman_hir::ty::FixedFmt;
-use pfman_ref::value::{length, normalize, quantize};
+use pfman_ref::value::{length, normalize, round_to_fixed};
 use proptest::prelude::*;
 
 proptest! {
@@ -13,7 +13,7 @@ proptest! {
         x in -1.0e6f64..1.0e6,
     ) {
         let fmt = FixedFmt { signed, size, exp };
-        let q = quantize(x, fmt);
+        let q = round_to_fixed(x, fmt);
         let step = 2f64.powi(-exp);
         let hi = (2f64.powi(size as i32) - 1.0) * step;
         let lo = if signed { -(2f64.powi(size as i32)) * step } else { 0.0 };
@@ -21,7 +21,7 @@ proptest! {
         if x >= lo && x <= hi {
             prop_assert!((q - x).abs() <= step / 2.0 + step * 1e-9);
         }
-        prop_assert_eq!(quantize(q, fmt), q);
+        prop_assert_eq!(round_to_fixed(q, fmt), q);
         prop_assert!(((q / step) - (q / step).round()).abs() < 1e-6);
     }
 

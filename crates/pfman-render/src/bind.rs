@@ -47,19 +47,6 @@ fn article(kind: ShadingKind) -> &'static str {
     }
 }
 
-/// A folded constant's numbers, row-major.
-fn flatten(v: &pfman_hir::consteval::ConstVal, out: &mut Vec<f64>) -> Option<()> {
-    match v {
-        pfman_hir::consteval::ConstVal::Array(items) => {
-            for i in items {
-                flatten(i, out)?;
-            }
-        }
-        leaf => out.push(f64::from(leaf.as_f32()?)),
-    }
-    Some(())
-}
-
 /// The names among `candidates` close to `name` (a misspelling: at most one
 /// edit in three, case aside, by Damerau–Levenshtein distance), closest
 /// first, then by name.
@@ -95,11 +82,10 @@ fn defaults_of(db: &Database, file: SourceFile, index: u32) -> BTreeMap<String, 
     let defaults = pfman_hir::queries::param_defaults(db, file, index);
     let mut out = BTreeMap::new();
     for (p, d) in sig.params.iter().zip(defaults) {
-        let mut nums = Vec::new();
-        if let Some(v) = d
-            && flatten(&v, &mut nums).is_some()
-        {
-            out.insert(p.name.clone(), nums);
+        if let Some(v) = d {
+            // each number rounded to binary32 first: what a float default holds
+            let nums = v.flatten().into_iter().map(|x| f64::from(x as f32));
+            out.insert(p.name.clone(), nums.collect());
         }
     }
     out

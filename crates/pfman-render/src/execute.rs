@@ -15,11 +15,11 @@ use pfman_sim::{CmpOp, Imm, Instr, Operand, Preset, Region, RunOptions, Stream};
 
 use crate::gbuffer::{GBUFFER_BASE, id_field, raster_memory};
 use crate::plan::{Instance, Plan};
-use crate::{Frame, RenderOptions, Stats, raster};
+use crate::{RenderOptions, RenderOutput, Stats, raster};
 
 /// Runs `plan` on its machine: every region shaded (in parallel, merged in
 /// region order), then exposed. `host_seconds` counts planning and running.
-pub fn execute(plan: &Plan<'_>, options: &RenderOptions) -> Result<Frame, Vec<Diagnostic>> {
+pub fn execute(plan: &Plan<'_>, options: &RenderOptions) -> Result<RenderOutput, Vec<Diagnostic>> {
     let started = Instant::now();
     let mut stats = plan.stats.clone();
     let prepared = raster::prepare(plan.scene, &plan.specs);
@@ -76,7 +76,7 @@ pub fn execute(plan: &Plan<'_>, options: &RenderOptions) -> Result<Frame, Vec<Di
             as f64
             / plan.preset.clock_hz.max(1) as f64;
     stats.host_seconds += started.elapsed().as_secs_f64();
-    Ok(Frame {
+    Ok(RenderOutput {
         width: w,
         height: h,
         rgb8,

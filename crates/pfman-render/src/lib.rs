@@ -6,7 +6,7 @@
 //! # Entry points
 //! - [`Shaders`]: the shader sources a scene may name, searched in order
 //!   ([`Shaders::standard`], [`Shaders::add`], [`Shaders::add_dir`]).
-//! - [`render`]`(scene, shaders, preset, files) -> Result<Frame, Vec<Diagnostic>>`:
+//! - [`render`]`(scene, shaders, preset, files) -> Result<RenderOutput, Vec<Diagnostic>>`:
 //!   binds the scene's surfaces and lights to compiled units (only the shaders the
 //!   scene names are compiled), cuts the image into regions of the preset's array
 //!   size, and per region and sample rasterizes on the array (the G-buffer and
@@ -21,7 +21,8 @@
 //! - [`execute`]`(&plan, options)`: shades the regions (`execute.rs`).
 //! - [`coverage`]`(scene, preset)`: the primitive each pixel's first sample sees,
 //!   from the same rasterization streams without shading.
-//! - [`Frame`]: the RGB8 image and [`Stats`].
+//! - [`RenderOutput`]: what a render gives: the RGB8 and RGB16 image, the debug
+//!   pixel's trace and [`Stats`].
 //! - [`DIAGNOSTIC_CODES`]: the binding errors E0730–E0734 ([`codes`]); a G-buffer
 //!   and raster scratch that do not fit pixel memory are E0601, the code
 //!   generator's out-of-memory code.
@@ -240,46 +241,79 @@ impl std::ops::AddAssign<&Stats> for Stats {
     /// order first seen). The machine (`preset`, `clock_hz`) and `samples` stay
     /// `self`'s.
     fn add_assign(&mut self, o: &Stats) {
-        for name in &o.shaders_compiled {
+        // destructured, so a new figure must say how it merges
+        let Stats {
+            shaders_compiled,
+            functions_compiled,
+            functions,
+            streams_emitted,
+            instructions,
+            raster_instructions,
+            select_instructions,
+            shade_instructions,
+            imager_instructions,
+            shade_runs,
+            skipped_instructions,
+            skipped_cycles,
+            samples: _,
+            shade_cycles,
+            raster_cycles,
+            select_cycles,
+            light_runs,
+            light_instructions,
+            light_cycles,
+            imager_cycles,
+            imager_runs,
+            region_cycles,
+            regions,
+            regions_shaded,
+            simulated_seconds,
+            peak_bits,
+            host_seconds,
+            preset: _,
+            clock_hz: _,
+        } = o;
+        for name in shaders_compiled {
             if !self.shaders_compiled.contains(name) {
                 self.shaders_compiled.push(name.clone());
             }
         }
-        for name in &o.functions {
+        for name in functions {
             if !self.functions.contains(name) {
                 self.functions.push(name.clone());
             }
         }
-        self.functions_compiled += o.functions_compiled;
-        self.streams_emitted += o.streams_emitted;
-        self.instructions += o.instructions;
-        self.raster_instructions += o.raster_instructions;
-        self.select_instructions += o.select_instructions;
-        self.shade_instructions += o.shade_instructions;
-        self.imager_instructions += o.imager_instructions;
-        self.shade_runs += o.shade_runs;
-        self.skipped_instructions += o.skipped_instructions;
-        self.skipped_cycles += o.skipped_cycles;
-        self.shade_cycles += o.shade_cycles;
-        self.raster_cycles += o.raster_cycles;
-        self.select_cycles += o.select_cycles;
-        self.light_runs += o.light_runs;
-        self.light_instructions += o.light_instructions;
-        self.light_cycles += o.light_cycles;
-        self.imager_cycles += o.imager_cycles;
-        self.imager_runs += o.imager_runs;
-        self.region_cycles.extend_from_slice(&o.region_cycles);
-        self.regions += o.regions;
-        self.regions_shaded += o.regions_shaded;
-        self.simulated_seconds += o.simulated_seconds;
-        self.peak_bits = self.peak_bits.max(o.peak_bits);
-        self.host_seconds += o.host_seconds;
+        self.functions_compiled += functions_compiled;
+        self.streams_emitted += streams_emitted;
+        self.instructions += instructions;
+        self.raster_instructions += raster_instructions;
+        self.select_instructions += select_instructions;
+        self.shade_instructions += shade_instructions;
+        self.imager_instructions += imager_instructions;
+        self.shade_runs += shade_runs;
+        self.skipped_instructions += skipped_instructions;
+        self.skipped_cycles += skipped_cycles;
+        self.shade_cycles += shade_cycles;
+        self.raster_cycles += raster_cycles;
+        self.select_cycles += select_cycles;
+        self.light_runs += light_runs;
+        self.light_instructions += light_instructions;
+        self.light_cycles += light_cycles;
+        self.imager_cycles += imager_cycles;
+        self.imager_runs += imager_runs;
+        self.region_cycles.extend_from_slice(region_cycles);
+        self.regions += regions;
+        self.regions_shaded += regions_shaded;
+        self.simulated_seconds += simulated_seconds;
+        self.peak_bits = self.peak_bits.max(*peak_bits);
+        self.host_seconds += host_seconds;
     }
 }
 
-/// A rendered frame.
+/// What a render gives: the image (8 and 16 bits per channel), the debug
+/// pixel's `printf` trace, and what it cost.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Frame {
+pub struct RenderOutput {
     pub width: u32,
     pub height: u32,
     /// RGB, 8 bits per channel, row-major from the top-left pixel.
@@ -297,7 +331,7 @@ pub struct Frame {
 #[derive(Clone, Default)]
 pub struct RenderOptions {
     /// The pixel `(x, y)` (from the top-left) whose `printf` output is kept in
-    /// [`Frame::debug_trace`]; `None`: `printf` is silent.
+    /// [`RenderOutput::debug_trace`]; `None`: `printf` is silent.
     pub debug_pixel: Option<(u32, u32)>,
     /// Called as regions finish, with `(regions done, regions in all)`, from the
     /// rendering threads; for a progress bar.
@@ -320,7 +354,7 @@ pub fn render(
     shaders: &Shaders,
     preset: &Preset,
     files: &mut Files,
-) -> Result<Frame, Vec<Diagnostic>> {
+) -> Result<RenderOutput, Vec<Diagnostic>> {
     render_with(scene, shaders, preset, files, &RenderOptions::default())
 }
 
@@ -348,6 +382,41 @@ pub fn render_with(
     preset: &Preset,
     files: &mut Files,
     options: &RenderOptions,
-) -> Result<Frame, Vec<Diagnostic>> {
+) -> Result<RenderOutput, Vec<Diagnostic>> {
     execute(&plan(scene, shaders, preset, files)?, options)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Stats;
+
+    #[test]
+    fn stats_add_up_keep_the_peak_and_merge_the_names() {
+        let mut a = Stats {
+            shaders_compiled: vec!["matte".into()],
+            shade_cycles: 10,
+            peak_bits: 200,
+            region_cycles: vec![10],
+            regions: 1,
+            preset: "pixelflow".into(),
+            ..Stats::default()
+        };
+        let b = Stats {
+            shaders_compiled: vec!["matte".into(), "plastic".into()],
+            shade_cycles: 5,
+            raster_cycles: 7,
+            peak_bits: 100,
+            region_cycles: vec![12],
+            regions: 1,
+            preset: "other".into(),
+            ..Stats::default()
+        };
+        a += &b;
+        assert_eq!(a.shaders_compiled, ["matte", "plastic"]);
+        assert_eq!((a.shade_cycles, a.raster_cycles), (15, 7));
+        assert_eq!(a.peak_bits, 200);
+        assert_eq!(a.region_cycles, [10, 12]);
+        assert_eq!(a.regions, 2);
+        assert_eq!(a.preset, "pixelflow");
+    }
 }

@@ -10,7 +10,7 @@ use std::path::Path;
 
 use common::{fixture, pipeline, reference};
 use pfman_diag::Files;
-use pfman_render::Frame;
+use pfman_render::RenderOutput;
 use pfman_scene::Scene;
 
 fn scene_text(text: &str) -> (Scene, Files) {
@@ -19,7 +19,10 @@ fn scene_text(text: &str) -> (Scene, Files) {
 
 /// The largest channel difference off silhouettes, the pixels compared, and the
 /// worst pixel.
-fn reference_diff(image: &pfman_ref::Image, frame: &Frame) -> (u8, usize, Option<(u32, u32)>) {
+fn reference_diff(
+    image: &pfman_ref::Image,
+    frame: &RenderOutput,
+) -> (u8, usize, Option<(u32, u32)>) {
     let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
     (c.max_diff, c.compared, c.worst)
 }
@@ -326,7 +329,7 @@ fn fixture_against_reference(
     bound: u8,
     min_compared: usize,
     floor: (u8, f64),
-) -> (Frame, pfman_ref::Image) {
+) -> (RenderOutput, pfman_ref::Image) {
     let (scene, mut files) = fixture(file);
     let frame = pipeline(&scene, &mut files);
     let image = reference(&scene);
@@ -414,7 +417,7 @@ fn nested_varying_ifs_with_a_varying_break_match_the_reference() {
 // ---------- varying shader parameters ----------
 
 /// A scene's image against the reference, within `bound` off silhouettes.
-fn reference_case(file: &str, bound: u8, min_compared: usize) -> Frame {
+fn reference_case(file: &str, bound: u8, min_compared: usize) -> RenderOutput {
     fixture_against_reference(file, bound, min_compared, (100, 15.0)).0
 }
 

@@ -4,14 +4,14 @@ mod common;
 
 use common::{fixture, pipeline, pixelflow};
 use pfman_diag::Files;
-use pfman_render::{Frame, Shaders, render};
+use pfman_render::{RenderOutput, Shaders, render};
 use pfman_scene::Scene;
 
 fn scene_text(text: &str) -> (Scene, Files) {
     common::scene_named("test.rib", text)
 }
 
-fn reference_diff(scene: &Scene, frame: &Frame) -> (u8, usize) {
+fn reference_diff(scene: &Scene, frame: &RenderOutput) -> (u8, usize) {
     let image = common::reference(scene);
     let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
     (c.max_diff, c.compared)
@@ -348,7 +348,7 @@ fn a_broken_unused_shader_in_the_library_does_not_stop_the_render() {
 #[test]
 fn renders_running_at_once_give_identical_bytes() {
     let (scene, _) = fixture("demo.rib");
-    let frames: Vec<Frame> = std::thread::scope(|s| {
+    let frames: Vec<RenderOutput> = std::thread::scope(|s| {
         let a = s.spawn(|| pipeline(&scene, &mut Files::new()));
         let b = s.spawn(|| pipeline(&scene, &mut Files::new()));
         vec![a.join().expect("first"), b.join().expect("second")]

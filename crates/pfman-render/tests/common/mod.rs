@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use pfman_diag::Files;
-use pfman_render::{Frame, Shaders, render};
+use pfman_render::{RenderOutput, Shaders, render};
 use pfman_scene::{Scene, parse_scene, parse_scene_file};
 use pfman_sim::Preset;
 
@@ -32,7 +32,7 @@ pub fn scene_named(name: &str, text: &str) -> (Scene, Files) {
 }
 
 /// The pipeline's frame with the shaders the scene can name; panics on errors.
-pub fn pipeline(scene: &Scene, files: &mut Files) -> Frame {
+pub fn pipeline(scene: &Scene, files: &mut Files) -> RenderOutput {
     match render(scene, &Shaders::for_scene(scene), &pixelflow(), files) {
         Ok(f) => f,
         Err(ds) => panic!("render failed: {ds:?}"),
