@@ -47,6 +47,38 @@ fn article(kind: ShadingKind) -> &'static str {
     }
 }
 
+/// E0733: `sref` names a shader of kind `found` (`None`: a plain function)
+/// where one of kind `wanted` is.
+fn wrong_kind(sref: &ShaderRef, found: Option<ShadingKind>, wanted: ShadingKind) -> Diagnostic {
+    Diagnostic::error(
+        codes::WRONG_KIND,
+        format!(
+            "`{}` is {}, not {} {} shader",
+            sref.name,
+            found.map_or("a plain function".to_string(), |k| format!(
+                "{} {} shader",
+                article(k),
+                k.as_str()
+            )),
+            article(wanted),
+            wanted.as_str()
+        ),
+    )
+    .at_with(
+        sref.name_span.clone(),
+        format!(
+            "{} {} shader is wanted here",
+            article(wanted),
+            wanted.as_str()
+        ),
+    )
+    .with_help(format!(
+        "name {} {} shader here",
+        article(wanted),
+        wanted.as_str()
+    ))
+}
+
 /// The names among `candidates` close to `name` (a misspelling: at most one
 /// edit in three, case aside, by Damerau–Levenshtein distance), closest
 /// first, then by name.
@@ -142,6 +174,52 @@ impl<'a> Binder<'a> {
         })
     }
 
+    /// E0730: no shading function `sref` names among the sources: where it
+    /// looked, a close name of the wanted kind (or the shaders of that kind
+    /// there are), and the searched files that do not parse.
+    fn not_found(&self, sref: &ShaderRef, kind: ShadingKind) -> Diagnostic {
+        let mut d = Diagnostic::error(
+            codes::UNKNOWN_SHADER,
+            format!(
+                "no {} shader named `{}`: looked in {}",
+                kind.as_str(),
+                sref.name,
+                if self.shaders.places.is_empty() {
+                    "no files".to_string()
+                } else {
+                    self.shaders.places.join(", ")
+                }
+            ),
+        )
+        .at_with(sref.name_span.clone(), "named here");
+        let search = "put the shader's .pf file in a folder of the scene's shader search path (Option \"searchpath\" \"shader\")";
+        let mut names: Vec<String> = pfman_hir::queries::shading_functions(self.db, self.program)
+            .into_iter()
+            .filter(|(_, k, _)| *k == kind)
+            .map(|(n, _, _)| n)
+            .collect();
+        names.sort();
+        names.dedup();
+        let close = close_names(&sref.name, names.iter().map(String::as_str));
+        d = if close.is_empty() {
+            if !names.is_empty() {
+                d = d.with_note(format!(
+                    "the {} shaders found: {}",
+                    kind.as_str(),
+                    names.join(", ")
+                ));
+            }
+            d.with_help(search)
+        } else {
+            d.with_help(format!("did you mean {}?", one_of(&close)))
+                .with_note(format!("or {search}"))
+        };
+        if let Some(note) = self.unparsable_note() {
+            d = d.with_note(note);
+        }
+        d
+    }
+
     fn unit(
         &mut self,
         sref: &ShaderRef,
@@ -152,47 +230,7 @@ impl<'a> Binder<'a> {
                 pfman_codegen::find_function(self.db, f, &sref.name).map(|i| (f, i))
             });
             let Some((file, index)) = found else {
-                let mut d = Diagnostic::error(
-                    codes::UNKNOWN_SHADER,
-                    format!(
-                        "no {} shader named `{}`: looked in {}",
-                        kind.as_str(),
-                        sref.name,
-                        if self.shaders.places.is_empty() {
-                            "no files".to_string()
-                        } else {
-                            self.shaders.places.join(", ")
-                        }
-                    ),
-                )
-                .at_with(sref.name_span.clone(), "named here");
-                let search = "put the shader's .pf file in a folder of the scene's shader search path (Option \"searchpath\" \"shader\")";
-                let mut names: Vec<String> =
-                    pfman_hir::queries::shading_functions(self.db, self.program)
-                        .into_iter()
-                        .filter(|(_, k, _)| *k == kind)
-                        .map(|(n, _, _)| n)
-                        .collect();
-                names.sort();
-                names.dedup();
-                let close = close_names(&sref.name, names.iter().map(String::as_str));
-                d = if close.is_empty() {
-                    if !names.is_empty() {
-                        d = d.with_note(format!(
-                            "the {} shaders found: {}",
-                            kind.as_str(),
-                            names.join(", ")
-                        ));
-                    }
-                    d.with_help(search)
-                } else {
-                    d.with_help(format!("did you mean {}?", one_of(&close)))
-                        .with_note(format!("or {search}"))
-                };
-                if let Some(note) = self.unparsable_note() {
-                    d = d.with_note(note);
-                }
-                return Err(vec![d]);
+                return Err(vec![self.not_found(sref, kind)]);
             };
             for (&sf, (p, t)) in self.sources.iter().zip(&self.shaders.sources) {
                 if !self.ids.iter().any(|x| x.0 == sf) {
@@ -223,32 +261,7 @@ impl<'a> Binder<'a> {
         }
         let unit = self.units.get(&sref.name).ok_or_else(Vec::new)?;
         if unit.kind != Some(kind) {
-            return Err(vec![
-                Diagnostic::error(
-                    codes::WRONG_KIND,
-                    format!(
-                        "`{}` is {}, not {} {} shader",
-                        sref.name,
-                        unit.kind
-                            .map_or("a plain function".to_string(), |k| format!(
-                                "{} {} shader",
-                                article(k),
-                                k.as_str()
-                            )),
-                        article(kind),
-                        kind.as_str()
-                    ),
-                )
-                .at_with(
-                    sref.name_span.clone(),
-                    format!("{} {} shader is wanted here", article(kind), kind.as_str()),
-                )
-                .with_help(format!(
-                    "name {} {} shader here",
-                    article(kind),
-                    kind.as_str()
-                )),
-            ]);
+            return Err(vec![wrong_kind(sref, unit.kind, kind)]);
         }
         Ok(unit)
     }
