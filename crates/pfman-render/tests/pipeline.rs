@@ -4,14 +4,14 @@ mod common;
 
 use common::{fixture, pipeline, pixelflow};
 use pfman_diag::Files;
-use pfman_render::{Frame, Shaders, render};
+use pfman_render::{RenderOutput, Shaders, render};
 use pfman_scene::Scene;
 
 fn scene_text(text: &str) -> (Scene, Files) {
     common::scene_named("test.rib", text)
 }
 
-fn reference_diff(scene: &Scene, frame: &Frame) -> (u8, usize) {
+fn reference_diff(scene: &Scene, frame: &RenderOutput) -> (u8, usize) {
     let image = common::reference(scene);
     let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
     (c.max_diff, c.compared)
@@ -108,6 +108,37 @@ fn an_undeclared_parameter_lists_the_declared_ones() {
     let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
     assert_eq!(ds[0].code, "E0731");
     assert!(ds[0].message.contains("Ka, Kd"), "{}", ds[0].message);
+}
+
+#[test]
+fn an_unknown_shader_suggests_a_close_name_or_lists_the_shaders() {
+    let (scene, mut files) = scene_text(
+        "Format 8 8 1\nWorldBegin\n  Surface \"platsic\"\n  Sphere 1 -1 1 360\nWorldEnd\n",
+    );
+    let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
+    assert_eq!(ds[0].code, "E0730");
+    assert_eq!(ds[0].help.as_deref(), Some("did you mean `plastic`?"));
+    // nothing close: the surface shaders there are (lights are not offered)
+    let (scene, mut files) = scene_text(
+        "Format 8 8 1\nWorldBegin\n  Surface \"nosuch\"\n  Sphere 1 -1 1 360\nWorldEnd\n",
+    );
+    let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
+    let notes = ds[0].notes.join(" ");
+    assert!(
+        notes.contains("the surface shaders found: constant, matte, metal, plastic"),
+        "{notes}"
+    );
+    assert!(!notes.contains("pointlight"), "{notes}");
+}
+
+#[test]
+fn a_misspelled_parameter_suggests_the_declared_one() {
+    let (scene, mut files) = scene_text(
+        "Format 8 8 1\nWorldBegin\n  Surface \"matte\" \"Kdd\" [1]\n  Sphere 1 -1 1 360\nWorldEnd\n",
+    );
+    let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
+    assert_eq!(ds[0].code, "E0731");
+    assert_eq!(ds[0].help.as_deref(), Some("did you mean `Kd`?"));
 }
 
 #[test]
@@ -321,7 +352,7 @@ fn a_broken_unused_shader_in_the_library_does_not_stop_the_render() {
 #[test]
 fn renders_running_at_once_give_identical_bytes() {
     let (scene, _) = fixture("demo.rib");
-    let frames: Vec<Frame> = std::thread::scope(|s| {
+    let frames: Vec<RenderOutput> = std::thread::scope(|s| {
         let a = s.spawn(|| pipeline(&scene, &mut Files::new()));
         let b = s.spawn(|| pipeline(&scene, &mut Files::new()));
         vec![a.join().expect("first"), b.join().expect("second")]
