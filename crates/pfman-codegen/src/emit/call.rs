@@ -10,7 +10,7 @@ use pfman_hir::ty::Qual;
 use pfman_sim::{Field, Instr};
 
 use super::stmt::varying_return;
-use super::{CallFrame, EmitResult, Emitter, Flow, flatten_const, hir_base};
+use super::{CallFrame, EmitResult, Emitter, Flow, hir_base};
 use crate::value::{Base, Elem, Value, base_of, imm, quantize};
 use crate::{CompiledUnit, E_BINDING, E_RUNAWAY, FnKey, FuncData, UniformArgs};
 
@@ -291,8 +291,7 @@ impl<'u> Emitter<'u> {
                     .collect(),
             }
         } else if let Some(Some(cv)) = fd.defaults.get(pi) {
-            let mut el = Vec::new();
-            flatten_const(cv, &mut el);
+            let el = cv.flatten();
             Value {
                 base: pb,
                 dims: ps.ty.dims.clone(),

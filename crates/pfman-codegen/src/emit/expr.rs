@@ -7,7 +7,7 @@ use pfman_hir::ty::Qual;
 use pfman_sim::{BinOp, CmpOp, Instr, Operand, ShiftOp};
 
 use super::einstein::uses_einstein;
-use super::{EmitResult, Emitter, flatten_const, hir_base};
+use super::{EmitResult, Emitter, hir_base};
 use crate::E_BINDING;
 use crate::value::{Base, Elem, Value, operand, quantize};
 
@@ -77,8 +77,7 @@ impl<'u> Emitter<'u> {
             return Err(self.unsupported(&format!("`{name}`"), Some(e)));
         };
         let (b, dims, _) = ty.unwrap_or((Base::Float, vec![], Qual::Uniform));
-        let mut elems = Vec::new();
-        flatten_const(&cv, &mut elems);
+        let elems = cv.flatten();
         Ok(Value {
             base: b,
             dims,

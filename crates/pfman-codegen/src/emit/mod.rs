@@ -28,7 +28,6 @@
 use std::collections::{BTreeMap, HashMap};
 
 use pfman_hir::checks::FileDiagnostic;
-use pfman_hir::consteval::ConstVal;
 use pfman_hir::hir::{ExprId, StmtId};
 use pfman_hir::ty::Qual;
 use pfman_sim::{CmpOp, CvtMode, Field, Instr, Operand, Region, RunOptions, Stream};
@@ -230,19 +229,6 @@ pub(super) fn hir_base(
 ) -> Option<(Base, Vec<u32>, Qual)> {
     let (ty, q) = inf.expr_type(e)?;
     Some((base_of(ty.base)?, ty.dims.clone(), *q))
-}
-
-/// A constant's elements in order, as host numbers.
-pub(crate) fn flatten_const(c: &ConstVal, out: &mut Vec<f64>) {
-    match c {
-        ConstVal::Array(items) => {
-            for i in items {
-                flatten_const(i, out);
-            }
-        }
-        ConstVal::Exact(d) => out.push(d.to_f64()),
-        ConstVal::Float(b) => out.push(f64::from(f32::from_bits(*b))),
-    }
 }
 
 impl<'u> Emitter<'u> {
