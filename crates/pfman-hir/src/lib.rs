@@ -5,7 +5,9 @@
 //! shading rules, and the semantic diagnostics (codes E01xx–E05xx, W01xx–W05xx), with the linear algebra
 //! of arrays: matrix inverse, cross and wedge products, Einstein summation, the
 //! color-product lint and fixed-point range analysis.
-//! The language server and the command line ask the same queries.
+//! The language server and the command line ask the same queries; the editor
+//! features over them (hover, navigation, completion, and the one diagnostics
+//! entry point both use) live in `pfman-ide`.
 //!
 //! # Entry points
 //! - [`Database`] (implements [`Db`]): `Database::new()`, or
@@ -31,12 +33,6 @@
 //!   `(SourceFile, item index)` for bodies; `param_defaults` (folded defaults) and
 //!   `shading_functions` (what a scene can bind); [`checks::file_diagnostics`] for
 //!   one file alone.
-//! - [`ide`]: `item_at`, `expr_at`, `definition_at`, `definition_range`,
-//!   `visible_names` (for completion),
-//!   `hover_at` (signatures of the chosen overload, inferred qualifiers, doc
-//!   comments, shapes such as `float[3][3]`, and on an operator what it computes;
-//!   the prelude's functions resolve into the prelude's file), `operator_at`
-//!   (what a `*`, `/`, `^` computes: contraction, inverse, cross, wedge, xor).
 //! - [`DIAGNOSTIC_CODES`]: every code this crate can emit (each documented in
 //!   `docs/diagnostics.md`, checked by `tests/diagnostics_doc.rs`).
 //!
@@ -64,7 +60,6 @@ pub mod diag;
 pub mod einstein;
 pub mod env;
 pub mod hir;
-pub mod ide;
 pub mod infer;
 pub mod intrinsics;
 pub mod item_tree;

@@ -4,9 +4,8 @@
 
 use pfman_hir::consteval::ConstVal;
 use pfman_hir::hir::{Expr, ExprId};
-use pfman_hir::ide::{hover_at, operator_at};
 use pfman_hir::infer::OpInfo;
-use pfman_hir::queries::{body, infer};
+use pfman_hir::queries::{ast_id_map, body, body_source_map, infer};
 use pfman_hir::ty::{Base, Ty};
 use pfman_hir::{Database, Program, SourceFile, check};
 use pfman_syntax::TextSize;
@@ -231,8 +230,10 @@ fn the_color_lint_carries_the_einstein_rewrite_as_a_fix() {
     );
 }
 
+/// What the operator expressions say they compute (`OpInfo::describe`, which
+/// the editor's hover shows; pfman-ide's tests check the hover itself).
 #[test]
-fn hover_on_operators_says_what_they_compute() {
+fn operators_describe_what_they_compute() {
     let text = "float[3] f(float m[3][3], float w[4][4], float u[3], float v[3], float p[2]) {\n\
          float a[3] = m * u;\n\
          float b[4][4] = 1 / w;\n\
@@ -240,9 +241,13 @@ fn hover_on_operators_says_what_they_compute() {
          float d[2][2] = p ^ p;\n\
          return a + c + b[0][0] * d[0][1] * u;\n}\n";
     let (db, f) = one(text);
+    // the innermost expression at the operator, and what it computes
     let at = |needle: &str, k: usize| {
         let off = text.find(needle).unwrap() + k;
-        operator_at(&db, f, TextSize::from(off as u32)).map(|x| x.0)
+        let start = ast_id_map(&db, f).items[0].node.start();
+        let rel = TextSize::from(off as u32) - start;
+        let e = body_source_map(&db, f, 0).expr_at(rel)?;
+        infer(&db, f, 0).op_info(e).map(OpInfo::describe)
     };
     assert_eq!(
         at("m * u", 2).as_deref(),
@@ -254,12 +259,7 @@ fn hover_on_operators_says_what_they_compute() {
         at("p ^ p", 2).as_deref(),
         Some("wedge product of 2-vectors → float[2][2]")
     );
-    // hover shows the shape, then what the operator computes
-    let off = text.find("1 / w").unwrap() + 2;
-    let (h, _) = hover_at(&db, f, TextSize::from(off as u32)).unwrap();
-    assert_eq!(h, "uniform float[4][4]\n\ninverse of float[4][4]");
-    // on a name: the shape
-    let off = text.find("m * u").unwrap();
-    let (h, _) = hover_at(&db, f, TextSize::from(off as u32)).unwrap();
-    assert!(h.contains("float[3][3] m"), "{h}");
+    // on a name, and on a scalar product: no operator description
+    assert_eq!(at("m * u", 0), None);
+    assert_eq!(at("* d[0][1]", 0), None);
 }

@@ -1,4 +1,6 @@
-//! Hover: what the thing under the cursor is, in Markdown.
+//! Hover: what the thing under the cursor is, in Markdown: a name's type, the
+//! chosen overload of a call, a constant's value, and on a linear-algebra
+//! operator (`*`, `/`, `^`) what it computes.
 
 use pfman_hir::consteval::ConstVal;
 use pfman_hir::env::Callee;
@@ -78,16 +80,23 @@ pub fn hover(
             return Some(HoverResult { range, markdown });
         }
     }
-    // any other expression: its type
+    // any other expression: its type, and on a linear-algebra operator what it
+    // computes (`contraction over 3 → float[3]`, `inverse of float[4][4]`, the
+    // cross and wedge products, xor)
     let f = fn_at(db, file, offset)?;
-    let e = f.map.expr_at(offset - f.start)?;
+    let e = f.map.expr_at(offset.checked_sub(f.start)?)?;
     let (ty, qual) = f.infer.expr_type(e)?;
     if ty.is_error() {
         return None;
     }
+    let mut markdown = typed(ty, *qual, None);
+    if let Some(op) = f.infer.op_info(e) {
+        markdown.push_str("\n\n");
+        markdown.push_str(&op.describe());
+    }
     Some(HoverResult {
         range: f.expr_range(e)?,
-        markdown: typed(ty, *qual, None),
+        markdown,
     })
 }
 

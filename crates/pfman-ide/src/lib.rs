@@ -6,7 +6,9 @@
 //! Entry points (each a function of the database, the [`Program`] the file is
 //! checked in, the file and an offset):
 //! - [`hover::hover`]: the type with uniform/varying and the fixed format spelled
-//!   out, the chosen overload of a call, the doc of built-ins.
+//!   out, the chosen overload of a call, the doc of built-ins, and on a
+//!   linear-algebra operator what it computes (`contraction over 3 → float[3]`,
+//!   `inverse of float[4][4]`, cross and wedge products, xor).
 //! - [`nav::goto_definition`], [`nav::goto_declaration`], [`nav::references`],
 //!   [`nav::highlight`], [`nav::rename`].
 //! - [`completion::completions`], [`signature::signature_help`].

@@ -118,6 +118,54 @@ fn hover_ambiguous_call_lists_candidates() {
     assert_snapshot!(hover_at(src));
 }
 
+const LINALG: &str = "float[3] f(float m[3][3], float w[4][4], float u[3], float v[3], float p[2], fixed<8, 0> i, fixed<8, 0> j) {
+    float a[3] = m * u;
+    float b[4][4] = 1 / w;
+    float c[3] = u ^ v;
+    float d[2][2] = p ^ p;
+    fixed<8, 0> k = i ^ j;
+    return a + c + b[0][0] * d[0][1] * u * k;
+}
+";
+
+#[test]
+fn hover_on_operators_says_what_they_compute() {
+    assert_eq!(
+        hover_at(&with_cursor(LINALG, "* u;", 0)),
+        "main.pf:2:18 `m * u`\n```pf\nuniform float[3]\n```\n\ncontraction over 3 → float[3]"
+    );
+    assert_eq!(
+        hover_at(&with_cursor(LINALG, "/ w", 0)),
+        "main.pf:3:21 `1 / w`\n```pf\nuniform float[4][4]\n```\n\ninverse of float[4][4]"
+    );
+    assert_eq!(
+        hover_at(&with_cursor(LINALG, "^ v", 0)),
+        "main.pf:4:18 `u ^ v`\n```pf\nuniform float[3]\n```\n\ncross product → float[3]"
+    );
+    assert_eq!(
+        hover_at(&with_cursor(LINALG, "^ p", 0)),
+        "main.pf:5:21 `p ^ p`\n```pf\nuniform float[2][2]\n```\n\nwedge product of 2-vectors → float[2][2]"
+    );
+    let xor = hover_at(&with_cursor(LINALG, "^ j", 0));
+    assert!(xor.starts_with("main.pf:6:21 `i ^ j`"), "{xor}");
+    assert!(xor.ends_with("\n\nbitwise xor → fixed<8, 0>"), "{xor}");
+    // an operand is a name: its own hover, not the operator's
+    let m = hover_at(&with_cursor(LINALG, "m * u", 0));
+    assert!(m.contains("float[3][3] m"), "{m}");
+    assert!(!m.contains("contraction"), "{m}");
+    // a scalar product is no linear-algebra operator: the type alone
+    let scalar = hover_at(&with_cursor(LINALG, "* d[0][1]", 0));
+    assert!(!scalar.contains("\n\n"), "{scalar}");
+}
+
+#[test]
+fn hover_on_a_folded_inverse_says_so() {
+    let src = "float f(float v[2]) {\n    float r[2] = v / {{2, 0}, {0, 4}};\n    return r[0];\n}\n";
+    let h = hover_at(&with_cursor(src, "/ {", 0));
+    assert!(h.contains("contraction with the inverse of"), "{h}");
+    assert!(h.ends_with("(inverse folded at compile time)"), "{h}");
+}
+
 #[test]
 fn goto_definition_follows_the_chosen_overload() {
     let f = fixture(&with_cursor(SHADER, "gain(px_rc_s", 1));

@@ -601,3 +601,27 @@ fn pixel_memory_is_checked_for_the_preset_the_client_names() {
     assert_eq!(codes(&pull(&mut lsp, uri)), Vec::<String>::new());
     assert!(lsp.shutdown().success());
 }
+
+/// Hover on a linear-algebra operator says what it computes.
+#[test]
+fn hover_on_an_operator_says_what_it_computes() {
+    let uri = "file:///virtual/linalg.pf";
+    let text = "float[3] f(float m[3][3], float w[4][4], float u[3]) {\n    float a[3] = m * u;\n    float b[4][4] = 1 / w;\n    return a + b[0][0] * u;\n}\n";
+    let mut lsp = Lsp::spawn();
+    lsp.initialize(pull_utf8(), None);
+    lsp.open(uri, text);
+    let hover = |lsp: &mut Lsp, needle: &str| -> String {
+        let h = lsp.request(
+            "textDocument/hover",
+            at(uri, pos_of(text, needle, 0, false)),
+        );
+        h["contents"]["value"].as_str().unwrap_or_default().to_string()
+    };
+    let md = hover(&mut lsp, "* u;");
+    assert!(md.contains("contraction over 3 → float[3]"), "{md}");
+    let md = hover(&mut lsp, "/ w");
+    assert!(md.contains("float[4][4]"), "the type: {md}");
+    assert!(md.contains("inverse of float[4][4]"), "{md}");
+    assert!(lsp.shutdown().success());
+}
+
