@@ -7,11 +7,13 @@
 //! 1 when the shaders have errors, 2 when the command could not do its job (bad
 //! usage, a missing, unreadable or non-UTF-8 file, a folder with no `.pf` files).
 //!
-//! The diagnostics are the parser's (E00xx) and the semantic model's (E01xx–E04xx
-//! and their warnings), from `pfman-hir`, in [`diagnose`], which sees all the files
-//! at once. A path ending in `.rib` is a
-//! scene: it is read by `pfman-scene`, which reports its E07xx diagnostics (E0700
-//! when it cannot be read).
+//! The diagnostics come from `pfman_ide::diagnostics`, the entry point the
+//! language server calls too, so both report the same: for each shader, the
+//! parser's (E00xx) and the semantic model's (E01xx–E04xx and their warnings),
+//! the shaders checked together as one program, then whether its shading
+//! functions fit the preset's pixel memory (E0601); for a path ending in `.rib`,
+//! the scene's (E07xx, E0700 when it cannot be read) and its binding to the
+//! shaders it names.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -44,14 +46,16 @@ pub struct CheckArgs {
 
 pub fn main(args: CheckArgs) -> ExitCode {
     let mut reporter = Reporter::new(args.message_format, args.color);
-    let preset = match pfman_cli::machine(&args.preset, &args.overrides) {
-        Ok(p) => p,
-        Err(d) => {
-            reporter.emit(&Files::new(), &d);
-            return ExitCode::from(2);
-        }
+    // a machine that does not exist is a usage error, before anything is read
+    if let Err(d) = pfman_cli::machine(&args.preset, &args.overrides) {
+        reporter.emit(&Files::new(), &d);
+        return ExitCode::from(2);
+    }
+    let config = pfman_ide::Config {
+        preset: args.preset,
+        overrides: args.overrides,
     };
-    let outcome = check_paths(&args.paths, &preset);
+    let outcome = check_paths(&args.paths, &config);
     for d in &outcome.diagnostics {
         reporter.emit(&outcome.files, d);
     }
@@ -71,8 +75,8 @@ pub struct Outcome {
 }
 
 /// Collects the `.pf` files under `paths`, reads and checks them together; reads
-/// and checks each `.rib` scene named in `paths`.
-pub fn check_paths(paths: &[PathBuf], preset: &pfman_sim::Preset) -> Outcome {
+/// and checks each `.rib` scene named in `paths` or found in its folders.
+pub fn check_paths(paths: &[PathBuf], config: &pfman_ide::Config) -> Outcome {
     let (mut scenes, named): (Vec<PathBuf>, Vec<PathBuf>) = paths
         .iter()
         .cloned()
@@ -98,34 +102,47 @@ pub fn check_paths(paths: &[PathBuf], preset: &pfman_sim::Preset) -> Outcome {
     } else {
         files::collect(&shaders, SHADERS)
     };
-    let mut store = Files::new();
+    let db = pfman_ide::Database::new();
+    let mut registry = pfman_ide::FileRegistry::new();
     let mut diagnostics = collected.diagnostics;
+    // the scenes first (their files take the first ids), each on its own
+    let no_shaders = pfman_ide::Program::new(&db, Vec::new());
     let mut scenes_read = 0;
     for path in &scenes {
-        // the scene's syntax, then its binding to the shaders it can name
-        let found = match pfman_scene::parse_scene_file(path, &mut store) {
-            Ok(scene) => {
-                let shaders = pfman_render::Shaders::for_scene(&scene);
-                pfman_render::check_scene(&scene, &shaders, preset, &mut store)
+        match pfman_scene::read_scene_file(path, registry.files_mut()) {
+            Ok(id) => {
+                let file = source_file(&db, &mut registry, id);
+                scenes_read += 1;
+                diagnostics.extend(pfman_ide::diagnostics(
+                    &db,
+                    no_shaders,
+                    file,
+                    config,
+                    &mut registry,
+                ));
             }
-            Err(ds) => ds,
-        };
-        if !found
-            .iter()
-            .any(|d| d.code == pfman_scene::codes::CANNOT_READ)
-        {
-            scenes_read += 1;
-        }
-        diagnostics.extend(found);
-    }
-    let mut read = Vec::new();
-    for path in &collected.files {
-        match files::read_source(&mut store, path) {
-            Ok(id) => read.push(id),
             Err(d) => diagnostics.push(*d),
         }
     }
-    diagnostics.extend(diagnose(&store, &read, preset));
+    // then the shaders, checked together as one program
+    let mut read = Vec::new();
+    for path in &collected.files {
+        match files::read_source(registry.files_mut(), path) {
+            Ok(id) => read.push(source_file(&db, &mut registry, id)),
+            Err(d) => diagnostics.push(*d),
+        }
+    }
+    let program = pfman_ide::Program::new(&db, read.clone());
+    for &file in &read {
+        diagnostics.extend(pfman_ide::diagnostics(
+            &db,
+            program,
+            file,
+            config,
+            &mut registry,
+        ));
+    }
+    let store = registry.into_files();
     // File ids follow the sorted path order, so this sorts by file, then position;
     // the sort is stable, so diagnostics at one place keep the order they were
     // found in (a lexer error before the parser error it causes).
@@ -137,14 +154,17 @@ pub fn check_paths(paths: &[PathBuf], preset: &pfman_sim::Preset) -> Outcome {
     }
 }
 
-/// The diagnostics of a set of files checked together as one program (prototypes
-/// resolve across them): the syntax and semantic diagnostics of `pfman-hir`, then
-/// whether each shading function fits `preset`'s pixel memory (`pfman-codegen`,
-/// E0601; functions with semantic errors are not compiled).
-pub fn diagnose(files: &Files, ids: &[FileId], preset: &pfman_sim::Preset) -> Vec<Diagnostic> {
-    pfman_hir::diagnose_files_with(files, ids, |db, program| {
-        pfman_codegen::check_memory(db, program, preset)
-    })
+/// The database file for the text `id` of the registry's store.
+fn source_file(
+    db: &pfman_ide::Database,
+    registry: &mut pfman_ide::FileRegistry,
+    id: FileId,
+) -> pfman_ide::SourceFile {
+    let name = registry.files().name(id).unwrap_or_default().to_string();
+    let text = registry.files().text(id).unwrap_or_default().to_string();
+    let file = pfman_ide::SourceFile::new(db, name, text);
+    registry.bind(file, id);
+    file
 }
 
 #[cfg(test)]
@@ -171,7 +191,7 @@ mod tests {
 
     #[test]
     fn the_standard_shaders_check_clean() {
-        let out = check_paths(&[shaders()], &pfman_sim::Preset::pixelflow());
+        let out = check_paths(&[shaders()], &pfman_ide::Config::default());
         assert_eq!(out.checked, 8);
         assert!(out.diagnostics.is_empty(), "{:#?}", out.diagnostics);
     }
@@ -187,7 +207,7 @@ mod tests {
         fs::write(dir.join("a.pf"), "float f() { z = 3 }\n").unwrap();
         let out = check_paths(
             &[dir.join("b.pf"), dir.clone(), dir.join("missing.pf")],
-            &pfman_sim::Preset::pixelflow(),
+            &pfman_ide::Config::default(),
         );
         assert_eq!(out.checked, 2);
         let places: Vec<(Option<String>, usize)> = out

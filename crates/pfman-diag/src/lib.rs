@@ -340,7 +340,8 @@ fn position_json(p: Position) -> Value {
 }
 
 /// One diagnostic as a JSON object:
-/// `{"file", "severity", "code", "message", "start", "end", "labels", "notes", "help"}`.
+/// `{"file", "severity", "code", "message", "label", "start", "end", "labels", "notes", "help"}`
+/// (`label`: what the primary span's caret says, often empty).
 /// `file`, `start` and `end` are `null` for a diagnostic with no place.
 pub fn to_json(files: &Files, d: &Diagnostic) -> Value {
     let (file, start, end) = match &d.primary {
@@ -372,6 +373,7 @@ pub fn to_json(files: &Files, d: &Diagnostic) -> Value {
         "severity": d.severity.as_str(),
         "code": d.code,
         "message": d.message,
+        "label": d.primary_label,
         "start": start,
         "end": end,
         "labels": labels,

@@ -21,8 +21,9 @@
 //!   order. [`FileDiagnostic`] holds byte ranges; its `to_diagnostic(db, &file_id)`
 //!   makes a [`pfman_diag::Diagnostic`], given how the caller numbered the files in
 //!   its `pfman_diag::Files` (labels in unregistered files, such as the prelude,
-//!   become notes). This is what `pfman check` calls; [`diagnose_files`]`(files,
-//!   ids)` does it all in one call over a `pfman_diag::Files` store.
+//!   become notes). `pfman_ide::diagnostics` (what `pfman check` and the language
+//!   server call) builds on it; [`diagnose_files`]`(files, ids)` does it all in
+//!   one call over a `pfman_diag::Files` store.
 //! - Queries for the IDE ([`queries`]): `parse`, `item_tree`, `ast_id_map`,
 //!   `file_env` (typedefs, constants, overload sets), `body`, `body_source_map`,
 //!   `infer` (types and qualifiers per expression and local, which locals were

@@ -1,49 +1,223 @@
-//! The checker's diagnostics of one file of a program.
+//! The one diagnostics entry point, [`diagnostics`]: what is wrong with a file,
+//! for `pfman check` and the language server alike.
+//!
+//! - A shader (any file of the program): the parser's and the semantic model's
+//!   diagnostics (pfman-hir, checked with the rest of the program, so prototypes
+//!   and definitions in other files count), then, once the file has no errors,
+//!   whether each of its shading functions fits the machine's pixel memory
+//!   (pfman-codegen, E0601).
+//! - A scene (a file whose path ends in `.rib`, kept out of the program): its
+//!   syntax (pfman-scene, E07xx), then its binding to the shaders it names, each
+//!   compiled and emitted for the machine (`pfman_render::check_scene`; the
+//!   shaders come from the scene's shader folders on disk and the standard ones).
+//!
+//! Everything comes back as [`pfman_diag::Diagnostic`], with spans in a
+//! [`FileRegistry`] that gives every file of the database an id the first time a
+//! diagnostic points into it (the prelude gets none: labels there become notes).
+//! hir's compact [`FileDiagnostic`] stays the form its salsa queries return.
 
-use pfman_diag::Severity;
+use std::collections::HashMap;
+use std::path::Path;
+
+use pfman_diag::{Diagnostic, FileId, Files};
 use pfman_hir::FileDiagnostic;
+use pfman_sim::Preset;
 
-use crate::{Db, Program, SourceFile, TextRange};
+use crate::{Db, Program, SourceFile};
 
-/// A diagnostic of one file: byte ranges, labels in any file.
+/// How to check: the machine the shaders must fit.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct IdeDiagnostic {
-    pub code: String,
-    pub severity: Severity,
-    /// The message, with the help line appended.
-    pub message: String,
-    pub range: TextRange,
-    /// Secondary labels: where and what.
-    pub related: Vec<(SourceFile, TextRange, String)>,
+pub struct Config {
+    /// The machine preset's name (`pixelflow`, `pxpl5`: [`Preset::NAMES`]).
+    pub preset: String,
+    /// Overrides of the preset's figures, `KEY=VALUE` as `--set` takes them,
+    /// applied in order.
+    pub overrides: Vec<String>,
 }
 
-/// A semantic model (or code generator) diagnostic in the editor's form.
-pub fn convert(d: &FileDiagnostic) -> IdeDiagnostic {
-    let mut message = d.message.clone();
-    if !d.label.is_empty() && d.label != d.message {
-        message.push_str(&format!(" ({})", d.label));
-    }
-    for n in &d.notes {
-        message.push_str(&format!("\nnote: {n}"));
-    }
-    if let Some(h) = &d.help {
-        message.push_str(&format!("\nhelp: {h}"));
-    }
-    IdeDiagnostic {
-        code: d.code.clone(),
-        severity: d.severity,
-        message,
-        range: d.range,
-        related: d.labels.clone(),
+impl Default for Config {
+    fn default() -> Config {
+        Config {
+            preset: "pixelflow".into(),
+            overrides: Vec::new(),
+        }
     }
 }
 
-/// The diagnostics of `file`, checked with the rest of `program` (prototypes and
-/// definitions in other files count).
-pub fn file_diagnostics(db: &dyn Db, program: Program, file: SourceFile) -> Vec<IdeDiagnostic> {
-    pfman_hir::check(db, program)
+impl Config {
+    /// The machine this configuration describes, and a message for each part of
+    /// it that could not be applied: an unknown preset falls back to
+    /// `pixelflow`, an override that does not apply is skipped. (The command
+    /// line refuses such a configuration before it checks anything; the
+    /// language server warns and goes on.)
+    pub fn machine(&self) -> (Preset, Vec<String>) {
+        let mut problems = Vec::new();
+        let mut preset = Preset::by_name(&self.preset).unwrap_or_else(|| {
+            problems.push(format!(
+                "no machine preset named `{}` (known: {}); checking pixel memory for pixelflow",
+                self.preset,
+                Preset::NAMES.join(", ")
+            ));
+            Preset::pixelflow()
+        });
+        for o in &self.overrides {
+            if let Err(m) = preset.apply_override(o) {
+                problems.push(format!("`{o}`: {m}"));
+            }
+        }
+        (preset, problems)
+    }
+}
+
+/// The texts diagnostics point into (a [`pfman_diag::Files`] store), and the id
+/// each [`SourceFile`] has there.
+#[derive(Default)]
+pub struct FileRegistry {
+    files: Files,
+    ids: HashMap<SourceFile, FileId>,
+}
+
+impl FileRegistry {
+    pub fn new() -> FileRegistry {
+        FileRegistry::default()
+    }
+
+    /// A registry over a store that already holds some texts (the command line
+    /// reads files into it); [`FileRegistry::bind`] says which file is which.
+    pub fn with_files(files: Files) -> FileRegistry {
+        FileRegistry {
+            files,
+            ids: HashMap::new(),
+        }
+    }
+
+    /// Records that `file` is `id` of the store (its text is already there).
+    pub fn bind(&mut self, file: SourceFile, id: FileId) {
+        self.ids.insert(file, id);
+    }
+
+    /// The id of `file`, adding it (under its path, with its text) the first
+    /// time; `None` for the prelude, which diagnostics mention in notes.
+    pub fn register(&mut self, db: &dyn Db, file: SourceFile) -> Option<FileId> {
+        if db.prelude() == Some(file) {
+            return None;
+        }
+        if let Some(id) = self.ids.get(&file) {
+            return Some(*id);
+        }
+        let id = self.files.add(file.path(db).clone(), file.text(db).clone());
+        self.ids.insert(file, id);
+        Some(id)
+    }
+
+    /// The id of `file`, if it has one.
+    pub fn id(&self, file: SourceFile) -> Option<FileId> {
+        self.ids.get(&file).copied()
+    }
+
+    /// The database file that `id` is, if it is one (a scene's shaders are read
+    /// from disk into the store and are none).
+    pub fn source(&self, id: FileId) -> Option<SourceFile> {
+        self.ids.iter().find(|(_, i)| **i == id).map(|(f, _)| *f)
+    }
+
+    pub fn files(&self) -> &Files {
+        &self.files
+    }
+
+    pub fn files_mut(&mut self) -> &mut Files {
+        &mut self.files
+    }
+
+    pub fn into_files(self) -> Files {
+        self.files
+    }
+
+    /// `d` as a [`pfman_diag::Diagnostic`], registering the files it points into.
+    pub fn convert(&mut self, db: &dyn Db, d: &FileDiagnostic) -> Diagnostic {
+        self.register(db, d.file);
+        for (f, _, _) in &d.labels {
+            self.register(db, *f);
+        }
+        d.to_diagnostic(db, &|f| self.id(f))
+    }
+}
+
+/// Whether `file` is a scene (its path ends in `.rib`, in any case).
+pub fn is_scene(db: &dyn Db, file: SourceFile) -> bool {
+    Path::new(file.path(db))
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("rib"))
+}
+
+/// The diagnostics of `file`: a shader checked as part of `program`, or a
+/// scene (see the module's documentation), sorted by position (diagnostics at
+/// one place in the order they were found). Spans are in `files`.
+pub fn diagnostics(
+    db: &dyn Db,
+    program: Program,
+    file: SourceFile,
+    config: &Config,
+    files: &mut FileRegistry,
+) -> Vec<Diagnostic> {
+    let (machine, _) = config.machine();
+    let mut out = if is_scene(db, file) {
+        scene_diagnostics(db, file, &machine, files)
+    } else {
+        shader_diagnostics(db, program, file, &machine, files)
+    };
+    let id = files.id(file);
+    out.sort_by_key(|d| {
+        d.primary
+            .as_ref()
+            .map(|s| (Some(s.file) != id, s.file, s.range.start))
+    });
+    out
+}
+
+fn shader_diagnostics(
+    db: &dyn Db,
+    program: Program,
+    file: SourceFile,
+    machine: &Preset,
+    files: &mut FileRegistry,
+) -> Vec<Diagnostic> {
+    let mut found: Vec<FileDiagnostic> = pfman_hir::check(db, program)
         .into_iter()
         .filter(|(f, _)| *f == file)
-        .flat_map(|(_, ds)| ds.into_iter().map(|d| convert(&d)).collect::<Vec<_>>())
-        .collect()
+        .flat_map(|(_, ds)| ds)
+        .collect();
+    // whether the file's shaders fit the machine's pixel memory, once the file
+    // checks (while it has errors, those are what matter)
+    if !found
+        .iter()
+        .any(|d| d.severity == pfman_diag::Severity::Error)
+    {
+        found.extend(pfman_codegen::memory_diagnostics(
+            db, program, file, machine,
+        ));
+    }
+    found.iter().map(|d| files.convert(db, d)).collect()
+}
+
+fn scene_diagnostics(
+    db: &dyn Db,
+    file: SourceFile,
+    machine: &Preset,
+    files: &mut FileRegistry,
+) -> Vec<Diagnostic> {
+    let Some(id) = files.register(db, file) else {
+        return Vec::new();
+    };
+    let text = files.files().text(id).unwrap_or_default().to_string();
+    match pfman_scene::parse_scene(id, &text) {
+        Ok(mut scene) => {
+            let path = Path::new(file.path(db));
+            let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+            scene.base_dir = Some(dir.unwrap_or(Path::new(".")).to_path_buf());
+            let shaders = pfman_render::Shaders::for_scene(&scene);
+            pfman_render::check_scene(&scene, &shaders, machine, files.files_mut())
+        }
+        Err(ds) => ds,
+    }
 }

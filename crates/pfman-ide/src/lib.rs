@@ -1,5 +1,6 @@
-//! `pfman-ide`: the editor features of pfman as plain functions over the semantic
-//! model ([`pfman_hir::Database`]). Positions are byte offsets ([`TextSize`]) and
+//! `pfman-ide` owns the analysis the editor and the command line share: what is
+//! wrong with a file or a scene, and what is under the cursor, as plain functions
+//! over the semantic model ([`pfman_hir::Database`]). Positions are byte offsets ([`TextSize`]) and
 //! byte ranges ([`TextRange`]) in a [`SourceFile`]'s text; no LSP type appears here
 //! (the protocol layer, `pfman-lsp`, converts).
 //!
@@ -15,7 +16,10 @@
 //! - [`symbols`]: document and workspace symbols, folding and selection ranges.
 //! - [`tokens`]: semantic tokens (uniform/varying modifiers) and inlay hints.
 //! - [`actions::code_actions`]: fixes that are certain.
-//! - [`diagnostics::file_diagnostics`]: the checker's diagnostics of one file.
+//! - [`diagnostics()`]`(db, program, file, &Config, &mut FileRegistry)`: the one
+//!   diagnostics entry point, for `pfman check` and the language server alike: a
+//!   shader's syntax, semantic and pixel-memory (E0601) diagnostics, or a scene's
+//!   (`.rib`), as [`pfman_diag::Diagnostic`]s with spans in the registry.
 //!
 //! Name resolution at an offset ([`classify`]) works over pfman-hir's public API:
 //! the body source maps, inference results (types, chosen overloads) and the file
@@ -30,6 +34,8 @@ pub mod nav;
 pub mod signature;
 pub mod symbols;
 pub mod tokens;
+
+pub use diagnostics::{Config, FileRegistry, diagnostics};
 
 #[cfg(test)]
 mod fixture;

@@ -160,7 +160,8 @@ fn hover_on_operators_says_what_they_compute() {
 
 #[test]
 fn hover_on_a_folded_inverse_says_so() {
-    let src = "float f(float v[2]) {\n    float r[2] = v / {{2, 0}, {0, 4}};\n    return r[0];\n}\n";
+    let src =
+        "float f(float v[2]) {\n    float r[2] = v / {{2, 0}, {0, 4}};\n    return r[0];\n}\n";
     let h = hover_at(&with_cursor(src, "/ {", 0));
     assert!(h.contains("contraction with the inverse of"), "{h}");
     assert!(h.ends_with("(inverse folded at compile time)"), "{h}");
@@ -620,7 +621,13 @@ mod never_panics {
                 for a in actions::code_actions(&f.db, f.program, f.file, all) {
                     prop_assert!(a.edits.iter().all(|e| e.file != f.file || inside(e.range)));
                 }
-                crate::diagnostics::file_diagnostics(&f.db, f.program, f.file);
+                crate::diagnostics(
+                    &f.db,
+                    f.program,
+                    f.file,
+                    &crate::Config::default(),
+                    &mut crate::FileRegistry::new(),
+                );
             }
         }
     }

@@ -102,7 +102,14 @@ fn in_process(rounds: usize) -> Vec<Duration> {
     let mut text = big_file();
     let file = pfman_ide::SourceFile::new(&db, URI.to_string(), text.clone());
     let program = pfman_ide::Program::new(&db, vec![file]);
-    pfman_ide::diagnostics::file_diagnostics(&db, program, file);
+    let config = pfman_ide::Config::default();
+    pfman_ide::diagnostics(
+        &db,
+        program,
+        file,
+        &config,
+        &mut pfman_ide::FileRegistry::new(),
+    );
     let at = text
         .lines()
         .take(FUNCTIONS / 2 * 10 + 6)
@@ -114,7 +121,13 @@ fn in_process(rounds: usize) -> Vec<Duration> {
             text.replace_range(at..at + 1, &((i + 2) % 10).to_string());
             let t = Instant::now();
             file.set_text(&mut db).to(text.clone());
-            let d = pfman_ide::diagnostics::file_diagnostics(&db, program, file);
+            let d = pfman_ide::diagnostics(
+                &db,
+                program,
+                file,
+                &config,
+                &mut pfman_ide::FileRegistry::new(),
+            );
             assert!(d.is_empty());
             t.elapsed()
         })
@@ -139,10 +152,7 @@ fn bench(c: &mut Criterion) {
     let mut push = start(false);
     let hover_line = pull.edit_line - 4; // `    varying fixed<16,8> w = a;`
     if full {
-        percentiles(
-            "in process: set_text → file_diagnostics",
-            in_process(rounds),
-        );
+        percentiles("in process: set_text → diagnostics", in_process(rounds));
         percentiles(
             "edit → diagnostics (pull)",
             (0..rounds).map(|_| pull.edit_and_diagnose(true)).collect(),

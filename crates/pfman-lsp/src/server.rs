@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Duration;
 
 use pfman_diag::Severity;
-use pfman_ide::{Database, Program, SourceFile, TextRange};
+use pfman_ide::{Database, Program, SourceFile, TextRange, TextSize};
 use salsa::Database as _;
 use tokio::sync::{mpsc, watch};
 use tower_lsp_server::jsonrpc::{Error, ErrorCode, Result};
@@ -43,8 +43,8 @@ pub struct Ctx<'a> {
     pub enc: Encoding,
     /// Whether diagnostic messages start with their code (see `Shared`).
     pub code_in_message: bool,
-    /// The machine shaders are checked against for pixel memory (E0601).
-    pub preset: &'a pfman_sim::Preset,
+    /// How files are checked: the machine shaders must fit (E0601).
+    pub config: &'a pfman_ide::Config,
 }
 
 impl Ctx<'_> {
@@ -86,9 +86,10 @@ pub struct Shared {
     /// leads the message. Clients that link codes (VS Code) show the code
     /// themselves and get the bare message.
     pub code_in_message: AtomicBool,
-    /// The machine preset for the pixel-memory check: `initializationOptions`'
-    /// `"preset"` (`pixelflow` unless the client names another).
-    pub preset: Mutex<pfman_sim::Preset>,
+    /// How files are checked (the machine preset for the pixel-memory check):
+    /// `initializationOptions`' `"preset"` (`pixelflow` unless the client names
+    /// another) and `"set"` (the preset's figures, as `--set` does).
+    pub config: Mutex<pfman_ide::Config>,
 }
 
 pub struct Backend {
@@ -126,7 +127,7 @@ impl Backend {
             watch_dynamic: AtomicBool::new(false),
             code_in_message: AtomicBool::new(true),
             refresh: AtomicBool::new(false),
-            preset: Mutex::new(default_preset()),
+            config: Mutex::new(pfman_ide::Config::default()),
         });
         tokio::spawn(writer(s.clone(), wrx));
         tokio::spawn(pusher(s.clone(), drx));
@@ -148,7 +149,21 @@ impl Shared {
     }
 
     /// Runs `f` on a snapshot that includes every write queued before the call.
+    /// A scene (`.rib`) gets no answer: it has diagnostics ([`Shared::read_any`])
+    /// and nothing else.
     async fn read<T, F>(&self, uri: Option<&Uri>, f: F) -> Result<Option<T>>
+    where
+        T: Send + 'static,
+        F: FnOnce(&Ctx<'_>) -> Option<T> + Send + 'static,
+    {
+        if uri.is_some_and(crate::state::is_scene) {
+            return Ok(None);
+        }
+        self.read_any(uri, f).await
+    }
+
+    /// [`Shared::read`] for shaders and scenes alike.
+    async fn read_any<T, F>(&self, uri: Option<&Uri>, f: F) -> Result<Option<T>>
     where
         T: Send + 'static,
         F: FnOnce(&Ctx<'_>) -> Option<T> + Send + 'static,
@@ -161,7 +176,7 @@ impl Shared {
         let analysis = self.analysis.clone();
         let enc = self.enc();
         let code_in_message = self.code_in_message.load(Ordering::SeqCst);
-        let preset = lock(&self.preset).clone();
+        let config = lock(&self.config).clone();
         let uri = uri.cloned();
         let slot = Arc::new(OnceLock::new());
         let _guard = CancelOnDrop(slot.clone());
@@ -193,7 +208,7 @@ impl Shared {
                     meta: &meta,
                     enc,
                     code_in_message,
-                    preset: &preset,
+                    config: &config,
                 };
                 f(&ctx)
             }))
@@ -280,7 +295,9 @@ async fn pusher(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<bool>) {
         }
         for (uri, version) in open {
             let u2 = uri.clone();
-            let res = s.read(Some(&uri), move |ctx| diagnostics(ctx, &u2)).await;
+            let res = s
+                .read_any(Some(&uri), move |ctx| diagnostics(ctx, &u2))
+                .await;
             let Ok(Some(diags)) = res else { continue };
             // only for the latest version
             let current = lock(&s.docs).get(&uri).map(|d| d.version);
@@ -304,64 +321,117 @@ async fn pusher(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<bool>) {
     }
 }
 
-/// The preset when the client names none.
-fn default_preset() -> pfman_sim::Preset {
-    pfman_sim::Preset::pixelflow()
+fn diagnostics(ctx: &Ctx<'_>, _uri: &Uri) -> Option<Vec<Diagnostic>> {
+    let mut reg = pfman_ide::FileRegistry::new();
+    let found = pfman_ide::diagnostics(ctx.db, ctx.program, ctx.file, ctx.config, &mut reg);
+    let own = reg.id(ctx.file);
+    let lines = ctx.lines(ctx.file)?;
+    // a scene's diagnostics can point into the shaders it binds (read from disk):
+    // their lines and URIs come from the registry's texts and names
+    let mut other: HashMap<pfman_diag::FileId, Option<(Uri, line_index::LineIndex)>> =
+        HashMap::new();
+    let mut location = |span: &pfman_diag::Span| -> Option<Location> {
+        let range = TextRange::new(
+            TextSize::try_from(span.range.start).ok()?,
+            TextSize::try_from(span.range.end).ok()?,
+        );
+        if let Some(f) = reg.source(span.file) {
+            return ctx.location(f, range);
+        }
+        let (uri, index) = other
+            .entry(span.file)
+            .or_insert_with(|| {
+                let name = reg.files().name(span.file)?;
+                let text = reg.files().text(span.file)?;
+                // a file on disk (the standard shaders, `<builtin>/…`, are none)
+                let path = std::path::absolute(name).ok().filter(|p| p.is_file())?;
+                Some((Uri::from_file_path(path)?, line_index::LineIndex::new(text)))
+            })
+            .as_ref()?;
+        let l = Lines {
+            text: reg.files().text(span.file)?,
+            index,
+            enc: ctx.enc,
+        };
+        Some(Location::new(uri.clone(), l.range(range)))
+    };
+    let mut out = Vec::new();
+    for d in &found {
+        // this document's own diagnostics at their place; those about no place,
+        // and a scene's about another file (an error in a shader it binds), at
+        // its start, the first related location saying where they are
+        let mut related: Vec<DiagnosticRelatedInformation> = Vec::new();
+        let range = match &d.primary {
+            Some(s) if Some(s.file) == own => TextRange::new(
+                TextSize::try_from(s.range.start).ok()?,
+                TextSize::try_from(s.range.end).ok()?,
+            ),
+            Some(s) => {
+                if let Some(at) = location(s) {
+                    related.push(DiagnosticRelatedInformation {
+                        location: at,
+                        message: if d.primary_label.is_empty() {
+                            "here".into()
+                        } else {
+                            d.primary_label.clone()
+                        },
+                    });
+                }
+                TextRange::default()
+            }
+            None => TextRange::default(),
+        };
+        related.extend(d.labels.iter().filter_map(|l| {
+            Some(DiagnosticRelatedInformation {
+                location: location(&l.span)?,
+                message: l.message.clone(),
+            })
+        }));
+        let message = message_text(d);
+        out.push(Diagnostic {
+            range: lines.range(range),
+            severity: Some(match d.severity {
+                Severity::Error => DiagnosticSeverity::ERROR,
+                Severity::Warning => DiagnosticSeverity::WARNING,
+                Severity::Note => DiagnosticSeverity::INFORMATION,
+            }),
+            code: Some(NumberOrString::String(d.code.clone())),
+            code_description: code_link(&d.code)
+                .parse()
+                .ok()
+                .map(|href| CodeDescription { href }),
+            source: Some("pfman".into()),
+            message: if ctx.code_in_message {
+                format!("{}: {message}", d.code)
+            } else {
+                message
+            },
+            related_information: if related.is_empty() {
+                None
+            } else {
+                Some(related)
+            },
+            tags: None,
+            data: None,
+        });
+    }
+    Some(out)
 }
 
-fn diagnostics(ctx: &Ctx<'_>, _uri: &Uri) -> Option<Vec<Diagnostic>> {
-    let lines = ctx.lines(ctx.file)?;
-    let mut ds = pfman_ide::diagnostics::file_diagnostics(ctx.db, ctx.program, ctx.file);
-    // whether this file's shaders fit the preset's pixel memory, once they check
-    if !ds.iter().any(|d| d.severity == Severity::Error) {
-        ds.extend(
-            pfman_codegen::memory_diagnostics(ctx.db, ctx.program, ctx.file, ctx.preset)
-                .iter()
-                .map(pfman_ide::diagnostics::convert),
-        );
+/// A diagnostic's message as the editor shows it: the message, the primary
+/// label when it says more, then each note and the help on lines of their own.
+pub fn message_text(d: &pfman_diag::Diagnostic) -> String {
+    let mut message = d.message.clone();
+    if !d.primary_label.is_empty() && d.primary_label != d.message {
+        message.push_str(&format!(" ({})", d.primary_label));
     }
-    Some(
-        ds.into_iter()
-            .map(|d| {
-                let related: Vec<DiagnosticRelatedInformation> = d
-                    .related
-                    .iter()
-                    .filter_map(|(f, r, msg)| {
-                        Some(DiagnosticRelatedInformation {
-                            location: ctx.location(*f, *r)?,
-                            message: msg.clone(),
-                        })
-                    })
-                    .collect();
-                Diagnostic {
-                    range: lines.range(d.range),
-                    severity: Some(match d.severity {
-                        Severity::Error => DiagnosticSeverity::ERROR,
-                        Severity::Warning => DiagnosticSeverity::WARNING,
-                        Severity::Note => DiagnosticSeverity::INFORMATION,
-                    }),
-                    code: Some(NumberOrString::String(d.code.clone())),
-                    code_description: code_link(&d.code)
-                        .parse()
-                        .ok()
-                        .map(|href| CodeDescription { href }),
-                    source: Some("pfman".into()),
-                    message: if ctx.code_in_message {
-                        format!("{}: {}", d.code, d.message)
-                    } else {
-                        d.message.clone()
-                    },
-                    related_information: if related.is_empty() {
-                        None
-                    } else {
-                        Some(related)
-                    },
-                    tags: None,
-                    data: None,
-                }
-            })
-            .collect(),
-    )
+    for n in &d.notes {
+        message.push_str(&format!("\nnote: {n}"));
+    }
+    if let Some(h) = &d.help {
+        message.push_str(&format!("\nhelp: {h}"));
+    }
+    message
 }
 
 /// The locations of navigation targets, or `None` when there are none.
@@ -509,30 +579,14 @@ impl LanguageServer for Backend {
             .and_then(|d| d.code_description_support)
             .unwrap_or(false);
         self.s.code_in_message.store(!links_codes, Ordering::SeqCst);
-        // `initializationOptions: { "preset": "pxpl5" }` picks the machine
-        let named = p
-            .initialization_options
-            .as_ref()
-            .and_then(|o| o.get("preset"))
-            .and_then(|v| v.as_str())
-            .map(str::to_string);
-        if let Some(name) = named {
-            match pfman_sim::Preset::by_name(&name) {
-                Some(preset) => *lock(&self.s.preset) = preset,
-                None => {
-                    let msg = format!(
-                        "pfman-lsp: no machine preset named `{name}` (known: {}); checking pixel memory for pixelflow",
-                        pfman_sim::Preset::NAMES.join(", ")
-                    );
-                    eprintln!("{msg}");
-                    self.s.client.show_message(MessageType::WARNING, msg).await;
-                }
-            }
+        // `initializationOptions: { "preset": "pxpl5", "set": ["mem_bits=4096", …] }`
+        // picks the machine and overrides its figures, as `--preset` and `--set` do
+        let opts = p.initialization_options.as_ref();
+        let mut config = pfman_ide::Config::default();
+        if let Some(name) = opts.and_then(|o| o.get("preset")).and_then(|v| v.as_str()) {
+            config.preset = name.to_string();
         }
-        // `"set": ["mem_bits=4096", …]`: the preset's figures, as `--set` does
-        let overrides: Vec<String> = p
-            .initialization_options
-            .as_ref()
+        config.overrides = opts
             .and_then(|o| o.get("set"))
             .and_then(|v| v.as_array())
             .map(|a| {
@@ -541,14 +595,12 @@ impl LanguageServer for Backend {
                     .collect()
             })
             .unwrap_or_default();
-        for o in overrides {
-            let applied = lock(&self.s.preset).apply_override(&o);
-            if let Err(m) = applied {
-                let msg = format!("pfman-lsp: initializationOptions.set `{o}`: {m}");
-                eprintln!("{msg}");
-                self.s.client.show_message(MessageType::WARNING, msg).await;
-            }
+        for problem in config.machine().1 {
+            let msg = format!("pfman-lsp: initializationOptions: {problem}");
+            eprintln!("{msg}");
+            self.s.client.show_message(MessageType::WARNING, msg).await;
         }
+        *lock(&self.s.config) = config;
         let mut roots = Vec::new();
         for f in p.workspace_folders.iter().flatten() {
             if let Some(path) = f.uri.to_file_path() {
@@ -640,10 +692,13 @@ impl LanguageServer for Backend {
         }
         if self.s.watch_dynamic.load(Ordering::SeqCst) {
             let opts = DidChangeWatchedFilesRegistrationOptions {
-                watchers: vec![FileSystemWatcher {
-                    glob_pattern: GlobPattern::String("**/*.pf".into()),
-                    kind: None,
-                }],
+                watchers: ["**/*.pf", "**/*.rib"]
+                    .into_iter()
+                    .map(|g| FileSystemWatcher {
+                        glob_pattern: GlobPattern::String(g.into()),
+                        kind: None,
+                    })
+                    .collect(),
             };
             let reg = Registration {
                 id: "pfman-watch".into(),
@@ -711,7 +766,7 @@ impl LanguageServer for Backend {
         let changes: Vec<(Uri, bool)> = p
             .changes
             .into_iter()
-            .filter(|c| c.uri.as_str().ends_with(".pf"))
+            .filter(|c| crate::state::is_workspace_file(&c.uri))
             .map(|c| (c.uri, c.typ == FileChangeType::DELETED))
             .collect();
         self.s.queue(Write::Disk(changes));
@@ -725,7 +780,7 @@ impl LanguageServer for Backend {
         let u2 = uri.clone();
         let items = self
             .s
-            .read(Some(&uri), move |ctx| diagnostics(ctx, &u2))
+            .read_any(Some(&uri), move |ctx| diagnostics(ctx, &u2))
             .await?
             .unwrap_or_default();
         Ok(DocumentDiagnosticReportResult::Report(

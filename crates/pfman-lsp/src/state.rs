@@ -100,13 +100,19 @@ pub enum Write {
     Close(Uri),
     /// Files on disk changed (`true`: deleted); they are read when applied.
     Disk(Vec<(Uri, bool)>),
-    /// Load every `.pf` file under these folders.
+    /// Load every `.pf` shader and `.rib` scene under these folders.
     LoadRoots(Vec<PathBuf>),
 }
 
 impl Analysis {
     fn refresh_program(&mut self) {
-        let mut files: Vec<SourceFile> = self.files.values().copied().collect();
+        // scenes are checked on their own, against the shaders they name
+        let mut files: Vec<SourceFile> = self
+            .files
+            .iter()
+            .filter(|(u, _)| !is_scene(u))
+            .map(|(_, f)| *f)
+            .collect();
         files.sort_by_key(|f| f.path(&self.db).clone());
         if *self.program.files(&self.db) != files {
             self.program.set_files(&mut self.db).to(files);
@@ -124,7 +130,13 @@ impl Analysis {
                 f
             }
             None => {
-                let f = SourceFile::new(&self.db, uri.as_str().to_string(), text);
+                // a scene is named by its path, whose folder its shader search
+                // paths start from
+                let name = match uri.to_file_path() {
+                    Some(p) if is_scene(uri) => p.display().to_string(),
+                    _ => uri.as_str().to_string(),
+                };
+                let f = SourceFile::new(&self.db, name, text);
                 self.files.insert(uri.clone(), f);
                 f
             }
@@ -211,6 +223,16 @@ impl Analysis {
     }
 }
 
+/// Whether `uri` names a scene (`.rib`, in any case) rather than a shader.
+pub fn is_scene(uri: &Uri) -> bool {
+    uri.as_str().to_ascii_lowercase().ends_with(".rib")
+}
+
+/// Whether the server reads `uri`: a shader (`.pf`) or a scene (`.rib`).
+pub fn is_workspace_file(uri: &Uri) -> bool {
+    uri.as_str().ends_with(".pf") || is_scene(uri)
+}
+
 /// The text of a `file:` URI on disk.
 pub fn read_uri(uri: &Uri) -> Option<String> {
     let path = uri.to_file_path()?;
@@ -220,8 +242,8 @@ pub fn read_uri(uri: &Uri) -> Option<String> {
 /// At most this many workspace files are loaded from disk.
 pub const MAX_WORKSPACE_FILES: usize = 5000;
 
-/// Every `.pf` file under `root` (hidden folders, `target` and `node_modules`
-/// skipped; at most `limit` files).
+/// Every `.pf` shader and `.rib` scene under `root` (hidden folders, `target`
+/// and `node_modules` skipped; at most `limit` files).
 pub fn find_pf_files(root: &Path, limit: usize) -> Vec<PathBuf> {
     let mut out = Vec::new();
     let mut stack = vec![root.to_path_buf()];
@@ -239,7 +261,9 @@ pub fn find_pf_files(root: &Path, limit: usize) -> Vec<PathBuf> {
                 if !name.starts_with('.') && name != "target" && name != "node_modules" {
                     stack.push(e.path());
                 }
-            } else if ft.is_file() && name.ends_with(".pf") {
+            } else if ft.is_file()
+                && (name.ends_with(".pf") || name.to_ascii_lowercase().ends_with(".rib"))
+            {
                 out.push(e.path());
                 if out.len() >= limit {
                     return out;

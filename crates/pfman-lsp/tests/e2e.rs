@@ -615,7 +615,10 @@ fn hover_on_an_operator_says_what_it_computes() {
             "textDocument/hover",
             at(uri, pos_of(text, needle, 0, false)),
         );
-        h["contents"]["value"].as_str().unwrap_or_default().to_string()
+        h["contents"]["value"]
+            .as_str()
+            .unwrap_or_default()
+            .to_string()
     };
     let md = hover(&mut lsp, "* u;");
     assert!(md.contains("contraction over 3 → float[3]"), "{md}");
@@ -625,3 +628,45 @@ fn hover_on_an_operator_says_what_it_computes() {
     assert!(lsp.shutdown().success());
 }
 
+/// A scene opened in the editor gets the diagnostics `pfman check scene.rib`
+/// prints, from the editor's text (not the file on disk), and nothing else.
+#[test]
+fn a_scene_gets_its_diagnostics_from_the_open_buffer() {
+    let dir = pfman_tests::scratch_dir(
+        std::path::Path::new(env!("CARGO_TARGET_TMPDIR")),
+        "lsp-scene",
+    );
+    let good = "Format 4 4 1\nWorldBegin\n  Surface \"matte\"\n  Sphere 1 -1 1 360\nWorldEnd\n";
+    let scene = dir.join("scene.rib");
+    std::fs::write(&scene, good).unwrap();
+    let uri = file_uri(&scene);
+    let mut lsp = Lsp::spawn();
+    lsp.initialize(pull_utf8(), Some(&dir));
+    // on disk it is clean
+    assert_eq!(codes(&pull(&mut lsp, &uri)), Vec::<String>::new());
+    // the buffer names a shader nobody has
+    let bad = good.replace("\"matte\"", "\"nosuch\"");
+    lsp.open(&uri, &bad);
+    let items = pull(&mut lsp, &uri);
+    assert_eq!(codes(&items), ["E0730"], "{items}");
+    let (line, _) = pos_of(&bad, "\"nosuch\"", 0, false);
+    assert_eq!(items[0]["range"]["start"]["line"], line, "{items}");
+    assert!(
+        items[0]["message"]
+            .as_str()
+            .unwrap_or("")
+            .contains("nosuch"),
+        "{items}"
+    );
+    // no shader features on a scene
+    let h = lsp.request("textDocument/hover", at(&uri, (2, 12)));
+    assert!(h.is_null(), "{h}");
+    // fixed in the buffer: clean again
+    lsp.notify(
+        "textDocument/didChange",
+        json!({"textDocument": {"uri": uri, "version": 2},
+               "contentChanges": [{"text": good}]}),
+    );
+    assert_eq!(codes(&pull(&mut lsp, &uri)), Vec::<String>::new());
+    assert!(lsp.shutdown().success());
+}

@@ -6,8 +6,8 @@
 //!
 //! Entry points:
 //! - [`parse_scene`]: text of one file → [`Scene`] or its diagnostics (E07xx).
-//! - [`parse_scene_file`]: reads a file into a [`pfman_diag::Files`] store and
-//!   parses it, so the diagnostics can be rendered.
+//! - [`parse_scene_file`]: reads a file into a [`pfman_diag::Files`] store
+//!   ([`read_scene_file`]) and parses it, so the diagnostics can be rendered.
 //! - [`check_scene_file`]: the diagnostics alone (for `pfman check FILE.rib`).
 //! - [`model`]: the scene types; [`math::Matrix`]: transforms.
 //! - [`DIAGNOSTIC_CODES`]: every code this crate can emit ([`codes`]).
@@ -52,22 +52,28 @@ pub fn parse_scene(file: FileId, text: &str) -> Result<Scene, Vec<Diagnostic>> {
     }
 }
 
-/// Reads a scene file, adds it to `files` (under the path as given) and parses
-/// it; the scene's [`Scene::base_dir`] is the file's folder. Bytes that are not
-/// UTF-8 are replaced (and reported where they stand, as unexpected characters);
-/// a file that cannot be read is `E0700`, with no place.
-pub fn parse_scene_file(path: &Path, files: &mut Files) -> Result<Scene, Vec<Diagnostic>> {
+/// Reads a scene file and adds it to `files` (under the path as given). Bytes
+/// that are not UTF-8 are replaced (and reported where they stand, as unexpected
+/// characters, when the text is parsed); a file that cannot be read is `E0700`,
+/// with no place.
+pub fn read_scene_file(path: &Path, files: &mut Files) -> Result<FileId, Box<Diagnostic>> {
     let bytes = std::fs::read(path).map_err(|e| {
-        vec![
+        Box::new(
             Diagnostic::error(
                 codes::CANNOT_READ,
                 format!("cannot read the scene file {}: {e}", path.display()),
             )
             .with_help("check the path and that the file is readable"),
-        ]
+        )
     })?;
     let text = String::from_utf8_lossy(&bytes).into_owned();
-    let file = files.add(path.display().to_string(), text);
+    Ok(files.add(path.display().to_string(), text))
+}
+
+/// Reads a scene file ([`read_scene_file`]) and parses it; the scene's
+/// [`Scene::base_dir`] is the file's folder.
+pub fn parse_scene_file(path: &Path, files: &mut Files) -> Result<Scene, Vec<Diagnostic>> {
+    let file = read_scene_file(path, files).map_err(|d| vec![*d])?;
     let text = files.text(file).unwrap_or("");
     let mut scene = parse_scene(file, text)?;
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty());

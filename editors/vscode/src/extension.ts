@@ -1,4 +1,4 @@
-// The pfman extension: starts `pfman-lsp` over stdio for `.pf` files and restarts it on demand.
+// The pfman extension: starts `pfman-lsp` over stdio for `.pf` shaders and `.rib` scenes and restarts it on demand.
 // Highlighting (syntaxes/) and editing rules (language-configuration.json) are declarative
 // and work without a server.
 
@@ -31,7 +31,7 @@ let pending: Promise<void> = Promise.resolve();
 export function activate(context: vscode.ExtensionContext): void {
   output = vscode.window.createOutputChannel(CLIENT_NAME);
   traceOutput = vscode.window.createOutputChannel(`${CLIENT_NAME} Trace`);
-  pfWatcher = vscode.workspace.createFileSystemWatcher('**/*.pf');
+  pfWatcher = vscode.workspace.createFileSystemWatcher('**/*.{pf,rib}');
   context.subscriptions.push(output, traceOutput, pfWatcher);
 
   context.subscriptions.push(
@@ -125,9 +125,11 @@ async function start(context: vscode.ExtensionContext): Promise<void> {
     documentSelector: [
       { scheme: 'file', language: 'pfman' },
       { scheme: 'untitled', language: 'pfman' },
+      // scenes: the diagnostics `pfman check scene.rib` prints
+      { scheme: 'file', language: 'pfman-rib' },
     ],
     synchronize: {
-      // Sent as workspace/didChangeWatchedFiles so cross-file prototypes stay current.
+      // Sent as workspace/didChangeWatchedFiles so cross-file prototypes and scenes stay current.
       fileEvents: pfWatcher,
     },
     outputChannel: output,
