@@ -221,3 +221,86 @@ fn scene_diagnostics(
         Err(ds) => ds,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Database;
+
+    const MATTE: &str = include_str!("../../../fixtures/shaders/matte.pf");
+
+    fn one(db: &Database, path: &str, text: &str) -> (Program, SourceFile) {
+        let f = SourceFile::new(db, path.into(), text.into());
+        (Program::new(db, vec![f]), f)
+    }
+
+    #[test]
+    fn the_config_names_the_machine() {
+        let (m, problems) = Config::default().machine();
+        assert_eq!((m.name.as_str(), problems.len()), ("pixelflow", 0));
+        let c = Config {
+            preset: "pxpl5".into(),
+            overrides: vec!["mem_bits=4096".into(), "bogus=1".into()],
+        };
+        let (m, problems) = c.machine();
+        assert_eq!((m.name.as_str(), m.mem_bits), ("pxpl5+mem_bits=4096", 4096));
+        assert_eq!(problems.len(), 1, "{problems:?}");
+        assert!(problems[0].contains("bogus"), "{problems:?}");
+        let (m, problems) = Config {
+            preset: "cray".into(),
+            overrides: Vec::new(),
+        }
+        .machine();
+        assert_eq!(m.name, "pixelflow");
+        assert!(problems[0].contains("cray") && problems[0].contains("pxpl5"));
+    }
+
+    #[test]
+    fn memory_is_checked_once_the_file_has_no_errors() {
+        let db = Database::new();
+        let pxpl5 = Config {
+            preset: "pxpl5".into(),
+            overrides: Vec::new(),
+        };
+        let (program, file) = one(&db, "matte.pf", MATTE);
+        let mut reg = FileRegistry::new();
+        let ds = diagnostics(&db, program, file, &pxpl5, &mut reg);
+        let codes: Vec<&str> = ds.iter().map(|d| d.code.as_str()).collect();
+        assert_eq!(codes, ["E0601"]);
+        let span = ds[0].primary.as_ref().expect("a place");
+        assert_eq!(reg.source(span.file), Some(file));
+        assert_eq!(reg.files().text(span.file), Some(MATTE));
+        // the default machine holds it
+        let ds = diagnostics(&db, program, file, &Config::default(), &mut reg);
+        assert!(ds.is_empty(), "{ds:?}");
+        // with a semantic error: that error, and no memory check
+        let broken = format!("{MATTE}\nfloat broken() {{ return nowhere; }}\n");
+        let (program, file) = one(&db, "broken.pf", &broken);
+        let ds = diagnostics(&db, program, file, &pxpl5, &mut FileRegistry::new());
+        let codes: Vec<&str> = ds.iter().map(|d| d.code.as_str()).collect();
+        assert_eq!(codes, ["E0101"]);
+    }
+
+    #[test]
+    fn a_scene_is_parsed_and_bound() {
+        let db = Database::new();
+        let text = "WorldBegin\nSurface \"shiny\"\nSphere 1 -1 1 360\nWorldEnd\n";
+        let scene = SourceFile::new(&db, "nowhere/s.rib".into(), text.into());
+        assert!(is_scene(&db, scene));
+        let no_shaders = Program::new(&db, Vec::new());
+        let mut reg = FileRegistry::new();
+        let ds = diagnostics(&db, no_shaders, scene, &Config::default(), &mut reg);
+        assert_eq!(ds.len(), 1, "{ds:?}");
+        assert_eq!(ds[0].code, "E0730");
+        // the shader search path starts at the scene's folder
+        assert!(ds[0].message.contains("nowhere/"), "{}", ds[0].message);
+        let span = ds[0].primary.as_ref().expect("a place");
+        assert_eq!(reg.source(span.file), Some(scene));
+        assert_eq!(&text[span.range.clone()], "\"shiny\"");
+        // a syntax error stops before binding
+        let bad = SourceFile::new(&db, "s.RIB".into(), "Surface \"matte\n".into());
+        let ds = diagnostics(&db, no_shaders, bad, &Config::default(), &mut reg);
+        assert_eq!(ds[0].code, "E0702", "{ds:?}");
+        assert!(ds.iter().all(|d| d.code.starts_with("E07")), "{ds:?}");
+    }
+}
