@@ -5,7 +5,9 @@
 //! shading rules, and the semantic diagnostics (codes E01xx–E05xx, W01xx–W05xx), with the linear algebra
 //! of arrays: matrix inverse, cross and wedge products, Einstein summation, the
 //! color-product lint and fixed-point range analysis.
-//! The language server and the command line ask the same queries.
+//! The language server and the command line ask the same queries; the editor
+//! features over them (hover, navigation, completion, and the one diagnostics
+//! entry point both use) live in `pfman-ide`.
 //!
 //! # Entry points
 //! - [`Database`] (implements [`Db`]): `Database::new()`, or
@@ -19,8 +21,9 @@
 //!   order. [`FileDiagnostic`] holds byte ranges; its `to_diagnostic(db, &file_id)`
 //!   makes a [`pfman_diag::Diagnostic`], given how the caller numbered the files in
 //!   its `pfman_diag::Files` (labels in unregistered files, such as the prelude,
-//!   become notes). This is what `pfman check` calls; [`diagnose_files`]`(files,
-//!   ids)` does it all in one call over a `pfman_diag::Files` store.
+//!   become notes). `pfman_ide::diagnostics` (what `pfman check` and the language
+//!   server call) builds on it; [`diagnose_files`]`(files, ids)` does it all in
+//!   one call over a `pfman_diag::Files` store.
 //! - Queries for the IDE ([`queries`]): `parse`, `item_tree`, `ast_id_map`,
 //!   `file_env` (typedefs, constants, overload sets), `body`, `body_source_map`,
 //!   `infer` (types and qualifiers per expression and local, which locals were
@@ -32,12 +35,6 @@
 //!   `uniform_reason` (why a parameter must be uniform) and
 //!   `shading_functions` (what a scene can bind); [`checks::file_diagnostics`] for
 //!   one file alone.
-//! - [`ide`]: `item_at`, `expr_at`, `definition_at`, `definition_range`,
-//!   `visible_names` (for completion),
-//!   `hover_at` (signatures of the chosen overload, inferred qualifiers, doc
-//!   comments, shapes such as `float[3][3]`, and on an operator what it computes;
-//!   the prelude's functions resolve into the prelude's file), `operator_at`
-//!   (what a `*`, `/`, `^` computes: contraction, inverse, cross, wedge, xor).
 //! - [`DIAGNOSTIC_CODES`]: every code this crate can emit (each documented in
 //!   `docs/diagnostics.md`, checked by `tests/diagnostics_doc.rs`).
 //!
@@ -65,7 +62,6 @@ pub mod diag;
 pub mod einstein;
 pub mod env;
 pub mod hir;
-pub mod ide;
 pub mod infer;
 pub mod intrinsics;
 pub mod item_tree;

@@ -1,19 +1,25 @@
-//! `pfman-ide`: the editor features of pfman as plain functions over the semantic
-//! model ([`pfman_hir::Database`]). Positions are byte offsets ([`TextSize`]) and
+//! `pfman-ide` owns the analysis the editor and the command line share: what is
+//! wrong with a file or a scene, and what is under the cursor, as plain functions
+//! over the semantic model ([`pfman_hir::Database`]). Positions are byte offsets ([`TextSize`]) and
 //! byte ranges ([`TextRange`]) in a [`SourceFile`]'s text; no LSP type appears here
 //! (the protocol layer, `pfman-lsp`, converts).
 //!
 //! Entry points (each a function of the database, the [`Program`] the file is
 //! checked in, the file and an offset):
 //! - [`hover::hover`]: the type with uniform/varying and the fixed format spelled
-//!   out, the chosen overload of a call, the doc of built-ins.
+//!   out, the chosen overload of a call, the doc of built-ins, and on a
+//!   linear-algebra operator what it computes (`contraction over 3 → float[3]`,
+//!   `inverse of float[4][4]`, cross and wedge products, xor).
 //! - [`nav::goto_definition`], [`nav::goto_declaration`], [`nav::references`],
 //!   [`nav::highlight`], [`nav::rename`].
 //! - [`completion::completions`], [`signature::signature_help`].
 //! - [`symbols`]: document and workspace symbols, folding and selection ranges.
 //! - [`tokens`]: semantic tokens (uniform/varying modifiers) and inlay hints.
 //! - [`actions::code_actions`]: fixes that are certain.
-//! - [`diagnostics::file_diagnostics`]: the checker's diagnostics of one file.
+//! - [`diagnostics()`]`(db, program, file, &Config, &mut FileRegistry)`: the one
+//!   diagnostics entry point, for `pfman check` and the language server alike: a
+//!   shader's syntax, semantic and pixel-memory (E0601) diagnostics, or a scene's
+//!   (`.rib`), as [`pfman_diag::Diagnostic`]s with spans in the registry.
 //!
 //! Name resolution at an offset ([`classify`]) works over pfman-hir's public API:
 //! the body source maps, inference results (types, chosen overloads) and the file
@@ -28,6 +34,8 @@ pub mod nav;
 pub mod signature;
 pub mod symbols;
 pub mod tokens;
+
+pub use diagnostics::{Config, FileRegistry, diagnostics};
 
 #[cfg(test)]
 mod fixture;
