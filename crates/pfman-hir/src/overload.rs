@@ -1,4 +1,4 @@
-//! Overload resolution (notes.md, "Overloading"): every argument is ranked —
+//! Overload resolution (docs/language.md, R-CALL-1): every argument is ranked —
 //! exact match, then uniform → varying, then a fixed format change, then
 //! fixed ↔ float — and the best candidate must be at least as good on every
 //! argument and better on one.
