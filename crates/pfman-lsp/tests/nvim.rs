@@ -1,14 +1,16 @@
 //! A real client: headless Neovim (Debian's 0.7 and PyPI's 0.12, installed by
-//! `editors/nvim/install.sh`) drives `pfman-lsp` with the shared `probe.lua`.
-//! The probe exits 0 even when nothing came back, so its output is parsed: the
-//! diagnostic's code must appear at the expected line and column (in the encoding
-//! the server negotiated with that version), and the hover on a `varying
-//! fixed<16,8>` local must show `varying`, the format, its storage bits and step.
+//! `editors/nvim/install.sh`) drives `pfman-lsp` with the repository's own probe,
+//! `editors/nvim/probe.lua`. The probe exits 0 even when nothing came back, so its
+//! output is parsed: the negotiated position encoding must be the one that Neovim
+//! version offers, the diagnostic's code must appear at the expected line and column
+//! (in that encoding), and the hover on a `varying fixed<16,8>` local must show
+//! `varying`, the format, its storage bits and step.
 //!
 //! Runs for every Neovim found: `$PFMAN_NVIM` (paths separated by `:`), else
 //! `/usr/bin/nvim`, `nvim` on PATH and `target/nvim/venv/**/nvim`. With none found
 //! it says so and passes, unless `PFMAN_REQUIRE_NVIM=1` (what `cargo xtask test` sets
-//! after running the installer), when it fails.
+//! after running the installer), when it fails. The probe is always the one in this
+//! repository: nothing outside it is looked for.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -67,13 +69,9 @@ fn find_nvims(root: &Path) -> Vec<PathBuf> {
     out
 }
 
-fn probe_path(root: &Path) -> Option<PathBuf> {
-    if let Ok(p) = std::env::var("PFMAN_LSP_PROBE") {
-        return Some(PathBuf::from(p));
-    }
-    root.ancestors()
-        .map(|a| a.join("shared/tools/lsp-clients/probe.lua"))
-        .find(|p| p.is_file())
+/// The probe script, `editors/nvim/probe.lua` in this repository.
+fn probe_path(root: &Path) -> PathBuf {
+    root.join("editors").join("nvim").join("probe.lua")
 }
 
 fn run_probe(nvim: &Path, probe: &Path, file: &Path, line: u32, col: u32) -> String {
@@ -81,15 +79,14 @@ fn run_probe(nvim: &Path, probe: &Path, file: &Path, line: u32, col: u32) -> Str
         .args(["--headless", "--clean", "-c"])
         .arg(format!("luafile {}", probe.display()))
         .env(
-            "LSP_CMD",
+            "PROBE_SERVER",
             format!("{} --stdio", env!("CARGO_BIN_EXE_pfman-lsp")),
         )
-        .env("LSP_FILE", file)
-        .env("LSP_LINE", line.to_string())
-        .env("LSP_COL", col.to_string())
-        .env("LSP_FT", "pfman")
-        .env("LSP_TIMEOUT", "20000")
-        .env("LSP_REQUESTS", "hover,definition,completion,semanticTokens")
+        .env("PROBE_FILE", file)
+        .env("PROBE_LINE", line.to_string())
+        .env("PROBE_COL", col.to_string())
+        .env("PROBE_TIMEOUT", "20000")
+        .env("PROBE_REQUESTS", "hover,definition,completion,semanticTokens")
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -114,10 +111,9 @@ fn run_probe(nvim: &Path, probe: &Path, file: &Path, line: u32, col: u32) -> Str
     )
 }
 
-/// `(major, minor)` from the probe's `== server … nvim X.Y.Z` line.
+/// `(major, minor)` from the probe's `== nvim X.Y.Z` line.
 fn version(out: &str) -> Option<(u32, u32)> {
-    let line = out.lines().find(|l| l.starts_with("== server "))?;
-    let v = line.rsplit("nvim ").next()?;
+    let v = step(out, "nvim")?;
     let mut it = v.trim().split('.').map(|x| x.parse::<u32>().ok());
     Some((it.next()??, it.next()??))
 }
@@ -140,7 +136,8 @@ fn neovim_probe_sees_diagnostics_and_hover() {
         eprintln!("skipped: no nvim found (editors/nvim/install.sh installs them)");
         return;
     }
-    let probe = probe_path(&root).expect("nvim is here but probe.lua is not (../shared/tools/lsp-clients/probe.lua; or set PFMAN_LSP_PROBE)");
+    let probe = probe_path(&root);
+    assert!(probe.is_file(), "no probe at {}", probe.display());
     let dir = pfman_tests::scratch_dir(Path::new(env!("CARGO_TARGET_TMPDIR")), "nvim");
     let file = dir.join("shader.pf");
     std::fs::write(&file, SHADER).unwrap();
@@ -165,16 +162,21 @@ fn neovim_probe_sees_diagnostics_and_hover() {
         versions.push(format!("{major}.{minor}"));
         // 0.7 offers UTF-16 only; later versions offer UTF-8, which the server takes
         let utf8 = (major, minor) > (0, 7);
+        assert_eq!(
+            step(&out, "encoding"),
+            Some(if utf8 { "utf-8" } else { "utf-16" }),
+            "negotiated encoding: {ctx}"
+        );
+        let server: Value = serde_json::from_str(step(&out, "server").unwrap_or("null"))
+            .unwrap_or(Value::Null);
+        assert_eq!(server["name"], "pfman-lsp", "serverInfo: {ctx}");
         let col = if utf8 {
             before.len()
         } else {
             before.encode_utf16().count()
         };
         let diags = step(&out, "diagnostics(pull)")
-            .or_else(|| {
-                step(&out, "diagnostics(push)")
-                    .map(|s| s.split_once(' ').map_or(s, |(_, rest)| rest))
-            })
+            .or_else(|| step(&out, "diagnostics(push)"))
             .unwrap_or_else(|| panic!("no diagnostics step: {ctx}"));
         let diags: Vec<String> = serde_json::from_str(diags)
             .unwrap_or_else(|e| panic!("diagnostics not JSON ({e}): {ctx}"));
@@ -189,7 +191,7 @@ fn neovim_probe_sees_diagnostics_and_hover() {
                 "0.8+ should pull: {ctx}"
             );
             assert!(
-                !out.contains("== diagnostics(push) version"),
+                step(&out, "diagnostics(push)").is_none(),
                 "pull and push both: {ctx}"
             );
         }
@@ -213,8 +215,18 @@ fn neovim_probe_sees_diagnostics_and_hover() {
             def[0]["range"]["start"]["line"], hline,
             "definition of `w`: {ctx}"
         );
-        let completion = step(&out, "completion").unwrap_or_else(|| panic!("no completion: {ctx}"));
-        assert!(!completion.starts_with("ERROR"), "{ctx}");
+        let completion: Value = serde_json::from_str(
+            step(&out, "completion").unwrap_or_else(|| panic!("no completion: {ctx}")),
+        )
+        .unwrap_or_else(|e| panic!("completion not JSON ({e}): {ctx}"));
+        // the parameters of `tint` are in scope at the hover position
+        assert!(
+            completion
+                .as_array()
+                .is_some_and(|labels| labels.iter().any(|l| l == "Kd")),
+            "completion lacks `Kd`: {ctx}"
+        );
+        assert!(out.contains("\n== done\n"), "the probe did not finish: {ctx}");
         let tokens: Value = serde_json::from_str(step(&out, "semanticTokens").unwrap_or("null"))
             .unwrap_or(Value::Null);
         // five numbers per token; the varying modifier (bit 4) is on some of them

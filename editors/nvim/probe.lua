@@ -1,0 +1,237 @@
+-- probe.lua: a headless Neovim client for pfman-lsp, used by the client test
+-- (crates/pfman-lsp/tests/nvim.rs). It opens one file with Neovim's built-in LSP client,
+-- asks the server a fixed set of questions and prints what came back, one step a line:
+--
+--   == nvim 0.12.0                     the Neovim that ran
+--   == server {"name":"pfman-lsp",…}   the server's initialize result serverInfo
+--   == encoding utf-8                  the position encoding the client and server agreed on
+--   == diagnostics(pull) [...]         textDocument/diagnostic, when the server offers it
+--   == diagnostics(push) [...]         the last publishDiagnostics for the file, if any came
+--   == hover {...}                     one line per request in PROBE_REQUESTS, JSON,
+--   == definition [...]                or "ERROR why" / "UNSUPPORTED" / "TIMEOUT"
+--   == done
+--
+-- A diagnostic prints as "L:C-L:C sev=N message" (0-based positions, in the agreed encoding).
+-- It runs on Neovim 0.7 (Debian; vim.lsp.start_client) and on 0.8+ up to 0.12 (vim.lsp.start).
+-- Exit status: 0 when every step printed, 1 when the server could not be started or
+-- initialized (the reason is printed as "== error …"). Whether the answers are right is
+-- for the test to decide: it reads this output.
+--
+-- Run as: nvim --headless --clean -c "luafile editors/nvim/probe.lua", with
+--   PROBE_SERVER    the server command, words separated by spaces (required)
+--   PROBE_FILE      the file to open (required)
+--   PROBE_LINE      0-based line of the position requests (default 0)
+--   PROBE_COL       0-based column of the position requests, in the agreed encoding (default 0)
+--   PROBE_REQUESTS  comma-separated: hover, definition, references, completion,
+--                   semanticTokens, documentSymbol (default hover)
+--   PROBE_TIMEOUT   milliseconds to wait for each step (default 10000)
+
+local function say(text)
+  io.stdout:write("== ", text, "\n")
+  io.stdout:flush()
+end
+
+local function setting(name, default)
+  local v = os.getenv(name)
+  if v == nil or v == "" then
+    return default
+  end
+  return v
+end
+
+local encode = (vim.json and vim.json.encode) or vim.fn.json_encode
+local function json(value)
+  if value == nil then
+    return "null"
+  end
+  local ok, text = pcall(encode, value)
+  if ok then
+    return text
+  end
+  return '"unencodable: ' .. tostring(text):gsub('"', "'") .. '"'
+end
+
+local function words(text, sep)
+  local out = {}
+  for w in string.gmatch(text, "[^" .. sep .. "]+") do
+    table.insert(out, w)
+  end
+  return out
+end
+
+local function finish(code)
+  if code == 0 then
+    vim.cmd("qall!")
+  else
+    vim.cmd("cquit")
+  end
+end
+
+local function give_up(why)
+  say("error " .. why)
+  finish(1)
+end
+
+local server = words(setting("PROBE_SERVER", ""), " ")
+local path = setting("PROBE_FILE", "")
+if #server == 0 or path == "" then
+  return give_up("set PROBE_SERVER and PROBE_FILE")
+end
+path = vim.fn.fnamemodify(path, ":p")
+local line = tonumber(setting("PROBE_LINE", "0")) or 0
+local col = tonumber(setting("PROBE_COL", "0")) or 0
+local timeout = tonumber(setting("PROBE_TIMEOUT", "10000")) or 10000
+local requests = words(setting("PROBE_REQUESTS", "hover"), ",")
+
+local v = vim.version()
+say(string.format("nvim %d.%d.%d", v.major, v.minor, v.patch))
+
+vim.cmd("edit " .. vim.fn.fnameescape(path))
+local buf = vim.api.nvim_get_current_buf()
+vim.bo[buf].filetype = "pfman"
+local uri = vim.uri_from_bufnr(buf)
+
+-- Every publishDiagnostics for this file, kept before Neovim's own handler sees it.
+local pushed = {}
+local initialized = false
+local info = nil
+local default_push = vim.lsp.handlers["textDocument/publishDiagnostics"]
+local root = vim.fn.fnamemodify(path, ":h")
+local config = {
+  name = "pfman-probe",
+  cmd = server,
+  root_dir = root,
+  workspace_folders = { { uri = vim.uri_from_fname(root), name = "probe" } },
+  on_init = function(_, result)
+    info = result and result.serverInfo
+    initialized = true
+  end,
+  handlers = {
+    ["textDocument/publishDiagnostics"] = function(err, result, ctx, cfg)
+      if result and result.uri == uri then
+        table.insert(pushed, result)
+      end
+      return default_push(err, result, ctx, cfg)
+    end,
+  },
+}
+
+local id
+if vim.lsp.start then
+  id = vim.lsp.start(config, { bufnr = buf })
+else
+  id = vim.lsp.start_client(config)
+  if id then
+    vim.lsp.buf_attach_client(buf, id)
+  end
+end
+if not id then
+  return give_up("could not start " .. table.concat(server, " "))
+end
+if not vim.wait(timeout, function()
+  return initialized
+end, 20) then
+  return give_up("no initialize answer within " .. timeout .. " ms")
+end
+local client = vim.lsp.get_client_by_id(id)
+if not client then
+  return give_up("the server exited after initialize")
+end
+local caps = client.server_capabilities or client.resolved_capabilities or {}
+say("server " .. json(info))
+say("encoding " .. tostring(client.offset_encoding))
+
+local function brief(diagnostics)
+  local out = {}
+  for _, d in ipairs(diagnostics or {}) do
+    local s, e = d.range.start, d.range["end"]
+    local message = string.gsub(d.message or "", "\n", " ")
+    table.insert(out, string.format("%d:%d-%d:%d sev=%s %s", s.line, s.character, e.line, e.character,
+      tostring(d.severity), message))
+  end
+  return out
+end
+
+-- One request to our client, synchronously: the result, or nil and why not.
+local function ask(method, params)
+  local answers, err = vim.lsp.buf_request_sync(buf, method, params, timeout)
+  if not answers then
+    return nil, (err and tostring(err)) or "TIMEOUT"
+  end
+  local answer = answers[id]
+  if not answer then
+    return nil, "TIMEOUT"
+  end
+  local failure = answer.err or answer.error
+  if failure then
+    return nil, "ERROR " .. json(failure)
+  end
+  return answer.result
+end
+
+local doc = { uri = uri }
+if caps.diagnosticProvider then
+  local result, why = ask("textDocument/diagnostic", { textDocument = doc })
+  say("diagnostics(pull) " .. (why or json(brief(result and result.items))))
+end
+-- A push comes on its own after didOpen; a server that answers pulls need not send one.
+local waited = caps.diagnosticProvider and math.min(timeout, 1000) or timeout
+vim.wait(waited, function()
+  return #pushed > 0
+end, 20)
+if #pushed > 0 then
+  local last = pushed[#pushed]
+  say("diagnostics(push) " .. json(brief(last.diagnostics)))
+elseif not caps.diagnosticProvider then
+  say("diagnostics(push) TIMEOUT")
+end
+
+local at = { textDocument = doc, position = { line = line, character = col } }
+local questions = {
+  hover = { "hoverProvider", "textDocument/hover", at },
+  definition = { "definitionProvider", "textDocument/definition", at },
+  completion = { "completionProvider", "textDocument/completion", at },
+  references = {
+    "referencesProvider",
+    "textDocument/references",
+    { textDocument = doc, position = at.position, context = { includeDeclaration = true } },
+  },
+  semanticTokens = { "semanticTokensProvider", "textDocument/semanticTokens/full", { textDocument = doc } },
+  documentSymbol = { "documentSymbolProvider", "textDocument/documentSymbol", { textDocument = doc } },
+}
+for _, name in ipairs(requests) do
+  local q = questions[name]
+  if not q then
+    say(name .. " UNKNOWN")
+  elseif not caps[q[1]] then
+    say(name .. " UNSUPPORTED")
+  else
+    local result, why = ask(q[2], q[3])
+    if why then
+      say(name .. " " .. why)
+    else
+      if name == "completion" and result then
+        -- the labels only: the whole list is long
+        local items = result.items or result
+        local labels = {}
+        for i, item in ipairs(items) do
+          labels[i] = item.label
+        end
+        result = labels
+      end
+      say(name .. " " .. json(result))
+    end
+  end
+end
+
+say("done")
+if client.stop then
+  -- 0.10+: a method; 0.7: a function whose argument is `force`
+  client.stop(client)
+else
+  vim.lsp.stop_client(id)
+end
+vim.wait(2000, function()
+  return vim.lsp.get_client_by_id(id) == nil
+end, 20)
+finish(0)
