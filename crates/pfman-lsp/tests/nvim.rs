@@ -86,7 +86,10 @@ fn run_probe(nvim: &Path, probe: &Path, file: &Path, line: u32, col: u32) -> Str
         .env("PROBE_LINE", line.to_string())
         .env("PROBE_COL", col.to_string())
         .env("PROBE_TIMEOUT", "20000")
-        .env("PROBE_REQUESTS", "hover,definition,completion,semanticTokens")
+        .env(
+            "PROBE_REQUESTS",
+            "hover,definition,completion,semanticTokens",
+        )
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -167,8 +170,8 @@ fn neovim_probe_sees_diagnostics_and_hover() {
             Some(if utf8 { "utf-8" } else { "utf-16" }),
             "negotiated encoding: {ctx}"
         );
-        let server: Value = serde_json::from_str(step(&out, "server").unwrap_or("null"))
-            .unwrap_or(Value::Null);
+        let server: Value =
+            serde_json::from_str(step(&out, "server").unwrap_or("null")).unwrap_or(Value::Null);
         assert_eq!(server["name"], "pfman-lsp", "serverInfo: {ctx}");
         let col = if utf8 {
             before.len()
@@ -226,7 +229,10 @@ fn neovim_probe_sees_diagnostics_and_hover() {
                 .is_some_and(|labels| labels.iter().any(|l| l == "Kd")),
             "completion lacks `Kd`: {ctx}"
         );
-        assert!(out.contains("\n== done\n"), "the probe did not finish: {ctx}");
+        assert!(
+            out.contains("\n== done\n"),
+            "the probe did not finish: {ctx}"
+        );
         let tokens: Value = serde_json::from_str(step(&out, "semanticTokens").unwrap_or("null"))
             .unwrap_or(Value::Null);
         // five numbers per token; the varying modifier (bit 4) is on some of them
