@@ -12,6 +12,35 @@
 //! on virtual fields, which [`alloc::pack`] then places in pixel memory by live
 //! range (exact widths, shared where ranges do not overlap, around the G-buffer).
 //!
+//! # Example
+//!
+//! Compile a surface shader, emit its stream for the default parameter values, and
+//! run the stream on one region of the machine:
+//!
+//! ```
+//! use pfman_codegen::{ContextLayout, UniformArgs, compile_shader, find_function};
+//! use pfman_hir::{Database, Program, SourceFile};
+//! use pfman_sim::{FloatFmt, Preset, Region, RunOptions, num};
+//!
+//! let db = Database::new();
+//! let text = "surface half(float px_rc_s, float px_rc_ci[3], float k = 0.5) { px_rc_ci[0] = px_rc_s * k; }";
+//! let file = SourceFile::new(&db, "half.pf".into(), text.into());
+//! let program = Program::new(&db, vec![file]);
+//! let index = find_function(&db, file, "half").expect("defined");
+//! let unit = compile_shader(&db, program, file, index).expect("no errors");
+//!
+//! let (layout, preset) = (ContextLayout::standard(), Preset::pixelflow());
+//! let emitted = unit.emit(&UniformArgs::new(), &layout, &preset).expect("fits");
+//! assert!(!emitted.stream.instrs.is_empty());
+//!
+//! // px_rc_s = 0.75 on the first pixel; the shader halves it into px_rc_ci[0]
+//! let mut region = Region::new(&preset, (0, 0));
+//! let (s, ci) = (layout.fields["px_rc_s"][0], layout.fields["px_rc_ci"][0]);
+//! region.write(0, s, num::f64_to_float(0.75, FloatFmt::SINGLE));
+//! pfman_sim::run(&emitted.stream, &mut region, &RunOptions::default()).expect("valid");
+//! assert_eq!(num::to_f64(region.read(0, ci), ci.fmt), 0.375);
+//! ```
+//!
 //! # Entry points (what the pipeline calls)
 //! - [`compile_shader`]`(db, program, file, fn_index)` (and [`find_function`] to
 //!   get the index from a name): the unit, or the file's errors / E0604 link

@@ -7,6 +7,29 @@
 //! color-product lint and fixed-point range analysis.
 //! The language server and the command line ask the same queries.
 //!
+//! # Example
+//!
+//! Check a program of one file: a name that is not defined anywhere is E0101.
+//!
+//! ```
+//! use pfman_hir::{Database, Program, SourceFile, check};
+//! use salsa::Setter as _; // `set_text(…).to(…)`
+//!
+//! let mut db = Database::new();
+//! let text = "surface dim(float px_rc_ci[3], float Kd = 0.5) { px_rc_ci = px_rc_ci * Kd * gain; }";
+//! let file = SourceFile::new(&db, "dim.pf".into(), text.into());
+//! let program = Program::new(&db, vec![file]);
+//! let results = check(&db, program);
+//! assert_eq!(results[0].0, file);
+//! let codes: Vec<&str> = results[0].1.iter().map(|d| d.code.as_str()).collect();
+//! assert_eq!(codes, ["E0101"]);
+//!
+//! // an edit changes the input; the next check re-runs only what depends on it
+//! let fixed = "surface dim(float px_rc_ci[3], float Kd = 0.5) { px_rc_ci = px_rc_ci * Kd; }";
+//! file.set_text(&mut db).to(fixed.into());
+//! assert!(check(&db, program)[0].1.is_empty());
+//! ```
+//!
 //! # Entry points
 //! - [`Database`] (implements [`Db`]): `Database::new()`, or
 //!   [`Database::with_log`] to record query executions. It creates the prelude's

@@ -4,6 +4,27 @@
 //! presets and cycle accounting. It knows nothing of the shading language: it runs
 //! any valid stream.
 //!
+//! # Example
+//!
+//! Assemble a stream from its `.pfs` text and run it on a fresh region: every pixel
+//! processor evaluates its own screen x, converts it to a float and adds 1.5, and the
+//! report counts the cycles.
+//!
+//! ```
+//! use pfman_sim::{Preset, RunOptions, asm, num};
+//!
+//! let text = "let x = m[0:32] s.fixed<31,0>\nlet y = m[32:32] float<8,23>\n\
+//!             lin x, #1, #0, #0\ncvt y, x\nadd y, y, #1.5\n";
+//! let preset = Preset::pixelflow();
+//! let (assembled, region, report) =
+//!     asm::run_text(text, &preset, (0, 0), &RunOptions::default()).expect("a valid stream");
+//! assert_eq!(assembled.stream.instrs.len(), 3);
+//! let y = assembled.labels["y"];
+//! let pe = region.pe_index(3, 0).expect("on screen");
+//! assert_eq!(num::to_f64(region.read(pe, y), y.fmt), 4.5);
+//! assert!(report.cycles > 0);
+//! ```
+//!
 //! Entry points:
 //! - [`isa`]: formats, fields, immediates, [`Instr`] (with exact semantics) and
 //!   [`Stream`].

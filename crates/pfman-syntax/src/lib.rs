@@ -3,6 +3,24 @@
 //! syntax tree (CST) and a typed AST layer over it. It knows nothing of names,
 //! types, salsa or editors.
 //!
+//! # Example
+//!
+//! Parse a shader file, list its functions, and see that a broken text still gives
+//! a whole tree and a coded error:
+//!
+//! ```
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/shaders/matte.pf");
+//! let text = std::fs::read_to_string(path).unwrap();
+//! let parse = pfman_syntax::parse(&text);
+//! assert!(parse.errors().is_empty());
+//! let names: Vec<String> = parse.tree().functions().filter_map(|f| f.name()).map(|n| n.text()).collect();
+//! assert_eq!(names, ["matte"]);
+//!
+//! let broken = pfman_syntax::parse("float half(float x) { return x / 2 }");
+//! assert_eq!(broken.syntax().text().to_string(), "float half(float x) { return x / 2 }");
+//! assert_eq!(broken.errors()[0].code, "E0001"); // the missing `;`
+//! ```
+//!
 //! Entry points:
 //! - [`parse`]: text → [`Parse`] (a green tree plus its [`SyntaxError`]s). Never
 //!   panics; the tree's text is always the input, byte for byte.
