@@ -1,26 +1,18 @@
 #!/bin/sh
-# Packages the extension (optionally with a pfman-lsp binary inside), serves a copy of
-# e2e/workspace in code-server with the .vsix installed, drives it with drive.js, then stops
-# code-server. Exits with drive.js's status: non-zero unless every expectation held.
+# Packages the extension (optionally with a pfman-lsp binary inside), installs the .vsix
+# into a fresh code-server profile, serves a copy of e2e/workspace with it, drives it with
+# drive.js, then stops code-server. Exits with drive.js's status: non-zero unless every
+# expectation held.
 #
 # Usage: e2e/run-e2e.sh [--server PATH_TO_PFMAN_LSP] [--port N] [--keep] -- DRIVE_ARGS...
 #   --keep leaves the temporary .vsix, workspace copy and code-server profile (with its logs).
 #   DRIVE_ARGS go to drive.js after --url/--workspace (e.g. --file errors.pf
 #   --screenshot /tmp/p.png --expect-code E0001). See ../README.md.
-# Environment: CODE_SERVER_DIR (default /opt/code-server, made by setup.sh),
-#   VSCODE_E2E_TOOLS (default: shared/tools/vscode-e2e beside the repository or its parent).
+# Environment: CODE_SERVER_DIR (default /opt/code-server, made by e2e/setup.sh).
 set -eu
 
 HERE=$(cd "$(dirname "$0")" && pwd)
 EXT=$(cd "$HERE/.." && pwd)
-REPO=$(cd "$EXT/../.." && pwd)
-# shared/ sits beside the repository (beside its parent for a worktree under a folder).
-TOOLS=${VSCODE_E2E_TOOLS:-}
-if [ -z "$TOOLS" ]; then
-  for t in "$REPO/../shared/tools/vscode-e2e" "$REPO/../../shared/tools/vscode-e2e"; do
-    if [ -x "$t/run.sh" ]; then TOOLS=$(cd "$t" && pwd); break; fi
-  done
-fi
 CS=${CODE_SERVER_DIR:-/opt/code-server}
 SERVER=
 PORT=18080
@@ -35,10 +27,9 @@ while [ $# -gt 0 ]; do
   esac
 done
 
-[ -n "$TOOLS" ] && [ -x "$TOOLS/run.sh" ] || {
-  echo "run-e2e.sh: no shared/tools/vscode-e2e/run.sh beside $REPO; set VSCODE_E2E_TOOLS" >&2; exit 2; }
-[ -f "$CS/package/out/node/entry.js" ] || {
-  echo "run-e2e.sh: no code-server in $CS; run $TOOLS/setup.sh $CS first" >&2; exit 2; }
+ENTRY=$CS/package/out/node/entry.js
+[ -f "$ENTRY" ] || {
+  echo "run-e2e.sh: no code-server in $CS; run $HERE/setup.sh $CS first" >&2; exit 2; }
 if [ -n "$SERVER" ] && [ ! -x "$SERVER" ]; then
   echo "run-e2e.sh: --server $SERVER is not an executable file" >&2; exit 2
 fi
@@ -46,7 +37,6 @@ fi
 TMP=$(mktemp -d)
 PGID=
 PLACED=
-PROFILE=
 cleanup() {
   if [ -n "$PGID" ]; then
     kill -TERM "-$PGID" 2>/dev/null || true
@@ -55,10 +45,7 @@ cleanup() {
     kill -KILL "-$PGID" 2>/dev/null || true
   fi
   if [ -n "$PLACED" ]; then rm -rf "$EXT/server"; fi
-  if [ -z "$KEEP" ]; then
-    rm -rf "$TMP"
-    case $PROFILE in /tmp/tmp.*) rm -rf "${PROFILE%/user}" ;; esac
-  fi
+  if [ -z "$KEEP" ]; then rm -rf "$TMP"; else echo "kept $TMP"; fi
 }
 trap cleanup EXIT INT TERM
 
@@ -73,15 +60,34 @@ fi
 npx vsce package --out "$TMP/pfman.vsix" >"$TMP/vsce.log" 2>&1 || { cat "$TMP/vsce.log"; exit 1; }
 echo "packaged $TMP/pfman.vsix$([ -n "$SERVER" ] && echo " with $SERVER as server/pfman-lsp")"
 
-# 2. code-server on a copy of the workspace, in its own process group so it stops whole.
+# 2. A fresh profile with the .vsix installed, and code-server serving a copy of the
+#    workspace from it, in its own process group so that it stops whole.
 cp -r "$HERE/workspace" "$TMP/ws"
-setsid --wait sh -c 'echo $$ >"$1/pgid"; exec "$2/run.sh" "$3" "$1/pfman.vsix" "$1/ws" "$4" >"$1/run.out"' \
-  sh "$TMP" "$TOOLS" "$CS" "$PORT"
+PROFILE=$TMP/profile/user
+mkdir -p "$PROFILE/User" "$TMP/profile/exts"
+echo '{"workbench.startupEditor":"none","security.workspace.trust.enabled":false}' \
+  >"$PROFILE/User/settings.json"
+node "$ENTRY" --user-data-dir "$PROFILE" --extensions-dir "$TMP/profile/exts" \
+  --install-extension "$TMP/pfman.vsix" --force >"$TMP/install.log" 2>&1 ||
+  { cat "$TMP/install.log"; echo "run-e2e.sh: code-server could not install the .vsix" >&2; exit 1; }
+setsid sh -c 'echo $$ >"$1/pgid.tmp" && mv "$1/pgid.tmp" "$1/pgid"
+  exec node "$2" --auth none --bind-addr "127.0.0.1:$3" --disable-telemetry \
+    --disable-update-check --user-data-dir "$1/profile/user" \
+    --extensions-dir "$1/profile/exts" "$1/ws" >"$1/server.log" 2>&1' \
+  sh "$TMP" "$ENTRY" "$PORT" &
+i=0
+until [ -s "$TMP/pgid" ]; do
+  i=$((i + 1))
+  [ $i -le 100 ] || { echo "run-e2e.sh: code-server did not start" >&2; exit 1; }
+  sleep 0.1
+done
 PGID=$(cat "$TMP/pgid")
 i=0
 until curl -fsS "http://127.0.0.1:$PORT/healthz" >/dev/null 2>&1; do
   i=$((i + 1))
-  [ $i -le 120 ] || { echo "run-e2e.sh: code-server did not answer on port $PORT within 60 s" >&2; exit 1; }
+  [ $i -le 120 ] || {
+    tail -n 20 "$TMP/server.log" >&2
+    echo "run-e2e.sh: code-server did not answer on port $PORT within 60 s" >&2; exit 1; }
   sleep 0.5
 done
 echo "code-server up on 127.0.0.1:$PORT (process group $PGID)"
@@ -93,9 +99,7 @@ status=0
 node drive.js --url "http://127.0.0.1:$PORT" --workspace "$TMP/ws" "$@" || status=$?
 
 # The extension's output channels (its log, the server's stderr, the LSP trace), for the record.
-PROFILE=$(ps -eo pgid=,args= | awk -v g="$PGID" '$1 == g' |
-  sed -n 's/.*--user-data-dir \([^ ]*\).*/\1/p' | head -n 1)
-if [ -n "$PROFILE" ]; then
+if [ -d "$PROFILE/logs" ]; then
   for log in "$PROFILE"/logs/*/exthost*/output_logging_*/*"pfman Language Server"*.log; do
     if [ -s "$log" ]; then echo "--- $(basename "$log")"; tail -n 40 "$log"; fi
   done
