@@ -11,10 +11,13 @@
 //!    Debian's Neovim 0.7 and Neovim 0.12 from PyPI for the language server's client
 //!    test, which the Rust tests then require (`PFMAN_REQUIRE_NVIM=1`: a missing
 //!    Neovim fails the test instead of skipping it);
-//! 3. `cargo test --workspace --no-fail-fast --bench '*'` (when there are
+//! 3. the Emacs client (`editors/emacs/install.sh`, when it exists): installs
+//!    Debian's Emacs with eglot for the eglot client test, which the Rust tests then
+//!    require the same way (`PFMAN_REQUIRE_EMACS=1`);
+//! 4. `cargo test --workspace --no-fail-fast --bench '*'` (when there are
 //!    benchmarks): each criterion benchmark runs once in test mode, as a smoke test
 //!    (no timing);
-//! 4. `cargo test --workspace --no-fail-fast`: unit, integration and doc tests of
+//! 5. `cargo test --workspace --no-fail-fast`: unit, integration and doc tests of
 //!    every crate, including the end-to-end tests of the real binaries.
 //!
 //! `cargo test --workspace --all-targets` is not used: it skips doc tests.
@@ -40,8 +43,8 @@
 //! any test failed or any test binary or doc-test section did not run.
 //!
 //! To add a step, add it to [`steps`] with the condition under which it applies.
-//! `--no-editors` leaves out the editor steps (npm, Neovim) and lets the Neovim
-//! client test skip itself.
+//! `--no-editors` leaves out the editor steps (npm, Neovim, Emacs) and lets the
+//! Neovim and Emacs client tests skip themselves.
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
@@ -175,6 +178,15 @@ fn steps(editors: bool) -> Vec<Step> {
             &root,
         ));
     }
+    let emacs = root.join("editors/emacs/install.sh");
+    if editors && emacs.is_file() {
+        steps.push(Step::new(
+            "Emacs client: install",
+            "bash",
+            &["editors/emacs/install.sh"],
+            &root,
+        ));
+    }
     let cargo = cargo();
     let targets = test_targets(&cargo, &root);
     if targets.benches > 0 {
@@ -197,8 +209,13 @@ fn steps(editors: bool) -> Vec<Step> {
         &root,
     )
     .expecting(targets.tests);
-    steps.push(if editors && nvim.is_file() {
+    let rust = if editors && nvim.is_file() {
         rust.with_env("PFMAN_REQUIRE_NVIM", "1")
+    } else {
+        rust
+    };
+    steps.push(if editors && emacs.is_file() {
+        rust.with_env("PFMAN_REQUIRE_EMACS", "1")
     } else {
         rust
     });
@@ -540,10 +557,25 @@ mod tests {
                 .position(|s| s.name == "Neovim clients: install");
             assert!(install.is_some_and(|i| i < steps.len() - 1));
             let last = steps.last().unwrap();
-            assert_eq!(last.env, [("PFMAN_REQUIRE_NVIM".into(), "1".into())]);
+            assert_eq!(last.env[0], ("PFMAN_REQUIRE_NVIM".into(), "1".into()));
+            assert!(last.command_line().starts_with("PFMAN_REQUIRE_NVIM=1 "));
+        }
+    }
+
+    #[test]
+    fn with_editors_the_emacs_test_is_required() {
+        let steps = steps(true);
+        if root().join("editors/emacs/install.sh").is_file() {
+            let install = steps.iter().position(|s| s.name == "Emacs client: install");
+            assert!(install.is_some_and(|i| i < steps.len() - 1));
+            let last = steps.last().unwrap();
+            assert!(
+                last.env
+                    .contains(&("PFMAN_REQUIRE_EMACS".into(), "1".into()))
+            );
             assert!(
                 last.command_line()
-                    .starts_with("PFMAN_REQUIRE_NVIM=1 cargo test")
+                    .contains("PFMAN_REQUIRE_EMACS=1 cargo test")
             );
         }
     }

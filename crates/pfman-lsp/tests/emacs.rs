@@ -1,0 +1,154 @@
+//! A real client: headless Emacs with eglot (Debian's `emacs-nox` and `elpa-eglot`,
+//! installed by `editors/emacs/install.sh`) drives `pfman-lsp` with the repository's
+//! own probe, `editors/emacs/probe.el`. The probe's output is parsed: the server
+//! names itself, the pushed diagnostic's code appears at the expected line and UTF-16
+//! column (eglot 1.9 offers no other encoding), and the hover on a `varying
+//! fixed<16,8>` local shows `varying`, the format, its storage bits and step.
+//!
+//! Runs with `$PFMAN_EMACS`, else `emacs` on PATH. Without one it says so and passes,
+//! unless `PFMAN_REQUIRE_EMACS=1` (what `cargo xtask test` sets after running the
+//! installer), when it fails. Nothing outside the repository is looked for.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+const SHADER: &str = include_str!("data/shader.pf");
+
+fn find_emacs() -> Option<PathBuf> {
+    let candidates: Vec<PathBuf> = match std::env::var_os("PFMAN_EMACS") {
+        Some(p) => vec![PathBuf::from(p)],
+        None => std::env::var_os("PATH")
+            .map(|path| {
+                std::env::split_paths(&path)
+                    .map(|d| d.join("emacs"))
+                    .collect()
+            })
+            .unwrap_or_default(),
+    };
+    candidates.into_iter().find(|p| {
+        Command::new(p)
+            .arg("--version")
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success())
+    })
+}
+
+fn run_probe(emacs: &Path, probe: &Path, file: &Path, line: u32, col: u32) -> String {
+    let mut child = Command::new(emacs)
+        .args(["--batch", "-q", "-l"])
+        .arg(probe)
+        .env(
+            "PROBE_SERVER",
+            format!("{} --stdio", env!("CARGO_BIN_EXE_pfman-lsp")),
+        )
+        .env("PROBE_FILE", file)
+        .env("PROBE_LINE", line.to_string())
+        .env("PROBE_COL", col.to_string())
+        .env("PROBE_TIMEOUT", "20")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start emacs");
+    let deadline = Instant::now() + Duration::from_secs(180);
+    loop {
+        if child.try_wait().expect("wait").is_some() {
+            break;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let out = child.wait_with_output().expect("output");
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+fn step<'a>(out: &'a str, name: &str) -> Option<&'a str> {
+    out.lines()
+        .find_map(|l| l.strip_prefix(&format!("== {name} ")))
+}
+
+#[test]
+fn emacs_eglot_probe_sees_diagnostics_and_hover() {
+    let root = pfman_tests::workspace_root();
+    let required = std::env::var("PFMAN_REQUIRE_EMACS").is_ok_and(|v| v == "1");
+    let Some(emacs) = find_emacs() else {
+        assert!(
+            !required,
+            "PFMAN_REQUIRE_EMACS=1 but no emacs was found (run editors/emacs/install.sh)"
+        );
+        eprintln!("skipped: no emacs found (editors/emacs/install.sh installs it)");
+        return;
+    };
+    let probe = root.join("editors").join("emacs").join("probe.el");
+    assert!(probe.is_file(), "no probe at {}", probe.display());
+    let dir = pfman_tests::scratch_dir(Path::new(env!("CARGO_TARGET_TMPDIR")), "emacs");
+    let file = dir.join("shader.pf");
+    std::fs::write(&file, SHADER).unwrap();
+    // the hover: `w`, the varying fixed<16,8> local (ASCII before it)
+    let (hline, hcol) = SHADER
+        .lines()
+        .enumerate()
+        .find_map(|(i, l)| l.find(" w = ").map(|c| (i as u32, c as u32 + 1)))
+        .unwrap();
+    // the diagnostic: E0101 at `nothere`, after an emoji on its line (UTF-16 columns)
+    let (dline, dtext) = SHADER
+        .lines()
+        .enumerate()
+        .find(|(_, l)| l.contains("nothere"))
+        .unwrap();
+    let col = dtext[..dtext.find("nothere").unwrap()]
+        .encode_utf16()
+        .count();
+    let out = run_probe(&emacs, &probe, &file, hline, hcol);
+    let ctx = format!("{}:\n{out}", emacs.display());
+    assert_eq!(step(&out, "server"), Some("\"pfman-lsp\""), "{ctx}");
+    let diags: Vec<String> = serde_json::from_str(
+        step(&out, "diagnostics(push)").unwrap_or_else(|| panic!("no diagnostics: {ctx}")),
+    )
+    .unwrap_or_else(|e| panic!("diagnostics not JSON ({e}): {ctx}"));
+    let want = format!("{dline}:{col}-{dline}:{} sev=1 E0101:", col + 7);
+    assert!(
+        diags.iter().any(|d| d.starts_with(&want)),
+        "no {want:?} in {diags:?}: {ctx}"
+    );
+    let hover: Value =
+        serde_json::from_str(step(&out, "hover").unwrap_or_else(|| panic!("no hover: {ctx}")))
+            .unwrap_or_else(|e| panic!("hover not JSON ({e}): {ctx}"));
+    let text = hover["contents"]["value"]
+        .as_str()
+        .unwrap_or_else(|| panic!("empty hover: {ctx}"));
+    for w in [
+        "varying signed fixed<16,8> w",
+        "17 bits",
+        "step 1/256",
+        "size 16 · exponent 8",
+    ] {
+        assert!(text.contains(w), "hover lacks {w:?}: {ctx}");
+    }
+    let def: Value =
+        serde_json::from_str(step(&out, "definition").unwrap_or("null")).unwrap_or(Value::Null);
+    let start = if def.is_array() {
+        &def[0]["range"]["start"]["line"]
+    } else {
+        &def["range"]["start"]["line"]
+    };
+    assert_eq!(*start, hline, "definition of `w`: {ctx}");
+    assert!(out.contains("\n== done\n"), "the probe did not finish: {ctx}");
+    eprintln!(
+        "Emacs driven: {}",
+        step(&out, "emacs").unwrap_or("?").to_owned() + " eglot " + step(&out, "eglot").unwrap_or("?")
+    );
+}
