@@ -146,9 +146,11 @@ fn emacs_eglot_probe_sees_diagnostics_and_hover() {
         &def["range"]["start"]["line"]
     };
     assert_eq!(*start, hline, "definition of `w`: {ctx}");
-    assert!(out.contains("\n== done\n"), "the probe did not finish: {ctx}");
-    eprintln!(
-        "Emacs driven: {}",
-        step(&out, "emacs").unwrap_or("?").to_owned() + " eglot " + step(&out, "eglot").unwrap_or("?")
+    assert!(
+        out.contains("\n== done\n"),
+        "the probe did not finish: {ctx}"
     );
+    let emacs_version = step(&out, "emacs").unwrap_or("?");
+    let eglot_version = step(&out, "eglot").unwrap_or("?");
+    eprintln!("Emacs driven: {emacs_version}, eglot {eglot_version}");
 }
