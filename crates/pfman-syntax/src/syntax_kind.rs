@@ -1,191 +1,79 @@
 //! The kinds of tokens and nodes in the pfman syntax tree, and the rowan
 //! [`Language`](rowan::Language) that ties them to rowan's untyped tree.
+//!
+//! Every kind is named once, in the `syntax_kinds!` table at the end of this
+//! file, with its spelling where it has a fixed one: the [`SyntaxKind`] enum,
+//! the raw-value map, [`SyntaxKind::text`], [`SyntaxKind::from_keyword`],
+//! [`KEYWORDS`] and [`SyntaxKind::FIXED_TEXT_TOKENS`] are generated from it.
 
-/// Every kind of token and node. Tokens come first (up to [`SyntaxKind::EOF`]),
-/// nodes after; [`SyntaxKind::is_token`] tells them apart.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-#[repr(u16)]
-#[allow(non_camel_case_types)]
-pub enum SyntaxKind {
-    // ---- trivia ----
-    /// Spaces, tabs, newlines.
-    WHITESPACE = 0,
-    /// `// …` or `/* … */` (an unterminated block comment runs to the end of the file).
-    COMMENT,
+/// Generates the kinds from one table. The groups come in discriminant order:
+/// trivia and literals, punctuation (with spelling), keywords (with spelling),
+/// the two special tokens, then nodes.
+macro_rules! syntax_kinds {
+    (
+        trivia_and_literals { $( $(#[$lm:meta])* $lit:ident, )* }
+        punctuation { $( $(#[$pm:meta])* $punct:ident = $ptext:literal, )* }
+        keywords { $( $kw:ident = $ktext:literal, )* }
+        special_tokens { $( $(#[$sm:meta])* $special:ident, )* }
+        nodes { $( $(#[$nm:meta])* $node:ident, )* }
+    ) => {
+        /// Every kind of token and node. Tokens come first (up to [`SyntaxKind::EOF`]),
+        /// nodes after; [`SyntaxKind::is_token`] tells them apart.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        #[repr(u16)]
+        #[allow(non_camel_case_types)]
+        pub enum SyntaxKind {
+            $( $(#[$lm])* $lit, )*
+            $( #[doc = concat!("`", $ptext, "`")] $(#[$pm])* $punct, )*
+            $( #[doc = concat!("The keyword `", $ktext, "`.")] $kw, )*
+            $( $(#[$sm])* $special, )*
+            $( $(#[$nm])* $node, )*
+            #[doc(hidden)]
+            __LAST,
+        }
 
-    // ---- literals and names ----
-    /// `1`, `42`.
-    INT_NUMBER,
-    /// `1.`, `.5`, `1.5`, `1e-3`.
-    FLOAT_NUMBER,
-    /// `"…"` with C escapes.
-    STRING,
-    /// An Einstein summation index: `$1`, `$2`, …
-    EINSTEIN,
-    /// An identifier that is not a keyword.
-    IDENT,
+        /// Every kind in discriminant order (lets raw values map back without `unsafe`).
+        const ALL_KINDS: [SyntaxKind; SyntaxKind::__LAST as usize] = [
+            $( SyntaxKind::$lit, )*
+            $( SyntaxKind::$punct, )*
+            $( SyntaxKind::$kw, )*
+            $( SyntaxKind::$special, )*
+            $( SyntaxKind::$node, )*
+        ];
 
-    // ---- punctuation and operators ----
-    L_PAREN,
-    R_PAREN,
-    L_BRACK,
-    R_BRACK,
-    L_CURLY,
-    R_CURLY,
-    SEMICOLON,
-    COMMA,
-    QUESTION,
-    COLON,
-    /// `++`
-    PLUS2,
-    /// `--`
-    MINUS2,
-    PLUS,
-    MINUS,
-    STAR,
-    SLASH,
-    PERCENT,
-    CARET,
-    BANG,
-    AMP,
-    PIPE,
-    /// `&&`
-    AMP2,
-    /// `||`
-    PIPE2,
-    /// `<<`
-    SHL,
-    /// `>>`
-    SHR,
-    LT,
-    /// `<=`
-    LTEQ,
-    GT,
-    /// `>=`
-    GTEQ,
-    /// `==`
-    EQ2,
-    /// `!=`
-    NEQ,
-    EQ,
-    /// `+=`
-    PLUSEQ,
-    /// `-=`
-    MINUSEQ,
-    /// `*=`
-    STAREQ,
-    /// `/=`
-    SLASHEQ,
-    /// `^=`
-    CARETEQ,
-    /// `%=` (not in Figure 1; accepted as the assignment form of `%`)
-    PERCENTEQ,
+        /// Every keyword of the language, as spelled in source (the completion list and
+        /// the name checks of the editor use it; [`SyntaxKind::from_keyword`] reads it).
+        pub const KEYWORDS: &[&str] = &[$( $ktext, )*];
 
-    // ---- keywords ----
-    VOID_KW,
-    FLOAT_KW,
-    FIXED_KW,
-    SIGNED_KW,
-    UNSIGNED_KW,
-    UNIFORM_KW,
-    VARYING_KW,
-    TYPEDEF_KW,
-    EXTERN_KW,
-    RETURN_KW,
-    IF_KW,
-    ELSE_KW,
-    WHILE_KW,
-    DO_KW,
-    UNTIL_KW,
-    FOR_KW,
-    BREAK_KW,
-    CONTINUE_KW,
-    ILLUMINANCE_KW,
-    ILLUMINATE_KW,
-    SOLAR_KW,
-    SURFACE_KW,
-    LIGHT_KW,
-    PRIMITIVE_KW,
-    INTERPOLATOR_KW,
-    IMAGE_KW,
-    UNIT_KW,
-    TRANSFORM_AS_VECTOR_KW,
-    TRANSFORM_AS_NORMAL_KW,
-    TRANSFORM_AS_POINT_KW,
-    TRANSFORM_AS_PLANE_KW,
-    TRANSFORM_AS_TEXTURE_KW,
+        impl SyntaxKind {
+            /// Every token with a fixed spelling (punctuation, then keywords), in
+            /// discriminant order.
+            pub const FIXED_TEXT_TOKENS: &[SyntaxKind] = &[
+                $( SyntaxKind::$punct, )*
+                $( SyntaxKind::$kw, )*
+            ];
 
-    /// Characters that start no token (and a `$` without digits).
-    ERROR_TOKEN,
-    /// End of input: seen by the parser, never stored in the tree.
-    EOF,
+            /// The keyword spelled `ident`, if it is one.
+            pub fn from_keyword(ident: &str) -> Option<SyntaxKind> {
+                let kind = match ident {
+                    $( $ktext => SyntaxKind::$kw, )*
+                    _ => return None,
+                };
+                Some(kind)
+            }
 
-    // ---- nodes ----
-    /// The whole file.
-    SOURCE_FILE,
-    /// A function definition or prototype, with its optional `extern "C"` prefix.
-    FUNCTION,
-    /// `extern "C"` / `extern "C++"`.
-    EXTERN_SPEC,
-    /// `( param, … )` of a function.
-    PARAM_LIST,
-    /// One formal parameter: type, name, dimensions, default.
-    PARAM,
-    /// A type: qualifiers and attributes, base type, dimensions after the base.
-    TYPE_REF,
-    /// `fixed` or `fixed<size, exponent>`.
-    FIXED_TYPE,
-    /// `[ expr ]` in a type or declarator.
-    ARRAY_DIM,
-    /// The name being declared (function, parameter, variable, typedef).
-    NAME,
-    /// A name used: a variable, a function, or a typedef'd type.
-    NAME_REF,
-    /// `typedef type declarator, … ;`
-    TYPEDEF,
-    /// `type declarator, … ;` (global or local).
-    VAR_DECL,
-    /// One declared name with its dimensions and initializer.
-    DECLARATOR,
-
-    // statements
-    BLOCK,
-    EXPR_STMT,
-    EMPTY_STMT,
-    IF_STMT,
-    WHILE_STMT,
-    DO_STMT,
-    FOR_STMT,
-    BREAK_STMT,
-    CONTINUE_STMT,
-    RETURN_STMT,
-    ILLUMINANCE_STMT,
-    ILLUMINATE_STMT,
-    SOLAR_STMT,
-
-    // expressions
-    LITERAL,
-    EINSTEIN_INDEX,
-    PAREN_EXPR,
-    PREFIX_EXPR,
-    POSTFIX_EXPR,
-    /// Binary operators, including assignments and the comma operator.
-    BIN_EXPR,
-    /// `cond ? a : b`
-    CONDITIONAL_EXPR,
-    CAST_EXPR,
-    CALL_EXPR,
-    /// `( arg, … )` of a call or a shading statement.
-    ARG_LIST,
-    INDEX_EXPR,
-    /// `{ e, … }`
-    INLINE_ARRAY,
-
-    /// Tokens the parser could not fit anywhere.
-    ERROR,
-
-    #[doc(hidden)]
-    __LAST,
+            /// How the token is spelled, for fixed-text tokens; `None` for names,
+            /// literals, trivia and nodes.
+            pub fn text(self) -> Option<&'static str> {
+                let s = match self {
+                    $( SyntaxKind::$punct => $ptext, )*
+                    $( SyntaxKind::$kw => $ktext, )*
+                    _ => return None,
+                };
+                Some(s)
+            }
+        }
+    };
 }
 
 use SyntaxKind::*;
@@ -202,46 +90,6 @@ impl SyntaxKind {
 
     pub fn is_keyword(self) -> bool {
         (VOID_KW as u16..=TRANSFORM_AS_TEXTURE_KW as u16).contains(&(self as u16))
-    }
-
-    /// The keyword spelled `ident`, if it is one.
-    pub fn from_keyword(ident: &str) -> Option<SyntaxKind> {
-        let kind = match ident {
-            "void" => VOID_KW,
-            "float" => FLOAT_KW,
-            "fixed" => FIXED_KW,
-            "signed" => SIGNED_KW,
-            "unsigned" => UNSIGNED_KW,
-            "uniform" => UNIFORM_KW,
-            "varying" => VARYING_KW,
-            "typedef" => TYPEDEF_KW,
-            "extern" => EXTERN_KW,
-            "return" => RETURN_KW,
-            "if" => IF_KW,
-            "else" => ELSE_KW,
-            "while" => WHILE_KW,
-            "do" => DO_KW,
-            "until" => UNTIL_KW,
-            "for" => FOR_KW,
-            "break" => BREAK_KW,
-            "continue" => CONTINUE_KW,
-            "illuminance" => ILLUMINANCE_KW,
-            "illuminate" => ILLUMINATE_KW,
-            "solar" => SOLAR_KW,
-            "surface" => SURFACE_KW,
-            "light" => LIGHT_KW,
-            "primitive" => PRIMITIVE_KW,
-            "interpolator" => INTERPOLATOR_KW,
-            "image" => IMAGE_KW,
-            "unit" => UNIT_KW,
-            "transform_as_vector" => TRANSFORM_AS_VECTOR_KW,
-            "transform_as_normal" => TRANSFORM_AS_NORMAL_KW,
-            "transform_as_point" => TRANSFORM_AS_POINT_KW,
-            "transform_as_plane" => TRANSFORM_AS_PLANE_KW,
-            "transform_as_texture" => TRANSFORM_AS_TEXTURE_KW,
-            _ => return None,
-        };
-        Some(kind)
     }
 
     /// Qualifiers and attributes that may precede a base type:
@@ -286,85 +134,6 @@ impl SyntaxKind {
         )
     }
 
-    /// How the token is spelled, for fixed-text tokens; `None` for names,
-    /// literals, trivia and nodes.
-    pub fn text(self) -> Option<&'static str> {
-        let s = match self {
-            L_PAREN => "(",
-            R_PAREN => ")",
-            L_BRACK => "[",
-            R_BRACK => "]",
-            L_CURLY => "{",
-            R_CURLY => "}",
-            SEMICOLON => ";",
-            COMMA => ",",
-            QUESTION => "?",
-            COLON => ":",
-            PLUS2 => "++",
-            MINUS2 => "--",
-            PLUS => "+",
-            MINUS => "-",
-            STAR => "*",
-            SLASH => "/",
-            PERCENT => "%",
-            CARET => "^",
-            BANG => "!",
-            AMP => "&",
-            PIPE => "|",
-            AMP2 => "&&",
-            PIPE2 => "||",
-            SHL => "<<",
-            SHR => ">>",
-            LT => "<",
-            LTEQ => "<=",
-            GT => ">",
-            GTEQ => ">=",
-            EQ2 => "==",
-            NEQ => "!=",
-            EQ => "=",
-            PLUSEQ => "+=",
-            MINUSEQ => "-=",
-            STAREQ => "*=",
-            SLASHEQ => "/=",
-            CARETEQ => "^=",
-            PERCENTEQ => "%=",
-            VOID_KW => "void",
-            FLOAT_KW => "float",
-            FIXED_KW => "fixed",
-            SIGNED_KW => "signed",
-            UNSIGNED_KW => "unsigned",
-            UNIFORM_KW => "uniform",
-            VARYING_KW => "varying",
-            TYPEDEF_KW => "typedef",
-            EXTERN_KW => "extern",
-            RETURN_KW => "return",
-            IF_KW => "if",
-            ELSE_KW => "else",
-            WHILE_KW => "while",
-            DO_KW => "do",
-            UNTIL_KW => "until",
-            FOR_KW => "for",
-            BREAK_KW => "break",
-            CONTINUE_KW => "continue",
-            ILLUMINANCE_KW => "illuminance",
-            ILLUMINATE_KW => "illuminate",
-            SOLAR_KW => "solar",
-            SURFACE_KW => "surface",
-            LIGHT_KW => "light",
-            PRIMITIVE_KW => "primitive",
-            INTERPOLATOR_KW => "interpolator",
-            IMAGE_KW => "image",
-            UNIT_KW => "unit",
-            TRANSFORM_AS_VECTOR_KW => "transform_as_vector",
-            TRANSFORM_AS_NORMAL_KW => "transform_as_normal",
-            TRANSFORM_AS_POINT_KW => "transform_as_point",
-            TRANSFORM_AS_PLANE_KW => "transform_as_plane",
-            TRANSFORM_AS_TEXTURE_KW => "transform_as_texture",
-            _ => return None,
-        };
-        Some(s)
-    }
-
     /// A short human description for messages: `';'`, `identifier`, `end of file`.
     pub fn describe(self) -> String {
         match self {
@@ -392,137 +161,6 @@ impl SyntaxKind {
         }
     }
 }
-
-/// Every kind in discriminant order (lets raw values map back without `unsafe`).
-const ALL_KINDS: [SyntaxKind; __LAST as usize] = {
-    let mut all = [WHITESPACE; __LAST as usize];
-    let list = [
-        WHITESPACE,
-        COMMENT,
-        INT_NUMBER,
-        FLOAT_NUMBER,
-        STRING,
-        EINSTEIN,
-        IDENT,
-        L_PAREN,
-        R_PAREN,
-        L_BRACK,
-        R_BRACK,
-        L_CURLY,
-        R_CURLY,
-        SEMICOLON,
-        COMMA,
-        QUESTION,
-        COLON,
-        PLUS2,
-        MINUS2,
-        PLUS,
-        MINUS,
-        STAR,
-        SLASH,
-        PERCENT,
-        CARET,
-        BANG,
-        AMP,
-        PIPE,
-        AMP2,
-        PIPE2,
-        SHL,
-        SHR,
-        LT,
-        LTEQ,
-        GT,
-        GTEQ,
-        EQ2,
-        NEQ,
-        EQ,
-        PLUSEQ,
-        MINUSEQ,
-        STAREQ,
-        SLASHEQ,
-        CARETEQ,
-        PERCENTEQ,
-        VOID_KW,
-        FLOAT_KW,
-        FIXED_KW,
-        SIGNED_KW,
-        UNSIGNED_KW,
-        UNIFORM_KW,
-        VARYING_KW,
-        TYPEDEF_KW,
-        EXTERN_KW,
-        RETURN_KW,
-        IF_KW,
-        ELSE_KW,
-        WHILE_KW,
-        DO_KW,
-        UNTIL_KW,
-        FOR_KW,
-        BREAK_KW,
-        CONTINUE_KW,
-        ILLUMINANCE_KW,
-        ILLUMINATE_KW,
-        SOLAR_KW,
-        SURFACE_KW,
-        LIGHT_KW,
-        PRIMITIVE_KW,
-        INTERPOLATOR_KW,
-        IMAGE_KW,
-        UNIT_KW,
-        TRANSFORM_AS_VECTOR_KW,
-        TRANSFORM_AS_NORMAL_KW,
-        TRANSFORM_AS_POINT_KW,
-        TRANSFORM_AS_PLANE_KW,
-        TRANSFORM_AS_TEXTURE_KW,
-        ERROR_TOKEN,
-        EOF,
-        SOURCE_FILE,
-        FUNCTION,
-        EXTERN_SPEC,
-        PARAM_LIST,
-        PARAM,
-        TYPE_REF,
-        FIXED_TYPE,
-        ARRAY_DIM,
-        NAME,
-        NAME_REF,
-        TYPEDEF,
-        VAR_DECL,
-        DECLARATOR,
-        BLOCK,
-        EXPR_STMT,
-        EMPTY_STMT,
-        IF_STMT,
-        WHILE_STMT,
-        DO_STMT,
-        FOR_STMT,
-        BREAK_STMT,
-        CONTINUE_STMT,
-        RETURN_STMT,
-        ILLUMINANCE_STMT,
-        ILLUMINATE_STMT,
-        SOLAR_STMT,
-        LITERAL,
-        EINSTEIN_INDEX,
-        PAREN_EXPR,
-        PREFIX_EXPR,
-        POSTFIX_EXPR,
-        BIN_EXPR,
-        CONDITIONAL_EXPR,
-        CAST_EXPR,
-        CALL_EXPR,
-        ARG_LIST,
-        INDEX_EXPR,
-        INLINE_ARRAY,
-        ERROR,
-    ];
-    let mut i = 0;
-    while i < list.len() {
-        all[list[i] as usize] = list[i];
-        i += 1;
-    }
-    all
-};
 
 impl From<SyntaxKind> for rowan::SyntaxKind {
     fn from(kind: SyntaxKind) -> Self {
@@ -553,6 +191,173 @@ pub type SyntaxToken = rowan::SyntaxToken<PfLanguage>;
 /// A node or a token.
 pub type SyntaxElement = rowan::SyntaxElement<PfLanguage>;
 
+syntax_kinds! {
+    trivia_and_literals {
+        // ---- trivia ----
+        /// Spaces, tabs, newlines.
+        WHITESPACE,
+        /// `// …` or `/* … */` (an unterminated block comment runs to the end of the file).
+        COMMENT,
+
+        // ---- literals and names ----
+        /// `1`, `42`.
+        INT_NUMBER,
+        /// `1.`, `.5`, `1.5`, `1e-3`.
+        FLOAT_NUMBER,
+        /// `"…"` with C escapes.
+        STRING,
+        /// An Einstein summation index: `$1`, `$2`, …
+        EINSTEIN,
+        /// An identifier that is not a keyword.
+        IDENT,
+    }
+    punctuation {
+        L_PAREN = "(",
+        R_PAREN = ")",
+        L_BRACK = "[",
+        R_BRACK = "]",
+        L_CURLY = "{",
+        R_CURLY = "}",
+        SEMICOLON = ";",
+        COMMA = ",",
+        QUESTION = "?",
+        COLON = ":",
+        PLUS2 = "++",
+        MINUS2 = "--",
+        PLUS = "+",
+        MINUS = "-",
+        STAR = "*",
+        SLASH = "/",
+        PERCENT = "%",
+        CARET = "^",
+        BANG = "!",
+        AMP = "&",
+        PIPE = "|",
+        AMP2 = "&&",
+        PIPE2 = "||",
+        SHL = "<<",
+        SHR = ">>",
+        LT = "<",
+        LTEQ = "<=",
+        GT = ">",
+        GTEQ = ">=",
+        EQ2 = "==",
+        NEQ = "!=",
+        EQ = "=",
+        PLUSEQ = "+=",
+        MINUSEQ = "-=",
+        STAREQ = "*=",
+        SLASHEQ = "/=",
+        CARETEQ = "^=",
+        /// (not in Figure 1; accepted as the assignment form of `%`)
+        PERCENTEQ = "%=",
+    }
+    keywords {
+        VOID_KW = "void",
+        FLOAT_KW = "float",
+        FIXED_KW = "fixed",
+        SIGNED_KW = "signed",
+        UNSIGNED_KW = "unsigned",
+        UNIFORM_KW = "uniform",
+        VARYING_KW = "varying",
+        TYPEDEF_KW = "typedef",
+        EXTERN_KW = "extern",
+        RETURN_KW = "return",
+        IF_KW = "if",
+        ELSE_KW = "else",
+        WHILE_KW = "while",
+        DO_KW = "do",
+        UNTIL_KW = "until",
+        FOR_KW = "for",
+        BREAK_KW = "break",
+        CONTINUE_KW = "continue",
+        ILLUMINANCE_KW = "illuminance",
+        ILLUMINATE_KW = "illuminate",
+        SOLAR_KW = "solar",
+        SURFACE_KW = "surface",
+        LIGHT_KW = "light",
+        PRIMITIVE_KW = "primitive",
+        INTERPOLATOR_KW = "interpolator",
+        IMAGE_KW = "image",
+        UNIT_KW = "unit",
+        TRANSFORM_AS_VECTOR_KW = "transform_as_vector",
+        TRANSFORM_AS_NORMAL_KW = "transform_as_normal",
+        TRANSFORM_AS_POINT_KW = "transform_as_point",
+        TRANSFORM_AS_PLANE_KW = "transform_as_plane",
+        TRANSFORM_AS_TEXTURE_KW = "transform_as_texture",
+    }
+    special_tokens {
+        /// Characters that start no token (and a `$` without digits).
+        ERROR_TOKEN,
+        /// End of input: seen by the parser, never stored in the tree.
+        EOF,
+    }
+    nodes {
+        /// The whole file.
+        SOURCE_FILE,
+        /// A function definition or prototype, with its optional `extern "C"` prefix.
+        FUNCTION,
+        /// `extern "C"` / `extern "C++"`.
+        EXTERN_SPEC,
+        /// `( param, … )` of a function.
+        PARAM_LIST,
+        /// One formal parameter: type, name, dimensions, default.
+        PARAM,
+        /// A type: qualifiers and attributes, base type, dimensions after the base.
+        TYPE_REF,
+        /// `fixed` or `fixed<size, exponent>`.
+        FIXED_TYPE,
+        /// `[ expr ]` in a type or declarator.
+        ARRAY_DIM,
+        /// The name being declared (function, parameter, variable, typedef).
+        NAME,
+        /// A name used: a variable, a function, or a typedef'd type.
+        NAME_REF,
+        /// `typedef type declarator, … ;`
+        TYPEDEF,
+        /// `type declarator, … ;` (global or local).
+        VAR_DECL,
+        /// One declared name with its dimensions and initializer.
+        DECLARATOR,
+
+        // statements
+        BLOCK,
+        EXPR_STMT,
+        EMPTY_STMT,
+        IF_STMT,
+        WHILE_STMT,
+        DO_STMT,
+        FOR_STMT,
+        BREAK_STMT,
+        CONTINUE_STMT,
+        RETURN_STMT,
+        ILLUMINANCE_STMT,
+        ILLUMINATE_STMT,
+        SOLAR_STMT,
+
+        // expressions
+        LITERAL,
+        EINSTEIN_INDEX,
+        PAREN_EXPR,
+        PREFIX_EXPR,
+        POSTFIX_EXPR,
+        /// Binary operators, including assignments and the comma operator.
+        BIN_EXPR,
+        /// `cond ? a : b`
+        CONDITIONAL_EXPR,
+        CAST_EXPR,
+        CALL_EXPR,
+        /// `( arg, … )` of a call or a shading statement.
+        ARG_LIST,
+        INDEX_EXPR,
+        /// `{ e, … }`
+        INLINE_ARRAY,
+
+        /// Tokens the parser could not fit anywhere.
+        ERROR,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -573,48 +378,6 @@ mod tests {
             assert_eq!(SyntaxKind::from_keyword(text), Some(kind));
         }
     }
-}
-
-/// Every keyword of the language, as spelled in source (the completion list and
-/// the name checks of the editor use it; [`SyntaxKind::from_keyword`] reads it).
-pub const KEYWORDS: &[&str] = &[
-    "void",
-    "float",
-    "fixed",
-    "signed",
-    "unsigned",
-    "uniform",
-    "varying",
-    "typedef",
-    "extern",
-    "return",
-    "if",
-    "else",
-    "while",
-    "do",
-    "until",
-    "for",
-    "break",
-    "continue",
-    "illuminance",
-    "illuminate",
-    "solar",
-    "surface",
-    "light",
-    "primitive",
-    "interpolator",
-    "image",
-    "unit",
-    "transform_as_vector",
-    "transform_as_normal",
-    "transform_as_point",
-    "transform_as_plane",
-    "transform_as_texture",
-];
-
-#[cfg(test)]
-mod keyword_tests {
-    use super::*;
 
     #[test]
     fn keywords_lists_every_keyword_kind_once() {
@@ -628,5 +391,18 @@ mod keyword_tests {
         for (k, text) in kinds.iter().zip(KEYWORDS) {
             assert_eq!(k.text(), Some(*text));
         }
+    }
+
+    #[test]
+    fn fixed_text_tokens_are_the_tokens_with_a_spelling() {
+        let with_text: Vec<SyntaxKind> = ALL_KINDS
+            .iter()
+            .copied()
+            .filter(|k| k.text().is_some())
+            .collect();
+        assert_eq!(with_text, SyntaxKind::FIXED_TEXT_TOKENS);
+        assert!(with_text.iter().all(|k| k.is_token() && !k.is_trivia()));
+        assert_eq!(with_text.first(), Some(&L_PAREN));
+        assert_eq!(with_text.last(), Some(&TRANSFORM_AS_TEXTURE_KW));
     }
 }

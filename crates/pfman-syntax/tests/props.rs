@@ -3,44 +3,12 @@
 //! panicking, the tree's text is the input, the tree's depth stays bounded, and
 //! every error range lies inside the text on character boundaries.
 
-use pfman_syntax::{DEPTH_LIMIT, SyntaxKind, TextSize, parse};
+use pfman_syntax::{DEPTH_LIMIT, KEYWORDS, SyntaxKind, TextSize, parse};
 use proptest::prelude::*;
 
-/// One spelling of every token kind, plus malformed ones.
-const VOCABULARY: &[&str] = &[
-    // keywords
-    "void",
-    "float",
-    "fixed",
-    "signed",
-    "unsigned",
-    "uniform",
-    "varying",
-    "typedef",
-    "extern",
-    "return",
-    "if",
-    "else",
-    "while",
-    "do",
-    "until",
-    "for",
-    "break",
-    "continue",
-    "illuminance",
-    "illuminate",
-    "solar",
-    "surface",
-    "light",
-    "primitive",
-    "interpolator",
-    "image",
-    "unit",
-    "transform_as_vector",
-    "transform_as_normal",
-    "transform_as_point",
-    "transform_as_plane",
-    "transform_as_texture",
+/// Names and literals, well- and ill-formed (the keywords and the fixed-text
+/// tokens come from the syntax's own table, see [`vocabulary`]).
+const NAMES_AND_LITERALS: &[&str] = &[
     // names (T is typedef'd in some soups)
     "x",
     "y",
@@ -62,62 +30,42 @@ const VOCABULARY: &[&str] = &[
     "$1",
     "$2",
     "$",
-    // punctuation and operators
-    "(",
-    ")",
-    "[",
-    "]",
-    "{",
-    "}",
-    ";",
-    ",",
-    "?",
-    ":",
-    "++",
-    "--",
-    "+",
-    "-",
-    "*",
-    "/",
-    "%",
-    "^",
-    "!",
-    "&",
-    "|",
-    "&&",
-    "||",
-    "<<",
-    ">>",
-    "<",
-    "<=",
-    ">",
-    ">=",
-    "==",
-    "!=",
-    "=",
-    "+=",
-    "-=",
-    "*=",
-    "/=",
-    "^=",
-    "%=",
-    // trivia and junk
-    " ",
-    "\n",
-    "\t",
-    "// c\n",
-    "/* c */",
-    "/* open",
-    "@",
-    "#",
-    "é",
-    "\u{0}",
-    ".",
-    "\"C\"",
 ];
 
+/// Trivia and junk.
+const TRIVIA_AND_JUNK: &[&str] = &[
+    " ", "\n", "\t", "// c\n", "/* c */", "/* open", "@", "#", "é", "\u{0}", ".", "\"C\"",
+];
+
+/// One spelling of every token kind, plus malformed ones: every keyword, then
+/// names and literals, then every punctuation token, then trivia and junk.
+fn vocabulary() -> Vec<&'static str> {
+    let punctuation = SyntaxKind::FIXED_TEXT_TOKENS
+        .iter()
+        .filter(|k| !k.is_keyword())
+        .filter_map(|k| k.text());
+    KEYWORDS
+        .iter()
+        .copied()
+        .chain(NAMES_AND_LITERALS.iter().copied())
+        .chain(punctuation)
+        .chain(TRIVIA_AND_JUNK.iter().copied())
+        .collect()
+}
+
+#[test]
+fn vocabulary_spells_every_token_kind() {
+    let vocabulary = vocabulary();
+    for k in SyntaxKind::FIXED_TEXT_TOKENS {
+        assert!(vocabulary.contains(&k.text().unwrap_or("?")), "{k:?}");
+    }
+    assert!(vocabulary.contains(&"transform_as_texture"));
+    assert!(vocabulary.contains(&"%="));
+    assert!(vocabulary.contains(&"/* open"));
+}
+
 fn soup() -> impl Strategy<Value = String> {
-    let token = proptest::sample::select(VOCABULARY);
+    let token = proptest::sample::select(vocabulary());
     let sep = proptest::sample::select(&[" ", "", "\n"][..]);
     (
         proptest::collection::vec((token, sep), 0..300),
@@ -206,7 +154,7 @@ fn edited_fixture() -> impl Strategy<Value = String> {
         0..n,
         any::<usize>(),
         0usize..40,
-        proptest::sample::select(VOCABULARY),
+        proptest::sample::select(vocabulary()),
     )
         .prop_map(move |(i, at, len, insert)| {
             let text = texts.get(i).cloned().unwrap_or_default();
