@@ -23,6 +23,7 @@ mod grammar;
 pub mod lexer;
 mod parser;
 mod syntax_kind;
+mod token_set;
 
 use rowan::GreenNode;
 

@@ -9,6 +9,7 @@ use rowan::{TextRange, TextSize};
 use crate::SyntaxKind::{self, *};
 use crate::error::SyntaxError;
 use crate::lexer::Token;
+use crate::token_set::TokenSet;
 
 /// How deep statements, blocks and expressions may nest (operator chains
 /// included) before the parser reports an error and stops nesting.
@@ -185,6 +186,11 @@ impl<'t> Parser<'t> {
 
     pub(crate) fn at(&self, kind: SyntaxKind) -> bool {
         self.current() == kind
+    }
+
+    /// Whether the current token is one of `set`.
+    pub(crate) fn at_any(&self, set: TokenSet) -> bool {
+        set.contains(self.current())
     }
 
     /// Whether the `n`th token ahead is an identifier typedef'd in this file.

@@ -76,7 +76,39 @@ macro_rules! syntax_kinds {
     };
 }
 
+use crate::token_set::TokenSet;
 use SyntaxKind::*;
+
+/// The attributes among the type qualifiers: `unit transform_as_*`.
+pub(crate) const ATTRIBUTE_KEYWORDS: TokenSet = TokenSet::new(&[
+    UNIT_KW,
+    TRANSFORM_AS_VECTOR_KW,
+    TRANSFORM_AS_NORMAL_KW,
+    TRANSFORM_AS_POINT_KW,
+    TRANSFORM_AS_PLANE_KW,
+    TRANSFORM_AS_TEXTURE_KW,
+]);
+
+/// Qualifiers and attributes that may precede a base type.
+pub(crate) const TYPE_QUALIFIERS: TokenSet =
+    TokenSet::new(&[UNIFORM_KW, VARYING_KW, SIGNED_KW, UNSIGNED_KW]).union(ATTRIBUTE_KEYWORDS);
+
+/// The shading-function return types.
+pub(crate) const SHADING_KEYWORDS: TokenSet = TokenSet::new(&[
+    SURFACE_KW,
+    LIGHT_KW,
+    PRIMITIVE_KW,
+    INTERPOLATOR_KW,
+    IMAGE_KW,
+]);
+
+/// Keywords that are a base type by themselves (`fixed` is handled apart).
+pub(crate) const BASE_TYPE_KEYWORDS: TokenSet =
+    TokenSet::new(&[VOID_KW, FLOAT_KW]).union(SHADING_KEYWORDS);
+
+/// Assignment operators (`= += -= *= /= ^= %=`).
+pub(crate) const ASSIGNMENT_OPS: TokenSet =
+    TokenSet::new(&[EQ, PLUSEQ, MINUSEQ, STAREQ, SLASHEQ, CARETEQ, PERCENTEQ]);
 
 impl SyntaxKind {
     /// Whitespace and comments: carried in the tree, skipped by the parser.
@@ -95,43 +127,22 @@ impl SyntaxKind {
     /// Qualifiers and attributes that may precede a base type:
     /// `uniform varying signed unsigned unit transform_as_*`.
     pub fn is_type_qualifier(self) -> bool {
-        matches!(
-            self,
-            UNIFORM_KW
-                | VARYING_KW
-                | SIGNED_KW
-                | UNSIGNED_KW
-                | UNIT_KW
-                | TRANSFORM_AS_VECTOR_KW
-                | TRANSFORM_AS_NORMAL_KW
-                | TRANSFORM_AS_POINT_KW
-                | TRANSFORM_AS_PLANE_KW
-                | TRANSFORM_AS_TEXTURE_KW
-        )
+        TYPE_QUALIFIERS.contains(self)
     }
 
     /// Keywords that are a base type by themselves (`fixed` is handled apart).
     pub fn is_base_type_keyword(self) -> bool {
-        matches!(
-            self,
-            VOID_KW | FLOAT_KW | SURFACE_KW | LIGHT_KW | PRIMITIVE_KW | INTERPOLATOR_KW | IMAGE_KW
-        )
+        BASE_TYPE_KEYWORDS.contains(self)
     }
 
     /// The shading-function return types.
     pub fn is_shading_keyword(self) -> bool {
-        matches!(
-            self,
-            SURFACE_KW | LIGHT_KW | PRIMITIVE_KW | INTERPOLATOR_KW | IMAGE_KW
-        )
+        SHADING_KEYWORDS.contains(self)
     }
 
     /// Assignment operators (`= += -= *= /= ^= %=`).
     pub fn is_assignment_op(self) -> bool {
-        matches!(
-            self,
-            EQ | PLUSEQ | MINUSEQ | STAREQ | SLASHEQ | CARETEQ | PERCENTEQ
-        )
+        ASSIGNMENT_OPS.contains(self)
     }
 
     /// A short human description for messages: `';'`, `identifier`, `end of file`.
