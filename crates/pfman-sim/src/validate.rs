@@ -51,13 +51,15 @@ pub const E_BACKING: &str = "E0815";
 /// A `skip.none` whose range is not skippable.
 pub const E_SKIP: &str = "E0818";
 
-struct V<'a> {
+/// The validation state: the preset, the instruction being checked and the
+/// errors found so far.
+struct Checker<'a> {
     preset: &'a Preset,
     index: usize,
     errs: Vec<StreamError>,
 }
 
-impl V<'_> {
+impl Checker<'_> {
     fn err(&mut self, operand: Option<usize>, code: &'static str, msg: String, help: &str) {
         self.errs.push(StreamError {
             index: self.index,
@@ -252,7 +254,7 @@ fn exp(f: Format) -> i32 {
 /// Validates a stream against a preset. Collects every error (each instruction is
 /// checked independently; the enable save scopes are tracked across the stream).
 pub fn validate(stream: &Stream, preset: &Preset) -> Result<(), Vec<StreamError>> {
-    let mut v = V {
+    let mut v = Checker {
         preset,
         index: 0,
         errs: Vec::new(),
@@ -415,7 +417,7 @@ impl MinTree {
 ///
 /// Each check is a range query, so a stream with one skip per loop iteration is
 /// validated in `O(n log n)`, not in the product of skips and range lengths.
-fn check_skips(v: &mut V, stream: &Stream, opener: &[usize]) {
+fn check_skips(v: &mut Checker, stream: &Stream, opener: &[usize]) {
     let instrs = &stream.instrs;
     let len = instrs.len();
     if !instrs.iter().any(|i| matches!(i, Instr::SkipNone { .. })) {
@@ -572,7 +574,7 @@ fn check_skips(v: &mut V, stream: &Stream, opener: &[usize]) {
     }
 }
 
-fn check_flag(v: &mut V, pos: usize, f: &Field) {
+fn check_flag(v: &mut Checker, pos: usize, f: &Field) {
     if v.field(pos, f) && f.width != 1 {
         v.mismatch(
             pos,
@@ -585,248 +587,15 @@ fn check_flag(v: &mut V, pos: usize, f: &Field) {
     }
 }
 
-fn check_instr(v: &mut V, instr: &Instr) {
+fn check_instr(v: &mut Checker, instr: &Instr) {
     match instr {
-        Instr::Mov { d, a } => {
-            if !v.field(0, d) {
-                return;
-            }
-            if let Some(fa) = v.operand(1, a, d.fmt)
-                && fa != d.fmt
-            {
-                v.mismatch(
-                    1,
-                    format!(
-                        "mov copies bits: the source is {fa} but the destination is {}",
-                        d.fmt
-                    ),
-                    "use cvt to change format",
-                );
-            }
-        }
-        Instr::Cvt { d, a, mode } => {
-            if !v.field(0, d) {
-                return;
-            }
-            if let Some(fa) = v.operand(1, a, d.fmt)
-                && *mode == CvtMode::Wrap
-                && (fa.is_float() || d.fmt.is_float())
-            {
-                v.mismatch(
-                    1,
-                    format!("cvt.wrap converts fixed to fixed, not {fa} to {}", d.fmt),
-                    "use cvt (round and saturate) for conversions with floats",
-                );
-            }
-        }
-        Instr::Un { op, d, a } => {
-            if !v.field(0, d) {
-                return;
-            }
-            let Some(fa) = v.operand(1, a, d.fmt) else {
-                return;
-            };
-            let name = op.mnemonic();
-            if fa.is_float() != d.fmt.is_float() {
-                v.mismatch(
-                    1,
-                    format!(
-                        "{name} mixes {} and {}: {fa} into {}",
-                        kind(fa),
-                        kind(d.fmt),
-                        d.fmt
-                    ),
-                    "convert with cvt first",
-                );
-                return;
-            }
-            match (op, fa) {
-                (UnOp::Not, Format::Float(_)) | (UnOp::Floor, Format::Fixed(_)) => v.mismatch(
-                    1,
-                    format!("{name} is not defined on {} values ({fa})", kind(fa)),
-                    if *op == UnOp::Not {
-                        "not works on fixed bits"
-                    } else {
-                        "floor works on floats; for fixed use cvt to an integer format"
-                    },
-                ),
-                (UnOp::Not, _) if fa != d.fmt => v.mismatch(
-                    1,
-                    format!(
-                        "not needs the same format on both sides: {fa} into {}",
-                        d.fmt
-                    ),
-                    "",
-                ),
-                (UnOp::Sqrt, Format::Fixed(x)) => {
-                    let k = 2 * exp(d.fmt) as i64 - x.exp as i64;
-                    if !(0..=64).contains(&k) {
-                        v.mismatch(
-                            1,
-                            format!(
-                                "sqrt from {fa} into {} needs 2*e_d - e_a in 0..=64, but it is {k}",
-                                d.fmt
-                            ),
-                            "choose a destination exponent of about half the source's",
-                        );
-                    }
-                }
-                (_, Format::Float(_)) if fa != d.fmt => v.mismatch(
-                    1,
-                    format!(
-                        "float {name} needs the same format on both sides: {fa} into {}",
-                        d.fmt
-                    ),
-                    "convert with cvt first",
-                ),
-                _ => {}
-            }
-        }
-        Instr::Bin { op, d, a, b } => {
-            if !v.field(0, d) {
-                return;
-            }
-            let ctx = ctx_of(d, &[a, b]);
-            let (Some(fa), Some(fb)) = (v.operand(1, a, ctx), v.operand(2, b, ctx)) else {
-                return;
-            };
-            let name = op.mnemonic();
-            let any_float = fa.is_float() || fb.is_float() || d.fmt.is_float();
-            if any_float {
-                if matches!(op, BinOp::Rem | BinOp::And | BinOp::Or | BinOp::Xor) {
-                    v.mismatch(1, format!("{name} is defined on fixed values only"), "");
-                } else if fa != d.fmt || fb != d.fmt {
-                    v.mismatch(
-                        if fa != d.fmt { 1 } else { 2 },
-                        format!(
-                            "float {name} needs one format for all operands: {} = {fa} {name} {fb}",
-                            d.fmt
-                        ),
-                        "convert with cvt first",
-                    );
-                }
-                return;
-            }
-            let (ea, eb, ed) = (exp(fa), exp(fb), exp(d.fmt));
-            match op {
-                BinOp::Add | BinOp::Sub | BinOp::Min | BinOp::Max | BinOp::Rem if ea != eb => {
-                    v.mismatch(
-                        2,
-                        format!("{name} needs sources with one exponent, but they are {fa} and {fb}"),
-                        "align the binary points with cvt first",
-                    )
-                }
-                BinOp::Div => {
-                    let k = ed as i64 + eb as i64 - ea as i64;
-                    if !(-64..=64).contains(&k) {
-                        v.mismatch(
-                            0,
-                            format!("div {} = {fa} / {fb} needs e_d + e_b - e_a in -64..=64, but it is {k}", d.fmt),
-                            "choose formats whose exponents are closer",
-                        );
-                    }
-                }
-                BinOp::And | BinOp::Or | BinOp::Xor if fa != d.fmt || fb != d.fmt => v.mismatch(
-                    if fa != d.fmt { 1 } else { 2 },
-                    format!("{name} works on bits: all operands need one format, but {} = {fa} {name} {fb}", d.fmt),
-                    "",
-                ),
-                _ => {}
-            }
-        }
-        Instr::Shift { op, d, a, amount } => {
-            if !v.field(0, d) {
-                return;
-            }
-            let Some(fa) = v.operand(1, a, d.fmt) else {
-                return;
-            };
-            if fa.is_float() || fa != d.fmt {
-                v.mismatch(
-                    1,
-                    format!(
-                        "{} shifts fixed bits within one format, but it is {fa} into {}",
-                        op.mnemonic(),
-                        d.fmt
-                    ),
-                    "",
-                );
-            }
-            if let ShiftAmount::Field(k) = amount
-                && v.field(2, k)
-                && !matches!(
-                    k.fmt,
-                    Format::Fixed(FixedFmt {
-                        signed: false,
-                        exp: 0,
-                        ..
-                    })
-                )
-            {
-                v.mismatch(
-                    2,
-                    format!("a shift amount is an unsigned integer field, not {}", k.fmt),
-                    "use u.fixed<k,0>",
-                );
-            }
-        }
-        Instr::Cmp { op, d, a, b } => {
-            if !v.field(0, d) {
-                return;
-            }
-            if d.fmt != Format::Fixed(FixedFmt::BOOL) {
-                v.mismatch(
-                    0,
-                    format!("{} writes u.fixed<1,0>, not {}", op.mnemonic(), d.fmt),
-                    "",
-                );
-            }
-            let ctx = ctx_of(d, &[a, b]);
-            let (Some(fa), Some(fb)) = (v.operand(1, a, ctx), v.operand(2, b, ctx)) else {
-                return;
-            };
-            let bad = match (fa, fb) {
-                (Format::Float(_), _) | (_, Format::Float(_)) => fa != fb,
-                (Format::Fixed(x), Format::Fixed(y)) => x.exp != y.exp,
-            };
-            if bad {
-                v.mismatch(
-                    2,
-                    format!(
-                        "{} compares one kind at one exponent, but the sources are {fa} and {fb}",
-                        op.mnemonic()
-                    ),
-                    "convert one side with cvt first",
-                );
-            }
-        }
-        Instr::Sel { d, c, a, b } => {
-            if !v.field(0, d) {
-                return;
-            }
-            match c {
-                Operand::Field(f) => check_flag(v, 1, f),
-                Operand::Imm(i) => {
-                    v.imm(1, i, Format::Fixed(FixedFmt::BOOL));
-                }
-            }
-            let ctx = ctx_of(d, &[a, b]);
-            let (Some(fa), Some(fb)) = (v.operand(2, a, ctx), v.operand(3, b, ctx)) else {
-                return;
-            };
-            let bad = if fa.is_float() || fb.is_float() || d.fmt.is_float() {
-                fa != d.fmt || fb != d.fmt
-            } else {
-                exp(fa) != exp(fb)
-            };
-            if bad {
-                v.mismatch(
-                    3,
-                    format!("sel needs fixed sources at one exponent or one float format for all: {} = c ? {fa} : {fb}", d.fmt),
-                    "",
-                );
-            }
-        }
+        Instr::Mov { d, a } => check_mov(v, d, a),
+        Instr::Cvt { d, a, mode } => check_cvt(v, d, a, *mode),
+        Instr::Un { op, d, a } => check_un(v, *op, d, a),
+        Instr::Bin { op, d, a, b } => check_bin(v, *op, d, a, b),
+        Instr::Shift { op, d, a, amount } => check_shift(v, *op, d, a, amount),
+        Instr::Cmp { op, d, a, b } => check_cmp(v, *op, d, a, b),
+        Instr::Sel { d, c, a, b } => check_sel(v, d, c, a, b),
         Instr::Lin { d, coef } => check_eval(v, d, coef),
         Instr::Quad { d, coef } => check_eval(v, d, coef),
         Instr::EnAnd { f } | Instr::EnSave { f } | Instr::EnRestore { f } | Instr::EnElse { f } => {
@@ -838,34 +607,300 @@ fn check_instr(v: &mut V, instr: &Instr) {
                 v.field(i + 1, f);
             }
         }
-        Instr::Load { d, src } => {
-            if v.field(0, d) && v.backing(1, src) && d.width != src.width {
-                v.mismatch(
-                    1,
-                    format!(
-                        "load copies {} bits into a {}-bit field",
-                        src.width, d.width
-                    ),
-                    "",
-                );
-            }
-        }
-        Instr::Store { dst, a } => {
-            if v.backing(0, dst) && v.field(1, a) && a.width != dst.width {
-                v.mismatch(
-                    1,
-                    format!(
-                        "store copies {} bits into {} backing bits",
-                        a.width, dst.width
-                    ),
-                    "",
-                );
-            }
-        }
+        Instr::Load { d, src } => check_load(v, d, src),
+        Instr::Store { dst, a } => check_store(v, dst, a),
     }
 }
 
-fn check_eval(v: &mut V, d: &Field, coef: &[Imm]) {
+/// `mov`: the source has the destination's format (it copies bits).
+fn check_mov(v: &mut Checker, d: &Field, a: &Operand) {
+    if !v.field(0, d) {
+        return;
+    }
+    if let Some(fa) = v.operand(1, a, d.fmt)
+        && fa != d.fmt
+    {
+        v.mismatch(
+            1,
+            format!(
+                "mov copies bits: the source is {fa} but the destination is {}",
+                d.fmt
+            ),
+            "use cvt to change format",
+        );
+    }
+}
+
+/// `cvt`: `cvt.wrap` is fixed to fixed only.
+fn check_cvt(v: &mut Checker, d: &Field, a: &Operand, mode: CvtMode) {
+    if !v.field(0, d) {
+        return;
+    }
+    if let Some(fa) = v.operand(1, a, d.fmt)
+        && mode == CvtMode::Wrap
+        && (fa.is_float() || d.fmt.is_float())
+    {
+        v.mismatch(
+            1,
+            format!("cvt.wrap converts fixed to fixed, not {fa} to {}", d.fmt),
+            "use cvt (round and saturate) for conversions with floats",
+        );
+    }
+}
+
+/// Unary operations: one kind on both sides, and each operation's own rule.
+fn check_un(v: &mut Checker, op: UnOp, d: &Field, a: &Operand) {
+    if !v.field(0, d) {
+        return;
+    }
+    let Some(fa) = v.operand(1, a, d.fmt) else {
+        return;
+    };
+    let name = op.mnemonic();
+    if fa.is_float() != d.fmt.is_float() {
+        v.mismatch(
+            1,
+            format!(
+                "{name} mixes {} and {}: {fa} into {}",
+                kind(fa),
+                kind(d.fmt),
+                d.fmt
+            ),
+            "convert with cvt first",
+        );
+        return;
+    }
+    match (op, fa) {
+        (UnOp::Not, Format::Float(_)) | (UnOp::Floor, Format::Fixed(_)) => v.mismatch(
+            1,
+            format!("{name} is not defined on {} values ({fa})", kind(fa)),
+            if op == UnOp::Not {
+                "not works on fixed bits"
+            } else {
+                "floor works on floats; for fixed use cvt to an integer format"
+            },
+        ),
+        (UnOp::Not, _) if fa != d.fmt => v.mismatch(
+            1,
+            format!(
+                "not needs the same format on both sides: {fa} into {}",
+                d.fmt
+            ),
+            "",
+        ),
+        (UnOp::Sqrt, Format::Fixed(x)) => {
+            let k = 2 * exp(d.fmt) as i64 - x.exp as i64;
+            if !(0..=64).contains(&k) {
+                v.mismatch(
+                    1,
+                    format!(
+                        "sqrt from {fa} into {} needs 2*e_d - e_a in 0..=64, but it is {k}",
+                        d.fmt
+                    ),
+                    "choose a destination exponent of about half the source's",
+                );
+            }
+        }
+        (_, Format::Float(_)) if fa != d.fmt => v.mismatch(
+            1,
+            format!(
+                "float {name} needs the same format on both sides: {fa} into {}",
+                d.fmt
+            ),
+            "convert with cvt first",
+        ),
+        _ => {}
+    }
+}
+
+/// Binary operations: floats in one format; fixed sources at the exponents the
+/// operation needs.
+fn check_bin(v: &mut Checker, op: BinOp, d: &Field, a: &Operand, b: &Operand) {
+    if !v.field(0, d) {
+        return;
+    }
+    let ctx = ctx_of(d, &[a, b]);
+    let (Some(fa), Some(fb)) = (v.operand(1, a, ctx), v.operand(2, b, ctx)) else {
+        return;
+    };
+    let name = op.mnemonic();
+    let any_float = fa.is_float() || fb.is_float() || d.fmt.is_float();
+    if any_float {
+        if matches!(op, BinOp::Rem | BinOp::And | BinOp::Or | BinOp::Xor) {
+            v.mismatch(1, format!("{name} is defined on fixed values only"), "");
+        } else if fa != d.fmt || fb != d.fmt {
+            v.mismatch(
+                if fa != d.fmt { 1 } else { 2 },
+                format!(
+                    "float {name} needs one format for all operands: {} = {fa} {name} {fb}",
+                    d.fmt
+                ),
+                "convert with cvt first",
+            );
+        }
+        return;
+    }
+    let (ea, eb, ed) = (exp(fa), exp(fb), exp(d.fmt));
+    match op {
+        BinOp::Add | BinOp::Sub | BinOp::Min | BinOp::Max | BinOp::Rem if ea != eb => v.mismatch(
+            2,
+            format!("{name} needs sources with one exponent, but they are {fa} and {fb}"),
+            "align the binary points with cvt first",
+        ),
+        BinOp::Div => {
+            let k = ed as i64 + eb as i64 - ea as i64;
+            if !(-64..=64).contains(&k) {
+                v.mismatch(
+                    0,
+                    format!(
+                        "div {} = {fa} / {fb} needs e_d + e_b - e_a in -64..=64, but it is {k}",
+                        d.fmt
+                    ),
+                    "choose formats whose exponents are closer",
+                );
+            }
+        }
+        BinOp::And | BinOp::Or | BinOp::Xor if fa != d.fmt || fb != d.fmt => v.mismatch(
+            if fa != d.fmt { 1 } else { 2 },
+            format!(
+                "{name} works on bits: all operands need one format, but {} = {fa} {name} {fb}",
+                d.fmt
+            ),
+            "",
+        ),
+        _ => {}
+    }
+}
+
+/// Shifts: fixed bits within one format, by an unsigned integer amount.
+fn check_shift(v: &mut Checker, op: ShiftOp, d: &Field, a: &Operand, amount: &ShiftAmount) {
+    if !v.field(0, d) {
+        return;
+    }
+    let Some(fa) = v.operand(1, a, d.fmt) else {
+        return;
+    };
+    if fa.is_float() || fa != d.fmt {
+        v.mismatch(
+            1,
+            format!(
+                "{} shifts fixed bits within one format, but it is {fa} into {}",
+                op.mnemonic(),
+                d.fmt
+            ),
+            "",
+        );
+    }
+    if let ShiftAmount::Field(k) = amount
+        && v.field(2, k)
+        && !matches!(
+            k.fmt,
+            Format::Fixed(FixedFmt {
+                signed: false,
+                exp: 0,
+                ..
+            })
+        )
+    {
+        v.mismatch(
+            2,
+            format!("a shift amount is an unsigned integer field, not {}", k.fmt),
+            "use u.fixed<k,0>",
+        );
+    }
+}
+
+/// Comparisons: a 1-bit result from sources of one kind at one exponent.
+fn check_cmp(v: &mut Checker, op: CmpOp, d: &Field, a: &Operand, b: &Operand) {
+    if !v.field(0, d) {
+        return;
+    }
+    if d.fmt != Format::Fixed(FixedFmt::BOOL) {
+        v.mismatch(
+            0,
+            format!("{} writes u.fixed<1,0>, not {}", op.mnemonic(), d.fmt),
+            "",
+        );
+    }
+    let ctx = ctx_of(d, &[a, b]);
+    let (Some(fa), Some(fb)) = (v.operand(1, a, ctx), v.operand(2, b, ctx)) else {
+        return;
+    };
+    let bad = match (fa, fb) {
+        (Format::Float(_), _) | (_, Format::Float(_)) => fa != fb,
+        (Format::Fixed(x), Format::Fixed(y)) => x.exp != y.exp,
+    };
+    if bad {
+        v.mismatch(
+            2,
+            format!(
+                "{} compares one kind at one exponent, but the sources are {fa} and {fb}",
+                op.mnemonic()
+            ),
+            "convert one side with cvt first",
+        );
+    }
+}
+
+/// `sel`: a 1-bit condition; fixed sources at one exponent, or one float format
+/// for all.
+fn check_sel(v: &mut Checker, d: &Field, c: &Operand, a: &Operand, b: &Operand) {
+    if !v.field(0, d) {
+        return;
+    }
+    match c {
+        Operand::Field(f) => check_flag(v, 1, f),
+        Operand::Imm(i) => {
+            v.imm(1, i, Format::Fixed(FixedFmt::BOOL));
+        }
+    }
+    let ctx = ctx_of(d, &[a, b]);
+    let (Some(fa), Some(fb)) = (v.operand(2, a, ctx), v.operand(3, b, ctx)) else {
+        return;
+    };
+    let bad = if fa.is_float() || fb.is_float() || d.fmt.is_float() {
+        fa != d.fmt || fb != d.fmt
+    } else {
+        exp(fa) != exp(fb)
+    };
+    if bad {
+        v.mismatch(
+            3,
+            format!("sel needs fixed sources at one exponent or one float format for all: {} = c ? {fa} : {fb}", d.fmt),
+            "",
+        );
+    }
+}
+
+/// `load`: a backing field into a pixel field of its width.
+fn check_load(v: &mut Checker, d: &Field, src: &BackingField) {
+    if v.field(0, d) && v.backing(1, src) && d.width != src.width {
+        v.mismatch(
+            1,
+            format!(
+                "load copies {} bits into a {}-bit field",
+                src.width, d.width
+            ),
+            "",
+        );
+    }
+}
+
+/// `store`: a pixel field into a backing field of its width.
+fn check_store(v: &mut Checker, dst: &BackingField, a: &Field) {
+    if v.backing(0, dst) && v.field(1, a) && a.width != dst.width {
+        v.mismatch(
+            1,
+            format!(
+                "store copies {} bits into {} backing bits",
+                a.width, dst.width
+            ),
+            "",
+        );
+    }
+}
+
+fn check_eval(v: &mut Checker, d: &Field, coef: &[Imm]) {
     if !v.field(0, d) {
         return;
     }

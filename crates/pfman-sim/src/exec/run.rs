@@ -1,0 +1,165 @@
+//! The host side of a run: segments ending at `skip.none`, chunk-major execution
+//! of each segment, `any` and `print`, and the report (cycles, classes, skips).
+
+use super::*;
+
+/// Validates `stream` for the region's preset and runs it on the region's state
+/// (memory, enable flags and outputs persist across streams of one session).
+pub fn run(
+    stream: &Stream,
+    region: &mut Region,
+    opts: &RunOptions,
+) -> Result<RunReport, Vec<StreamError>> {
+    validate(stream, &region.preset)?;
+    let ops: Vec<Op> = stream.instrs.iter().map(compile).collect();
+    // slot of each `any` (none is ever skipped: skipped ranges hold no `any`)
+    let mut any_slot = vec![usize::MAX; ops.len()];
+    let mut any_acc: Vec<bool> = Vec::new();
+    for (i, o) in ops.iter().enumerate() {
+        if matches!(o.instr, Instr::Any) {
+            any_slot[i] = any_acc.len();
+            any_acc.push(false);
+        }
+    }
+    let mut trace = Vec::new();
+    let mut scratch = Scratch {
+        a: Box::new([0; CHUNK]),
+        b: Box::new([0; CHUNK]),
+        c: Box::new([0; CHUNK]),
+    };
+    let pes = region.pes;
+    // The stream runs in segments that end at a `skip.none`: each segment runs
+    // chunk-major over the whole array, then the host asks whether any PE is
+    // enabled and skips or goes on. Without skips the stream is one segment.
+    let mut executed = vec![false; ops.len()];
+    let mut skips: Vec<(usize, usize)> = Vec::new();
+    let mut pc = 0;
+    while pc < ops.len() {
+        let seg_end = (pc..ops.len())
+            .find(|&i| matches!(ops[i].instr, Instr::SkipNone { .. }))
+            .unwrap_or(ops.len());
+        let mut start = 0;
+        while start < pes {
+            let n = CHUNK.min(pes - start);
+            for (idx, op) in ops.iter().enumerate().take(seg_end).skip(pc) {
+                match &op.instr {
+                    Instr::Any => {
+                        let e = &region.enable[start..start + n];
+                        if let Some(slot) = any_acc.get_mut(any_slot[idx]) {
+                            *slot |= e.iter().any(|&x| x != 0);
+                        }
+                    }
+                    Instr::Print { text, fields } => {
+                        if let Some(pe) = opts.debug_pe
+                            && (start..start + n).contains(&pe)
+                            && region.enabled(pe)
+                        {
+                            trace.push(format_trace(region, idx, pe, text, fields));
+                        }
+                    }
+                    Instr::Out { .. } | Instr::SkipNone { .. } => {}
+                    _ => exec_chunk(region, op, start, n, &mut scratch),
+                }
+            }
+            start += n;
+        }
+        executed[pc..seg_end].fill(true);
+        pc = seg_end;
+        if let Some(Instr::SkipNone { n }) = ops.get(pc).map(|o| &o.instr) {
+            executed[pc] = true;
+            let none = region.enable.iter().all(|&e| e == 0);
+            pc += 1;
+            if none && *n > 0 {
+                skips.push((pc, *n as usize));
+                pc += *n as usize;
+            }
+        }
+    }
+    // region-level effects, in stream order
+    let mut by_class: BTreeMap<&'static str, (u64, u64)> = BTreeMap::new();
+    let mut cycles = 0u64;
+    let mut instructions = 0u64;
+    let mut skipped = 0u64;
+    let mut skipped_cycles = 0u64;
+    for (instr, &ran) in stream.instrs.iter().zip(&executed) {
+        if let Instr::Out { name, fields } = instr {
+            match region.outputs.iter_mut().find(|(n, _)| n == name) {
+                Some(slot) => slot.1 = fields.clone(),
+                None => region.outputs.push((name.clone(), fields.clone())),
+            }
+        }
+        // the stream's footprint, skipped or not
+        if let Some(d) = instr.dest() {
+            region.mark_used(d.addr, d.width);
+        }
+        for f in instr.reads() {
+            region.mark_used(f.addr, f.width);
+        }
+        let c = cost(instr, &region.preset);
+        if !ran {
+            skipped += 1;
+            skipped_cycles += c;
+            continue;
+        }
+        instructions += 1;
+        cycles += c;
+        let e = by_class.entry(class_of(instr)).or_default();
+        e.0 += 1;
+        e.1 += c;
+    }
+    Ok(RunReport {
+        preset: region.preset.clone(),
+        origin: region.origin,
+        instructions,
+        cycles,
+        by_class,
+        bits_in_use: region.bits_in_use(),
+        any: any_acc,
+        skipped,
+        skipped_cycles,
+        skips,
+        trace,
+    })
+}
+
+/// Runs a stream on a fresh region (zeroed memory, all PEs enabled) at `origin`
+/// and returns the final state with the report.
+pub fn run_fresh(
+    stream: &Stream,
+    preset: &Preset,
+    origin: (i64, i64),
+    opts: &RunOptions,
+) -> Result<(Region, RunReport), Vec<StreamError>> {
+    let mut region = Region::new(preset, origin);
+    let report = run(stream, &mut region, opts)?;
+    Ok((region, report))
+}
+
+fn format_trace(region: &Region, idx: usize, pe: usize, text: &str, fields: &[Field]) -> String {
+    let (x, y) = region.screen_pos(pe);
+    // each field fills the first `<m[ADDR]>` placeholder for its address after
+    // the previous one; fields without a placeholder are listed after the text
+    let mut out = String::new();
+    let mut rest = text;
+    let mut extra = String::new();
+    for f in fields {
+        let bits = region.read(pe, *f);
+        let v = num::to_f64(bits, f.fmt);
+        let shown = match f.fmt {
+            // floats are at most single: the shortest spelling that reads back
+            Format::Float(_) => format!("{}", v as f32),
+            _ => format!("{v}"),
+        };
+        let mark = format!("<m[{}]>", f.addr);
+        match rest.find(&mark) {
+            Some(at) => {
+                out.push_str(&rest[..at]);
+                out.push_str(&shown);
+                rest = &rest[at + mark.len()..];
+            }
+            None => extra.push_str(&format!(" m[{}:{}]={shown} ({bits:#x})", f.addr, f.width)),
+        }
+    }
+    out.push_str(rest);
+    format!("[{idx}] pe({x},{y}) {out}{extra}")
+}
