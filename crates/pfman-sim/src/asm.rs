@@ -86,14 +86,15 @@ pub struct Line {
 /// A parsed `.pfs` file (lines that failed to parse are kept as blank lines with
 /// their comment, if one could be found).
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct Program {
+pub struct AsmFile {
     pub lines: Vec<Line>,
 }
 
 /// A program lowered to a stream, with the line range of every instruction.
 #[derive(Clone, Debug)]
 pub struct Assembled {
-    pub program: Program,
+    /// The parsed file it was lowered from.
+    pub parsed: AsmFile,
     pub stream: Stream,
     /// `spans[i]`: source range of `stream.instrs[i]`; `operand_spans[i][k]` its
     /// `k`-th operand.
@@ -506,7 +507,7 @@ impl Cur<'_> {
 
 /// Parses `.pfs` text. Always returns a program (failed lines are kept without a
 /// statement) and the syntax diagnostics.
-pub fn parse(text: &str, file: FileId) -> (Program, Vec<Diagnostic>) {
+pub fn parse(text: &str, file: FileId) -> (AsmFile, Vec<Diagnostic>) {
     let mut lines = Vec::new();
     let mut diags = Vec::new();
     let mut base = 0;
@@ -549,7 +550,7 @@ pub fn parse(text: &str, file: FileId) -> (Program, Vec<Diagnostic>) {
         });
         base += raw.len() + 1;
     }
-    (Program { lines }, diags)
+    (AsmFile { lines }, diags)
 }
 
 /// The comment of a line that failed to parse: after the first `;` outside a string.
@@ -680,7 +681,7 @@ enum Lowered {
 
 /// Lowers a parsed program to a stream: resolves labels, checks mnemonics, operand
 /// counts and kinds. Does not validate against a preset (see [`assemble`]).
-pub fn lower(program: &Program, file: FileId) -> Result<Assembled, Vec<Diagnostic>> {
+pub fn lower(program: &AsmFile, file: FileId) -> Result<Assembled, Vec<Diagnostic>> {
     let mut labels: HashMap<String, Field> = HashMap::new();
     let mut label_at: HashMap<String, Range<usize>> = HashMap::new();
     let mut diags = Vec::new();
@@ -802,7 +803,7 @@ pub fn lower(program: &Program, file: FileId) -> Result<Assembled, Vec<Diagnosti
     }
     if diags.is_empty() {
         Ok(Assembled {
-            program: program.clone(),
+            parsed: program.clone(),
             stream: Stream::new(instrs),
             spans,
             operand_spans,
@@ -1159,7 +1160,7 @@ fn syn_text(o: &SynOperand) -> String {
 }
 
 /// Prints a parsed program in canonical form (labels and comments kept).
-pub fn print_program(p: &Program) -> String {
+pub fn print_asm_file(p: &AsmFile) -> String {
     let mut out = Vec::with_capacity(p.lines.len());
     for line in &p.lines {
         let mut s = match &line.stmt {
@@ -1308,7 +1309,7 @@ mod tests {
         let text = "; demo\nlet n = m[96:16] s.fixed<15,15>\n\nlin n, #0.5, #0, #-1 ; eval\nadd m[0:32] float<8,23>, m[32:32] float<8,23>, #1.5\nmov m[200:16] u.fixed<16,0>, #0xffff:u.fixed<16,0>\nprint \"a \\\"q\\\"\", n\nout color, n, n, n\nen.all";
         let (p, d) = parse(text, F);
         assert!(d.is_empty(), "{d:?}");
-        assert_eq!(print_program(&p), text);
+        assert_eq!(print_asm_file(&p), text);
         let asm = lower(&p, F).unwrap();
         assert_eq!(asm.stream.instrs.len(), 6);
         let again = lower(&parse(&print_stream(&asm.stream), F).0, F).unwrap();

@@ -2,7 +2,7 @@
 //! then parsing it back gives the same stream.
 
 use pfman_diag::FileId;
-use pfman_sim::asm::{assemble, lower, parse, print_program, print_stream};
+use pfman_sim::asm::{assemble, lower, parse, print_asm_file, print_stream};
 use pfman_sim::*;
 use proptest::prelude::*;
 
@@ -148,7 +148,7 @@ proptest! {
     fn random_text_never_panics(text in "\\PC{0,200}") {
         let _ = assemble(&text, FileId(0), &Preset::pixelflow());
         let (p, _) = parse(&text, FileId(0));
-        let _ = print_program(&p);
+        let _ = print_asm_file(&p);
     }
 
     #[test]
@@ -170,7 +170,7 @@ proptest! {
         let (p, d) = parse(&text, FileId(0));
         prop_assert!(d.is_empty(), "{text}\n{d:?}");
         // the canonical text prints back to itself
-        prop_assert_eq!(print_program(&p), text.clone());
+        prop_assert_eq!(print_asm_file(&p), text.clone());
         let back = lower(&p, FileId(0)).map_err(|d| TestCaseError::fail(format!("{text}\n{d:?}")))?;
         prop_assert_eq!(back.stream, s);
     }

@@ -107,7 +107,7 @@ fn reference_never_panics_and_agrees_wherever_validation_accepts() {
             continue;
         };
         lowered += 1;
-        // whatever the stream, the reference answers (Ok or a RefError), never panics
+        // whatever the stream, the reference answers (Ok or an InterpError), never panics
         let region = pfman_sim::Region::new(&preset, (0, 0));
         let mut st = RefState::from_region(&region);
         let ref_result = run_on(&asm.stream, &mut st);

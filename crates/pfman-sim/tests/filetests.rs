@@ -16,7 +16,7 @@
 use std::path::PathBuf;
 
 use pfman_diag::FileId;
-use pfman_sim::asm::{assemble, parse, parse_field, print_program};
+use pfman_sim::asm::{assemble, parse, parse_field, print_asm_file};
 use pfman_sim::*;
 
 fn fixtures() -> Vec<PathBuf> {
@@ -50,7 +50,7 @@ fn run_file(path: &PathBuf) -> usize {
     let name = path.display().to_string();
     let (program, diags) = parse(&text, FileId(0));
     assert_eq!(
-        print_program(&program),
+        print_asm_file(&program),
         text,
         "{name}: print(parse(text)) != text"
     );

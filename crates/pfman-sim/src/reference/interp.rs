@@ -6,7 +6,7 @@
 //! It checks only what it needs in order to give an instruction a meaning (fields
 //! inside memory, operand kinds it can interpret); full validation is
 //! [`crate::validate()`]'s job. It never panics: anything it cannot interpret is a
-//! [`RefError`] naming the instruction.
+//! [`InterpError`] naming the instruction.
 
 use super::big::Big;
 use super::fixed::{Exact, FixFmt, Overflow, mask, sqrt_to_fixed, to_fixed};
@@ -21,20 +21,20 @@ use std::fmt;
 
 /// Why the reference could not run an instruction.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct RefError {
+pub struct InterpError {
     /// Index of the instruction in the stream.
     pub index: usize,
     /// What is wrong.
     pub message: String,
 }
 
-impl fmt::Display for RefError {
+impl fmt::Display for InterpError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "instruction {}: {}", self.index, self.message)
     }
 }
 
-impl std::error::Error for RefError {}
+impl std::error::Error for InterpError {}
 
 /// The state of one region in the reference machine.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -133,7 +133,7 @@ fn write_bits(bits: &mut [bool], addr: u32, width: u32, value: u64) {
 }
 
 /// Run a stream on a fresh region (memory zero, all PEs enabled).
-pub fn run(stream: &Stream, preset: &Preset, origin: (i64, i64)) -> Result<RefState, RefError> {
+pub fn run(stream: &Stream, preset: &Preset, origin: (i64, i64)) -> Result<RefState, InterpError> {
     let mut st = RefState::new(preset, origin);
     run_on(stream, &mut st)?;
     Ok(st)
@@ -143,13 +143,13 @@ pub fn run(stream: &Stream, preset: &Preset, origin: (i64, i64)) -> Result<RefSt
 ///
 /// The host walks the stream in order; at `skip.none #N` it asks whether any PE is
 /// enabled and, if none is, jumps over the next `N` instructions.
-pub fn run_on(stream: &Stream, st: &mut RefState) -> Result<(), RefError> {
+pub fn run_on(stream: &Stream, st: &mut RefState) -> Result<(), InterpError> {
     let mut index = 0;
     while let Some(instr) = stream.instrs.get(index) {
         if let Instr::SkipNone { n } = instr {
             let n = *n as usize;
             if index + n >= stream.instrs.len() {
-                return Err(RefError {
+                return Err(InterpError {
                     index,
                     message: format!("skip.none #{n} skips past the end of the stream"),
                 });
@@ -161,7 +161,7 @@ pub fn run_on(stream: &Stream, st: &mut RefState) -> Result<(), RefError> {
             }
             continue;
         }
-        step(instr, st).map_err(|message| RefError { index, message })?;
+        step(instr, st).map_err(|message| InterpError { index, message })?;
         index += 1;
     }
     Ok(())

@@ -16,4 +16,4 @@ pub mod float;
 pub mod interp;
 pub mod streams;
 
-pub use interp::{RefError, RefState, run, run_on};
+pub use interp::{InterpError, RefState, run, run_on};
