@@ -6,7 +6,8 @@
 //! - [`Diagnostic`]: a stable code, a [`Severity`], a message, an optional primary
 //!   [`Span`] with its own label, secondary [`Label`]s, notes and a help line.
 //! - [`Files`]: the source texts diagnostics point into, with byte offset →
-//!   line/column conversion ([`Files::position`]).
+//!   line/column conversion ([`Files::position`], over the `line-index` crate's
+//!   table, the one the language server uses).
 //! - [`render_human`]: codespan-reporting's terminal rendering, with or without
 //!   ANSI colors; [`to_json`]: one JSON object per diagnostic, the shape that
 //!   `pfman check --message-format json` prints.
@@ -20,6 +21,7 @@ use std::ops::Range;
 
 use codespan_reporting::diagnostic as cs;
 use codespan_reporting::term;
+use line_index::{LineIndex, TextSize, WideEncoding};
 use serde_json::{Value, json};
 
 /// How bad a diagnostic is.
@@ -159,7 +161,36 @@ pub struct Position {
 struct File {
     name: String,
     text: String,
-    line_starts: Vec<usize>,
+    /// Where the lines start (a line ends after its `\n`). It covers the text up
+    /// to [`indexed_len`]; offsets past that are clamped to it.
+    index: LineIndex,
+}
+
+/// How much of `text` the line index covers: all of it, except the tail of a
+/// text of 4 GiB or more (the index counts in `u32` and would panic on more;
+/// positions in such a tail are clamped to the end of the indexed part).
+fn indexed_len(text: &str) -> usize {
+    Files::clamp(text, text.len().min(u32::MAX as usize - 1))
+}
+
+impl File {
+    /// `offset` clamped into the indexed text and to a character boundary.
+    fn clamp(&self, offset: usize) -> TextSize {
+        let o = Files::clamp(&self.text, offset.min(usize::from(self.index.len())));
+        // In range: the index covers fewer than u32::MAX bytes.
+        TextSize::new(u32::try_from(o).unwrap_or(u32::MAX))
+    }
+
+    /// The 0-based line holding a byte offset (clamped into the file).
+    fn line_of(&self, offset: usize) -> usize {
+        let o = self.clamp(offset);
+        self.index.try_line_col(o).map_or(0, |lc| lc.line as usize)
+    }
+
+    /// The index of the last line.
+    fn last_line(&self) -> usize {
+        self.line_of(self.text.len())
+    }
 }
 
 /// The source texts that diagnostics point into.
@@ -174,15 +205,13 @@ impl Files {
     }
 
     pub fn add(&mut self, name: impl Into<String>, text: impl Into<String>) -> FileId {
-        let text = text.into();
-        let line_starts = std::iter::once(0)
-            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
-            .collect();
+        let text: String = text.into();
+        let index = LineIndex::new(&text[..indexed_len(&text)]);
         let id = FileId(self.files.len() as u32);
         self.files.push(File {
             name: name.into(),
             text,
-            line_starts,
+            index,
         });
         id
     }
@@ -217,14 +246,17 @@ impl Files {
                 offset,
             };
         };
-        let offset = Self::clamp(&f.text, offset);
-        let line = f.line_starts.partition_point(|&s| s <= offset).max(1) - 1;
-        let start = f.line_starts[line];
-        let column = f.text[start..offset].chars().count() + 1;
+        let at = f.clamp(offset);
+        // `at` is on a character boundary inside the index: both answers exist.
+        let (line, column) = f
+            .index
+            .try_line_col(at)
+            .and_then(|lc| f.index.to_wide(WideEncoding::Utf32, lc))
+            .map_or((0, 0), |wide| (wide.line as usize, wide.col as usize));
         Position {
             line: line + 1,
-            column,
-            offset,
+            column: column + 1,
+            offset: usize::from(at),
         }
     }
 
@@ -262,7 +294,7 @@ impl<'a> codespan_reporting::files::Files<'a> for Files {
         let f = self
             .get(id)
             .ok_or(codespan_reporting::files::Error::FileMissing)?;
-        Ok(f.line_starts.partition_point(|&s| s <= byte_index).max(1) - 1)
+        Ok(f.line_of(byte_index))
     }
 
     fn line_range(
@@ -273,18 +305,20 @@ impl<'a> codespan_reporting::files::Files<'a> for Files {
         let f = self
             .get(id)
             .ok_or(codespan_reporting::files::Error::FileMissing)?;
-        let start = *f.line_starts.get(line_index).ok_or(
-            codespan_reporting::files::Error::LineTooLarge {
+        // The range of a line includes its `\n`; the last line runs to the end.
+        let range = u32::try_from(line_index)
+            .ok()
+            .and_then(|line| f.index.line(line))
+            .ok_or(codespan_reporting::files::Error::LineTooLarge {
                 given: line_index,
-                max: f.line_starts.len().saturating_sub(1),
-            },
-        )?;
-        let end = f
-            .line_starts
-            .get(line_index + 1)
-            .copied()
-            .unwrap_or(f.text.len());
-        Ok(start..end)
+                max: f.last_line(),
+            })?;
+        let end = if line_index == f.last_line() {
+            f.text.len()
+        } else {
+            usize::from(range.end())
+        };
+        Ok(usize::from(range.start())..end)
     }
 }
 
@@ -410,6 +444,68 @@ mod tests {
         assert_eq!(f.position(id, emoji + 1).offset, emoji);
         // past the end: clamped
         assert_eq!(f.position(id, 10_000).offset, text.len());
+    }
+
+    /// The line table as it was before the `line-index` crate: a line starts at 0
+    /// and after every `\n`.
+    fn naive_line_starts(text: &str) -> Vec<usize> {
+        std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+            .collect()
+    }
+
+    #[test]
+    fn lines_columns_and_line_ranges_match_the_naive_table() {
+        use codespan_reporting::files::Files as _;
+        let texts = [
+            "",
+            "\n",
+            "a",
+            "a\n",
+            "a\nb",
+            "\n\n\n",
+            "x\r\ny\r\n",
+            "float x;\n// é → 🙂\nfloat y = 1\n",
+            "🙂\n\né\r\n→",
+        ];
+        for text in texts {
+            let mut f = Files::new();
+            let id = f.add("t.pf", text);
+            let starts = naive_line_starts(text);
+            for offset in 0..=text.len() + 2 {
+                let clamped = Files::clamp(text, offset);
+                let line = starts.partition_point(|&s| s <= clamped) - 1;
+                let column = text[starts[line]..clamped].chars().count() + 1;
+                let p = f.position(id, offset);
+                assert_eq!(
+                    (p.line, p.column, p.offset),
+                    (line + 1, column, clamped),
+                    "{text:?} @{offset}"
+                );
+                let raw_line = starts.partition_point(|&s| s <= offset) - 1;
+                assert_eq!(
+                    f.line_index(id, offset).ok(),
+                    Some(raw_line),
+                    "{text:?} @{offset}"
+                );
+            }
+            for line in 0..starts.len() + 2 {
+                let expected = starts
+                    .get(line)
+                    .map(|&s| s..starts.get(line + 1).copied().unwrap_or(text.len()));
+                assert_eq!(
+                    f.line_range(id, line).ok(),
+                    expected,
+                    "{text:?} line {line}"
+                );
+            }
+            match f.line_range(id, starts.len()) {
+                Err(codespan_reporting::files::Error::LineTooLarge { given, max }) => {
+                    assert_eq!((given, max), (starts.len(), starts.len() - 1));
+                }
+                other => panic!("{text:?}: {other:?}"),
+            }
+        }
     }
 
     #[test]
