@@ -822,27 +822,15 @@ fn line_stmt_range(line: &Line, m: &Range<usize>) -> Range<usize> {
     m.start..end.max(m.end)
 }
 
+/// The mnemonic within two edits of `m` (Levenshtein over characters), the
+/// nearest first and, at one distance, the first in alphabetical order.
 fn closest(m: &str) -> Option<&'static str> {
-    fn dist(a: &str, b: &str) -> usize {
-        let a: Vec<char> = a.chars().collect();
-        let b: Vec<char> = b.chars().collect();
-        let mut prev: Vec<usize> = (0..=b.len()).collect();
-        for i in 1..=a.len() {
-            let mut cur = vec![i; b.len() + 1];
-            for j in 1..=b.len() {
-                let sub = prev[j - 1] + usize::from(a[i - 1] != b[j - 1]);
-                cur[j] = sub.min(prev[j] + 1).min(cur[j - 1] + 1);
-            }
-            prev = cur;
-        }
-        prev[b.len()]
-    }
     if m.chars().count() > 32 {
         return None;
     }
     MNEMONICS
         .iter()
-        .map(|c| (dist(m, c), *c))
+        .map(|c| (strsim::levenshtein(m, c), *c))
         .filter(|(d, _)| *d <= 2)
         .min()
         .map(|(_, c)| c)
@@ -1357,5 +1345,18 @@ mod tests {
     fn suggestion() {
         let e = assemble("ad m[0:8] u.fixed<8,0>, #1, #1", F, &Preset::pixelflow()).unwrap_err();
         assert_eq!(e[0].help.as_deref(), Some("did you mean `add`?"));
+    }
+
+    #[test]
+    fn suggestions_are_the_nearest_within_two_edits() {
+        // min and max are both one edit away: the first alphabetically
+        assert_eq!(closest("mix"), Some("max"));
+        assert_eq!(closest("sqr"), Some("shr")); // and sqrt, also one edit
+        assert_eq!(closest("sqrtt"), Some("sqrt"));
+        assert_eq!(closest("en.sav"), Some("en.save"));
+        // edits count characters, not bytes (add and and are two away)
+        assert_eq!(closest("ääd"), Some("add"));
+        assert_eq!(closest("frobnicate"), None);
+        assert_eq!(closest(&"a".repeat(40)), None);
     }
 }
