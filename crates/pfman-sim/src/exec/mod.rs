@@ -17,6 +17,12 @@
 //! chunk-major over the array, and the host then skips or goes on. Common formats (fixed values of up to 62 bits, IEEE single)
 //! have dedicated loops; everything else goes through the exact per-lane routines
 //! of [`crate::num`].
+//!
+//! Layout: `compile.rs` (immediates and coefficients encoded for their contexts),
+//! `run.rs` (segments, `any` and `print`, the report), `kernels.rs` (field reads
+//! and merges, `exec_chunk`: one instruction on one chunk), `fused.rs`
+//! (the single-word `u32`/`f32` paths) and `lanes.rs` (the exact staged-lane
+//! routines for every format).
 
 mod compile;
 mod fused;

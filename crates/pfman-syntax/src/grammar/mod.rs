@@ -14,6 +14,9 @@
 //! not nest); garbage between items becomes an `ERROR` node. Nesting (operator
 //! chains included) is capped at [`DEPTH_LIMIT`]: past it, the rest of the
 //! construct is kept flat in an `ERROR` node with one error.
+//!
+//! Layout: `items.rs`, `types.rs`, `stmts.rs`, `exprs.rs`, one function per
+//! construct; the token sets they test are [`TokenSet`] constants, named once.
 
 mod exprs;
 mod items;
