@@ -12,13 +12,45 @@ pub fn run(
 ) -> Result<RunReport, Vec<StreamError>> {
     validate(stream, &region.preset)?;
     let ops: Vec<Op> = stream.instrs.iter().map(compile).collect();
+    let host = execute(&ops, region, opts);
+    let tally = account(stream, &host.executed, region);
+    Ok(RunReport {
+        preset: region.preset.clone(),
+        origin: region.origin,
+        instructions: tally.instructions,
+        cycles: tally.cycles,
+        by_class: tally.by_class,
+        bits_in_use: region.bits_in_use(),
+        any: host.any,
+        skipped: tally.skipped,
+        skipped_cycles: tally.skipped_cycles,
+        skips: host.skips,
+        trace: host.trace,
+    })
+}
+
+/// What the host saw while a stream ran.
+struct Execution {
+    /// Per instruction: whether it ran (false: inside a taken `skip.none`).
+    executed: Vec<bool>,
+    /// The taken skips: (first skipped instruction, how many).
+    skips: Vec<(usize, usize)>,
+    /// The value of each `any`, in stream order.
+    any: Vec<bool>,
+    /// The `print` lines of the debug PE.
+    trace: Vec<String>,
+}
+
+/// Runs the compiled stream on the region: chunk-major, in segments that end at
+/// a `skip.none`; `any` and `print` are the host's, the rest [`exec_chunk`]'s.
+fn execute(ops: &[Op], region: &mut Region, opts: &RunOptions) -> Execution {
     // slot of each `any` (none is ever skipped: skipped ranges hold no `any`)
     let mut any_slot = vec![usize::MAX; ops.len()];
-    let mut any_acc: Vec<bool> = Vec::new();
+    let mut any: Vec<bool> = Vec::new();
     for (i, o) in ops.iter().enumerate() {
         if matches!(o.instr, Instr::Any) {
-            any_slot[i] = any_acc.len();
-            any_acc.push(false);
+            any_slot[i] = any.len();
+            any.push(false);
         }
     }
     let mut trace = Vec::new();
@@ -45,7 +77,7 @@ pub fn run(
                 match &op.instr {
                     Instr::Any => {
                         let e = &region.enable[start..start + n];
-                        if let Some(slot) = any_acc.get_mut(any_slot[idx]) {
+                        if let Some(slot) = any.get_mut(any_slot[idx]) {
                             *slot |= e.iter().any(|&x| x != 0);
                         }
                     }
@@ -75,13 +107,32 @@ pub fn run(
             }
         }
     }
-    // region-level effects, in stream order
+    Execution {
+        executed,
+        skips,
+        any,
+        trace,
+    }
+}
+
+/// The instructions that ran and that were skipped, counted and costed.
+struct Tally {
+    instructions: u64,
+    cycles: u64,
+    by_class: BTreeMap<&'static str, (u64, u64)>,
+    skipped: u64,
+    skipped_cycles: u64,
+}
+
+/// The stream's region-level effects, in stream order (the outputs it declares,
+/// the memory it touches, skipped or not), and its [`Tally`].
+fn account(stream: &Stream, executed: &[bool], region: &mut Region) -> Tally {
     let mut by_class: BTreeMap<&'static str, (u64, u64)> = BTreeMap::new();
     let mut cycles = 0u64;
     let mut instructions = 0u64;
     let mut skipped = 0u64;
     let mut skipped_cycles = 0u64;
-    for (instr, &ran) in stream.instrs.iter().zip(&executed) {
+    for (instr, &ran) in stream.instrs.iter().zip(executed) {
         if let Instr::Out { name, fields } = instr {
             match region.outputs.iter_mut().find(|(n, _)| n == name) {
                 Some(slot) => slot.1 = fields.clone(),
@@ -107,19 +158,13 @@ pub fn run(
         e.0 += 1;
         e.1 += c;
     }
-    Ok(RunReport {
-        preset: region.preset.clone(),
-        origin: region.origin,
+    Tally {
         instructions,
         cycles,
         by_class,
-        bits_in_use: region.bits_in_use(),
-        any: any_acc,
         skipped,
         skipped_cycles,
-        skips,
-        trace,
-    })
+    }
 }
 
 /// Runs a stream on a fresh region (zeroed memory, all PEs enabled) at `origin`
