@@ -26,7 +26,8 @@ const EXPR_START: TokenSet = TokenSet::new(&[
 /// Prefix operators.
 const PREFIX_OPS: TokenSet = TokenSet::new(&[PLUS2, MINUS2, MINUS, BANG]);
 
-/// Postfix operators, and those of them that open a group (`[`index`]`, `(`args`)`).
+/// Postfix operators, and those of them that open a group (an index `[…]`, the
+/// arguments `(…)`).
 const POSTFIX_OPS: TokenSet = TokenSet::new(&[PLUS2, MINUS2, L_BRACK, L_PAREN]);
 const POSTFIX_GROUPS: TokenSet = TokenSet::new(&[L_BRACK, L_PAREN]);
 
