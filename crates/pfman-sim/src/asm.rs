@@ -86,14 +86,15 @@ pub struct Line {
 /// A parsed `.pfs` file (lines that failed to parse are kept as blank lines with
 /// their comment, if one could be found).
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct Program {
+pub struct AsmFile {
     pub lines: Vec<Line>,
 }
 
 /// A program lowered to a stream, with the line range of every instruction.
 #[derive(Clone, Debug)]
 pub struct Assembled {
-    pub program: Program,
+    /// The parsed file it was lowered from.
+    pub parsed: AsmFile,
     pub stream: Stream,
     /// `spans[i]`: source range of `stream.instrs[i]`; `operand_spans[i][k]` its
     /// `k`-th operand.
@@ -506,7 +507,7 @@ impl Cur<'_> {
 
 /// Parses `.pfs` text. Always returns a program (failed lines are kept without a
 /// statement) and the syntax diagnostics.
-pub fn parse(text: &str, file: FileId) -> (Program, Vec<Diagnostic>) {
+pub fn parse(text: &str, file: FileId) -> (AsmFile, Vec<Diagnostic>) {
     let mut lines = Vec::new();
     let mut diags = Vec::new();
     let mut base = 0;
@@ -549,7 +550,7 @@ pub fn parse(text: &str, file: FileId) -> (Program, Vec<Diagnostic>) {
         });
         base += raw.len() + 1;
     }
-    (Program { lines }, diags)
+    (AsmFile { lines }, diags)
 }
 
 /// The comment of a line that failed to parse: after the first `;` outside a string.
@@ -680,7 +681,7 @@ enum Lowered {
 
 /// Lowers a parsed program to a stream: resolves labels, checks mnemonics, operand
 /// counts and kinds. Does not validate against a preset (see [`assemble`]).
-pub fn lower(program: &Program, file: FileId) -> Result<Assembled, Vec<Diagnostic>> {
+pub fn lower(program: &AsmFile, file: FileId) -> Result<Assembled, Vec<Diagnostic>> {
     let mut labels: HashMap<String, Field> = HashMap::new();
     let mut label_at: HashMap<String, Range<usize>> = HashMap::new();
     let mut diags = Vec::new();
@@ -802,7 +803,7 @@ pub fn lower(program: &Program, file: FileId) -> Result<Assembled, Vec<Diagnosti
     }
     if diags.is_empty() {
         Ok(Assembled {
-            program: program.clone(),
+            parsed: program.clone(),
             stream: Stream::new(instrs),
             spans,
             operand_spans,
@@ -821,27 +822,15 @@ fn line_stmt_range(line: &Line, m: &Range<usize>) -> Range<usize> {
     m.start..end.max(m.end)
 }
 
+/// The mnemonic within two edits of `m` (Levenshtein over characters), the
+/// nearest first and, at one distance, the first in alphabetical order.
 fn closest(m: &str) -> Option<&'static str> {
-    fn dist(a: &str, b: &str) -> usize {
-        let a: Vec<char> = a.chars().collect();
-        let b: Vec<char> = b.chars().collect();
-        let mut prev: Vec<usize> = (0..=b.len()).collect();
-        for i in 1..=a.len() {
-            let mut cur = vec![i; b.len() + 1];
-            for j in 1..=b.len() {
-                let sub = prev[j - 1] + usize::from(a[i - 1] != b[j - 1]);
-                cur[j] = sub.min(prev[j] + 1).min(cur[j - 1] + 1);
-            }
-            prev = cur;
-        }
-        prev[b.len()]
-    }
     if m.chars().count() > 32 {
         return None;
     }
     MNEMONICS
         .iter()
-        .map(|c| (dist(m, c), *c))
+        .map(|c| (strsim::levenshtein(m, c), *c))
         .filter(|(d, _)| *d <= 2)
         .min()
         .map(|(_, c)| c)
@@ -1159,7 +1148,7 @@ fn syn_text(o: &SynOperand) -> String {
 }
 
 /// Prints a parsed program in canonical form (labels and comments kept).
-pub fn print_program(p: &Program) -> String {
+pub fn print_asm_file(p: &AsmFile) -> String {
     let mut out = Vec::with_capacity(p.lines.len());
     for line in &p.lines {
         let mut s = match &line.stmt {
@@ -1308,7 +1297,7 @@ mod tests {
         let text = "; demo\nlet n = m[96:16] s.fixed<15,15>\n\nlin n, #0.5, #0, #-1 ; eval\nadd m[0:32] float<8,23>, m[32:32] float<8,23>, #1.5\nmov m[200:16] u.fixed<16,0>, #0xffff:u.fixed<16,0>\nprint \"a \\\"q\\\"\", n\nout color, n, n, n\nen.all";
         let (p, d) = parse(text, F);
         assert!(d.is_empty(), "{d:?}");
-        assert_eq!(print_program(&p), text);
+        assert_eq!(print_asm_file(&p), text);
         let asm = lower(&p, F).unwrap();
         assert_eq!(asm.stream.instrs.len(), 6);
         let again = lower(&parse(&print_stream(&asm.stream), F).0, F).unwrap();
@@ -1356,5 +1345,18 @@ mod tests {
     fn suggestion() {
         let e = assemble("ad m[0:8] u.fixed<8,0>, #1, #1", F, &Preset::pixelflow()).unwrap_err();
         assert_eq!(e[0].help.as_deref(), Some("did you mean `add`?"));
+    }
+
+    #[test]
+    fn suggestions_are_the_nearest_within_two_edits() {
+        // min and max are both one edit away: the first alphabetically
+        assert_eq!(closest("mix"), Some("max"));
+        assert_eq!(closest("sqr"), Some("shr")); // and sqrt, also one edit
+        assert_eq!(closest("sqrtt"), Some("sqrt"));
+        assert_eq!(closest("en.sav"), Some("en.save"));
+        // edits count characters, not bytes (add and and are two away)
+        assert_eq!(closest("ääd"), Some("add"));
+        assert_eq!(closest("frobnicate"), None);
+        assert_eq!(closest(&"a".repeat(40)), None);
     }
 }
