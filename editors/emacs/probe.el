@@ -82,6 +82,10 @@
   (pfman-mode)
   (let* ((dir default-directory)
          (project (cons 'transient dir))
+         ;; the file's folder is the project, even inside a git checkout (a test's
+         ;; scratch folder under target/): eglot-current-server looks the buffer's
+         ;; project up again, and must find the one the server was started for
+         (project-find-functions (list (lambda (_dir) project)))
          (server (condition-case err
                      (eglot (list 'pfman-mode) project 'eglot-lsp-server server-cmd "pfman")
                    (error (probe-fail (error-message-string err))))))

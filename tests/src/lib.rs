@@ -90,6 +90,20 @@ pub fn run_shell(line: &str, cwd: &Path, path_dir: &Path) -> Run {
     finish(&mut cmd, cwd)
 }
 
+/// Runs a prepared command in `cwd` as [`run`] does (no stdin, output captured,
+/// killed after [`TIMEOUT`]): for programs that need environment variables, such
+/// as the headless editor probes.
+pub fn run_command(cmd: &mut Command, cwd: &Path) -> Run {
+    finish(cmd, cwd)
+}
+
+/// The value of an editor probe's `== NAME value` line in its output
+/// (`editors/nvim/probe.lua`, `editors/emacs/probe.el`).
+pub fn probe_value<'a>(out: &'a str, name: &str) -> Option<&'a str> {
+    out.lines()
+        .find_map(|l| l.strip_prefix("== ")?.strip_prefix(name)?.strip_prefix(' '))
+}
+
 /// How long a process under test may run before it is killed and the test fails:
 /// a hang is a bug to report, not a reason to stall CI.
 pub const TIMEOUT: Duration = Duration::from_secs(120);

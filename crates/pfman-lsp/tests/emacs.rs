@@ -11,8 +11,8 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
 
+use pfman_tests::probe_value;
 use serde_json::Value;
 
 const SHADER: &str = include_str!("data/shader.pf");
@@ -40,8 +40,8 @@ fn find_emacs() -> Option<PathBuf> {
 }
 
 fn run_probe(emacs: &Path, probe: &Path, file: &Path, line: u32, col: u32) -> String {
-    let mut child = Command::new(emacs)
-        .args(["--batch", "-q", "-l"])
+    let mut cmd = Command::new(emacs);
+    cmd.args(["--batch", "-q", "-l"])
         .arg(probe)
         .env(
             "PROBE_SERVER",
@@ -50,34 +50,8 @@ fn run_probe(emacs: &Path, probe: &Path, file: &Path, line: u32, col: u32) -> St
         .env("PROBE_FILE", file)
         .env("PROBE_LINE", line.to_string())
         .env("PROBE_COL", col.to_string())
-        .env("PROBE_TIMEOUT", "20")
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start emacs");
-    let deadline = Instant::now() + Duration::from_secs(180);
-    loop {
-        if child.try_wait().expect("wait").is_some() {
-            break;
-        }
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let out = child.wait_with_output().expect("output");
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    )
-}
-
-fn step<'a>(out: &'a str, name: &str) -> Option<&'a str> {
-    out.lines()
-        .find_map(|l| l.strip_prefix(&format!("== {name} ")))
+        .env("PROBE_TIMEOUT", "20");
+    pfman_tests::run_command(&mut cmd, file.parent().unwrap_or(Path::new("."))).output()
 }
 
 #[test]
@@ -114,9 +88,9 @@ fn emacs_eglot_probe_sees_diagnostics_and_hover() {
         .count();
     let out = run_probe(&emacs, &probe, &file, hline, hcol);
     let ctx = format!("{}:\n{out}", emacs.display());
-    assert_eq!(step(&out, "server"), Some("\"pfman-lsp\""), "{ctx}");
+    assert_eq!(probe_value(&out, "server"), Some("\"pfman-lsp\""), "{ctx}");
     let diags: Vec<String> = serde_json::from_str(
-        step(&out, "diagnostics(push)").unwrap_or_else(|| panic!("no diagnostics: {ctx}")),
+        probe_value(&out, "diagnostics(push)").unwrap_or_else(|| panic!("no diagnostics: {ctx}")),
     )
     .unwrap_or_else(|e| panic!("diagnostics not JSON ({e}): {ctx}"));
     let want = format!("{dline}:{col}-{dline}:{} sev=1 E0101:", col + 7);
@@ -124,9 +98,10 @@ fn emacs_eglot_probe_sees_diagnostics_and_hover() {
         diags.iter().any(|d| d.starts_with(&want)),
         "no {want:?} in {diags:?}: {ctx}"
     );
-    let hover: Value =
-        serde_json::from_str(step(&out, "hover").unwrap_or_else(|| panic!("no hover: {ctx}")))
-            .unwrap_or_else(|e| panic!("hover not JSON ({e}): {ctx}"));
+    let hover: Value = serde_json::from_str(
+        probe_value(&out, "hover").unwrap_or_else(|| panic!("no hover: {ctx}")),
+    )
+    .unwrap_or_else(|e| panic!("hover not JSON ({e}): {ctx}"));
     let text = hover["contents"]["value"]
         .as_str()
         .unwrap_or_else(|| panic!("empty hover: {ctx}"));
@@ -138,8 +113,8 @@ fn emacs_eglot_probe_sees_diagnostics_and_hover() {
     ] {
         assert!(text.contains(w), "hover lacks {w:?}: {ctx}");
     }
-    let def: Value =
-        serde_json::from_str(step(&out, "definition").unwrap_or("null")).unwrap_or(Value::Null);
+    let def: Value = serde_json::from_str(probe_value(&out, "definition").unwrap_or("null"))
+        .unwrap_or(Value::Null);
     let start = if def.is_array() {
         &def[0]["range"]["start"]["line"]
     } else {
@@ -150,7 +125,7 @@ fn emacs_eglot_probe_sees_diagnostics_and_hover() {
         out.contains("\n== done\n"),
         "the probe did not finish: {ctx}"
     );
-    let emacs_version = step(&out, "emacs").unwrap_or("?");
-    let eglot_version = step(&out, "eglot").unwrap_or("?");
+    let emacs_version = probe_value(&out, "emacs").unwrap_or("?");
+    let eglot_version = probe_value(&out, "eglot").unwrap_or("?");
     eprintln!("Emacs driven: {emacs_version}, eglot {eglot_version}");
 }

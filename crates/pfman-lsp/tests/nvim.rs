@@ -14,8 +14,8 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
 
+use pfman_tests::probe_value;
 use serde_json::Value;
 
 const SHADER: &str = include_str!("data/shader.pf");
@@ -75,8 +75,8 @@ fn probe_path(root: &Path) -> PathBuf {
 }
 
 fn run_probe(nvim: &Path, probe: &Path, file: &Path, line: u32, col: u32) -> String {
-    let mut child = Command::new(nvim)
-        .args(["--headless", "--clean", "-c"])
+    let mut cmd = Command::new(nvim);
+    cmd.args(["--headless", "--clean", "-c"])
         .arg(format!("luafile {}", probe.display()))
         .env(
             "PROBE_SERVER",
@@ -89,41 +89,15 @@ fn run_probe(nvim: &Path, probe: &Path, file: &Path, line: u32, col: u32) -> Str
         .env(
             "PROBE_REQUESTS",
             "hover,definition,completion,semanticTokens",
-        )
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start nvim");
-    let deadline = Instant::now() + Duration::from_secs(180);
-    loop {
-        if child.try_wait().expect("wait").is_some() {
-            break;
-        }
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let out = child.wait_with_output().expect("output");
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    )
+        );
+    pfman_tests::run_command(&mut cmd, file.parent().unwrap_or(Path::new("."))).output()
 }
 
 /// `(major, minor)` from the probe's `== nvim X.Y.Z` line.
 fn version(out: &str) -> Option<(u32, u32)> {
-    let v = step(out, "nvim")?;
+    let v = probe_value(out, "nvim")?;
     let mut it = v.trim().split('.').map(|x| x.parse::<u32>().ok());
     Some((it.next()??, it.next()??))
-}
-
-fn step<'a>(out: &'a str, name: &str) -> Option<&'a str> {
-    out.lines()
-        .find_map(|l| l.strip_prefix(&format!("== {name} ")))
 }
 
 #[test]
@@ -166,20 +140,20 @@ fn neovim_probe_sees_diagnostics_and_hover() {
         // 0.7 offers UTF-16 only; later versions offer UTF-8, which the server takes
         let utf8 = (major, minor) > (0, 7);
         assert_eq!(
-            step(&out, "encoding"),
+            probe_value(&out, "encoding"),
             Some(if utf8 { "utf-8" } else { "utf-16" }),
             "negotiated encoding: {ctx}"
         );
-        let server: Value =
-            serde_json::from_str(step(&out, "server").unwrap_or("null")).unwrap_or(Value::Null);
+        let server: Value = serde_json::from_str(probe_value(&out, "server").unwrap_or("null"))
+            .unwrap_or(Value::Null);
         assert_eq!(server["name"], "pfman-lsp", "serverInfo: {ctx}");
         let col = if utf8 {
             before.len()
         } else {
             before.encode_utf16().count()
         };
-        let diags = step(&out, "diagnostics(pull)")
-            .or_else(|| step(&out, "diagnostics(push)"))
+        let diags = probe_value(&out, "diagnostics(pull)")
+            .or_else(|| probe_value(&out, "diagnostics(push)"))
             .unwrap_or_else(|| panic!("no diagnostics step: {ctx}"));
         let diags: Vec<String> = serde_json::from_str(diags)
             .unwrap_or_else(|e| panic!("diagnostics not JSON ({e}): {ctx}"));
@@ -190,17 +164,18 @@ fn neovim_probe_sees_diagnostics_and_hover() {
         );
         if (major, minor) > (0, 7) {
             assert!(
-                step(&out, "diagnostics(pull)").is_some(),
+                probe_value(&out, "diagnostics(pull)").is_some(),
                 "0.8+ should pull: {ctx}"
             );
             assert!(
-                step(&out, "diagnostics(push)").is_none(),
+                probe_value(&out, "diagnostics(push)").is_none(),
                 "pull and push both: {ctx}"
             );
         }
-        let hover: Value =
-            serde_json::from_str(step(&out, "hover").unwrap_or_else(|| panic!("no hover: {ctx}")))
-                .unwrap_or_else(|e| panic!("hover not JSON ({e}): {ctx}"));
+        let hover: Value = serde_json::from_str(
+            probe_value(&out, "hover").unwrap_or_else(|| panic!("no hover: {ctx}")),
+        )
+        .unwrap_or_else(|e| panic!("hover not JSON ({e}): {ctx}"));
         let text = hover["contents"]["value"]
             .as_str()
             .unwrap_or_else(|| panic!("empty hover: {ctx}"));
@@ -212,14 +187,14 @@ fn neovim_probe_sees_diagnostics_and_hover() {
         ] {
             assert!(text.contains(w), "hover lacks {w:?}: {ctx}");
         }
-        let def: Value =
-            serde_json::from_str(step(&out, "definition").unwrap_or("null")).unwrap_or(Value::Null);
+        let def: Value = serde_json::from_str(probe_value(&out, "definition").unwrap_or("null"))
+            .unwrap_or(Value::Null);
         assert_eq!(
             def[0]["range"]["start"]["line"], hline,
             "definition of `w`: {ctx}"
         );
         let completion: Value = serde_json::from_str(
-            step(&out, "completion").unwrap_or_else(|| panic!("no completion: {ctx}")),
+            probe_value(&out, "completion").unwrap_or_else(|| panic!("no completion: {ctx}")),
         )
         .unwrap_or_else(|e| panic!("completion not JSON ({e}): {ctx}"));
         // the parameters of `tint` are in scope at the hover position
@@ -233,8 +208,9 @@ fn neovim_probe_sees_diagnostics_and_hover() {
             out.contains("\n== done\n"),
             "the probe did not finish: {ctx}"
         );
-        let tokens: Value = serde_json::from_str(step(&out, "semanticTokens").unwrap_or("null"))
-            .unwrap_or(Value::Null);
+        let tokens: Value =
+            serde_json::from_str(probe_value(&out, "semanticTokens").unwrap_or("null"))
+                .unwrap_or(Value::Null);
         // five numbers per token; the varying modifier (bit 4) is on some of them
         let data: Vec<u64> = tokens["data"]
             .as_array()
@@ -249,4 +225,16 @@ fn neovim_probe_sees_diagnostics_and_hover() {
         );
     }
     eprintln!("Neovim versions driven: {versions:?}");
+    if required {
+        // both clients the install script provides: push diagnostics and UTF-16 on
+        // 0.7, pull diagnostics and UTF-8 on 0.12
+        assert!(
+            versions.iter().any(|v| v == "0.7"),
+            "PFMAN_REQUIRE_NVIM=1 but no Neovim 0.7 ran: {versions:?}"
+        );
+        assert!(
+            versions.iter().any(|v| v.starts_with("0.1")),
+            "PFMAN_REQUIRE_NVIM=1 but no Neovim 0.10 or later ran (editors/nvim/install.sh): {versions:?}"
+        );
+    }
 }
