@@ -1,7 +1,10 @@
-//! The command line's own diagnostic codes (the E09xx range of DESIGN.md).
+//! The command line's own diagnostic codes: the E09xx range of DESIGN.md, and
+//! E0820–E0823, which `pfman run` used when it lived with the simulator (codes are
+//! stable, so they kept their numbers when they moved here).
 //!
 //! Each one is documented, with an example that triggers it, in
-//! `docs/diagnostics.md`.
+//! `docs/diagnostics.md`. Every error with one of these codes means the command
+//! could not do its job: exit status 2 (see [`could_not_run`]).
 
 /// The command line could not be parsed (unknown option, missing argument, bad
 /// value). Exit status 2.
@@ -20,8 +23,22 @@ pub const EMPTY_FOLDER: &str = "E0905";
 /// `pfman check`, its name does not end in `.pf`). Exit status 2.
 pub const WRONG_KIND: &str = "E0906";
 
+/// `pfman run`: the stream file cannot be read. Exit status 2.
+pub const READ: &str = "E0820";
+/// An unknown `--preset` or a bad `--set KEY=VALUE` override. Exit status 2.
+pub const PRESET: &str = "E0821";
+/// A bad option value: `--region`, `--debug-pixel`, `--bit-depth`. Exit status 2.
+pub const ARG: &str = "E0822";
+/// `-o`: no `color` channel to write, or the image cannot be written. Exit
+/// status 2.
+pub const OUTPUT: &str = "E0823";
+
 /// Every code this crate can emit.
 pub const DIAGNOSTIC_CODES: &[&str] = &[
+    READ,
+    PRESET,
+    ARG,
+    OUTPUT,
     USAGE,
     NOT_FOUND,
     UNREADABLE,
@@ -29,6 +46,14 @@ pub const DIAGNOSTIC_CODES: &[&str] = &[
     EMPTY_FOLDER,
     WRONG_KIND,
 ];
+
+/// Whether an error with `code` means the command could not run (exit status 2)
+/// rather than that its input has errors (exit status 1): every code of
+/// [`DIAGNOSTIC_CODES`], and a scene file that cannot be read (`E0700`, which
+/// `pfman-scene` reports).
+pub fn could_not_run(code: &str) -> bool {
+    DIAGNOSTIC_CODES.contains(&code) || code == pfman_scene::codes::CANNOT_READ
+}
 
 #[cfg(test)]
 mod tests {
@@ -40,8 +65,18 @@ mod tests {
         for code in DIAGNOSTIC_CODES {
             assert!(seen.insert(*code), "{code} listed twice");
             assert_eq!(code.len(), 5, "{code}");
-            assert!(code.starts_with("E09"), "{code} is outside E09xx");
+            // E0820–E0823 are the documented exception to the ranges
+            let moved = ["E0820", "E0821", "E0822", "E0823"].contains(code);
+            assert!(code.starts_with("E09") || moved, "{code} is outside E09xx");
             assert!(code[1..].chars().all(|c| c.is_ascii_digit()), "{code}");
         }
+    }
+
+    #[test]
+    fn only_the_command_lines_codes_and_an_unreadable_scene_mean_could_not_run() {
+        assert!(could_not_run(PRESET) && could_not_run(NOT_FOUND));
+        assert!(could_not_run("E0700"));
+        assert!(!could_not_run("E0001") && !could_not_run("E0809"));
+        assert!(!could_not_run("E0730"));
     }
 }

@@ -4,7 +4,8 @@
 //! module per subcommand (`check`, `run`, …). This library holds what more than one
 //! subcommand, and the tests, need:
 //!
-//! - [`codes`]: the command line's own diagnostic codes (E09xx: usage, files, folders)
+//! - [`codes`]: the command line's own diagnostic codes (E09xx: usage, files, folders;
+//!   E0820–E0823: presets, option values, output files)
 //!   and [`DIAGNOSTIC_CODES`], every code this crate can emit;
 //!   [`all_diagnostic_codes`]: every code `pfman` can print, from every crate it runs
 //!   (the diagnostics index test checks `docs/diagnostics.md` against it).
@@ -51,7 +52,7 @@ pub fn preset_named(name: &str) -> Result<pfman_sim::Preset, Box<pfman_diag::Dia
     pfman_sim::Preset::by_name(name).ok_or_else(|| {
         Box::new(
             pfman_diag::Diagnostic::error(
-                pfman_sim::codes::E_PRESET,
+                codes::PRESET,
                 format!("unknown preset `{name}`"),
             )
             .with_help(format!(
@@ -70,7 +71,7 @@ pub fn machine(
     let mut preset = preset_named(name)?;
     for o in overrides {
         preset.apply_override(o).map_err(|m| {
-            Box::new(pfman_diag::Diagnostic::error(pfman_sim::codes::E_PRESET, m).with_help(
+            Box::new(pfman_diag::Diagnostic::error(codes::PRESET, m).with_help(
                 "write --set KEY=VALUE with a key of cols, rows, mem_bits, backing_bits, alu_width, clock_hz",
             ))
         })?;
@@ -82,7 +83,7 @@ pub fn machine(
 /// the option `what` (`--debug-pixel`, `--region`).
 pub fn xy_pair(s: &str, what: &str) -> Result<(i64, i64), Box<pfman_diag::Diagnostic>> {
     use pfman_diag::Diagnostic;
-    use pfman_sim::codes::E_ARG;
+    use codes::ARG as E_ARG;
     let bad = || {
         Box::new(
             Diagnostic::error(E_ARG, format!("{what} `{s}` is not two whole numbers X,Y"))

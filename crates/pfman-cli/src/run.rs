@@ -9,7 +9,7 @@ use std::process::ExitCode;
 
 use pfman_diag::{Diagnostic, Files, render_human};
 use pfman_sim::asm::{assemble, stream_error_diagnostic};
-use pfman_sim::codes::{E_OUTPUT, E_PRESET, E_READ};
+use pfman_cli::codes::{OUTPUT as E_OUTPUT, PRESET as E_PRESET, READ as E_READ};
 use pfman_sim::{ColorImage, RunOptions, run_fresh};
 
 #[derive(clap::Args)]
@@ -145,7 +145,7 @@ fn write_png(path: &Path, img: &ColorImage) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use pfman_sim::codes::E_ARG;
+    use pfman_cli::codes::ARG as E_ARG;
 
     fn args(file: &str, out: Option<PathBuf>) -> RunArgs {
         RunArgs {

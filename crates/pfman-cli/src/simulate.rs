@@ -12,7 +12,7 @@ use std::sync::Arc;
 
 use pfman_diag::{Diagnostic, Files, render_human};
 use pfman_render::{Frame, RenderOptions, Shaders, Stats};
-use pfman_sim::codes::{E_ARG, E_OUTPUT};
+use pfman_cli::codes::{ARG as E_ARG, OUTPUT as E_OUTPUT};
 
 /// The built-in demo scene.
 const DEMO: &str = include_str!("../../../fixtures/scenes/demo.rib");
