@@ -2,12 +2,12 @@
 //! function with its default parameter values and the standard G-buffer layout and
 //! prints its instruction stream (`.pfs` text) with the host program and figures.
 
-use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use pfman_cli::report::{fail, to_stdout};
 use pfman_codegen::{ContextLayout, UniformArgs, compile_shader, find_function};
-use pfman_diag::{Diagnostic, Files, render_human};
+use pfman_diag::{Diagnostic, Files};
 use pfman_hir::{Database, Program, SourceFile};
 
 #[derive(clap::Args)]
@@ -29,32 +29,18 @@ pub struct EmitArgs {
     pub ir: bool,
 }
 
-fn fail(files: &Files, diags: &[Diagnostic]) -> ExitCode {
-    for d in diags {
-        eprint!("{}", render_human(files, d, false));
-    }
-    ExitCode::from(1)
-}
-
 pub fn main(args: EmitArgs) -> ExitCode {
     let mut files = Files::new();
-    let name = args.file.display().to_string();
-    let text = match std::fs::read_to_string(&args.file) {
-        Ok(t) => t,
-        Err(e) => {
-            let d = Diagnostic::error(
-                pfman_cli::codes::UNREADABLE,
-                format!("cannot read `{name}`: {e}"),
-            )
-            .with_help("check the path");
-            return fail(&files, &[d]);
-        }
-    };
     let preset = match pfman_cli::machine(&args.preset, &args.overrides) {
         Ok(p) => p,
         Err(d) => return fail(&files, &[*d]),
     };
-    let id = files.add(name.clone(), text.clone());
+    let id = match pfman_cli::files::read_source(&mut files, &args.file) {
+        Ok(id) => id,
+        Err(d) => return fail(&files, &[*d]),
+    };
+    let name = files.name(id).unwrap_or_default().to_string();
+    let text = files.text(id).unwrap_or_default().to_string();
     let db = Database::new();
     let file = SourceFile::new(&db, name.clone(), text);
     let program = Program::new(&db, vec![file]);
@@ -93,8 +79,7 @@ pub fn main(args: EmitArgs) -> ExitCode {
                 preset.name
             ));
             out.push_str(&pfman_sim::asm::print_stream(&e.stream));
-            // a closed pipe (`| head`) is not an error worth reporting
-            let _ = std::io::stdout().lock().write_all(out.as_bytes());
+            to_stdout(&out);
             ExitCode::SUCCESS
         }
         Err(d) => fail(&files, &[d.to_diagnostic(&db, &ids)]),

@@ -45,14 +45,56 @@ impl ColorChoice {
     }
 }
 
-/// The process exit statuses of every `pfman` command.
+/// The process exit statuses of every `pfman` command (the README's "Exit codes").
 pub mod exit {
     /// Nothing wrong (warnings allowed).
     pub const CLEAN: u8 = 0;
     /// The inputs have errors.
     pub const ERRORS: u8 = 1;
-    /// The command could not do its job: bad usage, missing or unreadable files.
+    /// The command could not do its job: bad usage, an unknown preset, a bad option
+    /// value, a missing or unreadable file, an output that cannot be written (an
+    /// error whose code [`crate::codes::could_not_run`] names).
     pub const FAILURE: u8 = 2;
+}
+
+/// The exit status for a run that reported `diags`: [`exit::FAILURE`] if one of
+/// them is an error meaning the command could not run, else [`exit::ERRORS`] if
+/// one is an error, else [`exit::CLEAN`].
+pub fn exit_status_of(diags: &[Diagnostic]) -> u8 {
+    let errors = diags.iter().filter(|d| d.is_error());
+    let mut status = exit::CLEAN;
+    for d in errors {
+        if codes::could_not_run(&d.code) {
+            return exit::FAILURE;
+        }
+        status = exit::ERRORS;
+    }
+    status
+}
+
+/// Prints `diags` for people on stderr (without colors) and returns the exit
+/// status they call for ([`exit_status_of`]): how `pfman run`, `emit` and
+/// `simulate` end when they cannot finish.
+pub fn fail(files: &Files, diags: &[Diagnostic]) -> std::process::ExitCode {
+    let mut err = io::stderr().lock();
+    for d in diags {
+        let _ = err.write_all(pfman_diag::render_human(files, d, false).as_bytes());
+    }
+    let _ = err.flush();
+    std::process::ExitCode::from(exit_status_of(diags))
+}
+
+/// Writes `text` to stdout. A reader that went away (`pfman run x.pfs | head`)
+/// is not an error worth reporting, and must not panic as `print!` would.
+pub fn to_stdout(text: &str) {
+    let mut out = io::stdout().lock();
+    let _ = out.write_all(text.as_bytes()).and_then(|()| out.flush());
+}
+
+/// Writes `text` to stderr, ignoring a closed pipe like [`to_stdout`].
+pub fn to_stderr(text: &str) {
+    let mut err = io::stderr().lock();
+    let _ = err.write_all(text.as_bytes()).and_then(|()| err.flush());
 }
 
 /// Prints diagnostics and keeps count.
@@ -113,7 +155,7 @@ impl Reporter {
             Severity::Warning => self.warnings += 1,
             Severity::Note => {}
         }
-        if d.is_error() && codes::DIAGNOSTIC_CODES.contains(&d.code.as_str()) {
+        if d.is_error() && codes::could_not_run(&d.code) {
             self.failed = true;
         }
         let text = self.render(files, d);
@@ -254,6 +296,22 @@ mod tests {
         r.emit(&files, &Diagnostic::error(codes::NOT_FOUND, "no such file"));
         assert_eq!(r.exit_status(), 2);
         assert_eq!((r.errors(), r.warnings()), (2, 1));
+    }
+
+    #[test]
+    fn exit_status_of_a_list_follows_the_same_rule() {
+        let (_, d) = setup();
+        let warn = Diagnostic::warning("W0001", "meh");
+        assert_eq!(exit_status_of(&[]), 0);
+        assert_eq!(exit_status_of(&[warn.clone()]), 0);
+        assert_eq!(exit_status_of(&[warn.clone(), d.clone()]), 1);
+        let preset = Diagnostic::error(codes::PRESET, "unknown preset");
+        assert_eq!(exit_status_of(&[d.clone(), preset]), 2);
+        // a could-not-run code as a warning is no failure
+        let soft = Diagnostic::warning(codes::OUTPUT, "odd");
+        assert_eq!(exit_status_of(&[soft]), 0);
+        let scene = Diagnostic::error("E0700", "cannot read the scene file");
+        assert_eq!(exit_status_of(&[scene]), 2);
     }
 
     #[test]

@@ -3,13 +3,13 @@
 //! memory, simulated time) and optionally writes the region's `color` channel as a
 //! PNG.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use pfman_diag::{Diagnostic, Files, render_human};
+use pfman_cli::codes::{OUTPUT as E_OUTPUT, READ as E_READ};
+use pfman_cli::report::{fail, to_stderr, to_stdout};
+use pfman_diag::{Diagnostic, Files};
 use pfman_sim::asm::{assemble, stream_error_diagnostic};
-use pfman_cli::codes::{OUTPUT as E_OUTPUT, PRESET as E_PRESET, READ as E_READ};
 use pfman_sim::{ColorImage, RunOptions, run_fresh};
 
 #[derive(clap::Args)]
@@ -40,19 +40,10 @@ fn pair(s: &str, what: &str) -> Result<(i64, i64), Diagnostic> {
     pfman_cli::xy_pair(s, what).map_err(|d| *d)
 }
 
-fn fail(files: &Files, diags: &[Diagnostic]) -> ExitCode {
-    let mut err = std::io::stderr().lock();
-    for d in diags {
-        let _ = write!(err, "{}", render_human(files, d, false));
-    }
-    ExitCode::FAILURE
-}
-
 pub fn main(args: RunArgs) -> ExitCode {
-    let files = Files::new();
     match run(&args) {
         Ok(()) => ExitCode::SUCCESS,
-        Err((files2, diags)) => fail(files2.as_ref().unwrap_or(&files), &diags),
+        Err((files, diags)) => fail(&files.unwrap_or_else(Files::new), &diags),
     }
 }
 
@@ -60,12 +51,7 @@ type Failure = (Option<Files>, Vec<Diagnostic>);
 
 fn run(args: &RunArgs) -> Result<(), Failure> {
     let one = |d: Diagnostic| (None, vec![d]);
-    let mut preset = pfman_cli::preset_named(&args.preset).map_err(|d| one(*d))?;
-    for o in &args.overrides {
-        preset
-            .apply_override(o)
-            .map_err(|m| one(Diagnostic::error(E_PRESET, m)))?;
-    }
+    let preset = pfman_cli::machine(&args.preset, &args.overrides).map_err(|d| one(*d))?;
     let region = pair(&args.region, "--region").map_err(one)?;
     let origin = (region.0 * preset.cols as i64, region.1 * preset.rows as i64);
     let text = std::fs::read_to_string(&args.file).map_err(|e| {
@@ -87,15 +73,15 @@ fn run(args: &RunArgs) -> Result<(), Failure> {
         let pe = (c >= 0 && r >= 0 && c < preset.cols as i64 && r < preset.rows as i64)
             .then(|| r as usize * preset.cols as usize + c as usize);
         if pe.is_none() {
-            eprintln!(
-                "warning: --debug-pixel {x},{y} is outside region {},{} (pixels {}..{}, {}..{}); print traces nothing",
+            to_stderr(&format!(
+                "warning: --debug-pixel {x},{y} is outside region {},{} (pixels {}..{}, {}..{}); print traces nothing\n",
                 region.0,
                 region.1,
                 origin.0,
                 origin.0 + preset.cols as i64,
                 origin.1,
                 origin.1 + preset.rows as i64
-            );
+            ));
         }
         opts.debug_pe = pe;
     }
@@ -109,7 +95,7 @@ fn run(args: &RunArgs) -> Result<(), Failure> {
             return Err((Some(files), d));
         }
     };
-    print!("{report}");
+    to_stdout(&report.to_string());
     if let Some(out) = &args.output {
         let img = state.color_image().map_err(|m| {
             one(
@@ -123,7 +109,12 @@ fn run(args: &RunArgs) -> Result<(), Failure> {
                 format!("cannot write {}: {m}", out.display()),
             ))
         })?;
-        println!("wrote {} ({}x{})", out.display(), img.width, img.height);
+        to_stdout(&format!(
+            "wrote {} ({}x{})\n",
+            out.display(),
+            img.width,
+            img.height
+        ));
     }
     Ok(())
 }
@@ -145,7 +136,7 @@ fn write_png(path: &Path, img: &ColorImage) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use pfman_cli::codes::ARG as E_ARG;
+    use pfman_cli::codes::{ARG as E_ARG, PRESET as E_PRESET};
 
     fn args(file: &str, out: Option<PathBuf>) -> RunArgs {
         RunArgs {

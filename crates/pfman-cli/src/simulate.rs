@@ -10,9 +10,10 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 
-use pfman_diag::{Diagnostic, Files, render_human};
-use pfman_render::{Frame, RenderOptions, Shaders, Stats};
 use pfman_cli::codes::{ARG as E_ARG, OUTPUT as E_OUTPUT};
+use pfman_cli::report::{fail, to_stderr};
+use pfman_diag::{Diagnostic, Files};
+use pfman_render::{Frame, RenderOptions, Shaders, Stats};
 
 /// The built-in demo scene.
 const DEMO: &str = include_str!("../../../fixtures/scenes/demo.rib");
@@ -53,14 +54,6 @@ pub struct SimulateArgs {
     /// No progress bar, even on a terminal.
     #[arg(long)]
     pub no_progress: bool,
-}
-
-fn fail(files: &Files, diags: &[Diagnostic]) -> ExitCode {
-    let mut err = std::io::stderr().lock();
-    for d in diags {
-        let _ = write!(err, "{}", render_human(files, d, false));
-    }
-    ExitCode::FAILURE
 }
 
 pub fn main(args: SimulateArgs) -> ExitCode {
@@ -154,7 +147,7 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
     let frame = pfman_render::render_with(&scene, &shaders, &preset, files, &options);
     if progress {
         // clear the bar's line
-        eprint!("\r{:60}\r", "");
+        to_stderr(&format!("\r{:60}\r", ""));
     }
     let frame = frame?;
     write_png(&out, &frame, args.bit_depth).map_err(|m| {

@@ -219,7 +219,8 @@ fn bad_debug_pixels_and_depths_are_coded_errors() {
         &["simulate", "s.rib", "--bit-depth", "12"][..],
     ] {
         let r = run(pfman(), args, &d);
-        assert_eq!(r.status, Some(1), "{args:?}: {}{}", r.stdout, r.stderr);
+        // a bad option value: the command could not run
+        assert_eq!(r.status, Some(2), "{args:?}: {}{}", r.stdout, r.stderr);
         assert!(r.stderr.contains("error[E0822]"), "{args:?}: {}", r.stderr);
         assert!(r.stderr.contains("help:"), "{args:?}: {}", r.stderr);
         assert!(!d.join("s.png").exists(), "{args:?} wrote an image");
