@@ -19,6 +19,7 @@ use std::process::ExitCode;
 use pfman_cli::files::{self, SHADERS};
 use pfman_cli::report::{ColorChoice, MessageFormat, Reporter};
 use pfman_diag::{Diagnostic, FileId, Files};
+use pfman_hir::sources::ShaderSources;
 
 #[derive(clap::Args)]
 pub struct CheckArgs {
@@ -105,7 +106,7 @@ pub fn check_paths(paths: &[PathBuf], preset: &pfman_sim::Preset) -> Outcome {
         // the scene's syntax, then its binding to the shaders it can name
         let found = match pfman_scene::parse_scene_file(path, &mut store) {
             Ok(scene) => {
-                let shaders = pfman_render::Shaders::for_scene(&scene);
+                let shaders = ShaderSources::for_dirs(&scene.shader_dirs());
                 pfman_render::check_scene(&scene, &shaders, preset, &mut store)
             }
             Err(ds) => ds,

@@ -13,7 +13,8 @@ use std::sync::Arc;
 use pfman_cli::codes::{ARG as E_ARG, OUTPUT as E_OUTPUT};
 use pfman_cli::report::{fail, to_stderr};
 use pfman_diag::{Diagnostic, Files};
-use pfman_render::{Frame, RenderOptions, Shaders, Stats};
+use pfman_hir::sources::ShaderSources;
+use pfman_render::{Frame, RenderOptions, Stats};
 
 /// The built-in demo scene.
 const DEMO: &str = include_str!("../../../fixtures/scenes/demo.rib");
@@ -80,8 +81,8 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
         }
     };
     let shaders = match &args.scene {
-        Some(_) => Shaders::for_scene(&scene),
-        None => Shaders::standard(),
+        Some(_) => ShaderSources::for_dirs(&scene.shader_dirs()),
+        None => ShaderSources::standard(),
     };
     if args.bit_depth != 8 && args.bit_depth != 16 {
         return Err(vec![

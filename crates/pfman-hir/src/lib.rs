@@ -37,6 +37,10 @@
 //!   comments, shapes such as `float[3][3]`, and on an operator what it computes;
 //!   the prelude's functions resolve into the prelude's file), `operator_at`
 //!   (what a `*`, `/`, `^` computes: contraction, inverse, cross, wedge, xor).
+//! - [`sources`]: [`sources::ShaderSources`], the shader files a scene is rendered
+//!   with (its folders, then the embedded [`sources::STANDARD_SHADERS`]), shared by
+//!   the pipeline and the reference renderer, and which of them define a shading
+//!   function of a given name.
 //! - [`DIAGNOSTIC_CODES`]: every code this crate can emit (each documented in
 //!   `docs/diagnostics.md`, checked by `tests/diagnostics_doc.rs`).
 //!
@@ -74,6 +78,7 @@ pub mod overload;
 pub mod prelude;
 pub mod queries;
 pub mod range;
+pub mod sources;
 pub mod ty;
 
 pub use checks::{FileDiagnostic, check, diagnose_files, diagnose_files_with};

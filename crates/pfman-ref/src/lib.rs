@@ -6,8 +6,9 @@
 //! # Entry points
 //! - [`render`]`(scene, shaders) -> Result<Image, RefError>`: the whole image,
 //!   box-filtered, with a coverage and a silhouette mask per pixel.
-//! - [`ShaderSet`]: the shader sources (`standard()`, `for_scene(scene)`,
-//!   `add(path, text)`); shaders are found by name in file order.
+//! - The shader sources are `pfman_hir::sources::ShaderSources` (`standard()`,
+//!   `for_dirs(&scene.shader_dirs())`, `add(path, text)`), the same type the
+//!   pipeline takes; shaders are found by name in file order.
 //! - [`Image`]: `pixel(x, y)`, `is_silhouette`, `to_rgb8`, `to_rgb16`,
 //!   `write_png`, and `compare_rgb8(other, skip_silhouettes)`: the largest
 //!   channel difference (in 1/255) from another renderer's 8-bit image.
@@ -28,6 +29,4 @@ pub mod eval;
 mod render;
 pub mod value;
 
-pub use render::{
-    Comparison, Hit, Image, RefError, STANDARD_SHADERS, ShaderSet, render, sample_hit,
-};
+pub use render::{Comparison, Hit, Image, RefError, render, sample_hit};

@@ -4,50 +4,15 @@
 
 use std::path::Path;
 
+use pfman_hir::Database;
 use pfman_hir::hir::{Attr, ShadingKind};
 use pfman_hir::item_tree::ItemLoc;
+use pfman_hir::sources::ShaderSources;
 use pfman_hir::ty::Ty;
-use pfman_hir::{Database, SourceFile};
 use pfman_scene::{Camera, Class, Geometry, Matrix, Primitive, Projection, Scene, ShaderRef};
 
 use crate::eval::{LightInstance, Machine, Program};
 use crate::value::{Val, add, convert, dot, normalize, scale, sub};
-
-/// The standard shaders, built in (the same sources as `fixtures/shaders/`).
-pub const STANDARD_SHADERS: &[(&str, &str)] = &[
-    (
-        "constant.pf",
-        include_str!("../../../fixtures/shaders/constant.pf"),
-    ),
-    (
-        "matte.pf",
-        include_str!("../../../fixtures/shaders/matte.pf"),
-    ),
-    (
-        "metal.pf",
-        include_str!("../../../fixtures/shaders/metal.pf"),
-    ),
-    (
-        "plastic.pf",
-        include_str!("../../../fixtures/shaders/plastic.pf"),
-    ),
-    (
-        "ambientlight.pf",
-        include_str!("../../../fixtures/shaders/ambientlight.pf"),
-    ),
-    (
-        "distantlight.pf",
-        include_str!("../../../fixtures/shaders/distantlight.pf"),
-    ),
-    (
-        "pointlight.pf",
-        include_str!("../../../fixtures/shaders/pointlight.pf"),
-    ),
-    (
-        "spotlight.pf",
-        include_str!("../../../fixtures/shaders/spotlight.pf"),
-    ),
-];
 
 /// A problem that stops the reference from rendering a scene: a shader it cannot
 /// find or bind, or a shader that fails while running. `span` points into the
@@ -71,87 +36,6 @@ fn rerr<T>(message: impl Into<String>, span: Option<pfman_diag::Span>) -> Result
         message: message.into(),
         span,
     })
-}
-
-/// The shader sources a scene is rendered with: a salsa database holding them.
-/// Shaders are found by name in the order the files were added.
-pub struct ShaderSet {
-    db: Database,
-    files: Vec<SourceFile>,
-    /// Where the files came from (for messages).
-    places: Vec<String>,
-}
-
-impl Default for ShaderSet {
-    fn default() -> Self {
-        ShaderSet::new()
-    }
-}
-
-impl ShaderSet {
-    /// An empty set.
-    pub fn new() -> ShaderSet {
-        ShaderSet {
-            db: Database::new(),
-            files: Vec::new(),
-            places: Vec::new(),
-        }
-    }
-
-    /// The built-in standard shaders alone.
-    pub fn standard() -> ShaderSet {
-        let mut s = ShaderSet::new();
-        s.add_standard();
-        s
-    }
-
-    /// Adds one source file (searched after those added before).
-    pub fn add(&mut self, path: impl Into<String>, text: impl Into<String>) {
-        let path = path.into();
-        self.places.push(path.clone());
-        let f = SourceFile::new(&self.db, path, text.into());
-        self.files.push(f);
-    }
-
-    /// Adds the built-in standard shaders.
-    pub fn add_standard(&mut self) {
-        for (name, text) in STANDARD_SHADERS {
-            self.add(format!("<builtin>/{name}"), *text);
-        }
-    }
-
-    /// The shaders a scene can name: every `*.pf` file in the scene's shader
-    /// folders ([`Scene::shader_dirs`]), in order, then the standard shaders.
-    /// Unreadable folders are skipped (a shader not found is reported when bound).
-    pub fn for_scene(scene: &Scene) -> ShaderSet {
-        let mut s = ShaderSet::new();
-        for dir in scene.shader_dirs() {
-            s.add_dir(&dir);
-        }
-        s.add_standard();
-        s
-    }
-
-    fn add_dir(&mut self, dir: &Path) {
-        let Ok(rd) = std::fs::read_dir(dir) else {
-            return;
-        };
-        let mut paths: Vec<_> = rd
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|e| e == "pf"))
-            .collect();
-        paths.sort();
-        for p in paths {
-            if let Ok(text) = std::fs::read_to_string(&p) {
-                self.add(p.display().to_string(), text);
-            }
-        }
-        self.places.push(dir.display().to_string());
-    }
-
-    fn program(&self) -> Program<'_> {
-        Program::new(&self.db, self.files.clone())
-    }
 }
 
 /// The rendered image: f64 RGB per pixel after the box filter (before exposure),
@@ -353,8 +237,9 @@ enum Interp {
 }
 
 /// Renders `scene` with the shaders of `shaders`, one sample at a time.
-pub fn render(scene: &Scene, shaders: &ShaderSet) -> Result<Image, RefError> {
-    let prog = shaders.program();
+pub fn render(scene: &Scene, shaders: &ShaderSources) -> Result<Image, RefError> {
+    let db = Database::new();
+    let prog = Program::new(&db, shaders.source_files(&db));
     let prepared = prepare(scene, &prog, shaders)?;
     // the imager, bound before any pixel is shaded so a bad one fails at once;
     // its parameters are taken as the scene gives them
@@ -482,10 +367,11 @@ fn image_pixel(
 /// The sample at raster point `r`: the nearest primitive hit, if any.
 pub fn sample_hit(
     scene: &Scene,
-    shaders: &ShaderSet,
+    shaders: &ShaderSources,
     r: [f64; 2],
 ) -> Result<Option<Hit>, RefError> {
-    let prog = shaders.program();
+    let db = Database::new();
+    let prog = Program::new(&db, shaders.source_files(&db));
     let prepared = prepare(scene, &prog, shaders)?;
     Ok(visible(&scene.camera, &prepared, r))
 }
@@ -493,7 +379,7 @@ pub fn sample_hit(
 fn prepare<'s>(
     scene: &'s Scene,
     prog: &Program<'_>,
-    shaders: &ShaderSet,
+    shaders: &ShaderSources,
 ) -> Result<Vec<Prepared<'s>>, RefError> {
     let w2e = scene.camera.world_to_camera;
     // lights, bound once each
@@ -609,7 +495,7 @@ fn faces_of(prim: &Primitive, to_eye: &Matrix) -> Vec<Face> {
 /// `transform_as_*` parameters to eye space and normalizes `unit` ones.
 fn bind(
     prog: &Program<'_>,
-    shaders: &ShaderSet,
+    shaders: &ShaderSources,
     sref: &ShaderRef,
     kind: ShadingKind,
     to_eye: &Matrix,

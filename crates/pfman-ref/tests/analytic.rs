@@ -2,7 +2,8 @@
 //! computed here from the scene's geometry, not taken from earlier output.
 
 use pfman_diag::FileId;
-use pfman_ref::{Image, ShaderSet, render, sample_hit};
+use pfman_hir::sources::ShaderSources;
+use pfman_ref::{Image, render, sample_hit};
 use pfman_scene::{Scene, parse_scene};
 
 fn scene(text: &str) -> Scene {
@@ -22,7 +23,7 @@ fn fixture(name: &str) -> Scene {
 }
 
 fn rendered(s: &Scene) -> Image {
-    render(s, &ShaderSet::standard()).unwrap_or_else(|e| panic!("render failed: {e}"))
+    render(s, &ShaderSources::standard()).unwrap_or_else(|e| panic!("render failed: {e}"))
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -233,7 +234,7 @@ fn each_standard_surface_under_each_light_type() {
                 "Format 24 24 1\nProjection \"perspective\" \"fov\" [40]\nWorldBegin\n{light}\n\
                  Color [0.8 0.6 0.4]\nSurface \"{surface}\"\nTranslate 0 0 5\nSphere 1 -1 1 360\nWorldEnd\n"
             ));
-            let img = render(&s, &ShaderSet::standard())
+            let img = render(&s, &ShaderSources::standard())
                 .unwrap_or_else(|e| panic!("{surface} under {light}: {e}"));
             let mut max = 0.0f64;
             for c in &img.color {
@@ -262,13 +263,13 @@ fn each_standard_surface_under_each_light_type() {
 #[test]
 fn sample_hit_reports_the_sphere_geometry() {
     let s = fixture("matte-sphere.rib");
-    let h = sample_hit(&s, &ShaderSet::standard(), [32.0, 32.0])
+    let h = sample_hit(&s, &ShaderSources::standard(), [32.0, 32.0])
         .unwrap()
         .expect("the center sees the sphere");
     assert!((h.depth - 4.0).abs() < 1e-12);
     assert!((h.n[2] + 1.0).abs() < 1e-12);
     assert!(
-        sample_hit(&s, &ShaderSet::standard(), [0.5, 0.5])
+        sample_hit(&s, &ShaderSources::standard(), [0.5, 0.5])
             .unwrap()
             .is_none()
     );
@@ -276,7 +277,7 @@ fn sample_hit_reports_the_sphere_geometry() {
 
 #[test]
 fn binding_errors_say_what_is_wrong() {
-    let bad = |text: &str| match render(&scene(text), &ShaderSet::standard()) {
+    let bad = |text: &str| match render(&scene(text), &ShaderSources::standard()) {
         Err(e) => e,
         Ok(_) => panic!("rendered: {text}"),
     };
@@ -368,7 +369,8 @@ fn silhouettes_are_marked_with_one_sample_per_pixel() {
 #[test]
 fn per_vertex_colors_interpolate_over_the_fan_triangles() {
     let s = fixture("per-vertex.rib");
-    let img = render(&s, &ShaderSet::for_scene(&s)).unwrap_or_else(|e| panic!("{e}"));
+    let img =
+        render(&s, &ShaderSources::for_dirs(&s.shader_dirs())).unwrap_or_else(|e| panic!("{e}"));
     // pixel (19, 19) is centred at (0.4375, -0.4375), in the triangle P0 P1 P2
     // with barycentrics (0.28125, 0.4375, 0.28125); the constant quad is in front
     let want = [0.28125, 0.4375, 0.28125];
@@ -401,7 +403,7 @@ fn comparison_finds_the_worst_pixel_and_skips_silhouettes() {
 
 /// A flat shader's color on a polygon filling a 4×4 frame.
 fn flat_color(shader: &str, name: &str) -> [f64; 3] {
-    let mut shaders = ShaderSet::new();
+    let mut shaders = ShaderSources::new();
     shaders.add("inv.pf", shader);
     shaders.add_standard();
     let s = scene(&format!(

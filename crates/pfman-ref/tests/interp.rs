@@ -2,7 +2,8 @@
 //! expected value is worked out by hand here.
 
 use pfman_diag::FileId;
-use pfman_ref::{ShaderSet, render};
+use pfman_hir::sources::ShaderSources;
+use pfman_ref::render;
 use pfman_scene::parse_scene;
 
 /// Renders a 2×2 orthographic image of one polygon covering the frame with the
@@ -13,7 +14,7 @@ fn shade(source: &str, name: &str, extra: &str) -> [f64; 3] {
          Surface \"{name}\"\nPolygon \"P\" [-2 -2 1  2 -2 1  2 2 1  -2 2 1]\nWorldEnd\n"
     );
     let scene = parse_scene(FileId(0), &text).unwrap_or_else(|d| panic!("{d:?}"));
-    let mut shaders = ShaderSet::standard();
+    let mut shaders = ShaderSources::standard();
     shaders.add("test.pf", source);
     let img = render(&scene, &shaders).unwrap_or_else(|e| panic!("{name}: {e}"));
     img.pixel(0, 0).unwrap()
@@ -102,7 +103,7 @@ fn scene_values_override_defaults_and_per_vertex_values_interpolate() {
     let text = "Format 2 1 1\nScreenWindow -1 1 -0.5 0.5\nWorldBegin\nSurface \"k\" \"Kd\" [0.125]\n\
                 Polygon \"P\" [-1 -1 1  1 -1 1  1 1 1  -1 1 1] \"varying float q\" [0 1 1 0]\nWorldEnd\n";
     let scene = parse_scene(FileId(0), text).unwrap_or_else(|d| panic!("{d:?}"));
-    let mut shaders = ShaderSet::standard();
+    let mut shaders = ShaderSources::standard();
     shaders.add("k.pf", src);
     let img = render(&scene, &shaders).unwrap_or_else(|e| panic!("{e}"));
     // pixel centres at x = -0.5 and 0.5: q varies linearly with x from 0 to 1
@@ -118,7 +119,7 @@ fn a_runaway_loop_is_an_error_not_a_hang() {
         "Format 1 1 1\nWorldBegin\nSurface \"spin\"\nPolygon \"P\" [-2 -2 1  2 -2 1  0 2 1]\nWorldEnd\n",
     )
     .unwrap_or_else(|d| panic!("{d:?}"));
-    let mut shaders = ShaderSet::standard();
+    let mut shaders = ShaderSources::standard();
     shaders.add("spin.pf", src);
     let e = render(&scene, &shaders).expect_err("stopped");
     assert!(e.message.contains("runaway"), "{}", e.message);
@@ -134,7 +135,7 @@ fn a_broken_shader_the_scene_does_not_use_does_not_matter() {
         "Format 1 1 1\nWorldBegin\nSurface \"broken\"\nPolygon \"P\" [-2 -2 1  2 -2 1  0 2 1]\nWorldEnd\n",
     )
     .unwrap_or_else(|d| panic!("{d:?}"));
-    let mut shaders = ShaderSet::standard();
+    let mut shaders = ShaderSources::standard();
     shaders.add("lib.pf", src);
     let e = render(&scene, &shaders).expect_err("a broken shader is an error");
     assert!(e.message.contains("does not check"), "{}", e.message);
@@ -151,7 +152,7 @@ fn a_fixed_rendering_context_field_reads_its_format() {
     let text = "Format 1 1 1\nScreenWindow -1 1 -1 1\nWorldBegin\nSurface \"fc2\"\n\
                 Polygon \"P\" [-2 -2 1  2 -2 1  0 2 1] \"s\" [0.3 0.3 0.3]\nWorldEnd\n";
     let scene = parse_scene(FileId(0), text).unwrap_or_else(|d| panic!("{d:?}"));
-    let mut shaders = ShaderSet::standard();
+    let mut shaders = ShaderSources::standard();
     shaders.add("fc2.pf", src2);
     let img = render(&scene, &shaders).unwrap_or_else(|e| panic!("{e}"));
     // 0.3 is not: round(38.4) / 128
@@ -168,7 +169,7 @@ fn a_uniform_primitive_variable_binds_per_face() {
                 \"P\" [-1 -1 1  0 -1 1  1 -1 1  -1 1 1  0 1 1  1 1 1]\n\
                 \"uniform float q\" [0.25 0.75]\nWorldEnd\n";
     let scene = parse_scene(FileId(0), text).unwrap_or_else(|d| panic!("{d:?}"));
-    let mut shaders = ShaderSet::standard();
+    let mut shaders = ShaderSources::standard();
     shaders.add("uq.pf", src);
     let img = render(&scene, &shaders).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(img.pixel(0, 0).unwrap()[0], 0.25);

@@ -6,7 +6,8 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use pfman_diag::Files;
-use pfman_render::{Shaders, render};
+use pfman_hir::sources::ShaderSources;
+use pfman_render::render;
 use pfman_scene::parse_scene;
 use pfman_sim::Preset;
 use std::hint::black_box;
@@ -23,7 +24,7 @@ fn scene_at(size: u32) -> (pfman_scene::Scene, Files) {
 
 fn frames(c: &mut Criterion) {
     let preset = Preset::by_name("pixelflow").expect("the pixelflow preset");
-    let shaders = Shaders::standard();
+    let shaders = ShaderSources::standard();
     let mut group = c.benchmark_group("demo frame");
     group.sample_size(10);
     for size in [128u32, 512] {

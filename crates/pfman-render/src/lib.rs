@@ -4,8 +4,9 @@
 //! `docs/rendering.md` (the same ones the reference renderer `pfman-ref` follows).
 //!
 //! # Entry points
-//! - [`Shaders`]: the shader sources a scene may name, searched in order
-//!   ([`Shaders::standard`], [`Shaders::add`], [`Shaders::add_dir`]).
+//! - `pfman_hir::sources::ShaderSources`: the shader sources a scene may name,
+//!   searched in order (`ShaderSources::for_dirs(&scene.shader_dirs())`,
+//!   `standard()`, `add`, `add_dir`), shared with the reference renderer.
 //! - [`render`]`(scene, shaders, preset, files) -> Result<Frame, Vec<Diagnostic>>`:
 //!   binds the scene's surfaces and lights to compiled units (only the shaders the
 //!   scene names are compiled), cuts the image into regions of the preset's array
@@ -43,7 +44,6 @@ pub mod codes;
 mod raster;
 
 use std::collections::BTreeMap;
-use std::path::Path;
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -52,113 +52,12 @@ use pfman_codegen::{CompiledUnit, ContextLayout, EmitOptions, Lights, UniformArg
 use pfman_diag::{Diagnostic, FileId, Files};
 use pfman_hir::env::rc_param;
 use pfman_hir::hir::{Attr, ShadingKind};
+use pfman_hir::sources::ShaderSources;
 use pfman_hir::{Database, Program, SourceFile};
 use pfman_scene::{Matrix, Scene, ShaderRef};
 use pfman_sim::{CmpOp, Field, FixedFmt, Imm, Instr, Operand, Preset, Region, RunOptions, Stream};
 
 pub use codes::DIAGNOSTIC_CODES;
-
-/// The standard shaders (`fixtures/shaders`), embedded: `(file name, text)`.
-pub const STANDARD_SHADERS: &[(&str, &str)] = &[
-    (
-        "ambientlight.pf",
-        include_str!("../../../fixtures/shaders/ambientlight.pf"),
-    ),
-    (
-        "constant.pf",
-        include_str!("../../../fixtures/shaders/constant.pf"),
-    ),
-    (
-        "distantlight.pf",
-        include_str!("../../../fixtures/shaders/distantlight.pf"),
-    ),
-    (
-        "matte.pf",
-        include_str!("../../../fixtures/shaders/matte.pf"),
-    ),
-    (
-        "metal.pf",
-        include_str!("../../../fixtures/shaders/metal.pf"),
-    ),
-    (
-        "plastic.pf",
-        include_str!("../../../fixtures/shaders/plastic.pf"),
-    ),
-    (
-        "pointlight.pf",
-        include_str!("../../../fixtures/shaders/pointlight.pf"),
-    ),
-    (
-        "spotlight.pf",
-        include_str!("../../../fixtures/shaders/spotlight.pf"),
-    ),
-];
-
-/// The shader sources a scene is rendered with, searched by name in the order
-/// they were added.
-#[derive(Clone, Debug, Default)]
-pub struct Shaders {
-    sources: Vec<(String, String)>,
-    /// Every file and folder searched (for the "not found" message).
-    places: Vec<String>,
-}
-
-impl Shaders {
-    /// No shaders.
-    pub fn new() -> Shaders {
-        Shaders::default()
-    }
-
-    /// The embedded standard shaders alone.
-    pub fn standard() -> Shaders {
-        let mut s = Shaders::new();
-        s.add_standard();
-        s
-    }
-
-    /// What a scene can name: the `*.pf` files of its shader folders, then the
-    /// standard shaders.
-    pub fn for_scene(scene: &Scene) -> Shaders {
-        let mut s = Shaders::new();
-        for dir in scene.shader_dirs() {
-            s.add_dir(&dir);
-        }
-        s.add_standard();
-        s
-    }
-
-    /// Adds one source (searched after those added before).
-    pub fn add(&mut self, path: impl Into<String>, text: impl Into<String>) {
-        let path = path.into();
-        self.places.push(path.clone());
-        self.sources.push((path, text.into()));
-    }
-
-    /// Adds the embedded standard shaders.
-    pub fn add_standard(&mut self) {
-        for (name, text) in STANDARD_SHADERS {
-            self.add(format!("<builtin>/{name}"), *text);
-        }
-    }
-
-    /// Adds every `*.pf` file of a folder, sorted by name. A folder that cannot be
-    /// read adds nothing but is still listed as searched.
-    pub fn add_dir(&mut self, dir: &Path) {
-        if let Ok(rd) = std::fs::read_dir(dir) {
-            let mut paths: Vec<_> = rd
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|e| e == "pf"))
-                .collect();
-            paths.sort();
-            for p in paths {
-                if let Ok(text) = std::fs::read_to_string(&p) {
-                    self.sources.push((p.display().to_string(), text));
-                }
-            }
-        }
-        self.places.push(format!("{}/", dir.display()));
-    }
-}
 
 /// What a render cost.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -402,7 +301,7 @@ fn instance_layout(
 /// `shaders`. Shader files are added to `files` so diagnostics in them render.
 pub fn render(
     scene: &Scene,
-    shaders: &Shaders,
+    shaders: &ShaderSources,
     preset: &Preset,
     files: &mut Files,
 ) -> Result<Frame, Vec<Diagnostic>> {
@@ -416,7 +315,7 @@ pub fn render(
 /// rendering.
 pub fn check_scene(
     scene: &Scene,
-    shaders: &Shaders,
+    shaders: &ShaderSources,
     preset: &Preset,
     files: &mut Files,
 ) -> Vec<Diagnostic> {
@@ -433,7 +332,7 @@ pub fn check_scene(
 /// progress callback.
 pub fn render_with(
     scene: &Scene,
-    shaders: &Shaders,
+    shaders: &ShaderSources,
     preset: &Preset,
     files: &mut Files,
     options: &RenderOptions,
@@ -445,11 +344,7 @@ pub fn render_with(
         ..Stats::default()
     };
     let db = Database::new();
-    let sources: Vec<SourceFile> = shaders
-        .sources
-        .iter()
-        .map(|(p, t)| SourceFile::new(&db, p.clone(), t.clone()))
-        .collect();
+    let sources: Vec<SourceFile> = shaders.source_files(&db);
     let program = Program::new(&db, sources.clone());
     let mut binder = Binder {
         db: &db,
@@ -1206,7 +1101,7 @@ struct Binder<'a> {
     db: &'a Database,
     program: Program,
     sources: &'a [SourceFile],
-    shaders: &'a Shaders,
+    shaders: &'a ShaderSources,
     files: &'a mut Files,
     ids: Vec<(SourceFile, FileId)>,
     units: BTreeMap<String, CompiledUnit>,

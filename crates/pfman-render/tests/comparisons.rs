@@ -109,7 +109,7 @@ fn template(surface: &str, light: &str) -> String {
 /// How many ground samples (pixel centres seeing the polygon) lie inside the
 /// spotlight's full beam, in its smoothstep falloff band, and outside its cone.
 fn spot_bands(scene: &Scene) -> (usize, usize, usize) {
-    let shaders = pfman_ref::ShaderSet::for_scene(scene);
+    let shaders = pfman_hir::sources::ShaderSources::for_dirs(&scene.shader_dirs());
     let w2e = scene.camera.world_to_camera;
     let from = w2e.transform_point(SPOT_FROM);
     let to = w2e.transform_point(SPOT_TO);

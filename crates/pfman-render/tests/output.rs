@@ -4,7 +4,8 @@
 mod common;
 
 use pfman_diag::Files;
-use pfman_render::{RenderOptions, Shaders, render_with};
+use pfman_hir::sources::ShaderSources;
+use pfman_render::{RenderOptions, render_with};
 use pfman_scene::{Scene, parse_scene};
 use pfman_sim::Preset;
 
@@ -30,8 +31,8 @@ fn scene(samples: &str) -> (Scene, Files) {
     (scene, files)
 }
 
-fn shaders() -> (Shaders, pfman_ref::ShaderSet) {
-    common::shader_sets(&[("printing.pf", PRINTING)])
+fn shaders() -> ShaderSources {
+    common::shader_set(&[("printing.pf", PRINTING)])
 }
 
 fn preset() -> Preset {
@@ -48,7 +49,7 @@ fn numbers(line: &str) -> Vec<f64> {
 #[test]
 fn the_debug_pixel_prints_what_the_reference_sees_there() {
     let (scene, mut files) = scene("");
-    let (s, r) = shaders();
+    let s = shaders();
     let (x, y) = (30u32, 17u32);
     let opts = RenderOptions {
         debug_pixel: Some((x, y)),
@@ -60,7 +61,7 @@ fn the_debug_pixel_prints_what_the_reference_sees_there() {
     assert!(line.starts_with("N = "), "{line}");
     let got = numbers(line);
     assert_eq!(got.len(), 4, "{line}");
-    let hit = pfman_ref::sample_hit(&scene, &r, [f64::from(x) + 0.5, f64::from(y) + 0.5])
+    let hit = pfman_ref::sample_hit(&scene, &s, [f64::from(x) + 0.5, f64::from(y) + 0.5])
         .expect("the reference runs")
         .expect("the pixel sees the sphere");
     for (g, n) in got.iter().zip(hit.n) {
@@ -79,7 +80,7 @@ fn the_debug_pixel_prints_what_the_reference_sees_there() {
 #[test]
 fn every_sample_pass_prints_under_its_own_tag() {
     let (scene, mut files) = scene("PixelSamples 2 2\n");
-    let (s, _) = shaders();
+    let s = shaders();
     let opts = RenderOptions {
         debug_pixel: Some((24, 20)),
         ..RenderOptions::default()
@@ -105,10 +106,10 @@ fn every_sample_pass_prints_under_its_own_tag() {
 #[test]
 fn the_16_bit_image_matches_the_reference_and_the_8_bit_one() {
     let (scene, mut files) = scene("");
-    let (s, r) = shaders();
+    let s = shaders();
     let frame =
         render_with(&scene, &s, &preset(), &mut files, &RenderOptions::default()).expect("renders");
-    let image = pfman_ref::render(&scene, &r).expect("the reference renders");
+    let image = pfman_ref::render(&scene, &s).expect("the reference renders");
     let reference = image.to_rgb16();
     assert_eq!(frame.rgb16.len(), reference.len());
     let mut compared = 0;
@@ -160,17 +161,17 @@ fn imaged(imager: &str) -> (Scene, Files) {
     (parse_scene(id, &text).expect("test scene parses"), files)
 }
 
-fn imager_shaders() -> (Shaders, pfman_ref::ShaderSet) {
-    common::shader_sets(&[("vignette.pf", VIGNETTE)])
+fn imager_shaders() -> ShaderSources {
+    common::shader_set(&[("vignette.pf", VIGNETTE)])
 }
 
 #[test]
 fn an_imager_runs_on_every_region_and_matches_the_reference() {
     let (scene, mut files) = imaged("Imager \"vignette\" \"width\" [300] \"strength\" [0.6]\n");
-    let (s, r) = imager_shaders();
+    let s = imager_shaders();
     let frame =
         render_with(&scene, &s, &preset(), &mut files, &RenderOptions::default()).expect("renders");
-    let image = pfman_ref::render(&scene, &r).expect("the reference renders");
+    let image = pfman_ref::render(&scene, &s).expect("the reference renders");
     let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
     assert!(c.compared > 20_000, "only {} pixels compared", c.compared);
     assert!(c.max_diff <= 2, "largest difference {}/255", c.max_diff);
@@ -203,7 +204,7 @@ fn an_imager_runs_on_every_region_and_matches_the_reference() {
 #[test]
 fn without_an_imager_no_imager_stage_runs() {
     let (scene, mut files) = imaged("");
-    let (s, _) = imager_shaders();
+    let s = imager_shaders();
     let frame =
         render_with(&scene, &s, &preset(), &mut files, &RenderOptions::default()).expect("renders");
     let st = &frame.stats;
@@ -216,7 +217,7 @@ fn without_an_imager_no_imager_stage_runs() {
 #[test]
 fn an_imager_naming_a_surface_is_the_wrong_kind() {
     let (scene, mut files) = imaged("Imager \"matte\"\n");
-    let (s, _) = imager_shaders();
+    let s = imager_shaders();
     let ds = render_with(&scene, &s, &preset(), &mut files, &RenderOptions::default())
         .expect_err("must fail");
     assert_eq!(ds[0].code, "E0733");
@@ -231,7 +232,7 @@ fn an_imager_naming_a_surface_is_the_wrong_kind() {
 #[test]
 fn an_unknown_shader_names_the_searched_files_that_do_not_parse() {
     let (scene, mut files) = scene("");
-    let mut s = Shaders::new();
+    let mut s = ShaderSources::new();
     // `printing` with `;` between parameters: its header does not parse
     s.add("printing.pf", PRINTING.replacen(',', ";", 1));
     s.add_standard();
@@ -251,7 +252,7 @@ fn an_unknown_shader_names_the_searched_files_that_do_not_parse() {
 #[test]
 fn progress_counts_every_region_once() {
     let (scene, mut files) = imaged("");
-    let (s, _) = imager_shaders();
+    let s = imager_shaders();
     let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
     let log = seen.clone();
     let opts = RenderOptions {

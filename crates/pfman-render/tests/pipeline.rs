@@ -4,7 +4,8 @@ mod common;
 
 use common::{fixture, pipeline, pixelflow};
 use pfman_diag::Files;
-use pfman_render::{Frame, Shaders, render};
+use pfman_hir::sources::ShaderSources;
+use pfman_render::{Frame, render};
 use pfman_scene::Scene;
 
 fn scene_text(text: &str) -> (Scene, Files) {
@@ -88,7 +89,8 @@ fn an_unknown_shader_says_where_it_looked() {
     let (scene, mut files) = scene_text(
         "Format 8 8 1\nWorldBegin\n  Surface \"nosuch\"\n  Sphere 1 -1 1 360\nWorldEnd\n",
     );
-    let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
+    let ds = render(&scene, &ShaderSources::standard(), &pixelflow(), &mut files)
+        .expect_err("must fail");
     assert_eq!(ds.len(), 1);
     assert_eq!(ds[0].code, "E0730");
     assert!(ds[0].primary.is_some(), "the error points at the name");
@@ -105,7 +107,8 @@ fn an_undeclared_parameter_lists_the_declared_ones() {
     let (scene, mut files) = scene_text(
         "Format 8 8 1\nWorldBegin\n  Surface \"matte\" \"Kx\" [1]\n  Sphere 1 -1 1 360\nWorldEnd\n",
     );
-    let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
+    let ds = render(&scene, &ShaderSources::standard(), &pixelflow(), &mut files)
+        .expect_err("must fail");
     assert_eq!(ds[0].code, "E0731");
     assert!(ds[0].message.contains("Ka, Kd"), "{}", ds[0].message);
 }
@@ -232,7 +235,8 @@ fn a_varying_primitive_variable_for_a_uniform_parameter_is_e0734() {
     let (scene, mut files) = scene_text(
         "Format 8 8 1\nWorldBegin\n  Surface \"matte\"\n  Polygon \"P\" [0 0 5  1 0 5  0 1 5] \"varying float Kd\" [1 0.5 0.2]\nWorldEnd\n",
     );
-    let ds = render(&scene, &Shaders::standard(), &pixelflow(), &mut files).expect_err("must fail");
+    let ds = render(&scene, &ShaderSources::standard(), &pixelflow(), &mut files)
+        .expect_err("must fail");
     assert_eq!(ds.len(), 1);
     assert_eq!(ds[0].code, "E0734");
     assert!(
@@ -284,7 +288,7 @@ fn a_varying_parameter_with_the_wrong_count_is_e0732() {
 
 #[test]
 fn a_broken_unused_shader_in_the_library_does_not_stop_the_render() {
-    let mut shaders = Shaders::new();
+    let mut shaders = ShaderSources::new();
     shaders.add(
         "lib/broken.pf",
         "surface broken(float px_rc_ci[3]) { px_rc_ci = undefined_name; }\n",
@@ -329,7 +333,7 @@ fn renders_running_at_once_give_identical_bytes() {
 /// Pixels whose first sample sees another primitive on the array than in the
 /// reference: `(off a silhouette, on one)`.
 fn coverage_diff(scene: &Scene) -> (usize, usize, usize) {
-    let shaders = pfman_ref::ShaderSet::standard();
+    let shaders = ShaderSources::standard();
     let image = pfman_ref::render(scene, &shaders).expect("reference renders");
     let ours = pfman_render::coverage(scene, &pixelflow()).expect("rasterizes");
     let cam = &scene.camera;
@@ -394,12 +398,10 @@ fn cut_spheres_and_their_parameters_match_the_reference() {
     let source = "surface showst(float px_rc_s, float px_rc_t, float px_rc_ci[3], float px_rc_oi[3]) {\n  px_rc_ci[0] = px_rc_s; px_rc_ci[1] = px_rc_t; px_rc_ci[2] = 0.5;\n  px_rc_oi = {1, 1, 1};\n}\n";
     let text = "Format 64 48 1\nProjection \"perspective\" \"fov\" [40]\nTranslate 0 0 6\nWorldBegin\n  Surface \"showst\"\n  AttributeBegin\n    Translate -1.1 0 0\n    Rotate 70 1 0 0\n    Sphere 1 -0.6 0.8 270\n  AttributeEnd\n  AttributeBegin\n    Translate 1.1 0 0\n    Rotate -30 0 1 0\n    Sphere 0.9 -0.9 0.9 360\n  AttributeEnd\nWorldEnd\n";
     let (scene, mut files) = scene_text(text);
-    let mut shaders = Shaders::new();
+    let mut shaders = ShaderSources::new();
     shaders.add("showst.pf", source);
     let frame = render(&scene, &shaders, &pixelflow(), &mut files).expect("renders");
-    let mut refs = pfman_ref::ShaderSet::new();
-    refs.add("showst.pf", source);
-    let image = pfman_ref::render(&scene, &refs).expect("reference renders");
+    let image = pfman_ref::render(&scene, &shaders).expect("reference renders");
     let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
     assert!(c.compared > 1000, "too few pixels compared: {}", c.compared);
     assert!(
@@ -470,7 +472,8 @@ fn rasterizing_beyond_pixel_memory_is_out_of_memory() {
     // singles (384), then from bit 448 the z-buffer, flags, a 64-bit field and
     // 22 singles: 448 + 32 + 32 + 64 + 704 = 1280
     preset.apply_override("mem_bits=1200").expect("override");
-    let ds = render(&scene, &Shaders::standard(), &preset, &mut files).expect_err("must fail");
+    let ds =
+        render(&scene, &ShaderSources::standard(), &preset, &mut files).expect_err("must fail");
     assert_eq!(ds[0].code, "E0601");
     assert!(
         ds[0].message.contains("rasterizing needs 1280 bits"),
@@ -514,10 +517,10 @@ fn one_surfaces_scratch_never_touches_anothers_g_buffer() {
         );
         let (scene, mut files) = scene_text(&text);
         let small = small_parts();
-        let (s, r) = common::shader_sets(&[("small.pf", &small)]);
+        let s = common::shader_set(&[("small.pf", &small)]);
         let frame = render(&scene, &s, &pixelflow(), &mut files)
             .unwrap_or_else(|ds| panic!("{first}: {ds:?}"));
-        let image = pfman_ref::render(&scene, &r).expect("the reference renders");
+        let image = pfman_ref::render(&scene, &s).expect("the reference renders");
         let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
         assert!(c.compared > 2000, "{first}: {} compared", c.compared);
         assert!(

@@ -141,7 +141,7 @@ proptest! {
         let (scene, mut files) = common::scene_named("random.rib", &text);
         let frame = pfman_render::render(
             &scene,
-            &pfman_render::Shaders::standard(),
+            &pfman_hir::sources::ShaderSources::standard(),
             &common::pixelflow(),
             &mut files,
         );

@@ -5,7 +5,8 @@
 use std::path::Path;
 
 use pfman_diag::Files;
-use pfman_render::{Frame, Shaders, render};
+use pfman_hir::sources::ShaderSources;
+use pfman_render::{Frame, render};
 use pfman_scene::{Scene, parse_scene, parse_scene_file};
 use pfman_sim::Preset;
 
@@ -33,7 +34,12 @@ pub fn scene_named(name: &str, text: &str) -> (Scene, Files) {
 
 /// The pipeline's frame with the shaders the scene can name; panics on errors.
 pub fn pipeline(scene: &Scene, files: &mut Files) -> Frame {
-    match render(scene, &Shaders::for_scene(scene), &pixelflow(), files) {
+    match render(
+        scene,
+        &ShaderSources::for_dirs(&scene.shader_dirs()),
+        &pixelflow(),
+        files,
+    ) {
         Ok(f) => f,
         Err(ds) => panic!("render failed: {ds:?}"),
     }
@@ -41,27 +47,25 @@ pub fn pipeline(scene: &Scene, files: &mut Files) -> Frame {
 
 /// The reference image with the shaders the scene can name.
 pub fn reference(scene: &Scene) -> pfman_ref::Image {
-    pfman_ref::render(scene, &pfman_ref::ShaderSet::for_scene(scene)).expect("reference renders")
+    pfman_ref::render(scene, &ShaderSources::for_dirs(&scene.shader_dirs()))
+        .expect("reference renders")
 }
 
-/// The same extra sources, then the standard shaders, for both renderers.
-pub fn shader_sets(extra: &[(&str, &str)]) -> (Shaders, pfman_ref::ShaderSet) {
-    let mut s = Shaders::new();
-    let mut r = pfman_ref::ShaderSet::new();
+/// The extra sources, then the standard shaders (for both renderers).
+pub fn shader_set(extra: &[(&str, &str)]) -> ShaderSources {
+    let mut s = ShaderSources::new();
     for (path, text) in extra {
         s.add(*path, *text);
-        r.add(*path, *text);
     }
     s.add_standard();
-    r.add_standard();
-    (s, r)
+    s
 }
 
 /// The fixture scenes' own shaders (`fixtures/scenes/shaders`), then the
 /// standard ones.
-pub fn fixture_shaders() -> Shaders {
+pub fn fixture_shaders() -> ShaderSources {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/scenes/shaders");
-    let mut shaders = Shaders::new();
+    let mut shaders = ShaderSources::new();
     shaders.add_dir(&dir);
     shaders.add_standard();
     shaders
