@@ -75,10 +75,10 @@ impl Example {
     }
 }
 
-/// Whether `s` is a diagnostic code: `E` or `W` and four digits.
+/// Whether `s` is a diagnostic code: `E`, `W` or `N` and four digits.
 pub fn is_code(s: &str) -> bool {
     s.len() == 5
-        && (s.starts_with('E') || s.starts_with('W'))
+        && (s.starts_with('E') || s.starts_with('W') || s.starts_with('N'))
         && s[1..].chars().all(|c| c.is_ascii_digit())
 }
 

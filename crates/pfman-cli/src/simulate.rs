@@ -12,7 +12,7 @@ use std::sync::Arc;
 
 use pfman_cli::codes::{ARG as E_ARG, OUTPUT as E_OUTPUT};
 use pfman_cli::report::{fail, to_stderr};
-use pfman_diag::{Diagnostic, Files};
+use pfman_diag::{Diagnostic, Files, render_human};
 use pfman_hir::sources::ShaderSources;
 use pfman_render::{Frame, RenderOptions, Stats};
 
@@ -84,6 +84,13 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
         Some(_) => ShaderSources::for_dirs(&scene.shader_dirs()),
         None => ShaderSources::standard(),
     };
+    // a user file that shadows a standard shader binds: say so (errors, two user
+    // files for one name, come from the render)
+    for note in pfman_render::shader_conflicts(&scene, &shaders, files) {
+        if !note.is_error() {
+            to_stderr(&render_human(files, &note, false));
+        }
+    }
     if args.bit_depth != 8 && args.bit_depth != 16 {
         return Err(vec![
             Diagnostic::error(

@@ -702,6 +702,9 @@ pub fn program_diagnostics(db: &dyn Db, program: Program) -> Vec<FileDiagnostic>
             if s.loc.file == list[0].loc.file {
                 continue; // reported by the file's own checks
             }
+            if s.kind.is_some() && list[0].kind.is_some() {
+                continue; // two shading functions: one E0307 below
+            }
             if !by_file.insert(s.loc.index) {
                 continue;
             }

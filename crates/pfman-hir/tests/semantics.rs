@@ -353,6 +353,35 @@ fn shading_function_names_are_unique_across_files() {
 }
 
 #[test]
+fn two_files_with_the_same_shading_function_are_one_error() {
+    // the same parameters too: still one problem, E0307, not E0306 besides
+    let db = Database::new();
+    let text = "surface s(float px_rc_ci[3]) {\n    px_rc_ci = {1, 0, 0};\n}\n";
+    let a = SourceFile::new(&db, "a.pf".into(), text.into());
+    let b = SourceFile::new(&db, "b.pf".into(), text.into());
+    let out = check(&db, Program::new(&db, vec![a, b]));
+    let found: Vec<(String, String, usize)> = out
+        .iter()
+        .flat_map(|(f, ds)| {
+            let path = f.path(&db).clone();
+            ds.iter()
+                .map(move |d| (path.clone(), d.code.clone(), d.labels.len()))
+        })
+        .collect();
+    assert_eq!(found, [("b.pf".to_string(), "E0307".to_string(), 1)]);
+    // plain functions defined twice across files are still E0306
+    let f = "float f() {\n    return 1;\n}\n";
+    let a = SourceFile::new(&db, "c.pf".into(), f.into());
+    let b = SourceFile::new(&db, "d.pf".into(), f.into());
+    let out = check(&db, Program::new(&db, vec![a, b]));
+    let codes: Vec<&str> = out
+        .iter()
+        .flat_map(|(_, ds)| ds.iter().map(|d| d.code.as_str()))
+        .collect();
+    assert_eq!(codes, ["E0306"]);
+}
+
+#[test]
 fn the_database_is_a_send_snapshot_handle() {
     fn send<T: Send + Clone + 'static>() {}
     send::<Database>();

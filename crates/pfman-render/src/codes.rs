@@ -1,5 +1,5 @@
-//! The binding errors of the pipeline (E0730–E0734; E0735–E0739 are free; the rest of E07xx belongs to
-//! `pfman-scene`). A stream the simulator rejects (a code generator bug) is
+//! The binding errors of the pipeline (E0730–E0735, and the note N0736; E0737–E0739
+//! are free; the rest of E07xx belongs to `pfman-scene`). A stream the simulator rejects (a code generator bug) is
 //! reported with the simulator's own E08xx code.
 
 /// A shader name found in no file or folder searched.
@@ -13,6 +13,12 @@ pub const WRONG_KIND: &str = "E0733";
 /// A primitive variable that varies over the primitive names a parameter the
 /// shader has uniform (declared `uniform`, or with no qualifier).
 pub const VARYING_PRIMVAR: &str = "E0734";
+/// A shader name the scene uses is defined by two or more user files on the
+/// scene's shader search path: which one binds would depend on file order.
+pub const DUPLICATE_SHADER: &str = "E0735";
+/// A note: a user file defines a shader the scene uses that is also a standard
+/// shader; the user's file binds (allowed).
+pub const SHADOWS_STANDARD: &str = "N0736";
 
 /// Every code this crate can emit.
 pub const DIAGNOSTIC_CODES: &[&str] = &[
@@ -21,4 +27,6 @@ pub const DIAGNOSTIC_CODES: &[&str] = &[
     BAD_VALUE,
     WRONG_KIND,
     VARYING_PRIMVAR,
+    DUPLICATE_SHADER,
+    SHADOWS_STANDARD,
 ];

@@ -18,7 +18,10 @@
 //! - [`coverage`]`(scene, preset)`: the primitive each pixel's first sample sees,
 //!   from the same rasterization streams without shading.
 //! - [`Frame`]: the RGB8 image and [`Stats`].
-//! - [`DIAGNOSTIC_CODES`]: the binding errors E0730–E0734 ([`codes`]); a G-buffer
+//! - [`shader_conflicts`]: a shader name two user files define (E0735) or one
+//!   that shadows a standard shader (note N0736); `render` and `check_scene`
+//!   report them.
+//! - [`DIAGNOSTIC_CODES`]: the binding errors E0730–E0735 ([`codes`]); a G-buffer
 //!   and raster scratch that do not fit pixel memory are E0601, the code
 //!   generator's out-of-memory code.
 //!
@@ -41,6 +44,7 @@
 //! Output is deterministic: two renders of one scene give identical bytes.
 
 pub mod codes;
+mod conflicts;
 mod raster;
 
 use std::collections::BTreeMap;
@@ -58,6 +62,7 @@ use pfman_scene::{Matrix, Scene, ShaderRef};
 use pfman_sim::{CmpOp, Field, FixedFmt, Imm, Instr, Operand, Preset, Region, RunOptions, Stream};
 
 pub use codes::DIAGNOSTIC_CODES;
+pub use conflicts::shader_conflicts;
 
 /// What a render cost.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -323,9 +328,17 @@ pub fn check_scene(
         bind_only: true,
         ..RenderOptions::default()
     };
-    render_with(scene, shaders, preset, files, &options)
-        .err()
-        .unwrap_or_default()
+    // two user files defining a shader the scene names: nothing else is sure
+    let mut found = shader_conflicts(scene, shaders, files);
+    if found.iter().any(Diagnostic::is_error) {
+        return found;
+    }
+    found.extend(
+        render_with(scene, shaders, preset, files, &options)
+            .err()
+            .unwrap_or_default(),
+    );
+    found
 }
 
 /// [`render`] with options: a debug pixel whose `printf` output is kept, a
@@ -338,6 +351,13 @@ pub fn render_with(
     options: &RenderOptions,
 ) -> Result<Frame, Vec<Diagnostic>> {
     let started = Instant::now();
+    let ambiguous: Vec<Diagnostic> = shader_conflicts(scene, shaders, files)
+        .into_iter()
+        .filter(Diagnostic::is_error)
+        .collect();
+    if !ambiguous.is_empty() {
+        return Err(ambiguous);
+    }
     let mut stats = Stats {
         preset: preset.name.clone(),
         clock_hz: preset.clock_hz,
