@@ -22,6 +22,9 @@ pub const EMPTY_FOLDER: &str = "E0905";
 /// A file given on the command line is not of the kind the command reads (for
 /// `pfman check`, its name does not end in `.pf`). Exit status 2.
 pub const WRONG_KIND: &str = "E0906";
+/// `pfman emit --shader NAME`: the file defines no function of that name.
+/// Exit status 2.
+pub const NO_SUCH_FUNCTION: &str = "E0907";
 
 /// `pfman run`: the stream file cannot be read. Exit status 2.
 pub const READ: &str = "E0820";
@@ -45,6 +48,7 @@ pub const DIAGNOSTIC_CODES: &[&str] = &[
     NOT_UTF8,
     EMPTY_FOLDER,
     WRONG_KIND,
+    NO_SUCH_FUNCTION,
 ];
 
 /// Whether an error with `code` means the command could not run (exit status 2)

@@ -46,12 +46,7 @@ pub fn main(args: EmitArgs) -> ExitCode {
     let program = Program::new(&db, vec![file]);
     let ids = |f: SourceFile| (f == file).then_some(id);
     let Some(index) = find_function(&db, file, &args.shader) else {
-        let d = Diagnostic::error(
-            pfman_codegen::E_BINDING,
-            format!("`{name}` defines no function `{}`", args.shader),
-        )
-        .with_help("name a shading function defined in the file with --shader");
-        return fail(&files, &[d]);
+        return fail(&files, &[no_such_function(&db, file, &name, &args.shader)]);
     };
     let unit = match compile_shader(&db, program, file, index) {
         Ok(u) => u,
@@ -84,4 +79,24 @@ pub fn main(args: EmitArgs) -> ExitCode {
         }
         Err(d) => fail(&files, &[d.to_diagnostic(&db, &ids)]),
     }
+}
+
+/// E0907 for `--shader NAME` naming no function of `file`: the nearest name for a
+/// typo, else the functions the file defines.
+fn no_such_function(db: &Database, file: SourceFile, name: &str, wanted: &str) -> Diagnostic {
+    let defined: Vec<String> = pfman_hir::queries::defined_functions(db, file)
+        .into_iter()
+        .filter_map(|i| pfman_hir::queries::fn_sig(db, file, i).map(|s| s.name.clone()))
+        .collect();
+    let names: Vec<&str> = defined.iter().map(String::as_str).collect();
+    let help = if names.is_empty() {
+        format!("`{name}` defines no function; give --shader the name of a shading function in it")
+    } else {
+        pfman_cli::did_you_mean(wanted, &names, &format!("the functions of `{name}`"))
+    };
+    Diagnostic::error(
+        pfman_cli::codes::NO_SUCH_FUNCTION,
+        format!("`{name}` defines no function `{wanted}`"),
+    )
+    .with_help(help)
 }

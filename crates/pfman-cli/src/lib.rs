@@ -46,34 +46,68 @@ pub fn all_diagnostic_codes() -> Vec<&'static str> {
     all
 }
 
+/// The nearest of `candidates` to `name`, when it is close enough to be a typo:
+/// an edit distance ([`strsim::levenshtein`], ignoring case) of at most a third
+/// of the name's length, and at least 2.
+pub fn nearest<'a>(name: &str, candidates: &[&'a str]) -> Option<&'a str> {
+    let lower = name.to_lowercase();
+    let (best, d) = candidates
+        .iter()
+        .map(|c| (*c, strsim::levenshtein(&lower, &c.to_lowercase())))
+        .min_by_key(|&(_, d)| d)?;
+    (d <= (name.chars().count() / 3).max(2)).then_some(best)
+}
+
+/// A help line: "did you mean `x`? " when one of `candidates` is near `name`,
+/// then "`what` are: a, b, c".
+pub fn did_you_mean(name: &str, candidates: &[&str], what: &str) -> String {
+    let list = candidates.join(", ");
+    match nearest(name, candidates) {
+        Some(n) => format!("did you mean `{n}`? {what} are: {list}"),
+        None => format!("{what} are: {list}"),
+    }
+}
+
 /// The machine preset `--preset NAME` names, or an E0821 diagnostic listing the
-/// known ones.
+/// known ones (and the nearest, for a typo).
 pub fn preset_named(name: &str) -> Result<pfman_sim::Preset, Box<pfman_diag::Diagnostic>> {
     pfman_sim::Preset::by_name(name).ok_or_else(|| {
         Box::new(
-            pfman_diag::Diagnostic::error(
-                codes::PRESET,
-                format!("unknown preset `{name}`"),
-            )
-            .with_help(format!(
-                "the presets are: {}",
-                pfman_sim::Preset::NAMES.join(", ")
-            )),
+            pfman_diag::Diagnostic::error(codes::PRESET, format!("unknown preset `{name}`"))
+                .with_help(did_you_mean(name, pfman_sim::Preset::NAMES, "the presets")),
         )
     })
 }
 
-/// The machine `--preset NAME` and its `--set KEY=VALUE` overrides describe.
+/// The machine `--preset NAME` and its `--set KEY=VALUE` overrides describe; an
+/// unknown key or a bad value is E0821 (with the nearest key, for a typo).
 pub fn machine(
     name: &str,
     overrides: &[String],
 ) -> Result<pfman_sim::Preset, Box<pfman_diag::Diagnostic>> {
+    use pfman_diag::Diagnostic;
+    let keys: Vec<&str> = pfman_sim::preset::OVERRIDE_KEYS
+        .iter()
+        .map(|(k, _)| *k)
+        .collect();
     let mut preset = preset_named(name)?;
     for o in overrides {
+        if let Some((key, _)) = o.split_once('=')
+            && !keys.contains(&key.trim())
+        {
+            return Err(Box::new(
+                Diagnostic::error(
+                    codes::PRESET,
+                    format!("unknown preset figure `{}` in --set {o}", key.trim()),
+                )
+                .with_help(did_you_mean(key.trim(), &keys, "the keys")),
+            ));
+        }
         preset.apply_override(o).map_err(|m| {
-            Box::new(pfman_diag::Diagnostic::error(codes::PRESET, m).with_help(
-                "write --set KEY=VALUE with a key of cols, rows, mem_bits, backing_bits, alu_width, clock_hz",
-            ))
+            Box::new(Diagnostic::error(codes::PRESET, m).with_help(format!(
+                "write --set KEY=VALUE with a whole number; the keys are: {}",
+                keys.join(", ")
+            )))
         })?;
     }
     Ok(preset)
@@ -82,8 +116,8 @@ pub fn machine(
 /// Parses a command-line coordinate pair `X,Y` (whole numbers within ±2²⁰) for
 /// the option `what` (`--debug-pixel`, `--region`).
 pub fn xy_pair(s: &str, what: &str) -> Result<(i64, i64), Box<pfman_diag::Diagnostic>> {
-    use pfman_diag::Diagnostic;
     use codes::ARG as E_ARG;
+    use pfman_diag::Diagnostic;
     let bad = || {
         Box::new(
             Diagnostic::error(E_ARG, format!("{what} `{s}` is not two whole numbers X,Y"))
@@ -105,6 +139,35 @@ pub fn xy_pair(s: &str, what: &str) -> Result<(i64, i64), Box<pfman_diag::Diagno
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn typos_of_presets_and_keys_get_a_suggestion() {
+        let d = preset_named("pixelflw").unwrap_err();
+        assert_eq!(d.code, "E0821");
+        let help = d.help.unwrap_or_default();
+        assert!(help.starts_with("did you mean `pixelflow`?"), "{help}");
+        assert!(help.contains("pxpl5"), "{help}");
+        // nothing near: the list alone
+        let help = preset_named("cray").unwrap_err().help.unwrap_or_default();
+        assert!(!help.contains("did you mean"), "{help}");
+        assert!(help.contains("pixelflow, pxpl5"), "{help}");
+        let d = machine("pixelflow", &["mem_bit=4096".into()]).unwrap_err();
+        assert!(d.message.contains("`mem_bit`"), "{d:?}");
+        let help = d.help.unwrap_or_default();
+        assert!(help.starts_with("did you mean `mem_bits`?"), "{help}");
+        assert!(help.contains("clock_hz"), "{help}");
+        // a known key with a bad value keeps the value's message
+        let d = machine("pixelflow", &["mem_bits=abc".into()]).unwrap_err();
+        assert!(d.message.contains("not a whole number"), "{d:?}");
+        assert!(machine("pixelflow", &["mem_bits=4096".into()]).is_ok());
+    }
+
+    #[test]
+    fn nearest_ignores_case_and_far_names() {
+        assert_eq!(nearest("MATE", &["matte", "plastic"]), Some("matte"));
+        assert_eq!(nearest("zzzzzz", &["matte", "plastic"]), None);
+        assert_eq!(nearest("a", &[]), None);
+    }
 
     #[test]
     fn all_codes_include_every_crates_list_once() {

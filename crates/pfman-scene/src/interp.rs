@@ -152,22 +152,9 @@ pub fn run(directives: &[Directive], file: FileId, len: usize) -> (Scene, Vec<Di
     (scene, s.diags)
 }
 
-/// The levenshtein distance between two short strings, case-insensitively.
+/// The edit distance between two short strings, case-insensitively.
 fn distance(a: &str, b: &str) -> usize {
-    let a: Vec<char> = a.to_ascii_lowercase().chars().collect();
-    let b: Vec<char> = b.to_ascii_lowercase().chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.iter().enumerate() {
-        let mut cur = vec![i + 1];
-        for (j, cb) in b.iter().enumerate() {
-            let sub = prev.get(j).copied().unwrap_or(0) + usize::from(ca != cb);
-            let del = prev.get(j + 1).copied().unwrap_or(0) + 1;
-            let ins = cur.get(j).copied().unwrap_or(0) + 1;
-            cur.push(sub.min(del).min(ins));
-        }
-        prev = cur;
-    }
-    prev.last().copied().unwrap_or(0)
+    strsim::levenshtein(&a.to_lowercase(), &b.to_lowercase())
 }
 
 /// The nearest of `candidates` to `name`, if it is near enough to be a typo.
@@ -1476,4 +1463,26 @@ fn parse_decl(words: &[&str]) -> Result<Decl, String> {
         ty,
         array_len,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nearest_finds_typos_ignoring_case_and_nothing_far() {
+        assert_eq!(nearest("Spher", DIRECTIVES), Some("Sphere"));
+        assert_eq!(nearest("worldbegin", DIRECTIVES), Some("WorldBegin"));
+        assert_eq!(
+            nearest("persective", &["perspective", "orthographic"]),
+            Some("perspective")
+        );
+        assert_eq!(
+            nearest("Frobnicate", &["perspective", "orthographic"]),
+            None
+        );
+        assert_eq!(nearest("x", &[]), None);
+        assert_eq!(distance("Kd", "kD"), 0);
+        assert_eq!(distance("Kdd", "Kd"), 1);
+    }
 }
