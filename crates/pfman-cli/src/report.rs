@@ -303,7 +303,7 @@ mod tests {
         let (_, d) = setup();
         let warn = Diagnostic::warning("W0001", "meh");
         assert_eq!(exit_status_of(&[]), 0);
-        assert_eq!(exit_status_of(&[warn.clone()]), 0);
+        assert_eq!(exit_status_of(std::slice::from_ref(&warn)), 0);
         assert_eq!(exit_status_of(&[warn.clone(), d.clone()]), 1);
         let preset = Diagnostic::error(codes::PRESET, "unknown preset");
         assert_eq!(exit_status_of(&[d.clone(), preset]), 2);

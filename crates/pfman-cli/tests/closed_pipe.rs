@@ -75,7 +75,11 @@ fn every_subcommand_ends_quietly_on_a_closed_pipe() {
             Closed::Stdout,
             0,
         ),
-        (&["emit", "missing.pf", "--shader", "matte"], Closed::Stderr, 2),
+        (
+            &["emit", "missing.pf", "--shader", "matte"],
+            Closed::Stderr,
+            2,
+        ),
         (&["simulate", "small.rib", "--stats"], Closed::Stdout, 0),
         (
             &["simulate", "small.rib", "--stats-format", "json"],

@@ -33,7 +33,11 @@ fn emit_names_the_nearest_function_or_lists_them() {
     .unwrap();
     let r = run(pfman(), &["emit", "two.pf", "--shader", "mate"], &dir);
     assert_eq!(r.status, Some(2), "{r:?}");
-    assert!(r.stderr.starts_with("error[E0907]: `two.pf` defines no function `mate`"), "{r:?}");
+    assert!(
+        r.stderr
+            .starts_with("error[E0907]: `two.pf` defines no function `mate`"),
+        "{r:?}"
+    );
     assert_eq!(
         help(&r.stderr),
         "did you mean `matte`? the functions of `two.pf` are: helper, matte",
@@ -42,15 +46,29 @@ fn emit_names_the_nearest_function_or_lists_them() {
     // nothing close: the list alone
     let r = run(pfman(), &["emit", "two.pf", "--shader", "spotlight"], &dir);
     assert_eq!(r.status, Some(2), "{r:?}");
-    assert_eq!(help(&r.stderr), "the functions of `two.pf` are: helper, matte", "{r:?}");
+    assert_eq!(
+        help(&r.stderr),
+        "the functions of `two.pf` are: helper, matte",
+        "{r:?}"
+    );
     // case does not hide a typo
-    let r = run(pfman(), &["emit", "plastic.pf", "--shader", "Plastik"], &dir);
-    assert!(help(&r.stderr).starts_with("did you mean `plastic`?"), "{r:?}");
+    let r = run(
+        pfman(),
+        &["emit", "plastic.pf", "--shader", "Plastik"],
+        &dir,
+    );
+    assert!(
+        help(&r.stderr).starts_with("did you mean `plastic`?"),
+        "{r:?}"
+    );
     // a file with no function says so
     fs::write(dir.join("empty.pf"), "// nothing yet\n").unwrap();
     let r = run(pfman(), &["emit", "empty.pf", "--shader", "matte"], &dir);
     assert_eq!(r.status, Some(2), "{r:?}");
-    assert!(help(&r.stderr).starts_with("`empty.pf` defines no function"), "{r:?}");
+    assert!(
+        help(&r.stderr).starts_with("`empty.pf` defines no function"),
+        "{r:?}"
+    );
 }
 
 #[test]
@@ -66,7 +84,10 @@ fn presets_and_set_keys_name_the_nearest() {
         args.extend(["--preset", "pxpl6"]);
         let r = run(pfman(), &args, &root);
         assert_eq!(r.status, Some(2), "{args:?}: {r:?}");
-        assert!(r.stderr.starts_with("error[E0821]: unknown preset `pxpl6`"), "{r:?}");
+        assert!(
+            r.stderr.starts_with("error[E0821]: unknown preset `pxpl6`"),
+            "{r:?}"
+        );
         assert_eq!(
             help(&r.stderr),
             "did you mean `pxpl5`? the presets are: pixelflow, pxpl5",
@@ -76,9 +97,15 @@ fn presets_and_set_keys_name_the_nearest() {
         args.extend(["--set", "membits=4096"]);
         let r = run(pfman(), &args, &root);
         assert_eq!(r.status, Some(2), "{args:?}: {r:?}");
-        assert!(r.stderr.contains("unknown preset figure `membits`"), "{r:?}");
+        assert!(
+            r.stderr.contains("unknown preset figure `membits`"),
+            "{r:?}"
+        );
         let h = help(&r.stderr);
-        assert!(h.starts_with("did you mean `mem_bits`? the keys are: cols, rows"), "{h}");
+        assert!(
+            h.starts_with("did you mean `mem_bits`? the keys are: cols, rows"),
+            "{h}"
+        );
     }
     // nothing close: the keys alone
     let r = run(
