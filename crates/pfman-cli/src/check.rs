@@ -23,7 +23,9 @@ use pfman_hir::sources::ShaderSources;
 
 #[derive(clap::Args)]
 pub struct CheckArgs {
-    /// Files or folders of `.pf` shaders (folders are searched recursively).
+    /// `.pf` shaders and `.rib` scenes, or folders of them (searched recursively;
+    /// a folder's shaders are checked together, each scene with the shaders it
+    /// can name).
     #[arg(required = true, value_name = "PATH")]
     pub paths: Vec<PathBuf>,
     /// How to print diagnostics: `human` (on stderr) or `json` (one object per line

@@ -31,7 +31,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Check shaders (.pf files or folders of them) and report their errors.
+    /// Check shaders (.pf) and scenes (.rib), as files or folders of them, and
+    /// report their errors.
     Check(check::CheckArgs),
     /// Run an instruction stream (.pfs) on the simulated PixelFlow array.
     Run(run::RunArgs),

@@ -256,6 +256,16 @@ fn help_and_version_exit_0_on_stdout() {
         assert_eq!(r.status, Some(0), "{args:?}: {r:?}");
         assert!(r.stdout.contains(expect), "{args:?}: {r:?}");
     }
+    // check reads scenes too, and its help says so, in the command list and its own
+    let r = run(pfman(), &["--help"], &root);
+    let line = r
+        .stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("check"))
+        .unwrap_or("");
+    assert!(line.contains(".pf") && line.contains(".rib"), "{line}");
+    let r = run(pfman(), &["check", "--help"], &root);
+    assert!(r.stdout.contains(".rib` scenes"), "{}", r.stdout);
 }
 
 #[test]
