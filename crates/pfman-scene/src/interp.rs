@@ -68,7 +68,10 @@ impl Block {
     }
 }
 
-struct Frame {
+/// An open `WorldBegin`/`AttributeBegin`/`TransformBegin` block: where it began,
+/// and the transform (and, for world and attribute blocks, the attributes) its
+/// end restores.
+struct SavedState {
     block: Block,
     begin: Range<usize>,
     ctm: Matrix,
@@ -87,7 +90,7 @@ struct State {
     diags: Vec<Diagnostic>,
     ctm: Matrix,
     attrs: Attributes,
-    stack: Vec<Frame>,
+    stack: Vec<SavedState>,
     world: WorldState,
     world_span: Option<Range<usize>>,
     camera: Camera,
@@ -408,7 +411,7 @@ impl State {
             );
             // Read on as if the first world went on, so its `WorldEnd` matches.
             self.world = WorldState::Inside;
-            self.stack.push(Frame {
+            self.stack.push(SavedState {
                 block: Block::World,
                 begin: d.name_range.clone(),
                 ctm: self.ctm,
@@ -438,7 +441,7 @@ impl State {
         self.world_span = Some(d.name_range.clone());
         self.world = WorldState::Inside;
         self.camera.world_to_camera = self.ctm;
-        self.stack.push(Frame {
+        self.stack.push(SavedState {
             block: Block::World,
             begin: d.name_range.clone(),
             ctm: self.ctm,
@@ -449,7 +452,7 @@ impl State {
 
     fn block_begin(&mut self, d: &Directive, block: Block) {
         self.no_args(d);
-        self.stack.push(Frame {
+        self.stack.push(SavedState {
             block,
             begin: d.name_range.clone(),
             ctm: self.ctm,
