@@ -13,9 +13,12 @@
 //!   ([`files::collect`]) and reading them ([`files::read_source`]), with a coded
 //!   diagnostic for every way that can fail.
 //! - [`report`]: printing diagnostics as a user asked (`--message-format`,
-//!   `--color`), counting them, the summary line and the exit status.
+//!   `--color`), counting them, the summary line and the exit status (one rule
+//!   for every subcommand: [`report::exit_status_of`], [`report::fail`]), and
+//!   writing to stdout/stderr without panicking on a closed pipe.
 //! - [`preset_named`]: the machine preset a `--preset NAME` asks for;
-//!   [`machine`]: with its `--set KEY=VALUE` overrides.
+//!   [`machine`]: with its `--set KEY=VALUE` overrides; [`nearest`] and
+//!   [`did_you_mean`]: the suggestion for a mistyped name.
 //!
 //! Invariants: nothing here panics on user input (paths, file contents, arguments);
 //! every failure is a [`pfman_diag::Diagnostic`] with a code from [`codes`];
