@@ -14,7 +14,9 @@ fn every_code_is_documented_and_every_pfs_example_emits_it() {
     let mut sections = doc.split("\n### ").skip(1);
     for s in &mut sections {
         let code = &s[..5];
-        if !code.starts_with("E08") {
+        // E0820–E0823 sit in the range but are the command line's (pfman-cli),
+        // checked by its tests
+        if !code.starts_with("E08") || ("E0820"..="E0823").contains(&code) {
             continue;
         }
         seen.push(code.to_string());
