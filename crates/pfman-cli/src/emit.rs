@@ -2,12 +2,12 @@
 //! function with its default parameter values and the standard G-buffer layout and
 //! prints its instruction stream (`.pfs` text) with the host program and figures.
 
-use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use pfman_cli::report::{fail, to_stdout};
 use pfman_codegen::{ContextLayout, UniformArgs, compile_shader, find_function};
-use pfman_diag::{Diagnostic, Files, render_human};
+use pfman_diag::{Diagnostic, Files};
 use pfman_hir::{Database, Program, SourceFile};
 
 #[derive(clap::Args)]
@@ -29,43 +29,24 @@ pub struct EmitArgs {
     pub ir: bool,
 }
 
-fn fail(files: &Files, diags: &[Diagnostic]) -> ExitCode {
-    for d in diags {
-        eprint!("{}", render_human(files, d, false));
-    }
-    ExitCode::from(1)
-}
-
 pub fn main(args: EmitArgs) -> ExitCode {
     let mut files = Files::new();
-    let name = args.file.display().to_string();
-    let text = match std::fs::read_to_string(&args.file) {
-        Ok(t) => t,
-        Err(e) => {
-            let d = Diagnostic::error(
-                pfman_cli::codes::UNREADABLE,
-                format!("cannot read `{name}`: {e}"),
-            )
-            .with_help("check the path");
-            return fail(&files, &[d]);
-        }
-    };
     let preset = match pfman_cli::machine(&args.preset, &args.overrides) {
         Ok(p) => p,
         Err(d) => return fail(&files, &[*d]),
     };
-    let id = files.add(name.clone(), text.clone());
+    let id = match pfman_cli::files::read_source(&mut files, &args.file) {
+        Ok(id) => id,
+        Err(d) => return fail(&files, &[*d]),
+    };
+    let name = files.name(id).unwrap_or_default().to_string();
+    let text = files.text(id).unwrap_or_default().to_string();
     let db = Database::new();
     let file = SourceFile::new(&db, name.clone(), text);
     let program = Program::new(&db, vec![file]);
     let ids = |f: SourceFile| (f == file).then_some(id);
     let Some(index) = find_function(&db, file, &args.shader) else {
-        let d = Diagnostic::error(
-            pfman_codegen::E_BINDING,
-            format!("`{name}` defines no function `{}`", args.shader),
-        )
-        .with_help("name a shading function defined in the file with --shader");
-        return fail(&files, &[d]);
+        return fail(&files, &[no_such_function(&db, file, &name, &args.shader)]);
     };
     let unit = match compile_shader(&db, program, file, index) {
         Ok(u) => u,
@@ -93,10 +74,29 @@ pub fn main(args: EmitArgs) -> ExitCode {
                 preset.name
             ));
             out.push_str(&pfman_sim::asm::print_stream(&e.stream));
-            // a closed pipe (`| head`) is not an error worth reporting
-            let _ = std::io::stdout().lock().write_all(out.as_bytes());
+            to_stdout(&out);
             ExitCode::SUCCESS
         }
         Err(d) => fail(&files, &[d.to_diagnostic(&db, &ids)]),
     }
+}
+
+/// E0907 for `--shader NAME` naming no function of `file`: the nearest name for a
+/// typo, else the functions the file defines.
+fn no_such_function(db: &Database, file: SourceFile, name: &str, wanted: &str) -> Diagnostic {
+    let defined: Vec<String> = pfman_hir::queries::defined_functions(db, file)
+        .into_iter()
+        .filter_map(|i| pfman_hir::queries::fn_sig(db, file, i).map(|s| s.name.clone()))
+        .collect();
+    let names: Vec<&str> = defined.iter().map(String::as_str).collect();
+    let help = if names.is_empty() {
+        format!("`{name}` defines no function; give --shader the name of a shading function in it")
+    } else {
+        pfman_cli::did_you_mean(wanted, &names, &format!("the functions of `{name}`"))
+    };
+    Diagnostic::error(
+        pfman_cli::codes::NO_SUCH_FUNCTION,
+        format!("`{name}` defines no function `{wanted}`"),
+    )
+    .with_help(help)
 }

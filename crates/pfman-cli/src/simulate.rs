@@ -10,9 +10,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 
+use pfman_cli::codes::{ARG as E_ARG, OUTPUT as E_OUTPUT};
+use pfman_cli::report::{fail, to_stderr};
 use pfman_diag::{Diagnostic, Files, render_human};
-use pfman_render::{RenderOptions, RenderOutput, Shaders, Stats};
-use pfman_sim::codes::{E_ARG, E_OUTPUT};
+use pfman_hir::sources::ShaderSources;
+use pfman_render::{RenderOptions, RenderOutput, Stats};
 
 /// The built-in demo scene.
 const DEMO: &str = include_str!("../../../fixtures/scenes/demo.rib");
@@ -55,14 +57,6 @@ pub struct SimulateArgs {
     pub no_progress: bool,
 }
 
-fn fail(files: &Files, diags: &[Diagnostic]) -> ExitCode {
-    let mut err = std::io::stderr().lock();
-    for d in diags {
-        let _ = write!(err, "{}", render_human(files, d, false));
-    }
-    ExitCode::FAILURE
-}
-
 pub fn main(args: SimulateArgs) -> ExitCode {
     let mut files = Files::new();
     match run(&args, &mut files) {
@@ -87,9 +81,16 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
         }
     };
     let shaders = match &args.scene {
-        Some(_) => Shaders::for_scene(&scene),
-        None => Shaders::standard(),
+        Some(_) => ShaderSources::for_dirs(&scene.shader_dirs()),
+        None => ShaderSources::standard(),
     };
+    // a user file that shadows a standard shader binds: say so (errors, two user
+    // files for one name, come from the render)
+    for note in pfman_render::shader_conflicts(&scene, &shaders, files) {
+        if !note.is_error() {
+            to_stderr(&render_human(files, &note, false));
+        }
+    }
     if args.bit_depth != 8 && args.bit_depth != 16 {
         return Err(vec![
             Diagnostic::error(
@@ -154,7 +155,7 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
     let frame = pfman_render::render_with(&scene, &shaders, &preset, files, &options);
     if progress {
         // clear the bar's line
-        eprint!("\r{:60}\r", "");
+        to_stderr(&format!("\r{:60}\r", ""));
     }
     let frame = frame?;
     write_png(&out, &frame, args.bit_depth).map_err(|m| {

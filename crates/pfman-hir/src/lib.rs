@@ -58,6 +58,10 @@
 //!   `uniform_reason` (why a parameter must be uniform) and
 //!   `shading_functions` (what a scene can bind); [`checks::file_diagnostics`] for
 //!   one file alone.
+//! - [`sources`]: [`sources::ShaderSources`], the shader files a scene is rendered
+//!   with (its folders, then the embedded [`sources::STANDARD_SHADERS`]), shared by
+//!   the pipeline and the reference renderer, and which of them define a shading
+//!   function of a given name.
 //! - [`DIAGNOSTIC_CODES`]: every code this crate can emit (each documented in
 //!   `docs/diagnostics.md`, checked by `tests/diagnostics_doc.rs`).
 //!
@@ -94,6 +98,7 @@ pub mod overload;
 pub mod prelude;
 pub mod queries;
 pub mod range;
+pub mod sources;
 pub mod ty;
 
 pub use checks::{FileDiagnostic, check, diagnose_files, diagnose_files_with};

@@ -215,7 +215,7 @@ fn scene_diagnostics(
             let path = Path::new(file.path(db));
             let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
             scene.base_dir = Some(dir.unwrap_or(Path::new(".")).to_path_buf());
-            let shaders = pfman_render::Shaders::for_scene(&scene);
+            let shaders = pfman_hir::sources::ShaderSources::for_dirs(&scene.shader_dirs());
             pfman_render::check_scene(&scene, &shaders, machine, files.files_mut())
         }
         Err(ds) => ds,

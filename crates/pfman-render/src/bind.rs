@@ -12,7 +12,8 @@ use pfman_hir::hir::{Attr, ShadingKind};
 use pfman_hir::{Database, Program, SourceFile};
 use pfman_scene::{Matrix, ShaderRef};
 
-use crate::{Shaders, Stats, codes, raster};
+use crate::{Stats, codes, raster};
+use pfman_hir::sources::ShaderSources;
 
 /// A varying parameter of one primitive's surface: what the rasterizer
 /// interpolates, and the element format the shader declares.
@@ -26,7 +27,7 @@ pub(crate) struct Binder<'a> {
     db: &'a Database,
     program: Program,
     sources: &'a [SourceFile],
-    shaders: &'a Shaders,
+    shaders: &'a ShaderSources,
     files: &'a mut Files,
     ids: Vec<(SourceFile, FileId)>,
     pub(crate) units: BTreeMap<String, CompiledUnit>,
@@ -128,7 +129,7 @@ impl<'a> Binder<'a> {
         db: &'a Database,
         program: Program,
         sources: &'a [SourceFile],
-        shaders: &'a Shaders,
+        shaders: &'a ShaderSources,
         files: &'a mut Files,
     ) -> Binder<'a> {
         Binder {

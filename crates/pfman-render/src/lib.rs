@@ -4,8 +4,9 @@
 //! `docs/rendering.md` (the same ones the reference renderer `pfman-ref` follows).
 //!
 //! # Entry points
-//! - [`Shaders`]: the shader sources a scene may name, searched in order
-//!   ([`Shaders::standard`], [`Shaders::add`], [`Shaders::add_dir`]).
+//! - `pfman_hir::sources::ShaderSources`: the shader sources a scene may name,
+//!   searched in order (`ShaderSources::for_dirs(&scene.shader_dirs())`,
+//!   `standard()`, `add`, `add_dir`), shared with the reference renderer.
 //! - [`render`]`(scene, shaders, preset, files) -> Result<RenderOutput, Vec<Diagnostic>>`:
 //!   binds the scene's surfaces and lights to compiled units (only the shaders the
 //!   scene names are compiled), cuts the image into regions of the preset's array
@@ -23,7 +24,10 @@
 //!   from the same rasterization streams without shading.
 //! - [`RenderOutput`]: what a render gives: the RGB8 and RGB16 image, the debug
 //!   pixel's trace and [`Stats`].
-//! - [`DIAGNOSTIC_CODES`]: the binding errors E0730–E0734 ([`codes`]); a G-buffer
+//! - [`shader_conflicts`]: a shader name two user files define (E0735) or one
+//!   that shadows a standard shader (note N0736); `render` and `check_scene`
+//!   report them.
+//! - [`DIAGNOSTIC_CODES`]: the binding errors E0730–E0735 ([`codes`]); a G-buffer
 //!   and raster scratch that do not fit pixel memory are E0601, the code
 //!   generator's out-of-memory code.
 //!
@@ -47,123 +51,22 @@
 
 mod bind;
 pub mod codes;
+mod conflicts;
 mod execute;
 mod gbuffer;
 mod plan;
 mod raster;
 
-use std::path::Path;
-
 use pfman_diag::{Diagnostic, Files};
+use pfman_hir::sources::ShaderSources;
 use pfman_scene::Scene;
 use pfman_sim::Preset;
 
 pub use codes::DIAGNOSTIC_CODES;
+pub use conflicts::shader_conflicts;
 pub use execute::{coverage, execute};
 pub use gbuffer::GBUFFER_BASE;
 pub use plan::{Plan, plan};
-
-/// The standard shaders (`fixtures/shaders`), embedded: `(file name, text)`.
-pub const STANDARD_SHADERS: &[(&str, &str)] = &[
-    (
-        "ambientlight.pf",
-        include_str!("../../../fixtures/shaders/ambientlight.pf"),
-    ),
-    (
-        "constant.pf",
-        include_str!("../../../fixtures/shaders/constant.pf"),
-    ),
-    (
-        "distantlight.pf",
-        include_str!("../../../fixtures/shaders/distantlight.pf"),
-    ),
-    (
-        "matte.pf",
-        include_str!("../../../fixtures/shaders/matte.pf"),
-    ),
-    (
-        "metal.pf",
-        include_str!("../../../fixtures/shaders/metal.pf"),
-    ),
-    (
-        "plastic.pf",
-        include_str!("../../../fixtures/shaders/plastic.pf"),
-    ),
-    (
-        "pointlight.pf",
-        include_str!("../../../fixtures/shaders/pointlight.pf"),
-    ),
-    (
-        "spotlight.pf",
-        include_str!("../../../fixtures/shaders/spotlight.pf"),
-    ),
-];
-
-/// The shader sources a scene is rendered with, searched by name in the order
-/// they were added.
-#[derive(Clone, Debug, Default)]
-pub struct Shaders {
-    sources: Vec<(String, String)>,
-    /// Every file and folder searched (for the "not found" message).
-    places: Vec<String>,
-}
-
-impl Shaders {
-    /// No shaders.
-    pub fn new() -> Shaders {
-        Shaders::default()
-    }
-
-    /// The embedded standard shaders alone.
-    pub fn standard() -> Shaders {
-        let mut s = Shaders::new();
-        s.add_standard();
-        s
-    }
-
-    /// What a scene can name: the `*.pf` files of its shader folders, then the
-    /// standard shaders.
-    pub fn for_scene(scene: &Scene) -> Shaders {
-        let mut s = Shaders::new();
-        for dir in scene.shader_dirs() {
-            s.add_dir(&dir);
-        }
-        s.add_standard();
-        s
-    }
-
-    /// Adds one source (searched after those added before).
-    pub fn add(&mut self, path: impl Into<String>, text: impl Into<String>) {
-        let path = path.into();
-        self.places.push(path.clone());
-        self.sources.push((path, text.into()));
-    }
-
-    /// Adds the embedded standard shaders.
-    pub fn add_standard(&mut self) {
-        for (name, text) in STANDARD_SHADERS {
-            self.add(format!("<builtin>/{name}"), *text);
-        }
-    }
-
-    /// Adds every `*.pf` file of a folder, sorted by name. A folder that cannot be
-    /// read adds nothing but is still listed as searched.
-    pub fn add_dir(&mut self, dir: &Path) {
-        if let Ok(rd) = std::fs::read_dir(dir) {
-            let mut paths: Vec<_> = rd
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|e| e == "pf"))
-                .collect();
-            paths.sort();
-            for p in paths {
-                if let Ok(text) = std::fs::read_to_string(&p) {
-                    self.sources.push((p.display().to_string(), text));
-                }
-            }
-        }
-        self.places.push(format!("{}/", dir.display()));
-    }
-}
 
 /// What a render cost.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -351,7 +254,7 @@ impl std::fmt::Debug for RenderOptions {
 /// `shaders`. Shader files are added to `files` so diagnostics in them render.
 pub fn render(
     scene: &Scene,
-    shaders: &Shaders,
+    shaders: &ShaderSources,
     preset: &Preset,
     files: &mut Files,
 ) -> Result<RenderOutput, Vec<Diagnostic>> {
@@ -365,24 +268,39 @@ pub fn render(
 /// rendering: the diagnostics of [`plan`].
 pub fn check_scene(
     scene: &Scene,
-    shaders: &Shaders,
+    shaders: &ShaderSources,
     preset: &Preset,
     files: &mut Files,
 ) -> Vec<Diagnostic> {
-    plan(scene, shaders, preset, files)
-        .err()
-        .unwrap_or_default()
+    // two user files defining a shader the scene names: nothing else is sure
+    let mut found = shader_conflicts(scene, shaders, files);
+    if found.iter().any(Diagnostic::is_error) {
+        return found;
+    }
+    found.extend(
+        plan(scene, shaders, preset, files)
+            .err()
+            .unwrap_or_default(),
+    );
+    found
 }
 
 /// [`render`] with options: a debug pixel whose `printf` output is kept, a
 /// progress callback. [`plan`], then [`execute`].
 pub fn render_with(
     scene: &Scene,
-    shaders: &Shaders,
+    shaders: &ShaderSources,
     preset: &Preset,
     files: &mut Files,
     options: &RenderOptions,
 ) -> Result<RenderOutput, Vec<Diagnostic>> {
+    let ambiguous: Vec<Diagnostic> = shader_conflicts(scene, shaders, files)
+        .into_iter()
+        .filter(Diagnostic::is_error)
+        .collect();
+    if !ambiguous.is_empty() {
+        return Err(ambiguous);
+    }
     execute(&plan(scene, shaders, preset, files)?, options)
 }
 

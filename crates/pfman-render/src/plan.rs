@@ -15,7 +15,8 @@ use pfman_sim::{Field, Preset, Stream};
 use crate::bind::{Binder, VaryingParam};
 use crate::execute::rejected;
 use crate::gbuffer::{GBUFFER_BASE, id_field, instance_layout, raster_memory, touches};
-use crate::{Shaders, Stats, raster};
+use crate::{Stats, raster};
+use pfman_hir::sources::ShaderSources;
 
 /// A scene bound, compiled and emitted for one machine, ready to run
 /// ([`crate::execute`]).
@@ -60,7 +61,7 @@ pub(crate) struct Instance {
 /// reports). Shader files are added to `files` so diagnostics in them render.
 pub fn plan<'s>(
     scene: &'s Scene,
-    shaders: &Shaders,
+    shaders: &ShaderSources,
     preset: &'s Preset,
     files: &mut Files,
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {

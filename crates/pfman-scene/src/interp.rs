@@ -68,7 +68,10 @@ impl Block {
     }
 }
 
-struct Frame {
+/// An open `WorldBegin`/`AttributeBegin`/`TransformBegin` block: where it began,
+/// and the transform (and, for world and attribute blocks, the attributes) its
+/// end restores.
+struct SavedState {
     block: Block,
     begin: Range<usize>,
     ctm: Matrix,
@@ -87,7 +90,7 @@ struct State {
     diags: Vec<Diagnostic>,
     ctm: Matrix,
     attrs: Attributes,
-    stack: Vec<Frame>,
+    stack: Vec<SavedState>,
     world: WorldState,
     world_span: Option<Range<usize>>,
     camera: Camera,
@@ -152,22 +155,9 @@ pub fn run(directives: &[Directive], file: FileId, len: usize) -> (Scene, Vec<Di
     (scene, s.diags)
 }
 
-/// The levenshtein distance between two short strings, case-insensitively.
+/// The edit distance between two short strings, case-insensitively.
 fn distance(a: &str, b: &str) -> usize {
-    let a: Vec<char> = a.to_ascii_lowercase().chars().collect();
-    let b: Vec<char> = b.to_ascii_lowercase().chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.iter().enumerate() {
-        let mut cur = vec![i + 1];
-        for (j, cb) in b.iter().enumerate() {
-            let sub = prev.get(j).copied().unwrap_or(0) + usize::from(ca != cb);
-            let del = prev.get(j + 1).copied().unwrap_or(0) + 1;
-            let ins = cur.get(j).copied().unwrap_or(0) + 1;
-            cur.push(sub.min(del).min(ins));
-        }
-        prev = cur;
-    }
-    prev.last().copied().unwrap_or(0)
+    strsim::levenshtein(&a.to_lowercase(), &b.to_lowercase())
 }
 
 /// The nearest of `candidates` to `name`, if it is near enough to be a typo.
@@ -421,7 +411,7 @@ impl State {
             );
             // Read on as if the first world went on, so its `WorldEnd` matches.
             self.world = WorldState::Inside;
-            self.stack.push(Frame {
+            self.stack.push(SavedState {
                 block: Block::World,
                 begin: d.name_range.clone(),
                 ctm: self.ctm,
@@ -451,7 +441,7 @@ impl State {
         self.world_span = Some(d.name_range.clone());
         self.world = WorldState::Inside;
         self.camera.world_to_camera = self.ctm;
-        self.stack.push(Frame {
+        self.stack.push(SavedState {
             block: Block::World,
             begin: d.name_range.clone(),
             ctm: self.ctm,
@@ -462,7 +452,7 @@ impl State {
 
     fn block_begin(&mut self, d: &Directive, block: Block) {
         self.no_args(d);
-        self.stack.push(Frame {
+        self.stack.push(SavedState {
             block,
             begin: d.name_range.clone(),
             ctm: self.ctm,
@@ -1476,4 +1466,26 @@ fn parse_decl(words: &[&str]) -> Result<Decl, String> {
         ty,
         array_len,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nearest_finds_typos_ignoring_case_and_nothing_far() {
+        assert_eq!(nearest("Spher", DIRECTIVES), Some("Sphere"));
+        assert_eq!(nearest("worldbegin", DIRECTIVES), Some("WorldBegin"));
+        assert_eq!(
+            nearest("persective", &["perspective", "orthographic"]),
+            Some("perspective")
+        );
+        assert_eq!(
+            nearest("Frobnicate", &["perspective", "orthographic"]),
+            None
+        );
+        assert_eq!(nearest("x", &[]), None);
+        assert_eq!(distance("Kd", "kD"), 0);
+        assert_eq!(distance("Kdd", "Kd"), 1);
+    }
 }

@@ -103,6 +103,9 @@ fn duplicate_definitions(
             if s.loc.file == list[0].loc.file {
                 continue; // reported by the file's own checks
             }
+            if s.kind.is_some() && list[0].kind.is_some() {
+                continue; // two shading functions: one E0307 below
+            }
             if !by_file.insert(s.loc.index) {
                 continue;
             }
