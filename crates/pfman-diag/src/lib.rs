@@ -75,7 +75,7 @@ pub struct Label {
 /// One diagnostic.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct Diagnostic {
-    /// Stable code: `E0001`, `W0203`, … (ranges per owner in DESIGN.md).
+    /// Stable code: `E0001`, `W0203`, … (ranges per owner in docs/diagnostics.md).
     pub code: String,
     pub severity: Severity,
     /// What is wrong, in one sentence.

@@ -33,7 +33,7 @@ pub struct EinsteinInfo {
     pub per_index_calls: Vec<ExprId>,
     /// The type of the summed value: the right side's type, a fixed format grown by
     /// ⌈log2 N⌉ integer bits for the N = product of the summed extents terms it
-    /// adds (notes.md's contraction growth); the right side's type when nothing is
+    /// adds (contraction growth, docs/language.md R-TY-11); the right side's type when nothing is
     /// summed.
     pub value_ty: Ty,
 }

@@ -139,7 +139,7 @@ pub struct RcParam {
     pub image: bool,
 }
 
-/// The rendering-context parameters of notes.md's table.
+/// The rendering-context parameters of docs/language.md's table (R-SH-2).
 pub const RC_PARAMS: &[RcParam] = &[
     RcParam {
         name: "px_rc_p",

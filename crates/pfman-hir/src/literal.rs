@@ -1,5 +1,5 @@
 //! Numeric literals as exact values, and how they take the type their context
-//! asks for (notes.md, "Numeric literals are exact uniform constants").
+//! asks for (docs/language.md, R-TY-15: numeric literals are exact uniform constants).
 
 use crate::ty::FixedFmt;
 

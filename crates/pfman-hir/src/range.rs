@@ -366,7 +366,7 @@ mod tests {
     #[test]
     fn formats() {
         let f = |signed, size, exp| FixedFmt { signed, size, exp };
-        // notes.md: fixed<16,16> is a pure fraction in [0,1)
+        // docs/language.md (Types): fixed<16,16> is a pure fraction in [0,1)
         assert_eq!(
             format_range(f(false, 16, 16)),
             iv(0.0, 1.0 - 2f64.powi(-16))

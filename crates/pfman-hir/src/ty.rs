@@ -1,6 +1,6 @@
 //! Types: `void`, `float` (IEEE binary32), `fixed<size, exponent>` signed or
 //! unsigned, arrays of those, string literals (only as `printf`'s first argument),
-//! and the fixed-format arithmetic rules of notes.md.
+//! and the fixed-format arithmetic rules of docs/language.md (R-TY-6, R-TY-7, R-TY-11).
 //!
 //! The uniform/varying qualifier is not part of [`Ty`]: it travels next to it as a
 //! [`Qual`], because inference decides it separately.

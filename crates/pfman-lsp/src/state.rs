@@ -1,7 +1,7 @@
 //! The server's state: open documents (edited in order, synchronously, by the
 //! notification handlers) and the salsa database with the workspace's files.
 //!
-//! Threading (see the project's rust-stack notes): the database is only touched on
+//! Threading: the database is only touched on
 //! blocking threads; writes go through one ordered queue ([`Write`]) drained by one
 //! writer task; reads clone the database under the lock and run on a blocking thread.
 

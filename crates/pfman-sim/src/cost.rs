@@ -1,4 +1,4 @@
-//! The cost table of `spec/hardware.md`: cycles of every instruction as a function
+//! The cost table of `docs/igstream.md`: cycles of every instruction as a function
 //! of its operand formats and the preset's ALU width only (never of data, never of
 //! the enable flags: disabled PEs pay like enabled ones).
 //!

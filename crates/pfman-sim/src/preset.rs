@@ -1,7 +1,7 @@
 //! Machine presets: array size, pixel memory, backing store, ALU width, clock.
 //!
 //! Every figure the simulator uses comes from a [`Preset`]; the two named presets
-//! follow `spec/hardware.md` (its "Assumed" tables), and any figure can be overridden
+//! follow `docs/igstream.md` (its machine table), and any figure can be overridden
 //! (`Preset::apply_override("mem_bits=4096")`).
 
 use std::fmt;

@@ -1,5 +1,5 @@
-//! An independent reading of the cost table (`spec/hardware.md`, with the operand
-//! conventions of `docs/igstream.md`), for checking [`crate::cost()`] instruction by
+//! An independent reading of the cost table (the cost column of `docs/igstream.md`,
+//! with its operand conventions), for checking [`crate::cost()`] instruction by
 //! instruction. Written from the documents alone.
 //!
 //! Conventions: `w` is the ALU width; `n` the widest operand's bits, destination
@@ -132,7 +132,7 @@ pub fn cycles(instr: &Instr, preset: &Preset) -> u64 {
         | Instr::EnRestore { .. }
         | Instr::EnElse { .. }
         | Instr::EnAll => 1,
-        // spec/hardware.md: "any: OR of all enable flags, returned to the host | 4";
+        // docs/igstream.md: `any` is the OR of all enable flags, returned to the host: 4;
         // skip.none is that question asked by the sequencer
         Instr::Any => 4,
         Instr::SkipNone { .. } => 4,

@@ -4,7 +4,7 @@
 //! global declarations. Statements: blocks, declarations, expression statements,
 //! `if`/`else`, `while`, `do … until (…);`, `for`, `break`, `continue`, `return`,
 //! `illuminance`, `illuminate`, `solar`. Expressions: Figure 1 with the
-//! precedence fixed by the project notes (tightest first):
+//! precedence of docs/language.md's operator table (tightest first):
 //! postfix `++ -- [] ()`; prefix `++ -- - !` and casts (one right-associative
 //! level); `^`; `* / %`; `+ -`; `&`; `|`; `<< >>`; `< <= >= >`; `== !=`; `&&`;
 //! `||`; `?:` (right); `= += -= *= /= ^= %=` (right); `,`.
