@@ -175,6 +175,15 @@ fn the_code_map_names_only_paths_and_items_that_exist() {
                         problems.push(format!("line {}: path `{token}` does not exist", n + 1));
                     }
                 }
+                Named::Glob(g) => {
+                    checked.0 += 1;
+                    let found = [&section_dir, &section_dir.join("src"), &root]
+                        .iter()
+                        .any(|base| glob_matches(base, g));
+                    if !found {
+                        problems.push(format!("line {}: `{token}` matches no file", n + 1));
+                    }
+                }
                 Named::Item(name) => {
                     checked.1 += 1;
                     if !defines(&sources, name) {
@@ -199,6 +208,26 @@ fn the_code_map_names_only_paths_and_items_that_exist() {
     );
 }
 
+/// Whether some file under `base` matches `glob`, a path whose last part holds one `*`.
+fn glob_matches(base: &std::path::Path, glob: &str) -> bool {
+    let (dir, pattern) = glob.rsplit_once('/').unwrap_or(("", glob));
+    let Some((prefix, suffix)) = pattern.split_once('*') else {
+        return false;
+    };
+    if dir.contains('*') || suffix.contains('*') {
+        return false;
+    }
+    let Ok(rd) = fs::read_dir(base.join(dir)) else {
+        return false;
+    };
+    rd.filter_map(|e| e.ok()).any(|e| {
+        let name = e.file_name().to_string_lossy().into_owned();
+        name.len() >= prefix.len() + suffix.len()
+            && name.starts_with(prefix)
+            && name.ends_with(suffix)
+    })
+}
+
 /// The spans between backticks on one line.
 fn backticked(line: &str) -> Vec<&str> {
     line.split('`').skip(1).step_by(2).collect()
@@ -206,6 +235,7 @@ fn backticked(line: &str) -> Vec<&str> {
 
 enum Named<'a> {
     Path(&'a str),
+    Glob(&'a str),
     Item(&'a str),
     Other,
 }
@@ -243,14 +273,15 @@ fn classify(token: &str) -> Named<'_> {
         ".rs", ".md", ".pf", ".rib", ".pfs", ".toml", ".lua", ".el", ".sh", ".ts", ".json",
         ".snap", ".js",
     ];
+    if t.contains('*') && !t.contains(' ') && !t.contains("::") && !t.contains('(') {
+        // a path with a glob (`fixtures/sim/*.pfs`) is a pattern: some file matches it
+        return Named::Glob(t);
+    }
     let pathlike = !t.contains(' ')
         && !t.contains("::")
         && !t.contains('(')
-        && (t.ends_with('/')
-            || (t.contains('/') && !t.contains('*'))
-            || EXTS.iter().any(|e| t.ends_with(e)));
+        && (t.ends_with('/') || t.contains('/') || EXTS.iter().any(|e| t.ends_with(e)));
     if pathlike {
-        // `.ci/run` and the like start with a dot; a path with a glob is a pattern
         return Named::Path(t);
     }
     // an item: `a::b::c`, `f(args)`, `Type`, `Type::method()`, `Type { .. }`
