@@ -170,6 +170,10 @@ pub struct Viable {
     /// Literal arguments this candidate takes as fixed values (the tie-break:
     /// where nothing else decides, literals are float).
     pub lits_as_fixed: usize,
+    /// Per argument: passing it needs uniform → varying. A uniform argument prefers
+    /// the uniform overload of an otherwise equal pair, even where a format change
+    /// outranks (and so hides) the qualifier conversion in `ranks`.
+    pub to_varying: Vec<bool>,
 }
 
 /// Checks one candidate against the arguments.
@@ -200,8 +204,19 @@ pub fn check_candidate(sig: &Sig, args: &[ArgInfo]) -> Result<Viable, String> {
     let mut ranks = Vec::with_capacity(args.len());
     let mut any_varying = false;
     let mut lits_as_fixed = 0;
+    let mut to_varying = Vec::with_capacity(args.len());
     for (i, a) in args.iter().enumerate() {
         any_varying |= a.qual == Qual::Varying;
+        to_varying.push(
+            a.qual == Qual::Uniform
+                && matches!(
+                    sig.params.get(i),
+                    Some(ParamTy::Concrete {
+                        qual: Qual::Varying,
+                        ..
+                    })
+                ),
+        );
         let r = match sig.params.get(i) {
             Some(ParamTy::Concrete { ty, qual }) => rank_arg(a, ty, *qual),
             Some(ParamTy::GenericFixed { dims }) => match generic {
@@ -250,7 +265,22 @@ pub fn check_candidate(sig: &Sig, args: &[ArgInfo]) -> Result<Viable, String> {
         ret_qual,
         generic,
         lits_as_fixed,
+        to_varying,
     })
+}
+
+/// `a` and `b` rank alike and `a` converts fewer uniform arguments to varying: it
+/// needs uniform → varying on a subset of the arguments `b` does.
+fn better_qual(a: &Viable, b: &Viable) -> bool {
+    a.ranks == b.ranks
+        && a.to_varying
+            .iter()
+            .zip(&b.to_varying)
+            .all(|(x, y)| !x || *y)
+        && a.to_varying
+            .iter()
+            .zip(&b.to_varying)
+            .any(|(x, y)| !x && *y)
 }
 
 /// `a` is at least as good as `b` on every argument and better on one.
@@ -293,14 +323,15 @@ pub fn resolve(sigs: &[&Sig], args: &[ArgInfo]) -> Resolution {
             Resolution::Chosen(i, v)
         }
         None => {
-            // among the candidates no other beats, the one taking the fewest
+            // among the candidates no other beats, and no otherwise equal one beats
+            // by keeping uniform arguments uniform, the one taking the fewest
             // literals as fixed values wins (literals are float where nothing asks)
             let undominated: Vec<(usize, Viable)> = viable
                 .iter()
                 .filter(|(i, v)| {
                     !viable
                         .iter()
-                        .any(|(j, w)| i != j && better(&w.ranks, &v.ranks))
+                        .any(|(j, w)| i != j && (better(&w.ranks, &v.ranks) || better_qual(w, v)))
                 })
                 .cloned()
                 .collect();
@@ -324,7 +355,7 @@ pub fn resolve(sigs: &[&Sig], args: &[ArgInfo]) -> Resolution {
                 .filter(|(i, v)| {
                     !viable
                         .iter()
-                        .any(|(j, w)| i != j && better(&w.ranks, &v.ranks))
+                        .any(|(j, w)| i != j && (better(&w.ranks, &v.ranks) || better_qual(w, v)))
                 })
                 .map(|(i, _)| *i)
                 .collect();
@@ -468,6 +499,39 @@ mod tests {
             Resolution::NoViable(r) => assert!(r[0].1.contains("takes 1 argument"), "{}", r[0].1),
             other => panic!("{other:?}"),
         }
+    }
+
+    #[test]
+    fn uniform_fixed_argument_prefers_the_uniform_overload() {
+        // sqrt(uniform float) and sqrt(varying float) called with a uniform fixed
+        // value: both convert fixed → float, only the varying one also converts
+        // uniform → varying, so the uniform one wins (notes.md, "Overloading")
+        let u = Qual::Uniform;
+        let v = Qual::Varying;
+        let su = sig(vec![conc(Ty::FLOAT, u)], Ty::FLOAT, u);
+        let sv = sig(vec![conc(Ty::FLOAT, v)], Ty::FLOAT, v);
+        let x = ArgInfo::new(fx(16, 8), u);
+        assert!(matches!(
+            resolve(&[&sv, &su], std::slice::from_ref(&x)),
+            Resolution::Chosen(1, _)
+        ));
+        assert!(matches!(
+            resolve(&[&su, &sv], std::slice::from_ref(&x)),
+            Resolution::Chosen(0, _)
+        ));
+        // a varying fixed argument still takes the varying one
+        let y = ArgInfo::new(fx(16, 8), v);
+        assert!(matches!(
+            resolve(&[&su, &sv], &[y]),
+            Resolution::Chosen(1, _)
+        ));
+        // a genuine tie stays ambiguous
+        let a = sig(vec![conc(fx(8, 0), u), conc(Ty::FLOAT, v)], Ty::VOID, u);
+        let b = sig(vec![conc(Ty::FLOAT, v), conc(fx(8, 0), u)], Ty::VOID, u);
+        assert_eq!(
+            resolve(&[&a, &b], &[x.clone(), x]),
+            Resolution::Ambiguous(vec![0, 1])
+        );
     }
 
     #[test]

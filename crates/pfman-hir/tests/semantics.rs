@@ -548,3 +548,38 @@ fn suggestions_are_the_names_in_scope_only() {
     assert_eq!(ds.len(), 1);
     assert_eq!(ds[0].2, None);
 }
+
+#[test]
+fn uniform_fixed_arguments_pick_the_uniform_overloads() {
+    // issue 13, defect 8: sqrt / normalize of a uniform fixed value were E0302
+    let (db, f) = one(
+        "surface s(fixed<16, 8> u = 0.5, fixed<16, 8> w[3] = {1, 2, 2}) {\n\
+         float a = sqrt(u);\n\
+         float n[3] = normalize(w);\n\
+         printf(\"%f %f\\n\", a, n[0]);\n}\n",
+    );
+    let program = Program::new(&db, vec![f]);
+    let codes: Vec<String> = check(&db, program)
+        .into_iter()
+        .flat_map(|(_, ds)| ds.into_iter().map(|d| d.code))
+        .collect();
+    assert!(codes.is_empty(), "{codes:?}");
+    let inf = infer(&db, f, 0);
+    let shown: Vec<String> = inf.calls.values().map(|c| c.display.clone()).collect();
+    assert!(
+        shown
+            .iter()
+            .any(|s| s == "extern \"C\" uniform float sqrt(uniform float x)"),
+        "{shown:?}"
+    );
+    assert!(
+        shown
+            .iter()
+            .any(|s| s.starts_with("extern \"C\" uniform float[3] normalize")),
+        "{shown:?}"
+    );
+    assert_eq!(
+        local(&db, f, 0, "a"),
+        Some((Ty::FLOAT, Qual::Uniform, true))
+    );
+}
