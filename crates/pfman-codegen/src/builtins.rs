@@ -17,9 +17,9 @@ const F: Base = Base::Float;
 const PI: f64 = std::f32::consts::PI as f64;
 const HALF_PI: f64 = std::f32::consts::FRAC_PI_2 as f64;
 
-/// A matrix whose smallest pivot (after partial pivoting) is not above this
-/// fraction of its largest entry counts as singular (docs/builtins.md): the
-/// language's rule, as the semantic model folds constants with it.
+/// A matrix with a pivot below this (2^-20), after its rows are equilibrated and
+/// with partial pivoting, counts as singular (docs/builtins.md): the language's
+/// rule, as the semantic model folds constants with it.
 pub(crate) use pfman_hir::consteval::INVERSE_TOLERANCE;
 
 fn k(v: f64) -> Elem {
@@ -581,30 +581,47 @@ impl Em<'_> {
     }
 
     /// The inverse of the square float matrix `m` (`n × n`, elements row-major),
-    /// `1 / m` (docs/builtins.md, "Matrix inverse"): Gauss-Jordan elimination
-    /// with partial pivoting in binary32, element by element, so a uniform matrix
-    /// folds on the host and a varying one is computed per pixel with compares
-    /// and selects. Where the smallest pivot's magnitude is not above
-    /// [`INVERSE_TOLERANCE`] times the matrix's largest entry (or the matrix is
-    /// zero) the matrix counts as singular and the result is the zero matrix.
-    /// A fresh value; `m` is not consumed.
+    /// `1 / m` (docs/builtins.md, "Matrix inverse"): the scale-invariant rule.
+    /// Each row of `[m | I]` is divided by the largest magnitude in `m`'s row
+    /// (equilibration), then Gauss-Jordan elimination with partial pivoting runs
+    /// in binary32, element by element, so a uniform matrix folds on the host and a
+    /// varying one is computed per pixel with compares and selects. Where a pivot
+    /// of the equilibrated matrix is below [`INVERSE_TOLERANCE`] (2^-20; so also
+    /// for a zero row) the matrix counts as singular and the result is the zero
+    /// matrix. A fresh value; `m` is not consumed.
     pub(crate) fn inverse(&mut self, m: &Value, n: usize) -> Value {
         let mut s = Vec::new();
         let me = self.as_float_elems(m, &mut s);
         let w = 2 * n;
-        // the augmented matrix [m | I]; columns left of the current one are the
-        // identity's and are not computed
+        // the augmented matrix [m | I], each row divided by its largest magnitude
+        // in m (a zero row by 1: it stays zero and gives a zero pivot); columns
+        // left of the current one are the identity's and are not computed
         let mut a = vec![k(0.0); n * w];
         for r in 0..n {
+            let mut t = Vec::new();
+            let mut d: Option<Elem> = None;
             for c in 0..n {
-                a[r * w + c] = me.get(r * n + c).copied().unwrap_or(k(0.0));
+                let x = me.get(r * n + c).copied().unwrap_or(k(0.0));
+                let ax = self.fu(UnOp::Abs, x, &mut t);
+                d = Some(match d {
+                    None => ax,
+                    Some(d0) => self.fb(BinOp::Max, d0, ax, &mut t),
+                });
             }
-            a[r * w + n + r] = k(1.0);
-        }
-        let mut scale = k(0.0);
-        for &x in &me {
-            let ax = self.fu(UnOp::Abs, x, &mut s);
-            scale = self.fb(BinOp::Max, scale, ax, &mut s);
+            let d = d.unwrap_or(k(0.0));
+            let pos = self.fc(CmpOp::Gt, d, k(0.0), &mut t);
+            let d = self.fsel(pos, d, k(1.0), &mut t);
+            for c in 0..n {
+                let x = me.get(r * n + c).copied().unwrap_or(k(0.0));
+                a[r * w + c] = if x == k(0.0) {
+                    x
+                } else {
+                    self.fb(BinOp::Div, x, d, &mut s)
+                };
+            }
+            a[r * w + n + r] = self.fb(BinOp::Div, k(1.0), d, &mut s);
+            // the row's maximum is no longer needed: free it before the next row
+            self.finish(&mut t, &[]);
         }
         let mut pmin: Option<Elem> = None;
         for col in 0..n {
@@ -654,13 +671,18 @@ impl Em<'_> {
                 a[r * w + col] = k(0.0);
             }
         }
-        let tol = self.fb(BinOp::Mul, scale, k(INVERSE_TOLERANCE), &mut s);
-        let singular = self.fc(CmpOp::Le, pmin.unwrap_or(k(0.0)), tol, &mut s);
+        // regular when every pivot is at least the tolerance (a NaN pivot is not)
+        let regular = self.fc(
+            CmpOp::Ge,
+            pmin.unwrap_or(k(0.0)),
+            k(INVERSE_TOLERANCE),
+            &mut s,
+        );
         let mut elems = Vec::with_capacity(n * n);
         for r in 0..n {
             for c in 0..n {
                 let x = a[r * w + n + c];
-                elems.push(self.fsel(singular, k(0.0), x, &mut s));
+                elems.push(self.fsel(regular, x, k(0.0), &mut s));
             }
         }
         self.finish(&mut s, &elems);

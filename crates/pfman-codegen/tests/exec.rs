@@ -1062,3 +1062,107 @@ fn a_varying_local_without_an_initializer_is_zero_even_after_a_skip() {
         }
     }
 }
+
+/// The diagonal of the inverse of diag(d) built per pixel (`px_rc_s` = 1 scales
+/// it), by a uniform matrix and by a constant one; all three as bits.
+fn diag_inverse_three_ways(d: [f64; 4]) -> [[f64; 3]; 3] {
+    let entries = |f: &dyn Fn(usize) -> String| {
+        (0..4)
+            .map(|r| {
+                let row: Vec<String> = (0..4)
+                    .map(|c| if r == c { f(r) } else { "0".into() })
+                    .collect();
+                format!("{{{}}}", row.join(", "))
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let body = |decl: &str, m: String| {
+        format!(
+            "surface t(float px_rc_s, float px_rc_ci[3]) {{
+                {decl} m[4][4] = {{{m}}};
+                float i[4][4] = 1 / m;
+                px_rc_ci = {{i[0][0], i[2][2], i[3][3]}};
+            }}"
+        )
+    };
+    let vary = body("float", entries(&|r| format!("{:e} * px_rc_s", d[r])));
+    let uni = body("uniform float", entries(&|r| format!("{:e}", d[r])));
+    let cons = format!(
+        "uniform float M[4][4] = {{{}}};\n{}",
+        entries(&|r| format!("{:e}", d[r])),
+        "surface t(float px_rc_s, float px_rc_ci[3]) {
+            float i[4][4] = 1 / M;
+            px_rc_ci = {i[0][0], i[2][2], i[3][3]};
+        }"
+    );
+    [
+        run_s(&vary, "t", &[1.0], &[])[0],
+        run_s(&uni, "t", &[1.0], &[])[0],
+        run_s(&cons, "t", &[1.0], &[])[0],
+    ]
+}
+
+#[test]
+fn badly_scaled_matrices_invert_by_the_scale_invariant_rule() {
+    // issue 13, defect 4: diag(1, 1, 1e-7, 1) and diag(2e5, 1, 1, 1) are well
+    // conditioned; the old rule (pivot ≤ 1e-5 × largest entry) gave zero
+    for d in [
+        [1.0, 1.0, 1e-7, 1.0],
+        [2e5, 1.0, 1.0, 1.0],
+        [1.0, 1.0, 1e-30, 3.0],
+    ] {
+        let [vary, uni, cons] = diag_inverse_three_ways(d);
+        let want = [0usize, 2, 3].map(|i| 1.0 / f64::from(d[i] as f32));
+        for (g, w) in vary.iter().zip(want) {
+            assert!(close(*g, w, 1e-6), "{d:?}: {vary:?} vs {want:?}");
+        }
+        // uniform and varying agree bit for bit; the constant folds in f64 and
+        // rounds once, within an ulp
+        assert_eq!(uni.map(f64::to_bits), vary.map(f64::to_bits), "{d:?}");
+        for (g, w) in cons.iter().zip(want) {
+            assert!(close(*g, w, 1e-7), "{d:?}: {cons:?} vs {want:?}");
+        }
+    }
+    // scale(1, 1, 0) is singular: zero, varying and uniform
+    let src = |decl: &str, z: &str| {
+        format!(
+            "surface t(float px_rc_s, float px_rc_ci[3]) {{
+                {decl} m[3][3] = {{{{1, 0, 0}}, {{0, 1, 0}}, {{0, 0, {z}}}}};
+                float i[3][3] = 1 / m;
+                px_rc_ci = {{i[0][0], i[1][1], i[2][2]}};
+            }}"
+        )
+    };
+    assert_eq!(
+        run_s(&src("float", "0 * px_rc_s"), "t", &[1.0], &[])[0],
+        [0.0; 3]
+    );
+    assert_eq!(
+        run_s(&src("uniform float", "0"), "t", &[1.0], &[])[0],
+        [0.0; 3]
+    );
+    // near-singular by rows: [[1, 1], [1, 1 + e]] with e = 2^-18 inverts (its
+    // equilibrated second pivot is about e), e = 2^-22 is singular
+    let near = |e: f64| {
+        run_s(
+            &format!(
+                "surface t(float px_rc_s, float px_rc_ci[3]) {{
+                    float m[2][2] = {{{{px_rc_s, 1}}, {{1, 1 + {e:e} * px_rc_s}}}};
+                    float i[2][2] = 1 / m;
+                    px_rc_ci = {{i[0][0], i[0][1], i[1][1]}};
+                }}"
+            ),
+            "t",
+            &[1.0],
+            &[],
+        )[0]
+    };
+    let e = 2f64.powi(-18);
+    let got = near(e);
+    let want = [1.0 + 1.0 / e, -1.0 / e, 1.0 / e];
+    for (g, w) in got.iter().zip(want) {
+        assert!(close(*g, w, 1e-4), "{got:?} vs {want:?}");
+    }
+    assert_eq!(near(2f64.powi(-22)), [0.0; 3]);
+}

@@ -397,23 +397,27 @@ mod tests {
 pub enum InverseError {
     /// Not an `n × n` matrix of numbers: the shape found.
     NotSquare(Vec<u32>),
-    /// The matrix is singular: a pivot not above [`INVERSE_TOLERANCE`] times the
-    /// largest entry.
+    /// The matrix is singular: a pivot of the row-equilibrated matrix below
+    /// [`INVERSE_TOLERANCE`] (or a zero row, or an entry not finite).
     Singular,
 }
 
 /// The language's rule for a singular matrix (docs/builtins.md, "Matrix
-/// inverse"): a pivot (after partial pivoting) not above this fraction of the
-/// matrix's largest entry. A constant matrix that singular is the error E0505;
+/// inverse"), scale-invariant: the rows are equilibrated (each divided by its
+/// largest magnitude), and a pivot of that matrix (after partial pivoting) below
+/// 2^-20 makes it singular. A constant matrix that singular is the error E0505;
 /// the code generator and the reference renderer give zero for any other.
-pub const INVERSE_TOLERANCE: f64 = 1e-5;
+pub const INVERSE_TOLERANCE: f64 = 1.0 / 1_048_576.0;
 
-/// Inverts the `n × n` matrix `m` (row-major) by Gauss-Jordan elimination with
-/// partial pivoting in f64, the method compile-time inversion uses: at each column
-/// the row with the largest magnitude becomes the pivot. A pivot whose magnitude
-/// is not above [`INVERSE_TOLERANCE`] times the largest entry of the matrix counts
-/// as zero (the matrix is singular). Callers round the f64 result to binary32, the type the
-/// program computes in.
+/// Inverts the `n × n` matrix `m` (row-major) by the scale-invariant rule in f64,
+/// the method compile-time inversion uses: each row of `[m | I]` is divided by the
+/// largest magnitude in `m`'s row, then Gauss-Jordan elimination with partial
+/// pivoting (at each column the first row with the largest magnitude becomes the
+/// pivot) runs on it. A pivot whose magnitude is below [`INVERSE_TOLERANCE`], a
+/// zero row or an entry that is not finite makes the matrix singular. Scaling a
+/// row or a column of `m` by any finite nonzero factor does not change whether it
+/// is singular. Callers round the f64 result to binary32, the type the program
+/// computes in.
 pub fn invert_f64(m: &[f64], n: usize) -> Result<Vec<f64>, InverseError> {
     if n == 0 || m.len() != n * n {
         return Err(InverseError::NotSquare(vec![
@@ -421,18 +425,23 @@ pub fn invert_f64(m: &[f64], n: usize) -> Result<Vec<f64>, InverseError> {
             (m.len() / n.max(1)) as u32,
         ]));
     }
-    let scale = m.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-    if scale == 0.0 || !scale.is_finite() {
+    if m.iter().any(|x| !x.is_finite()) {
         return Err(InverseError::Singular);
     }
     let w = 2 * n;
-    // the augmented matrix [m | I]
+    // the augmented matrix [m | I], each row divided by its largest magnitude in m
     let mut a = vec![0.0f64; n * w];
     for r in 0..n {
-        for c in 0..n {
-            a[r * w + c] = m[r * n + c];
+        let d = m[r * n..r * n + n]
+            .iter()
+            .fold(0.0f64, |a, x| a.max(x.abs()));
+        if d == 0.0 {
+            return Err(InverseError::Singular);
         }
-        a[r * w + n + r] = 1.0;
+        for c in 0..n {
+            a[r * w + c] = m[r * n + c] / d;
+        }
+        a[r * w + n + r] = 1.0 / d;
     }
     for col in 0..n {
         let mut best = col;
@@ -441,7 +450,7 @@ pub fn invert_f64(m: &[f64], n: usize) -> Result<Vec<f64>, InverseError> {
                 best = r;
             }
         }
-        if a[best * w + col].abs() <= INVERSE_TOLERANCE * scale {
+        if a[best * w + col].abs() < INVERSE_TOLERANCE {
             return Err(InverseError::Singular);
         }
         if best != col {
@@ -576,6 +585,99 @@ mod inverse_tests {
             fold_inverse(&ConstVal::Array(vec![row([1.0, 2.0])])),
             Err(InverseError::NotSquare(_))
         ));
+    }
+}
+
+#[cfg(test)]
+mod scale_invariant_inverse_tests {
+    use super::*;
+
+    fn diag(d: [f64; 4]) -> Vec<f64> {
+        let mut m = vec![0.0; 16];
+        for (i, x) in d.iter().enumerate() {
+            m[i * 4 + i] = *x;
+        }
+        m
+    }
+
+    fn rel_close(a: &[f64], b: &[f64], tol: f64) -> bool {
+        a.len() == b.len()
+            && a.iter()
+                .zip(b)
+                .all(|(x, y)| (x - y).abs() <= tol * y.abs().max(1e-300) || x == y)
+    }
+
+    #[test]
+    fn badly_scaled_diagonals_invert() {
+        // issue 13, defect 4: the old rule (pivot ≤ 1e-5 × largest entry) called
+        // these singular
+        let inv = invert_f64(&diag([1.0, 1.0, 1e-7, 1.0]), 4).unwrap();
+        assert!(
+            rel_close(&inv, &diag([1.0, 1.0, 1e7, 1.0]), 1e-15),
+            "{inv:?}"
+        );
+        let inv = invert_f64(&diag([2e5, 1.0, 1.0, 1.0]), 4).unwrap();
+        assert!(
+            rel_close(&inv, &diag([5e-6, 1.0, 1.0, 1.0]), 1e-15),
+            "{inv:?}"
+        );
+        let inv = invert_f64(&diag([1.0, 1.0, 1e-30, 1.0]), 4).unwrap();
+        assert!(
+            rel_close(&inv, &diag([1.0, 1.0, 1e30, 1.0]), 1e-15),
+            "{inv:?}"
+        );
+    }
+
+    #[test]
+    fn singular_matrices_are_singular_at_any_scale() {
+        // scale(1, 1, 0)
+        assert_eq!(
+            invert_f64(&diag([1.0, 1.0, 0.0, 1.0]), 4),
+            Err(InverseError::Singular)
+        );
+        // rank 2 at scale 1e-20 and 1e20
+        for f in [1e-20, 1.0, 1e20] {
+            let m: Vec<f64> = [1.0, 2.0, 3.0, 2.0, 4.0, 6.0, 0.0, 1.0, 1.0]
+                .iter()
+                .map(|x| x * f)
+                .collect();
+            assert_eq!(invert_f64(&m, 3), Err(InverseError::Singular), "{f}");
+        }
+        // a nearly singular matrix: [[1, 1], [1, 1 + e]]; the second pivot of the
+        // equilibrated matrix is about e, singular below 2^-20 and regular above
+        let e = 2f64.powi(-21);
+        assert_eq!(
+            invert_f64(&[1.0, 1.0, 1.0, 1.0 + e], 2),
+            Err(InverseError::Singular)
+        );
+        let e = 2f64.powi(-18);
+        let inv = invert_f64(&[1.0, 1.0, 1.0, 1.0 + e], 2).unwrap();
+        // inverse: [[1 + 1/e, −1/e], [−1/e, 1/e]]
+        assert!(
+            rel_close(&inv, &[1.0 + 1.0 / e, -1.0 / e, -1.0 / e, 1.0 / e], 1e-9),
+            "{inv:?}"
+        );
+        assert_eq!(
+            invert_f64(&[1.0, f64::INFINITY, 0.0, 1.0], 2),
+            Err(InverseError::Singular)
+        );
+    }
+
+    #[test]
+    fn folding_a_badly_scaled_constant_matrix_rounds_to_f32() {
+        let row = |v: [f32; 2]| ConstVal::Array(v.iter().map(|x| ConstVal::float(*x)).collect());
+        let inv = fold_inverse(&ConstVal::Array(vec![row([1e-7, 0.0]), row([0.0, 2e5])])).unwrap();
+        assert_eq!(
+            inv,
+            ConstVal::Array(vec![
+                row([(1.0 / f64::from(1e-7f32)) as f32, 0.0]),
+                row([0.0, 5e-6]),
+            ])
+        );
+        assert_eq!(
+            fold_inverse(&ConstVal::Array(vec![row([1.0, 0.0]), row([0.0, 0.0])])),
+            Err(InverseError::Singular)
+        );
     }
 }
 

@@ -48,34 +48,43 @@ pub fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
     t * t * (3.0 - 2.0 * t)
 }
 
-/// A matrix whose smallest pivot (partial pivoting) is not above this fraction of
-/// its largest entry counts as singular (docs/builtins.md, "Matrix inverse"): the
-/// language's rule, from the semantic model.
+/// A matrix with a pivot below this (2^-20) once its rows are equilibrated
+/// (partial pivoting) counts as singular (docs/builtins.md, "Matrix inverse"):
+/// the language's rule, from the semantic model.
 pub use pfman_hir::consteval::INVERSE_TOLERANCE;
 
-/// The inverse of the `n × n` matrix `m` (row-major) by Gauss-Jordan elimination
-/// with partial pivoting; the zero matrix when `m` is singular by the
-/// [`INVERSE_TOLERANCE`] rule (or zero, or not finite).
+/// The inverse of the `n × n` matrix `m` (row-major) by the scale-invariant
+/// rule: each row of `[m | I]` divided by the largest magnitude in `m`'s row, then
+/// Gauss-Jordan elimination with partial pivoting (the first row of the largest
+/// magnitude); the zero matrix when `m` is singular by the [`INVERSE_TOLERANCE`]
+/// rule (a pivot below it, a zero row, or an entry not finite).
 pub fn inverse(m: &[f64], n: usize) -> Vec<f64> {
     let zero = vec![0.0; n * n];
-    if m.len() != n * n {
-        return zero;
-    }
-    let scale = m.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-    if scale == 0.0 || !scale.is_finite() {
+    if m.len() != n * n || m.iter().any(|x| !x.is_finite()) {
         return zero;
     }
     let w = 2 * n;
     let mut a = vec![0.0f64; n * w];
     for r in 0..n {
-        a[r * w..r * w + n].copy_from_slice(&m[r * n..r * n + n]);
-        a[r * w + n + r] = 1.0;
+        let d = m[r * n..r * n + n]
+            .iter()
+            .fold(0.0f64, |a, x| a.max(x.abs()));
+        if d == 0.0 {
+            return zero;
+        }
+        for c in 0..n {
+            a[r * w + c] = m[r * n + c] / d;
+        }
+        a[r * w + n + r] = 1.0 / d;
     }
     for col in 0..n {
-        let best = (col..n)
-            .max_by(|&x, &y| a[x * w + col].abs().total_cmp(&a[y * w + col].abs()))
-            .unwrap_or(col);
-        if a[best * w + col].abs() <= INVERSE_TOLERANCE * scale {
+        let mut best = col;
+        for r in col + 1..n {
+            if a[r * w + col].abs() > a[best * w + col].abs() {
+                best = r;
+            }
+        }
+        if a[best * w + col].abs() < INVERSE_TOLERANCE {
             return zero;
         }
         for c in 0..w {

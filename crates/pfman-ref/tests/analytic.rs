@@ -453,6 +453,59 @@ fn a_matrix_divisor_is_an_inverse() {
 }
 
 #[test]
+fn badly_scaled_matrices_invert_by_the_scale_invariant_rule() {
+    // issue 13, defect 4: diag(1, 1, 1e-7, 1) and diag(2e5, 1, 1, 1) are well
+    // conditioned (rows equilibrated, every pivot 1); scale(1, 1, 0) is singular
+    use pfman_ref::builtins::inverse;
+    let diag = |d: [f64; 4]| {
+        let mut m = vec![0.0; 16];
+        for (i, x) in d.iter().enumerate() {
+            m[i * 4 + i] = *x;
+        }
+        m
+    };
+    let rel = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .all(|(x, y)| (x - y).abs() <= 1e-15 * y.abs())
+    };
+    assert!(rel(
+        &inverse(&diag([1.0, 1.0, 1e-7, 1.0]), 4),
+        &diag([1.0, 1.0, 1e7, 1.0])
+    ));
+    assert!(rel(
+        &inverse(&diag([2e5, 1.0, 1.0, 1.0]), 4),
+        &diag([5e-6, 1.0, 1.0, 1.0])
+    ));
+    assert_eq!(inverse(&diag([1.0, 1.0, 0.0, 1.0]), 4), vec![0.0; 16]);
+    // [[1, 1], [1, 1 + e]]: singular for e = 2^-22, inverted for e = 2^-18
+    assert_eq!(
+        inverse(&[1.0, 1.0, 1.0, 1.0 + 2f64.powi(-22)], 2),
+        vec![0.0; 4]
+    );
+    let e = 2f64.powi(-18);
+    let inv = inverse(&[1.0, 1.0, 1.0, 1.0 + e], 2);
+    assert!(
+        rel(&inv, &[1.0 + 1.0 / e, -1.0 / e, -1.0 / e, 1.0 / e]),
+        "{inv:?}"
+    );
+    // through a shader: a varying diag(1, 1e-7) times its inverse is the identity
+    let c = flat_color(
+        "surface inv(float px_rc_s, float px_rc_ci[3]) {
+            float one = 1 + 0 * px_rc_s;
+            float m[2][2] = {{one, 0}, {0, 1e-7 * one}};
+            float i[2][2] = 1 / m;
+            px_rc_ci = {i[0][0], i[1][1] * 1e-7, i[0][1]};
+        }",
+        "inv",
+    );
+    let want = [1.0, 1.0, 0.0];
+    for (g, w) in c.iter().zip(want) {
+        assert!((g - w).abs() < 1e-6, "{c:?} vs {want:?}");
+    }
+}
+
+#[test]
 fn the_wedge_of_two_vectors_is_their_antisymmetric_product() {
     // (s + 3, 1) ∧ (2, s + 3) with s = 0 on this polygon: [0][1] = 3·3 − 1·2 = 7;
     // fixed 4-vectors (3, 1, 0, 0) ∧ (2, 3, 1, 1): [0][2] = 3·1 − 0·2 = 3,
