@@ -317,10 +317,12 @@ impl Em<'_> {
         let ao = self.fb(BinOp::Add, a, off, s);
         let xneg = self.fc(CmpOp::Lt, x, k(0.0), s);
         let r = self.fsel(xneg, ao, a, s);
+        // atan(0, 0) = 0: two float selects (a select between the two flags
+        // would need fixed sources, E0811)
         let x0 = self.fc(CmpOp::Eq, x, k(0.0), s);
         let y0 = self.fc(CmpOp::Eq, y, k(0.0), s);
-        let both = self.fsel(x0, y0, k(0.0), s);
-        self.fsel(both, k(0.0), r, s)
+        let r0 = self.fsel(y0, k(0.0), r, s);
+        self.fsel(x0, r0, r, s)
     }
 
     fn f_asin(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
