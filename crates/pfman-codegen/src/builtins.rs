@@ -22,6 +22,43 @@ const HALF_PI: f64 = std::f32::consts::FRAC_PI_2 as f64;
 /// rule, as the semantic model folds constants with it.
 pub(crate) use pfman_hir::consteval::INVERSE_TOLERANCE;
 
+/// The constants of sin and cos (docs/numerics.md).
+mod trig {
+    /// 2/π rounded to binary32.
+    pub const TWO_OVER_PI: f64 = 0.636_619_746_685_028_1;
+    /// π/2 as six parts of at most 8 significant bits (so `j · part` is exact in
+    /// binary32 for |j| < 2^16), leading part first.
+    pub const HALF_PI_PARTS: [f64; 6] = [
+        1.570_312_5,
+        4.825_592_041_015_625e-4,
+        1.266_598_701_477_050_8e-6,
+        9.895_302_355_289_46e-10,
+        2.557_953_848_736_360_7e-12,
+        5.384_581_669_432_009e-15,
+    ];
+    /// The rest of π/2, rounded to binary32 (π/2 − the parts − this ≈ −1.9e-25).
+    pub const HALF_PI_TAIL: f64 = 5.721_188_916_458_728e-18;
+    /// The reduced argument is held to ±this (just above π/4).
+    pub const R_MAX: f64 = 0.8;
+    /// sin r = r + r·z·P(z), z = r², P highest coefficient first.
+    pub const SIN_POLY: [f64; 5] = [
+        -1.0 / 39_916_800.0,
+        1.0 / 362_880.0,
+        -1.0 / 5040.0,
+        1.0 / 120.0,
+        -1.0 / 6.0,
+    ];
+    /// cos r = 1 + z·Q(z), Q highest coefficient first.
+    pub const COS_POLY: [f64; 6] = [
+        1.0 / 479_001_600.0,
+        -1.0 / 3_628_800.0,
+        1.0 / 40320.0,
+        -1.0 / 720.0,
+        1.0 / 24.0,
+        -0.5,
+    ];
+}
+
 fn k(v: f64) -> Elem {
     Elem::K(f64::from(v as f32))
 }
@@ -226,33 +263,78 @@ impl Em<'_> {
     }
 
     fn f_sin_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
-        let t = self.fb(BinOp::Mul, x, k(1.0 / (2.0 * std::f64::consts::PI)), s);
+        self.trig_in(x, false, s)
+    }
+
+    /// `x − j·π/2` with `j` = round(x · 2/π) (Cody-Waite, docs/numerics.md): π/2
+    /// is split into six 8-bit parts and a binary32 tail, so for |j| < 2^16 every
+    /// product `j · Cₖ` is exact; the first difference is exact (Sterbenz), the
+    /// next ones are two-sums whose errors are kept, so the reduced argument is
+    /// accurate to about 2^-70 · |x| before its one final rounding. The reduced
+    /// argument and `j`.
+    fn reduce_half_pi(&mut self, x: Elem, s: &mut Vec<Elem>) -> (Elem, Elem) {
+        let t = self.fb(BinOp::Mul, x, k(trig::TWO_OVER_PI), s);
         let t = self.fb(BinOp::Add, t, k(0.5), s);
-        let n = self.fu(UnOp::Floor, t, s);
-        let a = self.fb(BinOp::Mul, n, k(6.28125), s);
-        let r = self.fb(BinOp::Sub, x, a, s);
-        let b = self.fb(BinOp::Mul, n, k(0.001_935_307_179_586_477), s);
-        let r = self.fb(BinOp::Sub, r, b, s);
-        let hi = self.fc(CmpOp::Gt, r, k(HALF_PI), s);
-        let rh = self.fb(BinOp::Sub, k(PI), r, s);
-        let r = self.fsel(hi, rh, r, s);
-        let lo = self.fc(CmpOp::Lt, r, k(-HALF_PI), s);
-        let rl = self.fb(BinOp::Sub, k(-PI), r, s);
-        let r = self.fsel(lo, rl, r, s);
+        let j = self.fu(UnOp::Floor, t, s);
+        let p = self.fb(BinOp::Mul, j, k(trig::HALF_PI_PARTS[0]), s);
+        let mut r = self.fb(BinOp::Sub, x, p, s);
+        let mut lo = k(0.0);
+        for &c in &trig::HALF_PI_PARTS[1..] {
+            // (r, err) = two-sum(r, −j·c), exact
+            let p = self.fb(BinOp::Mul, j, k(c), s);
+            let sum = self.fb(BinOp::Sub, r, p, s);
+            let bb = self.fb(BinOp::Sub, sum, r, s);
+            let t1 = self.fb(BinOp::Sub, sum, bb, s);
+            let t2 = self.fb(BinOp::Sub, r, t1, s);
+            let t3 = self.fb(BinOp::Add, p, bb, s);
+            let err = self.fb(BinOp::Sub, t2, t3, s);
+            lo = self.fb(BinOp::Add, lo, err, s);
+            r = sum;
+        }
+        let p = self.fb(BinOp::Mul, j, k(trig::HALF_PI_TAIL), s);
+        let lo = self.fb(BinOp::Sub, lo, p, s);
+        let r = self.fb(BinOp::Add, r, lo, s);
+        // past |j| = 2^16 the products stop being exact: held to the polynomials'
+        // interval so the result stays in [−1, 1]
+        let r = self.fb(BinOp::Min, r, k(trig::R_MAX), s);
+        let r = self.fb(BinOp::Max, r, k(-trig::R_MAX), s);
+        (r, j)
+    }
+
+    /// sin (or cos) of `x`: reduced to `r` in [−π/4, π/4] and the quadrant
+    /// `j mod 4`, then ±sin r or ±cos r by the quadrant (cos x = sin(x + π/2):
+    /// the quadrant of `j + 1`).
+    fn trig_in(&mut self, x: Elem, cos: bool, s: &mut Vec<Elem>) -> Elem {
+        let (r, j) = self.reduce_half_pi(x, s);
         let z = self.fb(BinOp::Mul, r, r, s);
-        let p = self.poly(
-            z,
-            &[
-                -1.0 / 39_916_800.0,
-                1.0 / 362_880.0,
-                -1.0 / 5040.0,
-                1.0 / 120.0,
-                -1.0 / 6.0,
-                1.0,
-            ],
-            s,
-        );
-        self.fb(BinOp::Mul, p, r, s)
+        // sin r = r + r·z·P(z), cos r = 1 + z·Q(z) (Taylor, to r^11 and r^12)
+        let ps = self.poly(z, &trig::SIN_POLY, s);
+        let rz = self.fb(BinOp::Mul, r, z, s);
+        let ps = self.fb(BinOp::Mul, rz, ps, s);
+        let sn = self.fb(BinOp::Add, r, ps, s);
+        let pc = self.poly(z, &trig::COS_POLY, s);
+        let pc = self.fb(BinOp::Mul, z, pc, s);
+        let cs = self.fb(BinOp::Add, k(1.0), pc, s);
+        let jq = if cos {
+            self.fb(BinOp::Add, j, k(1.0), s)
+        } else {
+            j
+        };
+        // q = jq mod 4 in {0, 1, 2, 3}; odd quadrants take cos r, the upper two
+        // negate
+        let q4 = self.fb(BinOp::Mul, jq, k(0.25), s);
+        let q4 = self.fu(UnOp::Floor, q4, s);
+        let q4 = self.fb(BinOp::Mul, q4, k(4.0), s);
+        let q = self.fb(BinOp::Sub, jq, q4, s);
+        let h = self.fb(BinOp::Mul, q, k(0.5), s);
+        let h = self.fu(UnOp::Floor, h, s);
+        let h2 = self.fb(BinOp::Mul, h, k(2.0), s);
+        let odd = self.fb(BinOp::Sub, q, h2, s);
+        let odd = self.fc(CmpOp::Gt, odd, k(0.5), s);
+        let v = self.fsel(odd, cs, sn, s);
+        let neg = self.fc(CmpOp::Gt, q, k(1.5), s);
+        let nv = self.fu(UnOp::Neg, v, s);
+        self.fsel(neg, nv, v, s)
     }
 
     fn f_cos(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
@@ -264,9 +346,7 @@ impl Em<'_> {
     }
 
     fn f_cos_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
-        let a = self.fu(UnOp::Abs, x, s);
-        let t = self.fb(BinOp::Sub, k(HALF_PI), a, s);
-        self.f_sin(t, s)
+        self.trig_in(x, true, s)
     }
 
     fn f_atan(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {

@@ -1166,3 +1166,135 @@ fn badly_scaled_matrices_invert_by_the_scale_invariant_rule() {
     }
     assert_eq!(near(2f64.powi(-22)), [0.0; 3]);
 }
+
+/// The distance from `got` to `want` in units of the last place of the binary32
+/// nearest `want`.
+fn ulps(got: f64, want: f64) -> f64 {
+    let w = want.abs().max(f64::from(f32::MIN_POSITIVE));
+    let ulp = 2f64.powi(w.log2().floor() as i32 - 23);
+    (got - want).abs() / ulp
+}
+
+/// sin and cos of `xs` (one per pixel), varying: [sin, cos] per x.
+fn sin_cos_varying(xs: &[f64]) -> Vec<[f64; 2]> {
+    run_s(
+        "surface t(float px_rc_s, float px_rc_ci[3]) { float x = px_rc_s; px_rc_ci = {sin(x), cos(x), 0}; }",
+        "t",
+        xs,
+        &[],
+    )
+    .iter()
+    .map(|c| [c[0], c[1]])
+    .collect()
+}
+
+#[test]
+fn sin_and_cos_reduce_their_argument_properly() {
+    // issue 13, defect 2: sin(1e9) was about −9688 and cos(0) 0.99999988
+    let half_pi = f64::from(std::f32::consts::FRAC_PI_2);
+    let mut xs: Vec<f64> = vec![0.0, half_pi, -half_pi, 1e4, 1e9, 1e10, 1e20, -1e20, 3e38];
+    // a spread over |x| ≤ 1e5 and the binary32 values next to multiples of π/2
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    while xs.len() < 60 {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
+        let mag = 10f64.powf(-3.0 + 8.0 * u);
+        xs.push(f64::from((if seed & 1 == 0 { mag } else { -mag }) as f32));
+    }
+    for m in [1.0, 7.0, 100.0, 6366.0, 63661.0] {
+        let near = (m * std::f64::consts::FRAC_PI_2) as f32;
+        xs.push(f64::from(near));
+        xs.push(f64::from(f32::from_bits(near.to_bits() + 1)));
+    }
+    let got = sin_cos_varying(&xs);
+    let mut worst = 0.0f64;
+    for (x, g) in xs.iter().zip(&got) {
+        for (v, want) in g.iter().zip([x.sin(), x.cos()]) {
+            assert!((-1.0..=1.0).contains(v), "sin/cos({x}) = {v}");
+            if x.abs() <= 1e5 {
+                let e = ulps(*v, want);
+                worst = worst.max(e);
+                assert!(e <= 2.0, "sin/cos({x}) = {v}, want {want}: {e} ulp");
+            }
+        }
+    }
+    eprintln!("sin/cos worst error over |x| ≤ 1e5: {worst:.2} ulp");
+    assert_eq!(got[0], [0.0, 1.0], "sin and cos of 0");
+    assert_eq!(got[1][0], 1.0, "sin of the binary32 nearest π/2");
+    assert_eq!(got[2][0], -1.0);
+    // the uniform (host-folded) results are the same bits
+    for (x, g) in xs.iter().zip(&got).take(12) {
+        let uni = run_s(
+            &format!(
+                "surface t(float px_rc_s, float px_rc_ci[3]) {{ uniform float x = {x:e}; px_rc_ci = {{sin(x), cos(x), 0}}; }}"
+            ),
+            "t",
+            &[0.0],
+            &[],
+        )[0];
+        assert_eq!(
+            [uni[0].to_bits(), uni[1].to_bits()],
+            [g[0].to_bits(), g[1].to_bits()],
+            "{x}"
+        );
+    }
+}
+
+/// Instructions and cycles of one run of `body` (px_rc_s = `x` on every pixel),
+/// and the stream's peak pixel memory in bits.
+fn cost_of(body: &str, x: f64) -> (u64, u64, u32) {
+    let db = Database::new();
+    let src = format!("surface t(float px_rc_s, float px_rc_ci[3]) {{ {body} }}");
+    let u = unit(&db, &src, "t");
+    let layout = ContextLayout::standard();
+    let preset = Preset::pixelflow();
+    let e = u.emit(&UniformArgs::new(), &layout, &preset).expect("emit");
+    let mut r = Region::new(&preset, (0, 0));
+    let s = layout.fields["px_rc_s"][0];
+    for pe in 0..r.pes() {
+        r.write(pe, s, num::f64_to_float(x, FloatFmt::SINGLE));
+    }
+    let rep = pfman_sim::run(&e.stream, &mut r, &RunOptions::default()).expect("run");
+    (rep.instructions, rep.cycles, e.stats.peak_bits as u32)
+}
+
+#[test]
+fn what_the_range_reduction_costs() {
+    // docs/numerics.md quotes these figures: the cost of one varying sin, beyond
+    // storing its argument, at a small and a large argument (one stream for every
+    // argument, so the two are equal)
+    let base = cost_of("px_rc_ci[0] = px_rc_s;", 0.5);
+    for x in [0.5, 1e9] {
+        let sin = cost_of("px_rc_ci[0] = sin(px_rc_s);", x);
+        let cos = cost_of("px_rc_ci[0] = cos(px_rc_s);", x);
+        let (ds, dc) = (sin.1 - base.1, cos.1 - base.1);
+        eprintln!(
+            "x = {x:e}: sin {} instructions, {ds} cycles, peak {} bits; cos {} instructions, {dc} cycles, peak {} bits",
+            sin.0 - base.0,
+            sin.2,
+            cos.0 - base.0,
+            cos.2
+        );
+        assert!(
+            ds > 0 && dc > 0 && ds < 100_000 && dc < 100_000,
+            "{ds} {dc}"
+        );
+    }
+    assert_eq!(
+        cost_of("px_rc_ci[0] = sin(px_rc_s);", 0.5),
+        cost_of("px_rc_ci[0] = sin(px_rc_s);", 1e9)
+    );
+    // noise hashes its lattice corners with sin: 8 of them for a point
+    let n = cost_of(
+        "px_rc_ci[0] = noise({px_rc_s, 2 * px_rc_s, 0.5 + px_rc_s});",
+        0.5,
+    );
+    eprintln!(
+        "noise(p[3]): {} instructions, {} cycles, peak {} bits",
+        n.0 - base.0,
+        n.1 - base.1,
+        n.2
+    );
+}

@@ -488,7 +488,9 @@ fn badly_scaled_matrices_invert_by_the_scale_invariant_rule() {
     // condition number about 2^20: f64 keeps about 1e-10 of it
     let want = [1.0 + 1.0 / e, -1.0 / e, -1.0 / e, 1.0 / e];
     assert!(
-        inv.iter().zip(want).all(|(x, y)| (x - y).abs() <= 1e-9 * y.abs()),
+        inv.iter()
+            .zip(want)
+            .all(|(x, y)| (x - y).abs() <= 1e-9 * y.abs()),
         "{inv:?}"
     );
     // through a shader: a varying diag(1, 1e-7) times its inverse is the identity

@@ -91,3 +91,87 @@ fn a_scene_scaled_by_a_tiny_factor_inverts_its_matrix_like_the_reference() {
     assert!(compared > 500 && diff <= 1, "{diff} over {compared}");
     assert_eq!(green, 0.0);
 }
+
+// ---------- sin and cos: range reduction ----------
+
+/// Red and green: 0.5 + 0.5·sin and cos of a varying `x` (plus 0·s), blue the
+/// uniform sin of the same `x`; the varying values are also printed.
+const TRIG: &str = "surface trig(varying float px_rc_s, float px_rc_ci[3], float px_rc_oi[3],
+                       float px_rc_os[3], float x = 0) {
+    float v = x + 0 * px_rc_s;
+    float s = sin(v);
+    float c = cos(v);
+    printf(\"s = %f, c = %f\\n\", s, c);
+    px_rc_oi = px_rc_os;
+    px_rc_ci = {0.5 + 0.5 * s, 0.5 + 0.5 * c, 0.5 + 0.5 * sin(x)};
+}
+";
+
+fn trig_scene(x: f64) -> String {
+    format!(
+        "Format 16 12 1\n\
+         Projection \"perspective\" \"fov\" [40]\n\
+         Translate 0 0 5\n\
+         WorldBegin\n\
+         \x20 Surface \"trig\" \"x\" [{x:e}]\n\
+         \x20 Polygon \"P\" [-3 -3 0  3 -3 0  3 3 0  -3 3 0] \"st\" [0 0  1 0  1 1  0 1]\n\
+         WorldEnd\n"
+    )
+}
+
+#[test]
+fn sin_and_cos_stay_in_range_and_match_the_reference() {
+    // issue 13, defect 2: sin(1e9) ≈ −9688, sin(1e20) = −inf, cos(0) = 0.99999988
+    for x in [
+        0.0,
+        std::f64::consts::FRAC_PI_2,
+        -3.7,
+        1e4,
+        98765.4,
+        1e9,
+        1e20,
+    ] {
+        let text = trig_scene(x);
+        let (scene, mut files): (Scene, Files) = common::scene_named("trig.rib", &text);
+        let (s, r) = common::shader_sets(&[("trig.pf", TRIG)]);
+        let opts = pfman_render::RenderOptions {
+            debug_pixel: Some((8, 6)),
+            ..pfman_render::RenderOptions::default()
+        };
+        let frame = pfman_render::render_with(&scene, &s, &common::pixelflow(), &mut files, &opts)
+            .unwrap_or_else(|ds| panic!("render failed: {ds:?}"));
+        let printed: Vec<f64> = frame
+            .debug_trace
+            .iter()
+            .find(|l| l.starts_with("s = "))
+            .unwrap_or_else(|| panic!("{x}: no trace: {:?}", frame.debug_trace))
+            .split([' ', ',', '='])
+            .filter_map(|w| w.parse::<f64>().ok())
+            .collect();
+        assert_eq!(printed.len(), 2, "{printed:?}");
+        let xf = f64::from(x as f32);
+        for (v, want) in printed.iter().zip([xf.sin(), xf.cos()]) {
+            assert!((-1.0..=1.0).contains(v), "{x}: {v}");
+            if x.abs() <= 1e5 {
+                assert!((v - want).abs() <= 2.5e-7, "{x}: {v} vs {want}");
+            }
+        }
+        if x == 0.0 {
+            assert_eq!(printed, [0.0, 1.0]);
+        }
+        if x.abs() <= 1e5 {
+            let image = pfman_ref::render(&scene, &r).expect("reference renders");
+            let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
+            assert!(
+                c.compared > 100 && c.max_diff <= 1,
+                "{x}: {} over {}",
+                c.max_diff,
+                c.compared
+            );
+        }
+        // the uniform sin (blue) is the varying one (red), bit for bit and so
+        // in the image
+        let px = &frame.rgb8[(6 * 16 + 8) * 3..(6 * 16 + 8) * 3 + 3];
+        assert_eq!(px[0], px[2], "{x}: {px:?}");
+    }
+}
