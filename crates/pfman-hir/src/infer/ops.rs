@@ -237,7 +237,7 @@ impl BodyInference<'_> {
                 self.diag(
                     BodyDiag::error("E0505", Anchor::Expr(rhs), format!("this constant {rt} is singular (or too nearly so to invert in float): it has no inverse"))
                         .label("its rows are linearly dependent, or nearly")
-                        .help("a pivot below 1e-5 times the largest entry has no inverse worth computing in binary32 (docs/builtins.md): fix the constant, or do not divide by it"),
+                        .help("with each row divided by its largest magnitude, a pivot below 2^-20 leaves no inverse worth computing in binary32 (docs/builtins.md): fix the constant, or do not divide by it"),
                 );
                 return Ty::ERROR;
             }
