@@ -175,3 +175,56 @@ fn sin_and_cos_stay_in_range_and_match_the_reference() {
         assert_eq!(px[0], px[2], "{x}: {px:?}");
     }
 }
+
+// ---------- overloads the backend must lower: atan(y, x), sqrt of uniform fixed ----------
+
+/// Red: sqrt and normalize of uniform fixed parameters (the uniform overloads,
+/// issue 13 defect 8); green: atan(y, 0) with y varying; blue: atan(y, x) with
+/// both varying, through 0 at the polygon's centre (defect 1).
+const ANGLES: &str =
+    "surface angles(varying float px_rc_s, varying float px_rc_t, float px_rc_ci[3],
+                         float px_rc_oi[3], float px_rc_os[3],
+                         fixed<16, 8> a = 0.25, fixed<16, 8> w[3] = {0, 3, 4}) {
+    float y = px_rc_t - 0.5;
+    float x = px_rc_s - 0.5;
+    px_rc_oi = px_rc_os;
+    px_rc_ci = {sqrt(a) + 0.25 * normalize(w)[1],
+                0.5 + atan(y, 0) / 4,
+                0.5 + atan(y, x) / 8};
+}
+";
+
+#[test]
+fn two_argument_atan_and_uniform_fixed_overloads_render_like_the_reference() {
+    let text = "Format 32 24 1\n\
+                Projection \"perspective\" \"fov\" [40]\n\
+                Translate 0 0 5\n\
+                WorldBegin\n\
+                \x20 Surface \"angles\"\n\
+                \x20 Polygon \"P\" [-3 -3 0  3 -3 0  3 3 0  -3 3 0] \"st\" [0 0  1 0  1 1  0 1]\n\
+                WorldEnd\n";
+    let (frame, image) = both(text, &[("angles.pf", ANGLES)]);
+    let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
+    assert!(c.compared > 500, "{}", c.compared);
+    assert!(
+        c.max_diff <= 1,
+        "largest difference {}/255 at {:?}",
+        c.max_diff,
+        c.worst
+    );
+    // red is sqrt(0.25) + 0.25 · 0.6 = 0.65 everywhere on the polygon
+    let rgb = image.to_rgb8();
+    let covered: Vec<&[u8]> = rgb
+        .chunks(3)
+        .enumerate()
+        .filter(|(i, _)| image.coverage.get(*i).copied().unwrap_or(0.0) > 0.0)
+        .map(|(_, p)| p)
+        .collect();
+    assert!(
+        covered.iter().all(|p| (i32::from(p[0]) - 166).abs() <= 1),
+        "{:?}",
+        covered.first()
+    );
+    // green spans both sides of atan(y, 0) = ±π/2: 0.5 ± 0.39
+    assert!(covered.iter().any(|p| p[1] < 40) && covered.iter().any(|p| p[1] > 215));
+}
