@@ -13,9 +13,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
 use pfman_tests::probe_value;
-use serde_json::Value;
 
-const SHADER: &str = include_str!("data/shader.pf");
+mod clients;
+use clients::SHADER;
 
 fn find_emacs() -> Option<PathBuf> {
     let candidates: Vec<PathBuf> = match std::env::var_os("PFMAN_EMACS") {
@@ -98,29 +98,8 @@ fn emacs_eglot_probe_sees_diagnostics_and_hover() {
         diags.iter().any(|d| d.starts_with(&want)),
         "no {want:?} in {diags:?}: {ctx}"
     );
-    let hover: Value = serde_json::from_str(
-        probe_value(&out, "hover").unwrap_or_else(|| panic!("no hover: {ctx}")),
-    )
-    .unwrap_or_else(|e| panic!("hover not JSON ({e}): {ctx}"));
-    let text = hover["contents"]["value"]
-        .as_str()
-        .unwrap_or_else(|| panic!("empty hover: {ctx}"));
-    for w in [
-        "varying signed fixed<16,8> w",
-        "17 bits",
-        "step 1/256",
-        "size 16 · exponent 8",
-    ] {
-        assert!(text.contains(w), "hover lacks {w:?}: {ctx}");
-    }
-    let def: Value = serde_json::from_str(probe_value(&out, "definition").unwrap_or("null"))
-        .unwrap_or(Value::Null);
-    let start = if def.is_array() {
-        &def[0]["range"]["start"]["line"]
-    } else {
-        &def["range"]["start"]["line"]
-    };
-    assert_eq!(*start, hline, "definition of `w`: {ctx}");
+    clients::assert_hover_of_w(&out, &ctx);
+    clients::assert_definition_line(&out, hline, &ctx);
     assert!(
         out.contains("\n== done\n"),
         "the probe did not finish: {ctx}"

@@ -18,7 +18,8 @@ use std::process::{Command, Stdio};
 use pfman_tests::probe_value;
 use serde_json::Value;
 
-const SHADER: &str = include_str!("data/shader.pf");
+mod clients;
+use clients::SHADER;
 
 fn find_nvims(root: &Path) -> Vec<PathBuf> {
     let mut out: Vec<PathBuf> = Vec::new();
@@ -172,27 +173,8 @@ fn neovim_probe_sees_diagnostics_and_hover() {
                 "pull and push both: {ctx}"
             );
         }
-        let hover: Value = serde_json::from_str(
-            probe_value(&out, "hover").unwrap_or_else(|| panic!("no hover: {ctx}")),
-        )
-        .unwrap_or_else(|e| panic!("hover not JSON ({e}): {ctx}"));
-        let text = hover["contents"]["value"]
-            .as_str()
-            .unwrap_or_else(|| panic!("empty hover: {ctx}"));
-        for w in [
-            "varying signed fixed<16,8> w",
-            "17 bits",
-            "step 1/256",
-            "size 16 · exponent 8",
-        ] {
-            assert!(text.contains(w), "hover lacks {w:?}: {ctx}");
-        }
-        let def: Value = serde_json::from_str(probe_value(&out, "definition").unwrap_or("null"))
-            .unwrap_or(Value::Null);
-        assert_eq!(
-            def[0]["range"]["start"]["line"], hline,
-            "definition of `w`: {ctx}"
-        );
+        clients::assert_hover_of_w(&out, &ctx);
+        clients::assert_definition_line(&out, hline, &ctx);
         let completion: Value = serde_json::from_str(
             probe_value(&out, "completion").unwrap_or_else(|| panic!("no completion: {ctx}")),
         )
