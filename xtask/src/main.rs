@@ -475,6 +475,8 @@ fn test(editors: bool) -> ExitCode {
     let steps = steps(editors);
     let count = steps.len();
     let mut outcomes = Vec::new();
+    let mut seconds = Vec::new();
+    let started = std::time::Instant::now();
     for (i, step) in steps.iter().enumerate() {
         eprintln!(
             "\n==> [{}/{count}] {}: {} (in {})",
@@ -483,13 +485,19 @@ fn test(editors: bool) -> ExitCode {
             step.command_line(),
             step.dir.display()
         );
+        let step_started = std::time::Instant::now();
         outcomes.push(run(step));
+        seconds.push(step_started.elapsed().as_secs_f64());
     }
     let (lines, total, ok) = summary(&steps, &outcomes);
     let mut out = std::io::stdout().lock();
-    let _ = writeln!(out, "\nxtask: {count} steps");
-    for line in &lines {
-        let _ = writeln!(out, "{line}");
+    let _ = writeln!(
+        out,
+        "\nxtask: {count} steps in {:.0} s (wall time of each in brackets)",
+        started.elapsed().as_secs_f64()
+    );
+    for (line, s) in lines.iter().zip(&seconds) {
+        let _ = writeln!(out, "{line} [{s:.0} s]");
     }
     let _ = writeln!(out, "total: {}", total.counts());
     if ok {
