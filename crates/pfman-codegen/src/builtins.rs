@@ -551,6 +551,8 @@ impl Emitter<'_> {
                 let h = self.normalize_s(&h, &mut s);
                 let d = self.dot_s(&nn, &h, &mut s);
                 let d = self.fb(BinOp::Max, d, k(0.0), &mut s);
+                // rounding can put a dot of unit vectors above 1 (docs/builtins.md)
+                let d = self.fb(BinOp::Min, d, k(1.0), &mut s);
                 let r = self.as_float_elems(rough, &mut s);
                 let e = self.fb(
                     BinOp::Div,
@@ -571,6 +573,8 @@ impl Emitter<'_> {
                 let rr = self.reflect_s(&iv, &nn, &mut s);
                 let d = self.dot_s(&rr, &l, &mut s);
                 let d = self.fb(BinOp::Max, d, k(0.0), &mut s);
+                // rounding can put a dot of unit vectors above 1 (docs/builtins.md)
+                let d = self.fb(BinOp::Min, d, k(1.0), &mut s);
                 let sz = self.as_float_elems(size, &mut s);
                 let p = self.f_pow(d, sz.first().copied().unwrap_or(k(1.0)), &mut s);
                 self.facing_light(&nn, &l, p, &mut s)

@@ -984,7 +984,7 @@ impl<'p, 'db> Machine<'p, 'db> {
         Ok(c)
     }
 
-    /// `specular(N, V, r) = Σ Cl · max(0, N̂·Ĥ)^(1/r)`, `Ĥ = normalize(L̂ + V̂)`.
+    /// `specular(N, V, r) = Σ Cl · clamp(N̂·Ĥ, 0, 1)^(1/r)`, `Ĥ = normalize(L̂ + V̂)`.
     pub fn specular(
         &mut self,
         n: [f64; 3],
@@ -996,20 +996,20 @@ impl<'p, 'db> Machine<'p, 'db> {
         let mut c = [0.0; 3];
         for em in self.hemisphere(nn)? {
             let h = normalize(crate::value::add(normalize(em.l), vn));
-            let k = builtins::pow(dot(nn, h).max(0.0), 1.0 / roughness);
+            let k = builtins::pow(dot(nn, h).clamp(0.0, 1.0), 1.0 / roughness);
             c = crate::value::add(c, scale(em.cl, k));
         }
         Ok(c)
     }
 
-    /// `phong(N, V, size) = Σ Cl · max(0, R̂·L̂)^size`, `R̂ = reflect(−V̂, N̂)`.
+    /// `phong(N, V, size) = Σ Cl · clamp(R̂·L̂, 0, 1)^size`, `R̂ = reflect(−V̂, N̂)`.
     pub fn phong(&mut self, n: [f64; 3], v: [f64; 3], size: f64) -> Result<[f64; 3], EvalError> {
         let nn = normalize(n);
         let vn = normalize(v);
         let r = builtins::reflect(scale(vn, -1.0), nn);
         let mut c = [0.0; 3];
         for em in self.hemisphere(nn)? {
-            let k = builtins::pow(dot(r, normalize(em.l)).max(0.0), size);
+            let k = builtins::pow(dot(r, normalize(em.l)).clamp(0.0, 1.0), size);
             c = crate::value::add(c, scale(em.cl, k));
         }
         Ok(c)

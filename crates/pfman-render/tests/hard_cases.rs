@@ -1,0 +1,67 @@
+//! Hard numerical cases through the real pipeline (scene, compiler, simulator,
+//! image), each checked against the f64 reference renderer or an exact rule:
+//! the light-loop functions at the mirror direction, `unit` after a transform,
+//! non-finite colours, uniform and varying `printf` of one value, and spheres
+//! scaled to extremes.
+
+mod common;
+
+use pfman_diag::Files;
+use pfman_render::{RenderOptions, RenderOutput, Shaders, render_with};
+use pfman_scene::Scene;
+
+fn scene(text: &str) -> (Scene, Files) {
+    common::scene_named("hard.rib", text)
+}
+
+fn run(scene: &Scene, s: &Shaders, files: &mut Files, opts: &RenderOptions) -> RenderOutput {
+    match render_with(scene, s, &common::pixelflow(), files, opts) {
+        Ok(f) => f,
+        Err(ds) => panic!("render failed: {ds:?}"),
+    }
+}
+
+// ---------- defect 3: specular and phong never exceed 1 ----------
+
+/// Shows by how much `specular` (or `phong`) exceeds 1, a million-fold: any
+/// pixel above 1 turns white, a clamped one stays black.
+const EXCESS: &str = "\
+surface excess(float which = 0, float px_rc_n[3], float px_rc_i[3], float px_rc_ci[3],
+               float px_rc_oi[3]) {
+    float s[3];
+    if (which == 0) {
+        s = specular(px_rc_n, -px_rc_i, 0.002);
+    } else {
+        s = phong(px_rc_n, -px_rc_i, 500);
+    }
+    px_rc_ci = {(s[0] - 1) * 1000000, (s[1] - 1) * 1000000, (s[2] - 1) * 1000000};
+    px_rc_oi = {1, 1, 1};
+}
+";
+
+/// A sphere lit by an oblique distant light, seen through a window of 0.004
+/// around the point whose normal is the mirror direction (x ≈ 0.14521), so
+/// that every pixel is within a milliradian of it and rounding puts some of
+/// N·H and R·L above 1.
+fn mirror_scene(which: u32) -> (Scene, Files) {
+    scene(&format!(
+        "Format 48 48 1\nProjection \"orthographic\"\nScreenWindow 0.1432 0.1472 -0.002 0.002\n\
+         Translate 0 0 5\nWorldBegin\n\
+         LightSource \"distantlight\" 1 \"intensity\" [1] \"from\" [0.3 0 -1] \"to\" [0 0 0]\n\
+         Surface \"excess\" \"which\" [{which}]\nSphere 1 -1 1 360\nWorldEnd\n"
+    ))
+}
+
+#[test]
+fn specular_and_phong_stay_at_most_1_at_the_mirror_direction() {
+    for which in [0, 1] {
+        let (scene, mut files) = mirror_scene(which);
+        let (s, r) = common::shader_sets(&[("excess.pf", EXCESS)]);
+        let frame = run(&scene, &s, &mut files, &RenderOptions::default());
+        let lit = frame.rgb8.iter().filter(|&&c| c > 0).count();
+        assert_eq!(lit, 0, "which {which}: {lit} channels above 1 (pipeline)");
+        let image = pfman_ref::render(&scene, &r).expect("the reference renders");
+        let lit = image.to_rgb8().iter().filter(|&&c| c > 0).count();
+        assert_eq!(lit, 0, "which {which}: {lit} channels above 1 (reference)");
+    }
+}
