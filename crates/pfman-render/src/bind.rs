@@ -490,7 +490,8 @@ impl<'a> Binder<'a> {
 }
 
 /// Applies a parameter's `transform_as_*` and `unit` attributes to its elements
-/// (each 3-vector, or each 4-vector for planes), as `docs/rendering.md` says.
+/// (each 3-vector, or each 4-vector for planes), as `docs/rendering.md` says:
+/// the transforms in the order written, then `unit`.
 pub(crate) fn transform(attrs: &[Attr], n: &[f64], m: &Matrix) -> Vec<f64> {
     let mut out = n.to_vec();
     let inv_t = m.inverse().map(|i| i.transpose());
@@ -519,15 +520,19 @@ pub(crate) fn transform(attrs: &[Attr], n: &[f64], m: &Matrix) -> Vec<f64> {
                     }
                 }
             }
-            Attr::TransformAsTexture => {}
-            Attr::Unit => {
-                for ch in out.chunks_exact_mut(3) {
-                    let l = (ch[0] * ch[0] + ch[1] * ch[1] + ch[2] * ch[2]).sqrt();
-                    if l > 0.0 {
-                        for x in ch.iter_mut() {
-                            *x /= l;
-                        }
-                    }
+            // `unit` applies last, whatever the order written (below)
+            Attr::TransformAsTexture | Attr::Unit => {}
+        }
+    }
+    if attrs.contains(&Attr::Unit) {
+        for ch in out.chunks_exact_mut(3) {
+            // scaled by the largest component first: no overflow or underflow
+            let big = ch.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            if big > 0.0 && big.is_finite() {
+                let s = [ch[0] / big, ch[1] / big, ch[2] / big];
+                let l = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
+                for (x, y) in ch.iter_mut().zip(s) {
+                    *x = y / l;
                 }
             }
         }

@@ -65,3 +65,39 @@ fn specular_and_phong_stay_at_most_1_at_the_mirror_direction() {
         assert_eq!(lit, 0, "which {which}: {lit} channels above 1 (reference)");
     }
 }
+
+// ---------- defect 6: `unit` applies after the transform ----------
+
+/// Shows a quarter of the length of three `unit` parameters, the attribute
+/// written before the transform: each must be unit length after it.
+const UNITS: &str = "\
+surface units(unit transform_as_vector float v[3] = {1, 0, 0},
+              unit transform_as_normal float n[3] = {1, 1, 0},
+              varying unit transform_as_point float p[3] = {0, 1, 1},
+              float px_rc_ci[3], float px_rc_oi[3]) {
+    px_rc_ci = {length(v) / 4, length(n) / 4, length(p) / 4};
+    px_rc_oi = {1, 1, 1};
+}
+";
+
+#[test]
+fn unit_normalizes_after_the_transform_whatever_the_order_written() {
+    let (scene, mut files) = scene(
+        "Format 32 32 1\nProjection \"perspective\" \"fov\" [40]\nTranslate 0 0 5\n\
+         WorldBegin\nRotate 30 0 1 1\nScale 2 0.5 1.5\nSurface \"units\"\n\
+         Sphere 1 -1 1 360\nWorldEnd\n",
+    );
+    let (s, r) = common::shader_sets(&[("units.pf", UNITS)]);
+    let frame = run(&scene, &s, &mut files, &RenderOptions::default());
+    let image = pfman_ref::render(&scene, &r).expect("the reference renders");
+    let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
+    assert!(c.compared > 100, "{} pixels compared", c.compared);
+    assert!(c.max_diff <= 1, "{} at {:?}", c.max_diff, c.worst);
+    // and the reference's value is a quarter: every covered pixel alike
+    let (w, h) = (frame.width as usize, frame.height as usize);
+    let centre = 3 * (h / 2 * w + w / 2);
+    let quarter = image.to_rgb8()[centre];
+    for k in 0..3 {
+        assert_eq!(frame.rgb8[centre + k], quarter, "channel {k}");
+    }
+}
