@@ -101,3 +101,50 @@ fn unit_normalizes_after_the_transform_whatever_the_order_written() {
         assert_eq!(frame.rgb8[centre + k], quarter, "channel {k}");
     }
 }
+
+// ---------- defect 9: uniform and varying printf print a float alike ----------
+
+/// Prints the same binary32 values once uniform (formatted on the host) and
+/// once varying (a traced field).
+const PRINTS: &str = "\
+surface prints(float a = 0.6, float c[3] = {0.1, 1e-7, 3.4e38},
+               float px_rc_n[3], float px_rc_ci[3]) {
+    varying float b = 0;
+    varying float d[3] = {0, 0, 0};
+    /* a varying condition: b and d are fields, not constants */
+    if (px_rc_n[2] < 2) {
+        b = a;
+        d = c;
+    }
+    printf(\"%f|%f|%f|%f\\n\", a, b, c, d);
+    px_rc_ci = {1, 1, 1};
+}
+";
+
+#[test]
+fn uniform_and_varying_printf_print_a_float_alike() {
+    let (scene, mut files) = scene(
+        "Format 16 16 1\nProjection \"perspective\" \"fov\" [40]\nTranslate 0 0 5\n\
+         WorldBegin\nSurface \"prints\"\nSphere 1 -1 1 360\nWorldEnd\n",
+    );
+    let (s, _) = common::shader_sets(&[("prints.pf", PRINTS)]);
+    let opts = RenderOptions {
+        debug_pixel: Some((8, 8)),
+        ..RenderOptions::default()
+    };
+    let frame = run(&scene, &s, &mut files, &opts);
+    assert_eq!(frame.debug_trace.len(), 1, "{:?}", frame.debug_trace);
+    let line = &frame.debug_trace[0];
+    let printed = line.rsplit(") ").next().unwrap_or(line);
+    let parts: Vec<&str> = printed.trim().split('|').collect();
+    assert_eq!(parts.len(), 4, "{line}");
+    assert_eq!(parts[0], parts[1], "{line}");
+    assert_eq!(parts[2], parts[3], "{line}");
+    // the shortest spelling that reads back as the binary32
+    assert_eq!(parts[0], format!("{}", 0.6f32), "{line}");
+    let want: Vec<String> = [0.1f32, 1e-7, 3.4e38]
+        .iter()
+        .map(|x| format!("{x}"))
+        .collect();
+    assert_eq!(parts[2], want.join(" "), "{line}");
+}

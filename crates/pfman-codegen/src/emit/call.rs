@@ -502,7 +502,12 @@ impl<'u> Emitter<'u> {
                             text.push(' ');
                         }
                         match el {
-                            Elem::K(x) => text.push_str(&format!("{x}")),
+                            // a float is a binary32: the shortest spelling that
+                            // reads back, as the simulator prints a varying one
+                            Elem::K(x) => text.push_str(&match v.base {
+                                Base::Float => format!("{}", *x as f32),
+                                Base::Fixed(_) => format!("{x}"),
+                            }),
                             Elem::F(f) => {
                                 text.push_str(&format!("<m[{}]>", f.addr));
                                 fields.push(*f);
