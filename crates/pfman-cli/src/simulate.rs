@@ -157,6 +157,12 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
         eprint!("\r{:60}\r", "");
     }
     let frame = frame?;
+    {
+        let mut err = std::io::stderr().lock();
+        for d in &frame.warnings {
+            let _ = write!(err, "{}", render_human(files, d, false));
+        }
+    }
     write_png(&out, &frame, args.bit_depth).map_err(|m| {
         vec![
             Diagnostic::error(E_OUTPUT, format!("cannot write {}: {m}", out.display())).with_help(
@@ -303,6 +309,10 @@ fn stats_human(s: &Stats, mem_bits: u32) -> String {
         s.skipped_instructions, s.skipped_cycles
     ));
     out.push_str(&format!(
+        "non-finite colors:    {} (NaN or infinite px_rc_ci/px_rc_oi, written as 0)\n",
+        plural(s.nonfinite_pixels, "pixel", "pixels")
+    ));
+    out.push_str(&format!(
         "simulated frame time: {:.6} s at {} MHz ({})\n\
          peak pixel memory:    {} of {mem_bits} bits\n\
          host time:            {:.3} s\n",
@@ -338,7 +348,7 @@ fn stats_json(frame: &RenderOutput) -> String {
          \"instructions\":{},\"cycles\":{{\"raster\":{},\"select\":{},\"shade\":{},\"imager\":{}}},\
          \"instructions_by_stage\":{{\"raster\":{},\"select\":{},\"shade\":{},\"imager\":{}}},\
          \"samples\":{},\"shade_runs\":{},\"light_runs\":{},\"light\":{{\"instructions\":{},\"cycles\":{}}},\"skipped\":{{\"instructions\":{},\"cycles\":{}}},\"imager_runs\":{},\"region_cycles\":[{}],\"peak_bits\":{},\
-         \"simulated_seconds\":{},\"host_seconds\":{}}}\n",
+         \"nonfinite_pixels\":{},\"simulated_seconds\":{},\"host_seconds\":{}}}\n",
         frame.width,
         frame.height,
         json_string(&s.preset),
@@ -376,6 +386,7 @@ fn stats_json(frame: &RenderOutput) -> String {
             .collect::<Vec<_>>()
             .join(","),
         s.peak_bits,
+        s.nonfinite_pixels,
         s.simulated_seconds,
         s.host_seconds,
     )

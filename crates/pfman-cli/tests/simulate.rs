@@ -292,3 +292,69 @@ fn set_overrides_the_preset_for_simulate_and_check() {
     assert_ne!(r.status, Some(0));
     assert!(r.stderr.contains("error[E0821]"), "{}", r.stderr);
 }
+
+#[test]
+fn non_finite_colors_are_a_warning_and_a_stat() {
+    let d = dir("nonfinite");
+    // 1/0 on the sphere's left half
+    std::fs::write(
+        d.join("divides.pf"),
+        "surface divides(float px_rc_n[3], float px_rc_ci[3]) {\n\
+         \x20   varying float z = 1;\n\
+         \x20   if (px_rc_n[0] < 0) z = 0;\n\
+         \x20   px_rc_ci = {1 / z, 0.5, 0.5};\n}\n",
+    )
+    .expect("write the shader");
+    std::fs::write(
+        d.join("s.rib"),
+        "Format 32 32 1\nTranslate 0 0 5\nWorldBegin\nSurface \"divides\"\nSphere 1 -1 1 360\nWorldEnd\n",
+    )
+    .expect("write the scene");
+    let r = run(pfman(), &["simulate", "s.rib", "--stats"], &d);
+    assert_eq!(r.status, Some(0), "{}{}", r.stdout, r.stderr);
+    assert!(r.stderr.contains("warning[W0740]"), "{}", r.stderr);
+    assert!(r.stderr.contains("shaded by `divides`"), "{}", r.stderr);
+    let line = r
+        .stdout
+        .lines()
+        .find(|l| l.starts_with("non-finite colors:"))
+        .unwrap_or_else(|| panic!("no non-finite line in {}", r.stdout));
+    let n: u64 = line
+        .split_whitespace()
+        .find_map(|w| w.parse().ok())
+        .unwrap_or_else(|| panic!("no count in {line}"));
+    assert!(n > 20, "{line}");
+    assert!(
+        r.stderr.contains(&format!("{n} pixels got")),
+        "{}",
+        r.stderr
+    );
+    // the same count in the JSON form; the written pixels are black
+    let r = run(
+        pfman(),
+        &["simulate", "s.rib", "--stats-format", "json"],
+        &d,
+    );
+    assert_eq!(r.status, Some(0), "{}{}", r.stdout, r.stderr);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).expect("JSON stats");
+    assert_eq!(v["nonfinite_pixels"], n);
+    let (_, _, data) = read_png(&d.join("s.png"));
+    let red = data.chunks(3).filter(|p| p[0] > 0).count() as u64;
+    let grey = data.chunks(3).filter(|p| p[1] > 0).count() as u64;
+    assert_eq!(red, grey, "a counted pixel has no red either");
+    // a scene without the division has no warning and a count of 0
+    std::fs::write(
+        d.join("ok.rib"),
+        "Format 32 32 1\nTranslate 0 0 5\nWorldBegin\nSurface \"matte\"\nSphere 1 -1 1 360\nWorldEnd\n",
+    )
+    .expect("write the scene");
+    let r = run(
+        pfman(),
+        &["simulate", "ok.rib", "--stats-format", "json"],
+        &d,
+    );
+    assert_eq!(r.status, Some(0), "{}{}", r.stdout, r.stderr);
+    assert!(!r.stderr.contains("W0740"), "{}", r.stderr);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).expect("JSON stats");
+    assert_eq!(v["nonfinite_pixels"], 0);
+}

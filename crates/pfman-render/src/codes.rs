@@ -1,5 +1,5 @@
 //! The binding errors of the pipeline (E0730–E0734; E0735–E0739 are free; the rest of E07xx belongs to
-//! `pfman-scene`). A stream the simulator rejects (a code generator bug) is
+//! `pfman-scene`) and the render's warning W0740 (non-finite colors). A stream the simulator rejects (a code generator bug) is
 //! reported with the simulator's own E08xx code.
 
 /// A shader name found in no file or folder searched.
@@ -14,6 +14,10 @@ pub const WRONG_KIND: &str = "E0733";
 /// shader has uniform (declared `uniform`, or with no qualifier).
 pub const VARYING_PRIMVAR: &str = "E0734";
 
+/// Warning: some pixels' `px_rc_ci` or `px_rc_oi` were NaN or infinite after
+/// shading; they were written as 0.
+pub const NONFINITE_COLOR: &str = "W0740";
+
 /// Every code this crate can emit.
 pub const DIAGNOSTIC_CODES: &[&str] = &[
     UNKNOWN_SHADER,
@@ -21,4 +25,5 @@ pub const DIAGNOSTIC_CODES: &[&str] = &[
     BAD_VALUE,
     WRONG_KIND,
     VARYING_PRIMVAR,
+    NONFINITE_COLOR,
 ];

@@ -15,7 +15,7 @@ use pfman_sim::{CmpOp, Imm, Instr, Operand, Preset, Region, RunOptions, Stream};
 
 use crate::gbuffer::{GBUFFER_BASE, id_field, raster_memory};
 use crate::plan::{Instance, Plan};
-use crate::{RenderOptions, RenderOutput, Stats, raster};
+use crate::{NonFinite, RenderOptions, RenderOutput, Stats, codes, raster};
 
 /// Runs `plan` on its machine: every region shaded (in parallel, merged in
 /// region order), then exposed. `host_seconds` counts planning and running.
@@ -71,6 +71,7 @@ pub fn execute(plan: &Plan<'_>, options: &RenderOptions) -> Result<RenderOutput,
         paste(&mut sums, w, *bounds, &part);
     }
     let (rgb8, rgb16) = expose(&sums, cam.exposure);
+    let warnings = nonfinite_warning(&stats).into_iter().collect();
     stats.simulated_seconds =
         (stats.raster_cycles + stats.select_cycles + stats.shade_cycles + stats.imager_cycles)
             as f64
@@ -83,7 +84,33 @@ pub fn execute(plan: &Plan<'_>, options: &RenderOptions) -> Result<RenderOutput,
         rgb16,
         debug_trace,
         stats,
+        warnings,
     })
+}
+
+/// W0740 when some pixels' colors were not finite: how many, the first, its
+/// shader, and how to find the cause.
+fn nonfinite_warning(stats: &Stats) -> Option<Diagnostic> {
+    let first = stats.first_nonfinite.as_ref()?;
+    let n = stats.nonfinite_pixels;
+    Some(
+        Diagnostic::warning(
+            codes::NONFINITE_COLOR,
+            format!(
+                "{n} pixel{} got a NaN or infinite px_rc_ci or px_rc_oi, written as 0 \
+                 (black); the first is pixel {},{}, shaded by `{}`",
+                if n == 1 { "" } else { "s" },
+                first.x,
+                first.y,
+                first.shader
+            ),
+        )
+        .with_note("a division by zero, `sqrt` or `log` of a negative, or an overflow in the shader usually causes it")
+        .with_help(format!(
+            "run `pfman simulate --debug-pixel {},{}` with `printf` calls in `{}` to find the value that is not finite",
+            first.x, first.y, first.shader
+        )),
+    )
 }
 
 /// The regions of a `w`×`h` image in the machine's size, row-major, each with
@@ -343,9 +370,11 @@ fn shade_region(
             .and_then(Option::as_ref)
             .map(|i| &i.target)
     };
+    let mut bad = vec![false; sums.len()];
     let mut out = Shaded {
         sums,
         cover,
+        bad: &mut bad,
         stats,
         trace,
     };
@@ -393,6 +422,8 @@ fn shade_region(
             }
         }
     }
+    let n = out.bad.iter().filter(|&&b| b).count() as u64;
+    out.stats.nonfinite_pixels += n;
     Ok(())
 }
 
@@ -401,6 +432,8 @@ fn shade_region(
 struct Shaded<'o> {
     sums: &'o mut [[f64; 3]],
     cover: &'o mut [u32],
+    /// The pixels with a non-finite `px_rc_ci` or `px_rc_oi` in some sample.
+    bad: &'o mut [bool],
     stats: &'o mut Stats,
     trace: &'o mut Vec<String>,
 }
@@ -479,11 +512,30 @@ fn shade_instance(
         if let Some(n) = out.cover.get_mut(idx) {
             *n += 1;
         }
+        // a NaN or infinite color or opacity counts as 0 (W0740)
+        let read = |f: &pfman_sim::Field| pfman_sim::num::to_f64(region.read(pe, *f), f.fmt);
+        let finite = ci
+            .iter()
+            .take(3)
+            .chain(&inst.oi)
+            .all(|f| read(f).is_finite());
+        if !finite {
+            if let Some(b) = out.bad.get_mut(idx) {
+                *b = true;
+            }
+            if out.stats.first_nonfinite.is_none() {
+                out.stats.first_nonfinite = Some(NonFinite {
+                    x: x0 + col,
+                    y: y0 + row,
+                    shader: inst.shader.clone(),
+                });
+            }
+            continue;
+        }
         if let Some(sum) = out.sums.get_mut(idx) {
             for (k, f) in ci.iter().enumerate().take(3) {
-                let v = pfman_sim::num::to_f64(region.read(pe, *f), f.fmt);
                 if let Some(s) = sum.get_mut(k) {
-                    *s += v;
+                    *s += read(f);
                 }
             }
         }

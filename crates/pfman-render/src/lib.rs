@@ -232,13 +232,29 @@ pub struct Stats {
     /// The preset's name and clock.
     pub preset: String,
     pub clock_hz: u64,
+    /// Pixels with a sample whose `px_rc_ci` or `px_rc_oi` was not finite (NaN
+    /// or infinite) after shading: written as 0 and warned about (W0740).
+    pub nonfinite_pixels: u64,
+    /// The first such pixel found (regions in order; within one, sample passes,
+    /// then surfaces, then pixels row-major) and its surface shader.
+    pub first_nonfinite: Option<NonFinite>,
+}
+
+/// A pixel whose shader left a non-finite `px_rc_ci` or `px_rc_oi`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NonFinite {
+    /// The pixel, from the top-left.
+    pub x: u32,
+    pub y: u32,
+    /// The surface shader that shaded it.
+    pub shader: String,
 }
 
 impl std::ops::AddAssign<&Stats> for Stats {
     /// Adds another part's figures (a region's, a frame's): every count, cycle
     /// figure and time summed, `peak_bits` the larger, `region_cycles`
     /// appended, the shaders and functions compiled merged (each once, in the
-    /// order first seen). The machine (`preset`, `clock_hz`) and `samples` stay
+    /// order first seen), the first non-finite pixel `self`'s if it has one. The machine (`preset`, `clock_hz`) and `samples` stay
     /// `self`'s.
     fn add_assign(&mut self, o: &Stats) {
         // destructured, so a new figure must say how it merges
@@ -272,6 +288,8 @@ impl std::ops::AddAssign<&Stats> for Stats {
             host_seconds,
             preset: _,
             clock_hz: _,
+            nonfinite_pixels,
+            first_nonfinite,
         } = o;
         for name in shaders_compiled {
             if !self.shaders_compiled.contains(name) {
@@ -307,6 +325,10 @@ impl std::ops::AddAssign<&Stats> for Stats {
         self.simulated_seconds += simulated_seconds;
         self.peak_bits = self.peak_bits.max(*peak_bits);
         self.host_seconds += host_seconds;
+        self.nonfinite_pixels += nonfinite_pixels;
+        if self.first_nonfinite.is_none() {
+            self.first_nonfinite.clone_from(first_nonfinite);
+        }
     }
 }
 
@@ -325,6 +347,9 @@ pub struct RenderOutput {
     /// one line per `print` for each sample pass and stream that covered it.
     pub debug_trace: Vec<String>,
     pub stats: Stats,
+    /// What the render warns about: W0740 when some pixels' colors were not
+    /// finite (written as 0).
+    pub warnings: Vec<Diagnostic>,
 }
 
 /// How a render is run, beyond the scene and the machine.

@@ -51,6 +51,11 @@ pub(crate) struct Instance {
     pub(crate) target: raster::Target,
     /// Its `px_rc_ci` fields (read back after it ran).
     pub(crate) ci: Vec<Field>,
+    /// Its `px_rc_oi` fields when its stream has them (checked for non-finite
+    /// values with `ci`).
+    pub(crate) oi: Vec<Field>,
+    /// Its surface shader's name (for the non-finite warning).
+    pub(crate) shader: String,
     /// Its light-shader code: (first index, count) ranges of `emitted`.
     pub(crate) light_code: Vec<(usize, usize)>,
 }
@@ -303,11 +308,19 @@ fn emit_instances(
                 )
             })
             .collect();
+        let oi = layout
+            .fields
+            .get("px_rc_oi")
+            .filter(|fs| touches(&e.stream, fs, true))
+            .cloned()
+            .unwrap_or_default();
         instances.push(Some(Instance {
             light_code: e.stats.light_code,
             emitted: e.stream,
             target,
             ci: layout.fields.get("px_rc_ci").cloned().unwrap_or_default(),
+            oi,
+            shader: p.binding.name.clone(),
         }));
     }
     Ok((instances, gbuffer_end))

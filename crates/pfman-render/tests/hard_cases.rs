@@ -148,3 +148,69 @@ fn uniform_and_varying_printf_print_a_float_alike() {
         .collect();
     assert_eq!(parts[2], want.join(" "), "{line}");
 }
+
+// ---------- defect 7: non-finite colors are counted, warned about, written 0 ----------
+
+/// Divides by zero on the sphere's left half when `bad` is 1: an infinite
+/// `px_rc_ci` and a NaN `px_rc_oi` there.
+const DIVIDES: &str = "\
+surface divides(float bad = 1, float px_rc_n[3], float px_rc_ci[3], float px_rc_oi[3]) {
+    varying float d = 1;
+    if (px_rc_n[0] < 0) {
+        d = 1 - bad;
+    }
+    px_rc_ci = {0.5 / d, 0.5, 0.5};
+    px_rc_oi = {d / d, 1, 1};
+}
+";
+
+fn divides_scene(bad: u32) -> (Scene, Files) {
+    scene(&format!(
+        "Format 32 32 1\nProjection \"perspective\" \"fov\" [40]\nTranslate 0 0 4\n\
+         WorldBegin\nSurface \"divides\" \"bad\" [{bad}]\nSphere 1 -1 1 360\nWorldEnd\n"
+    ))
+}
+
+#[test]
+fn non_finite_colors_are_counted_warned_about_and_written_as_0() {
+    let (s, _) = common::shader_sets(&[("divides.pf", DIVIDES)]);
+    let opts = RenderOptions::default();
+    let (control, mut files) = divides_scene(0);
+    let control = run(&control, &s, &mut files, &opts);
+    let covered = |f: &RenderOutput| f.rgb8.chunks(3).filter(|p| p[1] > 0).count();
+    let all = covered(&control);
+    assert!(all > 200, "{all} pixels on the sphere");
+    assert_eq!(control.stats.nonfinite_pixels, 0);
+    assert!(control.warnings.is_empty(), "{:?}", control.warnings);
+
+    let (scene, mut files) = divides_scene(1);
+    let frame = run(&scene, &s, &mut files, &opts);
+    let n = frame.stats.nonfinite_pixels as usize;
+    let good = covered(&frame);
+    assert!(
+        n > all / 4 && good > all / 4,
+        "{n} bad, {good} good of {all}"
+    );
+    // every pixel of the sphere is either finite or counted, and a counted one
+    // is black
+    assert_eq!(n + good, all, "{n} bad + {good} good vs {all}");
+    let first = frame.stats.first_nonfinite.clone().expect("a first pixel");
+    assert_eq!(first.shader, "divides");
+    let k = 3 * (first.y * frame.width + first.x) as usize;
+    assert_eq!(&frame.rgb8[k..k + 3], &[0, 0, 0], "{first:?}");
+    assert!(control.rgb8[k + 1] > 0, "{first:?} is on the sphere");
+    assert!(first.x < frame.width / 2, "{first:?} is on the left half");
+    // and one warning says so, naming the pixel and the shader
+    assert_eq!(frame.warnings.len(), 1, "{:?}", frame.warnings);
+    let w = &frame.warnings[0];
+    assert_eq!(w.code, pfman_render::codes::NONFINITE_COLOR);
+    assert!(!w.is_error());
+    assert!(w.message.contains(&format!("{n} pixels")), "{}", w.message);
+    assert!(
+        w.message
+            .contains(&format!("pixel {},{}", first.x, first.y)),
+        "{}",
+        w.message
+    );
+    assert!(w.message.contains("`divides`"), "{}", w.message);
+}
