@@ -894,10 +894,28 @@ impl Out<'_> {
             self.bin(BinOp::Add, d, fld(d), fld(tmp));
         }
     }
-    /// Divides `v` by its length in place (a zero vector becomes NaN; the
-    /// reference keeps it zero, which no visible normal is).
+    /// Divides `v` by its length in place, as the `normalize` built-in does:
+    /// first by its largest magnitude, so that the squares neither overflow nor
+    /// underflow for any finite `v` (a zero vector becomes NaN; the reference
+    /// keeps it zero, which no visible normal is).
     fn normalize(&mut self, v: [Field; 3]) {
         let (l, sq) = (self.e.f.f(TMP), self.e.f.f(TMP2));
+        self.push(Instr::Un {
+            op: UnOp::Abs,
+            d: l,
+            a: fld(v[0]),
+        });
+        for c in &v[1..] {
+            self.push(Instr::Un {
+                op: UnOp::Abs,
+                d: sq,
+                a: fld(*c),
+            });
+            self.bin(BinOp::Max, l, fld(l), fld(sq));
+        }
+        for c in v {
+            self.bin(BinOp::Div, c, fld(c), fld(l));
+        }
         self.bin(BinOp::Mul, l, fld(v[0]), fld(v[0]));
         for c in &v[1..] {
             self.bin(BinOp::Mul, sq, fld(*c), fld(*c));
@@ -1209,12 +1227,32 @@ impl Out<'_> {
             std::array::from_fn(|r| ladd(v[r], [m.m[r][3], 0.0, 0.0]))
         };
         let dd = mlin(m, &d);
-        let a = ldot(&dd, &dd);
-        let b2 = ldot(&oo, &dd); // b / 2
-        let c = qadd(
-            ldot(&oo, &oo),
-            [0.0, 0.0, 0.0, 0.0, 0.0, -s.radius * s.radius],
-        );
+        // the roots are found in object space scaled by μ and for the direction
+        // scaled by λ, powers of 2 (exact) that bring the radius and the ray's
+        // origin, and its direction, near 1: a, b, c and the discriminant then
+        // neither overflow nor underflow a single for a scene scaled by 1e±20;
+        // the root t' found is t·μ/λ
+        let (mx, my) = (self.e.mx, self.e.my);
+        let near_1 = |bound: f64| {
+            if bound > 0.0 && bound.is_finite() {
+                (-bound.log2().round()).exp2()
+            } else {
+                1.0
+            }
+        };
+        let lin_bound = |v: &[Lin; 3]| {
+            v.iter()
+                .map(|c| c[0].abs() + c[1].abs() * mx + c[2].abs() * my)
+                .fold(0.0f64, f64::max)
+        };
+        let lambda = near_1(lin_bound(&dd));
+        let mu = near_1(lin_bound(&oo).max(s.radius.abs()));
+        let ddn: [Lin; 3] = std::array::from_fn(|k| lscale(dd[k], lambda));
+        let oon: [Lin; 3] = std::array::from_fn(|k| lscale(oo[k], mu));
+        let a = ldot(&ddn, &ddn);
+        let b2 = ldot(&oon, &ddn); // b / 2
+        let rn = s.radius * mu;
+        let c = qadd(ldot(&oon, &oon), [0.0, 0.0, 0.0, 0.0, 0.0, -rn * rn]);
         // b is linear; one of a, c is constant (a perspective ray starts at the
         // eye, an orthographic one has a constant direction)
         if b2[..3].iter().any(|&x| x != 0.0) {
@@ -1262,7 +1300,7 @@ impl Out<'_> {
         let test_front = !s.in_front;
         let two_roots = clip_z || clip_phi || eye_inside || (!persp && test_front);
         let q_of = |o: &mut Out<'_>, t: Field, k: usize, dst: Field| {
-            o.affine_t(dst, oo[k], t, dd[k]);
+            o.affine_t(dst, oon[k], t, ddn[k]);
         };
         let phi = f.f(PHI);
         let validity = |o: &mut Out<'_>, t: Field, v: Field| {
@@ -1282,8 +1320,8 @@ impl Out<'_> {
             if clip_z {
                 let qz = o.e.f.f(QZ);
                 q_of(o, t, 2, qz);
-                and(o, CmpOp::Ge, qz, s.zmin);
-                and(o, CmpOp::Le, qz, s.zmax);
+                and(o, CmpOp::Ge, qz, s.zmin * mu);
+                and(o, CmpOp::Le, qz, s.zmax * mu);
             }
             if clip_phi {
                 let (qx, qy) = (o.e.f.f(QX), o.e.f.f(QY));
@@ -1308,6 +1346,10 @@ impl Out<'_> {
                 self.cmp(CmpOp::Gt, f.flag(FL), fld(z), imm(0.0));
                 self.en_and(f.flag(FL));
             }
+        }
+        // t = t'·λ/μ, the eye-space depth
+        if lambda != mu {
+            self.bin(BinOp::Mul, z, fld(z), imm(lambda / mu));
         }
         self.depth_test(z, id);
         Some(SphereRay { o, d, oo, dd, z })

@@ -214,3 +214,57 @@ fn non_finite_colors_are_counted_warned_about_and_written_as_0() {
     );
     assert!(w.message.contains("`divides`"), "{}", w.message);
 }
+
+// ---------- defect 5: spheres scaled to extremes keep their normals ----------
+
+/// A matte sphere of radius `k` at distance `5k` under a distant light (which
+/// has no scale), `flatten` its z scale: the image does not depend on `k`.
+/// The radius is `1k` itself, or (`by_transform`) 1 under `Scale k k k`.
+fn scaled_scene(k: &str, flatten: &str, by_transform: bool) -> (Scene, Files) {
+    let (scale, r) = if by_transform {
+        (format!("Scale 1{k} 1{k} 1{k}\n"), String::new())
+    } else {
+        (String::new(), k.to_string())
+    };
+    scene(&format!(
+        "Format 32 32 1\nProjection \"perspective\" \"fov\" [40]\nTranslate 0 0 5{k}\n\
+         WorldBegin\n\
+         LightSource \"distantlight\" 1 \"intensity\" [1] \"from\" [-1 1 -2] \"to\" [0 0 0]\n\
+         Surface \"matte\"\n{scale}Scale 1 1 {flatten}\nSphere 1{r} -1{r} 1{r} 360\nWorldEnd\n"
+    ))
+}
+
+/// The largest channel difference between the pipeline and the reference off
+/// silhouettes, after checking that the image is not dark.
+fn against_reference(scene: &Scene, files: &mut Files) -> (u8, Option<(u32, u32)>) {
+    let frame = common::pipeline(scene, files);
+    let image = common::reference(scene);
+    let lit = image.to_rgb8().iter().filter(|&&c| c > 40).count();
+    assert!(lit > 100, "the reference image is dark: {lit} channels lit");
+    let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
+    assert!(c.compared > 100, "{} pixels compared", c.compared);
+    (c.max_diff, c.worst)
+}
+
+#[test]
+fn spheres_scaled_by_1e_minus_18_and_1e20_shade_as_at_scale_1() {
+    for by_transform in [false, true] {
+        for k in ["", "e-18", "e20"] {
+            let (scene, mut files) = scaled_scene(k, "1", by_transform);
+            let (diff, worst) = against_reference(&scene, &mut files);
+            assert!(
+                diff <= 2,
+                "scale 1{k} (by transform: {by_transform}): {diff}/255 at {worst:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn spheres_flattened_to_1e_minus_3_and_1e_minus_6_shade_as_the_reference() {
+    for flat in ["1e-3", "1e-6"] {
+        let (scene, mut files) = scaled_scene("", flat, false);
+        let (diff, worst) = against_reference(&scene, &mut files);
+        assert!(diff <= 2, "Scale 1 1 {flat}: {diff}/255 at {worst:?}");
+    }
+}
