@@ -1,5 +1,6 @@
 //! The binding errors of the pipeline (E0730–E0735, and the note N0736; E0737–E0739
-//! are free; the rest of E07xx belongs to `pfman-scene`). A stream the simulator rejects (a code generator bug) is
+//! are free; the rest of E07xx belongs to `pfman-scene`) and the render's warning
+//! W0740 (non-finite colors). A stream the simulator rejects (a code generator bug) is
 //! reported with the simulator's own E08xx code.
 
 /// A shader name found in no file or folder searched.
@@ -20,6 +21,10 @@ pub const DUPLICATE_SHADER: &str = "E0735";
 /// shader; the user's file binds (allowed).
 pub const SHADOWS_STANDARD: &str = "N0736";
 
+/// Warning: some pixels' `px_rc_ci` or `px_rc_oi` were NaN or infinite after
+/// shading; they were written as 0.
+pub const NONFINITE_COLOR: &str = "W0740";
+
 /// Every code this crate can emit.
 pub const DIAGNOSTIC_CODES: &[&str] = &[
     UNKNOWN_SHADER,
@@ -29,4 +34,5 @@ pub const DIAGNOSTIC_CODES: &[&str] = &[
     VARYING_PRIMVAR,
     DUPLICATE_SHADER,
     SHADOWS_STANDARD,
+    NONFINITE_COLOR,
 ];
