@@ -11,7 +11,7 @@
 //!   binds the scene's surfaces and lights to compiled units (only the shaders the
 //!   scene names are compiled), cuts the image into regions of the preset's array
 //!   size, and per region and sample rasterizes on the array (the G-buffer and
-//!   z-buffer written by `lin`/`quad` streams, `raster.rs`), runs each shader
+//!   z-buffer written by `lin`/`quad` streams, `raster/`), runs each shader
 //!   instance present with the enable flags of its own pixels (selected on the
 //!   array by a compare on the G-buffer's surface-id field and an `en.and`), and
 //!   reads `px_rc_ci` back. It is [`plan`] then [`execute`]:
