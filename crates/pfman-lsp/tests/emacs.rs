@@ -15,7 +15,6 @@ use std::process::{Command, Stdio};
 use pfman_tests::probe_value;
 
 mod clients;
-use clients::SHADER;
 
 fn find_emacs() -> Option<PathBuf> {
     let candidates: Vec<PathBuf> = match std::env::var_os("PFMAN_EMACS") {
@@ -68,24 +67,9 @@ fn emacs_eglot_probe_sees_diagnostics_and_hover() {
     };
     let probe = root.join("editors").join("emacs").join("probe.el");
     assert!(probe.is_file(), "no probe at {}", probe.display());
-    let dir = pfman_tests::scratch_dir(Path::new(env!("CARGO_TARGET_TMPDIR")), "emacs");
-    let file = dir.join("shader.pf");
-    std::fs::write(&file, SHADER).unwrap();
-    // the hover: `w`, the varying fixed<16,8> local (ASCII before it)
-    let (hline, hcol) = SHADER
-        .lines()
-        .enumerate()
-        .find_map(|(i, l)| l.find(" w = ").map(|c| (i as u32, c as u32 + 1)))
-        .unwrap();
+    let (file, (hline, hcol), (dline, before)) = clients::shader_in_scratch("emacs");
     // the diagnostic: E0101 at `nothere`, after an emoji on its line (UTF-16 columns)
-    let (dline, dtext) = SHADER
-        .lines()
-        .enumerate()
-        .find(|(_, l)| l.contains("nothere"))
-        .unwrap();
-    let col = dtext[..dtext.find("nothere").unwrap()]
-        .encode_utf16()
-        .count();
+    let col = before.encode_utf16().count();
     let out = run_probe(&emacs, &probe, &file, hline, hcol);
     let ctx = format!("{}:\n{out}", emacs.display());
     assert_eq!(probe_value(&out, "server"), Some("\"pfman-lsp\""), "{ctx}");

@@ -19,7 +19,6 @@ use pfman_tests::probe_value;
 use serde_json::Value;
 
 mod clients;
-use clients::SHADER;
 
 fn find_nvims(root: &Path) -> Vec<PathBuf> {
     let mut out: Vec<PathBuf> = Vec::new();
@@ -116,22 +115,7 @@ fn neovim_probe_sees_diagnostics_and_hover() {
     }
     let probe = probe_path(&root);
     assert!(probe.is_file(), "no probe at {}", probe.display());
-    let dir = pfman_tests::scratch_dir(Path::new(env!("CARGO_TARGET_TMPDIR")), "nvim");
-    let file = dir.join("shader.pf");
-    std::fs::write(&file, SHADER).unwrap();
-    // the hover: `w`, the varying fixed<16,8> local (ASCII before it)
-    let (hline, hcol) = SHADER
-        .lines()
-        .enumerate()
-        .find_map(|(i, l)| l.find(" w = ").map(|c| (i as u32, c as u32 + 1)))
-        .unwrap();
-    // the diagnostic: E0101 at `nothere`, after an emoji on its line
-    let (dline, dtext) = SHADER
-        .lines()
-        .enumerate()
-        .find(|(_, l)| l.contains("nothere"))
-        .unwrap();
-    let before = &dtext[..dtext.find("nothere").unwrap()];
+    let (file, (hline, hcol), (dline, before)) = clients::shader_in_scratch("nvim");
     let mut versions = Vec::new();
     for nvim in &nvims {
         let out = run_probe(nvim, &probe, &file, hline, hcol);

@@ -9,6 +9,28 @@ use serde_json::Value;
 /// undefined name after an emoji (UTF-16 columns) for E0101.
 pub const SHADER: &str = include_str!("../data/shader.pf");
 
+/// Writes [`SHADER`] into a fresh scratch folder named after `label`; returns its
+/// path, the hover position `(line, column)` on the local `w` (ASCII before it),
+/// and the line of the undefined `nothere` with the text before it on that line
+/// (an emoji: its column differs between UTF-8 and UTF-16).
+pub fn shader_in_scratch(label: &str) -> (std::path::PathBuf, (u32, u32), (usize, &'static str)) {
+    let dir = pfman_tests::scratch_dir(std::path::Path::new(env!("CARGO_TARGET_TMPDIR")), label);
+    let file = dir.join("shader.pf");
+    std::fs::write(&file, SHADER).expect("scratch folder writable");
+    let hover = SHADER
+        .lines()
+        .enumerate()
+        .find_map(|(i, l)| l.find(" w = ").map(|c| (i as u32, c as u32 + 1)))
+        .expect("the shader has `w = `");
+    let (line, text) = SHADER
+        .lines()
+        .enumerate()
+        .find(|(_, l)| l.contains("nothere"))
+        .expect("the shader has `nothere`");
+    let before = &text[..text.find("nothere").unwrap_or(0)];
+    (file, hover, (line, before))
+}
+
 /// The hover over `w` shows its qualifier, format, width and step.
 pub fn assert_hover_of_w(out: &str, ctx: &str) {
     let hover: Value = serde_json::from_str(
