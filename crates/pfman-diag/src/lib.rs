@@ -16,12 +16,16 @@
 //! clamped to the text and to character boundaries); lines and columns are
 //! 1-based, columns count characters, offsets count bytes.
 
+mod clip;
+
+pub use clip::MAX_SHOWN_LINE;
+
 use std::fmt;
 use std::ops::Range;
 
 use codespan_reporting::diagnostic as cs;
 use codespan_reporting::term;
-use line_index::{LineIndex, TextSize, WideEncoding};
+use line_index::{LineIndex, TextSize};
 use serde_json::{Value, json};
 
 /// How bad a diagnostic is.
@@ -164,6 +168,12 @@ struct File {
     /// Where the lines start (a line ends after its `\n`). It covers the text up
     /// to [`indexed_len`]; offsets past that are clamped to it.
     index: LineIndex,
+    /// Every character of more than one byte in the indexed text: its byte offset
+    /// and the extra bytes (length - 1) of it and every such character before it.
+    /// A column is then two binary searches, however many such characters a line
+    /// holds (the index's own conversion walks them, which made 20,000
+    /// diagnostics on one line of `é`s quadratic).
+    wide: Vec<(u32, u32)>,
 }
 
 /// How much of `text` the line index covers: all of it, except the tail of a
@@ -191,6 +201,39 @@ impl File {
     fn last_line(&self) -> usize {
         self.line_of(self.text.len())
     }
+
+    /// The extra bytes of the multi-byte characters that start before `offset`.
+    fn extra_before(&self, offset: u32) -> u32 {
+        match self.wide.partition_point(|&(o, _)| o < offset) {
+            0 => 0,
+            k => self.wide[k - 1].1,
+        }
+    }
+
+    /// The 0-based line and column (in characters) of an offset already clamped
+    /// into the index.
+    fn line_col(&self, at: TextSize) -> (usize, usize) {
+        let Some(lc) = self.index.try_line_col(at) else {
+            return (0, 0);
+        };
+        let at = u32::from(at);
+        let start = at - lc.col;
+        let chars = lc.col - (self.extra_before(at) - self.extra_before(start));
+        (lc.line as usize, chars as usize)
+    }
+}
+
+/// The multi-byte characters of `text` for [`File::wide`].
+fn wide_chars(text: &str) -> Vec<(u32, u32)> {
+    let mut extra = 0u32;
+    text.char_indices()
+        .filter(|(_, c)| c.len_utf8() > 1)
+        .map(|(i, c)| {
+            extra += c.len_utf8() as u32 - 1;
+            // `text` is indexed, so shorter than u32::MAX bytes
+            (i as u32, extra)
+        })
+        .collect()
 }
 
 /// The source texts that diagnostics point into.
@@ -206,12 +249,15 @@ impl Files {
 
     pub fn add(&mut self, name: impl Into<String>, text: impl Into<String>) -> FileId {
         let text: String = text.into();
-        let index = LineIndex::new(&text[..indexed_len(&text)]);
+        let indexed = &text[..indexed_len(&text)];
+        let index = LineIndex::new(indexed);
+        let wide = wide_chars(indexed);
         let id = FileId(self.files.len() as u32);
         self.files.push(File {
             name: name.into(),
             text,
             index,
+            wide,
         });
         id
     }
@@ -247,12 +293,8 @@ impl Files {
             };
         };
         let at = f.clamp(offset);
-        // `at` is on a character boundary inside the index: both answers exist.
-        let (line, column) = f
-            .index
-            .try_line_col(at)
-            .and_then(|lc| f.index.to_wide(WideEncoding::Utf32, lc))
-            .map_or((0, 0), |wide| (wide.line as usize, wide.col as usize));
+        // `at` is on a character boundary inside the index
+        let (line, column) = f.line_col(at);
         Position {
             line: line + 1,
             column: column + 1,
@@ -320,53 +362,109 @@ impl<'a> codespan_reporting::files::Files<'a> for Files {
         };
         Ok(usize::from(range.start())..end)
     }
+
+    fn location(
+        &'a self,
+        id: FileId,
+        byte_index: usize,
+    ) -> Result<codespan_reporting::files::Location, codespan_reporting::files::Error> {
+        // the line table's answer, not a walk over the line's characters
+        let p = self.position(id, byte_index);
+        Ok(codespan_reporting::files::Location {
+            line_number: p.line,
+            column_number: p.column,
+        })
+    }
 }
 
-fn to_codespan(files: &Files, d: &Diagnostic) -> cs::Diagnostic<FileId> {
+fn to_codespan(
+    d: &Diagnostic,
+    spans: &[(FileId, Range<usize>)],
+    map: &dyn Fn(FileId, Range<usize>) -> Range<usize>,
+) -> cs::Diagnostic<FileId> {
     let severity = match d.severity {
         Severity::Error => cs::Severity::Error,
         Severity::Warning => cs::Severity::Warning,
         Severity::Note => cs::Severity::Note,
     };
+    // `spans`: the primary span (if any), then the secondary labels, clamped
+    let mut spans = spans.iter().cloned();
     let mut labels = Vec::new();
-    if let Some(p) = &d.primary {
+    if d.primary.is_some()
+        && let Some((file, r)) = spans.next()
+    {
         labels
-            .push(cs::Label::primary(p.file, files.clamp_range(p)).with_message(&d.primary_label));
+            .push(cs::Label::primary(file, map(file, r)).with_message(clip_text(&d.primary_label)));
     }
-    for l in &d.labels {
-        labels.push(
-            cs::Label::secondary(l.span.file, files.clamp_range(&l.span)).with_message(&l.message),
-        );
+    for (l, (file, r)) in d.labels.iter().zip(spans) {
+        labels.push(cs::Label::secondary(file, map(file, r)).with_message(clip_text(&l.message)));
     }
-    let mut notes = d.notes.clone();
+    let mut notes: Vec<String> = d.notes.iter().map(|n| clip_text(n)).collect();
     if let Some(h) = &d.help {
-        notes.push(format!("help: {h}"));
+        notes.push(format!("help: {}", clip_text(h)));
     }
     cs::Diagnostic::new(severity)
         .with_code(&d.code)
-        .with_message(&d.message)
+        .with_message(clip_text(&d.message))
         .with_labels(labels)
         .with_notes(notes)
+}
+
+/// The longest message, label or note (in characters) the terminal rendering
+/// prints whole; longer ones (a message quoting a huge token) end in `…`.
+pub const MAX_SHOWN_TEXT: usize = 500;
+
+/// `text` cut to [`MAX_SHOWN_TEXT`] characters, with `…` if anything was cut.
+fn clip_text(text: &str) -> String {
+    match text.char_indices().nth(MAX_SHOWN_TEXT) {
+        Some((i, _)) => format!("{}…", &text[..i]),
+        None => text.to_string(),
+    }
 }
 
 /// Renders one diagnostic for a terminal, in codespan-reporting's rich style:
 /// `error[E0001]: …`, `┌─ file:line:col`, the source line with a caret, notes and
 /// help. With `color`, ANSI escapes are included.
+///
+/// The output is bounded whatever the input: a source line longer than
+/// [`MAX_SHOWN_LINE`] characters is shown clipped around the span, with `…`
+/// where text was left out (the header keeps the real line and column), and
+/// messages, labels and notes are cut at [`MAX_SHOWN_TEXT`] characters.
 pub fn render_human(files: &Files, d: &Diagnostic, color: bool) -> String {
+    let spans: Vec<(FileId, Range<usize>)> = d
+        .primary
+        .iter()
+        .chain(d.labels.iter().map(|l| &l.span))
+        .map(|s| (s.file, files.clamp_range(s)))
+        .collect();
+    let rendered = match clip::Clipped::new(files, &spans) {
+        Some(view) => emit(
+            &view,
+            &to_codespan(d, &spans, &|f, r| view.map_range(f, r)),
+            color,
+        ),
+        None => emit(files, &to_codespan(d, &spans, &|_, r| r), color),
+    };
+    // codespan only fails on a missing file; fall back to a one-line form.
+    rendered.unwrap_or_else(|| format!("{}[{}]: {}\n", d.severity, d.code, clip_text(&d.message)))
+}
+
+/// codespan's rendering of `diag` over `files`.
+fn emit<'f, F>(files: &'f F, diag: &cs::Diagnostic<FileId>, color: bool) -> Option<String>
+where
+    F: codespan_reporting::files::Files<'f, FileId = FileId>,
+{
     let config = term::Config::default();
-    let diag = to_codespan(files, d);
-    let rendered = if color {
+    if color {
         let mut buf = term::termcolor::Buffer::ansi();
         let styles = term::Styles::default();
         let mut w = term::StylesWriter::new(&mut buf, &styles);
-        term::emit_to_write_style(&mut w, &config, files, &diag)
+        term::emit_to_write_style(&mut w, &config, files, diag)
             .ok()
             .map(|()| String::from_utf8_lossy(buf.as_slice()).into_owned())
     } else {
-        term::emit_into_string(&config, files, &diag).ok()
-    };
-    // codespan only fails on a missing file; fall back to a one-line form.
-    rendered.unwrap_or_else(|| format!("{}[{}]: {}\n", d.severity, d.code, d.message))
+        term::emit_into_string(&config, files, diag).ok()
+    }
 }
 
 fn position_json(p: Position) -> Value {
@@ -554,5 +652,80 @@ mod tests {
         let _ = to_json(&f, &d);
         let d = Diagnostic::error("E0901", "no such file");
         assert_eq!(to_json(&f, &d)["file"], Value::Null);
+    }
+
+    /// A line of `n` copies of `unit` with `mark` at character `at`.
+    fn long_line(n: usize, unit: &str, at: usize, mark: &str) -> String {
+        let mut line: Vec<&str> = vec![unit; n];
+        line[at] = mark;
+        line.concat()
+    }
+
+    #[test]
+    fn long_lines_are_clipped_around_the_span() {
+        for unit in ["x", "é"] {
+            let text = format!("short\n{}\nend\n", long_line(100_000, unit, 50_000, "@"));
+            let mut f = Files::new();
+            let id = f.add("long.pf", text.as_str());
+            let at = text.find('@').unwrap();
+            let d = Diagnostic::error("E0001", "unexpected `@`")
+                .at_with(Span::new(id, at..at + 1), "here")
+                .with_label(Span::new(id, 0..5), "the first line");
+            let s = render_human(&f, &d, false);
+            assert!(s.len() < 2_000, "{} bytes:\n{s}", s.len());
+            assert!(s.contains("long.pf:2:50001"), "{s}");
+            let shown = s.lines().find(|l| l.starts_with("2 │")).unwrap();
+            assert!(shown.contains("…") && shown.ends_with('…'), "{shown}");
+            // the caret sits under the `@`
+            let caret = s.lines().find(|l| l.contains("^ here")).unwrap();
+            let col = |l: &str, c: char| l.chars().position(|x| x == c).unwrap();
+            assert_eq!(col(shown, '@'), col(caret, '^'), "{s}");
+            assert!(s.contains("1 │ short"), "{s}");
+            // the same diagnostic in JSON keeps the real place
+            assert_eq!(to_json(&f, &d)["start"]["column"], 50_001);
+        }
+    }
+
+    #[test]
+    fn clipping_keeps_the_ends_of_a_line_and_multi_line_labels() {
+        let line = long_line(10_000, "y", 3, "@");
+        let mut f = Files::new();
+        let text = format!("{line}\n{line}\n{line}\n");
+        let id = f.add("m.pf", text.as_str());
+        // near the start: no leading mark
+        let d = Diagnostic::error("E0001", "x").at(Span::new(id, 3..4));
+        let s = render_human(&f, &d, false);
+        let shown = s.lines().find(|l| l.starts_with("1 │")).unwrap();
+        assert!(shown.starts_with("1 │ yyy@") && shown.ends_with('…'), "{s}");
+        // at the very end: no trailing mark
+        let end = line.len();
+        let d = Diagnostic::error("E0001", "x").at(Span::new(id, end - 1..end));
+        let s = render_human(&f, &d, false);
+        let shown = s.lines().find(|l| l.starts_with("1 │")).unwrap();
+        assert!(shown.contains("│ …y") && shown.ends_with('y'), "{s}");
+        // over three long lines
+        let d =
+            Diagnostic::error("E0001", "x").at_with(Span::new(id, 3..text.len() - 5), "all this");
+        let s = render_human(&f, &d, false);
+        assert!(s.len() < 3_000, "{s}");
+        assert!(s.contains("all this") && s.contains("m.pf:1:4"), "{s}");
+    }
+
+    #[test]
+    fn long_messages_are_cut() {
+        let (f, id) = files();
+        let name = "n".repeat(100_000);
+        let d = Diagnostic::error("E0101", format!("unknown name `{name}`"))
+            .at_with(Span::new(id, 0..5), name.clone())
+            .with_note(name.clone())
+            .with_help(name.clone());
+        let s = render_human(&f, &d, false);
+        assert!(s.len() < 4 * MAX_SHOWN_TEXT + 1_000, "{}", s.len());
+        assert_eq!(s.matches('…').count(), 4, "{s}");
+        // JSON stays complete
+        assert_eq!(
+            to_json(&f, &d)["help"].as_str().map(str::len),
+            Some(100_000)
+        );
     }
 }
