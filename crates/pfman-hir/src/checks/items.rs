@@ -2,7 +2,7 @@
 //! signatures and their parameters (rendering-context parameters, defaults,
 //! `extern` functions), and the overload sets of the file.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 
 use pfman_diag::Severity;
 use pfman_syntax::TextRange;
@@ -613,11 +613,29 @@ fn overload_rules(
             }
             continue;
         }
-        for (a_i, a) in sigs.iter().enumerate() {
-            for b in sigs.iter().skip(a_i + 1) {
-                if a.param_key() != b.param_key() {
-                    continue;
-                }
+        // Overloads with the same parameters, in source order. Each declaration is
+        // compared with one representative (the first definition, else the first
+        // prototype), so n copies give n - 1 diagnostics, not one per pair.
+        let mut groups: Vec<Vec<&FnSig>> = Vec::new();
+        let mut group_of: HashMap<Vec<(Ty, Qual)>, usize> = HashMap::new();
+        for s in sigs {
+            let g = *group_of.entry(s.param_key()).or_insert_with(|| {
+                groups.push(Vec::new());
+                groups.len() - 1
+            });
+            groups[g].push(s);
+        }
+        for group in &groups {
+            let Some(&rep) = group.iter().find(|s| s.has_body).or(group.first()) else {
+                continue;
+            };
+            for &other in group.iter().filter(|s| s.loc != rep.loc) {
+                // the diagnostic goes on the later of the two, the label on the earlier
+                let (a, b) = if other.loc.index < rep.loc.index {
+                    (other, rep)
+                } else {
+                    (rep, other)
+                };
                 let ar = d.name_range(a.loc.index as usize);
                 let br = d.name_range(b.loc.index as usize);
                 let same_ret = a.ret_ty == b.ret_ty && a.ret_qual == b.ret_qual;
