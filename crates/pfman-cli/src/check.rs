@@ -19,7 +19,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use pfman_cli::files::{self, SHADERS};
-use pfman_cli::report::{ColorChoice, MessageFormat, Reporter};
+use pfman_cli::report::{ColorChoice, MaxDiagnostics, MessageFormat, Reporter};
 use pfman_diag::{Diagnostic, FileId, Files};
 
 #[derive(clap::Args)]
@@ -44,10 +44,13 @@ pub struct CheckArgs {
     /// cols, rows, mem_bits, backing_bits, alu_width, clock_hz).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub overrides: Vec<String>,
+    #[command(flatten)]
+    pub limit: MaxDiagnostics,
 }
 
 pub fn main(args: CheckArgs) -> ExitCode {
-    let mut reporter = Reporter::new(args.message_format, args.color);
+    let mut reporter =
+        Reporter::new(args.message_format, args.color).with_max(args.limit.max_diagnostics);
     // a machine that does not exist is a usage error, before anything is read
     if let Err(d) = pfman_cli::machine(&args.preset, &args.overrides) {
         reporter.emit(&Files::new(), &d);

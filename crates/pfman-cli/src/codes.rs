@@ -25,6 +25,8 @@ pub const WRONG_KIND: &str = "E0906";
 /// `pfman emit --shader NAME`: the file defines no function of that name.
 /// Exit status 2.
 pub const NO_SUCH_FUNCTION: &str = "E0907";
+/// A source file larger than [`crate::files::MAX_SOURCE_BYTES`]. Exit status 2.
+pub const TOO_LARGE: &str = "E0908";
 
 /// `pfman run`: the stream file cannot be read. Exit status 2.
 pub const READ: &str = "E0820";
@@ -49,6 +51,7 @@ pub const DIAGNOSTIC_CODES: &[&str] = &[
     EMPTY_FOLDER,
     WRONG_KIND,
     NO_SUCH_FUNCTION,
+    TOO_LARGE,
 ];
 
 /// Whether an error with `code` means the command could not run (exit status 2)

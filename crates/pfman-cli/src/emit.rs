@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use pfman_cli::report::{fail, to_stdout};
+use pfman_cli::report::{MaxDiagnostics, fail, to_stdout};
 use pfman_codegen::{ContextLayout, UniformArgs, compile_shader, find_function};
 use pfman_diag::{Diagnostic, Files};
 use pfman_hir::{Database, Program, SourceFile};
@@ -27,17 +27,19 @@ pub struct EmitArgs {
     /// Also print the host program.
     #[arg(long)]
     pub ir: bool,
+    #[command(flatten)]
+    pub limit: MaxDiagnostics,
 }
 
 pub fn main(args: EmitArgs) -> ExitCode {
     let mut files = Files::new();
     let preset = match pfman_cli::machine(&args.preset, &args.overrides) {
         Ok(p) => p,
-        Err(d) => return fail(&files, &[*d]),
+        Err(d) => return fail(&files, &[*d], args.limit),
     };
     let id = match pfman_cli::files::read_source(&mut files, &args.file) {
         Ok(id) => id,
-        Err(d) => return fail(&files, &[*d]),
+        Err(d) => return fail(&files, &[*d], args.limit),
     };
     let name = files.name(id).unwrap_or_default().to_string();
     let text = files.text(id).unwrap_or_default().to_string();
@@ -46,13 +48,17 @@ pub fn main(args: EmitArgs) -> ExitCode {
     let program = Program::new(&db, vec![file]);
     let ids = |f: SourceFile| (f == file).then_some(id);
     let Some(index) = find_function(&db, file, &args.shader) else {
-        return fail(&files, &[no_such_function(&db, file, &name, &args.shader)]);
+        return fail(
+            &files,
+            &[no_such_function(&db, file, &name, &args.shader)],
+            args.limit,
+        );
     };
     let unit = match compile_shader(&db, program, file, index) {
         Ok(u) => u,
         Err(ds) => {
             let ds: Vec<Diagnostic> = ds.iter().map(|d| d.to_diagnostic(&db, &ids)).collect();
-            return fail(&files, &ds);
+            return fail(&files, &ds, args.limit);
         }
     };
     match unit.emit(&UniformArgs::new(), &ContextLayout::standard(), &preset) {
@@ -77,7 +83,7 @@ pub fn main(args: EmitArgs) -> ExitCode {
             to_stdout(&out);
             ExitCode::SUCCESS
         }
-        Err(d) => fail(&files, &[d.to_diagnostic(&db, &ids)]),
+        Err(d) => fail(&files, &[d.to_diagnostic(&db, &ids)], args.limit),
     }
 }
 

@@ -197,6 +197,21 @@ fn wrong_kind(path: &Path, kind: Kind) -> Diagnostic {
     ))
 }
 
+/// The largest source file `pfman` reads (16 MiB): larger ones are E0908, found
+/// before more than this is read.
+pub const MAX_SOURCE_BYTES: u64 = 16 << 20;
+
+/// Up to `limit + 1` bytes of the file at `path` (one more than the limit, so a
+/// caller can tell a file that is too large), whatever its metadata says.
+fn read_at_most(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    fs::File::open(path)?
+        .take(limit + 1)
+        .read_to_end(&mut bytes)?;
+    Ok(bytes)
+}
+
 /// Reads `path` as UTF-8 text into `files`.
 ///
 /// A file that does not exist is E0902, one that cannot be read E0903. A file that is
@@ -204,8 +219,20 @@ fn wrong_kind(path: &Path, kind: Kind) -> Diagnostic {
 /// U+FFFD) so the diagnostic can point at the first invalid byte, whose offset in
 /// the diagnostic is its offset in the file on disk.
 pub fn read_source(files: &mut Files, path: &Path) -> Result<FileId, Box<Diagnostic>> {
-    let bytes = fs::read(path).map_err(|e| Box::new(io_error(path, &e)))?;
+    let bytes = read_at_most(path, MAX_SOURCE_BYTES).map_err(|e| Box::new(io_error(path, &e)))?;
     let name = display_name(path);
+    if bytes.len() as u64 > MAX_SOURCE_BYTES {
+        return Err(Box::new(
+            Diagnostic::error(
+                codes::TOO_LARGE,
+                format!(
+                    "`{name}` is larger than {} MiB, the largest source file pfman reads",
+                    MAX_SOURCE_BYTES >> 20
+                ),
+            )
+            .with_help("split the shaders into several files"),
+        ));
+    }
     match String::from_utf8(bytes) {
         Ok(text) => Ok(files.add(name, text)),
         Err(e) => {

@@ -2,12 +2,18 @@
 //!
 //! Human output (codespan-reporting's rendering) goes to stderr, like a compiler's;
 //! `--message-format json` prints one JSON object per line per diagnostic on stdout,
-//! and nothing else there. Write errors (a closed pipe) are ignored rather than
-//! turned into a panic.
+//! and nothing else there. Human output shows at most `--max-diagnostics`
+//! diagnostics per file (100 unless told; 0 shows all) and then says how many it
+//! left out; JSON output is complete.
+//!
+//! This module is the only writer to stdout and stderr of every subcommand
+//! ([`Reporter`], [`fail`], [`to_stdout`], [`to_stderr`]): a write that fails (a
+//! reader that went away, `pfman run x.pfs | head`) is ignored here, in one place,
+//! and never becomes a panic as `print!` would.
 
 use std::io::{self, IsTerminal, Write};
 
-use pfman_diag::{Diagnostic, Files, Severity};
+use pfman_diag::{Diagnostic, FileId, Files, Severity};
 
 use crate::codes;
 
@@ -72,15 +78,37 @@ pub fn exit_status_of(diags: &[Diagnostic]) -> u8 {
     status
 }
 
-/// Prints `diags` for people on stderr (without colors) and returns the exit
-/// status they call for ([`exit_status_of`]): how `pfman run`, `emit` and
-/// `simulate` end when they cannot finish.
-pub fn fail(files: &Files, diags: &[Diagnostic]) -> std::process::ExitCode {
-    let mut err = io::stderr().lock();
-    for d in diags {
-        let _ = err.write_all(pfman_diag::render_human(files, d, false).as_bytes());
+/// How many diagnostics per file human output prints unless `--max-diagnostics`
+/// says otherwise.
+pub const DEFAULT_MAX_DIAGNOSTICS: usize = 100;
+
+/// `--max-diagnostics N`, on every subcommand that prints diagnostics.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::Args)]
+pub struct MaxDiagnostics {
+    /// Print at most N diagnostics per file for people, then how many more there
+    /// are (0: print them all). JSON output always has every diagnostic.
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_MAX_DIAGNOSTICS)]
+    pub max_diagnostics: usize,
+}
+
+impl Default for MaxDiagnostics {
+    fn default() -> Self {
+        MaxDiagnostics {
+            max_diagnostics: DEFAULT_MAX_DIAGNOSTICS,
+        }
     }
-    let _ = err.flush();
+}
+
+/// Prints `diags` for people on stderr (without colors, at most `max` per file)
+/// and returns the exit status they call for ([`exit_status_of`]): how `pfman
+/// run`, `emit` and `simulate` end when they cannot finish.
+pub fn fail(files: &Files, diags: &[Diagnostic], max: MaxDiagnostics) -> std::process::ExitCode {
+    let mut reporter =
+        Reporter::new(MessageFormat::Human, ColorChoice::Never).with_max(max.max_diagnostics);
+    for d in diags {
+        reporter.emit(files, d);
+    }
+    reporter.finish();
     std::process::ExitCode::from(exit_status_of(diags))
 }
 
@@ -104,6 +132,15 @@ pub struct Reporter {
     errors: usize,
     warnings: usize,
     failed: bool,
+    /// Human output: at most this many diagnostics per file (0: no limit).
+    max: usize,
+    /// The file of the diagnostics being printed (`Some(None)`: those about no
+    /// file), how many of them were shown and how many left out.
+    group: Option<Option<FileId>>,
+    shown: usize,
+    hidden: usize,
+    /// The name of that file, for the count of those left out.
+    group_name: String,
     /// Where JSON lines go (stdout).
     out: Box<dyn Write>,
     /// Where human output and the summary go (stderr).
@@ -135,9 +172,21 @@ impl Reporter {
             errors: 0,
             warnings: 0,
             failed: false,
+            max: 0,
+            group: None,
+            shown: 0,
+            hidden: 0,
+            group_name: String::new(),
             out,
             err,
         }
+    }
+
+    /// The same reporter, printing at most `max` diagnostics per file for people
+    /// (0: all of them).
+    pub fn with_max(mut self, max: usize) -> Reporter {
+        self.max = max;
+        self
     }
 
     /// One diagnostic exactly as [`Reporter::emit`] prints it.
@@ -158,12 +207,48 @@ impl Reporter {
         if d.is_error() && codes::could_not_run(&d.code) {
             self.failed = true;
         }
+        if self.format == MessageFormat::Human && self.max > 0 {
+            let file = d.primary.as_ref().map(|s| s.file);
+            if self.group != Some(file) {
+                self.finish();
+                self.group = Some(file);
+                self.group_name = match file {
+                    Some(f) => format!("`{}`", files.name(f).unwrap_or("?")),
+                    None => "no file".to_string(),
+                };
+                self.shown = 0;
+            }
+            if self.shown >= self.max {
+                self.hidden += 1;
+                return;
+            }
+            self.shown += 1;
+        }
         let text = self.render(files, d);
         let sink = match self.format {
             MessageFormat::Human => &mut self.err,
             MessageFormat::Json => &mut self.out,
         };
         let _ = sink.write_all(text.as_bytes()).and_then(|()| sink.flush());
+    }
+
+    /// Says how many diagnostics of the last file human output left out, if any
+    /// (called by [`Reporter::print_summary`]).
+    pub fn finish(&mut self) {
+        if self.hidden == 0 {
+            return;
+        }
+        let line = format!(
+            "note: {} about {} not shown (the first {} are above); --max-diagnostics N shows N per file, 0 shows all\n\n",
+            plural(self.hidden, "more diagnostic"),
+            self.group_name,
+            self.max
+        );
+        self.hidden = 0;
+        let _ = self
+            .err
+            .write_all(line.as_bytes())
+            .and_then(|()| self.err.flush());
     }
 
     pub fn errors(&self) -> usize {
@@ -197,6 +282,7 @@ impl Reporter {
 
     /// Prints [`Reporter::summary`] to stderr (human output only).
     pub fn print_summary(&mut self, checked: usize) {
+        self.finish();
         if let Some(line) = self.summary(checked) {
             let _ = writeln!(self.err, "{line}").and_then(|()| self.err.flush());
         }

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use pfman_cli::codes::{OUTPUT as E_OUTPUT, READ as E_READ};
-use pfman_cli::report::{fail, to_stderr, to_stdout};
+use pfman_cli::report::{MaxDiagnostics, fail, to_stderr, to_stdout};
 use pfman_diag::{Diagnostic, Files};
 use pfman_sim::asm::{assemble, stream_error_diagnostic};
 use pfman_sim::{ColorImage, RunOptions, run_fresh};
@@ -33,6 +33,8 @@ pub struct RunArgs {
     /// Write the region's color channel to this PNG file.
     #[arg(short = 'o', long = "output", value_name = "FILE.png")]
     pub output: Option<PathBuf>,
+    #[command(flatten)]
+    pub limit: MaxDiagnostics,
 }
 
 #[allow(clippy::result_large_err)] // one diagnostic per run, on the error path only
@@ -43,7 +45,7 @@ fn pair(s: &str, what: &str) -> Result<(i64, i64), Diagnostic> {
 pub fn main(args: RunArgs) -> ExitCode {
     match run(&args) {
         Ok(()) => ExitCode::SUCCESS,
-        Err((files, diags)) => fail(&files.unwrap_or_else(Files::new), &diags),
+        Err((files, diags)) => fail(&files.unwrap_or_else(Files::new), &diags, args.limit),
     }
 }
 
@@ -148,6 +150,7 @@ mod tests {
             region: "0,0".into(),
             debug_pixel: Some("64,32".into()),
             output: out,
+            limit: MaxDiagnostics::default(),
         }
     }
 

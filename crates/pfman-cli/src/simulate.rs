@@ -5,14 +5,16 @@
 //! standard shaders) to `pfman.png`. On a terminal, a progress bar on stderr
 //! counts the regions done.
 
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 
 use pfman_cli::codes::{ARG as E_ARG, OUTPUT as E_OUTPUT};
-use pfman_cli::report::{fail, to_stderr};
-use pfman_diag::{Diagnostic, Files, render_human};
+use pfman_cli::report::{
+    ColorChoice, MaxDiagnostics, MessageFormat, Reporter, fail, to_stderr, to_stdout,
+};
+use pfman_diag::{Diagnostic, Files};
 use pfman_hir::sources::ShaderSources;
 use pfman_render::{RenderOptions, RenderOutput, Stats};
 
@@ -55,13 +57,15 @@ pub struct SimulateArgs {
     /// No progress bar, even on a terminal.
     #[arg(long)]
     pub no_progress: bool,
+    #[command(flatten)]
+    pub limit: MaxDiagnostics,
 }
 
 pub fn main(args: SimulateArgs) -> ExitCode {
     let mut files = Files::new();
     match run(&args, &mut files) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(diags) => fail(&files, &diags),
+        Err(diags) => fail(&files, &diags, args.limit),
     }
 }
 
@@ -86,11 +90,13 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
     };
     // a user file that shadows a standard shader binds: say so (errors, two user
     // files for one name, come from the render)
+    let mut notes = warnings(args);
     for note in pfman_render::shader_conflicts(&scene, &shaders, files) {
         if !note.is_error() {
-            to_stderr(&render_human(files, &note, false));
+            notes.emit(files, &note);
         }
     }
+    notes.finish();
     if args.bit_depth != 8 && args.bit_depth != 16 {
         return Err(vec![
             Diagnostic::error(
@@ -125,14 +131,11 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
         options.progress = Some(Arc::new(|done, total| {
             let width = 30;
             let filled = done * width / total.max(1);
-            let mut err = std::io::stderr().lock();
-            let _ = write!(
-                err,
+            to_stderr(&format!(
                 "\rrendering [{}{}] {done}/{total} regions",
                 "#".repeat(filled),
                 ".".repeat(width - filled)
-            );
-            let _ = err.flush();
+            ));
         }));
     }
     // a folder that does not exist is known before the render, not after it
@@ -158,12 +161,11 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
         to_stderr(&format!("\r{:60}\r", ""));
     }
     let frame = frame?;
-    {
-        let mut err = std::io::stderr().lock();
-        for d in &frame.warnings {
-            let _ = write!(err, "{}", render_human(files, d, false));
-        }
+    let mut reporter = warnings(args);
+    for d in &frame.warnings {
+        reporter.emit(files, d);
     }
+    reporter.finish();
     write_png(&out, &frame, args.bit_depth).map_err(|m| {
         vec![
             Diagnostic::error(E_OUTPUT, format!("cannot write {}: {m}", out.display())).with_help(
@@ -174,7 +176,6 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
     let format = args
         .stats_format
         .or(args.stats.then_some(StatsFormat::Human));
-    let mut stdout = std::io::stdout().lock();
     if let Some((x, y)) = options.debug_pixel {
         let mut t = format!("printf at pixel {x},{y}:");
         if frame.debug_trace.is_empty() {
@@ -187,7 +188,7 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
                 t.push('\n');
             }
         }
-        let _ = stdout.write_all(t.as_bytes());
+        to_stdout(&t);
     }
     let text = match format {
         Some(StatsFormat::Json) => stats_json(&frame),
@@ -207,9 +208,14 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
             frame.height
         ),
     };
-    // a closed pipe is not an error worth reporting
-    let _ = stdout.write_all(text.as_bytes());
+    to_stdout(&text);
     Ok(())
+}
+
+/// Where the warnings of a render that finished go: stderr, for people, at most
+/// `--max-diagnostics` per file.
+fn warnings(args: &SimulateArgs) -> Reporter {
+    Reporter::new(MessageFormat::Human, ColorChoice::Never).with_max(args.limit.max_diagnostics)
 }
 
 fn write_png(path: &Path, frame: &RenderOutput, bits: u8) -> Result<(), String> {

@@ -97,6 +97,37 @@ fn every_subcommand_ends_quietly_on_a_closed_pipe() {
         (&["check", "--help"], Closed::Stdout, 0),
         (&["--version"], Closed::Stdout, 0),
         (&["check", "--frobnicate"], Closed::Stderr, 2),
+        (
+            &["check", "--max-diagnostics", "0", "broken.pf"],
+            Closed::Stderr,
+            1,
+        ),
+        (
+            &["run", "sphere.pfs", "--debug-pixel", "64,32"],
+            Closed::Stdout,
+            0,
+        ),
+        (
+            &["run", "sphere.pfs", "-o", "sphere.png"],
+            Closed::Stdout,
+            0,
+        ),
+        (
+            &["emit", "matte.pf", "--shader", "matte"],
+            Closed::Stdout,
+            0,
+        ),
+        (&["emit", "broken.pf", "--shader", "f0"], Closed::Stderr, 1),
+        (
+            &["simulate", "small.rib", "--debug-pixel", "8,8"],
+            Closed::Stdout,
+            0,
+        ),
+        (&["run", "--help"], Closed::Stdout, 0),
+        (&["emit", "--help"], Closed::Stdout, 0),
+        (&["simulate", "--help"], Closed::Stdout, 0),
+        (&["--help"], Closed::Stdout, 0),
+        (&[], Closed::Stderr, 2),
     ];
     let mut wrong = Vec::new();
     for (args, closed, status) in cases {

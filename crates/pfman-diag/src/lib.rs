@@ -6,8 +6,8 @@
 //! - [`Diagnostic`]: a stable code, a [`Severity`], a message, an optional primary
 //!   [`Span`] with its own label, secondary [`Label`]s, notes and a help line.
 //! - [`Files`]: the source texts diagnostics point into, with byte offset →
-//!   line/column conversion ([`Files::position`], over the `line-index` crate's
-//!   table, the one the language server uses).
+//!   line/column conversion ([`Files::position`], over its own table of line
+//!   starts and multi-byte characters: two binary searches per position).
 //! - [`render_human`]: codespan-reporting's terminal rendering, with or without
 //!   ANSI colors; [`to_json`]: one JSON object per diagnostic, the shape that
 //!   `pfman check --message-format json` prints.
@@ -25,7 +25,6 @@ use std::ops::Range;
 
 use codespan_reporting::diagnostic as cs;
 use codespan_reporting::term;
-use line_index::{LineIndex, TextSize};
 use serde_json::{Value, json};
 
 /// How bad a diagnostic is.
@@ -165,41 +164,51 @@ pub struct Position {
 struct File {
     name: String,
     text: String,
-    /// Where the lines start (a line ends after its `\n`). It covers the text up
-    /// to [`indexed_len`]; offsets past that are clamped to it.
-    index: LineIndex,
+    /// Where the lines after the first start (just after each `\n`). It covers
+    /// the text up to [`indexed_len`]; offsets past that are clamped to it.
+    newlines: Vec<u32>,
+    /// The length of the indexed text.
+    indexed: u32,
     /// Every character of more than one byte in the indexed text: its byte offset
     /// and the extra bytes (length - 1) of it and every such character before it.
-    /// A column is then two binary searches, however many such characters a line
-    /// holds (the index's own conversion walks them, which made 20,000
-    /// diagnostics on one line of `é`s quadratic).
+    /// A column is then a binary search, however many such characters a line
+    /// holds (the `line-index` crate walks a line's multi-byte characters for each
+    /// position, which made 20,000 diagnostics on one line of `é`s quadratic).
     wide: Vec<(u32, u32)>,
 }
 
-/// How much of `text` the line index covers: all of it, except the tail of a
-/// text of 4 GiB or more (the index counts in `u32` and would panic on more;
-/// positions in such a tail are clamped to the end of the indexed part).
+/// How much of `text` the line table covers: all of it, except the tail of a
+/// text of 4 GiB or more (the table counts in `u32`; positions in such a tail
+/// are clamped to the end of the indexed part).
 fn indexed_len(text: &str) -> usize {
     Files::clamp(text, text.len().min(u32::MAX as usize - 1))
 }
 
 impl File {
     /// `offset` clamped into the indexed text and to a character boundary.
-    fn clamp(&self, offset: usize) -> TextSize {
-        let o = Files::clamp(&self.text, offset.min(usize::from(self.index.len())));
-        // In range: the index covers fewer than u32::MAX bytes.
-        TextSize::new(u32::try_from(o).unwrap_or(u32::MAX))
+    fn clamp(&self, offset: usize) -> u32 {
+        let o = Files::clamp(&self.text, offset.min(self.indexed as usize));
+        // In range: the table covers fewer than u32::MAX bytes.
+        u32::try_from(o).unwrap_or(u32::MAX)
     }
 
     /// The 0-based line holding a byte offset (clamped into the file).
     fn line_of(&self, offset: usize) -> usize {
         let o = self.clamp(offset);
-        self.index.try_line_col(o).map_or(0, |lc| lc.line as usize)
+        self.newlines.partition_point(|&s| s <= o)
     }
 
     /// The index of the last line.
     fn last_line(&self) -> usize {
-        self.line_of(self.text.len())
+        self.newlines.len()
+    }
+
+    /// Where 0-based line `line` starts, if the text has it.
+    fn line_start(&self, line: usize) -> Option<u32> {
+        match line.checked_sub(1) {
+            None => Some(0),
+            Some(i) => self.newlines.get(i).copied(),
+        }
     }
 
     /// The extra bytes of the multi-byte characters that start before `offset`.
@@ -211,15 +220,12 @@ impl File {
     }
 
     /// The 0-based line and column (in characters) of an offset already clamped
-    /// into the index.
-    fn line_col(&self, at: TextSize) -> (usize, usize) {
-        let Some(lc) = self.index.try_line_col(at) else {
-            return (0, 0);
-        };
-        let at = u32::from(at);
-        let start = at - lc.col;
-        let chars = lc.col - (self.extra_before(at) - self.extra_before(start));
-        (lc.line as usize, chars as usize)
+    /// into the table.
+    fn line_col(&self, at: u32) -> (usize, usize) {
+        let line = self.newlines.partition_point(|&s| s <= at);
+        let start = self.line_start(line).unwrap_or(0);
+        let chars = (at - start) - (self.extra_before(at) - self.extra_before(start));
+        (line, chars as usize)
     }
 }
 
@@ -250,13 +256,19 @@ impl Files {
     pub fn add(&mut self, name: impl Into<String>, text: impl Into<String>) -> FileId {
         let text: String = text.into();
         let indexed = &text[..indexed_len(&text)];
-        let index = LineIndex::new(indexed);
+        // offsets fit: the indexed text is shorter than u32::MAX bytes
+        let newlines = indexed
+            .match_indices('\n')
+            .map(|(i, _)| i as u32 + 1)
+            .collect();
         let wide = wide_chars(indexed);
+        let indexed = indexed.len() as u32;
         let id = FileId(self.files.len() as u32);
         self.files.push(File {
             name: name.into(),
             text,
-            index,
+            newlines,
+            indexed,
             wide,
         });
         id
@@ -293,12 +305,12 @@ impl Files {
             };
         };
         let at = f.clamp(offset);
-        // `at` is on a character boundary inside the index
+        // `at` is on a character boundary inside the table
         let (line, column) = f.line_col(at);
         Position {
             line: line + 1,
             column: column + 1,
-            offset: usize::from(at),
+            offset: at as usize,
         }
     }
 
@@ -348,19 +360,17 @@ impl<'a> codespan_reporting::files::Files<'a> for Files {
             .get(id)
             .ok_or(codespan_reporting::files::Error::FileMissing)?;
         // The range of a line includes its `\n`; the last line runs to the end.
-        let range = u32::try_from(line_index)
-            .ok()
-            .and_then(|line| f.index.line(line))
-            .ok_or(codespan_reporting::files::Error::LineTooLarge {
-                given: line_index,
-                max: f.last_line(),
-            })?;
-        let end = if line_index == f.last_line() {
-            f.text.len()
-        } else {
-            usize::from(range.end())
+        let start =
+            f.line_start(line_index)
+                .ok_or(codespan_reporting::files::Error::LineTooLarge {
+                    given: line_index,
+                    max: f.last_line(),
+                })?;
+        let end = match f.newlines.get(line_index) {
+            Some(&e) => e as usize,
+            None => f.text.len(),
         };
-        Ok(usize::from(range.start())..end)
+        Ok(start as usize..end)
     }
 
     fn location(

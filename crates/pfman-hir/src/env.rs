@@ -20,6 +20,26 @@ pub enum TyError {
     FormatNotConst(String),
     BadDim(String),
     SignOnFloat,
+    /// An array type with more than [`MAX_ARRAY_ELEMENTS`] elements (how many it
+    /// would have, saturated).
+    TooLarge(u128),
+}
+
+/// The most elements an array type may have, whatever its dimensions (a uniform
+/// array lives on the host, which folds it element by element; a varying one
+/// must also fit the machine's pixel memory, E0601). Larger sizes are E0115,
+/// found when the type is resolved, so nothing allocates for them.
+pub const MAX_ARRAY_ELEMENTS: u64 = 65_536;
+
+/// E0115 if `dims` make an array of more than [`MAX_ARRAY_ELEMENTS`] elements.
+pub fn check_array_size(dims: &[u32]) -> Result<(), TyError> {
+    let n = dims
+        .iter()
+        .fold(1u128, |n, &d| n.saturating_mul(u128::from(d)));
+    if n > u128::from(MAX_ARRAY_ELEMENTS) {
+        return Err(TyError::TooLarge(n));
+    }
+    Ok(())
 }
 
 impl TyError {
@@ -31,6 +51,7 @@ impl TyError {
             TyError::FormatNotConst(_) => "E0111",
             TyError::BadDim(_) => "E0113",
             TyError::SignOnFloat => "E0114",
+            TyError::TooLarge(_) => "E0115",
         }
     }
     pub fn message(&self) -> String {
@@ -45,6 +66,9 @@ impl TyError {
             }
             TyError::BadDim(why) => format!("invalid array dimension: {why}"),
             TyError::SignOnFloat => "`signed` and `unsigned` apply only to fixed types".into(),
+            TyError::TooLarge(n) => format!(
+                "this array would have {n} elements; an array has at most {MAX_ARRAY_ELEMENTS}"
+            ),
         }
     }
     pub fn help(&self) -> &'static str {
@@ -61,6 +85,9 @@ impl TyError {
             TyError::FormatNotConst(_) => "write integer literals or top-level uniform constants",
             TyError::BadDim(_) => "array sizes are positive constant integers",
             TyError::SignOnFloat => "remove the qualifier, or make the type fixed<size, exponent>",
+            TyError::TooLarge(_) => {
+                "make the array smaller, or split the data into several arrays (a varying array must also fit the pixel memory)"
+            }
         }
     }
 }
@@ -123,6 +150,7 @@ pub fn lower_type(
     let mut dims = eval_dims(name_dims, consts)?;
     dims.extend(eval_dims(&tr.dims, consts)?);
     dims.extend(base_ty.dims.iter().copied());
+    check_array_size(&dims)?;
     Ok(Ty::array(base_ty.base, dims))
 }
 

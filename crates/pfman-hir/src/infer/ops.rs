@@ -101,6 +101,11 @@ impl BodyInference<'_> {
                     return Ty::array(arith_base(ArithOp::Mul, lt.base, rt.base), dims);
                 }
                 match contraction_dims(&lt.dims, &rt.dims) {
+                    Some((dims, _)) if let Err(err) = crate::env::check_array_size(&dims) => {
+                        // a[n][1] * b[1][m] has n * m elements
+                        self.type_error(Anchor::Expr(e), &err);
+                        Ty::ERROR
+                    }
                     Some((dims, n)) => {
                         let base = match arith_base(ArithOp::Mul, lt.base, rt.base) {
                             Base::Fixed(f) => Base::Fixed(f.sum_of(u64::from(n))),
