@@ -142,7 +142,7 @@ fn long_lines_are_clipped_and_diagnostics_capped_per_file() {
     );
     // the 100th is at column 199 of line 2: its line is shown from a little before
     assert!(err.contains("long.pf:2:199"), "{}", tail(err));
-    let shown = err.lines().filter(|l| l.starts_with("2 │")).last().unwrap();
+    let shown = err.lines().rfind(|l| l.starts_with("2 │")).unwrap();
     assert!(
         shown.starts_with("2 │ …") && shown.ends_with('…'),
         "{shown}"
