@@ -93,6 +93,22 @@ fn huge_arrays_are_a_coded_error_before_anything_allocates() {
         assert_eq!(run.status, Some(1), "{}", tail(&run.stderr));
         assert!(run.stderr.contains("error[E0115]"), "{}", run.stderr);
     }
+    // a varying array within that bound but past the pixel memory: E0601 at its
+    // declaration, found before a field of it is allocated
+    fs::write(
+        d.join("varying.pf"),
+        "surface s(float px_rc_ci[3], float px_rc_s) {\n    float a[60000];\n    a[1] = px_rc_s;\n    px_rc_ci = {a[1], 0, 0};\n}\n",
+    )
+    .unwrap();
+    let run = limited(&d, &["check", "--message-format", "json", "varying.pf"]);
+    let ds = json(&run.stdout);
+    assert_eq!(codes(&ds), ["E0601"], "{ds:#?}");
+    assert_eq!(ds[0]["start"]["line"], 2);
+    assert_eq!(ds[0]["start"]["column"], 11);
+    assert!(
+        ds[0]["message"].as_str().unwrap().contains("1920000 bits"),
+        "{ds:#?}"
+    );
     // the largest array that is allowed checks, within the same bound
     fs::write(
         d.join("ok.pf"),
@@ -150,7 +166,7 @@ fn long_lines_are_clipped_and_diagnostics_capped_per_file() {
     // --max-diagnostics N shows N; 0 shows all, each line still clipped
     let run = limited(&d, &["check", "--max-diagnostics", "7", "long.pf"]);
     assert_eq!(run.stderr.matches("error[E0016]").count(), 7);
-    let n = 1_000;
+    let n = 5_000;
     fs::write(d.join("long.pf"), bad_line('@', n)).unwrap();
     let run = limited(&d, &["check", "--max-diagnostics", "0", "long.pf"]);
     assert_eq!(run.stderr.matches("error[E0016]").count(), n);

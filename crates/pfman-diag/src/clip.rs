@@ -3,11 +3,12 @@
 //! codespan-reporting prints every source line a label touches in full; a
 //! diagnostic on a 128 KB line would print 128 KB. [`Clipped`] is the view of a
 //! [`Files`] store that [`crate::render_human`] hands codespan when a line it
-//! would show is longer than [`MAX_SHOWN_LINE`] characters: each such line is
-//! replaced by a window of it around the labels on it, with `…` where text was
-//! left out, and the labels are moved into that window. Line numbers and the
-//! `file:line:column` header stay those of the real text. Only the text shown is
-//! new; the diagnostic itself is unchanged (the JSON form keeps every offset).
+//! would show is longer than [`MAX_SHOWN_LINE`] characters: its source holds only
+//! the lines codespan may show, each such line replaced by a window of it around
+//! the labels on it, with `…` where text was left out, and the labels moved into
+//! it. Line numbers and the `file:line:column` header stay those of the real
+//! text. Only the text shown is new; the diagnostic itself is unchanged (the JSON
+//! form keeps every offset). Building it costs what it shows, not the file.
 
 use std::ops::Range;
 
@@ -24,8 +25,8 @@ const CONTEXT_BEFORE: usize = 40;
 /// The mark for text left out.
 const ELLIPSIS: &str = "…";
 
-/// One clipped line: its real line index, where its text sits in the view's
-/// source, and the real bytes it shows.
+/// One line of a view: its real line index, where its text sits in the view's
+/// source, and the real bytes it shows (all of them unless it is clipped).
 struct Segment {
     line: usize,
     /// The segment in [`View::source`] (with its marks and `\n`).
@@ -43,15 +44,20 @@ impl Segment {
     }
 }
 
-/// A file with some of its lines clipped: the real text, then the clipped lines
-/// appended, so that every real offset keeps its meaning.
+/// The lines of one file that codespan may show, each whole or clipped, one
+/// after the other. Its size is bounded by the number of labels, not by the
+/// file: a line codespan asks about but never shows (the middle of a long
+/// multi-line label) gets an empty placeholder.
 struct View {
     file: FileId,
+    /// A `\n` placeholder, then the segments.
     source: String,
-    real_len: usize,
     /// Sorted by line (and so by position in `source`).
     segments: Vec<Segment>,
 }
+
+/// The placeholder line of every [`View`].
+const PLACEHOLDER: Range<usize> = 0..1;
 
 impl View {
     fn segment_of_line(&self, line: usize) -> Option<&Segment> {
@@ -62,9 +68,6 @@ impl View {
     }
 
     fn segment_at(&self, offset: usize) -> Option<&Segment> {
-        if offset < self.real_len {
-            return None;
-        }
         let i = self
             .segments
             .partition_point(|s| s.range.start <= offset)
@@ -86,24 +89,43 @@ impl<'a> Clipped<'a> {
     /// The view for `labels`, or `None` when no line codespan would show is longer
     /// than [`MAX_SHOWN_LINE`] (then the store is shown as it is).
     pub(crate) fn new(files: &'a Files, labels: &[LabelSpan]) -> Option<Clipped<'a>> {
-        // the lines shown, with the parts of labels on each: codespan shows a
-        // label's first and last line and, for one over several lines, a few
-        // lines after its start and before its end
+        // The lines codespan may show, with the parts of labels on each: a
+        // label's first and last line; for one over several lines, the four
+        // after its start and the two before its end; and after each of those
+        // the next line (codespan shows a one-line gap between shown lines).
         let mut shown: Vec<(FileId, usize, Option<Range<usize>>)> = Vec::new();
         for (file, r) in labels {
             let Some(f) = files.get(*file) else { continue };
             let (ls, le) = (f.line_of(r.start), f.line_of(r.end));
             if ls == le {
                 shown.push((*file, ls, Some(r.clone())));
-                continue;
-            }
-            shown.push((*file, ls, Some(r.start..r.start)));
-            shown.push((*file, le, Some(r.end..r.end)));
-            for l in (ls + 1..le).take(4).chain((ls + 1..le).rev().take(2)) {
-                shown.push((*file, l, None));
+            } else {
+                shown.push((*file, ls, Some(r.start..r.start)));
+                shown.push((*file, le, Some(r.end..r.end)));
+                for l in (ls + 1..le).take(4).chain((ls + 1..le).rev().take(2)) {
+                    shown.push((*file, l, None));
+                }
             }
         }
+        let next: Vec<(FileId, usize, Option<Range<usize>>)> = shown
+            .iter()
+            .filter(|(f, l, _)| files.get(*f).is_some_and(|x| *l < x.last_line()))
+            .map(|(f, l, _)| (*f, l + 1, None))
+            .collect();
+        shown.extend(next);
         shown.sort_by_key(|(f, l, _)| (*f, *l));
+        // is any of them too long?
+        let long = |f: FileId, l: usize| {
+            content_of_line(files, f, l).is_some_and(|(cs, ce)| {
+                ce - cs > MAX_SHOWN_LINE
+                    && files
+                        .text(f)
+                        .is_some_and(|t| t[cs..ce].chars().nth(MAX_SHOWN_LINE).is_some())
+            })
+        };
+        if !shown.iter().any(|(f, l, _)| long(*f, *l)) {
+            return None;
+        }
         let mut views: Vec<View> = Vec::new();
         let mut i = 0;
         while i < shown.len() {
@@ -117,29 +139,20 @@ impl<'a> Clipped<'a> {
             let Some((cs, ce)) = content_of_line(files, file, line) else {
                 continue;
             };
-            let text = &f.text[cs..ce];
-            if text.len() <= MAX_SHOWN_LINE || text.chars().nth(MAX_SHOWN_LINE).is_none() {
-                continue;
-            }
-            let first = parts
-                .iter()
-                .map(|p| p.start)
-                .min()
-                .unwrap_or(cs)
-                .clamp(cs, ce);
-            let (lo, hi) = window(&f.text, cs, ce, first);
-            let view = match views.iter_mut().position(|v| v.file == file) {
-                Some(k) => &mut views[k],
-                None => {
-                    views.push(View {
-                        file,
-                        source: f.text.clone(),
-                        real_len: f.text.len(),
-                        segments: Vec::new(),
-                    });
-                    views.last_mut()?
-                }
+            let (lo, hi) = if long(file, line) {
+                let first = parts.iter().map(|p| p.start).min().unwrap_or(cs);
+                window(&f.text, cs, ce, first.clamp(cs, ce))
+            } else {
+                (cs, ce)
             };
+            if views.last().is_none_or(|v| v.file != file) {
+                views.push(View {
+                    file,
+                    source: "\n".to_string(),
+                    segments: Vec::new(),
+                });
+            }
+            let view = views.last_mut()?;
             let start = view.source.len();
             if lo > cs {
                 view.source.push_str(ELLIPSIS);
@@ -158,7 +171,7 @@ impl<'a> Clipped<'a> {
                 hi,
             });
         }
-        (!views.is_empty()).then_some(Clipped { files, views })
+        Some(Clipped { files, views })
     }
 
     fn view(&self, file: FileId) -> Option<&View> {
@@ -172,7 +185,7 @@ impl<'a> Clipped<'a> {
         };
         let map = |o: usize| match v.segment_of_line(f.line_of(o)) {
             Some(s) => s.map(o),
-            None => o,
+            None => PLACEHOLDER.start,
         };
         let (s, e) = (map(r.start), map(r.end));
         s..e.max(s)
@@ -232,23 +245,32 @@ impl<'a> codespan_reporting::files::Files<'a> for Clipped<'_> {
     }
 
     fn line_index(&'a self, id: FileId, byte_index: usize) -> Result<usize, Error> {
-        match self.view(id).and_then(|v| v.segment_at(byte_index)) {
-            Some(s) => Ok(s.line),
+        match self.view(id) {
+            Some(v) => Ok(v.segment_at(byte_index).map_or(0, |s| s.line)),
             None => self.files.line_index(id, byte_index),
         }
     }
 
     fn line_range(&'a self, id: FileId, line_index: usize) -> Result<Range<usize>, Error> {
-        match self.view(id).and_then(|v| v.segment_of_line(line_index)) {
-            Some(s) => Ok(s.range.clone()),
+        match self.view(id) {
+            Some(v) => match v.segment_of_line(line_index) {
+                Some(s) => Ok(s.range.clone()),
+                // a line of the file that is not shown, or past its end
+                None => {
+                    self.files.line_range(id, line_index)?;
+                    Ok(PLACEHOLDER)
+                }
+            },
             None => self.files.line_range(id, line_index),
         }
     }
 
     fn location(&'a self, id: FileId, byte_index: usize) -> Result<Location, Error> {
         // the real place, whatever the view shows
-        let real = match self.view(id).and_then(|v| v.segment_at(byte_index)) {
-            Some(s) => (s.lo + byte_index.saturating_sub(s.text_start)).min(s.hi),
+        let real = match self.view(id) {
+            Some(v) => v.segment_at(byte_index).map_or(0, |s| {
+                (s.lo + byte_index.saturating_sub(s.text_start)).min(s.hi)
+            }),
             None => byte_index,
         };
         self.files.location(id, real)

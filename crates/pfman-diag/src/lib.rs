@@ -719,6 +719,30 @@ mod tests {
         let s = render_human(&f, &d, false);
         assert!(s.len() < 3_000, "{s}");
         assert!(s.contains("all this") && s.contains("m.pf:1:4"), "{s}");
+        // labels two lines apart show the line between them, clipped too
+        let third = 2 * (line.len() + 1) + 3;
+        let d = Diagnostic::error("E0001", "x")
+            .at(Span::new(id, 3..4))
+            .with_label(Span::new(id, third..third + 1), "and here");
+        let s = render_human(&f, &d, false);
+        assert!(
+            s.lines()
+                .any(|l| l.starts_with("2 │ yyy") && l.ends_with('…')),
+            "{s}"
+        );
+        assert!(s.contains("and here") && s.len() < 3_000, "{s}");
+    }
+
+    #[test]
+    fn a_label_over_many_long_lines_costs_what_it_shows() {
+        let line = "z".repeat(5_000);
+        let text = format!("{line}\n").repeat(2_000);
+        let mut f = Files::new();
+        let id = f.add("many.pf", text.as_str());
+        let d = Diagnostic::error("E0001", "x").at_with(Span::new(id, 10..text.len() - 10), "all");
+        let s = render_human(&f, &d, false);
+        assert!(s.len() < 3_000, "{} bytes:\n{s}", s.len());
+        assert!(s.contains("many.pf:1:11") && s.contains("2000 │"), "{s}");
     }
 
     #[test]

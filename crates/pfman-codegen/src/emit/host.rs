@@ -73,6 +73,7 @@ impl CompiledUnit {
         };
         let any = std::mem::replace(&mut opts.any, Box::new(AssumeAny));
         let mut em = Emitter::new(layout, opts, any);
+        em.mem_bits = preset.mem_bits;
         em.bind_context(layout, fd);
         self.check_named_args(fd, args)?;
         let r = em.run_function(self, fd, Vec::new(), args);
@@ -230,6 +231,7 @@ impl<'u> Emitter<'u> {
             any,
             loop_limit: opts.loop_limit,
             call_limit: opts.call_limit,
+            mem_bits: u32::MAX,
             light_work: None,
             light_runs: 0,
             light_surface: None,

@@ -213,6 +213,9 @@ pub(crate) struct Emitter<'u> {
     any: Box<dyn AnyOracle + Send + 'u>,
     loop_limit: u64,
     call_limit: u32,
+    /// The preset's pixel memory: a varying local larger than this alone is
+    /// E0601 at its declaration, before a field of it is allocated.
+    mem_bits: u32,
     pub light_work: Option<LightWork>,
     pub light_runs: u32,
     light_surface: Option<usize>,

@@ -4,13 +4,13 @@
 
 use pfman_hir::checks::FileDiagnostic;
 use pfman_hir::hir::{Expr, ExprId, LocalId, Stmt, StmtId};
-use pfman_hir::ty::Qual;
+use pfman_hir::ty::{Qual, Ty};
 use pfman_sim::{Field, Instr, Operand, UnOp};
 
 use super::einstein::einstein_indices;
 use super::{EmitResult, Emitter, Flow, LoopFrame};
 use crate::value::{Base, Elem, Value, base_of, imm};
-use crate::{E_RUNAWAY, E_UNSUPPORTED};
+use crate::{E_MEMORY, E_RUNAWAY, E_UNSUPPORTED};
 
 impl<'u> Emitter<'u> {
     pub(super) fn stmt(&mut self, s: StmtId) -> EmitResult<Flow> {
@@ -75,6 +75,33 @@ impl<'u> Emitter<'u> {
         }
     }
 
+    /// E0601 at the declaration of a varying local that alone needs more bits
+    /// than the preset's pixel memory has: found before any field of it exists.
+    fn local_too_large(&self, l: LocalId, name: &str, ty: &Ty, bits: u64) -> Box<FileDiagnostic> {
+        let f = self.func();
+        let range = f
+            .map
+            .local_names
+            .get(l.index())
+            .copied()
+            .or_else(|| f.map.local_types.get(l.index()).copied());
+        let mut d = Box::new(self.unit().diag(
+            f,
+            E_MEMORY,
+            format!(
+                "the varying `{name}` ({ty}) needs {bits} bits of pixel memory; the preset has {}",
+                self.mem_bits
+            ),
+            range,
+        ));
+        d.label = "does not fit".into();
+        d.help = Some(
+            "make it uniform, smaller or of a narrower fixed format, or choose a preset with more memory (--set mem_bits=N)"
+                .into(),
+        );
+        d
+    }
+
     pub(super) fn declare(&mut self, l: LocalId, init: Option<ExprId>) -> EmitResult<()> {
         let f = self.func();
         let Some((ty, q)) = f.inf.local_type(l).cloned() else {
@@ -101,6 +128,10 @@ impl<'u> Emitter<'u> {
             v.dims = ty.dims.clone();
             v
         } else {
+            let bits = n as u64 * u64::from(base.width());
+            if bits > u64::from(self.mem_bits) {
+                return Err(self.local_too_large(l, &name, &ty, bits));
+            }
             // adopt a temporary of the right format, else fresh fields
             match value {
                 Some(v)
