@@ -11,8 +11,8 @@ use pfman_hir::item_tree::Item;
 use pfman_hir::queries::{ast_id_map, file_env, fn_sig, item_tree};
 use pfman_syntax::SyntaxKind;
 
-use crate::fixed::type_text;
-use crate::{Db, FnCtx, KEYWORDS, Program, SourceFile, TextSize, fn_at};
+use crate::fixed::{candidate_text, type_text};
+use crate::{Db, FnCtx, KEYWORDS, Program, SourceFile, TextRange, TextSize, fn_at};
 
 /// The kind of a completion item.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -26,17 +26,22 @@ pub enum CompletionKind {
     Snippet,
 }
 
-/// One completion item.
+/// One completion item. Accepting it replaces [`CompletionItem::range`] (the
+/// identifier typed before the cursor) with the snippet, for clients that take
+/// snippets, or else the plain text; with neither, the label.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct CompletionItem {
     pub label: String,
     pub kind: CompletionKind,
     pub detail: String,
-    /// Text to insert instead of the label; a snippet (`$1`, `$0`) when `kind` is
-    /// `Snippet` or `is_snippet` is set.
-    pub insert_text: Option<String>,
-    pub is_snippet: bool,
+    /// The text to insert for clients that take snippets (`${1:name}`, `$0`).
+    pub snippet: Option<String>,
+    /// The text to insert for clients that do not: one line, no placeholders
+    /// (`None`: the label).
+    pub plain: Option<String>,
     pub documentation: Option<String>,
+    /// What accepting the item replaces: the identifier before the cursor.
+    pub range: TextRange,
 }
 
 impl CompletionItem {
@@ -45,9 +50,20 @@ impl CompletionItem {
             label: label.into(),
             kind,
             detail: detail.into(),
-            insert_text: None,
-            is_snippet: false,
+            snippet: None,
+            plain: None,
             documentation: None,
+            range: TextRange::default(),
+        }
+    }
+
+    /// What a client inserts: `(text, is_snippet)`, the snippet when the client
+    /// takes them and the item has one, else the plain text, else the label.
+    pub fn insert(&self, snippets: bool) -> (String, bool) {
+        match (&self.snippet, &self.plain) {
+            (Some(s), _) if snippets => (s.clone(), true),
+            (_, Some(p)) => (p.clone(), false),
+            _ => (self.label.clone(), false),
         }
     }
 }
@@ -123,9 +139,9 @@ pub(crate) fn visible_locals(f: &FnCtx<'_>, offset: TextSize) -> Vec<LocalId> {
 }
 
 fn snippets() -> Vec<CompletionItem> {
-    let s = |label: &str, body: &str, doc: &str| CompletionItem {
-        insert_text: Some(body.to_string()),
-        is_snippet: true,
+    let s = |label: &str, body: &str, plain: &str, doc: &str| CompletionItem {
+        snippet: Some(body.to_string()),
+        plain: Some(plain.to_string()),
         documentation: Some(doc.to_string()),
         ..CompletionItem::new(label, CompletionKind::Snippet, "shading statement")
     };
@@ -133,19 +149,78 @@ fn snippets() -> Vec<CompletionItem> {
         s(
             "illuminance",
             "illuminance (${1:px_rc_p}) {\n\t$0\n}",
+            "illuminance (px_rc_p) { }",
             "Runs its body once per light reaching the surface point.",
         ),
         s(
             "illuminate",
             "illuminate (${1:from}) {\n\t$0\n}",
+            "illuminate (from) { }",
             "A point light at a position (add an axis and an angle for a spot light).",
         ),
         s(
             "solar",
             "solar (${1:axis}, ${2:angle}) {\n\t$0\n}",
+            "solar (axis, angle) { }",
             "A directional light (with no arguments: an ambient light).",
         ),
     ]
+}
+
+/// A snippet placeholder's text: `$` and `}` and `\\` escaped.
+fn placeholder(text: &str) -> String {
+    let mut out = String::new();
+    for c in text.chars() {
+        if matches!(c, '$' | '}' | '\\') {
+            out.push('\\');
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// The call snippet of a function: `gain(${1:x}, ${2:k})$0` for one overload of a
+/// user function (its parameters the pipeline does not bind), `name($0)` when
+/// there are several or for a built-in.
+fn call_snippet(db: &dyn Db, name: &str, cands: &[pfman_hir::env::Candidate]) -> String {
+    if let [one] = cands
+        && let Callee::Fn(loc) = one.callee
+        && let Some(sig) = fn_sig(db, loc.file, loc.index)
+    {
+        let params: Vec<String> = sig
+            .params
+            .iter()
+            .filter(|p| !p.is_rc && !p.has_default)
+            .enumerate()
+            .map(|(i, p)| format!("${{{}:{}}}", i + 1, placeholder(&p.name)))
+            .collect();
+        return format!("{name}({})$0", params.join(", "));
+    }
+    format!("{name}($0)")
+}
+
+/// Whether `offset` is inside a comment or a string (nothing is completed there).
+fn in_comment_or_string(db: &dyn Db, file: SourceFile, offset: TextSize) -> bool {
+    let root = pfman_hir::queries::parse(db, file).syntax();
+    if offset > root.text_range().end() {
+        return false;
+    }
+    root.token_at_offset(offset).any(|t| {
+        let r = t.text_range();
+        match t.kind() {
+            // a line comment runs to the end of its line: its end is still in it
+            SyntaxKind::COMMENT if t.text().starts_with("//") => {
+                r.start() < offset && offset <= r.end()
+            }
+            SyntaxKind::COMMENT => r.start() < offset && offset < r.end(),
+            // an unterminated string runs to the end of its line
+            SyntaxKind::STRING => {
+                r.start() < offset
+                    && (offset < r.end() || t.text().len() < 2 || !t.text().ends_with('"'))
+            }
+            _ => false,
+        }
+    })
 }
 
 /// Whether `offset` is inside the parameter list of function item `index`.
@@ -181,6 +256,21 @@ pub fn completions(
         .rev()
         .collect();
     let mut out = Vec::new();
+    if in_comment_or_string(db, file, offset) {
+        return out;
+    }
+    // the prefix is ASCII and ends `before`
+    let start = before.len() - prefix.len();
+    let typed = TextRange::new(
+        TextSize::try_from(start).unwrap_or_default(),
+        TextSize::try_from(before.len()).unwrap_or_default(),
+    );
+    // in a parameter list, whether the type is already written (`float px_`)
+    let typed_type = before[..start]
+        .trim_end()
+        .rsplit(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .next()
+        .is_some_and(|w| w == "float");
     let func = fn_at(db, file, offset);
     let in_body = func.as_ref().is_some_and(|f| {
         let rel = offset - f.start;
@@ -222,8 +312,14 @@ pub fn completions(
                 if allowed && !declared {
                     let dims: String = rc.dims.iter().map(|d| format!("[{d}]")).collect();
                     let decl = format!("float {}{dims}", rc.name);
+                    // the typed name is replaced; the type is added unless written
+                    let text = if typed_type {
+                        format!("{}{dims}", rc.name)
+                    } else {
+                        decl.clone()
+                    };
                     out.push(CompletionItem {
-                        insert_text: Some(decl.clone()),
+                        plain: Some(text),
                         documentation: Some(
                             "A rendering-context parameter: the pipeline binds it, callers do not pass it."
                                 .into(),
@@ -245,7 +341,7 @@ pub fn completions(
         }
         for (name, cands) in &env.functions {
             let detail = match cands.as_slice() {
-                [one] => one.display.clone(),
+                [one] => candidate_text(db, one),
                 many => format!("{} overloads", many.len()),
             };
             let doc = cands
@@ -256,10 +352,11 @@ pub fn completions(
                         let d = fn_sig(db, loc.file, loc.index)
                             .map(|s| s.doc.clone())
                             .unwrap_or_default();
+                        let label = candidate_text(db, c);
                         if d.is_empty() {
-                            format!("`{}`", c.display)
+                            format!("`{label}`")
                         } else {
-                            format!("`{}` — {d}", c.display)
+                            format!("`{label}` — {d}")
                         }
                     }
                 })
@@ -267,6 +364,7 @@ pub fn completions(
                 .join("\n\n");
             out.push(CompletionItem {
                 documentation: Some(doc),
+                snippet: Some(call_snippet(db, name, cands)),
                 ..CompletionItem::new(name, CompletionKind::Function, detail)
             });
         }
@@ -293,5 +391,8 @@ pub fn completions(
     out.retain(|c| c.label.starts_with(&prefix));
     let mut seen = std::collections::HashSet::new();
     out.retain(|c| seen.insert((c.label.clone(), c.kind)));
+    for c in &mut out {
+        c.range = typed;
+    }
     out
 }

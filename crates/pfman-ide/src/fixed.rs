@@ -1,7 +1,10 @@
 //! Types as editors show them: `varying signed fixed<15,8>`, and a fixed format
 //! spelled out (size, exponent, signedness, storage bits, range, step).
 
+use pfman_hir::env::{Callee, Candidate, FnSig};
 use pfman_hir::ty::{Base, FixedFmt, Qual, Ty};
+
+use crate::Db;
 
 /// `varying signed fixed<15,8>[3]`, `uniform float`.
 pub fn type_text(ty: &Ty, qual: Qual) -> String {
@@ -10,6 +13,37 @@ pub fn type_text(ty: &Ty, qual: Qual) -> String {
         s.push_str(&format!("[{d}]"));
     }
     s
+}
+
+/// `varying float f(uniform signed fixed<16,8> x)`: a function's signature with
+/// its types spelled as [`type_text`] spells them, the one spelling hover,
+/// signature help, symbols and completion share.
+pub fn signature_text(sig: &FnSig) -> String {
+    let ret = match sig.kind {
+        Some(k) => k.as_str().to_string(),
+        None => type_text(&sig.ret_ty, sig.ret_qual),
+    };
+    let params: Vec<String> = sig.params.iter().map(param_text).collect();
+    let ext = match &sig.extern_abi {
+        Some(a) => format!("extern \"{a}\" "),
+        None => String::new(),
+    };
+    format!("{ext}{ret} {}({})", sig.name, params.join(", "))
+}
+
+/// `uniform signed fixed<16,8> x`.
+pub fn param_text(p: &pfman_hir::env::ParamSig) -> String {
+    format!("{} {}", type_text(&p.ty, p.qual), p.name)
+}
+
+/// An overload as the editor shows it: a user function's [`signature_text`], a
+/// built-in's own display.
+pub fn candidate_text(db: &dyn Db, c: &Candidate) -> String {
+    match c.callee {
+        Callee::Fn(loc) => pfman_hir::queries::fn_sig(db, loc.file, loc.index)
+            .map_or_else(|| c.display.clone(), signature_text),
+        Callee::Intrinsic(_) => c.display.clone(),
+    }
 }
 
 /// `signed fixed<15,8>`, `float`.

@@ -9,7 +9,7 @@ use pfman_hir::item_tree::{Item, ItemLoc};
 use pfman_hir::queries::{file_env, fn_sig, item_tree};
 use pfman_hir::ty::{Base, Qual, Ty};
 
-use crate::fixed::{describe, type_text};
+use crate::fixed::{candidate_text, describe, signature_text, type_text};
 use crate::{
     Db, Definition, Program, SourceFile, TextRange, TextSize, classify, fn_at, local_type,
 };
@@ -42,7 +42,7 @@ fn typed(ty: &Ty, qual: Qual, name: Option<&str>) -> String {
 /// The signature and doc of a function item.
 fn function_doc(db: &dyn Db, loc: ItemLoc) -> Option<String> {
     let sig = fn_sig(db, loc.file, loc.index)?;
-    let mut s = code(&sig.display());
+    let mut s = code(&signature_text(sig));
     if !sig.doc.is_empty() {
         s.push_str("\n\n");
         s.push_str(&sig.doc);
@@ -192,7 +192,7 @@ fn describe_def(db: &dyn Db, file: SourceFile, def: &Definition, is_call: bool) 
                 plural(cands.len(), "candidate")
             );
             for c in cands {
-                s.push_str(&format!("\n- `{}`", c.display));
+                s.push_str(&format!("\n- `{}`", candidate_text(db, c)));
                 if let Callee::Intrinsic(_) = c.callee {
                     s.push_str(" (built-in)");
                 }

@@ -314,8 +314,8 @@ pub fn prepare_rename(
     }
 }
 
-/// Rename: every reference, in every file of the program. Refused when the new
-/// name is not an identifier, or would clash with (or be captured by) another name:
+/// Rename: every reference, in every file of the program (nothing to do when
+/// the new name is the current one). Refused when the new name is not an identifier, or would clash with (or be captured by) another name:
 /// a typedef, a constant, a function, or another parameter or local of the
 /// function.
 pub fn rename(
@@ -326,9 +326,16 @@ pub fn rename(
     new_name: &str,
 ) -> Result<Vec<TextEdit>, RenameError> {
     prepare_rename(db, file, offset)?;
-    let Some((_, def)) = classify(db, file, offset) else {
+    let Some((range, def)) = classify(db, file, offset) else {
         return Err(RenameError("nothing to rename here".into()));
     };
+    // renaming to the name it already has changes nothing (and clashes with nothing)
+    let current = file
+        .text(db)
+        .get(usize::from(range.start())..usize::from(range.end()));
+    if current == Some(new_name) {
+        return Ok(Vec::new());
+    }
     if !is_identifier(new_name) {
         return Err(RenameError(format!(
             "`{new_name}` is not an identifier (or is a keyword)"

@@ -8,6 +8,7 @@ use pfman_hir::overload::ParamTy;
 use pfman_hir::queries::{file_env, fn_sig};
 use pfman_syntax::{SyntaxKind, SyntaxNode};
 
+use crate::fixed::{param_text, type_text};
 use crate::{Db, Program, SourceFile, TextSize, fn_at};
 
 /// One overload, with the byte ranges of its parameters inside `label`.
@@ -88,13 +89,13 @@ pub fn signature_help(
                 Some(s) => {
                     let ret = match s.kind {
                         Some(k) => k.as_str().to_string(),
-                        None => format!("{} {}", s.ret_qual, s.ret_ty),
+                        None => type_text(&s.ret_ty, s.ret_qual),
                     };
                     let ps = s
                         .params
                         .iter()
                         .filter(|p| !p.is_rc)
-                        .map(|p| format!("{} {} {}", p.qual, p.ty, p.name))
+                        .map(param_text)
                         .collect();
                     build(ret, &name, ps, Some(s.doc.clone()))
                 }

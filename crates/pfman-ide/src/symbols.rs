@@ -4,7 +4,7 @@ use pfman_hir::item_tree::Item;
 use pfman_hir::queries::{ast_id_map, fn_sig, item_tree};
 use pfman_syntax::{SyntaxKind, SyntaxNode};
 
-use crate::fixed::type_text;
+use crate::fixed::{signature_text, type_text};
 use crate::{Db, Program, SourceFile, TextRange, TextSize, fn_ctx};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -50,7 +50,7 @@ pub fn document_symbols(db: &dyn Db, file: SourceFile) -> Vec<Symbol> {
                 } else {
                     SymbolKind::Function
                 };
-                let detail = sig.map(|s| s.display()).unwrap_or_default();
+                let detail = sig.map(signature_text).unwrap_or_default();
                 let mut kids = Vec::new();
                 if let Some(f) = fn_ctx(db, file, index) {
                     for (l, local) in f.body.locals.iter().enumerate() {

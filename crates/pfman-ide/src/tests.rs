@@ -326,8 +326,11 @@ fn completion_functions_snippets_typedefs() {
     let f = fixture(&src);
     let c = completion::completions(&f.db, f.program, f.file, f.offset);
     let snip = c.iter().find(|c| c.label == "illuminance").unwrap();
-    assert!(snip.is_snippet);
-    assert_snapshot!(snip.insert_text.clone().unwrap());
+    assert_eq!(
+        snip.insert(false),
+        ("illuminance (px_rc_p) { }".into(), false)
+    );
+    assert_snapshot!(snip.snippet.clone().unwrap());
     let src = with_cursor(SHADER, "{\n    varying", 2).replacen("$0", "sm$0", 1);
     assert_snapshot!(labels(&src).join("\n"));
 }
@@ -500,16 +503,8 @@ fn code_action_applies_the_einstein_rewrite_of_a_color_product() {
     assert_eq!(acts.len(), 1, "{acts:?}");
     let a = &acts[0];
     assert_eq!(a.fixes.as_deref(), Some("W0501"));
-    assert_eq!(a.edits.len(), 1);
-    // applying the edit gives a file with no diagnostics at all
-    let text = f.file.text(&f.db).clone();
-    let e = &a.edits[0];
-    let fixed = format!(
-        "{}{}{}",
-        &text[..usize::from(e.range.start())],
-        e.new_text,
-        &text[usize::from(e.range.end())..]
-    );
+    // applying the edits gives a file with no diagnostics at all
+    let fixed = apply(f.file.text(&f.db), &a.edits);
     assert!(fixed.contains("px_rc_ci[$1] = "), "{fixed}");
     let g = fixture(&fixed);
     let left: Vec<String> = pfman_hir::check(&g.db, g.program)
@@ -522,6 +517,118 @@ fn code_action_applies_the_einstein_rewrite_of_a_color_product() {
         "{}",
         a.title
     );
+}
+
+/// `text` with `edits` applied (from the last).
+fn apply(text: &str, edits: &[nav::TextEdit]) -> String {
+    let mut out = text.to_string();
+    let mut sorted: Vec<&nav::TextEdit> = edits.iter().collect();
+    sorted.sort_by_key(|e| std::cmp::Reverse(e.range.start()));
+    for e in sorted {
+        out.replace_range(
+            usize::from(e.range.start())..usize::from(e.range.end()),
+            &e.new_text,
+        );
+    }
+    out
+}
+
+#[test]
+fn the_einstein_rewrite_edits_only_what_it_changes() {
+    // a statement over three lines with comments: they stay
+    let src = "surface s(float px_rc_cs[3], float px_rc_os[3], float px_rc_ci[3]) {
+    px_rc_ci = px_rc_cs // the surface color
+        * px_rc_os /* opacity */
+        * 0.5;
+}
+";
+    let f = fixture(src);
+    let all = TextRange::up_to(crate::TextSize::of(f.file.text(&f.db).as_str()));
+    let acts = actions::code_actions(&f.db, f.program, f.file, all);
+    assert_eq!(acts.len(), 1, "{acts:?}");
+    let edits: Vec<(String, String)> = acts[0]
+        .edits
+        .iter()
+        .map(|e| (f.slice(f.file, e.range).to_string(), e.new_text.clone()))
+        .collect();
+    // three insertions of `[$1]`, nothing replaced
+    assert_eq!(edits, vec![("".to_string(), "[$1]".to_string()); 3]);
+    let fixed = apply(f.file.text(&f.db), &acts[0].edits);
+    assert_eq!(
+        fixed,
+        src.replace("px_rc_ci =", "px_rc_ci[$1] =")
+            .replace("px_rc_cs //", "px_rc_cs[$1] //")
+            .replace("px_rc_os /*", "px_rc_os[$1] /*")
+    );
+}
+
+#[test]
+fn token_edits_keep_what_is_shared() {
+    let old = "a  *b /* c */";
+    let edits = actions::token_edits(old, crate::TextSize::from(10), "(a * b)[$1]");
+    let r = |a: u32, b: u32| TextRange::new(a.into(), b.into());
+    assert_eq!(
+        edits,
+        vec![(r(10, 10), "(".into()), (r(15, 15), ")[$1]".into())]
+    );
+    // a replaced name
+    assert_eq!(
+        actions::token_edits("return nothre;", 0.into(), "return nothere;"),
+        vec![(r(7, 13), "nothere".into())]
+    );
+    // nothing shared: the whole text
+    assert_eq!(
+        actions::token_edits("x", 0.into(), "y + 1"),
+        vec![(r(0, 1), "y + 1".into())]
+    );
+}
+
+#[test]
+fn making_a_parameter_varying_is_offered_only_when_it_checks() {
+    let actions_of = |src: &str| {
+        let f = fixture(src);
+        let all = TextRange::up_to(crate::TextSize::of(f.file.text(&f.db).as_str()));
+        let acts = actions::code_actions(&f.db, f.program, f.file, all);
+        let text = f.file.text(&f.db).clone();
+        acts.into_iter()
+            .map(|a| (a.title, apply(&text, &a.edits)))
+            .collect::<Vec<_>>()
+    };
+    // a loop bound: a varying parameter makes it varying (E0203), no fix
+    let looped = "float steps(uniform float n) {
+    float s = 0;
+    while (s < n) { s = s + 1; }
+    return s;
+}
+surface t(float px_rc_ci[3], float px_rc_s) {
+    px_rc_ci = px_rc_ci * steps(px_rc_s);
+}
+";
+    assert_eq!(actions_of(looped), vec![]);
+    // a uniform result: the result becomes varying too, and the file checks
+    let src = "uniform float GAIN = 2;
+float scale(uniform float k) { return k * GAIN; }
+surface t(float px_rc_ci[3], float px_rc_s) {
+    px_rc_ci = px_rc_ci * scale(px_rc_s);
+}
+";
+    let acts = actions_of(src);
+    assert_eq!(acts.len(), 1, "{acts:?}");
+    assert_eq!(
+        acts[0].0,
+        "Make parameter `k` and the result of `scale` varying"
+    );
+    assert!(
+        acts[0].1.contains("varying float scale(varying float k)"),
+        "{}",
+        acts[0].1
+    );
+    let g = fixture(&acts[0].1);
+    let left: Vec<_> = pfman_hir::check(&g.db, g.program)
+        .into_iter()
+        .flat_map(|(_, ds)| ds)
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
 }
 
 mod never_panics {

@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use pfman_hir::env::Callee;
 use pfman_hir::hir::{BaseRef, Expr, ExprId, LocalId};
 use pfman_hir::item_tree::Item;
-use pfman_hir::queries::{ast_id_map, fn_sig, item_tree};
+use pfman_hir::queries::{ast_id_map, file_env, fn_sig, item_tree};
 use pfman_hir::ty::{Base, Qual};
 use pfman_syntax::SyntaxKind;
 
@@ -76,6 +76,7 @@ pub fn semantic_tokens(db: &dyn Db, file: SourceFile) -> Vec<SemanticToken> {
     // identifiers resolved through the bodies
     let mut names: HashMap<TextRange, (TokenType, u32)> = HashMap::new();
     let prelude = db.prelude();
+    let env = file_env(db, file);
     for f in all_fns(db, file) {
         for (i, local) in f.body.locals.iter().enumerate() {
             let l = LocalId(i as u32);
@@ -104,7 +105,8 @@ pub fn semantic_tokens(db: &dyn Db, file: SourceFile) -> Vec<SemanticToken> {
                         names.insert(r, (ty, q));
                     }
                 }
-                Expr::Global(_) => {
+                // a constant; a name that is not one (undeclared) gets no token
+                Expr::Global(name) if env.consts.contains_key(name) => {
                     if let Some(r) = f.expr_range(id) {
                         names.insert(r, (TokenType::Variable, MOD_READONLY | MOD_UNIFORM));
                     }
