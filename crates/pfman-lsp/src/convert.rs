@@ -121,17 +121,15 @@ fn slug(heading: &str) -> String {
         .collect()
 }
 
-/// The link to a code's entry in docs/diagnostics.md.
-pub fn code_link(code: &str) -> String {
+/// The link to a code's entry in docs/diagnostics.md, under `docs` (the URL of
+/// the docs folder, the `docsUrl` setting).
+pub fn code_link(docs: &str, code: &str) -> String {
     let anchor = DIAGNOSTICS_MD
         .lines()
         .filter_map(|l| l.strip_prefix("### "))
         .find(|h| h.split(':').next().is_some_and(|c| c.trim() == code))
         .map_or_else(|| code.to_lowercase(), slug);
-    format!(
-        "{}/blob/main/docs/diagnostics.md#{anchor}",
-        env!("CARGO_PKG_REPOSITORY")
-    )
+    format!("{}/diagnostics.md#{anchor}", docs.trim_end_matches('/'))
 }
 
 #[cfg(test)]
@@ -208,10 +206,9 @@ mod tests {
 
     #[test]
     fn links_point_at_headings() {
-        assert!(
-            code_link("E0001").ends_with("diagnostics.md#e0001-expected-"),
-            "{}",
-            code_link("E0001")
+        assert_eq!(
+            code_link("https://docs.example/pfman/", "E0001"),
+            "https://docs.example/pfman/diagnostics.md#e0001-expected-"
         );
     }
 

@@ -81,6 +81,8 @@ pub async fn filter(input: impl AsyncRead + Unpin, mut output: impl AsyncWrite +
         if r.read_exact(&mut body).await.is_err() {
             return;
         }
+        let body = crate::repair::valid_utf8(body);
+        let n = body.len();
         if !well_formed(&body) {
             eprintln!(
                 "pfman-lsp: a malformed message ({n} bytes) was skipped: {}",

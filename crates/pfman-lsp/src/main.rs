@@ -7,6 +7,7 @@
 
 mod convert;
 mod framing;
+mod repair;
 mod server;
 mod state;
 

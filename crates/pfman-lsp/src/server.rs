@@ -45,6 +45,9 @@ pub struct Ctx<'a> {
     pub code_in_message: bool,
     /// How files are checked: the machine shaders must fit (E0601).
     pub config: &'a pfman_ide::Config,
+    /// Where the docs folder is published (`docsUrl`): diagnostic codes link
+    /// into its diagnostics.md; without it they link nowhere.
+    pub docs_url: Option<&'a str>,
 }
 
 impl Ctx<'_> {
@@ -90,6 +93,11 @@ pub struct Shared {
     /// `initializationOptions`' `"preset"` (`pixelflow` unless the client names
     /// another) and `"set"` (the preset's figures, as `--set` does).
     pub config: Mutex<pfman_ide::Config>,
+    /// `initializationOptions`' `"docsUrl"`: the URL of the docs folder.
+    pub docs_url: Mutex<Option<String>>,
+    /// The client inserts snippets (`completionItem.snippetSupport`); otherwise
+    /// completion inserts plain text.
+    pub snippets: AtomicBool,
 }
 
 pub struct Backend {
@@ -128,6 +136,8 @@ impl Backend {
             code_in_message: AtomicBool::new(true),
             refresh: AtomicBool::new(false),
             config: Mutex::new(pfman_ide::Config::default()),
+            docs_url: Mutex::new(None),
+            snippets: AtomicBool::new(false),
         });
         tokio::spawn(writer(s.clone(), wrx));
         tokio::spawn(pusher(s.clone(), drx));
@@ -142,6 +152,20 @@ impl Shared {
         if self.writes.send((seq, w)).is_err() {
             eprintln!("pfman-lsp: the writer has stopped; change dropped");
         }
+    }
+
+    /// Tells the user when the text of `uri` came with bytes that are not UTF-8
+    /// (replaced, see `crate::repair`), instead of dropping the change.
+    async fn warn_if_repaired(&self, uri: &Uri) {
+        if crate::repair::take_repaired() == 0 {
+            return;
+        }
+        let msg = format!(
+            "pfman-lsp: the editor sent text for {} that is not valid UTF-8: each invalid byte sequence became U+FFFD (\u{FFFD}) instead of the change being dropped; if the file shows other characters there, save it as UTF-8 and reopen it so that the server has the same text",
+            uri.as_str()
+        );
+        eprintln!("{msg}");
+        self.client.show_message(MessageType::WARNING, msg).await;
     }
 
     fn enc(&self) -> Encoding {
@@ -177,6 +201,7 @@ impl Shared {
         let enc = self.enc();
         let code_in_message = self.code_in_message.load(Ordering::SeqCst);
         let config = lock(&self.config).clone();
+        let docs_url = lock(&self.docs_url).clone();
         let uri = uri.cloned();
         let slot = Arc::new(OnceLock::new());
         let _guard = CancelOnDrop(slot.clone());
@@ -190,7 +215,10 @@ impl Shared {
                     },
                     None => None,
                 };
-                (a.db.clone(), a.program, file, a.meta.clone())
+                // a document that is no file of the workspace (`untitled:`) is
+                // checked alone
+                let program = uri.as_ref().map_or(a.program, |u| a.program_of(u));
+                (a.db.clone(), program, file, a.meta.clone())
             };
             let _ = slot.set(db.cancellation_token());
             let file = match file {
@@ -209,6 +237,7 @@ impl Shared {
                     enc,
                     code_in_message,
                     config: &config,
+                    docs_url: docs_url.as_deref(),
                 };
                 f(&ctx)
             }))
@@ -396,9 +425,9 @@ fn diagnostics(ctx: &Ctx<'_>, _uri: &Uri) -> Option<Vec<Diagnostic>> {
                 Severity::Note => DiagnosticSeverity::INFORMATION,
             }),
             code: Some(NumberOrString::String(d.code.clone())),
-            code_description: code_link(&d.code)
-                .parse()
-                .ok()
+            code_description: ctx
+                .docs_url
+                .and_then(|docs| code_link(docs, &d.code).parse().ok())
                 .map(|href| CodeDescription { href }),
             source: Some("pfman".into()),
             message: if ctx.code_in_message {
@@ -601,6 +630,20 @@ impl LanguageServer for Backend {
             self.s.client.show_message(MessageType::WARNING, msg).await;
         }
         *lock(&self.s.config) = config;
+        // `"docsUrl": "https://…/docs"`: where docs/diagnostics.md is published
+        *lock(&self.s.docs_url) = opts
+            .and_then(|o| o.get("docsUrl"))
+            .and_then(|v| v.as_str())
+            .filter(|u| u.parse::<Uri>().is_ok())
+            .map(str::to_string);
+        let snippets = caps
+            .text_document
+            .as_ref()
+            .and_then(|t| t.completion.as_ref())
+            .and_then(|c| c.completion_item.as_ref())
+            .and_then(|i| i.snippet_support)
+            .unwrap_or(false);
+        self.s.snippets.store(snippets, Ordering::SeqCst);
         let mut roots = Vec::new();
         for f in p.workspace_folders.iter().flatten() {
             if let Some(path) = f.uri.to_file_path() {
@@ -725,7 +768,8 @@ impl LanguageServer for Backend {
                 version: d.version,
             },
         );
-        self.s.queue(Write::Sync(d.uri));
+        self.s.queue(Write::Sync(d.uri.clone()));
+        self.s.warn_if_repaired(&d.uri).await;
     }
 
     async fn did_change(&self, p: DidChangeTextDocumentParams) {
@@ -754,7 +798,8 @@ impl LanguageServer for Backend {
             }
             doc.version = version;
         }
-        self.s.queue(Write::Sync(uri));
+        self.s.queue(Write::Sync(uri.clone()));
+        self.s.warn_if_repaired(&uri).await;
     }
 
     async fn did_close(&self, p: DidCloseTextDocumentParams) {
@@ -926,37 +971,50 @@ impl LanguageServer for Backend {
 
     async fn completion(&self, p: CompletionParams) -> Result<Option<CompletionResponse>> {
         let (uri, pos) = text_pos(&p.text_document_position);
+        let snippets = self.s.snippets.load(Ordering::SeqCst);
         self.s
             .read(Some(&uri), move |ctx| {
                 use pfman_ide::completion::CompletionKind as K;
-                let o = ctx.lines(ctx.file)?.offset(pos);
+                let lines = ctx.lines(ctx.file)?;
+                let o = lines.offset(pos);
                 let items = pfman_ide::completion::completions(ctx.db, ctx.program, ctx.file, o)
                     .into_iter()
-                    .map(|c| CompletionItem {
-                        label: c.label,
-                        kind: Some(match c.kind {
-                            K::Local => CompletionItemKind::VARIABLE,
-                            K::Parameter => CompletionItemKind::VARIABLE,
-                            K::Constant => CompletionItemKind::CONSTANT,
-                            K::Function => CompletionItemKind::FUNCTION,
-                            K::Typedef => CompletionItemKind::TYPE_PARAMETER,
-                            K::Keyword => CompletionItemKind::KEYWORD,
-                            K::Snippet => CompletionItemKind::SNIPPET,
-                        }),
-                        detail: Some(c.detail),
-                        documentation: c.documentation.map(|d| {
-                            Documentation::MarkupContent(MarkupContent {
-                                kind: MarkupKind::Markdown,
-                                value: d,
+                    .map(|c| {
+                        let (text, is_snippet) = c.insert(snippets);
+                        // the typed name is replaced, so clients neither filter
+                        // the item out nor insert it after what was typed
+                        let text_edit = (text != c.label).then(|| {
+                            CompletionTextEdit::Edit(TextEdit {
+                                range: lines.range(c.range),
+                                new_text: text,
                             })
-                        }),
-                        insert_text_format: Some(if c.is_snippet {
-                            InsertTextFormat::SNIPPET
-                        } else {
-                            InsertTextFormat::PLAIN_TEXT
-                        }),
-                        insert_text: c.insert_text,
-                        ..Default::default()
+                        });
+                        CompletionItem {
+                            label: c.label,
+                            kind: Some(match c.kind {
+                                K::Local => CompletionItemKind::VARIABLE,
+                                K::Parameter => CompletionItemKind::VARIABLE,
+                                K::Constant => CompletionItemKind::CONSTANT,
+                                K::Function => CompletionItemKind::FUNCTION,
+                                K::Typedef => CompletionItemKind::TYPE_PARAMETER,
+                                K::Keyword => CompletionItemKind::KEYWORD,
+                                K::Snippet => CompletionItemKind::SNIPPET,
+                            }),
+                            detail: Some(c.detail),
+                            documentation: c.documentation.map(|d| {
+                                Documentation::MarkupContent(MarkupContent {
+                                    kind: MarkupKind::Markdown,
+                                    value: d,
+                                })
+                            }),
+                            insert_text_format: Some(if is_snippet {
+                                InsertTextFormat::SNIPPET
+                            } else {
+                                InsertTextFormat::PLAIN_TEXT
+                            }),
+                            text_edit,
+                            ..Default::default()
+                        }
                     })
                     .collect();
                 Some(CompletionResponse::Array(items))

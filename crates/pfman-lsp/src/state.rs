@@ -42,6 +42,10 @@ pub struct Analysis {
     /// Where the prelude was written (so goto definition can open built-ins); edits
     /// of that file are ignored (the built-in library is not the user's).
     pub prelude_uri: Option<Uri>,
+    /// Documents that are no file (`untitled:` buffers, any scheme but `file:`):
+    /// each is checked in a program of its own, so a scratch copy of a workspace
+    /// file does not clash with it (E0306).
+    pub alone: HashMap<Uri, Program>,
 }
 
 /// Writes the prelude's text to a read-only file in the temporary folder.
@@ -87,6 +91,7 @@ impl Default for Analysis {
             on_disk: HashSet::new(),
             open: HashSet::new(),
             prelude_uri,
+            alone: HashMap::new(),
         }
     }
 }
@@ -110,7 +115,7 @@ impl Analysis {
         let mut files: Vec<SourceFile> = self
             .files
             .iter()
-            .filter(|(u, _)| !is_scene(u))
+            .filter(|(u, _)| !is_scene(u) && is_file(u))
             .map(|(_, f)| *f)
             .collect();
         files.sort_by_key(|f| f.path(&self.db).clone());
@@ -138,6 +143,10 @@ impl Analysis {
                 };
                 let f = SourceFile::new(&self.db, name, text);
                 self.files.insert(uri.clone(), f);
+                if !is_file(uri) {
+                    self.alone
+                        .insert(uri.clone(), Program::new(&self.db, vec![f]));
+                }
                 f
             }
         };
@@ -152,7 +161,14 @@ impl Analysis {
         );
     }
 
+    /// The program `uri` is checked in: its own for a document that is no
+    /// file, else the workspace's.
+    pub fn program_of(&self, uri: &Uri) -> Program {
+        self.alone.get(uri).copied().unwrap_or(self.program)
+    }
+
     pub fn remove(&mut self, uri: &Uri) {
+        self.alone.remove(uri);
         if let Some(f) = self.files.remove(uri) {
             Arc::make_mut(&mut self.meta).remove(&f);
         }
@@ -226,6 +242,14 @@ impl Analysis {
 /// Whether `uri` names a scene (`.rib`, in any case) rather than a shader.
 pub fn is_scene(uri: &Uri) -> bool {
     uri.as_str().to_ascii_lowercase().ends_with(".rib")
+}
+
+/// Whether `uri` names a file (`file:`), rather than an editor's buffer
+/// (`untitled:`) or anything else.
+pub fn is_file(uri: &Uri) -> bool {
+    uri.as_str()
+        .get(..5)
+        .is_some_and(|s| s.eq_ignore_ascii_case("file:"))
 }
 
 /// Whether the server reads `uri`: a shader (`.pf`) or a scene (`.rib`).

@@ -77,13 +77,8 @@ fn session_pull_utf8() {
         d["range"]["end"],
         json!({"line": line, "character": col + 7})
     );
-    assert!(
-        d["codeDescription"]["href"]
-            .as_str()
-            .unwrap()
-            .contains("docs/diagnostics.md#e0101"),
-        "{d}"
-    );
+    // no docs URL configured: the code links nowhere (issue 19, bug 8)
+    assert!(d.get("codeDescription").is_none(), "{d}");
     assert_eq!(d["severity"], 1);
 
     // edit: `nothere` → `y`, incrementally
@@ -668,5 +663,381 @@ fn a_scene_gets_its_diagnostics_from_the_open_buffer() {
                "contentChanges": [{"text": good}]}),
     );
     assert_eq!(codes(&pull(&mut lsp, &uri)), Vec::<String>::new());
+    assert!(lsp.shutdown().success());
+}
+
+// ---- issue 19: the bugs a real-client audit found, each through the real server
+
+/// `text` with LSP text edits applied (positions in UTF-8 bytes).
+fn apply_edits(text: &str, edits: &Value) -> String {
+    let offset = |p: &Value| -> usize {
+        let line = p["line"].as_u64().unwrap() as usize;
+        let col = p["character"].as_u64().unwrap() as usize;
+        let start: usize = text.split_inclusive('\n').take(line).map(str::len).sum();
+        start + col
+    };
+    let mut list: Vec<(usize, usize, String)> = edits
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| {
+            (
+                offset(&e["range"]["start"]),
+                offset(&e["range"]["end"]),
+                e["newText"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    list.sort_by_key(|e| std::cmp::Reverse(e.0));
+    let mut out = text.to_string();
+    for (a, b, t) in list {
+        out.replace_range(a..b, &t);
+    }
+    out
+}
+
+/// The code actions over the whole of `text`, for the diagnostics pulled.
+fn actions(lsp: &mut Lsp, uri: &str, text: &str, diags: &Value) -> Value {
+    let lines = text.lines().count() as u32 + 1;
+    lsp.request(
+        "textDocument/codeAction",
+        json!({"textDocument": {"uri": uri},
+               "range": {"start": {"line": 0, "character": 0}, "end": {"line": lines, "character": 0}},
+               "context": {"diagnostics": diags}}),
+    )
+}
+
+fn replace_all(lsp: &mut Lsp, uri: &str, version: i32, text: &str) {
+    lsp.notify(
+        "textDocument/didChange",
+        json!({"textDocument": {"uri": uri, "version": version},
+               "contentChanges": [{"text": text}]}),
+    );
+}
+
+/// Bug 1: "make parameter varying" is offered only when the file re-checks
+/// clean with it: never for a loop bound (E0203); with the result for a
+/// uniform result (E0204), and then applying it leaves no error.
+#[test]
+fn making_a_parameter_varying_leaves_the_file_clean() {
+    let looped = "float steps(uniform float n) {\n    float s = 0;\n    while (s < n) { s = s + 1; }\n    return s;\n}\nsurface t(float px_rc_ci[3], float px_rc_s) {\n    px_rc_ci = px_rc_ci * steps(px_rc_s);\n}\n";
+    let gain = "uniform float GAIN = 2;\nfloat scale(uniform float k) { return k * GAIN; }\nsurface t(float px_rc_ci[3], float px_rc_s) {\n    px_rc_ci = px_rc_ci * scale(px_rc_s);\n}\n";
+    let mut lsp = Lsp::spawn();
+    lsp.initialize(pull_utf8(), None);
+    lsp.open(URI, looped);
+    let diags = pull(&mut lsp, URI);
+    assert_eq!(codes(&diags), ["E0301"], "{diags}");
+    let acts = actions(&mut lsp, URI, looped, &diags);
+    assert_eq!(acts, json!([]), "a varying loop bound has no such fix");
+
+    replace_all(&mut lsp, URI, 2, gain);
+    let diags = pull(&mut lsp, URI);
+    assert_eq!(codes(&diags), ["E0301"], "{diags}");
+    let acts = actions(&mut lsp, URI, gain, &diags);
+    assert_eq!(acts.as_array().unwrap().len(), 1, "{acts}");
+    assert_eq!(
+        acts[0]["title"],
+        "Make parameter `k` and the result of `scale` varying"
+    );
+    assert_eq!(acts[0]["diagnostics"][0]["code"], "E0301", "{acts}");
+    let fixed = apply_edits(gain, &acts[0]["edit"]["changes"][URI]);
+    replace_all(&mut lsp, URI, 3, &fixed);
+    assert_eq!(codes(&pull(&mut lsp, URI)), Vec::<String>::new(), "{fixed}");
+    assert!(lsp.shutdown().success());
+}
+
+const SCENE_SHADER: &str = "surface s(float px_rc_ci[3], float px_rc_p[3]) {\n    il\n}\n";
+
+fn completion_item(lsp: &mut Lsp, uri: &str, pos: (u32, u32), label: &str) -> Value {
+    let comp = lsp.request("textDocument/completion", at(uri, pos));
+    comp.as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["label"] == label)
+        .cloned()
+        .unwrap_or_else(|| panic!("no {label} in {comp}"))
+}
+
+/// Bug 2: a client without snippet support gets plain text (one line, no
+/// placeholders); one with it gets the snippet.
+#[test]
+fn snippets_only_for_clients_that_take_them() {
+    for snippets in [false, true] {
+        let mut caps = pull_utf8();
+        caps["textDocument"]["completion"] =
+            json!({"completionItem": {"snippetSupport": snippets}});
+        let mut lsp = Lsp::spawn();
+        lsp.initialize(caps, None);
+        lsp.open(URI, SCENE_SHADER);
+        let pos = pos_of(SCENE_SHADER, "il\n", 2, false);
+        let item = completion_item(&mut lsp, URI, pos, "illuminance");
+        let text = item["textEdit"]["newText"].as_str().unwrap_or("");
+        // the edit replaces the typed `il`
+        assert_eq!(
+            item["textEdit"]["range"]["start"],
+            json!({"line": pos.0, "character": pos.1 - 2}),
+            "{item}"
+        );
+        if snippets {
+            assert_eq!(item["insertTextFormat"], 2, "{item}");
+            assert!(text.contains("${1:px_rc_p}"), "{item}");
+        } else {
+            assert_eq!(item["insertTextFormat"], 1, "{item}");
+            assert_eq!(text, "illuminance (px_rc_p) { }", "{item}");
+        }
+        assert!(lsp.shutdown().success());
+    }
+}
+
+/// Bug 3: `px_rc_*` in a parameter list replaces the typed name with a text
+/// edit, adding the type only when it is not written.
+#[test]
+fn rc_parameter_completion_edits_the_typed_name() {
+    let mut lsp = Lsp::spawn();
+    lsp.initialize(pull_utf8(), None);
+    for (text, want) in [
+        (
+            "surface s(float px_rc_ci[3], float px_) {\n}\n",
+            "px_rc_p[3]",
+        ),
+        (
+            "surface s(float px_rc_ci[3], px_) {\n}\n",
+            "float px_rc_p[3]",
+        ),
+    ] {
+        lsp.open(URI, text);
+        let pos = pos_of(text, "px_)", 3, false);
+        let item = completion_item(&mut lsp, URI, pos, "px_rc_p");
+        assert_eq!(item["textEdit"]["newText"], want, "{item}");
+        assert_eq!(
+            item["textEdit"]["range"],
+            json!({"start": {"line": 0, "character": pos.1 - 3}, "end": {"line": 0, "character": pos.1}}),
+            "{item}"
+        );
+        assert!(item.get("insertText").is_none_or(Value::is_null), "{item}");
+        lsp.notify(
+            "textDocument/didClose",
+            json!({"textDocument": {"uri": URI}}),
+        );
+    }
+    assert!(lsp.shutdown().success());
+}
+
+/// Bug 4: an undeclared name is no read-only uniform constant.
+#[test]
+fn an_undeclared_name_has_no_constant_token() {
+    let text = "uniform float K = 1;\nfloat f() { return nothere + K; }\n";
+    let mut lsp = Lsp::spawn();
+    let init = lsp.initialize(pull_utf8(), None);
+    let legend = &init["capabilities"]["semanticTokensProvider"]["legend"]["tokenModifiers"];
+    let readonly = legend
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|m| m == "readonly")
+        .unwrap();
+    lsp.open(URI, text);
+    let toks = lsp.request(
+        "textDocument/semanticTokens/full",
+        json!({"textDocument": {"uri": URI}}),
+    );
+    let data: Vec<u64> = toks["data"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    // absolute positions and modifiers
+    let (mut line, mut col) = (0, 0);
+    let mut at: Vec<((u64, u64), u64)> = Vec::new();
+    for t in data.chunks(5) {
+        if t[0] > 0 {
+            line += t[0];
+            col = t[1];
+        } else {
+            col += t[1];
+        }
+        at.push(((line, col), t[4]));
+    }
+    let find = |needle: &str| {
+        let (l, c) = pos_of(text, needle, 0, false);
+        at.iter()
+            .find(|(p, _)| *p == (l as u64, c as u64))
+            .map(|(_, m)| *m)
+    };
+    assert_eq!(find("nothere"), None, "no token: {at:?}");
+    let k = find("K; }").expect("the constant has a token");
+    assert_ne!(k & (1 << readonly), 0, "the constant is read-only");
+    assert!(lsp.shutdown().success());
+}
+
+/// Bug 5: the W0501 fix inserts the Einstein indices and keeps the statement's
+/// lines and comments; the file then has no warning.
+#[test]
+fn the_einstein_fix_keeps_comments_and_lines() {
+    let text = "surface s(float px_rc_cs[3], float px_rc_os[3], float px_rc_ci[3]) {\n    px_rc_ci = px_rc_cs // the surface color\n        * px_rc_os /* opacity */\n        * 0.5;\n}\n";
+    let mut lsp = Lsp::spawn();
+    lsp.initialize(pull_utf8(), None);
+    lsp.open(URI, text);
+    let diags = pull(&mut lsp, URI);
+    // the dot product is a float stored into a color: E0121 too
+    assert_eq!(codes(&diags), ["W0501", "E0121"], "{diags}");
+    let acts = actions(&mut lsp, URI, text, &diags);
+    let fix = acts
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|a| a["diagnostics"][0]["code"] == "W0501")
+        .unwrap_or_else(|| panic!("no W0501 fix: {acts}"));
+    let edits = &fix["edit"]["changes"][URI];
+    for e in edits.as_array().unwrap() {
+        assert_eq!(
+            e["range"]["start"], e["range"]["end"],
+            "insertions only: {edits}"
+        );
+    }
+    let fixed = apply_edits(text, edits);
+    assert_eq!(
+        fixed,
+        "surface s(float px_rc_cs[3], float px_rc_os[3], float px_rc_ci[3]) {\n    px_rc_ci[$1] = px_rc_cs[$1] // the surface color\n        * px_rc_os[$1] /* opacity */\n        * 0.5;\n}\n"
+    );
+    replace_all(&mut lsp, URI, 2, &fixed);
+    assert_eq!(codes(&pull(&mut lsp, URI)), Vec::<String>::new());
+    assert!(lsp.shutdown().success());
+}
+
+/// Bug 6: a change whose bytes are not UTF-8 is applied with U+FFFD in place of
+/// them, and the user is told; later edits apply to the right text.
+#[test]
+fn a_change_that_is_not_utf8_is_kept_and_reported() {
+    let mut lsp = Lsp::spawn();
+    lsp.initialize(pull_utf8(), None);
+    lsp.open(URI, "float a() { return 1; }\n");
+    // a full replacement holding a Latin-1 `é` (0xE9) in a comment
+    let mut body = br#"{"jsonrpc":"2.0","method":"textDocument/didChange","params":{"textDocument":{"uri":"file:///virtual/shader.pf","version":2},"contentChanges":[{"text":"// caf"#.to_vec();
+    body.push(0xE9);
+    body.extend_from_slice(br#"\nfloat b() { return 1; }\n"}]}}"#);
+    let mut msg = format!("Content-Length: {}\r\n\r\n", body.len()).into_bytes();
+    msg.extend(body);
+    lsp.send_raw(&msg);
+    let shown = lsp
+        .notification("window/showMessage", |p| {
+            p["message"].as_str().is_some_and(|m| m.contains("UTF-8"))
+        })
+        .expect("the user is told");
+    assert_eq!(shown["type"], 2, "{shown}");
+    // an incremental edit on line 1 (after the repaired comment): `b` → `c`
+    lsp.notify(
+        "textDocument/didChange",
+        json!({"textDocument": {"uri": URI, "version": 3}, "contentChanges": [
+            {"range": {"start": {"line": 1, "character": 6}, "end": {"line": 1, "character": 7}}, "text": "c"}]}),
+    );
+    let syms = lsp.request(
+        "textDocument/documentSymbol",
+        json!({"textDocument": {"uri": URI}}),
+    );
+    let names: Vec<&str> = syms
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|s| s["name"].as_str())
+        .collect();
+    assert_eq!(names, ["c"], "{syms}");
+    assert!(lsp.shutdown().success());
+}
+
+/// Bug 7: an untitled buffer is checked alone, not with the workspace: a
+/// scratch copy of a workspace file defines nothing twice.
+#[test]
+fn an_untitled_buffer_is_checked_alone() {
+    let dir = pfman_tests::scratch_dir(
+        std::path::Path::new(env!("CARGO_TARGET_TMPDIR")),
+        "lsp-untitled",
+    );
+    let text = "float helper(float x) {\n    return x * 2;\n}\n";
+    std::fs::write(dir.join("a.pf"), text).unwrap();
+    let mut lsp = Lsp::spawn();
+    lsp.initialize(pull_utf8(), Some(&dir));
+    let untitled = "untitled:Untitled-1";
+    lsp.open(untitled, text);
+    assert_eq!(codes(&pull(&mut lsp, untitled)), Vec::<String>::new());
+    let a = file_uri(&dir.join("a.pf"));
+    lsp.open(&a, text);
+    assert_eq!(codes(&pull(&mut lsp, &a)), Vec::<String>::new());
+    // and it is still a document: its own definitions are found
+    let untitled_text = format!("{text}float user(float y) {{ return helper(y); }}\n");
+    replace_all(&mut lsp, untitled, 2, &untitled_text);
+    let def = lsp.request(
+        "textDocument/definition",
+        at(untitled, pos_of(&untitled_text, "helper(y)", 1, false)),
+    );
+    assert_eq!(def.as_array().map(Vec::len), Some(1), "{def}");
+    assert_eq!(def[0]["uri"], untitled, "{def}");
+    assert!(lsp.shutdown().success());
+}
+
+/// Bug 8: renaming to the same name is no error; no keywords in comments; codes
+/// link only to configured docs; one spelling of types in every label.
+#[test]
+fn rename_comments_links_and_labels() {
+    let text = "float g(fixed<16, 8> a, float b) { return b; }\nfloat f(float x) {\n    // wh\n    return g(x, x);\n}\nfloat h() { return nothere; }\n";
+    let mut caps = pull_utf8();
+    caps["textDocument"]["publishDiagnostics"] = json!({"codeDescriptionSupport": true});
+    let mut lsp = Lsp::spawn();
+    lsp.request(
+        "initialize",
+        json!({"processId": null, "rootUri": null, "capabilities": caps,
+               "initializationOptions": {"docsUrl": "https://docs.example/pfman/docs"}}),
+    );
+    lsp.notify("initialized", json!({}));
+    lsp.open(URI, text);
+    // rename `x` to `x`
+    let r = lsp.request(
+        "textDocument/rename",
+        json!({"textDocument": {"uri": URI}, "position": {"line": 1, "character": 14}, "newName": "x"}),
+    );
+    let edits: usize = r["changes"].as_object().map_or(0, |m| {
+        m.values().map(|v| v.as_array().map_or(0, Vec::len)).sum()
+    });
+    assert_eq!(edits, 0, "{r}");
+    // nothing to complete in a comment
+    let comp = lsp.request(
+        "textDocument/completion",
+        at(URI, pos_of(text, "wh\n", 2, false)),
+    );
+    assert!(
+        comp.is_null() || comp.as_array().is_some_and(Vec::is_empty),
+        "{comp}"
+    );
+    // the docs URL the client configured
+    let items = pull(&mut lsp, URI);
+    // `a` is unused (W0403), `nothere` undeclared
+    assert_eq!(codes(&items), ["W0403", "E0101"], "{items}");
+    assert_eq!(
+        items[1]["codeDescription"]["href"],
+        "https://docs.example/pfman/docs/diagnostics.md#e0101-cannot-find-a-name",
+        "{items}"
+    );
+    // signature help and hover spell `g`'s parameters alike
+    let sh = lsp.request(
+        "textDocument/signatureHelp",
+        at(URI, pos_of(text, "x, x)", 0, false)),
+    );
+    let label = sh["signatures"][0]["label"]
+        .as_str()
+        .unwrap_or("")
+        .to_string();
+    assert_eq!(
+        label,
+        "uniform float g(uniform signed fixed<16,8> a, uniform float b)"
+    );
+    let hover = lsp.request("textDocument/hover", at(URI, pos_of(text, "g(x", 0, false)));
+    let md = hover["contents"]["value"].as_str().unwrap_or("");
+    assert!(md.contains(&label), "{md}");
+    let syms = lsp.request(
+        "textDocument/documentSymbol",
+        json!({"textDocument": {"uri": URI}}),
+    );
+    assert_eq!(syms[0]["detail"], label.as_str(), "{syms}");
     assert!(lsp.shutdown().success());
 }
