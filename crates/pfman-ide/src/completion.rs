@@ -45,7 +45,11 @@ pub struct CompletionItem {
 }
 
 impl CompletionItem {
-    fn new(label: impl Into<String>, kind: CompletionKind, detail: impl Into<String>) -> Self {
+    pub(crate) fn new(
+        label: impl Into<String>,
+        kind: CompletionKind,
+        detail: impl Into<String>,
+    ) -> Self {
         CompletionItem {
             label: label.into(),
             kind,

@@ -16,6 +16,8 @@
 //! - [`symbols`]: document and workspace symbols, folding and selection ranges.
 //! - [`tokens`]: semantic tokens (uniform/varying modifiers) and inlay hints.
 //! - [`actions::code_actions`]: fixes that are certain.
+//! - [`scene`]: a scene's (`.rib`) shader names and parameter names: goto the
+//!   shader it binds, hover, completion of the parameters.
 //! - [`diagnostics()`]`(db, program, file, &Config, &mut FileRegistry)`: the one
 //!   diagnostics entry point, for `pfman check` and the language server alike: a
 //!   shader's syntax, semantic and pixel-memory (E0601) diagnostics, or a scene's
@@ -31,6 +33,7 @@ pub mod diagnostics;
 pub mod fixed;
 pub mod hover;
 pub mod nav;
+pub mod scene;
 pub mod signature;
 pub mod symbols;
 pub mod tokens;

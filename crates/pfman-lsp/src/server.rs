@@ -173,8 +173,8 @@ impl Shared {
     }
 
     /// Runs `f` on a snapshot that includes every write queued before the call.
-    /// A scene (`.rib`) gets no answer: it has diagnostics ([`Shared::read_any`])
-    /// and nothing else.
+    /// A scene (`.rib`) gets no answer: diagnostics, goto definition, hover and
+    /// completion answer it themselves ([`Shared::read_any`]), nothing else does.
     async fn read<T, F>(&self, uri: Option<&Uri>, f: F) -> Result<Option<T>>
     where
         T: Send + 'static,
@@ -475,6 +475,34 @@ fn goto_response(
     (!locs.is_empty()).then_some(GotoDefinitionResponse::Array(locs))
 }
 
+/// Where a shader a scene names is: its file, or for a standard shader a copy
+/// written to the server's temporary folder.
+fn shader_location(enc: Encoding, place: &pfman_ide::scene::ShaderPlace) -> Option<Location> {
+    let path = if place.is_builtin() {
+        let name = place
+            .path
+            .strip_prefix(pfman_hir::sources::BUILTIN_PREFIX)
+            .unwrap_or(&place.path);
+        crate::state::write_builtin(&format!("standard/{name}"), &place.text)?
+    } else {
+        std::path::absolute(&place.path).ok()?
+    };
+    let index = line_index::LineIndex::new(&place.text);
+    let lines = Lines {
+        text: &place.text,
+        index: &index,
+        enc,
+    };
+    Some(Location::new(
+        Uri::from_file_path(path)?,
+        lines.range(place.focus_range),
+    ))
+}
+
+fn is_scene_uri(uri: &Uri) -> bool {
+    crate::state::is_scene(uri)
+}
+
 fn text_pos(p: &TextDocumentPositionParams) -> (Uri, Position) {
     (p.text_document.uri.clone(), p.position)
 }
@@ -688,7 +716,7 @@ impl LanguageServer for Backend {
                     work_done_progress_options: Default::default(),
                 })),
                 completion_provider: Some(CompletionOptions {
-                    trigger_characters: Some(vec!["_".into()]),
+                    trigger_characters: Some(vec!["_".into(), "\"".into()]),
                     ..Default::default()
                 }),
                 signature_help_provider: Some(SignatureHelpOptions {
@@ -841,10 +869,16 @@ impl LanguageServer for Backend {
 
     async fn hover(&self, p: HoverParams) -> Result<Option<Hover>> {
         let (uri, pos) = text_pos(&p.text_document_position_params);
+        let scene = is_scene_uri(&uri);
         self.s
-            .read(Some(&uri), move |ctx| {
+            .read_any(Some(&uri), move |ctx| {
                 let lines = ctx.lines(ctx.file)?;
-                let h = pfman_ide::hover::hover(ctx.db, ctx.program, ctx.file, lines.offset(pos))?;
+                let o = lines.offset(pos);
+                let h = if scene {
+                    pfman_ide::scene::hover(ctx.db, ctx.file, o)?
+                } else {
+                    pfman_ide::hover::hover(ctx.db, ctx.program, ctx.file, o)?
+                };
                 Some(Hover {
                     contents: markdown(h.markdown),
                     range: Some(lines.range(h.range)),
@@ -858,9 +892,16 @@ impl LanguageServer for Backend {
         p: GotoDefinitionParams,
     ) -> Result<Option<GotoDefinitionResponse>> {
         let (uri, pos) = text_pos(&p.text_document_position_params);
+        let scene = is_scene_uri(&uri);
         self.s
-            .read(Some(&uri), move |ctx| {
+            .read_any(Some(&uri), move |ctx| {
                 let o = ctx.lines(ctx.file)?.offset(pos);
+                if scene {
+                    let place = pfman_ide::scene::goto_shader(ctx.db, ctx.file, o)?;
+                    return Some(GotoDefinitionResponse::Array(vec![shader_location(
+                        ctx.enc, &place,
+                    )?]));
+                }
                 goto_response(
                     ctx,
                     pfman_ide::nav::goto_definition(ctx.db, ctx.program, ctx.file, o),
@@ -972,18 +1013,24 @@ impl LanguageServer for Backend {
     async fn completion(&self, p: CompletionParams) -> Result<Option<CompletionResponse>> {
         let (uri, pos) = text_pos(&p.text_document_position);
         let snippets = self.s.snippets.load(Ordering::SeqCst);
+        let scene = is_scene_uri(&uri);
         self.s
-            .read(Some(&uri), move |ctx| {
+            .read_any(Some(&uri), move |ctx| {
                 use pfman_ide::completion::CompletionKind as K;
                 let lines = ctx.lines(ctx.file)?;
                 let o = lines.offset(pos);
-                let items = pfman_ide::completion::completions(ctx.db, ctx.program, ctx.file, o)
+                let found = if scene {
+                    pfman_ide::scene::completions(ctx.db, ctx.file, o)
+                } else {
+                    pfman_ide::completion::completions(ctx.db, ctx.program, ctx.file, o)
+                };
+                let items = found
                     .into_iter()
                     .map(|c| {
                         let (text, is_snippet) = c.insert(snippets);
                         // the typed name is replaced, so clients neither filter
                         // the item out nor insert it after what was typed
-                        let text_edit = (text != c.label).then(|| {
+                        let text_edit = (scene || text != c.label).then(|| {
                             CompletionTextEdit::Edit(TextEdit {
                                 range: lines.range(c.range),
                                 new_text: text,

@@ -48,14 +48,20 @@ pub struct Analysis {
     pub alone: HashMap<Uri, Program>,
 }
 
-/// Writes the prelude's text to a read-only file in the temporary folder.
+/// Writes the prelude's text to a file in the temporary folder.
 fn write_prelude() -> Option<std::path::PathBuf> {
+    write_builtin("prelude.pf", pfman_hir::prelude::PRELUDE)
+}
+
+/// Writes a text the server embeds (the prelude, a standard shader) to
+/// `name` in the server's temporary folder, so that goto definition can open
+/// it; the file is replaced atomically when its text differs.
+pub fn write_builtin(name: &str, text: &str) -> Option<std::path::PathBuf> {
     let dir = std::env::temp_dir().join(format!("pfman-lsp-{}", env!("CARGO_PKG_VERSION")));
-    let path = dir.join("prelude.pf");
-    let text = pfman_hir::prelude::PRELUDE;
+    let path = dir.join(name);
     if std::fs::read_to_string(&path).ok().as_deref() != Some(text) {
-        std::fs::create_dir_all(&dir).ok()?;
-        let tmp = dir.join(format!("prelude.pf.{}", std::process::id()));
+        std::fs::create_dir_all(path.parent()?).ok()?;
+        let tmp = dir.join(format!("{}.{}", name.replace('/', "_"), std::process::id()));
         std::fs::write(&tmp, text).ok()?;
         std::fs::rename(&tmp, &path).ok()?;
     }

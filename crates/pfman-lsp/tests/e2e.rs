@@ -1041,3 +1041,90 @@ fn rename_comments_links_and_labels() {
     assert_eq!(syms[0]["detail"], label.as_str(), "{syms}");
     assert!(lsp.shutdown().success());
 }
+
+/// A scene in the editor: goto definition from `Surface "matte"` to the shader
+/// the scene binds (a file of its folder) and from `LightSource "spotlight"` to
+/// the standard one; hover on a parameter's name gives its type and default;
+/// completion in a parameter list offers the shader's parameters.
+#[test]
+fn a_scene_navigates_to_its_shaders() {
+    let dir = pfman_tests::scratch_dir(
+        std::path::Path::new(env!("CARGO_TARGET_TMPDIR")),
+        "lsp-scene-nav",
+    );
+    std::fs::write(dir.join("matte.pf"), MATTE).unwrap();
+    let text = "Format 4 4 1\nWorldBegin\n  LightSource \"spotlight\" 1 \"intensity\" [2]\n  Surface \"matte\" \"Kd\" [0.5] \"K\"\n  Sphere 1 -1 1 360\nWorldEnd\n";
+    let scene = dir.join("scene.rib");
+    std::fs::write(&scene, text).unwrap();
+    let uri = file_uri(&scene);
+    let mut lsp = Lsp::spawn();
+    lsp.initialize(pull_utf8(), Some(&dir));
+    lsp.open(&uri, text);
+
+    let def = lsp.request(
+        "textDocument/definition",
+        at(&uri, pos_of(text, "matte\"", 1, false)),
+    );
+    assert_eq!(def[0]["uri"], file_uri(&dir.join("matte.pf")), "{def}");
+    let (line, col) = pos_of(MATTE, "matte(", 0, false);
+    assert_eq!(
+        def[0]["range"]["start"],
+        json!({"line": line, "character": col}),
+        "{def}"
+    );
+    // a parameter's name: that parameter
+    let def = lsp.request(
+        "textDocument/definition",
+        at(&uri, pos_of(text, "Kd\"", 1, false)),
+    );
+    let (line, col) = pos_of(MATTE, "Kd = 1", 0, false);
+    assert_eq!(
+        def[0]["range"]["start"],
+        json!({"line": line, "character": col}),
+        "{def}"
+    );
+    // the standard spotlight: a copy the server wrote
+    let def = lsp.request(
+        "textDocument/definition",
+        at(&uri, pos_of(text, "spotlight\"", 1, false)),
+    );
+    let spot = def[0]["uri"].as_str().expect("a location").to_string();
+    assert!(spot.ends_with("/standard/spotlight.pf"), "{def}");
+    let written = std::fs::read_to_string(spot.strip_prefix("file://").unwrap()).unwrap();
+    let line = def[0]["range"]["start"]["line"].as_u64().unwrap() as usize;
+    assert!(
+        written
+            .lines()
+            .nth(line)
+            .unwrap()
+            .contains("light spotlight("),
+        "{def}"
+    );
+
+    let hover = lsp.request(
+        "textDocument/hover",
+        at(&uri, pos_of(text, "intensity\"", 1, false)),
+    );
+    let md = hover["contents"]["value"].as_str().unwrap_or("");
+    assert!(md.contains("uniform float intensity = 1"), "{md}");
+    assert!(md.contains("parameter of light `spotlight`"), "{md}");
+
+    let comp = lsp.request(
+        "textDocument/completion",
+        at(&uri, pos_of(text, "K\"\n", 1, false)),
+    );
+    let labels: Vec<&str> = comp
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|c| c["label"].as_str())
+        .collect();
+    assert_eq!(labels, ["Ka", "Kd"], "{comp}");
+    let (l, c) = pos_of(text, "K\"\n", 0, false);
+    assert_eq!(
+        comp[0]["textEdit"],
+        json!({"range": {"start": {"line": l, "character": c}, "end": {"line": l, "character": c + 1}}, "newText": "Ka"}),
+        "{comp}"
+    );
+    assert!(lsp.shutdown().success());
+}
