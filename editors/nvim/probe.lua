@@ -9,6 +9,11 @@
 --   == diagnostics(push) [...]         the last publishDiagnostics for the file, if any came
 --   == hover {...}                     one line per request in PROBE_REQUESTS, JSON,
 --   == definition [...]                or "ERROR why" / "UNSUPPORTED" / "TIMEOUT"
+--   == codeAction "title"              codeAction: the first action with an edit, applied to
+--   == buffer [...]                    the buffer (its lines after), then the file re-checked:
+--   == recheck(pull) [...]             pulled again, or the push for the edited version
+--   == completionText [...]            completionText: per item {label, text, format}, the
+--                                      text a client inserts (textEdit, insertText or label)
 --   == done
 --
 -- A diagnostic prints as "L:C-L:C sev=N message" (0-based positions, in the agreed encoding).
@@ -23,7 +28,7 @@
 --   PROBE_LINE      0-based line of the position requests (default 0)
 --   PROBE_COL       0-based column of the position requests, in the agreed encoding (default 0)
 --   PROBE_REQUESTS  comma-separated: hover, definition, references, completion,
---                   semanticTokens, documentSymbol (default hover)
+--                   completionText, semanticTokens, documentSymbol, codeAction (default hover)
 --   PROBE_TIMEOUT   milliseconds to wait for each step (default 10000)
 
 local function say(text)
@@ -170,8 +175,11 @@ local function ask(method, params)
 end
 
 local doc = { uri = uri }
+-- the diagnostics last seen, as the server sent them (for codeAction's context)
+local seen = {}
 if caps.diagnosticProvider then
   local result, why = ask("textDocument/diagnostic", { textDocument = doc })
+  seen = (result and result.items) or {}
   say("diagnostics(pull) " .. (why or json(brief(result and result.items))))
 end
 -- A push comes on its own after didOpen; a server that answers pulls need not send one.
@@ -181,6 +189,9 @@ vim.wait(waited, function()
 end, 20)
 if #pushed > 0 then
   local last = pushed[#pushed]
+  if not caps.diagnosticProvider then
+    seen = last.diagnostics or {}
+  end
   say("diagnostics(push) " .. json(brief(last.diagnostics)))
 elseif not caps.diagnosticProvider then
   say("diagnostics(push) TIMEOUT")
@@ -191,6 +202,7 @@ local questions = {
   hover = { "hoverProvider", "textDocument/hover", at },
   definition = { "definitionProvider", "textDocument/definition", at },
   completion = { "completionProvider", "textDocument/completion", at },
+  completionText = { "completionProvider", "textDocument/completion", at },
   references = {
     "referencesProvider",
     "textDocument/references",
@@ -199,9 +211,73 @@ local questions = {
   semanticTokens = { "semanticTokensProvider", "textDocument/semanticTokens/full", { textDocument = doc } },
   documentSymbol = { "documentSymbolProvider", "textDocument/documentSymbol", { textDocument = doc } },
 }
+-- The first code action with an edit, applied as a user would, then the file
+-- checked again: pulled, or the push for the buffer's new version.
+local function code_action()
+  local lines = vim.api.nvim_buf_line_count(buf)
+  local result, why = ask("textDocument/codeAction", {
+    textDocument = doc,
+    range = { start = { line = 0, character = 0 }, ["end"] = { line = lines, character = 0 } },
+    context = { diagnostics = seen },
+  })
+  if why then
+    return say("codeAction " .. why)
+  end
+  local action = nil
+  for _, a in ipairs(result or {}) do
+    if a.edit then
+      action = a
+      break
+    end
+  end
+  if not action then
+    return say("codeAction NONE")
+  end
+  say("codeAction " .. json(action.title))
+  local before = #pushed
+  vim.lsp.util.apply_workspace_edit(action.edit, client.offset_encoding)
+  say("buffer " .. json(vim.api.nvim_buf_get_lines(buf, 0, -1, false)))
+  local version = vim.lsp.util.buf_versions[buf]
+  if caps.diagnosticProvider then
+    -- Neovim 0.10+ pulls by itself after a change, cancelling (and forgetting)
+    -- pulls still running: let it send its own first, and ask again if ours was
+    -- the one cancelled
+    local again, why2
+    for _ = 1, 3 do
+      vim.wait(300, function()
+        return false
+      end, 20)
+      again, why2 = ask("textDocument/diagnostic", { textDocument = doc })
+      if not why2 then
+        break
+      end
+    end
+    say("recheck(pull) " .. (why2 or json(brief(again and again.items))))
+  else
+    local function fresh()
+      for i = before + 1, #pushed do
+        if pushed[i].version == version then
+          return pushed[i]
+        end
+      end
+    end
+    vim.wait(timeout, function()
+      return fresh() ~= nil
+    end, 20)
+    local p = fresh()
+    say("recheck(push) " .. (p and json(brief(p.diagnostics)) or "TIMEOUT"))
+  end
+end
+
 for _, name in ipairs(requests) do
   local q = questions[name]
-  if not q then
+  if name == "codeAction" then
+    if caps.codeActionProvider then
+      code_action()
+    else
+      say("codeAction UNSUPPORTED")
+    end
+  elseif not q then
     say(name .. " UNKNOWN")
   elseif not caps[q[1]] then
     say(name .. " UNSUPPORTED")
@@ -218,6 +294,15 @@ for _, name in ipairs(requests) do
           labels[i] = item.label
         end
         result = labels
+      elseif name == "completionText" and result then
+        -- what accepting each item inserts, and whether it is a snippet (2)
+        local items = result.items or result
+        local out = {}
+        for i, item in ipairs(items) do
+          local text = (item.textEdit and item.textEdit.newText) or item.insertText or item.label
+          out[i] = { label = item.label, text = text, format = item.insertTextFormat or 1 }
+        end
+        result = out
       end
       say(name .. " " .. json(result))
     end

@@ -75,6 +75,22 @@ fn probe_path(root: &Path) -> PathBuf {
 }
 
 fn run_probe(nvim: &Path, probe: &Path, file: &Path, line: u32, col: u32) -> String {
+    run_probe_for(
+        nvim,
+        probe,
+        file,
+        (line, col),
+        "hover,definition,completion,semanticTokens",
+    )
+}
+
+fn run_probe_for(
+    nvim: &Path,
+    probe: &Path,
+    file: &Path,
+    (line, col): (u32, u32),
+    requests: &str,
+) -> String {
     let mut cmd = Command::new(nvim);
     cmd.args(["--headless", "--clean", "-c"])
         .arg(format!("luafile {}", probe.display()))
@@ -86,10 +102,7 @@ fn run_probe(nvim: &Path, probe: &Path, file: &Path, line: u32, col: u32) -> Str
         .env("PROBE_LINE", line.to_string())
         .env("PROBE_COL", col.to_string())
         .env("PROBE_TIMEOUT", "20000")
-        .env(
-            "PROBE_REQUESTS",
-            "hover,definition,completion,semanticTokens",
-        );
+        .env("PROBE_REQUESTS", requests);
     pfman_tests::run_command(&mut cmd, file.parent().unwrap_or(Path::new("."))).output()
 }
 
@@ -202,5 +215,128 @@ fn neovim_probe_sees_diagnostics_and_hover() {
             versions.iter().any(|v| v.starts_with("0.1")),
             "PFMAN_REQUIRE_NVIM=1 but no Neovim 0.10 or later ran (editors/nvim/install.sh): {versions:?}"
         );
+    }
+}
+
+/// The nvims to drive, or `None` (the test skips) when there are none and none
+/// are required.
+fn nvims_or_skip(root: &Path) -> Option<Vec<PathBuf>> {
+    let required = std::env::var("PFMAN_REQUIRE_NVIM").is_ok_and(|v| v == "1");
+    let nvims = find_nvims(root);
+    if nvims.is_empty() {
+        assert!(
+            !required,
+            "PFMAN_REQUIRE_NVIM=1 but no nvim was found (run editors/nvim/install.sh)"
+        );
+        eprintln!("skipped: no nvim found (editors/nvim/install.sh installs them)");
+        return None;
+    }
+    Some(nvims)
+}
+
+fn json_step(out: &str, step: &str, ctx: &str) -> Value {
+    let raw = probe_value(out, step).unwrap_or_else(|| panic!("no {step} step: {ctx}"));
+    serde_json::from_str(raw).unwrap_or_else(|e| panic!("{step} not JSON ({e}): {ctx}"))
+}
+
+/// A fix applied as Neovim applies it, and the file checked again: the E0301
+/// fix (the parameter and the result made varying) leaves no diagnostic.
+#[test]
+fn neovim_applies_a_code_action_and_the_file_checks_clean() {
+    let root = pfman_tests::workspace_root();
+    let Some(nvims) = nvims_or_skip(&root) else {
+        return;
+    };
+    let dir = pfman_tests::scratch_dir(Path::new(env!("CARGO_TARGET_TMPDIR")), "nvim-fix");
+    let text = "uniform float GAIN = 2;\nfloat scale(uniform float k) { return k * GAIN; }\nsurface t(float px_rc_ci[3], float px_rc_s) {\n    px_rc_ci = px_rc_ci * scale(px_rc_s);\n}\n";
+    let file = dir.join("fix.pf");
+    std::fs::write(&file, text).unwrap();
+    for nvim in &nvims {
+        let out = run_probe_for(nvim, &probe_path(&root), &file, (0, 0), "codeAction");
+        let ctx = format!("{}:\n{out}", nvim.display());
+        assert_eq!(
+            probe_value(&out, "codeAction"),
+            Some("\"Make parameter `k` and the result of `scale` varying\""),
+            "{ctx}"
+        );
+        let buffer = json_step(&out, "buffer", &ctx);
+        assert_eq!(
+            buffer[1], "varying float scale(varying float k) { return k * GAIN; }",
+            "{ctx}"
+        );
+        let again = probe_value(&out, "recheck(pull)")
+            .or_else(|| probe_value(&out, "recheck(push)"))
+            .unwrap_or_else(|| panic!("no recheck: {ctx}"));
+        assert_eq!(again, "[]", "the fixed file has no diagnostic: {ctx}");
+    }
+}
+
+/// What accepting a completion inserts: a snippet for a Neovim that takes
+/// them (0.12), one line of plain text for one that does not (0.7).
+#[test]
+fn neovim_completion_inserts_what_the_client_takes() {
+    let root = pfman_tests::workspace_root();
+    let Some(nvims) = nvims_or_skip(&root) else {
+        return;
+    };
+    let dir = pfman_tests::scratch_dir(Path::new(env!("CARGO_TARGET_TMPDIR")), "nvim-complete");
+    let text = "surface s(float px_rc_ci[3], float px_rc_p[3]) {\n    il\n}\n";
+    let file = dir.join("complete.pf");
+    std::fs::write(&file, text).unwrap();
+    for nvim in &nvims {
+        let out = run_probe_for(nvim, &probe_path(&root), &file, (1, 6), "completionText");
+        let ctx = format!("{}:\n{out}", nvim.display());
+        let (major, minor) = version(&out).unwrap_or_else(|| panic!("no version: {ctx}"));
+        let items = json_step(&out, "completionText", &ctx);
+        let item = items
+            .as_array()
+            .and_then(|a| a.iter().find(|i| i["label"] == "illuminance"))
+            .unwrap_or_else(|| panic!("no illuminance: {ctx}"));
+        if (major, minor) > (0, 7) {
+            assert_eq!(item["format"], 2, "{ctx}");
+            assert_eq!(
+                item["text"], "illuminance (${1:px_rc_p}) {\n\t$0\n}",
+                "{ctx}"
+            );
+        } else {
+            assert_eq!(item["format"], 1, "{ctx}");
+            assert_eq!(item["text"], "illuminance (px_rc_p) { }", "{ctx}");
+        }
+    }
+}
+
+/// A scene's shader name goes to the shader the scene binds.
+#[test]
+fn neovim_goes_from_a_scene_to_its_shader() {
+    let root = pfman_tests::workspace_root();
+    let Some(nvims) = nvims_or_skip(&root) else {
+        return;
+    };
+    let dir = pfman_tests::scratch_dir(Path::new(env!("CARGO_TARGET_TMPDIR")), "nvim-scene");
+    // the standard matte under a name of its own (a copy named `matte` would
+    // shadow the standard one: a note)
+    let dull = include_str!("../../../fixtures/shaders/matte.pf").replace("matte(", "dull(");
+    std::fs::write(dir.join("dull.pf"), &dull).unwrap();
+    let text = "Format 4 4 1\nWorldBegin\n  Surface \"dull\" \"Kd\" [0.5]\n  Sphere 1 -1 1 360\nWorldEnd\n";
+    let file = dir.join("scene.rib");
+    std::fs::write(&file, text).unwrap();
+    let shader_line = dull
+        .lines()
+        .position(|l| l.starts_with("surface dull("))
+        .unwrap();
+    for nvim in &nvims {
+        let out = run_probe_for(nvim, &probe_path(&root), &file, (2, 12), "definition");
+        let ctx = format!("{}:\n{out}", nvim.display());
+        let diags = probe_value(&out, "diagnostics(pull)")
+            .or_else(|| probe_value(&out, "diagnostics(push)"))
+            .unwrap_or_else(|| panic!("no diagnostics: {ctx}"));
+        assert_eq!(diags, "[]", "the scene checks clean: {ctx}");
+        let def = json_step(&out, "definition", &ctx);
+        let loc = if def.is_array() { &def[0] } else { &def };
+        assert!(
+            loc["uri"].as_str().is_some_and(|u| u.ends_with("/dull.pf")),
+            "{ctx}"
+        );
+        assert_eq!(loc["range"]["start"]["line"], shader_line, "{ctx}");
     }
 }
