@@ -415,3 +415,24 @@ pub fn rename(
         })
         .collect())
 }
+
+/// When the name at `offset` is a shading function's: its name and the files
+/// that declare it (scenes name shaders: a rename changes them too, see
+/// [`crate::scene::rename_in_scenes`]).
+pub fn shader_at(
+    db: &dyn Db,
+    program: Program,
+    file: SourceFile,
+    offset: TextSize,
+) -> Option<(String, Vec<SourceFile>)> {
+    let (_, Definition::Function(loc)) = classify(db, file, offset)? else {
+        return None;
+    };
+    let sig = pfman_hir::queries::fn_sig(db, loc.file, loc.index)?;
+    sig.kind?;
+    let files = same_function(db, program, loc)
+        .into_iter()
+        .map(|l| l.file)
+        .collect();
+    Some((sig.name.clone(), files))
+}

@@ -313,3 +313,59 @@ pub fn completions(db: &dyn Db, scene: SourceFile, offset: TextSize) -> Vec<Comp
         })
         .collect()
 }
+
+/// The shader names of a scene: each string right after `Surface`,
+/// `LightSource` or `Imager`, with the range of its contents (quotes left out).
+fn shader_names(text: &str) -> Vec<(String, TextRange)> {
+    let (tokens, _) = lex(text, pfman_diag::FileId(0));
+    tokens
+        .windows(2)
+        .filter_map(|w| match (&w[0].kind, &w[1].kind) {
+            (TokenKind::Name(d), TokenKind::Str(s)) if SHADER_DIRECTIVES.contains(&d.as_str()) => {
+                let r = &w[1].range;
+                // `"name"` as written, with no escape inside
+                (r.len() == s.len() + 2).then(|| {
+                    (
+                        s.clone(),
+                        TextRange::new(size(r.start + 1), size(r.end - 1)),
+                    )
+                })
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+/// The edits a rename of shading function `old` to `new` makes in `scenes`:
+/// every string naming it, in the scenes that bind that name to the renamed
+/// shader (`is_renamed` says whether a source path the binder found is one of
+/// the shader's files).
+pub fn rename_in_scenes(
+    db: &dyn Db,
+    scenes: &[SourceFile],
+    old: &str,
+    new: &str,
+    is_renamed: &dyn Fn(&str) -> bool,
+) -> Vec<crate::nav::TextEdit> {
+    let mut out = Vec::new();
+    for &scene in scenes {
+        let names = shader_names(scene.text(db));
+        if !names.iter().any(|(n, _)| n == old) {
+            continue;
+        }
+        if !bind(db, scene, old).is_some_and(|b| is_renamed(&b.path)) {
+            continue;
+        }
+        out.extend(
+            names
+                .into_iter()
+                .filter(|(n, _)| n == old)
+                .map(|(_, range)| crate::nav::TextEdit {
+                    file: scene,
+                    range,
+                    new_text: new.to_string(),
+                }),
+        );
+    }
+    out
+}

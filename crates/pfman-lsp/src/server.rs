@@ -499,6 +499,31 @@ fn shader_location(enc: Encoding, place: &pfman_ide::scene::ShaderPlace) -> Opti
     ))
 }
 
+/// A shader's rename in the scenes of the workspace that bind it.
+fn scene_renames(ctx: &Ctx<'_>, offset: TextSize, new_name: &str) -> Vec<pfman_ide::nav::TextEdit> {
+    let Some((old, files)) = pfman_ide::nav::shader_at(ctx.db, ctx.program, ctx.file, offset)
+    else {
+        return Vec::new();
+    };
+    if old == new_name {
+        return Vec::new();
+    }
+    let scenes: Vec<SourceFile> = ctx
+        .meta
+        .iter()
+        .filter(|(_, m)| is_scene_uri(&m.uri))
+        .map(|(f, _)| *f)
+        .collect();
+    let uris: Vec<Uri> = files.iter().filter_map(|f| ctx.uri(*f)).collect();
+    let is_renamed = |path: &str| {
+        std::path::absolute(path)
+            .ok()
+            .and_then(Uri::from_file_path)
+            .is_some_and(|u| uris.contains(&u))
+    };
+    pfman_ide::scene::rename_in_scenes(ctx.db, &scenes, &old, new_name, &is_renamed)
+}
+
 fn is_scene_uri(uri: &Uri) -> bool {
     crate::state::is_scene(uri)
 }
@@ -998,8 +1023,12 @@ impl LanguageServer for Backend {
             .read(Some(&uri), move |ctx| {
                 let o = ctx.lines(ctx.file)?.offset(pos);
                 Some(
-                    pfman_ide::nav::rename(ctx.db, ctx.program, ctx.file, o, &new_name)
-                        .map(|e| edits_to_workspace(ctx, e)),
+                    pfman_ide::nav::rename(ctx.db, ctx.program, ctx.file, o, &new_name).map(
+                        |mut edits| {
+                            edits.extend(scene_renames(ctx, o, &new_name));
+                            edits_to_workspace(ctx, edits)
+                        },
+                    ),
                 )
             })
             .await?;

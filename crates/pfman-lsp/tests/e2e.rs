@@ -1128,3 +1128,38 @@ fn a_scene_navigates_to_its_shaders() {
     );
     assert!(lsp.shutdown().success());
 }
+
+/// Renaming a shader renames it in the scenes that bind it, and only there.
+#[test]
+fn renaming_a_shader_updates_the_scenes_that_name_it() {
+    let dir = pfman_tests::scratch_dir(
+        std::path::Path::new(env!("CARGO_TARGET_TMPDIR")),
+        "lsp-scene-rename",
+    );
+    let shader = MATTE.replace("matte(", "dull(");
+    let shader_path = dir.join("dull.pf");
+    std::fs::write(&shader_path, &shader).unwrap();
+    let scene = "WorldBegin\n  Surface \"dull\" \"Kd\" [0.5]\n  Sphere 1 -1 1 360\nWorldEnd\n";
+    std::fs::write(dir.join("scene.rib"), scene).unwrap();
+    // a scene elsewhere, whose `dull` is not this one (not found): untouched
+    std::fs::create_dir_all(dir.join("other")).unwrap();
+    std::fs::write(dir.join("other/far.rib"), scene).unwrap();
+    let mut lsp = Lsp::spawn();
+    lsp.initialize(pull_utf8(), Some(&dir));
+    let uri = file_uri(&shader_path);
+    lsp.open(&uri, &shader);
+    let r = lsp.request(
+        "textDocument/rename",
+        json!({"textDocument": {"uri": uri},
+               "position": {"line": 1, "character": 9}, "newName": "dim"}),
+    );
+    let changes = r["changes"].as_object().expect("changes");
+    assert_eq!(changes.len(), 2, "the shader and one scene: {r}");
+    let in_scene = &changes[&file_uri(&dir.join("scene.rib"))];
+    assert_eq!(
+        apply_edits(scene, in_scene),
+        scene.replace("\"dull\"", "\"dim\""),
+        "{r}"
+    );
+    assert!(lsp.shutdown().success());
+}
