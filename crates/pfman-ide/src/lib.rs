@@ -13,6 +13,7 @@
 //! - [`nav::goto_definition`], [`nav::goto_declaration`], [`nav::references`],
 //!   [`nav::highlight`], [`nav::rename`].
 //! - [`completion::completions`], [`signature::signature_help`].
+//! - [`calls`]: call hierarchy (incoming and outgoing calls), per overload.
 //! - [`symbols`]: document and workspace symbols, folding and selection ranges.
 //! - [`tokens`]: semantic tokens (uniform/varying modifiers) and inlay hints.
 //! - [`actions::code_actions`]: fixes that are certain.
@@ -28,6 +29,7 @@
 //! environment.
 
 pub mod actions;
+pub mod calls;
 pub mod completion;
 pub mod diagnostics;
 pub mod fixed;

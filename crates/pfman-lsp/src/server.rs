@@ -524,6 +524,32 @@ fn scene_renames(ctx: &Ctx<'_>, offset: TextSize, new_name: &str) -> Vec<pfman_i
     pfman_ide::scene::rename_in_scenes(ctx.db, &scenes, &old, new_name, &is_renamed)
 }
 
+fn call_item(ctx: &Ctx<'_>, it: pfman_ide::calls::CallItem) -> Option<CallHierarchyItem> {
+    let lines = ctx.lines(it.file)?;
+    Some(CallHierarchyItem {
+        name: it.name,
+        kind: if it.is_shader {
+            SymbolKind::METHOD
+        } else {
+            SymbolKind::FUNCTION
+        },
+        tags: None,
+        detail: Some(it.detail),
+        uri: ctx.uri(it.file)?,
+        range: lines.range(it.full_range),
+        selection_range: lines.range(it.focus_range),
+        data: None,
+    })
+}
+
+/// The overload a client's call hierarchy item stands for (it is found again
+/// from its place: the function named at its selection range).
+fn item_back(ctx: &Ctx<'_>, it: &CallHierarchyItem) -> Option<pfman_ide::calls::CallItem> {
+    let lines = ctx.lines(ctx.file)?;
+    let o = lines.offset(it.selection_range.start);
+    pfman_ide::calls::prepare(ctx.db, ctx.program, ctx.file, o)
+}
+
 fn is_scene_uri(uri: &Uri) -> bool {
     crate::state::is_scene(uri)
 }
@@ -765,6 +791,7 @@ impl LanguageServer for Backend {
                 ),
                 inlay_hint_provider: Some(OneOf::Left(true)),
                 code_action_provider: Some(CodeActionProviderCapability::Simple(true)),
+                call_hierarchy_provider: Some(CallHierarchyServerCapability::Simple(true)),
                 diagnostic_provider: if pull {
                     Some(DiagnosticServerCapabilities::Options(DiagnosticOptions {
                         identifier: Some("pfman".into()),
@@ -1094,6 +1121,70 @@ impl LanguageServer for Backend {
                     })
                     .collect();
                 Some(CompletionResponse::Array(items))
+            })
+            .await
+    }
+
+    async fn prepare_call_hierarchy(
+        &self,
+        p: CallHierarchyPrepareParams,
+    ) -> Result<Option<Vec<CallHierarchyItem>>> {
+        let (uri, pos) = text_pos(&p.text_document_position_params);
+        self.s
+            .read(Some(&uri), move |ctx| {
+                let o = ctx.lines(ctx.file)?.offset(pos);
+                let it = pfman_ide::calls::prepare(ctx.db, ctx.program, ctx.file, o)?;
+                Some(vec![call_item(ctx, it)?])
+            })
+            .await
+    }
+
+    async fn incoming_calls(
+        &self,
+        p: CallHierarchyIncomingCallsParams,
+    ) -> Result<Option<Vec<CallHierarchyIncomingCall>>> {
+        let item = p.item;
+        self.s
+            .read(Some(&item.uri.clone()), move |ctx| {
+                let it = item_back(ctx, &item)?;
+                let calls = pfman_ide::calls::incoming(ctx.db, ctx.program, &it);
+                Some(
+                    calls
+                        .into_iter()
+                        .filter_map(|c| {
+                            let lines = ctx.lines(c.file)?;
+                            Some(CallHierarchyIncomingCall {
+                                from_ranges: c.ranges.iter().map(|r| lines.range(*r)).collect(),
+                                from: call_item(ctx, c.item)?,
+                            })
+                        })
+                        .collect(),
+                )
+            })
+            .await
+    }
+
+    async fn outgoing_calls(
+        &self,
+        p: CallHierarchyOutgoingCallsParams,
+    ) -> Result<Option<Vec<CallHierarchyOutgoingCall>>> {
+        let item = p.item;
+        self.s
+            .read(Some(&item.uri.clone()), move |ctx| {
+                let it = item_back(ctx, &item)?;
+                let calls = pfman_ide::calls::outgoing(ctx.db, ctx.program, &it);
+                Some(
+                    calls
+                        .into_iter()
+                        .filter_map(|c| {
+                            let lines = ctx.lines(c.file)?;
+                            Some(CallHierarchyOutgoingCall {
+                                from_ranges: c.ranges.iter().map(|r| lines.range(*r)).collect(),
+                                to: call_item(ctx, c.item)?,
+                            })
+                        })
+                        .collect(),
+                )
             })
             .await
     }

@@ -1163,3 +1163,57 @@ fn renaming_a_shader_updates_the_scenes_that_name_it() {
     );
     assert!(lsp.shutdown().success());
 }
+
+/// Call hierarchy per overload: each `gain` has its own callers; a shader's
+/// outgoing calls name the overload each call chose.
+#[test]
+fn call_hierarchy_per_overload() {
+    let text = "float gain(float x, float k) { return x * k; }\nvarying float gain(varying float x, float k) { return x * k; }\nfloat twice(float a) { return gain(a, 2) + gain(a, 3); }\nsurface tint(float px_rc_ci[3], float px_rc_s) {\n    float g = gain(px_rc_s, 0.5) + twice(1);\n    px_rc_ci = px_rc_ci * g;\n}\n";
+    let mut lsp = Lsp::spawn();
+    let init = lsp.initialize(pull_utf8(), None);
+    assert_eq!(init["capabilities"]["callHierarchyProvider"], true);
+    lsp.open(URI, text);
+    let prepare = |lsp: &mut Lsp, line: u32, col: u32| -> Value {
+        let r = lsp.request("textDocument/prepareCallHierarchy", at(URI, (line, col)));
+        r[0].clone()
+    };
+    let names = |calls: &Value, key: &str| -> Vec<(String, u64, usize)> {
+        calls
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| {
+                (
+                    c[key]["name"].as_str().unwrap().to_string(),
+                    c[key]["selectionRange"]["start"]["line"].as_u64().unwrap(),
+                    c["fromRanges"].as_array().unwrap().len(),
+                )
+            })
+            .collect()
+    };
+    // the uniform overload: called twice by `twice`
+    let uniform = prepare(&mut lsp, 0, 7);
+    assert_eq!(
+        uniform["detail"],
+        "uniform float gain(uniform float x, uniform float k)"
+    );
+    let inc = lsp.request("callHierarchy/incomingCalls", json!({"item": uniform}));
+    assert_eq!(names(&inc, "from"), [("twice".to_string(), 2, 2)], "{inc}");
+    // the varying one: once, by the shader
+    let varying = prepare(&mut lsp, 1, 15);
+    let inc = lsp.request("callHierarchy/incomingCalls", json!({"item": varying}));
+    assert_eq!(names(&inc, "from"), [("tint".to_string(), 3, 1)], "{inc}");
+    // from a call: the overload it chose; outgoing of the shader
+    let (l, c) = pos_of(text, "twice(1)", 1, false);
+    let twice = prepare(&mut lsp, l, c);
+    assert_eq!(twice["selectionRange"]["start"]["line"], 2, "{twice}");
+    let tint = prepare(&mut lsp, 3, 9);
+    assert_eq!(tint["kind"], 6, "a shader is a method: {tint}");
+    let out = lsp.request("callHierarchy/outgoingCalls", json!({"item": tint}));
+    assert_eq!(
+        names(&out, "to"),
+        [("gain".to_string(), 1, 1), ("twice".to_string(), 2, 1)],
+        "{out}"
+    );
+    assert!(lsp.shutdown().success());
+}
