@@ -436,3 +436,30 @@ pub fn shader_at(
         .collect();
     Some((sig.name.clone(), files))
 }
+
+/// Goto type definition: the typedef a name's written type names (a
+/// parameter's or local's, a constant's, a function's result), or, on a
+/// typedef's name, that typedef. Nothing for a type written out (`float`).
+pub fn goto_type_definition(db: &dyn Db, file: SourceFile, offset: TextSize) -> Vec<NavTarget> {
+    let Some((_, def)) = classify(db, file, offset) else {
+        return Vec::new();
+    };
+    let named = |loc_file: SourceFile, ty: &pfman_hir::hir::TypeRef| match &ty.base {
+        pfman_hir::hir::BaseRef::Named(n) => crate::typedef_named(db, loc_file, n),
+        _ => None,
+    };
+    let loc = match def {
+        Definition::Local { file, item, local } => fn_ctx(db, file, item)
+            .and_then(|f| f.body.local(local).and_then(|l| named(file, &l.ty))),
+        Definition::Typedef(loc) => Some(loc),
+        Definition::Const(loc) | Definition::Function(loc) => {
+            match item_tree(db, loc.file).items.get(loc.index as usize) {
+                Some(Item::Var(d)) => named(loc.file, &d.ty),
+                Some(Item::Function(f)) => named(loc.file, &f.ret),
+                _ => None,
+            }
+        }
+        Definition::Intrinsic(_) | Definition::UnresolvedCall { .. } => None,
+    };
+    loc.and_then(|l| item_target(db, l)).into_iter().collect()
+}

@@ -97,20 +97,77 @@ pub fn document_symbols(db: &dyn Db, file: SourceFile) -> Vec<Symbol> {
     out
 }
 
-/// Top-level symbols of every file of the program whose name contains `query`
-/// (case-insensitive).
+/// Top-level symbols of every file of the program that `query` matches
+/// ([`fuzzy_score`]: its characters in order, case-insensitive, so `hf` finds
+/// `half_float`), best matches first.
 pub fn workspace_symbols(db: &dyn Db, program: Program, query: &str) -> Vec<Symbol> {
-    let q = query.to_lowercase();
-    let mut out = Vec::new();
+    let mut out: Vec<((u32, usize), Symbol)> = Vec::new();
     for f in program.files(db) {
         for mut s in document_symbols(db, *f) {
-            if s.name.to_lowercase().contains(&q) {
+            if let Some(score) = fuzzy_score(query, &s.name) {
                 s.children.clear();
-                out.push(s);
+                out.push((score, s));
             }
         }
     }
-    out
+    // stable: equal scores keep the files' order
+    out.sort_by_key(|(score, _)| *score);
+    out.into_iter().map(|(_, s)| s).collect()
+}
+
+/// How well `query` matches `name` (lower is better), or `None` when it does
+/// not: every character of the query must appear in the name in order,
+/// ignoring case. A name containing the query whole ranks first, then matches
+/// whose characters start words (`h`alf_`f`loat), then any other; within a
+/// rank, shorter names first.
+pub fn fuzzy_score(query: &str, name: &str) -> Option<(u32, usize)> {
+    let q: Vec<char> = query.chars().flat_map(char::to_lowercase).collect();
+    let n: Vec<char> = name.chars().flat_map(char::to_lowercase).collect();
+    if q.is_empty() {
+        return Some((0, n.len()));
+    }
+    if name.to_lowercase().contains(&query.to_lowercase()) {
+        return Some((0, n.len()));
+    }
+    // the start of a word: the first character, or one after `_`
+    let word_start = |i: usize| i == 0 || n.get(i - 1) == Some(&'_');
+    // every query character at a word start, in order
+    let mut at = 0;
+    let on_words = q.iter().all(
+        |c| match (at..n.len()).find(|&i| n[i] == *c && word_start(i)) {
+            Some(i) => {
+                at = i + 1;
+                true
+            }
+            None => false,
+        },
+    );
+    if on_words {
+        return Some((1, n.len()));
+    }
+    // anywhere, in order
+    let mut at = 0;
+    for c in &q {
+        at = (at..n.len()).find(|&i| n[i] == *c)? + 1;
+    }
+    Some((2, n.len()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fuzzy_score;
+
+    #[test]
+    fn fuzzy_matching_ranks_words_first() {
+        assert_eq!(fuzzy_score("hf", "half_float"), Some((1, 10)));
+        assert_eq!(fuzzy_score("HF", "half_float"), Some((1, 10)));
+        assert_eq!(fuzzy_score("float", "half_float"), Some((0, 10)));
+        assert_eq!(fuzzy_score("alo", "half_float"), Some((2, 10)));
+        assert_eq!(fuzzy_score("fh", "half_float"), None);
+        // a word-start match that leads nowhere falls back to any match
+        assert_eq!(fuzzy_score("axb", "zaxyb_a"), Some((2, 7)));
+        assert_eq!(fuzzy_score("", "x"), Some((0, 1)));
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

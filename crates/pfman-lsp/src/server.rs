@@ -759,6 +759,7 @@ impl LanguageServer for Backend {
                 )),
                 hover_provider: Some(HoverProviderCapability::Simple(true)),
                 definition_provider: Some(OneOf::Left(true)),
+                type_definition_provider: Some(TypeDefinitionProviderCapability::Simple(true)),
                 declaration_provider: Some(DeclarationCapability::Simple(true)),
                 references_provider: Some(OneOf::Left(true)),
                 document_highlight_provider: Some(OneOf::Left(true)),
@@ -957,6 +958,22 @@ impl LanguageServer for Backend {
                 goto_response(
                     ctx,
                     pfman_ide::nav::goto_definition(ctx.db, ctx.program, ctx.file, o),
+                )
+            })
+            .await
+    }
+
+    async fn goto_type_definition(
+        &self,
+        p: request::GotoTypeDefinitionParams,
+    ) -> Result<Option<request::GotoTypeDefinitionResponse>> {
+        let (uri, pos) = text_pos(&p.text_document_position_params);
+        self.s
+            .read(Some(&uri), move |ctx| {
+                let o = ctx.lines(ctx.file)?.offset(pos);
+                goto_response(
+                    ctx,
+                    pfman_ide::nav::goto_type_definition(ctx.db, ctx.file, o),
                 )
             })
             .await

@@ -1217,3 +1217,50 @@ fn call_hierarchy_per_overload() {
     );
     assert!(lsp.shutdown().success());
 }
+
+/// Workspace symbols match fuzzily: `hf` finds `half_float`, whole-name
+/// matches first.
+#[test]
+fn workspace_symbols_match_fuzzily() {
+    let text = "float half_float(float x) { return x / 2; }\nfloat hf_gain(float x) { return x; }\nfloat other(float x) { return x; }\n";
+    let mut lsp = Lsp::spawn();
+    lsp.initialize(pull_utf8(), None);
+    lsp.open(URI, text);
+    let syms = lsp.request("workspace/symbol", json!({"query": "hf"}));
+    let names: Vec<&str> = syms
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|s| s["name"].as_str())
+        .collect();
+    assert_eq!(names, ["hf_gain", "half_float"], "{syms}");
+    assert!(lsp.shutdown().success());
+}
+
+/// Goto type definition: a variable's typedef; nothing for a written-out type.
+#[test]
+fn type_definition_goes_to_the_typedef() {
+    let text = "typedef fixed<7,4> small;\nsmall f(small a, float b) {\n    small c = a;\n    return c;\n}\n";
+    let mut lsp = Lsp::spawn();
+    let init = lsp.initialize(pull_utf8(), None);
+    assert_eq!(init["capabilities"]["typeDefinitionProvider"], true);
+    lsp.open(URI, text);
+    let (l, c) = pos_of(text, "small;", 0, false);
+    for needle in ["c;", "a, float", "c = a", "f(small"] {
+        let r = lsp.request(
+            "textDocument/typeDefinition",
+            at(URI, pos_of(text, needle, 0, false)),
+        );
+        assert_eq!(
+            r[0]["range"]["start"],
+            json!({"line": l, "character": c}),
+            "{needle}: {r}"
+        );
+    }
+    let r = lsp.request(
+        "textDocument/typeDefinition",
+        at(URI, pos_of(text, "b) {", 0, false)),
+    );
+    assert!(r.is_null(), "{r}");
+    assert!(lsp.shutdown().success());
+}
