@@ -98,6 +98,10 @@ pub struct Shared {
     /// The client inserts snippets (`completionItem.snippetSupport`); otherwise
     /// completion inserts plain text.
     pub snippets: AtomicBool,
+    /// The client resolves completion items' documentation
+    /// (`completionItem.resolveSupport` lists it): the list leaves it out and
+    /// `completionItem/resolve` gives it.
+    pub resolve_docs: AtomicBool,
 }
 
 pub struct Backend {
@@ -138,6 +142,7 @@ impl Backend {
             config: Mutex::new(pfman_ide::Config::default()),
             docs_url: Mutex::new(None),
             snippets: AtomicBool::new(false),
+            resolve_docs: AtomicBool::new(false),
         });
         tokio::spawn(writer(s.clone(), wrx));
         tokio::spawn(pusher(s.clone(), drx));
@@ -550,6 +555,19 @@ fn item_back(ctx: &Ctx<'_>, it: &CallHierarchyItem) -> Option<pfman_ide::calls::
     pfman_ide::calls::prepare(ctx.db, ctx.program, ctx.file, o)
 }
 
+/// The completions at `offset` of a shader or a scene.
+fn completions_at(
+    ctx: &Ctx<'_>,
+    scene: bool,
+    offset: TextSize,
+) -> Vec<pfman_ide::completion::CompletionItem> {
+    if scene {
+        pfman_ide::scene::completions(ctx.db, ctx.file, offset)
+    } else {
+        pfman_ide::completion::completions(ctx.db, ctx.program, ctx.file, offset)
+    }
+}
+
 fn is_scene_uri(uri: &Uri) -> bool {
     crate::state::is_scene(uri)
 }
@@ -723,6 +741,14 @@ impl LanguageServer for Backend {
             .and_then(|i| i.snippet_support)
             .unwrap_or(false);
         self.s.snippets.store(snippets, Ordering::SeqCst);
+        let resolve_docs = caps
+            .text_document
+            .as_ref()
+            .and_then(|t| t.completion.as_ref())
+            .and_then(|c| c.completion_item.as_ref())
+            .and_then(|i| i.resolve_support.as_ref())
+            .is_some_and(|r| r.properties.iter().any(|p| p == "documentation"));
+        self.s.resolve_docs.store(resolve_docs, Ordering::SeqCst);
         let mut roots = Vec::new();
         for f in p.workspace_folders.iter().flatten() {
             if let Some(path) = f.uri.to_file_path() {
@@ -769,6 +795,7 @@ impl LanguageServer for Backend {
                 })),
                 completion_provider: Some(CompletionOptions {
                     trigger_characters: Some(vec!["_".into(), "\"".into()]),
+                    resolve_provider: Some(resolve_docs),
                     ..Default::default()
                 }),
                 signature_help_provider: Some(SignatureHelpOptions {
@@ -1086,20 +1113,20 @@ impl LanguageServer for Backend {
     async fn completion(&self, p: CompletionParams) -> Result<Option<CompletionResponse>> {
         let (uri, pos) = text_pos(&p.text_document_position);
         let snippets = self.s.snippets.load(Ordering::SeqCst);
+        let resolve = self.s.resolve_docs.load(Ordering::SeqCst);
         let scene = is_scene_uri(&uri);
+        let uri_text = uri.as_str().to_string();
         self.s
             .read_any(Some(&uri), move |ctx| {
                 use pfman_ide::completion::CompletionKind as K;
                 let lines = ctx.lines(ctx.file)?;
                 let o = lines.offset(pos);
-                let found = if scene {
-                    pfman_ide::scene::completions(ctx.db, ctx.file, o)
-                } else {
-                    pfman_ide::completion::completions(ctx.db, ctx.program, ctx.file, o)
-                };
-                let items = found
+                let items = completions_at(ctx, scene, o)
                     .into_iter()
-                    .map(|c| {
+                    .map(|mut c| {
+                        // where to find the item again when it is resolved
+                        let data = (resolve && c.documentation.take().is_some())
+                            .then(|| serde_json::json!({"uri": uri_text, "position": pos}));
                         let (text, is_snippet) = c.insert(snippets);
                         // the typed name is replaced, so clients neither filter
                         // the item out nor insert it after what was typed
@@ -1133,6 +1160,7 @@ impl LanguageServer for Backend {
                                 InsertTextFormat::PLAIN_TEXT
                             }),
                             text_edit,
+                            data,
                             ..Default::default()
                         }
                     })
@@ -1140,6 +1168,36 @@ impl LanguageServer for Backend {
                 Some(CompletionResponse::Array(items))
             })
             .await
+    }
+
+    async fn completion_resolve(&self, mut item: CompletionItem) -> Result<CompletionItem> {
+        let place = item.data.as_ref().and_then(|d| {
+            let uri: Uri = d.get("uri")?.as_str()?.parse().ok()?;
+            let pos: Position = serde_json::from_value(d.get("position")?.clone()).ok()?;
+            Some((uri, pos))
+        });
+        let Some((uri, pos)) = place else {
+            return Ok(item);
+        };
+        let scene = is_scene_uri(&uri);
+        let label = item.label.clone();
+        let doc = self
+            .s
+            .read_any(Some(&uri), move |ctx| {
+                let o = ctx.lines(ctx.file)?.offset(pos);
+                completions_at(ctx, scene, o)
+                    .into_iter()
+                    .find(|c| c.label == label)?
+                    .documentation
+            })
+            .await?;
+        item.documentation = doc.map(|d| {
+            Documentation::MarkupContent(MarkupContent {
+                kind: MarkupKind::Markdown,
+                value: d,
+            })
+        });
+        Ok(item)
     }
 
     async fn prepare_call_hierarchy(

@@ -1264,3 +1264,44 @@ fn type_definition_goes_to_the_typedef() {
     assert!(r.is_null(), "{r}");
     assert!(lsp.shutdown().success());
 }
+
+/// A call completes with its parameters as placeholders for a client that
+/// takes snippets (the name alone otherwise); a client that resolves items gets
+/// the documentation from `completionItem/resolve`, not in the list.
+#[test]
+fn call_placeholders_and_resolved_docs() {
+    let text = "/// Scales `x` by `k`.\nfloat gain(float x, float k) { return x * k; }\nfloat f(float y) {\n    return ga\n}\n";
+    let pos = pos_of(text, "ga\n", 2, false);
+    for snippets in [true, false] {
+        let mut caps = pull_utf8();
+        caps["textDocument"]["completion"] = json!({"completionItem": {
+            "snippetSupport": snippets,
+            "resolveSupport": {"properties": ["documentation"]}}});
+        let mut lsp = Lsp::spawn();
+        let init = lsp.initialize(caps, None);
+        assert_eq!(
+            init["capabilities"]["completionProvider"]["resolveProvider"],
+            true
+        );
+        lsp.open(URI, text);
+        let item = completion_item(&mut lsp, URI, pos, "gain");
+        if snippets {
+            assert_eq!(
+                item["textEdit"]["newText"], "gain(${1:x}, ${2:k})$0",
+                "{item}"
+            );
+            assert_eq!(item["insertTextFormat"], 2, "{item}");
+        } else {
+            assert!(item.get("textEdit").is_none_or(Value::is_null), "{item}");
+            assert_eq!(item["insertTextFormat"], 1, "{item}");
+        }
+        assert!(
+            item.get("documentation").is_none_or(Value::is_null),
+            "{item}"
+        );
+        let resolved = lsp.request("completionItem/resolve", item);
+        let doc = resolved["documentation"]["value"].as_str().unwrap_or("");
+        assert!(doc.contains("Scales `x` by `k`."), "{resolved}");
+        assert!(lsp.shutdown().success());
+    }
+}
