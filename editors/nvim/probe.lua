@@ -14,6 +14,8 @@
 --   == recheck(pull) [...]             pulled again, or the push for the edited version
 --   == completionText [...]            completionText: per item {label, text, format}, the
 --                                      text a client inserts (textEdit, insertText or label)
+--   == incomingCalls [...]             incomingCalls: the call hierarchy item at the position,
+--                                      then its callers: per caller {name, line, calls}
 --   == done
 --
 -- A diagnostic prints as "L:C-L:C sev=N message" (0-based positions, in the agreed encoding).
@@ -28,7 +30,8 @@
 --   PROBE_LINE      0-based line of the position requests (default 0)
 --   PROBE_COL       0-based column of the position requests, in the agreed encoding (default 0)
 --   PROBE_REQUESTS  comma-separated: hover, definition, references, completion,
---                   completionText, semanticTokens, documentSymbol, codeAction (default hover)
+--                   completionText, semanticTokens, documentSymbol, codeAction, incomingCalls
+--                   (default hover)
 --   PROBE_TIMEOUT   milliseconds to wait for each step (default 10000)
 
 local function say(text)
@@ -269,9 +272,35 @@ local function code_action()
   end
 end
 
+-- The call hierarchy item at the position, then who calls it.
+local function incoming_calls()
+  local items, why = ask("textDocument/prepareCallHierarchy", at)
+  if why then
+    return say("incomingCalls " .. why)
+  end
+  if not items or not items[1] then
+    return say("incomingCalls NONE")
+  end
+  local calls, why2 = ask("callHierarchy/incomingCalls", { item = items[1] })
+  if why2 then
+    return say("incomingCalls " .. why2)
+  end
+  local out = {}
+  for i, c in ipairs(calls or {}) do
+    out[i] = { name = c.from.name, line = c.from.selectionRange.start.line, calls = #c.fromRanges }
+  end
+  say("incomingCalls " .. json(out))
+end
+
 for _, name in ipairs(requests) do
   local q = questions[name]
-  if name == "codeAction" then
+  if name == "incomingCalls" then
+    if caps.callHierarchyProvider then
+      incoming_calls()
+    else
+      say("incomingCalls UNSUPPORTED")
+    end
+  elseif name == "codeAction" then
     if caps.codeActionProvider then
       code_action()
     else

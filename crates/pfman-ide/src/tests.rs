@@ -631,6 +631,45 @@ surface t(float px_rc_ci[3], float px_rc_s) {
     assert!(left.is_empty(), "{left:?}");
 }
 
+/// The scene features at every offset of scenes being typed (unterminated
+/// strings, arrays left open, non-ASCII text): no panic, ranges inside the text.
+#[test]
+fn scene_features_never_panic() {
+    use crate::scene;
+    let scenes = [
+        "WorldBegin\n  Surface \"matte\" \"Kd\" [0.5] \"K\"\n  LightSource \"spotlight\" 1 \"intensity\" [2 \n",
+        "Surface \"ma",
+        "Surface \"matte\" \"uniform float Kd\" \"é→\" [\"x\" \"y\"] \"Ka",
+        "LightSource \"pointlight\" \"from\" [0 0 0] # \"Kd\"\nImager \"",
+        "\"matte\" Surface",
+    ];
+    let db = crate::Database::default();
+    for text in scenes {
+        let file = crate::SourceFile::new(&db, "nowhere/s.rib".into(), text.into());
+        let len = crate::TextSize::of(text);
+        let inside = |r: TextRange| r.end() <= len;
+        for o in 0..=text.len() + 2 {
+            let o = crate::TextSize::try_from(o).unwrap();
+            if let Some(h) = scene::hover(&db, file, o) {
+                assert!(inside(h.range), "{text:?} at {o:?}");
+            }
+            for c in scene::completions(&db, file, o) {
+                assert!(inside(c.range), "{text:?} at {o:?}");
+            }
+            scene::goto_shader(&db, file, o);
+        }
+    }
+    // the standard matte answers in the first scene: its parameters
+    let text = scenes[0];
+    let file = crate::SourceFile::new(&db, "nowhere/s.rib".into(), text.into());
+    let at = crate::TextSize::try_from(text.find("K\"\n").unwrap() + 1).unwrap();
+    let labels: Vec<String> = scene::completions(&db, file, at)
+        .into_iter()
+        .map(|c| c.label)
+        .collect();
+    assert_eq!(labels, ["Ka", "Kd"]);
+}
+
 mod never_panics {
     //! Every feature, at every offset, on arbitrary shader-like text: no panic, and
     //! ranges inside the text.

@@ -653,7 +653,7 @@ fn a_scene_gets_its_diagnostics_from_the_open_buffer() {
             .contains("nosuch"),
         "{items}"
     );
-    // no shader features on a scene
+    // a shader that is not found has no hover
     let h = lsp.request("textDocument/hover", at(&uri, (2, 12)));
     assert!(h.is_null(), "{h}");
     // fixed in the buffer: clean again

@@ -340,3 +340,27 @@ fn neovim_goes_from_a_scene_to_its_shader() {
         assert_eq!(loc["range"]["start"]["line"], shader_line, "{ctx}");
     }
 }
+
+/// Call hierarchy from Neovim: the callers of one overload of `gain`.
+#[test]
+fn neovim_lists_the_callers_of_an_overload() {
+    let root = pfman_tests::workspace_root();
+    let Some(nvims) = nvims_or_skip(&root) else {
+        return;
+    };
+    let dir = pfman_tests::scratch_dir(Path::new(env!("CARGO_TARGET_TMPDIR")), "nvim-calls");
+    let text = "float gain(float x, float k) { return x * k; }\nvarying float gain(varying float x, float k) { return x * k; }\nfloat twice(float a) { return gain(a, 2) + gain(a, 3); }\nsurface tint(float px_rc_ci[3], float px_rc_s) {\n    px_rc_ci = px_rc_ci * gain(px_rc_s, 0.5);\n}\n";
+    let file = dir.join("calls.pf");
+    std::fs::write(&file, text).unwrap();
+    for nvim in &nvims {
+        // on the uniform overload's name (ASCII: the column is the same in both encodings)
+        let out = run_probe_for(nvim, &probe_path(&root), &file, (0, 7), "incomingCalls");
+        let ctx = format!("{}:\n{out}", nvim.display());
+        let calls = json_step(&out, "incomingCalls", &ctx);
+        assert_eq!(
+            calls,
+            serde_json::json!([{"name": "twice", "line": 2, "calls": 2}]),
+            "{ctx}"
+        );
+    }
+}
