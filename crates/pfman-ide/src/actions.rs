@@ -3,9 +3,9 @@
 //! - A call of a function with one overload fails only because varying arguments
 //!   go to uniform parameters: make those parameters `varying` (in the definition
 //!   and every prototype), and the result too when the parameters alone make a
-//!   uniform result varying (E0204); offered only when the program, checked
-//!   again with the edits applied, has fewer errors and no new one (a varying
-//!   loop bound, E0203, has no such fix).
+//!   uniform result varying (E0204); offered only when the files the change can
+//!   affect, checked again with the edits applied, have fewer errors and no new
+//!   one (a varying loop bound, E0203, has no such fix).
 //! - A diagnostic that carries its own fix (the semantic model's `fix`: W0501's
 //!   Einstein rewrite of a color product, E0101's "did you mean"): apply it, as
 //!   the few tokens it inserts or replaces ([`token_edits`]), so the rest of the
@@ -154,7 +154,8 @@ pub fn code_actions(
             // from a now varying parameter is E0204): whichever re-checks with no
             // new error; a varying loop bound (E0203) has no such fix
             let mut with_result = false;
-            match recheck(db, program, file, &edits) {
+            let scope = affected_files(db, program, file, loc, callee);
+            match recheck(db, &scope, &edits) {
                 Some(r) if r.clean() => {}
                 Some(r)
                     if sig.kind.is_none()
@@ -171,7 +172,7 @@ pub fn code_actions(
                         };
                         edits.push(varying_edit(d.file, d.file.text(db), ty));
                     }
-                    if !recheck(db, program, file, &edits).is_some_and(|r| r.clean()) {
+                    if !recheck(db, &scope, &edits).is_some_and(|r| r.clean()) {
                         continue;
                     }
                     with_result = true;
@@ -284,16 +285,58 @@ impl Recheck {
     }
 }
 
-/// Checks the program (with `file` in it) again with `edits` applied, in a
-/// database of its own; `None` when an edit does not fit its file.
-fn recheck(db: &dyn Db, program: Program, file: SourceFile, edits: &[TextEdit]) -> Option<Recheck> {
-    let files = program_files(db, program, file);
-    let before = if program.files(db).contains(&file) {
-        errors(db, program)
-    } else {
-        errors_with(db, &files, &[])?
-    };
-    let after = errors_with(db, &files, edits)?;
+/// The files a change of function `loc`'s signature can change the checking
+/// of: those declaring it, those calling something named `name` (resolved or
+/// not; `file` among them), and, so that their bodies check as in the whole
+/// program, the files declaring what those call.
+fn affected_files(
+    db: &dyn Db,
+    program: Program,
+    file: SourceFile,
+    loc: pfman_hir::item_tree::ItemLoc,
+    name: &str,
+) -> Vec<SourceFile> {
+    let all = program_files(db, program, file);
+    let prelude = db.prelude();
+    let mut keep: Vec<SourceFile> = same_function(db, program, loc)
+        .into_iter()
+        .map(|l| l.file)
+        .chain([file])
+        .collect();
+    for &f in &all {
+        let calls_it = all_fns(db, f).iter().any(|ctx| {
+            ctx.body
+                .exprs
+                .iter()
+                .any(|e| matches!(e, Expr::Call { callee, .. } if callee == name))
+        });
+        if calls_it {
+            keep.push(f);
+        }
+    }
+    let callers = keep.clone();
+    for f in callers {
+        for ctx in all_fns(db, f) {
+            for c in ctx.infer.calls.values() {
+                if let Callee::Fn(l) = c.callee
+                    && Some(l.file) != prelude
+                {
+                    keep.push(l.file);
+                }
+            }
+        }
+    }
+    // in the program's order, once each
+    all.into_iter().filter(|f| keep.contains(f)).collect()
+}
+
+/// Checks `files` (as one program, in a database of their own) without and
+/// with `edits`; `None` when an edit does not fit its file. Checking the files
+/// a change can affect, not the whole program, keeps a fix's cost that of the
+/// files it touches.
+fn recheck(db: &dyn Db, files: &[SourceFile], edits: &[TextEdit]) -> Option<Recheck> {
+    let before = errors_with(db, files, &[])?;
+    let after = errors_with(db, files, edits)?;
     let fewer = after.len() < before.len();
     // what `after` holds beyond `before` (as multisets)
     let mut rest = before;
