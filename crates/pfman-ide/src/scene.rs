@@ -7,7 +7,8 @@
 //! - [`goto_shader`]: from the shader's name, or one of its parameters' names,
 //!   to the shader's definition.
 //! - [`hover`]: a shader's signature; a parameter's type and default.
-//! - [`completions`]: the shader's parameter names, in its parameter list.
+//! - [`completions`]: the shader's parameter names, in its parameter list; in
+//!   the name's string, the shaders of the directive's kind the scene can name.
 //!
 //! The scene is read token by token ([`pfman_scene::lexer`]), so a scene that
 //! does not parse yet (being typed) still answers.
@@ -59,6 +60,8 @@ enum Role {
 /// string's range (quotes included) and the text of it before the cursor.
 struct AtCursor {
     role: Role,
+    /// The directive (`Surface`, `LightSource`, `Imager`).
+    directive: String,
     shader: String,
     range: TextRange,
     typed: String,
@@ -119,8 +122,13 @@ fn at_cursor(text: &str, offset: TextSize) -> Option<AtCursor> {
         let TokenKind::Str(value) = &t.kind else {
             return None;
         };
-        let shader = shader.clone()?;
         let k = args.len() - 1;
+        // the shader's name: what is typed so far (it need not name one yet)
+        let shader = if k == 0 {
+            value.clone()
+        } else {
+            shader.clone()?
+        };
         // a light's handle (a number after its name) is no parameter
         let first_param = if d == "LightSource" && args.get(1).is_some_and(|(_, s)| !s) {
             2
@@ -137,6 +145,7 @@ fn at_cursor(text: &str, offset: TextSize) -> Option<AtCursor> {
         let typed = text.get(t.range.start + 1..o).unwrap_or("").to_string();
         return Some(AtCursor {
             role,
+            directive: d.to_string(),
             shader,
             range: TextRange::new(size(t.range.start), size(t.range.end)),
             typed,
@@ -276,15 +285,59 @@ pub fn hover(db: &dyn Db, scene: SourceFile, offset: TextSize) -> Option<HoverRe
     })
 }
 
+/// The shading functions of the kind `directive` takes (`Surface`: surface
+/// shaders, …) that the scene can name, in search order, each name once.
+fn shader_names_for(
+    db: &dyn Db,
+    scene: SourceFile,
+    directive: &str,
+    range: TextRange,
+) -> Vec<CompletionItem> {
+    let kind = match directive {
+        "Surface" => "surface",
+        "LightSource" => "light",
+        _ => "image",
+    };
+    let sources = sources_of(db, scene);
+    let own = Database::default();
+    let mut out: Vec<CompletionItem> = Vec::new();
+    for (i, f) in sources.source_files(&own).into_iter().enumerate() {
+        let env = pfman_hir::queries::file_env(&own, f);
+        let mut sigs: Vec<&FnSig> = env
+            .sigs
+            .values()
+            .filter(|s| s.has_body && s.kind.is_some_and(|k| k.as_str() == kind))
+            .collect();
+        sigs.sort_by_key(|s| s.loc.index);
+        for sig in sigs {
+            if out.iter().any(|c| c.label == sig.name) {
+                continue; // found earlier on the search path: that one binds
+            }
+            let place = sources.sources.get(i).map_or("", |(p, _)| p.as_str());
+            out.push(CompletionItem {
+                documentation: Some(format!("from `{place}`")),
+                range,
+                ..CompletionItem::new(&sig.name, CompletionKind::Function, signature_text(sig))
+            });
+        }
+    }
+    out
+}
+
 /// Completion in a scene: in a parameter name's string, the parameters of the
-/// shader (those the pipeline binds, `px_rc_*`, left out).
+/// shader (those the pipeline binds, `px_rc_*`, left out); in the shader's
+/// name, the shaders of that kind the scene can name.
 pub fn completions(db: &dyn Db, scene: SourceFile, offset: TextSize) -> Vec<CompletionItem> {
     let text = scene.text(db);
     let Some(at) = at_cursor(text, offset) else {
         return Vec::new();
     };
-    if !matches!(at.role, Role::Param(_)) {
-        return Vec::new();
+    if at.role == Role::Shader {
+        let start = at.range.start() + TextSize::from(1);
+        let range = TextRange::new(start.min(offset), offset);
+        let mut names = shader_names_for(db, scene, &at.directive, range);
+        names.retain(|c| c.label.starts_with(at.typed.as_str()));
+        return names;
     }
     let Some(bound) = bind(db, scene, &at.shader) else {
         return Vec::new();

@@ -668,6 +668,15 @@ fn scene_features_never_panic() {
         .map(|c| c.label)
         .collect();
     assert_eq!(labels, ["Ka", "Kd"]);
+    // the shader's name: the light shaders (the standard ones here)
+    let text = "LightSource \"po\" 1\n";
+    let file = crate::SourceFile::new(&db, "nowhere/s.rib".into(), text.into());
+    let at = crate::TextSize::try_from(text.find("po").unwrap() + 2).unwrap();
+    let labels: Vec<String> = scene::completions(&db, file, at)
+        .into_iter()
+        .map(|c| c.label)
+        .collect();
+    assert_eq!(labels, ["pointlight"]);
 }
 
 mod never_panics {

@@ -2,6 +2,9 @@
 //! edit → diagnostics (pull: didChange then textDocument/diagnostic; push: until the
 //! publishDiagnostics of that version arrives, debounce included), hover and
 //! completion. With `--bench`, also prints p50/p99 over 200 rounds of each.
+//! In process: the "make parameter varying" fix (E0301), which checks the files
+//! it affects again before it is offered, in a program of 1 and of 301 files
+//! (its cost should not grow with files it does not affect).
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -134,6 +137,45 @@ fn in_process(rounds: usize) -> Vec<Duration> {
         .collect()
 }
 
+/// A program of `others` unrelated shaders and one with an E0301 call whose fix
+/// is offered; returns the database, the program and that file.
+fn fix_workspace(
+    others: usize,
+) -> (
+    pfman_ide::Database,
+    pfman_ide::Program,
+    pfman_ide::SourceFile,
+) {
+    let db = pfman_ide::Database::default();
+    let plastic = include_str!("../../../fixtures/shaders/plastic.pf");
+    let mut files: Vec<pfman_ide::SourceFile> = (0..others)
+        .map(|i| {
+            pfman_ide::SourceFile::new(
+                &db,
+                format!("s{i}.pf"),
+                plastic.replace("plastic(", &format!("plastic{i}(")),
+            )
+        })
+        .collect();
+    let fix = pfman_ide::SourceFile::new(
+        &db,
+        "fix.pf".into(),
+        "uniform float GAIN = 2;\nfloat scale(uniform float k) { return k * GAIN; }\nsurface t(float px_rc_ci[3], float px_rc_s) {\n    px_rc_ci = px_rc_ci * scale(px_rc_s);\n}\n".into(),
+    );
+    files.push(fix);
+    let program = pfman_ide::Program::new(&db, files);
+    // the program's own check is cached, as in the server
+    pfman_hir::check(&db, program);
+    (db, program, fix)
+}
+
+/// The code actions over the whole of `fix.pf` (one: the E0301 fix).
+fn fix_actions(db: &pfman_ide::Database, program: pfman_ide::Program, file: pfman_ide::SourceFile) {
+    let all = pfman_ide::TextRange::up_to(pfman_ide::TextSize::of(file.text(db).as_str()));
+    let acts = pfman_ide::actions::code_actions(db, program, file, all);
+    assert_eq!(acts.len(), 1, "{acts:?}");
+}
+
 fn percentiles(name: &str, mut v: Vec<Duration>) {
     v.sort();
     let at = |q: f64| v[((v.len() as f64 - 1.0) * q).round() as usize];
@@ -193,6 +235,15 @@ fn bench(c: &mut Criterion) {
                 .sum()
         })
     });
+    g.finish();
+    let mut g = c.benchmark_group("code-action-e0301");
+    g.sample_size(10);
+    for others in [0, 300] {
+        let (db, program, fix) = fix_workspace(others);
+        g.bench_function(format!("{} files", others + 1), |b| {
+            b.iter(|| fix_actions(&db, program, fix))
+        });
+    }
     g.finish();
 }
 
