@@ -344,24 +344,29 @@ pub fn completions(
             ));
         }
         for (name, cands) in &env.functions {
-            let detail = match cands.as_slice() {
-                [one] => candidate_text(db, one),
+            // filtered here too: building an item costs more than the test
+            if !name.starts_with(&prefix) {
+                continue;
+            }
+            let labels: Vec<String> = cands.iter().map(|c| candidate_text(db, c)).collect();
+            let detail = match labels.as_slice() {
+                [one] => one.clone(),
                 many => format!("{} overloads", many.len()),
             };
             let doc = cands
                 .iter()
-                .map(|c| match c.callee {
-                    Callee::Intrinsic(i) => format!("`{}` — {}", c.display, i.doc()),
-                    Callee::Fn(loc) => {
-                        let d = fn_sig(db, loc.file, loc.index)
+                .zip(&labels)
+                .map(|(c, label)| {
+                    let d = match c.callee {
+                        Callee::Intrinsic(i) => i.doc().to_string(),
+                        Callee::Fn(loc) => fn_sig(db, loc.file, loc.index)
                             .map(|s| s.doc.clone())
-                            .unwrap_or_default();
-                        let label = candidate_text(db, c);
-                        if d.is_empty() {
-                            format!("`{label}`")
-                        } else {
-                            format!("`{label}` — {d}")
-                        }
+                            .unwrap_or_default(),
+                    };
+                    if d.is_empty() {
+                        format!("`{label}`")
+                    } else {
+                        format!("`{label}` — {d}")
                     }
                 })
                 .collect::<Vec<_>>()
