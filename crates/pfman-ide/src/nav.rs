@@ -314,8 +314,8 @@ pub fn prepare_rename(
     }
 }
 
-/// Rename: every reference, in every file of the program. Refused when the new
-/// name is not an identifier, or would clash with (or be captured by) another name:
+/// Rename: every reference, in every file of the program (nothing to do when
+/// the new name is the current one). Refused when the new name is not an identifier, or would clash with (or be captured by) another name:
 /// a typedef, a constant, a function, or another parameter or local of the
 /// function.
 pub fn rename(
@@ -326,9 +326,16 @@ pub fn rename(
     new_name: &str,
 ) -> Result<Vec<TextEdit>, RenameError> {
     prepare_rename(db, file, offset)?;
-    let Some((_, def)) = classify(db, file, offset) else {
+    let Some((range, def)) = classify(db, file, offset) else {
         return Err(RenameError("nothing to rename here".into()));
     };
+    // renaming to the name it already has changes nothing (and clashes with nothing)
+    let current = file
+        .text(db)
+        .get(usize::from(range.start())..usize::from(range.end()));
+    if current == Some(new_name) {
+        return Ok(Vec::new());
+    }
     if !is_identifier(new_name) {
         return Err(RenameError(format!(
             "`{new_name}` is not an identifier (or is a keyword)"
@@ -407,4 +414,52 @@ pub fn rename(
             new_text: new_name.to_string(),
         })
         .collect())
+}
+
+/// When the name at `offset` is a shading function's: its name and the files
+/// that declare it (scenes name shaders: a rename changes them too, see
+/// [`crate::scene::rename_in_scenes`]).
+pub fn shader_at(
+    db: &dyn Db,
+    program: Program,
+    file: SourceFile,
+    offset: TextSize,
+) -> Option<(String, Vec<SourceFile>)> {
+    let (_, Definition::Function(loc)) = classify(db, file, offset)? else {
+        return None;
+    };
+    let sig = pfman_hir::queries::fn_sig(db, loc.file, loc.index)?;
+    sig.kind?;
+    let files = same_function(db, program, loc)
+        .into_iter()
+        .map(|l| l.file)
+        .collect();
+    Some((sig.name.clone(), files))
+}
+
+/// Goto type definition: the typedef a name's written type names (a
+/// parameter's or local's, a constant's, a function's result), or, on a
+/// typedef's name, that typedef. Nothing for a type written out (`float`).
+pub fn goto_type_definition(db: &dyn Db, file: SourceFile, offset: TextSize) -> Vec<NavTarget> {
+    let Some((_, def)) = classify(db, file, offset) else {
+        return Vec::new();
+    };
+    let named = |loc_file: SourceFile, ty: &pfman_hir::hir::TypeRef| match &ty.base {
+        pfman_hir::hir::BaseRef::Named(n) => crate::typedef_named(db, loc_file, n),
+        _ => None,
+    };
+    let loc = match def {
+        Definition::Local { file, item, local } => fn_ctx(db, file, item)
+            .and_then(|f| f.body.local(local).and_then(|l| named(file, &l.ty))),
+        Definition::Typedef(loc) => Some(loc),
+        Definition::Const(loc) | Definition::Function(loc) => {
+            match item_tree(db, loc.file).items.get(loc.index as usize) {
+                Some(Item::Var(d)) => named(loc.file, &d.ty),
+                Some(Item::Function(f)) => named(loc.file, &f.ret),
+                _ => None,
+            }
+        }
+        Definition::Intrinsic(_) | Definition::UnresolvedCall { .. } => None,
+    };
+    loc.and_then(|l| item_target(db, l)).into_iter().collect()
 }

@@ -45,6 +45,9 @@ pub struct Ctx<'a> {
     pub code_in_message: bool,
     /// How files are checked: the machine shaders must fit (E0601).
     pub config: &'a pfman_ide::Config,
+    /// Where the docs folder is published (`docsUrl`): diagnostic codes link
+    /// into its diagnostics.md; without it they link nowhere.
+    pub docs_url: Option<&'a str>,
 }
 
 impl Ctx<'_> {
@@ -90,6 +93,15 @@ pub struct Shared {
     /// `initializationOptions`' `"preset"` (`pixelflow` unless the client names
     /// another) and `"set"` (the preset's figures, as `--set` does).
     pub config: Mutex<pfman_ide::Config>,
+    /// `initializationOptions`' `"docsUrl"`: the URL of the docs folder.
+    pub docs_url: Mutex<Option<String>>,
+    /// The client inserts snippets (`completionItem.snippetSupport`); otherwise
+    /// completion inserts plain text.
+    pub snippets: AtomicBool,
+    /// The client resolves completion items' documentation
+    /// (`completionItem.resolveSupport` lists it): the list leaves it out and
+    /// `completionItem/resolve` gives it.
+    pub resolve_docs: AtomicBool,
 }
 
 pub struct Backend {
@@ -128,6 +140,9 @@ impl Backend {
             code_in_message: AtomicBool::new(true),
             refresh: AtomicBool::new(false),
             config: Mutex::new(pfman_ide::Config::default()),
+            docs_url: Mutex::new(None),
+            snippets: AtomicBool::new(false),
+            resolve_docs: AtomicBool::new(false),
         });
         tokio::spawn(writer(s.clone(), wrx));
         tokio::spawn(pusher(s.clone(), drx));
@@ -144,13 +159,27 @@ impl Shared {
         }
     }
 
+    /// Tells the user when the text of `uri` came with bytes that are not UTF-8
+    /// (replaced, see `crate::repair`), instead of dropping the change.
+    async fn warn_if_repaired(&self, uri: &Uri) {
+        if crate::repair::take_repaired() == 0 {
+            return;
+        }
+        let msg = format!(
+            "pfman-lsp: the editor sent text for {} that is not valid UTF-8: each invalid byte sequence became U+FFFD (\u{FFFD}) instead of the change being dropped; if the file shows other characters there, save it as UTF-8 and reopen it so that the server has the same text",
+            uri.as_str()
+        );
+        eprintln!("{msg}");
+        self.client.show_message(MessageType::WARNING, msg).await;
+    }
+
     fn enc(&self) -> Encoding {
         *lock(&self.enc)
     }
 
     /// Runs `f` on a snapshot that includes every write queued before the call.
-    /// A scene (`.rib`) gets no answer: it has diagnostics ([`Shared::read_any`])
-    /// and nothing else.
+    /// A scene (`.rib`) gets no answer: diagnostics, goto definition, hover and
+    /// completion answer it themselves ([`Shared::read_any`]), nothing else does.
     async fn read<T, F>(&self, uri: Option<&Uri>, f: F) -> Result<Option<T>>
     where
         T: Send + 'static,
@@ -177,6 +206,7 @@ impl Shared {
         let enc = self.enc();
         let code_in_message = self.code_in_message.load(Ordering::SeqCst);
         let config = lock(&self.config).clone();
+        let docs_url = lock(&self.docs_url).clone();
         let uri = uri.cloned();
         let slot = Arc::new(OnceLock::new());
         let _guard = CancelOnDrop(slot.clone());
@@ -190,7 +220,10 @@ impl Shared {
                     },
                     None => None,
                 };
-                (a.db.clone(), a.program, file, a.meta.clone())
+                // a document that is no file of the workspace (`untitled:`) is
+                // checked alone
+                let program = uri.as_ref().map_or(a.program, |u| a.program_of(u));
+                (a.db.clone(), program, file, a.meta.clone())
             };
             let _ = slot.set(db.cancellation_token());
             let file = match file {
@@ -209,6 +242,7 @@ impl Shared {
                     enc,
                     code_in_message,
                     config: &config,
+                    docs_url: docs_url.as_deref(),
                 };
                 f(&ctx)
             }))
@@ -396,9 +430,9 @@ fn diagnostics(ctx: &Ctx<'_>, _uri: &Uri) -> Option<Vec<Diagnostic>> {
                 Severity::Note => DiagnosticSeverity::INFORMATION,
             }),
             code: Some(NumberOrString::String(d.code.clone())),
-            code_description: code_link(&d.code)
-                .parse()
-                .ok()
+            code_description: ctx
+                .docs_url
+                .and_then(|docs| code_link(docs, &d.code).parse().ok())
                 .map(|href| CodeDescription { href }),
             source: Some("pfman".into()),
             message: if ctx.code_in_message {
@@ -444,6 +478,98 @@ fn goto_response(
         .filter_map(|t| ctx.location(t.file, t.focus_range))
         .collect();
     (!locs.is_empty()).then_some(GotoDefinitionResponse::Array(locs))
+}
+
+/// Where a shader a scene names is: its file, or for a standard shader a copy
+/// written to the server's temporary folder.
+fn shader_location(enc: Encoding, place: &pfman_ide::scene::ShaderPlace) -> Option<Location> {
+    let path = if place.is_builtin() {
+        let name = place
+            .path
+            .strip_prefix(pfman_hir::sources::BUILTIN_PREFIX)
+            .unwrap_or(&place.path);
+        crate::state::write_builtin(&format!("standard/{name}"), &place.text)?
+    } else {
+        std::path::absolute(&place.path).ok()?
+    };
+    let index = line_index::LineIndex::new(&place.text);
+    let lines = Lines {
+        text: &place.text,
+        index: &index,
+        enc,
+    };
+    Some(Location::new(
+        Uri::from_file_path(path)?,
+        lines.range(place.focus_range),
+    ))
+}
+
+/// A shader's rename in the scenes of the workspace that bind it.
+fn scene_renames(ctx: &Ctx<'_>, offset: TextSize, new_name: &str) -> Vec<pfman_ide::nav::TextEdit> {
+    let Some((old, files)) = pfman_ide::nav::shader_at(ctx.db, ctx.program, ctx.file, offset)
+    else {
+        return Vec::new();
+    };
+    if old == new_name {
+        return Vec::new();
+    }
+    let scenes: Vec<SourceFile> = ctx
+        .meta
+        .iter()
+        .filter(|(_, m)| is_scene_uri(&m.uri))
+        .map(|(f, _)| *f)
+        .collect();
+    let uris: Vec<Uri> = files.iter().filter_map(|f| ctx.uri(*f)).collect();
+    let is_renamed = |path: &str| {
+        std::path::absolute(path)
+            .ok()
+            .and_then(Uri::from_file_path)
+            .is_some_and(|u| uris.contains(&u))
+    };
+    pfman_ide::scene::rename_in_scenes(ctx.db, &scenes, &old, new_name, &is_renamed)
+}
+
+fn call_item(ctx: &Ctx<'_>, it: pfman_ide::calls::CallItem) -> Option<CallHierarchyItem> {
+    let lines = ctx.lines(it.file)?;
+    Some(CallHierarchyItem {
+        name: it.name,
+        kind: if it.is_shader {
+            SymbolKind::METHOD
+        } else {
+            SymbolKind::FUNCTION
+        },
+        tags: None,
+        detail: Some(it.detail),
+        uri: ctx.uri(it.file)?,
+        range: lines.range(it.full_range),
+        selection_range: lines.range(it.focus_range),
+        data: None,
+    })
+}
+
+/// The overload a client's call hierarchy item stands for (it is found again
+/// from its place: the function named at its selection range).
+fn item_back(ctx: &Ctx<'_>, it: &CallHierarchyItem) -> Option<pfman_ide::calls::CallItem> {
+    let lines = ctx.lines(ctx.file)?;
+    let o = lines.offset(it.selection_range.start);
+    pfman_ide::calls::prepare(ctx.db, ctx.program, ctx.file, o)
+}
+
+/// The completions at `offset` of a shader or a scene.
+fn completions_at(
+    ctx: &Ctx<'_>,
+    scene: bool,
+    offset: TextSize,
+) -> Vec<pfman_ide::completion::CompletionItem> {
+    if scene {
+        pfman_ide::scene::completions(ctx.db, ctx.file, offset)
+    } else {
+        pfman_ide::completion::completions(ctx.db, ctx.program, ctx.file, offset)
+    }
+}
+
+fn is_scene_uri(uri: &Uri) -> bool {
+    crate::state::is_scene(uri)
 }
 
 fn text_pos(p: &TextDocumentPositionParams) -> (Uri, Position) {
@@ -601,6 +727,28 @@ impl LanguageServer for Backend {
             self.s.client.show_message(MessageType::WARNING, msg).await;
         }
         *lock(&self.s.config) = config;
+        // `"docsUrl": "https://…/docs"`: where docs/diagnostics.md is published
+        *lock(&self.s.docs_url) = opts
+            .and_then(|o| o.get("docsUrl"))
+            .and_then(|v| v.as_str())
+            .filter(|u| u.parse::<Uri>().is_ok())
+            .map(str::to_string);
+        let snippets = caps
+            .text_document
+            .as_ref()
+            .and_then(|t| t.completion.as_ref())
+            .and_then(|c| c.completion_item.as_ref())
+            .and_then(|i| i.snippet_support)
+            .unwrap_or(false);
+        self.s.snippets.store(snippets, Ordering::SeqCst);
+        let resolve_docs = caps
+            .text_document
+            .as_ref()
+            .and_then(|t| t.completion.as_ref())
+            .and_then(|c| c.completion_item.as_ref())
+            .and_then(|i| i.resolve_support.as_ref())
+            .is_some_and(|r| r.properties.iter().any(|p| p == "documentation"));
+        self.s.resolve_docs.store(resolve_docs, Ordering::SeqCst);
         let mut roots = Vec::new();
         for f in p.workspace_folders.iter().flatten() {
             if let Some(path) = f.uri.to_file_path() {
@@ -637,6 +785,7 @@ impl LanguageServer for Backend {
                 )),
                 hover_provider: Some(HoverProviderCapability::Simple(true)),
                 definition_provider: Some(OneOf::Left(true)),
+                type_definition_provider: Some(TypeDefinitionProviderCapability::Simple(true)),
                 declaration_provider: Some(DeclarationCapability::Simple(true)),
                 references_provider: Some(OneOf::Left(true)),
                 document_highlight_provider: Some(OneOf::Left(true)),
@@ -645,7 +794,8 @@ impl LanguageServer for Backend {
                     work_done_progress_options: Default::default(),
                 })),
                 completion_provider: Some(CompletionOptions {
-                    trigger_characters: Some(vec!["_".into()]),
+                    trigger_characters: Some(vec!["_".into(), "\"".into()]),
+                    resolve_provider: Some(resolve_docs),
                     ..Default::default()
                 }),
                 signature_help_provider: Some(SignatureHelpOptions {
@@ -669,6 +819,7 @@ impl LanguageServer for Backend {
                 ),
                 inlay_hint_provider: Some(OneOf::Left(true)),
                 code_action_provider: Some(CodeActionProviderCapability::Simple(true)),
+                call_hierarchy_provider: Some(CallHierarchyServerCapability::Simple(true)),
                 diagnostic_provider: if pull {
                     Some(DiagnosticServerCapabilities::Options(DiagnosticOptions {
                         identifier: Some("pfman".into()),
@@ -725,7 +876,8 @@ impl LanguageServer for Backend {
                 version: d.version,
             },
         );
-        self.s.queue(Write::Sync(d.uri));
+        self.s.queue(Write::Sync(d.uri.clone()));
+        self.s.warn_if_repaired(&d.uri).await;
     }
 
     async fn did_change(&self, p: DidChangeTextDocumentParams) {
@@ -754,7 +906,8 @@ impl LanguageServer for Backend {
             }
             doc.version = version;
         }
-        self.s.queue(Write::Sync(uri));
+        self.s.queue(Write::Sync(uri.clone()));
+        self.s.warn_if_repaired(&uri).await;
     }
 
     async fn did_close(&self, p: DidCloseTextDocumentParams) {
@@ -796,10 +949,16 @@ impl LanguageServer for Backend {
 
     async fn hover(&self, p: HoverParams) -> Result<Option<Hover>> {
         let (uri, pos) = text_pos(&p.text_document_position_params);
+        let scene = is_scene_uri(&uri);
         self.s
-            .read(Some(&uri), move |ctx| {
+            .read_any(Some(&uri), move |ctx| {
                 let lines = ctx.lines(ctx.file)?;
-                let h = pfman_ide::hover::hover(ctx.db, ctx.program, ctx.file, lines.offset(pos))?;
+                let o = lines.offset(pos);
+                let h = if scene {
+                    pfman_ide::scene::hover(ctx.db, ctx.file, o)?
+                } else {
+                    pfman_ide::hover::hover(ctx.db, ctx.program, ctx.file, o)?
+                };
                 Some(Hover {
                     contents: markdown(h.markdown),
                     range: Some(lines.range(h.range)),
@@ -813,12 +972,35 @@ impl LanguageServer for Backend {
         p: GotoDefinitionParams,
     ) -> Result<Option<GotoDefinitionResponse>> {
         let (uri, pos) = text_pos(&p.text_document_position_params);
+        let scene = is_scene_uri(&uri);
+        self.s
+            .read_any(Some(&uri), move |ctx| {
+                let o = ctx.lines(ctx.file)?.offset(pos);
+                if scene {
+                    let place = pfman_ide::scene::goto_shader(ctx.db, ctx.file, o)?;
+                    return Some(GotoDefinitionResponse::Array(vec![shader_location(
+                        ctx.enc, &place,
+                    )?]));
+                }
+                goto_response(
+                    ctx,
+                    pfman_ide::nav::goto_definition(ctx.db, ctx.program, ctx.file, o),
+                )
+            })
+            .await
+    }
+
+    async fn goto_type_definition(
+        &self,
+        p: request::GotoTypeDefinitionParams,
+    ) -> Result<Option<request::GotoTypeDefinitionResponse>> {
+        let (uri, pos) = text_pos(&p.text_document_position_params);
         self.s
             .read(Some(&uri), move |ctx| {
                 let o = ctx.lines(ctx.file)?.offset(pos);
                 goto_response(
                     ctx,
-                    pfman_ide::nav::goto_definition(ctx.db, ctx.program, ctx.file, o),
+                    pfman_ide::nav::goto_type_definition(ctx.db, ctx.file, o),
                 )
             })
             .await
@@ -912,8 +1094,12 @@ impl LanguageServer for Backend {
             .read(Some(&uri), move |ctx| {
                 let o = ctx.lines(ctx.file)?.offset(pos);
                 Some(
-                    pfman_ide::nav::rename(ctx.db, ctx.program, ctx.file, o, &new_name)
-                        .map(|e| edits_to_workspace(ctx, e)),
+                    pfman_ide::nav::rename(ctx.db, ctx.program, ctx.file, o, &new_name).map(
+                        |mut edits| {
+                            edits.extend(scene_renames(ctx, o, &new_name));
+                            edits_to_workspace(ctx, edits)
+                        },
+                    ),
                 )
             })
             .await?;
@@ -926,40 +1112,154 @@ impl LanguageServer for Backend {
 
     async fn completion(&self, p: CompletionParams) -> Result<Option<CompletionResponse>> {
         let (uri, pos) = text_pos(&p.text_document_position);
+        let snippets = self.s.snippets.load(Ordering::SeqCst);
+        let resolve = self.s.resolve_docs.load(Ordering::SeqCst);
+        let scene = is_scene_uri(&uri);
+        let uri_text = uri.as_str().to_string();
         self.s
-            .read(Some(&uri), move |ctx| {
+            .read_any(Some(&uri), move |ctx| {
                 use pfman_ide::completion::CompletionKind as K;
-                let o = ctx.lines(ctx.file)?.offset(pos);
-                let items = pfman_ide::completion::completions(ctx.db, ctx.program, ctx.file, o)
+                let lines = ctx.lines(ctx.file)?;
+                let o = lines.offset(pos);
+                let items = completions_at(ctx, scene, o)
                     .into_iter()
-                    .map(|c| CompletionItem {
-                        label: c.label,
-                        kind: Some(match c.kind {
-                            K::Local => CompletionItemKind::VARIABLE,
-                            K::Parameter => CompletionItemKind::VARIABLE,
-                            K::Constant => CompletionItemKind::CONSTANT,
-                            K::Function => CompletionItemKind::FUNCTION,
-                            K::Typedef => CompletionItemKind::TYPE_PARAMETER,
-                            K::Keyword => CompletionItemKind::KEYWORD,
-                            K::Snippet => CompletionItemKind::SNIPPET,
-                        }),
-                        detail: Some(c.detail),
-                        documentation: c.documentation.map(|d| {
-                            Documentation::MarkupContent(MarkupContent {
-                                kind: MarkupKind::Markdown,
-                                value: d,
+                    .map(|mut c| {
+                        // where to find the item again when it is resolved
+                        let data = (resolve && c.documentation.take().is_some())
+                            .then(|| serde_json::json!({"uri": uri_text, "position": pos}));
+                        let (text, is_snippet) = c.insert(snippets);
+                        // the typed name is replaced, so clients neither filter
+                        // the item out nor insert it after what was typed
+                        let text_edit = (scene || text != c.label).then(|| {
+                            CompletionTextEdit::Edit(TextEdit {
+                                range: lines.range(c.range),
+                                new_text: text,
                             })
-                        }),
-                        insert_text_format: Some(if c.is_snippet {
-                            InsertTextFormat::SNIPPET
-                        } else {
-                            InsertTextFormat::PLAIN_TEXT
-                        }),
-                        insert_text: c.insert_text,
-                        ..Default::default()
+                        });
+                        CompletionItem {
+                            label: c.label,
+                            kind: Some(match c.kind {
+                                K::Local => CompletionItemKind::VARIABLE,
+                                K::Parameter => CompletionItemKind::VARIABLE,
+                                K::Constant => CompletionItemKind::CONSTANT,
+                                K::Function => CompletionItemKind::FUNCTION,
+                                K::Typedef => CompletionItemKind::TYPE_PARAMETER,
+                                K::Keyword => CompletionItemKind::KEYWORD,
+                                K::Snippet => CompletionItemKind::SNIPPET,
+                            }),
+                            detail: Some(c.detail),
+                            documentation: c.documentation.map(|d| {
+                                Documentation::MarkupContent(MarkupContent {
+                                    kind: MarkupKind::Markdown,
+                                    value: d,
+                                })
+                            }),
+                            insert_text_format: Some(if is_snippet {
+                                InsertTextFormat::SNIPPET
+                            } else {
+                                InsertTextFormat::PLAIN_TEXT
+                            }),
+                            text_edit,
+                            data,
+                            ..Default::default()
+                        }
                     })
                     .collect();
                 Some(CompletionResponse::Array(items))
+            })
+            .await
+    }
+
+    async fn completion_resolve(&self, mut item: CompletionItem) -> Result<CompletionItem> {
+        let place = item.data.as_ref().and_then(|d| {
+            let uri: Uri = d.get("uri")?.as_str()?.parse().ok()?;
+            let pos: Position = serde_json::from_value(d.get("position")?.clone()).ok()?;
+            Some((uri, pos))
+        });
+        let Some((uri, pos)) = place else {
+            return Ok(item);
+        };
+        let scene = is_scene_uri(&uri);
+        let label = item.label.clone();
+        let doc = self
+            .s
+            .read_any(Some(&uri), move |ctx| {
+                let o = ctx.lines(ctx.file)?.offset(pos);
+                completions_at(ctx, scene, o)
+                    .into_iter()
+                    .find(|c| c.label == label)?
+                    .documentation
+            })
+            .await?;
+        item.documentation = doc.map(|d| {
+            Documentation::MarkupContent(MarkupContent {
+                kind: MarkupKind::Markdown,
+                value: d,
+            })
+        });
+        Ok(item)
+    }
+
+    async fn prepare_call_hierarchy(
+        &self,
+        p: CallHierarchyPrepareParams,
+    ) -> Result<Option<Vec<CallHierarchyItem>>> {
+        let (uri, pos) = text_pos(&p.text_document_position_params);
+        self.s
+            .read(Some(&uri), move |ctx| {
+                let o = ctx.lines(ctx.file)?.offset(pos);
+                let it = pfman_ide::calls::prepare(ctx.db, ctx.program, ctx.file, o)?;
+                Some(vec![call_item(ctx, it)?])
+            })
+            .await
+    }
+
+    async fn incoming_calls(
+        &self,
+        p: CallHierarchyIncomingCallsParams,
+    ) -> Result<Option<Vec<CallHierarchyIncomingCall>>> {
+        let item = p.item;
+        self.s
+            .read(Some(&item.uri.clone()), move |ctx| {
+                let it = item_back(ctx, &item)?;
+                let calls = pfman_ide::calls::incoming(ctx.db, ctx.program, &it);
+                Some(
+                    calls
+                        .into_iter()
+                        .filter_map(|c| {
+                            let lines = ctx.lines(c.file)?;
+                            Some(CallHierarchyIncomingCall {
+                                from_ranges: c.ranges.iter().map(|r| lines.range(*r)).collect(),
+                                from: call_item(ctx, c.item)?,
+                            })
+                        })
+                        .collect(),
+                )
+            })
+            .await
+    }
+
+    async fn outgoing_calls(
+        &self,
+        p: CallHierarchyOutgoingCallsParams,
+    ) -> Result<Option<Vec<CallHierarchyOutgoingCall>>> {
+        let item = p.item;
+        self.s
+            .read(Some(&item.uri.clone()), move |ctx| {
+                let it = item_back(ctx, &item)?;
+                let calls = pfman_ide::calls::outgoing(ctx.db, ctx.program, &it);
+                Some(
+                    calls
+                        .into_iter()
+                        .filter_map(|c| {
+                            let lines = ctx.lines(c.file)?;
+                            Some(CallHierarchyOutgoingCall {
+                                from_ranges: c.ranges.iter().map(|r| lines.range(*r)).collect(),
+                                to: call_item(ctx, c.item)?,
+                            })
+                        })
+                        .collect(),
+                )
             })
             .await
     }
