@@ -22,42 +22,9 @@ const HALF_PI: f64 = std::f32::consts::FRAC_PI_2 as f64;
 /// rule, as the semantic model folds constants with it.
 pub(crate) use pfman_hir::consteval::INVERSE_TOLERANCE;
 
-/// The constants of sin and cos (docs/numerics.md).
-mod trig {
-    /// 2/π rounded to binary32.
-    pub const TWO_OVER_PI: f64 = 0.636_619_746_685_028_1;
-    /// π/2 as six parts of at most 8 significant bits (so `j · part` is exact in
-    /// binary32 for |j| < 2^16), leading part first.
-    pub const HALF_PI_PARTS: [f64; 6] = [
-        1.570_312_5,
-        4.825_592_041_015_625e-4,
-        1.266_598_701_477_050_8e-6,
-        9.895_302_355_289_46e-10,
-        2.557_953_848_736_360_7e-12,
-        5.384_581_669_432_009e-15,
-    ];
-    /// The rest of π/2, rounded to binary32 (π/2 − the parts − this ≈ −1.9e-25).
-    pub const HALF_PI_TAIL: f64 = 5.721_188_916_458_728e-18;
-    /// The reduced argument is held to ±this (just above π/4).
-    pub const R_MAX: f64 = 0.8;
-    /// sin r = r + r·z·P(z), z = r², P highest coefficient first.
-    pub const SIN_POLY: [f64; 5] = [
-        -1.0 / 39_916_800.0,
-        1.0 / 362_880.0,
-        -1.0 / 5040.0,
-        1.0 / 120.0,
-        -1.0 / 6.0,
-    ];
-    /// cos r = 1 + z·Q(z), Q highest coefficient first.
-    pub const COS_POLY: [f64; 6] = [
-        1.0 / 479_001_600.0,
-        -1.0 / 3_628_800.0,
-        1.0 / 40320.0,
-        -1.0 / 720.0,
-        1.0 / 24.0,
-        -0.5,
-    ];
-}
+/// The constants and the host model of sin and cos (docs/numerics.md): the
+/// semantic model folds constants with the same steps.
+use pfman_hir::trig;
 
 fn k(v: f64) -> Elem {
     Elem::K(f64::from(v as f32))
@@ -294,11 +261,201 @@ impl Emitter<'_> {
         let p = self.fb(BinOp::Mul, j, k(trig::HALF_PI_TAIL), s);
         let lo = self.fb(BinOp::Sub, lo, p, s);
         let r = self.fb(BinOp::Add, r, lo, s);
-        // past |j| = 2^16 the products stop being exact: held to the polynomials'
-        // interval so the result stays in [−1, 1]
+        // held to the polynomials' interval (NaN and infinite arguments too)
         let r = self.fb(BinOp::Min, r, k(trig::R_MAX), s);
         let r = self.fb(BinOp::Max, r, k(-trig::R_MAX), s);
+        // past |j| = 2^16 the products stop being exact: Payne-Hanek instead
+        match (x, r, j) {
+            (Elem::K(v), _, _) => {
+                let v = v as f32;
+                if f64::from(v.abs()) >= trig::LARGE && v.abs() <= f32::MAX {
+                    let (r, j) = trig::reduce_large(v);
+                    return (Elem::K(f64::from(r)), Elem::K(f64::from(j)));
+                }
+            }
+            (Elem::F(xf), Elem::F(rf), Elem::F(jf)) => self.reduce_large(xf, rf, jf),
+            _ => {}
+        }
         (r, j)
+    }
+
+    /// Payne-Hanek (docs/numerics.md), in the pixels whose finite |x| is at
+    /// least 2^16 and behind a `skip.none`, so a region with none of them pays only
+    /// the test: overwrites `r` and `j` there with [`trig::reduce_large`]'s
+    /// results, computed by the same integer steps.
+    fn reduce_large(&mut self, x: Field, r: Field, j: Field) {
+        let mut s = Vec::new();
+        let fx = |size: u32, exp: i32| Base::Fixed(FixedFmt::u(size, exp));
+        let ax = self.fu(UnOp::Abs, Elem::F(x), &mut s);
+        let big = self.fc(CmpOp::Ge, ax, k(trig::LARGE), &mut s);
+        let finite = self.fc(CmpOp::Le, ax, Elem::K(f64::from(f32::MAX)), &mut s);
+        let save = self.en_save("saved enable (sin of a large argument)");
+        for f in [big, finite] {
+            if let Elem::F(f) = f {
+                self.emit(Instr::EnAnd { f });
+            }
+        }
+        self.emit(Instr::SkipNone { n: 0 });
+        let skip_at = self.out.len() - 1;
+        let u32f = FixedFmt::u(32, 0);
+        let bits = Field::fixed(x.addr, u32f);
+        let shift =
+            |me: &mut Self, op: ShiftOp, a: Field, amount: ShiftAmount, s: &mut Vec<Elem>| {
+                let d = me.temp(Base::Fixed(match a.fmt {
+                    pfman_sim::Format::Fixed(f) => f,
+                    pfman_sim::Format::Float(_) => u32f,
+                }));
+                s.push(Elem::F(d));
+                me.emit(Instr::Shift {
+                    op,
+                    d,
+                    a: Operand::Field(a),
+                    amount,
+                });
+                d
+            };
+        let bin = |me: &mut Self, op: BinOp, a: Field, b: Operand, d: Base, s: &mut Vec<Elem>| {
+            let d = me.temp(d);
+            s.push(Elem::F(d));
+            me.emit(Instr::Bin {
+                op,
+                d,
+                a: Operand::Field(a),
+                b,
+            });
+            d
+        };
+        let cvt = |me: &mut Self, a: Field, d: Base, mode: CvtMode, s: &mut Vec<Elem>| {
+            let d = me.temp(d);
+            s.push(Elem::F(d));
+            me.emit(Instr::Cvt {
+                d,
+                a: Operand::Field(a),
+                mode,
+            });
+            d
+        };
+        let uimm =
+            |v: u64, f: FixedFmt| Operand::Imm(Imm::bits(v).with_fmt(pfman_sim::Format::Fixed(f)));
+        // x = A · 2^(8q − 7): biased exponent 143 + 8q + t, A = mantissa << t
+        let e = shift(self, ShiftOp::Shr, bits, ShiftAmount::Imm(23), &mut s);
+        let e = bin(
+            self,
+            BinOp::And,
+            e,
+            uimm(0xff, u32f),
+            Base::Fixed(u32f),
+            &mut s,
+        );
+        let u8f = FixedFmt::u(8, 0);
+        let d = bin(
+            self,
+            BinOp::Sub,
+            e,
+            uimm(u64::from(trig::LARGE_EXP), u32f),
+            Base::Fixed(u8f),
+            &mut s,
+        );
+        let q = shift(self, ShiftOp::Shr, d, ShiftAmount::Imm(3), &mut s);
+        let t = cvt(self, d, fx(3, 0), CvtMode::Wrap, &mut s);
+        let m = bin(
+            self,
+            BinOp::And,
+            bits,
+            uimm(0x007f_ffff, u32f),
+            Base::Fixed(u32f),
+            &mut s,
+        );
+        let m = bin(
+            self,
+            BinOp::Or,
+            m,
+            uimm(0x0080_0000, u32f),
+            Base::Fixed(u32f),
+            &mut s,
+        );
+        let a = shift(self, ShiftOp::Shl, m, ShiftAmount::Field(t), &mut s);
+        // the window of 2/π for group q: one select per group and word
+        let wins: Vec<[u32; 3]> = (0..trig::GROUPS).map(trig::window).collect();
+        let is_q: Vec<Field> = (0..trig::GROUPS - 1)
+            .map(|g| {
+                let c = self.temp(Base::BOOL);
+                s.push(Elem::F(c));
+                self.emit(Instr::Cmp {
+                    op: CmpOp::Eq,
+                    d: c,
+                    a: Operand::Field(q),
+                    b: uimm(u64::from(g), u8f),
+                });
+                c
+            })
+            .collect();
+        // the words weigh 2^-30, 2^-62 and 2^-94 turns of π/2 per unit of A
+        let word_exp = [30, 62, 94];
+        let mut parts = Vec::new();
+        for (wi, &we) in word_exp.iter().enumerate() {
+            let wf = FixedFmt::u(32, we);
+            let last = wins.last().map_or(0, |w| w[wi]);
+            let w = self.temp(Base::Fixed(wf));
+            s.push(Elem::F(w));
+            self.emit(Instr::Mov {
+                d: w,
+                a: uimm(u64::from(last), wf),
+            });
+            for (g, c) in is_q.iter().enumerate().rev() {
+                let v = wins.get(g).map_or(0, |w| w[wi]);
+                self.emit(Instr::Sel {
+                    d: w,
+                    c: Operand::Field(*c),
+                    a: uimm(u64::from(v), wf),
+                    b: Operand::Field(w),
+                });
+            }
+            // A · word, exact in 64 bits, floored to 2^-60 and taken mod 4 turns
+            let p = bin(self, BinOp::Mul, a, Operand::Field(w), fx(64, we), &mut s);
+            parts.push(cvt(self, p, fx(62, trig::SUM_FRAC), CvtMode::Wrap, &mut s));
+        }
+        let sum = fx(64, trig::SUM_FRAC);
+        let h = bin(
+            self,
+            BinOp::Add,
+            parts[0],
+            Operand::Field(parts[1]),
+            sum,
+            &mut s,
+        );
+        let h = bin(self, BinOp::Add, h, Operand::Field(parts[2]), sum, &mut s);
+        let h = cvt(self, h, fx(62, trig::SUM_FRAC), CvtMode::Wrap, &mut s);
+        // j = round(h) (0..=4), f = h − j in [−1/2, 1/2) turns
+        let half = uimm(1 << (trig::SUM_FRAC - 1), FixedFmt::u(62, trig::SUM_FRAC));
+        let h5 = bin(self, BinOp::Add, h, half, fx(63, trig::SUM_FRAC), &mut s);
+        let jw = cvt(self, h5, fx(3, 0), CvtMode::Wrap, &mut s);
+        let j60 = cvt(self, jw, fx(63, trig::SUM_FRAC), CvtMode::Round, &mut s);
+        let sf = Base::Fixed(FixedFmt::s(63, trig::SUM_FRAC));
+        let f = bin(self, BinOp::Sub, h, Operand::Field(j60), sf, &mut s);
+        // radians: f · π/2 at 2^-63, then one rounding to binary32
+        let rr = bin(
+            self,
+            BinOp::Mul,
+            f,
+            uimm(trig::HALF_PI_FIXED, FixedFmt::u(32, 31)),
+            Base::Fixed(FixedFmt::s(63, 63)),
+            &mut s,
+        );
+        let rf = cvt(self, rr, F, CvtMode::Round, &mut s);
+        let jf = cvt(self, jw, F, CvtMode::Round, &mut s);
+        let neg = self.fc(CmpOp::Lt, Elem::F(x), k(0.0), &mut s);
+        for (dst, v) in [(r, rf), (j, jf)] {
+            let nv = self.fu(UnOp::Neg, Elem::F(v), &mut s);
+            let sv = self.fsel(neg, nv, Elem::F(v), &mut s);
+            self.store_elem(dst, sv, F);
+        }
+        let n = self.out.len() - skip_at - 1;
+        if let Some(slot) = self.out.get_mut(skip_at) {
+            *slot = Instr::SkipNone { n: n as u32 };
+        }
+        self.en_restore(save);
+        self.finish(&mut s, &[]);
     }
 
     /// sin (or cos) of `x`: reduced to `r` in [−π/4, π/4] and the quadrant
@@ -423,47 +580,150 @@ impl Emitter<'_> {
         self.f_atan(q, s)
     }
 
-    /// A lattice value in [0, 1): fract(sin(n) · 43758.5453).
-    fn hash(&mut self, n: Elem, s: &mut Vec<Elem>) -> Elem {
-        let sn = self.f_sin(n, s);
-        let m = self.fb(BinOp::Mul, sn, k(43758.5453), s);
-        let f = self.fu(UnOp::Floor, m, s);
-        let r = self.fb(BinOp::Sub, m, f, s);
-        // guard against rounding to 1
-        self.fb(BinOp::Min, r, k(0.999_999_94), s)
+    // 32-bit integer helpers of the lattice hash: a constant folds on the host
+    // (exactly: every value is below 2^32), a field emits
+    fn u_op(&mut self, op: BinOp, a: Elem, b: Elem, s: &mut Vec<Elem>) -> Elem {
+        let u32f = FixedFmt::u(32, 0);
+        if let (Elem::K(x), Elem::K(y)) = (a, b) {
+            let (x, y) = (x as u32, y as u32);
+            return Elem::K(f64::from(match op {
+                BinOp::Xor => x ^ y,
+                _ => x.wrapping_mul(y),
+            }));
+        }
+        let uimm =
+            |v: f64| Operand::Imm(Imm::bits(v as u64).with_fmt(pfman_sim::Format::Fixed(u32f)));
+        let opd = |e: Elem| match e {
+            Elem::F(f) => Operand::Field(f),
+            Elem::K(v) => uimm(v),
+        };
+        let (fa, ob) = match (a, b) {
+            (Elem::F(f), o) | (o, Elem::F(f)) => (f, opd(o)),
+            _ => return k(0.0),
+        };
+        if op == BinOp::Xor {
+            let d = self.temp(Base::Fixed(u32f));
+            s.push(Elem::F(d));
+            self.emit(Instr::Bin {
+                op,
+                d,
+                a: Operand::Field(fa),
+                b: ob,
+            });
+            return Elem::F(d);
+        }
+        // the product modulo 2^32: exact in 64 bits, then its low word
+        let p = self.temp(Base::Fixed(FixedFmt::u(64, 0)));
+        s.push(Elem::F(p));
+        self.emit(Instr::Bin {
+            op: BinOp::Mul,
+            d: p,
+            a: Operand::Field(fa),
+            b: ob,
+        });
+        let d = self.temp(Base::Fixed(u32f));
+        s.push(Elem::F(d));
+        self.emit(Instr::Cvt {
+            d,
+            a: Operand::Field(p),
+            mode: CvtMode::Wrap,
+        });
+        Elem::F(d)
     }
 
-    /// Value noise: lattice values at the integer points, blended with the
-    /// smoothstep weight f²(3 − 2f) along each axis.
+    /// `a ^ (a >> n)` on 32 bits.
+    fn u_xorshift(&mut self, a: Elem, n: u32, s: &mut Vec<Elem>) -> Elem {
+        match a {
+            Elem::K(v) => {
+                let x = v as u32;
+                Elem::K(f64::from(x ^ (x >> n)))
+            }
+            Elem::F(f) => {
+                let d = self.temp(Base::Fixed(FixedFmt::u(32, 0)));
+                s.push(Elem::F(d));
+                self.emit(Instr::Shift {
+                    op: ShiftOp::Shr,
+                    d,
+                    a: Operand::Field(f),
+                    amount: ShiftAmount::Imm(n),
+                });
+                self.u_op(BinOp::Xor, a, Elem::F(d), s)
+            }
+        }
+    }
+
+    /// The hash of one lattice coordinate `c` (an integral float) on axis `axis`:
+    /// its binary32 bits (−0 made +0 first), mixed and multiplied by the axis's
+    /// odd constant, modulo 2^32.
+    fn lattice_axis(&mut self, c: Elem, axis: usize, s: &mut Vec<Elem>) -> Elem {
+        let c = self.fb(BinOp::Add, c, k(0.0), s);
+        let bits = match c {
+            Elem::K(v) => Elem::K(f64::from((v as f32).to_bits())),
+            Elem::F(f) => Elem::F(Field::fixed(f.addr, FixedFmt::u(32, 0))),
+        };
+        let m = self.u_xorshift(bits, 16, s);
+        let kk = noise_hash::AXIS[axis % noise_hash::AXIS.len()];
+        self.u_op(BinOp::Mul, m, Elem::K(f64::from(kk)), s)
+    }
+
+    /// A lattice value in [0, 1) from the xor of a corner's axis hashes: a final
+    /// xorshift-multiply-xorshift, its top 24 bits read as a fraction.
+    fn lattice_value(&mut self, h: Elem, s: &mut Vec<Elem>) -> Elem {
+        let h = self.u_xorshift(h, 15, s);
+        let h = self.u_op(BinOp::Mul, h, Elem::K(f64::from(noise_hash::MIX)), s);
+        let h = self.u_xorshift(h, 13, s);
+        match h {
+            Elem::K(v) => Elem::K(f64::from(v as u32 >> 8) / 16_777_216.0),
+            Elem::F(f) => {
+                let d = self.temp(Base::Fixed(FixedFmt::u(32, 0)));
+                s.push(Elem::F(d));
+                self.emit(Instr::Shift {
+                    op: ShiftOp::Shr,
+                    d,
+                    a: Operand::Field(f),
+                    amount: ShiftAmount::Imm(8),
+                });
+                // the same bits read with 24 fraction bits: exact in binary32
+                let frac = Field::fixed(d.addr, FixedFmt::u(32, 24));
+                let r = self.conv(Elem::F(frac), Base::Fixed(FixedFmt::u(32, 24)), F);
+                self.keep(r, s)
+            }
+        }
+    }
+
+    /// Value noise: lattice values at the integer points (an integer hash of
+    /// their coordinates' bits, [`noise_hash`]), blended with the smoothstep
+    /// weight f²(3 − 2f) along each axis.
     fn noise_in(&mut self, p: &[Elem], s: &mut Vec<Elem>) -> Elem {
-        const W: [f64; 3] = [12.9898, 78.233, 37.719];
-        let mut cell = Vec::new();
+        let mut hashes = Vec::new();
         let mut wts = Vec::new();
-        for &x in p {
+        for (a, &x) in p.iter().enumerate() {
             let i = self.fu(UnOp::Floor, x, s);
             let f = self.fb(BinOp::Sub, x, i, s);
             let f2 = self.fb(BinOp::Mul, f, f, s);
             let t = self.fb(BinOp::Mul, f, k(2.0), s);
             let u = self.fb(BinOp::Sub, k(3.0), t, s);
             let w = self.fb(BinOp::Mul, f2, u, s);
-            cell.push(i);
+            let i1 = self.fb(BinOp::Add, i, k(1.0), s);
+            let h0 = self.lattice_axis(i, a, s);
+            let h1 = self.lattice_axis(i1, a, s);
+            hashes.push([h0, h1]);
             wts.push(w);
         }
         let n = p.len();
         // corner values, then blend axis by axis (last axis first)
         let mut vals = Vec::new();
         for corner in 0..(1usize << n) {
-            let mut acc = k(0.0);
-            for (a, &c) in cell.iter().enumerate() {
-                let ca = if corner >> a & 1 == 1 {
-                    self.fb(BinOp::Add, c, k(1.0), s)
-                } else {
-                    c
-                };
-                let m = self.fb(BinOp::Mul, ca, k(W[a % 3]), s);
-                acc = self.fb(BinOp::Add, acc, m, s);
+            let mut acc: Option<Elem> = None;
+            for (a, h) in hashes.iter().enumerate() {
+                let ha = h[corner >> a & 1];
+                acc = Some(match acc {
+                    None => ha,
+                    Some(x) => self.u_op(BinOp::Xor, x, ha, s),
+                });
             }
-            vals.push(self.hash(acc, s));
+            let v = self.lattice_value(acc.unwrap_or(k(0.0)), s);
+            vals.push(v);
         }
         for a in (0..n).rev() {
             let half = vals.len() / 2;
@@ -1092,6 +1352,18 @@ impl Emitter<'_> {
         }
         r
     }
+}
+
+/// The constants of `noise`'s lattice hash (docs/builtins.md): a coordinate's
+/// binary32 bits `b` become `(b ^ b >> 16) · AXIS[axis]` modulo 2^32; a corner's
+/// axis hashes are xored, then `h ^= h >> 15; h *= MIX; h ^= h >> 13` and the top
+/// 24 bits are the value in [0, 1). Integer steps, the same on the host and the
+/// array, and as varied at 1e30 as at 1.
+pub mod noise_hash {
+    /// Odd multipliers, one per axis.
+    pub const AXIS: [u32; 3] = [0x9e37_79b1, 0x85eb_ca77, 0xc2b2_ae3d];
+    /// The final mix's multiplier.
+    pub const MIX: u32 = 0x27d4_eb2f;
 }
 
 /// The arctangent the built-ins and the rasterizer (a sphere's `s` from

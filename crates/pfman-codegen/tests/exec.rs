@@ -394,8 +394,13 @@ fn noise_is_deterministic_continuous_across_zero_and_in_range() {
         px_rc_ci[0] = noise(px_rc_s);
         px_rc_ci[1] = noise(p);
     }";
-    let xs = [-1e-4, 1e-4, 0.0, 0.25, 0.25, 3.7, 1e6, -1e9, 1e9, 12345.678];
-    let ys = [0.0, 0.0, 0.0, 0.5, 0.5, -2.0, 7.0, 1e9, -3.0, 0.1];
+    let xs = [
+        -1e-4, 1e-4, 0.0, 0.25, 0.25, 3.7, 1e6, -1e9, 1e9, 12345.678, 2.99999, 3.00001, -0.0,
+        -2.00001, -1.99999, 1e20, -3e38,
+    ];
+    let ys = [
+        0.0, 0.0, 0.0, 0.5, 0.5, -2.0, 7.0, 1e9, -3.0, 0.1, 0.4, 0.4, 0.0, -5.5, -5.5, 2.0, -1e30,
+    ];
     let got = run_s(src, "t", &xs, &ys);
     for g in &got {
         assert!(
@@ -403,19 +408,75 @@ fn noise_is_deterministic_continuous_across_zero_and_in_range() {
             "{g:?}"
         );
     }
-    assert!(
-        (got[0][0] - got[1][0]).abs() < 1e-3,
-        "continuous across 0: {got:?}"
-    );
-    assert!(
-        (got[0][1] - got[1][1]).abs() < 1e-3,
-        "continuous across 0: {got:?}"
-    );
+    for (a, b) in [(0, 1), (0, 12), (10, 11), (13, 14)] {
+        for c in 0..2 {
+            assert!(
+                (got[a][c] - got[b][c]).abs() < 1e-3,
+                "continuous across 0 and cell faces: {:?} {:?}",
+                got[a],
+                got[b]
+            );
+        }
+    }
     assert_eq!(got[3], got[4], "deterministic");
     // not constant
     assert!((got[3][0] - got[5][0]).abs() > 1e-6 || (got[3][1] - got[5][1]).abs() > 1e-6);
     let again = run_s(src, "t", &xs, &ys);
     assert_eq!(got, again);
+    // uniform arguments fold on the host to the same bits
+    for (pe, (x, y)) in xs.iter().zip(&ys).enumerate() {
+        let uni = run_s(
+            &format!(
+                "surface t(float px_rc_s, float px_rc_ci[3]) {{
+                    uniform float x = {x:e}; uniform float p[3] = {{x, {y:e}, 0.5}};
+                    px_rc_ci[0] = noise(x); px_rc_ci[1] = noise(p); }}"
+            ),
+            "t",
+            &[0.0],
+            &[],
+        )[0];
+        assert_eq!(
+            [uni[0].to_bits(), uni[1].to_bits()],
+            [got[pe][0].to_bits(), got[pe][1].to_bits()],
+            "noise at ({x}, {y})"
+        );
+    }
+}
+
+#[test]
+fn noise_is_not_flat_at_large_and_negative_coordinates() {
+    // issue 13: the sine hash made noise exactly 0 for |x| ≥ 1e8. Along a run of
+    // lattice points (or of consecutive binary32 values, where they are farther
+    // apart than 1) at every magnitude, the values spread over [0, 1)
+    let mut xs = Vec::new();
+    for base in [0.5f32, -7.5, 1e4, 1e8, -1e8, 1e9, 1e20, -1e30, 3e38] {
+        let mut x = base;
+        for _ in 0..16 {
+            xs.push(f64::from(x));
+            x = if x.abs() < 1e7 {
+                x + 1.0
+            } else {
+                f32::from_bits(x.to_bits() + 1)
+            };
+        }
+    }
+    let got = run_s(
+        "surface t(float px_rc_s, float px_rc_ci[3]) { float p[3] = {px_rc_s, -px_rc_s, 0.25}; px_rc_ci[0] = noise(px_rc_s); px_rc_ci[1] = noise(p); }",
+        "t",
+        &xs,
+        &[],
+    );
+    for (run, chunk) in got.chunks(16).enumerate() {
+        for c in 0..2 {
+            let lo = chunk.iter().map(|g| g[c]).fold(1.0, f64::min);
+            let hi = chunk.iter().map(|g| g[c]).fold(0.0, f64::max);
+            assert!(
+                hi - lo > 0.3 && lo >= 0.0 && hi < 1.0,
+                "run from {}: channel {c} spans [{lo}, {hi}]",
+                xs[run * 16]
+            );
+        }
+    }
 }
 
 #[test]
@@ -1494,42 +1555,79 @@ fn sin_cos_varying(xs: &[f64]) -> Vec<[f64; 2]> {
 
 #[test]
 fn sin_and_cos_reduce_their_argument_properly() {
-    // issue 13, defect 2: sin(1e9) was about −9688 and cos(0) 0.99999988
+    // issue 13, defect 2: sin(1e9) was about −9688 and cos(0) 0.99999988; past
+    // |x| = 102,943 the Cody-Waite reduction was only held to [−1, 1]
     let half_pi = f64::from(std::f32::consts::FRAC_PI_2);
-    let mut xs: Vec<f64> = vec![0.0, half_pi, -half_pi, 1e4, 1e9, 1e10, 1e20, -1e20, 3e38];
-    // a spread over |x| ≤ 1e5 and the binary32 values next to multiples of π/2
+    let max = f64::from(f32::MAX);
+    let mut xs: Vec<f64> = vec![
+        0.0, half_pi, -half_pi, 1e4, 1e9, 1e10, 1e20, -1e20, 3e38, 1e6, 65536.0, max, -max,
+    ];
+    // a spread over |x| ≤ 1e5, random huge arguments (every exponent from 2^16
+    // to the largest), and the binary32 values next to multiples of π/2
     let mut seed = 0x2545_f491_4f6c_dd1du64;
-    while xs.len() < 60 {
+    let mut next = || {
         seed ^= seed << 13;
         seed ^= seed >> 7;
         seed ^= seed << 17;
-        let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
+        seed
+    };
+    while xs.len() < 60 {
+        let r = next();
+        let u = (r >> 11) as f64 / (1u64 << 53) as f64;
         let mag = 10f64.powf(-3.0 + 8.0 * u);
-        xs.push(f64::from((if seed & 1 == 0 { mag } else { -mag }) as f32));
+        xs.push(f64::from((if r & 1 == 0 { mag } else { -mag }) as f32));
     }
-    for m in [1.0, 7.0, 100.0, 6366.0, 63661.0] {
+    while xs.len() < 160 {
+        let r = next();
+        let b = 0x4780_0000 + (r >> 20) as u32 % (0x7f80_0000 - 0x4780_0000);
+        let x = f64::from(f32::from_bits(b));
+        xs.push(if r & 1 == 0 { x } else { -x });
+    }
+    for m in [1.0, 7.0, 100.0, 6366.0, 63661.0, 1e7, 1e12] {
         let near = (m * std::f64::consts::FRAC_PI_2) as f32;
         xs.push(f64::from(near));
         xs.push(f64::from(f32::from_bits(near.to_bits() + 1)));
     }
+    // the arguments the pixels hold
+    let xs: Vec<f64> = xs.iter().map(|&x| f64::from(x as f32)).collect();
     let got = sin_cos_varying(&xs);
-    let mut worst = 0.0f64;
+    let (mut worst_small, mut worst_large) = (0.0f64, 0.0f64);
     for (x, g) in xs.iter().zip(&got) {
+        // f64's sin reduces its argument correctly at every magnitude
         for (v, want) in g.iter().zip([x.sin(), x.cos()]) {
             assert!((-1.0..=1.0).contains(v), "sin/cos({x}) = {v}");
+            let e = ulps(*v, want);
             if x.abs() <= 1e5 {
-                let e = ulps(*v, want);
-                worst = worst.max(e);
-                assert!(e <= 2.0, "sin/cos({x}) = {v}, want {want}: {e} ulp");
+                worst_small = worst_small.max(e);
+            } else {
+                worst_large = worst_large.max(e);
             }
+            assert!(e <= 2.0, "sin/cos({x}) = {v}, want {want}: {e} ulp");
         }
     }
-    eprintln!("sin/cos worst error over |x| ≤ 1e5: {worst:.2} ulp");
+    eprintln!(
+        "sin/cos worst error: {worst_small:.2} ulp for |x| ≤ 1e5, {worst_large:.2} ulp above"
+    );
     assert_eq!(got[0], [0.0, 1.0], "sin and cos of 0");
     assert_eq!(got[1][0], 1.0, "sin of the binary32 nearest π/2");
     assert_eq!(got[2][0], -1.0);
-    // the uniform (host-folded) results are the same bits
-    for (x, g) in xs.iter().zip(&got).take(12) {
+    // the semantic model's constant folding takes the same steps
+    for (x, g) in xs.iter().zip(&got) {
+        let c = [pfman_hir::consteval::ConstVal::float(*x as f32)];
+        let folded = ["sin", "cos"].map(|f| {
+            pfman_hir::consteval::fold_call(f, &c)
+                .ok()
+                .and_then(|v| v.as_f32())
+                .map(f32::to_bits)
+        });
+        assert_eq!(
+            folded,
+            [Some((g[0] as f32).to_bits()), Some((g[1] as f32).to_bits())],
+            "folded sin/cos({x})"
+        );
+    }
+    // the uniform (host-folded) results are the same bits, small and large
+    for (x, g) in xs.iter().zip(&got).take(24) {
         let uni = run_s(
             &format!(
                 "surface t(float px_rc_s, float px_rc_ci[3]) {{ uniform float x = {x:e}; px_rc_ci = {{sin(x), cos(x), 0}}; }}"
@@ -1567,9 +1665,11 @@ fn cost_of(body: &str, x: f64) -> (u64, u64, u32) {
 #[test]
 fn what_the_range_reduction_costs() {
     // docs/numerics.md quotes these figures: the cost of one varying sin, beyond
-    // storing its argument, at a small and a large argument (one stream for every
-    // argument, so the two are equal)
+    // storing its argument, at a small and a large argument. The stream is the
+    // same; its Payne-Hanek part (|x| ≥ 2^16) sits behind a `skip.none`, so a
+    // region with no large argument skips it
     let base = cost_of("px_rc_ci[0] = px_rc_s;", 0.5);
+    let mut cycles = Vec::new();
     for x in [0.5, 1e9] {
         let sin = cost_of("px_rc_ci[0] = sin(px_rc_s);", x);
         let cos = cost_of("px_rc_ci[0] = cos(px_rc_s);", x);
@@ -1585,12 +1685,19 @@ fn what_the_range_reduction_costs() {
             ds > 0 && dc > 0 && ds < 100_000 && dc < 100_000,
             "{ds} {dc}"
         );
+        cycles.push(ds);
     }
+    // the large path runs only where it is needed, and costs less than the
+    // Cody-Waite reduction itself
+    assert!(
+        cycles[0] < cycles[1] && cycles[1] < 2 * cycles[0],
+        "{cycles:?}"
+    );
     assert_eq!(
         cost_of("px_rc_ci[0] = sin(px_rc_s);", 0.5),
-        cost_of("px_rc_ci[0] = sin(px_rc_s);", 1e9)
+        cost_of("px_rc_ci[0] = sin(px_rc_s);", 1e4)
     );
-    // noise hashes its lattice corners with sin: 8 of them for a point
+    // noise hashes its 8 lattice corners with integer steps
     let n = cost_of(
         "px_rc_ci[0] = noise({px_rc_s, 2 * px_rc_s, 0.5 + px_rc_s});",
         0.5,

@@ -198,9 +198,10 @@ pub fn fold_call(name: &str, args: &[ConstVal]) -> Result<ConstVal, ConstError> 
         let v = match (name, s.as_slice()) {
             ("radians", [x]) => x.to_radians(),
             ("degrees", [x]) => x.to_degrees(),
-            ("sin", [x]) => x.sin(),
-            ("cos", [x]) => x.cos(),
-            ("tan", [x]) => x.tan(),
+            // the backend's own steps (the same bits as a uniform or varying call)
+            ("sin", [x]) => crate::trig::sin(*x),
+            ("cos", [x]) => crate::trig::cos(*x),
+            ("tan", [x]) => crate::trig::tan(*x),
             ("asin", [x]) => x.asin(),
             ("acos", [x]) => x.acos(),
             ("atan", [x]) => x.atan(),

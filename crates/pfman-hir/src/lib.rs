@@ -99,6 +99,7 @@ pub mod prelude;
 pub mod queries;
 pub mod range;
 pub mod sources;
+pub mod trig;
 pub mod ty;
 
 pub use checks::{FileDiagnostic, check, diagnose_files, diagnose_files_with};
