@@ -14,6 +14,12 @@ use crate::emit::{EmitResult, Emitter, LightCall};
 use crate::value::{Base, Elem, Value};
 
 const F: Base = Base::Float;
+/// ln 2 in a part of 16 significant bits (e · part is exact for |e| < 2^8)
+/// and the binary32 nearest the rest.
+const LN2_HI: f64 = 0.693_145_751_953_125;
+const LN2_LO: f64 = 1.428_606_820_286_226_8e-6;
+/// The largest binary32 below ln(f32::MAX): `exp` saturates there.
+const EXP_MAX: f64 = 88.722_831_726_074_22;
 const PI: f64 = std::f32::consts::PI as f64;
 const HALF_PI: f64 = std::f32::consts::FRAC_PI_2 as f64;
 
@@ -70,9 +76,13 @@ impl Emitter<'_> {
         r
     }
 
+    /// exp x = 2^k · p(r): `x` held to [−104, [`EXP_MAX`]] (below, the result
+    /// rounds to 0 anyway; above, it saturates at e^EXP_MAX ≈ 3.40280e38, finite);
+    /// 2^k applied as 2^k₁ · 2^k₂ (k₁ = ⌊k/2⌋) so that the subnormal results
+    /// below e^−87.34 and the largest ones come out of one final rounding.
     fn f_exp_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
-        let lo = self.fb(BinOp::Max, x, k(-87.0), s);
-        let xc = self.fb(BinOp::Min, lo, k(88.0), s);
+        let lo = self.fb(BinOp::Max, x, k(-104.0), s);
+        let xc = self.fb(BinOp::Min, lo, k(EXP_MAX), s);
         let t = self.fb(BinOp::Mul, xc, k(std::f64::consts::LOG2_E), s);
         let t = self.fb(BinOp::Add, t, k(0.5), s);
         let kk = self.fu(UnOp::Floor, t, s);
@@ -94,10 +104,13 @@ impl Emitter<'_> {
             ],
             s,
         );
-        let scale = self.pow2(kk, s);
-        let y = self.fb(BinOp::Mul, p, scale, s);
-        let under = self.fc(CmpOp::Lt, x, k(-87.0), s);
-        self.fsel(under, k(0.0), y, s)
+        let h = self.fb(BinOp::Mul, kk, k(0.5), s);
+        let k1 = self.fu(UnOp::Floor, h, s);
+        let k2 = self.fb(BinOp::Sub, kk, k1, s);
+        let s1 = self.pow2(k1, s);
+        let s2 = self.pow2(k2, s);
+        let y = self.fb(BinOp::Mul, p, s1, s);
+        self.fb(BinOp::Mul, y, s2, s)
     }
 
     /// 2^k for an integral float k in [−126, 127], built in the exponent bits.
@@ -130,8 +143,33 @@ impl Emitter<'_> {
     }
 
     fn f_log_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
-        // x = m · 2^E with m in [1, 2)
-        let (m, e) = match x {
+        let (m, e) = self.log_parts(x, s);
+        let num = self.fb(BinOp::Sub, m, k(1.0), s);
+        let den = self.fb(BinOp::Add, m, k(1.0), s);
+        let t = self.fb(BinOp::Div, num, den, s);
+        let z = self.fb(BinOp::Mul, t, t, s);
+        let p = self.poly(
+            z,
+            &[2.0 / 11.0, 2.0 / 9.0, 2.0 / 7.0, 2.0 / 5.0, 2.0 / 3.0, 2.0],
+            s,
+        );
+        let lm = self.fb(BinOp::Mul, p, t, s);
+        let el = self.fb(BinOp::Mul, e, k(std::f64::consts::LN_2), s);
+        let r = self.fb(BinOp::Add, el, lm, s);
+        let zero = self.fc(CmpOp::Le, x, k(0.0), s);
+        self.fsel(zero, Elem::K(f64::NEG_INFINITY), r, s)
+    }
+
+    /// `x = m · 2^e` with m in [√½, √2] and an integral float `e` (for x > 0;
+    /// subnormals too).
+    fn log_parts(&mut self, x: Elem, s: &mut Vec<Elem>) -> (Elem, Elem) {
+        // a subnormal x is scaled by 2^23 first (exact), its exponent lowered by 23
+        let sub = self.fc(CmpOp::Lt, x, k(f64::from(f32::MIN_POSITIVE)), s);
+        let xs = self.fb(BinOp::Mul, x, k(8_388_608.0), s);
+        let xw = self.fsel(sub, xs, x, s);
+        let adj = self.fsel(sub, k(23.0), k(0.0), s);
+        // xw = m · 2^E with m in [1, 2)
+        let (m, e) = match xw {
             Elem::K(v) => {
                 let bits = (v as f32).to_bits();
                 let e = f64::from(((bits >> 23) & 0xff) as i32 - 127);
@@ -182,25 +220,51 @@ impl Emitter<'_> {
                 )
             }
         };
+        let e = self.fb(BinOp::Sub, e, adj, s);
         let big = self.fc(CmpOp::Gt, m, k(std::f64::consts::SQRT_2), s);
         let mh = self.fb(BinOp::Mul, m, k(0.5), s);
         let m = self.fsel(big, mh, m, s);
         let e1 = self.fb(BinOp::Add, e, k(1.0), s);
         let e = self.fsel(big, e1, e, s);
-        let num = self.fb(BinOp::Sub, m, k(1.0), s);
-        let den = self.fb(BinOp::Add, m, k(1.0), s);
-        let t = self.fb(BinOp::Div, num, den, s);
-        let z = self.fb(BinOp::Mul, t, t, s);
-        let p = self.poly(
-            z,
-            &[2.0 / 11.0, 2.0 / 9.0, 2.0 / 7.0, 2.0 / 5.0, 2.0 / 3.0, 2.0],
-            s,
-        );
-        let lm = self.fb(BinOp::Mul, p, t, s);
-        let el = self.fb(BinOp::Mul, e, k(std::f64::consts::LN_2), s);
-        let r = self.fb(BinOp::Add, el, lm, s);
-        let zero = self.fc(CmpOp::Le, x, k(0.0), s);
-        self.fsel(zero, Elem::K(f64::NEG_INFINITY), r, s)
+        (m, e)
+    }
+
+    /// `(a + b` rounded, its rounding error`)` (Knuth's two-sum, exact).
+    fn two_sum(&mut self, a: Elem, b: Elem, s: &mut Vec<Elem>) -> (Elem, Elem) {
+        let sum = self.fb(BinOp::Add, a, b, s);
+        let bb = self.fb(BinOp::Sub, sum, a, s);
+        let ab = self.fb(BinOp::Sub, sum, bb, s);
+        let da = self.fb(BinOp::Sub, a, ab, s);
+        let db = self.fb(BinOp::Sub, b, bb, s);
+        let err = self.fb(BinOp::Add, da, db, s);
+        (sum, err)
+    }
+
+    /// `a` as two halves of at most 12 significant bits (Veltkamp, exact for
+    /// |a| < 8e34).
+    fn split12(&mut self, a: Elem, s: &mut Vec<Elem>) -> (Elem, Elem) {
+        let c = self.fb(BinOp::Mul, a, k(4097.0), s);
+        let d = self.fb(BinOp::Sub, c, a, s);
+        let hi = self.fb(BinOp::Sub, c, d, s);
+        let lo = self.fb(BinOp::Sub, a, hi, s);
+        (hi, lo)
+    }
+
+    /// `(a · b` rounded, its rounding error`)` (Dekker's product, exact without a
+    /// fused multiply-add).
+    fn two_prod(&mut self, a: Elem, b: Elem, s: &mut Vec<Elem>) -> (Elem, Elem) {
+        let p = self.fb(BinOp::Mul, a, b, s);
+        let (ah, al) = self.split12(a, s);
+        let (bh, bl) = self.split12(b, s);
+        let hh = self.fb(BinOp::Mul, ah, bh, s);
+        let e = self.fb(BinOp::Sub, hh, p, s);
+        let hl = self.fb(BinOp::Mul, ah, bl, s);
+        let e = self.fb(BinOp::Add, e, hl, s);
+        let lh = self.fb(BinOp::Mul, al, bh, s);
+        let e = self.fb(BinOp::Add, e, lh, s);
+        let ll = self.fb(BinOp::Mul, al, bl, s);
+        let e = self.fb(BinOp::Add, e, ll, s);
+        (p, e)
     }
 
     fn f_pow(&mut self, x: Elem, y: Elem, s: &mut Vec<Elem>) -> Elem {
@@ -211,10 +275,57 @@ impl Emitter<'_> {
         r
     }
 
+    /// x^y = e^(y · log x), with log x and the product carried in two binary32
+    /// words (about 40 bits): one word loses |y · log x| · 2^-24 of the
+    /// exponent, up to 150 ulp of the result when it is near 1e±38.
     fn f_pow_in(&mut self, x: Elem, y: Elem, s: &mut Vec<Elem>) -> Elem {
-        let l = self.f_log(x, s);
-        let m = self.fb(BinOp::Mul, y, l, s);
-        let p = self.f_exp(m, s);
+        let (m, e) = self.log_parts(x, s);
+        // log m = 2t + t³·Q(t²), t = (m − 1)/(m + 1) = t_hi + t_lo
+        let f = self.fb(BinOp::Sub, m, k(1.0), s);
+        let (d, dl) = self.two_sum(m, k(1.0), s);
+        let th = self.fb(BinOp::Div, f, d, s);
+        // f − t_hi·(m + 1), exactly up to its last roundings: f − p_hi is exact
+        // (p_hi ≈ f), p_lo and t_hi·d_lo are small
+        let (ph, pl) = self.two_prod(th, d, s);
+        let r = self.fb(BinOp::Sub, f, ph, s);
+        let r = self.fb(BinOp::Sub, r, pl, s);
+        let tdl = self.fb(BinOp::Mul, th, dl, s);
+        let r = self.fb(BinOp::Sub, r, tdl, s);
+        let tl = self.fb(BinOp::Div, r, d, s);
+        let z = self.fb(BinOp::Mul, th, th, s);
+        let q = self.poly(
+            z,
+            &[2.0 / 11.0, 2.0 / 9.0, 2.0 / 7.0, 2.0 / 5.0, 2.0 / 3.0],
+            s,
+        );
+        let t3 = self.fb(BinOp::Mul, z, th, s);
+        let tail = self.fb(BinOp::Mul, t3, q, s);
+        let lm_hi = self.fb(BinOp::Mul, th, k(2.0), s);
+        let tl2 = self.fb(BinOp::Mul, tl, k(2.0), s);
+        let lm_lo = self.fb(BinOp::Add, tl2, tail, s);
+        // e · ln 2 with ln 2 in a 16-bit part (e · part exact) and a rest
+        let eh = self.fb(BinOp::Mul, e, k(LN2_HI), s);
+        let el = self.fb(BinOp::Mul, e, k(LN2_LO), s);
+        let (sh, sl) = self.two_sum(eh, lm_hi, s);
+        let sl = self.fb(BinOp::Add, sl, lm_lo, s);
+        let sl = self.fb(BinOp::Add, sl, el, s);
+        let lh = self.fb(BinOp::Add, sh, sl, s);
+        let lb = self.fb(BinOp::Sub, lh, sh, s);
+        let ll = self.fb(BinOp::Sub, sl, lb, s);
+        // y · log x = m_hi + m_lo
+        let (mh, ml) = self.two_prod(y, lh, s);
+        let yl = self.fb(BinOp::Mul, y, ll, s);
+        let ml = self.fb(BinOp::Add, ml, yl, s);
+        // e^(m_hi + m_lo) = e^m_hi · (1 + m_lo); where e^m_hi saturates (or
+        // the split of a |y| past 1e34 overflowed) m_lo is dropped
+        let inr = self.fc(CmpOp::Le, mh, k(EXP_MAX), s);
+        let ml = self.fsel(inr, ml, k(0.0), s);
+        let ay = self.fu(UnOp::Abs, y, s);
+        let oky = self.fc(CmpOp::Le, ay, k(1e34), s);
+        let ml = self.fsel(oky, ml, k(0.0), s);
+        let ex = self.f_exp(mh, s);
+        let corr = self.fb(BinOp::Mul, ex, ml, s);
+        let p = self.fb(BinOp::Add, ex, corr, s);
         let nonpos = self.fc(CmpOp::Le, x, k(0.0), s);
         let r = self.fsel(nonpos, k(0.0), p, s);
         let y0 = self.fc(CmpOp::Eq, y, k(0.0), s);
@@ -573,11 +684,34 @@ impl Emitter<'_> {
     fn f_asin_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
         let lo = self.fb(BinOp::Max, x, k(-1.0), s);
         let x = self.fb(BinOp::Min, lo, k(1.0), s);
-        let x2 = self.fb(BinOp::Mul, x, x, s);
-        let om = self.fb(BinOp::Sub, k(1.0), x2, s);
+        // 1 − x² as (1 − x)(1 + x): no cancellation next to ±1
+        let a = self.fb(BinOp::Sub, k(1.0), x, s);
+        let b = self.fb(BinOp::Add, k(1.0), x, s);
+        let om = self.fb(BinOp::Mul, a, b, s);
         let r = self.fu(UnOp::Sqrt, om, s);
         let q = self.fb(BinOp::Div, x, r, s);
         self.f_atan(q, s)
+    }
+
+    fn f_acos(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let mut l = Vec::new();
+        let r = self.f_acos_in(x, &mut l);
+        self.finish(&mut l, &[r]);
+        s.push(r);
+        r
+    }
+
+    /// acos x = 2·atan(√((1 − x)/(1 + x))): no π/2 − asin x, which cancels
+    /// next to 1 (69 ulp at x = 0.99892 that way).
+    fn f_acos_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let lo = self.fb(BinOp::Max, x, k(-1.0), s);
+        let x = self.fb(BinOp::Min, lo, k(1.0), s);
+        let a = self.fb(BinOp::Sub, k(1.0), x, s);
+        let b = self.fb(BinOp::Add, k(1.0), x, s);
+        let t = self.fb(BinOp::Div, a, b, s);
+        let r = self.fu(UnOp::Sqrt, t, s);
+        let h = self.f_atan(r, s);
+        self.fb(BinOp::Mul, h, k(2.0), s)
     }
 
     // 32-bit integer helpers of the lattice hash: a constant folds on the host
@@ -799,6 +933,8 @@ impl Emitter<'_> {
     }
 
     /// Max |component|, the vector scaled by it, and whether it was zero.
+    /// `(p, v / p, v = 0)` with `p` the power of two at or below the largest
+    /// |vᵢ|: no overflow or underflow in `w · w`, and no rounding.
     fn scaled(&mut self, v: &[Elem], s: &mut Vec<Elem>) -> (Elem, Vec<Elem>, Elem) {
         let mut m = k(0.0);
         for &x in v {
@@ -806,8 +942,32 @@ impl Emitter<'_> {
             m = self.fb(BinOp::Max, m, a, s);
         }
         let zero = self.fc(CmpOp::Eq, m, k(0.0), s);
-        let w: Vec<Elem> = v.iter().map(|&x| self.fb(BinOp::Div, x, m, s)).collect();
-        (m, w, zero)
+        // scaled by the power of two at or below m (its exponent bits, at least
+        // 2^-126), so the scaling rounds nothing: dividing by m itself added a
+        // rounding per component (length reached 2.1 ulp that way)
+        let p = match m {
+            Elem::K(v) => Elem::K(f64::from(f32::from_bits(
+                (v as f32).to_bits() & 0x7f80_0000,
+            ))),
+            Elem::F(f) => {
+                let u32f = FixedFmt::u(32, 0);
+                let d = self.temp(Base::Fixed(u32f));
+                s.push(Elem::F(d));
+                self.emit(Instr::Bin {
+                    op: BinOp::And,
+                    d,
+                    a: Operand::Field(Field::fixed(f.addr, u32f)),
+                    b: Operand::Imm(
+                        Imm::bits(0x7f80_0000).with_fmt(pfman_sim::Format::Fixed(u32f)),
+                    ),
+                });
+                Elem::F(Field::float(d.addr, pfman_sim::FloatFmt::SINGLE))
+            }
+        };
+        let p = self.fb(BinOp::Max, p, k(f64::from(f32::MIN_POSITIVE)), s);
+        let inv = self.fb(BinOp::Div, k(1.0), p, s);
+        let w: Vec<Elem> = v.iter().map(|&x| self.fb(BinOp::Mul, x, inv, s)).collect();
+        (p, w, zero)
     }
 
     fn length_s(&mut self, v: &[Elem], s: &mut Vec<Elem>) -> Elem {
@@ -1166,10 +1326,7 @@ impl Emitter<'_> {
                 scalar(self.fb(BinOp::Div, a, b, &mut s))
             }
             ("asin", 1) => scalar(self.f_asin(a0(0), &mut s)),
-            ("acos", 1) => {
-                let a = self.f_asin(a0(0), &mut s);
-                scalar(self.fb(BinOp::Sub, k(HALF_PI), a, &mut s))
-            }
+            ("acos", 1) => scalar(self.f_acos(a0(0), &mut s)),
             ("atan", 1) => scalar(self.f_atan(a0(0), &mut s)),
             ("atan", 2) => scalar(self.f_atan2(a0(0), a0(1), &mut s)),
             ("radians", 1) => scalar(self.fb(BinOp::Mul, a0(0), k(PI / 180.0), &mut s)),
@@ -1182,6 +1339,11 @@ impl Emitter<'_> {
                 let f = self.fu(UnOp::Floor, q, &mut s);
                 let p = self.fb(BinOp::Mul, a0(1), f, &mut s);
                 let r = self.fb(BinOp::Sub, a0(0), p, &mut s);
+                // a quotient past binary32's range (|a/b| > 3.4e38, so |b| is
+                // below a's ulp) leaves ±∞ or NaN: the result is then 0
+                let ar = self.fu(UnOp::Abs, r, &mut s);
+                let fin = self.fc(CmpOp::Le, ar, Elem::K(f64::from(f32::MAX)), &mut s);
+                let r = self.fsel(fin, r, k(0.0), &mut s);
                 let z = self.fc(CmpOp::Eq, a0(1), k(0.0), &mut s);
                 scalar(self.fsel(z, a0(0), r, &mut s))
             }
@@ -1209,8 +1371,20 @@ impl Emitter<'_> {
             }
             ("smoothstep", 3) => {
                 let (e0, e1, x) = (a0(0), a0(1), a0(2));
-                let num = self.fb(BinOp::Sub, x, e0, &mut s);
-                let den = self.fb(BinOp::Sub, e1, e0, &mut s);
+                // edges past 2^125 are scaled by 1/4 first (exact), so that
+                // e1 − e0 cannot overflow
+                let m0 = self.fu(UnOp::Abs, e0, &mut s);
+                let m1 = self.fu(UnOp::Abs, e1, &mut s);
+                let m = self.fb(BinOp::Max, m0, m1, &mut s);
+                let big = self.fc(CmpOp::Ge, m, k(2f64.powi(125)), &mut s);
+                let sc = self.fsel(big, k(0.25), k(1.0), &mut s);
+                let (e0s, e1s, xs) = (
+                    self.fb(BinOp::Mul, e0, sc, &mut s),
+                    self.fb(BinOp::Mul, e1, sc, &mut s),
+                    self.fb(BinOp::Mul, x, sc, &mut s),
+                );
+                let num = self.fb(BinOp::Sub, xs, e0s, &mut s);
+                let den = self.fb(BinOp::Sub, e1s, e0s, &mut s);
                 let t = self.fb(BinOp::Div, num, den, &mut s);
                 let t = self.fb(BinOp::Max, t, k(0.0), &mut s);
                 let t = self.fb(BinOp::Min, t, k(1.0), &mut s);
@@ -1316,23 +1490,15 @@ impl Emitter<'_> {
             ));
         }
         let Base::Fixed(xf) = xb else { return x };
-        let int_size =
-            (xf.size as i64 - i64::from(xf.exp)).clamp(1, if xf.signed { 63 } else { 64 }) as u32;
+        // the integer part (one bit more for −x, see below)
+        let int_size = (xf.size as i64 - i64::from(xf.exp) + i64::from(ceil))
+            .clamp(1, if xf.signed || ceil { 62 } else { 64 }) as u32;
         let ib = Base::Fixed(FixedFmt::new(xf.signed || ceil, int_size, 0));
-        let src = if ceil {
-            self.neg(
-                x,
-                xb,
-                Base::Fixed(FixedFmt::new(true, xf.size.min(62), xf.exp)),
-            )
-        } else {
-            x
-        };
-        let sb = if ceil {
-            Base::Fixed(FixedFmt::new(true, xf.size.min(62), xf.exp))
-        } else {
-            xb
-        };
+        // −x needs one more bit than x: −(−2^s) = 2^s (ceil(−8) was −7 in a
+        // fixed<15,12> when the negation saturated)
+        let nb = Base::Fixed(FixedFmt::new(true, (xf.size + 1).min(62), xf.exp));
+        let src = if ceil { self.neg(x, xb, nb) } else { x };
+        let sb = if ceil { nb } else { xb };
         let d = self.temp(ib);
         self.emit(Instr::Cvt {
             d,

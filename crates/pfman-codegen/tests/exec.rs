@@ -1663,6 +1663,31 @@ fn cost_of(body: &str, x: f64) -> (u64, u64, u32) {
 }
 
 #[test]
+fn what_the_careful_elementary_functions_cost() {
+    // docs/builtins.md quotes these: one varying call beyond storing its argument
+    let base = cost_of("px_rc_ci[0] = px_rc_s;", 0.5);
+    for call in [
+        "exp(px_rc_s)",
+        "log(px_rc_s)",
+        "pow(px_rc_s, 2.2)",
+        "acos(px_rc_s)",
+        "length({px_rc_s, 0.25, -2})",
+        "normalize({px_rc_s, 0.25, -2})[0]",
+        "smoothstep(0.2, 0.8, px_rc_s)",
+        "mod(px_rc_s, 0.3)",
+    ] {
+        let c = cost_of(&format!("px_rc_ci[0] = {call};"), 0.5);
+        eprintln!(
+            "{call}: {} instructions, {} cycles, peak {} bits",
+            c.0 - base.0,
+            c.1 - base.1,
+            c.2
+        );
+        assert!(c.1 > base.1 && c.1 - base.1 < 100_000, "{call}");
+    }
+}
+
+#[test]
 fn what_the_range_reduction_costs() {
     // docs/numerics.md quotes these figures: the cost of one varying sin, beyond
     // storing its argument, at a small and a large argument. The stream is the
