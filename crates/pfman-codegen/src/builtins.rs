@@ -14,6 +14,12 @@ use crate::emit::{EmitResult, Emitter, LightCall};
 use crate::value::{Base, Elem, Value};
 
 const F: Base = Base::Float;
+/// ln 2 in a part of 16 significant bits (e · part is exact for |e| < 2^8)
+/// and the binary32 nearest the rest.
+const LN2_HI: f64 = 0.693_145_751_953_125;
+const LN2_LO: f64 = 1.428_606_820_286_226_8e-6;
+/// The largest binary32 below ln(f32::MAX): `exp` saturates there.
+const EXP_MAX: f64 = 88.722_831_726_074_22;
 const PI: f64 = std::f32::consts::PI as f64;
 const HALF_PI: f64 = std::f32::consts::FRAC_PI_2 as f64;
 
@@ -22,42 +28,9 @@ const HALF_PI: f64 = std::f32::consts::FRAC_PI_2 as f64;
 /// rule, as the semantic model folds constants with it.
 pub(crate) use pfman_hir::consteval::INVERSE_TOLERANCE;
 
-/// The constants of sin and cos (docs/numerics.md).
-mod trig {
-    /// 2/π rounded to binary32.
-    pub const TWO_OVER_PI: f64 = 0.636_619_746_685_028_1;
-    /// π/2 as six parts of at most 8 significant bits (so `j · part` is exact in
-    /// binary32 for |j| < 2^16), leading part first.
-    pub const HALF_PI_PARTS: [f64; 6] = [
-        1.570_312_5,
-        4.825_592_041_015_625e-4,
-        1.266_598_701_477_050_8e-6,
-        9.895_302_355_289_46e-10,
-        2.557_953_848_736_360_7e-12,
-        5.384_581_669_432_009e-15,
-    ];
-    /// The rest of π/2, rounded to binary32 (π/2 − the parts − this ≈ −1.9e-25).
-    pub const HALF_PI_TAIL: f64 = 5.721_188_916_458_728e-18;
-    /// The reduced argument is held to ±this (just above π/4).
-    pub const R_MAX: f64 = 0.8;
-    /// sin r = r + r·z·P(z), z = r², P highest coefficient first.
-    pub const SIN_POLY: [f64; 5] = [
-        -1.0 / 39_916_800.0,
-        1.0 / 362_880.0,
-        -1.0 / 5040.0,
-        1.0 / 120.0,
-        -1.0 / 6.0,
-    ];
-    /// cos r = 1 + z·Q(z), Q highest coefficient first.
-    pub const COS_POLY: [f64; 6] = [
-        1.0 / 479_001_600.0,
-        -1.0 / 3_628_800.0,
-        1.0 / 40320.0,
-        -1.0 / 720.0,
-        1.0 / 24.0,
-        -0.5,
-    ];
-}
+/// The constants and the host model of sin and cos (docs/numerics.md): the
+/// semantic model folds constants with the same steps.
+use pfman_hir::trig;
 
 fn k(v: f64) -> Elem {
     Elem::K(f64::from(v as f32))
@@ -103,9 +76,13 @@ impl Emitter<'_> {
         r
     }
 
+    /// exp x = 2^k · p(r): `x` held to [−104, [`EXP_MAX`]] (below, the result
+    /// rounds to 0 anyway; above, it saturates at e^EXP_MAX ≈ 3.40280e38, finite);
+    /// 2^k applied as 2^k₁ · 2^k₂ (k₁ = ⌊k/2⌋) so that the subnormal results
+    /// below e^−87.34 and the largest ones come out of one final rounding.
     fn f_exp_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
-        let lo = self.fb(BinOp::Max, x, k(-87.0), s);
-        let xc = self.fb(BinOp::Min, lo, k(88.0), s);
+        let lo = self.fb(BinOp::Max, x, k(-104.0), s);
+        let xc = self.fb(BinOp::Min, lo, k(EXP_MAX), s);
         let t = self.fb(BinOp::Mul, xc, k(std::f64::consts::LOG2_E), s);
         let t = self.fb(BinOp::Add, t, k(0.5), s);
         let kk = self.fu(UnOp::Floor, t, s);
@@ -127,10 +104,13 @@ impl Emitter<'_> {
             ],
             s,
         );
-        let scale = self.pow2(kk, s);
-        let y = self.fb(BinOp::Mul, p, scale, s);
-        let under = self.fc(CmpOp::Lt, x, k(-87.0), s);
-        self.fsel(under, k(0.0), y, s)
+        let h = self.fb(BinOp::Mul, kk, k(0.5), s);
+        let k1 = self.fu(UnOp::Floor, h, s);
+        let k2 = self.fb(BinOp::Sub, kk, k1, s);
+        let s1 = self.pow2(k1, s);
+        let s2 = self.pow2(k2, s);
+        let y = self.fb(BinOp::Mul, p, s1, s);
+        self.fb(BinOp::Mul, y, s2, s)
     }
 
     /// 2^k for an integral float k in [−126, 127], built in the exponent bits.
@@ -163,8 +143,33 @@ impl Emitter<'_> {
     }
 
     fn f_log_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
-        // x = m · 2^E with m in [1, 2)
-        let (m, e) = match x {
+        let (m, e) = self.log_parts(x, s);
+        let num = self.fb(BinOp::Sub, m, k(1.0), s);
+        let den = self.fb(BinOp::Add, m, k(1.0), s);
+        let t = self.fb(BinOp::Div, num, den, s);
+        let z = self.fb(BinOp::Mul, t, t, s);
+        let p = self.poly(
+            z,
+            &[2.0 / 11.0, 2.0 / 9.0, 2.0 / 7.0, 2.0 / 5.0, 2.0 / 3.0, 2.0],
+            s,
+        );
+        let lm = self.fb(BinOp::Mul, p, t, s);
+        let el = self.fb(BinOp::Mul, e, k(std::f64::consts::LN_2), s);
+        let r = self.fb(BinOp::Add, el, lm, s);
+        let zero = self.fc(CmpOp::Le, x, k(0.0), s);
+        self.fsel(zero, Elem::K(f64::NEG_INFINITY), r, s)
+    }
+
+    /// `x = m · 2^e` with m in [√½, √2] and an integral float `e` (for x > 0;
+    /// subnormals too).
+    fn log_parts(&mut self, x: Elem, s: &mut Vec<Elem>) -> (Elem, Elem) {
+        // a subnormal x is scaled by 2^23 first (exact), its exponent lowered by 23
+        let sub = self.fc(CmpOp::Lt, x, k(f64::from(f32::MIN_POSITIVE)), s);
+        let xs = self.fb(BinOp::Mul, x, k(8_388_608.0), s);
+        let xw = self.fsel(sub, xs, x, s);
+        let adj = self.fsel(sub, k(23.0), k(0.0), s);
+        // xw = m · 2^E with m in [1, 2)
+        let (m, e) = match xw {
             Elem::K(v) => {
                 let bits = (v as f32).to_bits();
                 let e = f64::from(((bits >> 23) & 0xff) as i32 - 127);
@@ -215,25 +220,51 @@ impl Emitter<'_> {
                 )
             }
         };
+        let e = self.fb(BinOp::Sub, e, adj, s);
         let big = self.fc(CmpOp::Gt, m, k(std::f64::consts::SQRT_2), s);
         let mh = self.fb(BinOp::Mul, m, k(0.5), s);
         let m = self.fsel(big, mh, m, s);
         let e1 = self.fb(BinOp::Add, e, k(1.0), s);
         let e = self.fsel(big, e1, e, s);
-        let num = self.fb(BinOp::Sub, m, k(1.0), s);
-        let den = self.fb(BinOp::Add, m, k(1.0), s);
-        let t = self.fb(BinOp::Div, num, den, s);
-        let z = self.fb(BinOp::Mul, t, t, s);
-        let p = self.poly(
-            z,
-            &[2.0 / 11.0, 2.0 / 9.0, 2.0 / 7.0, 2.0 / 5.0, 2.0 / 3.0, 2.0],
-            s,
-        );
-        let lm = self.fb(BinOp::Mul, p, t, s);
-        let el = self.fb(BinOp::Mul, e, k(std::f64::consts::LN_2), s);
-        let r = self.fb(BinOp::Add, el, lm, s);
-        let zero = self.fc(CmpOp::Le, x, k(0.0), s);
-        self.fsel(zero, Elem::K(f64::NEG_INFINITY), r, s)
+        (m, e)
+    }
+
+    /// `(a + b` rounded, its rounding error`)` (Knuth's two-sum, exact).
+    fn two_sum(&mut self, a: Elem, b: Elem, s: &mut Vec<Elem>) -> (Elem, Elem) {
+        let sum = self.fb(BinOp::Add, a, b, s);
+        let bb = self.fb(BinOp::Sub, sum, a, s);
+        let ab = self.fb(BinOp::Sub, sum, bb, s);
+        let da = self.fb(BinOp::Sub, a, ab, s);
+        let db = self.fb(BinOp::Sub, b, bb, s);
+        let err = self.fb(BinOp::Add, da, db, s);
+        (sum, err)
+    }
+
+    /// `a` as two halves of at most 12 significant bits (Veltkamp, exact for
+    /// |a| < 8e34).
+    fn split12(&mut self, a: Elem, s: &mut Vec<Elem>) -> (Elem, Elem) {
+        let c = self.fb(BinOp::Mul, a, k(4097.0), s);
+        let d = self.fb(BinOp::Sub, c, a, s);
+        let hi = self.fb(BinOp::Sub, c, d, s);
+        let lo = self.fb(BinOp::Sub, a, hi, s);
+        (hi, lo)
+    }
+
+    /// `(a · b` rounded, its rounding error`)` (Dekker's product, exact without a
+    /// fused multiply-add).
+    fn two_prod(&mut self, a: Elem, b: Elem, s: &mut Vec<Elem>) -> (Elem, Elem) {
+        let p = self.fb(BinOp::Mul, a, b, s);
+        let (ah, al) = self.split12(a, s);
+        let (bh, bl) = self.split12(b, s);
+        let hh = self.fb(BinOp::Mul, ah, bh, s);
+        let e = self.fb(BinOp::Sub, hh, p, s);
+        let hl = self.fb(BinOp::Mul, ah, bl, s);
+        let e = self.fb(BinOp::Add, e, hl, s);
+        let lh = self.fb(BinOp::Mul, al, bh, s);
+        let e = self.fb(BinOp::Add, e, lh, s);
+        let ll = self.fb(BinOp::Mul, al, bl, s);
+        let e = self.fb(BinOp::Add, e, ll, s);
+        (p, e)
     }
 
     fn f_pow(&mut self, x: Elem, y: Elem, s: &mut Vec<Elem>) -> Elem {
@@ -244,10 +275,57 @@ impl Emitter<'_> {
         r
     }
 
+    /// x^y = e^(y · log x), with log x and the product carried in two binary32
+    /// words (about 40 bits): one word loses |y · log x| · 2^-24 of the
+    /// exponent, up to 150 ulp of the result when it is near 1e±38.
     fn f_pow_in(&mut self, x: Elem, y: Elem, s: &mut Vec<Elem>) -> Elem {
-        let l = self.f_log(x, s);
-        let m = self.fb(BinOp::Mul, y, l, s);
-        let p = self.f_exp(m, s);
+        let (m, e) = self.log_parts(x, s);
+        // log m = 2t + t³·Q(t²), t = (m − 1)/(m + 1) = t_hi + t_lo
+        let f = self.fb(BinOp::Sub, m, k(1.0), s);
+        let (d, dl) = self.two_sum(m, k(1.0), s);
+        let th = self.fb(BinOp::Div, f, d, s);
+        // f − t_hi·(m + 1), exactly up to its last roundings: f − p_hi is exact
+        // (p_hi ≈ f), p_lo and t_hi·d_lo are small
+        let (ph, pl) = self.two_prod(th, d, s);
+        let r = self.fb(BinOp::Sub, f, ph, s);
+        let r = self.fb(BinOp::Sub, r, pl, s);
+        let tdl = self.fb(BinOp::Mul, th, dl, s);
+        let r = self.fb(BinOp::Sub, r, tdl, s);
+        let tl = self.fb(BinOp::Div, r, d, s);
+        let z = self.fb(BinOp::Mul, th, th, s);
+        let q = self.poly(
+            z,
+            &[2.0 / 11.0, 2.0 / 9.0, 2.0 / 7.0, 2.0 / 5.0, 2.0 / 3.0],
+            s,
+        );
+        let t3 = self.fb(BinOp::Mul, z, th, s);
+        let tail = self.fb(BinOp::Mul, t3, q, s);
+        let lm_hi = self.fb(BinOp::Mul, th, k(2.0), s);
+        let tl2 = self.fb(BinOp::Mul, tl, k(2.0), s);
+        let lm_lo = self.fb(BinOp::Add, tl2, tail, s);
+        // e · ln 2 with ln 2 in a 16-bit part (e · part exact) and a rest
+        let eh = self.fb(BinOp::Mul, e, k(LN2_HI), s);
+        let el = self.fb(BinOp::Mul, e, k(LN2_LO), s);
+        let (sh, sl) = self.two_sum(eh, lm_hi, s);
+        let sl = self.fb(BinOp::Add, sl, lm_lo, s);
+        let sl = self.fb(BinOp::Add, sl, el, s);
+        let lh = self.fb(BinOp::Add, sh, sl, s);
+        let lb = self.fb(BinOp::Sub, lh, sh, s);
+        let ll = self.fb(BinOp::Sub, sl, lb, s);
+        // y · log x = m_hi + m_lo
+        let (mh, ml) = self.two_prod(y, lh, s);
+        let yl = self.fb(BinOp::Mul, y, ll, s);
+        let ml = self.fb(BinOp::Add, ml, yl, s);
+        // e^(m_hi + m_lo) = e^m_hi · (1 + m_lo); where e^m_hi saturates (or
+        // the split of a |y| past 1e34 overflowed) m_lo is dropped
+        let inr = self.fc(CmpOp::Le, mh, k(EXP_MAX), s);
+        let ml = self.fsel(inr, ml, k(0.0), s);
+        let ay = self.fu(UnOp::Abs, y, s);
+        let oky = self.fc(CmpOp::Le, ay, k(1e34), s);
+        let ml = self.fsel(oky, ml, k(0.0), s);
+        let ex = self.f_exp(mh, s);
+        let corr = self.fb(BinOp::Mul, ex, ml, s);
+        let p = self.fb(BinOp::Add, ex, corr, s);
         let nonpos = self.fc(CmpOp::Le, x, k(0.0), s);
         let r = self.fsel(nonpos, k(0.0), p, s);
         let y0 = self.fc(CmpOp::Eq, y, k(0.0), s);
@@ -294,11 +372,201 @@ impl Emitter<'_> {
         let p = self.fb(BinOp::Mul, j, k(trig::HALF_PI_TAIL), s);
         let lo = self.fb(BinOp::Sub, lo, p, s);
         let r = self.fb(BinOp::Add, r, lo, s);
-        // past |j| = 2^16 the products stop being exact: held to the polynomials'
-        // interval so the result stays in [−1, 1]
+        // held to the polynomials' interval (NaN and infinite arguments too)
         let r = self.fb(BinOp::Min, r, k(trig::R_MAX), s);
         let r = self.fb(BinOp::Max, r, k(-trig::R_MAX), s);
+        // past |j| = 2^16 the products stop being exact: Payne-Hanek instead
+        match (x, r, j) {
+            (Elem::K(v), _, _) => {
+                let v = v as f32;
+                if f64::from(v.abs()) >= trig::LARGE && v.abs() <= f32::MAX {
+                    let (r, j) = trig::reduce_large(v);
+                    return (Elem::K(f64::from(r)), Elem::K(f64::from(j)));
+                }
+            }
+            (Elem::F(xf), Elem::F(rf), Elem::F(jf)) => self.reduce_large(xf, rf, jf),
+            _ => {}
+        }
         (r, j)
+    }
+
+    /// Payne-Hanek (docs/numerics.md), in the pixels whose finite |x| is at
+    /// least 2^16 and behind a `skip.none`, so a region with none of them pays only
+    /// the test: overwrites `r` and `j` there with [`trig::reduce_large`]'s
+    /// results, computed by the same integer steps.
+    fn reduce_large(&mut self, x: Field, r: Field, j: Field) {
+        let mut s = Vec::new();
+        let fx = |size: u32, exp: i32| Base::Fixed(FixedFmt::u(size, exp));
+        let ax = self.fu(UnOp::Abs, Elem::F(x), &mut s);
+        let big = self.fc(CmpOp::Ge, ax, k(trig::LARGE), &mut s);
+        let finite = self.fc(CmpOp::Le, ax, Elem::K(f64::from(f32::MAX)), &mut s);
+        let save = self.en_save("saved enable (sin of a large argument)");
+        for f in [big, finite] {
+            if let Elem::F(f) = f {
+                self.emit(Instr::EnAnd { f });
+            }
+        }
+        self.emit(Instr::SkipNone { n: 0 });
+        let skip_at = self.out.len() - 1;
+        let u32f = FixedFmt::u(32, 0);
+        let bits = Field::fixed(x.addr, u32f);
+        let shift =
+            |me: &mut Self, op: ShiftOp, a: Field, amount: ShiftAmount, s: &mut Vec<Elem>| {
+                let d = me.temp(Base::Fixed(match a.fmt {
+                    pfman_sim::Format::Fixed(f) => f,
+                    pfman_sim::Format::Float(_) => u32f,
+                }));
+                s.push(Elem::F(d));
+                me.emit(Instr::Shift {
+                    op,
+                    d,
+                    a: Operand::Field(a),
+                    amount,
+                });
+                d
+            };
+        let bin = |me: &mut Self, op: BinOp, a: Field, b: Operand, d: Base, s: &mut Vec<Elem>| {
+            let d = me.temp(d);
+            s.push(Elem::F(d));
+            me.emit(Instr::Bin {
+                op,
+                d,
+                a: Operand::Field(a),
+                b,
+            });
+            d
+        };
+        let cvt = |me: &mut Self, a: Field, d: Base, mode: CvtMode, s: &mut Vec<Elem>| {
+            let d = me.temp(d);
+            s.push(Elem::F(d));
+            me.emit(Instr::Cvt {
+                d,
+                a: Operand::Field(a),
+                mode,
+            });
+            d
+        };
+        let uimm =
+            |v: u64, f: FixedFmt| Operand::Imm(Imm::bits(v).with_fmt(pfman_sim::Format::Fixed(f)));
+        // x = A · 2^(8q − 7): biased exponent 143 + 8q + t, A = mantissa << t
+        let e = shift(self, ShiftOp::Shr, bits, ShiftAmount::Imm(23), &mut s);
+        let e = bin(
+            self,
+            BinOp::And,
+            e,
+            uimm(0xff, u32f),
+            Base::Fixed(u32f),
+            &mut s,
+        );
+        let u8f = FixedFmt::u(8, 0);
+        let d = bin(
+            self,
+            BinOp::Sub,
+            e,
+            uimm(u64::from(trig::LARGE_EXP), u32f),
+            Base::Fixed(u8f),
+            &mut s,
+        );
+        let q = shift(self, ShiftOp::Shr, d, ShiftAmount::Imm(3), &mut s);
+        let t = cvt(self, d, fx(3, 0), CvtMode::Wrap, &mut s);
+        let m = bin(
+            self,
+            BinOp::And,
+            bits,
+            uimm(0x007f_ffff, u32f),
+            Base::Fixed(u32f),
+            &mut s,
+        );
+        let m = bin(
+            self,
+            BinOp::Or,
+            m,
+            uimm(0x0080_0000, u32f),
+            Base::Fixed(u32f),
+            &mut s,
+        );
+        let a = shift(self, ShiftOp::Shl, m, ShiftAmount::Field(t), &mut s);
+        // the window of 2/π for group q: one select per group and word
+        let wins: Vec<[u32; 3]> = (0..trig::GROUPS).map(trig::window).collect();
+        let is_q: Vec<Field> = (0..trig::GROUPS - 1)
+            .map(|g| {
+                let c = self.temp(Base::BOOL);
+                s.push(Elem::F(c));
+                self.emit(Instr::Cmp {
+                    op: CmpOp::Eq,
+                    d: c,
+                    a: Operand::Field(q),
+                    b: uimm(u64::from(g), u8f),
+                });
+                c
+            })
+            .collect();
+        // the words weigh 2^-30, 2^-62 and 2^-94 turns of π/2 per unit of A
+        let word_exp = [30, 62, 94];
+        let mut parts = Vec::new();
+        for (wi, &we) in word_exp.iter().enumerate() {
+            let wf = FixedFmt::u(32, we);
+            let last = wins.last().map_or(0, |w| w[wi]);
+            let w = self.temp(Base::Fixed(wf));
+            s.push(Elem::F(w));
+            self.emit(Instr::Mov {
+                d: w,
+                a: uimm(u64::from(last), wf),
+            });
+            for (g, c) in is_q.iter().enumerate().rev() {
+                let v = wins.get(g).map_or(0, |w| w[wi]);
+                self.emit(Instr::Sel {
+                    d: w,
+                    c: Operand::Field(*c),
+                    a: uimm(u64::from(v), wf),
+                    b: Operand::Field(w),
+                });
+            }
+            // A · word, exact in 64 bits, floored to 2^-60 and taken mod 4 turns
+            let p = bin(self, BinOp::Mul, a, Operand::Field(w), fx(64, we), &mut s);
+            parts.push(cvt(self, p, fx(62, trig::SUM_FRAC), CvtMode::Wrap, &mut s));
+        }
+        let sum = fx(64, trig::SUM_FRAC);
+        let h = bin(
+            self,
+            BinOp::Add,
+            parts[0],
+            Operand::Field(parts[1]),
+            sum,
+            &mut s,
+        );
+        let h = bin(self, BinOp::Add, h, Operand::Field(parts[2]), sum, &mut s);
+        let h = cvt(self, h, fx(62, trig::SUM_FRAC), CvtMode::Wrap, &mut s);
+        // j = round(h) (0..=4), f = h − j in [−1/2, 1/2) turns
+        let half = uimm(1 << (trig::SUM_FRAC - 1), FixedFmt::u(62, trig::SUM_FRAC));
+        let h5 = bin(self, BinOp::Add, h, half, fx(63, trig::SUM_FRAC), &mut s);
+        let jw = cvt(self, h5, fx(3, 0), CvtMode::Wrap, &mut s);
+        let j60 = cvt(self, jw, fx(63, trig::SUM_FRAC), CvtMode::Round, &mut s);
+        let sf = Base::Fixed(FixedFmt::s(63, trig::SUM_FRAC));
+        let f = bin(self, BinOp::Sub, h, Operand::Field(j60), sf, &mut s);
+        // radians: f · π/2 at 2^-63, then one rounding to binary32
+        let rr = bin(
+            self,
+            BinOp::Mul,
+            f,
+            uimm(trig::HALF_PI_FIXED, FixedFmt::u(32, 31)),
+            Base::Fixed(FixedFmt::s(63, 63)),
+            &mut s,
+        );
+        let rf = cvt(self, rr, F, CvtMode::Round, &mut s);
+        let jf = cvt(self, jw, F, CvtMode::Round, &mut s);
+        let neg = self.fc(CmpOp::Lt, Elem::F(x), k(0.0), &mut s);
+        for (dst, v) in [(r, rf), (j, jf)] {
+            let nv = self.fu(UnOp::Neg, Elem::F(v), &mut s);
+            let sv = self.fsel(neg, nv, Elem::F(v), &mut s);
+            self.store_elem(dst, sv, F);
+        }
+        let n = self.out.len() - skip_at - 1;
+        if let Some(slot) = self.out.get_mut(skip_at) {
+            *slot = Instr::SkipNone { n: n as u32 };
+        }
+        self.en_restore(save);
+        self.finish(&mut s, &[]);
     }
 
     /// sin (or cos) of `x`: reduced to `r` in [−π/4, π/4] and the quadrant
@@ -416,54 +684,180 @@ impl Emitter<'_> {
     fn f_asin_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
         let lo = self.fb(BinOp::Max, x, k(-1.0), s);
         let x = self.fb(BinOp::Min, lo, k(1.0), s);
-        let x2 = self.fb(BinOp::Mul, x, x, s);
-        let om = self.fb(BinOp::Sub, k(1.0), x2, s);
+        // 1 − x² as (1 − x)(1 + x): no cancellation next to ±1
+        let a = self.fb(BinOp::Sub, k(1.0), x, s);
+        let b = self.fb(BinOp::Add, k(1.0), x, s);
+        let om = self.fb(BinOp::Mul, a, b, s);
         let r = self.fu(UnOp::Sqrt, om, s);
         let q = self.fb(BinOp::Div, x, r, s);
         self.f_atan(q, s)
     }
 
-    /// A lattice value in [0, 1): fract(sin(n) · 43758.5453).
-    fn hash(&mut self, n: Elem, s: &mut Vec<Elem>) -> Elem {
-        let sn = self.f_sin(n, s);
-        let m = self.fb(BinOp::Mul, sn, k(43758.5453), s);
-        let f = self.fu(UnOp::Floor, m, s);
-        let r = self.fb(BinOp::Sub, m, f, s);
-        // guard against rounding to 1
-        self.fb(BinOp::Min, r, k(0.999_999_94), s)
+    fn f_acos(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let mut l = Vec::new();
+        let r = self.f_acos_in(x, &mut l);
+        self.finish(&mut l, &[r]);
+        s.push(r);
+        r
     }
 
-    /// Value noise: lattice values at the integer points, blended with the
-    /// smoothstep weight f²(3 − 2f) along each axis.
+    /// acos x = 2·atan(√((1 − x)/(1 + x))): no π/2 − asin x, which cancels
+    /// next to 1 (69 ulp at x = 0.99892 that way).
+    fn f_acos_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let lo = self.fb(BinOp::Max, x, k(-1.0), s);
+        let x = self.fb(BinOp::Min, lo, k(1.0), s);
+        let a = self.fb(BinOp::Sub, k(1.0), x, s);
+        let b = self.fb(BinOp::Add, k(1.0), x, s);
+        let t = self.fb(BinOp::Div, a, b, s);
+        let r = self.fu(UnOp::Sqrt, t, s);
+        let h = self.f_atan(r, s);
+        self.fb(BinOp::Mul, h, k(2.0), s)
+    }
+
+    // 32-bit integer helpers of the lattice hash: a constant folds on the host
+    // (exactly: every value is below 2^32), a field emits
+    fn u_op(&mut self, op: BinOp, a: Elem, b: Elem, s: &mut Vec<Elem>) -> Elem {
+        let u32f = FixedFmt::u(32, 0);
+        if let (Elem::K(x), Elem::K(y)) = (a, b) {
+            let (x, y) = (x as u32, y as u32);
+            return Elem::K(f64::from(match op {
+                BinOp::Xor => x ^ y,
+                _ => x.wrapping_mul(y),
+            }));
+        }
+        let uimm =
+            |v: f64| Operand::Imm(Imm::bits(v as u64).with_fmt(pfman_sim::Format::Fixed(u32f)));
+        let opd = |e: Elem| match e {
+            Elem::F(f) => Operand::Field(f),
+            Elem::K(v) => uimm(v),
+        };
+        let (fa, ob) = match (a, b) {
+            (Elem::F(f), o) | (o, Elem::F(f)) => (f, opd(o)),
+            _ => return k(0.0),
+        };
+        if op == BinOp::Xor {
+            let d = self.temp(Base::Fixed(u32f));
+            s.push(Elem::F(d));
+            self.emit(Instr::Bin {
+                op,
+                d,
+                a: Operand::Field(fa),
+                b: ob,
+            });
+            return Elem::F(d);
+        }
+        // the product modulo 2^32: exact in 64 bits, then its low word
+        let p = self.temp(Base::Fixed(FixedFmt::u(64, 0)));
+        s.push(Elem::F(p));
+        self.emit(Instr::Bin {
+            op: BinOp::Mul,
+            d: p,
+            a: Operand::Field(fa),
+            b: ob,
+        });
+        let d = self.temp(Base::Fixed(u32f));
+        s.push(Elem::F(d));
+        self.emit(Instr::Cvt {
+            d,
+            a: Operand::Field(p),
+            mode: CvtMode::Wrap,
+        });
+        Elem::F(d)
+    }
+
+    /// `a ^ (a >> n)` on 32 bits.
+    fn u_xorshift(&mut self, a: Elem, n: u32, s: &mut Vec<Elem>) -> Elem {
+        match a {
+            Elem::K(v) => {
+                let x = v as u32;
+                Elem::K(f64::from(x ^ (x >> n)))
+            }
+            Elem::F(f) => {
+                let d = self.temp(Base::Fixed(FixedFmt::u(32, 0)));
+                s.push(Elem::F(d));
+                self.emit(Instr::Shift {
+                    op: ShiftOp::Shr,
+                    d,
+                    a: Operand::Field(f),
+                    amount: ShiftAmount::Imm(n),
+                });
+                self.u_op(BinOp::Xor, a, Elem::F(d), s)
+            }
+        }
+    }
+
+    /// The hash of one lattice coordinate `c` (an integral float) on axis `axis`:
+    /// its binary32 bits (−0 made +0 first), mixed and multiplied by the axis's
+    /// odd constant, modulo 2^32.
+    fn lattice_axis(&mut self, c: Elem, axis: usize, s: &mut Vec<Elem>) -> Elem {
+        let c = self.fb(BinOp::Add, c, k(0.0), s);
+        let bits = match c {
+            Elem::K(v) => Elem::K(f64::from((v as f32).to_bits())),
+            Elem::F(f) => Elem::F(Field::fixed(f.addr, FixedFmt::u(32, 0))),
+        };
+        let m = self.u_xorshift(bits, 16, s);
+        let kk = noise_hash::AXIS[axis % noise_hash::AXIS.len()];
+        self.u_op(BinOp::Mul, m, Elem::K(f64::from(kk)), s)
+    }
+
+    /// A lattice value in [0, 1) from the xor of a corner's axis hashes: a final
+    /// xorshift-multiply-xorshift, its top 24 bits read as a fraction.
+    fn lattice_value(&mut self, h: Elem, s: &mut Vec<Elem>) -> Elem {
+        let h = self.u_xorshift(h, 15, s);
+        let h = self.u_op(BinOp::Mul, h, Elem::K(f64::from(noise_hash::MIX)), s);
+        let h = self.u_xorshift(h, 13, s);
+        match h {
+            Elem::K(v) => Elem::K(f64::from(v as u32 >> 8) / 16_777_216.0),
+            Elem::F(f) => {
+                let d = self.temp(Base::Fixed(FixedFmt::u(32, 0)));
+                s.push(Elem::F(d));
+                self.emit(Instr::Shift {
+                    op: ShiftOp::Shr,
+                    d,
+                    a: Operand::Field(f),
+                    amount: ShiftAmount::Imm(8),
+                });
+                // the same bits read with 24 fraction bits: exact in binary32
+                let frac = Field::fixed(d.addr, FixedFmt::u(32, 24));
+                let r = self.conv(Elem::F(frac), Base::Fixed(FixedFmt::u(32, 24)), F);
+                self.keep(r, s)
+            }
+        }
+    }
+
+    /// Value noise: lattice values at the integer points (an integer hash of
+    /// their coordinates' bits, [`noise_hash`]), blended with the smoothstep
+    /// weight f²(3 − 2f) along each axis.
     fn noise_in(&mut self, p: &[Elem], s: &mut Vec<Elem>) -> Elem {
-        const W: [f64; 3] = [12.9898, 78.233, 37.719];
-        let mut cell = Vec::new();
+        let mut hashes = Vec::new();
         let mut wts = Vec::new();
-        for &x in p {
+        for (a, &x) in p.iter().enumerate() {
             let i = self.fu(UnOp::Floor, x, s);
             let f = self.fb(BinOp::Sub, x, i, s);
             let f2 = self.fb(BinOp::Mul, f, f, s);
             let t = self.fb(BinOp::Mul, f, k(2.0), s);
             let u = self.fb(BinOp::Sub, k(3.0), t, s);
             let w = self.fb(BinOp::Mul, f2, u, s);
-            cell.push(i);
+            let i1 = self.fb(BinOp::Add, i, k(1.0), s);
+            let h0 = self.lattice_axis(i, a, s);
+            let h1 = self.lattice_axis(i1, a, s);
+            hashes.push([h0, h1]);
             wts.push(w);
         }
         let n = p.len();
         // corner values, then blend axis by axis (last axis first)
         let mut vals = Vec::new();
         for corner in 0..(1usize << n) {
-            let mut acc = k(0.0);
-            for (a, &c) in cell.iter().enumerate() {
-                let ca = if corner >> a & 1 == 1 {
-                    self.fb(BinOp::Add, c, k(1.0), s)
-                } else {
-                    c
-                };
-                let m = self.fb(BinOp::Mul, ca, k(W[a % 3]), s);
-                acc = self.fb(BinOp::Add, acc, m, s);
+            let mut acc: Option<Elem> = None;
+            for (a, h) in hashes.iter().enumerate() {
+                let ha = h[corner >> a & 1];
+                acc = Some(match acc {
+                    None => ha,
+                    Some(x) => self.u_op(BinOp::Xor, x, ha, s),
+                });
             }
-            vals.push(self.hash(acc, s));
+            let v = self.lattice_value(acc.unwrap_or(k(0.0)), s);
+            vals.push(v);
         }
         for a in (0..n).rev() {
             let half = vals.len() / 2;
@@ -539,6 +933,8 @@ impl Emitter<'_> {
     }
 
     /// Max |component|, the vector scaled by it, and whether it was zero.
+    /// `(p, v / p, v = 0)` with `p` the power of two at or below the largest
+    /// |vᵢ|: no overflow or underflow in `w · w`, and no rounding.
     fn scaled(&mut self, v: &[Elem], s: &mut Vec<Elem>) -> (Elem, Vec<Elem>, Elem) {
         let mut m = k(0.0);
         for &x in v {
@@ -546,8 +942,32 @@ impl Emitter<'_> {
             m = self.fb(BinOp::Max, m, a, s);
         }
         let zero = self.fc(CmpOp::Eq, m, k(0.0), s);
-        let w: Vec<Elem> = v.iter().map(|&x| self.fb(BinOp::Div, x, m, s)).collect();
-        (m, w, zero)
+        // scaled by the power of two at or below m (its exponent bits, at least
+        // 2^-126), so the scaling rounds nothing: dividing by m itself added a
+        // rounding per component (length reached 2.1 ulp that way)
+        let p = match m {
+            Elem::K(v) => Elem::K(f64::from(f32::from_bits(
+                (v as f32).to_bits() & 0x7f80_0000,
+            ))),
+            Elem::F(f) => {
+                let u32f = FixedFmt::u(32, 0);
+                let d = self.temp(Base::Fixed(u32f));
+                s.push(Elem::F(d));
+                self.emit(Instr::Bin {
+                    op: BinOp::And,
+                    d,
+                    a: Operand::Field(Field::fixed(f.addr, u32f)),
+                    b: Operand::Imm(
+                        Imm::bits(0x7f80_0000).with_fmt(pfman_sim::Format::Fixed(u32f)),
+                    ),
+                });
+                Elem::F(Field::float(d.addr, pfman_sim::FloatFmt::SINGLE))
+            }
+        };
+        let p = self.fb(BinOp::Max, p, k(f64::from(f32::MIN_POSITIVE)), s);
+        let inv = self.fb(BinOp::Div, k(1.0), p, s);
+        let w: Vec<Elem> = v.iter().map(|&x| self.fb(BinOp::Mul, x, inv, s)).collect();
+        (p, w, zero)
     }
 
     fn length_s(&mut self, v: &[Elem], s: &mut Vec<Elem>) -> Elem {
@@ -906,10 +1326,7 @@ impl Emitter<'_> {
                 scalar(self.fb(BinOp::Div, a, b, &mut s))
             }
             ("asin", 1) => scalar(self.f_asin(a0(0), &mut s)),
-            ("acos", 1) => {
-                let a = self.f_asin(a0(0), &mut s);
-                scalar(self.fb(BinOp::Sub, k(HALF_PI), a, &mut s))
-            }
+            ("acos", 1) => scalar(self.f_acos(a0(0), &mut s)),
             ("atan", 1) => scalar(self.f_atan(a0(0), &mut s)),
             ("atan", 2) => scalar(self.f_atan2(a0(0), a0(1), &mut s)),
             ("radians", 1) => scalar(self.fb(BinOp::Mul, a0(0), k(PI / 180.0), &mut s)),
@@ -922,6 +1339,11 @@ impl Emitter<'_> {
                 let f = self.fu(UnOp::Floor, q, &mut s);
                 let p = self.fb(BinOp::Mul, a0(1), f, &mut s);
                 let r = self.fb(BinOp::Sub, a0(0), p, &mut s);
+                // a quotient past binary32's range (|a/b| > 3.4e38, so |b| is
+                // below a's ulp) leaves ±∞ or NaN: the result is then 0
+                let ar = self.fu(UnOp::Abs, r, &mut s);
+                let fin = self.fc(CmpOp::Le, ar, Elem::K(f64::from(f32::MAX)), &mut s);
+                let r = self.fsel(fin, r, k(0.0), &mut s);
                 let z = self.fc(CmpOp::Eq, a0(1), k(0.0), &mut s);
                 scalar(self.fsel(z, a0(0), r, &mut s))
             }
@@ -949,8 +1371,20 @@ impl Emitter<'_> {
             }
             ("smoothstep", 3) => {
                 let (e0, e1, x) = (a0(0), a0(1), a0(2));
-                let num = self.fb(BinOp::Sub, x, e0, &mut s);
-                let den = self.fb(BinOp::Sub, e1, e0, &mut s);
+                // edges past 2^125 are scaled by 1/4 first (exact), so that
+                // e1 − e0 cannot overflow
+                let m0 = self.fu(UnOp::Abs, e0, &mut s);
+                let m1 = self.fu(UnOp::Abs, e1, &mut s);
+                let m = self.fb(BinOp::Max, m0, m1, &mut s);
+                let big = self.fc(CmpOp::Ge, m, k(2f64.powi(125)), &mut s);
+                let sc = self.fsel(big, k(0.25), k(1.0), &mut s);
+                let (e0s, e1s, xs) = (
+                    self.fb(BinOp::Mul, e0, sc, &mut s),
+                    self.fb(BinOp::Mul, e1, sc, &mut s),
+                    self.fb(BinOp::Mul, x, sc, &mut s),
+                );
+                let num = self.fb(BinOp::Sub, xs, e0s, &mut s);
+                let den = self.fb(BinOp::Sub, e1s, e0s, &mut s);
                 let t = self.fb(BinOp::Div, num, den, &mut s);
                 let t = self.fb(BinOp::Max, t, k(0.0), &mut s);
                 let t = self.fb(BinOp::Min, t, k(1.0), &mut s);
@@ -1056,23 +1490,15 @@ impl Emitter<'_> {
             ));
         }
         let Base::Fixed(xf) = xb else { return x };
-        let int_size =
-            (xf.size as i64 - i64::from(xf.exp)).clamp(1, if xf.signed { 63 } else { 64 }) as u32;
+        // the integer part (one bit more for −x, see below)
+        let int_size = (xf.size as i64 - i64::from(xf.exp) + i64::from(ceil))
+            .clamp(1, if xf.signed || ceil { 62 } else { 64 }) as u32;
         let ib = Base::Fixed(FixedFmt::new(xf.signed || ceil, int_size, 0));
-        let src = if ceil {
-            self.neg(
-                x,
-                xb,
-                Base::Fixed(FixedFmt::new(true, xf.size.min(62), xf.exp)),
-            )
-        } else {
-            x
-        };
-        let sb = if ceil {
-            Base::Fixed(FixedFmt::new(true, xf.size.min(62), xf.exp))
-        } else {
-            xb
-        };
+        // −x needs one more bit than x: −(−2^s) = 2^s (ceil(−8) was −7 in a
+        // fixed<15,12> when the negation saturated)
+        let nb = Base::Fixed(FixedFmt::new(true, (xf.size + 1).min(62), xf.exp));
+        let src = if ceil { self.neg(x, xb, nb) } else { x };
+        let sb = if ceil { nb } else { xb };
         let d = self.temp(ib);
         self.emit(Instr::Cvt {
             d,
@@ -1092,6 +1518,18 @@ impl Emitter<'_> {
         }
         r
     }
+}
+
+/// The constants of `noise`'s lattice hash (docs/builtins.md): a coordinate's
+/// binary32 bits `b` become `(b ^ b >> 16) · AXIS[axis]` modulo 2^32; a corner's
+/// axis hashes are xored, then `h ^= h >> 15; h *= MIX; h ^= h >> 13` and the top
+/// 24 bits are the value in [0, 1). Integer steps, the same on the host and the
+/// array, and as varied at 1e30 as at 1.
+pub mod noise_hash {
+    /// Odd multipliers, one per axis.
+    pub const AXIS: [u32; 3] = [0x9e37_79b1, 0x85eb_ca77, 0xc2b2_ae3d];
+    /// The final mix's multiplier.
+    pub const MIX: u32 = 0x27d4_eb2f;
 }
 
 /// The arctangent the built-ins and the rasterizer (a sphere's `s` from
