@@ -1,16 +1,7 @@
-//! `pfman-lsp`: the pfman language server, LSP over stdio (tower-lsp-server on
-//! tokio). Owns the protocol layer only: documents and their versions, positions in
-//! the negotiated encoding, diagnostics (pull or push), and the conversion of every
-//! request to a `pfman_ide` function. Logs go to stderr; stdout carries only LSP.
+//! The `pfman-lsp` binary: the command line, then [`pfman_lsp::serve`] on stdin
+//! and stdout.
 //!
 //! Usage: `pfman-lsp [--stdio]`, `pfman-lsp --version`, `pfman-lsp --help`.
-
-mod convert;
-mod framing;
-mod server;
-mod state;
-
-use tower_lsp_server::{LspService, Server};
 
 const USAGE: &str = "usage: pfman-lsp [--stdio]   run the language server over stdin/stdout
        pfman-lsp --version   print the version
@@ -44,16 +35,7 @@ fn main() -> std::process::ExitCode {
             return std::process::ExitCode::FAILURE;
         }
     };
-    rt.block_on(async {
-        let (filtered, sink) = tokio::io::duplex(1 << 16);
-        tokio::spawn(framing::filter(tokio::io::stdin(), sink));
-        let (service, socket) = LspService::build(server::Backend::new)
-            .custom_method("pfman/debugPanic", server::Backend::debug_panic)
-            .finish();
-        Server::new(filtered, tokio::io::stdout(), socket)
-            .serve(service)
-            .await;
-    });
+    rt.block_on(pfman_lsp::serve(tokio::io::stdin(), tokio::io::stdout()));
     eprintln!("pfman-lsp: stopped");
     // stdin may still be open in a blocking read: leave without waiting for it
     rt.shutdown_timeout(std::time::Duration::from_millis(100));

@@ -670,3 +670,105 @@ fn a_scene_gets_its_diagnostics_from_the_open_buffer() {
     assert_eq!(codes(&pull(&mut lsp, &uri)), Vec::<String>::new());
     assert!(lsp.shutdown().success());
 }
+
+/// One bad frame of each kind, then 10 hovers and a shutdown: the server skips
+/// the bad frame up to the next `Content-Length` header (and says so in a
+/// `window/logMessage`), answers every hover, and answers the shutdown. A body
+/// that is not JSON, or not a JSON-RPC request, in a well-framed message is
+/// answered with the JSON-RPC error for it and the session goes on.
+#[test]
+fn a_bad_frame_does_not_stop_the_server() {
+    // a hover request of the same size as the requests that follow, whole
+    let hover_body = serde_json::to_vec(
+        &json!({"jsonrpc": "2.0", "id": 999, "method": "textDocument/hover",
+        "params": at(URI, (8, 25))}),
+    )
+    .unwrap();
+    let framed = |head: &str| [head.as_bytes(), &hover_body].concat();
+    // (what, bytes, the error answered with id null, if any)
+    let cases: Vec<(&str, Vec<u8>, Option<i64>)> = vec![
+        (
+            "Content-Length: abc",
+            framed("Content-Length: abc\r\n\r\n"),
+            None,
+        ),
+        (
+            "a negative length",
+            framed("Content-Length: -12\r\n\r\n"),
+            None,
+        ),
+        (
+            "an overflowing length",
+            framed("Content-Length: 184467440737095516160\r\n\r\n"),
+            None,
+        ),
+        (
+            "a length past the limit",
+            framed("Content-Length: 999999999999\r\n\r\n"),
+            None,
+        ),
+        (
+            "a missing Content-Length",
+            framed("Content-Type: application/vscode-jsonrpc; charset=utf-8\r\n\r\n"),
+            None,
+        ),
+        (
+            "a header with no colon",
+            framed("Content-Length 120\r\n\r\n"),
+            None,
+        ),
+        ("a body without headers", framed(""), None),
+        (
+            "a length too small",
+            framed("Content-Length: 12\r\n\r\n"),
+            Some(-32700),
+        ),
+        (
+            "a body that is not JSON",
+            b"Content-Length: 9\r\n\r\n{not json".to_vec(),
+            Some(-32700),
+        ),
+        (
+            "JSON that is not a request",
+            b"Content-Length: 16\r\n\r\n{\"params\":[1,2]}".to_vec(),
+            Some(-32600),
+        ),
+    ];
+    for (what, bad, error) in cases {
+        let mut lsp = Lsp::spawn();
+        lsp.initialize(pull_utf8(), None);
+        lsp.open(URI, SHADER);
+        lsp.send_raw(&bad);
+        let ids: Vec<i64> = (0..10)
+            .map(|_| lsp.request_async("textDocument/hover", at(URI, (8, 25))))
+            .collect();
+        for id in ids {
+            let r = lsp.response(id);
+            let md = r["result"]["contents"]["value"]
+                .as_str()
+                .unwrap_or_default();
+            assert!(md.contains("fixed<16,8>"), "{what}: hover {id}: {r}");
+        }
+        let id = lsp.request_async("shutdown", Value::Null);
+        let r = lsp.response(id);
+        assert!(r.get("result").is_some_and(Value::is_null), "{what}: {r}");
+        // the bad frame was logged, or answered with the error its body deserves
+        match error {
+            None => {
+                let log = lsp.notification("window/logMessage", |p| {
+                    p["message"].as_str().is_some_and(|m| m.contains("skipped"))
+                });
+                assert!(log.is_some(), "{what}: no log of the skipped frame");
+            }
+            Some(code) => {
+                let i = lsp
+                    .backlog
+                    .iter()
+                    .position(|v| v["id"].is_null() && v["error"]["code"] == code);
+                assert!(i.is_some(), "{what}: no {code} answer in {:?}", lsp.backlog);
+            }
+        }
+        lsp.notify("exit", Value::Null);
+        assert!(lsp.wait_exit().success(), "{what}");
+    }
+}

@@ -115,6 +115,14 @@ impl Lsp {
 
     /// The response to request `id` (the whole message: `result` or `error`).
     pub fn response(&mut self, id: i64) -> Value {
+        // answers can come out of order: one may have arrived while waiting for another
+        if let Some(i) = self
+            .backlog
+            .iter()
+            .position(|v| v.get("id") == Some(&json!(id)) && v.get("method").is_none())
+        {
+            return self.backlog.remove(i);
+        }
         let deadline = Instant::now() + TIMEOUT;
         loop {
             let v = self
