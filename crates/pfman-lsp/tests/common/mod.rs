@@ -1,7 +1,9 @@
 //! A small JSON-RPC client that drives the real `pfman-lsp` binary over stdio.
 #![allow(dead_code)]
 
+use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::time::{Duration, Instant};
@@ -261,4 +263,157 @@ pub fn pos_of(text: &str, needle: &str, shift: usize, utf16: bool) -> (u32, u32)
         col_text.len()
     } as u32;
     (line, col)
+}
+
+// What `pfman check` says, stated as the server states it (same_as_check, soak).
+
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .expect("workspace root")
+}
+
+/// The `pfman` binary, built by Cargo if need be.
+pub fn pfman_bin() -> PathBuf {
+    if let Some(p) = std::env::var_os("PFMAN_BIN") {
+        return PathBuf::from(p);
+    }
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let out = Command::new(cargo)
+        .args([
+            "build",
+            "-p",
+            "pfman-cli",
+            "--bin",
+            "pfman",
+            "--message-format",
+            "json-render-diagnostics",
+        ])
+        .current_dir(workspace_root())
+        .output()
+        .expect("run cargo build");
+    assert!(
+        out.status.success(),
+        "cargo build -p pfman-cli failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+        .filter(|v| v["reason"] == "compiler-artifact" && v["target"]["name"] == "pfman")
+        .find_map(|v| v["executable"].as_str().map(PathBuf::from))
+        .expect("cargo reports the pfman executable")
+}
+
+/// One diagnostic as both sides can state it: code, severity, range as LSP
+/// positions (line, UTF-16 character), message as the editor shows it.
+pub type Diag = (String, String, (u32, u32), (u32, u32), String);
+
+/// The LSP position (UTF-16) of byte `offset` of `text`.
+pub fn utf16_position(text: &str, offset: usize) -> (u32, u32) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() as u32;
+    let start = before.rfind('\n').map_or(0, |i| i + 1);
+    (line, before[start..].encode_utf16().count() as u32)
+}
+
+/// What the server's message is for a diagnostic of `pfman check`'s JSON: the
+/// message, the primary label when it says more, each note and the help.
+pub fn editor_message(d: &Value) -> String {
+    let mut m = d["message"].as_str().unwrap_or_default().to_string();
+    let label = d["label"].as_str().unwrap_or_default();
+    if !label.is_empty() && label != m {
+        m.push_str(&format!(" ({label})"));
+    }
+    for n in d["notes"].as_array().into_iter().flatten() {
+        m.push_str(&format!("\nnote: {}", n.as_str().unwrap_or_default()));
+    }
+    if let Some(h) = d["help"].as_str() {
+        m.push_str(&format!("\nhelp: {h}"));
+    }
+    m
+}
+
+pub fn severity_name(n: &Value) -> String {
+    match n.as_u64() {
+        Some(1) => "error",
+        Some(2) => "warning",
+        Some(3) => "note",
+        _ => "?",
+    }
+    .into()
+}
+
+/// What `pfman check FOLDER --message-format json` says, by file.
+pub fn check_folder(pfman: &Path, root: &Path, folder: &Path) -> BTreeMap<PathBuf, Vec<Diag>> {
+    let out = Command::new(pfman)
+        .arg("check")
+        .arg(folder)
+        .args(["--message-format", "json"])
+        .current_dir(root)
+        .output()
+        .expect("run pfman check");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        matches!(out.status.code(), Some(0 | 1)),
+        "pfman check {} exited with {:?}: {stderr}",
+        folder.display(),
+        out.status
+    );
+    let mut by_file: BTreeMap<PathBuf, Vec<Diag>> = BTreeMap::new();
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let d: Value = serde_json::from_str(line).expect("a JSON line");
+        let file = d["file"]
+            .as_str()
+            .unwrap_or_else(|| panic!("a diagnostic about no file: {d}"));
+        let path = root.join(file);
+        let text = std::fs::read_to_string(&path).expect("the file a diagnostic names");
+        let at = |end: &str| {
+            let o = d[end]["offset"].as_u64().expect("offset") as usize;
+            utf16_position(&text, o)
+        };
+        by_file.entry(path).or_default().push((
+            d["code"].as_str().unwrap_or_default().into(),
+            d["severity"].as_str().unwrap_or_default().into(),
+            at("start"),
+            at("end"),
+            editor_message(&d),
+        ));
+    }
+    by_file
+}
+
+/// The diagnostics of a `textDocument/diagnostic` answer `r` for `path` (at
+/// `uri`), by file, as [`check_folder`] states them.
+pub fn server_diags(r: &Value, uri: &str, path: &Path, by_file: &mut BTreeMap<PathBuf, Vec<Diag>>) {
+    let items = r["items"].as_array().cloned().unwrap_or_default();
+    let pos = |p: &Value| {
+        (
+            p["line"].as_u64().unwrap_or(u64::MAX) as u32,
+            p["character"].as_u64().unwrap_or(u64::MAX) as u32,
+        )
+    };
+    for d in &items {
+        // a scene's diagnostic about another file (a shader it binds) sits at
+        // the scene's start; its first related location is where it is
+        let first = &d["relatedInformation"][0]["location"];
+        let (file, range) = if first["uri"].as_str().is_some_and(|u| u != uri)
+            && d["range"]["start"] == json!({"line": 0, "character": 0})
+            && d["range"]["end"] == d["range"]["start"]
+        {
+            let u = first["uri"].as_str().unwrap_or_default();
+            let p = PathBuf::from(u.strip_prefix("file://").unwrap_or(u));
+            (p, &first["range"])
+        } else {
+            (path.to_path_buf(), &d["range"])
+        };
+        by_file.entry(file).or_default().push((
+            d["code"].as_str().unwrap_or_default().into(),
+            severity_name(&d["severity"]),
+            pos(&range["start"]),
+            pos(&range["end"]),
+            d["message"].as_str().unwrap_or_default().into(),
+        ));
+    }
 }
