@@ -214,6 +214,8 @@ fn soak_random_edits_and_requests_then_diagnostics_match_check() {
     let mut rss_peak = rss_start;
     let mut samples = 1;
     let mut last_sample = Instant::now();
+    // the RSS at each tenth of the run, to see whether it levels off
+    let mut series: Vec<(u64, u64)> = Vec::new();
     let (mut edits, mut requests, mut modified) = (0usize, 0usize, 0usize);
     let mut by_method: BTreeMap<&str, usize> = BTreeMap::new();
     let started = Instant::now();
@@ -249,6 +251,10 @@ fn soak_random_edits_and_requests_then_diagnostics_match_check() {
             rss_peak = rss_peak.max(rss);
             samples += 1;
             last_sample = Instant::now();
+            let tenth = started.elapsed().as_secs_f64() * 10.0 / secs as f64;
+            if tenth as usize >= series.len() + 1 {
+                series.push((started.elapsed().as_secs(), rss));
+            }
         }
     }
     assert!(
@@ -286,8 +292,8 @@ fn soak_random_edits_and_requests_then_diagnostics_match_check() {
     }
     eprintln!(
         "soak: {secs} s, seed {seed:#x}: {edits} edits, {requests} requests ({modified} ContentModified), \
-         {with_errors}/{} documents end with errors; RSS start {} KiB, peak {} KiB, end {} KiB ({samples} samples); \
-         final sizes {:?} bytes; requests {by_method:?}",
+         {with_errors}/{} documents end with errors; RSS start {} KiB, peak {} KiB, end {} KiB ({samples} samples), \
+         (s, KiB) by tenths {series:?}; final sizes {:?} bytes; requests {by_method:?}",
         docs.len(),
         rss_start,
         rss_peak,
