@@ -45,6 +45,11 @@
 //! To add a step, add it to [`steps`] with the condition under which it applies.
 //! `--no-editors` leaves out the editor steps (npm, Neovim, Emacs) and lets the
 //! Neovim and Emacs client tests skip themselves.
+//!
+//! `cargo xtask fuzz --smoke` runs each fuzz target for a minute (`fuzz.rs`);
+//! it is not a step of `cargo xtask test`.
+
+mod fuzz;
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
@@ -64,14 +69,16 @@ fn main() -> ExitCode {
     match args.as_slice() {
         ["test"] => test(true),
         ["test", "--no-editors"] => test(false),
+        ["fuzz", rest @ ..] => fuzz::run(&root(), rest),
         ["help" | "--help" | "-h"] => {
-            print!("{USAGE}");
+            print!("{USAGE}{}", fuzz::USAGE);
             ExitCode::SUCCESS
         }
         _ => {
             eprint!(
-                "xtask: unknown task or option: {}\n\n{USAGE}",
-                args.join(" ")
+                "xtask: unknown task or option: {}\n\n{USAGE}{}",
+                args.join(" "),
+                fuzz::USAGE
             );
             ExitCode::from(2)
         }
