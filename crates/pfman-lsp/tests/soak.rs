@@ -252,7 +252,7 @@ fn soak_random_edits_and_requests_then_diagnostics_match_check() {
             samples += 1;
             last_sample = Instant::now();
             let tenth = started.elapsed().as_secs_f64() * 10.0 / secs as f64;
-            if tenth as usize >= series.len() + 1 {
+            if tenth as usize > series.len() {
                 series.push((started.elapsed().as_secs(), rss));
             }
         }
