@@ -104,8 +104,10 @@ impl Emitter<'_> {
     }
 
     fn f_exp_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
-        let lo = self.fb(BinOp::Max, x, k(-87.0), s);
-        let xc = self.fb(BinOp::Min, lo, k(88.0), s);
+        // the whole binary32 range: below −104 every result rounds to 0, above
+        // 89 to +∞ (k then reaches 129, held by the two scale factors below)
+        let lo = self.fb(BinOp::Max, x, k(-104.0), s);
+        let xc = self.fb(BinOp::Min, lo, k(89.0), s);
         let t = self.fb(BinOp::Mul, xc, k(std::f64::consts::LOG2_E), s);
         let t = self.fb(BinOp::Add, t, k(0.5), s);
         let kk = self.fu(UnOp::Floor, t, s);
@@ -127,9 +129,18 @@ impl Emitter<'_> {
             ],
             s,
         );
-        let scale = self.pow2(kk, s);
-        let y = self.fb(BinOp::Mul, p, scale, s);
-        let under = self.fc(CmpOp::Lt, x, k(-87.0), s);
+        // 2^k as 2^k1 · 2^k2 (k1 = ⌊k/2⌋), each in [−75, 65]: p·2^k1 is
+        // exact and the second product rounds once, so results in the
+        // subnormal range round correctly and those past the largest
+        // binary32 overflow to +∞
+        let half = self.fb(BinOp::Mul, kk, k(0.5), s);
+        let k1 = self.fu(UnOp::Floor, half, s);
+        let k2 = self.fb(BinOp::Sub, kk, k1, s);
+        let s1 = self.pow2(k1, s);
+        let s2 = self.pow2(k2, s);
+        let y = self.fb(BinOp::Mul, p, s1, s);
+        let y = self.fb(BinOp::Mul, y, s2, s);
+        let under = self.fc(CmpOp::Lt, x, k(-104.0), s);
         self.fsel(under, k(0.0), y, s)
     }
 
@@ -164,33 +175,16 @@ impl Emitter<'_> {
 
     fn f_log_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
         // x = m · 2^E with m in [1, 2)
+        let e = self.float_exponent(x, s);
         let (m, e) = match x {
             Elem::K(v) => {
                 let bits = (v as f32).to_bits();
-                let e = f64::from(((bits >> 23) & 0xff) as i32 - 127);
                 let m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
-                (Elem::K(f64::from(m)), Elem::K(e))
+                (Elem::K(f64::from(m)), e)
             }
             Elem::F(f) => {
                 let u32f = FixedFmt::u(32, 0);
                 let view = Field::fixed(f.addr, u32f);
-                let eb = self.temp(Base::Fixed(u32f));
-                self.keep(Elem::F(eb), s);
-                self.emit(Instr::Shift {
-                    op: ShiftOp::Shr,
-                    d: eb,
-                    a: Operand::Field(view),
-                    amount: ShiftAmount::Imm(23),
-                });
-                self.emit(Instr::Bin {
-                    op: BinOp::And,
-                    d: eb,
-                    a: Operand::Field(eb),
-                    b: Operand::Imm(Imm::bits(0xff).with_fmt(pfman_sim::Format::Fixed(u32f))),
-                });
-                let ef = self.conv(Elem::F(eb), Base::Fixed(u32f), F);
-                let ef = self.keep(ef, s);
-                let e = self.fb(BinOp::Sub, ef, k(127.0), s);
                 let mb = self.temp(Base::Fixed(u32f));
                 self.keep(Elem::F(mb), s);
                 self.emit(Instr::Bin {
@@ -234,6 +228,139 @@ impl Emitter<'_> {
         let r = self.fb(BinOp::Add, el, lm, s);
         let zero = self.fc(CmpOp::Le, x, k(0.0), s);
         self.fsel(zero, Elem::K(f64::NEG_INFINITY), r, s)
+    }
+
+    /// The exponent field of binary32 `x` less the bias, as a float: ⌊log2 |x|⌋
+    /// for a normal `x` (−127 for 0 and subnormals).
+    fn float_exponent(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let f = match x {
+            Elem::K(v) => {
+                let bits = (v as f32).to_bits();
+                return Elem::K(f64::from(((bits >> 23) & 0xff) as i32 - 127));
+            }
+            Elem::F(f) => f,
+        };
+        let u32f = FixedFmt::u(32, 0);
+        let view = Field::fixed(f.addr, u32f);
+        let eb = self.temp(Base::Fixed(u32f));
+        self.keep(Elem::F(eb), s);
+        self.emit(Instr::Shift {
+            op: ShiftOp::Shr,
+            d: eb,
+            a: Operand::Field(view),
+            amount: ShiftAmount::Imm(23),
+        });
+        self.emit(Instr::Bin {
+            op: BinOp::And,
+            d: eb,
+            a: Operand::Field(eb),
+            b: Operand::Imm(Imm::bits(0xff).with_fmt(pfman_sim::Format::Fixed(u32f))),
+        });
+        let ef = self.conv(Elem::F(eb), Base::Fixed(u32f), F);
+        let ef = self.keep(ef, s);
+        self.fb(BinOp::Sub, ef, k(127.0), s)
+    }
+
+    /// Binary32 `x` with the low 12 bits of its significand cleared: its top
+    /// 12 significant bits (`x − hi12(x)` holds the other 12, exactly).
+    fn hi12(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let f = match x {
+            Elem::K(v) => {
+                return Elem::K(f64::from(f32::from_bits(
+                    (v as f32).to_bits() & 0xffff_f000,
+                )));
+            }
+            Elem::F(f) => f,
+        };
+        let u32f = FixedFmt::u(32, 0);
+        let d = self.temp(Base::Fixed(u32f));
+        self.keep(Elem::F(d), s);
+        self.emit(Instr::Bin {
+            op: BinOp::And,
+            d,
+            a: Operand::Field(Field::fixed(f.addr, u32f)),
+            b: Operand::Imm(Imm::bits(0xffff_f000).with_fmt(pfman_sim::Format::Fixed(u32f))),
+        });
+        Elem::F(Field::float(d.addr, pfman_sim::FloatFmt::SINGLE))
+    }
+
+    /// One exact remainder step for `r ≥ 0`, `d > 0`, `r/d < 2^24`: `r − q·d`
+    /// with `q = ⌊r/d⌋`, in [0, d). The product `q·d` is held exactly as
+    /// `hi + lo` (Dekker's product, the factors split into 12-bit halves by
+    /// masking, so nothing overflows); `r − hi` is exact (Sterbenz), and so
+    /// is `(r − hi) − lo`, the exact remainder being a binary32. A `q` one too
+    /// large (the quotient rounded up to an integer) gives a remainder in
+    /// [−d, 0), put back by adding `d` (exact too). Past 2^24 `q` is held
+    /// at 2^24 and the step only brings `r` closer.
+    fn mod_step(&mut self, r: Elem, d: Elem, s: &mut Vec<Elem>) -> Elem {
+        let q = self.fb(BinOp::Div, r, d, s);
+        let q = self.fu(UnOp::Floor, q, s);
+        let q = self.fb(BinOp::Min, q, k(16_777_216.0), s);
+        let qs = self.fb(BinOp::Mul, q, k(1.0 / 4096.0), s);
+        let qs = self.fu(UnOp::Floor, qs, s);
+        let qh = self.fb(BinOp::Mul, qs, k(4096.0), s);
+        let ql = self.fb(BinOp::Sub, q, qh, s);
+        let dh = self.hi12(d, s);
+        let dl = self.fb(BinOp::Sub, d, dh, s);
+        let hi = self.fb(BinOp::Mul, q, d, s);
+        let hh = self.fb(BinOp::Mul, qh, dh, s);
+        let lo = self.fb(BinOp::Sub, hh, hi, s);
+        let t1 = self.fb(BinOp::Mul, qh, dl, s);
+        let lo = self.fb(BinOp::Add, lo, t1, s);
+        let t2 = self.fb(BinOp::Mul, ql, dh, s);
+        let lo = self.fb(BinOp::Add, lo, t2, s);
+        let t3 = self.fb(BinOp::Mul, ql, dl, s);
+        let lo = self.fb(BinOp::Add, lo, t3, s);
+        let t = self.fb(BinOp::Sub, r, hi, s);
+        let t = self.fb(BinOp::Sub, t, lo, s);
+        let neg = self.fc(CmpOp::Lt, t, k(0.0), s);
+        let up = self.fb(BinOp::Add, t, d, s);
+        self.fsel(neg, up, t, s)
+    }
+
+    /// `mod(a, b)`: the remainder of `a` by `b` with the sign of `b`, exact
+    /// (then rounded once, when the sign of `a` differs from `b`'s) while
+    /// |a/b| < 2^47; `mod(a, 0) = a`. |a| is first reduced by `|b|·2^m`, `m`
+    /// chosen so that the quotient stays below 2^24, then by `|b|`.
+    fn f_mod(&mut self, a: Elem, b: Elem, s: &mut Vec<Elem>) -> Elem {
+        let mut l = Vec::new();
+        let bb = self.fu(UnOp::Abs, b, &mut l);
+        let r = self.fu(UnOp::Abs, a, &mut l);
+        let q0 = self.fb(BinOp::Div, r, bb, &mut l);
+        let q0 = self.fb(BinOp::Min, q0, k(f64::from(f32::MAX)), &mut l);
+        let e = self.float_exponent(q0, &mut l);
+        let m = self.fb(BinOp::Sub, e, k(23.0), &mut l);
+        let m = self.fb(BinOp::Max, m, k(0.0), &mut l);
+        let mh = self.fb(BinOp::Mul, m, k(0.5), &mut l);
+        let m1 = self.fu(UnOp::Floor, mh, &mut l);
+        let m2 = self.fb(BinOp::Sub, m, m1, &mut l);
+        let s1 = self.pow2(m1, &mut l);
+        let s2 = self.pow2(m2, &mut l);
+        let d = self.fb(BinOp::Mul, bb, s1, &mut l);
+        let d = self.fb(BinOp::Mul, d, s2, &mut l);
+        let r = self.mod_step(r, d, &mut l);
+        let r = self.mod_step(r, bb, &mut l);
+        let r = self.fb(BinOp::Max, r, k(0.0), &mut l);
+        let r = self.fb(BinOp::Min, r, bb, &mut l);
+        // the sign of b: |b| − r where a's sign differs (and r ≠ 0), negated
+        // for a negative b
+        let an = self.fc(CmpOp::Lt, a, k(0.0), &mut l);
+        let bn = self.fc(CmpOp::Lt, b, k(0.0), &mut l);
+        let sa = self.fsel(an, k(-1.0), k(1.0), &mut l);
+        let sb = self.fsel(bn, k(-1.0), k(1.0), &mut l);
+        let sg = self.fb(BinOp::Mul, sa, sb, &mut l);
+        let differ = self.fc(CmpOp::Lt, sg, k(0.0), &mut l);
+        let flip = self.fb(BinOp::Sub, bb, r, &mut l);
+        let f = self.fsel(differ, flip, r, &mut l);
+        let rz = self.fc(CmpOp::Eq, r, k(0.0), &mut l);
+        let f = self.fsel(rz, k(0.0), f, &mut l);
+        let nf = self.fu(UnOp::Neg, f, &mut l);
+        let f = self.fsel(bn, nf, f, &mut l);
+        let z = self.fc(CmpOp::Eq, b, k(0.0), &mut l);
+        let out = self.fsel(z, a, f, &mut l);
+        self.finish(&mut l, &[out]);
+        s.push(out);
+        out
     }
 
     fn f_pow(&mut self, x: Elem, y: Elem, s: &mut Vec<Elem>) -> Elem {
@@ -416,11 +543,31 @@ impl Emitter<'_> {
     fn f_asin_in(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
         let lo = self.fb(BinOp::Max, x, k(-1.0), s);
         let x = self.fb(BinOp::Min, lo, k(1.0), s);
-        let x2 = self.fb(BinOp::Mul, x, x, s);
-        let om = self.fb(BinOp::Sub, k(1.0), x2, s);
+        // 1 − x² as (1 − x)(1 + x): no cancellation next to ±1
+        let om = self.fb(BinOp::Sub, k(1.0), x, s);
+        let op = self.fb(BinOp::Add, k(1.0), x, s);
+        let om = self.fb(BinOp::Mul, om, op, s);
         let r = self.fu(UnOp::Sqrt, om, s);
         let q = self.fb(BinOp::Div, x, r, s);
         self.f_atan(q, s)
+    }
+
+    /// `acos(x) = 2·atan(√((1 − x)/(1 + x)))`, `x` clamped to [−1, 1]: no
+    /// cancellation next to 1, where π/2 − asin(x) lost the small result's
+    /// digits; `acos(−1)` is 2·atan(+∞) = π.
+    fn f_acos(&mut self, x: Elem, s: &mut Vec<Elem>) -> Elem {
+        let mut l = Vec::new();
+        let lo = self.fb(BinOp::Max, x, k(-1.0), &mut l);
+        let x = self.fb(BinOp::Min, lo, k(1.0), &mut l);
+        let om = self.fb(BinOp::Sub, k(1.0), x, &mut l);
+        let op = self.fb(BinOp::Add, k(1.0), x, &mut l);
+        let q = self.fb(BinOp::Div, om, op, &mut l);
+        let r = self.fu(UnOp::Sqrt, q, &mut l);
+        let a = self.f_atan(r, &mut l);
+        let out = self.fb(BinOp::Mul, a, k(2.0), &mut l);
+        self.finish(&mut l, &[out]);
+        s.push(out);
+        out
     }
 
     /// A lattice value in [0, 1): fract(sin(n) · 43758.5453).
@@ -906,10 +1053,7 @@ impl Emitter<'_> {
                 scalar(self.fb(BinOp::Div, a, b, &mut s))
             }
             ("asin", 1) => scalar(self.f_asin(a0(0), &mut s)),
-            ("acos", 1) => {
-                let a = self.f_asin(a0(0), &mut s);
-                scalar(self.fb(BinOp::Sub, k(HALF_PI), a, &mut s))
-            }
+            ("acos", 1) => scalar(self.f_acos(a0(0), &mut s)),
             ("atan", 1) => scalar(self.f_atan(a0(0), &mut s)),
             ("atan", 2) => scalar(self.f_atan2(a0(0), a0(1), &mut s)),
             ("radians", 1) => scalar(self.fb(BinOp::Mul, a0(0), k(PI / 180.0), &mut s)),
@@ -917,14 +1061,7 @@ impl Emitter<'_> {
             ("min", 2) => scalar(self.fb(BinOp::Min, a0(0), a0(1), &mut s)),
             ("max", 2) => scalar(self.fb(BinOp::Max, a0(0), a0(1), &mut s)),
             ("pow", 2) => scalar(self.f_pow(a0(0), a0(1), &mut s)),
-            ("mod", 2) => {
-                let q = self.fb(BinOp::Div, a0(0), a0(1), &mut s);
-                let f = self.fu(UnOp::Floor, q, &mut s);
-                let p = self.fb(BinOp::Mul, a0(1), f, &mut s);
-                let r = self.fb(BinOp::Sub, a0(0), p, &mut s);
-                let z = self.fc(CmpOp::Eq, a0(1), k(0.0), &mut s);
-                scalar(self.fsel(z, a0(0), r, &mut s))
-            }
+            ("mod", 2) => scalar(self.f_mod(a0(0), a0(1), &mut s)),
             ("step", 2) => {
                 let lt = self.fc(CmpOp::Lt, a0(1), a0(0), &mut s);
                 scalar(self.fsel(lt, k(0.0), k(1.0), &mut s))
@@ -995,16 +1132,19 @@ impl Emitter<'_> {
             ("reflect", 2) => self.reflect_s(&vec_arg(0), &vec_arg(1), &mut s),
             ("refract", 3) => {
                 let (i, n, eta) = (vec_arg(0), vec_arg(1), a0(2));
+                // k = 1 − eta²(1 − d²) as (1 − eta)(1 + eta) + (eta·d)²: no
+                // cancellation at grazing incidence (with eta = 1, k = d²
+                // exactly, so a ray grazing by a hair keeps its direction)
                 let d = self.dot_s(&n, &i, &mut s);
-                let d2 = self.fb(BinOp::Mul, d, d, &mut s);
-                let om = self.fb(BinOp::Sub, k(1.0), d2, &mut s);
-                let e2 = self.fb(BinOp::Mul, eta, eta, &mut s);
-                let p = self.fb(BinOp::Mul, e2, om, &mut s);
-                let kk = self.fb(BinOp::Sub, k(1.0), p, &mut s);
+                let ed = self.fb(BinOp::Mul, eta, d, &mut s);
+                let ed2 = self.fb(BinOp::Mul, ed, ed, &mut s);
+                let om = self.fb(BinOp::Sub, k(1.0), eta, &mut s);
+                let op = self.fb(BinOp::Add, k(1.0), eta, &mut s);
+                let p = self.fb(BinOp::Mul, om, op, &mut s);
+                let kk = self.fb(BinOp::Add, p, ed2, &mut s);
                 let tir = self.fc(CmpOp::Lt, kk, k(0.0), &mut s);
                 let km = self.fb(BinOp::Max, kk, k(0.0), &mut s);
                 let sq = self.fu(UnOp::Sqrt, km, &mut s);
-                let ed = self.fb(BinOp::Mul, eta, d, &mut s);
                 let c = self.fb(BinOp::Add, ed, sq, &mut s);
                 i.iter()
                     .zip(n.iter())
