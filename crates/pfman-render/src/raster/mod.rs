@@ -20,7 +20,10 @@ use pfman_sim::{
 
 mod poly;
 
-use poly::{Lin, Quad, is_const_l, is_const_q, ladd, ldot, lmul, lscale, mlin, qadd, qscale};
+use poly::{
+    Lin, Quad, is_const_l, is_const_q, ladd, lcross, ldot, lmul, lscale, mlin, q_as_lin, qadd,
+    qscale,
+};
 
 /// Where the rasterizer writes one primitive's context: its surface
 /// instance's layout (the G-buffer is a union keyed by surface id). A group is
@@ -692,7 +695,18 @@ struct SphereRay {
     d: [Lin; 3],
     oo: [Lin; 3],
     dd: [Lin; 3],
+    /// `oo`, `dd` scaled by μ and λ (the roots' space).
+    oon: [Lin; 3],
+    ddn: [Lin; 3],
+    /// Whether the root is chosen by the flag `V0` (else it is `t0`).
+    two_roots: bool,
     z: Field,
+}
+
+/// Where [`Out::sphere_hit`] left the hit: m' and δ'.
+struct Hit {
+    m: [Field; 3],
+    delta: Field,
 }
 
 /// The stream being built for one primitive; `ok` turns false when a
@@ -1194,13 +1208,6 @@ impl Out<'_> {
         // neither overflow nor underflow a single for a scene scaled by 1e±20;
         // the root t' found is t·μ/λ
         let (mx, my) = (self.e.mx, self.e.my);
-        let near_1 = |bound: f64| {
-            if bound > 0.0 && bound.is_finite() {
-                (-bound.log2().round()).exp2()
-            } else {
-                1.0
-            }
-        };
         let lin_bound = |v: &[Lin; 3]| {
             v.iter()
                 .map(|c| c[0].abs() + c[1].abs() * mx + c[2].abs() * my)
@@ -1229,7 +1236,20 @@ impl Out<'_> {
             self.ok = false;
             return None;
         };
-        let disc = qadd(lmul(b, b), qscale(ac, -4.0));
+        // b² − 4ac = 4(a·r² − |oon × ddn|²) (Lagrange's identity): the cross
+        // product is small near the sphere however far it is, where b² and 4ac
+        // are about |oon|²·a each and cancelled to their last digits
+        let cr = lcross(&oon, &ddn);
+        let disc = match (q_as_lin(cr[0]), q_as_lin(cr[1]), q_as_lin(cr[2])) {
+            (Some(x), Some(y), Some(z)) => qscale(
+                qadd(
+                    qscale(a, rn * rn),
+                    qscale(ldot(&[x, y, z], &[x, y, z]), -1.0),
+                ),
+                4.0,
+            ),
+            _ => qadd(lmul(b, b), qscale(ac, -4.0)),
+        };
         self.push(Instr::EnAll);
         let e = self.quad(disc);
         self.cmp(CmpOp::Ge, f.flag(FL), fld(e), Operand::Imm(Imm::int(0)));
@@ -1313,14 +1333,65 @@ impl Out<'_> {
             self.bin(BinOp::Mul, z, fld(z), imm(lambda / mu));
         }
         self.depth_test(z, id);
-        Some(SphereRay { o, d, oo, dd, z })
+        Some(SphereRay {
+            o,
+            d,
+            oo,
+            dd,
+            oon,
+            ddn,
+            two_roots,
+            z,
+        })
+    }
+
+    /// The sphere's hit for its normal, without cancellation however far
+    /// the sphere is from the eye: q' = m' + δ'·ddn, where m' = ddn × (oon ×
+    /// ddn) / (ddn·ddn) is the ray's point nearest the centre (a quadratic in
+    /// screen position over `a`, evaluated exactly, where `oon + t'·ddn`
+    /// lost everything to cancellation once |oon| ≫ r) and δ' = ∓√disc/(2a)
+    /// the chosen root's offset from it. `m'` in `QX`–`QZ`, δ' in `T1`; `None`
+    /// when both the origin and the direction vary (no quadratic).
+    fn sphere_hit(&mut self, ray: &SphereRay) -> Option<Hit> {
+        let f = self.e.f;
+        let c = lcross(&ray.oon, &ray.ddn);
+        let c: [Lin; 3] = [q_as_lin(c[0])?, q_as_lin(c[1])?, q_as_lin(c[2])?];
+        let mq = lcross(&ray.ddn, &c);
+        let (sq, a2, delta) = (f.f(SQ), f.f(A2), f.f(T1));
+        self.bin(BinOp::Div, delta, fld(sq), fld(a2));
+        let tmp = f.f(TMP);
+        self.push(Instr::Un {
+            op: UnOp::Neg,
+            d: tmp,
+            a: fld(delta),
+        });
+        if ray.two_roots {
+            // t0 (the nearer) when V0, else t1
+            self.sel(delta, f.flag(V0), fld(tmp), fld(delta));
+        } else {
+            self.mov(delta, tmp);
+        }
+        let m = [f.f(QX), f.f(QY), f.f(QZ)];
+        for (k, &mk) in m.iter().enumerate() {
+            let e = self.quad(mq[k]);
+            self.cvt(mk, e);
+            self.bin(BinOp::Mul, mk, fld(mk), imm(2.0));
+            self.bin(BinOp::Div, mk, fld(mk), fld(a2));
+        }
+        Some(Hit { m, delta })
     }
 
     /// The context of the pixels the sphere won: P, under perspective I = P −
     /// eye (orthographic: the ray's direction), and the normal.
     fn sphere_context(&mut self, s: &Sphere, ray: &SphereRay, tg: &Target) {
         let persp = self.e.persp;
-        let SphereRay { o, d, oo, dd, z } = *ray;
+        let SphereRay { o, d, z, .. } = *ray;
+        // the hit for the normal, before P's staging reuses the roots' slots
+        let hit = if tg.n.is_some() {
+            self.sphere_hit(ray)
+        } else {
+            None
+        };
         let p_dst = tg.p.or(if persp { tg.i } else { None });
         if let Some(dst) = p_dst {
             let st = self.stage3(dst);
@@ -1336,9 +1407,37 @@ impl Out<'_> {
                 self.put(*dst, st);
             }
         }
-        if let Some(n) = tg.n {
-            // N = W·q = W·oo + t·W·dd
-            let (wo, wd) = (mlin(&s.w, &oo), mlin(&s.w, &dd));
+        if let (Some(n), Some(hit)) = (tg.n, hit) {
+            // N = W·q' (q' = μ·q, the hit in the roots' space) = W·m' +
+            // δ'·W·ddn, scaled by κ, the power of 2 that brings |W| near 1
+            // (W alone is 1e20 for a scene scaled by 1e-20): the coefficients,
+            // found in f64, fit a single; normalize takes any length
+            let wmax = s.w.m[..3]
+                .iter()
+                .flat_map(|row| row[..3].iter())
+                .fold(0.0f64, |a, x| a.max(x.abs()));
+            let kappa = near_1(wmax);
+            let wd = mlin(&s.w, &ray.ddn);
+            let st = self.stage3(n);
+            let tmp = self.e.f.f(TMP);
+            for (k, &dst) in st.iter().enumerate() {
+                self.bin(BinOp::Mul, dst, fld(hit.m[0]), imm(s.w.m[k][0] * kappa));
+                for j in 1..3 {
+                    self.bin(BinOp::Mul, tmp, fld(hit.m[j]), imm(s.w.m[k][j] * kappa));
+                    self.bin(BinOp::Add, dst, fld(dst), fld(tmp));
+                }
+                self.lin_to(tmp, lscale(wd[k], kappa));
+                self.bin(BinOp::Mul, tmp, fld(tmp), fld(hit.delta));
+                self.bin(BinOp::Add, dst, fld(dst), fld(tmp));
+            }
+            self.normalize(st);
+            for k in 0..3 {
+                self.put(n[k], st[k]);
+            }
+        } else if let Some(n) = tg.n {
+            // (not reached: a sphere whose ray origin and direction both vary
+            // has no depth stream) N = W·oo + t·W·dd
+            let (wo, wd) = (mlin(&s.w, &ray.oo), mlin(&s.w, &ray.dd));
             let st = self.stage3(n);
             for k in 0..3 {
                 self.affine_t(st[k], wo[k], z, wd[k]);
@@ -1462,5 +1561,15 @@ impl Out<'_> {
                 self.put(d3[k], st[k]);
             }
         }
+    }
+}
+
+/// The power of 2 that brings `bound` near 1 (1 for 0 or a non-finite bound):
+/// an exact scale for values of about that magnitude.
+fn near_1(bound: f64) -> f64 {
+    if bound > 0.0 && bound.is_finite() {
+        (-bound.log2().round()).exp2()
+    } else {
+        1.0
     }
 }

@@ -46,3 +46,16 @@ pub(super) fn ldot(p: &[Lin; 3], q: &[Lin; 3]) -> Quad {
 pub(super) fn mlin(m: &Matrix, v: &[Lin; 3]) -> [Lin; 3] {
     std::array::from_fn(|r| (0..3).fold([0.0; 3], |acc, k| ladd(acc, lscale(v[k], m.m[r][k]))))
 }
+/// The cross product of two linear 3-vectors, quadratic.
+pub(super) fn lcross(p: &[Lin; 3], q: &[Lin; 3]) -> [Quad; 3] {
+    let sub = |a: Quad, b: Quad| qadd(a, qscale(b, -1.0));
+    [
+        sub(lmul(p[1], q[2]), lmul(p[2], q[1])),
+        sub(lmul(p[2], q[0]), lmul(p[0], q[2])),
+        sub(lmul(p[0], q[1]), lmul(p[1], q[0])),
+    ]
+}
+/// A quadratic without its second-order terms as the linear expression it is.
+pub(super) fn q_as_lin(q: Quad) -> Option<Lin> {
+    (q[0] == 0.0 && q[1] == 0.0 && q[2] == 0.0).then_some([q[5], q[3], q[4]])
+}
