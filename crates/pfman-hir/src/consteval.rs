@@ -190,6 +190,21 @@ fn vec3(v: &ConstVal) -> Option<[f32; 3]> {
     }
 }
 
+/// `mod(a, b)` in binary32: the remainder with the sign of `b`, exact (the
+/// f64 remainder of two binary32 values is exact) and rounded once where the
+/// signs differ; `mod(a, 0) = a` (docs/builtins.md).
+fn modulo(a: f32, b: f32) -> f32 {
+    if b == 0.0 {
+        return a;
+    }
+    let r = f64::from(a) % f64::from(b);
+    (if r != 0.0 && (r < 0.0) != (b < 0.0) {
+        r + f64::from(b)
+    } else {
+        r
+    }) as f32
+}
+
 /// Folds a call of a built-in on constants (`radians(30)`, `cos(0.5)`).
 pub fn fold_call(name: &str, args: &[ConstVal]) -> Result<ConstVal, ConstError> {
     let unknown = || ConstError::UnknownFunction(name.to_string());
@@ -201,13 +216,21 @@ pub fn fold_call(name: &str, args: &[ConstVal]) -> Result<ConstVal, ConstError> 
             ("sin", [x]) => x.sin(),
             ("cos", [x]) => x.cos(),
             ("tan", [x]) => x.tan(),
-            ("asin", [x]) => x.asin(),
-            ("acos", [x]) => x.acos(),
+            // the edge rules of docs/builtins.md, as the code generator has
+            // them: arguments clamped, no NaN from a finite argument
+            ("asin", [x]) => x.clamp(-1.0, 1.0).asin(),
+            ("acos", [x]) => x.clamp(-1.0, 1.0).acos(),
             ("atan", [x]) => x.atan(),
             ("atan", [y, x]) => y.atan2(*x),
             ("sqrt", [x]) => x.max(0.0).sqrt(),
             ("exp", [x]) => x.exp(),
-            ("log", [x]) => x.ln(),
+            ("log", [x]) => {
+                if *x <= 0.0 {
+                    f32::NEG_INFINITY
+                } else {
+                    x.ln()
+                }
+            }
             ("abs", [x]) => x.abs(),
             ("floor", [x]) => x.floor(),
             ("ceil", [x]) => x.ceil(),
@@ -220,16 +243,28 @@ pub fn fold_call(name: &str, args: &[ConstVal]) -> Result<ConstVal, ConstError> 
                     0.0
                 }
             }
-            ("pow", [x, y]) => x.powf(*y),
+            ("pow", [x, y]) => {
+                if *y == 0.0 {
+                    1.0
+                } else if *x <= 0.0 {
+                    0.0
+                } else {
+                    x.powf(*y)
+                }
+            }
             ("min", [x, y]) => x.min(*y),
             ("max", [x, y]) => x.max(*y),
-            ("mod", [a, b]) => a - b * (a / b).floor(),
+            ("mod", [a, b]) => modulo(*a, *b),
             ("step", [e, x]) => f32::from(u8::from(x >= e)),
             ("clamp", [x, lo, hi]) => x.max(*lo).min(*hi),
             ("mix", [a, b, t]) => a * (1.0 - t) + b * t,
             ("smoothstep", [e0, e1, x]) => {
-                let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
-                t * t * (3.0 - 2.0 * t)
+                if e0 == e1 {
+                    f32::from(u8::from(x >= e0))
+                } else {
+                    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
+                    t * t * (3.0 - 2.0 * t)
+                }
             }
             _ => return Err(unknown()),
         };
@@ -239,15 +274,26 @@ pub fn fold_call(name: &str, args: &[ConstVal]) -> Result<ConstVal, ConstError> 
     let vs = vs.ok_or_else(unknown)?;
     let dot = |a: [f32; 3], b: [f32; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
     let arr = |v: [f32; 3]| ConstVal::Array(v.iter().map(|x| ConstVal::float(*x)).collect());
+    // by the largest magnitude first, in the code generator's order, so
+    // that nothing overflows or underflows and the bits are its bits
+    let scaled = |v: [f32; 3]| {
+        let m = v.iter().fold(0.0f32, |a, x| a.max(x.abs()));
+        let w = v.map(|x| x / m);
+        (m, w, dot(w, w).sqrt())
+    };
+    let length = |v: [f32; 3]| {
+        let (m, _, r) = scaled(v);
+        if m == 0.0 { 0.0 } else { m * r }
+    };
     match (name, vs.as_slice()) {
-        ("length", [v]) => Ok(ConstVal::float(dot(*v, *v).sqrt())),
+        ("length", [v]) => Ok(ConstVal::float(length(*v))),
         ("normalize", [v]) => {
-            let l = dot(*v, *v).sqrt();
-            Ok(arr(if l == 0.0 { *v } else { v.map(|x| x / l) }))
+            let (m, w, r) = scaled(*v);
+            Ok(arr(if m == 0.0 { [0.0; 3] } else { w.map(|x| x / r) }))
         }
         ("distance", [p, q]) => {
             let d = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
-            Ok(ConstVal::float(dot(d, d).sqrt()))
+            Ok(ConstVal::float(length(d)))
         }
         _ => Err(unknown()),
     }
@@ -350,6 +396,38 @@ mod tests {
     }
     fn none(_: &str) -> Option<ConstVal> {
         None
+    }
+
+    #[test]
+    fn folded_built_ins_keep_the_library_s_edge_rules() {
+        let f = |name: &str, args: &[f32]| {
+            let a: Vec<ConstVal> = args.iter().map(|&x| ConstVal::float(x)).collect();
+            fold_call(name, &a).ok().and_then(|v| v.as_f32())
+        };
+        // were NaN: acos/asin of a hair past 1, smoothstep with equal edges,
+        // mod(a, 0), log of 0 and pow of a negative base
+        assert_eq!(f("acos", &[1.000_000_1]), Some(0.0));
+        assert_eq!(
+            f("asin", &[-1.000_000_1]),
+            Some(-std::f32::consts::FRAC_PI_2)
+        );
+        assert_eq!(f("smoothstep", &[0.5, 0.5, 0.5]), Some(1.0));
+        assert_eq!(f("smoothstep", &[0.5, 0.5, 0.25]), Some(0.0));
+        assert_eq!(f("mod", &[7.25, 0.0]), Some(7.25));
+        assert_eq!(f("log", &[0.0]), Some(f32::NEG_INFINITY));
+        assert_eq!(f("pow", &[-2.0, 0.5]), Some(0.0));
+        // mod is the exact remainder (a − b·⌊a/b⌋ in binary32 gave 0)
+        assert_eq!(f("mod", &[1e10, 3.0]), Some(1.0));
+        assert_eq!(f("mod", &[-1.0, 3.0]), Some(2.0));
+        assert_eq!(f("mod", &[5.0, -3.0]), Some(-1.0));
+        // tiny and huge vectors: by the largest component first
+        let v = |x: [f32; 3]| ConstVal::Array(x.iter().map(|&c| ConstVal::float(c)).collect());
+        let tiny = fold_call("normalize", &[v([3e-30, 0.0, 4e-30])]).expect("folds");
+        assert_eq!(tiny.flatten(), [f64::from(0.6f32), 0.0, f64::from(0.8f32)]);
+        let huge = fold_call("length", &[v([3e30, 0.0, 4e30])]).expect("folds");
+        assert_eq!(huge.as_f32(), Some(5e30));
+        let zero = fold_call("normalize", &[v([0.0, 0.0, 0.0])]).expect("folds");
+        assert_eq!(zero.flatten(), [0.0, 0.0, 0.0]);
     }
 
     #[test]

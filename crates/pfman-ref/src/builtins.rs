@@ -6,7 +6,7 @@
 //! | `acos(x)`, `asin(x)` | `x` clamped to [−1, 1] first |
 //! | `pow(x, y)` | `pow(0, 0) = 1`; a negative `x` with a non-integer `y` gives 0 |
 //! | `log(x)` | f64's `ln`: −∞ at 0, 0 for negative `x` (no NaN) |
-//! | `mod(a, b)` | `a − b·floor(a/b)`; `mod(a, 0) = 0` |
+//! | `mod(a, b)` | the exact remainder `a − b·⌊a/b⌋`, with the sign of `b`; `mod(a, 0) = a` |
 //! | `smoothstep(e0, e1, x)` | `e0 == e1` is a step at `e0` (`x < e0` → 0, else 1) |
 //! | `step(e, x)` | 0 when `x < e`, else 1 |
 //! | `sign(x)` | −1, 0 or 1 |
@@ -221,11 +221,16 @@ pub fn call(name: &str, args: &[Val]) -> Option<Val> {
         ("max", 2) => s(n(0)?.max(n(1)?)),
         ("pow", 2) => s(pow(n(0)?, n(1)?)),
         ("mod" | "fmod", 2) => {
+            // the exact remainder with the sign of b, as the code generator
+            // computes it (a − b·⌊a/b⌋ rounds: 1e10 mod 3 gave 0); mod(a, 0) = a
             let (a, b) = (n(0)?, n(1)?);
+            let r = a % b;
             s(if b == 0.0 {
-                0.0
+                a
+            } else if r != 0.0 && (r < 0.0) != (b < 0.0) {
+                r + b
             } else {
-                a - b * (a / b).floor()
+                r
             })
         }
         ("step", 2) => s(if n(1)? < n(0)? { 0.0 } else { 1.0 }),
@@ -269,6 +274,10 @@ mod tests {
         assert_eq!(c("asin", &[-3.0]), Some(-std::f64::consts::FRAC_PI_2));
         assert_eq!(c("pow", &[0.0, 0.0]), Some(1.0));
         assert_eq!(c("mod", &[-1.0, 3.0]), Some(2.0));
+        // the exact remainder, and mod(a, 0) = a as in the code generator
+        assert_eq!(c("mod", &[1e10, 3.0]), Some(1.0));
+        assert_eq!(c("mod", &[5.0, -3.0]), Some(-1.0));
+        assert_eq!(c("mod", &[7.25, 0.0]), Some(7.25));
         assert_eq!(c("smoothstep", &[0.5, 0.5, 0.4]), Some(0.0));
         assert_eq!(c("smoothstep", &[0.5, 0.5, 0.5]), Some(1.0));
         assert_eq!(c("smoothstep", &[0.0, 1.0, 0.5]), Some(0.5));
