@@ -1602,3 +1602,37 @@ fn what_the_range_reduction_costs() {
         n.2
     );
 }
+
+#[test]
+fn what_the_careful_edges_cost() {
+    // docs/numerics.md quotes these figures: one varying call beyond storing
+    // its argument (exp over the whole binary32 range, the exact mod, acos and
+    // asin without cancellation next to ±1, refract's k without it at grazing
+    // incidence)
+    let base = cost_of("px_rc_ci[0] = px_rc_s;", 0.5);
+    let calls = [
+        ("exp(x)", "px_rc_ci[0] = exp(px_rc_s);"),
+        ("pow(x, 2.5)", "px_rc_ci[0] = pow(px_rc_s, 2.5);"),
+        ("mod(x, 0.3)", "px_rc_ci[0] = mod(px_rc_s, 0.3);"),
+        // what mod was (less its select for a zero b)
+        (
+            "x - 0.3 * floor(x / 0.3)",
+            "px_rc_ci[0] = px_rc_s - 0.3 * floor(px_rc_s / 0.3);",
+        ),
+        ("asin(x)", "px_rc_ci[0] = asin(px_rc_s);"),
+        ("acos(x)", "px_rc_ci[0] = acos(px_rc_s);"),
+        (
+            "refract(i, n, x)",
+            "px_rc_ci = refract({0.6, -0.8, 0}, {0, 1, 0}, px_rc_s);",
+        ),
+    ];
+    for (name, body) in calls {
+        let (i, c, peak) = cost_of(body, 0.5);
+        eprintln!(
+            "{name}: {} instructions, {} cycles, peak {peak} bits",
+            i - base.0,
+            c - base.1
+        );
+        assert!(i > base.0 && c > base.1 && c - base.1 < 100_000, "{name}");
+    }
+}

@@ -191,6 +191,8 @@ enum Tol {
     Units(f64),
     /// `|got − want| ≤ t · (1 + |want|)`, docs/builtins.md's measure
     Rel(f64),
+    /// in ulp of each element itself (not of the largest)
+    Each(f64),
     /// checked by the test itself
     None,
 }
@@ -414,12 +416,13 @@ fn run_probes(
         // a vector's components are measured in ulp of its largest one
         let mag = p.want.iter().fold(0.0f64, |a, w| a.max(w.abs()));
         for (i, (&g, &w)) in vals.iter().zip(p.want.iter()).enumerate() {
-            let e = match p.out {
-                Fmt::Float if g != w => (g - w).abs() / ulp32(w.abs().max(mag)),
+            let e = match (p.out, p.tol) {
+                (Fmt::Float, Tol::Each(_)) => p.out.err(g, w),
+                (Fmt::Float, _) if g != w => (g - w).abs() / ulp32(w.abs().max(mag)),
                 _ => p.out.err(g, w),
             };
             let ok = match p.tol {
-                Tol::Units(t) => e <= t,
+                Tol::Units(t) | Tol::Each(t) => e <= t,
                 Tol::Rel(t) => (g - w).abs() <= t * (1.0 + w.abs()),
                 Tol::None => true,
             };
@@ -1034,6 +1037,419 @@ fn mod_of_negatives_and_of_values_past_2_to_the_24() {
             let r = got[first + k][0];
             let b = f64::from(fmt.repr(b) as f32);
             assert!((0.0..=b).contains(&r), "{}: {r}", probes[first + k].label);
+        }
+    }
+}
+
+// ---------- noise at large and negative coordinates and across 0 ----------
+
+#[test]
+fn noise_at_large_and_negative_coordinates_and_across_0_is_in_range_and_varies() {
+    for fmt in FORMATS {
+        // (where, the spacing of the samples around it)
+        let places: Vec<(f64, f64)> = if fmt == F {
+            vec![
+                (0.0, 1e-3),
+                (-0.5, 0.3),
+                (1e3, 0.3),
+                (-1e3, 0.3),
+                (1e7, 1.0),
+                (-1e7, 1.0),
+                (1e9, 64.0),
+                (-1e9, 64.0),
+            ]
+        } else {
+            // the fade f²(3 − 2f) is flat at lattice points: samples a
+            // 256th apart (one step of fixed<16, 8>) still differ
+            vec![
+                (0.0, 1.0 / 256.0),
+                (-0.5, 0.25),
+                (fmt.max() - 4.0, 0.75),
+                (fmt.min() + 4.0, 0.75),
+            ]
+        };
+        let mut inputs = Vec::new();
+        let mut probes = Vec::new();
+        for (k, &(x0, d)) in places.iter().enumerate() {
+            for j in 0..5 {
+                let x = x0 + (f64::from(j) - 2.0) * d;
+                let name = leak(format!("x{k}_{j}"));
+                // each axis in turn (a diagonal where the lattice index's
+                // weighted sum cancels is docs/numerics.md's open case)
+                let pv = match k % 3 {
+                    0 => [x, 0.5, 0.25],
+                    1 => [0.5, x, 0.25],
+                    _ => [0.25, 0.5, x],
+                };
+                let p = array(leak(format!("p{k}_{j}")), fmt, &[3], &pv);
+                probes.push(probe(
+                    format!("noise({x})"),
+                    format!("noise(#{name})"),
+                    F,
+                    vec![],
+                    Tol::None,
+                ));
+                probes.push(probe(
+                    format!("noise({pv:?})"),
+                    format!("noise(#p{k}_{j})"),
+                    F,
+                    vec![],
+                    Tol::None,
+                ));
+                inputs.push(scalar(name, fmt, x));
+                inputs.push(p);
+            }
+        }
+        let (got, _) = run_probes("noise", fmt, &inputs, &probes, "");
+        for (k, &(x0, _)) in places.iter().enumerate() {
+            for dim in 0..2 {
+                let vals: Vec<f64> = (0..5).map(|j| got[(k * 5 + j) * 2 + dim][0]).collect();
+                assert!(
+                    vals.iter().all(|v| (0.0..=1.0).contains(v)),
+                    "noise around {x0} ({}D): {vals:?}",
+                    if dim == 0 { 1 } else { 3 }
+                );
+                // the lattice hash is fract(sin(w·cell) · 43758.5453), w up
+                // to 78.233: past sin's exact reduction (|w·cell| > 102,943)
+                // its values are not yet reliable (docs/numerics.md), so
+                // non-constancy is asserted within it
+                let exact_sin = x0.abs() * if dim == 0 { 12.9898 } else { 78.233 } <= 102_943.0;
+                assert!(
+                    !exact_sin || vals.iter().any(|v| *v != vals[0]),
+                    "noise around {x0} ({}D) is constant: {vals:?}",
+                    if dim == 0 { 1 } else { 3 }
+                );
+                if k == 0 {
+                    // continuous across 0: neighbouring samples close
+                    let jump = vals
+                        .windows(2)
+                        .map(|w| (w[1] - w[0]).abs())
+                        .fold(0.0, f64::max);
+                    assert!(jump < 0.05, "noise across 0 jumps by {jump}: {vals:?}");
+                }
+            }
+        }
+    }
+}
+
+// ---------- matrix inverses: ill-conditioned, badly scaled, singular ----------
+
+/// The inverse by Gauss-Jordan with partial pivoting in f64 (the matrix is
+/// row-major, n × n); `None` when singular.
+fn inverse(m: &[f64], n: usize) -> Option<Vec<f64>> {
+    let mut a: Vec<Vec<f64>> = (0..n)
+        .map(|i| {
+            let mut row = m[i * n..(i + 1) * n].to_vec();
+            row.extend((0..n).map(|j| if i == j { 1.0 } else { 0.0 }));
+            row
+        })
+        .collect();
+    for c in 0..n {
+        let p = (c..n).max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs()))?;
+        if a[p][c] == 0.0 {
+            return None;
+        }
+        a.swap(c, p);
+        let pv = a[c][c];
+        for v in a[c].iter_mut() {
+            *v /= pv;
+        }
+        for r in 0..n {
+            if r != c {
+                let f = a[r][c];
+                let pivot_row = a[c].clone();
+                for (v, pr) in a[r].iter_mut().zip(pivot_row) {
+                    *v -= f * pr;
+                }
+            }
+        }
+    }
+    Some(a.iter().flat_map(|row| row[n..].to_vec()).collect())
+}
+
+/// The ∞-norm condition number.
+fn condition(m: &[f64], inv: &[f64], n: usize) -> f64 {
+    let norm = |a: &[f64]| {
+        (0..n)
+            .map(|i| a[i * n..(i + 1) * n].iter().map(|x| x.abs()).sum::<f64>())
+            .fold(0.0, f64::max)
+    };
+    norm(m) * norm(inv)
+}
+
+#[test]
+fn inverses_of_ill_conditioned_badly_scaled_and_singular_matrices() {
+    for fmt in FORMATS {
+        let hilbert: Vec<f64> = (0..16)
+            .map(|k| 1.0 / f64::from(k / 4 + k % 4 + 1))
+            .collect();
+        let s = if fmt == F { 1e-20 } else { fmt.step() };
+        let big = if fmt == F { 1e20 } else { fmt.max() };
+        let mut cases: Vec<(&str, usize, Vec<f64>)> = vec![
+            ("Hilbert 4x4", 4, hilbert),
+            // rows and columns of very different scales, well conditioned
+            // once the rows are equilibrated
+            (
+                "badly scaled",
+                3,
+                vec![s, 2.0 * s, 0.0, 3.0, 4.0, 0.0, 0.0, 0.0, big],
+            ),
+            // exactly singular: the third row is the sum of the first two
+            (
+                "singular (rank 2)",
+                3,
+                vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 5.0, 7.0, 9.0],
+            ),
+            (
+                "singular (a zero row)",
+                3,
+                vec![1.0, 2.0, 3.0, 0.0, 0.0, 0.0, 7.0, 8.0, 9.0],
+            ),
+        ];
+        if fmt == F {
+            cases.push((
+                "a rotation scaled by 1e-30",
+                2,
+                vec![0.6e-30, -0.8e-30, 0.8e-30, 0.6e-30],
+            ));
+        }
+        let mut inputs = Vec::new();
+        let mut probes = Vec::new();
+        let mut conds = Vec::new();
+        for (k, (label, n, m)) in cases.iter().enumerate() {
+            let input = array(leak(format!("m{k}")), fmt, &[*n, *n], m);
+            let entries: Vec<f64> = input.vals.iter().map(|&v| arg(v)).collect();
+            let singular = label.starts_with("singular");
+            let (want, tol) = if singular {
+                (vec![0.0; n * n], Tol::Units(0.0))
+            } else {
+                let inv = inverse(&entries, *n).expect("invertible");
+                // the rows equilibrated, as the inverse does: the condition
+                // that bounds its error, whatever the rows' scales
+                let eq: Vec<f64> = entries
+                    .chunks(*n)
+                    .flat_map(|row| {
+                        let m = row.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+                        row.iter().map(move |x| x / m).collect::<Vec<_>>()
+                    })
+                    .collect();
+                let c = condition(&eq, &inverse(&eq, *n).expect("invertible"), *n);
+                conds.push((label, c));
+                // binary32 elimination: about n·κ roundings of each entry
+                (inv, Tol::Each(4.0 * *n as f64 * c))
+            };
+            probes.push(probe(
+                format!("{label}: 1 / m"),
+                format!("1 / #m{k}"),
+                F,
+                want,
+                tol,
+            ));
+            inputs.push(input);
+        }
+        run_probes("matrix inverses", fmt, &inputs, &probes, "");
+        for (label, c) in conds {
+            eprintln!(
+                "MEASURED | matrix inverses | {} | {label}: condition number {c:.3e}",
+                fmt.ty()
+            );
+        }
+    }
+}
+
+// ---------- scenes: the light horizon, a spotlight without a soft edge ----------
+
+/// Renders `text` in the pipeline (tracing pixel `at`) and in the reference.
+fn scene_both(
+    text: &str,
+    shaders: &[(&str, &str)],
+    at: (u32, u32),
+) -> (RenderOutput, pfman_ref::Image) {
+    let frame = traced(text, shaders, at);
+    let (scene, _) = common::scene_named("suite.rib", text);
+    let image = pfman_ref::render(&scene, &common::shader_set(shaders)).expect("reference renders");
+    (frame, image)
+}
+
+/// Inside `illuminance` with the inclusive cone (N, π/2), lights exactly at
+/// the horizon: L·N = 0, the cosine divided by |L| and by L·L, with the
+/// normal and the light direction held in format `T`. Prints the number of
+/// lights counted, the sums, and diffuse, specular and phong's red.
+fn horizon_shader(ty: &str) -> String {
+    format!(
+        "surface horizon(float px_rc_n[3], float px_rc_i[3], float px_rc_p[3],
+                 float px_rc_l[3], float px_rc_ci[3], float px_rc_oi[3]) {{
+    float count = 0;
+    float c = 0;
+    float q = 0;
+    {ty} nn[3] = px_rc_n;
+    illuminance(px_rc_p, px_rc_n, 1.5707963267948966) {{
+        {ty} ll[3] = normalize(px_rc_l);
+        float d = nn * ll;
+        count += 1;
+        c += d;
+        q += d / length(px_rc_l) + d / (px_rc_l * px_rc_l);
+    }}
+    float df[3] = diffuse(nn);
+    float sp[3] = specular(nn, -px_rc_i, 0.1);
+    float ph[3] = phong(nn, -px_rc_i, 20);
+    printf(\"%f|%f|%f|%f|%f|%f\\n\", count, c, q, df[0], sp[0], ph[0]);
+    px_rc_oi = {{1, 1, 1}};
+    px_rc_ci = {{count / 2, 0.5 + df[0] + c, 0.5 * sp[0] + 0.5 * ph[0]}};
+}}
+"
+    )
+}
+
+#[test]
+fn lights_exactly_at_the_horizon_count_and_give_zero_not_nan() {
+    // a distant light along +x and a point light in the polygon's plane:
+    // L·N = 0 exactly at every pixel, inside the inclusive cone
+    let text = "Format 16 16 1\nProjection \"perspective\" \"fov\" [40]\nTranslate 0 0 5\nWorldBegin\n\
+                LightSource \"distantlight\" 1 \"from\" [0 0 0] \"to\" [1 0 0]\n\
+                LightSource \"pointlight\" 2 \"from\" [10 0 0] \"intensity\" [100]\n\
+                Surface \"horizon\"\n\
+                Polygon \"P\" [-3 -3 0  3 -3 0  3 3 0  -3 3 0]\nWorldEnd\n";
+    for fmt in FORMATS {
+        let shader = horizon_shader(&fmt.ty());
+        let (frame, image) = scene_both(text, &[("horizon.pf", &shader)], (8, 8));
+        let line = frame
+            .debug_trace
+            .first()
+            .map(|l| {
+                l.split_once(") ")
+                    .map_or(l.as_str(), |(_, t)| t)
+                    .to_string()
+            })
+            .unwrap_or_else(|| panic!("{}: no trace", fmt.ty()));
+        let v: Vec<f64> = line
+            .split('|')
+            .map(|w| w.trim().parse().expect("a number"))
+            .collect();
+        assert_eq!(v.len(), 6, "{line}");
+        assert_eq!(
+            v[0],
+            2.0,
+            "{}: both lights count at the horizon: {line}",
+            fmt.ty()
+        );
+        assert_eq!(&v[1..4], &[0.0, 0.0, 0.0], "{}: {line}", fmt.ty());
+        assert!(v.iter().all(|x| x.is_finite()), "{line}");
+        assert!(
+            (0.0..=1.0).contains(&v[4]) && (0.0..=1.0).contains(&v[5]),
+            "{line}"
+        );
+        assert_eq!(frame.stats.nonfinite_pixels, 0);
+        let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
+        eprintln!(
+            "MEASURED | light horizon | {} | count {} d {} q {} diffuse {} specular {} phong {}; image {}/255 from the reference over {} pixels",
+            fmt.ty(),
+            v[0],
+            v[1],
+            v[2],
+            v[3],
+            v[4],
+            v[5],
+            c.max_diff,
+            c.compared
+        );
+        assert!(c.compared > 100, "{}", c.compared);
+        assert!(
+            c.max_diff <= 1,
+            "{}: {}/255 at {:?}",
+            fmt.ty(),
+            c.max_diff,
+            c.worst
+        );
+    }
+}
+
+#[test]
+fn a_spotlight_with_a_zero_cone_delta_has_a_hard_edge_like_the_reference() {
+    // the spotlight's smoothstep(cos outside, cos inside, cos) has equal
+    // edges: a step at the cone
+    let text = "Format 32 32 1\nProjection \"perspective\" \"fov\" [40]\nTranslate 0 0 5\nWorldBegin\n\
+                LightSource \"spotlight\" 1 \"from\" [0 0 -3] \"to\" [0 0 0] \"intensity\" [9]\n\
+                \x20 \"coneangle\" [0.3] \"conedeltaangle\" [0]\n\
+                Surface \"matte\"\n\
+                Polygon \"P\" [-3 -3 0  3 -3 0  3 3 0  -3 3 0]\nWorldEnd\n";
+    let (frame, image) = scene_both(text, &[], (16, 16));
+    assert_eq!(frame.stats.nonfinite_pixels, 0);
+    let rgb = image.to_rgb8();
+    let lit = rgb.chunks(3).filter(|p| p[0] > 100).count();
+    let dark = rgb.chunks(3).filter(|p| p[0] == 0).count();
+    assert!(lit > 50 && dark > 50, "{lit} lit, {dark} dark");
+    // the edge is hard: no pixel between (beyond the edge's own pixels,
+    // where the pipeline and the reference may fall either side)
+    let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
+    let differing = rgb
+        .chunks(3)
+        .zip(frame.rgb8.chunks(3))
+        .filter(|(a, b)| a.iter().zip(b.iter()).any(|(x, y)| x.abs_diff(*y) > 1))
+        .count();
+    eprintln!(
+        "MEASURED | spotlight, zero cone delta | float | {differing} of 1024 pixels differ by more than 1/255 (the edge), largest {}/255; {lit} lit, {dark} dark",
+        c.max_diff
+    );
+    // the edge is a circle of radius 3·tan(0.3) ≈ 0.93 units, about 30
+    // pixels around: at most those may fall the other way
+    assert!(differing <= 12, "{differing} pixels differ");
+}
+
+// ---------- scenes: far from the eye, scaled by 1e20 and 1e-20 ----------
+
+/// A plastic sphere over a matte floor under a distant light, everything
+/// (the eye's distance and the light's `from` and `to` too: points 5e20 away
+/// cannot hold offsets of 1) scaled by `k`; the image does not depend on `k`.
+fn scaled_world(k: &str, distance: &str, fov: &str) -> String {
+    format!(
+        "Format 32 32 1\nProjection \"perspective\" \"fov\" [{fov}]\nTranslate 0 0 {distance}\nWorldBegin\n\
+         Scale {k} {k} {k}\n\
+         LightSource \"distantlight\" 1 \"from\" [-1 1 -2] \"to\" [0 0 0]\n\
+         LightSource \"ambientlight\" 2 \"intensity\" [0.1]\n\
+         Surface \"plastic\"\nSphere 1 -1 1 360\n\
+         Surface \"matte\"\nPolygon \"P\" [-3 -1 -3  3 -1 -3  3 -1 3  -3 -1 3]\nWorldEnd\n"
+    )
+}
+
+#[test]
+fn scenes_far_from_the_eye_and_scaled_by_1e20_and_1e_minus_20_shade_like_the_reference() {
+    let unit = {
+        let (frame, _) = scene_both(&scaled_world("1", "5", "40"), &[], (16, 16));
+        frame.rgb8
+    };
+    for (label, k, distance, fov) in [
+        ("scale 1e20", "1e20", "5e20", "40"),
+        ("scale 1e-20", "1e-20", "5e-20", "40"),
+        ("a sphere 1e6 from the eye", "1", "1e6", "0.0002"),
+        ("a sphere 1e7 from the eye", "1", "1e7", "0.00002"),
+    ] {
+        let (frame, image) = scene_both(&scaled_world(k, distance, fov), &[], (16, 16));
+        assert_eq!(frame.stats.nonfinite_pixels, 0, "{label}");
+        let lit = frame.rgb8.iter().filter(|&&c| c > 40).count();
+        assert!(lit > 100, "{label}: dark ({lit} channels lit)");
+        let c = image.compare_rgb8(&frame.rgb8, true).expect("same size");
+        // and, at 1e±20, against the unscaled scene's image
+        let same = frame
+            .rgb8
+            .iter()
+            .zip(unit.iter())
+            .map(|(a, b)| a.abs_diff(*b))
+            .max()
+            .unwrap_or(0);
+        eprintln!(
+            "MEASURED | {label} | float | {}/255 from the reference over {} pixels; {same}/255 from the unscaled scene",
+            c.max_diff, c.compared
+        );
+        assert!(c.compared > 300, "{label}: {}", c.compared);
+        assert!(
+            c.max_diff <= 2,
+            "{label}: {}/255 at {:?}",
+            c.max_diff,
+            c.worst
+        );
+        if k != "1" {
+            assert!(same <= 2, "{label}: {same}/255 from the unscaled image");
         }
     }
 }
