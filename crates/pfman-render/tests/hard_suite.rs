@@ -229,14 +229,27 @@ fn probe(
 /// The variants: uniform parameters, varying copies, local constants.
 const VARIANTS: [(&str, &str); 3] = [("u", ""), ("v", "v_"), ("c", "c_")];
 
-fn substitute(text: &str, inputs: &[Input], prefix: &str, suffix: &str) -> String {
-    let mut names: Vec<&str> = inputs.iter().map(|i| i.name).collect();
-    names.sort_by_key(|n| std::cmp::Reverse(n.len()));
-    let mut out = text.replace('@', suffix);
-    for n in names {
-        out = out.replace(&format!("#{n}"), &format!("{prefix}{n}"));
-    }
-    out
+/// `text` with each `#name` made `{prefix}name` and each `@` `suffix`.
+fn substitute(text: &str, prefix: &str, suffix: &str) -> String {
+    text.replace('@', suffix).replace('#', prefix)
+}
+
+/// The inputs `text` reads (`#name`, the name running to the first character
+/// that cannot be in one).
+fn mentioned<'i>(text: &str, inputs: &'i [Input]) -> Vec<&'i Input> {
+    let names: Vec<String> = text
+        .split('#')
+        .skip(1)
+        .map(|t| {
+            t.chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                .collect()
+        })
+        .collect();
+    inputs
+        .iter()
+        .filter(|i| names.iter().any(|n| n == i.name))
+        .collect()
 }
 
 /// The shader of a printing case.
@@ -263,19 +276,7 @@ fn probe_shader(inputs: &[Input], probes: &[Probe], functions: &str) -> String {
     for (k, p) in probes.iter().enumerate() {
         // the probe's own varying copies of the inputs it reads (so that
         // they die with it and a long case fits the pixel memory)
-        let used: Vec<&Input> = inputs
-            .iter()
-            .filter(|i| {
-                let t = format!("{} {}", p.code, p.result);
-                t.contains(&format!("#{}", i.name))
-                    && !inputs.iter().any(|j| {
-                        j.name.len() > i.name.len()
-                            && j.name.starts_with(i.name)
-                            && t.matches(&format!("#{}", i.name)).count()
-                                == t.matches(&format!("#{}", j.name)).count()
-                    })
-            })
-            .collect();
+        let used = mentioned(&format!("{} {}", p.code, p.result), inputs);
         for i in &used {
             body.push_str(&format!(
                 "    varying {} v{k}_{}{} = {};\n",
@@ -301,10 +302,10 @@ fn probe_shader(inputs: &[Input], probes: &[Probe], functions: &str) -> String {
             let suffix = format!("_{variant}{k}");
             if !p.code.is_empty() {
                 body.push_str("    ");
-                body.push_str(&substitute(&p.code, inputs, prefix, &suffix));
+                body.push_str(&substitute(&p.code, prefix, &suffix));
                 body.push('\n');
             }
-            results.push(substitute(&p.result, inputs, prefix, &suffix));
+            results.push(substitute(&p.result, prefix, &suffix));
         }
         body.push_str(&format!(
             "    printf(\"{k}|%f|%f|%f\\n\", {});\n",
