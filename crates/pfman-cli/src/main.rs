@@ -15,6 +15,7 @@ use pfman_diag::{Diagnostic, Files};
 
 mod check;
 mod emit;
+mod fmt;
 mod run;
 mod simulate;
 
@@ -34,6 +35,9 @@ enum Command {
     /// Check shaders (.pf) and scenes (.rib), as files or folders of them, and
     /// report their errors.
     Check(check::CheckArgs),
+    /// Format shaders (.pf), as files or folders of them, in place; `--check`
+    /// only lists the files that would change.
+    Fmt(fmt::FmtArgs),
     /// Run an instruction stream (.pfs) on the simulated PixelFlow array.
     Run(run::RunArgs),
     /// Compile a shading function and print its instruction stream.
@@ -49,6 +53,7 @@ fn main() -> ExitCode {
     };
     match cli.command {
         Command::Check(args) => check::main(args),
+        Command::Fmt(args) => fmt::main(args),
         Command::Run(args) => run::main(args),
         Command::Emit(args) => emit::main(args),
         Command::Simulate(args) => simulate::main(args),

@@ -16,6 +16,7 @@
 //! - [`symbols`]: document and workspace symbols, folding and selection ranges.
 //! - [`tokens`]: semantic tokens (uniform/varying modifiers) and inlay hints.
 //! - [`actions::code_actions`]: fixes that are certain.
+//! - [`format::format`]: the edits that format a shader, whole or in a range.
 //! - [`diagnostics()`]`(db, program, file, &Config, &mut FileRegistry)`: the one
 //!   diagnostics entry point, for `pfman check` and the language server alike: a
 //!   shader's syntax, semantic and pixel-memory (E0601) diagnostics, or a scene's
@@ -29,6 +30,7 @@ pub mod actions;
 pub mod completion;
 pub mod diagnostics;
 pub mod fixed;
+pub mod format;
 pub mod hover;
 pub mod nav;
 pub mod signature;

@@ -1,6 +1,6 @@
 //! `pfman-syntax` owns the syntax of the PixelFlow shading language: the lexer,
 //! an error-tolerant event-based recursive-descent parser, the lossless rowan
-//! syntax tree (CST) and a typed AST layer over it. It knows nothing of names,
+//! syntax tree (CST), a typed AST layer over it and the formatter's layout. It knows nothing of names,
 //! types, salsa or editors.
 //!
 //! # Example
@@ -28,6 +28,8 @@
 //!   [`ast::BinExpr`], …) whose accessors return `Option`, as the tree may be broken.
 //! - [`lexer::tokenize`]: the token stream alone.
 //! - [`debug_tree`]: a readable dump of a tree (`KIND@start..end`, token text).
+//! - [`format`]: the formatter, the one layout of `docs/formatting.md`, as
+//!   whitespace edits of a tree without syntax errors.
 //!
 //! Invariants: the tree is built without semantic knowledge, except that an
 //! identifier typedef'd anywhere in the file is a type name (so casts parse);
@@ -37,6 +39,7 @@
 pub mod ast;
 mod builder;
 mod error;
+pub mod format;
 mod grammar;
 pub mod lexer;
 mod parser;
