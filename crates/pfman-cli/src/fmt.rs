@@ -91,7 +91,13 @@ pub fn main(args: FmtArgs) -> ExitCode {
     let read = collected.files.len();
     let mut status = reporter.exit_status();
     if args.message_format == MessageFormat::Human && read > 0 {
-        report::to_stderr(&summary(args.check, read, unformatted.len(), changed, broken));
+        report::to_stderr(&summary(
+            args.check,
+            read,
+            unformatted.len(),
+            changed,
+            broken,
+        ));
     }
     if !unformatted.is_empty() && status == exit::CLEAN {
         status = exit::ERRORS;

@@ -23,7 +23,7 @@ pub fn format(
     if is_scene(db, file) {
         return Ok(Vec::new());
     }
-    let mut edits = format_parsed(&parse(db, file))?;
+    let mut edits = format_parsed(parse(db, file))?;
     if let Some(range) = range {
         edits = edits_in_range(edits, range);
     }
@@ -40,7 +40,10 @@ pub fn format(
 /// A syntax error of a file that is not formatted, as the diagnostic `pfman check`
 /// reports for it.
 pub fn syntax_diagnostic(e: &SyntaxError, file: FileId) -> Diagnostic {
-    let span = Span::new(file, usize::from(e.range.start())..usize::from(e.range.end()));
+    let span = Span::new(
+        file,
+        usize::from(e.range.start())..usize::from(e.range.end()),
+    );
     let d = Diagnostic::error(e.code, e.message.clone()).at_with(span, "");
     match &e.help {
         Some(h) => d.with_help(h.clone()),
