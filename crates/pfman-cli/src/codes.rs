@@ -32,8 +32,8 @@ pub const READ: &str = "E0820";
 pub const PRESET: &str = "E0821";
 /// A bad option value: `--region`, `--debug-pixel`, `--bit-depth`. Exit status 2.
 pub const ARG: &str = "E0822";
-/// `-o`: no `color` channel to write, or the image cannot be written. Exit
-/// status 2.
+/// `-o`: no `color` channel to write, or the image cannot be written; `pfman fmt`:
+/// a formatted file cannot be written back. Exit status 2.
 pub const OUTPUT: &str = "E0823";
 
 /// Every code this crate can emit.

@@ -99,6 +99,29 @@ fn check_follows_the_rule() {
 }
 
 #[test]
+fn fmt_follows_the_rule() {
+    let dir = inputs("exit-fmt");
+    fs::write(dir.join("messy.pf"), "float  half(float x){return x/2;}\n").unwrap();
+    expect(
+        &dir,
+        &[
+            (&["fmt", "--check", "matte.pf"], 0, ""),
+            // would change: the input's fault
+            (&["fmt", "--check", "messy.pf"], 1, ""),
+            (&["fmt", "broken.pf"], 1, "E0001"),
+            (&["fmt", "--check", "broken.pf"], 1, "E0001"),
+            (&["fmt", "missing.pf"], 2, "E0902"),
+            (&["fmt", "sphere.pfs"], 2, "E0906"),
+            (&["fmt", "--frobnicate", "matte.pf"], 2, "E0901"),
+            (&["fmt"], 2, "E0901"),
+            (&["fmt", "messy.pf", "missing.pf"], 2, "E0902"),
+            // formatted by the case before: clean now
+            (&["fmt", "--check", "messy.pf"], 0, ""),
+        ],
+    );
+}
+
+#[test]
 fn run_follows_the_rule() {
     let dir = inputs("exit-run");
     expect(
