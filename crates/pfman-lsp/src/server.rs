@@ -225,6 +225,43 @@ impl Shared {
     }
 }
 
+impl Shared {
+    /// Document (`range: None`) or range formatting: `pfman_ide::format::format`'s
+    /// edits in the negotiated encoding. A file with syntax errors is not formatted:
+    /// the answer is a RequestFailed error naming the first one (rustfmt's way).
+    async fn format(&self, uri: &Uri, range: Option<Range>) -> Result<Option<Vec<TextEdit>>> {
+        let r = self
+            .read(Some(uri), move |ctx| {
+                let lines = ctx.lines(ctx.file)?;
+                let range = range.map(|r| lines.text_range(r));
+                Some(
+                    pfman_ide::format::format(ctx.db, ctx.file, range).map(|edits| {
+                        edits
+                            .into_iter()
+                            .map(|e| TextEdit {
+                                range: lines.range(e.range),
+                                new_text: e.new_text,
+                            })
+                            .collect::<Vec<_>>()
+                    }),
+                )
+            })
+            .await?;
+        match r {
+            Some(Ok(edits)) => Ok(Some(edits)),
+            Some(Err(errors)) => Err(Error {
+                code: ErrorCode::ServerError(REQUEST_FAILED),
+                message: pfman_ide::format::not_formatted_message(&errors).into(),
+                data: None,
+            }),
+            None => Ok(None),
+        }
+    }
+}
+
+/// LSP's RequestFailed: a valid request the server could not carry out.
+const REQUEST_FAILED: i64 = -32803;
+
 /// The one writer: applies writes in order, on a blocking thread.
 async fn writer(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<(u64, Write)>) {
     while let Some(first) = rx.recv().await {
@@ -669,6 +706,8 @@ impl LanguageServer for Backend {
                 ),
                 inlay_hint_provider: Some(OneOf::Left(true)),
                 code_action_provider: Some(CodeActionProviderCapability::Simple(true)),
+                document_formatting_provider: Some(OneOf::Left(true)),
+                document_range_formatting_provider: Some(OneOf::Left(true)),
                 diagnostic_provider: if pull {
                     Some(DiagnosticServerCapabilities::Options(DiagnosticOptions {
                         identifier: Some("pfman".into()),
@@ -1239,5 +1278,16 @@ impl LanguageServer for Backend {
                 Some(actions)
             })
             .await
+    }
+
+    async fn formatting(&self, p: DocumentFormattingParams) -> Result<Option<Vec<TextEdit>>> {
+        self.s.format(&p.text_document.uri, None).await
+    }
+
+    async fn range_formatting(
+        &self,
+        p: DocumentRangeFormattingParams,
+    ) -> Result<Option<Vec<TextEdit>>> {
+        self.s.format(&p.text_document.uri, Some(p.range)).await
     }
 }

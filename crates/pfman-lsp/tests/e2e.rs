@@ -670,3 +670,113 @@ fn a_scene_gets_its_diagnostics_from_the_open_buffer() {
     assert_eq!(codes(&pull(&mut lsp, &uri)), Vec::<String>::new());
     assert!(lsp.shutdown().success());
 }
+
+/// Applies LSP `TextEdit`s (UTF-8 columns) to `text`.
+fn apply_utf8_edits(text: &str, edits: &Value) -> String {
+    let starts: Vec<usize> = std::iter::once(0)
+        .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+        .collect();
+    let offset = |p: &Value| {
+        let line = p["line"].as_u64().unwrap() as usize;
+        starts[line] + p["character"].as_u64().unwrap() as usize
+    };
+    let mut edits: Vec<(usize, usize, String)> = edits
+        .as_array()
+        .expect("a list of edits")
+        .iter()
+        .map(|e| {
+            (
+                offset(&e["range"]["start"]),
+                offset(&e["range"]["end"]),
+                e["newText"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    edits.sort_by_key(|e| std::cmp::Reverse(e.0));
+    let mut out = text.to_string();
+    for (start, end, new) in edits {
+        out.replace_range(start..end, &new);
+    }
+    out
+}
+
+/// Document and range formatting: the layout of `pfman fmt`, as edits in the
+/// client's encoding; a file with syntax errors is refused with the reason; a
+/// scene is not formatted.
+#[test]
+fn formatting_the_document_and_a_range() {
+    let uri = "file:///virtual/messy.pf";
+    let text = "float  gain=2; // café, ünïcode\nvoid f(float x){\nx=gain*x;\n  if(x>1){x=1;}\n}\n";
+    let formatted = "float gain = 2; // café, ünïcode\nvoid f(float x)\n{\n    x = gain * x;\n    if (x > 1) {\n        x = 1;\n    }\n}\n";
+    let mut lsp = Lsp::spawn();
+    let init = lsp.initialize(pull_utf8(), None);
+    assert_eq!(
+        init["capabilities"]["documentFormattingProvider"], true,
+        "{init}"
+    );
+    assert_eq!(
+        init["capabilities"]["documentRangeFormattingProvider"], true,
+        "{init}"
+    );
+    lsp.open(uri, text);
+    let options = json!({"tabSize": 4, "insertSpaces": true});
+    let edits = lsp.request(
+        "textDocument/formatting",
+        json!({"textDocument": {"uri": uri}, "options": options}),
+    );
+    assert_eq!(apply_utf8_edits(text, &edits), formatted, "{edits}");
+    // formatted text needs no edit
+    lsp.notify(
+        "textDocument/didChange",
+        json!({"textDocument": {"uri": uri, "version": 2},
+               "contentChanges": [{"text": formatted}]}),
+    );
+    let edits = lsp.request(
+        "textDocument/formatting",
+        json!({"textDocument": {"uri": uri}, "options": options}),
+    );
+    assert_eq!(edits, json!([]), "{edits}");
+
+    // a range: only the statement `x=gain*x;` on line 2 is touched
+    lsp.notify(
+        "textDocument/didChange",
+        json!({"textDocument": {"uri": uri, "version": 3},
+               "contentChanges": [{"text": text}]}),
+    );
+    let edits = lsp.request(
+        "textDocument/rangeFormatting",
+        json!({"textDocument": {"uri": uri}, "options": options,
+               "range": {"start": {"line": 2, "character": 1}, "end": {"line": 2, "character": 8}}}),
+    );
+    let partly = apply_utf8_edits(text, &edits);
+    assert_eq!(
+        partly,
+        "float  gain=2; // café, ünïcode\nvoid f(float x){\nx = gain * x;\n  if(x>1){x=1;}\n}\n",
+        "{edits}"
+    );
+
+    // syntax errors: refused, with the first error named
+    let broken_uri = "file:///virtual/broken.pf";
+    lsp.open(broken_uri, "void f() { x = 1 }\n");
+    let id = lsp.request_async(
+        "textDocument/formatting",
+        json!({"textDocument": {"uri": broken_uri}, "options": options}),
+    );
+    let r = lsp.response(id);
+    assert_eq!(r["error"]["code"], -32803, "{r}");
+    let message = r["error"]["message"].as_str().unwrap_or_default();
+    assert!(
+        message.contains("E0001") && message.contains("syntax error"),
+        "{r}"
+    );
+
+    // a scene has no layout of ours
+    let scene_uri = "file:///virtual/scene.rib";
+    lsp.open(scene_uri, "WorldBegin\n   Sphere 1 -1 1 360\nWorldEnd\n");
+    let r = lsp.request(
+        "textDocument/formatting",
+        json!({"textDocument": {"uri": scene_uri}, "options": options}),
+    );
+    assert!(r.is_null(), "{r}");
+    assert!(lsp.shutdown().success());
+}
