@@ -10,6 +10,8 @@
 ;;   == diagnostics(push) [...]    the last publishDiagnostics for the file
 ;;   == hover {...}                textDocument/hover at PROBE_LINE/PROBE_COL, JSON
 ;;   == definition [...]           textDocument/definition there
+;;   == formatting "text"          with PROBE_FORMAT=1: the buffer's text after
+;;                                 `eglot-format-buffer' applied the server's edits
 ;;   == done
 ;;
 ;; A diagnostic prints as "L:C-L:C sev=N message" (0-based, as the server sent it).
@@ -22,6 +24,7 @@
 ;;   PROBE_LINE     0-based line of the position requests (default 0)
 ;;   PROBE_COL      0-based column (characters; ASCII before it) (default 0)
 ;;   PROBE_TIMEOUT  seconds to wait for each step (default 20)
+;;   PROBE_FORMAT   1 to format the buffer through the server at the end (default 0)
 
 (package-initialize)
 (require 'eglot)
@@ -113,6 +116,13 @@
                              (probe-json (jsonrpc-request server (cdr q)
                                                           (eglot--TextDocumentPositionParams)
                                                           :timeout timeout))
+                           (error (concat "ERROR " (error-message-string err)))))))
+    (when (string= (probe-env "PROBE_FORMAT" "0") "1")
+      (probe-say (concat "formatting "
+                         (condition-case err
+                             (progn (eglot-format-buffer)
+                                    (probe-json (buffer-substring-no-properties
+                                                 (point-min) (point-max))))
                            (error (concat "ERROR " (error-message-string err)))))))
     (probe-say "done")
     (ignore-errors (eglot-shutdown server))))

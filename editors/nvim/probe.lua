@@ -9,6 +9,8 @@
 --   == diagnostics(push) [...]         the last publishDiagnostics for the file, if any came
 --   == hover {...}                     one line per request in PROBE_REQUESTS, JSON,
 --   == definition [...]                or "ERROR why" / "UNSUPPORTED" / "TIMEOUT"
+--   == formatting "text"               the buffer's text after Neovim applied the
+--                                      server's document formatting (JSON string)
 --   == done
 --
 -- A diagnostic prints as "L:C-L:C sev=N message" (0-based positions, in the agreed encoding).
@@ -23,7 +25,7 @@
 --   PROBE_LINE      0-based line of the position requests (default 0)
 --   PROBE_COL       0-based column of the position requests, in the agreed encoding (default 0)
 --   PROBE_REQUESTS  comma-separated: hover, definition, references, completion,
---                   semanticTokens, documentSymbol (default hover)
+--                   semanticTokens, documentSymbol, formatting (default hover)
 --   PROBE_TIMEOUT   milliseconds to wait for each step (default 10000)
 
 local function say(text)
@@ -199,9 +201,26 @@ local questions = {
   semanticTokens = { "semanticTokensProvider", "textDocument/semanticTokens/full", { textDocument = doc } },
   documentSymbol = { "documentSymbolProvider", "textDocument/documentSymbol", { textDocument = doc } },
 }
+-- Document formatting through Neovim's own command, which applies the edits to the
+-- buffer; what is printed is the buffer's text afterwards.
+local function format_buffer()
+  if not caps.documentFormattingProvider then
+    return "UNSUPPORTED"
+  end
+  if vim.lsp.buf.format then
+    vim.lsp.buf.format({ bufnr = buf, timeout_ms = timeout, async = false })
+  else
+    vim.lsp.buf.formatting_sync(nil, timeout)
+  end
+  local lines = vim.api.nvim_buf_get_lines(buf, 0, -1, false)
+  return json(table.concat(lines, "\n") .. "\n")
+end
+
 for _, name in ipairs(requests) do
   local q = questions[name]
-  if not q then
+  if name == "formatting" then
+    say(name .. " " .. format_buffer())
+  elseif not q then
     say(name .. " UNKNOWN")
   elseif not caps[q[1]] then
     say(name .. " UNSUPPORTED")

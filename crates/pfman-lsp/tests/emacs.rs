@@ -39,7 +39,18 @@ fn find_emacs() -> Option<PathBuf> {
 }
 
 fn run_probe(emacs: &Path, probe: &Path, file: &Path, line: u32, col: u32) -> String {
+    run_probe_with(emacs, probe, file, (line, col), &[])
+}
+
+fn run_probe_with(
+    emacs: &Path,
+    probe: &Path,
+    file: &Path,
+    (line, col): (u32, u32),
+    env: &[(&str, &str)],
+) -> String {
     let mut cmd = Command::new(emacs);
+    cmd.envs(env.iter().copied());
     cmd.args(["--batch", "-q", "-l"])
         .arg(probe)
         .env(
@@ -91,4 +102,28 @@ fn emacs_eglot_probe_sees_diagnostics_and_hover() {
     let emacs_version = probe_value(&out, "emacs").unwrap_or("?");
     let eglot_version = probe_value(&out, "eglot").unwrap_or("?");
     eprintln!("Emacs driven: {emacs_version}, eglot {eglot_version}");
+}
+
+/// eglot formats a shader through the server (`eglot-format-buffer`) and ends with
+/// the text `pfman fmt` gives.
+#[test]
+fn emacs_eglot_formats_a_shader() {
+    let root = pfman_tests::workspace_root();
+    let Some(emacs) = find_emacs() else {
+        assert!(
+            !std::env::var("PFMAN_REQUIRE_EMACS").is_ok_and(|v| v == "1"),
+            "PFMAN_REQUIRE_EMACS=1 but no emacs was found (run editors/emacs/install.sh)"
+        );
+        eprintln!("skipped: no emacs found (editors/emacs/install.sh installs it)");
+        return;
+    };
+    let probe = root.join("editors").join("emacs").join("probe.el");
+    let file = clients::messy_in_scratch("emacs-fmt");
+    let out = run_probe_with(&emacs, &probe, &file, (0, 0), &[("PROBE_FORMAT", "1")]);
+    let ctx = format!("{}:\n{out}", emacs.display());
+    clients::assert_formatted(&out, &ctx);
+    assert!(
+        out.contains("\n== done\n"),
+        "the probe did not finish: {ctx}"
+    );
 }

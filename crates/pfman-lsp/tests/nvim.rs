@@ -75,6 +75,22 @@ fn probe_path(root: &Path) -> PathBuf {
 }
 
 fn run_probe(nvim: &Path, probe: &Path, file: &Path, line: u32, col: u32) -> String {
+    run_probe_asking(
+        nvim,
+        probe,
+        file,
+        (line, col),
+        "hover,definition,completion,semanticTokens",
+    )
+}
+
+fn run_probe_asking(
+    nvim: &Path,
+    probe: &Path,
+    file: &Path,
+    (line, col): (u32, u32),
+    requests: &str,
+) -> String {
     let mut cmd = Command::new(nvim);
     cmd.args(["--headless", "--clean", "-c"])
         .arg(format!("luafile {}", probe.display()))
@@ -86,10 +102,7 @@ fn run_probe(nvim: &Path, probe: &Path, file: &Path, line: u32, col: u32) -> Str
         .env("PROBE_LINE", line.to_string())
         .env("PROBE_COL", col.to_string())
         .env("PROBE_TIMEOUT", "20000")
-        .env(
-            "PROBE_REQUESTS",
-            "hover,definition,completion,semanticTokens",
-        );
+        .env("PROBE_REQUESTS", requests);
     pfman_tests::run_command(&mut cmd, file.parent().unwrap_or(Path::new("."))).output()
 }
 
@@ -201,6 +214,32 @@ fn neovim_probe_sees_diagnostics_and_hover() {
         assert!(
             versions.iter().any(|v| v.starts_with("0.1")),
             "PFMAN_REQUIRE_NVIM=1 but no Neovim 0.10 or later ran (editors/nvim/install.sh): {versions:?}"
+        );
+    }
+}
+
+/// Each Neovim formats a shader through the server (`vim.lsp.buf.format`, or
+/// `formatting_sync` on 0.7) and ends with the text `pfman fmt` gives.
+#[test]
+fn neovim_formats_a_shader() {
+    let root = pfman_tests::workspace_root();
+    let nvims = find_nvims(&root);
+    if nvims.is_empty() {
+        assert!(
+            !std::env::var("PFMAN_REQUIRE_NVIM").is_ok_and(|v| v == "1"),
+            "PFMAN_REQUIRE_NVIM=1 but no nvim was found (run editors/nvim/install.sh)"
+        );
+        eprintln!("skipped: no nvim found (editors/nvim/install.sh installs them)");
+        return;
+    }
+    let file = clients::messy_in_scratch("nvim-fmt");
+    for nvim in &nvims {
+        let out = run_probe_asking(nvim, &probe_path(&root), &file, (0, 0), "formatting");
+        let ctx = format!("{}:\n{out}", nvim.display());
+        clients::assert_formatted(&out, &ctx);
+        assert!(
+            out.contains("\n== done\n"),
+            "the probe did not finish: {ctx}"
         );
     }
 }

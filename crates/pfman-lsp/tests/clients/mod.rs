@@ -61,3 +61,25 @@ pub fn assert_definition_line(out: &str, line: u32, ctx: &str) {
     };
     assert_eq!(*start, line, "definition of `w`: {ctx}");
 }
+
+/// A shader laid out carelessly, for the formatting step of the editor tests, and
+/// what `pfman fmt` makes of it (the server must give the client the same).
+pub const MESSY: &str = "// a comment kept\nsurface messy(float px_rc_ci[3],\n  float Kd=0.5){\npx_rc_ci={Kd,Kd,Kd}; // trailing\n}\n";
+pub const TIDY: &str = "// a comment kept\nsurface messy(float px_rc_ci[3],\n              float Kd = 0.5)\n{\n    px_rc_ci = {Kd, Kd, Kd}; // trailing\n}\n";
+
+/// Writes [`MESSY`] into a fresh scratch folder named after `label`; returns its path.
+pub fn messy_in_scratch(label: &str) -> std::path::PathBuf {
+    let dir = pfman_tests::scratch_dir(std::path::Path::new(env!("CARGO_TARGET_TMPDIR")), label);
+    let file = dir.join("messy.pf");
+    std::fs::write(&file, MESSY).expect("scratch folder writable");
+    file
+}
+
+/// The buffer text the probe printed after formatting is [`TIDY`].
+pub fn assert_formatted(out: &str, ctx: &str) {
+    let text: Value = serde_json::from_str(
+        probe_value(out, "formatting").unwrap_or_else(|| panic!("no formatting step: {ctx}")),
+    )
+    .unwrap_or_else(|e| panic!("formatting not JSON ({e}): {ctx}"));
+    assert_eq!(text.as_str(), Some(TIDY), "the formatted buffer: {ctx}");
+}
