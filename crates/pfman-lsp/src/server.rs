@@ -19,6 +19,8 @@ use tower_lsp_server::{Client, LanguageServer};
 use crate::convert::{Encoding, Lines, apply_change, code_link};
 use crate::state::{Analysis, Doc, FileMeta, Write};
 
+mod workspace;
+
 const CONTENT_MODIFIED: i64 = -32801;
 /// Quiet time before pushed diagnostics are computed.
 const DEBOUNCE: Duration = Duration::from_millis(40);
@@ -90,6 +92,8 @@ pub struct Shared {
     /// `initializationOptions`' `"preset"` (`pixelflow` unless the client names
     /// another) and `"set"` (the preset's figures, as `--set` does).
     pub config: Mutex<pfman_ide::Config>,
+    /// The client takes server-started `$/progress` (`window.workDoneProgress`).
+    pub progress: AtomicBool,
 }
 
 pub struct Backend {
@@ -128,6 +132,7 @@ impl Backend {
             code_in_message: AtomicBool::new(true),
             refresh: AtomicBool::new(false),
             config: Mutex::new(pfman_ide::Config::default()),
+            progress: AtomicBool::new(false),
         });
         tokio::spawn(writer(s.clone(), wrx));
         tokio::spawn(pusher(s.clone(), drx));
@@ -137,11 +142,13 @@ impl Backend {
 
 impl Shared {
     /// Queues a write; returns synchronously (call it before any `.await`).
-    fn queue(&self, w: Write) {
+    /// Returns the write's sequence number.
+    fn queue(&self, w: Write) -> u64 {
         let seq = self.queued.fetch_add(1, Ordering::SeqCst) + 1;
         if self.writes.send((seq, w)).is_err() {
             eprintln!("pfman-lsp: the writer has stopped; change dropped");
         }
+        seq
     }
 
     fn enc(&self) -> Encoding {
@@ -293,6 +300,8 @@ async fn writer(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<(u64, Write)>) {
 async fn pusher(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<bool>) {
     // what was last published per document: its version and diagnostics
     let mut last_sent: HashMap<Uri, (i32, Vec<Diagnostic>)> = HashMap::new();
+    // what was last published for closed workspace files with errors
+    let mut closed_sent: HashMap<Uri, Vec<Diagnostic>> = HashMap::new();
     while let Some(first) = rx.recv().await {
         let mut beyond_open = first;
         // wait for a quiet moment
@@ -355,6 +364,7 @@ async fn pusher(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<bool>) {
                 .publish_diagnostics(uri, diags, Some(version))
                 .await;
         }
+        workspace::push_closed(&s, &mut closed_sent).await;
     }
 }
 
@@ -616,22 +626,15 @@ impl LanguageServer for Backend {
             .and_then(|d| d.code_description_support)
             .unwrap_or(false);
         self.s.code_in_message.store(!links_codes, Ordering::SeqCst);
+        let progress = caps
+            .window
+            .as_ref()
+            .and_then(|w| w.work_done_progress)
+            .unwrap_or(false);
+        self.s.progress.store(progress, Ordering::SeqCst);
         // `initializationOptions: { "preset": "pxpl5", "set": ["mem_bits=4096", …] }`
         // picks the machine and overrides its figures, as `--preset` and `--set` do
-        let opts = p.initialization_options.as_ref();
-        let mut config = pfman_ide::Config::default();
-        if let Some(name) = opts.and_then(|o| o.get("preset")).and_then(|v| v.as_str()) {
-            config.preset = name.to_string();
-        }
-        config.overrides = opts
-            .and_then(|o| o.get("set"))
-            .and_then(|v| v.as_array())
-            .map(|a| {
-                a.iter()
-                    .filter_map(|x| x.as_str().map(str::to_string))
-                    .collect()
-            })
-            .unwrap_or_default();
+        let config = workspace::config_from(p.initialization_options.as_ref());
         for problem in config.machine().1 {
             let msg = format!("pfman-lsp: initializationOptions: {problem}");
             eprintln!("{msg}");
@@ -669,6 +672,7 @@ impl LanguageServer for Backend {
                     TextDocumentSyncOptions {
                         open_close: Some(true),
                         change: Some(TextDocumentSyncKind::INCREMENTAL),
+                        save: Some(TextDocumentSyncSaveOptions::Supported(true)),
                         ..Default::default()
                     },
                 )),
@@ -712,7 +716,7 @@ impl LanguageServer for Backend {
                     Some(DiagnosticServerCapabilities::Options(DiagnosticOptions {
                         identifier: Some("pfman".into()),
                         inter_file_dependencies: true,
-                        workspace_diagnostics: false,
+                        workspace_diagnostics: true,
                         work_done_progress_options: Default::default(),
                     }))
                 } else {
@@ -727,7 +731,12 @@ impl LanguageServer for Backend {
     async fn initialized(&self, _: InitializedParams) {
         let roots = lock(&self.s.roots).clone();
         if !roots.is_empty() {
-            self.s.queue(Write::LoadRoots(roots));
+            let folders = roots.len();
+            let target = self.s.queue(Write::LoadRoots(roots));
+            if self.s.progress.load(Ordering::SeqCst) {
+                let s = self.s.clone();
+                tokio::spawn(async move { workspace::report_loading(&s, target, folders).await });
+            }
         }
         if self.s.watch_dynamic.load(Ordering::SeqCst) {
             let opts = DidChangeWatchedFilesRegistrationOptions {
@@ -765,6 +774,23 @@ impl LanguageServer for Backend {
             },
         );
         self.s.queue(Write::Sync(d.uri));
+        workspace::rescan_unwatched(&self.s);
+    }
+
+    async fn did_save(&self, _: DidSaveTextDocumentParams) {
+        workspace::rescan_unwatched(&self.s);
+    }
+
+    async fn did_change_configuration(&self, p: DidChangeConfigurationParams) {
+        let config = workspace::config_from(Some(&p.settings));
+        workspace::set_config(&self.s, config, "workspace/didChangeConfiguration").await;
+    }
+
+    async fn workspace_diagnostic(
+        &self,
+        _: WorkspaceDiagnosticParams,
+    ) -> Result<WorkspaceDiagnosticReportResult> {
+        workspace::workspace_report(&self.s).await
     }
 
     async fn did_change(&self, p: DidChangeTextDocumentParams) {

@@ -102,6 +102,9 @@ pub enum Write {
     Disk(Vec<(Uri, bool)>),
     /// Load every `.pf` shader and `.rib` scene under these folders.
     LoadRoots(Vec<PathBuf>),
+    /// Read these folders again: files added or changed are read, files gone are
+    /// dropped (open documents keep the client's text).
+    Rescan(Vec<PathBuf>),
 }
 
 impl Analysis {
@@ -124,9 +127,11 @@ impl Analysis {
         let arc: Arc<str> = Arc::from(text.as_str());
         let file = match self.files.get(uri) {
             Some(&f) => {
-                if f.text(&self.db) != &text {
-                    f.set_text(&mut self.db).to(text);
+                if f.text(&self.db) == &text && self.meta.contains_key(&f) {
+                    // unchanged (a workspace read again): nothing to redo
+                    return;
                 }
+                f.set_text(&mut self.db).to(text);
                 f
             }
             None => {
@@ -198,6 +203,22 @@ impl Analysis {
                     }
                 }
                 eprintln!("pfman-lsp: {n} workspace file(s) loaded");
+            }
+            Write::Rescan(roots) => {
+                let found: HashSet<Uri> = roots
+                    .iter()
+                    .flat_map(|r| find_pf_files(r, MAX_WORKSPACE_FILES))
+                    .filter_map(|p| Uri::from_file_path(&p))
+                    .collect();
+                let mut changes: Vec<(Uri, bool)> =
+                    found.iter().map(|u| (u.clone(), false)).collect();
+                changes.extend(
+                    self.on_disk
+                        .iter()
+                        .filter(|u| !found.contains(*u))
+                        .map(|u| (u.clone(), true)),
+                );
+                return self.apply(Write::Disk(changes), doc_text);
             }
             Write::Disk(changes) => {
                 for (uri, deleted) in changes.into_iter().filter(|(u, _)| !is_prelude(u)) {

@@ -1,0 +1,177 @@
+//! The workspace as a whole: diagnostics of files no editor has open (pulled with
+//! `workspace/diagnostic`, or pushed for those with errors), `$/progress` while the
+//! workspace loads, settings changed without a restart, and files changed on disk
+//! re-read when the client cannot watch them.
+
+use std::collections::{HashMap, HashSet};
+
+use serde_json::Value;
+use tower_lsp_server::jsonrpc::Result;
+use tower_lsp_server::ls_types::*;
+
+use super::{Ctx, Shared, diagnostics, lock};
+use crate::state::Write;
+
+/// The settings of `initializationOptions` and of `workspace/didChangeConfiguration`
+/// (there under `"pfman"`, or at the top): `"preset"` and `"set"`, as `--preset` and
+/// `--set` take them. Missing keys take the defaults.
+pub(super) fn config_from(opts: Option<&Value>) -> pfman_ide::Config {
+    let opts = opts.map(|o| o.get("pfman").unwrap_or(o));
+    let mut config = pfman_ide::Config::default();
+    if let Some(name) = opts.and_then(|o| o.get("preset")).and_then(Value::as_str) {
+        config.preset = name.to_string();
+    }
+    config.overrides = opts
+        .and_then(|o| o.get("set"))
+        .and_then(Value::as_array)
+        .map(|a| {
+            a.iter()
+                .filter_map(|x| x.as_str().map(str::to_string))
+                .collect()
+        })
+        .unwrap_or_default();
+    config
+}
+
+/// Takes new settings: warns about the ones that name no machine, then has every
+/// diagnostic computed again (pushed, or a refresh asked of a client that pulls).
+pub(super) async fn set_config(s: &Shared, config: pfman_ide::Config, from: &str) {
+    for problem in config.machine().1 {
+        let msg = format!("pfman-lsp: {from}: {problem}");
+        eprintln!("{msg}");
+        s.client.show_message(MessageType::WARNING, msg).await;
+    }
+    *lock(&s.config) = config;
+    let _ = s.dirty.send(true);
+}
+
+/// The diagnostics of every workspace file other than the built-in prelude, each
+/// with its URI; `skip` leaves some out (the open documents, when pushing).
+async fn workspace_diagnostics(
+    s: &Shared,
+    skip: HashSet<Uri>,
+) -> Result<Vec<(Uri, Vec<Diagnostic>)>> {
+    let found = s
+        .read_any(None, move |ctx| {
+            let prelude = pfman_hir::Db::prelude(ctx.db);
+            let mut out: Vec<(Uri, Vec<Diagnostic>)> = ctx
+                .meta
+                .iter()
+                .filter(|(f, m)| Some(**f) != prelude && !skip.contains(&m.uri))
+                .filter_map(|(&file, m)| {
+                    let one = Ctx { file, ..*ctx };
+                    Some((m.uri.clone(), diagnostics(&one, &m.uri)?))
+                })
+                .collect();
+            out.sort_by(|a, b| a.0.as_str().cmp(b.0.as_str()));
+            Some(out)
+        })
+        .await?;
+    Ok(found.unwrap_or_default())
+}
+
+/// `workspace/diagnostic`: a full report for every file of the workspace, open or
+/// not (an open one with the version the client sent).
+pub(super) async fn workspace_report(s: &Shared) -> Result<WorkspaceDiagnosticReportResult> {
+    let versions: HashMap<Uri, i32> = lock(&s.docs)
+        .iter()
+        .map(|(u, d)| (u.clone(), d.version))
+        .collect();
+    let items = workspace_diagnostics(s, HashSet::new())
+        .await?
+        .into_iter()
+        .map(|(uri, items)| {
+            WorkspaceDocumentDiagnosticReport::Full(WorkspaceFullDocumentDiagnosticReport {
+                version: versions.get(&uri).map(|v| i64::from(*v)),
+                uri,
+                full_document_diagnostic_report: FullDocumentDiagnosticReport {
+                    result_id: None,
+                    items,
+                },
+            })
+        })
+        .collect();
+    Ok(WorkspaceDiagnosticReportResult::Report(
+        WorkspaceDiagnosticReport { items },
+    ))
+}
+
+/// Pushes the diagnostics of closed workspace files that have an error (all of
+/// that file's diagnostics), and clears those that no longer have one. `sent` is
+/// what was last pushed for closed files.
+pub(super) async fn push_closed(s: &Shared, sent: &mut HashMap<Uri, Vec<Diagnostic>>) {
+    let open: HashSet<Uri> = lock(&s.docs).keys().cloned().collect();
+    let Ok(found) = workspace_diagnostics(s, open.clone()).await else {
+        return;
+    };
+    let mut now: HashMap<Uri, Vec<Diagnostic>> = found
+        .into_iter()
+        .filter(|(_, d)| {
+            d.iter()
+                .any(|d| d.severity == Some(DiagnosticSeverity::ERROR))
+        })
+        .collect();
+    // opened since: the open document's own diagnostics replace these
+    sent.retain(|u, _| !open.contains(u));
+    let gone: Vec<Uri> = sent
+        .keys()
+        .filter(|u| !now.contains_key(*u))
+        .cloned()
+        .collect();
+    for uri in gone {
+        sent.remove(&uri);
+        s.client.publish_diagnostics(uri, Vec::new(), None).await;
+    }
+    for (uri, diags) in now.drain() {
+        if sent.get(&uri) == Some(&diags) {
+            continue;
+        }
+        sent.insert(uri.clone(), diags.clone());
+        s.client.publish_diagnostics(uri, diags, None).await;
+    }
+}
+
+/// `$/progress` "Loading the workspace" until the write `target` (the loading of
+/// `folders` workspace folders, queued already) is applied, for a client that takes
+/// server-started progress (`window.workDoneProgress`).
+pub(super) async fn report_loading(s: &Shared, target: u64, folders: usize) {
+    let token = ProgressToken::String("pfman-load".into());
+    let created = s
+        .client
+        .send_request::<request::WorkDoneProgressCreate>(WorkDoneProgressCreateParams {
+            token: token.clone(),
+        })
+        .await;
+    if let Err(e) = created {
+        eprintln!("pfman-lsp: no progress token: {e}");
+        return;
+    }
+    let ongoing = s
+        .client
+        .progress(token, "Loading the workspace")
+        .with_message(format!(
+            "reading the .pf and .rib files of {folders} folder(s)"
+        ))
+        .begin()
+        .await;
+    let mut rx = s.applied.subscribe();
+    let _ = rx.wait_for(|v| *v >= target).await;
+    let n = lock(&s.analysis).on_disk.len();
+    ongoing
+        .finish_with_message(format!("{n} file(s) loaded"))
+        .await;
+}
+
+/// For clients that cannot watch files (no dynamic registration of
+/// `workspace/didChangeWatchedFiles`): on `didSave` and `didOpen` the workspace
+/// folders are read again, so files changed, added or deleted outside the editor
+/// are seen.
+pub(super) fn rescan_unwatched(s: &Shared) {
+    if s.watch_dynamic.load(std::sync::atomic::Ordering::SeqCst) {
+        return;
+    }
+    let roots = lock(&s.roots).clone();
+    if !roots.is_empty() {
+        s.queue(Write::Rescan(roots));
+    }
+}
