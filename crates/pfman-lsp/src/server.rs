@@ -364,7 +364,12 @@ async fn pusher(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<bool>) {
                 .publish_diagnostics(uri, diags, Some(version))
                 .await;
         }
-        workspace::push_closed(&s, &mut closed_sent).await;
+        // closed files: when files other than the open documents' texts changed
+        // (the workspace loaded, a file on disk, a close, new settings), not on
+        // every keystroke, so that an edit costs the same in a large workspace
+        if beyond_open {
+            workspace::push_closed(&s, &mut closed_sent).await;
+        }
     }
 }
 

@@ -9,6 +9,8 @@ use serde_json::Value;
 use tower_lsp_server::jsonrpc::Result;
 use tower_lsp_server::ls_types::*;
 
+use pfman_ide::SourceFile;
+
 use super::{Ctx, Shared, diagnostics, lock};
 use crate::state::Write;
 
@@ -45,24 +47,59 @@ pub(super) async fn set_config(s: &Shared, config: pfman_ide::Config, from: &str
     let _ = s.dirty.send(true);
 }
 
-/// The diagnostics of every workspace file other than the built-in prelude, each
-/// with its URI; `skip` leaves some out (the open documents, when pushing).
+/// Which workspace files [`workspace_diagnostics`] reports on.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Scope {
+    /// Every file: a shader the program check finds nothing in gets an empty
+    /// report without its pixel-memory check (its editor pulls that when it opens
+    /// it); every scene is checked.
+    All,
+    /// The shaders the program check finds an error in (scenes, whose check binds
+    /// and compiles shaders, are left to their editors).
+    WithErrors,
+}
+
+/// The diagnostics of workspace files other than the built-in prelude, each with
+/// its URI; `skip` leaves some out (the open documents, when pushing). The
+/// program is checked once (`pfman_hir::check`) to find the files with problems,
+/// and only those get their full diagnostics, so a workspace of many clean files
+/// costs one program check, not one per file.
 async fn workspace_diagnostics(
     s: &Shared,
     skip: HashSet<Uri>,
+    scope: Scope,
 ) -> Result<Vec<(Uri, Vec<Diagnostic>)>> {
     let found = s
         .read_any(None, move |ctx| {
             let prelude = pfman_hir::Db::prelude(ctx.db);
-            let mut out: Vec<(Uri, Vec<Diagnostic>)> = ctx
-                .meta
-                .iter()
-                .filter(|(f, m)| Some(**f) != prelude && !skip.contains(&m.uri))
-                .filter_map(|(&file, m)| {
-                    let one = Ctx { file, ..*ctx };
-                    Some((m.uri.clone(), diagnostics(&one, &m.uri)?))
+            let shaders: HashMap<SourceFile, bool> = pfman_hir::check(ctx.db, ctx.program)
+                .into_iter()
+                .map(|(f, ds)| {
+                    let problem = match scope {
+                        Scope::All => !ds.is_empty(),
+                        Scope::WithErrors => {
+                            ds.iter().any(|d| d.severity == pfman_diag::Severity::Error)
+                        }
+                    };
+                    (f, problem)
                 })
                 .collect();
+            let mut out: Vec<(Uri, Vec<Diagnostic>)> = Vec::new();
+            for (&file, m) in ctx.meta.iter() {
+                if Some(file) == prelude || skip.contains(&m.uri) {
+                    continue;
+                }
+                let wanted = match shaders.get(&file) {
+                    Some(&problem) => problem,
+                    None => scope == Scope::All,
+                };
+                if wanted {
+                    let one = Ctx { file, ..*ctx };
+                    out.push((m.uri.clone(), diagnostics(&one, &m.uri)?));
+                } else if scope == Scope::All {
+                    out.push((m.uri.clone(), Vec::new()));
+                }
+            }
             out.sort_by(|a, b| a.0.as_str().cmp(b.0.as_str()));
             Some(out)
         })
@@ -71,13 +108,13 @@ async fn workspace_diagnostics(
 }
 
 /// `workspace/diagnostic`: a full report for every file of the workspace, open or
-/// not (an open one with the version the client sent).
+/// not (an open one with the version the client sent; see [`Scope::All`]).
 pub(super) async fn workspace_report(s: &Shared) -> Result<WorkspaceDiagnosticReportResult> {
     let versions: HashMap<Uri, i32> = lock(&s.docs)
         .iter()
         .map(|(u, d)| (u.clone(), d.version))
         .collect();
-    let items = workspace_diagnostics(s, HashSet::new())
+    let items = workspace_diagnostics(s, HashSet::new(), Scope::All)
         .await?
         .into_iter()
         .map(|(uri, items)| {
@@ -101,7 +138,7 @@ pub(super) async fn workspace_report(s: &Shared) -> Result<WorkspaceDiagnosticRe
 /// what was last pushed for closed files.
 pub(super) async fn push_closed(s: &Shared, sent: &mut HashMap<Uri, Vec<Diagnostic>>) {
     let open: HashSet<Uri> = lock(&s.docs).keys().cloned().collect();
-    let Ok(found) = workspace_diagnostics(s, open.clone()).await else {
+    let Ok(found) = workspace_diagnostics(s, open.clone(), Scope::WithErrors).await else {
         return;
     };
     let mut now: HashMap<Uri, Vec<Diagnostic>> = found
