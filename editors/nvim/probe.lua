@@ -11,6 +11,9 @@
 --   == definition [...]                or "ERROR why" / "UNSUPPORTED" / "TIMEOUT"
 --   == formatting "text"               the buffer's text after Neovim applied the
 --                                      server's document formatting (JSON string)
+--   == workspace {"uri":["E0101"],…}   the codes of the other files' diagnostics:
+--                                      workspace/diagnostic when the server offers
+--                                      it, else the pushes for files not opened
 --   == done
 --
 -- A diagnostic prints as "L:C-L:C sev=N message" (0-based positions, in the agreed encoding).
@@ -25,7 +28,8 @@
 --   PROBE_LINE      0-based line of the position requests (default 0)
 --   PROBE_COL       0-based column of the position requests, in the agreed encoding (default 0)
 --   PROBE_REQUESTS  comma-separated: hover, definition, references, completion,
---                   semanticTokens, documentSymbol, formatting (default hover)
+--                   semanticTokens, documentSymbol, formatting, workspace
+--                   (default hover)
 --   PROBE_TIMEOUT   milliseconds to wait for each step (default 10000)
 
 local function say(text)
@@ -95,6 +99,7 @@ local uri = vim.uri_from_bufnr(buf)
 
 -- Every publishDiagnostics for this file, kept before Neovim's own handler sees it.
 local pushed = {}
+local pushed_others = {}
 local initialized = false
 local info = nil
 local default_push = vim.lsp.handlers["textDocument/publishDiagnostics"]
@@ -112,6 +117,8 @@ local config = {
     ["textDocument/publishDiagnostics"] = function(err, result, ctx, cfg)
       if result and result.uri == uri then
         table.insert(pushed, result)
+      elseif result then
+        pushed_others[result.uri] = result.diagnostics
       end
       return default_push(err, result, ctx, cfg)
     end,
@@ -216,9 +223,43 @@ local function format_buffer()
   return json(table.concat(lines, "\n") .. "\n")
 end
 
+-- The codes of other files' diagnostics, by URI (files without any left out).
+local function workspace_codes()
+  local by_uri = {}
+  local function add(u, diagnostics)
+    local codes = {}
+    for _, d in ipairs(diagnostics or {}) do
+      table.insert(codes, d.code)
+    end
+    if #codes > 0 and u ~= uri then
+      by_uri[u] = codes
+    end
+  end
+  local provider = caps.diagnosticProvider
+  if type(provider) == "table" and provider.workspaceDiagnostics then
+    local result, why = ask("workspace/diagnostic", { previousResultIds = {} })
+    if why then
+      return why
+    end
+    for _, report in ipairs((result and result.items) or {}) do
+      add(report.uri, report.items)
+    end
+  else
+    vim.wait(math.min(timeout, 3000), function()
+      return next(pushed_others) ~= nil
+    end, 20)
+    for u, diagnostics in pairs(pushed_others) do
+      add(u, diagnostics)
+    end
+  end
+  return json(by_uri)
+end
+
 for _, name in ipairs(requests) do
   local q = questions[name]
-  if name == "formatting" then
+  if name == "workspace" then
+    say(name .. " " .. workspace_codes())
+  elseif name == "formatting" then
     say(name .. " " .. format_buffer())
   elseif not q then
     say(name .. " UNKNOWN")

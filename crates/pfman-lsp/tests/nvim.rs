@@ -243,3 +243,35 @@ fn neovim_formats_a_shader() {
         );
     }
 }
+
+/// Each Neovim sees the errors of a workspace file it has not opened: pushed
+/// (0.7) or from `workspace/diagnostic` (0.8+, which pull).
+#[test]
+fn neovim_sees_errors_of_closed_files() {
+    let root = pfman_tests::workspace_root();
+    let nvims = find_nvims(&root);
+    if nvims.is_empty() {
+        assert!(
+            !std::env::var("PFMAN_REQUIRE_NVIM").is_ok_and(|v| v == "1"),
+            "PFMAN_REQUIRE_NVIM=1 but no nvim was found (run editors/nvim/install.sh)"
+        );
+        eprintln!("skipped: no nvim found (editors/nvim/install.sh installs them)");
+        return;
+    }
+    let file = clients::messy_in_scratch("nvim-workspace");
+    let closed = file.with_file_name("closed.pf");
+    std::fs::write(&closed, "float g()\n{\n    return nothere;\n}\n").unwrap();
+    let closed_uri = format!("file://{}", closed.display());
+    for nvim in &nvims {
+        let out = run_probe_asking(nvim, &probe_path(&root), &file, (0, 0), "workspace");
+        let ctx = format!("{}:\n{out}", nvim.display());
+        let found: Value = serde_json::from_str(probe_value(&out, "workspace").unwrap_or("null"))
+            .unwrap_or(Value::Null);
+        assert_eq!(found[&closed_uri], serde_json::json!(["E0101"]), "{ctx}");
+        assert_eq!(
+            found.as_object().map(|o| o.len()),
+            Some(1),
+            "only the closed file with an error: {ctx}"
+        );
+    }
+}
