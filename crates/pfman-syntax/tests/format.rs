@@ -2,7 +2,8 @@
 //! it keeps the tree (the same nodes and tokens, comments included, only the
 //! whitespace differs), is idempotent, and refuses files with syntax errors; the
 //! style itself is pinned by focused cases and by one snapshot
-//! (`tests/snapshots/format__style.snap`).
+//! (`tests/snapshots/format__style.snap`); and the corpus with its whitespace
+//! replaced at random keeps its tree and reaches a fixed point (`relaid`).
 
 use std::path::{Path, PathBuf};
 
@@ -230,4 +231,66 @@ surface   demo ( float px_rc_n[3],float px_rc_ci [ 3 ],\n\
       n[2]};\n\
 }\n";
     insta::assert_snapshot!("style", format(text).expect("no syntax errors"));
+}
+
+mod relaid {
+    //! The corpus with its whitespace replaced at random (line breaks anywhere,
+    //! blank lines, tabs): formatting still keeps the tree and reaches a fixed point.
+    use super::*;
+    use proptest::prelude::*;
+
+    /// The clean files of the corpus (read once).
+    fn clean_sources() -> &'static [String] {
+        static SOURCES: std::sync::OnceLock<Vec<String>> = std::sync::OnceLock::new();
+        SOURCES.get_or_init(|| {
+            all_sources()
+                .iter()
+                .map(|p| std::fs::read_to_string(p).expect("readable"))
+                .filter(|t| parse(t).errors().is_empty())
+                .collect()
+        })
+    }
+
+    /// `text` with whitespace token `i` replaced by `choices[picks[i % len]]`
+    /// (a `//` comment keeps a line break after it).
+    fn relay(text: &str, picks: &[usize]) -> String {
+        const CHOICES: &[&str] = &[" ", "\n", "\n\n\n", "\t ", " \n  \t", "\r\n"];
+        let mut out = String::new();
+        let mut after_line_comment = false;
+        for (i, t) in parse(text)
+            .syntax()
+            .descendants_with_tokens()
+            .filter_map(rowan::NodeOrToken::into_token)
+            .enumerate()
+        {
+            if t.kind() == SyntaxKind::WHITESPACE {
+                let mut ws = CHOICES[picks[i % picks.len()] % CHOICES.len()].to_string();
+                if after_line_comment && !ws.contains('\n') {
+                    ws.push('\n');
+                }
+                out.push_str(&ws);
+            } else {
+                out.push_str(t.text());
+            }
+            after_line_comment = t.kind() == SyntaxKind::COMMENT && t.text().starts_with("//");
+        }
+        out
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+        #[test]
+        fn relaid_sources_keep_their_tree(
+            index in 0usize..1000,
+            picks in proptest::collection::vec(0usize..6, 1..40),
+        ) {
+            let sources = clean_sources();
+            let text = relay(&sources[index % sources.len()], &picks);
+            prop_assume!(parse(&text).errors().is_empty());
+            let out = format(&text).expect("no syntax errors");
+            prop_assert_eq!(shape(&out), shape(&text));
+            let again = format(&out).expect("still no syntax errors");
+            prop_assert_eq!(again, out);
+        }
+    }
 }
