@@ -16,6 +16,11 @@
 --                                      text a client inserts (textEdit, insertText or label)
 --   == incomingCalls [...]             incomingCalls: the call hierarchy item at the position,
 --                                      then its callers: per caller {name, line, calls}
+--   == formatting "text"               the buffer's text after Neovim applied the
+--                                      server's document formatting (JSON string)
+--   == workspace {"uri":["E0101"],…}   the codes of the other files' diagnostics:
+--                                      workspace/diagnostic when the server offers
+--                                      it, else the pushes for files not opened
 --   == done
 --
 -- A diagnostic prints as "L:C-L:C sev=N message" (0-based positions, in the agreed encoding).
@@ -30,7 +35,8 @@
 --   PROBE_LINE      0-based line of the position requests (default 0)
 --   PROBE_COL       0-based column of the position requests, in the agreed encoding (default 0)
 --   PROBE_REQUESTS  comma-separated: hover, definition, references, completion,
---                   completionText, semanticTokens, documentSymbol, codeAction, incomingCalls
+--                   completionText, semanticTokens, documentSymbol, codeAction, incomingCalls,
+--                   formatting, workspace
 --                   (default hover)
 --   PROBE_TIMEOUT   milliseconds to wait for each step (default 10000)
 
@@ -101,6 +107,7 @@ local uri = vim.uri_from_bufnr(buf)
 
 -- Every publishDiagnostics for this file, kept before Neovim's own handler sees it.
 local pushed = {}
+local pushed_others = {}
 local initialized = false
 local info = nil
 local default_push = vim.lsp.handlers["textDocument/publishDiagnostics"]
@@ -118,6 +125,8 @@ local config = {
     ["textDocument/publishDiagnostics"] = function(err, result, ctx, cfg)
       if result and result.uri == uri then
         table.insert(pushed, result)
+      elseif result then
+        pushed_others[result.uri] = result.diagnostics
       end
       return default_push(err, result, ctx, cfg)
     end,
@@ -292,6 +301,53 @@ local function incoming_calls()
   say("incomingCalls " .. json(out))
 end
 
+-- Document formatting through Neovim's own command, which applies the edits to the
+-- buffer; what is printed is the buffer's text afterwards.
+local function format_buffer()
+  if not caps.documentFormattingProvider then
+    return "UNSUPPORTED"
+  end
+  if vim.lsp.buf.format then
+    vim.lsp.buf.format({ bufnr = buf, timeout_ms = timeout, async = false })
+  else
+    vim.lsp.buf.formatting_sync(nil, timeout)
+  end
+  local lines = vim.api.nvim_buf_get_lines(buf, 0, -1, false)
+  return json(table.concat(lines, "\n") .. "\n")
+end
+
+-- The codes of other files' diagnostics, by URI (files without any left out).
+local function workspace_codes()
+  local by_uri = {}
+  local function add(u, diagnostics)
+    local codes = {}
+    for _, d in ipairs(diagnostics or {}) do
+      table.insert(codes, d.code)
+    end
+    if #codes > 0 and u ~= uri then
+      by_uri[u] = codes
+    end
+  end
+  local provider = caps.diagnosticProvider
+  if type(provider) == "table" and provider.workspaceDiagnostics then
+    local result, why = ask("workspace/diagnostic", { previousResultIds = {} })
+    if why then
+      return why
+    end
+    for _, report in ipairs((result and result.items) or {}) do
+      add(report.uri, report.items)
+    end
+  else
+    vim.wait(math.min(timeout, 3000), function()
+      return next(pushed_others) ~= nil
+    end, 20)
+    for u, diagnostics in pairs(pushed_others) do
+      add(u, diagnostics)
+    end
+  end
+  return json(by_uri)
+end
+
 for _, name in ipairs(requests) do
   local q = questions[name]
   if name == "incomingCalls" then
@@ -306,6 +362,10 @@ for _, name in ipairs(requests) do
     else
       say("codeAction UNSUPPORTED")
     end
+  elseif name == "workspace" then
+    say(name .. " " .. workspace_codes())
+  elseif name == "formatting" then
+    say(name .. " " .. format_buffer())
   elseif not q then
     say(name .. " UNKNOWN")
   elseif not caps[q[1]] then

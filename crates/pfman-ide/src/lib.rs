@@ -19,6 +19,7 @@
 //! - [`actions::code_actions`]: fixes that are certain.
 //! - [`scene`]: a scene's (`.rib`) shader names and parameter names: goto the
 //!   shader it binds, hover, completion of the parameters.
+//! - [`format::format`]: the edits that format a shader, whole or in a range.
 //! - [`diagnostics()`]`(db, program, file, &Config, &mut FileRegistry)`: the one
 //!   diagnostics entry point, for `pfman check` and the language server alike: a
 //!   shader's syntax, semantic and pixel-memory (E0601) diagnostics, or a scene's
@@ -33,6 +34,7 @@ pub mod calls;
 pub mod completion;
 pub mod diagnostics;
 pub mod fixed;
+pub mod format;
 pub mod hover;
 pub mod nav;
 pub mod scene;

@@ -19,6 +19,8 @@ use tower_lsp_server::{Client, LanguageServer};
 use crate::convert::{Encoding, Lines, apply_change, code_link};
 use crate::state::{Analysis, Doc, FileMeta, Write};
 
+mod workspace;
+
 const CONTENT_MODIFIED: i64 = -32801;
 /// Quiet time before pushed diagnostics are computed.
 const DEBOUNCE: Duration = Duration::from_millis(40);
@@ -102,6 +104,8 @@ pub struct Shared {
     /// (`completionItem.resolveSupport` lists it): the list leaves it out and
     /// `completionItem/resolve` gives it.
     pub resolve_docs: AtomicBool,
+    /// The client takes server-started `$/progress` (`window.workDoneProgress`).
+    pub progress: AtomicBool,
 }
 
 pub struct Backend {
@@ -143,6 +147,7 @@ impl Backend {
             docs_url: Mutex::new(None),
             snippets: AtomicBool::new(false),
             resolve_docs: AtomicBool::new(false),
+            progress: AtomicBool::new(false),
         });
         tokio::spawn(writer(s.clone(), wrx));
         tokio::spawn(pusher(s.clone(), drx));
@@ -152,11 +157,13 @@ impl Backend {
 
 impl Shared {
     /// Queues a write; returns synchronously (call it before any `.await`).
-    fn queue(&self, w: Write) {
+    /// Returns the write's sequence number.
+    fn queue(&self, w: Write) -> u64 {
         let seq = self.queued.fetch_add(1, Ordering::SeqCst) + 1;
         if self.writes.send((seq, w)).is_err() {
             eprintln!("pfman-lsp: the writer has stopped; change dropped");
         }
+        seq
     }
 
     /// Tells the user when the text of `uri` came with bytes that are not UTF-8
@@ -259,6 +266,43 @@ impl Shared {
     }
 }
 
+impl Shared {
+    /// Document (`range: None`) or range formatting: `pfman_ide::format::format`'s
+    /// edits in the negotiated encoding. A file with syntax errors is not formatted:
+    /// the answer is a RequestFailed error naming the first one (rustfmt's way).
+    async fn format(&self, uri: &Uri, range: Option<Range>) -> Result<Option<Vec<TextEdit>>> {
+        let r = self
+            .read(Some(uri), move |ctx| {
+                let lines = ctx.lines(ctx.file)?;
+                let range = range.map(|r| lines.text_range(r));
+                Some(
+                    pfman_ide::format::format(ctx.db, ctx.file, range).map(|edits| {
+                        edits
+                            .into_iter()
+                            .map(|e| TextEdit {
+                                range: lines.range(e.range),
+                                new_text: e.new_text,
+                            })
+                            .collect::<Vec<_>>()
+                    }),
+                )
+            })
+            .await?;
+        match r {
+            Some(Ok(edits)) => Ok(Some(edits)),
+            Some(Err(errors)) => Err(Error {
+                code: ErrorCode::ServerError(REQUEST_FAILED),
+                message: pfman_ide::format::not_formatted_message(&errors).into(),
+                data: None,
+            }),
+            None => Ok(None),
+        }
+    }
+}
+
+/// LSP's RequestFailed: a valid request the server could not carry out.
+const REQUEST_FAILED: i64 = -32803;
+
 /// The one writer: applies writes in order, on a blocking thread.
 async fn writer(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<(u64, Write)>) {
     while let Some(first) = rx.recv().await {
@@ -290,6 +334,8 @@ async fn writer(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<(u64, Write)>) {
 async fn pusher(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<bool>) {
     // what was last published per document: its version and diagnostics
     let mut last_sent: HashMap<Uri, (i32, Vec<Diagnostic>)> = HashMap::new();
+    // what was last published for closed workspace files with errors
+    let mut closed_sent: HashMap<Uri, Vec<Diagnostic>> = HashMap::new();
     while let Some(first) = rx.recv().await {
         let mut beyond_open = first;
         // wait for a quiet moment
@@ -351,6 +397,12 @@ async fn pusher(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<bool>) {
             s.client
                 .publish_diagnostics(uri, diags, Some(version))
                 .await;
+        }
+        // closed files: when files other than the open documents' texts changed
+        // (the workspace loaded, a file on disk, a close, new settings), not on
+        // every keystroke, so that an edit costs the same in a large workspace
+        if beyond_open {
+            workspace::push_closed(&s, &mut closed_sent).await;
         }
     }
 }
@@ -705,22 +757,15 @@ impl LanguageServer for Backend {
             .and_then(|d| d.code_description_support)
             .unwrap_or(false);
         self.s.code_in_message.store(!links_codes, Ordering::SeqCst);
+        let progress = caps
+            .window
+            .as_ref()
+            .and_then(|w| w.work_done_progress)
+            .unwrap_or(false);
+        self.s.progress.store(progress, Ordering::SeqCst);
         // `initializationOptions: { "preset": "pxpl5", "set": ["mem_bits=4096", …] }`
         // picks the machine and overrides its figures, as `--preset` and `--set` do
-        let opts = p.initialization_options.as_ref();
-        let mut config = pfman_ide::Config::default();
-        if let Some(name) = opts.and_then(|o| o.get("preset")).and_then(|v| v.as_str()) {
-            config.preset = name.to_string();
-        }
-        config.overrides = opts
-            .and_then(|o| o.get("set"))
-            .and_then(|v| v.as_array())
-            .map(|a| {
-                a.iter()
-                    .filter_map(|x| x.as_str().map(str::to_string))
-                    .collect()
-            })
-            .unwrap_or_default();
+        let config = workspace::config_from(p.initialization_options.as_ref());
         for problem in config.machine().1 {
             let msg = format!("pfman-lsp: initializationOptions: {problem}");
             eprintln!("{msg}");
@@ -728,7 +773,9 @@ impl LanguageServer for Backend {
         }
         *lock(&self.s.config) = config;
         // `"docsUrl": "https://…/docs"`: where docs/diagnostics.md is published
-        *lock(&self.s.docs_url) = opts
+        *lock(&self.s.docs_url) = p
+            .initialization_options
+            .as_ref()
             .and_then(|o| o.get("docsUrl"))
             .and_then(|v| v.as_str())
             .filter(|u| u.parse::<Uri>().is_ok())
@@ -780,6 +827,7 @@ impl LanguageServer for Backend {
                     TextDocumentSyncOptions {
                         open_close: Some(true),
                         change: Some(TextDocumentSyncKind::INCREMENTAL),
+                        save: Some(TextDocumentSyncSaveOptions::Supported(true)),
                         ..Default::default()
                     },
                 )),
@@ -820,11 +868,13 @@ impl LanguageServer for Backend {
                 inlay_hint_provider: Some(OneOf::Left(true)),
                 code_action_provider: Some(CodeActionProviderCapability::Simple(true)),
                 call_hierarchy_provider: Some(CallHierarchyServerCapability::Simple(true)),
+                document_formatting_provider: Some(OneOf::Left(true)),
+                document_range_formatting_provider: Some(OneOf::Left(true)),
                 diagnostic_provider: if pull {
                     Some(DiagnosticServerCapabilities::Options(DiagnosticOptions {
                         identifier: Some("pfman".into()),
                         inter_file_dependencies: true,
-                        workspace_diagnostics: false,
+                        workspace_diagnostics: true,
                         work_done_progress_options: Default::default(),
                     }))
                 } else {
@@ -839,7 +889,12 @@ impl LanguageServer for Backend {
     async fn initialized(&self, _: InitializedParams) {
         let roots = lock(&self.s.roots).clone();
         if !roots.is_empty() {
-            self.s.queue(Write::LoadRoots(roots));
+            let folders = roots.len();
+            let target = self.s.queue(Write::LoadRoots(roots));
+            if self.s.progress.load(Ordering::SeqCst) {
+                let s = self.s.clone();
+                tokio::spawn(async move { workspace::report_loading(&s, target, folders).await });
+            }
         }
         if self.s.watch_dynamic.load(Ordering::SeqCst) {
             let opts = DidChangeWatchedFilesRegistrationOptions {
@@ -878,6 +933,23 @@ impl LanguageServer for Backend {
         );
         self.s.queue(Write::Sync(d.uri.clone()));
         self.s.warn_if_repaired(&d.uri).await;
+        workspace::rescan_unwatched(&self.s);
+    }
+
+    async fn did_save(&self, _: DidSaveTextDocumentParams) {
+        workspace::rescan_unwatched(&self.s);
+    }
+
+    async fn did_change_configuration(&self, p: DidChangeConfigurationParams) {
+        let config = workspace::config_from(Some(&p.settings));
+        workspace::set_config(&self.s, config, "workspace/didChangeConfiguration").await;
+    }
+
+    async fn workspace_diagnostic(
+        &self,
+        _: WorkspaceDiagnosticParams,
+    ) -> Result<WorkspaceDiagnosticReportResult> {
+        workspace::workspace_report(&self.s).await
     }
 
     async fn did_change(&self, p: DidChangeTextDocumentParams) {
@@ -1539,5 +1611,16 @@ impl LanguageServer for Backend {
                 Some(actions)
             })
             .await
+    }
+
+    async fn formatting(&self, p: DocumentFormattingParams) -> Result<Option<Vec<TextEdit>>> {
+        self.s.format(&p.text_document.uri, None).await
+    }
+
+    async fn range_formatting(
+        &self,
+        p: DocumentRangeFormattingParams,
+    ) -> Result<Option<Vec<TextEdit>>> {
+        self.s.format(&p.text_document.uri, Some(p.range)).await
     }
 }
