@@ -88,13 +88,13 @@ use pfman_hir::consteval::ConstVal;
 use pfman_hir::env::{Callee, FileEnv, FnSig};
 use pfman_hir::hir::{Body, ShadingKind};
 use pfman_hir::infer::InferenceResult;
-use pfman_hir::item_tree::Item;
+use pfman_hir::item_tree::{Item, ItemLoc};
 use pfman_hir::lower::BodySourceMap;
 use pfman_hir::{Db, Program, SourceFile};
 use pfman_sim::{Preset, Stream};
 use pfman_syntax::{TextRange, TextSize};
 
-pub use emit::{AnyOracle, AssumeAny, EmitOptions, EmitStats, Emitted, SimAny};
+pub use emit::{AnyOracle, AssumeAny, EmitOptions, EmitStats, Emitted, LightCone, SimAny};
 pub use layout::ContextLayout;
 
 /// Out of pixel memory.
@@ -226,22 +226,123 @@ pub struct Lights<'a> {
     pub lights: Vec<(&'a CompiledUnit, UniformArgs)>,
 }
 
-/// The file's errors in the program (a query, so that a unit depends on their
-/// value, not on everything the check read: an edit elsewhere that leaves them
-/// as they were does not recompile it).
+/// What a shading function reaches: the functions it calls, transitively
+/// (prelude functions aside), each once, in the order the walk found them; the
+/// prototypes it calls with the definition each links to; the calls of
+/// prototypes defined nowhere; and the files in the order the walk met them
+/// (the unit's file slots).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Reach {
+    pub files: Vec<SourceFile>,
+    pub functions: Vec<ItemLoc>,
+    /// (prototype, definition).
+    pub links: Vec<(ItemLoc, ItemLoc)>,
+    /// (calling function, call expression, prototype's name).
+    pub unlinked: Vec<(ItemLoc, pfman_hir::hir::ExprId, String)>,
+}
+
+impl Reach {
+    /// The items whose errors stop the unit: its functions and the prototypes
+    /// they call.
+    pub fn items(&self) -> Vec<ItemLoc> {
+        let mut v = self.functions.clone();
+        v.extend(self.links.iter().map(|l| l.0));
+        v
+    }
+}
+
+/// What function item `fn_index` of `file` reaches in `program` (a salsa query:
+/// it reads the inference of the reached functions only, so an edit elsewhere
+/// leaves it as it was).
 #[salsa::tracked(returns(ref))]
-fn has_errors(db: &dyn Db, program: Program, file: SourceFile) -> Vec<FileDiagnostic> {
-    pfman_hir::check(db, program)
-        .into_iter()
-        .filter(|(f, _)| *f == file)
-        .flat_map(|(_, d)| d)
-        .filter(|d| d.severity == pfman_diag::Severity::Error)
-        .collect()
+pub fn reach(db: &dyn Db, program: Program, file: SourceFile, fn_index: u32) -> Reach {
+    let mut r = Reach::default();
+    let slot = |r: &mut Reach, f: SourceFile| {
+        if !r.files.contains(&f) {
+            r.files.push(f);
+        }
+    };
+    slot(&mut r, file);
+    let mut seen: Vec<ItemLoc> = Vec::new();
+    let mut work = vec![(file, fn_index)];
+    while let Some((f, index)) = work.pop() {
+        slot(&mut r, f);
+        let loc = ItemLoc { file: f, index };
+        if seen.contains(&loc) {
+            continue;
+        }
+        seen.push(loc);
+        if pfman_hir::queries::fn_sig(db, f, index).is_none() {
+            continue;
+        }
+        let inf = pfman_hir::queries::infer(db, f, index);
+        for (call_expr, call) in &inf.calls {
+            let Callee::Fn(callee) = call.callee else {
+                continue;
+            };
+            if Some(callee.file) == db.prelude() {
+                continue;
+            }
+            let Some(proto) = pfman_hir::queries::fn_sig(db, callee.file, callee.index) else {
+                continue;
+            };
+            if proto.has_body {
+                work.push((callee.file, callee.index));
+                continue;
+            }
+            // a prototype: its definition elsewhere in the program, or a host function
+            if proto.extern_abi.is_some() {
+                continue;
+            }
+            let def = program.files(db).iter().find_map(|&pf| {
+                pfman_hir::queries::file_env(db, pf)
+                    .sigs
+                    .values()
+                    .find(|s| {
+                        s.has_body && s.name == proto.name && s.param_key() == proto.param_key()
+                    })
+                    .map(|s| ItemLoc {
+                        file: pf,
+                        index: s.loc.index,
+                    })
+            });
+            match def {
+                Some(d) => {
+                    slot(&mut r, callee.file);
+                    slot(&mut r, d.file);
+                    if !r.links.iter().any(|l| l.0 == callee) {
+                        r.links.push((callee, d));
+                    }
+                    work.push((d.file, d.index));
+                }
+                None => r.unlinked.push((loc, *call_expr, proto.name.clone())),
+            }
+        }
+        r.functions.push(loc);
+    }
+    r
+}
+
+/// The errors that stop unit `fn_index` of `file`: those in what it reaches
+/// ([`reach`]) and what that depends on
+/// ([`pfman_hir::checks::reached_errors`]). A query, so that a unit depends on
+/// their value, not on everything the check read: an edit elsewhere that leaves
+/// them as they were does not recompile it.
+#[salsa::tracked(returns(ref))]
+pub fn unit_errors(
+    db: &dyn Db,
+    program: Program,
+    file: SourceFile,
+    fn_index: u32,
+) -> Vec<FileDiagnostic> {
+    let items = reach(db, program, file, fn_index).items();
+    pfman_hir::checks::reached_errors(db, program, &items)
 }
 
 /// Compiles function item `fn_index` of `file` (one of `program`'s files) and
-/// everything it calls into a host program. Errors: the file's own errors from
-/// `pfman check` (the shader must check cleanly), or E06xx link errors.
+/// everything it calls into a host program. Errors: those of the functions it
+/// reaches and what they depend on (typedefs, constants; [`unit_errors`]:
+/// errors elsewhere in the program do not stop it), or E06xx link errors.
 ///
 /// A salsa query: the unit is rebuilt only when a query it read changed (the
 /// language server's memory check and repeated renders reuse it).
@@ -270,40 +371,34 @@ fn compile_uncached(
     file: SourceFile,
     fn_index: u32,
 ) -> Result<CompiledUnit, Vec<FileDiagnostic>> {
-    let errs = has_errors(db, program, file);
+    let errs = unit_errors(db, program, file, fn_index);
     if !errs.is_empty() {
         return Err(errs.clone());
     }
+    let r = reach(db, program, file, fn_index);
     let mut unit = CompiledUnit {
         name: String::new(),
         kind: None,
         root: (0, fn_index),
         root_file: file,
-        files: Vec::new(),
+        files: r
+            .files
+            .iter()
+            .map(|&f| {
+                (
+                    f,
+                    f.path(db).clone(),
+                    pfman_hir::queries::file_env(db, f).clone(),
+                )
+            })
+            .collect(),
         prelude: db.prelude(),
         funcs: BTreeMap::new(),
         links: BTreeMap::new(),
     };
-    let slot = |unit: &mut CompiledUnit, f: SourceFile| -> usize {
-        if let Some(i) = unit.files.iter().position(|x| x.0 == f) {
-            return i;
-        }
-        unit.files.push((
-            f,
-            f.path(db).clone(),
-            pfman_hir::queries::file_env(db, f).clone(),
-        ));
-        unit.files.len() - 1
-    };
-    let root_slot = slot(&mut unit, file);
-    unit.root = (root_slot, fn_index);
-    let mut work = vec![(file, fn_index)];
-    let mut errors = Vec::new();
-    while let Some((f, index)) = work.pop() {
-        let s = slot(&mut unit, f);
-        if unit.funcs.contains_key(&(s, index)) {
-            continue;
-        }
+    let slot_of = |f: SourceFile| r.files.iter().position(|x| *x == f).unwrap_or(0);
+    for &loc in &r.functions {
+        let (f, index) = (loc.file, loc.index);
         let Some(sig) = pfman_hir::queries::fn_sig(db, f, index).cloned() else {
             continue;
         };
@@ -330,65 +425,7 @@ fn compile_uncached(
                 .collect(),
             _ => Vec::new(),
         };
-        for (call_expr, call) in &inf.calls {
-            let Callee::Fn(loc) = call.callee else {
-                continue;
-            };
-            if Some(loc.file) == db.prelude() {
-                continue;
-            }
-            let has_body =
-                pfman_hir::queries::fn_sig(db, loc.file, loc.index).is_some_and(|s| s.has_body);
-            if has_body {
-                work.push((loc.file, loc.index));
-                continue;
-            }
-            // a prototype: its definition elsewhere in the program, or a host function
-            let Some(proto) = pfman_hir::queries::fn_sig(db, loc.file, loc.index) else {
-                continue;
-            };
-            if proto.extern_abi.is_some() {
-                continue;
-            }
-            let def = program.files(db).iter().find_map(|&pf| {
-                pfman_hir::queries::file_env(db, pf)
-                    .sigs
-                    .values()
-                    .find(|s| {
-                        s.has_body && s.name == proto.name && s.param_key() == proto.param_key()
-                    })
-                    .map(|s| (pf, s.loc.index))
-            });
-            match def {
-                Some((pf, pi)) => {
-                    let ps = slot(&mut unit, loc.file);
-                    let ds = slot(&mut unit, pf);
-                    unit.links.insert((ps, loc.index), (ds, pi));
-                    work.push((pf, pi));
-                }
-                None => {
-                    let fd = FuncData {
-                        name: sig.name.clone(),
-                        file: s,
-                        sig: sig.clone(),
-                        body: body.clone(),
-                        inf: inf.clone(),
-                        map: map.clone(),
-                        offset,
-                        defaults: Vec::new(),
-                    };
-                    errors.push(unit.diag(
-                        &fd,
-                        E_LINK,
-                        format!(
-                            "`{}` is declared but defined in no file of the program",
-                            proto.name
-                        ),
-                        map.exprs.get(call_expr.index()).copied(),
-                    ));
-                }
-            }
-        }
+        let s = slot_of(f);
         unit.funcs.insert(
             (s, index),
             FuncData {
@@ -402,6 +439,23 @@ fn compile_uncached(
                 defaults,
             },
         );
+    }
+    for (proto, def) in &r.links {
+        unit.links.insert(
+            (slot_of(proto.file), proto.index),
+            (slot_of(def.file), def.index),
+        );
+    }
+    let mut errors = Vec::new();
+    for (caller, call_expr, name) in &r.unlinked {
+        if let Some(fd) = unit.funcs.get(&(slot_of(caller.file), caller.index)) {
+            errors.push(unit.diag(
+                fd,
+                E_LINK,
+                format!("`{name}` is declared but defined in no file of the program"),
+                fd.map.exprs.get(call_expr.index()).copied(),
+            ));
+        }
     }
     if let Some(root) = unit.funcs.get(&unit.root) {
         unit.name = root.name.clone();

@@ -62,6 +62,11 @@
 //!   with (its folders, then the embedded [`sources::STANDARD_SHADERS`]), shared by
 //!   the pipeline and the reference renderer, and which of them define a shading
 //!   function of a given name.
+//! - [`index`]: [`index::file_index`], the functions a file declares from its
+//!   tokens alone (no parse), so a binder parses only the files that may define
+//!   a name; [`checks::reached_errors`] and [`checks::unreached_errors`] split a
+//!   program's errors into those inside what a unit reaches (and the typedefs
+//!   and constants it names) and the rest.
 //! - [`DIAGNOSTIC_CODES`]: every code this crate can emit (each documented in
 //!   `docs/diagnostics.md`, checked by `tests/diagnostics_doc.rs`).
 //!
@@ -89,6 +94,7 @@ pub mod diag;
 pub mod einstein;
 pub mod env;
 pub mod hir;
+pub mod index;
 pub mod infer;
 pub mod intrinsics;
 pub mod item_tree;

@@ -160,9 +160,14 @@ impl ShaderSources {
 
     /// Every definition (with a body) of a shading function `name` in `files`
     /// (the [`ShaderSources::source_files`] of these sources), in search order.
+    /// Only the files whose name index ([`crate::index::file_index`]) may
+    /// define `name` are parsed.
     pub fn definitions(&self, db: &dyn Db, files: &[SourceFile], name: &str) -> Vec<Definition> {
         let mut out = Vec::new();
         for (source, &file) in files.iter().enumerate() {
+            if !crate::index::file_index(db, file).may_define(name) {
+                continue;
+            }
             let env = queries::file_env(db, file);
             let mut found: Vec<u32> = env
                 .sigs

@@ -90,6 +90,8 @@ impl CompiledUnit {
             light_runs: em.light_runs,
             instructions: out.len(),
             light_code: light_code_ranges(&em.light_code),
+            cones: std::mem::take(&mut em.cones),
+            omitted: std::mem::take(&mut em.omitted),
         };
         Ok(Emitted {
             stream: Stream::new(out),
@@ -233,6 +235,10 @@ impl<'u> Emitter<'u> {
             light_work: None,
             light_runs: 0,
             light_surface: None,
+            cur_light: None,
+            omit_lights: opts.omit_lights.clone(),
+            cones: Vec::new(),
+            omitted: Vec::new(),
             param_fields: layout.params.clone(),
         }
     }

@@ -9,7 +9,7 @@ use pfman_hir::hir::{Expr, ExprId, LightStmt, StmtId};
 use pfman_hir::intrinsics::Intrinsic;
 use pfman_sim::{BinOp, CmpOp, Field, Instr};
 
-use super::{EmitResult, Emitter, Flow, LightCall, LightWork};
+use super::{EmitResult, Emitter, Flow, LightCall, LightCone, LightWork};
 use crate::E_BINDING;
 use crate::value::{Base, Elem, Value, imm};
 
@@ -121,10 +121,11 @@ impl<'u> Emitter<'u> {
         let saved = self.light_work.replace(work);
         let surface = self.cur;
         let mut result = Ok(());
-        for (unit, args) in lights {
+        for (li, (unit, args)) in lights.into_iter().enumerate() {
             if unit.is_ambient_light() {
                 continue;
             }
+            self.cur_light = Some(li);
             let Some(fd) = unit.funcs.get(&unit.root) else {
                 continue;
             };
@@ -169,6 +170,7 @@ impl<'u> Emitter<'u> {
             }
         }
         self.light_surface = None;
+        self.cur_light = None;
         self.light_work = saved;
         result
     }
@@ -323,6 +325,14 @@ impl<'u> Emitter<'u> {
                 let Some(lv) = self.ctx.get("px_rc_l").cloned() else {
                     return self.stmt(body);
                 };
+                // a cone known on the host: recorded, and omitted whole when
+                // the caller decided it reaches none of the stream's pixels
+                if !is_solar && vals.len() == 3 && self.host_cone(&vals) {
+                    for v in &vals {
+                        self.release(v);
+                    }
+                    return Ok(Flow::Normal);
+                }
                 // px_rc_l: from the light to the point (illuminate) or the axis
                 // (solar, which needs no position)
                 let dir = if is_solar {
@@ -405,6 +415,44 @@ impl<'u> Emitter<'u> {
                 Ok(Flow::Normal)
             }
         }
+    }
+
+    /// Records the cone of an `illuminate(from, axis, angle)` whose values are
+    /// all host constants (once per light and cone); whether the caller asked
+    /// for this light to be omitted.
+    fn host_cone(&mut self, vals: &[Value]) -> bool {
+        let Some(light) = self.cur_light else {
+            return false;
+        };
+        let three = |v: &Value| -> Option<[f64; 3]> {
+            let k: Vec<f64> = v.elems.iter().map(|e| e.konst()).collect::<Option<_>>()?;
+            match k.as_slice() {
+                [x] => Some([*x; 3]),
+                [x, y, z] => Some([*x, *y, *z]),
+                _ => None,
+            }
+        };
+        let (Some(from), Some(axis), Some(angle)) = (
+            three(&vals[0]),
+            three(&vals[1]),
+            vals[2].elems.first().and_then(|e| e.konst()),
+        ) else {
+            return false;
+        };
+        let cone = LightCone {
+            light,
+            from,
+            axis,
+            angle,
+        };
+        if !self.cones.contains(&cone) {
+            self.cones.push(cone);
+        }
+        let omit = self.omit_lights.contains(&light);
+        if omit && !self.omitted.contains(&light) {
+            self.omitted.push(light);
+        }
+        omit
     }
 
     /// `ambient()`: the sum of the ambient lights' colors.

@@ -103,6 +103,11 @@ pub struct EmitOptions<'a> {
     pub loop_limit: u64,
     /// Depth of calls (recursion) before E0602.
     pub call_limit: u32,
+    /// Lights (indices into `lights.lights`) whose `illuminate` cones the
+    /// caller decided miss every pixel the stream will run on: those
+    /// statements (with uniform position, axis and angle) emit nothing, not
+    /// the light vector, the cone test nor the surface's per-light work.
+    pub omit_lights: Vec<usize>,
 }
 
 impl Default for EmitOptions<'_> {
@@ -112,6 +117,7 @@ impl Default for EmitOptions<'_> {
             any: Box::new(AssumeAny),
             loop_limit: 100_000,
             call_limit: 200,
+            omit_lights: Vec::new(),
         }
     }
 }
@@ -131,7 +137,29 @@ pub struct EmitStats {
     /// fused `diffuse`/`specular`/`phong` sums) nor `ambient()`'s own sums.
     /// Indices are the final stream's: packing keeps the instruction order.
     pub light_code: Vec<(usize, usize)>,
+    /// The cone of each `illuminate(from, axis, angle)` whose three values were
+    /// uniform (known on the host), once per light and statement: what a
+    /// caller needs to decide from a region's bounds that a light cannot reach
+    /// it ([`EmitOptions::omit_lights`]).
+    pub cones: Vec<LightCone>,
+    /// The lights whose `illuminate` statements were omitted
+    /// ([`EmitOptions::omit_lights`]).
+    pub omitted: Vec<usize>,
 }
+
+/// A light's cone as its `illuminate` gave it, in eye space: a point is lit
+/// when the angle between `point − from` and `axis` is at most `angle`
+/// (radians).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LightCone {
+    /// Index into the emission's `lights.lights`.
+    pub light: usize,
+    pub from: [f64; 3],
+    pub axis: [f64; 3],
+    pub angle: f64,
+}
+
+impl Eq for LightCone {}
 
 /// An emitted stream with its figures.
 #[derive(Clone, Debug)]
@@ -216,6 +244,11 @@ pub(crate) struct Emitter<'u> {
     pub light_work: Option<LightWork>,
     pub light_runs: u32,
     light_surface: Option<usize>,
+    /// The light the light pass runs now (index into `lights`).
+    cur_light: Option<usize>,
+    omit_lights: Vec<usize>,
+    pub(crate) cones: Vec<LightCone>,
+    pub(crate) omitted: Vec<usize>,
     reserved: Vec<(u32, u32, String)>,
     /// The root function's parameters bound to pixel fields
     /// ([`ContextLayout::params`]).

@@ -5,9 +5,11 @@
 
 mod items;
 mod program;
+pub mod reach;
 
 pub use items::item_diagnostics;
 pub use program::program_diagnostics;
+pub use reach::{Unreached, reached_errors, unreached_errors};
 
 use pfman_diag::{Diagnostic, FileId, Severity, Span};
 use pfman_syntax::{TextRange, TextSize};
