@@ -248,6 +248,14 @@ fn stats_human(s: &Stats, mem_bits: u32) -> String {
         plural(s.streams_emitted as u64, "stream", "streams"),
     ));
     out.push_str(&format!(
+        "read: {} of {} searched (the rest only scanned for names): {}; checked {}: {}\n",
+        plural(s.files_read.len() as u64, "shader file", "shader files"),
+        s.files_indexed,
+        s.files_read.join(", "),
+        plural(s.functions_checked.len() as u64, "function", "functions"),
+        s.functions_checked.join(", "),
+    ));
+    out.push_str(&format!(
         "{:<8} {:<44} {:>13} {:>13}\n",
         "stage", "what ran", "instructions", "cycles"
     ));
@@ -309,6 +317,29 @@ fn stats_human(s: &Stats, mem_bits: u32) -> String {
         "skipped (no pixel enabled): {} instructions, {} cycles not spent\n",
         s.skipped_instructions, s.skipped_cycles
     ));
+    // lights the host left out, by light and reason
+    // (light, shader, reason, the (region, primitive) pairs)
+    type Skips<'a> = Vec<(usize, &'a str, &'a str, Vec<(usize, usize)>)>;
+    let mut skips: Skips<'_> = Vec::new();
+    for k in &s.lights_not_emitted {
+        match skips.iter_mut().find(|x| x.0 == k.light && x.2 == k.reason) {
+            Some(x) => x.3.push((k.region, k.primitive)),
+            None => skips.push((k.light, &k.shader, &k.reason, vec![(k.region, k.primitive)])),
+        }
+    }
+    for (light, shader, reason, at) in skips {
+        let mut regions: Vec<usize> = at.iter().map(|a| a.0).collect();
+        regions.dedup();
+        out.push_str(&format!(
+            "not emitted: light {light} (`{shader}`) in {} ({}): {reason}\n",
+            plural(regions.len() as u64, "region", "regions"),
+            plural(
+                at.len() as u64,
+                "region × instance pair",
+                "region × instance pairs"
+            ),
+        ));
+    }
     out.push_str(&format!(
         "non-finite colors:    {} (NaN or infinite px_rc_ci/px_rc_oi, written as 0)\n",
         plural(s.nonfinite_pixels, "pixel", "pixels")
@@ -345,10 +376,10 @@ fn stats_json(frame: &RenderOutput) -> String {
     let names: Vec<String> = s.shaders_compiled.iter().map(|n| json_string(n)).collect();
     format!(
         "{{\"width\":{},\"height\":{},\"preset\":{},\"clock_hz\":{},\"shaders_compiled\":[{}],\
-         \"functions_compiled\":{},\"functions\":[{}],\"streams_emitted\":{},\"regions\":{},\"regions_shaded\":{},\
+         \"functions_compiled\":{},\"functions\":[{}],\"files_indexed\":{},\"files_read\":[{}],\"functions_checked\":[{}],\"streams_emitted\":{},\"regions\":{},\"regions_shaded\":{},\
          \"instructions\":{},\"cycles\":{{\"raster\":{},\"select\":{},\"shade\":{},\"imager\":{}}},\
          \"instructions_by_stage\":{{\"raster\":{},\"select\":{},\"shade\":{},\"imager\":{}}},\
-         \"samples\":{},\"shade_runs\":{},\"light_runs\":{},\"light\":{{\"instructions\":{},\"cycles\":{}}},\"skipped\":{{\"instructions\":{},\"cycles\":{}}},\"imager_runs\":{},\"region_cycles\":[{}],\"peak_bits\":{},\
+         \"samples\":{},\"shade_runs\":{},\"light_runs\":{},\"lights_not_emitted\":[{}],\"light\":{{\"instructions\":{},\"cycles\":{}}},\"skipped\":{{\"instructions\":{},\"cycles\":{}}},\"imager_runs\":{},\"region_cycles\":[{}],\"peak_bits\":{},\
          \"nonfinite_pixels\":{},\"simulated_seconds\":{},\"host_seconds\":{}}}\n",
         frame.width,
         frame.height,
@@ -357,6 +388,17 @@ fn stats_json(frame: &RenderOutput) -> String {
         names.join(","),
         s.functions_compiled,
         s.functions
+            .iter()
+            .map(|n| json_string(n))
+            .collect::<Vec<_>>()
+            .join(","),
+        s.files_indexed,
+        s.files_read
+            .iter()
+            .map(|n| json_string(n))
+            .collect::<Vec<_>>()
+            .join(","),
+        s.functions_checked
             .iter()
             .map(|n| json_string(n))
             .collect::<Vec<_>>()
@@ -376,6 +418,18 @@ fn stats_json(frame: &RenderOutput) -> String {
         s.samples,
         s.shade_runs,
         s.light_runs,
+        s.lights_not_emitted
+            .iter()
+            .map(|k| format!(
+                "{{\"region\":{},\"primitive\":{},\"light\":{},\"shader\":{},\"reason\":{}}}",
+                k.region,
+                k.primitive,
+                k.light,
+                json_string(&k.shader),
+                json_string(&k.reason)
+            ))
+            .collect::<Vec<_>>()
+            .join(","),
         s.light_instructions,
         s.light_cycles,
         s.skipped_instructions,

@@ -6,7 +6,7 @@
 use std::collections::BTreeMap;
 
 use pfman_codegen::{CompiledUnit, UniformArgs};
-use pfman_diag::{Diagnostic, FileId, Files};
+use pfman_diag::{Diagnostic, FileId, Files, Span};
 use pfman_hir::env::rc_param;
 use pfman_hir::hir::{Attr, ShadingKind};
 use pfman_hir::{Database, Program, SourceFile};
@@ -28,7 +28,6 @@ pub(crate) struct Binder<'a> {
     program: Program,
     sources: &'a [SourceFile],
     shaders: &'a ShaderSources,
-    files: &'a mut Files,
     ids: Vec<(SourceFile, FileId)>,
     pub(crate) units: BTreeMap<String, CompiledUnit>,
     /// Where each unit's shading function is: (file, item index).
@@ -124,21 +123,79 @@ fn defaults_of(db: &Database, file: SourceFile, index: u32) -> BTreeMap<String, 
     out
 }
 
+/// The first of `sources` (in search order) that defines a function `name`
+/// with a body, and its item index. Only the files whose name index
+/// ([`pfman_hir::index::file_index`]) may define it are parsed.
+pub(crate) fn binding_file(
+    db: &Database,
+    sources: &[SourceFile],
+    name: &str,
+) -> Option<(SourceFile, u32)> {
+    sources
+        .iter()
+        .filter(|&&f| pfman_hir::index::file_index(db, f).may_define(name))
+        .find_map(|&f| pfman_codegen::find_function(db, f, name).map(|i| (f, i)))
+}
+
+/// The files a scene reads (indices into `sources`, in search order): for each
+/// name, the file it binds to ([`binding_file`]), then, until nothing is
+/// added, every file that may define a prototype a read file declares (a call
+/// of a prototype links to its definition in another file). The other files
+/// are indexed, never parsed.
+pub(crate) fn files_to_read<'n>(
+    db: &Database,
+    sources: &[SourceFile],
+    names: impl IntoIterator<Item = &'n str>,
+) -> Vec<usize> {
+    let pos = |f: SourceFile| sources.iter().position(|x| *x == f);
+    let mut read: Vec<usize> = names
+        .into_iter()
+        .filter_map(|n| binding_file(db, sources, n).and_then(|(f, _)| pos(f)))
+        .collect();
+    let mut done = 0;
+    while done < read.len() {
+        let f = sources[read[done]];
+        done += 1;
+        let protos: Vec<String> = pfman_hir::index::file_index(db, f)
+            .prototypes()
+            .map(str::to_string)
+            .collect();
+        for p in protos {
+            for (i, &g) in sources.iter().enumerate() {
+                if !read.contains(&i) && pfman_hir::index::file_index(db, g).may_define(&p) {
+                    read.push(i);
+                }
+            }
+        }
+    }
+    read.sort_unstable();
+    read.dedup();
+    read
+}
+
 impl<'a> Binder<'a> {
+    /// A binder over `program` (the files read, [`files_to_read`]) among all
+    /// `sources` (searched by name through the index); the program's files are
+    /// added to `files`, so diagnostics in them render.
     pub(crate) fn new(
         db: &'a Database,
         program: Program,
         sources: &'a [SourceFile],
         shaders: &'a ShaderSources,
-        files: &'a mut Files,
+        files: &mut Files,
     ) -> Binder<'a> {
+        let mut ids = Vec::new();
+        for (&sf, (p, t)) in sources.iter().zip(&shaders.sources) {
+            if program.files(db).contains(&sf) {
+                ids.push((sf, files.add(p.clone(), t.clone())));
+            }
+        }
         Binder {
             db,
             program,
             sources,
             shaders,
-            files,
-            ids: Vec::new(),
+            ids,
             units: BTreeMap::new(),
             locs: BTreeMap::new(),
             defaults: BTreeMap::new(),
@@ -146,11 +203,78 @@ impl<'a> Binder<'a> {
         }
     }
 
+    /// The id of a program file in the registry.
+    pub(crate) fn file_id(&self, f: SourceFile) -> Option<FileId> {
+        self.ids.iter().find(|x| x.0 == f).map(|x| x.1)
+    }
+
     /// A diagnostic of a shader file, located in the files registered so far.
     pub(crate) fn diagnostic(&self, d: &pfman_hir::checks::FileDiagnostic) -> Diagnostic {
         let ids = &self.ids;
         let id_of = |f: SourceFile| ids.iter().find(|x| x.0 == f).map(|x| x.1);
         d.to_diagnostic(self.db, &id_of)
+    }
+
+    /// W0737 for each item of the files read that has errors but is outside
+    /// what the bound shaders reach (their functions, the prototypes they
+    /// call, the typedefs and constants those name): the errors did not stop
+    /// the render, and the user should hear of them.
+    pub(crate) fn unused_errors(&self) -> Vec<Diagnostic> {
+        let mut reached = Vec::new();
+        for &(file, index) in self.locs.values() {
+            reached.extend(pfman_codegen::reach(self.db, self.program, file, index).items());
+        }
+        let mut out = Vec::new();
+        for u in pfman_hir::checks::unreached_errors(self.db, self.program, &reached) {
+            let Some(first) = u.errors.first() else {
+                continue;
+            };
+            let Some(id) = self.file_id(u.file) else {
+                continue;
+            };
+            let path = u.file.path(self.db);
+            let span = |r: &pfman_hir::checks::FileDiagnostic| {
+                Span::new(id, usize::from(r.range.start())..usize::from(r.range.end()))
+            };
+            let more = match u.errors.len() {
+                1 => String::new(),
+                n => format!(" (and {} more)", n - 1),
+            };
+            let d = match &u.item {
+                Some((index, name)) => {
+                    let at = pfman_hir::queries::ast_id_map(self.db, u.file)
+                        .items
+                        .get(*index as usize)
+                        .map_or(first.range, |s| s.name.unwrap_or(s.node));
+                    let at = Span::new(id, usize::from(at.start())..usize::from(at.end()));
+                    Diagnostic::warning(
+                        codes::UNUSED_WITH_ERRORS,
+                        format!("`{name}` has errors and is not used by this scene"),
+                    )
+                    .at_with(at, "not used by this scene")
+                    .with_label(
+                        span(first),
+                        format!("{}: {}{more}", first.code, first.message),
+                    )
+                    .with_help(format!(
+                        "the render goes on without `{name}`; `pfman check {path}` lists its errors, which stop a scene that uses it"
+                    ))
+                }
+                None => Diagnostic::warning(
+                    codes::UNUSED_WITH_ERRORS,
+                    format!("`{path}` has errors outside what this scene uses"),
+                )
+                .at_with(
+                    span(first),
+                    format!("{}: {}{more}", first.code, first.message),
+                )
+                .with_help(format!(
+                    "the render goes on; `pfman check {path}` lists the errors"
+                )),
+            };
+            out.push(d);
+        }
+        out
     }
 
     /// A note naming the searched files with syntax errors: a shader whose header
@@ -194,10 +318,13 @@ impl<'a> Binder<'a> {
         )
         .at_with(sref.name_span.clone(), "named here");
         let search = "put the shader's .pf file in a folder of the scene's shader search path (Option \"searchpath\" \"shader\")";
-        let mut names: Vec<String> = pfman_hir::queries::shading_functions(self.db, self.program)
-            .into_iter()
-            .filter(|(_, k, _)| *k == kind)
-            .map(|(n, _, _)| n)
+        // every searched file's names (the index: no file is parsed for this)
+        let mut names: Vec<String> = self
+            .sources
+            .iter()
+            .flat_map(|&f| pfman_hir::index::file_index(self.db, f).functions.iter())
+            .filter(|f| f.has_body && f.kind == Some(kind))
+            .map(|f| f.name.clone())
             .collect();
         names.sort();
         names.dedup();
@@ -227,18 +354,11 @@ impl<'a> Binder<'a> {
         kind: ShadingKind,
     ) -> Result<&CompiledUnit, Vec<Diagnostic>> {
         if !self.units.contains_key(&sref.name) {
-            let found = self.sources.iter().find_map(|&f| {
-                pfman_codegen::find_function(self.db, f, &sref.name).map(|i| (f, i))
-            });
+            let found = binding_file(self.db, self.sources, &sref.name)
+                .filter(|(f, _)| self.program.files(self.db).contains(f));
             let Some((file, index)) = found else {
                 return Err(vec![self.not_found(sref, kind)]);
             };
-            for (&sf, (p, t)) in self.sources.iter().zip(&self.shaders.sources) {
-                if !self.ids.iter().any(|x| x.0 == sf) {
-                    let id = self.files.add(p.clone(), t.clone());
-                    self.ids.push((sf, id));
-                }
-            }
             let unit = pfman_codegen::compile_shader(self.db, self.program, file, index).map_err(
                 |ds| {
                     let ids = &self.ids;

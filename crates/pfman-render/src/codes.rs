@@ -1,6 +1,7 @@
-//! The binding errors of the pipeline (E0730–E0735, and the note N0736; E0737–E0739
-//! are free; the rest of E07xx belongs to `pfman-scene`) and the render's warning
-//! W0740 (non-finite colors). A stream the simulator rejects (a code generator bug) is
+//! The binding errors of the pipeline (E0730–E0735, and the note N0736; E0738–E0739
+//! are free; the rest of E07xx belongs to `pfman-scene`), the warning W0737 (errors
+//! in a shader file outside what the scene uses) and the render's warning W0740
+//! (non-finite colors). A stream the simulator rejects (a code generator bug) is
 //! reported with the simulator's own E08xx code.
 
 /// A shader name found in no file or folder searched.
@@ -21,6 +22,10 @@ pub const DUPLICATE_SHADER: &str = "E0735";
 /// shader; the user's file binds (allowed).
 pub const SHADOWS_STANDARD: &str = "N0736";
 
+/// Warning: a function (or another item) of a shader file the scene reads has
+/// errors, but the scene does not use it, so they do not stop the render.
+pub const UNUSED_WITH_ERRORS: &str = "W0737";
+
 /// Warning: some pixels' `px_rc_ci` or `px_rc_oi` were NaN or infinite after
 /// shading; they were written as 0.
 pub const NONFINITE_COLOR: &str = "W0740";
@@ -34,5 +39,6 @@ pub const DIAGNOSTIC_CODES: &[&str] = &[
     VARYING_PRIMVAR,
     DUPLICATE_SHADER,
     SHADOWS_STANDARD,
+    UNUSED_WITH_ERRORS,
     NONFINITE_COLOR,
 ];

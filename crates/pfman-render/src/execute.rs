@@ -41,8 +41,9 @@ pub fn execute(plan: &Plan<'_>, options: &RenderOptions) -> Result<RenderOutput,
     };
     let results: Vec<RegionResult> = regions
         .par_iter()
-        .map(|(bounds, touching)| {
-            let result = job.run(*bounds, touching);
+        .enumerate()
+        .map(|(r, (bounds, touching))| {
+            let result = job.run(r, *bounds, touching);
             if result.is_ok() {
                 let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 if let Some(p) = &options.progress {
@@ -71,7 +72,8 @@ pub fn execute(plan: &Plan<'_>, options: &RenderOptions) -> Result<RenderOutput,
         paste(&mut sums, w, *bounds, &part);
     }
     let (rgb8, rgb16) = expose(&sums, cam.exposure);
-    let warnings = nonfinite_warning(&stats).into_iter().collect();
+    let mut warnings = plan.warnings.clone();
+    warnings.extend(nonfinite_warning(&stats));
     stats.simulated_seconds =
         (stats.raster_cycles + stats.select_cycles + stats.shade_cycles + stats.imager_cycles)
             as f64
@@ -115,7 +117,7 @@ fn nonfinite_warning(stats: &Stats) -> Option<Diagnostic> {
 
 /// The regions of a `w`×`h` image in the machine's size, row-major, each with
 /// its bounds `[x0, y0, x1, y1]` and the primitives it may see.
-fn cut_regions(
+pub(crate) fn cut_regions(
     prepared: &[raster::Prepared],
     w: u32,
     h: u32,
@@ -184,7 +186,7 @@ struct RegionJob<'a> {
 impl RegionJob<'_> {
     /// One region: shaded when a primitive touches it, box-filtered, then the
     /// imager on the filtered pixels.
-    fn run(&self, bounds: [u32; 4], touching: &[usize]) -> RegionResult {
+    fn run(&self, r: usize, bounds: [u32; 4], touching: &[usize]) -> RegionResult {
         let plan = self.plan;
         let [x0, y0, x1, y1] = bounds;
         let (sx, sy) = self.samples;
@@ -205,6 +207,7 @@ impl RegionJob<'_> {
                 cam: &plan.scene.camera,
                 samples: self.samples,
                 bounds,
+                region: r,
                 debug,
             };
             shade_region(
@@ -242,6 +245,8 @@ struct ShadeCtx<'a> {
     cam: &'a Camera,
     samples: (u32, u32),
     bounds: [u32; 4],
+    /// The region's index (row-major), which picks each instance's stream.
+    region: usize,
     /// The debug pixel, when it is in this region.
     debug: Option<(u32, u32)>,
 }
@@ -483,8 +488,8 @@ fn shade_instance(
     let shade_opts = RunOptions {
         debug_pe: c.debug.and_then(|(x, y)| region.pe_index(x - x0, y - y0)),
     };
-    let report =
-        pfman_sim::run(&inst.emitted, region, &shade_opts).map_err(|es| rejected(&es, &who))?;
+    let (stream, light_code) = inst.stream_for(c.region);
+    let report = pfman_sim::run(stream, region, &shade_opts).map_err(|es| rejected(&es, &who))?;
     out.trace
         .extend(report.trace.iter().map(|t| format!("{tag}{}", printed(t))));
     stats.instructions += report.instructions;
@@ -493,8 +498,8 @@ fn shade_instance(
     stats.shade_runs += 1;
     stats.skipped_instructions += report.skipped;
     stats.skipped_cycles += report.skipped_cycles;
-    for &(first, n) in &inst.light_code {
-        for (i, instr) in inst.emitted.instrs.iter().enumerate().skip(first).take(n) {
+    for &(first, n) in light_code {
+        for (i, instr) in stream.instrs.iter().enumerate().skip(first).take(n) {
             if report.ran(i) {
                 stats.light_instructions += 1;
                 stats.light_cycles += pfman_sim::cost(instr, region.preset());

@@ -16,7 +16,9 @@
 //!   array by a compare on the G-buffer's surface-id field and an `en.and`), and
 //!   reads `px_rc_ci` back. It is [`plan`] then [`execute`]:
 //! - [`plan`]`(scene, shaders, preset, files) -> Result<Plan, Vec<Diagnostic>>`:
-//!   binds (`bind.rs`), compiles and emits one stream per surface instance and
+//!   reads (parses and checks) only the shader files that define what the scene
+//!   names, found through the name index (`pfman_hir::index`), warns (W0737)
+//!   about errors there outside what the scene reaches, binds (`bind.rs`), compiles and emits one stream per surface instance and
 //!   the imager's, lays out the G-buffer (`gbuffer.rs`) and checks that every
 //!   stream fits the machine; its diagnostics are [`check_scene`]'s.
 //! - [`execute`]`(&plan, options)`: shades the regions (`execute.rs`).
@@ -52,6 +54,7 @@
 mod bind;
 pub mod codes;
 mod conflicts;
+mod cull;
 mod execute;
 mod gbuffer;
 mod plan;
@@ -79,6 +82,15 @@ pub struct Stats {
     pub functions: Vec<String>,
     /// Streams emitted (one per surface instance).
     pub streams_emitted: usize,
+    /// Shader files searched by name through the name index (scanned, not
+    /// parsed).
+    pub files_indexed: usize,
+    /// The shader files parsed and checked (those defining what the scene
+    /// binds, and the definitions of the prototypes they declare), in search
+    /// order.
+    pub files_read: Vec<String>,
+    /// The functions of those files checked, by name, in file order.
+    pub functions_checked: Vec<String>,
     /// Instructions issued to the array (every run of every stream), and by
     /// stage.
     pub instructions: u64,
@@ -108,6 +120,12 @@ pub struct Stats {
     pub select_cycles: u64,
     /// Light-shader bodies emitted into surface streams (0 without lights).
     pub light_runs: u64,
+    /// Lights the host left out of an instance's stream for a region, each
+    /// with why (its cone cannot reach what the region sees of the primitive):
+    /// one entry per region, primitive and light, in region order. The
+    /// streams with lights left out (one per distinct set, shared by the
+    /// regions with that set) are counted in `streams_emitted`.
+    pub lights_not_emitted: Vec<LightSkip>,
     /// The light stage: the instructions of the lights' own code (inlined into
     /// the surface streams by the light pass and `ambient()`) that ran, and their
     /// cycles (part of `shade_cycles`; instructions `skip.none` skipped are not
@@ -143,6 +161,19 @@ pub struct Stats {
     pub first_nonfinite: Option<NonFinite>,
 }
 
+/// A light not emitted for one region of one surface instance, and why.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LightSkip {
+    /// The region (row-major index), the primitive, and the light (index into
+    /// the scene's lights) with its shader's name.
+    pub region: usize,
+    pub primitive: usize,
+    pub light: usize,
+    pub shader: String,
+    /// Why: "cone misses the region".
+    pub reason: String,
+}
+
 /// A pixel whose shader left a non-finite `px_rc_ci` or `px_rc_oi`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NonFinite {
@@ -166,6 +197,9 @@ impl std::ops::AddAssign<&Stats> for Stats {
             functions_compiled,
             functions,
             streams_emitted,
+            files_indexed,
+            files_read,
+            functions_checked,
             instructions,
             raster_instructions,
             select_instructions,
@@ -179,6 +213,7 @@ impl std::ops::AddAssign<&Stats> for Stats {
             raster_cycles,
             select_cycles,
             light_runs,
+            lights_not_emitted,
             light_instructions,
             light_cycles,
             imager_cycles,
@@ -204,6 +239,14 @@ impl std::ops::AddAssign<&Stats> for Stats {
                 self.functions.push(name.clone());
             }
         }
+        for name in files_read {
+            if !self.files_read.contains(name) {
+                self.files_read.push(name.clone());
+            }
+        }
+        self.functions_checked
+            .extend(functions_checked.iter().cloned());
+        self.files_indexed += files_indexed;
         self.functions_compiled += functions_compiled;
         self.streams_emitted += streams_emitted;
         self.instructions += instructions;
@@ -218,6 +261,8 @@ impl std::ops::AddAssign<&Stats> for Stats {
         self.raster_cycles += raster_cycles;
         self.select_cycles += select_cycles;
         self.light_runs += light_runs;
+        self.lights_not_emitted
+            .extend(lights_not_emitted.iter().cloned());
         self.light_instructions += light_instructions;
         self.light_cycles += light_cycles;
         self.imager_cycles += imager_cycles;
@@ -250,8 +295,9 @@ pub struct RenderOutput {
     /// one line per `print` for each sample pass and stream that covered it.
     pub debug_trace: Vec<String>,
     pub stats: Stats,
-    /// What the render warns about: W0740 when some pixels' colors were not
-    /// finite (written as 0).
+    /// What the render warns about: W0737 for each function of a file read
+    /// that has errors but is not used by the scene, and W0740 when some
+    /// pixels' colors were not finite (written as 0).
     pub warnings: Vec<Diagnostic>,
 }
 
@@ -264,6 +310,9 @@ pub struct RenderOptions {
     /// Called as regions finish, with `(regions done, regions in all)`, from the
     /// rendering threads; for a progress bar.
     pub progress: Option<std::sync::Arc<dyn Fn(usize, usize) + Send + Sync>>,
+    /// Emit every light into every region's stream, even where the host can
+    /// tell its cone misses the region (for comparing with the culled render).
+    pub no_light_culling: bool,
 }
 
 impl std::fmt::Debug for RenderOptions {
@@ -271,6 +320,7 @@ impl std::fmt::Debug for RenderOptions {
         f.debug_struct("RenderOptions")
             .field("debug_pixel", &self.debug_pixel)
             .field("progress", &self.progress.is_some())
+            .field("no_light_culling", &self.no_light_culling)
             .finish()
     }
 }
@@ -302,11 +352,10 @@ pub fn check_scene(
     if found.iter().any(Diagnostic::is_error) {
         return found;
     }
-    found.extend(
-        plan(scene, shaders, preset, files)
-            .err()
-            .unwrap_or_default(),
-    );
+    match plan(scene, shaders, preset, files) {
+        Ok(p) => found.extend(p.warnings),
+        Err(ds) => found.extend(ds),
+    }
     found
 }
 
@@ -326,7 +375,10 @@ pub fn render_with(
     if !ambiguous.is_empty() {
         return Err(ambiguous);
     }
-    execute(&plan(scene, shaders, preset, files)?, options)
+    execute(
+        &plan::plan_culling(scene, shaders, preset, files, !options.no_light_culling)?,
+        options,
+    )
 }
 
 #[cfg(test)]

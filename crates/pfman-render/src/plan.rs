@@ -12,10 +12,10 @@ use pfman_hir::{Database, Program, SourceFile};
 use pfman_scene::{Matrix, Scene, ShaderRef};
 use pfman_sim::{Field, Preset, Stream};
 
-use crate::bind::{Binder, VaryingParam};
-use crate::execute::rejected;
+use crate::bind::{Binder, VaryingParam, files_to_read};
+use crate::execute::{cut_regions, rejected};
 use crate::gbuffer::{GBUFFER_BASE, id_field, instance_layout, raster_memory, touches};
-use crate::{Stats, raster};
+use crate::{Stats, cull, raster};
 use pfman_hir::sources::ShaderSources;
 
 /// A scene bound, compiled and emitted for one machine, ready to run
@@ -34,9 +34,18 @@ pub struct Plan<'s> {
     /// What planning cost (compiling and emitting; `host_seconds` is the time
     /// planning took).
     pub(crate) stats: Stats,
+    /// What planning warns about: W0737 for each function of a file read that
+    /// has errors but is not used by the scene.
+    pub(crate) warnings: Vec<Diagnostic>,
 }
 
 impl Plan<'_> {
+    /// The warnings of planning (W0737: errors in functions the scene does not
+    /// use, which do not stop it).
+    pub fn warnings(&self) -> &[Diagnostic] {
+        &self.warnings
+    }
+
     /// The figures of planning: the shaders and functions compiled, the streams
     /// emitted, their peak memory.
     pub fn stats(&self) -> &Stats {
@@ -59,6 +68,27 @@ pub(crate) struct Instance {
     pub(crate) shader: String,
     /// Its light-shader code: (first index, count) ranges of `emitted`.
     pub(crate) light_code: Vec<(usize, usize)>,
+    /// Its streams with lights left out (one per distinct set the host
+    /// decided cannot reach a region, `cull.rs`), and which regions run which
+    /// (region index → index into `variants`; the others run `emitted`).
+    pub(crate) variants: Vec<Variant>,
+    pub(crate) by_region: std::collections::HashMap<usize, usize>,
+}
+
+/// An instance's stream with some lights left out.
+pub(crate) struct Variant {
+    pub(crate) emitted: Stream,
+    pub(crate) light_code: Vec<(usize, usize)>,
+}
+
+impl Instance {
+    /// The stream region `r` runs, and its light-code ranges.
+    pub(crate) fn stream_for(&self, r: usize) -> (&Stream, &[(usize, usize)]) {
+        match self.by_region.get(&r).and_then(|&v| self.variants.get(v)) {
+            Some(v) => (&v.emitted, &v.light_code),
+            None => (&self.emitted, &self.light_code),
+        }
+    }
 }
 
 /// Binds, compiles and emits `scene` for `preset` with the shaders of
@@ -70,6 +100,17 @@ pub fn plan<'s>(
     preset: &'s Preset,
     files: &mut Files,
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
+    plan_culling(scene, shaders, preset, files, true)
+}
+
+/// [`plan`], with the host's per-region light decisions (`cull.rs`) on or off.
+pub(crate) fn plan_culling<'s>(
+    scene: &'s Scene,
+    shaders: &ShaderSources,
+    preset: &'s Preset,
+    files: &mut Files,
+    cull_lights: bool,
+) -> Result<Plan<'s>, Vec<Diagnostic>> {
     let started = Instant::now();
     let db = Database::new();
     let sources: Vec<SourceFile> = shaders
@@ -77,15 +118,45 @@ pub fn plan<'s>(
         .iter()
         .map(|(p, t)| SourceFile::new(&db, p.clone(), t.clone()))
         .collect();
-    let program = Program::new(&db, sources.clone());
-    let mut binder = Binder::new(&db, program, &sources, shaders, files);
+    // only the files defining what the scene names (and what their prototypes
+    // link to) are parsed and checked; the others are indexed by name
+    let read = files_to_read(&db, &sources, shader_names(scene));
+    let program = Program::new(&db, read.iter().map(|&i| sources[i]).collect());
+    let dbr = &db;
+    let mut binder = Binder::new(dbr, program, &sources, shaders, files);
     let bound = bind_scene(&mut binder, scene)?;
     let mut stats = Stats {
         preset: preset.name.clone(),
         clock_hz: preset.clock_hz,
+        files_indexed: sources.len(),
+        files_read: read.iter().map(|&i| shaders.sources[i].0.clone()).collect(),
+        functions_checked: read
+            .iter()
+            .flat_map(|&i| {
+                let f = sources[i];
+                pfman_hir::queries::defined_functions(dbr, f)
+                    .into_iter()
+                    .filter_map(move |k| pfman_hir::queries::fn_sig(dbr, f, k))
+                    .map(|s| s.name.clone())
+            })
+            .collect(),
         ..std::mem::take(&mut binder.stats)
     };
-    let (instances, gbuffer_end) = emit_instances(&binder, &bound, preset, &mut stats)?;
+    let warnings = binder.unused_errors();
+    let specs: Vec<Vec<raster::ParamSpec>> = bound
+        .varying
+        .iter()
+        .map(|vp| vp.iter().map(|v| v.spec.clone()).collect())
+        .collect();
+    let prepared = raster::prepare(scene, &specs);
+    let cam = &scene.camera;
+    let regions = cut_regions(&prepared, cam.width, cam.height, preset);
+    let geometry = Geometry {
+        cam,
+        prepared: &prepared,
+        regions: if cull_lights { &regions } else { &[] },
+    };
+    let (instances, gbuffer_end) = emit_instances(&binder, &bound, &geometry, preset, &mut stats)?;
     let fields = raster::Fields::new(id_field(), gbuffer_end);
     // after the shaders' own memory check (E0601 from the code generator)
     if !scene.primitives.is_empty()
@@ -96,11 +167,6 @@ pub fn plan<'s>(
     let imager = emit_imager(&binder, &bound, preset, &mut stats)?;
     validate_streams(&instances, imager.as_ref(), preset)?;
     stats.host_seconds = started.elapsed().as_secs_f64();
-    let specs = bound
-        .varying
-        .iter()
-        .map(|vp| vp.iter().map(|v| v.spec.clone()).collect())
-        .collect();
     Ok(Plan {
         scene,
         preset,
@@ -109,7 +175,29 @@ pub fn plan<'s>(
         fields,
         imager,
         stats,
+        warnings,
     })
+}
+
+/// Every shader name the scene binds: its lights', its imager's, its
+/// surfaces' (and `constant`, which a primitive without a surface gets).
+fn shader_names(scene: &Scene) -> Vec<&str> {
+    let mut names: Vec<&str> = scene
+        .lights
+        .iter()
+        .map(|l| l.shader.name.as_str())
+        .collect();
+    names.extend(scene.imager.iter().map(|i| i.name.as_str()));
+    for prim in &scene.primitives {
+        names.push(
+            scene
+                .surface_of(prim)
+                .map_or("constant", |s| s.name.as_str()),
+        );
+    }
+    names.sort_unstable();
+    names.dedup();
+    names
 }
 
 /// A surface's binding: its shader's name, uniform values, and the lights that
@@ -208,9 +296,18 @@ struct Planned<'b> {
 /// keeps its temporaries above the whole union, since an `en.save` writes its
 /// flag in every pixel (another surface's G-buffer there included). The
 /// instances, and where the G-buffer ends.
+/// The camera, the prepared primitives and the regions, for deciding lights
+/// per region on the host.
+struct Geometry<'g> {
+    cam: &'g pfman_scene::Camera,
+    prepared: &'g [raster::Prepared],
+    regions: &'g [([u32; 4], Vec<usize>)],
+}
+
 fn emit_instances(
     binder: &Binder<'_>,
     bound: &Bound,
+    geometry: &Geometry<'_>,
     preset: &Preset,
     stats: &mut Stats,
 ) -> Result<(Vec<Option<Instance>>, u32), Vec<Diagnostic>> {
@@ -225,15 +322,17 @@ fn emit_instances(
         }
         lights
     };
-    let emit = |p: &Planned<'_>, layout: &ContextLayout| {
+    let emit_omitting = |p: &Planned<'_>, layout: &ContextLayout, omit: &[usize]| {
         let mut opts = EmitOptions {
             lights: lights_of(&p.binding.lights),
+            omit_lights: omit.to_vec(),
             ..EmitOptions::default()
         };
         p.unit
             .emit_with(&p.binding.args, layout, preset, &mut opts)
             .map_err(|d| vec![binder.diagnostic(&d)])
     };
+    let emit = |p: &Planned<'_>, layout: &ContextLayout| emit_omitting(p, layout, &[]);
     // per primitive: the layout of the groups its stream touches
     let mut planned = Vec::new();
     let mut gbuffer_end = GBUFFER_BASE;
@@ -273,7 +372,7 @@ fn emit_instances(
         planned.push(Some(p));
     }
     let mut instances = Vec::new();
-    for p in planned {
+    for (prim, p) in planned.into_iter().enumerate() {
         let Some(mut p) = p else {
             instances.push(None);
             continue;
@@ -288,6 +387,76 @@ fn emit_instances(
         }
         let e = emit(&p, &p.layout)?;
         stats.streams_emitted += 1;
+        // lights the host can decide per region: one stream per outcome
+        let mut variants: Vec<(Vec<usize>, Variant)> = Vec::new();
+        let mut by_region = std::collections::HashMap::new();
+        if !e.stats.cones.is_empty() {
+            for (r, (bounds, touching)) in geometry.regions.iter().enumerate() {
+                let Some(pp) = touching
+                    .iter()
+                    .filter_map(|&i| geometry.prepared.get(i))
+                    .find(|pp| pp.index == prim)
+                else {
+                    continue;
+                };
+                let Some(b) = raster::region_box(geometry.cam, pp, *bounds) else {
+                    continue;
+                };
+                let mut out: Vec<usize> = e
+                    .stats
+                    .cones
+                    .iter()
+                    .filter(|c| cull::cone_misses(c, b))
+                    .map(|c| c.light)
+                    .collect();
+                out.sort_unstable();
+                out.dedup();
+                // a light with a second cone that reaches stays in
+                out.retain(|l| {
+                    e.stats
+                        .cones
+                        .iter()
+                        .filter(|c| c.light == *l)
+                        .all(|c| cull::cone_misses(c, b))
+                });
+                if out.is_empty() {
+                    continue;
+                }
+                let v = match variants.iter().position(|(o, _)| *o == out) {
+                    Some(v) => v,
+                    None => {
+                        let ve = emit_omitting(&p, &p.layout, &out)?;
+                        stats.streams_emitted += 1;
+                        stats.peak_bits = stats.peak_bits.max(ve.stats.peak_bits);
+                        variants.push((
+                            out.clone(),
+                            Variant {
+                                emitted: ve.stream,
+                                light_code: ve.stats.light_code,
+                            },
+                        ));
+                        variants.len() - 1
+                    }
+                };
+                by_region.insert(r, v);
+                for l in &out {
+                    let name = p
+                        .binding
+                        .lights
+                        .get(*l)
+                        .and_then(|id| bound.lights.get(*id))
+                        .and_then(|b| b.as_ref())
+                        .map_or_else(String::new, |(n, _)| n.clone());
+                    stats.lights_not_emitted.push(crate::LightSkip {
+                        region: r,
+                        primitive: prim,
+                        light: p.binding.lights.get(*l).copied().unwrap_or(*l),
+                        shader: name,
+                        reason: cull::CONE_MISSES.to_string(),
+                    });
+                }
+            }
+        }
         stats.light_runs += u64::from(e.stats.light_runs);
         stats.peak_bits = stats.peak_bits.max(e.stats.peak_bits);
         // the rasterizer writes the groups the stream reads
@@ -322,6 +491,8 @@ fn emit_instances(
             ci: layout.fields.get("px_rc_ci").cloned().unwrap_or_default(),
             oi,
             shader: p.binding.name.clone(),
+            variants: variants.into_iter().map(|(_, v)| v).collect(),
+            by_region,
         }));
     }
     Ok((instances, gbuffer_end))
@@ -357,10 +528,12 @@ fn validate_streams(
     preset: &Preset,
 ) -> Result<(), Vec<Diagnostic>> {
     for (k, inst) in instances.iter().enumerate() {
-        if let Some(inst) = inst
-            && let Err(es) = pfman_sim::validate(&inst.emitted, preset)
+        let Some(inst) = inst else { continue };
+        for stream in std::iter::once(&inst.emitted).chain(inst.variants.iter().map(|v| &v.emitted))
         {
-            return Err(rejected(&es, &format!("primitive {k}")));
+            if let Err(es) = pfman_sim::validate(stream, preset) {
+                return Err(rejected(&es, &format!("primitive {k}")));
+            }
         }
     }
     if let Some(stream) = imager

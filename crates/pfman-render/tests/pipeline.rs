@@ -177,18 +177,49 @@ fn the_demo_scene_matches_the_reference() {
 
 #[test]
 fn regions_the_spotlight_cone_misses_skip_its_work() {
-    // one spotlight aimed at the left of a wide ground polygon: the regions on
-    // the right see none of its cone, so the host skips its code there
+    // one spotlight aimed at the left of a wide ground polygon: the region on
+    // the right sees none of its cone, so its code is skipped there
     let (scene, mut files) = scene_text(
         "Format 384 64 1\nProjection \"perspective\" \"fov\" [60]\nTranslate 0 0 6\nRotate -60 1 0 0\n\
          WorldBegin\nLightSource \"spotlight\" 1 \"intensity\" [20] \"from\" [-6 3 0] \"to\" [-6 0 0] \
          \"coneangle\" [0.3]\nSurface \"matte\"\n\
          Polygon \"P\" [-12 0 -3  12 0 -3  12 0 3  -12 0 3]\nWorldEnd\n",
     );
+    // every light emitted everywhere: the array skips the cone's body
+    let opts = pfman_render::RenderOptions {
+        no_light_culling: true,
+        ..Default::default()
+    };
+    let shaders = ShaderSources::for_dirs(&scene.shader_dirs());
+    let all = pfman_render::render_with(&scene, &shaders, &pixelflow(), &mut files, &opts)
+        .expect("renders");
+    assert!(all.stats.skipped_instructions > 0, "{:?}", all.stats);
+    assert!(all.stats.skipped_cycles > 0);
+    assert!(all.stats.lights_not_emitted.is_empty());
+    // decided on the host: the regions the cone misses get a stream without it
     let frame = pipeline(&scene, &mut files);
     let st = &frame.stats;
-    assert!(st.skipped_instructions > 0, "{st:?}");
-    assert!(st.skipped_cycles > 0);
+    let missed: std::collections::BTreeSet<usize> =
+        st.lights_not_emitted.iter().map(|k| k.region).collect();
+    // 3 × 1 regions of 128 × 64: the cone's spot is near the left one's edge
+    // (ground x = −6 projects to raster x ≈ 137), so only the right one is
+    // decided
+    assert_eq!(st.regions, 3);
+    assert_eq!(missed, [2].into(), "{:?}", st.lights_not_emitted);
+    for k in &st.lights_not_emitted {
+        assert_eq!(
+            (k.light, k.shader.as_str(), k.reason.as_str()),
+            (0, "spotlight", "cone misses the region")
+        );
+    }
+    // one more stream for the one outcome, shared by both regions
+    assert_eq!(st.streams_emitted, all.stats.streams_emitted + 1);
+    assert!(st.shade_instructions < all.stats.shade_instructions);
+    assert!(st.shade_cycles < all.stats.shade_cycles);
+    assert!(st.light_instructions < all.stats.light_instructions);
+    // the same image, bit for bit: a light left out lit none of those pixels
+    assert_eq!(frame.rgb8, all.rgb8);
+    assert_eq!(frame.rgb16, all.rgb16);
     // the cone is in frame: some pixels are lit, and the image is the reference's
     assert!(frame.rgb8.iter().any(|&v| v > 100));
     let (diff, compared) = reference_diff(&scene, &frame);

@@ -240,6 +240,10 @@ pub(crate) struct Prepared {
     shape: Shape,
     /// Raster bounding box `[x0, y0, x1, y1]`, or `None` for "anywhere".
     bbox: Option<[f64; 4]>,
+    /// Eye-space bounding box `[lo, hi]` of the primitive's points.
+    eye_box: [[f64; 3]; 2],
+    /// A polygon's faces, their eye-space corners (empty for a sphere).
+    faces: Vec<Vec<[f64; 3]>>,
 }
 
 /// Where a value is read, for interpolating primitive variables.
@@ -535,6 +539,7 @@ pub(crate) fn prepare(scene: &Scene, params: &[Vec<ParamSpec>]) -> Vec<Prepared>
         };
         let normal_to_eye = eye_to_object.transpose();
         let mut corners = Vec::new();
+        let mut eye_faces = Vec::new();
         let shape = match prim.geometry {
             Geometry::Sphere {
                 radius,
@@ -598,6 +603,7 @@ pub(crate) fn prepare(scene: &Scene, params: &[Vec<ParamSpec>]) -> Vec<Prepared>
                         .map(|&p| object_to_eye.transform_point(p))
                         .collect();
                     corners.extend(eye.iter().copied());
+                    eye_faces.push(eye.clone());
                     tris.extend(face_tris(
                         prim,
                         cam,
@@ -629,7 +635,20 @@ pub(crate) fn prepare(scene: &Scene, params: &[Vec<ParamSpec>]) -> Vec<Prepared>
             }
             b
         });
-        out.push(Prepared { index, shape, bbox });
+        let mut eye_box = [[f64::INFINITY; 3], [f64::NEG_INFINITY; 3]];
+        for c in &corners {
+            for k in 0..3 {
+                eye_box[0][k] = eye_box[0][k].min(c[k]);
+                eye_box[1][k] = eye_box[1][k].max(c[k]);
+            }
+        }
+        out.push(Prepared {
+            index,
+            shape,
+            bbox,
+            eye_box,
+            faces: eye_faces,
+        });
     }
     out
 }
@@ -647,6 +666,131 @@ pub(crate) fn touching(prepared: &[Prepared], b: [u32; 4]) -> Vec<usize> {
         })
         .map(|(i, _)| i)
         .collect()
+}
+
+/// An eye-space box holding every point of `p` that a sample of the pixels
+/// `[x0, y0, x1, y1)` can see: the primitive's own box cut to the view through
+/// those pixels between its nearest and farthest depth (the 8 corners of that
+/// frustum piece bound it, since its cross-section is linear in depth), grown
+/// by a relative 10⁻⁶ against rounding. `None`: no visible point there.
+///
+/// A polygon's box is the union of its fan triangles' boxes, each the box of
+/// the four points where the rays through the pixels' corners meet the
+/// triangle's plane (the part of the plane those pixels see), cut to the
+/// triangle's own box; a triangle whose plane some corner ray meets behind the
+/// eye, or runs parallel to, takes the frustum piece instead.
+pub(crate) fn region_box(cam: &Camera, p: &Prepared, b: [u32; 4]) -> Option<[[f64; 3]; 2]> {
+    if p.faces.is_empty() {
+        return frustum_box(cam, p.eye_box, b);
+    }
+    let mut out: Option<[[f64; 3]; 2]> = None;
+    for face in &p.faces {
+        for i in 1..face.len().saturating_sub(1) {
+            let tri = [face[0], face[i], face[i + 1]];
+            let mut tb = [[f64::INFINITY; 3], [f64::NEG_INFINITY; 3]];
+            for c in &tri {
+                for k in 0..3 {
+                    tb[0][k] = tb[0][k].min(c[k]);
+                    tb[1][k] = tb[1][k].max(c[k]);
+                }
+            }
+            let part = plane_box(cam, tri, b)
+                .and_then(|pb| cut(tb, pb))
+                .or_else(|| frustum_box(cam, tb, b));
+            if let Some(pb) = part {
+                out = Some(match out {
+                    None => pb,
+                    Some(o) => [
+                        [0, 1, 2].map(|k| o[0][k].min(pb[0][k])),
+                        [0, 1, 2].map(|k| o[1][k].max(pb[1][k])),
+                    ],
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The box of the points where the rays through the corners of the pixels `b`
+/// meet the plane of `tri`, or `None` when a ray meets it behind the eye or
+/// not at all.
+fn plane_box(cam: &Camera, tri: [[f64; 3]; 3], b: [u32; 4]) -> Option<[[f64; 3]; 2]> {
+    let e1 = [0, 1, 2].map(|k| tri[1][k] - tri[0][k]);
+    let e2 = [0, 1, 2].map(|k| tri[2][k] - tri[0][k]);
+    let n = [
+        e1[1] * e2[2] - e1[2] * e2[1],
+        e1[2] * e2[0] - e1[0] * e2[2],
+        e1[0] * e2[1] - e1[1] * e2[0],
+    ];
+    let [x0, y0, x1, y1] = b.map(f64::from);
+    let mut out = [[f64::INFINITY; 3], [f64::NEG_INFINITY; 3]];
+    for r in [[x0, y0], [x1, y0], [x0, y1], [x1, y1]] {
+        let (o, d) = cam.raster_ray(r);
+        let den = dot(n, d);
+        if den.abs() <= 1e-12 * dot(n, n).sqrt() * dot(d, d).sqrt() {
+            return None;
+        }
+        let t = dot(n, [0, 1, 2].map(|k| tri[0][k] - o[k])) / den;
+        if !(t > 0.0 && t.is_finite()) {
+            return None;
+        }
+        for k in 0..3 {
+            let v = o[k] + t * d[k];
+            out[0][k] = out[0][k].min(v);
+            out[1][k] = out[1][k].max(v);
+        }
+    }
+    Some(grown(out))
+}
+
+/// `a ∩ b`, or `None` when they do not meet.
+fn cut(a: [[f64; 3]; 2], b: [[f64; 3]; 2]) -> Option<[[f64; 3]; 2]> {
+    let lo = [0, 1, 2].map(|k| a[0][k].max(b[0][k]));
+    let hi = [0, 1, 2].map(|k| a[1][k].min(b[1][k]));
+    (0..3).all(|k| lo[k] <= hi[k]).then_some([lo, hi])
+}
+
+/// A box grown by a relative 10⁻⁶ of its coordinates (against rounding).
+fn grown(b: [[f64; 3]; 2]) -> [[f64; 3]; 2] {
+    let mut out = b;
+    for k in 0..3 {
+        let g = 1e-6 * b[0][k].abs().max(b[1][k].abs()).max(1e-30);
+        out[0][k] -= g;
+        out[1][k] += g;
+    }
+    out
+}
+
+/// The box `[lo, hi]` cut to the frustum piece through the pixels `b` between
+/// its nearest and farthest depth.
+fn frustum_box(cam: &Camera, eye_box: [[f64; 3]; 2], b: [u32; 4]) -> Option<[[f64; 3]; 2]> {
+    let [lo, hi] = eye_box;
+    if !lo.iter().chain(&hi).all(|v| v.is_finite()) {
+        return None;
+    }
+    let perspective = matches!(cam.projection, Projection::Perspective { .. });
+    let z0 = if perspective { lo[2].max(0.0) } else { lo[2] };
+    let z1 = hi[2];
+    if z1 < z0 || (perspective && z1 <= 0.0) {
+        return None;
+    }
+    let [x0, y0, x1, y1] = b.map(f64::from);
+    let mut f = [[f64::INFINITY; 3], [f64::NEG_INFINITY; 3]];
+    for r in [[x0, y0], [x1, y0], [x0, y1], [x1, y1]] {
+        let (o, d) = cam.raster_ray(r);
+        if d[2] == 0.0 {
+            return Some(grown(eye_box));
+        }
+        for z in [z0, z1] {
+            let t = (z - o[2]) / d[2];
+            for k in 0..3 {
+                let v = o[k] + t * d[k];
+                f[0][k] = f[0][k].min(v);
+                f[1][k] = f[1][k].max(v);
+            }
+        }
+    }
+    cut(grown(eye_box), grown(f))
 }
 
 fn edge(a: [f64; 2], b: [f64; 2], q: [f64; 2]) -> f64 {

@@ -2,6 +2,8 @@
 //! preset, a render that must succeed, and shader sets for both renderers.
 #![allow(dead_code)] // each test file uses its own part
 
+pub mod crowd;
+
 use std::path::Path;
 
 use pfman_diag::Files;
