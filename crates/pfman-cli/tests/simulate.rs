@@ -359,3 +359,68 @@ fn non_finite_colors_are_a_warning_and_a_stat() {
     let v: serde_json::Value = serde_json::from_str(&r.stdout).expect("JSON stats");
     assert_eq!(v["nonfinite_pixels"], 0);
 }
+
+#[test]
+fn an_unused_broken_surface_in_the_scenes_file_is_a_warning_not_a_failure() {
+    let d = dir("one-file");
+    std::fs::write(
+        d.join("shaders.pf"),
+        "surface stripes(float px_rc_s, float px_rc_ci[3]) {\n    \
+             float v = 0;\n    \
+             if (px_rc_s * 4 - floor(px_rc_s * 4) > 0.5) { v = 1; }\n    \
+             px_rc_ci = {v, v, v};\n\
+         }\n\
+         surface broken(float px_rc_ci[3]) {\n    px_rc_ci = {undefined_name, 0, 0};\n}\n",
+    )
+    .expect("write the shaders");
+    // a large file in the folder that the scene does not use
+    let mut big = String::new();
+    for k in 0..2_000 {
+        big.push_str(&format!(
+            "float unused_{k}(float x) {{\n    return x * {k};\n}}\n"
+        ));
+    }
+    std::fs::write(d.join("unrelated.pf"), big).expect("write the unrelated file");
+    std::fs::write(
+        d.join("scene.rib"),
+        "Format 32 32 1\nTranslate 0 0 5\nWorldBegin\nSurface \"stripes\"\n\
+         Polygon \"P\" [-1 -1 0  1 -1 0  1 1 0  -1 1 0] \"st\" [0 0  1 0  1 1  0 1]\nWorldEnd\n",
+    )
+    .expect("write the scene");
+    let warning = "warning[W0737]: `broken` has errors and is not used by this scene";
+    let r = run(pfman(), &["simulate", "scene.rib", "--stats"], &d);
+    assert_eq!(r.status, Some(0), "{}{}", r.stdout, r.stderr);
+    assert!(r.stderr.contains(warning), "{}", r.stderr);
+    let read = r
+        .stdout
+        .lines()
+        .find(|l| l.starts_with("read: "))
+        .expect("a read line");
+    assert!(
+        read.starts_with("read: 1 shader file of ")
+            && read.contains("shaders.pf")
+            && !read.contains("unrelated.pf")
+            && read.ends_with("checked 2 functions: stripes, broken"),
+        "{read}"
+    );
+    let r = run(
+        pfman(),
+        &["simulate", "scene.rib", "--stats-format", "json"],
+        &d,
+    );
+    assert_eq!(r.status, Some(0), "{}{}", r.stdout, r.stderr);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).expect("JSON stats");
+    assert_eq!(v["files_read"], serde_json::json!(["./shaders.pf"]));
+    assert_eq!(
+        v["functions_checked"],
+        serde_json::json!(["stripes", "broken"])
+    );
+    assert!(v["files_indexed"].as_u64().is_some_and(|n| n > 2), "{v}");
+    // `pfman check scene.rib` warns the same; the shader file itself fails
+    let r = run(pfman(), &["check", "scene.rib"], &d);
+    assert_eq!(r.status, Some(0), "{}{}", r.stdout, r.stderr);
+    assert!(r.stderr.contains(warning), "{}", r.stderr);
+    let r = run(pfman(), &["check", "shaders.pf"], &d);
+    assert_eq!(r.status, Some(1), "{}{}", r.stdout, r.stderr);
+    assert!(r.stderr.contains("error[E0101]"), "{}", r.stderr);
+}
