@@ -84,13 +84,6 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
         Some(_) => ShaderSources::for_dirs(&scene.shader_dirs()),
         None => ShaderSources::standard(),
     };
-    // a user file that shadows a standard shader binds: say so (errors, two user
-    // files for one name, come from the render)
-    for note in pfman_render::shader_conflicts(&scene, &shaders, files) {
-        if !note.is_error() {
-            to_stderr(&render_human(files, &note, false));
-        }
-    }
     if args.bit_depth != 8 && args.bit_depth != 16 {
         return Err(vec![
             Diagnostic::error(

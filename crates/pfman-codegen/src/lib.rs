@@ -50,13 +50,17 @@
 //!   starts with a `skip.none` to the loop's end (skipped when the stream runs once
 //!   no pixel remains);
 //!   [`CompiledUnit::emit_with`]`(args, layout, preset, &mut EmitOptions { lights,
-//!   any, loop_limit, call_limit })` for a surface with the scene's lights (each a
-//!   light unit with its uniform values, [`Lights`]) and an [`AnyOracle`]
-//!   ([`SimAny`] runs the prefix on a copy of one region so the host stops a loop
-//!   left by varying `break`s when no pixel of that region remains; for tests).
-//!   The result is an [`Emitted`]: the stream and [`EmitStats`] (peak bits, light
-//!   runs, instructions, which instructions are light-shader code) — or one
-//!   E06xx diagnostic.
+//!   any, loop_limit, call_limit, omit_lights })` for a surface with the scene's
+//!   lights (each a light unit with its uniform values, [`Lights`]) and an
+//!   [`AnyOracle`] ([`SimAny`] runs the prefix on a copy of one region so the host
+//!   stops a loop left by varying `break`s when no pixel of that region remains;
+//!   for tests); `omit_lights` names lights whose uniform `illuminate` cones the
+//!   caller decided reach none of the stream's pixels (nothing of them is
+//!   emitted). The result is an [`Emitted`]: the stream and [`EmitStats`] (peak
+//!   bits, light runs, instructions, which instructions are light-shader code,
+//!   the uniform cones met, [`LightCone`]) — or one E06xx diagnostic.
+//! - [`reach`] / [`unit_errors`]: what a unit reaches, and the errors there that
+//!   stop it (errors elsewhere in the program do not).
 //! - [`ContextLayout`]: where the G-buffer keeps each `px_rc_*` field and in which
 //!   format (`ContextLayout::standard()`: 23 singles from bit 0), plus reserved
 //!   ranges (surface id, depth…), and `params`: parameters of the root read from

@@ -1,5 +1,7 @@
 //! The name index: which functions each file declares, found by a scan of its
-//! tokens (no parse, no item tree, no check), so that a binder can pick the few
+//! bytes (words, brackets, `;` and `=`, with comments and strings skipped as
+//! the lexer skips them; no lexer tokens, no parse, no item tree, no check),
+//! so that a binder can pick the few
 //! files that define what a scene names out of a crowded folder, and parse and
 //! check only those.
 //!
@@ -14,7 +16,7 @@
 //! functions the scan cannot) is marked [`FileIndex::uncertain`], which callers
 //! treat as "may define anything".
 
-use pfman_syntax::SyntaxKind::{self, *};
+use pfman_syntax::SyntaxKind;
 use pfman_syntax::ast::ShadingKind;
 
 use crate::db::{Db, SourceFile};
@@ -62,47 +64,132 @@ pub fn file_index(db: &dyn Db, file: SourceFile) -> FileIndex {
     scan(file.text(db))
 }
 
-fn shading_kind(k: SyntaxKind) -> Option<ShadingKind> {
-    Some(match k {
-        SURFACE_KW => ShadingKind::Surface,
-        LIGHT_KW => ShadingKind::Light,
-        PRIMITIVE_KW => ShadingKind::Primitive,
-        INTERPOLATOR_KW => ShadingKind::Interpolator,
-        IMAGE_KW => ShadingKind::Image,
+fn shading_kind(word: &[u8]) -> Option<ShadingKind> {
+    Some(match word {
+        b"surface" => ShadingKind::Surface,
+        b"light" => ShadingKind::Light,
+        b"primitive" => ShadingKind::Primitive,
+        b"interpolator" => ShadingKind::Interpolator,
+        b"image" => ShadingKind::Image,
         _ => return None,
     })
 }
 
+/// The significant tokens the scan looks at; everything else (numbers,
+/// operators other than `=`, strings, comments, whitespace) is skipped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Tok<'t> {
+    Word(&'t [u8]),
+    Open(u8),
+    Close(u8),
+    Semi,
+    Assign,
+}
+
+/// The significant tokens of `text`, following the lexer's rules for what is a
+/// comment (`//` to the end of the line, `/* … */`, unterminated to the end of
+/// the file), a string (`"…"` with `\` escapes, ended by the end of its line)
+/// and a word (a letter or `_`, then letters, digits and `_`), byte by byte and
+/// without building the lexer's tokens: the scan runs over every file of a
+/// crowded folder.
+fn significant(text: &str) -> Vec<Tok<'_>> {
+    let b = text.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    let word = |c: u8| c.is_ascii_alphanumeric() || c == b'_';
+    while i < b.len() {
+        let c = b[i];
+        match c {
+            b'/' if b.get(i + 1) == Some(&b'/') => {
+                while i < b.len() && b[i] != b'\n' {
+                    i += 1;
+                }
+            }
+            b'/' if b.get(i + 1) == Some(&b'*') => {
+                i += 2;
+                while i < b.len() && !(b[i] == b'*' && b.get(i + 1) == Some(&b'/')) {
+                    i += 1;
+                }
+                i += 2;
+            }
+            b'"' => {
+                i += 1;
+                while i < b.len() && b[i] != b'"' && b[i] != b'\n' {
+                    if b[i] == b'\\' && b.get(i + 1).is_some_and(|&n| n != b'\n') {
+                        i += 1;
+                    }
+                    i += 1;
+                }
+                if b.get(i) == Some(&b'"') {
+                    i += 1;
+                }
+            }
+            b'(' | b'{' => {
+                out.push(Tok::Open(c));
+                i += 1;
+            }
+            b')' | b'}' => {
+                out.push(Tok::Close(c));
+                i += 1;
+            }
+            b';' => {
+                out.push(Tok::Semi);
+                i += 1;
+            }
+            b'=' | b'<' | b'>' | b'!' | b'+' | b'-' | b'*' | b'/' | b'^' | b'%' => {
+                // `=` alone is an assignment; `==`, `<=`, `+=`, … are not
+                let compound = b.get(i + 1) == Some(&b'=');
+                if c == b'=' && !compound {
+                    out.push(Tok::Assign);
+                }
+                i += 1 + usize::from(compound);
+            }
+            c if c.is_ascii_digit() => {
+                // a number, exponent and all (`1e-3`): never a word
+                while i < b.len() && (word(b[i]) || b[i] == b'.') {
+                    let e = matches!(b[i], b'e' | b'E');
+                    i += 1;
+                    if e && matches!(b.get(i), Some(b'+' | b'-')) {
+                        i += 1;
+                    }
+                }
+            }
+            c if c.is_ascii_alphabetic() || c == b'_' => {
+                let start = i;
+                while i < b.len() && word(b[i]) {
+                    i += 1;
+                }
+                out.push(Tok::Word(&b[start..i]));
+            }
+            _ => i += 1,
+        }
+    }
+    out
+}
+
 /// The scan itself (see the module's documentation).
 pub fn scan(text: &str) -> FileIndex {
-    let (tokens, _) = pfman_syntax::lexer::tokenize(text);
-    // the significant tokens with their text
-    let mut toks: Vec<(SyntaxKind, &str)> = Vec::with_capacity(tokens.len() / 2);
-    let mut at = 0usize;
-    for t in &tokens {
-        let len = usize::from(t.len);
-        if !t.kind.is_trivia() {
-            toks.push((t.kind, text.get(at..at + len).unwrap_or("")));
-        }
-        at += len;
-    }
+    let toks = significant(text);
     let mut out = FileIndex::default();
     let mut i = 0;
     // the current top-level declaration head
     let (mut kind, mut is_extern, mut is_var, mut last_ident) = (None, false, false, None);
     while i < toks.len() {
-        let (k, t) = toks[i];
-        match k {
-            SEMICOLON => {
+        match toks[i] {
+            Tok::Semi => {
                 reset(&mut kind, &mut is_extern, &mut is_var);
                 last_ident = None;
             }
-            EQ => is_var = true,
-            EXTERN_KW => is_extern = true,
-            IDENT => last_ident = Some(t),
-            L_CURLY => {
-                // an initializer (`= { … }`) or a stray block: skip it whole
-                match skip_balanced(&toks, i, L_CURLY, R_CURLY) {
+            Tok::Assign => is_var = true,
+            Tok::Word(b"extern") => is_extern = true,
+            Tok::Word(w) => match shading_kind(w) {
+                Some(k) => kind = Some(k),
+                None if is_keyword(w) => {}
+                None => last_ident = Some(w),
+            },
+            Tok::Open(b'{') => {
+                // an initializer (`= { … }`) or a body: skip it whole
+                match skip_balanced(&toks, i, b'{', b'}') {
                     Some(end) => i = end,
                     None => {
                         out.uncertain = true;
@@ -114,19 +201,19 @@ pub fn scan(text: &str) -> FileIndex {
                     last_ident = None;
                 }
             }
-            R_CURLY | R_PAREN => {
+            Tok::Close(_) => {
                 out.uncertain = true;
                 reset(&mut kind, &mut is_extern, &mut is_var);
             }
-            L_PAREN => {
-                let Some(close) = skip_balanced(&toks, i, L_PAREN, R_PAREN) else {
+            Tok::Open(_) => {
+                let Some(close) = skip_balanced(&toks, i, b'(', b')') else {
                     out.uncertain = true;
                     break;
                 };
                 if let (Some(name), false) = (last_ident.take(), is_var) {
-                    let has_body = toks.get(close + 1).is_some_and(|t| t.0 == L_CURLY);
+                    let has_body = toks.get(close + 1) == Some(&Tok::Open(b'{'));
                     out.functions.push(IndexedFn {
-                        name: name.to_string(),
+                        name: String::from_utf8_lossy(name).into_owned(),
                         kind,
                         has_body,
                         is_extern,
@@ -134,15 +221,15 @@ pub fn scan(text: &str) -> FileIndex {
                 }
                 i = close;
             }
-            _ => {
-                if let Some(sk) = shading_kind(k) {
-                    kind = Some(sk);
-                }
-            }
         }
         i += 1;
     }
     out
+}
+
+/// Whether a word is one of the language's keywords (never a function's name).
+fn is_keyword(w: &[u8]) -> bool {
+    std::str::from_utf8(w).is_ok_and(|w| SyntaxKind::from_keyword(w).is_some())
 }
 
 fn reset(kind: &mut Option<ShadingKind>, ext: &mut bool, var: &mut bool) {
@@ -151,19 +238,14 @@ fn reset(kind: &mut Option<ShadingKind>, ext: &mut bool, var: &mut bool) {
     *var = false;
 }
 
-/// The index of the `close` token matching the `open` at `start`, or `None`
-/// when the file ends first.
-fn skip_balanced(
-    toks: &[(SyntaxKind, &str)],
-    start: usize,
-    open: SyntaxKind,
-    close: SyntaxKind,
-) -> Option<usize> {
+/// The index of the `close` token matching the `open` at `start` (parentheses
+/// and braces nest independently), or `None` when the file ends first.
+fn skip_balanced(toks: &[Tok<'_>], start: usize, open: u8, close: u8) -> Option<usize> {
     let mut depth = 0usize;
-    for (j, (k, _)) in toks.iter().enumerate().skip(start) {
-        if *k == open {
+    for (j, t) in toks.iter().enumerate().skip(start) {
+        if *t == Tok::Open(open) {
             depth += 1;
-        } else if *k == close {
+        } else if *t == Tok::Close(close) {
             depth -= 1;
             if depth == 0 {
                 return Some(j);
@@ -228,6 +310,47 @@ mod tests {
             assert!(ix.uncertain, "{text}");
             assert!(ix.may_define("b") && ix.may_define("anything"), "{text}");
         }
+    }
+
+    /// Every `.pf` file under `dir`, recursively.
+    fn pf_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                pf_files(&p, out);
+            } else if p.extension().is_some_and(|x| x == "pf") {
+                out.push(p);
+            }
+        }
+    }
+
+    #[test]
+    fn every_definition_the_parser_finds_in_a_fixture_the_scan_finds_too() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures");
+        let mut paths = Vec::new();
+        pf_files(&root, &mut paths);
+        assert!(paths.len() > 50, "{} fixtures", paths.len());
+        let db = crate::Database::new();
+        let mut certain = 0;
+        for path in paths {
+            let Ok(text) = std::fs::read_to_string(&path) else {
+                continue;
+            };
+            let f = SourceFile::new(&db, path.display().to_string(), text);
+            let ix = file_index(&db, f);
+            certain += usize::from(!ix.uncertain);
+            for it in &crate::queries::item_tree(&db, f).items {
+                if let crate::item_tree::Item::Function(fi) = it
+                    && fi.has_body
+                {
+                    assert!(ix.may_define(&fi.name), "{}: {}", path.display(), fi.name);
+                }
+            }
+        }
+        assert!(
+            certain > 50,
+            "only {certain} fixtures scanned with certainty"
+        );
     }
 
     #[test]

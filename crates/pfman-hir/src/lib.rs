@@ -63,7 +63,7 @@
 //!   the pipeline and the reference renderer, and which of them define a shading
 //!   function of a given name.
 //! - [`index`]: [`index::file_index`], the functions a file declares from its
-//!   tokens alone (no parse), so a binder parses only the files that may define
+//!   text, scanned byte by byte (no parse), so a binder parses only the files that may define
 //!   a name; [`checks::reached_errors`] and [`checks::unreached_errors`] split a
 //!   program's errors into those inside what a unit reaches (and the typedefs
 //!   and constants it names) and the rest.

@@ -32,13 +32,25 @@ pub fn shader_conflicts(
 ) -> Vec<Diagnostic> {
     let db = Database::new();
     let sources = shaders.source_files(&db);
+    conflicts_in(&db, &sources, scene, shaders, files)
+}
+
+/// [`shader_conflicts`] over `shaders`' sources already in `db` (`sources`,
+/// in their order), so that a render indexes each file once.
+pub(crate) fn conflicts_in(
+    db: &Database,
+    sources: &[pfman_hir::SourceFile],
+    scene: &Scene,
+    shaders: &ShaderSources,
+    files: &mut Files,
+) -> Vec<Diagnostic> {
     let mut seen = BTreeSet::new();
     let mut out = Vec::new();
     for sref in references(scene) {
         if !seen.insert(sref.name.as_str()) {
             continue;
         }
-        let defs = shaders.definitions(&db, &sources, &sref.name);
+        let defs = shaders.definitions(db, sources, &sref.name);
         let (builtin, user): (Vec<_>, Vec<_>) =
             defs.iter().partition(|d| shaders.is_builtin(d.source));
         let path = |i: usize| shaders.sources[i].0.as_str();

@@ -7,6 +7,8 @@
 
 use pfman_codegen::LightCone;
 
+use crate::raster;
+
 /// Why a light was not emitted for a region.
 pub const CONE_MISSES: &str = "cone misses the region";
 
@@ -41,6 +43,44 @@ pub fn cone_misses(cone: &LightCone, b: [[f64; 3]; 2]) -> bool {
     let phi = (dot(v, cone.axis) / (d * a)).clamp(-1.0, 1.0).acos();
     let gap = phi - (r / d).min(1.0).asin();
     gap > cone.angle && gap.cos() < cone.angle.cos() - COS_MARGIN
+}
+
+/// How often a region is split in four when its box is too coarse to decide:
+/// at most 4³ = 64 boxes per region, light and primitive, each from four
+/// ray–plane intersections (or a frustum piece) on the host.
+const SPLITS: u32 = 3;
+
+/// Whether `cone` reaches nothing prepared primitive `p` shows in the pixels
+/// `b`: the box of what they see misses it, or, split in four (up to
+/// [`SPLITS`] times), every part's box does. A part through which none of the
+/// primitive is visible ([`raster::region_box`] gives no box) holds nothing to
+/// light; the whole region without a box is left undecided.
+pub(crate) fn misses_region(
+    cone: &LightCone,
+    cam: &pfman_scene::Camera,
+    p: &raster::Prepared,
+    b: [u32; 4],
+    depth: u32,
+) -> bool {
+    let Some(bx) = raster::region_box(cam, p, b) else {
+        return depth > 0;
+    };
+    if cone_misses(cone, bx) {
+        return true;
+    }
+    let [x0, y0, x1, y1] = b;
+    if depth >= SPLITS || x1 - x0 < 2 || y1 - y0 < 2 {
+        return false;
+    }
+    let (xm, ym) = (x0 + (x1 - x0) / 2, y0 + (y1 - y0) / 2);
+    [
+        [x0, y0, xm, ym],
+        [xm, y0, x1, ym],
+        [x0, ym, xm, y1],
+        [xm, ym, x1, y1],
+    ]
+    .into_iter()
+    .all(|q| misses_region(cone, cam, p, q, depth + 1))
 }
 
 #[cfg(test)]

@@ -347,16 +347,11 @@ pub fn check_scene(
     preset: &Preset,
     files: &mut Files,
 ) -> Vec<Diagnostic> {
-    // two user files defining a shader the scene names: nothing else is sure
-    let mut found = shader_conflicts(scene, shaders, files);
-    if found.iter().any(Diagnostic::is_error) {
-        return found;
-    }
+    // the conflicts (E0735, N0736) come first, from `plan` itself
     match plan(scene, shaders, preset, files) {
-        Ok(p) => found.extend(p.warnings),
-        Err(ds) => found.extend(ds),
+        Ok(p) => p.warnings,
+        Err(ds) => ds,
     }
-    found
 }
 
 /// [`render`] with options: a debug pixel whose `printf` output is kept, a
@@ -368,13 +363,6 @@ pub fn render_with(
     files: &mut Files,
     options: &RenderOptions,
 ) -> Result<RenderOutput, Vec<Diagnostic>> {
-    let ambiguous: Vec<Diagnostic> = shader_conflicts(scene, shaders, files)
-        .into_iter()
-        .filter(Diagnostic::is_error)
-        .collect();
-    if !ambiguous.is_empty() {
-        return Err(ambiguous);
-    }
     execute(
         &plan::plan_culling(scene, shaders, preset, files, !options.no_light_culling)?,
         options,

@@ -13,6 +13,7 @@ use pfman_scene::{Matrix, Scene, ShaderRef};
 use pfman_sim::{Field, Preset, Stream};
 
 use crate::bind::{Binder, VaryingParam, files_to_read};
+use crate::conflicts::conflicts_in;
 use crate::execute::{cut_regions, rejected};
 use crate::gbuffer::{GBUFFER_BASE, id_field, instance_layout, raster_memory, touches};
 use crate::{Stats, cull, raster};
@@ -93,7 +94,9 @@ impl Instance {
 
 /// Binds, compiles and emits `scene` for `preset` with the shaders of
 /// `shaders`, and checks every stream emitted (what [`crate::check_scene`]
-/// reports). Shader files are added to `files` so diagnostics in them render.
+/// reports). A shader name two user files define stops it first (E0735,
+/// [`crate::shader_conflicts`]); the notes N0736 and the warnings W0737 are
+/// [`Plan::warnings`] (and lead the errors when it fails). Shader files are added to `files` so diagnostics in them render.
 pub fn plan<'s>(
     scene: &'s Scene,
     shaders: &ShaderSources,
@@ -118,12 +121,40 @@ pub(crate) fn plan_culling<'s>(
         .iter()
         .map(|(p, t)| SourceFile::new(&db, p.clone(), t.clone()))
         .collect();
+    // two user files defining a shader the scene names: nothing else is sure;
+    // a user file shadowing a standard shader is a note, kept with the rest
+    let notes = conflicts_in(&db, &sources, scene, shaders, files);
+    if notes.iter().any(Diagnostic::is_error) {
+        return Err(notes.into_iter().filter(Diagnostic::is_error).collect());
+    }
+    let with_notes = |mut ds: Vec<Diagnostic>| {
+        let mut all = notes.clone();
+        all.append(&mut ds);
+        all
+    };
+    let mut plan =
+        planned(scene, shaders, preset, files, cull_lights, &db, &sources).map_err(&with_notes)?;
+    plan.warnings = with_notes(std::mem::take(&mut plan.warnings));
+    plan.stats.host_seconds = started.elapsed().as_secs_f64();
+    Ok(plan)
+}
+
+/// [`plan_culling`] once the sources are in `db` and not ambiguous.
+fn planned<'s>(
+    scene: &'s Scene,
+    shaders: &ShaderSources,
+    preset: &'s Preset,
+    files: &mut Files,
+    cull_lights: bool,
+    db: &Database,
+    sources: &[SourceFile],
+) -> Result<Plan<'s>, Vec<Diagnostic>> {
     // only the files defining what the scene names (and what their prototypes
     // link to) are parsed and checked; the others are indexed by name
-    let read = files_to_read(&db, &sources, shader_names(scene));
-    let program = Program::new(&db, read.iter().map(|&i| sources[i]).collect());
-    let dbr = &db;
-    let mut binder = Binder::new(dbr, program, &sources, shaders, files);
+    let read = files_to_read(db, sources, shader_names(scene));
+    let program = Program::new(db, read.iter().map(|&i| sources[i]).collect());
+    let dbr = db;
+    let mut binder = Binder::new(dbr, program, sources, shaders, files);
     let bound = bind_scene(&mut binder, scene)?;
     let mut stats = Stats {
         preset: preset.name.clone(),
@@ -166,7 +197,6 @@ pub(crate) fn plan_culling<'s>(
     }
     let imager = emit_imager(&binder, &bound, preset, &mut stats)?;
     validate_streams(&instances, imager.as_ref(), preset)?;
-    stats.host_seconds = started.elapsed().as_secs_f64();
     Ok(Plan {
         scene,
         preset,
@@ -399,26 +429,14 @@ fn emit_instances(
                 else {
                     continue;
                 };
-                let Some(b) = raster::region_box(geometry.cam, pp, *bounds) else {
-                    continue;
+                let misses = |c: &pfman_codegen::LightCone| {
+                    cull::misses_region(c, geometry.cam, pp, *bounds, 0)
                 };
-                let mut out: Vec<usize> = e
-                    .stats
-                    .cones
-                    .iter()
-                    .filter(|c| cull::cone_misses(c, b))
-                    .map(|c| c.light)
-                    .collect();
+                let mut out: Vec<usize> = e.stats.cones.iter().map(|c| c.light).collect();
                 out.sort_unstable();
                 out.dedup();
-                // a light with a second cone that reaches stays in
-                out.retain(|l| {
-                    e.stats
-                        .cones
-                        .iter()
-                        .filter(|c| c.light == *l)
-                        .all(|c| cull::cone_misses(c, b))
-                });
+                // a light is left out when every cone of it misses
+                out.retain(|l| e.stats.cones.iter().filter(|c| c.light == *l).all(misses));
                 if out.is_empty() {
                     continue;
                 }

@@ -672,7 +672,8 @@ pub(crate) fn touching(prepared: &[Prepared], b: [u32; 4]) -> Vec<usize> {
 /// `[x0, y0, x1, y1)` can see: the primitive's own box cut to the view through
 /// those pixels between its nearest and farthest depth (the 8 corners of that
 /// frustum piece bound it, since its cross-section is linear in depth), grown
-/// by a relative 10⁻⁶ against rounding. `None`: no visible point there.
+/// by a relative 10⁻⁶ against rounding. `None`: no point of `p` is visible
+/// there (a box with a non-finite coordinate means "cannot tell").
 ///
 /// A polygon's box is the union of its fan triangles' boxes, each the box of
 /// the four points where the rays through the pixels' corners meet the
@@ -694,9 +695,12 @@ pub(crate) fn region_box(cam: &Camera, p: &Prepared, b: [u32; 4]) -> Option<[[f6
                     tb[1][k] = tb[1][k].max(c[k]);
                 }
             }
-            let part = plane_box(cam, tri, b)
-                .and_then(|pb| cut(tb, pb))
-                .or_else(|| frustum_box(cam, tb, b));
+            // the plane's part seen through the pixels holds every visible
+            // point of the triangle: outside its box, none is visible
+            let part = match plane_box(cam, tri, b) {
+                Some(pb) => cut(grown(tb), pb),
+                None => frustum_box(cam, tb, b),
+            };
             if let Some(pb) = part {
                 out = Some(match out {
                     None => pb,
@@ -766,7 +770,8 @@ fn grown(b: [[f64; 3]; 2]) -> [[f64; 3]; 2] {
 fn frustum_box(cam: &Camera, eye_box: [[f64; 3]; 2], b: [u32; 4]) -> Option<[[f64; 3]; 2]> {
     let [lo, hi] = eye_box;
     if !lo.iter().chain(&hi).all(|v| v.is_finite()) {
-        return None;
+        // undecidable, not empty: the caller's test refuses a non-finite box
+        return Some(eye_box);
     }
     let perspective = matches!(cam.projection, Projection::Perspective { .. });
     let z0 = if perspective { lo[2].max(0.0) } else { lo[2] };
