@@ -18,7 +18,9 @@
 //! - [`plan`]`(scene, shaders, preset, files) -> Result<Plan, Vec<Diagnostic>>`:
 //!   reads (parses and checks) only the shader files that define what the scene
 //!   names, found through the name index (`pfman_hir::index`), warns (W0737)
-//!   about errors there outside what the scene reaches, binds (`bind.rs`), compiles and emits one stream per surface instance and
+//!   about errors there outside what the scene reaches, leaves out of a
+//!   region's stream the lights whose uniform cones cannot reach it (`cull.rs`:
+//!   one stream per distinct set left out), binds (`bind.rs`), compiles and emits one stream per surface instance and
 //!   the imager's, lays out the G-buffer (`gbuffer.rs`) and checks that every
 //!   stream fits the machine; its diagnostics are [`check_scene`]'s.
 //! - [`execute`]`(&plan, options)`: shades the regions (`execute.rs`).
