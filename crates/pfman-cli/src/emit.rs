@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use pfman_cli::report::{MaxDiagnostics, fail, to_stdout};
+use pfman_cli::report::{ColorChoice, MaxDiagnostics, MessageFormat, Reporter, fail, to_stdout};
 use pfman_codegen::{ContextLayout, UniformArgs, compile_shader, find_function};
 use pfman_diag::{Diagnostic, Files};
 use pfman_hir::{Database, Program, SourceFile};
@@ -61,6 +61,23 @@ pub fn main(args: EmitArgs) -> ExitCode {
             return fail(&files, &ds, args.limit);
         }
     };
+    // errors elsewhere in the file did not stop this shader: say so
+    let reached = pfman_codegen::reach(&db, program, file, index).items();
+    let unused = pfman_render::unused_with_errors(
+        &db,
+        program,
+        &reached,
+        &ids,
+        &format!("`{}`", args.shader),
+    );
+    if !unused.is_empty() {
+        let mut r = Reporter::new(MessageFormat::Human, ColorChoice::Never)
+            .with_max(args.limit.max_diagnostics);
+        for d in &unused {
+            r.emit(&files, d);
+        }
+        r.finish();
+    }
     match unit.emit(&UniformArgs::new(), &ContextLayout::standard(), &preset) {
         Ok(e) => {
             let mut out = String::new();

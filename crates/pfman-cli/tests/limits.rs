@@ -272,8 +272,15 @@ fn max_diagnostics_applies_to_run_emit_and_simulate() {
             .contains("more diagnostics about `bad.pfs` not shown")
     );
     fs::write(d.join("bad.pf"), bad_line('@', 300)).unwrap();
-    let run = limited(&d, &["emit", "bad.pf", "--shader", "f"]);
+    let run = limited(&d, &["check", "bad.pf"]);
+    assert_eq!(run.status, Some(1));
     assert_eq!(run.stderr.matches("error[E0016]").count(), 100);
+    // `emit` of `f` is not stopped by errors outside `f` (issue 14): they are
+    // one warning, however many there are
+    let run = limited(&d, &["emit", "bad.pf", "--shader", "f"]);
+    assert_eq!(run.status, Some(0), "{}", tail(&run.stderr));
+    assert_eq!(run.stderr.matches("warning[W0737]").count(), 1, "{}", run.stderr);
+    assert!(run.stderr.contains("(and 299 more)"), "{}", run.stderr);
     let run = limited(&d, &["simulate", "missing.rib", "--max-diagnostics", "1"]);
     assert_eq!(run.status, Some(2));
 }

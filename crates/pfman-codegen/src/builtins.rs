@@ -169,33 +169,16 @@ impl Emitter<'_> {
         let xw = self.fsel(sub, xs, x, s);
         let adj = self.fsel(sub, k(23.0), k(0.0), s);
         // xw = m · 2^E with m in [1, 2)
+        let e = self.float_exponent(xw, s);
         let (m, e) = match xw {
             Elem::K(v) => {
                 let bits = (v as f32).to_bits();
-                let e = f64::from(((bits >> 23) & 0xff) as i32 - 127);
                 let m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
-                (Elem::K(f64::from(m)), Elem::K(e))
+                (Elem::K(f64::from(m)), e)
             }
             Elem::F(f) => {
                 let u32f = FixedFmt::u(32, 0);
                 let view = Field::fixed(f.addr, u32f);
-                let eb = self.temp(Base::Fixed(u32f));
-                self.keep(Elem::F(eb), s);
-                self.emit(Instr::Shift {
-                    op: ShiftOp::Shr,
-                    d: eb,
-                    a: Operand::Field(view),
-                    amount: ShiftAmount::Imm(23),
-                });
-                self.emit(Instr::Bin {
-                    op: BinOp::And,
-                    d: eb,
-                    a: Operand::Field(eb),
-                    b: Operand::Imm(Imm::bits(0xff).with_fmt(pfman_sim::Format::Fixed(u32f))),
-                });
-                let ef = self.conv(Elem::F(eb), Base::Fixed(u32f), F);
-                let ef = self.keep(ef, s);
-                let e = self.fb(BinOp::Sub, ef, k(127.0), s);
                 let mb = self.temp(Base::Fixed(u32f));
                 self.keep(Elem::F(mb), s);
                 self.emit(Instr::Bin {

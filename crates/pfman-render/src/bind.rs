@@ -224,57 +224,13 @@ impl<'a> Binder<'a> {
         for &(file, index) in self.locs.values() {
             reached.extend(pfman_codegen::reach(self.db, self.program, file, index).items());
         }
-        let mut out = Vec::new();
-        for u in pfman_hir::checks::unreached_errors(self.db, self.program, &reached) {
-            let Some(first) = u.errors.first() else {
-                continue;
-            };
-            let Some(id) = self.file_id(u.file) else {
-                continue;
-            };
-            let path = u.file.path(self.db);
-            let span = |r: &pfman_hir::checks::FileDiagnostic| {
-                Span::new(id, usize::from(r.range.start())..usize::from(r.range.end()))
-            };
-            let more = match u.errors.len() {
-                1 => String::new(),
-                n => format!(" (and {} more)", n - 1),
-            };
-            let d = match &u.item {
-                Some((index, name)) => {
-                    let at = pfman_hir::queries::ast_id_map(self.db, u.file)
-                        .items
-                        .get(*index as usize)
-                        .map_or(first.range, |s| s.name.unwrap_or(s.node));
-                    let at = Span::new(id, usize::from(at.start())..usize::from(at.end()));
-                    Diagnostic::warning(
-                        codes::UNUSED_WITH_ERRORS,
-                        format!("`{name}` has errors and is not used by this scene"),
-                    )
-                    .at_with(at, "not used by this scene")
-                    .with_label(
-                        span(first),
-                        format!("{}: {}{more}", first.code, first.message),
-                    )
-                    .with_help(format!(
-                        "the render goes on without `{name}`; `pfman check {path}` lists its errors, which stop a scene that uses it"
-                    ))
-                }
-                None => Diagnostic::warning(
-                    codes::UNUSED_WITH_ERRORS,
-                    format!("`{path}` has errors outside what this scene uses"),
-                )
-                .at_with(
-                    span(first),
-                    format!("{}: {}{more}", first.code, first.message),
-                )
-                .with_help(format!(
-                    "the render goes on; `pfman check {path}` lists the errors"
-                )),
-            };
-            out.push(d);
-        }
-        out
+        unused_with_errors(
+            self.db,
+            self.program,
+            &reached,
+            &|f| self.file_id(f),
+            "this scene",
+        )
     }
 
     /// A note naming the searched files with syntax errors: a shader whose header
@@ -681,4 +637,68 @@ mod tests {
         assert_eq!(one_of(&["a", "b"]), "`a` or `b`");
         assert_eq!(one_of(&["a", "b", "c"]), "`a`, `b` or `c`");
     }
+}
+
+/// W0737 for each item of `program` that has errors but is outside `reached`
+/// (and what that depends on): errors that did not stop `user` ("this scene",
+/// "`f`"), of which the user should still hear. `file_id` locates a file; items
+/// of files it does not know are left out.
+pub fn unused_with_errors(
+    db: &Database,
+    program: Program,
+    reached: &[pfman_hir::item_tree::ItemLoc],
+    file_id: &dyn Fn(SourceFile) -> Option<FileId>,
+    user: &str,
+) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    for u in pfman_hir::checks::unreached_errors(db, program, reached) {
+        let Some(first) = u.errors.first() else {
+            continue;
+        };
+        let Some(id) = file_id(u.file) else {
+            continue;
+        };
+        let path = u.file.path(db);
+        let span = |r: &pfman_hir::checks::FileDiagnostic| {
+            Span::new(id, usize::from(r.range.start())..usize::from(r.range.end()))
+        };
+        let more = match u.errors.len() {
+            1 => String::new(),
+            n => format!(" (and {} more)", n - 1),
+        };
+        let d = match &u.item {
+            Some((index, name)) => {
+                let at = pfman_hir::queries::ast_id_map(db, u.file)
+                    .items
+                    .get(*index as usize)
+                    .map_or(first.range, |s| s.name.unwrap_or(s.node));
+                let at = Span::new(id, usize::from(at.start())..usize::from(at.end()));
+                Diagnostic::warning(
+                        codes::UNUSED_WITH_ERRORS,
+                        format!("`{name}` has errors and is not used by {user}"),
+                    )
+                    .at_with(at, format!("not used by {user}"))
+                    .with_label(
+                        span(first),
+                        format!("{}: {}{more}", first.code, first.message),
+                    )
+                    .with_help(format!(
+                        "{user} goes on without `{name}`; `pfman check {path}` lists its errors, which stop whatever uses it"
+                    ))
+            }
+            None => Diagnostic::warning(
+                codes::UNUSED_WITH_ERRORS,
+                format!("`{path}` has errors outside what {user} uses"),
+            )
+            .at_with(
+                span(first),
+                format!("{}: {}{more}", first.code, first.message),
+            )
+            .with_help(format!(
+                "{user} goes on; `pfman check {path}` lists the errors"
+            )),
+        };
+        out.push(d);
+    }
+    out
 }

@@ -54,6 +54,7 @@
 //! Output is deterministic: two renders of one scene give identical bytes.
 
 mod bind;
+pub use bind::unused_with_errors;
 pub mod codes;
 mod conflicts;
 mod cull;
