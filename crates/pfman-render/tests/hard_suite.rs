@@ -1110,13 +1110,10 @@ fn noise_at_large_and_negative_coordinates_and_across_0_is_in_range_and_varies()
                     "noise around {x0} ({}D): {vals:?}",
                     if dim == 0 { 1 } else { 3 }
                 );
-                // the lattice hash is fract(sin(w·cell) · 43758.5453), w up
-                // to 78.233: past sin's exact reduction (|w·cell| > 102,943)
-                // its values are not yet reliable (docs/numerics.md), so
-                // non-constancy is asserted within it
-                let exact_sin = x0.abs() * if dim == 0 { 12.9898 } else { 78.233 } <= 102_943.0;
+                // the lattice hash is an integer hash of the cell coordinates'
+                // bits, so noise varies at every magnitude (docs/builtins.md)
                 assert!(
-                    !exact_sin || vals.iter().any(|v| *v != vals[0]),
+                    vals.iter().any(|v| *v != vals[0]),
                     "noise around {x0} ({}D) is constant: {vals:?}",
                     if dim == 0 { 1 } else { 3 }
                 );
