@@ -279,7 +279,12 @@ fn max_diagnostics_applies_to_run_emit_and_simulate() {
     // one warning, however many there are
     let run = limited(&d, &["emit", "bad.pf", "--shader", "f"]);
     assert_eq!(run.status, Some(0), "{}", tail(&run.stderr));
-    assert_eq!(run.stderr.matches("warning[W0737]").count(), 1, "{}", run.stderr);
+    assert_eq!(
+        run.stderr.matches("warning[W0737]").count(),
+        1,
+        "{}",
+        run.stderr
+    );
     assert!(run.stderr.contains("(and 299 more)"), "{}", run.stderr);
     let run = limited(&d, &["simulate", "missing.rib", "--max-diagnostics", "1"]);
     assert_eq!(run.status, Some(2));
