@@ -617,28 +617,6 @@ pub(crate) fn transform(attrs: &[Attr], n: &[f64], m: &Matrix) -> Vec<f64> {
     out
 }
 
-#[cfg(test)]
-mod tests {
-    use super::{close_names, one_of};
-
-    #[test]
-    fn close_names_are_misspellings_closest_first() {
-        let params = ["Ka", "Kd", "roughness"];
-        assert_eq!(close_names("Kdd", params), ["Kd"]);
-        assert_eq!(close_names("Kx", params), ["Ka", "Kd"]);
-        assert_eq!(close_names("ROUGHNES", params), ["roughness"]);
-        assert!(close_names("shiny", ["constant", "matte", "metal", "plastic"]).is_empty());
-        assert_eq!(close_names("platsic", ["metal", "plastic"]), ["plastic"]);
-    }
-
-    #[test]
-    fn one_of_joins_with_or() {
-        assert_eq!(one_of(&["a"]), "`a`");
-        assert_eq!(one_of(&["a", "b"]), "`a` or `b`");
-        assert_eq!(one_of(&["a", "b", "c"]), "`a`, `b` or `c`");
-    }
-}
-
 /// W0737 for each item of `program` that has errors but is outside `reached`
 /// (and what that depends on): errors that did not stop `user` ("this scene",
 /// "`f`"), of which the user should still hear. `file_id` locates a file; items
@@ -701,4 +679,26 @@ pub fn unused_with_errors(
         out.push(d);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{close_names, one_of};
+
+    #[test]
+    fn close_names_are_misspellings_closest_first() {
+        let params = ["Ka", "Kd", "roughness"];
+        assert_eq!(close_names("Kdd", params), ["Kd"]);
+        assert_eq!(close_names("Kx", params), ["Ka", "Kd"]);
+        assert_eq!(close_names("ROUGHNES", params), ["roughness"]);
+        assert!(close_names("shiny", ["constant", "matte", "metal", "plastic"]).is_empty());
+        assert_eq!(close_names("platsic", ["metal", "plastic"]), ["plastic"]);
+    }
+
+    #[test]
+    fn one_of_joins_with_or() {
+        assert_eq!(one_of(&["a"]), "`a`");
+        assert_eq!(one_of(&["a", "b"]), "`a` or `b`");
+        assert_eq!(one_of(&["a", "b", "c"]), "`a`, `b` or `c`");
+    }
 }
