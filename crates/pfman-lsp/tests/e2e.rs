@@ -1488,3 +1488,32 @@ fn a_bad_frame_does_not_stop_the_server() {
         assert!(lsp.wait_exit().success(), "{what}");
     }
 }
+
+/// `pfman-lsp --help | head -1` and the like: the binary's own output survives a
+/// reader that went away (no panic, exit 0), and a bad argument with stderr
+/// closed still exits 2.
+#[test]
+fn the_command_line_ends_quietly_on_a_closed_pipe() {
+    use std::io::Read;
+    use std::process::{Command, Stdio};
+    for (arg, code) in [("--help", 0), ("--version", 0), ("--bogus", 2)] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_pfman-lsp"))
+            .arg(arg)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut other = String::new();
+        if code == 0 {
+            drop(child.stdout.take());
+            let _ = child.stderr.take().unwrap().read_to_string(&mut other);
+        } else {
+            drop(child.stderr.take());
+            let _ = child.stdout.take().unwrap().read_to_string(&mut other);
+        }
+        let status = child.wait().unwrap();
+        assert_eq!(status.code(), Some(code), "{arg}: {other}");
+        assert!(!other.contains("panicked"), "{arg}: {other}");
+    }
+}
