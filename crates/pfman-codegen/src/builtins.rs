@@ -1557,6 +1557,11 @@ impl Emitter<'_> {
                     })
                     .collect()
             }
+            // the C math functions (crate::cmath)
+            (n, len) if crate::cmath::handles(n, len) => {
+                let xs: Vec<Elem> = (0..len).map(a0).collect();
+                self.cmath(n, &xs)
+            }
             _ => {
                 self.finish(&mut s, &[]);
                 let mut d = self.err(

@@ -80,6 +80,7 @@
 pub mod alloc;
 mod builtins;
 pub use builtins::atan_approx;
+mod cmath;
 mod emit;
 pub mod layout;
 mod print;

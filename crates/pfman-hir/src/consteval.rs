@@ -210,6 +210,10 @@ pub fn fold_call(name: &str, args: &[ConstVal]) -> Result<ConstVal, ConstError> 
     let unknown = || ConstError::UnknownFunction(name.to_string());
     let scalars: Option<Vec<f32>> = args.iter().map(ConstVal::as_f32).collect();
     if let Some(s) = &scalars {
+        // the C math functions: the code generator's own steps (crate::cmath)
+        if let Some(v) = crate::cmath::fold(name, s) {
+            return Ok(ConstVal::exact_of_f32(v));
+        }
         let v = match (name, s.as_slice()) {
             ("radians", [x]) => x.to_radians(),
             ("degrees", [x]) => x.to_degrees(),

@@ -73,7 +73,8 @@
 //! # Layers
 //! [`ty`] (types, fixed-format arithmetic), [`literal`] (exact literals),
 //! [`consteval`], [`overload`] (ranking), [`intrinsics`] and [`prelude`] (the
-//! built-in library), [`hir`] and [`item_tree`] (position-free lowered forms),
+//! built-in library), [`cmath`] (the C math functions' steps, shared with the
+//! code generator), [`hir`] and [`item_tree`] (position-free lowered forms),
 //! [`lower`] (from `pfman_syntax::ast`, with the AST id map and body source maps),
 //! [`env`](mod@crate::env) (a file's resolved environment), [`infer`] (body inference and rules),
 //! [`einstein`] (Einstein summation analysis, the expression printer), [`range`]
@@ -88,6 +89,7 @@
 //! proves all three by counting salsa executions).
 
 pub mod checks;
+pub mod cmath;
 pub mod consteval;
 pub mod db;
 pub mod diag;
