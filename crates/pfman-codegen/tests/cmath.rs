@@ -592,3 +592,45 @@ fn a_users_extern_prototype_names_the_same_function() {
         assert_eq!(k.to_bits(), u.to_bits(), "at {x}: constant {k}, uniform {u}");
     }
 }
+
+/// Instructions, cycles and peak pixel bits of `body` run over one region of
+/// the full machine with px_rc_p = (x, y, 0) in every pixel.
+fn cost_of(body: &str, x: f64, y: f64) -> (u64, u64, u64) {
+    let e = emit(body);
+    let layout = ContextLayout::standard();
+    let preset = Preset::pixelflow();
+    let mut r = Region::new(&preset, (0, 0));
+    let p = &layout.fields["px_rc_p"];
+    for pe in 0..r.pes() {
+        r.write(pe, p[0], num::f64_to_float(x, FloatFmt::SINGLE));
+        r.write(pe, p[1], num::f64_to_float(y, FloatFmt::SINGLE));
+    }
+    let rep = pfman_sim::run(&e.stream, &mut r, &RunOptions::default()).expect("run");
+    (rep.instructions, rep.cycles, e.stats.peak_bits as u64)
+}
+
+#[test]
+fn what_the_c_math_functions_cost() {
+    // docs/builtins.md quotes these: one varying call beyond storing its argument
+    let store = "    varying float a = px_rc_p[0];\n    varying float b = px_rc_p[1];\n";
+    let base = cost_of(&format!("{store}    px_rc_ci[0] = a + b;"), 0.7, 0.3);
+    let mut seen = BTreeMap::new();
+    for c in cases_list() {
+        let call = call_of(&c).replace("a0", "a").replace("a1", "b");
+        let got = cost_of(&format!("{store}    px_rc_ci[0] = {call} + b;"), 0.7, 0.3);
+        let (di, dc) = (got.0 - base.0, got.1 - base.1);
+        eprintln!(
+            "{call}: {di} instructions, {dc} cycles, peak {} bits",
+            got.2
+        );
+        assert!(dc < 100_000, "{call}: {dc} cycles");
+        seen.insert(c.name, (di, dc));
+    }
+    // the C names of abs, min and max cost what those do: one instruction
+    for n in ["fabs", "fmin", "fmax"] {
+        assert_eq!(seen[n].0, 1, "{n}");
+    }
+    // atan2 is atan(y, x) step for step
+    let at = cost_of(&format!("{store}    px_rc_ci[0] = atan(a, b) + b;"), 0.7, 0.3);
+    assert_eq!(seen["atan2"], (at.0 - base.0, at.1 - base.1));
+}

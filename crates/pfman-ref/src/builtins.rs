@@ -7,6 +7,10 @@
 //! | `pow(x, y)` | `pow(0, 0) = 1`; a negative `x` with a non-integer `y` gives 0 |
 //! | `log(x)` | f64's `ln`: −∞ at 0, 0 for negative `x` (no NaN) |
 //! | `mod(a, b)` | the exact remainder `a − b·⌊a/b⌋`, with the sign of `b`; `mod(a, 0) = a` |
+//! | `fmod(a, b)` | C's remainder, with the sign of `a`; `fmod(a, 0) = a` |
+//! | `log2(x)`, `log10(x)` | −∞ for `x ≤ 0` |
+//! | `exp2`, `sinh`, `cosh` | held to ±f32::MAX, as the code generator saturates |
+//! | `copysign(x, y)`, `atan2(y, x)` | a zero `y` counts as positive; `atan2(0, 0) = 0` |
 //! | `smoothstep(e0, e1, x)` | `e0 == e1` is a step at `e0` (`x < e0` → 0, else 1) |
 //! | `step(e, x)` | 0 when `x < e`, else 1 |
 //! | `sign(x)` | −1, 0 or 1 |
@@ -186,6 +190,52 @@ pub fn noise3(p: [f64; 3]) -> f64 {
     (0.5 + 0.5 * r).clamp(0.0, 1.0)
 }
 
+/// The C math functions in f64 with the code generator's edges: `fmod` is C's
+/// truncated remainder (the sign of `a`) with `fmod(a, 0) = a`; `log2` and
+/// `log10` are −∞ for `x ≤ 0`; `copysign` takes a zero `y` as positive;
+/// `exp2`, `sinh` and `cosh` saturate at ±f32::MAX; `atan2(0, 0) = 0` and the
+/// sign of a zero `y` is not looked at, as `atan(y, x)`.
+pub fn c_math(name: &str, x: f64, y: Option<f64>) -> Option<f64> {
+    let big = f64::from(f32::MAX);
+    let log = |v: f64, f: fn(f64) -> f64| if v <= 0.0 { f64::NEG_INFINITY } else { f(v) };
+    Some(match (name, y) {
+        ("atan2", Some(x2)) => {
+            if x == 0.0 && x2 == 0.0 {
+                0.0
+            } else {
+                (x + 0.0).atan2(x2)
+            }
+        }
+        ("fmod", Some(b)) => {
+            if b == 0.0 {
+                x
+            } else {
+                x % b
+            }
+        }
+        ("fmin", Some(b)) => x.min(b),
+        ("fmax", Some(b)) => x.max(b),
+        ("hypot", Some(b)) => x.hypot(b),
+        ("copysign", Some(b)) => {
+            if b < 0.0 {
+                -x.abs()
+            } else {
+                x.abs()
+            }
+        }
+        ("exp2", None) => x.exp2().min(big),
+        ("log2", None) => log(x, f64::log2),
+        ("log10", None) => log(x, f64::log10),
+        ("round", None) => x.round(),
+        ("trunc", None) => x.trunc(),
+        ("sinh", None) => x.sinh().clamp(-big, big),
+        ("cosh", None) => x.cosh().min(big),
+        ("tanh", None) => x.tanh(),
+        ("cbrt", None) => x.cbrt(),
+        _ => return None,
+    })
+}
+
 /// Calls the built-in `name` (declared in the prelude) on `args`; `None` when no
 /// built-in of that name takes such arguments.
 pub fn call(name: &str, args: &[Val]) -> Option<Val> {
@@ -195,6 +245,12 @@ pub fn call(name: &str, args: &[Val]) -> Option<Val> {
     let v3 = |x: [f64; 3]| Some(Val::vec3(x));
     match (name, args.len()) {
         ("abs" | "fabs", 1) => s(n(0)?.abs()),
+        // the C math functions (docs/builtins.md, "The C math functions")
+        (
+            "atan2" | "fmod" | "fmin" | "fmax" | "hypot" | "exp2" | "log2" | "log10" | "round"
+            | "trunc" | "copysign" | "sinh" | "cosh" | "tanh" | "cbrt",
+            _,
+        ) => s(c_math(name, n(0)?, n(1))?),
         ("sign", 1) => s(sign(n(0)?)),
         ("floor", 1) => s(n(0)?.floor()),
         ("ceil", 1) => s(n(0)?.ceil()),
@@ -220,7 +276,7 @@ pub fn call(name: &str, args: &[Val]) -> Option<Val> {
         ("min", 2) => s(n(0)?.min(n(1)?)),
         ("max", 2) => s(n(0)?.max(n(1)?)),
         ("pow", 2) => s(pow(n(0)?, n(1)?)),
-        ("mod" | "fmod", 2) => {
+        ("mod", 2) => {
             // the exact remainder with the sign of b, as the code generator
             // computes it (a − b·⌊a/b⌋ rounds: 1e10 mod 3 gave 0); mod(a, 0) = a
             let (a, b) = (n(0)?, n(1)?);
@@ -278,6 +334,18 @@ mod tests {
         assert_eq!(c("mod", &[1e10, 3.0]), Some(1.0));
         assert_eq!(c("mod", &[5.0, -3.0]), Some(-1.0));
         assert_eq!(c("mod", &[7.25, 0.0]), Some(7.25));
+        // C's fmod takes the sign of a; the C math functions' edges
+        assert_eq!(c("fmod", &[-7.0, 3.0]), Some(-1.0));
+        assert_eq!(c("fmod", &[7.0, -3.0]), Some(1.0));
+        assert_eq!(c("fmod", &[7.25, 0.0]), Some(7.25));
+        assert_eq!(c("log2", &[0.0]), Some(f64::NEG_INFINITY));
+        assert_eq!(c("log10", &[-1.0]), Some(f64::NEG_INFINITY));
+        assert_eq!(c("copysign", &[2.0, -0.0]), Some(2.0));
+        assert_eq!(c("round", &[-2.5]), Some(-3.0));
+        assert_eq!(c("sinh", &[1e3]), Some(f64::from(f32::MAX)));
+        assert_eq!(c("atan2", &[-0.0, -1.0]), Some(std::f64::consts::PI));
+        assert_eq!(c("cbrt", &[-27.0]), Some(-3.0));
+        assert_eq!(c("exp2", &[1.0, 2.0]), None);
         assert_eq!(c("smoothstep", &[0.5, 0.5, 0.4]), Some(0.0));
         assert_eq!(c("smoothstep", &[0.5, 0.5, 0.5]), Some(1.0));
         assert_eq!(c("smoothstep", &[0.0, 1.0, 0.5]), Some(0.5));
