@@ -209,7 +209,7 @@ fn cases_list() -> Vec<Case> {
         Case {
             name: "exp2",
             arity: 1,
-            want: |a| a[0].exp2().min(f64::from(127.999_992_f32).exp2()),
+            want: |a| a[0].exp2().min((128.0 - 1.0 / 131_072.0f64).exp2()),
             bound: 2.0,
             dom: || vec![prop_oneof![lin(-151.0, 129.0), lin(-1.0, 1.0), any_float()].boxed()],
         },
@@ -494,7 +494,10 @@ fn the_documented_edges_hold_varying() {
     // not-finite arguments
     assert_eq!(at("cbrt(a0)", &[f64::INFINITY]), f64::INFINITY);
     assert_eq!(at("cbrt(a0)", &[f64::NEG_INFINITY]), f64::NEG_INFINITY);
-    assert_eq!(at("hypot(a0, a1)", &[f64::NEG_INFINITY, 1.0]), f64::INFINITY);
+    assert_eq!(
+        at("hypot(a0, a1)", &[f64::NEG_INFINITY, 1.0]),
+        f64::INFINITY
+    );
     assert_eq!(at("sinh(a0)", &[f64::NAN]), 0.0);
     assert_eq!(at("cosh(a0)", &[f64::NAN]), 1.0);
     assert_eq!(at("tanh(a0)", &[f64::NAN]), 0.0);
@@ -571,7 +574,7 @@ fn a_users_extern_prototype_names_the_same_function() {
         .collect();
     assert_eq!(run(&e, &args), run(&plain, &args));
     let g = run(&e, &[vec![-7.0, 3.0]])[0];
-    let want = f64::from(((-7f32).atan2(3.0) + -1.0) as f32);
+    let want = f64::from((-7f32).atan2(3.0) - 1.0);
     assert!((g - want).abs() < 1e-6, "{g} vs {want}");
     // a top-level constant folds with the same steps: the same bits as a
     // uniform call emitted on the host
@@ -589,7 +592,11 @@ fn a_users_extern_prototype_names_the_same_function() {
             )),
             &[vec![0.0, 0.0]],
         )[0];
-        assert_eq!(k.to_bits(), u.to_bits(), "at {x}: constant {k}, uniform {u}");
+        assert_eq!(
+            k.to_bits(),
+            u.to_bits(),
+            "at {x}: constant {k}, uniform {u}"
+        );
     }
 }
 
@@ -631,6 +638,10 @@ fn what_the_c_math_functions_cost() {
         assert_eq!(seen[n].0, 1, "{n}");
     }
     // atan2 is atan(y, x) step for step
-    let at = cost_of(&format!("{store}    px_rc_ci[0] = atan(a, b) + b;"), 0.7, 0.3);
+    let at = cost_of(
+        &format!("{store}    px_rc_ci[0] = atan(a, b) + b;"),
+        0.7,
+        0.3,
+    );
     assert_eq!(seen["atan2"], (at.0 - base.0, at.1 - base.1));
 }

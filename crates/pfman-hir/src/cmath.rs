@@ -275,7 +275,7 @@ fn exp_parts<O: Ops>(o: &mut O, x: O::V) -> (O::V, O::V) {
     let t = mulk(o, x, std::f32::consts::LOG2_E);
     let t = addk(o, t, 0.5);
     let kk = o.un(Op1::Floor, t);
-    let a = mulk(o, kk, 0.693_359_375);
+    let a = mulk(o, kk, 355.0 / 512.0);
     let r = sub(o, x, a);
     let b = mulk(o, kk, -2.121_944_4e-4);
     let r = sub(o, r, b);
@@ -304,7 +304,7 @@ fn exp_parts<O: Ops>(o: &mut O, x: O::V) -> (O::V, O::V) {
 fn exp2<O: Ops>(o: &mut O, x: O::V) -> O::V {
     let lo = o.k(-151.0);
     let x = o.bin(Op2::Max, x, lo);
-    let hi = o.k(127.999_992_f32);
+    let hi = o.k(128.0 - 1.0 / 131_072.0);
     let x = o.bin(Op2::Min, x, hi);
     let t = addk(o, x, 0.5);
     let kk = o.un(Op1::Floor, t);
@@ -334,7 +334,7 @@ enum Base {
 /// t·Q(t²)) with log10 2 = c_hi + c_lo, c_hi of 16 bits (so e·c_hi is exact).
 /// log(x ≤ 0) = −∞.
 fn log_base<O: Ops>(o: &mut O, x: O::V, base: Base) -> O::V {
-    let min = std::f32::MIN_POSITIVE;
+    let min = f32::MIN_POSITIVE;
     let sub_n = cmpk(o, Cmp::Lt, x, min);
     let xs = mulk(o, x, 8_388_608.0);
     let xw = o.sel(sub_n, xs, x);
@@ -367,7 +367,7 @@ fn log_base<O: Ops>(o: &mut O, x: O::V, base: Base) -> O::V {
         Base::Two => add(o, e, lm),
         Base::Ten => {
             // log10 2 = 0.301025390625 (19728 / 2^16) + the rest
-            let c_hi = 0.301_025_390_625_f32;
+            let c_hi: f32 = 19_728.0 / 65_536.0;
             let c_lo = (std::f64::consts::LOG10_2 - f64::from(c_hi)) as f32;
             let a = mulk(o, e, c_hi);
             let b = mulk(o, e, c_lo);
@@ -418,7 +418,7 @@ fn hypot<O: Ops>(o: &mut O, x: O::V, y: O::V) -> O::V {
     let ay = o.un(Op1::Abs, y);
     let m = o.bin(Op2::Max, ax, ay);
     let p = o.bits(Bits::Pow2Floor, m);
-    let pmin = o.k(std::f32::MIN_POSITIVE);
+    let pmin = o.k(f32::MIN_POSITIVE);
     let p = o.bin(Op2::Max, p, pmin);
     let one = o.k(1.0);
     let inv = div(o, one, p);
@@ -537,7 +537,7 @@ fn tanh<O: Ops>(o: &mut O, x: O::V) -> O::V {
 /// then 2^q; odd; `cbrt(0) = 0`, ±∞ and NaN come back as they are.
 fn cbrt<O: Ops>(o: &mut O, x: O::V) -> O::V {
     let a = o.un(Op1::Abs, x);
-    let sub_n = cmpk(o, Cmp::Lt, a, std::f32::MIN_POSITIVE);
+    let sub_n = cmpk(o, Cmp::Lt, a, f32::MIN_POSITIVE);
     let as_ = mulk(o, a, 16_777_216.0);
     let aw = o.sel(sub_n, as_, a);
     let a8 = o.k(8.0);

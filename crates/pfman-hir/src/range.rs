@@ -330,8 +330,8 @@ pub fn expr_range(env: &RangeEnv<'_>, e: ExprId) -> Option<Interval> {
         Expr::Call { callee, args, .. } => {
             let arg = |i: usize| args.get(i).and_then(|a| expr_range(env, *a));
             match callee.as_str() {
-                "normalize" | "sin" | "cos" => Some(Interval::UNIT),
-                "abs" => {
+                "normalize" | "sin" | "cos" | "tanh" => Some(Interval::UNIT),
+                "abs" | "fabs" => {
                     let a = arg(0)?;
                     Interval::new(
                         if a.lo <= 0.0 && a.hi >= 0.0 {
@@ -343,7 +343,7 @@ pub fn expr_range(env: &RangeEnv<'_>, e: ExprId) -> Option<Interval> {
                     )
                 }
                 "clamp" => Some(arg(1)?.hull(arg(2)?)),
-                "min" | "max" | "mix" => Some(arg(0)?.hull(arg(1)?)),
+                "min" | "max" | "mix" | "fmin" | "fmax" => Some(arg(0)?.hull(arg(1)?)),
                 "step" | "smoothstep" => Some(Interval::BOOL),
                 _ => None,
             }

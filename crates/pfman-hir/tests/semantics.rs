@@ -253,6 +253,15 @@ fn the_prelude_has_docs_and_pi() {
             "{name} missing from the prelude"
         );
     }
+    // the C math functions (R-CALL-9): a uniform host function and a varying
+    // counterpart each
+    for (name, _) in pfman_hir::cmath::FUNCTIONS {
+        assert_eq!(
+            env.functions.get(name).map(Vec::len),
+            Some(2),
+            "{name}: a host function and a varying one"
+        );
+    }
 }
 
 #[test]
