@@ -72,6 +72,11 @@
 //!   does not fit, for `pfman check --preset`.
 //! - [`DIAGNOSTIC_CODES`] lists E0601–E0605.
 //!
+//! The built-in library lowers in `builtins` (docs/builtins.md); the C math
+//! functions (`atan2`, `fabs`, `fmod`, `hypot`, `cbrt`, …) in `cmath`, over the
+//! steps `pfman_hir::cmath` writes once for constant folding and code
+//! generation alike.
+//!
 //! # Invariants
 //! Nothing here panics on user input. The emitted stream is straight-line (uniform
 //! control flow ran on the host), balanced in its enable saves and restores, and

@@ -491,6 +491,26 @@ fn the_documented_edges_hold_varying() {
         let e = ulps(g, want);
         assert!(e <= bound, "{call} at {x}: got {g}, want {want}: {e} ulp");
     }
+    // one-argument atan folds with the built-in's steps too
+    for x in [
+        0.0,
+        1e-30,
+        0.25,
+        0.267_949_2,
+        0.9,
+        1.0,
+        1.7,
+        3.7e4,
+        -2.5e30,
+        3e38,
+    ] {
+        let x = f32v(x);
+        let f = fold_call("atan", &[ConstVal::float(x as f32)])
+            .ok()
+            .and_then(|v| v.as_f32())
+            .map(f64::from);
+        assert_eq!(f, Some(at("atan(a0)", &[x])), "atan({x})");
+    }
     // not-finite arguments
     assert_eq!(at("cbrt(a0)", &[f64::INFINITY]), f64::INFINITY);
     assert_eq!(at("cbrt(a0)", &[f64::NEG_INFINITY]), f64::NEG_INFINITY);
@@ -535,6 +555,21 @@ fn atan2_and_fmod_are_atan_and_mod_step_for_step() {
             let ci = &layout.fields["px_rc_ci"];
             for (pe, a) in batch.iter().enumerate() {
                 let g = [0, 1, 2].map(|c| num::to_f64(r.read(pe, ci[c]), ci[c].fmt));
+                // constant folding of atan(y, x) runs the same steps
+                let f = fold_call(
+                    "atan",
+                    &[ConstVal::float(a[0] as f32), ConstVal::float(a[1] as f32)],
+                )
+                .ok()
+                .and_then(|v| v.as_f32())
+                .map(f64::from);
+                if f.is_none_or(|f| f.to_bits() != g[1].to_bits() && !(f.is_nan() && g[1].is_nan()))
+                {
+                    return Err(TestCaseError::fail(format!(
+                        "atan{a:?}: folded {f:?} vs varying {}",
+                        g[1]
+                    )));
+                }
                 if g[0].to_bits() != g[1].to_bits() {
                     return Err(TestCaseError::fail(format!(
                         "atan2{a:?} = {} but atan = {}",

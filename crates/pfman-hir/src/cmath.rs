@@ -140,6 +140,16 @@ pub fn fold(name: &str, args: &[f32]) -> Option<f32> {
     call(&mut HostF32, name, args)
 }
 
+/// `atan(x)` (`y = None`) or `atan(y, x)` folded with the code generator's steps
+/// (the built-in `atan`'s), so a constant gets a varying call's bits.
+pub fn fold_atan(y: f32, x: Option<f32>) -> f32 {
+    let o = &mut HostF32;
+    match x {
+        Some(x) => atan2(o, y, x),
+        None => atan(o, y),
+    }
+}
+
 /// [`Ops`] in Rust's binary32 arithmetic, for constant folding.
 pub struct HostF32;
 

@@ -225,8 +225,9 @@ pub fn fold_call(name: &str, args: &[ConstVal]) -> Result<ConstVal, ConstError> 
             // them: arguments clamped, no NaN from a finite argument
             ("asin", [x]) => x.clamp(-1.0, 1.0).asin(),
             ("acos", [x]) => x.clamp(-1.0, 1.0).acos(),
-            ("atan", [x]) => x.atan(),
-            ("atan", [y, x]) => y.atan2(*x),
+            // the code generator's steps too (crate::cmath)
+            ("atan", [x]) => crate::cmath::fold_atan(*x, None),
+            ("atan", [y, x]) => crate::cmath::fold_atan(*y, Some(*x)),
             ("sqrt", [x]) => x.max(0.0).sqrt(),
             // saturates at the largest finite value, as the code generator does
             ("exp", [x]) => x.exp().min(f32::MAX),
