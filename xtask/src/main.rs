@@ -48,8 +48,15 @@
 //!
 //! `cargo xtask fuzz --smoke` runs each fuzz target for a minute (`fuzz.rs`);
 //! it is not a step of `cargo xtask test`.
+//!
+//! `cargo xtask bench-peers` times `pfman check` against naga and glslang on one
+//! generated program (`peers.rs`, `peergen.rs`) and writes the table into
+//! `docs/performance.md`; `cargo xtask gen-peers DIR LINES` only writes that
+//! program's three files. Neither is a step of `cargo xtask test`.
 
 mod fuzz;
+mod peergen;
+mod peers;
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
@@ -70,19 +77,51 @@ fn main() -> ExitCode {
         ["test"] => test(true),
         ["test", "--no-editors"] => test(false),
         ["fuzz", rest @ ..] => fuzz::run(&root(), rest),
+        ["bench-peers", rest @ ..] => peers::run(&root(), rest),
+        ["gen-peers", dir, lines] => gen_peers(Path::new(dir), lines),
         ["help" | "--help" | "-h"] => {
-            print!("{USAGE}{}", fuzz::USAGE);
+            print!("{USAGE}{}{}{}", fuzz::USAGE, peers::USAGE, GEN_PEERS_USAGE);
             ExitCode::SUCCESS
         }
         _ => {
             eprint!(
-                "xtask: unknown task or option: {}\n\n{USAGE}{}",
+                "xtask: unknown task or option: {}\n\n{USAGE}{}{}{}",
                 args.join(" "),
-                fuzz::USAGE
+                fuzz::USAGE,
+                peers::USAGE,
+                GEN_PEERS_USAGE
             );
             ExitCode::from(2)
         }
     }
+}
+
+const GEN_PEERS_USAGE: &str = "\
+  gen-peers DIR LINES   write the peer benchmark's program (pfman, WGSL, GLSL) of
+                        about LINES pfman lines into DIR
+";
+
+/// `cargo xtask gen-peers DIR LINES`.
+fn gen_peers(dir: &Path, lines: &str) -> ExitCode {
+    let Some(lines) = lines.parse::<usize>().ok().filter(|&n| n > 0) else {
+        eprintln!("xtask gen-peers: LINES must be a positive number, not `{lines}`");
+        return ExitCode::from(2);
+    };
+    let units = peergen::units_for_lines(lines);
+    if let Err(e) = std::fs::create_dir_all(dir) {
+        eprintln!("xtask gen-peers: cannot create {}: {e}", dir.display());
+        return ExitCode::FAILURE;
+    }
+    for lang in peergen::Lang::ALL {
+        let path = dir.join(format!("peers_{lines}.{}", lang.extension()));
+        let text = peergen::program(lang, units);
+        if let Err(e) = std::fs::write(&path, &text) {
+            eprintln!("xtask gen-peers: cannot write {}: {e}", path.display());
+            return ExitCode::FAILURE;
+        }
+        println!("{}: {} lines", path.display(), text.lines().count());
+    }
+    ExitCode::SUCCESS
 }
 
 /// The repository's top folder (xtask lives in `<root>/xtask`).

@@ -60,12 +60,19 @@ pub fn main(args: CheckArgs) -> ExitCode {
         preset: args.preset,
         overrides: args.overrides,
     };
-    let outcome = check_paths(&args.paths, &config);
+    let db = pfman_ide::Database::new();
+    let outcome = check_paths_in(&db, &args.paths, &config);
     for d in &outcome.diagnostics {
         reporter.emit(&outcome.files, d);
     }
     reporter.print_summary(outcome.checked);
-    ExitCode::from(reporter.exit_status())
+    let status = ExitCode::from(reporter.exit_status());
+    // The process ends here, and the operating system takes its memory back at
+    // once: freeing the database's memos one by one would cost about a quarter
+    // of the check's time on a large program (docs/performance.md).
+    std::mem::forget(outcome);
+    std::mem::forget(db);
+    status
 }
 
 /// What checking a set of paths found.
@@ -81,7 +88,18 @@ pub struct Outcome {
 
 /// Collects the `.pf` files under `paths`, reads and checks them together; reads
 /// and checks each `.rib` scene named in `paths` or found in its folders.
+#[cfg(test)]
 pub fn check_paths(paths: &[PathBuf], config: &pfman_ide::Config) -> Outcome {
+    check_paths_in(&pfman_ide::Database::new(), paths, config)
+}
+
+/// [`check_paths`] in a database the caller owns (a fresh one: the files are
+/// added to it).
+pub fn check_paths_in(
+    db: &pfman_ide::Database,
+    paths: &[PathBuf],
+    config: &pfman_ide::Config,
+) -> Outcome {
     let (mut scenes, named): (Vec<PathBuf>, Vec<PathBuf>) = paths
         .iter()
         .cloned()
@@ -107,19 +125,18 @@ pub fn check_paths(paths: &[PathBuf], config: &pfman_ide::Config) -> Outcome {
     } else {
         files::collect(&shaders, SHADERS)
     };
-    let db = pfman_ide::Database::new();
     let mut registry = pfman_ide::FileRegistry::new();
     let mut diagnostics = collected.diagnostics;
     // the scenes first (their files take the first ids), each on its own
-    let no_shaders = pfman_ide::Program::new(&db, Vec::new());
+    let no_shaders = pfman_ide::Program::new(db, Vec::new());
     let mut scenes_read = 0;
     for path in &scenes {
         match pfman_scene::read_scene_file(path, registry.files_mut()) {
             Ok(id) => {
-                let file = source_file(&db, &mut registry, id);
+                let file = source_file(db, &mut registry, id);
                 scenes_read += 1;
                 diagnostics.extend(pfman_ide::diagnostics(
-                    &db,
+                    db,
                     no_shaders,
                     file,
                     config,
@@ -133,14 +150,14 @@ pub fn check_paths(paths: &[PathBuf], config: &pfman_ide::Config) -> Outcome {
     let mut read = Vec::new();
     for path in &collected.files {
         match files::read_source(registry.files_mut(), path) {
-            Ok(id) => read.push(source_file(&db, &mut registry, id)),
+            Ok(id) => read.push(source_file(db, &mut registry, id)),
             Err(d) => diagnostics.push(*d),
         }
     }
-    let program = pfman_ide::Program::new(&db, read.clone());
+    let program = pfman_ide::Program::new(db, read.clone());
     for &file in &read {
         diagnostics.extend(pfman_ide::diagnostics(
-            &db,
+            db,
             program,
             file,
             config,

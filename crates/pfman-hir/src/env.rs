@@ -9,6 +9,7 @@ use crate::hir::{Attr, BaseRef, CExpr, ShadingKind, TypeRef};
 use crate::intrinsics::Intrinsic;
 use crate::item_tree::ItemLoc;
 use crate::overload::{ParamTy, RetTy, Sig};
+use crate::shared::Shared;
 use crate::ty::{FixedFmt, FixedFmtError, Qual, Ty};
 
 /// Why a written type is not a type.
@@ -352,15 +353,16 @@ pub struct ConstInfo {
     pub value: Option<ConstVal>,
 }
 
-/// The resolved environment of one file.
+/// The resolved environment of one file. Its maps are [`Shared`]: a clone costs
+/// four reference counts.
 #[derive(Clone, Debug, PartialEq, Eq, Default)]
 pub struct FileEnv {
     /// `Err(())`: the typedef's own type is wrong (reported at the typedef).
-    pub typedefs: BTreeMap<String, Result<Ty, ()>>,
-    pub consts: BTreeMap<String, ConstInfo>,
-    pub functions: BTreeMap<String, Vec<Candidate>>,
+    pub typedefs: Shared<BTreeMap<String, Result<Ty, ()>>>,
+    pub consts: Shared<BTreeMap<String, ConstInfo>>,
+    pub functions: Shared<BTreeMap<String, Vec<Candidate>>>,
     /// The signatures of this file's own functions, by item index.
-    pub sigs: BTreeMap<u32, FnSig>,
+    pub sigs: Shared<BTreeMap<u32, FnSig>>,
     /// The prelude's file (its candidates get no labels in user files).
     pub prelude_file: Option<crate::db::SourceFile>,
 }

@@ -104,6 +104,7 @@ pub mod overload;
 pub mod prelude;
 pub mod queries;
 pub mod range;
+pub mod shared;
 pub mod sources;
 pub mod trig;
 pub mod ty;

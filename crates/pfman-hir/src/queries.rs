@@ -216,8 +216,8 @@ pub fn file_env(db: &dyn Db, file: SourceFile) -> FileEnv {
     let mut own = FileEnv::default();
     types_and_consts(file, tree, &mut own);
     env.typedefs = own.typedefs;
-    for (k, v) in own.consts {
-        env.consts.insert(k, v);
+    for (k, v) in own.consts.iter() {
+        env.consts.insert(k.clone(), v.clone());
     }
     let own_sigs = signatures(file, tree, &env);
     let prelude_sigs = match prelude {

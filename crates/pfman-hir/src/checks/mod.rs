@@ -178,6 +178,14 @@ pub fn file_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
 /// Checks a program: syntax and semantic diagnostics of every file, sorted by
 /// location within each file, files in the program's order.
 pub fn check(db: &dyn Db, program: Program) -> Vec<(SourceFile, Vec<FileDiagnostic>)> {
+    checked(db, program).clone()
+}
+
+/// [`check`]'s result, kept: the code generator asks for the errors a unit
+/// reaches once per shading function, which would otherwise gather and sort a
+/// program's diagnostics each time (quadratic in the number of functions).
+#[salsa::tracked(returns(ref))]
+pub(crate) fn checked(db: &dyn Db, program: Program) -> Vec<(SourceFile, Vec<FileDiagnostic>)> {
     let files = program.files(db).clone();
     let prog = program_diagnostics(db, program);
     files

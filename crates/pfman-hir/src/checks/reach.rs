@@ -11,11 +11,11 @@
 //! item's text, transitively (a typedef naming another). That can take in an
 //! item a local shadows, never leave out one the item uses.
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 use pfman_syntax::{SyntaxKind, TextRange};
 
-use super::{FileDiagnostic, check};
+use super::{FileDiagnostic, checked};
 use crate::db::{Db, Program, SourceFile};
 use crate::item_tree::{Item, ItemLoc};
 use crate::queries::{ast_id_map, item_tree};
@@ -45,27 +45,48 @@ fn idents(db: &dyn Db, file: SourceFile, index: u32) -> HashSet<String> {
     out
 }
 
+/// The typedefs and top-level variables of a file, by name: the indices of the
+/// items that declare each name, in file order (a query, so that finding an
+/// item's dependencies does not walk every item of its file).
+#[salsa::tracked(returns(ref))]
+fn declared_names(db: &dyn Db, file: SourceFile) -> HashMap<String, Vec<u32>> {
+    let mut out: HashMap<String, Vec<u32>> = HashMap::new();
+    for (i, item) in item_tree(db, file).items.iter().enumerate() {
+        if let Item::Typedef(d) | Item::Var(d) = item {
+            out.entry(d.name.clone()).or_default().push(i as u32);
+        }
+    }
+    out
+}
+
 /// `roots` and the typedefs and top-level constants they depend on (see the
 /// module's documentation).
 pub fn with_dependencies(db: &dyn Db, roots: &[ItemLoc]) -> Vec<ItemLoc> {
     let mut out: Vec<ItemLoc> = Vec::new();
+    let mut seen: HashSet<ItemLoc> = HashSet::new();
     let mut work: Vec<ItemLoc> = roots.to_vec();
     while let Some(loc) = work.pop() {
-        if out.contains(&loc) {
+        if !seen.insert(loc) {
             continue;
         }
         out.push(loc);
-        let names = idents(db, loc.file, loc.index);
-        for (i, item) in item_tree(db, loc.file).items.iter().enumerate() {
-            if let Item::Typedef(d) | Item::Var(d) = item
-                && names.contains(&d.name)
-            {
-                work.push(ItemLoc {
-                    file: loc.file,
-                    index: i as u32,
-                });
-            }
+        let declared = declared_names(db, loc.file);
+        if declared.is_empty() {
+            continue;
         }
+        let names = idents(db, loc.file, loc.index);
+        // the declarations the item names, in file order
+        let mut found: Vec<u32> = names
+            .iter()
+            .filter_map(|n| declared.get(n))
+            .flatten()
+            .copied()
+            .collect();
+        found.sort_unstable();
+        work.extend(found.into_iter().map(|index| ItemLoc {
+            file: loc.file,
+            index,
+        }));
     }
     out
 }
@@ -96,10 +117,11 @@ fn ranges_of(db: &dyn Db, items: &[ItemLoc]) -> Vec<(SourceFile, TextRange)> {
 /// ([`with_dependencies`]), in the check's order.
 pub fn reached_errors(db: &dyn Db, program: Program, items: &[ItemLoc]) -> Vec<FileDiagnostic> {
     let ranges = ranges_of(db, &with_dependencies(db, items));
-    check(db, program)
-        .into_iter()
+    checked(db, program)
+        .iter()
         .flat_map(|(_, ds)| ds)
         .filter(|d| d.severity == pfman_diag::Severity::Error && within(d, &ranges))
+        .cloned()
         .collect()
 }
 
@@ -119,7 +141,7 @@ pub struct Unreached {
 pub fn unreached_errors(db: &dyn Db, program: Program, reached: &[ItemLoc]) -> Vec<Unreached> {
     let ranges = ranges_of(db, &with_dependencies(db, reached));
     let mut out: Vec<Unreached> = Vec::new();
-    for (file, ds) in check(db, program) {
+    for (file, ds) in checked(db, program).iter().cloned() {
         let spans = &ast_id_map(db, file).items;
         let tree = item_tree(db, file);
         for d in ds {
