@@ -5,6 +5,7 @@
 //! text without changing it leaves these values equal and salsa reuses everything
 //! computed from them.
 
+use crate::shared::Shared;
 use crate::ty::Qual;
 
 /// A written type, before typedefs and constants are resolved.
@@ -195,8 +196,10 @@ pub enum Expr {
         then: ExprId,
         els: ExprId,
     },
+    /// The written type is boxed: it is large, and casts are few, so every
+    /// other expression stays small.
     Cast {
-        ty: TypeRef,
+        ty: Box<TypeRef>,
         expr: ExprId,
     },
     /// A call of a named function.
@@ -287,16 +290,18 @@ pub struct Local {
 }
 
 /// A function body: parameters first among the locals, then the statements.
+/// Its arrays are [`Shared`], so the `body` query and the code generator keep
+/// the lowered body once, not a copy each.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Default)]
 pub struct Body {
-    pub exprs: Vec<Expr>,
-    pub stmts: Vec<Stmt>,
-    pub locals: Vec<Local>,
+    pub exprs: Shared<Vec<Expr>>,
+    pub stmts: Shared<Vec<Stmt>>,
+    pub locals: Shared<Vec<Local>>,
     pub params: Vec<LocalId>,
     /// The body block; `None` for a prototype.
     pub root: Option<StmtId>,
     /// Problems found while lowering (a name declared twice in one scope).
-    pub lower_diags: Vec<crate::diag::BodyDiag>,
+    pub lower_diags: Shared<Vec<crate::diag::BodyDiag>>,
 }
 
 impl Body {
@@ -315,5 +320,18 @@ impl Body {
             id = *inner;
         }
         id
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lowered_nodes_stay_small() {
+        // a body holds one `Expr` per expression and one `Stmt` per statement:
+        // large variants are boxed (docs/performance.md, the check's memory)
+        assert!(std::mem::size_of::<Expr>() <= 64, "{}", std::mem::size_of::<Expr>());
+        assert!(std::mem::size_of::<Stmt>() <= 48, "{}", std::mem::size_of::<Stmt>());
     }
 }

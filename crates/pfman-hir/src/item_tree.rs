@@ -9,6 +9,7 @@
 
 use crate::db::SourceFile;
 use crate::hir::{CExpr, TypeRef};
+use crate::shared::Shared;
 
 /// An item: its file and its index among the file's items.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -19,7 +20,8 @@ pub struct ItemLoc {
 
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Default)]
 pub struct ItemTree {
-    pub items: Vec<Item>,
+    /// [`Shared`]: `item_tree` and `items_with_map` keep one copy.
+    pub items: Shared<Vec<Item>>,
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]

@@ -78,7 +78,9 @@
 //! [`env`](mod@crate::env) (a file's resolved environment), [`infer`] (body inference and rules),
 //! [`einstein`] (Einstein summation analysis, the expression printer), [`range`]
 //! (interval range analysis), [`checks`] (diagnostics with positions, item-level
-//! and whole-program rules).
+//! and whole-program rules), [`shared`] (the copy-on-write arrays of bodies, source
+//! maps, item trees and file environments, so that queries and the code generator
+//! that hold them share one copy).
 //!
 //! # Invariants
 //! Nothing here panics on user input. Lowered bodies and the item tree carry no

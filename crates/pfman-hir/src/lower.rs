@@ -12,6 +12,7 @@ use crate::hir::{
     ShadingKind, Stmt, StmtId, TypeRef, UnaryOp,
 };
 use crate::item_tree::{DeclItem, FunctionItem, Item, ItemTree, ParamItem};
+use crate::shared::Shared;
 use crate::ty::Qual;
 
 // ---------------------------------------------------------------- types
@@ -155,7 +156,7 @@ pub struct ItemSpans {
 /// The AST id map: item index → where it is.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Default)]
 pub struct AstIdMap {
-    pub items: Vec<ItemSpans>,
+    pub items: Shared<Vec<ItemSpans>>,
 }
 
 /// The `//` / `/* */` comments just before `node` (doc comments: `///` lines are
@@ -312,16 +313,17 @@ fn decl_spans(
 
 // ---------------------------------------------------------------- bodies
 
-/// Ranges of a body's parts, relative to the start of the function's node.
+/// Ranges of a body's parts, relative to the start of the function's node
+/// (its arrays [`Shared`], as the body's).
 #[derive(Clone, Debug, PartialEq, Eq, Hash, Default)]
 pub struct BodySourceMap {
-    pub exprs: Vec<TextRange>,
-    pub stmts: Vec<TextRange>,
-    pub local_names: Vec<TextRange>,
-    pub local_types: Vec<TextRange>,
+    pub exprs: Shared<Vec<TextRange>>,
+    pub stmts: Shared<Vec<TextRange>>,
+    pub local_names: Shared<Vec<TextRange>>,
+    pub local_types: Shared<Vec<TextRange>>,
     /// The scope each local is visible in (its block, or the function for
     /// parameters).
-    pub local_scopes: Vec<TextRange>,
+    pub local_scopes: Shared<Vec<TextRange>>,
     pub fn_name: Option<TextRange>,
     pub ret_type: Option<TextRange>,
     pub fn_range: TextRange,
@@ -714,7 +716,7 @@ impl BodyLower {
             ast::Expr::CastExpr(c) => {
                 let inner = self.opt_expr(c.expr(), r);
                 Expr::Cast {
-                    ty: lower_type_ref(c.ty()),
+                    ty: Box::new(lower_type_ref(c.ty())),
                     expr: inner,
                 }
             }
