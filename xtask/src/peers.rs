@@ -81,7 +81,9 @@ pub fn parse(args: &[&str]) -> Result<Plan, String> {
                     ))?;
             }
             "--baseline" => {
-                let v = it.next().ok_or("--baseline needs the path of a pfman binary")?;
+                let v = it
+                    .next()
+                    .ok_or("--baseline needs the path of a pfman binary")?;
                 plan.baseline = Some(PathBuf::from(v));
             }
             "--no-write" => plan.write = false,
@@ -205,10 +207,7 @@ fn bench(root: &Path, plan: &Plan) -> Result<(), String> {
                 m.rss_kib / 1024.0
             );
         }
-        results.push(SizeResult {
-            lines,
-            medians,
-        });
+        results.push(SizeResult { lines, medians });
     }
     let load_after = load_average();
     let names: Vec<(String, Lang)> = checkers.iter().map(|c| (c.name.clone(), c.lang)).collect();
@@ -217,7 +216,9 @@ fn bench(root: &Path, plan: &Plan) -> Result<(), String> {
     let commit = git(root, &["rev-parse", "--short", "HEAD"]).unwrap_or_else(|| "?".into());
     let dirty = git(root, &["status", "--porcelain", "--untracked-files=no"])
         .is_some_and(|s| !s.is_empty());
-    let date = command_output("date", &["-u", "+%Y-%m-%d %H:%M UTC"]).unwrap_or_default();
+    let date = command_output("date", &["-u", "+%Y-%m-%d %H:%M UTC"])
+        .map(|d| d.trim().to_string())
+        .unwrap_or_default();
     let mut section = String::new();
     let _ = writeln!(
         section,
@@ -226,7 +227,11 @@ fn bench(root: &Path, plan: &Plan) -> Result<(), String> {
          every checker once, in an order that rotates from round to round; the figures are medians \
          of CPU time (user + system) and of peak resident set, from `/usr/bin/time`.\n",
         cores(),
-        if dirty { " with uncommitted changes" } else { "" },
+        if dirty {
+            " with uncommitted changes"
+        } else {
+            ""
+        },
         plan.rounds,
     );
     section.push_str(&table);
@@ -316,10 +321,7 @@ pub fn table(checkers: &[(String, Lang)], results: &[SizeResult]) -> String {
 }
 
 fn lines_of(res: &SizeResult, lang: Lang) -> usize {
-    res.lines
-        .iter()
-        .find(|l| l.0 == lang)
-        .map_or(0, |l| l.1)
+    res.lines.iter().find(|l| l.0 == lang).map_or(0, |l| l.1)
 }
 
 /// `12345` → `12,345`.
@@ -388,7 +390,8 @@ fn accept(c: &Checker, file: &Path) -> Result<(), String> {
 
 /// One timed run of `c` on `file` under `/usr/bin/time`.
 fn time(c: &Checker, file: &Path) -> Result<Figures, String> {
-    let report = std::env::temp_dir().join(format!("xtask-bench-peers-{}.time", std::process::id()));
+    let report =
+        std::env::temp_dir().join(format!("xtask-bench-peers-{}.time", std::process::id()));
     let status = Command::new("/usr/bin/time")
         .arg("-f")
         .arg("%U %S %M")
@@ -402,11 +405,18 @@ fn time(c: &Checker, file: &Path) -> Result<Figures, String> {
         .status()
         .map_err(|e| format!("cannot run /usr/bin/time: {e}"))?;
     if !status.success() {
-        return Err(format!("{} failed on {} ({status})", c.name, file.display()));
+        return Err(format!(
+            "{} failed on {} ({status})",
+            c.name,
+            file.display()
+        ));
     }
     let text = std::fs::read_to_string(&report)
         .map_err(|e| format!("cannot read {}: {e}", report.display()))?;
-    parse_time(&text).ok_or(format!("cannot read /usr/bin/time's report `{}`", text.trim()))
+    parse_time(&text).ok_or(format!(
+        "cannot read /usr/bin/time's report `{}`",
+        text.trim()
+    ))
 }
 
 /// `/usr/bin/time -f "%U %S %M"`'s last line: user and system seconds, KiB.
@@ -443,14 +453,26 @@ fn install_naga(cache: &Path) -> Result<PathBuf, String> {
             return Ok(candidate);
         }
     }
-    eprintln!("installing naga-cli {NAGA_VERSION} into {}", cache.display());
+    eprintln!(
+        "installing naga-cli {NAGA_VERSION} into {}",
+        cache.display()
+    );
     let status = Command::new(crate::cargo())
-        .args(["install", "naga-cli", "--version", NAGA_VERSION, "--locked", "--root"])
+        .args([
+            "install",
+            "naga-cli",
+            "--version",
+            NAGA_VERSION,
+            "--locked",
+            "--root",
+        ])
         .arg(cache)
         .status()
         .map_err(|e| format!("cannot run cargo install: {e}"))?;
     if !status.success() {
-        return Err(format!("`cargo install naga-cli --version {NAGA_VERSION}` failed ({status})"));
+        return Err(format!(
+            "`cargo install naga-cli --version {NAGA_VERSION}` failed ({status})"
+        ));
     }
     Ok(cached)
 }
@@ -506,7 +528,11 @@ fn command_output(program: &str, args: &[&str]) -> Option<String> {
 }
 
 fn git(root: &Path, args: &[&str]) -> Option<String> {
-    let out = Command::new("git").args(args).current_dir(root).output().ok()?;
+    let out = Command::new("git")
+        .args(args)
+        .current_dir(root)
+        .output()
+        .ok()?;
     out.status
         .success()
         .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
@@ -566,11 +592,26 @@ mod tests {
         );
         assert_eq!(parse_time("garbage"), None);
         let m = median(&[
-            Figures { cpu: 3.0, rss_kib: 1.0 },
-            Figures { cpu: 1.0, rss_kib: 5.0 },
-            Figures { cpu: 2.0, rss_kib: 3.0 },
+            Figures {
+                cpu: 3.0,
+                rss_kib: 1.0,
+            },
+            Figures {
+                cpu: 1.0,
+                rss_kib: 5.0,
+            },
+            Figures {
+                cpu: 2.0,
+                rss_kib: 3.0,
+            },
         ]);
-        assert_eq!(m, Figures { cpu: 2.0, rss_kib: 3.0 });
+        assert_eq!(
+            m,
+            Figures {
+                cpu: 2.0,
+                rss_kib: 3.0
+            }
+        );
         assert_eq!(thousands(1234567), "1,234,567");
         assert_eq!(thousands(999), "999");
     }

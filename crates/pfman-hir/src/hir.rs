@@ -331,7 +331,15 @@ mod tests {
     fn lowered_nodes_stay_small() {
         // a body holds one `Expr` per expression and one `Stmt` per statement:
         // large variants are boxed (docs/performance.md, the check's memory)
-        assert!(std::mem::size_of::<Expr>() <= 64, "{}", std::mem::size_of::<Expr>());
-        assert!(std::mem::size_of::<Stmt>() <= 48, "{}", std::mem::size_of::<Stmt>());
+        assert!(
+            std::mem::size_of::<Expr>() <= 64,
+            "{}",
+            std::mem::size_of::<Expr>()
+        );
+        assert!(
+            std::mem::size_of::<Stmt>() <= 48,
+            "{}",
+            std::mem::size_of::<Stmt>()
+        );
     }
 }
