@@ -329,7 +329,7 @@ pub fn thousands(n: usize) -> String {
     let digits = n.to_string();
     let mut out = String::new();
     for (i, ch) in digits.chars().enumerate() {
-        if i > 0 && (digits.len() - i) % 3 == 0 {
+        if i > 0 && (digits.len() - i).is_multiple_of(3) {
             out.push(',');
         }
         out.push(ch);
@@ -344,7 +344,7 @@ pub fn median(samples: &[Figures]) -> Figures {
         v.sort_by(f64::total_cmp);
         match v.len() {
             0 => f64::NAN,
-            n if n % 2 == 1 => v[n / 2],
+            n if !n.is_multiple_of(2) => v[n / 2],
             n => (v[n / 2 - 1] + v[n / 2]) / 2.0,
         }
     };

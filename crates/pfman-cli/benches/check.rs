@@ -9,7 +9,9 @@ use std::process::Command;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
-#[allow(dead_code)] // the generator's other helpers serve `cargo xtask`
+// the generator's other helpers (and its tests, which `cargo xtask` runs) serve
+// `cargo xtask`
+#[allow(dead_code, unused_imports)]
 #[path = "../../../xtask/src/peergen.rs"]
 mod peergen;
 
