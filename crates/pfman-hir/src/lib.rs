@@ -79,7 +79,9 @@
 //! [`env`](mod@crate::env) (a file's resolved environment), [`infer`] (body inference and rules),
 //! [`einstein`] (Einstein summation analysis, the expression printer), [`range`]
 //! (interval range analysis), [`checks`] (diagnostics with positions, item-level
-//! and whole-program rules).
+//! and whole-program rules), [`shared`] (the copy-on-write arrays of bodies, source
+//! maps, item trees and file environments, so that queries and the code generator
+//! that hold them share one copy).
 //!
 //! # Invariants
 //! Nothing here panics on user input. Lowered bodies and the item tree carry no
@@ -106,6 +108,7 @@ pub mod overload;
 pub mod prelude;
 pub mod queries;
 pub mod range;
+pub mod shared;
 pub mod sources;
 pub mod trig;
 pub mod ty;
