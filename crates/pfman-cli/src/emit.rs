@@ -27,6 +27,9 @@ pub struct EmitArgs {
     /// Also print the host program.
     #[arg(long)]
     pub ir: bool,
+    /// The format `float` lowers to, eEmM (e8m23 = IEEE single, the default).
+    #[arg(long, value_name = "eEmM")]
+    pub float_format: Option<String>,
     #[command(flatten)]
     pub limit: MaxDiagnostics,
 }
@@ -36,6 +39,11 @@ pub fn main(args: EmitArgs) -> ExitCode {
     let preset = match pfman_cli::machine(&args.preset, &args.overrides) {
         Ok(p) => p,
         Err(d) => return fail(&files, &[*d], args.limit),
+    };
+    let float_format = match args.float_format.as_deref().map(pfman_cli::float_format) {
+        None => pfman_sim::FloatFmt::SINGLE,
+        Some(Ok(f)) => f,
+        Some(Err(d)) => return fail(&files, &[*d], args.limit),
     };
     let id = match pfman_cli::files::read_source(&mut files, &args.file) {
         Ok(id) => id,
@@ -78,7 +86,16 @@ pub fn main(args: EmitArgs) -> ExitCode {
         }
         r.finish();
     }
-    match unit.emit(&UniformArgs::new(), &ContextLayout::standard(), &preset) {
+    let mut opts = pfman_codegen::EmitOptions {
+        float_format,
+        ..Default::default()
+    };
+    match unit.emit_with(
+        &UniformArgs::new(),
+        &ContextLayout::standard(),
+        &preset,
+        &mut opts,
+    ) {
         Ok(e) => {
             let mut out = String::new();
             if args.ir {

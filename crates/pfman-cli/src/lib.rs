@@ -139,9 +139,53 @@ pub fn xy_pair(s: &str, what: &str) -> Result<(i64, i64), Box<pfman_diag::Diagno
     Ok((x, y))
 }
 
+/// The float format `--float-format eEmM` names: `E` exponent and `M` fraction
+/// bits, as the machine has them (E 2–8, M 1–23; `e8m23` is IEEE single), or
+/// E0822 saying what is wrong.
+pub fn float_format(s: &str) -> Result<pfman_sim::FloatFmt, Box<pfman_diag::Diagnostic>> {
+    use codes::ARG as E_ARG;
+    use pfman_diag::Diagnostic;
+    let bad = |why: &str| {
+        Box::new(
+            Diagnostic::error(E_ARG, format!("--float-format `{s}` {why}")).with_help(
+                "write eEmM with E exponent bits (2-8) and M fraction bits (1-23): \
+                 e8m23 (IEEE single, the default), e8m16, e8m10, e5m10, …",
+            ),
+        )
+    };
+    let t = s.trim().to_ascii_lowercase();
+    let Some((e, m)) = t.strip_prefix('e').and_then(|r| r.split_once('m')) else {
+        return Err(bad("is not of the form eEmM"));
+    };
+    let (Ok(e), Ok(m)) = (e.parse::<u32>(), m.parse::<u32>()) else {
+        return Err(bad("is not of the form eEmM"));
+    };
+    let f = pfman_sim::FloatFmt::new(e, m);
+    if !f.is_valid() {
+        return Err(bad("is not a float format the machine has"));
+    }
+    Ok(f)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn float_formats_parse_and_bad_ones_are_e0822() {
+        assert_eq!(
+            float_format("e8m16").ok(),
+            Some(pfman_sim::FloatFmt::new(8, 16))
+        );
+        assert_eq!(
+            float_format("E5M10").ok(),
+            Some(pfman_sim::FloatFmt::new(5, 10))
+        );
+        for bad in ["e9m10", "e8m24", "e8m0", "float", "e8", "em"] {
+            let d = float_format(bad).err().map(|d| d.code.clone());
+            assert_eq!(d.as_deref(), Some(codes::ARG), "{bad}");
+        }
+    }
 
     #[test]
     fn typos_of_presets_and_keys_get_a_suggestion() {

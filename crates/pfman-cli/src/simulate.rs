@@ -57,6 +57,10 @@ pub struct SimulateArgs {
     /// No progress bar, even on a terminal.
     #[arg(long)]
     pub no_progress: bool,
+    /// The format the shaders' `float` lowers to, eEmM (e8m23 = IEEE single,
+    /// the default; e8m16, e8m10, e5m10, …): cheaper, less accurate shading.
+    #[arg(long, value_name = "eEmM")]
+    pub float_format: Option<String>,
     #[command(flatten)]
     pub limit: MaxDiagnostics,
 }
@@ -101,6 +105,9 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
         ]);
     }
     let mut options = RenderOptions::default();
+    if let Some(f) = &args.float_format {
+        options.float_format = Some(pfman_cli::float_format(f).map_err(|d| vec![*d])?);
+    }
     if let Some(p) = &args.debug_pixel {
         let (x, y) = pfman_cli::xy_pair(p, "--debug-pixel").map_err(|d| vec![*d])?;
         let (w, h) = (scene.camera.width, scene.camera.height);

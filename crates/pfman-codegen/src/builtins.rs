@@ -10,7 +10,7 @@ use pfman_sim::{
 };
 
 use crate::E_UNSUPPORTED;
-use crate::emit::{EmitResult, Emitter, LightCall};
+use crate::emit::{EmitResult, Emitter, LightCall, narrow_now};
 use crate::value::{Base, Elem, Value};
 
 const F: Base = Base::Float;
@@ -1018,6 +1018,9 @@ impl Emitter<'_> {
 
     /// The dot product of two float vectors (a fresh temporary).
     pub(crate) fn dot(&mut self, a: &Value, b: &Value) -> Elem {
+        if narrow_now() {
+            return self.dot32(a, b);
+        }
         let mut s = Vec::new();
         let a = self.as_float_elems(a, &mut s);
         let b = self.as_float_elems(b, &mut s);
@@ -1124,6 +1127,9 @@ impl Emitter<'_> {
 
     /// `normalize(v)` (a fresh value).
     pub(crate) fn normalize(&mut self, v: &Value) -> Value {
+        if narrow_now() {
+            return self.normalize32(v);
+        }
         let mut s = Vec::new();
         let e = self.as_float_elems(v, &mut s);
         let r = self.normalize_s(&e, &mut s);
@@ -1136,6 +1142,9 @@ impl Emitter<'_> {
     }
 
     pub(crate) fn cos_elem(&mut self, x: Elem, b: Base) -> Elem {
+        if narrow_now() {
+            return self.cos_elem32(x, b);
+        }
         let mut s = Vec::new();
         let x = self.conv(x, b, F);
         s.push(x);
@@ -1147,6 +1156,9 @@ impl Emitter<'_> {
     /// The contribution of one light to a light-loop call (the factor Cl is
     /// multiplied by), with `ln` the unit direction toward the light.
     pub(crate) fn light_term(&mut self, call: &LightCall, ln: &Value) -> EmitResult<Elem> {
+        if narrow_now() {
+            return self.light_term32(call, ln);
+        }
         let mut s = Vec::new();
         let l = ln.elems.clone();
         let r = match call {
@@ -1212,6 +1224,9 @@ impl Emitter<'_> {
     /// for a zero row) the matrix counts as singular and the result is the zero
     /// matrix. A fresh value; `m` is not consumed.
     pub(crate) fn inverse(&mut self, m: &Value, n: usize) -> Value {
+        if narrow_now() {
+            return self.inverse32(m, n);
+        }
         let mut s = Vec::new();
         let me = self.as_float_elems(m, &mut s);
         let w = 2 * n;
@@ -1356,6 +1371,9 @@ impl Emitter<'_> {
     ) -> EmitResult<Value> {
         if name == "ambient" {
             return self.ambient();
+        }
+        if narrow_now() {
+            return self.builtin32(name, args, rt, e);
         }
         let rb = rt.as_ref().map_or(F, |t| t.0);
         let rdims = rt.as_ref().map_or(Vec::new(), |t| t.1.clone());

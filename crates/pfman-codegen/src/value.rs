@@ -3,10 +3,40 @@
 
 use pfman_sim::{Field, FixedFmt, FloatFmt, Format, Imm, ImmValue, Operand};
 
+thread_local! {
+    /// The format the language's `float` lowers to on this thread, for the
+    /// emission under way ([`FloatScope`]); IEEE single outside one.
+    static FLOAT_FMT: std::cell::Cell<FloatFmt> = const { std::cell::Cell::new(FloatFmt::SINGLE) };
+}
+
+/// The format [`Base::Float`] stands for on this thread now.
+pub fn float_fmt() -> FloatFmt {
+    FLOAT_FMT.with(|c| c.get())
+}
+
+/// Sets the format [`Base::Float`] lowers to for as long as the scope lives (an
+/// emission with `EmitOptions::float_format`, or the built-in library, which
+/// computes in binary32 whatever `float` is); the previous one comes back when
+/// it drops. The emitter runs on one thread, so the scope covers all it does.
+pub struct FloatScope(FloatFmt);
+
+impl FloatScope {
+    pub fn new(fmt: FloatFmt) -> FloatScope {
+        FloatScope(FLOAT_FMT.with(|c| c.replace(fmt)))
+    }
+}
+
+impl Drop for FloatScope {
+    fn drop(&mut self) {
+        FLOAT_FMT.with(|c| c.set(self.0));
+    }
+}
+
 /// The machine format of one element.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Base {
-    /// IEEE single (`float<8,23>`), the only float format the language has.
+    /// The language's `float`: IEEE single (`float<8,23>`) unless the emission
+    /// asks for another format ([`FloatScope`], [`float_fmt`]).
     Float,
     Fixed(FixedFmt),
 }
@@ -14,7 +44,7 @@ pub enum Base {
 impl Base {
     pub fn format(self) -> Format {
         match self {
-            Base::Float => Format::Float(FloatFmt::SINGLE),
+            Base::Float => Format::Float(float_fmt()),
             Base::Fixed(f) => Format::Fixed(f),
         }
     }
@@ -23,7 +53,7 @@ impl Base {
     }
     pub fn of_format(f: Format) -> Option<Base> {
         match f {
-            Format::Float(x) if x == FloatFmt::SINGLE => Some(Base::Float),
+            Format::Float(x) if x == float_fmt() => Some(Base::Float),
             Format::Float(_) => None,
             Format::Fixed(x) => Some(Base::Fixed(x)),
         }
@@ -52,12 +82,13 @@ pub fn base_of(b: pfman_hir::ty::Base) -> Option<Base> {
     }
 }
 
-/// Rounds a host value into a format: binary32 for float; for fixed, round to
-/// nearest (ties to even) at the format's exponent and saturate (exact for formats
-/// up to 53 bits, the precision of the host's f64).
+/// Rounds a host value into a format: for float, to the nearest value of the
+/// current float format (binary32 by default) with ties to even; for fixed, round
+/// to nearest (ties to even) at the format's exponent and saturate (exact for
+/// formats up to 53 bits, the precision of the host's f64).
 pub fn quantize(v: f64, b: Base) -> f64 {
     match b {
-        Base::Float => f64::from(v as f32),
+        Base::Float => round_float(v, float_fmt()),
         Base::Fixed(f) => {
             if v.is_nan() {
                 return 0.0;
@@ -68,6 +99,38 @@ pub fn quantize(v: f64, b: Base) -> f64 {
             let hi = f.max_stored() as f64;
             s.clamp(lo, hi) / scale
         }
+    }
+}
+
+/// `v` rounded to the nearest value of `fmt` (ties to even), as the machine
+/// rounds a float result: gradual underflow, overflow to ±infinity, NaN kept.
+/// Binary32 goes through the host's `f32`; a narrower format is rounded at its
+/// quantum, exact since the quantum is a power of two within f64's range.
+pub fn round_float(v: f64, fmt: FloatFmt) -> f64 {
+    if fmt == FloatFmt::SINGLE {
+        return f64::from(v as f32);
+    }
+    if !v.is_finite() || v == 0.0 {
+        return v;
+    }
+    let bias = fmt.bias();
+    let emin = 1 - bias;
+    // the exponent of v's leading bit (exact: f64's own exponent field, v normal
+    // in f64 for every float format the machine has)
+    let e = (((v.abs().to_bits() >> 52) & 0x7ff) as i32 - 1023).max(emin);
+    let quantum = 2f64.powi(e - fmt.frac_bits as i32);
+    let r = (v / quantum).round_ties_even() * quantum;
+    let max = (2.0 - 2f64.powi(-(fmt.frac_bits as i32))) * 2f64.powi(bias);
+    if r.abs() > max {
+        if r > 0.0 {
+            f64::INFINITY
+        } else {
+            f64::NEG_INFINITY
+        }
+    } else if r == 0.0 {
+        0.0f64.copysign(v)
+    } else {
+        r
     }
 }
 

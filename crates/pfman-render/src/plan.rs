@@ -10,7 +10,7 @@ use pfman_diag::{Diagnostic, Files};
 use pfman_hir::hir::ShadingKind;
 use pfman_hir::{Database, Program, SourceFile};
 use pfman_scene::{Matrix, Scene, ShaderRef};
-use pfman_sim::{Field, Preset, Stream};
+use pfman_sim::{Field, FloatFmt, Preset, Stream};
 
 use crate::bind::{Binder, VaryingParam, files_to_read};
 use crate::conflicts::conflicts_in;
@@ -103,16 +103,19 @@ pub fn plan<'s>(
     preset: &'s Preset,
     files: &mut Files,
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
-    plan_culling(scene, shaders, preset, files, true)
+    plan_culling(scene, shaders, preset, files, true, FloatFmt::SINGLE)
 }
 
-/// [`plan`], with the host's per-region light decisions (`cull.rs`) on or off.
+/// [`plan`], with the host's per-region light decisions (`cull.rs`) on or off,
+/// and the format the shaders' `float` lowers to
+/// ([`RenderOptions::float_format`](crate::RenderOptions::float_format)).
 pub(crate) fn plan_culling<'s>(
     scene: &'s Scene,
     shaders: &ShaderSources,
     preset: &'s Preset,
     files: &mut Files,
     cull_lights: bool,
+    float_format: FloatFmt,
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
     let started = Instant::now();
     let db = Database::new();
@@ -132,8 +135,16 @@ pub(crate) fn plan_culling<'s>(
         all.append(&mut ds);
         all
     };
-    let mut plan =
-        planned(scene, shaders, preset, files, cull_lights, &db, &sources).map_err(&with_notes)?;
+    let mut plan = planned(
+        scene,
+        shaders,
+        preset,
+        files,
+        (cull_lights, float_format),
+        &db,
+        &sources,
+    )
+    .map_err(&with_notes)?;
     plan.warnings = with_notes(std::mem::take(&mut plan.warnings));
     plan.stats.host_seconds = started.elapsed().as_secs_f64();
     Ok(plan)
@@ -145,7 +156,7 @@ fn planned<'s>(
     shaders: &ShaderSources,
     preset: &'s Preset,
     files: &mut Files,
-    cull_lights: bool,
+    (cull_lights, float_format): (bool, FloatFmt),
     db: &Database,
     sources: &[SourceFile],
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
@@ -187,7 +198,8 @@ fn planned<'s>(
         prepared: &prepared,
         regions: if cull_lights { &regions } else { &[] },
     };
-    let (instances, gbuffer_end) = emit_instances(&binder, &bound, &geometry, preset, &mut stats)?;
+    let (instances, gbuffer_end) =
+        emit_instances(&binder, &bound, &geometry, preset, float_format, &mut stats)?;
     let fields = raster::Fields::new(id_field(), gbuffer_end);
     // after the shaders' own memory check (E0601 from the code generator)
     if !scene.primitives.is_empty()
@@ -339,6 +351,7 @@ fn emit_instances(
     bound: &Bound,
     geometry: &Geometry<'_>,
     preset: &Preset,
+    float_format: FloatFmt,
     stats: &mut Stats,
 ) -> Result<(Vec<Option<Instance>>, u32), Vec<Diagnostic>> {
     let lights_of = |lids: &[usize]| {
@@ -356,6 +369,7 @@ fn emit_instances(
         let mut opts = EmitOptions {
             lights: lights_of(&p.binding.lights),
             omit_lights: omit.to_vec(),
+            float_format,
             ..EmitOptions::default()
         };
         p.unit

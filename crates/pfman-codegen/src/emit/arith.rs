@@ -6,7 +6,7 @@
 use pfman_sim::{BinOp, CmpOp, CvtMode, FixedFmt, Instr, Operand, ShiftAmount, ShiftOp, UnOp};
 
 use super::Emitter;
-use crate::value::{Base, Elem, Value, operand, quantize};
+use crate::value::{Base, Elem, Value, float_fmt, operand, quantize};
 
 impl<'u> Emitter<'u> {
     /// Aligns a fixed operand to exponent `exp` (exact, widening up to 64 bits).
@@ -109,7 +109,7 @@ impl<'u> Emitter<'u> {
                 UnOp::Abs => a.abs(),
                 UnOp::Sqrt => {
                     if b == Base::Float {
-                        f64::from((a as f32).sqrt())
+                        quantize(quantize(a, b).sqrt(), b)
                     } else if a < 0.0 {
                         0.0
                     } else {
@@ -133,7 +133,7 @@ impl<'u> Emitter<'u> {
     pub(crate) fn cmp_elem(&mut self, op: CmpOp, x: Elem, xb: Base, y: Elem, yb: Base) -> Elem {
         if let (Elem::K(a), Elem::K(b)) = (x, y) {
             let (a, b) = if xb == Base::Float || yb == Base::Float {
-                (f64::from(a as f32), f64::from(b as f32))
+                (quantize(a, Base::Float), quantize(b, Base::Float))
             } else {
                 (a, b)
             };
@@ -412,6 +412,26 @@ pub(super) fn exp_of(b: Base) -> i32 {
 
 /// Host arithmetic with the machine's rounding.
 pub(crate) fn host_arith(op: BinOp, a: f64, ab: Base, b: f64, bb: Base, rb: Base) -> f64 {
+    if rb == Base::Float && float_fmt() != pfman_sim::FloatFmt::SINGLE {
+        // a narrower float: the f64 result of two values of at most 24 bits,
+        // rounded once more, is the correctly rounded one (53 ≥ 2·24 + 2)
+        let (x, y) = (quantize(a, ab), quantize(b, bb));
+        let r = match op {
+            BinOp::Add => x + y,
+            BinOp::Sub => x - y,
+            BinOp::Mul => x * y,
+            BinOp::Div => x / y,
+            BinOp::Rem => x % y,
+            BinOp::Min if x.is_nan() => y,
+            BinOp::Min if y.is_nan() => x,
+            BinOp::Min => x.min(y),
+            BinOp::Max if x.is_nan() => y,
+            BinOp::Max if y.is_nan() => x,
+            BinOp::Max => x.max(y),
+            BinOp::And | BinOp::Or | BinOp::Xor => x,
+        };
+        return quantize(r, rb);
+    }
     if rb == Base::Float {
         let (x, y) = (quantize(a, ab) as f32, quantize(b, bb) as f32);
         let r = match op {

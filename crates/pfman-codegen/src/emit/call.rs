@@ -165,7 +165,7 @@ impl<'u> Emitter<'u> {
     ) -> EmitResult<()> {
         let nloc = fd.body.locals.len();
         let n = ps.ty.element_count() as usize;
-        let v = match self.ctx.get(&ps.name).cloned() {
+        let v = match self.ctx_value(&ps.name) {
             Some(v) => v,
             // a surface reads these only inside illuminance, which binds them
             None if matches!(ps.name.as_str(), "px_rc_l" | "px_rc_cl") => Value {
@@ -232,6 +232,28 @@ impl<'u> Emitter<'u> {
                 },
                 None,
             ));
+        }
+        if fs.iter().any(|f| Base::of_format(f.fmt).is_none()) {
+            // binary32 fields under a narrower `float`: a converted copy
+            let fields: Vec<Field> = fs
+                .iter()
+                .map(|w| {
+                    let d = self.var_field(pb, &ps.name);
+                    self.emit(pfman_sim::Instr::Cvt {
+                        d,
+                        a: pfman_sim::Operand::Field(*w),
+                        mode: pfman_sim::CvtMode::Round,
+                    });
+                    d
+                })
+                .collect();
+            let c = Value {
+                base: pb,
+                dims: ps.ty.dims.clone(),
+                elems: fields.into_iter().map(Elem::F).collect(),
+            };
+            self.set_local(l, c, true);
+            return Ok(());
         }
         let v = Value {
             base: fb,

@@ -71,6 +71,7 @@ impl CompiledUnit {
                 fix: None,
             });
         };
+        let _float = crate::value::FloatScope::new(opts.float_format);
         let any = std::mem::replace(&mut opts.any, Box::new(AssumeAny));
         let mut em = Emitter::new(layout, opts, any);
         em.mem_bits = preset.mem_bits;
@@ -80,6 +81,7 @@ impl CompiledUnit {
         opts.any = std::mem::replace(&mut em.any, Box::new(AssumeAny));
         let v = r.map_err(|b| *b)?;
         em.release(&v);
+        em.write_back_wide_context();
         // context fields the shader wrote in another format were converted at entry:
         // nothing to write back for float layouts (the common case)
         let mut out = std::mem::take(&mut em.out);
@@ -242,6 +244,7 @@ impl<'u> Emitter<'u> {
             cones: Vec::new(),
             omitted: Vec::new(),
             param_fields: layout.params.clone(),
+            wide: super::narrow::WideContext::default(),
         }
     }
 
@@ -251,6 +254,10 @@ impl<'u> Emitter<'u> {
     fn bind_context(&mut self, layout: &ContextLayout, fd: &FuncData) {
         for (name, fields) in &layout.fields {
             let Some(b) = fields.first().and_then(|f| Base::of_format(f.fmt)) else {
+                if fields.first().is_some_and(|f| f.fmt.is_float()) {
+                    // binary32 under a narrower `float`: converted when read
+                    self.wide.add(name, fields);
+                }
                 continue;
             };
             self.ctx.insert(

@@ -340,7 +340,7 @@ impl<'u> Emitter<'u> {
                         .cloned()
                         .unwrap_or(Value::konst(Base::Float, 0.0))
                 } else {
-                    let Some(p) = self.ctx.get("px_rc_p").cloned() else {
+                    let Some(p) = self.ctx_value("px_rc_p") else {
                         return Err(self.err_stmt(
                             E_BINDING,
                             "a light needs the surface position px_rc_p in the rendering context"

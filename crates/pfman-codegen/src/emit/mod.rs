@@ -42,6 +42,8 @@ mod einstein;
 mod expr;
 mod host;
 mod light;
+mod narrow;
+pub(crate) use narrow::narrow_now;
 mod place;
 mod stmt;
 
@@ -108,6 +110,12 @@ pub struct EmitOptions<'a> {
     /// statements (with uniform position, axis and angle) emit nothing, not
     /// the light vector, the cone test nor the surface's per-light work.
     pub omit_lights: Vec<usize>,
+    /// The format the language's `float` lowers to (IEEE single by default;
+    /// any valid [`FloatFmt`](pfman_sim::FloatFmt), docs/numerics.md, "Narrower
+    /// floats"): every float variable, temporary and operation, and the host's
+    /// folding, round to it; the built-in library computes in binary32 and the
+    /// rendering context stays binary32 (both converted where they meet).
+    pub float_format: pfman_sim::FloatFmt,
 }
 
 impl Default for EmitOptions<'_> {
@@ -118,6 +126,7 @@ impl Default for EmitOptions<'_> {
             loop_limit: 100_000,
             call_limit: 200,
             omit_lights: Vec::new(),
+            float_format: pfman_sim::FloatFmt::SINGLE,
         }
     }
 }
@@ -256,6 +265,8 @@ pub(crate) struct Emitter<'u> {
     /// The root function's parameters bound to pixel fields
     /// ([`ContextLayout::params`]).
     param_fields: BTreeMap<String, Vec<Field>>,
+    /// Context fields in binary32 under a narrower `float` (`narrow.rs`).
+    wide: narrow::WideContext,
 }
 
 /// The codegen base, dimensions and qualifier of expression `e`'s inferred type.
