@@ -18,6 +18,7 @@ mod emit;
 mod fmt;
 mod run;
 mod simulate;
+mod tradeoff;
 
 #[derive(Parser)]
 #[command(
@@ -44,6 +45,9 @@ enum Command {
     Emit(emit::EmitArgs),
     /// Render a scene (.rib) on the simulated PixelFlow array to a PNG.
     Simulate(simulate::SimulateArgs),
+    /// What accuracy costs in time: render a scene once per precision variant
+    /// and against the f64 reference; tables, plots and error heat maps.
+    Tradeoff(tradeoff::TradeoffArgs),
 }
 
 fn main() -> ExitCode {
@@ -57,6 +61,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run::main(args),
         Command::Emit(args) => emit::main(args),
         Command::Simulate(args) => simulate::main(args),
+        Command::Tradeoff(args) => tradeoff::main(args),
     }
 }
 

@@ -319,6 +319,9 @@ pub struct RenderOptions {
     /// The format the shaders' `float` lowers to (`None`: IEEE single); the
     /// G-buffer stays binary32 (pfman-codegen's `EmitOptions::float_format`).
     pub float_format: Option<pfman_sim::FloatFmt>,
+    /// The surface shaders `float_format` applies to, by name (the lights they
+    /// run compute in their format); empty: every shader.
+    pub float_shaders: Vec<String>,
 }
 
 impl std::fmt::Debug for RenderOptions {
@@ -328,6 +331,7 @@ impl std::fmt::Debug for RenderOptions {
             .field("progress", &self.progress.is_some())
             .field("no_light_culling", &self.no_light_culling)
             .field("float_format", &self.float_format)
+            .field("float_shaders", &self.float_shaders)
             .finish()
     }
 }
@@ -377,7 +381,10 @@ pub fn render_with(
             preset,
             files,
             !options.no_light_culling,
-            options.float_format.unwrap_or(pfman_sim::FloatFmt::SINGLE),
+            (
+                options.float_format.unwrap_or(pfman_sim::FloatFmt::SINGLE),
+                &options.float_shaders,
+            ),
         )?,
         options,
     )

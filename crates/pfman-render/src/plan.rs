@@ -103,19 +103,20 @@ pub fn plan<'s>(
     preset: &'s Preset,
     files: &mut Files,
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
-    plan_culling(scene, shaders, preset, files, true, FloatFmt::SINGLE)
+    plan_culling(scene, shaders, preset, files, true, (FloatFmt::SINGLE, &[]))
 }
 
 /// [`plan`], with the host's per-region light decisions (`cull.rs`) on or off,
-/// and the format the shaders' `float` lowers to
-/// ([`RenderOptions::float_format`](crate::RenderOptions::float_format)).
+/// and the format the shaders' `float` lowers to with the surface shaders it
+/// applies to (all when none are named;
+/// [`RenderOptions::float_format`](crate::RenderOptions::float_format)).
 pub(crate) fn plan_culling<'s>(
     scene: &'s Scene,
     shaders: &ShaderSources,
     preset: &'s Preset,
     files: &mut Files,
     cull_lights: bool,
-    float_format: FloatFmt,
+    float_format: (FloatFmt, &[String]),
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
     let started = Instant::now();
     let db = Database::new();
@@ -156,7 +157,7 @@ fn planned<'s>(
     shaders: &ShaderSources,
     preset: &'s Preset,
     files: &mut Files,
-    (cull_lights, float_format): (bool, FloatFmt),
+    (cull_lights, float_format): (bool, (FloatFmt, &[String])),
     db: &Database,
     sources: &[SourceFile],
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
@@ -351,7 +352,7 @@ fn emit_instances(
     bound: &Bound,
     geometry: &Geometry<'_>,
     preset: &Preset,
-    float_format: FloatFmt,
+    (float_format, float_shaders): (FloatFmt, &[String]),
     stats: &mut Stats,
 ) -> Result<(Vec<Option<Instance>>, u32), Vec<Diagnostic>> {
     let lights_of = |lids: &[usize]| {
@@ -369,7 +370,11 @@ fn emit_instances(
         let mut opts = EmitOptions {
             lights: lights_of(&p.binding.lights),
             omit_lights: omit.to_vec(),
-            float_format,
+            float_format: if float_shaders.is_empty() || float_shaders.contains(&p.binding.name) {
+                float_format
+            } else {
+                FloatFmt::SINGLE
+            },
             ..EmitOptions::default()
         };
         p.unit
