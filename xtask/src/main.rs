@@ -47,8 +47,10 @@
 //! Neovim and Emacs client tests skip themselves.
 //!
 //! `cargo xtask fuzz --smoke` runs each fuzz target for a minute (`fuzz.rs`);
-//! it is not a step of `cargo xtask test`.
+//! it is not a step of `cargo xtask test`. `cargo xtask accuracy` regenerates
+//! docs/accuracy.md's tables and plots (`accuracy.rs`).
 
+mod accuracy;
 mod fuzz;
 
 use std::io::{BufRead, BufReader, Write};
@@ -70,15 +72,17 @@ fn main() -> ExitCode {
         ["test"] => test(true),
         ["test", "--no-editors"] => test(false),
         ["fuzz", rest @ ..] => fuzz::run(&root(), rest),
+        ["accuracy"] => accuracy::run(&root()),
         ["help" | "--help" | "-h"] => {
-            print!("{USAGE}{}", fuzz::USAGE);
+            print!("{USAGE}{}{}", fuzz::USAGE, accuracy::USAGE);
             ExitCode::SUCCESS
         }
         _ => {
             eprint!(
-                "xtask: unknown task or option: {}\n\n{USAGE}{}",
+                "xtask: unknown task or option: {}\n\n{USAGE}{}{}",
                 args.join(" "),
-                fuzz::USAGE
+                fuzz::USAGE,
+                accuracy::USAGE
             );
             ExitCode::from(2)
         }

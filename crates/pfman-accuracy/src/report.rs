@@ -142,28 +142,53 @@ fn footer(s: &Sweep) -> String {
     f
 }
 
-/// The table in Markdown.
+/// The column the Markdown table leaves out: host time, the one figure that
+/// is not the same from run to run (the CSV and JSON keep it).
+const HOST_COLUMN: usize = 9;
+
+/// The table in Markdown: every column but host time, so the same build gives
+/// the same text (docs/accuracy.md is checked against it).
 pub fn table_markdown(s: &Sweep) -> String {
     let esc = |c: &str| c.replace('|', "\\|");
-    let mut out = format!(
-        "| {} |\n|{}\n",
-        COLUMNS.join(" | "),
-        COLUMNS
-            .iter()
-            .enumerate()
-            .map(|(i, _)| if i == 0 || i + 1 == COLUMNS.len() {
+    let keep = |i: &usize| *i != HOST_COLUMN;
+    let head: Vec<&str> = (0..COLUMNS.len())
+        .filter(keep)
+        .map(|i| COLUMNS[i])
+        .collect();
+    let align: String = (0..COLUMNS.len())
+        .filter(keep)
+        .map(|i| {
+            if i == 0 || i + 1 == COLUMNS.len() {
                 "---|"
             } else {
                 "---:|"
-            })
-            .collect::<String>()
-    );
+            }
+        })
+        .collect();
+    let mut out = format!("| {} |\n|{align}\n", head.join(" | "));
     for r in &s.results {
-        let cells: Vec<String> = row(r).iter().map(|c| esc(c)).collect();
+        let cells: Vec<String> = row(r)
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| keep(i))
+            .map(|(_, c)| esc(c))
+            .collect();
         out.push_str(&format!("| {} |\n", cells.join(" | ")));
     }
     out.push('\n');
-    out.push_str(&footer(s));
+    out.push_str(&format!(
+        "{}x{} pixels on `{}` ({} MHz); errors in 1/255 steps against the f64 reference \
+         (pfman-ref); * = Pareto-optimal (mean error vs shading cycles).\n",
+        s.width,
+        s.height,
+        s.preset,
+        s.clock_hz / 1_000_000
+    ));
+    if let Err(e) = &s.reference {
+        out.push_str(&format!(
+            "The reference renderer failed, so no error figures: {e}\n"
+        ));
+    }
     out
 }
 
