@@ -26,6 +26,49 @@ use std::path::{Path, PathBuf};
 pub use sweep::{Cost, Measured, Outcome, Sweep, SweepOptions, VariantResult, sweep};
 pub use variant::{Variant, default_variants, parse_float, parse_variants};
 
+/// The error figures of a rendered RGB8 image against the f64 reference
+/// renderer's image of the same scene and shaders (what `pfman simulate
+/// --compare-reference` reports), or why the reference could not render.
+pub fn against_reference(
+    scene: &pfman_scene::Scene,
+    shaders: &pfman_hir::sources::ShaderSources,
+    rgb8: &[u8],
+) -> Result<measure::ErrorFigures, String> {
+    let reference = pfman_ref::render(scene, shaders).map_err(|e| e.message)?;
+    measure::compare(rgb8, &reference.to_rgb8())
+        .ok_or_else(|| "the reference image has another size".to_string())
+}
+
+/// The error figures in lines for people (`pfman simulate --compare-reference`).
+pub fn error_text(e: &measure::ErrorFigures) -> String {
+    let psnr = |p: f64| {
+        if p.is_infinite() {
+            "inf".to_string()
+        } else {
+            format!("{p:.2}")
+        }
+    };
+    let mut t = format!(
+        "against the f64 reference (pfman-ref): max {} steps of 1/255, mean {:.3}, PSNR {} dB, \
+         {:.2}% of pixels off by more than one step\n",
+        e.all.max,
+        e.all.mean,
+        psnr(e.all.psnr),
+        100.0 * e.share_over_one
+    );
+    if e.channels_differ() {
+        for (n, c) in ["red", "green", "blue"].iter().zip(&e.channels) {
+            t.push_str(&format!(
+                "  {n}: max {}, mean {:.3}, PSNR {} dB\n",
+                c.max,
+                c.mean,
+                psnr(c.psnr)
+            ));
+        }
+    }
+    t
+}
+
 /// A file that could not be written, and why.
 #[derive(Debug)]
 pub struct WriteError {

@@ -1,5 +1,6 @@
 //! `pfman simulate [SCENE.rib] [-o OUT.png] [--preset NAME] [--stats]
-//! [--stats-format json] [--debug-pixel X,Y] [--bit-depth 8|16]`: renders a scene with the PixelFlow pipeline
+//! [--stats-format json] [--debug-pixel X,Y] [--bit-depth 8|16] [--float-format eEmM]
+//! [--compare-reference]`: renders a scene with the PixelFlow pipeline
 //! (`pfman-render`) on the simulated array and writes the image as a PNG. With no
 //! scene, renders the built-in demo (`fixtures/scenes/demo.rib`, embedded, with the
 //! standard shaders) to `pfman.png`. On a terminal, a progress bar on stderr
@@ -61,6 +62,10 @@ pub struct SimulateArgs {
     /// the default; e8m16, e8m10, e5m10, …): cheaper, less accurate shading.
     #[arg(long, value_name = "eEmM")]
     pub float_format: Option<String>,
+    /// Also render the scene with the f64 reference renderer and report the
+    /// image's error against it (in 1/255 steps; with the stats in JSON).
+    #[arg(long)]
+    pub compare_reference: bool,
     #[command(flatten)]
     pub limit: MaxDiagnostics,
 }
@@ -188,8 +193,30 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
         }
         to_stdout(&t);
     }
+    let accuracy = args
+        .compare_reference
+        .then(|| pfman_accuracy::against_reference(&scene, &shaders, &frame.rgb8));
+    let accuracy_text = match &accuracy {
+        None => String::new(),
+        Some(Ok(e)) => pfman_accuracy::error_text(e),
+        Some(Err(m)) => format!("the reference renderer could not render the scene: {m}\n"),
+    };
     let text = match format {
-        Some(StatsFormat::Json) => stats_json(&frame),
+        Some(StatsFormat::Json) => {
+            let j = stats_json(&frame);
+            match &accuracy {
+                None => j,
+                Some(a) => {
+                    let a = match a {
+                        Ok(e) => pfman_accuracy::report::error_json(e),
+                        Err(m) => serde_json::json!({ "failed": m }),
+                    };
+                    let body = j.trim_end();
+                    let body = body.strip_suffix('}').unwrap_or(body);
+                    format!("{body},\"accuracy\":{a}}}\n")
+                }
+            }
+        }
         Some(StatsFormat::Human) => {
             format!(
                 "wrote {} ({}x{})\n{}",
@@ -197,10 +224,10 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
                 frame.width,
                 frame.height,
                 stats_human(&frame.stats, preset.mem_bits)
-            )
+            ) + &accuracy_text
         }
         None => format!(
-            "wrote {} ({}x{})\n",
+            "wrote {} ({}x{})\n{accuracy_text}",
             out.display(),
             frame.width,
             frame.height

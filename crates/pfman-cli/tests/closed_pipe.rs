@@ -126,6 +126,20 @@ fn every_subcommand_ends_quietly_on_a_closed_pipe() {
         (&["run", "--help"], Closed::Stdout, 0),
         (&["emit", "--help"], Closed::Stdout, 0),
         (&["simulate", "--help"], Closed::Stdout, 0),
+        (
+            &[
+                "tradeoff",
+                "small.rib",
+                "--variants",
+                "e8m23,e8m10",
+                "-o",
+                "t",
+            ],
+            Closed::Stdout,
+            0,
+        ),
+        (&["tradeoff", "missing.rib", "-o", "t"], Closed::Stderr, 2),
+        (&["tradeoff", "--help"], Closed::Stdout, 0),
         (&["--help"], Closed::Stdout, 0),
         (&[], Closed::Stderr, 2),
     ];

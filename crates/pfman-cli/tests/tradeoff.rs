@@ -113,6 +113,7 @@ fn the_figures_are_what_an_independent_measurement_finds() {
             "e8m7",
             "--stats-format",
             "json",
+            "--compare-reference",
             "--no-progress",
             "-o",
             png.as_str(),
@@ -128,6 +129,11 @@ fn the_figures_are_what_an_independent_measurement_finds() {
         );
     }
     assert_eq!(stats["peak_bits"], v["cost"]["peak_bits"]);
+    // and `--compare-reference` finds the same error
+    assert_eq!(
+        stats["accuracy"], v["error"],
+        "simulate --compare-reference"
+    );
     assert_eq!(read_png(&d.join("sim.png")).2, img, "simulate's image");
     // the terminal table marks the Pareto-optimal variants the JSON names
     let pareto: Vec<&str> = j["variants"]
