@@ -35,7 +35,8 @@ pub struct Cost {
     pub imager_cycles: u64,
     /// Simulated frame time at the preset's clock, in seconds.
     pub frame_seconds: f64,
-    /// Highest pixel-memory bit used, + 1, and the preset's pixel memory.
+    /// Highest pixel-memory bit used, + 1 (for a variant that does not fit,
+    /// the most any E0601 says is needed), and the preset's pixel memory.
     pub peak_bits: u32,
     pub mem_bits: u32,
     /// Whether the variant fits the preset; when it does not, the figures are
@@ -221,12 +222,23 @@ fn run_variant(
     let (out, memory_error) = match first {
         Ok(out) => (out, None),
         Err(ds) if ds.iter().any(|d| d.code == E_MEMORY) => {
-            // measured anyway, with room enough; the preset's refusal kept
+            // measured anyway, with room enough; the preset's refusal kept,
+            // and its figure of the bits needed
             let why = rendered(&files, &ds).join("\n");
+            let needed = ds
+                .iter()
+                .filter(|d| d.code == E_MEMORY)
+                .filter_map(|d| needed_bits(&d.message))
+                .max();
             let mut roomy = preset.clone();
             roomy.mem_bits = ROOMY_MEM_BITS;
             match pfman_render::render_with(scene, shaders, &roomy, &mut files, &opts) {
-                Ok(out) => (out, Some(why)),
+                Ok(mut out) => {
+                    if let Some(n) = needed {
+                        out.stats.peak_bits = out.stats.peak_bits.max(n);
+                    }
+                    (out, Some(why))
+                }
                 Err(ds2) => {
                     return VariantResult {
                         variant: v.clone(),
@@ -247,6 +259,14 @@ fn run_variant(
         variant: v.clone(),
         outcome: Outcome::Measured(Box::new(measured(out, preset, memory_error, host_seconds))),
     }
+}
+
+/// The bits an E0601 message says are needed (`… needs N bits of pixel
+/// memory; …`).
+fn needed_bits(message: &str) -> Option<u32> {
+    let rest = &message[message.find("needs ")? + "needs ".len()..];
+    let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
+    digits.parse().ok()
 }
 
 fn measured(
@@ -303,5 +323,15 @@ pub fn mark_pareto(results: &mut [VariantResult]) {
                 j != i && q.is_some_and(|(e2, c2)| e2 <= e && c2 <= c && (e2 < e || c2 < c))
             })
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_bits_e0601_names() {
+        let m = "`plastic` needs 2187 bits of pixel memory; the `pixelflow` preset has 2048";
+        assert_eq!(super::needed_bits(m), Some(2187));
+        assert_eq!(super::needed_bits("no figure"), None);
     }
 }
