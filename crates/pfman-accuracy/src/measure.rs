@@ -52,7 +52,7 @@ fn channel(sum: u64, sq: u64, max: u32, n: usize) -> ChannelError {
 /// The figures of `image` against `reference` (both RGB8, row-major, the same
 /// size); `None` when the sizes differ.
 pub fn compare(image: &[u8], reference: &[u8]) -> Option<ErrorFigures> {
-    if image.len() != reference.len() || image.len() % 3 != 0 {
+    if image.len() != reference.len() || !image.len().is_multiple_of(3) {
         return None;
     }
     let pixels = image.len() / 3;

@@ -195,7 +195,7 @@ pub fn table_markdown(s: &Sweep) -> String {
 /// The table as CSV (one header line; numbers unformatted).
 pub fn table_csv(s: &Sweep) -> String {
     let mut out = String::from(
-        "variant,float_format,rendered,max_err,mean_err,psnr_db,share_over_one_step,\
+        "variant,float_format,fixed_shift,rendered,max_err,mean_err,psnr_db,share_over_one_step,\
          max_r,mean_r,max_g,mean_g,max_b,mean_b,shade_cycles,light_cycles,raster_cycles,\
          select_cycles,imager_cycles,frame_seconds,peak_bits,mem_bits,fits,host_seconds,pareto\n",
     );
@@ -204,8 +204,9 @@ pub fn table_csv(s: &Sweep) -> String {
         let fmt = crate::variant::float_name(f);
         match r.measured() {
             None => out.push_str(&format!(
-                "{},{fmt},false{}\n",
+                "{},{fmt},{},false{}\n",
                 r.variant.name,
+                r.variant.fixed_shift,
                 ",".repeat(21)
             )),
             Some(m) => {
@@ -217,8 +218,9 @@ pub fn table_csv(s: &Sweep) -> String {
                     .flat_map(|c| [c.max.to_string(), c.mean.to_string()])
                     .collect();
                 out.push_str(&format!(
-                    "{},{fmt},true,{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+                    "{},{fmt},{},true,{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
                     r.variant.name,
+                    r.variant.fixed_shift,
                     e.all.max,
                     e.all.mean,
                     e.all.psnr,
@@ -256,6 +258,7 @@ pub fn variant_json(r: &VariantResult) -> Value {
     let mut v = json!({
         "variant": r.variant.name,
         "float_format": crate::variant::float_name(f),
+        "fixed_shift": r.variant.fixed_shift,
     });
     match &r.outcome {
         Outcome::Failed(why) => {

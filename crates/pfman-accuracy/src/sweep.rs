@@ -128,6 +128,7 @@ pub fn surface_names(scene: &Scene) -> Vec<String> {
 pub fn render_options(v: &Variant, shaders: &[String]) -> RenderOptions {
     RenderOptions {
         float_format: v.float_format,
+        fixed_shift: v.fixed_shift,
         float_shaders: shaders.to_vec(),
         ..RenderOptions::default()
     }

@@ -9,7 +9,10 @@ use pfman_sim::FloatFmt;
 /// that turns them into a render's options.
 ///
 /// - `float_format`: the format the shaders' `float` lowers to
-///   (pfman-codegen's `EmitOptions::float_format`; `None` is IEEE single).
+///   (pfman-codegen's `EmitOptions::float_format`; `None` is IEEE single);
+/// - `fixed_shift`: fraction bits added to every fractional fixed format the
+///   shaders compute in (`fixed<s,e>` → `fixed<s+k,e+k>`; negative: taken away;
+///   `EmitOptions::fixed_shift`).
 ///
 /// **Hook for automatic fixed formats** (issue #12, under way in #15): that axis
 /// becomes a field here (the error bound in 1/255 steps the format choice must
@@ -20,6 +23,7 @@ use pfman_sim::FloatFmt;
 pub struct Variant {
     pub name: String,
     pub float_format: Option<FloatFmt>,
+    pub fixed_shift: i32,
 }
 
 impl Variant {
@@ -32,6 +36,27 @@ impl Variant {
         Variant {
             name: float_name(f),
             float_format: (f != FloatFmt::SINGLE).then_some(f),
+            fixed_shift: 0,
+        }
+    }
+
+    /// The name of a variant with these knobs: its parts joined by `/`
+    /// (`e8m16/fixed+2`); `e8m23` for every knob at its default.
+    pub fn named(float_format: Option<FloatFmt>, fixed_shift: i32) -> Variant {
+        let mut parts = Vec::new();
+        if let Some(f) = float_format.filter(|&f| f != FloatFmt::SINGLE) {
+            parts.push(float_name(f));
+        }
+        if fixed_shift != 0 {
+            parts.push(format!("fixed{fixed_shift:+}"));
+        }
+        if parts.is_empty() {
+            parts.push(float_name(FloatFmt::SINGLE));
+        }
+        Variant {
+            name: parts.join("/"),
+            float_format: float_format.filter(|&f| f != FloatFmt::SINGLE),
+            fixed_shift,
         }
     }
 
@@ -86,8 +111,10 @@ pub fn parse_float(s: &str) -> Result<FloatFmt, String> {
     Ok(f)
 }
 
-/// Parses `--variants SPEC`: a comma-separated list of variants, each a float
-/// format `eEmM`, or `floats` for [`DEFAULT_FLOATS`]. Duplicates are dropped
+/// Parses `--variants SPEC`: a comma-separated list of variants, each `floats`
+/// (the variants of [`DEFAULT_FLOATS`]) or knobs joined by `/`: a float format
+/// `eEmM`, `fixed+K` or `fixed-K` (K fraction bits more or fewer in every
+/// fractional fixed format, 1–32), e.g. `e8m16/fixed+2`. Duplicates are dropped
 /// (the first kept). `auto:BOUND` (automatic fixed formats) is refused until the
 /// code generator chooses formats.
 pub fn parse_variants(spec: &str) -> Result<Vec<Variant>, String> {
@@ -106,7 +133,23 @@ pub fn parse_variants(spec: &str) -> Result<Vec<Variant>, String> {
                  does not choose formats); use float formats eEmM"
             ));
         } else {
-            vec![Variant::float(parse_float(item)?)]
+            let (mut float, mut shift) = (None, None);
+            for part in item.split('/').map(str::trim) {
+                let lower = part.to_ascii_lowercase();
+                if let Some(k) = lower.strip_prefix("fixed") {
+                    let k: i32 = k.strip_prefix('+').unwrap_or(k).parse().map_err(|_| {
+                        format!("`{part}` is not fixed+K or fixed-K with a whole number K")
+                    })?;
+                    if k == 0 || k.abs() > 32 || shift.replace(k).is_some() {
+                        return Err(format!(
+                            "`{item}`: give one fixed+K or fixed-K with K from 1 to 32"
+                        ));
+                    }
+                } else if float.replace(parse_float(part)?).is_some() {
+                    return Err(format!("`{item}` names two float formats"));
+                }
+            }
+            vec![Variant::named(float, shift.unwrap_or(0))]
         };
         for v in new {
             if !out.iter().any(|o| o.name == v.name) {
@@ -135,6 +178,13 @@ mod tests {
             parse_variants("floats").map(|v| v.len()),
             Ok(DEFAULT_FLOATS.len())
         );
+        let v = parse_variants("fixed+2,e8m16/fixed-3,FIXED-3/e8m23").expect("parses");
+        let names: Vec<&str> = v.iter().map(|v| v.name.as_str()).collect();
+        assert_eq!(names, ["fixed+2", "e8m16/fixed-3", "fixed-3"]);
+        assert_eq!(
+            (v[1].float_format, v[1].fixed_shift),
+            (Some(FloatFmt::new(8, 16)), -3)
+        );
     }
 
     #[test]
@@ -145,6 +195,9 @@ mod tests {
             ("fp16", "not a float format"),
             ("e8m10,,e8m7", "empty variant"),
             ("auto:1", "automatic fixed"),
+            ("fixed+0", "from 1 to 32"),
+            ("fixed+x", "whole number"),
+            ("e8m10/e8m7", "two float formats"),
         ] {
             let e = parse_variants(spec).expect_err(spec);
             assert!(e.contains(says), "{spec}: {e}");

@@ -28,8 +28,9 @@ pub struct TradeoffArgs {
     #[arg(long = "shader", value_name = "NAME")]
     pub shaders: Vec<String>,
     /// The variants, comma-separated: float formats eEmM (e8m23 = IEEE single,
-    /// e8m16, e8m10, e5m10, …) or `floats` (e8m23, e8m16, e8m12, e8m10, e8m7,
-    /// e5m10).
+    /// e8m16, e8m10, e5m10, …), `fixed+K`/`fixed-K` (K more or fewer fraction
+    /// bits in every fractional fixed format), knobs joined by `/`
+    /// (`e8m16/fixed+2`), or `floats` (e8m23, e8m16, e8m12, e8m10, e8m7, e5m10).
     #[arg(long, default_value = "floats", value_name = "SPEC")]
     pub variants: String,
     /// The folder for the tables, plots and images (created if missing).
@@ -66,7 +67,7 @@ fn run(args: &TradeoffArgs, files: &mut Files) -> Result<ExitCode, Vec<Diagnosti
     let variants = pfman_accuracy::parse_variants(&args.variants).map_err(|m| {
         vec![
             Diagnostic::error(E_ARG, format!("--variants: {m}")).with_help(
-                "list float formats eEmM separated by commas, e.g. --variants e8m23,e8m16,e5m10",
+                "list variants separated by commas, e.g. --variants e8m23,e8m16,e5m10,fixed+2",
             ),
         ]
     })?;

@@ -235,3 +235,48 @@ fn bad_variants_and_shaders_are_e0822() {
         r.stderr
     );
 }
+
+#[test]
+fn scaled_fixed_formats_trade_fraction_bits_for_cycles() {
+    // fixedmatte computes its lighting in fixed<16,15> and fixed<16,14>
+    let d = dir("fixed");
+    let out = d.join("out");
+    let s = workspace_root()
+        .join("fixtures/scenes/fixed-matte.rib")
+        .display()
+        .to_string();
+    let o = out.display().to_string();
+    let r = run(
+        pfman(),
+        &[
+            "tradeoff",
+            s.as_str(),
+            "--variants",
+            "e8m23,fixed+4,fixed-4,fixed-8",
+            "--no-progress",
+            "-o",
+            o.as_str(),
+        ],
+        &d,
+    );
+    assert_eq!(r.status, Some(0), "{}{}", r.stdout, r.stderr);
+    let j: Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("tradeoff.json")).expect("tradeoff.json"),
+    )
+    .expect("JSON");
+    let fig = |n: &str| {
+        let v = variant(&j, n);
+        assert!(v["fixed_shift"].as_i64().is_some());
+        (
+            v["cost"]["cycles"]["shade"].as_u64().unwrap_or(0),
+            v["error"]["mean_steps"].as_f64().unwrap_or(f64::NAN),
+        )
+    };
+    let (plus4, none, minus4, minus8) =
+        (fig("fixed+4"), fig("e8m23"), fig("fixed-4"), fig("fixed-8"));
+    assert!(plus4.0 > none.0 && none.0 > minus4.0 && minus4.0 > minus8.0);
+    assert!(
+        minus8.1 > minus4.1 && minus4.1 > none.1,
+        "{minus8:?} {minus4:?} {none:?}"
+    );
+}

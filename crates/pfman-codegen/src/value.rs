@@ -9,6 +9,47 @@ thread_local! {
     static FLOAT_FMT: std::cell::Cell<FloatFmt> = const { std::cell::Cell::new(FloatFmt::SINGLE) };
 }
 
+thread_local! {
+    /// Fraction bits added to (or, negative, taken from) every fractional
+    /// fixed format of the emission under way ([`FixedShiftScope`]); 0 outside one.
+    static FIXED_SHIFT: std::cell::Cell<i32> = const { std::cell::Cell::new(0) };
+}
+
+/// Scales the fixed formats for as long as it lives (`EmitOptions::fixed_shift`):
+/// every fixed format with fraction bits (exponent ≥ 1) that the semantic model
+/// gives an expression or variable, `fixed<s,e>`, lowers as `fixed<s+k,e+k>`
+/// (the same integer range, k more fraction bits; fewer for a negative k), when
+/// that is a format the machine has and keeps a fraction bit; integer formats
+/// (exponent ≤ 0) stay as they are.
+pub struct FixedShiftScope(i32);
+
+impl FixedShiftScope {
+    pub fn new(k: i32) -> FixedShiftScope {
+        FixedShiftScope(FIXED_SHIFT.with(|c| c.replace(k)))
+    }
+}
+
+impl Drop for FixedShiftScope {
+    fn drop(&mut self) {
+        FIXED_SHIFT.with(|c| c.set(self.0));
+    }
+}
+
+/// `f` with the current [`FixedShiftScope`]'s fraction bits.
+pub fn shifted(f: FixedFmt) -> FixedFmt {
+    let k = FIXED_SHIFT.with(|c| c.get());
+    if k == 0 || f.exp < 1 {
+        return f;
+    }
+    let size = i64::from(f.size) + i64::from(k);
+    let exp = f.exp + k;
+    if size < 1 || exp < 1 {
+        return f;
+    }
+    let g = FixedFmt::new(f.signed, size as u32, exp);
+    if g.is_valid() { g } else { f }
+}
+
 /// The format [`Base::Float`] stands for on this thread now.
 pub fn float_fmt() -> FloatFmt {
     FLOAT_FMT.with(|c| c.get())
@@ -77,7 +118,9 @@ impl std::fmt::Display for Base {
 pub fn base_of(b: pfman_hir::ty::Base) -> Option<Base> {
     match b {
         pfman_hir::ty::Base::Float => Some(Base::Float),
-        pfman_hir::ty::Base::Fixed(f) => Some(Base::Fixed(FixedFmt::new(f.signed, f.size, f.exp))),
+        pfman_hir::ty::Base::Fixed(f) => {
+            Some(Base::Fixed(shifted(FixedFmt::new(f.signed, f.size, f.exp))))
+        }
         _ => None,
     }
 }

@@ -319,8 +319,11 @@ pub struct RenderOptions {
     /// The format the shaders' `float` lowers to (`None`: IEEE single); the
     /// G-buffer stays binary32 (pfman-codegen's `EmitOptions::float_format`).
     pub float_format: Option<pfman_sim::FloatFmt>,
-    /// The surface shaders `float_format` applies to, by name (the lights they
-    /// run compute in their format); empty: every shader.
+    /// Fraction bits added to every fractional fixed format the shaders compute
+    /// in (negative: taken away; pfman-codegen's `EmitOptions::fixed_shift`).
+    pub fixed_shift: i32,
+    /// The surface shaders `float_format` and `fixed_shift` apply to, by name
+    /// (the lights they run follow them); empty: every shader.
     pub float_shaders: Vec<String>,
 }
 
@@ -331,6 +334,7 @@ impl std::fmt::Debug for RenderOptions {
             .field("progress", &self.progress.is_some())
             .field("no_light_culling", &self.no_light_culling)
             .field("float_format", &self.float_format)
+            .field("fixed_shift", &self.fixed_shift)
             .field("float_shaders", &self.float_shaders)
             .finish()
     }
@@ -383,6 +387,7 @@ pub fn render_with(
             !options.no_light_culling,
             (
                 options.float_format.unwrap_or(pfman_sim::FloatFmt::SINGLE),
+                options.fixed_shift,
                 &options.float_shaders,
             ),
         )?,

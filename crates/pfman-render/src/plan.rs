@@ -103,12 +103,19 @@ pub fn plan<'s>(
     preset: &'s Preset,
     files: &mut Files,
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
-    plan_culling(scene, shaders, preset, files, true, (FloatFmt::SINGLE, &[]))
+    plan_culling(
+        scene,
+        shaders,
+        preset,
+        files,
+        true,
+        (FloatFmt::SINGLE, 0, &[]),
+    )
 }
 
 /// [`plan`], with the host's per-region light decisions (`cull.rs`) on or off,
-/// and the format the shaders' `float` lowers to with the surface shaders it
-/// applies to (all when none are named;
+/// the format the shaders' `float` lowers to and the fraction bits their fixed
+/// formats gain, with the surface shaders these apply to (all when none are named;
 /// [`RenderOptions::float_format`](crate::RenderOptions::float_format)).
 pub(crate) fn plan_culling<'s>(
     scene: &'s Scene,
@@ -116,7 +123,7 @@ pub(crate) fn plan_culling<'s>(
     preset: &'s Preset,
     files: &mut Files,
     cull_lights: bool,
-    float_format: (FloatFmt, &[String]),
+    float_format: (FloatFmt, i32, &[String]),
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
     let started = Instant::now();
     let db = Database::new();
@@ -157,7 +164,7 @@ fn planned<'s>(
     shaders: &ShaderSources,
     preset: &'s Preset,
     files: &mut Files,
-    (cull_lights, float_format): (bool, (FloatFmt, &[String])),
+    (cull_lights, float_format): (bool, (FloatFmt, i32, &[String])),
     db: &Database,
     sources: &[SourceFile],
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
@@ -352,7 +359,7 @@ fn emit_instances(
     bound: &Bound,
     geometry: &Geometry<'_>,
     preset: &Preset,
-    (float_format, float_shaders): (FloatFmt, &[String]),
+    (float_format, fixed_shift, float_shaders): (FloatFmt, i32, &[String]),
     stats: &mut Stats,
 ) -> Result<(Vec<Option<Instance>>, u32), Vec<Diagnostic>> {
     let lights_of = |lids: &[usize]| {
@@ -366,15 +373,18 @@ fn emit_instances(
         }
         lights
     };
+    let applies =
+        |p: &Planned<'_>| float_shaders.is_empty() || float_shaders.contains(&p.binding.name);
     let emit_omitting = |p: &Planned<'_>, layout: &ContextLayout, omit: &[usize]| {
         let mut opts = EmitOptions {
             lights: lights_of(&p.binding.lights),
             omit_lights: omit.to_vec(),
-            float_format: if float_shaders.is_empty() || float_shaders.contains(&p.binding.name) {
+            float_format: if applies(p) {
                 float_format
             } else {
                 FloatFmt::SINGLE
             },
+            fixed_shift: if applies(p) { fixed_shift } else { 0 },
             ..EmitOptions::default()
         };
         p.unit

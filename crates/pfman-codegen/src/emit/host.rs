@@ -72,6 +72,7 @@ impl CompiledUnit {
             });
         };
         let _float = crate::value::FloatScope::new(opts.float_format);
+        let _fixed = crate::value::FixedShiftScope::new(opts.fixed_shift);
         let any = std::mem::replace(&mut opts.any, Box::new(AssumeAny));
         let mut em = Emitter::new(layout, opts, any);
         em.mem_bits = preset.mem_bits;

@@ -116,6 +116,9 @@ pub struct EmitOptions<'a> {
     /// folding, round to it; the built-in library computes in binary32 and the
     /// rendering context stays binary32 (both converted where they meet).
     pub float_format: pfman_sim::FloatFmt,
+    /// Fraction bits added to every fractional fixed format the shader computes
+    /// in (negative: taken away); 0 by default (`value::FixedShiftScope`).
+    pub fixed_shift: i32,
 }
 
 impl Default for EmitOptions<'_> {
@@ -127,6 +130,7 @@ impl Default for EmitOptions<'_> {
             call_limit: 200,
             omit_lights: Vec::new(),
             float_format: pfman_sim::FloatFmt::SINGLE,
+            fixed_shift: 0,
         }
     }
 }
