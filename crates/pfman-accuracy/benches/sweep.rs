@@ -1,5 +1,7 @@
 //! Host time of a 5-variant `pfman tradeoff` sweep of the demo scene at 256×256
-//! against five separate renders of the same variants (what five `pfman
+//! (one sample per pixel, where the demo has 2×2: the f64 reference renders
+//! every sample in an interpreter, and four of them per pixel made one sweep
+//! take minutes) against five separate renders of the same variants (what five `pfman
 //! simulate --float-format …` runs do in process: parse the scene, plan and
 //! render), side by side in one run; and the f64 reference render alone, which
 //! the sweep does once on top (so the comparison is not flattering it).
@@ -17,6 +19,7 @@ const DEMO: &str = include_str!("../../../fixtures/scenes/demo.rib");
 
 fn text() -> String {
     DEMO.replace("Format 512 512 1", "Format 256 256 1")
+        .replace("PixelSamples 2 2", "PixelSamples 1 1")
 }
 
 fn variants() -> Vec<Variant> {
