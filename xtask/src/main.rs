@@ -47,13 +47,15 @@
 //! Neovim and Emacs client tests skip themselves.
 //!
 //! `cargo xtask fuzz --smoke` runs each fuzz target for a minute (`fuzz.rs`);
-//! it is not a step of `cargo xtask test`.
+//! it is not a step of `cargo xtask test`. `cargo xtask accuracy` regenerates
+//! docs/accuracy.md's tables and plots (`accuracy.rs`).
 //!
 //! `cargo xtask bench-peers` times `pfman check` against naga and glslang on one
 //! generated program (`peers.rs`, `peergen.rs`) and writes the table into
 //! `docs/performance.md`; `cargo xtask gen-peers DIR LINES` only writes that
 //! program's three files. Neither is a step of `cargo xtask test`.
 
+mod accuracy;
 mod fuzz;
 mod peergen;
 mod peers;
@@ -77,17 +79,25 @@ fn main() -> ExitCode {
         ["test"] => test(true),
         ["test", "--no-editors"] => test(false),
         ["fuzz", rest @ ..] => fuzz::run(&root(), rest),
+        ["accuracy"] => accuracy::run(&root()),
         ["bench-peers", rest @ ..] => peers::run(&root(), rest),
         ["gen-peers", dir, lines] => gen_peers(Path::new(dir), lines),
         ["help" | "--help" | "-h"] => {
-            print!("{USAGE}{}{}{}", fuzz::USAGE, peers::USAGE, GEN_PEERS_USAGE);
+            print!(
+                "{USAGE}{}{}{}{}",
+                fuzz::USAGE,
+                accuracy::USAGE,
+                peers::USAGE,
+                GEN_PEERS_USAGE
+            );
             ExitCode::SUCCESS
         }
         _ => {
             eprint!(
-                "xtask: unknown task or option: {}\n\n{USAGE}{}{}{}",
+                "xtask: unknown task or option: {}\n\n{USAGE}{}{}{}{}",
                 args.join(" "),
                 fuzz::USAGE,
+                accuracy::USAGE,
                 peers::USAGE,
                 GEN_PEERS_USAGE
             );

@@ -316,6 +316,15 @@ pub struct RenderOptions {
     /// Emit every light into every region's stream, even where the host can
     /// tell its cone misses the region (for comparing with the culled render).
     pub no_light_culling: bool,
+    /// The format the shaders' `float` lowers to (`None`: IEEE single); the
+    /// G-buffer stays binary32 (pfman-codegen's `EmitOptions::float_format`).
+    pub float_format: Option<pfman_sim::FloatFmt>,
+    /// Fraction bits added to every fractional fixed format the shaders compute
+    /// in (negative: taken away; pfman-codegen's `EmitOptions::fixed_shift`).
+    pub fixed_shift: i32,
+    /// The surface shaders `float_format` and `fixed_shift` apply to, by name
+    /// (the lights they run follow them); empty: every shader.
+    pub float_shaders: Vec<String>,
 }
 
 impl std::fmt::Debug for RenderOptions {
@@ -324,6 +333,9 @@ impl std::fmt::Debug for RenderOptions {
             .field("debug_pixel", &self.debug_pixel)
             .field("progress", &self.progress.is_some())
             .field("no_light_culling", &self.no_light_culling)
+            .field("float_format", &self.float_format)
+            .field("fixed_shift", &self.fixed_shift)
+            .field("float_shaders", &self.float_shaders)
             .finish()
     }
 }
@@ -367,7 +379,18 @@ pub fn render_with(
     options: &RenderOptions,
 ) -> Result<RenderOutput, Vec<Diagnostic>> {
     execute(
-        &plan::plan_culling(scene, shaders, preset, files, !options.no_light_culling)?,
+        &plan::plan_culling(
+            scene,
+            shaders,
+            preset,
+            files,
+            !options.no_light_culling,
+            (
+                options.float_format.unwrap_or(pfman_sim::FloatFmt::SINGLE),
+                options.fixed_shift,
+                &options.float_shaders,
+            ),
+        )?,
         options,
     )
 }
