@@ -78,6 +78,7 @@
 //! valid for the preset when `emit` returns it.
 
 pub mod alloc;
+pub mod autofix;
 mod builtins;
 pub use builtins::atan_approx;
 mod emit;
@@ -114,7 +115,14 @@ pub const E_LINK: &str = "E0604";
 pub const E_BINDING: &str = "E0605";
 
 /// Every code this crate can emit.
-pub const DIAGNOSTIC_CODES: &[&str] = &[E_MEMORY, E_RUNAWAY, E_UNSUPPORTED, E_LINK, E_BINDING];
+pub const DIAGNOSTIC_CODES: &[&str] = &[
+    E_MEMORY,
+    E_RUNAWAY,
+    E_UNSUPPORTED,
+    E_LINK,
+    E_BINDING,
+    autofix::E_AUTO,
+];
 
 /// Uniform argument values by parameter name, elements flattened in row-major
 /// order (a `float[3]` takes three numbers). Parameters not named take their
@@ -152,6 +160,8 @@ pub struct CompiledUnit {
     pub(crate) funcs: BTreeMap<FnKey, FuncData>,
     /// Calls of prototypes resolved to their definitions elsewhere in the program.
     pub(crate) links: BTreeMap<FnKey, FnKey>,
+    /// Automatic formats chosen per instance ([`autofix`]).
+    pub(crate) auto_cache: autofix::ChoiceCache,
 }
 
 impl CompiledUnit {
@@ -399,6 +409,7 @@ fn compile_uncached(
         prelude: db.prelude(),
         funcs: BTreeMap::new(),
         links: BTreeMap::new(),
+        auto_cache: Default::default(),
     };
     let slot_of = |f: SourceFile| r.files.iter().position(|x| *x == f).unwrap_or(0);
     for &loc in &r.functions {

@@ -47,6 +47,8 @@ impl std::fmt::Display for Base {
 pub fn base_of(b: pfman_hir::ty::Base) -> Option<Base> {
     match b {
         pfman_hir::ty::Base::Float => Some(Base::Float),
+        // an automatic format has no machine format until it is chosen
+        pfman_hir::ty::Base::Fixed(f) if f.is_auto() => None,
         pfman_hir::ty::Base::Fixed(f) => Some(Base::Fixed(FixedFmt::new(f.signed, f.size, f.exp))),
         _ => None,
     }

@@ -20,6 +20,8 @@ pub const DIAGNOSTIC_CODES: &[&str] = &[
     "E0411", "E0412", "E0413", "W0401", "W0402", "W0403", "W0404", "W0405",
     // linear algebra, Einstein summation, ranges
     "E0501", "E0502", "E0503", "E0504", "E0505", "E0506", "E0507", "E0508", "W0501", "W0502",
+    // automatic fixed formats
+    "E0510", "E0511",
 ];
 
 /// Where in a body a diagnostic (or one of its labels) points.

@@ -57,9 +57,7 @@ impl TyError {
     pub fn message(&self) -> String {
         match self {
             TyError::UnknownType(n) => format!("unknown type `{n}`"),
-            TyError::BareFixed => {
-                "automatic formats are not supported yet; write fixed<size, exponent>".into()
-            }
+            TyError::BareFixed => "a bare `fixed` (an automatic format) is not allowed here: typedefs, top-level constants and casts need an explicit format".into(),
             TyError::BadFormat(why) => format!("invalid fixed format: {why}"),
             TyError::FormatNotConst(why) => {
                 format!("a fixed format's size and exponent must be constant integers: {why}")
@@ -77,7 +75,7 @@ impl TyError {
                 "declare it with `typedef` in this file, before its use (typedefs are per file), or use float / fixed<size, exponent>"
             }
             TyError::BareFixed => {
-                "for example fixed<16, 8>: 16 bits, 8 of them after the binary point"
+                "write the format, for example fixed<16, 8> (16 bits, 8 of them after the binary point); a bare `fixed` may type locals and the parameters and results of functions"
             }
             TyError::BadFormat(_) => {
                 "the size is at least 1 bit; storage (size plus the sign bit) is at most 64"
@@ -126,10 +124,24 @@ pub fn lower_type(
     typedefs: &dyn Fn(&str) -> Option<Result<Ty, ()>>,
     consts: ConstLookup<'_>,
 ) -> Result<Ty, TyError> {
+    lower_type_with(tr, name_dims, typedefs, consts, false)
+}
+
+/// [`lower_type`], with a bare `fixed` lowered to the automatic format
+/// ([`FixedFmt::auto`]) when `auto` is set (locals, parameters and results:
+/// R-AUTO-1), E0112 otherwise.
+pub fn lower_type_with(
+    tr: &TypeRef,
+    name_dims: &[CExpr],
+    typedefs: &dyn Fn(&str) -> Option<Result<Ty, ()>>,
+    consts: ConstLookup<'_>,
+    auto: bool,
+) -> Result<Ty, TyError> {
     let base_ty = match &tr.base {
         BaseRef::Void | BaseRef::Shading(_) => Ty::VOID,
         BaseRef::Float => Ty::FLOAT,
         BaseRef::Missing => Ty::ERROR,
+        BaseRef::BareFixed if auto => Ty::fixed(FixedFmt::auto(tr.signed.unwrap_or(true))),
         BaseRef::BareFixed => return Err(TyError::BareFixed),
         BaseRef::Fixed { size, exp } => {
             let s = const_int(size, consts).map_err(TyError::FormatNotConst)?;
@@ -376,6 +388,18 @@ impl FileEnv {
         lower_type(tr, name_dims, &|n| self.typedef(n), &|n| {
             self.const_value(n)
         })
+    }
+
+    /// [`FileEnv::lower`] where a bare `fixed` is allowed (a local, a
+    /// parameter or a result): it lowers to the automatic format.
+    pub fn lower_auto(&self, tr: &TypeRef, name_dims: &[CExpr]) -> Result<Ty, TyError> {
+        lower_type_with(
+            tr,
+            name_dims,
+            &|n| self.typedef(n),
+            &|n| self.const_value(n),
+            true,
+        )
     }
 }
 

@@ -87,6 +87,7 @@
 //! whole-program checks read cached inference results (`tests/incremental.rs`
 //! proves all three by counting salsa executions).
 
+pub mod autofix;
 pub mod checks;
 pub mod consteval;
 pub mod db;

@@ -56,7 +56,8 @@ impl Dyadic {
 
     /// Whether `fmt` holds this value exactly.
     pub fn fits_fixed(self, fmt: FixedFmt) -> bool {
-        if self.mant == 0 {
+        // an automatic format is chosen to hold what it is given (R-AUTO-6)
+        if self.mant == 0 || fmt.is_auto() {
             return true;
         }
         // stored = mant × 2^(exp2 + exp) must be an integer in range

@@ -148,6 +148,8 @@ pub fn rank_arg(arg: &ArgInfo, ty: &Ty, qual: Qual) -> Result<Rank, String> {
         (_, b) if arg.lits.as_deref().is_some_and(|l| lit_fits(l, b)) => Rank::Exact,
         (Base::Float, Base::Float) => Rank::Exact,
         (Base::Fixed(a), Base::Fixed(b)) if a == b => Rank::Exact,
+        // a bare `fixed` parameter takes the argument's format (R-AUTO-4)
+        (Base::Fixed(_), Base::Fixed(b)) if b.is_auto() => Rank::Exact,
         (Base::Fixed(_), Base::Fixed(_)) => Rank::FormatChange,
         _ if arg.lits.is_some() => Rank::FormatChange,
         _ => Rank::FixedFloat,

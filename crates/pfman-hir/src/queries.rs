@@ -121,7 +121,7 @@ fn signatures(file: SourceFile, tree: &ItemTree, env: &FileEnv) -> Vec<FnSig> {
     for (i, item) in tree.items.iter().enumerate() {
         let Item::Function(f) = item else { continue };
         let kind = shading_kind(&f.ret.base);
-        let ret_ty = env.lower(&f.ret, &[]).unwrap_or(Ty::ERROR);
+        let ret_ty = env.lower_auto(&f.ret, &[]).unwrap_or(Ty::ERROR);
         let params = f
             .params
             .iter()
@@ -129,7 +129,7 @@ fn signatures(file: SourceFile, tree: &ItemTree, env: &FileEnv) -> Vec<FnSig> {
                 let is_rc = kind.is_some() && rc_param(&p.name).is_some();
                 ParamSig {
                     name: p.name.clone(),
-                    ty: env.lower(&p.ty, &p.name_dims).unwrap_or(Ty::ERROR),
+                    ty: env.lower_auto(&p.ty, &p.name_dims).unwrap_or(Ty::ERROR),
                     qual: if is_rc {
                         Qual::Varying
                     } else {

@@ -67,6 +67,23 @@ impl FixedFmt {
         })
     }
 
+    /// The symbolic format of a bare `fixed` (docs/language.md R-AUTO-2): its size
+    /// and exponent are chosen per shader instance, after checking. Arithmetic on
+    /// it stays automatic; it is marked by a size of 0, which no written format
+    /// has.
+    pub const fn auto(signed: bool) -> FixedFmt {
+        FixedFmt {
+            signed,
+            size: 0,
+            exp: 0,
+        }
+    }
+
+    /// Whether this is the symbolic format of a bare `fixed` ([`FixedFmt::auto`]).
+    pub const fn is_auto(self) -> bool {
+        self.size == 0
+    }
+
     /// Bits of storage, sign bit included.
     pub fn storage(self) -> u32 {
         self.size + u32::from(self.signed)
@@ -106,6 +123,9 @@ impl FixedFmt {
     /// grows by one integer bit and is signed if either operand is signed or it is a
     /// subtraction.
     pub fn sum(self, other: FixedFmt, subtract: bool) -> FixedFmt {
+        if self.is_auto() || other.is_auto() {
+            return FixedFmt::auto(self.signed || other.signed || subtract);
+        }
         let exp = i64::from(self.exp.max(other.exp));
         let int = self.int_bits().max(other.int_bits()) + 1;
         FixedFmt::capped(self.signed || other.signed || subtract, int + exp, exp)
@@ -113,6 +133,9 @@ impl FixedFmt {
 
     /// `a * b`: sizes and exponents add.
     pub fn product(self, other: FixedFmt) -> FixedFmt {
+        if self.is_auto() || other.is_auto() {
+            return FixedFmt::auto(self.signed || other.signed);
+        }
         FixedFmt::capped(
             self.signed || other.signed,
             i64::from(self.size) + i64::from(other.size),
@@ -123,6 +146,9 @@ impl FixedFmt {
     /// `a / b` keeps precision: fixed<a,ea> / fixed<b,eb> computes (A·2^b)/B, a
     /// fixed<a+b, ea−eb+b>.
     pub fn quotient(self, other: FixedFmt) -> FixedFmt {
+        if self.is_auto() || other.is_auto() {
+            return FixedFmt::auto(self.signed || other.signed);
+        }
         FixedFmt::capped(
             self.signed || other.signed,
             i64::from(self.size) + i64::from(other.size),
@@ -133,12 +159,18 @@ impl FixedFmt {
     /// `a % b`: the remainder is smaller than `b` in magnitude, so it takes `b`'s
     /// magnitude bits on the common binary point, with the sign of `a`.
     pub fn remainder(self, other: FixedFmt) -> FixedFmt {
+        if self.is_auto() || other.is_auto() {
+            return FixedFmt::auto(self.signed);
+        }
         let exp = i64::from(self.exp.max(other.exp));
         FixedFmt::capped(self.signed, other.int_bits() + exp, exp)
     }
 
     /// A sum of `n` values of this format grows by ⌈log2 n⌉ bits.
     pub fn sum_of(self, n: u64) -> FixedFmt {
+        if self.is_auto() {
+            return self;
+        }
         let grow = ceil_log2(n);
         FixedFmt::capped(
             self.signed,
@@ -158,6 +190,9 @@ impl FixedFmt {
     /// The smallest format holding both (for `?:` and generic built-ins): common
     /// binary point, the larger integer part, signed if either is.
     pub fn union(self, other: FixedFmt) -> FixedFmt {
+        if self.is_auto() || other.is_auto() {
+            return FixedFmt::auto(self.signed || other.signed);
+        }
         let exp = i64::from(self.exp.max(other.exp));
         let int = self.int_bits().max(other.int_bits());
         FixedFmt::capped(self.signed || other.signed, int + exp, exp)
@@ -165,6 +200,9 @@ impl FixedFmt {
 
     /// Whether every value of `self` is a value of `other`.
     pub fn fits_in(self, other: FixedFmt) -> bool {
+        if self.is_auto() || other.is_auto() {
+            return self.is_auto() && other.is_auto() && (!self.signed || other.signed);
+        }
         (!self.signed || other.signed)
             && self.exp <= other.exp
             && self.int_bits() <= other.int_bits()
@@ -175,6 +213,9 @@ impl fmt::Display for FixedFmt {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         if !self.signed {
             f.write_str("unsigned ")?;
+        }
+        if self.is_auto() {
+            return f.write_str("fixed");
         }
         write!(f, "fixed<{}, {}>", self.size, self.exp)
     }

@@ -1127,7 +1127,8 @@ impl<'p, 'db> Machine<'p, 'db> {
         };
         let i = f.rc.iter().position(|r| *r == Some(name))?;
         match local_ty(&f.info, LocalId(i as u32)).base {
-            Base::Fixed(fmt) => Some(fmt),
+            // an automatic format is read as exact (R-AUTO-8)
+            Base::Fixed(fmt) if !fmt.is_auto() => Some(fmt),
             _ => None,
         }
     }
@@ -1135,7 +1136,7 @@ impl<'p, 'db> Machine<'p, 'db> {
     fn write_place(&mut self, f: &mut CallFrame, p: &Place, v: Val) -> Result<(), EvalError> {
         let fixed = match p.target {
             Target::Local(l) => match local_ty(&f.info, l).base {
-                Base::Fixed(fmt) => Some(fmt),
+                Base::Fixed(fmt) if !fmt.is_auto() => Some(fmt),
                 _ => None,
             },
             Target::Rc(_) => self.rc_fixed(f, p),

@@ -88,7 +88,9 @@ pub fn convert(v: Val, ty: &Ty) -> Val {
     } else if !ty.dims.is_empty() {
         v.dims = ty.dims.clone();
     }
-    if let Base::Fixed(fmt) = ty.base {
+    if let Base::Fixed(fmt) = ty.base
+        && !fmt.is_auto()
+    {
         v = v.map(|x| round_to_fixed(x, fmt));
     }
     v

@@ -35,6 +35,36 @@ impl CompiledUnit {
         preset: &Preset,
         opts: &mut EmitOptions<'a>,
     ) -> Result<Emitted, FileDiagnostic> {
+        if !self.has_auto() {
+            return self.emit_direct(args, layout, preset, opts);
+        }
+        // automatic formats: chosen for this instance (cached on the unit),
+        // substituted, then emitted (R-AUTO-8)
+        let bound = opts.max_error.unwrap_or(crate::autofix::DEFAULT_MAX_ERROR);
+        let chosen = self.chosen_cached(args, layout, preset, &opts.lights, bound)?;
+        let unit = self.with_formats(&chosen.formats);
+        let lights: crate::Lights<'_> = opts.lights.clone();
+        let mut inner = EmitOptions {
+            lights,
+            any: std::mem::replace(&mut opts.any, Box::new(AssumeAny)),
+            loop_limit: opts.loop_limit,
+            call_limit: opts.call_limit,
+            omit_lights: opts.omit_lights.clone(),
+            max_error: opts.max_error,
+        };
+        unit.emit_direct(args, layout, preset, &mut inner)
+    }
+
+    /// [`Self::emit_with`] without choosing automatic formats (the unit's
+    /// formats are all chosen, or the emission fails on an automatic one).
+    #[allow(clippy::result_large_err)]
+    pub(crate) fn emit_direct<'a>(
+        &'a self,
+        args: &UniformArgs,
+        layout: &ContextLayout,
+        preset: &Preset,
+        opts: &mut EmitOptions<'a>,
+    ) -> Result<Emitted, FileDiagnostic> {
         let run = std::thread::scope(|sc| {
             std::thread::Builder::new()
                 .stack_size(HOST_STACK)

@@ -108,6 +108,10 @@ pub struct EmitOptions<'a> {
     /// statements (with uniform position, axis and angle) emit nothing, not
     /// the light vector, the cone test nor the surface's per-light work.
     pub omit_lights: Vec<usize>,
+    /// The bound on the outputs' error that automatic `fixed` formats must
+    /// meet (absolute, in the outputs' units); `None`: half a step of an 8-bit
+    /// image (R-AUTO-7).
+    pub max_error: Option<f64>,
 }
 
 impl Default for EmitOptions<'_> {
@@ -118,6 +122,7 @@ impl Default for EmitOptions<'_> {
             loop_limit: 100_000,
             call_limit: 200,
             omit_lights: Vec::new(),
+            max_error: None,
         }
     }
 }

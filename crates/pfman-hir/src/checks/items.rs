@@ -233,7 +233,7 @@ fn function_rules(
 ) {
     let file = d.file;
     let kind = sig.kind;
-    if let Err(e) = env.lower(&f.ret, &[]) {
+    if let Err(e) = env.lower_auto(&f.ret, &[]) {
         d.ty_err(at.ty, &e);
     }
     if let Some(&ti) = typedefs.last.get(f.name.as_str()) {
@@ -295,7 +295,7 @@ fn param_rules(
     at: &ParamAt,
 ) {
     let file = d.file;
-    let lowered = env.lower(&p.ty, &p.name_dims);
+    let lowered = env.lower_auto(&p.ty, &p.name_dims);
     if let Err(e) = &lowered {
         d.ty_err(at.ty, e);
     }

@@ -141,6 +141,7 @@ pub fn fn_diagnostics(db: &dyn Db, file: SourceFile, index: u32) -> Vec<FileDiag
     b.lower_diags
         .iter()
         .chain(inf.diagnostics.iter())
+        .chain(crate::autofix::auto_diagnostics(db, file, index).iter())
         .map(|d| convert(db, file, index, map, d))
         .collect()
 }

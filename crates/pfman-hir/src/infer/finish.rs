@@ -262,6 +262,10 @@ impl BodyInference<'_> {
             let Base::Fixed(f) = target.base else {
                 continue;
             };
+            // an automatic format is chosen to hold its range (R-AUTO-5)
+            if f.is_auto() {
+                continue;
+            }
             // a literal store is checked by the literal rules
             if self.literals_of(value).is_some() {
                 continue;

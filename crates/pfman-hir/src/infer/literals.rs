@@ -86,6 +86,12 @@ impl BodyInference<'_> {
         let Base::Fixed(f) = target.base else {
             return;
         };
+        if f.is_auto() {
+            if let Some(slot) = self.expr_ty.get_mut(e.index()) {
+                slot.0 = slot.0.with_base(Base::Fixed(f));
+            }
+            return;
+        }
         let Some(lits) = self.literals_of(e) else {
             return;
         };
@@ -122,6 +128,9 @@ impl BodyInference<'_> {
         let l = self.literal_of(e)?;
         let base = match l.exact.and_then(|d| d.smallest_fixed()) {
             Some(f) => Base::Fixed(f),
+            // next to an automatic value the literal is rounded once its size is
+            // chosen, and the analysis charges the rounding (R-AUTO-6)
+            None if other.is_auto() => Base::Fixed(FixedFmt::auto(l.approx < 0.0)),
             None => {
                 let (f, became) = rounded_fixed(l.approx, other)?;
                 self.diag(

@@ -212,6 +212,8 @@ struct LoopFrame {
 /// The state of one inference pass over a body (see [`infer_body`] for the
 /// passes).
 struct BodyInference<'a> {
+    /// Chosen formats of automatic locals ([`infer_body_with`]).
+    formats: &'a BTreeMap<LocalId, crate::ty::FixedFmt>,
     body: &'a Body,
     env: &'a FileEnv,
     sig: &'a FnSig,
@@ -251,8 +253,22 @@ struct BodyInference<'a> {
 
 /// Infers `body`, the body of the function with signature `sig`, in file `env`.
 pub fn infer_body(body: &Body, env: &FileEnv, sig: &FnSig) -> InferenceResult {
+    infer_body_with(body, env, sig, &BTreeMap::new())
+}
+
+/// [`infer_body`] with chosen formats for the body's bare-`fixed` locals and
+/// parameters (`formats`, by local): every intermediate format derives from
+/// them by the usual rules (R-AUTO-2). A bare `fixed` not in `formats` keeps
+/// the automatic format.
+pub fn infer_body_with(
+    body: &Body,
+    env: &FileEnv,
+    sig: &FnSig,
+    formats: &BTreeMap<LocalId, crate::ty::FixedFmt>,
+) -> InferenceResult {
     let n = body.locals.len();
     let mut inf = BodyInference {
+        formats,
         body,
         env,
         sig,
@@ -349,7 +365,7 @@ impl<'a> BodyInference<'a> {
         // parameter and local types
         for (i, local) in self.body.locals.iter().enumerate() {
             let lid = LocalId(i as u32);
-            let ty = match self.env.lower(&local.ty, &local.name_dims) {
+            let ty = match self.env.lower_auto(&local.ty, &local.name_dims) {
                 Ok(t) => t,
                 Err(e) => {
                     // parameters' types are reported with the signature
@@ -358,6 +374,10 @@ impl<'a> BodyInference<'a> {
                     }
                     Ty::ERROR
                 }
+            };
+            let ty = match (ty.base, self.formats.get(&lid)) {
+                (Base::Fixed(f), Some(c)) if f.is_auto() => ty.with_base(Base::Fixed(*c)),
+                _ => ty,
             };
             let ty = if ty.base == Base::Void {
                 let what = if local.param.is_some() {

@@ -159,6 +159,16 @@ impl BodyInference<'_> {
                         }
                         lt.clone()
                     }
+                    // an automatic operand takes the other's format (R-AUTO-3)
+                    (Base::Fixed(a), Base::Fixed(b))
+                        if (a.is_auto() || b.is_auto()) && lt.dims == rt.dims =>
+                    {
+                        let t = if a.is_auto() { rt.clone() } else { lt.clone() };
+                        if op == BinOp::Caret {
+                            self.ops.insert(e, OpInfo::Xor { result: t.clone() });
+                        }
+                        t
+                    }
                     _ => {
                         let d = BodyDiag::error(
                             "E0126",

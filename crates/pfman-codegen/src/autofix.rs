@@ -1,0 +1,414 @@
+//! Choosing automatic `fixed` formats at least cost (docs/language.md, R-AUTO-8):
+//! the range and error analysis are `pfman_hir::autofix`'s; this module adds
+//! the machine: for one shader instance it picks the fraction bits of every
+//! automatic value so that the bound on the outputs' error holds, at the least
+//! cycles on the preset's cost table (then the fewest peak pixel-memory bits),
+//! and substitutes the chosen formats into the unit before it emits.
+//!
+//! The search: integer bits follow from each value's baseline range; one
+//! fraction width for all values is found first (the smallest meeting the
+//! bound); then each value in turn is narrowed as far as the bound allows, and
+//! the narrowing is kept when the emitted stream is no more costly. Every
+//! candidate's error is the analysis' sound bound, never a measurement.
+
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
+
+use pfman_hir::autofix::{Analysis, FnData, Instance, Source, Substituted, format_for};
+use pfman_hir::checks::FileDiagnostic;
+use pfman_hir::hir::LocalId;
+use pfman_hir::item_tree::ItemLoc;
+use pfman_hir::ty::{Base, FixedFmt, Ty};
+use pfman_sim::Preset;
+
+use crate::{CompiledUnit, ContextLayout, EmitOptions, UniformArgs};
+
+/// Cannot choose automatic formats: no formats meet the bound, or an automatic
+/// value is somewhere the backend cannot substitute yet.
+pub const E_AUTO: &str = "E0606";
+
+/// The default bound: half a step of an 8-bit image (R-AUTO-7).
+pub const DEFAULT_MAX_ERROR: f64 = 0.5 / 255.0;
+
+/// Widest fraction the search tries.
+const MAX_FRAC: i32 = 48;
+
+/// One automatic value's choice (a row of `pfman emit --explain-formats`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FormatRow {
+    pub name: String,
+    pub lo: f64,
+    pub hi: f64,
+    pub format: FixedFmt,
+    /// Storage bits per element (sign included).
+    pub bits: u32,
+    /// This value's share of the output error: the bound with only its
+    /// rounding, over the bound with all of them.
+    pub share: f64,
+    /// What set its range (the values stored into it).
+    pub sources: Vec<String>,
+}
+
+/// The formats chosen for one shader instance and what they achieve.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChosenFormats {
+    pub formats: BTreeMap<LocalId, FixedFmt>,
+    pub rows: Vec<FormatRow>,
+    pub bound: f64,
+    /// The analysis' bound on the outputs' error with these formats.
+    pub error: f64,
+    pub cycles: u64,
+    pub peak_bits: u32,
+    pub discontinuities: u32,
+    pub assumptions: Vec<String>,
+}
+
+/// The cache of choices of one unit, by instance.
+pub(crate) type ChoiceCache = Arc<Mutex<Vec<(String, Arc<ChosenFormats>)>>>;
+
+struct UnitSource<'a> {
+    unit: &'a CompiledUnit,
+}
+
+impl Source for UnitSource<'_> {
+    fn function(&self, loc: ItemLoc) -> Option<FnData<'_>> {
+        let slot = self.unit.files.iter().position(|f| f.0 == loc.file)?;
+        let key = (slot, loc.index);
+        let key = self.unit.links.get(&key).copied().unwrap_or(key);
+        let fd = self.unit.funcs.get(&key)?;
+        Some(FnData {
+            body: &fd.body,
+            inf: &fd.inf,
+            env: &self.unit.files.get(fd.file)?.2,
+            sig: &fd.sig,
+            defaults: fd.defaults.clone(),
+        })
+    }
+}
+
+impl CompiledUnit {
+    fn root_loc(&self) -> Option<ItemLoc> {
+        Some(ItemLoc {
+            file: self.files.get(self.root.0)?.0,
+            index: self.root.1,
+        })
+    }
+
+    /// The root's automatic values (bare `fixed` locals and parameters).
+    pub fn auto_values(&self) -> Vec<pfman_hir::autofix::AutoValue> {
+        self.funcs
+            .get(&self.root)
+            .map(|f| pfman_hir::autofix::auto_values(&f.body, &f.inf))
+            .unwrap_or_default()
+    }
+
+    /// Whether any function of the unit has an automatic value.
+    pub fn has_auto(&self) -> bool {
+        self.funcs
+            .values()
+            .any(|f| !pfman_hir::autofix::auto_values(&f.body, &f.inf).is_empty())
+    }
+
+    /// The unit with `formats` substituted for the root's automatic values: the
+    /// root is inferred again with them, so every intermediate format derives
+    /// from them.
+    pub fn with_formats(&self, formats: &BTreeMap<LocalId, FixedFmt>) -> CompiledUnit {
+        let mut u = self.clone();
+        u.auto_cache = Arc::new(Mutex::new(Vec::new()));
+        if let Some(fd) = u.funcs.get_mut(&self.root) {
+            let env = &self.files[fd.file].2;
+            fd.inf = pfman_hir::infer::infer_body_with(&fd.body, env, &fd.sig, formats);
+            for (pi, &l) in fd.body.params.iter().enumerate() {
+                if let (Some(f), Some(p)) = (formats.get(&l), fd.sig.params.get_mut(pi)) {
+                    p.ty = Ty::array(Base::Fixed(*f), p.ty.dims.clone());
+                }
+            }
+        }
+        u
+    }
+
+    /// The analysis' bound on the outputs' error with `formats` for the root's
+    /// automatic values (infinite when it cannot be bounded).
+    pub fn error_with(&self, inst: &Instance, formats: &BTreeMap<LocalId, FixedFmt>) -> f64 {
+        match self.analyze_with(inst, Some(formats)) {
+            Some(a) if a.problems.is_empty() => a.output_error,
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// The baseline ranges of the root's automatic values for `inst`.
+    pub fn auto_ranges(&self, inst: &Instance) -> Vec<pfman_hir::autofix::ValueReport> {
+        self.analyze_with(inst, None).map(|a| a.values).unwrap_or_default()
+    }
+
+    fn analyze_with(
+        &self,
+        inst: &Instance,
+        formats: Option<&BTreeMap<LocalId, FixedFmt>>,
+    ) -> Option<Analysis> {
+        let root = self.root_loc()?;
+        let src = UnitSource { unit: self };
+        match formats {
+            None => pfman_hir::autofix::analyze(&src, root, inst, None),
+            Some(fm) => {
+                let fd = self.funcs.get(&self.root)?;
+                let env = &self.files.get(fd.file)?.2;
+                let inf = pfman_hir::infer::infer_body_with(&fd.body, env, &fd.sig, fm);
+                let s = Substituted {
+                    inner: src,
+                    root,
+                    inf: &inf,
+                };
+                pfman_hir::autofix::analyze(&s, root, inst, Some(fm))
+            }
+        }
+    }
+
+    fn auto_error(&self, message: String, notes: Vec<String>, local: Option<LocalId>) -> FileDiagnostic {
+        let fd = self.funcs.get(&self.root);
+        let range = fd.and_then(|f| {
+            local.and_then(|l| f.map.local_names.get(l.index()).copied())
+        });
+        let mut d = match fd {
+            Some(f) => self.diag(f, E_AUTO, message, range),
+            None => FileDiagnostic {
+                code: E_AUTO.into(),
+                severity: pfman_diag::Severity::Error,
+                message,
+                file: self.root_file,
+                range: pfman_syntax::TextRange::default(),
+                label: String::new(),
+                labels: vec![],
+                notes: vec![],
+                help: None,
+                fix: None,
+            },
+        };
+        d.notes = notes;
+        d.help = Some(
+            "give the value an explicit format, keep it in float, or allow a larger error (--max-error E)"
+                .into(),
+        );
+        d
+    }
+
+    /// The instance the analysis sees for `args` and the scene's `lights`.
+    pub fn instance_of(&self, args: &UniformArgs, lights: &crate::Lights<'_>, from_scene: bool) -> Instance {
+        let mut inst = Instance {
+            uniforms: args.clone(),
+            from_scene,
+            ..Instance::default()
+        };
+        if from_scene {
+            let (mut n, mut amb, mut cmax) = (0u32, 0u32, 0f64);
+            for (lu, la) in &lights.lights {
+                if lu.is_ambient_light() {
+                    amb += 1;
+                } else {
+                    n += 1;
+                }
+                let intensity = la.get("intensity").and_then(|v| v.first().copied()).unwrap_or(1.0);
+                let color = la
+                    .get("lightcolor")
+                    .map(|v| v.iter().copied().fold(0.0, f64::max))
+                    .unwrap_or(1.0);
+                cmax = cmax.max(intensity.abs() * color.abs());
+            }
+            inst.lights = n;
+            inst.ambient_lights = amb;
+            inst.light_color_max = if lights.lights.is_empty() { 0.0 } else { cmax };
+        }
+        inst
+    }
+
+    /// Chooses the automatic formats of the root for one instance (see the
+    /// module): the cheapest found that meets `bound`, or E0510/E0511/E0606.
+    #[allow(clippy::result_large_err)]
+    pub fn choose_formats(
+        &self,
+        inst: &Instance,
+        args: &UniformArgs,
+        layout: &ContextLayout,
+        preset: &Preset,
+        lights: &crate::Lights<'_>,
+        bound: f64,
+    ) -> Result<ChosenFormats, FileDiagnostic> {
+        for (k, f) in &self.funcs {
+            if *k != self.root && !pfman_hir::autofix::auto_values(&f.body, &f.inf).is_empty() {
+                return Err(self.auto_error(
+                    format!(
+                        "`{}` has bare `fixed` values and is called from `{}`: formats are chosen only for a shading function's own values so far",
+                        f.name, self.name
+                    ),
+                    vec!["the instantiation of ordinary functions per argument format is not implemented yet".into()],
+                    None,
+                ));
+            }
+        }
+        let base = self
+            .analyze_with(inst, None)
+            .ok_or_else(|| self.auto_error("the shader has no body to analyze".into(), vec![], None))?;
+        if let Some(p) = base.problems.first() {
+            let mut d = self.auto_error(p.message.clone(), p.chain.iter().map(|c| format!("because {c}")).collect(), p.local);
+            d.code = p.code.to_string();
+            return Err(d);
+        }
+        let values = base.values.clone();
+        let fmt_at = |fracs: &[i32]| -> Option<BTreeMap<LocalId, FixedFmt>> {
+            values
+                .iter()
+                .zip(fracs)
+                .map(|(v, &f)| Some((v.local, format_for(v.lo, v.hi, v.signed, f)?)))
+                .collect()
+        };
+        let error_at = |fracs: &[i32]| -> Option<(f64, u32)> {
+            let fm = fmt_at(fracs)?;
+            let a = self.analyze_with(inst, Some(&fm))?;
+            if !a.problems.is_empty() {
+                return Some((f64::INFINITY, a.discontinuities));
+            }
+            Some((a.output_error, a.discontinuities))
+        };
+        let n = values.len();
+        // one width for all
+        let mut uniform = None;
+        for f in 0..=MAX_FRAC {
+            let fr = vec![f; n];
+            if let Some((e, _)) = error_at(&fr)
+                && e <= bound
+            {
+                uniform = Some(f);
+                break;
+            }
+        }
+        let Some(f0) = uniform else {
+            let probe = self.analyze_with(inst, fmt_at(&vec![MAX_FRAC; n]).as_ref());
+            let mut notes = Vec::new();
+            if let Some(p) = probe.as_ref().and_then(|a| a.problems.first()) {
+                notes.push(p.message.clone());
+                notes.extend(p.chain.iter().map(|c| format!("because {c}")));
+            } else if let Some(a) = &probe {
+                notes.push(format!(
+                    "at {MAX_FRAC} fraction bits the bound on the error is still {:.3e}",
+                    a.output_error
+                ));
+            }
+            return Err(self.auto_error(
+                format!("no automatic formats of `{}` meet the error bound {bound:.3e}", self.name),
+                notes,
+                None,
+            ));
+        };
+        let cost_at = |fracs: &[i32]| -> Option<(u64, u32)> {
+            let fm = fmt_at(fracs)?;
+            let u = self.with_formats(&fm);
+            let mut opts = EmitOptions {
+                lights: lights.clone(),
+                ..EmitOptions::default()
+            };
+            let e = u.emit_direct(args, layout, preset, &mut opts).ok()?;
+            let cycles: u64 = e.stream.instrs.iter().map(|i| pfman_sim::cost::cost(i, preset)).sum();
+            Some((cycles, e.stats.peak_bits))
+        };
+        let mut fracs = vec![f0; n];
+        let mut best = cost_at(&fracs).ok_or_else(|| {
+            self.auto_error("the shader does not emit with the automatic formats".into(), vec![], None)
+        })?;
+        // narrow each value as far as the bound allows; keep it when no costlier
+        for _pass in 0..2 {
+            let mut changed = false;
+            for i in 0..n {
+                let mut lo = -16;
+                let mut hi = fracs[i];
+                // smallest fraction for value i with the others as they are
+                while lo < hi {
+                    let mid = (lo + hi).div_euclid(2);
+                    let mut t = fracs.clone();
+                    t[i] = mid;
+                    match error_at(&t) {
+                        Some((e, _)) if e <= bound => hi = mid,
+                        _ => lo = mid + 1,
+                    }
+                }
+                if hi < fracs[i] {
+                    let mut t = fracs.clone();
+                    t[i] = hi;
+                    if let Some(c) = cost_at(&t)
+                        && c <= best
+                    {
+                        best = c;
+                        fracs = t;
+                        changed = true;
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        let formats = fmt_at(&fracs).unwrap_or_default();
+        let (error, disc) = error_at(&fracs).unwrap_or((f64::INFINITY, 0));
+        let mut rows = Vec::new();
+        for (i, v) in values.iter().enumerate() {
+            // this value's rounding alone: the others at the widest fraction
+            let mut t = vec![MAX_FRAC; n];
+            t[i] = fracs[i];
+            let alone = error_at(&t).map_or(0.0, |x| x.0);
+            let format = formats.get(&v.local).copied().unwrap_or(FixedFmt::auto(v.signed));
+            rows.push(FormatRow {
+                name: v.name.clone(),
+                lo: v.lo,
+                hi: v.hi,
+                format,
+                bits: format.storage(),
+                share: if error > 0.0 { (alone / error).min(1.0) } else { 0.0 },
+                sources: v.sources.clone(),
+            });
+        }
+        Ok(ChosenFormats {
+            formats,
+            rows,
+            bound,
+            error,
+            cycles: best.0,
+            peak_bits: best.1,
+            discontinuities: disc,
+            assumptions: inst.assumptions(),
+        })
+    }
+
+    /// [`Self::choose_formats`] cached per instance on this unit.
+    #[allow(clippy::result_large_err)]
+    pub(crate) fn chosen_cached(
+        &self,
+        args: &UniformArgs,
+        layout: &ContextLayout,
+        preset: &Preset,
+        lights: &crate::Lights<'_>,
+        bound: f64,
+    ) -> Result<Arc<ChosenFormats>, FileDiagnostic> {
+        let from_scene = !lights.lights.is_empty();
+        let key = format!(
+            "{args:?}|{:?}|{}|{}|{}",
+            lights
+                .lights
+                .iter()
+                .map(|(u, a)| (u.name.clone(), a.clone()))
+                .collect::<Vec<_>>(),
+            bound.to_bits(),
+            preset.name,
+            from_scene
+        );
+        if let Ok(c) = self.auto_cache.lock()
+            && let Some((_, v)) = c.iter().find(|(k, _)| *k == key)
+        {
+            return Ok(v.clone());
+        }
+        let inst = self.instance_of(args, lights, from_scene);
+        let chosen = Arc::new(self.choose_formats(&inst, args, layout, preset, lights, bound)?);
+        if let Ok(mut c) = self.auto_cache.lock() {
+            c.push((key, chosen.clone()));
+        }
+        Ok(chosen)
+    }
+}
