@@ -117,17 +117,17 @@ const CASES: &[Case] = &[
     Case {
         file: "automatte",
         name: "automatte",
-        src: include_str!("../../../fixtures/shaders/automatte.pf"),
+        src: include_str!("../../../fixtures/shaders/auto/automatte.pf"),
     },
     Case {
         file: "autoplastic",
         name: "autoplastic",
-        src: include_str!("../../../fixtures/shaders/autoplastic.pf"),
+        src: include_str!("../../../fixtures/shaders/auto/autoplastic.pf"),
     },
     Case {
         file: "autometal",
         name: "autometal",
-        src: include_str!("../../../fixtures/shaders/autometal.pf"),
+        src: include_str!("../../../fixtures/shaders/auto/autometal.pf"),
     },
 ];
 
