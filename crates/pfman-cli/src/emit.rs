@@ -1,6 +1,8 @@
-//! `pfman emit SHADER.pf --shader NAME [--preset P]`: compiles one shading
-//! function with its default parameter values and the standard G-buffer layout and
-//! prints its instruction stream (`.pfs` text) with the host program and figures.
+//! `pfman emit SHADER.pf --shader NAME [--preset P] [--max-error E]
+//! [--explain-formats]`: compiles one shading function with its default parameter
+//! values and the standard G-buffer layout and prints its instruction stream
+//! (`.pfs` text) with the host program and figures; `--explain-formats` first
+//! prints the automatic `fixed` formats chosen and why.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -27,6 +29,14 @@ pub struct EmitArgs {
     /// Also print the host program.
     #[arg(long)]
     pub ir: bool,
+    /// The largest error automatic `fixed` formats may add to px_rc_ci and
+    /// px_rc_oi (default: half a step of an 8-bit image, 0.5/255).
+    #[arg(long, value_name = "E")]
+    pub max_error: Option<String>,
+    /// Print a table of the automatic `fixed` values: range, chosen format, bits
+    /// and share of the output error.
+    #[arg(long)]
+    pub explain_formats: bool,
     #[command(flatten)]
     pub limit: MaxDiagnostics,
 }
@@ -35,6 +45,10 @@ pub fn main(args: EmitArgs) -> ExitCode {
     let mut files = Files::new();
     let preset = match pfman_cli::machine(&args.preset, &args.overrides) {
         Ok(p) => p,
+        Err(d) => return fail(&files, &[*d], args.limit),
+    };
+    let max_error = match pfman_cli::max_error(args.max_error.as_deref()) {
+        Ok(m) => m,
         Err(d) => return fail(&files, &[*d], args.limit),
     };
     let id = match pfman_cli::files::read_source(&mut files, &args.file) {
@@ -78,9 +92,26 @@ pub fn main(args: EmitArgs) -> ExitCode {
         }
         r.finish();
     }
-    match unit.emit(&UniformArgs::new(), &ContextLayout::standard(), &preset) {
+    let layout = ContextLayout::standard();
+    let mut opts = pfman_codegen::EmitOptions {
+        max_error,
+        ..pfman_codegen::EmitOptions::default()
+    };
+    let bound = max_error.unwrap_or(pfman_codegen::autofix::DEFAULT_MAX_ERROR);
+    let explained = if args.explain_formats {
+        match unit.explain_formats(&UniformArgs::new(), &layout, &preset, bound) {
+            Ok(c) => Some(c),
+            Err(d) => return fail(&files, &[d.to_diagnostic(&db, &ids)], args.limit),
+        }
+    } else {
+        None
+    };
+    match unit.emit_with(&UniformArgs::new(), &layout, &preset, &mut opts) {
         Ok(e) => {
             let mut out = String::new();
+            if let Some(c) = &explained {
+                out.push_str(&pfman_codegen::autofix::explain_table(&unit.name, c));
+            }
             if args.ir {
                 out.push_str("; host program\n");
                 for l in unit.ir_text().lines() {

@@ -139,9 +139,36 @@ pub fn xy_pair(s: &str, what: &str) -> Result<(i64, i64), Box<pfman_diag::Diagno
     Ok((x, y))
 }
 
+/// `--max-error E`: the bound automatic `fixed` formats must meet at a surface's
+/// outputs (absolute, in the outputs' units): a positive finite number, else
+/// E0822.
+pub fn max_error(s: Option<&str>) -> Result<Option<f64>, Box<pfman_diag::Diagnostic>> {
+    let Some(s) = s else { return Ok(None) };
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(Some(v)),
+        _ => Err(Box::new(
+            pfman_diag::Diagnostic::error(
+                codes::ARG,
+                format!("--max-error `{s}` is not a positive number"),
+            )
+            .with_help("give the largest error allowed at px_rc_ci and px_rc_oi, e.g. --max-error 0.002 (half a step of an 8-bit image is 0.00196)"),
+        )),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn max_error_takes_positive_numbers_only() {
+        assert_eq!(max_error(None).ok(), Some(None));
+        assert_eq!(max_error(Some("0.002")).ok(), Some(Some(0.002)));
+        for bad in ["0", "-1", "nan", "inf", "x"] {
+            let d = max_error(Some(bad)).expect_err(bad);
+            assert_eq!(d.code.as_deref(), Some(codes::ARG), "{bad}");
+        }
+    }
 
     #[test]
     fn typos_of_presets_and_keys_get_a_suggestion() {

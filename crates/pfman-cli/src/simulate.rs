@@ -54,6 +54,10 @@ pub struct SimulateArgs {
     /// Bits per channel of the PNG: 8 or 16.
     #[arg(long, default_value = "8", value_name = "BITS")]
     pub bit_depth: u8,
+    /// The largest error automatic `fixed` formats may add to a surface's
+    /// px_rc_ci and px_rc_oi (default: half a step of the PNG's bit depth).
+    #[arg(long, value_name = "E")]
+    pub max_error: Option<String>,
     /// No progress bar, even on a terminal.
     #[arg(long)]
     pub no_progress: bool,
@@ -101,6 +105,9 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
         ]);
     }
     let mut options = RenderOptions::default();
+    let max_error = pfman_cli::max_error(args.max_error.as_deref()).map_err(|d| vec![*d])?;
+    options.max_error =
+        Some(max_error.unwrap_or(0.5 / (2f64.powi(i32::from(args.bit_depth)) - 1.0)));
     if let Some(p) = &args.debug_pixel {
         let (x, y) = pfman_cli::xy_pair(p, "--debug-pixel").map_err(|d| vec![*d])?;
         let (w, h) = (scene.camera.width, scene.camera.height);

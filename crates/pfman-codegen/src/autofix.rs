@@ -261,27 +261,46 @@ impl CompiledUnit {
                 .map(|(v, &f)| Some((v.local, format_for(v.lo, v.hi, v.signed, f)?)))
                 .collect()
         };
-        let error_at = |fracs: &[i32]| -> Option<(f64, u32)> {
-            let fm = fmt_at(fracs)?;
-            let a = self.analyze_with(inst, Some(&fm))?;
-            if !a.problems.is_empty() {
-                return Some((f64::INFINITY, a.discontinuities));
-            }
-            Some((a.output_error, a.discontinuities))
-        };
         let n = values.len();
-        // one width for all
-        let mut uniform = None;
+        let map_error = |fm: &BTreeMap<LocalId, FixedFmt>| -> (f64, u32) {
+            match self.analyze_with(inst, Some(fm)) {
+                Some(a) if a.problems.is_empty() => (a.output_error, a.discontinuities),
+                Some(a) => (f64::INFINITY, a.discontinuities),
+                None => (f64::INFINITY, 0),
+            }
+        };
+        let cost_of = |fm: &BTreeMap<LocalId, FixedFmt>| -> Option<(u64, u32)> {
+            let u = self.with_formats(fm);
+            let mut opts = EmitOptions {
+                lights: lights.clone(),
+                ..EmitOptions::default()
+            };
+            let e = u.emit_direct(args, layout, preset, &mut opts).ok()?;
+            let cycles: u64 = e.stream.instrs.iter().map(|i| pfman_sim::cost::cost(i, preset)).sum();
+            Some((cycles, e.stats.peak_bits))
+        };
+        // the start: the cheapest single format (one size and exponent for
+        // every value, holding every range) that meets the bound
+        let any_signed = values.iter().any(|v| v.signed);
+        let single_at = |frac: i32| -> Option<BTreeMap<LocalId, FixedFmt>> {
+            let widest = values
+                .iter()
+                .map(|v| format_for(v.lo, v.hi, any_signed, frac))
+                .collect::<Option<Vec<_>>>()?
+                .into_iter()
+                .max_by_key(|f| f.size)?;
+            Some(values.iter().map(|v| (v.local, widest)).collect())
+        };
+        let mut start = None;
         for f in 0..=MAX_FRAC {
-            let fr = vec![f; n];
-            if let Some((e, _)) = error_at(&fr)
-                && e <= bound
+            if let Some(fm) = single_at(f)
+                && map_error(&fm).0 <= bound
             {
-                uniform = Some(f);
+                start = Some(fm);
                 break;
             }
         }
-        let Some(f0) = uniform else {
+        let Some(mut current) = start else {
             let probe = self.analyze_with(inst, fmt_at(&vec![MAX_FRAC; n]).as_ref());
             let mut notes = Vec::new();
             if let Some(p) = probe.as_ref().and_then(|a| a.problems.first()) {
@@ -299,46 +318,51 @@ impl CompiledUnit {
                 None,
             ));
         };
-        let cost_at = |fracs: &[i32]| -> Option<(u64, u32)> {
-            let fm = fmt_at(fracs)?;
-            let u = self.with_formats(&fm);
-            let mut opts = EmitOptions {
-                lights: lights.clone(),
-                ..EmitOptions::default()
-            };
-            let e = u.emit_direct(args, layout, preset, &mut opts).ok()?;
-            let cycles: u64 = e.stream.instrs.iter().map(|i| pfman_sim::cost::cost(i, preset)).sum();
-            Some((cycles, e.stats.peak_bits))
-        };
-        let mut fracs = vec![f0; n];
-        let mut best = cost_at(&fracs).ok_or_else(|| {
+        let mut best = cost_of(&current).ok_or_else(|| {
             self.auto_error("the shader does not emit with the automatic formats".into(), vec![], None)
         })?;
-        // narrow each value as far as the bound allows; keep it when no costlier
-        for _pass in 0..2 {
+        // per value: its own integer bits and the smallest fraction meeting the
+        // bound with the others as they are; kept when the stream costs no more
+        // cycles and no more peak bits (and less of one, or fewer value bits)
+        for _pass in 0..3 {
             let mut changed = false;
-            for i in 0..n {
-                let mut lo = -16;
-                let mut hi = fracs[i];
-                // smallest fraction for value i with the others as they are
+            for v in &values {
+                let cur = current.get(&v.local).copied().unwrap_or(FixedFmt::auto(v.signed));
+                let with = |f: i32| -> Option<BTreeMap<LocalId, FixedFmt>> {
+                    let mut t = current.clone();
+                    t.insert(v.local, format_for(v.lo, v.hi, v.signed, f)?);
+                    Some(t)
+                };
+                let (mut lo, mut hi) = (-16, cur.exp.max(-16));
+                if with(hi).is_none_or(|t| map_error(&t).0 > bound) {
+                    continue;
+                }
                 while lo < hi {
                     let mid = (lo + hi).div_euclid(2);
-                    let mut t = fracs.clone();
-                    t[i] = mid;
-                    match error_at(&t) {
-                        Some((e, _)) if e <= bound => hi = mid,
+                    match with(mid) {
+                        Some(t) if map_error(&t).0 <= bound => hi = mid,
                         _ => lo = mid + 1,
                     }
                 }
-                if hi < fracs[i] {
-                    let mut t = fracs.clone();
-                    t[i] = hi;
-                    if let Some(c) = cost_at(&t)
-                        && c <= best
-                    {
+                let mut tried = vec![hi];
+                if hi != cur.exp {
+                    tried.push(cur.exp);
+                }
+                for f in tried {
+                    let Some(t) = with(f) else { continue };
+                    if t == current {
+                        continue;
+                    }
+                    let Some(c) = cost_of(&t) else { continue };
+                    let bits = |m: &BTreeMap<LocalId, FixedFmt>| -> u32 { m.values().map(|f| f.storage()).sum() };
+                    let better = c.0 <= best.0
+                        && c.1 <= best.1
+                        && (c.0 < best.0 || c.1 < best.1 || bits(&t) < bits(&current));
+                    if better {
                         best = c;
-                        fracs = t;
+                        current = t;
                         changed = true;
+                        break;
                     }
                 }
             }
@@ -346,15 +370,24 @@ impl CompiledUnit {
                 break;
             }
         }
-        let formats = fmt_at(&fracs).unwrap_or_default();
-        let (error, disc) = error_at(&fracs).unwrap_or((f64::INFINITY, 0));
+        let formats = current;
+        let fracs: Vec<i32> = values
+            .iter()
+            .map(|v| formats.get(&v.local).map_or(MAX_FRAC, |f| f.exp))
+            .collect();
+        let (error, disc) = map_error(&formats);
         let mut rows = Vec::new();
         for (i, v) in values.iter().enumerate() {
             // this value's rounding alone: the others at the widest fraction
-            let mut t = vec![MAX_FRAC; n];
-            t[i] = fracs[i];
-            let alone = error_at(&t).map_or(0.0, |x| x.0);
             let format = formats.get(&v.local).copied().unwrap_or(FixedFmt::auto(v.signed));
+            let alone = match fmt_at(&vec![MAX_FRAC; n]) {
+                Some(mut t) => {
+                    t.insert(v.local, format);
+                    let _ = fracs.get(i);
+                    map_error(&t).0
+                }
+                None => 0.0,
+            };
             rows.push(FormatRow {
                 name: v.name.clone(),
                 lo: v.lo,
@@ -375,6 +408,20 @@ impl CompiledUnit {
             discontinuities: disc,
             assumptions: inst.assumptions(),
         })
+    }
+
+    /// The formats [`CompiledUnit::emit_with`] chooses for `args` with no
+    /// lights and the scene-less assumptions (what `pfman emit
+    /// --explain-formats` prints).
+    #[allow(clippy::result_large_err)]
+    pub fn explain_formats(
+        &self,
+        args: &UniformArgs,
+        layout: &ContextLayout,
+        preset: &Preset,
+        bound: f64,
+    ) -> Result<Arc<ChosenFormats>, FileDiagnostic> {
+        self.chosen_cached(args, layout, preset, &crate::Lights::default(), bound)
     }
 
     /// [`Self::choose_formats`] cached per instance on this unit.
@@ -411,4 +458,44 @@ impl CompiledUnit {
         }
         Ok(chosen)
     }
+}
+
+/// The `--explain-formats` table of `chosen` for shader `name`, as `.pfs`
+/// comment lines.
+pub fn explain_table(name: &str, chosen: &ChosenFormats) -> String {
+    let mut out = format!(
+        "; automatic formats of `{name}`: bound {:.3e}, the analysis' bound with these formats {:.3e}; {} cycles, peak {} bits\n",
+        chosen.bound, chosen.error, chosen.cycles, chosen.peak_bits
+    );
+    for a in &chosen.assumptions {
+        out.push_str(&format!("; assumed: {a}\n"));
+    }
+    if chosen.discontinuities > 0 {
+        out.push_str(&format!(
+            "; {} discontinuities (comparisons, varying conditions, steps) are not bounded: pixels where a flip lies within the error are outside the bound\n",
+            chosen.discontinuities
+        ));
+    }
+    out.push_str(&format!(
+        "; {:<14} {:<22} {:<22} {:>4} {:>7}  {}\n",
+        "value", "range", "format", "bits", "share", "set by"
+    ));
+    for r in &chosen.rows {
+        out.push_str(&format!(
+            "; {:<14} {:<22} {:<22} {:>4} {:>6.0}%  {}\n",
+            r.name,
+            format!("[{}, {}]", short(r.lo), short(r.hi)),
+            r.format.to_string(),
+            r.bits,
+            r.share * 100.0,
+            r.sources.join(", ")
+        ));
+    }
+    out
+}
+
+fn short(v: f64) -> String {
+    let s = format!("{v:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.to_string() }
 }

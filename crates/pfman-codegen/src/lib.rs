@@ -523,7 +523,7 @@ pub fn memory_diagnostics(
             };
             let layout = ContextLayout::standard();
             if let Err(d) = unit.emit(&UniformArgs::new(), &layout, preset)
-                && d.code == E_MEMORY
+                && (d.code == E_MEMORY || d.code == autofix::E_AUTO)
             {
                 out.push(d);
             }

@@ -29,7 +29,13 @@ fn baseline(src: &str) -> String {
         let after = &rest[i + 5..];
         let word_start = i == 0 || !rest.as_bytes()[i - 1].is_ascii_alphanumeric();
         if word_start && !after.trim_start().starts_with('<') {
-            out.push_str(&rest[..i]);
+            let before = &rest[..i];
+            // `unsigned fixed` / `signed fixed` read as float drop the sign
+            let before = before
+                .strip_suffix("unsigned ")
+                .or_else(|| before.strip_suffix("signed "))
+                .unwrap_or(before);
+            out.push_str(before);
             out.push_str("float");
         } else {
             out.push_str(&rest[..i + 5]);
@@ -207,11 +213,12 @@ fn per_value_formats_cost_no_more_than_the_best_single_format() {
         // the cheapest single format (one size and exponent for every value)
         // that holds every range and meets the bound, by search
         let ranges = auto.auto_ranges(&inst);
+        let signed = ranges.iter().any(|v| v.signed);
         let mut single = None;
         'search: for frac in 0..48 {
             let Some(widest) = ranges
                 .iter()
-                .filter_map(|v| pfman_hir::autofix::format_for(v.lo, v.hi, true, frac))
+                .filter_map(|v| pfman_hir::autofix::format_for(v.lo, v.hi, signed, frac))
                 .max_by_key(|f| f.size)
             else {
                 continue;
@@ -233,8 +240,7 @@ fn per_value_formats_cost_no_more_than_the_best_single_format() {
             println!("  {} [{}, {}] {} share {:.2}", r.name, r.lo, r.hi, r.format, r.share);
         }
         assert!(chosen.cycles <= sc, "{}: {} cycles > {sc}", case.file, chosen.cycles);
-        // peak pixel memory is reported, not asserted: the packing of the
-        // narrower values does not always lower the peak (docs/accuracy.md)
-        let _ = (float_b, sb);
+        assert!(chosen.peak_bits <= sb, "{}: {} bits > {sb}", case.file, chosen.peak_bits);
+        let _ = float_b;
     }
 }

@@ -316,6 +316,9 @@ pub struct RenderOptions {
     /// Emit every light into every region's stream, even where the host can
     /// tell its cone misses the region (for comparing with the culled render).
     pub no_light_culling: bool,
+    /// The bound automatic `fixed` formats must meet at each surface's outputs
+    /// (`pfman simulate --max-error`); `None`: half a step of an 8-bit image.
+    pub max_error: Option<f64>,
 }
 
 impl std::fmt::Debug for RenderOptions {
@@ -324,6 +327,7 @@ impl std::fmt::Debug for RenderOptions {
             .field("debug_pixel", &self.debug_pixel)
             .field("progress", &self.progress.is_some())
             .field("no_light_culling", &self.no_light_culling)
+            .field("max_error", &self.max_error)
             .finish()
     }
 }
@@ -367,7 +371,14 @@ pub fn render_with(
     options: &RenderOptions,
 ) -> Result<RenderOutput, Vec<Diagnostic>> {
     execute(
-        &plan::plan_culling(scene, shaders, preset, files, !options.no_light_culling)?,
+        &plan::plan_culling(
+            scene,
+            shaders,
+            preset,
+            files,
+            !options.no_light_culling,
+            options.max_error,
+        )?,
         options,
     )
 }

@@ -103,7 +103,7 @@ pub fn plan<'s>(
     preset: &'s Preset,
     files: &mut Files,
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
-    plan_culling(scene, shaders, preset, files, true)
+    plan_culling(scene, shaders, preset, files, true, None)
 }
 
 /// [`plan`], with the host's per-region light decisions (`cull.rs`) on or off.
@@ -113,6 +113,7 @@ pub(crate) fn plan_culling<'s>(
     preset: &'s Preset,
     files: &mut Files,
     cull_lights: bool,
+    max_error: Option<f64>,
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
     let started = Instant::now();
     let db = Database::new();
@@ -133,7 +134,8 @@ pub(crate) fn plan_culling<'s>(
         all
     };
     let mut plan =
-        planned(scene, shaders, preset, files, cull_lights, &db, &sources).map_err(&with_notes)?;
+        planned(scene, shaders, preset, files, (cull_lights, max_error), &db, &sources)
+            .map_err(&with_notes)?;
     plan.warnings = with_notes(std::mem::take(&mut plan.warnings));
     plan.stats.host_seconds = started.elapsed().as_secs_f64();
     Ok(plan)
@@ -145,7 +147,7 @@ fn planned<'s>(
     shaders: &ShaderSources,
     preset: &'s Preset,
     files: &mut Files,
-    cull_lights: bool,
+    (cull_lights, max_error): (bool, Option<f64>),
     db: &Database,
     sources: &[SourceFile],
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
@@ -187,7 +189,7 @@ fn planned<'s>(
         prepared: &prepared,
         regions: if cull_lights { &regions } else { &[] },
     };
-    let (instances, gbuffer_end) = emit_instances(&binder, &bound, &geometry, preset, &mut stats)?;
+    let (instances, gbuffer_end) = emit_instances(&binder, &bound, &geometry, preset, &mut stats, max_error)?;
     let fields = raster::Fields::new(id_field(), gbuffer_end);
     // after the shaders' own memory check (E0601 from the code generator)
     if !scene.primitives.is_empty()
@@ -340,6 +342,7 @@ fn emit_instances(
     geometry: &Geometry<'_>,
     preset: &Preset,
     stats: &mut Stats,
+    max_error: Option<f64>,
 ) -> Result<(Vec<Option<Instance>>, u32), Vec<Diagnostic>> {
     let lights_of = |lids: &[usize]| {
         let mut lights = Lights::default();
@@ -356,6 +359,7 @@ fn emit_instances(
         let mut opts = EmitOptions {
             lights: lights_of(&p.binding.lights),
             omit_lights: omit.to_vec(),
+            max_error,
             ..EmitOptions::default()
         };
         p.unit
