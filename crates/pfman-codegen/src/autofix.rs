@@ -499,3 +499,44 @@ fn short(v: f64) -> String {
     let s = s.trim_end_matches('0').trim_end_matches('.');
     if s == "-0" { "0".into() } else { s.to_string() }
 }
+
+/// The automatic formats of shading function `fn_index` of `file` without a
+/// scene: its defaults, the scene-less assumptions (R-AUTO-9), no lights in the
+/// stream, the standard G-buffer, the `pixelflow` preset and the default bound
+/// (what hover and inlay hints show). A salsa query over [`crate::compile_shader`]'s
+/// unit: it runs again only when the unit is compiled again (an edit in another
+/// file's unrelated function does not; any edit to the shader's file moves its
+/// positions and does).
+#[salsa::tracked(returns(ref), no_eq)]
+pub fn chosen_formats(
+    db: &dyn pfman_hir::Db,
+    program: pfman_hir::Program,
+    file: pfman_hir::SourceFile,
+    fn_index: u32,
+) -> Result<ChosenFormats, FileDiagnostic> {
+    let unit = match crate::compiled_unit(db, program, file, fn_index) {
+        Ok(u) => u,
+        Err(ds) => {
+            return Err(ds.first().cloned().unwrap_or_else(|| FileDiagnostic {
+                code: E_AUTO.into(),
+                severity: pfman_diag::Severity::Error,
+                message: "the shader does not compile".into(),
+                file,
+                range: pfman_syntax::TextRange::default(),
+                label: String::new(),
+                labels: vec![],
+                notes: vec![],
+                help: None,
+                fix: None,
+            }));
+        }
+    };
+    unit.choose_formats(
+        &Instance::default(),
+        &UniformArgs::new(),
+        &ContextLayout::standard(),
+        &Preset::pixelflow(),
+        &crate::Lights::default(),
+        DEFAULT_MAX_ERROR,
+    )
+}

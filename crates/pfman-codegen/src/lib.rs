@@ -370,7 +370,7 @@ pub fn compile_shader(
 }
 
 #[salsa::tracked(returns(ref), no_eq)]
-fn compiled_unit(
+pub(crate) fn compiled_unit(
     db: &dyn Db,
     program: Program,
     file: SourceFile,

@@ -49,6 +49,9 @@ pub fn candidate_text(db: &dyn Db, c: &Candidate) -> String {
 /// `signed fixed<15,8>`, `float`.
 pub fn base_text(base: &Base) -> String {
     match base {
+        Base::Fixed(f) if f.is_auto() => {
+            format!("{} fixed", if f.signed { "signed" } else { "unsigned" })
+        }
         Base::Fixed(f) => format!(
             "{} fixed<{},{}>",
             if f.signed { "signed" } else { "unsigned" },

@@ -34,7 +34,11 @@ fn typed(ty: &Ty, qual: Qual, name: Option<&str>) -> String {
     let mut out = code(&s);
     if let Base::Fixed(f) = ty.base {
         out.push_str("\n\n");
-        out.push_str(&describe(f));
+        if f.is_auto() {
+            out.push_str("automatic format (R-AUTO-1): chosen per shader instance");
+        } else {
+            out.push_str(&describe(f));
+        }
     }
     out
 }
@@ -65,7 +69,7 @@ fn plural(n: usize, what: &str) -> String {
 /// Hover at `offset` of `file`.
 pub fn hover(
     db: &dyn Db,
-    _program: Program,
+    program: Program,
     file: SourceFile,
     offset: TextSize,
 ) -> Option<HoverResult> {
@@ -76,7 +80,14 @@ pub fn hover(
                     && f.callee_range(pfman_hir::hir::ExprId(i as u32)) == Some(range)
             })
         });
-        if let Some(markdown) = describe_def(db, file, &def, is_call) {
+        if let Some(mut markdown) = describe_def(db, file, &def, is_call) {
+            // an automatic value: the format chosen for it, and why
+            if let Definition::Local { file, item, local } = &def
+                && let Some(t) = crate::autofix::hover_text(db, program, *file, *item, *local)
+            {
+                markdown.push_str("\n\n");
+                markdown.push_str(&t);
+            }
             return Some(HoverResult { range, markdown });
         }
     }

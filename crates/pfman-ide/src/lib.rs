@@ -30,6 +30,7 @@
 //! environment.
 
 pub mod actions;
+pub mod autofix;
 pub mod calls;
 pub mod completion;
 pub mod diagnostics;
