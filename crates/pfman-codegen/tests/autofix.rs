@@ -182,6 +182,10 @@ fn simulated_outputs_stay_within_the_bound_of_the_float_baseline() {
                     worst = worst.max((g[k] - w[k]).abs());
                 }
             }
+            println!(
+                "{} scene {si}: largest simulated difference {worst:.3e}, the analysis' bound {:.3e}",
+                case.file, chosen.error
+            );
             assert!(
                 worst <= chosen.error,
                 "{} scene {si}: simulated difference {worst} exceeds the analysis' bound {}",
