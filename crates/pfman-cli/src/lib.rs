@@ -166,7 +166,7 @@ mod tests {
         assert_eq!(max_error(Some("0.002")).ok(), Some(Some(0.002)));
         for bad in ["0", "-1", "nan", "inf", "x"] {
             let d = max_error(Some(bad)).expect_err(bad);
-            assert_eq!(d.code.as_deref(), Some(codes::ARG), "{bad}");
+            assert_eq!(d.code, codes::ARG, "{bad}");
         }
     }
 

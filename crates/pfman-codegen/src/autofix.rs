@@ -138,7 +138,9 @@ impl CompiledUnit {
 
     /// The baseline ranges of the root's automatic values for `inst`.
     pub fn auto_ranges(&self, inst: &Instance) -> Vec<pfman_hir::autofix::ValueReport> {
-        self.analyze_with(inst, None).map(|a| a.values).unwrap_or_default()
+        self.analyze_with(inst, None)
+            .map(|a| a.values)
+            .unwrap_or_default()
     }
 
     fn analyze_with(
@@ -164,11 +166,14 @@ impl CompiledUnit {
         }
     }
 
-    fn auto_error(&self, message: String, notes: Vec<String>, local: Option<LocalId>) -> FileDiagnostic {
+    fn auto_error(
+        &self,
+        message: String,
+        notes: Vec<String>,
+        local: Option<LocalId>,
+    ) -> FileDiagnostic {
         let fd = self.funcs.get(&self.root);
-        let range = fd.and_then(|f| {
-            local.and_then(|l| f.map.local_names.get(l.index()).copied())
-        });
+        let range = fd.and_then(|f| local.and_then(|l| f.map.local_names.get(l.index()).copied()));
         let mut d = match fd {
             Some(f) => self.diag(f, E_AUTO, message, range),
             None => FileDiagnostic {
@@ -193,7 +198,12 @@ impl CompiledUnit {
     }
 
     /// The instance the analysis sees for `args` and the scene's `lights`.
-    pub fn instance_of(&self, args: &UniformArgs, lights: &crate::Lights<'_>, from_scene: bool) -> Instance {
+    pub fn instance_of(
+        &self,
+        args: &UniformArgs,
+        lights: &crate::Lights<'_>,
+        from_scene: bool,
+    ) -> Instance {
         let mut inst = Instance {
             uniforms: args.clone(),
             from_scene,
@@ -207,7 +217,10 @@ impl CompiledUnit {
                 } else {
                     n += 1;
                 }
-                let intensity = la.get("intensity").and_then(|v| v.first().copied()).unwrap_or(1.0);
+                let intensity = la
+                    .get("intensity")
+                    .and_then(|v| v.first().copied())
+                    .unwrap_or(1.0);
                 let color = la
                     .get("lightcolor")
                     .map(|v| v.iter().copied().fold(0.0, f64::max))
@@ -245,11 +258,15 @@ impl CompiledUnit {
                 ));
             }
         }
-        let base = self
-            .analyze_with(inst, None)
-            .ok_or_else(|| self.auto_error("the shader has no body to analyze".into(), vec![], None))?;
+        let base = self.analyze_with(inst, None).ok_or_else(|| {
+            self.auto_error("the shader has no body to analyze".into(), vec![], None)
+        })?;
         if let Some(p) = base.problems.first() {
-            let mut d = self.auto_error(p.message.clone(), p.chain.iter().map(|c| format!("because {c}")).collect(), p.local);
+            let mut d = self.auto_error(
+                p.message.clone(),
+                p.chain.iter().map(|c| format!("because {c}")).collect(),
+                p.local,
+            );
             d.code = p.code.to_string();
             return Err(d);
         }
@@ -276,7 +293,12 @@ impl CompiledUnit {
                 ..EmitOptions::default()
             };
             let e = u.emit_direct(args, layout, preset, &mut opts).ok()?;
-            let cycles: u64 = e.stream.instrs.iter().map(|i| pfman_sim::cost::cost(i, preset)).sum();
+            let cycles: u64 = e
+                .stream
+                .instrs
+                .iter()
+                .map(|i| pfman_sim::cost::cost(i, preset))
+                .sum();
             Some((cycles, e.stats.peak_bits))
         };
         // the start: the cheapest single format (one size and exponent for
@@ -313,13 +335,20 @@ impl CompiledUnit {
                 ));
             }
             return Err(self.auto_error(
-                format!("no automatic formats of `{}` meet the error bound {bound:.3e}", self.name),
+                format!(
+                    "no automatic formats of `{}` meet the error bound {bound:.3e}",
+                    self.name
+                ),
                 notes,
                 None,
             ));
         };
         let mut best = cost_of(&current).ok_or_else(|| {
-            self.auto_error("the shader does not emit with the automatic formats".into(), vec![], None)
+            self.auto_error(
+                "the shader does not emit with the automatic formats".into(),
+                vec![],
+                None,
+            )
         })?;
         // per value: its own integer bits and the smallest fraction meeting the
         // bound with the others as they are; kept when the stream costs no more
@@ -327,7 +356,10 @@ impl CompiledUnit {
         for _pass in 0..3 {
             let mut changed = false;
             for v in &values {
-                let cur = current.get(&v.local).copied().unwrap_or(FixedFmt::auto(v.signed));
+                let cur = current
+                    .get(&v.local)
+                    .copied()
+                    .unwrap_or(FixedFmt::auto(v.signed));
                 let with = |f: i32| -> Option<BTreeMap<LocalId, FixedFmt>> {
                     let mut t = current.clone();
                     t.insert(v.local, format_for(v.lo, v.hi, v.signed, f)?);
@@ -354,7 +386,9 @@ impl CompiledUnit {
                         continue;
                     }
                     let Some(c) = cost_of(&t) else { continue };
-                    let bits = |m: &BTreeMap<LocalId, FixedFmt>| -> u32 { m.values().map(|f| f.storage()).sum() };
+                    let bits = |m: &BTreeMap<LocalId, FixedFmt>| -> u32 {
+                        m.values().map(|f| f.storage()).sum()
+                    };
                     let better = c.0 <= best.0
                         && c.1 <= best.1
                         && (c.0 < best.0 || c.1 < best.1 || bits(&t) < bits(&current));
@@ -379,7 +413,10 @@ impl CompiledUnit {
         let mut rows = Vec::new();
         for (i, v) in values.iter().enumerate() {
             // this value's rounding alone: the others at the widest fraction
-            let format = formats.get(&v.local).copied().unwrap_or(FixedFmt::auto(v.signed));
+            let format = formats
+                .get(&v.local)
+                .copied()
+                .unwrap_or(FixedFmt::auto(v.signed));
             let alone = match fmt_at(&vec![MAX_FRAC; n]) {
                 Some(mut t) => {
                     t.insert(v.local, format);
@@ -394,7 +431,11 @@ impl CompiledUnit {
                 hi: v.hi,
                 format,
                 bits: format.storage(),
-                share: if error > 0.0 { (alone / error).min(1.0) } else { 0.0 },
+                share: if error > 0.0 {
+                    (alone / error).min(1.0)
+                } else {
+                    0.0
+                },
                 sources: v.sources.clone(),
             });
         }
@@ -508,6 +549,7 @@ fn short(v: f64) -> String {
 /// file's unrelated function does not; any edit to the shader's file moves its
 /// positions and does).
 #[salsa::tracked(returns(ref), no_eq)]
+#[allow(clippy::result_large_err)] // one diagnostic, on the error path
 pub fn chosen_formats(
     db: &dyn pfman_hir::Db,
     program: pfman_hir::Program,

@@ -70,7 +70,12 @@
 //!   the rest.
 //! - [`check_memory`]`(db, program, preset)`: E0601 for every shading function that
 //!   does not fit, for `pfman check --preset`.
-//! - [`DIAGNOSTIC_CODES`] lists E0601–E0605.
+//! - [`autofix`]: automatic `fixed` formats chosen per instance at least cost on
+//!   the preset's cost table and substituted before emission (`emit_with` does it
+//!   for a unit with bare `fixed` values; `EmitOptions::max_error` is the bound),
+//!   `CompiledUnit::explain_formats` for `pfman emit --explain-formats`, and the
+//!   salsa query `autofix::chosen_formats` (no scene) the editor shows.
+//! - [`DIAGNOSTIC_CODES`] lists E0601–E0606.
 //!
 //! # Invariants
 //! Nothing here panics on user input. The emitted stream is straight-line (uniform

@@ -7,7 +7,9 @@
 
 use std::collections::BTreeMap;
 
-use pfman_codegen::{CompiledUnit, ContextLayout, EmitOptions, Lights, UniformArgs, compile_shader, find_function};
+use pfman_codegen::{
+    CompiledUnit, ContextLayout, EmitOptions, Lights, UniformArgs, compile_shader, find_function,
+};
 use pfman_hir::{Database, Program, SourceFile};
 use pfman_sim::{FloatFmt, Preset, Region, RunOptions, num};
 
@@ -68,7 +70,9 @@ fn shade(u: &CompiledUnit, args: &UniformArgs, lights: &Lights<'_>, seed: u64) -
         lights: lights.clone(),
         ..EmitOptions::default()
     };
-    let e = u.emit_with(args, &layout, &preset, &mut opts).expect("emits");
+    let e = u
+        .emit_with(args, &layout, &preset, &mut opts)
+        .expect("emits");
     let mut r = Region::new(&preset, (0, 0));
     let mut rng = Rng(seed);
     let put = |r: &mut Region, pe: usize, name: &str, v: [f64; 3]| {
@@ -81,7 +85,12 @@ fn shade(u: &CompiledUnit, args: &UniformArgs, lights: &Lights<'_>, seed: u64) -
         let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt().max(1e-3);
         n.iter_mut().for_each(|x| *x /= l);
         put(&mut r, pe, "px_rc_n", n);
-        put(&mut r, pe, "px_rc_i", [rng.next() - 0.5, rng.next() - 0.5, 1.0]);
+        put(
+            &mut r,
+            pe,
+            "px_rc_i",
+            [rng.next() - 0.5, rng.next() - 0.5, 1.0],
+        );
         put(&mut r, pe, "px_rc_p", [0.0, 0.0, 5.0]);
         put(&mut r, pe, "px_rc_cs", [rng.next(), rng.next(), rng.next()]);
         put(&mut r, pe, "px_rc_os", [rng.next(), rng.next(), 1.0]);
@@ -108,8 +117,15 @@ fn cycles(u: &CompiledUnit, args: &UniformArgs, lights: &Lights<'_>) -> (u64, u3
         lights: lights.clone(),
         ..EmitOptions::default()
     };
-    let e = u.emit_with(args, &layout, &preset, &mut opts).expect("emits");
-    let c = e.stream.instrs.iter().map(|i| pfman_sim::cost::cost(i, &preset)).sum();
+    let e = u
+        .emit_with(args, &layout, &preset, &mut opts)
+        .expect("emits");
+    let c = e
+        .stream
+        .instrs
+        .iter()
+        .map(|i| pfman_sim::cost::cost(i, &preset))
+        .sum();
     (c, e.stats.peak_bits)
 }
 
@@ -151,8 +167,16 @@ fn scenes() -> Vec<UniformArgs> {
 #[test]
 fn simulated_outputs_stay_within_the_bound_of_the_float_baseline() {
     let db = Database::new();
-    let dist = unit(&db, include_str!("../../../fixtures/shaders/distantlight.pf"), "distantlight");
-    let amb = unit(&db, include_str!("../../../fixtures/shaders/ambientlight.pf"), "ambientlight");
+    let dist = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/distantlight.pf"),
+        "distantlight",
+    );
+    let amb = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/ambientlight.pf"),
+        "ambientlight",
+    );
     let mut amb_args = UniformArgs::new();
     amb_args.insert("intensity".into(), vec![0.2]);
     for case in CASES {
@@ -173,7 +197,12 @@ fn simulated_outputs_stay_within_the_bound_of_the_float_baseline() {
             let chosen = auto
                 .choose_formats(&inst, &args, &layout, &preset, &lights, bound)
                 .expect("formats are chosen");
-            assert!(chosen.error <= bound, "{}: {} > {bound}", case.file, chosen.error);
+            assert!(
+                chosen.error <= bound,
+                "{}: {} > {bound}",
+                case.file,
+                chosen.error
+            );
             let got = shade(&auto, &args, &lights, 7 + si as u64);
             let want = shade(&base, &args, &lights, 7 + si as u64);
             let mut worst = 0f64;
@@ -199,7 +228,11 @@ fn simulated_outputs_stay_within_the_bound_of_the_float_baseline() {
 #[test]
 fn per_value_formats_cost_no_more_than_the_best_single_format() {
     let db = Database::new();
-    let dist = unit(&db, include_str!("../../../fixtures/shaders/distantlight.pf"), "distantlight");
+    let dist = unit(
+        &db,
+        include_str!("../../../fixtures/shaders/distantlight.pf"),
+        "distantlight",
+    );
     let largs = scenes().remove(0);
     let lights = Lights {
         lights: vec![(&dist, largs)],
@@ -241,10 +274,23 @@ fn per_value_formats_cost_no_more_than_the_best_single_format() {
             case.file, float_c, float_b, sc, sb, chosen.cycles, chosen.peak_bits
         );
         for r in &chosen.rows {
-            println!("  {} [{}, {}] {} share {:.2}", r.name, r.lo, r.hi, r.format, r.share);
+            println!(
+                "  {} [{}, {}] {} share {:.2}",
+                r.name, r.lo, r.hi, r.format, r.share
+            );
         }
-        assert!(chosen.cycles <= sc, "{}: {} cycles > {sc}", case.file, chosen.cycles);
-        assert!(chosen.peak_bits <= sb, "{}: {} bits > {sb}", case.file, chosen.peak_bits);
+        assert!(
+            chosen.cycles <= sc,
+            "{}: {} cycles > {sc}",
+            case.file,
+            chosen.cycles
+        );
+        assert!(
+            chosen.peak_bits <= sb,
+            "{}: {} bits > {sb}",
+            case.file,
+            chosen.peak_bits
+        );
         let _ = float_b;
     }
 }

@@ -54,7 +54,10 @@ fn the_choice_runs_once_until_the_shader_changes() {
         .clone()
         .expect("chosen");
     assert_eq!(runs(&log, "chosen_formats("), 1);
-    assert!(edited.rows.iter().any(|r| r.name == "c" && r.hi == 2.0), "{edited:?}");
+    assert!(
+        edited.rows.iter().any(|r| r.name == "c" && r.hi == 2.0),
+        "{edited:?}"
+    );
 }
 
 #[test]

@@ -4,7 +4,8 @@
 //! prelude, uniform/varying inference, overload resolution, the statement and
 //! shading rules, and the semantic diagnostics (codes E01xx–E05xx, W01xx–W05xx), with the linear algebra
 //! of arrays: matrix inverse, cross and wedge products, Einstein summation, the
-//! color-product lint and fixed-point range analysis.
+//! color-product lint and fixed-point range analysis, and the range and error
+//! analysis of automatic (bare) `fixed` values ([`autofix`]: E0510, E0511).
 //! The language server and the command line ask the same queries; the editor
 //! features over them (hover, navigation, completion, and the one diagnostics
 //! entry point both use) live in `pfman-ide`.
@@ -77,7 +78,8 @@
 //! [`lower`] (from `pfman_syntax::ast`, with the AST id map and body source maps),
 //! [`env`](mod@crate::env) (a file's resolved environment), [`infer`] (body inference and rules),
 //! [`einstein`] (Einstein summation analysis, the expression printer), [`range`]
-//! (interval range analysis), [`checks`] (diagnostics with positions, item-level
+//! (interval range analysis), [`autofix`] (automatic `fixed`: per-instance
+//! range and error bounds by abstract interpretation), [`checks`] (diagnostics with positions, item-level
 //! and whole-program rules).
 //!
 //! # Invariants

@@ -88,7 +88,11 @@ fn ranges_come_from_instance_values_the_context_and_unrolled_loops() {
     inst.uniforms.insert("Kd".into(), vec![0.25]);
     let a = analyze(&Src(&db), ItemLoc { file, index }, &inst, None).expect("a body");
     assert!(a.problems.is_empty(), "{:?}", a.problems);
-    let r: Vec<(String, f64, f64)> = a.values.iter().map(|v| (v.name.clone(), v.lo, v.hi)).collect();
+    let r: Vec<(String, f64, f64)> = a
+        .values
+        .iter()
+        .map(|v| (v.name.clone(), v.lo, v.hi))
+        .collect();
     // px_rc_cs in [0, 1] times the instance's Kd; the loop runs 4 times
     assert_eq!(r[0], ("c".into(), 0.0, 0.25));
     assert_eq!(r[1], ("acc".into(), 0.0, 1.0));

@@ -36,7 +36,12 @@ pub fn hover_text(
     }
     let chosen = match pfman_codegen::autofix::chosen_formats(db, program, file, item) {
         Ok(c) => c,
-        Err(d) => return Some(format!("automatic format: none chosen: {} ({})", d.message, d.code)),
+        Err(d) => {
+            return Some(format!(
+                "automatic format: none chosen: {} ({})",
+                d.message, d.code
+            ));
+        }
     };
     let row = chosen.rows.iter().find(|r| {
         pfman_hir::queries::body(db, file, item)
@@ -63,7 +68,12 @@ pub fn hover_text(
 
 /// Inlay hints `<size,exponent>` after every bare `fixed` of `file`'s shading
 /// functions within `range`, with the formats chosen without a scene.
-pub fn inlay_hints(db: &dyn Db, program: Program, file: SourceFile, range: TextRange) -> Vec<InlayHint> {
+pub fn inlay_hints(
+    db: &dyn Db,
+    program: Program,
+    file: SourceFile,
+    range: TextRange,
+) -> Vec<InlayHint> {
     let mut out = Vec::new();
     for item in pfman_hir::queries::defined_functions(db, file) {
         let Some(sig) = pfman_hir::queries::fn_sig(db, file, item) else {
@@ -115,7 +125,10 @@ mod tests {
         let h = hover::hover(&f.db, f.program, f.file, f.offset).expect("a hover");
         let m = h.markdown;
         assert!(m.contains("unsigned fixed[3] c"), "{m}");
-        assert!(m.contains("automatic format: chosen **unsigned fixed<"), "{m}");
+        assert!(
+            m.contains("automatic format: chosen **unsigned fixed<"),
+            "{m}"
+        );
         assert!(m.contains("range [0, 0.5]"), "{m}");
         assert!(m.contains("range set by: `px_rc_cs * Kd`"), "{m}");
         assert!(m.contains("assumed (no scene)"), "{m}");
@@ -131,7 +144,11 @@ mod tests {
         for h in &hints {
             let before = &AUTO[..usize::from(h.offset)];
             assert!(before.ends_with("fixed"), "{before:?}");
-            assert!(h.label.starts_with('<') && h.label.ends_with('>') && h.label.contains(','), "{}", h.label);
+            assert!(
+                h.label.starts_with('<') && h.label.ends_with('>') && h.label.contains(','),
+                "{}",
+                h.label
+            );
         }
     }
 }

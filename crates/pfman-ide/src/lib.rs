@@ -16,6 +16,8 @@
 //! - [`calls`]: call hierarchy (incoming and outgoing calls), per overload.
 //! - [`symbols`]: document and workspace symbols, folding and selection ranges.
 //! - [`tokens`]: semantic tokens (uniform/varying modifiers) and inlay hints.
+//! - [`autofix`]: hover text and `<size,exp>` inlay hints of automatic `fixed`
+//!   values (the formats chosen without a scene).
 //! - [`actions::code_actions`]: fixes that are certain.
 //! - [`scene`]: a scene's (`.rib`) shader names and parameter names: goto the
 //!   shader it binds, hover, completion of the parameters.

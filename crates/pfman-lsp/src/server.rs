@@ -1554,7 +1554,12 @@ impl LanguageServer for Backend {
                 Some(
                     pfman_ide::tokens::inlay_hints(ctx.db, ctx.file, r)
                         .into_iter()
-                        .chain(pfman_ide::autofix::inlay_hints(ctx.db, ctx.program, ctx.file, r))
+                        .chain(pfman_ide::autofix::inlay_hints(
+                            ctx.db,
+                            ctx.program,
+                            ctx.file,
+                            r,
+                        ))
                         .map(|h| InlayHint {
                             position: lines.position(h.offset),
                             label: InlayHintLabel::String(h.label),

@@ -133,9 +133,16 @@ pub(crate) fn plan_culling<'s>(
         all.append(&mut ds);
         all
     };
-    let mut plan =
-        planned(scene, shaders, preset, files, (cull_lights, max_error), &db, &sources)
-            .map_err(&with_notes)?;
+    let mut plan = planned(
+        scene,
+        shaders,
+        preset,
+        files,
+        (cull_lights, max_error),
+        &db,
+        &sources,
+    )
+    .map_err(&with_notes)?;
     plan.warnings = with_notes(std::mem::take(&mut plan.warnings));
     plan.stats.host_seconds = started.elapsed().as_secs_f64();
     Ok(plan)
@@ -189,7 +196,8 @@ fn planned<'s>(
         prepared: &prepared,
         regions: if cull_lights { &regions } else { &[] },
     };
-    let (instances, gbuffer_end) = emit_instances(&binder, &bound, &geometry, preset, &mut stats, max_error)?;
+    let (instances, gbuffer_end) =
+        emit_instances(&binder, &bound, &geometry, preset, &mut stats, max_error)?;
     let fields = raster::Fields::new(id_field(), gbuffer_end);
     // after the shaders' own memory check (E0601 from the code generator)
     if !scene.primitives.is_empty()

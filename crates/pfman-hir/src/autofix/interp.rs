@@ -184,7 +184,11 @@ pub(super) fn run(
                 local: *l,
                 name: f.body.local(*l).map(|x| x.name.clone()).unwrap_or_default(),
                 signed: fmt.signed,
-                dims: f.inf.local_type(*l).map(|t| t.0.dims.clone()).unwrap_or_default(),
+                dims: f
+                    .inf
+                    .local_type(*l)
+                    .map(|t| t.0.dims.clone())
+                    .unwrap_or_default(),
             })
             .collect(),
         None => auto_values(f.body, f.inf),
@@ -231,7 +235,11 @@ pub(super) fn run(
                 _ => AVal::unbounded(format!(
                     "`{}` is a {} parameter with no default: a scene may bind any value",
                     ps.name,
-                    if q == Qual::Varying { "varying" } else { "uniform" }
+                    if q == Qual::Varying {
+                        "varying"
+                    } else {
+                        "uniform"
+                    }
                 )),
             }
         };
@@ -264,28 +272,33 @@ pub(super) fn run(
     it.stmt(body_root);
     // outputs at the end
     for (i, local) in it.frames[0].f.body.locals.iter().enumerate() {
-        if local.param.is_some() && matches!(local.name.as_str(), "px_rc_ci" | "px_rc_oi") {
-            if let Some(Some(v)) = it.frames[0].vals.get(i) {
-                it.outputs = it.outputs.max(v.err);
-                if !v.err.is_finite() {
-                    it.problems.push(Problem {
-                        code: super::E_UNBOUNDED_ERROR,
-                        message: format!(
-                            "the error the automatic formats add to `{}` cannot be bounded",
-                            local.name
-                        ),
-                        chain: v.why.as_ref().map(|w| (**w).clone()).unwrap_or_default(),
-                        local: None,
-                        expr: None,
-                    });
-                }
+        if local.param.is_some()
+            && matches!(local.name.as_str(), "px_rc_ci" | "px_rc_oi")
+            && let Some(Some(v)) = it.frames[0].vals.get(i)
+        {
+            it.outputs = it.outputs.max(v.err);
+            if !v.err.is_finite() {
+                it.problems.push(Problem {
+                    code: super::E_UNBOUNDED_ERROR,
+                    message: format!(
+                        "the error the automatic formats add to `{}` cannot be bounded",
+                        local.name
+                    ),
+                    chain: v.why.as_ref().map(|w| (**w).clone()).unwrap_or_default(),
+                    local: None,
+                    expr: None,
+                });
             }
         }
     }
     let frame = &it.frames[0];
     let mut values = Vec::new();
     for a in &autos {
-        let (lo, hi, sources) = it.stored.get(&a.local).cloned().unwrap_or((0.0, 0.0, vec![]));
+        let (lo, hi, sources) = it
+            .stored
+            .get(&a.local)
+            .cloned()
+            .unwrap_or((0.0, 0.0, vec![]));
         values.push(ValueReport {
             local: a.local,
             name: a.name.clone(),
@@ -314,7 +327,11 @@ pub(super) fn run(
             });
         }
     }
-    if !it.outputs.is_finite() && !problems.iter().any(|p| p.code != super::E_UNBOUNDED_ERROR || p.local.is_none()) {
+    if !it.outputs.is_finite()
+        && !problems
+            .iter()
+            .any(|p| p.code != super::E_UNBOUNDED_ERROR || p.local.is_none())
+    {
         problems.push(Problem {
             code: super::E_UNBOUNDED_ERROR,
             message: "the error the automatic formats add to the outputs cannot be bounded".into(),
@@ -655,7 +672,10 @@ impl<'a> Interp<'a> {
                     // once per light: a constant trip count, unrolled
                     let n = self.inst.lights.max(1);
                     let saved = self.in_light.take();
-                    self.in_light = Some((rc_value("px_rc_l", self.inst), rc_value("px_rc_cl", self.inst)));
+                    self.in_light = Some((
+                        rc_value("px_rc_l", self.inst),
+                        rc_value("px_rc_cl", self.inst),
+                    ));
                     for _ in 0..n {
                         self.stmt(body);
                     }
@@ -815,7 +835,14 @@ impl<'a> Interp<'a> {
                 }
                 v
             }
-            Expr::Global(n) => match self.fr().f.env.const_value(&n).as_ref().and_then(const_aval) {
+            Expr::Global(n) => match self
+                .fr()
+                .f
+                .env
+                .const_value(&n)
+                .as_ref()
+                .and_then(const_aval)
+            {
                 Some(v) => v,
                 None => AVal::unbounded(format!("`{n}` is not a constant the analysis knows")),
             },
@@ -856,7 +883,12 @@ impl<'a> Interp<'a> {
                 let d = if op == IncDec::Inc { 1.0 } else { -1.0 };
                 let r = plus(&a, &AVal::point(d), false);
                 if let Some((l, partial)) = self.root_local(expr) {
-                    self.store(l, r.clone(), format!("`{}`", self.describe(e)), partial.then_some(()));
+                    self.store(
+                        l,
+                        r.clone(),
+                        format!("`{}`", self.describe(e)),
+                        partial.then_some(()),
+                    );
                 }
                 if prefix { r } else { a }
             }
@@ -908,7 +940,13 @@ impl<'a> Interp<'a> {
                 for i in items {
                     let v = self.expr(i);
                     sq += v.mag() * v.mag();
-                    let m = if v.lo > 0.0 { v.lo } else if v.hi < 0.0 { -v.hi } else { 0.0 };
+                    let m = if v.lo > 0.0 {
+                        v.lo
+                    } else if v.hi < 0.0 {
+                        -v.hi
+                    } else {
+                        0.0
+                    };
                     sq_lo += m * m;
                     acc = Some(match acc {
                         Some(a) => a.join(&v),
@@ -947,7 +985,9 @@ impl<'a> Interp<'a> {
     fn result_rounds(&self, e: ExprId) -> bool {
         let body = self.fr().f.body;
         match body.expr(e) {
-            Expr::Binary { op, .. } => matches!(op, BinOp::Mul | BinOp::Div | BinOp::Rem | BinOp::Shr),
+            Expr::Binary { op, .. } => {
+                matches!(op, BinOp::Mul | BinOp::Div | BinOp::Rem | BinOp::Shr)
+            }
             Expr::Call { .. } => true,
             Expr::Assign { op: Some(op), .. } => matches!(op, BinOp::Mul | BinOp::Div),
             _ => false,
@@ -958,13 +998,14 @@ impl<'a> Interp<'a> {
         // inside illuminance, the light's direction and color
         let name = self.name_of(l);
         let is_param = self.fr().f.body.local(l).is_some_and(|x| x.param.is_some());
-        if is_param && self.fr().f.sig.kind.is_some() {
-            if let Some((ll, cl)) = &self.in_light {
-                match name.as_str() {
-                    "px_rc_l" => return ll.clone(),
-                    "px_rc_cl" => return cl.clone(),
-                    _ => {}
-                }
+        if is_param
+            && self.fr().f.sig.kind.is_some()
+            && let Some((ll, cl)) = &self.in_light
+        {
+            match name.as_str() {
+                "px_rc_l" => return ll.clone(),
+                "px_rc_cl" => return cl.clone(),
+                _ => {}
             }
         }
         match self.fr().vals.get(l.index()).cloned().flatten() {
@@ -973,7 +1014,15 @@ impl<'a> Interp<'a> {
         }
     }
 
-    fn binary(&mut self, e: ExprId, op: BinOp, lhs: ExprId, rhs: ExprId, a: &AVal, b: &AVal) -> AVal {
+    fn binary(
+        &mut self,
+        e: ExprId,
+        op: BinOp,
+        lhs: ExprId,
+        rhs: ExprId,
+        a: &AVal,
+        b: &AVal,
+    ) -> AVal {
         let ld = self.expr_dims(lhs);
         let rd = self.expr_dims(rhs);
         match op {
@@ -1005,7 +1054,13 @@ impl<'a> Interp<'a> {
                         let k = if a.norm.is_some() { b } else { a };
                         if ld.is_empty() != rd.is_empty() {
                             let m = k.mag();
-                            let kl = if k.lo > 0.0 { k.lo } else if k.hi < 0.0 { -k.hi } else { 0.0 };
+                            let kl = if k.lo > 0.0 {
+                                k.lo
+                            } else if k.hi < 0.0 {
+                                -k.hi
+                            } else {
+                                0.0
+                            };
                             p.norm = Some((n.0 * kl, n.1 * m));
                         }
                     }
@@ -1023,7 +1078,11 @@ impl<'a> Interp<'a> {
                         fmt_num(b.lo),
                         fmt_num(b.hi)
                     ));
-                    r.err = if a.err > 0.0 || b.err > 0.0 { f64::INFINITY } else { 0.0 };
+                    r.err = if a.err > 0.0 || b.err > 0.0 {
+                        f64::INFINITY
+                    } else {
+                        0.0
+                    };
                     return r;
                 }
                 let inv = AVal::range(1.0 / b.hi, 1.0 / b.lo);
@@ -1080,7 +1139,11 @@ impl<'a> Interp<'a> {
                 match self.fixed_of(e) {
                     Some(f) => {
                         let mut v = fmt_aval(f);
-                        v.err = if a.err > 0.0 || b.err > 0.0 { f64::INFINITY } else { 0.0 };
+                        v.err = if a.err > 0.0 || b.err > 0.0 {
+                            f64::INFINITY
+                        } else {
+                            0.0
+                        };
                         v
                     }
                     None => AVal::unbounded(format!(
@@ -1099,7 +1162,10 @@ impl<'a> Interp<'a> {
         let vals: Vec<AVal> = args.iter().map(|a| self.expr(*a)).collect();
         if let Some(info) = &info
             && let Callee::Fn(loc) = info.callee
-            && self.src.function(loc).is_some_and(|f| f.body.root.is_some() && f.sig.extern_abi.is_none())
+            && self
+                .src
+                .function(loc)
+                .is_some_and(|f| f.body.root.is_some() && f.sig.extern_abi.is_none())
             && !self.is_prelude(loc)
         {
             return self.call_user(loc, callee, &vals);
@@ -1108,7 +1174,9 @@ impl<'a> Interp<'a> {
     }
 
     fn is_prelude(&self, loc: ItemLoc) -> bool {
-        self.src.function(loc).is_some_and(|f| f.sig.extern_abi.is_some())
+        self.src
+            .function(loc)
+            .is_some_and(|f| f.sig.extern_abi.is_some())
     }
 
     fn call_user(&mut self, loc: ItemLoc, name: &str, vals: &[AVal]) -> AVal {
@@ -1165,7 +1233,12 @@ impl<'a> Interp<'a> {
         let c = v.get(2).cloned().unwrap_or_else(|| AVal::point(0.0));
         let n_of = |s: &Self, i: usize| -> f64 {
             args.get(i)
-                .map(|x| s.expr_dims(*x).iter().map(|d| f64::from(*d)).product::<f64>())
+                .map(|x| {
+                    s.expr_dims(*x)
+                        .iter()
+                        .map(|d| f64::from(*d))
+                        .product::<f64>()
+                })
                 .unwrap_or(1.0)
                 .max(1.0)
         };
@@ -1181,14 +1254,22 @@ impl<'a> Interp<'a> {
         let r = match callee {
             "sin" | "cos" => {
                 if a.is_point() {
-                    let x = if callee == "sin" { a.lo.sin() } else { a.lo.cos() };
+                    let x = if callee == "sin" {
+                        a.lo.sin()
+                    } else {
+                        a.lo.cos()
+                    };
                     AVal::point(x)
                 } else {
                     AVal::range(-1.0, 1.0).with_err(a.err)
                 }
             }
             "abs" => {
-                let lo = if a.lo <= 0.0 && a.hi >= 0.0 { 0.0 } else { a.lo.abs().min(a.hi.abs()) };
+                let lo = if a.lo <= 0.0 && a.hi >= 0.0 {
+                    0.0
+                } else {
+                    a.lo.abs().min(a.hi.abs())
+                };
                 AVal::range(lo, a.mag()).with_err(a.err)
             }
             "sign" => {
@@ -1205,7 +1286,8 @@ impl<'a> Interp<'a> {
                     "floor" => AVal::range(a.lo.floor(), a.hi.floor()),
                     "ceil" => AVal::range(a.lo.ceil(), a.hi.ceil()),
                     "step" => AVal::range(0.0, 1.0),
-                    _ => AVal::range(if a.lo < 0.0 { -b.mag() } else { 0.0 }, b.mag()).with_err(a.err),
+                    _ => AVal::range(if a.lo < 0.0 { -b.mag() } else { 0.0 }, b.mag())
+                        .with_err(a.err),
                 }
             }
             "min" | "max" => {
@@ -1229,8 +1311,7 @@ impl<'a> Interp<'a> {
                 // a + t (b − a)
                 let one = AVal::point(1.0);
                 let omt = plus(&one, &c, true);
-                let r = plus(&times(&a, &omt), &times(&b, &c), false);
-                r
+                plus(&times(&a, &omt), &times(&b, &c), false)
             }
             "smoothstep" => {
                 let w = (c.err).max(0.0);
@@ -1251,30 +1332,60 @@ impl<'a> Interp<'a> {
                     0.0
                 } else {
                     let lin = a.err / (lo.sqrt() + (lo - a.err).max(0.0).sqrt());
-                    if lin.is_finite() { lin.min(a.err.sqrt()) } else { a.err.sqrt() }
+                    if lin.is_finite() {
+                        lin.min(a.err.sqrt())
+                    } else {
+                        a.err.sqrt()
+                    }
                 };
                 r.with_err(e)
             }
             "exp" => {
                 let r = AVal::range(a.lo.exp(), a.hi.exp());
-                let e = if a.err == 0.0 { 0.0 } else { (a.hi + a.err).exp() * a.err };
+                let e = if a.err == 0.0 {
+                    0.0
+                } else {
+                    (a.hi + a.err).exp() * a.err
+                };
                 r.with_err(e)
             }
             "log" => {
                 if a.lo - a.err <= 0.0 {
-                    unknown(format!("`{}` takes the log of a range that reaches 0", self.describe(e)), 1.0)
+                    unknown(
+                        format!(
+                            "`{}` takes the log of a range that reaches 0",
+                            self.describe(e)
+                        ),
+                        1.0,
+                    )
                 } else {
-                    let e = if a.err == 0.0 { 0.0 } else { a.err / (a.lo - a.err) };
+                    let e = if a.err == 0.0 {
+                        0.0
+                    } else {
+                        a.err / (a.lo - a.err)
+                    };
                     AVal::range(a.lo.ln(), a.hi.ln()).with_err(e)
                 }
             }
             "pow" => {
                 if !b.is_point() || b.err > 0.0 {
-                    unknown(format!("`{}` has an exponent that is not a known constant", self.describe(e)), err_in)
+                    unknown(
+                        format!(
+                            "`{}` has an exponent that is not a known constant",
+                            self.describe(e)
+                        ),
+                        err_in,
+                    )
                 } else {
                     let k = b.lo;
                     if a.lo < 0.0 && k != k.trunc() {
-                        unknown(format!("`{}` raises a range below 0 to a fractional power", self.describe(e)), err_in)
+                        unknown(
+                            format!(
+                                "`{}` raises a range below 0 to a fractional power",
+                                self.describe(e)
+                            ),
+                            err_in,
+                        )
                     } else {
                         let m = a.mag() + a.err;
                         let hi = m.powf(k.max(0.0));
@@ -1292,8 +1403,10 @@ impl<'a> Interp<'a> {
                     }
                 }
             }
-            "radians" => AVal::range(a.lo.to_radians(), a.hi.to_radians()).with_err(a.err * std::f64::consts::PI / 180.0),
-            "degrees" => AVal::range(a.lo.to_degrees(), a.hi.to_degrees()).with_err(a.err * 180.0 / std::f64::consts::PI),
+            "radians" => AVal::range(a.lo.to_radians(), a.hi.to_radians())
+                .with_err(a.err * std::f64::consts::PI / 180.0),
+            "degrees" => AVal::range(a.lo.to_degrees(), a.hi.to_degrees())
+                .with_err(a.err * 180.0 / std::f64::consts::PI),
             "length" => {
                 let n = n_of(self, 0);
                 let (lo, hi) = a.norm.unwrap_or((0.0, a.mag() * n.sqrt()));
@@ -1339,7 +1452,11 @@ impl<'a> Interp<'a> {
                 // Σ Cl · max(0, N·H)^(1/roughness): Lipschitz in N with the
                 // exponent; an error in V moves H without a bound near L = −V
                 let k = if callee == "specular" {
-                    if c.is_point() && c.lo > 0.0 { 1.0 / c.lo } else { f64::INFINITY }
+                    if c.is_point() && c.lo > 0.0 {
+                        1.0 / c.lo
+                    } else {
+                        f64::INFINITY
+                    }
                 } else if c.is_point() {
                     c.lo
                 } else {
@@ -1357,7 +1474,10 @@ impl<'a> Interp<'a> {
                     lights * cmax * k.max(1.0) * dn * nn.max(1.0).powf((k - 1.0).max(0.0))
                 };
                 if !r.bounded() {
-                    r.why = Some(Rc::new(vec![format!("`{}` has a roughness that is not a known constant", self.describe(e))]));
+                    r.why = Some(Rc::new(vec![format!(
+                        "`{}` has a roughness that is not a known constant",
+                        self.describe(e)
+                    )]));
                 }
                 if b.err > 0.0 {
                     r.why = Some(Rc::new(vec![format!(
@@ -1367,14 +1487,21 @@ impl<'a> Interp<'a> {
                 }
                 r
             }
-            "noise" => AVal::range(0.0, 1.0).with_err(if err_in > 0.0 { f64::INFINITY } else { 0.0 }),
+            "noise" => {
+                AVal::range(0.0, 1.0).with_err(if err_in > 0.0 { f64::INFINITY } else { 0.0 })
+            }
             "printf" => AVal::point(0.0),
             _ if v.iter().all(|x| x.is_point()) && err_in == 0.0 => {
                 // a uniform host computation of known values: its result is not
                 // known to the analysis, but carries no error
-                AVal::unbounded(format!("the result of `{callee}`, which the analysis does not model"))
+                AVal::unbounded(format!(
+                    "the result of `{callee}`, which the analysis does not model"
+                ))
             }
-            _ => unknown(format!("the result of `{callee}`, which the analysis does not model"), err_in),
+            _ => unknown(
+                format!("the result of `{callee}`, which the analysis does not model"),
+                err_in,
+            ),
         };
         let mut r = r;
         if r.why.is_none() && (!r.bounded() || !r.err.is_finite()) {
