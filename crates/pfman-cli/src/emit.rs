@@ -31,7 +31,7 @@ pub struct EmitArgs {
     pub ir: bool,
     /// The largest error automatic `fixed` formats may add to px_rc_ci and
     /// px_rc_oi (default: half a step of an 8-bit image, 0.5/255).
-    #[arg(long, value_name = "E")]
+    #[arg(long, value_name = "E", allow_hyphen_values = true)]
     pub max_error: Option<String>,
     /// Print a table of the automatic `fixed` values: range, chosen format, bits
     /// and share of the output error.

@@ -56,7 +56,7 @@ pub struct SimulateArgs {
     pub bit_depth: u8,
     /// The largest error automatic `fixed` formats may add to a surface's
     /// px_rc_ci and px_rc_oi (default: half a step of the PNG's bit depth).
-    #[arg(long, value_name = "E")]
+    #[arg(long, value_name = "E", allow_hyphen_values = true)]
     pub max_error: Option<String>,
     /// No progress bar, even on a terminal.
     #[arg(long)]

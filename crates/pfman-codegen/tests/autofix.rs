@@ -139,17 +139,17 @@ const CASES: &[Case] = &[
     Case {
         file: "automatte",
         name: "automatte",
-        src: include_str!("../../../fixtures/shaders/auto/automatte.pf"),
+        src: include_str!("../../../fixtures/autofix/automatte.pf"),
     },
     Case {
         file: "autoplastic",
         name: "autoplastic",
-        src: include_str!("../../../fixtures/shaders/auto/autoplastic.pf"),
+        src: include_str!("../../../fixtures/autofix/autoplastic.pf"),
     },
     Case {
         file: "autometal",
         name: "autometal",
-        src: include_str!("../../../fixtures/shaders/auto/autometal.pf"),
+        src: include_str!("../../../fixtures/autofix/autometal.pf"),
     },
 ];
 
