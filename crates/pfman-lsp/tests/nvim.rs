@@ -422,3 +422,42 @@ fn neovim_sees_errors_of_closed_files() {
         );
     }
 }
+
+/// Hover on an automatic (bare `fixed`) value in Neovim shows the format chosen
+/// for it without a scene, its range and what was assumed.
+#[test]
+fn neovim_hover_shows_a_chosen_automatic_format() {
+    let root = pfman_tests::workspace_root();
+    let required = std::env::var("PFMAN_REQUIRE_NVIM").is_ok_and(|v| v == "1");
+    let nvims = find_nvims(&root);
+    if nvims.is_empty() {
+        assert!(!required, "PFMAN_REQUIRE_NVIM=1 but no nvim was found");
+        eprintln!("skipped: no nvim found (editors/nvim/install.sh installs them)");
+        return;
+    }
+    let probe = probe_path(&root);
+    let dir = pfman_tests::scratch_dir(Path::new(env!("CARGO_TARGET_TMPDIR")), "nvim-auto");
+    let file = dir.join("auto.pf");
+    let text = "surface a(unsigned fixed px_rc_cs[3], float px_rc_ci[3], float Kd = 0.5) {\n    unsigned fixed c[3] = px_rc_cs * Kd;\n    px_rc_ci = c;\n}\n";
+    std::fs::write(&file, text).expect("scratch folder writable");
+    let col = text.lines().nth(1).and_then(|l| l.find("c[3]")).expect("c") as u32;
+    for nvim in &nvims {
+        let out = run_probe_for(nvim, &probe, &file, (1, col), "hover");
+        let ctx = format!("{}:\n{out}", nvim.display());
+        let hover: Value = serde_json::from_str(
+            probe_value(&out, "hover").unwrap_or_else(|| panic!("no hover: {ctx}")),
+        )
+        .unwrap_or_else(|e| panic!("hover not JSON ({e}): {ctx}"));
+        let md = hover["contents"]["value"]
+            .as_str()
+            .unwrap_or_else(|| panic!("empty hover: {ctx}"));
+        for w in [
+            "unsigned fixed[3] c",
+            "automatic format: chosen **unsigned fixed<",
+            "range [0, 0.5]",
+            "assumed (no scene)",
+        ] {
+            assert!(md.contains(w), "hover lacks {w:?}: {ctx}");
+        }
+    }
+}
