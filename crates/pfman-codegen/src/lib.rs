@@ -70,7 +70,12 @@
 //!   the rest.
 //! - [`check_memory`]`(db, program, preset)`: E0601 for every shading function that
 //!   does not fit, for `pfman check --preset`.
-//! - [`DIAGNOSTIC_CODES`] lists E0601–E0605.
+//! - [`autofix`]: automatic `fixed` formats chosen per instance at least cost on
+//!   the preset's cost table and substituted before emission (`emit_with` does it
+//!   for a unit with bare `fixed` values; `EmitOptions::max_error` is the bound),
+//!   `CompiledUnit::explain_formats` for `pfman emit --explain-formats`, and the
+//!   salsa query `autofix::chosen_formats` (no scene) the editor shows.
+//! - [`DIAGNOSTIC_CODES`] lists E0601–E0606.
 //!
 //! The built-in library lowers in `builtins` (docs/builtins.md); the C math
 //! functions (`atan2`, `fabs`, `fmod`, `hypot`, `cbrt`, …) in `cmath`, over the
@@ -83,6 +88,7 @@
 //! valid for the preset when `emit` returns it.
 
 pub mod alloc;
+pub mod autofix;
 mod builtins;
 pub use builtins::atan_approx;
 mod cmath;
@@ -120,7 +126,14 @@ pub const E_LINK: &str = "E0604";
 pub const E_BINDING: &str = "E0605";
 
 /// Every code this crate can emit.
-pub const DIAGNOSTIC_CODES: &[&str] = &[E_MEMORY, E_RUNAWAY, E_UNSUPPORTED, E_LINK, E_BINDING];
+pub const DIAGNOSTIC_CODES: &[&str] = &[
+    E_MEMORY,
+    E_RUNAWAY,
+    E_UNSUPPORTED,
+    E_LINK,
+    E_BINDING,
+    autofix::E_AUTO,
+];
 
 /// Uniform argument values by parameter name, elements flattened in row-major
 /// order (a `float[3]` takes three numbers). Parameters not named take their
@@ -158,6 +171,8 @@ pub struct CompiledUnit {
     pub(crate) funcs: BTreeMap<FnKey, FuncData>,
     /// Calls of prototypes resolved to their definitions elsewhere in the program.
     pub(crate) links: BTreeMap<FnKey, FnKey>,
+    /// Automatic formats chosen per instance ([`autofix`]).
+    pub(crate) auto_cache: autofix::ChoiceCache,
 }
 
 impl CompiledUnit {
@@ -366,7 +381,7 @@ pub fn compile_shader(
 }
 
 #[salsa::tracked(returns(ref), no_eq)]
-fn compiled_unit(
+pub(crate) fn compiled_unit(
     db: &dyn Db,
     program: Program,
     file: SourceFile,
@@ -405,6 +420,7 @@ fn compile_uncached(
         prelude: db.prelude(),
         funcs: BTreeMap::new(),
         links: BTreeMap::new(),
+        auto_cache: Default::default(),
     };
     let slot_of = |f: SourceFile| r.files.iter().position(|x| *x == f).unwrap_or(0);
     for &loc in &r.functions {
@@ -518,7 +534,7 @@ pub fn memory_diagnostics(
             };
             let layout = ContextLayout::standard();
             if let Err(d) = unit.emit(&UniformArgs::new(), &layout, preset)
-                && d.code == E_MEMORY
+                && (d.code == E_MEMORY || d.code == autofix::E_AUTO)
             {
                 out.push(d);
             }

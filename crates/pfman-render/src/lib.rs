@@ -325,6 +325,9 @@ pub struct RenderOptions {
     /// The surface shaders `float_format` and `fixed_shift` apply to, by name
     /// (the lights they run follow them); empty: every shader.
     pub float_shaders: Vec<String>,
+    /// The bound automatic `fixed` formats must meet at each surface's outputs
+    /// (`pfman simulate --max-error`); `None`: half a step of an 8-bit image.
+    pub max_error: Option<f64>,
 }
 
 impl std::fmt::Debug for RenderOptions {
@@ -336,6 +339,7 @@ impl std::fmt::Debug for RenderOptions {
             .field("float_format", &self.float_format)
             .field("fixed_shift", &self.fixed_shift)
             .field("float_shaders", &self.float_shaders)
+            .field("max_error", &self.max_error)
             .finish()
     }
 }
@@ -390,6 +394,7 @@ pub fn render_with(
                 options.fixed_shift,
                 &options.float_shaders,
             ),
+            options.max_error,
         )?,
         options,
     )

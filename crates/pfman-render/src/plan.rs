@@ -110,6 +110,7 @@ pub fn plan<'s>(
         files,
         true,
         (FloatFmt::SINGLE, 0, &[]),
+        None,
     )
 }
 
@@ -124,6 +125,7 @@ pub(crate) fn plan_culling<'s>(
     files: &mut Files,
     cull_lights: bool,
     float_format: (FloatFmt, i32, &[String]),
+    max_error: Option<f64>,
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
     let started = Instant::now();
     let db = Database::new();
@@ -148,7 +150,7 @@ pub(crate) fn plan_culling<'s>(
         shaders,
         preset,
         files,
-        (cull_lights, float_format),
+        (cull_lights, float_format, max_error),
         &db,
         &sources,
     )
@@ -164,7 +166,7 @@ fn planned<'s>(
     shaders: &ShaderSources,
     preset: &'s Preset,
     files: &mut Files,
-    (cull_lights, float_format): (bool, (FloatFmt, i32, &[String])),
+    (cull_lights, float_format, max_error): (bool, (FloatFmt, i32, &[String]), Option<f64>),
     db: &Database,
     sources: &[SourceFile],
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
@@ -206,8 +208,15 @@ fn planned<'s>(
         prepared: &prepared,
         regions: if cull_lights { &regions } else { &[] },
     };
-    let (instances, gbuffer_end) =
-        emit_instances(&binder, &bound, &geometry, preset, float_format, &mut stats)?;
+    let (instances, gbuffer_end) = emit_instances(
+        &binder,
+        &bound,
+        &geometry,
+        preset,
+        float_format,
+        &mut stats,
+        max_error,
+    )?;
     let fields = raster::Fields::new(id_field(), gbuffer_end);
     // after the shaders' own memory check (E0601 from the code generator)
     if !scene.primitives.is_empty()
@@ -361,6 +370,7 @@ fn emit_instances(
     preset: &Preset,
     (float_format, fixed_shift, float_shaders): (FloatFmt, i32, &[String]),
     stats: &mut Stats,
+    max_error: Option<f64>,
 ) -> Result<(Vec<Option<Instance>>, u32), Vec<Diagnostic>> {
     let lights_of = |lids: &[usize]| {
         let mut lights = Lights::default();
@@ -385,6 +395,7 @@ fn emit_instances(
                 FloatFmt::SINGLE
             },
             fixed_shift: if applies(p) { fixed_shift } else { 0 },
+            max_error,
             ..EmitOptions::default()
         };
         p.unit

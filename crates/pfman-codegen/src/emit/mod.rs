@@ -119,6 +119,10 @@ pub struct EmitOptions<'a> {
     /// Fraction bits added to every fractional fixed format the shader computes
     /// in (negative: taken away); 0 by default (`value::FixedShiftScope`).
     pub fixed_shift: i32,
+    /// The bound on the outputs' error that automatic `fixed` formats must
+    /// meet (absolute, in the outputs' units); `None`: half a step of an 8-bit
+    /// image (R-AUTO-7).
+    pub max_error: Option<f64>,
 }
 
 impl Default for EmitOptions<'_> {
@@ -131,6 +135,7 @@ impl Default for EmitOptions<'_> {
             omit_lights: Vec::new(),
             float_format: pfman_sim::FloatFmt::SINGLE,
             fixed_shift: 0,
+            max_error: None,
         }
     }
 }
