@@ -1,9 +1,11 @@
 //! `pfman simulate [SCENE.rib] [-o OUT.png] [--preset NAME] [--stats]
-//! [--stats-format json] [--debug-pixel X,Y] [--bit-depth 8|16]`: renders a scene with the PixelFlow pipeline
+//! [--stats-format json] [--debug-pixel X,Y] [--bit-depth 8|16] [--watch]`: renders a scene with the PixelFlow pipeline
 //! (`pfman-render`) on the simulated array and writes the image as a PNG. With no
 //! scene, renders the built-in demo (`fixtures/scenes/demo.rib`, embedded, with the
 //! standard shaders) to `pfman.png`. On a terminal, a progress bar on stderr
-//! counts the regions done.
+//! counts the regions done. `--watch` renders again whenever the scene or a
+//! `.pf` file of its shader folders changes (polled), through
+//! `pfman_render::Incremental`: only the regions whose inputs changed run.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -16,7 +18,7 @@ use pfman_cli::report::{
 };
 use pfman_diag::{Diagnostic, Files};
 use pfman_hir::sources::ShaderSources;
-use pfman_render::{RenderOptions, RenderOutput, Stats};
+use pfman_render::{Incremental, RenderOptions, RenderOutput, Stats};
 
 /// The built-in demo scene.
 const DEMO: &str = include_str!("../../../fixtures/scenes/demo.rib");
@@ -57,19 +59,106 @@ pub struct SimulateArgs {
     /// No progress bar, even on a terminal.
     #[arg(long)]
     pub no_progress: bool,
+    /// Render again whenever the scene or a shader file of its folders
+    /// changes, re-running only the regions whose inputs changed (Ctrl-C
+    /// stops).
+    #[arg(long)]
+    pub watch: bool,
+    /// With --watch: stop after this many renders (for tests).
+    #[arg(long, hide = true, value_name = "N")]
+    pub watch_renders: Option<u32>,
     #[command(flatten)]
     pub limit: MaxDiagnostics,
 }
 
 pub fn main(args: SimulateArgs) -> ExitCode {
+    if args.watch {
+        return watch(&args);
+    }
     let mut files = Files::new();
-    match run(&args, &mut files) {
+    match run(&args, &mut files, None) {
         Ok(()) => ExitCode::SUCCESS,
         Err(diags) => fail(&files, &diags, args.limit),
     }
 }
 
-fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
+/// How often `--watch` looks at the files.
+const POLL: std::time::Duration = std::time::Duration::from_millis(200);
+
+/// `--watch`: renders, then waits for the scene or a `.pf` file of its shader
+/// folders to change (a poll of their sizes and times), and renders again with
+/// the same [`Incremental`] renderer. A render that fails is reported and the
+/// watch goes on.
+fn watch(args: &SimulateArgs) -> ExitCode {
+    let Some(path) = args.scene.clone() else {
+        let d = Diagnostic::error(E_ARG, "--watch needs a scene file to watch")
+            .with_help("give the scene: `pfman simulate SCENE.rib --watch`");
+        return fail(&Files::new(), &[d], args.limit);
+    };
+    let mut inc = Incremental::new();
+    let mut dirs: Vec<PathBuf> = Vec::new();
+    let mut renders = 0u32;
+    loop {
+        // what the render reads, looked at before it reads it: an edit made
+        // while it runs is seen by the next poll
+        if let Ok(scene) = pfman_scene::parse_scene_file(&path, &mut Files::new()) {
+            dirs = scene.shader_dirs();
+        }
+        let seen = snapshot(&path, &dirs);
+        let mut files = Files::new();
+        if let Err(diags) = run(args, &mut files, Some(&mut inc)) {
+            let _ = fail(&files, &diags, args.limit);
+        }
+        renders += 1;
+        if args.watch_renders.is_some_and(|n| renders >= n) {
+            return ExitCode::SUCCESS;
+        }
+        to_stderr(&format!(
+            "watching {} and its shader folders for changes (Ctrl-C stops)\n",
+            path.display()
+        ));
+        while snapshot(&path, &dirs) == seen {
+            std::thread::sleep(POLL);
+        }
+    }
+}
+
+/// The size and modification time of the scene and of every `.pf` file in
+/// `dirs` (a file that cannot be read: `None`).
+fn snapshot(
+    scene: &Path,
+    dirs: &[PathBuf],
+) -> Vec<(PathBuf, Option<(u64, std::time::SystemTime)>)> {
+    let stamp = |p: &Path| {
+        std::fs::metadata(p)
+            .ok()
+            .and_then(|m| Some((m.len(), m.modified().ok()?)))
+    };
+    let mut out = vec![(scene.to_path_buf(), stamp(scene))];
+    for dir in dirs {
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            continue;
+        };
+        let mut paths: Vec<PathBuf> = rd
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "pf"))
+            .collect();
+        paths.sort();
+        out.extend(paths.into_iter().map(|p| {
+            let s = stamp(&p);
+            (p, s)
+        }));
+    }
+    out
+}
+
+/// One render of the scene `args` names (with `inc`, an incremental one):
+/// the PNG written, the warnings, `printf` output and figures printed.
+fn run(
+    args: &SimulateArgs,
+    files: &mut Files,
+    inc: Option<&mut Incremental>,
+) -> Result<(), Vec<Diagnostic>> {
     let preset = pfman_cli::machine(&args.preset, &args.overrides).map_err(|d| vec![*d])?;
     let (scene, default_out) = match &args.scene {
         Some(path) => (
@@ -146,7 +235,14 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
             .with_help("create the folder, or choose another path with -o"),
         ]);
     }
-    let frame = pfman_render::render_with(&scene, &shaders, &preset, files, &options);
+    let incremental = inc.is_some();
+    // the simulator's own count of the regions it ran for this render
+    let started = pfman_sim::regions_started();
+    let frame = match inc {
+        Some(inc) => inc.render(&scene, &shaders, &preset, files, &options),
+        None => pfman_render::render_with(&scene, &shaders, &preset, files, &options),
+    };
+    let started = pfman_sim::regions_started() - started;
     if progress {
         // clear the bar's line
         to_stderr(&format!("\r{:60}\r", ""));
@@ -189,9 +285,17 @@ fn run(args: &SimulateArgs, files: &mut Files) -> Result<(), Vec<Diagnostic>> {
                 out.display(),
                 frame.width,
                 frame.height,
-                stats_human(&frame.stats, preset.mem_bits)
+                stats_human(&frame.stats, preset.mem_bits, started)
             )
         }
+        None if incremental => format!(
+            "wrote {} ({}x{}): {} ran, {} reused (unchanged since the last render)\n",
+            out.display(),
+            frame.width,
+            frame.height,
+            plural(frame.stats.regions_run, "region", "regions"),
+            frame.stats.regions_reused
+        ),
         None => format!(
             "wrote {} ({}x{})\n",
             out.display(),
@@ -234,7 +338,7 @@ fn plural(n: impl Into<u64>, one: &str, many: &str) -> String {
 }
 
 /// `--stats`: what was compiled, then per stage what ran and what it cost.
-fn stats_human(s: &Stats, mem_bits: u32) -> String {
+fn stats_human(s: &Stats, mem_bits: u32, started: u64) -> String {
     let mut out = String::new();
     out.push_str(&format!(
         "compiled: {} ({}); {} ({}); {}\n",
@@ -337,6 +441,8 @@ fn stats_human(s: &Stats, mem_bits: u32) -> String {
             ),
         ));
     }
+    out.push_str(&fields_not_rasterized(s));
+    out.push_str(&reuse(s, started));
     out.push_str(&format!(
         "non-finite colors:    {} (NaN or infinite px_rc_ci/px_rc_oi, written as 0)\n",
         plural(s.nonfinite_pixels, "pixel", "pixels")
@@ -351,6 +457,79 @@ fn stats_human(s: &Stats, mem_bits: u32) -> String {
         s.peak_bits,
         s.host_seconds,
     ));
+    out
+}
+
+/// `--stats`' lines for the values the rasterizer left out: one per value
+/// and reason, with the shaders and the regions.
+fn fields_not_rasterized(s: &Stats) -> String {
+    // (reason, shaders, regions, region × primitive pairs)
+    type Skips<'a> = Vec<(&'a str, Vec<&'a str>, Vec<usize>, u64)>;
+    let mut skips: Skips<'_> = Vec::new();
+    for k in &s.fields_not_rasterized {
+        let at = match skips.iter_mut().position(|x| x.0 == k.reason) {
+            Some(i) => i,
+            None => {
+                skips.push((&k.reason, Vec::new(), Vec::new(), 0));
+                skips.len() - 1
+            }
+        };
+        let x = &mut skips[at];
+        if !x.1.contains(&k.shader.as_str()) {
+            x.1.push(&k.shader);
+        }
+        if !x.2.contains(&k.region) {
+            x.2.push(k.region);
+        }
+        x.3 += 1;
+    }
+    let mut out = String::new();
+    for (reason, shaders, regions, pairs) in skips {
+        out.push_str(&format!(
+            "not rasterized: {reason} ({}) in {} ({})\n",
+            shaders
+                .iter()
+                .map(|n| format!("`{n}`"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            plural(regions.len() as u64, "region", "regions"),
+            plural(pairs, "region × instance pair", "region × instance pairs"),
+        ));
+    }
+    out
+}
+
+/// `--stats`' lines for an incremental render: which regions ran again and
+/// why, which were reused; `started`: the regions the simulator started.
+fn reuse(s: &Stats, started: u64) -> String {
+    if s.region_reuse.is_empty() {
+        return String::new();
+    }
+    let mut out = format!(
+        "regions run: {} ran, {} reused (the simulator started {})\n",
+        s.regions_run,
+        s.regions_reused,
+        plural(started, "region", "regions")
+    );
+    // (reused, reason, regions), in the order first seen
+    let mut groups: Vec<(bool, &str, Vec<String>)> = Vec::new();
+    for k in &s.region_reuse {
+        match groups
+            .iter_mut()
+            .find(|g| g.0 == k.reused && g.1 == k.reason)
+        {
+            Some(g) => g.2.push(k.region.to_string()),
+            None => groups.push((k.reused, &k.reason, vec![k.region.to_string()])),
+        }
+    }
+    for (reused, reason, regions) in groups {
+        out.push_str(&format!(
+            "{}: {reason} ({}: {})\n",
+            if reused { "reused" } else { "ran again" },
+            plural(regions.len() as u64, "region", "regions"),
+            regions.join(", ")
+        ));
+    }
     out
 }
 
@@ -376,7 +555,7 @@ fn stats_json(frame: &RenderOutput) -> String {
          \"functions_compiled\":{},\"functions\":[{}],\"files_indexed\":{},\"files_read\":[{}],\"functions_checked\":[{}],\"streams_emitted\":{},\"regions\":{},\"regions_shaded\":{},\
          \"instructions\":{},\"cycles\":{{\"raster\":{},\"select\":{},\"shade\":{},\"imager\":{}}},\
          \"instructions_by_stage\":{{\"raster\":{},\"select\":{},\"shade\":{},\"imager\":{}}},\
-         \"samples\":{},\"shade_runs\":{},\"light_runs\":{},\"lights_not_emitted\":[{}],\"light\":{{\"instructions\":{},\"cycles\":{}}},\"skipped\":{{\"instructions\":{},\"cycles\":{}}},\"imager_runs\":{},\"region_cycles\":[{}],\"peak_bits\":{},\
+         \"samples\":{},\"shade_runs\":{},\"light_runs\":{},\"lights_not_emitted\":[{}],\"fields_not_rasterized\":[{}],\"light\":{{\"instructions\":{},\"cycles\":{}}},\"skipped\":{{\"instructions\":{},\"cycles\":{}}},\"imager_runs\":{},\"regions_run\":{},\"regions_reused\":{},\"region_reuse\":[{}],\"region_cycles\":[{}],\"peak_bits\":{},\
          \"nonfinite_pixels\":{},\"simulated_seconds\":{},\"host_seconds\":{}}}\n",
         frame.width,
         frame.height,
@@ -427,11 +606,35 @@ fn stats_json(frame: &RenderOutput) -> String {
             ))
             .collect::<Vec<_>>()
             .join(","),
+        s.fields_not_rasterized
+            .iter()
+            .map(|k| format!(
+                "{{\"region\":{},\"primitive\":{},\"field\":{},\"shader\":{},\"reason\":{}}}",
+                k.region,
+                k.primitive,
+                json_string(&k.field),
+                json_string(&k.shader),
+                json_string(&k.reason)
+            ))
+            .collect::<Vec<_>>()
+            .join(","),
         s.light_instructions,
         s.light_cycles,
         s.skipped_instructions,
         s.skipped_cycles,
         s.imager_runs,
+        s.regions_run,
+        s.regions_reused,
+        s.region_reuse
+            .iter()
+            .map(|k| format!(
+                "{{\"region\":{},\"reused\":{},\"reason\":{}}}",
+                k.region,
+                k.reused,
+                json_string(&k.reason)
+            ))
+            .collect::<Vec<_>>()
+            .join(","),
         s.region_cycles
             .iter()
             .map(u64::to_string)

@@ -70,6 +70,15 @@ fn json_stats_name_exactly_the_shaders_the_scene_uses() {
     assert!(v["cycles"]["select"].as_u64().is_some_and(|c| c > 0));
     assert!(v["simulated_seconds"].as_f64().is_some_and(|s| s > 0.0));
     assert_eq!(read_png(&out).0, 64);
+    // per region: the values the rasterizer left out, and why
+    let skips = v["fields_not_rasterized"].as_array().expect("an array");
+    let t = skips
+        .iter()
+        .find(|k| k["field"] == "px_rc_t")
+        .expect("matte reads no px_rc_t");
+    assert_eq!(t["reason"], "no reached shader reads `px_rc_t`");
+    assert_eq!(t["shader"], "matte");
+    assert_eq!(t["region"], 0);
 }
 
 #[test]
@@ -102,6 +111,14 @@ fn human_stats_show_no_light_work_without_lights() {
         .expect("an imager row");
     assert!(imager.contains("not run"), "{imager}");
     assert!(imager.ends_with(" 0"), "{imager}");
+    // matte reads no texture coordinate: the rasterizer does not write it
+    assert!(
+        r.stdout.contains(
+            "not rasterized: no reached shader reads `px_rc_s` (`matte`) in 1 region (1 region × instance pair)\n"
+        ),
+        "{}",
+        r.stdout
+    );
 }
 
 #[test]
@@ -423,4 +440,93 @@ fn an_unused_broken_surface_in_the_scenes_file_is_a_warning_not_a_failure() {
     let r = run(pfman(), &["check", "shaders.pf"], &d);
     assert_eq!(r.status, Some(1), "{}{}", r.stdout, r.stderr);
     assert!(r.stderr.contains("error[E0101]"), "{}", r.stderr);
+}
+
+#[test]
+fn watch_renders_again_after_an_edit_running_only_the_edited_surfaces_regions() {
+    use std::io::BufRead;
+    let d = dir("watch");
+    // 256 × 64 in 128 × 64 regions: a sphere in each
+    let scene = |kd: f64| {
+        format!(
+            "Format 256 64 1\nProjection \"orthographic\"\nScreenWindow -4 4 -1 1\nTranslate 0 0 5\n\
+             WorldBegin\nLightSource \"ambientlight\" 1 \"intensity\" [0.5]\n\
+             AttributeBegin\nTranslate -2 0 0\nSurface \"matte\" \"Kd\" [{kd}]\nSphere 0.8 -0.8 0.8 360\nAttributeEnd\n\
+             AttributeBegin\nTranslate 2 0 0\nSurface \"matte\"\nSphere 0.8 -0.8 0.8 360\nAttributeEnd\n\
+             WorldEnd\n"
+        )
+    };
+    std::fs::write(d.join("s.rib"), scene(1.0)).expect("write the scene");
+    let mut child = std::process::Command::new(pfman())
+        .args([
+            "simulate",
+            "s.rib",
+            "--watch",
+            "--watch-renders",
+            "2",
+            "--stats",
+        ])
+        .args(["--no-progress"])
+        .current_dir(&d)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("start pfman");
+    let stdout = child.stdout.take().expect("its stdout");
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stdout).lines() {
+            let Ok(line) = line else { break };
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(300);
+    let mut text = String::new();
+    let mut edited = false;
+    loop {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        match rx.recv_timeout(left) {
+            Ok(line) => {
+                text.push_str(&line);
+                text.push('\n');
+                // the first render's figures are out: edit the first sphere's Kd
+                if !edited && line.starts_with("host time:") {
+                    std::fs::write(d.join("s.rib"), scene(0.4)).expect("edit the scene");
+                    edited = true;
+                }
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                let _ = child.kill();
+                panic!("no second render within the time allowed:\n{text}");
+            }
+        }
+    }
+    let status = child.wait().expect("pfman exits");
+    assert!(status.success(), "{text}");
+    let renders: Vec<&str> = text.split("wrote s.png").skip(1).collect();
+    assert_eq!(renders.len(), 2, "{text}");
+    assert!(
+        renders[0].contains("regions run: 2 ran, 0 reused")
+            && renders[0].contains("ran again: not rendered before (2 regions: 0, 1)"),
+        "{}",
+        renders[0]
+    );
+    assert!(
+        renders[1].contains("regions run: 1 ran, 1 reused (the simulator started 1 region)"),
+        "{}",
+        renders[1]
+    );
+    assert!(
+        renders[1].contains("ran again: primitive 0 (`matte`): its stream changed (1 region: 0)"),
+        "{}",
+        renders[1]
+    );
+    assert!(
+        renders[1].contains("reused: unchanged since the last render (1 region: 1)"),
+        "{}",
+        renders[1]
+    );
 }

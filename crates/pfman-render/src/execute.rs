@@ -14,12 +14,23 @@ use pfman_scene::{Camera, Exposure, Projection, Scene};
 use pfman_sim::{CmpOp, Imm, Instr, Operand, Preset, Region, RunOptions, Stream};
 
 use crate::gbuffer::{GBUFFER_BASE, id_field, raster_memory};
+use crate::incremental::{Memo, RegionDone, RegionKey, UNCHANGED, why};
 use crate::plan::{Instance, Plan};
 use crate::{NonFinite, RenderOptions, RenderOutput, Stats, codes, raster};
 
 /// Runs `plan` on its machine: every region shaded (in parallel, merged in
 /// region order), then exposed. `host_seconds` counts planning and running.
 pub fn execute(plan: &Plan<'_>, options: &RenderOptions) -> Result<RenderOutput, Vec<Diagnostic>> {
+    execute_reusing(plan, options, None)
+}
+
+/// [`execute`], reusing the kept result of each region whose inputs are
+/// unchanged when `memo` is given (and keeping the results of those that ran).
+pub(crate) fn execute_reusing(
+    plan: &Plan<'_>,
+    options: &RenderOptions,
+    mut memo: Option<&mut Memo>,
+) -> Result<RenderOutput, Vec<Diagnostic>> {
     let started = Instant::now();
     let mut stats = plan.stats.clone();
     let prepared = raster::prepare(plan.scene, &plan.specs);
@@ -39,24 +50,86 @@ pub fn execute(plan: &Plan<'_>, options: &RenderOptions) -> Result<RenderOutput,
         imager_layout: ContextLayout::standard(),
         options,
     };
-    let results: Vec<RegionResult> = regions
+    // a region runs something when a primitive may cover it or an imager runs
+    let runs = |touching: &[usize]| !touching.is_empty() || plan.imager.is_some();
+    // with a memo: each region's key, and the kept result when it is the same
+    let keys: Vec<Option<RegionKey>> = match memo.as_deref() {
+        Some(m) => {
+            let prints = m.instance_prints(plan);
+            regions
+                .par_iter()
+                .enumerate()
+                .map(|(r, (bounds, touching))| {
+                    runs(touching).then(|| {
+                        m.key(
+                            plan,
+                            &prints,
+                            &prepared,
+                            r,
+                            *bounds,
+                            touching,
+                            samples,
+                            region_debug(options, *bounds),
+                        )
+                    })
+                })
+                .collect()
+        }
+        None => vec![None; regions.len()],
+    };
+    let reasons: Vec<Option<String>> = keys
+        .iter()
+        .enumerate()
+        .map(|(r, key)| {
+            let (m, key) = (memo.as_deref()?, key.as_ref()?);
+            why(m.kept.get(&r).map(|k| &k.0), key)
+        })
+        .collect();
+    let reused = |r: usize| -> Option<RegionDone> {
+        let (m, key) = (memo.as_deref()?, keys.get(r)?.as_ref()?);
+        let (k, done) = m.kept.get(&r)?;
+        (k == key).then(|| done.clone())
+    };
+    let results: Vec<(RegionResult, bool)> = regions
         .par_iter()
         .enumerate()
         .map(|(r, (bounds, touching))| {
-            let result = job.run(r, *bounds, touching);
+            let (result, again) = match reused(r) {
+                Some(done) => (Ok(done), false),
+                None => (job.run(r, *bounds, touching), runs(touching)),
+            };
             if result.is_ok() {
                 let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 if let Some(p) = &options.progress {
                     p(n, total);
                 }
             }
-            result
+            (result, again)
         })
         .collect();
     let mut sums = vec![[0.0f64; 3]; (w as usize) * (h as usize)];
     let mut debug_trace = Vec::new();
-    for ((bounds, touching), result) in regions.iter().zip(results) {
+    for (r, ((bounds, touching), (result, again))) in regions.iter().zip(results).enumerate() {
         let (part, local, trace) = result?;
+        if again {
+            stats.regions_run += 1;
+        } else if runs(touching) {
+            stats.regions_reused += 1;
+        }
+        if let (Some(m), Some(key)) = (memo.as_deref_mut(), keys.get(r).and_then(Option::as_ref)) {
+            let reason = reasons.get(r).cloned().flatten();
+            stats.region_reuse.push(crate::RegionReuse {
+                region: r,
+                reused: reason.is_none(),
+                reason: reason.unwrap_or_else(|| UNCHANGED.to_string()),
+            });
+            if again {
+                m.kept.insert(
+                    r,
+                    (key.clone(), (part.clone(), local.clone(), trace.clone())),
+                );
+            }
+        }
         debug_trace.extend(trace);
         stats.regions += 1;
         if !touching.is_empty() {
@@ -194,10 +267,7 @@ impl RegionJob<'_> {
         let mut trace = Vec::new();
         let mut part = vec![[0.0f64; 3]; ((x1 - x0) * (y1 - y0)) as usize];
         let mut cover = vec![0u32; part.len()];
-        let debug = self
-            .options
-            .debug_pixel
-            .filter(|&(x, y)| (x0..x1).contains(&x) && (y0..y1).contains(&y));
+        let debug = region_debug(self.options, bounds);
         if !touching.is_empty() {
             let ctx = ShadeCtx {
                 preset: plan.preset,
@@ -251,9 +321,25 @@ struct ShadeCtx<'a> {
     debug: Option<(u32, u32)>,
 }
 
+/// The debug pixel when it lies in `bounds`.
+fn region_debug(options: &RenderOptions, bounds: [u32; 4]) -> Option<(u32, u32)> {
+    let [x0, y0, x1, y1] = bounds;
+    options
+        .debug_pixel
+        .filter(|&(x, y)| (x0..x1).contains(&x) && (y0..y1).contains(&y))
+}
+
+/// The offset of sample pass `(a, b)` within each pixel.
+pub(crate) fn sample_offset(a: u32, b: u32, (sx, sy): (u32, u32)) -> (f64, f64) {
+    (
+        (f64::from(a) + 0.5) / f64::from(sx),
+        (f64::from(b) + 0.5) / f64::from(sy),
+    )
+}
+
 /// The emitter of one region: its PEs' largest screen coordinates bound the
 /// coefficients of its `lin`/`quad` instructions.
-fn emitter<'a>(
+pub(crate) fn emitter<'a>(
     fields: &'a raster::Fields,
     preset: &Preset,
     cam: &Camera,
@@ -373,7 +459,7 @@ fn shade_region(
         c.instances
             .get(prim)
             .and_then(Option::as_ref)
-            .map(|i| &i.target)
+            .map(|i| i.target_for(c.region))
     };
     let mut bad = vec![false; sums.len()];
     let mut out = Shaded {
@@ -386,10 +472,7 @@ fn shade_region(
     for b in 0..sy {
         for a in 0..sx {
             // rasterize on the array: the G-buffer of this sample pass
-            let off = (
-                (f64::from(a) + 0.5) / f64::from(sx),
-                (f64::from(b) + 0.5) / f64::from(sy),
-            );
+            let off = sample_offset(a, b, (sx, sy));
             raster_pass(
                 &em,
                 &mut region,

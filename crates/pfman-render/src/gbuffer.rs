@@ -87,11 +87,13 @@ pub(crate) fn touches(stream: &Stream, fs: &[Field], writes: bool) -> bool {
 /// The G-buffer layout of one surface instance, from [`GBUFFER_BASE`]: each
 /// context group `keep` accepts, in the element format the shader declares for
 /// it (single when it does not declare it), then the varying parameters in
-/// their declared formats; the surface id and match flag reserved.
+/// their declared formats (those `keep_param` accepts); the surface id and
+/// match flag reserved.
 pub(crate) fn instance_layout(
     sig: Option<&pfman_hir::env::FnSig>,
     varying: &[VaryingParam],
     keep: &dyn Fn(&str) -> bool,
+    keep_param: &dyn Fn(&str) -> bool,
 ) -> ContextLayout {
     let mut l = header_layout();
     let mut groups: Vec<(bool, String, Base, usize)> = Vec::new();
@@ -105,7 +107,7 @@ pub(crate) fn instance_layout(
             .unwrap_or(Base::Float);
         groups.push((false, (*name).to_string(), declared, *n as usize));
     }
-    for v in varying {
+    for v in varying.iter().filter(|v| keep_param(&v.spec.name)) {
         groups.push((true, v.spec.name.clone(), v.base, v.spec.count));
     }
     for (is_param, name, _, fs) in place_fields(&groups) {

@@ -24,6 +24,10 @@
 //!   the imager's, lays out the G-buffer (`gbuffer.rs`) and checks that every
 //!   stream fits the machine; its diagnostics are [`check_scene`]'s.
 //! - [`execute`]`(&plan, options)`: shades the regions (`execute.rs`).
+//! - [`Incremental`]: renders a scene again after an edit, re-running only the
+//!   regions whose inputs (raster instructions, instance streams, machine)
+//!   changed, and reusing the others' last results (`incremental.rs`,
+//!   `pfman simulate --watch`).
 //! - [`coverage`]`(scene, preset)`: the primitive each pixel's first sample sees,
 //!   from the same rasterization streams without shading.
 //! - [`RenderOutput`]: what a render gives: the RGB8 and RGB16 image, the debug
@@ -46,8 +50,9 @@
 //! primitive and names a `varying` shader parameter, interpolated like the
 //! context and read by the stream in place, `ContextLayout::params`). The
 //! rasterizer writes only the groups the stream reads, converting with `cvt`
-//! into fixed fields. A varying variable for a parameter the shader has
-//! uniform is E0734.
+//! into fixed fields; a value no stream run in a region reads is not
+//! rasterized there ([`Stats::fields_not_rasterized`]). A varying variable for
+//! a parameter the shader has uniform is E0734.
 //!
 //! # Invariants
 //! Nothing panics on a scene or a shader: every problem is a coded diagnostic.
@@ -60,6 +65,7 @@ mod conflicts;
 mod cull;
 mod execute;
 mod gbuffer;
+mod incremental;
 mod plan;
 mod raster;
 
@@ -72,6 +78,7 @@ pub use codes::DIAGNOSTIC_CODES;
 pub use conflicts::shader_conflicts;
 pub use execute::{coverage, execute};
 pub use gbuffer::GBUFFER_BASE;
+pub use incremental::Incremental;
 pub use plan::{Plan, plan};
 
 /// What a render cost.
@@ -129,6 +136,12 @@ pub struct Stats {
     /// streams with lights left out (one per distinct set, shared by the
     /// regions with that set) are counted in `streams_emitted`.
     pub lights_not_emitted: Vec<LightSkip>,
+    /// Values the rasterizer could write into an instance's G-buffer (the
+    /// context groups `px_rc_p`, `_n`, `_i`, `_s`, `_t`, `_cs`, `_os` and the
+    /// primitive's varying parameters) that it did not, because no stream run
+    /// in that region reads them: one entry per region, primitive and value,
+    /// in region order.
+    pub fields_not_rasterized: Vec<FieldSkip>,
     /// The light stage: the instructions of the lights' own code (inlined into
     /// the surface streams by the light pass and `ambient()`) that ran, and their
     /// cycles (part of `shade_cycles`; instructions `skip.none` skipped are not
@@ -145,6 +158,15 @@ pub struct Stats {
     /// Regions cut from the image, and those shaded (touched by a primitive).
     pub regions: usize,
     pub regions_shaded: usize,
+    /// Regions simulated by this render (shaded, or run by the imager), and
+    /// those whose result an [`Incremental`] render reused because nothing
+    /// they read changed (0 for a fresh render).
+    pub regions_run: u64,
+    pub regions_reused: u64,
+    /// An [`Incremental`] render's decision for each region that has work
+    /// (empty for a fresh render), in region order: reused, or run again and
+    /// why.
+    pub region_reuse: Vec<RegionReuse>,
     /// Simulated frame time at the preset clock, in seconds (raster + select +
     /// shade cycles).
     pub simulated_seconds: f64,
@@ -174,6 +196,33 @@ pub struct LightSkip {
     pub light: usize,
     pub shader: String,
     /// Why: "cone misses the region".
+    pub reason: String,
+}
+
+/// A G-buffer value not rasterized (nor interpolated) for one region of one
+/// primitive, and why.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FieldSkip {
+    /// The region (row-major index) and the primitive.
+    pub region: usize,
+    pub primitive: usize,
+    /// The context group (`px_rc_t`) or varying parameter's name.
+    pub field: String,
+    /// The primitive's surface shader.
+    pub shader: String,
+    /// Why: "no reached shader reads `px_rc_t`".
+    pub reason: String,
+}
+
+/// Whether an [`Incremental`] render reused a region's last result, and why.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RegionReuse {
+    /// The region (row-major index).
+    pub region: usize,
+    /// Reused (nothing it reads changed) or run again.
+    pub reused: bool,
+    /// "unchanged since the last render", or what changed ("primitive 2
+    /// (`matte`): its stream changed", "not rendered before", …).
     pub reason: String,
 }
 
@@ -217,6 +266,7 @@ impl std::ops::AddAssign<&Stats> for Stats {
             select_cycles,
             light_runs,
             lights_not_emitted,
+            fields_not_rasterized,
             light_instructions,
             light_cycles,
             imager_cycles,
@@ -224,6 +274,9 @@ impl std::ops::AddAssign<&Stats> for Stats {
             region_cycles,
             regions,
             regions_shaded,
+            regions_run,
+            regions_reused,
+            region_reuse,
             simulated_seconds,
             peak_bits,
             host_seconds,
@@ -266,6 +319,8 @@ impl std::ops::AddAssign<&Stats> for Stats {
         self.light_runs += light_runs;
         self.lights_not_emitted
             .extend(lights_not_emitted.iter().cloned());
+        self.fields_not_rasterized
+            .extend(fields_not_rasterized.iter().cloned());
         self.light_instructions += light_instructions;
         self.light_cycles += light_cycles;
         self.imager_cycles += imager_cycles;
@@ -273,6 +328,9 @@ impl std::ops::AddAssign<&Stats> for Stats {
         self.region_cycles.extend_from_slice(region_cycles);
         self.regions += regions;
         self.regions_shaded += regions_shaded;
+        self.regions_run += regions_run;
+        self.regions_reused += regions_reused;
+        self.region_reuse.extend(region_reuse.iter().cloned());
         self.simulated_seconds += simulated_seconds;
         self.peak_bits = self.peak_bits.max(*peak_bits);
         self.host_seconds += host_seconds;
@@ -316,6 +374,10 @@ pub struct RenderOptions {
     /// Emit every light into every region's stream, even where the host can
     /// tell its cone misses the region (for comparing with the culled render).
     pub no_light_culling: bool,
+    /// Rasterize every context group of each instance's layout and give every
+    /// varying parameter a G-buffer field, even those no stream reads (for
+    /// comparing with the render that leaves them out).
+    pub rasterize_every_field: bool,
 }
 
 impl std::fmt::Debug for RenderOptions {
@@ -324,6 +386,7 @@ impl std::fmt::Debug for RenderOptions {
             .field("debug_pixel", &self.debug_pixel)
             .field("progress", &self.progress.is_some())
             .field("no_light_culling", &self.no_light_culling)
+            .field("rasterize_every_field", &self.rasterize_every_field)
             .finish()
     }
 }
@@ -367,9 +430,17 @@ pub fn render_with(
     options: &RenderOptions,
 ) -> Result<RenderOutput, Vec<Diagnostic>> {
     execute(
-        &plan::plan_culling(scene, shaders, preset, files, !options.no_light_culling)?,
+        &plan::plan_culling(scene, shaders, preset, files, plan_options(options))?,
         options,
     )
+}
+
+/// What planning leaves out under `options`.
+pub(crate) fn plan_options(options: &RenderOptions) -> plan::PlanOptions {
+    plan::PlanOptions {
+        cull_lights: !options.no_light_culling,
+        cull_fields: !options.rasterize_every_field,
+    }
 }
 
 #[cfg(test)]

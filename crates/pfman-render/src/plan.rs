@@ -76,10 +76,12 @@ pub(crate) struct Instance {
     pub(crate) by_region: std::collections::HashMap<usize, usize>,
 }
 
-/// An instance's stream with some lights left out.
+/// An instance's stream with some lights left out, and what the rasterizer
+/// writes for it (the groups that stream reads).
 pub(crate) struct Variant {
     pub(crate) emitted: Stream,
     pub(crate) light_code: Vec<(usize, usize)>,
+    pub(crate) target: raster::Target,
 }
 
 impl Instance {
@@ -88,6 +90,15 @@ impl Instance {
         match self.by_region.get(&r).and_then(|&v| self.variants.get(v)) {
             Some(v) => (&v.emitted, &v.light_code),
             None => (&self.emitted, &self.light_code),
+        }
+    }
+
+    /// What the rasterizer writes in region `r`: the groups and varying
+    /// parameters the stream `r` runs reads.
+    pub(crate) fn target_for(&self, r: usize) -> &raster::Target {
+        match self.by_region.get(&r).and_then(|&v| self.variants.get(v)) {
+            Some(v) => &v.target,
+            None => &self.target,
         }
     }
 }
@@ -103,16 +114,36 @@ pub fn plan<'s>(
     preset: &'s Preset,
     files: &mut Files,
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
-    plan_culling(scene, shaders, preset, files, true)
+    plan_culling(scene, shaders, preset, files, PlanOptions::default())
 }
 
-/// [`plan`], with the host's per-region light decisions (`cull.rs`) on or off.
+/// What planning may leave out (both on by default; off to compare).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PlanOptions {
+    /// The host's per-region light decisions (`cull.rs`).
+    pub cull_lights: bool,
+    /// Rasterize only the G-buffer fields the stream a region runs reads, and
+    /// give a varying parameter no stream reads no G-buffer field.
+    pub cull_fields: bool,
+}
+
+impl Default for PlanOptions {
+    fn default() -> Self {
+        PlanOptions {
+            cull_lights: true,
+            cull_fields: true,
+        }
+    }
+}
+
+/// [`plan`], with the host's per-region decisions (`cull.rs`, the fields
+/// rasterized) on or off.
 pub(crate) fn plan_culling<'s>(
     scene: &'s Scene,
     shaders: &ShaderSources,
     preset: &'s Preset,
     files: &mut Files,
-    cull_lights: bool,
+    opts: PlanOptions,
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
     let started = Instant::now();
     let db = Database::new();
@@ -133,7 +164,7 @@ pub(crate) fn plan_culling<'s>(
         all
     };
     let mut plan =
-        planned(scene, shaders, preset, files, cull_lights, &db, &sources).map_err(&with_notes)?;
+        planned(scene, shaders, preset, files, opts, &db, &sources).map_err(&with_notes)?;
     plan.warnings = with_notes(std::mem::take(&mut plan.warnings));
     plan.stats.host_seconds = started.elapsed().as_secs_f64();
     Ok(plan)
@@ -145,7 +176,7 @@ fn planned<'s>(
     shaders: &ShaderSources,
     preset: &'s Preset,
     files: &mut Files,
-    cull_lights: bool,
+    opts: PlanOptions,
     db: &Database,
     sources: &[SourceFile],
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
@@ -185,7 +216,8 @@ fn planned<'s>(
     let geometry = Geometry {
         cam,
         prepared: &prepared,
-        regions: if cull_lights { &regions } else { &[] },
+        regions: &regions,
+        opts,
     };
     let (instances, gbuffer_end) = emit_instances(&binder, &bound, &geometry, preset, &mut stats)?;
     let fields = raster::Fields::new(id_field(), gbuffer_end);
@@ -332,6 +364,7 @@ struct Geometry<'g> {
     cam: &'g pfman_scene::Camera,
     prepared: &'g [raster::Prepared],
     regions: &'g [([u32; 4], Vec<usize>)],
+    opts: PlanOptions,
 }
 
 fn emit_instances(
@@ -380,13 +413,17 @@ fn emit_instances(
             unit,
             binding,
             varying: vp,
-            layout: instance_layout(sig, vp, &|_| true),
+            layout: instance_layout(sig, vp, &|_| true, &|_| true),
         };
         let probe = emit(&p, &p.layout)?;
         // `px_rc_ci` is read back; a light pass binds `illuminate` to the
         // surface position; every context parameter the shader declares is
-        // bound (one it never reads costs memory, not raster work)
+        // bound (one it never reads costs memory, not raster work); a varying
+        // parameter the stream never reads (its use folded away on the host
+        // with a uniform `if` or loop) gets no field: the code generator
+        // binds it to its default, which nothing reads either
         let wide = &p.layout;
+        let every_field = !geometry.opts.cull_fields;
         let kept = |n: &str| {
             n == "px_rc_ci"
                 || (n == "px_rc_p" && !binding.lights.is_empty())
@@ -396,11 +433,19 @@ fn emit_instances(
                     .get(n)
                     .is_some_and(|fs| touches(&probe.stream, fs, true))
         };
-        let layout = instance_layout(sig, vp, &kept);
+        let kept_param = |n: &str| {
+            every_field
+                || wide
+                    .params
+                    .get(n)
+                    .is_some_and(|fs| touches(&probe.stream, fs, true))
+        };
+        let layout = instance_layout(sig, vp, &kept, &kept_param);
         gbuffer_end = gbuffer_end.max(layout.end());
         p.layout = layout;
         planned.push(Some(p));
     }
+    let every_field = !geometry.opts.cull_fields;
     let mut instances = Vec::new();
     for (prim, p) in planned.into_iter().enumerate() {
         let Some(mut p) = p else {
@@ -420,7 +465,7 @@ fn emit_instances(
         // lights the host can decide per region: one stream per outcome
         let mut variants: Vec<(Vec<usize>, Variant)> = Vec::new();
         let mut by_region = std::collections::HashMap::new();
-        if !e.stats.cones.is_empty() {
+        if !e.stats.cones.is_empty() && geometry.opts.cull_lights {
             for (r, (bounds, touching)) in geometry.regions.iter().enumerate() {
                 let Some(pp) = touching
                     .iter()
@@ -446,11 +491,13 @@ fn emit_instances(
                         let ve = emit_omitting(&p, &p.layout, &out)?;
                         stats.streams_emitted += 1;
                         stats.peak_bits = stats.peak_bits.max(ve.stats.peak_bits);
+                        let target = target_of(&p, &ve.stream, every_field);
                         variants.push((
                             out.clone(),
                             Variant {
                                 emitted: ve.stream,
                                 light_code: ve.stats.light_code,
+                                target,
                             },
                         ));
                         variants.len() - 1
@@ -479,29 +526,17 @@ fn emit_instances(
         stats.peak_bits = stats.peak_bits.max(e.stats.peak_bits);
         // the rasterizer writes the groups the stream reads
         let layout = &p.layout;
-        let mut target = raster::Target::of(|n| {
-            layout
-                .fields
-                .get(n)
-                .filter(|fs| touches(&e.stream, fs, false))
-                .cloned()
-        });
-        target.params = p
-            .varying
-            .iter()
-            .map(|v| {
-                (
-                    layout.params.get(&v.spec.name).cloned().unwrap_or_default(),
-                    v.spec.unit,
-                )
-            })
-            .collect();
+        let target = target_of(&p, &e.stream, every_field);
         let oi = layout
             .fields
             .get("px_rc_oi")
             .filter(|fs| touches(&e.stream, fs, true))
             .cloned()
             .unwrap_or_default();
+        let variants: Vec<Variant> = variants.into_iter().map(|(_, v)| v).collect();
+        if geometry.opts.cull_fields {
+            not_rasterized(geometry, prim, &p, &target, &variants, &by_region, stats);
+        }
         instances.push(Some(Instance {
             light_code: e.stats.light_code,
             emitted: e.stream,
@@ -509,11 +544,88 @@ fn emit_instances(
             ci: layout.fields.get("px_rc_ci").cloned().unwrap_or_default(),
             oi,
             shader: p.binding.name.clone(),
-            variants: variants.into_iter().map(|(_, v)| v).collect(),
+            variants,
             by_region,
         }));
     }
     Ok((instances, gbuffer_end))
+}
+
+/// What the rasterizer writes for an instance whose stream is `stream`: the
+/// context groups of its layout and the varying parameters that stream reads
+/// (`every`: all of its layout's, for comparing).
+fn target_of(p: &Planned<'_>, stream: &Stream, every: bool) -> raster::Target {
+    let layout = &p.layout;
+    let read = |fs: &&Vec<Field>| every || touches(stream, fs, false);
+    let mut target = raster::Target::of(|n| layout.fields.get(n).filter(read).cloned());
+    target.params = p
+        .varying
+        .iter()
+        .map(|v| {
+            (
+                layout
+                    .params
+                    .get(&v.spec.name)
+                    .filter(read)
+                    .cloned()
+                    .unwrap_or_default(),
+                v.spec.unit,
+            )
+        })
+        .collect();
+    target
+}
+
+/// Records, per region primitive `prim` touches, each value the rasterizer
+/// could write (the context groups it computes and the primitive's varying
+/// parameters) that no stream run there reads, so is not rasterized.
+fn not_rasterized(
+    geometry: &Geometry<'_>,
+    prim: usize,
+    p: &Planned<'_>,
+    target: &raster::Target,
+    variants: &[Variant],
+    by_region: &std::collections::HashMap<usize, usize>,
+    stats: &mut Stats,
+) {
+    for (r, (_, touching)) in geometry.regions.iter().enumerate() {
+        let touches_prim = touching
+            .iter()
+            .filter_map(|&i| geometry.prepared.get(i))
+            .any(|pp| pp.index == prim);
+        if !touches_prim {
+            continue;
+        }
+        let t = by_region
+            .get(&r)
+            .and_then(|&v| variants.get(v))
+            .map_or(target, |v| &v.target);
+        let groups = [
+            ("px_rc_p", t.p.is_some()),
+            ("px_rc_n", t.n.is_some()),
+            ("px_rc_i", t.i.is_some()),
+            ("px_rc_s", t.s.is_some()),
+            ("px_rc_t", t.t.is_some()),
+            ("px_rc_cs", t.cs.is_some()),
+            ("px_rc_os", t.os.is_some()),
+        ];
+        let params = p
+            .varying
+            .iter()
+            .zip(&t.params)
+            .map(|(v, (fs, _))| (v.spec.name.as_str(), !fs.is_empty()));
+        for (field, written) in groups.into_iter().chain(params) {
+            if !written {
+                stats.fields_not_rasterized.push(crate::FieldSkip {
+                    region: r,
+                    primitive: prim,
+                    field: field.to_string(),
+                    shader: p.binding.name.clone(),
+                    reason: format!("no reached shader reads `{field}`"),
+                });
+            }
+        }
+    }
 }
 
 /// The imager's one stream, emitted on the standard context (it runs in a

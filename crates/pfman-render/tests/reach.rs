@@ -229,3 +229,147 @@ WorldEnd
     let lit = culled.rgb8.chunks(3).filter(|p| p[0] > 120).count();
     assert!(lit > 100, "{lit} lit pixels");
 }
+
+/// `folds`: its `if` on `mode` and its loop to `reps` are uniform, so they run
+/// on the host when the stream is emitted; with `mode = 0` and `reps = 0`
+/// nothing reads `px_rc_t` or the varying `w`.
+const FOLDS: &str = "\
+surface folds(float px_rc_s, float px_rc_t, float px_rc_cs[3],
+              float px_rc_ci[3], float px_rc_oi[3],
+              varying float w = 1, float mode = 0, float reps = 0) {
+    float v = px_rc_s;
+    if (mode > 0.5) {
+        v = v * px_rc_t * w;
+    }
+    uniform float k;
+    for (k = 0; k < reps; k += 1) {
+        v = v + 0.25 * px_rc_t;
+    }
+    px_rc_ci = {v, v, v};
+    px_rc_oi = {1, 1, 1};
+}
+";
+
+/// The same shader with only the side `mode = 0, reps = 0` takes.
+const LIVE: &str = "\
+surface live(float px_rc_s, float px_rc_t, float px_rc_cs[3],
+             float px_rc_ci[3], float px_rc_oi[3],
+             varying float w = 1, float mode = 0, float reps = 0) {
+    float v = px_rc_s;
+    px_rc_ci = {v, v, v};
+    px_rc_oi = {1, 1, 1};
+}
+";
+
+/// A 160 × 96 quad (2 × 2 regions of the 128 × 64 array, each touched), its
+/// `w` given per vertex, shaded by `surface` with `params`.
+fn folding_scene(surface: &str, params: &str) -> String {
+    format!(
+        "Format 160 96 1
+Projection \"perspective\" \"fov\" [40]
+Translate 0 0 4
+WorldBegin
+  Surface \"{surface}\" {params}
+  Polygon \"P\" [-2 -1.2 0  2 -1.2 0  2 1.2 0  -2 1.2 0] \"st\" [0 0  1 0  1 1  0 1]
+    \"varying float w\" [0.2 0.4 0.6 0.8]
+WorldEnd
+"
+    )
+}
+
+fn render_folding(surface: &str, params: &str, every_field: bool) -> RenderOutput {
+    let (scene, mut files) = scene_named("folds.rib", &folding_scene(surface, params));
+    let shaders = shader_set(&[("folds.pf", FOLDS), ("live.pf", LIVE)]);
+    pfman_render::render_with(
+        &scene,
+        &shaders,
+        &pixelflow(),
+        &mut files,
+        &pfman_render::RenderOptions {
+            rasterize_every_field: every_field,
+            ..Default::default()
+        },
+    )
+    .unwrap_or_else(|ds| panic!("the render stopped: {ds:?}"))
+}
+
+/// The values not rasterized, per region: `(region, field)`, with their
+/// reason checked.
+fn not_rasterized(frame: &RenderOutput) -> Vec<(usize, String)> {
+    frame
+        .stats
+        .fields_not_rasterized
+        .iter()
+        .map(|k| {
+            assert_eq!(k.reason, format!("no reached shader reads `{}`", k.field));
+            assert_eq!(k.primitive, 0);
+            (k.region, k.field.clone())
+        })
+        .collect()
+}
+
+#[test]
+fn a_field_no_reached_shader_reads_is_neither_rasterized_nor_interpolated() {
+    let culled = render_folding("folds", "", false);
+    let every = render_folding("folds", "", true);
+    let st = &culled.stats;
+    assert_eq!((st.regions, st.regions_shaded), (4, 4));
+    // in every region: only `px_rc_s` is written of what the rasterizer computes
+    let expected: Vec<(usize, String)> = (0..4)
+        .flat_map(|r| {
+            [
+                "px_rc_p", "px_rc_n", "px_rc_i", "px_rc_t", "px_rc_cs", "px_rc_os", "w",
+            ]
+            .map(|f| (r, f.to_string()))
+        })
+        .collect();
+    assert_eq!(not_rasterized(&culled), expected);
+    assert!(every.stats.fields_not_rasterized.is_empty());
+    // the simulator's own counts: fewer raster instructions and cycles (the
+    // declared `px_rc_t` and `px_rc_cs`, and `w`, are not written)
+    assert!(
+        st.raster_instructions < every.stats.raster_instructions,
+        "{} vs {}",
+        st.raster_instructions,
+        every.stats.raster_instructions
+    );
+    assert!(st.raster_cycles < every.stats.raster_cycles);
+    // `w` has no G-buffer field: the G-buffer (and the scratch after it) is
+    // smaller or the same, never larger
+    assert!(st.peak_bits <= every.stats.peak_bits);
+    // the shading is the same, and so is the image, bit for bit
+    assert_eq!(st.shade_instructions, every.stats.shade_instructions);
+    assert_eq!(culled.rgb8, every.rgb8);
+    assert_eq!(culled.rgb16, every.rgb16);
+    assert!(culled.rgb8.iter().any(|&c| c > 100));
+}
+
+#[test]
+fn uniform_branches_and_loops_fold_on_the_host() {
+    // the dead side of the `if` and the loop run zero times: the stream, the
+    // G-buffer and the pixel memory are those of the shader without them
+    let folded = render_folding("folds", "", false);
+    let live = render_folding("live", "", false);
+    let (a, b) = (&folded.stats, &live.stats);
+    assert_eq!(a.shade_instructions, b.shade_instructions);
+    assert_eq!(a.shade_cycles, b.shade_cycles);
+    assert_eq!(a.raster_instructions, b.raster_instructions);
+    assert_eq!(a.raster_cycles, b.raster_cycles);
+    assert_eq!(a.peak_bits, b.peak_bits);
+    assert_eq!(not_rasterized(&folded), not_rasterized(&live));
+    assert_eq!(folded.rgb8, live.rgb8);
+    // taking the `if`: `px_rc_t` and `w` are read, so rasterized, and the
+    // image changes
+    let taken = render_folding("folds", "\"mode\" [1]", false);
+    let missing = not_rasterized(&taken);
+    assert!(!missing.iter().any(|(_, f)| f == "px_rc_t" || f == "w"));
+    assert!(taken.stats.raster_instructions > a.raster_instructions);
+    assert!(taken.stats.shade_instructions > a.shade_instructions);
+    assert_ne!(taken.rgb8, folded.rgb8);
+    // the loop twice: `px_rc_t` is read, `w` still is not
+    let looped = render_folding("folds", "\"reps\" [2]", false);
+    let missing = not_rasterized(&looped);
+    assert!(!missing.iter().any(|(_, f)| f == "px_rc_t"));
+    assert!(missing.iter().any(|(_, f)| f == "w"));
+    assert_ne!(looped.rgb8, folded.rgb8);
+}

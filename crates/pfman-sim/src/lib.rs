@@ -30,6 +30,8 @@
 //!   [`Stream`].
 //! - [`Preset`]: `pixelflow`, `pxpl5`, overrides.
 //! - [`Region`]: one region's state; [`Region::read`] exposes memory bit for bit.
+//!   [`regions_started`]: how many regions this process has started (the
+//!   simulator's own count of region runs).
 //! - [`validate`]: rejects unsafe or malformed streams with `E08xx` [`StreamError`]s.
 //! - [`run`] / [`run_fresh`]: the fast executor; returns a [`RunReport`].
 //! - [`cost`]: the cost table.
@@ -56,6 +58,6 @@ pub use cost::{class_of, cost};
 pub use exec::{RunOptions, run, run_fresh};
 pub use isa::*;
 pub use preset::Preset;
-pub use region::{ColorImage, Region};
+pub use region::{ColorImage, Region, regions_started};
 pub use report::RunReport;
 pub use validate::{StreamError, validate};

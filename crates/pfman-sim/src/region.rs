@@ -42,11 +42,25 @@ pub fn low_mask(width: u32) -> u64 {
     }
 }
 
+/// Regions started ([`Region::new`]) in this process, for [`regions_started`].
+static STARTED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// How many fresh regions ([`Region::new`]; a clone does not count) this
+/// process has started: the simulator's own count of region runs, so that a
+/// caller can check how many regions a pipeline really simulated (the
+/// difference between two readings). Process-wide: concurrent callers in one
+/// process add to the same count.
+pub fn regions_started() -> u64 {
+    STARTED.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 impl Region {
     /// A fresh region: memory and backing store zeroed, every PE enabled, no outputs.
     /// `origin` is the screen position of PE (0, 0); each coordinate is clamped to
-    /// ±2^31 so that the expression evaluators' products stay exact.
+    /// ±2^31 so that the expression evaluators' products stay exact. Counted
+    /// by [`regions_started`].
     pub fn new(preset: &Preset, origin: (i64, i64)) -> Region {
+        STARTED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         const LIM: i64 = 1 << 31;
         let origin = (origin.0.clamp(-LIM, LIM), origin.1.clamp(-LIM, LIM));
         let pes = preset.pes();
