@@ -11,8 +11,10 @@
 //! The memo keys each region by a 128-bit fingerprint of each of those parts
 //! (two independently keyed SipHash digests of their exact `Debug` text, which
 //! keeps every bit of an immediate, −0 included), and reuses the last result
-//! when every part is unchanged. Planning (binding, compiling, emitting) runs
-//! again on each render: it is what turns an edit into changed streams.
+//! when every part is unchanged. Planning (binding, emitting) runs again on
+//! each render: it is what turns an edit into changed streams; it runs on a
+//! salsa database kept across renders, so parsing, checking and compiling
+//! re-run only for the shader files that changed.
 //!
 //! Why a memo and not a salsa query: the streams come out of the host
 //! programs (`CompiledUnit::emit_with`) and the scene, neither of which is a
@@ -42,6 +44,9 @@ pub const UNCHANGED: &str = "unchanged since the last render";
 #[derive(Default)]
 pub struct Incremental {
     pub(crate) memo: Memo,
+    /// The shader sources' salsa database, kept: a render after a scene edit
+    /// parses, checks and compiles nothing again.
+    store: crate::plan::SourceStore,
 }
 
 impl Incremental {
@@ -62,14 +67,22 @@ impl Incremental {
         files: &mut Files,
         options: &RenderOptions,
     ) -> Result<RenderOutput, Vec<Diagnostic>> {
-        let plan =
-            crate::plan::plan_culling(scene, shaders, preset, files, crate::plan_options(options))?;
+        let plan = crate::plan::plan_in(
+            scene,
+            shaders,
+            preset,
+            files,
+            crate::plan_options(options),
+            &mut self.store,
+        )?;
         crate::execute::execute_reusing(&plan, options, Some(&mut self.memo))
     }
 
-    /// Forgets every kept result: the next render runs every region.
+    /// Forgets every kept result and the database: the next render parses,
+    /// compiles and runs everything.
     pub fn forget(&mut self) {
         self.memo.kept.clear();
+        self.store = crate::plan::SourceStore::default();
     }
 }
 

@@ -145,16 +145,68 @@ pub(crate) fn plan_culling<'s>(
     files: &mut Files,
     opts: PlanOptions,
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
+    plan_in(
+        scene,
+        shaders,
+        preset,
+        files,
+        opts,
+        &mut SourceStore::default(),
+    )
+}
+
+/// The salsa database a planner keeps across renders: one `SourceFile` input
+/// per shader path (its text set again only when it changed) and one
+/// `Program` input per list of files read, so that parsing, checking and
+/// compiling (`pfman_codegen::compile_shader`, a tracked query) re-run only
+/// for what an edit changed.
+#[derive(Default)]
+pub(crate) struct SourceStore {
+    db: Database,
+    files: std::collections::HashMap<String, SourceFile>,
+    programs: std::collections::HashMap<Vec<SourceFile>, Program>,
+}
+
+impl SourceStore {
+    /// The inputs of `shaders`' sources, in order.
+    fn sources(&mut self, shaders: &ShaderSources) -> Vec<SourceFile> {
+        use salsa::Setter;
+        let mut out = Vec::with_capacity(shaders.sources.len());
+        for (path, text) in &shaders.sources {
+            let f = match self.files.get(path) {
+                Some(&f) => {
+                    if f.text(&self.db) != text {
+                        f.set_text(&mut self.db).to(text.clone());
+                    }
+                    f
+                }
+                None => {
+                    let f = SourceFile::new(&self.db, path.clone(), text.clone());
+                    self.files.insert(path.clone(), f);
+                    f
+                }
+            };
+            out.push(f);
+        }
+        out
+    }
+}
+
+/// [`plan_culling`] on the database `store` keeps.
+pub(crate) fn plan_in<'s>(
+    scene: &'s Scene,
+    shaders: &ShaderSources,
+    preset: &'s Preset,
+    files: &mut Files,
+    opts: PlanOptions,
+    store: &mut SourceStore,
+) -> Result<Plan<'s>, Vec<Diagnostic>> {
     let started = Instant::now();
-    let db = Database::new();
-    let sources: Vec<SourceFile> = shaders
-        .sources
-        .iter()
-        .map(|(p, t)| SourceFile::new(&db, p.clone(), t.clone()))
-        .collect();
+    let sources = store.sources(shaders);
+    let (db, programs) = (&store.db, &mut store.programs);
     // two user files defining a shader the scene names: nothing else is sure;
     // a user file shadowing a standard shader is a note, kept with the rest
-    let notes = conflicts_in(&db, &sources, scene, shaders, files);
+    let notes = conflicts_in(db, &sources, scene, shaders, files);
     if notes.iter().any(Diagnostic::is_error) {
         return Err(notes.into_iter().filter(Diagnostic::is_error).collect());
     }
@@ -163,8 +215,16 @@ pub(crate) fn plan_culling<'s>(
         all.append(&mut ds);
         all
     };
-    let mut plan =
-        planned(scene, shaders, preset, files, opts, &db, &sources).map_err(&with_notes)?;
+    let mut plan = planned(
+        scene,
+        shaders,
+        preset,
+        files,
+        opts,
+        (db, programs),
+        &sources,
+    )
+    .map_err(&with_notes)?;
     plan.warnings = with_notes(std::mem::take(&mut plan.warnings));
     plan.stats.host_seconds = started.elapsed().as_secs_f64();
     Ok(plan)
@@ -177,13 +237,19 @@ fn planned<'s>(
     preset: &'s Preset,
     files: &mut Files,
     opts: PlanOptions,
-    db: &Database,
+    (db, programs): (
+        &Database,
+        &mut std::collections::HashMap<Vec<SourceFile>, Program>,
+    ),
     sources: &[SourceFile],
 ) -> Result<Plan<'s>, Vec<Diagnostic>> {
     // only the files defining what the scene names (and what their prototypes
     // link to) are parsed and checked; the others are indexed by name
     let read = files_to_read(db, sources, shader_names(scene));
-    let program = Program::new(db, read.iter().map(|&i| sources[i]).collect());
+    let list: Vec<SourceFile> = read.iter().map(|&i| sources[i]).collect();
+    let program = *programs
+        .entry(list)
+        .or_insert_with_key(|list| Program::new(db, list.clone()));
     let dbr = db;
     let mut binder = Binder::new(dbr, program, sources, shaders, files);
     let bound = bind_scene(&mut binder, scene)?;

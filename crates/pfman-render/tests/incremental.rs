@@ -209,3 +209,71 @@ fn after_random_edits_the_image_is_a_fresh_renders() {
     assert_eq!(runs[0], 5);
     assert!(runs.iter().any(|&n| n < 5), "{runs:?}");
 }
+
+/// Two spheres, one per 128 × 64 region: `glow` (a shader file of the
+/// scene's) on the left, `matte` on the right.
+const TWO: &str = "\
+Format 256 64 1
+Projection \"orthographic\"
+ScreenWindow -4 4 -1 1
+Translate 0 0 5
+WorldBegin
+  LightSource \"ambientlight\" 1 \"intensity\" [0.5]
+  AttributeBegin
+    Translate -2 0 0
+    Surface \"glow\"
+    Sphere 0.8 -0.8 0.8 360
+  AttributeEnd
+  AttributeBegin
+    Translate 2 0 0
+    Surface \"matte\"
+    Sphere 0.8 -0.8 0.8 360
+  AttributeEnd
+WorldEnd
+";
+
+fn glow(comment: &str, level: f64) -> String {
+    format!(
+        "// glow{comment}\nsurface glow(float px_rc_n[3], float px_rc_ci[3], float px_rc_oi[3]) {{\n\
+         \x20   px_rc_oi = {{1, 1, 1}};\n\
+         \x20   px_rc_ci = {{{level} * px_rc_n[2] * px_rc_n[2], 0.2, 0.1}};\n}}\n"
+    )
+}
+
+#[test]
+fn a_shader_file_edit_runs_only_the_regions_of_the_instances_it_changes() {
+    let _turn = SIMULATOR.lock().unwrap_or_else(|e| e.into_inner());
+    let mut inc = Incremental::new();
+    let mut run = |text: &str| {
+        let (scene, mut files) = scene_named("two.rib", TWO);
+        let shaders = common::shader_set(&[("glow.pf", text)]);
+        let before = pfman_sim::regions_started();
+        let out = inc
+            .render(
+                &scene,
+                &shaders,
+                &pixelflow(),
+                &mut files,
+                &RenderOptions::default(),
+            )
+            .unwrap_or_else(|ds| panic!("the render stopped: {ds:?}"));
+        let started = pfman_sim::regions_started() - before;
+        let (scene, mut files) = scene_named("two.rib", TWO);
+        let f = render(&scene, &shaders, &pixelflow(), &mut files).expect("renders");
+        assert_eq!(out.rgb8, f.rgb8);
+        assert_eq!(figures(&out.stats), figures(&f.stats));
+        (out, started)
+    };
+    let (_, started) = run(&glow("", 0.9));
+    assert_eq!(started, 2);
+    // a comment in the shader file: the same streams, nothing runs
+    let (out, started) = run(&glow(" (a comment)", 0.9));
+    assert_eq!((started, out.stats.regions_reused), (0, 2));
+    // its body: the glowing sphere's region only
+    let (out, started) = run(&glow(" (a comment)", 0.5));
+    assert_eq!((started, ran(&out)), (1, vec![0]));
+    assert_eq!(
+        out.stats.region_reuse[0].reason,
+        "primitive 0 (`glow`): its stream changed"
+    );
+}

@@ -222,6 +222,21 @@ WorldEnd
     assert!(st.light_instructions < all.stats.light_instructions);
     // what the array skipped before is not issued now
     assert!(st.skipped_instructions < all.stats.skipped_instructions);
+    // region by region: the regions the cone misses cost less, those it
+    // reaches the same, cycle for cycle
+    assert_eq!(st.region_cycles.len(), 6);
+    for (r, (culled, every)) in st
+        .region_cycles
+        .iter()
+        .zip(&all.stats.region_cycles)
+        .enumerate()
+    {
+        if missed.contains(&r) {
+            assert!(culled < every, "region {r}: {culled} vs {every}");
+        } else {
+            assert_eq!(culled, every, "region {r}");
+        }
+    }
     // the same image, bit for bit
     assert_eq!(culled.rgb8, all.rgb8);
     assert_eq!(culled.rgb16, all.rgb16);
