@@ -51,6 +51,8 @@ impl CompiledUnit {
             call_limit: opts.call_limit,
             omit_lights: opts.omit_lights.clone(),
             max_error: opts.max_error,
+            float_format: opts.float_format,
+            fixed_shift: opts.fixed_shift,
         };
         unit.emit_direct(args, layout, preset, &mut inner)
     }
