@@ -26,6 +26,10 @@
 //!   panics; the tree's text is always the input, byte for byte.
 //! - [`ast`]: typed views ([`ast::SourceFile`], [`ast::Function`], [`ast::IfStmt`],
 //!   [`ast::BinExpr`], …) whose accessors return `Option`, as the tree may be broken.
+//! - [`reparse`]: [`reparse::IncrementalParse`], a text and its parse kept up
+//!   to date across edits (one token relexed, or one function body reparsed and
+//!   spliced into the green tree, else a full parse), always equal to [`parse`]
+//!   of the new text.
 //! - [`lexer::tokenize`]: the token stream alone.
 //! - [`debug_tree`]: a readable dump of a tree (`KIND@start..end`, token text).
 //! - [`format`]: the formatter, the one layout of `docs/formatting.md`, as
@@ -43,6 +47,7 @@ pub mod format;
 mod grammar;
 pub mod lexer;
 mod parser;
+pub mod reparse;
 mod syntax_kind;
 mod token_set;
 

@@ -75,11 +75,29 @@ impl<'t> Input<'t> {
             eof: pos,
         }
     }
+
+    /// Marks as typedef'd names the identifiers `is_type` accepts, in place of
+    /// those this text declares itself (a function body reparsed alone: the
+    /// file's typedefs are outside it; see `crate::reparse`).
+    pub(crate) fn set_type_names(&mut self, is_type: &dyn Fn(&str) -> bool) {
+        for (i, (kind, range)) in self.kinds.iter().zip(&self.ranges).enumerate() {
+            let text = self
+                .text
+                .get(std::ops::Range::<usize>::from(*range))
+                .unwrap_or_default();
+            if let Some(slot) = self.type_name.get_mut(i) {
+                *slot = *kind == IDENT && is_type(text);
+            }
+        }
+    }
 }
 
 /// Pre-scan: every name declared by a `typedef` anywhere in the file.
 /// `typedef` qualifiers* base (`<…>`)? (`[…]`)* name (`[…]`)* (, name (`[…]`)*)* ;
-fn typedef_names<'t>(kinds: &[SyntaxKind], text_of: &dyn Fn(usize) -> &'t str) -> HashSet<&'t str> {
+pub(crate) fn typedef_names<'t>(
+    kinds: &[SyntaxKind],
+    text_of: &dyn Fn(usize) -> &'t str,
+) -> HashSet<&'t str> {
     let mut names = HashSet::new();
     let at = |i: usize| kinds.get(i).copied().unwrap_or(EOF);
     let skip_group = |mut i: usize, open: SyntaxKind, close: &[SyntaxKind]| -> usize {

@@ -60,6 +60,12 @@ pub(crate) fn source_file(p: &mut Parser) {
     m.complete(p, SOURCE_FILE);
 }
 
+/// A top-level function's body block alone (the parser at its `{`, in the
+/// state `item` leaves it in there), for `crate::reparse`.
+pub(crate) fn function_body(p: &mut Parser) {
+    block(p);
+}
+
 /// Enters one nesting level; past the limit, reports it, keeps the rest of the
 /// construct flat in an `ERROR` node and returns false.
 fn enter(p: &mut Parser) -> bool {
