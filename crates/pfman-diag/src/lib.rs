@@ -6,8 +6,11 @@
 //! - [`Diagnostic`]: a stable code, a [`Severity`], a message, an optional primary
 //!   [`Span`] with its own label, secondary [`Label`]s, notes and a help line.
 //! - [`Files`]: the source texts diagnostics point into, with byte offset →
-//!   line/column conversion ([`Files::position`], over its own table of line
-//!   starts and multi-byte characters: two binary searches per position).
+//!   line/column conversion ([`Files::position`], over a [`LineTable`]).
+//! - [`LineTable`]: line starts and multi-byte characters of a text; offsets ↔
+//!   0-based lines and columns in bytes, characters or UTF-16 units
+//!   ([`ColumnUnit`]), two binary searches per conversion. The command line's
+//!   rendering and the language server's positions both use it.
 //! - [`render_human`]: codespan-reporting's terminal rendering, with or without
 //!   ANSI colors; [`to_json`]: one JSON object per diagnostic, the shape that
 //!   `pfman check --message-format json` prints.
@@ -17,6 +20,9 @@
 //! 1-based, columns count characters, offsets count bytes.
 
 mod clip;
+mod lines;
+
+pub use lines::{ColumnUnit, LineTable};
 
 pub use clip::MAX_SHOWN_LINE;
 
@@ -164,82 +170,40 @@ pub struct Position {
 struct File {
     name: String,
     text: String,
-    /// Where the lines after the first start (just after each `\n`). It covers
-    /// the text up to [`indexed_len`]; offsets past that are clamped to it.
-    newlines: Vec<u32>,
-    /// The length of the indexed text.
-    indexed: u32,
-    /// Every character of more than one byte in the indexed text: its byte offset
-    /// and the extra bytes (length - 1) of it and every such character before it.
-    /// A column is then a binary search, however many such characters a line
-    /// holds (the `line-index` crate walks a line's multi-byte characters for each
-    /// position, which made 20,000 diagnostics on one line of `é`s quadratic).
-    wide: Vec<(u32, u32)>,
-}
-
-/// How much of `text` the line table covers: all of it, except the tail of a
-/// text of 4 GiB or more (the table counts in `u32`; positions in such a tail
-/// are clamped to the end of the indexed part).
-fn indexed_len(text: &str) -> usize {
-    Files::clamp(text, text.len().min(u32::MAX as usize - 1))
+    /// Line starts and multi-byte characters ([`LineTable`]): a column is two
+    /// binary searches, however many such characters a line holds.
+    lines: LineTable,
 }
 
 impl File {
     /// `offset` clamped into the indexed text and to a character boundary.
     fn clamp(&self, offset: usize) -> u32 {
-        let o = Files::clamp(&self.text, offset.min(self.indexed as usize));
+        let o = Files::clamp(&self.text, offset.min(self.lines.len() as usize));
         // In range: the table covers fewer than u32::MAX bytes.
         u32::try_from(o).unwrap_or(u32::MAX)
     }
 
     /// The 0-based line holding a byte offset (clamped into the file).
     fn line_of(&self, offset: usize) -> usize {
-        let o = self.clamp(offset);
-        self.newlines.partition_point(|&s| s <= o)
+        self.lines.line_of(self.clamp(offset))
     }
 
     /// The index of the last line.
     fn last_line(&self) -> usize {
-        self.newlines.len()
+        self.lines.line_count() - 1
     }
 
     /// Where 0-based line `line` starts, if the text has it.
     fn line_start(&self, line: usize) -> Option<u32> {
-        match line.checked_sub(1) {
-            None => Some(0),
-            Some(i) => self.newlines.get(i).copied(),
-        }
-    }
-
-    /// The extra bytes of the multi-byte characters that start before `offset`.
-    fn extra_before(&self, offset: u32) -> u32 {
-        match self.wide.partition_point(|&(o, _)| o < offset) {
-            0 => 0,
-            k => self.wide[k - 1].1,
-        }
+        self.lines.line_start(line)
     }
 
     /// The 0-based line and column (in characters) of an offset already clamped
     /// into the table.
     fn line_col(&self, at: u32) -> (usize, usize) {
-        let line = self.newlines.partition_point(|&s| s <= at);
-        let start = self.line_start(line).unwrap_or(0);
-        let chars = (at - start) - (self.extra_before(at) - self.extra_before(start));
-        (line, chars as usize)
+        let (line, col) = self.lines.line_col(at, ColumnUnit::Char);
+        (line, col as usize)
     }
-}
-
-/// The multi-byte characters of `text` for [`File::wide`].
-fn wide_chars(text: &str) -> Vec<(u32, u32)> {
-    let mut extra = 0u32;
-    text.char_indices()
-        .filter(|(_, c)| c.len_utf8() > 1)
-        .map(|(i, c)| {
-            extra += c.len_utf8() as u32 - 1;
-            // `text` is indexed, so shorter than u32::MAX bytes
-            (i as u32, extra)
-        })
-        .collect()
 }
 
 /// The source texts that diagnostics point into.
@@ -255,23 +219,19 @@ impl Files {
 
     pub fn add(&mut self, name: impl Into<String>, text: impl Into<String>) -> FileId {
         let text: String = text.into();
-        let indexed = &text[..indexed_len(&text)];
-        // offsets fit: the indexed text is shorter than u32::MAX bytes
-        let newlines = indexed
-            .match_indices('\n')
-            .map(|(i, _)| i as u32 + 1)
-            .collect();
-        let wide = wide_chars(indexed);
-        let indexed = indexed.len() as u32;
+        let lines = LineTable::new(&text);
         let id = FileId(self.files.len() as u32);
         self.files.push(File {
             name: name.into(),
             text,
-            newlines,
-            indexed,
-            wide,
+            lines,
         });
         id
+    }
+
+    /// The line table of a file.
+    pub fn lines(&self, id: FileId) -> Option<&LineTable> {
+        self.get(id).map(|f| &f.lines)
     }
 
     fn get(&self, id: FileId) -> Option<&File> {
@@ -366,9 +326,9 @@ impl<'a> codespan_reporting::files::Files<'a> for Files {
                     given: line_index,
                     max: f.last_line(),
                 })?;
-        let end = match f.newlines.get(line_index) {
-            Some(&e) => e as usize,
-            None => f.text.len(),
+        let end = match f.lines.line_end(line_index) {
+            Some(e) if line_index < f.last_line() => e as usize,
+            _ => f.text.len(),
         };
         Ok(start as usize..end)
     }

@@ -35,7 +35,9 @@
 //! # Entry points
 //! - [`Database`] (implements [`Db`]): `Database::new()`, or
 //!   [`Database::with_log`] to record query executions. It creates the prelude's
-//!   [`SourceFile`] itself ([`Db::prelude`]).
+//!   [`SourceFile`] itself ([`Db::prelude`], with `Durability::HIGH`) and keeps
+//!   each file's last parse ([`ReparseCache`]) so that `parse` after an edit
+//!   reparses incrementally ([`pfman_syntax::reparse`]).
 //! - Inputs: [`SourceFile`] (`path`, `text`; change with `set_text`) and [`Program`]
 //!   (`files`: the files checked together; prototypes and `extern` declarations
 //!   connect them).
@@ -46,7 +48,9 @@
 //!   its `pfman_diag::Files` (labels in unregistered files, such as the prelude,
 //!   become notes). `pfman_ide::diagnostics` (what `pfman check` and the language
 //!   server call) builds on it; [`diagnose_files`]`(files, ids)` does it all in
-//!   one call over a `pfman_diag::Files` store.
+//!   one call over a `pfman_diag::Files` store. [`check_file`]`(db, program, file)`
+//!   is one file's part of it, memoized per file (what the language server asks
+//!   after an edit, so that the cost does not grow with the other files).
 //! - Queries for the IDE ([`queries`]): `parse`, `item_tree`, `ast_id_map`,
 //!   `file_env` (typedefs, constants, overload sets), `body`, `body_source_map`,
 //!   `infer` (types and qualifiers per expression and local, which locals were
@@ -108,6 +112,6 @@ pub mod sources;
 pub mod trig;
 pub mod ty;
 
-pub use checks::{FileDiagnostic, check, diagnose_files, diagnose_files_with};
-pub use db::{Database, Db, Program, SourceFile};
+pub use checks::{FileDiagnostic, check, check_file, diagnose_files, diagnose_files_with};
+pub use db::{Database, Db, Program, ReparseCache, SourceFile};
 pub use diag::DIAGNOSTIC_CODES;

@@ -24,10 +24,14 @@ use crate::item_tree::{Item, ItemLoc, ItemTree};
 use crate::lower::{AstIdMap, BodySourceMap, lower_body, lower_items};
 use crate::ty::{Qual, Ty};
 
-/// The file's syntax tree and syntax errors.
+/// The file's syntax tree and syntax errors (reparsed incrementally from the
+/// file's last parse when the database keeps one: [`crate::db::ReparseCache`]).
 #[salsa::tracked(returns(ref))]
 pub fn parse(db: &dyn Db, file: SourceFile) -> Parse {
-    pfman_syntax::parse(file.text(db))
+    match db.reparse_cache() {
+        Some(cache) => cache.parse(file, file.text(db)),
+        None => pfman_syntax::parse(file.text(db)),
+    }
 }
 
 #[salsa::tracked(returns(ref))]

@@ -151,3 +151,51 @@ fn an_edit_that_moves_later_functions_reruns_only_its_own_inference() {
     let out = check(&db, program);
     assert!(out.iter().all(|(_, ds)| ds.is_empty()));
 }
+
+#[test]
+fn an_edit_in_one_file_rechecks_that_file_alone() {
+    let log = Arc::new(Mutex::new(Vec::new()));
+    let mut db = Database::with_log(log.clone());
+    let others: Vec<SourceFile> = (0..20)
+        .map(|i| {
+            SourceFile::builder(format!("o{i}.pf"), format!("float o{i}(float x) {{ return x; }}\n"))
+                .durability(salsa::Durability::MEDIUM)
+                .new(&db)
+        })
+        .collect();
+    let file = SourceFile::new(&db, "a.pf".into(), TEXT.into());
+    let mut files = others.clone();
+    files.push(file);
+    let program = Program::new(&db, files);
+    run(&db, &log, program);
+    file.set_text(&mut db)
+        .to(TEXT.replace("return v + 1;", "return v + 2;"));
+    let executed = run(&db, &log, program);
+    // one file's check re-ran; the others answered from their memos
+    assert_eq!(count(&executed, "check_file"), 1, "{executed:#?}");
+    assert_eq!(count(&executed, "parse"), 1, "{executed:#?}");
+    assert_eq!(count(&executed, "infer"), 1, "{executed:#?}");
+}
+
+#[test]
+fn an_edit_inside_a_body_is_reparsed_incrementally() {
+    use pfman_hir::Db as _;
+    use pfman_syntax::reparse::Reparsed;
+    let (mut db, log, file, program) = setup();
+    run(&db, &log, program);
+    // a digit (one token), then a statement (one body)
+    file.set_text(&mut db)
+        .to(TEXT.replace("return v + 1;", "return v + 2;"));
+    run(&db, &log, program);
+    file.set_text(&mut db)
+        .to(TEXT.replace("return v + 1;", "v = v * 3; return v + 2;"));
+    run(&db, &log, program);
+    let counts = db.reparse_cache().map(|c| c.counts()).unwrap_or_default();
+    assert_eq!(counts.get(&Reparsed::Token), Some(&1), "{counts:?}");
+    assert_eq!(counts.get(&Reparsed::Block), Some(&1), "{counts:?}");
+    // and the parse is the full one's
+    assert_eq!(
+        pfman_hir::queries::parse(&db, file),
+        &pfman_syntax::parse(file.text(&db))
+    );
+}

@@ -182,11 +182,9 @@ fn shader_diagnostics(
     machine: &Preset,
     files: &mut FileRegistry,
 ) -> Vec<Diagnostic> {
-    let mut found: Vec<FileDiagnostic> = pfman_hir::check(db, program)
-        .into_iter()
-        .filter(|(f, _)| *f == file)
-        .flat_map(|(_, ds)| ds)
-        .collect();
+    // this file's part of the program's check, memoized per file: an edit
+    // elsewhere costs this file a memo verification, not a check
+    let mut found: Vec<FileDiagnostic> = pfman_hir::check_file(db, program, file).clone();
     // whether the file's shaders fit the machine's pixel memory, once the file
     // checks (while it has errors, those are what matter)
     if !found

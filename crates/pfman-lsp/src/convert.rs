@@ -1,6 +1,10 @@
 //! Offsets ↔ LSP positions in the negotiated encoding, and links to the docs.
+//!
+//! Positions go through pfman-diag's [`LineTable`] (the one the command line
+//! renders with): two binary searches per conversion, however long the line
+//! and however many multi-byte characters it holds.
 
-use line_index::{LineCol, LineIndex, WideEncoding, WideLineCol};
+use pfman_diag::{ColumnUnit, LineTable};
 use pfman_ide::{TextRange, TextSize};
 use tower_lsp_server::ls_types::{Position, Range};
 
@@ -11,10 +15,19 @@ pub enum Encoding {
     Utf16,
 }
 
-/// A file's text with its line index.
+impl Encoding {
+    fn unit(self) -> ColumnUnit {
+        match self {
+            Encoding::Utf8 => ColumnUnit::Utf8,
+            Encoding::Utf16 => ColumnUnit::Utf16,
+        }
+    }
+}
+
+/// A file's text with its line table.
 pub struct Lines<'a> {
     pub text: &'a str,
-    pub index: &'a LineIndex,
+    pub index: &'a LineTable,
     pub enc: Encoding,
 }
 
@@ -30,50 +43,16 @@ impl Lines<'_> {
     /// The offset of a position; out-of-range lines and columns are clamped (to the
     /// end of the text, to the end of the line), never an error.
     pub fn offset(&self, p: Position) -> TextSize {
-        let len = self.text.len();
-        let Some(line) = self.index.line(p.line) else {
-            return TextSize::from(len as u32);
-        };
-        let start = usize::from(line.start());
-        let mut end = usize::from(line.end()).min(len);
-        let bytes = self.text.as_bytes();
-        if end > start && bytes.get(end - 1) == Some(&b'\n') {
-            end -= 1;
-        }
-        if end > start && bytes.get(end - 1) == Some(&b'\r') {
-            end -= 1;
-        }
-        let col = match self.enc {
-            Encoding::Utf8 => Some(LineCol {
-                line: p.line,
-                col: p.character,
-            }),
-            Encoding::Utf16 => self.index.to_utf8(
-                WideEncoding::Utf16,
-                WideLineCol {
-                    line: p.line,
-                    col: p.character,
-                },
-            ),
-        };
-        let o = col
-            .and_then(|lc| self.index.offset(lc))
-            .map_or(end, |o| usize::from(o).min(end));
-        TextSize::from(floor_boundary(self.text, o.max(start)) as u32)
+        let o = self
+            .index
+            .offset(self.text, p.line as usize, p.character, self.enc.unit());
+        TextSize::from(floor_boundary(self.text, o as usize) as u32)
     }
 
     pub fn position(&self, o: TextSize) -> Position {
-        let o = TextSize::from(floor_boundary(self.text, usize::from(o)) as u32);
-        let Some(lc) = self.index.try_line_col(o) else {
-            return Position::new(0, 0);
-        };
-        match self.enc {
-            Encoding::Utf8 => Position::new(lc.line, lc.col),
-            Encoding::Utf16 => match self.index.to_wide(WideEncoding::Utf16, lc) {
-                Some(w) => Position::new(w.line, w.col),
-                None => Position::new(lc.line, lc.col),
-            },
-        }
+        let o = floor_boundary(self.text, usize::from(o)) as u32;
+        let (line, col) = self.index.line_col(o, self.enc.unit());
+        Position::new(u32::try_from(line).unwrap_or(u32::MAX), col)
     }
 
     pub fn range(&self, r: TextRange) -> Range {
@@ -85,6 +64,21 @@ impl Lines<'_> {
         let b = self.offset(r.end);
         TextRange::new(a.min(b), a.max(b))
     }
+
+    /// `r` cut at line starts: one piece per line it covers (a piece keeps
+    /// its line's `\n`).
+    pub fn pieces(&self, r: TextRange) -> Vec<TextRange> {
+        let (start, end) = (u32::from(r.start()), u32::from(r.end()));
+        let first = self.index.line_of(start);
+        let last = self.index.line_of(end);
+        (first..=last)
+            .filter_map(|line| {
+                let a = self.index.line_start(line)?.max(start);
+                let b = self.index.line_end(line)?.min(end);
+                (a < b).then(|| TextRange::new(a.into(), b.into()))
+            })
+            .collect()
+    }
 }
 
 /// Applies one incremental change to `text` (positions in `enc`).
@@ -92,7 +86,7 @@ pub fn apply_change(text: &mut String, enc: Encoding, range: Option<Range>, new_
     match range {
         None => *text = new_text.to_string(),
         Some(r) => {
-            let index = LineIndex::new(text);
+            let index = LineTable::new(text);
             let lines = Lines {
                 text,
                 index: &index,
@@ -136,8 +130,8 @@ pub fn code_link(docs: &str, code: &str) -> String {
 mod tests {
     use super::*;
 
-    fn lines(text: &str, enc: Encoding) -> (LineIndex, Encoding) {
-        (LineIndex::new(text), enc)
+    fn lines(text: &str, enc: Encoding) -> (LineTable, Encoding) {
+        (LineTable::new(text), enc)
     }
 
     #[test]
@@ -164,7 +158,7 @@ mod tests {
     #[test]
     fn clamps_out_of_range() {
         let text = "ab\ncd";
-        let index = LineIndex::new(text);
+        let index = LineTable::new(text);
         let l = Lines {
             text,
             index: &index,
@@ -174,7 +168,7 @@ mod tests {
         assert_eq!(l.offset(Position::new(7, 0)), TextSize::from(5));
         // the middle of a multi-byte character rounds down
         let text = "é";
-        let index = LineIndex::new(text);
+        let index = LineTable::new(text);
         let l = Lines {
             text,
             index: &index,
@@ -202,6 +196,56 @@ mod tests {
         assert_eq!(t, "float yx = 1;\n");
         apply_change(&mut t, Encoding::Utf8, None, "z");
         assert_eq!(t, "z");
+    }
+
+    #[test]
+    fn a_long_line_of_multibyte_characters() {
+        // one line of 60,000 characters, half of them two UTF-16 units: every
+        // position there and back, in both encodings
+        let text: String = "é🎨".repeat(30_000) + "\nx";
+        let index = LineTable::new(&text);
+        for enc in [Encoding::Utf16, Encoding::Utf8] {
+            let l = Lines {
+                text: &text,
+                index: &index,
+                enc,
+            };
+            let (mut col, mut n) = (0u32, 0usize);
+            for (o, c) in text.char_indices().take_while(|(_, c)| *c != '\n') {
+                let p = l.position(TextSize::from(o as u32));
+                assert_eq!(p, Position::new(0, col), "{o}");
+                assert_eq!(usize::from(l.offset(p)), o);
+                col += match enc {
+                    Encoding::Utf16 => c.len_utf16(),
+                    Encoding::Utf8 => c.len_utf8(),
+                } as u32;
+                n += 1;
+            }
+            assert_eq!(n, 60_000);
+            // the line's end, and the next line
+            let end = TextSize::from((text.len() - 2) as u32);
+            assert_eq!(l.position(end), Position::new(0, col));
+            assert_eq!(l.offset(Position::new(0, col + 5)), end);
+            assert_eq!(l.position(TextSize::of(text.as_str())), Position::new(1, 1));
+        }
+    }
+
+    #[test]
+    fn ranges_cut_at_line_starts() {
+        let text = "a/* b\nc\r\nd */e";
+        let index = LineTable::new(text);
+        let l = Lines {
+            text,
+            index: &index,
+            enc: Encoding::Utf16,
+        };
+        let all = TextRange::new(1.into(), 15.into());
+        let pieces: Vec<&str> = l
+            .pieces(all)
+            .iter()
+            .map(|r| &text[usize::from(r.start())..usize::from(r.end())])
+            .collect();
+        assert_eq!(pieces, ["/* b\n", "c\r\n", "d */"]);
     }
 
     #[test]

@@ -22,8 +22,33 @@ use crate::state::{Analysis, Doc, FileMeta, Write};
 mod workspace;
 
 const CONTENT_MODIFIED: i64 = -32801;
-/// Quiet time before pushed diagnostics are computed.
-const DEBOUNCE: Duration = Duration::from_millis(40);
+/// Quiet time before pushed diagnostics are computed: adaptive, about what
+/// computing them took lately (a burst of keystrokes faster than that is
+/// coalesced; a single edit waits little), between these bounds.
+const DEBOUNCE_MIN: Duration = Duration::from_millis(2);
+const DEBOUNCE_MAX: Duration = Duration::from_millis(40);
+
+/// The debounce: a running mean of what pushing diagnostics took.
+struct Debounce {
+    mean: Duration,
+}
+
+impl Debounce {
+    fn new() -> Debounce {
+        Debounce {
+            mean: Duration::from_millis(10),
+        }
+    }
+
+    fn quiet(&self) -> Duration {
+        self.mean.clamp(DEBOUNCE_MIN, DEBOUNCE_MAX)
+    }
+
+    /// Takes in what one round of diagnostics took.
+    fn took(&mut self, d: Duration) {
+        self.mean = (self.mean * 3 + d.min(DEBOUNCE_MAX * 4)) / 4;
+    }
+}
 
 /// Cancels a snapshot's queries when the request's future is dropped
 /// (`$/cancelRequest`, or a client gone).
@@ -336,11 +361,12 @@ async fn pusher(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<bool>) {
     let mut last_sent: HashMap<Uri, (i32, Vec<Diagnostic>)> = HashMap::new();
     // what was last published for closed workspace files with errors
     let mut closed_sent: HashMap<Uri, Vec<Diagnostic>> = HashMap::new();
+    let mut debounce = Debounce::new();
     while let Some(first) = rx.recv().await {
         let mut beyond_open = first;
         // wait for a quiet moment
         loop {
-            match tokio::time::timeout(DEBOUNCE, rx.recv()).await {
+            match tokio::time::timeout(debounce.quiet(), rx.recv()).await {
                 Ok(Some(b)) => beyond_open |= b,
                 Ok(None) => return,
                 Err(_) => break,
@@ -375,9 +401,11 @@ async fn pusher(s: Arc<Shared>, mut rx: mpsc::UnboundedReceiver<bool>) {
         }
         for (uri, version) in open {
             let u2 = uri.clone();
+            let started = std::time::Instant::now();
             let res = s
                 .read_any(Some(&uri), move |ctx| diagnostics(ctx, &u2))
                 .await;
+            debounce.took(started.elapsed());
             let Ok(Some(diags)) = res else { continue };
             // only for the latest version
             let current = lock(&s.docs).get(&uri).map(|d| d.version);
@@ -414,7 +442,7 @@ fn diagnostics(ctx: &Ctx<'_>, _uri: &Uri) -> Option<Vec<Diagnostic>> {
     let lines = ctx.lines(ctx.file)?;
     // a scene's diagnostics can point into the shaders it binds (read from disk):
     // their lines and URIs come from the registry's texts and names
-    let mut other: HashMap<pfman_diag::FileId, Option<(Uri, line_index::LineIndex)>> =
+    let mut other: HashMap<pfman_diag::FileId, Option<(Uri, pfman_diag::LineTable)>> =
         HashMap::new();
     let mut location = |span: &pfman_diag::Span| -> Option<Location> {
         let range = TextRange::new(
@@ -431,7 +459,7 @@ fn diagnostics(ctx: &Ctx<'_>, _uri: &Uri) -> Option<Vec<Diagnostic>> {
                 let text = reg.files().text(span.file)?;
                 // a file on disk (the standard shaders, `<builtin>/…`, are none)
                 let path = std::path::absolute(name).ok().filter(|p| p.is_file())?;
-                Some((Uri::from_file_path(path)?, line_index::LineIndex::new(text)))
+                Some((Uri::from_file_path(path)?, pfman_diag::LineTable::new(text)))
             })
             .as_ref()?;
         let l = Lines {
@@ -544,7 +572,7 @@ fn shader_location(enc: Encoding, place: &pfman_ide::scene::ShaderPlace) -> Opti
     } else {
         std::path::absolute(&place.path).ok()?
     };
-    let index = line_index::LineIndex::new(&place.text);
+    let index = pfman_diag::LineTable::new(&place.text);
     let lines = Lines {
         text: &place.text,
         index: &index,
@@ -1498,7 +1526,7 @@ impl LanguageServer for Backend {
                 let (mut pl, mut pc) = (0u32, 0u32);
                 for t in pfman_ide::tokens::semantic_tokens(ctx.db, ctx.file) {
                     // multi-line tokens (block comments) are split per line
-                    for piece in lines.index.lines(t.range) {
+                    for piece in lines.pieces(t.range) {
                         let r = lines.range(piece);
                         let len = if r.end.line == r.start.line {
                             r.end.character - r.start.character

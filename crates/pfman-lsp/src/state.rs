@@ -9,7 +9,7 @@ use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use line_index::LineIndex;
+use pfman_diag::LineTable;
 use pfman_ide::{Database, Program, SourceFile};
 use salsa::Setter as _;
 use tower_lsp_server::ls_types::Uri;
@@ -24,7 +24,7 @@ pub struct Doc {
 #[derive(Clone)]
 pub struct FileMeta {
     pub uri: Uri,
-    pub index: Arc<LineIndex>,
+    pub index: Arc<LineTable>,
     pub text: Arc<str>,
 }
 
@@ -78,7 +78,7 @@ impl Default for Analysis {
             && let Some(uri) = Uri::from_file_path(&path)
         {
             let text: Arc<str> = Arc::from(file.text(&db).as_str());
-            let index = Arc::new(LineIndex::new(&text));
+            let index = Arc::new(LineTable::new(&text));
             meta.insert(
                 file,
                 FileMeta {
@@ -134,15 +134,27 @@ impl Analysis {
     }
 
     /// Sets (or creates) the text of `uri`.
+    ///
+    /// Durability: an open document's text is `LOW` (it changes with every
+    /// keystroke), a closed file's `MEDIUM` (it changes when the disk does), so
+    /// that after an edit salsa verifies what reads only closed files and the
+    /// prelude without walking their dependencies.
     pub fn set_text(&mut self, uri: &Uri, text: String) {
         let arc: Arc<str> = Arc::from(text.as_str());
+        let durability = if self.open.contains(uri) {
+            salsa::Durability::LOW
+        } else {
+            salsa::Durability::MEDIUM
+        };
         let file = match self.files.get(uri) {
             Some(&f) => {
                 if f.text(&self.db) == &text && self.meta.contains_key(&f) {
                     // unchanged (a workspace read again): nothing to redo
                     return;
                 }
-                f.set_text(&mut self.db).to(text);
+                f.set_text(&mut self.db)
+                    .with_durability(durability)
+                    .to(text);
                 f
             }
             None => {
@@ -152,7 +164,9 @@ impl Analysis {
                     Some(p) if is_scene(uri) => p.display().to_string(),
                     _ => uri.as_str().to_string(),
                 };
-                let f = SourceFile::new(&self.db, name, text);
+                let f = SourceFile::builder(name, text)
+                    .durability(durability)
+                    .new(&self.db);
                 self.files.insert(uri.clone(), f);
                 if !is_file(uri) {
                     self.alone
@@ -161,7 +175,7 @@ impl Analysis {
                 f
             }
         };
-        let index = Arc::new(LineIndex::new(&arc));
+        let index = Arc::new(LineTable::new(&arc));
         Arc::make_mut(&mut self.meta).insert(
             file,
             FileMeta {
@@ -182,6 +196,9 @@ impl Analysis {
         self.alone.remove(uri);
         if let Some(f) = self.files.remove(uri) {
             Arc::make_mut(&mut self.meta).remove(&f);
+            if let Some(cache) = pfman_hir::Db::reparse_cache(&self.db) {
+                cache.forget(f);
+            }
         }
     }
 

@@ -179,25 +179,30 @@ pub fn file_diagnostics(db: &dyn Db, file: SourceFile) -> Vec<FileDiagnostic> {
 /// location within each file, files in the program's order.
 pub fn check(db: &dyn Db, program: Program) -> Vec<(SourceFile, Vec<FileDiagnostic>)> {
     let files = program.files(db).clone();
-    let prog = program_diagnostics(db, program);
     files
         .iter()
         .map(|&f| {
             db.unwind_if_revision_cancelled();
-            let mut ds = syntax_diagnostics(db, f);
-            ds.extend(file_diagnostics(db, f));
-            ds.extend(prog.iter().filter(|d| d.file == f).cloned());
-            ds.sort_by(|a, b| {
-                (a.range.start(), a.range.end(), &a.code).cmp(&(
-                    b.range.start(),
-                    b.range.end(),
-                    &b.code,
-                ))
-            });
-            ds.dedup();
-            (f, ds)
+            (f, check_file(db, program, f).clone())
         })
         .collect()
+}
+
+/// The syntax and semantic diagnostics of one file of `program` (its part of
+/// [`check`]), sorted by location. Memoized per file: after an edit, a file the
+/// edit does not affect answers from its memo (the whole-program rules are
+/// re-verified, not re-run, unless what they read changed).
+#[salsa::tracked(returns(ref))]
+pub fn check_file(db: &dyn Db, program: Program, file: SourceFile) -> Vec<FileDiagnostic> {
+    let prog = program_diagnostics(db, program);
+    let mut ds = syntax_diagnostics(db, file);
+    ds.extend(file_diagnostics(db, file));
+    ds.extend(prog.iter().filter(|d| d.file == file).cloned());
+    ds.sort_by(|a, b| {
+        (a.range.start(), a.range.end(), &a.code).cmp(&(b.range.start(), b.range.end(), &b.code))
+    });
+    ds.dedup();
+    ds
 }
 
 /// Checks the files of `files` named by `ids` as one program, in a fresh
