@@ -239,7 +239,7 @@ mod tests {
             index: &index,
             enc: Encoding::Utf16,
         };
-        let all = TextRange::new(1.into(), 15.into());
+        let all = TextRange::new(1.into(), 13.into());
         let pieces: Vec<&str> = l
             .pieces(all)
             .iter()

@@ -446,32 +446,43 @@ fn workspace_files_and_watching() {
 /// RequestCancelled (−32800). Either way the next answers are right.
 #[test]
 fn newer_edits_cancel_running_reads() {
+    // each function with a doc comment: an edit of a comment changes the item
+    // tree (docs are in the signatures), so every body is inferred again and
+    // the read after it is slow enough to be overtaken (an edit inside a body
+    // re-checks that body alone, too fast to race)
     let mut text = String::new();
     for i in 0..1500 {
-        text.push_str(&format!("varying float f{i}(varying float x, float k) {{\n    float a = x * k;\n    if (a > 1) {{ a = a - 1; }}\n    return a + sqrt(x) + 1;\n}}\n"));
+        text.push_str(&format!("// doc 1\nvarying float f{i}(varying float x, float k) {{\n    float a = x * k;\n    if (a > 1) {{ a = a - 1; }}\n    return a + sqrt(x) + 1;\n}}\n"));
     }
     let mut lsp = Lsp::spawn();
     lsp.initialize(pull_utf8(), None);
     lsp.open(URI, &text);
     pull(&mut lsp, URI);
     let (mut modified, mut answered) = (0, 0);
-    // the race is real: the edit may land before the read takes its snapshot (then
-    // the read answers normally), so try until one read was cancelled
-    for v in 2..200 {
-        if modified > 0 && v > 6 {
+    let edit = |lsp: &mut Lsp, v: i64| {
+        // the edit changes one function's doc, so the next check has work to do
+        let line = (v * 37 % 1500) * 6;
+        lsp.notify(
+            "textDocument/didChange",
+            json!({"textDocument": {"uri": URI, "version": v}, "contentChanges": [
+                {"range": {"start": {"line": line, "character": 7}, "end": {"line": line, "character": 8}}, "text": (v % 9 + 1).to_string()}]}),
+        );
+    };
+    // the race is real: the second edit may land before the read takes its
+    // snapshot, or after it answered (then the read answers normally), so try
+    // until one read was cancelled
+    for v in (2..400).step_by(2) {
+        if modified > 0 && v > 12 {
             break;
         }
-        // the edit changes one function, so the next check has work to do
-        let line = (v * 37 % 1500) * 5 + 3;
+        // an edit, a read of it (which has the whole file to infer again), and
+        // a newer edit while it runs
+        edit(&mut lsp, v);
         let id = lsp.request_async(
             "textDocument/diagnostic",
             json!({"textDocument": {"uri": URI}}),
         );
-        lsp.notify(
-            "textDocument/didChange",
-            json!({"textDocument": {"uri": URI, "version": v}, "contentChanges": [
-                {"range": {"start": {"line": line, "character": 25}, "end": {"line": line, "character": 26}}, "text": (v % 9 + 1).to_string()}]}),
-        );
+        edit(&mut lsp, v + 1);
         let r = lsp.response(id);
         match r["error"]["code"].as_i64() {
             Some(-32801) => modified += 1,
@@ -493,7 +504,7 @@ fn newer_edits_cancel_running_reads() {
     lsp.notify(
         "textDocument/didChange",
         json!({"textDocument": {"uri": URI, "version": 100}, "contentChanges": [
-            {"range": {"start": {"line": 3, "character": 25}, "end": {"line": 3, "character": 26}}, "text": "7"}]}),
+            {"range": {"start": {"line": 0, "character": 7}, "end": {"line": 0, "character": 8}}, "text": "7"}]}),
     );
     let id = lsp.request_async(
         "textDocument/diagnostic",

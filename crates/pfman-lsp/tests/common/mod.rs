@@ -47,7 +47,12 @@ impl Lsp {
     }
 
     pub fn spawn_with(env: &[(&str, &str)]) -> Lsp {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_pfman-lsp"))
+        Lsp::spawn_program(std::path::Path::new(env!("CARGO_BIN_EXE_pfman-lsp")), env)
+    }
+
+    /// Another build of the server (the benchmark compares with an older one).
+    pub fn spawn_program(program: &std::path::Path, env: &[(&str, &str)]) -> Lsp {
+        let mut child = Command::new(program)
             .arg("--stdio")
             .envs(env.iter().copied())
             .stdin(Stdio::piped())
