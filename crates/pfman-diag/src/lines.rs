@@ -225,8 +225,16 @@ mod tests {
                 assert_eq!((line, col), naive(text, at, unit), "{at} {unit:?}");
                 // between `\r` and `\n` is no place a position can name: the
                 // end of the line is before its `\r\n`
-                let back = if text[..at].ends_with('\r') { at - 1 } else { at };
-                assert_eq!(t.offset(text, line, col, unit), back as u32, "{at} {unit:?}");
+                let back = if text[..at].ends_with('\r') {
+                    at - 1
+                } else {
+                    at
+                };
+                assert_eq!(
+                    t.offset(text, line, col, unit),
+                    back as u32,
+                    "{at} {unit:?}"
+                );
             }
         }
     }

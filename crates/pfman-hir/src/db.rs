@@ -7,10 +7,9 @@
 //! closed workspace files) `MEDIUM` and the file being edited `LOW` (salsa's
 //! default), so that an edit re-verifies only what depends on `LOW` inputs.
 
-use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
-use pfman_syntax::reparse::{IncrementalParse, Reparsed};
+pub use crate::incremental::ReparseCache;
 
 /// A source file: its path (as the user named it) and its text.
 #[salsa::input(debug)]
@@ -34,57 +33,12 @@ pub trait Db: salsa::Database {
     /// The prelude: the built-in library, parsed like any other file.
     fn prelude(&self) -> Option<SourceFile>;
 
-    /// The last parse of each file, for [`crate::queries::parse`] to reparse
-    /// incrementally; `None`: every parse is a full one.
+    /// The last parse and item lowering of each file, for
+    /// [`crate::queries::parse`] to reparse incrementally and for the item tree
+    /// to lower again only the items an edit changed; `None`: every parse and
+    /// lowering is a full one.
     fn reparse_cache(&self) -> Option<&ReparseCache> {
         None
-    }
-}
-
-/// The text and parse each file had when it was last parsed, so that the next
-/// parse after an edit redoes only what the edit changed
-/// ([`pfman_syntax::reparse`]; the result always equals a full parse, so the
-/// `parse` query stays a function of the text). Shared by a database's
-/// snapshots.
-#[derive(Clone, Default)]
-pub struct ReparseCache {
-    files: Arc<Mutex<HashMap<SourceFile, IncrementalParse>>>,
-    /// How each parse was done, counted (for tests and benchmarks).
-    counts: Arc<Mutex<HashMap<Reparsed, usize>>>,
-}
-
-impl ReparseCache {
-    /// The parse of `text` as `file`'s new text.
-    pub fn parse(&self, file: SourceFile, text: &str) -> pfman_syntax::Parse {
-        // taken out while it is worked on, so that other files parse in parallel
-        let last = self.files.lock().ok().and_then(|mut m| m.remove(&file));
-        let (inc, how) = match last {
-            Some(mut inc) => {
-                let how = inc.update(text);
-                (inc, how)
-            }
-            None => (IncrementalParse::new(text), Reparsed::Full),
-        };
-        let parse = inc.parse().clone();
-        if let Ok(mut m) = self.files.lock() {
-            m.insert(file, inc);
-        }
-        if let Ok(mut c) = self.counts.lock() {
-            *c.entry(how).or_default() += 1;
-        }
-        parse
-    }
-
-    /// How many parses were done each way since the database was made.
-    pub fn counts(&self) -> HashMap<Reparsed, usize> {
-        self.counts.lock().map(|c| c.clone()).unwrap_or_default()
-    }
-
-    /// Forgets `file` (removed from the workspace).
-    pub fn forget(&self, file: SourceFile) {
-        if let Ok(mut m) = self.files.lock() {
-            m.remove(&file);
-        }
     }
 }
 

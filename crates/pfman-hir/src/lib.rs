@@ -98,6 +98,7 @@ pub mod diag;
 pub mod einstein;
 pub mod env;
 pub mod hir;
+pub mod incremental;
 pub mod index;
 pub mod infer;
 pub mod intrinsics;

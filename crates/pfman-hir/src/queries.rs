@@ -34,9 +34,16 @@ pub fn parse(db: &dyn Db, file: SourceFile) -> Parse {
     }
 }
 
+/// The item tree and AST id map, lowering again only the items an edit
+/// changed when the database keeps the last lowering
+/// ([`crate::incremental`]).
 #[salsa::tracked(returns(ref))]
 fn items_with_map(db: &dyn Db, file: SourceFile) -> (ItemTree, AstIdMap) {
-    lower_items(&parse(db, file).tree())
+    let tree = parse(db, file).tree();
+    match db.reparse_cache() {
+        Some(cache) => cache.lower_items(file, &tree),
+        None => lower_items(&tree),
+    }
 }
 
 /// The file's items, without positions.

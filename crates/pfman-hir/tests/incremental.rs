@@ -158,9 +158,12 @@ fn an_edit_in_one_file_rechecks_that_file_alone() {
     let mut db = Database::with_log(log.clone());
     let others: Vec<SourceFile> = (0..20)
         .map(|i| {
-            SourceFile::builder(format!("o{i}.pf"), format!("float o{i}(float x) {{ return x; }}\n"))
-                .durability(salsa::Durability::MEDIUM)
-                .new(&db)
+            SourceFile::builder(
+                format!("o{i}.pf"),
+                format!("float o{i}(float x) {{ return x; }}\n"),
+            )
+            .durability(salsa::Durability::MEDIUM)
+            .new(&db)
         })
         .collect();
     let file = SourceFile::new(&db, "a.pf".into(), TEXT.into());
@@ -198,4 +201,42 @@ fn an_edit_inside_a_body_is_reparsed_incrementally() {
         pfman_hir::queries::parse(&db, file),
         &pfman_syntax::parse(file.text(&db))
     );
+}
+
+#[test]
+fn items_an_edit_did_not_touch_are_not_lowered_again() {
+    use pfman_hir::Db as _;
+    use pfman_hir::queries::{ast_id_map, item_tree, parse};
+    let (mut db, log, file, program) = setup();
+    run(&db, &log, program);
+    let lowered = |db: &Database| db.reparse_cache().map(|c| c.lowered()).unwrap_or_default();
+    // the file's three items and the prelude's, each lowered once
+    let (first, _) = lowered(&db);
+    assert!(first > 3, "{first}");
+    // edits inside a body, of a doc comment, of a header, a new item, a removed one
+    let edits = [
+        TEXT.replace("return v + 1;", "return v + 2;"),
+        TEXT.replace("varying float g", "// twice\nvarying float g"),
+        TEXT.replace("varying float g", "// twice, and more\nvarying float g"),
+        TEXT.replace("float f(float x)", "float f(float x, float z)"),
+        TEXT.replace("surface s", "uniform float K = 2, L;\nsurface s"),
+        TEXT.replace(
+            "float f(float x) {\n    float y = x * 2;\n    return y;\n}\n",
+            "",
+        ),
+    ];
+    // each edit, then back to the text before it
+    for text in edits.iter().flat_map(|t| [t.clone(), TEXT.to_string()]) {
+        let before = lowered(&db);
+        file.set_text(&mut db).to(text.clone());
+        let (tree, map) = pfman_hir::lower::lower_items(&parse(&db, file).tree());
+        assert_eq!(item_tree(&db, file), &tree, "{text}");
+        assert_eq!(ast_id_map(&db, file), &map, "{text}");
+        let after = lowered(&db);
+        // at most the edited item (and the one after it, whose doc comment
+        // may have changed) lowered again
+        assert!(after.0 - before.0 <= 2, "{before:?} → {after:?}: {text}");
+        assert!(after.1 > before.1, "nothing reused: {text}");
+        log.lock().unwrap_or_else(|e| e.into_inner()).clear();
+    }
 }

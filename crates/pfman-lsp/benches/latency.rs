@@ -283,8 +283,7 @@ fn bench(c: &mut Criterion) {
     if full {
         percentiles("in process: set_text → diagnostics", in_process(rounds));
         for (pull, what) in [(true, "pull"), (false, "push, adaptive debounce")] {
-            let mut sessions: Vec<Session> =
-                builds.iter().map(|(_, b)| start(pull, *b)).collect();
+            let mut sessions: Vec<Session> = builds.iter().map(|(_, b)| start(pull, *b)).collect();
             let times = interleaved(&mut sessions, rounds, |s| s.edit_and_diagnose(pull));
             for ((name, _), t) in builds.iter().zip(times) {
                 percentiles(&format!("edit → diagnostics ({what}), {name}"), t);
