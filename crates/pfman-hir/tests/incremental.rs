@@ -240,3 +240,56 @@ fn items_an_edit_did_not_touch_are_not_lowered_again() {
         log.lock().unwrap_or_else(|e| e.into_inner()).clear();
     }
 }
+
+/// What the random edits insert.
+const PIECES: &[&str] = &[
+    "",
+    "x",
+    "7",
+    " ",
+    "\n",
+    ";",
+    "{",
+    "}",
+    "// note\n",
+    "/*",
+    "float q(float a) { return a; }\n",
+    "typedef float T;",
+    "uniform float K = 2;",
+    ", float z",
+];
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 150, ..Default::default() })]
+
+    /// After any sequence of edits, the incrementally built item tree and AST
+    /// id map are those of lowering the whole file again.
+    #[test]
+    fn incremental_items_equal_a_full_lowering(
+        edits in proptest::collection::vec(
+            (0.0..1.0f64, 0usize..8, proptest::sample::select(PIECES)),
+            1..8,
+        )
+    ) {
+        use pfman_hir::queries::{ast_id_map, item_tree, parse};
+        let (mut db, _log, file, _program) = setup();
+        let mut text = TEXT.to_string();
+        let _ = item_tree(&db, file);
+        for (at, len, piece) in edits {
+            let mut a = ((text.len() as f64) * at) as usize;
+            while !text.is_char_boundary(a) {
+                a -= 1;
+            }
+            let mut b = (a + len).min(text.len());
+            while !text.is_char_boundary(b) {
+                b += 1;
+            }
+            text.replace_range(a..b, piece);
+            file.set_text(&mut db).to(text.clone());
+            let (tree, map) = pfman_hir::lower::lower_items(&pfman_syntax::parse(&text).tree());
+            proptest::prop_assert_eq!(parse(&db, file), &pfman_syntax::parse(&text));
+            proptest::prop_assert_eq!(item_tree(&db, file), &tree);
+            proptest::prop_assert_eq!(ast_id_map(&db, file), &map);
+        }
+    }
+}
