@@ -43,17 +43,24 @@ impl LineTable {
         }
         let indexed = &text[..end];
         // offsets fit: the indexed text is shorter than u32::MAX bytes
-        let newlines = memchr_newlines(indexed);
+        let newlines = newline_starts(indexed);
         let (mut x8, mut x16) = (0u32, 0u32);
-        let wide = indexed
-            .char_indices()
-            .filter(|(_, c)| c.len_utf8() > 1)
-            .map(|(i, c)| {
-                x8 += c.len_utf8() as u32 - 1;
-                x16 += (c.len_utf8() - c.len_utf16()) as u32;
-                (i as u32, x8, x16)
-            })
-            .collect();
+        let mut wide = Vec::new();
+        if !indexed.is_ascii() {
+            // the lead byte of each multi-byte character gives its length
+            for (i, &b) in indexed.as_bytes().iter().enumerate() {
+                let len = match b {
+                    0xC0..=0xDF => 2,
+                    0xE0..=0xEF => 3,
+                    0xF0..=0xFF => 4,
+                    _ => continue,
+                };
+                x8 += len - 1;
+                // four bytes are two UTF-16 units, fewer one
+                x16 += if len == 4 { 2 } else { len - 1 };
+                wide.push((i as u32, x8, x16));
+            }
+        }
         LineTable {
             newlines,
             indexed: end as u32,
@@ -186,12 +193,14 @@ impl LineTable {
 }
 
 /// The offsets just after each `\n`.
-fn memchr_newlines(text: &str) -> Vec<u32> {
-    text.bytes()
-        .enumerate()
-        .filter(|(_, b)| *b == b'\n')
-        .map(|(i, _)| i as u32 + 1)
-        .collect()
+fn newline_starts(text: &str) -> Vec<u32> {
+    let mut out = Vec::with_capacity(text.len() / 32);
+    for (i, &b) in text.as_bytes().iter().enumerate() {
+        if b == b'\n' {
+            out.push(i as u32 + 1);
+        }
+    }
+    out
 }
 
 #[cfg(test)]
