@@ -1,7 +1,15 @@
 //! The salsa database, its inputs and the execution log tests use to prove what
 //! re-runs.
+//!
+//! Durability: the prelude is created [`salsa::Durability::HIGH`] (it never
+//! changes), so a query that reads only it is verified without walking its
+//! dependencies; callers give files that change rarely (a language server's
+//! closed workspace files) `MEDIUM` and the file being edited `LOW` (salsa's
+//! default), so that an edit re-verifies only what depends on `LOW` inputs.
 
 use std::sync::{Arc, Mutex};
+
+pub use crate::incremental::ReparseCache;
 
 /// A source file: its path (as the user named it) and its text.
 #[salsa::input(debug)]
@@ -24,6 +32,14 @@ pub struct Program {
 pub trait Db: salsa::Database {
     /// The prelude: the built-in library, parsed like any other file.
     fn prelude(&self) -> Option<SourceFile>;
+
+    /// The last parse and item lowering of each file, for
+    /// [`crate::queries::parse`] to reparse incrementally and for the item tree
+    /// to lower again only the items an edit changed; `None`: every parse and
+    /// lowering is a full one.
+    fn reparse_cache(&self) -> Option<&ReparseCache> {
+        None
+    }
 }
 
 /// Names of the queries that executed, in order (for tests and benchmarks).
@@ -35,6 +51,7 @@ pub type ExecutionLog = Arc<Mutex<Vec<String>>>;
 pub struct Database {
     storage: salsa::Storage<Self>,
     prelude: Option<SourceFile>,
+    reparse: ReparseCache,
 }
 
 impl Default for Database {
@@ -65,12 +82,14 @@ impl Database {
         let mut db = Database {
             storage,
             prelude: None,
+            reparse: ReparseCache::default(),
         };
-        let prelude = SourceFile::new(
-            &db,
+        let prelude = SourceFile::builder(
             crate::prelude::PRELUDE_PATH.to_string(),
             crate::prelude::PRELUDE.to_string(),
-        );
+        )
+        .durability(salsa::Durability::HIGH)
+        .new(&db);
         db.prelude = Some(prelude);
         db
     }
@@ -83,5 +102,9 @@ impl salsa::Database for Database {}
 impl Db for Database {
     fn prelude(&self) -> Option<SourceFile> {
         self.prelude
+    }
+
+    fn reparse_cache(&self) -> Option<&ReparseCache> {
+        Some(&self.reparse)
     }
 }

@@ -24,15 +24,26 @@ use crate::item_tree::{Item, ItemLoc, ItemTree};
 use crate::lower::{AstIdMap, BodySourceMap, lower_body, lower_items};
 use crate::ty::{Qual, Ty};
 
-/// The file's syntax tree and syntax errors.
+/// The file's syntax tree and syntax errors (reparsed incrementally from the
+/// file's last parse when the database keeps one: [`crate::db::ReparseCache`]).
 #[salsa::tracked(returns(ref))]
 pub fn parse(db: &dyn Db, file: SourceFile) -> Parse {
-    pfman_syntax::parse(file.text(db))
+    match db.reparse_cache() {
+        Some(cache) => cache.parse(file, file.text(db)),
+        None => pfman_syntax::parse(file.text(db)),
+    }
 }
 
+/// The item tree and AST id map, lowering again only the items an edit
+/// changed when the database keeps the last lowering
+/// ([`crate::incremental`]).
 #[salsa::tracked(returns(ref))]
 fn items_with_map(db: &dyn Db, file: SourceFile) -> (ItemTree, AstIdMap) {
-    lower_items(&parse(db, file).tree())
+    let tree = parse(db, file).tree();
+    match db.reparse_cache() {
+        Some(cache) => cache.lower_items(file, &tree),
+        None => lower_items(&tree),
+    }
 }
 
 /// The file's items, without positions.

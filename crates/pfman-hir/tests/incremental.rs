@@ -151,3 +151,145 @@ fn an_edit_that_moves_later_functions_reruns_only_its_own_inference() {
     let out = check(&db, program);
     assert!(out.iter().all(|(_, ds)| ds.is_empty()));
 }
+
+#[test]
+fn an_edit_in_one_file_rechecks_that_file_alone() {
+    let log = Arc::new(Mutex::new(Vec::new()));
+    let mut db = Database::with_log(log.clone());
+    let others: Vec<SourceFile> = (0..20)
+        .map(|i| {
+            SourceFile::builder(
+                format!("o{i}.pf"),
+                format!("float o{i}(float x) {{ return x; }}\n"),
+            )
+            .durability(salsa::Durability::MEDIUM)
+            .new(&db)
+        })
+        .collect();
+    let file = SourceFile::new(&db, "a.pf".into(), TEXT.into());
+    let mut files = others.clone();
+    files.push(file);
+    let program = Program::new(&db, files);
+    run(&db, &log, program);
+    file.set_text(&mut db)
+        .to(TEXT.replace("return v + 1;", "return v + 2;"));
+    let executed = run(&db, &log, program);
+    // one file's check re-ran; the others answered from their memos
+    assert_eq!(count(&executed, "check_file"), 1, "{executed:#?}");
+    assert_eq!(count(&executed, "parse"), 1, "{executed:#?}");
+    assert_eq!(count(&executed, "infer"), 1, "{executed:#?}");
+}
+
+#[test]
+fn an_edit_inside_a_body_is_reparsed_incrementally() {
+    use pfman_hir::Db as _;
+    use pfman_syntax::reparse::Reparsed;
+    let (mut db, log, file, program) = setup();
+    run(&db, &log, program);
+    // a digit (one token), then a statement (one body)
+    file.set_text(&mut db)
+        .to(TEXT.replace("return v + 1;", "return v + 2;"));
+    run(&db, &log, program);
+    file.set_text(&mut db)
+        .to(TEXT.replace("return v + 1;", "v = v * 3; return v + 2;"));
+    run(&db, &log, program);
+    let counts = db.reparse_cache().map(|c| c.counts()).unwrap_or_default();
+    assert_eq!(counts.get(&Reparsed::Token), Some(&1), "{counts:?}");
+    assert_eq!(counts.get(&Reparsed::Block), Some(&1), "{counts:?}");
+    // and the parse is the full one's
+    assert_eq!(
+        pfman_hir::queries::parse(&db, file),
+        &pfman_syntax::parse(file.text(&db))
+    );
+}
+
+#[test]
+fn items_an_edit_did_not_touch_are_not_lowered_again() {
+    use pfman_hir::Db as _;
+    use pfman_hir::queries::{ast_id_map, item_tree, parse};
+    let (mut db, log, file, program) = setup();
+    run(&db, &log, program);
+    let lowered = |db: &Database| db.reparse_cache().map(|c| c.lowered()).unwrap_or_default();
+    // the file's three items and the prelude's, each lowered once
+    let (first, _) = lowered(&db);
+    assert!(first > 3, "{first}");
+    // edits inside a body, of a doc comment, of a header, a new item, a removed one
+    let edits = [
+        TEXT.replace("return v + 1;", "return v + 2;"),
+        TEXT.replace("varying float g", "// twice\nvarying float g"),
+        TEXT.replace("varying float g", "// twice, and more\nvarying float g"),
+        TEXT.replace("float f(float x)", "float f(float x, float z)"),
+        TEXT.replace("surface s", "uniform float K = 2, L;\nsurface s"),
+        TEXT.replace(
+            "float f(float x) {\n    float y = x * 2;\n    return y;\n}\n",
+            "",
+        ),
+    ];
+    // each edit, then back to the text before it
+    for text in edits.iter().flat_map(|t| [t.clone(), TEXT.to_string()]) {
+        let before = lowered(&db);
+        file.set_text(&mut db).to(text.clone());
+        let (tree, map) = pfman_hir::lower::lower_items(&parse(&db, file).tree());
+        assert_eq!(item_tree(&db, file), &tree, "{text}");
+        assert_eq!(ast_id_map(&db, file), &map, "{text}");
+        let after = lowered(&db);
+        // at most the edited item (and the one after it, whose doc comment
+        // may have changed) lowered again
+        assert!(after.0 - before.0 <= 2, "{before:?} → {after:?}: {text}");
+        assert!(after.1 > before.1, "nothing reused: {text}");
+        log.lock().unwrap_or_else(|e| e.into_inner()).clear();
+    }
+}
+
+/// What the random edits insert.
+const PIECES: &[&str] = &[
+    "",
+    "x",
+    "7",
+    " ",
+    "\n",
+    ";",
+    "{",
+    "}",
+    "// note\n",
+    "/*",
+    "float q(float a) { return a; }\n",
+    "typedef float T;",
+    "uniform float K = 2;",
+    ", float z",
+];
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 150, ..Default::default() })]
+
+    /// After any sequence of edits, the incrementally built item tree and AST
+    /// id map are those of lowering the whole file again.
+    #[test]
+    fn incremental_items_equal_a_full_lowering(
+        edits in proptest::collection::vec(
+            (0.0..1.0f64, 0usize..8, proptest::sample::select(PIECES)),
+            1..8,
+        )
+    ) {
+        use pfman_hir::queries::{ast_id_map, item_tree, parse};
+        let (mut db, _log, file, _program) = setup();
+        let mut text = TEXT.to_string();
+        let _ = item_tree(&db, file);
+        for (at, len, piece) in edits {
+            let mut a = ((text.len() as f64) * at) as usize;
+            while !text.is_char_boundary(a) {
+                a -= 1;
+            }
+            let mut b = (a + len).min(text.len());
+            while !text.is_char_boundary(b) {
+                b += 1;
+            }
+            text.replace_range(a..b, piece);
+            file.set_text(&mut db).to(text.clone());
+            let (tree, map) = pfman_hir::lower::lower_items(&pfman_syntax::parse(&text).tree());
+            proptest::prop_assert_eq!(parse(&db, file), &pfman_syntax::parse(&text));
+            proptest::prop_assert_eq!(item_tree(&db, file), &tree);
+            proptest::prop_assert_eq!(ast_id_map(&db, file), &map);
+        }
+    }
+}
