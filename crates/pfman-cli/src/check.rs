@@ -15,6 +15,8 @@
 //! the scene's (E07xx, E0700 when it cannot be read) and its binding to the
 //! shaders it names.
 
+use std::collections::{HashMap, HashSet};
+use std::ops::Range;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -110,7 +112,10 @@ pub fn check_paths(paths: &[PathBuf], config: &pfman_ide::Config) -> Outcome {
     let db = pfman_ide::Database::new();
     let mut registry = pfman_ide::FileRegistry::new();
     let mut diagnostics = collected.diagnostics;
-    // the scenes first (their files take the first ids), each on its own
+    let paths_reported = diagnostics.len();
+    // the scenes first (their files take the first ids), each on its own; what
+    // they report is kept apart until the shaders' own diagnostics are known
+    let mut from_scenes = Vec::new();
     let no_shaders = pfman_ide::Program::new(&db, Vec::new());
     let mut scenes_read = 0;
     for path in &scenes {
@@ -118,7 +123,7 @@ pub fn check_paths(paths: &[PathBuf], config: &pfman_ide::Config) -> Outcome {
             Ok(id) => {
                 let file = source_file(&db, &mut registry, id);
                 scenes_read += 1;
-                diagnostics.extend(pfman_ide::diagnostics(
+                from_scenes.extend(pfman_ide::diagnostics(
                     &db,
                     no_shaders,
                     file,
@@ -126,7 +131,7 @@ pub fn check_paths(paths: &[PathBuf], config: &pfman_ide::Config) -> Outcome {
                     &mut registry,
                 ));
             }
-            Err(d) => diagnostics.push(*d),
+            Err(d) => from_scenes.push(*d),
         }
     }
     // then the shaders, checked together as one program
@@ -148,6 +153,17 @@ pub fn check_paths(paths: &[PathBuf], config: &pfman_ide::Config) -> Outcome {
         ));
     }
     let store = registry.into_files();
+    // A scene binds and compiles the shaders it names, so it reports their errors
+    // too: a shader checked here (or named by an earlier scene) would show each
+    // error twice. A scene's diagnostic that the shaders (or an earlier scene)
+    // reported already is dropped.
+    let mut canonical = HashMap::new();
+    let mut seen: HashSet<PlaceKey> = diagnostics[paths_reported..]
+        .iter()
+        .map(|d| same_place_key(d, &store, &mut canonical))
+        .collect();
+    from_scenes.retain(|d| seen.insert(same_place_key(d, &store, &mut canonical)));
+    diagnostics.splice(paths_reported..paths_reported, from_scenes);
     // File ids follow the sorted path order, so this sorts by file, then position;
     // the sort is stable, so diagnostics at one place keep the order they were
     // found in (a lexer error before the parser error it causes).
@@ -157,6 +173,50 @@ pub fn check_paths(paths: &[PathBuf], config: &pfman_ide::Config) -> Outcome {
         diagnostics,
         checked: read.len() + scenes_read,
     }
+}
+
+/// A diagnostic with each file it points into named by its canonical path, so
+/// that one file read twice under two spellings (`mine.pf` from the folder,
+/// `./mine.pf` from a scene's shader path) gives one key for one problem.
+type PlaceKey = (
+    String,
+    pfman_diag::Severity,
+    String,
+    Option<(String, Range<usize>)>,
+    String,
+    Vec<(String, Range<usize>, String)>,
+    Vec<String>,
+    Option<String>,
+);
+
+fn same_place_key(
+    d: &Diagnostic,
+    files: &Files,
+    canonical: &mut HashMap<FileId, String>,
+) -> PlaceKey {
+    let mut path = |id: FileId| {
+        canonical
+            .entry(id)
+            .or_insert_with(|| {
+                let name = files.name(id).unwrap_or_default();
+                std::fs::canonicalize(name)
+                    .map_or_else(|_| name.to_string(), |p| p.display().to_string())
+            })
+            .clone()
+    };
+    (
+        d.code.clone(),
+        d.severity,
+        d.message.clone(),
+        d.primary.as_ref().map(|s| (path(s.file), s.range.clone())),
+        d.primary_label.clone(),
+        d.labels
+            .iter()
+            .map(|l| (path(l.span.file), l.span.range.clone(), l.message.clone()))
+            .collect(),
+        d.notes.clone(),
+        d.help.clone(),
+    )
 }
 
 /// The database file for the text `id` of the registry's store.
@@ -243,5 +303,99 @@ mod tests {
         assert!(out.diagnostics.iter().skip(1).all(|d| d.primary.is_some()));
         let syntax = out.diagnostics.iter().filter(|d| d.code == "E0001").count();
         assert!(syntax >= 3, "{:#?}", out.diagnostics);
+    }
+
+    /// A shader with two errors and scenes that bind it.
+    fn broken_shader_and_scenes(dir: &std::path::Path, scenes: &[&str]) {
+        fs::write(
+            dir.join("mine.pf"),
+            "surface mine(float Kd = 1) {\n    px_rc_ci = Kd * nothere;\n}\n",
+        )
+        .unwrap();
+        for name in scenes {
+            fs::write(
+                dir.join(name),
+                "Format 8 8 1\nWorldBegin\n  Surface \"mine\" \"Kd\" [0.5]\n  Sphere 1 -1 1 360\nWorldEnd\n",
+            )
+            .unwrap();
+        }
+    }
+
+    /// The (file name, start, message) of each diagnostic.
+    fn listed(out: &Outcome) -> Vec<(String, usize, String)> {
+        out.diagnostics
+            .iter()
+            .map(|d| {
+                let s = d
+                    .primary
+                    .as_ref()
+                    .expect("every diagnostic here has a place");
+                let name = out.files.name(s.file).unwrap_or_default();
+                let file = std::path::Path::new(name).file_name().unwrap();
+                (
+                    file.to_string_lossy().into_owned(),
+                    s.range.start,
+                    d.message.clone(),
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_folder_s_shader_error_is_reported_once_though_its_scene_binds_the_shader() {
+        let dir = scratch();
+        broken_shader_and_scenes(&dir, &["s.rib"]);
+        let alone = scratch();
+        broken_shader_and_scenes(&alone, &[]);
+        let config = pfman_ide::Config::default();
+        // the shader on its own: its two errors
+        let want = listed(&check_paths(std::slice::from_ref(&alone), &config));
+        assert_eq!(want.len(), 2, "{want:?}");
+        assert!(
+            want.iter()
+                .all(|(f, _, m)| f == "mine.pf" && m.contains("cannot find"))
+        );
+        // the folder with a scene binding it: the same two, once each
+        let out = check_paths(std::slice::from_ref(&dir), &config);
+        assert_eq!(out.checked, 2);
+        assert_eq!(listed(&out), want);
+        // the scene and the shader named apart, the shader by another spelling of
+        // its path than the scene's shader path gives
+        let other = dir.join(".").join("mine.pf");
+        let out = check_paths(&[dir.join("s.rib"), other], &config);
+        assert_eq!(listed(&out), want);
+        // the scene alone still reports the errors of the shader it binds
+        let out = check_paths(&[dir.join("s.rib")], &config);
+        assert_eq!(out.checked, 1);
+        assert_eq!(listed(&out), want);
+    }
+
+    #[test]
+    fn two_scenes_binding_one_broken_shader_report_its_errors_once() {
+        let dir = scratch();
+        broken_shader_and_scenes(&dir, &["a.rib", "b.rib"]);
+        let config = pfman_ide::Config::default();
+        let out = check_paths(&[dir.join("a.rib"), dir.join("b.rib")], &config);
+        assert_eq!(out.checked, 2);
+        let got = listed(&out);
+        assert_eq!(got.len(), 2, "{got:?}");
+        let mut unique = got.clone();
+        unique.dedup();
+        assert_eq!(unique, got);
+        // a scene's own problem at the same place in each scene is kept for each
+        fs::write(
+            dir.join("a.rib"),
+            "Format 8 8 1\nWorldBegin\nBogus 1\nWorldEnd\n",
+        )
+        .unwrap();
+        fs::write(
+            dir.join("b.rib"),
+            "Format 8 8 1\nWorldBegin\nBogus 1\nWorldEnd\n",
+        )
+        .unwrap();
+        let out = check_paths(&[dir.join("a.rib"), dir.join("b.rib")], &config);
+        let got = listed(&out);
+        assert!(got.iter().any(|(f, _, _)| f == "a.rib"), "{got:?}");
+        assert!(got.iter().any(|(f, _, _)| f == "b.rib"), "{got:?}");
     }
 }
