@@ -97,6 +97,9 @@ pub struct Shared {
     pub config: Mutex<pfman_ide::Config>,
     /// `initializationOptions`' `"docsUrl"`: the URL of the docs folder.
     pub docs_url: Mutex<Option<String>>,
+    /// `"maxError"` of `initializationOptions` or `didChangeConfiguration`: the
+    /// error bound of automatic `fixed` formats (absolute); `None`: the default.
+    pub max_error: Mutex<Option<f64>>,
     /// The client inserts snippets (`completionItem.snippetSupport`); otherwise
     /// completion inserts plain text.
     pub snippets: AtomicBool,
@@ -145,6 +148,7 @@ impl Backend {
             refresh: AtomicBool::new(false),
             config: Mutex::new(pfman_ide::Config::default()),
             docs_url: Mutex::new(None),
+            max_error: Mutex::new(None),
             snippets: AtomicBool::new(false),
             resolve_docs: AtomicBool::new(false),
             progress: AtomicBool::new(false),
@@ -772,6 +776,9 @@ impl LanguageServer for Backend {
             self.s.client.show_message(MessageType::WARNING, msg).await;
         }
         *lock(&self.s.config) = config;
+        // `"maxError": 0.001`: the error bound of automatic formats
+        let opts = p.initialization_options.as_ref();
+        workspace::set_max_error(&self.s, opts, "initializationOptions").await;
         // `"docsUrl": "https://…/docs"`: where docs/diagnostics.md is published
         *lock(&self.s.docs_url) = p
             .initialization_options
@@ -942,7 +949,9 @@ impl LanguageServer for Backend {
 
     async fn did_change_configuration(&self, p: DidChangeConfigurationParams) {
         let config = workspace::config_from(Some(&p.settings));
-        workspace::set_config(&self.s, config, "workspace/didChangeConfiguration").await;
+        let from = "workspace/didChangeConfiguration";
+        workspace::set_max_error(&self.s, Some(&p.settings), from).await;
+        workspace::set_config(&self.s, config, from).await;
     }
 
     async fn workspace_diagnostic(

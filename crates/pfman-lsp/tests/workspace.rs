@@ -206,3 +206,93 @@ fn changed_settings_take_effect_without_a_restart() {
     assert_eq!(pull(&mut lsp), Vec::<String>::new());
     assert!(lsp.shutdown().success());
 }
+
+/// The initialization options the VS Code extension sends (`preset`, a `file:`
+/// `docsUrl` of its bundled docs, `maxError`) are taken without a warning, and a
+/// `maxError` that is no error bound is said (at start and when changed), the
+/// default kept.
+#[test]
+fn the_extension_s_initialization_options_are_taken_and_a_bad_max_error_is_said() {
+    let uri = "file:///virtual/broken.pf";
+    let init = |lsp: &mut Lsp, options: Value| {
+        lsp.request(
+            "initialize",
+            json!({"processId": null, "rootUri": null, "capabilities": pull_utf8(),
+                   "initializationOptions": options}),
+        );
+        lsp.notify("initialized", json!({}));
+    };
+    let pull = |lsp: &mut Lsp| {
+        let r = lsp.request(
+            "textDocument/diagnostic",
+            json!({"textDocument": {"uri": uri}}),
+        );
+        r["items"].clone()
+    };
+    let mut lsp = Lsp::spawn();
+    init(
+        &mut lsp,
+        json!({"preset": "pixelflow", "docsUrl": "file:///opt/ext/docs", "maxError": 0.001}),
+    );
+    lsp.open(uri, BROKEN);
+    let items = pull(&mut lsp);
+    assert_eq!(codes(&items), ["E0101"], "{items}");
+    assert_eq!(
+        items[0]["codeDescription"]["href"],
+        "file:///opt/ext/docs/diagnostics.md#e0101-cannot-find-a-name",
+        "{items}"
+    );
+    // a bound given as a whole number, and none (null: the default), are fine too
+    for max in [json!(1), Value::Null] {
+        lsp.notify(
+            "workspace/didChangeConfiguration",
+            json!({"settings": {"pfman": {"maxError": max}}}),
+        );
+        assert_eq!(codes(&pull(&mut lsp)), ["E0101"]);
+    }
+    let shown = lsp.drain("window/showMessage", Duration::from_millis(300));
+    assert!(shown.is_empty(), "no warning for good options: {shown:?}");
+    // not a positive number: said, and checking goes on
+    lsp.notify(
+        "workspace/didChangeConfiguration",
+        json!({"settings": {"pfman": {"maxError": "tiny"}}}),
+    );
+    let shown = lsp
+        .notification("window/showMessage", |p| {
+            p["message"]
+                .as_str()
+                .is_some_and(|m| m.contains("maxError") && m.contains("\"tiny\""))
+        })
+        .expect("a warning about maxError");
+    assert_eq!(shown["type"], 2, "{shown}");
+    assert!(
+        shown["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("didChangeConfiguration") && m.contains("positive")),
+        "{shown}"
+    );
+    assert_eq!(codes(&pull(&mut lsp)), ["E0101"]);
+    assert!(lsp.shutdown().success());
+
+    let mut lsp = Lsp::spawn();
+    init(&mut lsp, json!({"maxError": -0.5}));
+    let shown = lsp
+        .notification("window/showMessage", |p| {
+            p["message"]
+                .as_str()
+                .is_some_and(|m| m.contains("maxError"))
+        })
+        .expect("a warning about maxError");
+    assert!(
+        shown["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("initializationOptions") && m.contains("-0.5")),
+        "{shown}"
+    );
+    lsp.open(uri, BROKEN);
+    let items = pull(&mut lsp);
+    assert_eq!(codes(&items), ["E0101"], "{items}");
+    // no docsUrl: no link
+    assert!(items[0].get("codeDescription").is_none(), "{items}");
+    assert!(lsp.shutdown().success());
+}

@@ -35,6 +35,41 @@ pub(super) fn config_from(opts: Option<&Value>) -> pfman_ide::Config {
     config
 }
 
+/// The error bound of automatic `fixed` formats the settings give (`"maxError"`,
+/// there under `"pfman"` or at the top, as `--max-error` takes it: absolute, in
+/// the output's units): `Ok(None)` when it is not given (or `null`), so the
+/// default applies (half a step of the image's bit depth); a message for a value
+/// that is not a positive finite number.
+pub(super) fn max_error_from(opts: Option<&Value>) -> std::result::Result<Option<f64>, String> {
+    let opts = opts.map(|o| o.get("pfman").unwrap_or(o));
+    match opts.and_then(|o| o.get("maxError")) {
+        None | Some(Value::Null) => Ok(None),
+        Some(v) => match v.as_f64() {
+            Some(e) if e.is_finite() && e > 0.0 => Ok(Some(e)),
+            _ => Err(format!(
+                "maxError is {v}, but the error bound of automatic fixed formats must be a \
+                 positive number (absolute, in the output's units, e.g. 0.001); the default \
+                 (half a step of the image's bit depth) applies"
+            )),
+        },
+    }
+}
+
+/// Takes a new error bound for automatic formats ([`max_error_from`]), or warns
+/// (stderr and `window/showMessage`) and keeps the default.
+pub(super) async fn set_max_error(s: &Shared, opts: Option<&Value>, from: &str) {
+    let bound = match max_error_from(opts) {
+        Ok(bound) => bound,
+        Err(problem) => {
+            let msg = format!("pfman-lsp: {from}: {problem}");
+            eprintln!("{msg}");
+            s.client.show_message(MessageType::WARNING, msg).await;
+            None
+        }
+    };
+    *lock(&s.max_error) = bound;
+}
+
 /// Takes new settings: warns about the ones that name no machine, then has every
 /// diagnostic computed again (pushed, or a refresh asked of a client that pulls).
 pub(super) async fn set_config(s: &Shared, config: pfman_ide::Config, from: &str) {
@@ -210,5 +245,37 @@ pub(super) fn rescan_unwatched(s: &Shared) {
     let roots = lock(&s.roots).clone();
     if !roots.is_empty() {
         s.queue(Write::Rescan(roots));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::max_error_from;
+    use serde_json::json;
+
+    #[test]
+    fn max_error_is_a_positive_bound_under_pfman_or_at_the_top() {
+        assert_eq!(max_error_from(None), Ok(None));
+        assert_eq!(max_error_from(Some(&json!({"preset": "pxpl5"}))), Ok(None));
+        assert_eq!(max_error_from(Some(&json!({"maxError": null}))), Ok(None));
+        assert_eq!(
+            max_error_from(Some(&json!({"maxError": 0.001}))),
+            Ok(Some(0.001))
+        );
+        assert_eq!(
+            max_error_from(Some(&json!({"pfman": {"maxError": 2}}))),
+            Ok(Some(2.0))
+        );
+        for bad in [
+            json!(0),
+            json!(-1e-3),
+            json!("0.01"),
+            json!([0.1]),
+            json!(true),
+        ] {
+            let e = max_error_from(Some(&json!({"maxError": bad}))).unwrap_err();
+            assert!(e.contains(&bad.to_string()), "{e}");
+            assert!(e.contains("positive number"), "{e}");
+        }
     }
 }
