@@ -11,7 +11,9 @@ import {
   State,
   TransportKind,
 } from 'vscode-languageclient/node';
+import * as fs from 'fs';
 import { describeFailure, findServer } from './discovery';
+import { bundledDocsFile, bundledDocsUrl, docsLine, headingLines, initializationOptions } from './options';
 
 /**
  * The client id. vscode-languageclient reads the trace level from `<id>.trace.server`, so
@@ -37,7 +39,12 @@ export function activate(context: vscode.ExtensionContext): void {
   context.subscriptions.push(
     vscode.commands.registerCommand('pfman.restartServer', () => enqueue(() => restart(context))),
     vscode.workspace.onDidChangeConfiguration((e) => {
-      if (e.affectsConfiguration('pfman.server') || e.affectsConfiguration('pfman.preset')) {
+      if (
+        e.affectsConfiguration('pfman.server') ||
+        e.affectsConfiguration('pfman.preset') ||
+        e.affectsConfiguration('pfman.docsUrl') ||
+        e.affectsConfiguration('pfman.maxError')
+      ) {
         log('pfman settings changed: restarting the server');
         void enqueue(() => restart(context));
       }
@@ -119,9 +126,24 @@ async function start(context: vscode.ExtensionContext): Promise<void> {
   const executable = { command: found.path, args: extraArgs, transport: TransportKind.stdio };
   const serverOptions: ServerOptions = { run: executable, debug: executable };
 
+  // the machine the server checks pixel memory for (pfman.preset), where diagnostic codes
+  // link to (pfman.docsUrl or the bundled docs) and the error bound of automatic formats
+  // (pfman.maxError)
+  const bundledDocs = bundledDocsUrl(context.extensionPath);
+  const { options, problems } = initializationOptions(
+    { preset: config.get('preset'), docsUrl: config.get('docsUrl'), maxError: config.get('maxError') },
+    bundledDocs,
+  );
+  for (const problem of problems) {
+    log(`pfman: ${problem}`);
+    void vscode.window.showWarningMessage(`pfman: ${problem}`);
+  }
+  log(`initializationOptions ${JSON.stringify(options)}`);
+  const docsFile = bundledDocsFile(context.extensionPath);
+  const headings = bundledDocs === undefined ? new Map<string, number>() : readHeadings(docsFile);
+
   const clientOptions: LanguageClientOptions = {
-    // the machine the server checks pixel memory for (pfman.preset)
-    initializationOptions: { preset: config.get<string>('preset') ?? 'pixelflow' },
+    initializationOptions: options,
     documentSelector: [
       { scheme: 'file', language: 'pfman' },
       { scheme: 'untitled', language: 'pfman' },
@@ -135,6 +157,18 @@ async function start(context: vscode.ExtensionContext): Promise<void> {
     outputChannel: output,
     traceOutputChannel: traceOutput,
     revealOutputChannelOn: RevealOutputChannelOn.Never,
+    middleware: {
+      // A code's link into the bundled docs opens at the code's heading (VS Code opens a
+      // `file:` link at `#L<line>` but not at a Markdown heading's anchor).
+      handleDiagnostics: (uri, diagnostics, next) => {
+        for (const d of diagnostics) {
+          if (typeof d.code !== 'object' || d.code === null) continue;
+          const line = docsLine(d.code.target, String(d.code.value), docsFile, headings);
+          if (line !== undefined) d.code = { value: d.code.value, target: d.code.target.with({ fragment: `L${line}` }) };
+        }
+        next(uri, diagnostics);
+      },
+    },
   };
 
   const next = new LanguageClient(CLIENT_ID, CLIENT_NAME, serverOptions, clientOptions);
@@ -153,6 +187,16 @@ async function start(context: vscode.ExtensionContext): Promise<void> {
     } catch {
       // A client whose start failed may refuse to stop; nothing is left running.
     }
+  }
+}
+
+/** The heading lines of the bundled docs/diagnostics.md (none when it cannot be read). */
+function readHeadings(file: string): Map<string, number> {
+  try {
+    return headingLines(fs.readFileSync(file, 'utf8'));
+  } catch (err) {
+    log(`cannot read the bundled ${file}: ${errorText(err)}; code links open at the top`);
+    return new Map();
   }
 }
 
