@@ -49,16 +49,10 @@ pub fn all_diagnostic_codes() -> Vec<&'static str> {
     all
 }
 
-/// The nearest of `candidates` to `name`, when it is close enough to be a typo:
-/// an edit distance ([`strsim::levenshtein`], ignoring case) of at most a third
-/// of the name's length, and at least 2.
+/// The nearest of `candidates` to `name`, when it is close enough to be a typo
+/// ([`pfman_diag::suggest`]'s rule).
 pub fn nearest<'a>(name: &str, candidates: &[&'a str]) -> Option<&'a str> {
-    let lower = name.to_lowercase();
-    let (best, d) = candidates
-        .iter()
-        .map(|c| (*c, strsim::levenshtein(&lower, &c.to_lowercase())))
-        .min_by_key(|&(_, d)| d)?;
-    (d <= (name.chars().count() / 3).max(2)).then_some(best)
+    pfman_diag::suggest::nearest(name, candidates.iter().copied())
 }
 
 /// A help line: "did you mean `x`? " when one of `candidates` is near `name`,

@@ -1,6 +1,6 @@
 //! `pfman-diag` owns the one diagnostic type that every pfman crate reports in
 //! (syntax, semantic model, code generation, scenes, instruction streams, the
-//! command line) and its renderings.
+//! command line), its renderings, and the rule for suggesting a misspelt name.
 //!
 //! Entry points:
 //! - [`Diagnostic`]: a stable code, a [`Severity`], a message, an optional primary
@@ -11,12 +11,15 @@
 //! - [`render_human`]: codespan-reporting's terminal rendering, with or without
 //!   ANSI colors; [`to_json`]: one JSON object per diagnostic, the shape that
 //!   `pfman check --message-format json` prints.
+//! - [`suggest`]: the one rule for "did you mean …?" suggestions (which names a
+//!   misspelt name is likely meant to be), shared by every crate.
 //!
 //! Invariants: nothing here panics on a span that does not fit its file (spans are
 //! clamped to the text and to character boundaries); lines and columns are
 //! 1-based, columns count characters, offsets count bytes.
 
 mod clip;
+pub mod suggest;
 
 pub use clip::MAX_SHOWN_LINE;
 

@@ -79,21 +79,13 @@ fn wrong_kind(sref: &ShaderRef, found: Option<ShadingKind>, wanted: ShadingKind)
     ))
 }
 
-/// The names among `candidates` close to `name` (a misspelling: at most one
-/// edit in three, case aside, by Damerau–Levenshtein distance), closest
-/// first, then by name.
+/// The names among `candidates` close to `name` (a misspelling, by
+/// [`pfman_diag::suggest`]'s rule), closest first, then by name, each once.
 fn close_names<'c>(name: &str, candidates: impl IntoIterator<Item = &'c str>) -> Vec<&'c str> {
-    let wanted = name.to_lowercase();
-    let limit = (wanted.chars().count() / 3).max(1);
-    let mut close: Vec<(usize, &str)> = candidates
-        .into_iter()
-        .filter(|c| *c != name)
-        .map(|c| (strsim::damerau_levenshtein(&wanted, &c.to_lowercase()), c))
-        .filter(|(d, _)| *d <= limit)
-        .collect();
-    close.sort();
-    close.dedup();
-    close.into_iter().map(|(_, c)| c).collect()
+    let mut sorted: Vec<&str> = candidates.into_iter().collect();
+    sorted.sort_unstable();
+    sorted.dedup();
+    pfman_diag::suggest::close_names(name, sorted)
 }
 
 /// `` `a` ``, `` `a` or `b` ``, `` `a`, `b` or `c` ``.

@@ -155,19 +155,10 @@ pub fn run(directives: &[Directive], file: FileId, len: usize) -> (Scene, Vec<Di
     (scene, s.diags)
 }
 
-/// The edit distance between two short strings, case-insensitively.
-fn distance(a: &str, b: &str) -> usize {
-    strsim::levenshtein(&a.to_lowercase(), &b.to_lowercase())
-}
-
-/// The nearest of `candidates` to `name`, if it is near enough to be a typo.
+/// The nearest of `candidates` to `name`, if it is near enough to be a typo
+/// ([`pfman_diag::suggest`]'s rule).
 pub fn nearest<'a>(name: &str, candidates: &[&'a str]) -> Option<&'a str> {
-    let (best, d) = candidates
-        .iter()
-        .map(|c| (*c, distance(name, c)))
-        .min_by_key(|&(_, d)| d)?;
-    let limit = (name.chars().count() / 3).max(2);
-    (d <= limit).then_some(best)
+    pfman_diag::suggest::nearest(name, candidates.iter().copied())
 }
 
 fn plural(n: usize, one: &str, many: &str) -> String {
@@ -1485,7 +1476,7 @@ mod tests {
             None
         );
         assert_eq!(nearest("x", &[]), None);
-        assert_eq!(distance("Kd", "kD"), 0);
-        assert_eq!(distance("Kdd", "Kd"), 1);
+        assert_eq!(nearest("kD", &["Ka", "Kd"]), Some("Kd"));
+        assert_eq!(nearest("Kdd", &["Ka", "Kd"]), Some("Kd"));
     }
 }

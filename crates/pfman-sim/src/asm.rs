@@ -822,18 +822,12 @@ fn line_stmt_range(line: &Line, m: &Range<usize>) -> Range<usize> {
     m.start..end.max(m.end)
 }
 
-/// The mnemonic within two edits of `m` (Levenshtein over characters), the
-/// nearest first and, at one distance, the first in alphabetical order.
+/// The mnemonic `m` is most likely a misspelling of ([`pfman_diag::suggest`]'s
+/// rule), the nearest and, at one distance, the first in alphabetical order.
 fn closest(m: &str) -> Option<&'static str> {
-    if m.chars().count() > 32 {
-        return None;
-    }
-    MNEMONICS
-        .iter()
-        .map(|c| (strsim::levenshtein(m, c), *c))
-        .filter(|(d, _)| *d <= 2)
-        .min()
-        .map(|(_, c)| c)
+    let mut sorted = MNEMONICS.to_vec();
+    sorted.sort_unstable();
+    pfman_diag::suggest::nearest(m, sorted)
 }
 
 fn lower_operand(
@@ -1348,14 +1342,16 @@ mod tests {
     }
 
     #[test]
-    fn suggestions_are_the_nearest_within_two_edits() {
+    fn suggestions_are_the_nearest_misspelling() {
         // min and max are both one edit away: the first alphabetically
         assert_eq!(closest("mix"), Some("max"));
         assert_eq!(closest("sqr"), Some("shr")); // and sqrt, also one edit
         assert_eq!(closest("sqrtt"), Some("sqrt"));
         assert_eq!(closest("en.sav"), Some("en.save"));
-        // edits count characters, not bytes (add and and are two away)
-        assert_eq!(closest("ääd"), Some("add"));
+        // edits count characters, not bytes (`ä` is one edit from `a`)
+        assert_eq!(closest("ädd"), Some("add"));
+        // one edit per three characters: `ääd` is two from `add`
+        assert_eq!(closest("ääd"), None);
         assert_eq!(closest("frobnicate"), None);
         assert_eq!(closest(&"a".repeat(40)), None);
     }

@@ -339,8 +339,8 @@ impl BodyInference<'_> {
     /// The name in scope that `name` is most likely a misspelling of, and what
     /// it is: the parameters and locals in scope (innermost first), then the
     /// top-level constants. Close means at most one edit (insertion, deletion,
-    /// substitution, transposition) per three characters, and fewer edits than
-    /// `name` has characters.
+    /// substitution, transposition, case aside) per three characters, and fewer
+    /// edits than `name` has characters (`pfman_diag::suggest`).
     fn closest_in_scope(&self, name: &str) -> Option<(String, &'static str)> {
         let locals = self.in_scope.iter().rev().filter_map(|l| {
             let local = self.body.local(*l)?;
@@ -610,26 +610,16 @@ impl BodyInference<'_> {
     }
 }
 
-/// The candidate closest to `name` by Damerau-Levenshtein distance, if it is
-/// close enough to be a misspelling (see `closest_in_scope`); the first of
+/// The candidate `name` is most likely a misspelling of
+/// ([`pfman_diag::suggest`]'s rule, see `closest_in_scope`); the first of
 /// equally close ones.
 fn closest_name<'a, T>(
     name: &str,
     candidates: impl Iterator<Item = (&'a str, T)>,
 ) -> Option<(&'a str, T)> {
-    let len = name.chars().count();
-    let most = (len / 3).max(1).min(len.saturating_sub(1));
-    let mut best: Option<(usize, &'a str, T)> = None;
-    for (c, what) in candidates {
-        if c.is_empty() || c == name {
-            continue;
-        }
-        let d = strsim::damerau_levenshtein(name, c);
-        if d <= most && best.as_ref().is_none_or(|(b, _, _)| d < *b) {
-            best = Some((d, c, what));
-        }
-    }
-    best.map(|(_, c, what)| (c, what))
+    pfman_diag::suggest::close_by(name, candidates, |(c, _)| c)
+        .into_iter()
+        .next()
 }
 
 #[cfg(test)]
