@@ -224,3 +224,26 @@ fn formatting_keeps_what_check_says() {
     assert!(changed >= 50, "{changed} files changed");
     assert!(compared >= 100, "{compared} diagnostics compared");
 }
+
+/// The VS Code end-to-end run (editors/vscode/e2e) checks that Format Document
+/// turns its workspace's `ugly.pf` into `expected/ugly.pf`: that is what `pfman
+/// fmt` gives, and formatting it again changes nothing.
+#[test]
+fn the_editor_e2e_expects_what_fmt_gives() {
+    let e2e = workspace_root().join("editors/vscode/e2e");
+    let dir = scratch("fmt-e2e");
+    fs::copy(e2e.join("workspace/ugly.pf"), dir.join("ugly.pf")).unwrap();
+    let before = fs::read_to_string(dir.join("ugly.pf")).unwrap();
+    let r = run(pfman(), &["fmt", "ugly.pf"], &dir);
+    no_panic(&r);
+    assert_eq!(r.status, Some(0), "{}", r.output());
+    let formatted = fs::read_to_string(dir.join("ugly.pf")).unwrap();
+    assert_ne!(formatted, before, "ugly.pf is to need formatting");
+    let expected = fs::read_to_string(e2e.join("expected/ugly.pf")).unwrap();
+    assert_eq!(
+        formatted, expected,
+        "update editors/vscode/e2e/expected/ugly.pf to what `pfman fmt` gives"
+    );
+    let r = run(pfman(), &["fmt", "--check", "ugly.pf"], &dir);
+    assert_eq!(r.status, Some(0), "{}", r.output());
+}

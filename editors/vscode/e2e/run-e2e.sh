@@ -4,10 +4,12 @@
 # drive.js, then stops code-server. Exits with drive.js's status: non-zero unless every
 # expectation held.
 #
-# Usage: e2e/run-e2e.sh [--server PATH_TO_PFMAN_LSP] [--port N] [--keep] -- DRIVE_ARGS...
+# Usage: e2e/run-e2e.sh [--server PATH_TO_PFMAN_LSP] [--port N] [--keep] [--shots DIR] [-- DRIVE_ARGS...]
 #   --keep leaves the temporary .vsix, workspace copy and code-server profile (with its logs).
-#   DRIVE_ARGS go to drive.js after --url/--workspace (e.g. --file errors.pf
-#   --screenshot /tmp/p.png --expect-code E0001). See ../README.md.
+#   DRIVE_ARGS are drive.js's steps, after --url/--workspace (e.g. --open errors.pf
+#   --expect-problem errors.pf:E0001 --screenshot /tmp/p.png). Without them, the whole
+#   scenario below runs (it needs --server) and saves its screenshots in DIR (default
+#   e2e/out/; `--shots e2e` replaces the committed ones). See ../README.md.
 # Environment: CODE_SERVER_DIR (default /opt/code-server, made by e2e/setup.sh).
 set -eu
 
@@ -17,15 +19,35 @@ CS=${CODE_SERVER_DIR:-/opt/code-server}
 SERVER=
 PORT=18080
 KEEP=
+SHOTS=$HERE/out
 while [ $# -gt 0 ]; do
   case $1 in
     --server) SERVER=${2:?--server needs a path}; shift 2 ;;
     --port) PORT=${2:?--port needs a number}; shift 2 ;;
     --keep) KEEP=1; shift ;;
+    --shots) SHOTS=${2:?--shots needs a folder}; shift 2 ;;
     --) shift; break ;;
     *) echo "run-e2e.sh: unknown argument $1 (drive.js arguments go after --)" >&2; exit 2 ;;
   esac
 done
+
+# The whole scenario: highlighting, hover, diagnostics and the code's link into the docs,
+# Format Document, a scene's diagnostics and Go to Definition from its shader name.
+if [ $# -eq 0 ]; then
+  [ -n "$SERVER" ] || { echo "run-e2e.sh: the whole scenario needs --server PATH_TO_PFMAN_LSP" >&2; exit 2; }
+  mkdir -p "$SHOTS"
+  SHOTS=$(cd "$SHOTS" && pwd)
+  set -- \
+    --open plastic.pf --expect-language pfman --min-colours 8 --screenshot "$SHOTS/highlight.png" \
+    --open fixed.pf --hover shade --expect-hover varying --expect-hover 'fixed<16,8>' \
+      --expect-hover 'step 1/256' --screenshot "$SHOTS/hover.png" \
+    --open errors.pf --expect-problem errors.pf:E0001 --screenshot "$SHOTS/problems.png" \
+    --click-code E0001 --expect-tab diagnostics.md --screenshot "$SHOTS/docs-link.png" \
+    --open ugly.pf --format --expect-formatted "$HERE/expected/ugly.pf" --screenshot "$SHOTS/format.png" \
+    --open scene.rib --expect-language 'RenderMan scene (RIB)' --expect-problem scene.rib:E0731 \
+      --screenshot "$SHOTS/scene.png" \
+    --goto tinted --expect-tab fixed.pf --expect-line 3 --screenshot "$SHOTS/goto.png"
+fi
 
 ENTRY=$CS/package/out/node/entry.js
 [ -f "$ENTRY" ] || {

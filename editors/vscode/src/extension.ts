@@ -10,6 +10,7 @@ import {
   ServerOptions,
   State,
   TransportKind,
+  vsdiag,
 } from 'vscode-languageclient/node';
 import * as fs from 'fs';
 import { describeFailure, findServer } from './discovery';
@@ -159,17 +160,34 @@ async function start(context: vscode.ExtensionContext): Promise<void> {
     revealOutputChannelOn: RevealOutputChannelOn.Never,
     middleware: {
       // A code's link into the bundled docs opens at the code's heading (VS Code opens a
-      // `file:` link at `#L<line>` but not at a Markdown heading's anchor).
-      handleDiagnostics: (uri, diagnostics, next) => {
-        for (const d of diagnostics) {
-          if (typeof d.code !== 'object' || d.code === null) continue;
-          const line = docsLine(d.code.target, String(d.code.value), docsFile, headings);
-          if (line !== undefined) d.code = { value: d.code.value, target: d.code.target.with({ fragment: `L${line}` }) };
-        }
-        next(uri, diagnostics);
+      // `file:` link at `#L<line>` but not at a Markdown heading's anchor): for pushed,
+      // pulled and workspace diagnostics alike.
+      handleDiagnostics: (uri, diagnostics, next) => next(uri, linkLines(diagnostics)),
+      provideDiagnostics: async (document, previousResultId, token, next) => {
+        const report = await next(document, previousResultId, token);
+        if (report && report.kind === vsdiag.DocumentDiagnosticReportKind.full) linkLines(report.items);
+        return report;
+      },
+      provideWorkspaceDiagnostics: async (resultIds, token, resultReporter, next) => {
+        const fix = <R extends vsdiag.WorkspaceDiagnosticReport | vsdiag.WorkspaceDiagnosticReportPartialResult | null | undefined>(
+          report: R,
+        ): R => {
+          for (const item of report?.items ?? []) if (item.kind === vsdiag.DocumentDiagnosticReportKind.full) linkLines(item.items);
+          return report;
+        };
+        return fix(await next(resultIds, token, (partial) => resultReporter(fix(partial))));
       },
     },
   };
+
+  function linkLines(diagnostics: vscode.Diagnostic[]): vscode.Diagnostic[] {
+    for (const d of diagnostics) {
+      if (typeof d.code !== 'object' || d.code === null) continue;
+      const line = docsLine(d.code.target, String(d.code.value), docsFile, headings);
+      if (line !== undefined) d.code = { value: d.code.value, target: d.code.target.with({ fragment: `L${line}` }) };
+    }
+    return diagnostics;
+  }
 
   const next = new LanguageClient(CLIENT_ID, CLIENT_NAME, serverOptions, clientOptions);
   client = next;
