@@ -13,7 +13,8 @@
 //! the shaders checked together as one program, then whether its shading
 //! functions fit the preset's pixel memory (E0601); for a path ending in `.rib`,
 //! the scene's (E07xx, E0700 when it cannot be read) and its binding to the
-//! shaders it names.
+//! shaders it names. A shader's problem that a scene binding it reports too (the
+//! scene compiles the shaders it names) is printed once.
 
 use std::collections::{HashMap, HashSet};
 use std::ops::Range;
