@@ -1,6 +1,6 @@
 //! `pfman-diag` owns the one diagnostic type that every pfman crate reports in
 //! (syntax, semantic model, code generation, scenes, instruction streams, the
-//! command line) and its renderings.
+//! command line), its renderings, and the rule for suggesting a misspelt name.
 //!
 //! Entry points:
 //! - [`Diagnostic`]: a stable code, a [`Severity`], a message, an optional primary
@@ -14,6 +14,8 @@
 //! - [`render_human`]: codespan-reporting's terminal rendering, with or without
 //!   ANSI colors; [`to_json`]: one JSON object per diagnostic, the shape that
 //!   `pfman check --message-format json` prints.
+//! - [`suggest`]: the one rule for "did you mean …?" suggestions (which names a
+//!   misspelt name is likely meant to be), shared by every crate.
 //!
 //! Invariants: nothing here panics on a span that does not fit its file (spans are
 //! clamped to the text and to character boundaries); lines and columns are
@@ -23,6 +25,7 @@ mod clip;
 mod lines;
 
 pub use lines::{ColumnUnit, LineTable};
+pub mod suggest;
 
 pub use clip::MAX_SHOWN_LINE;
 
