@@ -193,7 +193,7 @@ fn lower_one(green: GreenNode, trivia: String) -> Lowered {
     Lowered {
         green,
         trivia,
-        items: tree.items,
+        items: tree.items.to_vec(),
         spans: map
             .items
             .iter()
