@@ -79,6 +79,10 @@ fn compare_folder(pfman: &Path, root: &Path, folder: &Path) -> (usize, usize) {
         let mut got = lsp.get(path).cloned().unwrap_or_default();
         want.sort_by_key(|d| (d.2, d.3, d.0.clone(), d.4.clone()));
         got.sort_by_key(|d| (d.2, d.3, d.0.clone(), d.4.clone()));
+        // `pfman check` prints a shader's problem once though a scene binding the
+        // shader reports it too; the server publishes each document's own
+        got.dedup();
+        want.dedup();
         assert_eq!(
             got,
             want,
