@@ -31,7 +31,9 @@
 //! - [`Preset`]: `pixelflow`, `pxpl5`, overrides.
 //! - [`Region`]: one region's state; [`Region::read`] exposes memory bit for bit.
 //! - [`validate`]: rejects unsafe or malformed streams with `E08xx` [`StreamError`]s.
-//! - [`run`] / [`run_fresh`]: the fast executor; returns a [`RunReport`].
+//! - [`run`] / [`run_fresh`]: the fast executor; returns a [`RunReport`] (which
+//!   counts the instructions run on fused kernels and on the staged slow path);
+//!   [`run_staged`]: the same on the staged path only (the differential oracle).
 //! - [`cost`]: the cost table.
 //! - [`asm`]: the `.pfs` text form (parse, print, assemble, [`asm::run_text`]).
 //! - [`Region::color_image`]: the `color` output channel as 8-bit pixels.
@@ -53,7 +55,7 @@ pub mod validate;
 
 pub use codes::DIAGNOSTIC_CODES;
 pub use cost::{class_of, cost};
-pub use exec::{RunOptions, run, run_fresh};
+pub use exec::{RunOptions, run, run_fresh, run_staged};
 pub use isa::*;
 pub use preset::Preset;
 pub use region::{ColorImage, Region};

@@ -30,6 +30,14 @@ pub struct RunReport {
     pub any: Vec<bool>,
     /// `print` lines at the debug PE.
     pub trace: Vec<String>,
+    /// Of the instructions that ran: those the executor ran on its fused `u32`
+    /// lane kernels, and those it ran on the staged exact lanes (its slow path).
+    /// The rest (linear and quadratic evaluators, enable-flag operations,
+    /// `load`/`store`, `any`, `skip.none`, `print`, `out`) have kernels of their
+    /// own. Host-side figures only: the simulated machine's cycles do not depend
+    /// on them.
+    pub fused: u64,
+    pub staged: u64,
 }
 
 impl RunReport {
@@ -69,6 +77,13 @@ impl fmt::Display for RunReport {
                 self.skipped_cycles
             )?;
         }
+        writeln!(
+            f,
+            "executor kernels: {} fused, {} staged (slow path), {} other",
+            self.fused,
+            self.staged,
+            self.instructions.saturating_sub(self.fused + self.staged)
+        )?;
         writeln!(
             f,
             "pixel memory in use: {} of {} bits per PE",

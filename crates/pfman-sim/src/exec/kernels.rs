@@ -12,6 +12,20 @@ pub(super) struct Scratch {
     pub(super) a: Box<Buf>,
     pub(super) b: Box<Buf>,
     pub(super) c: Box<Buf>,
+    /// The fused kernels' `u32` lanes.
+    pub(super) w: Lanes32,
+}
+
+/// Which kernel ran an instruction on a chunk.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Path {
+    /// A fused `u32`/`f32` lane kernel ([`super::fused`]).
+    Fused,
+    /// The staged exact lanes ([`super::lanes`]): the slow path.
+    Staged,
+    /// Neither: the linear and quadratic evaluators, the enable-flag operations,
+    /// `load`/`store` and the host's instructions have kernels of their own.
+    Other,
 }
 
 /// Reads the raw bits of a source into `out[..n]`.
@@ -199,12 +213,38 @@ pub(super) fn fmax32(a: f32, b: f32) -> f32 {
     }
 }
 
-pub(super) fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s: &mut Scratch) {
+/// Runs one instruction on one chunk and says which kernel ran it; `fused: false`
+/// keeps every instruction on the staged path (for differential tests).
+pub(super) fn exec_chunk(
+    region: &mut Region,
+    op: &Op,
+    start: usize,
+    n: usize,
+    s: &mut Scratch,
+    fused: bool,
+) -> Path {
     let pes = region.pes;
     let a: &mut Buf = &mut s.a;
     let b: &mut Buf = &mut s.b;
     let c: &mut Buf = &mut s.c;
     let mem = &mut region.mem;
+    macro_rules! try_fused {
+        ($f:ident ( $($arg:expr),* )) => {
+            if fused {
+                let mut cx = Cx {
+                    mem: &mut *mem,
+                    pes,
+                    start,
+                    n,
+                    en: &region.enable[start..start + n],
+                    t: &mut s.w,
+                };
+                if $f(&mut cx, $($arg),*) {
+                    return Path::Fused;
+                }
+            }
+        };
+    }
     macro_rules! src {
         ($i:expr, $buf:expr) => {
             read_src(mem, pes, op.srcs[$i].0, start, n, $buf)
@@ -224,16 +264,26 @@ pub(super) fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s
             )
         };
     }
+    let staged = matches!(
+        op.instr,
+        Instr::Mov { .. }
+            | Instr::Cvt { .. }
+            | Instr::Un { .. }
+            | Instr::Bin { .. }
+            | Instr::Shift { .. }
+            | Instr::Cmp { .. }
+            | Instr::Sel { .. }
+    );
     match &op.instr {
         Instr::Mov { d, .. } => {
+            try_fused!(fused_mov(d, &op.srcs));
             src!(0, a);
             put!(d, a);
         }
         Instr::Cvt { d, mode, .. } => {
-            if *mode == CvtMode::Round
-                && fused_un(mem, pes, &region.enable, start, n, None, d, &op.srcs)
-            {
-                return;
+            if *mode == CvtMode::Round {
+                try_fused!(fused_un(None, d, &op.srcs));
+                try_fused!(fused_fix_un(None, d, &op.srcs));
             }
             src!(0, a);
             let from = op.srcs[0].1;
@@ -241,18 +291,16 @@ pub(super) fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s
             put!(d, a);
         }
         Instr::Un { op: u, d, .. } => {
-            if fused_un(mem, pes, &region.enable, start, n, Some(*u), d, &op.srcs) {
-                return;
-            }
+            try_fused!(fused_un(Some(*u), d, &op.srcs));
+            try_fused!(fused_fix_un(Some(*u), d, &op.srcs));
             src!(0, a);
             let fa = op.srcs[0].1;
             un_lanes(*u, a, n, fa, d.fmt);
             put!(d, a);
         }
         Instr::Bin { op: o, d, .. } => {
-            if fused_bin(mem, pes, &region.enable, start, n, *o, d, &op.srcs) {
-                return;
-            }
+            try_fused!(fused_bin(*o, d, &op.srcs));
+            try_fused!(fused_bits(*o, d, &op.srcs));
             src!(0, a);
             src!(1, b);
             bin_lanes(*o, a, b, n, op.srcs[0].1, op.srcs[1].1, d.fmt);
@@ -261,6 +309,9 @@ pub(super) fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s
         Instr::Shift {
             op: s, d, amount, ..
         } => {
+            if let ShiftAmount::Imm(k) = amount {
+                try_fused!(fused_shift(*s, d, *k as u64, &op.srcs));
+            }
             src!(0, a);
             match amount {
                 ShiftAmount::Imm(k) => b[..n].fill(*k as u64),
@@ -270,18 +321,15 @@ pub(super) fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s
             put!(d, a);
         }
         Instr::Cmp { op: o, d, .. } => {
-            if fused_cmp(mem, pes, &region.enable, start, n, *o, d, &op.srcs) {
-                return;
-            }
+            try_fused!(fused_cmp(*o, d, &op.srcs));
+            try_fused!(fused_cmp_fixed(*o, d, &op.srcs));
             src!(0, a);
             src!(1, b);
             cmp_lanes(*o, a, b, n, op.srcs[0].1, op.srcs[1].1);
             put!(d, a);
         }
         Instr::Sel { d, .. } => {
-            if fused_sel(mem, pes, &region.enable, start, n, d, &op.srcs) {
-                return;
-            }
+            try_fused!(fused_sel(d, &op.srcs));
             src!(0, c);
             src!(1, a);
             src!(2, b);
@@ -315,7 +363,9 @@ pub(super) fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s
             put!(d, a);
         }
         Instr::Lin { d, .. } | Instr::Quad { d, .. } => {
-            let Some(xd) = d.fmt.fixed() else { return };
+            let Some(xd) = d.fmt.fixed() else {
+                return Path::Other;
+            };
             let cols = region.preset.cols as usize;
             let (ox, oy) = region.origin;
             let lo = xd.min_stored();
@@ -367,7 +417,7 @@ pub(super) fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s
                         row += 1;
                     }
                     put!(d, a);
-                    return;
+                    return Path::Other;
                 }
                 for out in &mut a[..n] {
                     let x = ox + col as i64;
@@ -390,7 +440,7 @@ pub(super) fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s
                     }
                 }
                 put!(d, a);
-                return;
+                return Path::Other;
             }
             for (i, out) in a[..n].iter_mut().enumerate() {
                 let pe = start + i;
@@ -457,4 +507,5 @@ pub(super) fn exec_chunk(region: &mut Region, op: &Op, start: usize, n: usize, s
         }
         Instr::Any | Instr::SkipNone { .. } | Instr::Out { .. } | Instr::Print { .. } => {}
     }
+    if staged { Path::Staged } else { Path::Other }
 }

@@ -41,7 +41,7 @@ use crate::region::{Region, low_mask};
 use crate::report::RunReport;
 use crate::validate::{StreamError, validate};
 
-pub use self::run::{run, run_fresh};
+pub use self::run::{run, run_fresh, run_staged};
 
 /// PEs per chunk.
 pub const CHUNK: usize = 256;

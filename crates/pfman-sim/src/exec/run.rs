@@ -10,10 +10,38 @@ pub fn run(
     region: &mut Region,
     opts: &RunOptions,
 ) -> Result<RunReport, Vec<StreamError>> {
+    run_paths(stream, region, opts, true)
+}
+
+/// [`run`] with every fused kernel turned off: each instruction runs on the staged
+/// exact lanes (the slow path). Memory, enable flags, outputs and the report's
+/// cycles are the same as [`run`]'s, bit for bit; only the host time and the
+/// report's kernel counts differ. For differential tests and benchmarks.
+pub fn run_staged(
+    stream: &Stream,
+    region: &mut Region,
+    opts: &RunOptions,
+) -> Result<RunReport, Vec<StreamError>> {
+    run_paths(stream, region, opts, false)
+}
+
+fn run_paths(
+    stream: &Stream,
+    region: &mut Region,
+    opts: &RunOptions,
+    fused: bool,
+) -> Result<RunReport, Vec<StreamError>> {
     validate(stream, &region.preset)?;
     let ops: Vec<Op> = stream.instrs.iter().map(compile).collect();
-    let host = execute(&ops, region, opts);
+    let host = execute(&ops, region, opts, fused);
     let tally = account(stream, &host.executed, region);
+    let count = |p: Path| {
+        host.paths
+            .iter()
+            .zip(&host.executed)
+            .filter(|&(&q, &ran)| ran && q == p)
+            .count() as u64
+    };
     Ok(RunReport {
         preset: region.preset.clone(),
         origin: region.origin,
@@ -26,6 +54,8 @@ pub fn run(
         skipped_cycles: tally.skipped_cycles,
         skips: host.skips,
         trace: host.trace,
+        fused: count(Path::Fused),
+        staged: count(Path::Staged),
     })
 }
 
@@ -39,11 +69,14 @@ struct Execution {
     any: Vec<bool>,
     /// The `print` lines of the debug PE.
     trace: Vec<String>,
+    /// Per instruction: the kernel that ran it (the same on every chunk: the
+    /// choice depends on the instruction's fields and formats alone).
+    paths: Vec<Path>,
 }
 
 /// Runs the compiled stream on the region: chunk-major, in segments that end at
 /// a `skip.none`; `any` and `print` are the host's, the rest [`exec_chunk`]'s.
-fn execute(ops: &[Op], region: &mut Region, opts: &RunOptions) -> Execution {
+fn execute(ops: &[Op], region: &mut Region, opts: &RunOptions, fused: bool) -> Execution {
     // slot of each `any` (none is ever skipped: skipped ranges hold no `any`)
     let mut any_slot = vec![usize::MAX; ops.len()];
     let mut any: Vec<bool> = Vec::new();
@@ -58,7 +91,9 @@ fn execute(ops: &[Op], region: &mut Region, opts: &RunOptions) -> Execution {
         a: Box::new([0; CHUNK]),
         b: Box::new([0; CHUNK]),
         c: Box::new([0; CHUNK]),
+        w: Lanes32::new(),
     };
+    let mut paths = vec![Path::Other; ops.len()];
     let pes = region.pes;
     // The stream runs in segments that end at a `skip.none`: each segment runs
     // chunk-major over the whole array, then the host asks whether any PE is
@@ -90,7 +125,7 @@ fn execute(ops: &[Op], region: &mut Region, opts: &RunOptions) -> Execution {
                         }
                     }
                     Instr::Out { .. } | Instr::SkipNone { .. } => {}
-                    _ => exec_chunk(region, op, start, n, &mut scratch),
+                    _ => paths[idx] = exec_chunk(region, op, start, n, &mut scratch, fused),
                 }
             }
             start += n;
@@ -112,6 +147,7 @@ fn execute(ops: &[Op], region: &mut Region, opts: &RunOptions) -> Execution {
         skips,
         any,
         trace,
+        paths,
     }
 }
 
