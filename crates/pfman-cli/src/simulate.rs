@@ -314,6 +314,13 @@ fn stats_human(s: &Stats, mem_bits: u32) -> String {
         "skipped (no pixel enabled): {} instructions, {} cycles not spent\n",
         s.skipped_instructions, s.skipped_cycles
     ));
+    out.push_str(&format!(
+        "executor kernels (host): {} fused, {} staged (slow path), {} other\n",
+        s.fused_instructions,
+        s.staged_instructions,
+        s.instructions
+            .saturating_sub(s.fused_instructions + s.staged_instructions)
+    ));
     // lights the host left out, by light and reason
     // (light, shader, reason, the (region, primitive) pairs)
     type Skips<'a> = Vec<(usize, &'a str, &'a str, Vec<(usize, usize)>)>;
@@ -376,7 +383,7 @@ fn stats_json(frame: &RenderOutput) -> String {
          \"functions_compiled\":{},\"functions\":[{}],\"files_indexed\":{},\"files_read\":[{}],\"functions_checked\":[{}],\"streams_emitted\":{},\"regions\":{},\"regions_shaded\":{},\
          \"instructions\":{},\"cycles\":{{\"raster\":{},\"select\":{},\"shade\":{},\"imager\":{}}},\
          \"instructions_by_stage\":{{\"raster\":{},\"select\":{},\"shade\":{},\"imager\":{}}},\
-         \"samples\":{},\"shade_runs\":{},\"light_runs\":{},\"lights_not_emitted\":[{}],\"light\":{{\"instructions\":{},\"cycles\":{}}},\"skipped\":{{\"instructions\":{},\"cycles\":{}}},\"imager_runs\":{},\"region_cycles\":[{}],\"peak_bits\":{},\
+         \"samples\":{},\"shade_runs\":{},\"light_runs\":{},\"lights_not_emitted\":[{}],\"light\":{{\"instructions\":{},\"cycles\":{}}},\"skipped\":{{\"instructions\":{},\"cycles\":{}}},\"executor\":{{\"fused\":{},\"staged\":{},\"other\":{}}},\"imager_runs\":{},\"region_cycles\":[{}],\"peak_bits\":{},\
          \"nonfinite_pixels\":{},\"simulated_seconds\":{},\"host_seconds\":{}}}\n",
         frame.width,
         frame.height,
@@ -431,6 +438,10 @@ fn stats_json(frame: &RenderOutput) -> String {
         s.light_cycles,
         s.skipped_instructions,
         s.skipped_cycles,
+        s.fused_instructions,
+        s.staged_instructions,
+        s.instructions
+            .saturating_sub(s.fused_instructions + s.staged_instructions),
         s.imager_runs,
         s.region_cycles
             .iter()

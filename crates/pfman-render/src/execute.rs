@@ -296,6 +296,8 @@ fn raster_pass<'t>(
         .map_err(|es| rejected(&es, "the rasterizer"))?;
     stats.instructions += report.instructions;
     stats.raster_instructions += report.instructions;
+    stats.fused_instructions += report.fused;
+    stats.staged_instructions += report.staged;
     stats.raster_cycles += report.cycles;
     Ok(())
 }
@@ -483,6 +485,8 @@ fn shade_instance(
     let stats = &mut *out.stats;
     stats.instructions += sel.instructions;
     stats.select_instructions += sel.instructions;
+    stats.fused_instructions += sel.fused;
+    stats.staged_instructions += sel.staged;
     stats.select_cycles += sel.cycles;
     let [x0, y0, x1, _] = c.bounds;
     let shade_opts = RunOptions {
@@ -494,6 +498,8 @@ fn shade_instance(
         .extend(report.trace.iter().map(|t| format!("{tag}{}", printed(t))));
     stats.instructions += report.instructions;
     stats.shade_instructions += report.instructions;
+    stats.fused_instructions += report.fused;
+    stats.staged_instructions += report.staged;
     stats.shade_cycles += report.cycles;
     stats.shade_runs += 1;
     stats.skipped_instructions += report.skipped;
@@ -615,6 +621,8 @@ fn image_region(
         .map_err(|es| rejected(&es, "the imager (after its leading en.all)"))?;
     stats.instructions += report.instructions;
     stats.imager_instructions += report.instructions;
+    stats.fused_instructions += report.fused;
+    stats.staged_instructions += report.staged;
     stats.imager_cycles += report.cycles;
     stats.imager_runs += 1;
     trace.extend(

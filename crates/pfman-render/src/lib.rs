@@ -101,6 +101,12 @@ pub struct Stats {
     pub select_instructions: u64,
     pub shade_instructions: u64,
     pub imager_instructions: u64,
+    /// Of the instructions issued: those the simulator's executor ran on its
+    /// fused `u32` lane kernels, and those it ran on its staged exact lanes (the
+    /// slow path); the rest have kernels of their own (`pfman_sim::RunReport`).
+    /// Host-side figures: they do not change what is simulated.
+    pub fused_instructions: u64,
+    pub staged_instructions: u64,
     /// Surface-instance runs: one per instance present in a region, per sample
     /// pass.
     pub shade_runs: u64,
@@ -208,6 +214,8 @@ impl std::ops::AddAssign<&Stats> for Stats {
             select_instructions,
             shade_instructions,
             imager_instructions,
+            fused_instructions,
+            staged_instructions,
             shade_runs,
             skipped_instructions,
             skipped_cycles,
@@ -257,6 +265,8 @@ impl std::ops::AddAssign<&Stats> for Stats {
         self.select_instructions += select_instructions;
         self.shade_instructions += shade_instructions;
         self.imager_instructions += imager_instructions;
+        self.fused_instructions += fused_instructions;
+        self.staged_instructions += staged_instructions;
         self.shade_runs += shade_runs;
         self.skipped_instructions += skipped_instructions;
         self.skipped_cycles += skipped_cycles;

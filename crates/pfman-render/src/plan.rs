@@ -52,6 +52,17 @@ impl Plan<'_> {
     pub fn stats(&self) -> &Stats {
         &self.stats
     }
+
+    /// Each surface instance's stream as emitted, with every light of the scene
+    /// (what a region runs when no light is left out), in primitive order; for
+    /// benchmarks of the simulator on real streams.
+    pub fn surface_streams(&self) -> Vec<&Stream> {
+        self.instances
+            .iter()
+            .flatten()
+            .map(|i| &i.emitted)
+            .collect()
+    }
 }
 
 /// A surface instance: one primitive's surface shader with its bound values.
