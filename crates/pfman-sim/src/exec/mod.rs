@@ -7,7 +7,10 @@
 //! 32-bit word columns: read the source fields out of their columns, compute, and
 //! merge the result into the destination's column under the enable mask. Fields
 //! that lie within one 32-bit word (IEEE singles at `addr % 32 == 0`, narrow fixed
-//! fields) run fused in `u32`/`f32` lanes, four to an SSE2 register; whole-word
+//! fields) run fused in `u32`/`f32` lanes, four to an SSE2 register; so do
+//! immediates (folded into the lane operation), `mov`, and fields of at most 32
+//! bits that straddle two words (gathered into, or merged from, a `u32` buffer;
+//! [`RunReport`] counts which instructions ran fused and which staged); whole-word
 //! operands skip the shifts and masks, and a chunk whose PEs are all enabled skips
 //! the enable merge (a whole-word destination is then a plain store). This is valid
 //! because every instruction is independent per PE; the cross-PE instructions are
