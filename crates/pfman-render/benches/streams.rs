@@ -17,6 +17,8 @@
 //! per executed instruction, the bare ÷ fast ratio and the share of instructions
 //! on fused kernels.
 
+#![allow(clippy::needless_range_loop)]
+
 use std::collections::HashMap;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
