@@ -178,7 +178,7 @@ impl BareRun {
                 Instr::Shift { op, d, a, amount } => {
                     let la = src(&mut lane, a, d.fmt);
                     let k = match amount {
-                        ShiftAmount::Imm(k) => *k as u32,
+                        ShiftAmount::Imm(k) => *k,
                         ShiftAmount::Field(_) => 1,
                     };
                     Bare::Shift(*op, lane(Ok(d)), la, k.min(31))
