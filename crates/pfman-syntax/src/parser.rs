@@ -46,23 +46,8 @@ pub(crate) struct Input<'t> {
 
 impl<'t> Input<'t> {
     pub(crate) fn new(text: &'t str, tokens: &[Token]) -> Input<'t> {
-        let mut kinds = Vec::with_capacity(tokens.len());
-        let mut ranges = Vec::with_capacity(tokens.len());
-        let mut pos = TextSize::new(0);
-        for t in tokens {
-            let r = TextRange::at(pos, t.len);
-            pos += t.len;
-            if !t.kind.is_trivia() {
-                kinds.push(t.kind);
-                ranges.push(r);
-            }
-        }
-        let text_of = |i: usize| -> &str {
-            ranges
-                .get(i)
-                .and_then(|r| text.get(std::ops::Range::<usize>::from(*r)))
-                .unwrap_or_default()
-        };
+        let (kinds, ranges, pos) = significant(tokens);
+        let text_of = |i: usize| token_text(text, &ranges, i);
         let names = typedef_names(&kinds, &text_of);
         let type_name: Vec<bool> = (0..kinds.len())
             .map(|i| kinds.get(i) == Some(&IDENT) && names.contains(text_of(i)))
@@ -94,6 +79,32 @@ impl<'t> Input<'t> {
 
 /// Pre-scan: every name declared by a `typedef` anywhere in the file.
 /// `typedef` qualifiers* base (`<…>`)? (`[…]`)* name (`[…]`)* (, name (`[…]`)*)* ;
+/// The kinds and ranges of `tokens`' non-trivia tokens, in order, and where
+/// the text ends.
+pub(crate) fn significant(tokens: &[Token]) -> (Vec<SyntaxKind>, Vec<TextRange>, TextSize) {
+    let mut kinds = Vec::with_capacity(tokens.len());
+    let mut ranges = Vec::with_capacity(tokens.len());
+    let mut pos = TextSize::new(0);
+    for t in tokens {
+        let r = TextRange::at(pos, t.len);
+        pos += t.len;
+        if !t.kind.is_trivia() {
+            kinds.push(t.kind);
+            ranges.push(r);
+        }
+    }
+    (kinds, ranges, pos)
+}
+
+/// The text of the `i`th significant token (`ranges` from [`significant`]);
+/// empty past the end.
+pub(crate) fn token_text<'t>(text: &'t str, ranges: &[TextRange], i: usize) -> &'t str {
+    ranges
+        .get(i)
+        .and_then(|r| text.get(std::ops::Range::<usize>::from(*r)))
+        .unwrap_or_default()
+}
+
 pub(crate) fn typedef_names<'t>(
     kinds: &[SyntaxKind],
     text_of: &dyn Fn(usize) -> &'t str,

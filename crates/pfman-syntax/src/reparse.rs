@@ -388,23 +388,8 @@ fn body_errors(mut lex: Vec<SyntaxError>, parse: Vec<SyntaxError>) -> Vec<Syntax
 /// The names `text` typedefs, as the parser's pre-scan finds them.
 fn type_names(text: &str) -> HashSet<String> {
     let (tokens, _) = lexer::tokenize(text);
-    let mut kinds = Vec::new();
-    let mut ranges = Vec::new();
-    let mut pos = TextSize::new(0);
-    for t in &tokens {
-        let r = TextRange::at(pos, t.len);
-        pos += t.len;
-        if !t.kind.is_trivia() {
-            kinds.push(t.kind);
-            ranges.push(r);
-        }
-    }
-    let text_of = |i: usize| -> &str {
-        ranges
-            .get(i)
-            .and_then(|r| text.get(std::ops::Range::<usize>::from(*r)))
-            .unwrap_or_default()
-    };
+    let (kinds, ranges, _) = parser::significant(&tokens);
+    let text_of = |i: usize| parser::token_text(text, &ranges, i);
     parser::typedef_names(&kinds, &text_of)
         .into_iter()
         .map(str::to_string)
