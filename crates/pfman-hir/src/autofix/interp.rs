@@ -143,7 +143,6 @@ pub struct Analysis {
 
 struct Frame<'a> {
     f: FnData<'a>,
-    loc: ItemLoc,
     vals: Vec<Option<AVal>>,
     ret: Option<AVal>,
     /// Automatic locals of this frame and the format each is rounded to.
@@ -158,7 +157,6 @@ struct Interp<'a> {
     src: &'a dyn Source,
     inst: &'a Instance,
     frames: Vec<Frame<'a>>,
-    root: ItemLoc,
     /// Root-level hull of the values stored into each automatic local.
     stored: BTreeMap<LocalId, (f64, f64, Vec<String>)>,
     outputs: f64,
@@ -197,7 +195,6 @@ pub(super) fn run(
         src,
         inst,
         frames: Vec::new(),
-        root,
         stored: BTreeMap::new(),
         outputs: 0.0,
         disc: 0,
@@ -257,7 +254,6 @@ pub(super) fn run(
     }
     it.frames.push(Frame {
         f,
-        loc: root,
         vals,
         ret: None,
         formats,
@@ -1204,7 +1200,6 @@ impl<'a> Interp<'a> {
         let root = f.body.root;
         self.frames.push(Frame {
             f,
-            loc,
             vals: frame_vals,
             ret: None,
             formats: BTreeMap::new(),
@@ -1216,8 +1211,6 @@ impl<'a> Interp<'a> {
             self.stmt(r);
         }
         let fr = self.frames.pop().expect("pushed");
-        let _ = fr.loc;
-        let _ = self.root;
         let mut r = fr.ret.unwrap_or_else(|| AVal::point(0.0));
         if !r.bounded() {
             let mut w = r.why.as_ref().map(|w| (**w).clone()).unwrap_or_default();
